@@ -1,0 +1,1 @@
+"""Calibration: the structure every other part reads, and the procedures that fill it."""

@@ -1,0 +1,200 @@
+"""The calibration structure: what acquisition and reconstruction know about a rig.
+
+Everything downstream of calibration (projector-frame composition, rectification, refocusing,
+linearisation) reads only this structure. For a simulated rig it can be filled from the
+simulator's true geometry (``engine.sim.truth.calibration_from_truth``) or measured from
+images (``engine.calib``); both go through the same type, so nothing takes a shortcut.
+
+Conventions: homographies act on homogeneous pixel coordinates (col, row, 1) and map
+reference-plane pixels to *full physical frame* pixels of the device's physical projector or
+camera (not region-local ones). ``region_rc = (row0, col0, rows, cols)`` is the part of that
+physical frame the virtual device owns.
+
+Plane + parallax: device ``k``'s aperture position ``aperture_ref_px`` (col, row) is the foot
+of its centre on the reference plane, in reference pixels, and ``focal_distance_mm`` is the
+distance from the aperture plane to the reference plane. A surface ``depth_mm`` in front of the
+reference plane (towards the devices) has relative depth ``mu = depth / (Z - depth)`` and is
+seen by device ``k`` displaced by ``shift_k = -mu * (c_k - c_ref)`` reference pixels from where
+the reference viewpoint ``c_ref`` (the mean of the projectors' positions) sees it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from engine.errors import SacError
+
+SCHEMA_VERSION = 1
+
+
+@dataclass(frozen=True)
+class FrameFormat:
+    """Shape and dtype of the frames one kind of physical device takes or gives.
+
+    ``count`` physical devices, each of ``shape_rc`` (rows, cols) and ``dtype``
+    (``"uint8"`` or ``"uint16"``); ``channels`` is 1 for grey or 3 for colour.
+    """
+
+    count: int
+    shape_rc: tuple[int, int]
+    dtype: str
+    channels: int = 1
+
+    @property
+    def array_shape(self) -> tuple[int, ...]:
+        """Shape of the array holding one frame for every physical device."""
+        shape = (self.count, *self.shape_rc)
+        return shape + ((self.channels,) if self.channels > 1 else ())
+
+    @property
+    def max_value(self) -> int:
+        return int(np.iinfo(self.dtype).max)
+
+
+@dataclass(frozen=True)
+class VirtualDevice:
+    """One virtual projector or camera, registered to the reference plane.
+
+    Attributes
+    ----------
+    name : str
+    physical_index : int, which physical device's frame it lives in.
+    region_rc : (row0, col0, rows, cols) in that physical frame.
+    frame_from_ref : (3, 3) homography, reference pixels -> physical frame pixels.
+    aperture_ref_px : (2,) its position on the aperture plane in reference pixels (col, row).
+    coaxial_with : for a camera, the index of the projector sharing its centre, else None.
+    """
+
+    name: str
+    physical_index: int
+    region_rc: tuple[int, int, int, int]
+    frame_from_ref: np.ndarray
+    aperture_ref_px: np.ndarray
+    coaxial_with: int | None = None
+
+    @property
+    def ref_from_frame(self) -> np.ndarray:
+        return np.linalg.inv(self.frame_from_ref)
+
+    def region_from_ref(self) -> np.ndarray:
+        """Homography reference pixels -> pixels of this device's region crop."""
+        row0, col0 = self.region_rc[:2]
+        shift = np.array([[1.0, 0.0, -col0], [0.0, 1.0, -row0], [0.0, 0.0, 1.0]])
+        return shift @ self.frame_from_ref
+
+
+@dataclass(frozen=True)
+class Calibration:
+    """Geometry (and, when measured, radiometry) of a rig, as the engine uses it.
+
+    Attributes
+    ----------
+    rig_name : name of the rig this calibration belongs to.
+    ref_shape_rc : (rows, cols) of the reference grid.
+    ref_px_mm : size of one reference pixel on the focal plane, in mm.
+    focal_distance_mm : distance from the aperture plane to the reference plane.
+    projectors, cameras : the virtual devices.
+    projector_format, camera_format : physical frame formats.
+    source : "simulator-truth" or "measured".
+    errors : per-device figures from the fit (e.g. reprojection error in reference px).
+    radiometry : optional response data (see ``engine.calib.radiometric``), JSON-ready.
+    """
+
+    rig_name: str
+    ref_shape_rc: tuple[int, int]
+    ref_px_mm: float
+    focal_distance_mm: float
+    projectors: tuple[VirtualDevice, ...]
+    cameras: tuple[VirtualDevice, ...]
+    projector_format: FrameFormat
+    camera_format: FrameFormat
+    source: str = "measured"
+    errors: dict = field(default_factory=dict)
+    radiometry: dict = field(default_factory=dict)
+
+    @property
+    def reference_aperture_px(self) -> np.ndarray:
+        """c_ref: the mean aperture position of the projectors (col, row)."""
+        return np.mean([p.aperture_ref_px for p in self.projectors], axis=0)
+
+    def relative_depth(self, depth_mm: float) -> float:
+        """mu = d / (Z - d) for a plane ``depth_mm`` in front of the reference plane."""
+        if depth_mm >= self.focal_distance_mm:
+            raise SacError(f"depth_mm={depth_mm} must be less than the focal distance "
+                           f"{self.focal_distance_mm:.1f} mm")
+        return float(depth_mm) / (self.focal_distance_mm - float(depth_mm))
+
+    def parallax_shift_px(self, device: VirtualDevice, depth_mm: float) -> np.ndarray:
+        """Where device sees a plane at ``depth_mm``, relative to the reference viewpoint.
+
+        Returns (2,) shift (d_col, d_row) in reference pixels: ``-mu * (c_k - c_ref)``.
+        """
+        mu = self.relative_depth(depth_mm)
+        return -mu * (np.asarray(device.aperture_ref_px, float) - self.reference_aperture_px)
+
+    def with_errors(self, **errors) -> "Calibration":
+        return replace(self, errors={**self.errors, **errors})
+
+    # JSON ------------------------------------------------------------------------------
+    def to_dict(self) -> dict:
+        def dev(d: VirtualDevice) -> dict:
+            return {"name": d.name, "physical_index": d.physical_index,
+                    "region_rc": list(d.region_rc),
+                    "frame_from_ref": np.asarray(d.frame_from_ref, float).tolist(),
+                    "aperture_ref_px": np.asarray(d.aperture_ref_px, float).tolist(),
+                    "coaxial_with": d.coaxial_with}
+
+        def fmt(f: FrameFormat) -> dict:
+            return {"count": f.count, "shape_rc": list(f.shape_rc), "dtype": f.dtype,
+                    "channels": f.channels}
+
+        return {"schema": "sac-calibration", "schema_version": SCHEMA_VERSION,
+                "rig_name": self.rig_name, "ref_shape_rc": list(self.ref_shape_rc),
+                "ref_px_mm": self.ref_px_mm, "focal_distance_mm": self.focal_distance_mm,
+                "source": self.source,
+                "projector_format": fmt(self.projector_format),
+                "camera_format": fmt(self.camera_format),
+                "projectors": [dev(p) for p in self.projectors],
+                "cameras": [dev(c) for c in self.cameras],
+                "errors": self.errors, "radiometry": self.radiometry}
+
+    @staticmethod
+    def from_dict(data: dict) -> "Calibration":
+        if not isinstance(data, dict) or data.get("schema") != "sac-calibration":
+            raise SacError("not a sac calibration file (field 'schema' must be 'sac-calibration')")
+        version = data.get("schema_version")
+        if version != SCHEMA_VERSION:
+            raise SacError(f"calibration schema_version {version!r} is not supported "
+                           f"(expected {SCHEMA_VERSION})")
+        try:
+            def dev(d: dict) -> VirtualDevice:
+                H = np.asarray(d["frame_from_ref"], float)
+                if H.shape != (3, 3) or not np.all(np.isfinite(H)):
+                    raise SacError(f"device {d.get('name')!r}: frame_from_ref must be a finite 3x3 matrix")
+                return VirtualDevice(str(d["name"]), int(d["physical_index"]),
+                                     tuple(int(v) for v in d["region_rc"]), H,
+                                     np.asarray(d["aperture_ref_px"], float),
+                                     None if d.get("coaxial_with") is None else int(d["coaxial_with"]))
+
+            def fmt(f: dict) -> FrameFormat:
+                return FrameFormat(int(f["count"]), tuple(int(v) for v in f["shape_rc"]),
+                                   str(f["dtype"]), int(f.get("channels", 1)))
+
+            return Calibration(
+                rig_name=str(data["rig_name"]),
+                ref_shape_rc=tuple(int(v) for v in data["ref_shape_rc"]),
+                ref_px_mm=float(data["ref_px_mm"]),
+                focal_distance_mm=float(data["focal_distance_mm"]),
+                projectors=tuple(dev(p) for p in data["projectors"]),
+                cameras=tuple(dev(c) for c in data["cameras"]),
+                projector_format=fmt(data["projector_format"]),
+                camera_format=fmt(data["camera_format"]),
+                source=str(data.get("source", "measured")),
+                errors=dict(data.get("errors", {})),
+                radiometry=dict(data.get("radiometry", {})))
+        except KeyError as exc:
+            raise SacError(f"calibration file is missing field {exc.args[0]!r}") from None
+        except (TypeError, ValueError) as exc:
+            raise SacError(f"calibration file has a malformed field: {exc}") from None

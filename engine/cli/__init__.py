@@ -1,0 +1,1 @@
+"""The ``sac`` command line: one module per subcommand, registered in ``main.COMMANDS``."""

@@ -1,0 +1,70 @@
+"""Entry point of the ``sac`` command.
+
+Each subcommand lives in its own module under ``engine.cli`` and exposes
+``register(subparsers)``, which adds its parser and sets ``func`` to a callable taking the
+parsed arguments and returning an exit code. A ``SacError`` becomes one line on stderr and
+exit code 2; no traceback reaches the user.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+from engine.errors import SacError
+
+# Modules that define subcommands; a missing module is skipped so the CLI keeps working while
+# parts of the engine are still being written.
+COMMANDS = [
+    "engine.cli.resources_cmd",
+    "engine.cli.simulate_cmd",
+    "engine.cli.patterns_cmd",
+    "engine.cli.demo_cmd",
+    "engine.cli.calibrate_cmd",
+    "engine.cli.acquire_cmd",
+    "engine.cli.plan_cmd",
+    "engine.cli.reconstruct_cmd",
+    "engine.cli.sweep_cmd",
+]
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse's own errors: one line, exit 2
+        self.print_usage(sys.stderr)
+        print(f"sac: error: {message}", file=sys.stderr)
+        raise SystemExit(2)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="sac", description="Synthetic aperture confocal imaging")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for module_name in COMMANDS:
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:
+            if exc.name == module_name:
+                continue
+            raise
+        module.register(subparsers)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args.func(args) or 0)
+    except SacError as exc:
+        print(f"sac: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("sac: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""sacapp: the Qt lab application over the sac engine (holds no science)."""
