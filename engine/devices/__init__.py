@@ -1,0 +1,1 @@
+"""Device ports (``Camera``, ``Projector``) and their adapters."""
