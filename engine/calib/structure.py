@@ -100,6 +100,9 @@ class Calibration:
     source : "simulator-truth" or "measured".
     errors : per-device figures from the fit (e.g. reprojection error in reference px).
     radiometry : optional response data (see ``engine.calib.radiometric``), JSON-ready.
+    frame_id : where a frame-id code can be shown and seen, outside the mirror regions:
+        ``{"projector_rc": [row0, col0, rows, cols], "camera_rc": [...], "bits": int}``
+        in physical frame 0 of each; empty when the rig has none.
     """
 
     rig_name: str
@@ -113,6 +116,7 @@ class Calibration:
     source: str = "measured"
     errors: dict = field(default_factory=dict)
     radiometry: dict = field(default_factory=dict)
+    frame_id: dict = field(default_factory=dict)
 
     @property
     def reference_aperture_px(self) -> np.ndarray:
@@ -158,7 +162,8 @@ class Calibration:
                 "camera_format": fmt(self.camera_format),
                 "projectors": [dev(p) for p in self.projectors],
                 "cameras": [dev(c) for c in self.cameras],
-                "errors": self.errors, "radiometry": self.radiometry}
+                "errors": self.errors, "radiometry": self.radiometry,
+                "frame_id": self.frame_id}
 
     @staticmethod
     def from_dict(data: dict) -> "Calibration":
@@ -193,7 +198,8 @@ class Calibration:
                 camera_format=fmt(data["camera_format"]),
                 source=str(data.get("source", "measured")),
                 errors=dict(data.get("errors", {})),
-                radiometry=dict(data.get("radiometry", {})))
+                radiometry=dict(data.get("radiometry", {})),
+                frame_id=dict(data.get("frame_id", {})))
         except KeyError as exc:
             raise SacError(f"calibration file is missing field {exc.args[0]!r}") from None
         except (TypeError, ValueError) as exc:
