@@ -1,0 +1,247 @@
+"""Gray-code structured light: pattern stacks and a full-frame decoder.
+
+The patterns are OpenCV's (``cv2.structured_light.GrayCodePattern``): for a projector of
+``cols`` x ``rows`` pixels there are ``ceil(log2 cols)`` column bits then ``ceil(log2 rows)``
+row bits, most significant first, each shown as the pattern followed by its inverse; then a
+white and a black frame (``getImagesForShadowMasks``). OpenCV decodes one camera pixel per
+``getProjPixel`` call (about 8 us, seconds for a frame); :func:`decode_gray_code` decodes the
+whole frame at once with numpy and reproduces ``getProjPixel`` wherever both decode.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from engine.errors import SacError
+
+
+def bit_counts(proj_shape_rc: tuple[int, int]) -> tuple[int, int]:
+    """(column bits, row bits) OpenCV uses for a projector of ``proj_shape_rc`` (rows, cols)."""
+    rows, cols = (int(v) for v in proj_shape_rc)
+    if rows < 2 or cols < 2:
+        raise SacError(f"proj_shape_rc={proj_shape_rc}: the projector must be at least 2x2 pixels")
+    return int(np.ceil(np.log2(cols))), int(np.ceil(np.log2(rows)))
+
+
+def pattern_count(proj_shape_rc: tuple[int, int]) -> int:
+    """Number of coded frames (patterns and inverses, without the white/black pair)."""
+    n_col, n_row = bit_counts(proj_shape_rc)
+    return 2 * (n_col + n_row)
+
+
+def gray_code_patterns(proj_shape_rc: tuple[int, int], *, dtype: str = "uint8") -> np.ndarray:
+    """The Gray-code stack for one projector frame, white and black frames appended.
+
+    Parameters
+    ----------
+    proj_shape_rc : (rows, cols) of the projector (or of the region the code covers).
+    dtype : "uint8" or "uint16"; lit pixels take the dtype's maximum.
+
+    Returns
+    -------
+    (pattern_count + 2, rows, cols) array of ``dtype``: patterns, then white, then black.
+    """
+    rows, cols = (int(v) for v in proj_shape_rc)
+    bit_counts(proj_shape_rc)
+    if dtype not in ("uint8", "uint16"):
+        raise SacError(f"dtype={dtype!r}: expected 'uint8' or 'uint16'")
+    coder = cv2.structured_light.GrayCodePattern.create(cols, rows)
+    ok, patterns = coder.generate()
+    if not ok:
+        raise SacError(f"OpenCV could not generate Gray codes for a {cols}x{rows} projector")
+    stack = np.empty((len(patterns) + 2, rows, cols), np.uint8)
+    stack[:-2] = np.asarray(patterns)
+    stack[-2] = 255
+    stack[-1] = 0
+    if dtype == "uint16":
+        return stack.astype(np.uint16) * np.uint16(257)
+    return stack
+
+
+@dataclass(frozen=True)
+class GrayCodeMap:
+    """A dense camera-to-projector correspondence map.
+
+    Attributes
+    ----------
+    col_map, row_map : (rows, cols) int32, projector column / row seen by each camera pixel
+        (-1 where invalid).
+    valid : (rows, cols) bool, every bit had enough contrast, the code lies inside the
+        projector and (if a white/black pair was given) the pixel is lit.
+    proj_shape_rc : (rows, cols) of the projector the code covers.
+    """
+
+    col_map: np.ndarray
+    row_map: np.ndarray
+    valid: np.ndarray
+    proj_shape_rc: tuple[int, int]
+
+    @property
+    def valid_fraction(self) -> float:
+        return float(self.valid.mean())
+
+    def correspondences(self, *, step: int = 1, mask: np.ndarray | None = None
+                        ) -> tuple[np.ndarray, np.ndarray]:
+        """Pairs (camera pixel, projector pixel), both (N, 2) float64 in (col, row).
+
+        ``step`` subsamples the camera grid; ``mask`` (rows, cols) bool restricts it further.
+        """
+        keep = self.valid if mask is None else (self.valid & np.asarray(mask, bool))
+        sub = np.zeros_like(keep)
+        sub[::step, ::step] = keep[::step, ::step]
+        rr, cc = np.nonzero(sub)
+        cam = np.stack([cc, rr], axis=1).astype(float)
+        proj = np.stack([self.col_map[rr, cc], self.row_map[rr, cc]], axis=1).astype(float)
+        return cam, proj
+
+
+def _as_stack(captures, name: str) -> np.ndarray:
+    stack = np.asarray(captures) if not isinstance(captures, (list, tuple)) else np.stack(captures)
+    if stack.ndim == 4 and stack.shape[-1] == 3:
+        raise SacError(f"{name}: Gray-code captures must be grey (n, rows, cols), got colour {stack.shape}")
+    if stack.ndim != 3 or stack.dtype not in (np.uint8, np.uint16):
+        raise SacError(f"{name}: expected captures of shape (n, rows, cols) and dtype uint8 or "
+                       f"uint16, got {stack.shape} {stack.dtype}")
+    return stack
+
+
+def gray_to_binary(bits) -> np.ndarray:
+    """Integer codes from Gray-code bit planes.
+
+    Parameters
+    ----------
+    bits : iterable of (rows, cols) bool bit planes, most significant first.
+
+    Returns
+    -------
+    (rows, cols) int32: binary value, by the running XOR of the Gray bits.
+    """
+    value = binary = None
+    for plane in bits:
+        plane = np.asarray(plane, bool)
+        if value is None:
+            value = np.zeros(plane.shape, np.int32)
+            binary = np.zeros(plane.shape, bool)
+        np.logical_xor(binary, plane, out=binary)
+        value <<= 1
+        value |= binary
+    if value is None:
+        raise SacError("gray_to_binary: no bit planes given")
+    return value
+
+
+def _decode_axis(stack: np.ndarray, first: int, bits: int, min_contrast: int
+                 ) -> tuple[np.ndarray, np.ndarray]:
+    """Binary value and contrast validity of ``bits`` pattern/inverse pairs from ``first``."""
+    good = np.ones(stack.shape[1:], bool)
+
+    def planes():
+        nonlocal good
+        for k in range(bits):
+            pos = stack[first + 2 * k]
+            neg = stack[first + 2 * k + 1]
+            # |pos - neg| >= min_contrast without widening the frame to a signed type
+            good &= (np.maximum(pos, neg) - np.minimum(pos, neg)) >= min_contrast
+            yield pos > neg
+
+    value = gray_to_binary(planes())
+    return value, good
+
+
+def decode_gray_code(captures, *, proj_shape_rc: tuple[int, int], min_contrast: int = 5,
+                     white=None, black=None, min_lit: int = 40, name: str = "camera"
+                     ) -> GrayCodeMap:
+    """Decode a whole captured Gray-code stack at once.
+
+    Parameters
+    ----------
+    captures : (n, rows, cols) uint8 or uint16, the camera images of
+        :func:`gray_code_patterns` in order; ``n`` is ``pattern_count`` (white and black
+        frames, if present after the patterns, are used as ``white``/``black``).
+    proj_shape_rc : (rows, cols) of the projector frame the code covered.
+    min_contrast : a bit is trusted only where |pattern - inverse| >= this (OpenCV's
+        ``whiteThreshold``, default 5), in capture units.
+    white, black : optional (rows, cols) captures of the white and black frames; pixels with
+        ``white - black < min_lit`` (OpenCV's ``blackThreshold``) are shadowed and invalid.
+    name : the device, for error messages.
+
+    Returns
+    -------
+    GrayCodeMap
+    """
+    stack = _as_stack(captures, name)
+    n_col, n_row = bit_counts(proj_shape_rc)
+    needed = 2 * (n_col + n_row)
+    if stack.shape[0] == needed + 2 and white is None and black is None:
+        white, black = stack[needed], stack[needed + 1]
+    if stack.shape[0] not in (needed, needed + 2):
+        raise SacError(f"{name}: a {proj_shape_rc[1]}x{proj_shape_rc[0]} projector needs {needed} "
+                       f"Gray-code captures (+2 white/black), got {stack.shape[0]}")
+    if min_contrast < 1:
+        raise SacError(f"min_contrast={min_contrast}: expected at least 1")
+    cols, good_c = _decode_axis(stack, 0, n_col, min_contrast)
+    rows, good_r = _decode_axis(stack, 2 * n_col, n_row, min_contrast)
+    valid = good_c & good_r & (cols < proj_shape_rc[1]) & (rows < proj_shape_rc[0])
+    if white is not None or black is not None:
+        if white is None or black is None:
+            raise SacError(f"{name}: give both the white and the black capture, or neither")
+        white = np.asarray(white)
+        black = np.asarray(black)
+        if white.shape != stack.shape[1:] or black.shape != stack.shape[1:]:
+            raise SacError(f"{name}: white/black captures must be {stack.shape[1:]}, got "
+                           f"{white.shape} and {black.shape}")
+        valid &= white.astype(np.int32) - black.astype(np.int32) >= min_lit
+    cols[~valid] = -1
+    rows[~valid] = -1
+    return GrayCodeMap(cols, rows, valid, (int(proj_shape_rc[0]), int(proj_shape_rc[1])))
+
+
+def opencv_proj_pixels(captures, pixels_rc: np.ndarray, *, proj_shape_rc: tuple[int, int],
+                       min_contrast: int = 5) -> tuple[np.ndarray, np.ndarray]:
+    """OpenCV's per-pixel decoder on selected camera pixels (reference for tests and bench).
+
+    Parameters
+    ----------
+    captures : (n, rows, cols) uint8 Gray-code captures (patterns only are used).
+    pixels_rc : (N, 2) int camera pixels (row, col).
+
+    Returns
+    -------
+    proj_cr : (N, 2) int32 projector (col, row); ok : (N,) bool, OpenCV decoded it.
+    """
+    stack = _as_stack(captures, "captures")
+    if stack.dtype != np.uint8:
+        raise SacError("OpenCV's getProjPixel reads 8-bit captures only")
+    coder = cv2.structured_light.GrayCodePattern.create(int(proj_shape_rc[1]), int(proj_shape_rc[0]))
+    coder.setWhiteThreshold(int(min_contrast))
+    images = list(stack[:pattern_count(proj_shape_rc)])
+    pixels = np.asarray(pixels_rc, int)
+    out = np.full((len(pixels), 2), -1, np.int32)
+    ok = np.zeros(len(pixels), bool)
+    for i, (r, c) in enumerate(pixels):
+        error, proj = coder.getProjPixel(images, int(c), int(r))
+        ok[i] = not error
+        out[i] = proj
+    return out, ok
+
+
+def decode_gray_threshold(captures, *, threshold: float, name: str = "camera") -> np.ndarray:
+    """Decode Gray codes captured without inverse patterns, against a fixed threshold.
+
+    For captures made by other tools (no inverse frames); less robust than
+    :func:`decode_gray_code` under uneven albedo.
+
+    Parameters
+    ----------
+    captures : (bits, rows, cols) grey captures, most significant bit first.
+    threshold : capture level above which a bit is 1.
+
+    Returns
+    -------
+    (rows, cols) int32 codes.
+    """
+    stack = _as_stack(captures, name)
+    return gray_to_binary(plane > threshold for plane in stack)

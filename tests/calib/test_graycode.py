@@ -1,0 +1,143 @@
+"""Gray-code patterns and the full-frame decoder, on synthetic and real captures."""
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from engine.calib.graycode import (bit_counts, decode_gray_code, decode_gray_threshold,
+                                   gray_code_patterns, opencv_proj_pixels, pattern_count)
+from engine.calib.homography_fit import fit_homography, reprojection_errors
+from engine.errors import SacError
+from engine.geometry.homography import apply_homography
+
+KAMINO = "procam-graycode-kamino410"
+
+
+@pytest.mark.parametrize("shape_rc", [(768, 1024), (37, 70), (600, 800)])
+def test_patterns_decode_to_identity(shape_rc):
+    stack = gray_code_patterns(shape_rc)
+    n_col, n_row = bit_counts(shape_rc)
+    assert stack.shape == (2 * (n_col + n_row) + 2, *shape_rc)
+    assert 2 ** n_col >= shape_rc[1] > 2 ** (n_col - 1)
+    code = decode_gray_code(stack, proj_shape_rc=shape_rc)
+    rr, cc = np.mgrid[:shape_rc[0], :shape_rc[1]]
+    assert code.valid.all()
+    np.testing.assert_array_equal(code.col_map, cc)
+    np.testing.assert_array_equal(code.row_map, rr)
+
+
+def test_uint16_patterns_and_warped_capture_decode_through_homography():
+    proj_rc, cam_rc = (96, 128), (150, 200)
+    stack = gray_code_patterns(proj_rc, dtype="uint16")
+    assert stack.dtype == np.uint16 and stack.max() == 65535
+    # a mirrored camera view of the projector: cam_from_proj with negative determinant
+    cam_from_proj = np.array([[-1.3, 0.05, 180.0], [0.02, 1.4, 8.0], [1e-5, 2e-5, 1.0]])
+    views = np.stack([cv2.warpPerspective(f, cam_from_proj, cam_rc[::-1], flags=cv2.INTER_NEAREST)
+                      for f in stack])
+    code = decode_gray_code(views, proj_shape_rc=proj_rc, min_contrast=1000)
+    inside = code.valid
+    assert inside.mean() > 0.4
+    cam, proj = code.correspondences()
+    expected = apply_homography(np.linalg.inv(cam_from_proj), cam)
+    # nearest-neighbour sampling: the decoded projector pixel is the nearest one
+    assert np.abs(proj - expected).max() <= 0.5 + 1e-6
+
+
+def test_wrong_count_and_colour_are_refused():
+    stack = gray_code_patterns((64, 64))
+    with pytest.raises(SacError, match="needs 24 Gray-code captures"):
+        decode_gray_code(stack[:10], proj_shape_rc=(64, 64), name="cam0")
+    with pytest.raises(SacError, match="grey"):
+        decode_gray_code(np.zeros((24, 8, 8, 3), np.uint8), proj_shape_rc=(64, 64))
+
+
+def _kamino(shared_data: Path) -> np.ndarray:
+    files = sorted((shared_data / KAMINO / "capture_0").glob("graycode_*.png"))
+    assert len(files) == 42
+    return np.stack([cv2.imread(str(f), cv2.IMREAD_GRAYSCALE) for f in files])
+
+
+@pytest.fixture(scope="module")
+def kamino(shared_data):
+    stack = _kamino(shared_data)
+    return stack, decode_gray_code(stack, proj_shape_rc=(768, 1024))
+
+
+def test_real_decode_agrees_with_opencv_per_pixel(kamino):
+    stack, _ = kamino
+    ours = decode_gray_code(stack[:40], proj_shape_rc=(768, 1024))  # OpenCV: no shadow mask
+    rng = np.random.default_rng(1)
+    pix = np.stack([rng.integers(0, 1024, 2000), rng.integers(0, 1280, 2000)], axis=1)
+    ref, ok = opencv_proj_pixels(stack, pix, proj_shape_rc=(768, 1024))
+    mine = ours.valid[pix[:, 0], pix[:, 1]]
+    assert ok.sum() > 800
+    np.testing.assert_array_equal(mine, ok)  # same validity decision, pixel for pixel
+    np.testing.assert_array_equal(ours.col_map[pix[ok, 0], pix[ok, 1]], ref[ok, 0])
+    np.testing.assert_array_equal(ours.row_map[pix[ok, 0], pix[ok, 1]], ref[ok, 1])
+
+
+def test_real_board_plane_homography(kamino, shared_data):
+    stack, code = kamino
+    white = stack[40]
+    # decoded fraction: the lit board and wall, minus black squares and the shadowed floor
+    assert 0.45 < code.valid_fraction < 0.75
+    assert code.col_map[code.valid].max() < 1024 and code.row_map[code.valid].max() < 768
+    found, corners = cv2.findChessboardCorners(white, (7, 9))
+    assert found
+    corners = corners.reshape(-1, 2)
+    hull = cv2.convexHull(corners.astype(np.float32)).astype(np.int32).reshape(-1, 2)
+    board = np.zeros(white.shape, np.uint8)
+    cv2.fillConvexPoly(board, hull, 1)
+    cam, proj = code.correspondences(step=2, mask=board.astype(bool))
+    fit = fit_homography(cam, proj, ransac_px=2.0, name="kamino projector")
+    # integer stripe codes: residual is the quantisation of two uniform +-0.5 px errors,
+    # rms sqrt(2/12) = 0.41 px, plus whatever lens distortion leaves
+    assert fit.inlier_fraction > 0.99
+    assert 0.35 < fit.rms_error_px < 0.6
+    assert fit.orientation == 1
+    # the repository's own method: a local homography around each corner (kamino410's
+    # calibrate.py) gives projector corners that our single board homography reproduces
+    dense = np.stack([code.col_map, code.row_map], axis=-1).astype(float)
+    local = []
+    for c, r in np.round(corners).astype(int):
+        win = np.s_[r - 7:r + 8, c - 7:c + 8]
+        ok = code.valid[win]
+        rr, cc = np.nonzero(ok)
+        src = np.stack([cc + c - 7, rr + r - 7], axis=1).astype(float)
+        H, _ = cv2.findHomography(src, dense[win][ok])
+        local.append(apply_homography(H, corners[len(local)]))
+    gap = np.linalg.norm(np.array(local) - apply_homography(fit.H, corners), axis=1)
+    assert gap.mean() < 0.5 and gap.max() < 1.5
+    # the reference camera calibration is consistent with this view (pose from its intrinsics)
+    fs = cv2.FileStorage(str(shared_data / KAMINO / "calibration_result.xml"), cv2.FILE_STORAGE_READ)
+    K, D = fs.getNode("cam_int").mat(), fs.getNode("cam_dist").mat()
+    obj = np.zeros((63, 3))
+    obj[:, :2] = np.mgrid[0:7, 0:9].T.reshape(-1, 2) * 48.0
+    _, rvec, tvec = cv2.solvePnP(obj, corners, K, D)
+    proj_pts, _ = cv2.projectPoints(obj, rvec, tvec, K, D)
+    assert np.sqrt(((proj_pts.reshape(-1, 2) - corners) ** 2).sum(1).mean()) < 0.5
+    # off the board (wall and floor are other planes) many points leave the board's plane
+    cam_all, proj_all = code.correspondences(step=8)
+    assert np.median(reprojection_errors(fit.H, cam_all, proj_all)) > 3 * fit.rms_error_px
+
+
+def test_mannequin_decoding_coverage_and_consistency(shared_data):
+    folder = shared_data / "structured-light-kylemcdonald" / "graycode_mannequin"
+    images = np.stack([cv2.imread(str(folder / f"{k}.jpg"), cv2.IMREAD_GRAYSCALE)
+                       for k in range(1, 19)])
+    rows = decode_gray_threshold(images[0::2], threshold=100)  # 1,3,5... encode rows
+    cols = decode_gray_threshold(images[1::2], threshold=100)
+    lit = images.max(axis=0) > 100
+    assert 60_000 < lit.sum() < 100_000  # 79.6k lit pixels of 307k (SOURCE.txt)
+    # over the screen (rows 60-300, cols 160-480; below it are the mannequins' legs) the
+    # codes grow down and across the image: the projector is upright
+    band_rows = [np.median(rows[r:r + 30][lit[r:r + 30]]) for r in range(60, 300, 30)]
+    band_cols = [np.median(cols[:, c:c + 40][lit[:, c:c + 40]]) for c in range(160, 480, 40)]
+    assert np.all(np.diff(band_rows) > 0) and np.all(np.diff(band_cols) > 0)
+    # locally consistent: a lit pixel's code is within 2 of its 5x5 median nearly everywhere
+    for code in (rows, cols):
+        med = cv2.medianBlur(code.astype(np.uint16), 5).astype(int)  # codes < 512
+        interior = cv2.erode(lit.astype(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+        assert np.mean(np.abs(code - med)[interior] <= 2) > 0.9
