@@ -1,0 +1,162 @@
+"""Tile designs: which tiles are lit in which trial (rows of the N x T matrix of the paper).
+
+Each function returns bool rows of the paper's N x T illumination matrix (trials x tiles).
+Row-generating functions are cheap per trial so a sequence can render trial ``t`` without
+holding the matrix; only the randomly permuted tiling needs the whole matrix (its swaps are
+global) and builds it once.
+"""
+
+from __future__ import annotations
+
+from fractions import Fraction
+
+import numpy as np
+
+from engine.errors import SacError
+
+
+def trial_rng(seed: int, t: int, stream: int = 0) -> np.random.Generator:
+    """Independent generator for trial ``t`` of ``seed``: trials render in any order."""
+    return np.random.default_rng([int(seed), int(stream), int(t)])
+
+
+def scan_row(t: int, *, n_tiles: int) -> np.ndarray:
+    """Algorithm 1: trial ``t`` lights tile ``t`` alone (lexicographic order)."""
+    row = np.zeros(n_tiles, bool)
+    row[t] = True
+    return row
+
+
+def multispot_row(t: int, *, grid_rc: tuple[int, int], spacing_tiles: int) -> np.ndarray:
+    """Nipkow-disk scan: tiles on a lattice of pitch ``spacing_tiles`` lit together.
+
+    Tile (i, j) is lit in trial ``(i % s) * s + (j % s)``, so ``N = s**2`` trials light every
+    tile exactly once and two tiles lit in one trial are at least ``s`` tiles apart along
+    rows or columns.
+    """
+    s = spacing_tiles
+    i = np.arange(grid_rc[0]) % s
+    j = np.arange(grid_rc[1]) % s
+    return ((i[:, None] * s + j[None, :]) == t).ravel()
+
+
+def pseudo_random_row(seed: int, t: int, *, n_tiles: int, fill: float) -> np.ndarray:
+    """A coin of probability ``fill`` per tile, independent per trial."""
+    return trial_rng(seed, t).random(n_tiles) < fill
+
+
+def s_matrix_row(t: int, *, order: int, n_tiles: int) -> np.ndarray:
+    """Row ``t`` of the S-matrix of ``order = 2**k - 1`` (first ``n_tiles`` columns).
+
+    The S-matrix is the Sylvester Hadamard matrix of size ``order + 1`` with its first row and
+    column dropped and +1 -> 0, -1 -> 1: entry (i, j) is the parity of popcount((i+1) & (j+1)).
+    Every column has ``(order + 1) / 2`` ones and any two columns overlap in ``(order + 1) / 4``.
+    """
+    cols = np.arange(1, n_tiles + 1, dtype=np.int64) & (t + 1)
+    parity = np.zeros(n_tiles, np.int64)
+    while np.any(cols):
+        parity ^= cols & 1
+        cols >>= 1
+    return parity.astype(bool)
+
+
+def check_s_matrix_order(trials: int, n_tiles: int) -> None:
+    if (trials + 1) & trials or trials < 3:
+        raise SacError(f"trials={trials} for the hadamard family must be 2**k - 1 (3, 7, 15, "
+                       f"31, 63, ...)")
+    if n_tiles > trials:
+        raise SacError(f"hadamard with trials={trials} addresses at most {trials} tiles but the "
+                       f"grid has {n_tiles}: raise tile_px or trials")
+
+
+def fill_fraction(fill: float, *, trials: int, n_tiles: int) -> Fraction:
+    """The fill as ``m/n`` with ``n`` dividing both ``trials`` and ``n_tiles``, else ``SacError``."""
+    frac = Fraction(float(fill)).limit_denominator(max(trials, n_tiles))
+    if abs(float(frac) - fill) > 1e-9:
+        raise SacError(f"fill={fill} of a randomly permuted tiling must be a fraction m/n with "
+                       f"n dividing trials={trials} and the tile count {n_tiles}")
+    n = frac.denominator
+    if trials % n:
+        raise SacError(f"trials={trials} must be a multiple of {n} for a balanced design of "
+                       f"fill {frac}")
+    if n_tiles % n:
+        raise SacError(f"the tile count {n_tiles} must be a multiple of {n} for a balanced "
+                       f"design of fill {frac}: change tile_px or shape_rc")
+    return frac
+
+
+def block_design(trials: int, n_tiles: int, frac: Fraction) -> np.ndarray:
+    """The paper's balanced block design: n x n blocks, m lit blocks per block row and column.
+
+    Returns bool (trials, n_tiles): every row has ``n_tiles * m/n`` ones, every column
+    ``trials * m/n``.
+    """
+    m, n = frac.numerator, frac.denominator
+    a = np.arange(trials) // (trials // n)
+    b = np.arange(n_tiles) // (n_tiles // n)
+    return (b[None, :] - a[:, None]) % n < m
+
+
+def _pick_swap(M: np.ndarray, rng: np.random.Generator):
+    """Random (i1, i2, j1, j2) with M[i1,j1] = M[i2,j2] = 1 and M[i1,j2] = M[i2,j1] = 0."""
+    i1, i2 = rng.choice(M.shape[0], 2, replace=False)
+    only1 = np.flatnonzero(M[i1] > M[i2])
+    if only1.size == 0:  # equal rows (equal row sums make "only in i2" empty too)
+        return None
+    only2 = np.flatnonzero(M[i2] > M[i1])
+    return i1, i2, only1[rng.integers(only1.size)], only2[rng.integers(only2.size)]
+
+
+def permuted_design(trials: int, n_tiles: int, fill: float, *, seed: int,
+                    mix_swaps: int | None = None, greedy_swaps: int | None = None) -> np.ndarray:
+    """Randomly permuted tiling: balanced block design, then balance-keeping 4-entry swaps.
+
+    A swap inverts ``M[i1,j1] = M[i2,j2] = 1, M[i1,j2] = M[i2,j1] = 0``, which keeps every row
+    and column sum. ``mix_swaps`` random swaps first break the block structure (default
+    ``4 * n_tiles``); then ``greedy_swaps`` proposals (default ``4 * n_tiles``) are kept only
+    when they lower ``sum |G_jk - N f^2|`` over tile pairs, ``G = M^T M``: with equal column
+    sums that is the sum of |covariance| between tiles, so mean |r| falls below what random
+    balanced (or pseudo-random) matrices give.
+
+    Returns
+    -------
+    bool (trials, n_tiles)
+    """
+    frac = fill_fraction(fill, trials=trials, n_tiles=n_tiles)
+    M = block_design(trials, n_tiles, frac)
+    if trials < 2 or frac in (0, 1):
+        return M
+    rng = np.random.default_rng([int(seed), 7])
+    for _ in range(4 * n_tiles if mix_swaps is None else mix_swaps):
+        pick = _pick_swap(M, rng)
+        if pick is not None:
+            i1, i2, j1, j2 = pick
+            M[i1, j1] = M[i2, j2] = False
+            M[i1, j2] = M[i2, j1] = True
+    n_greedy = 4 * n_tiles if greedy_swaps is None else greedy_swaps
+    if n_greedy <= 0:
+        return M
+    Mi = M.astype(np.int16)
+    # G - N f^2 per tile pair (float32: exact for these small integers, half of float64's RAM)
+    dev = (Mi.T @ Mi).astype(np.float32) - np.float32(trials * float(frac) ** 2)
+    for _ in range(n_greedy):
+        pick = _pick_swap(M, rng)
+        if pick is None:
+            continue
+        i1, i2, j1, j2 = pick
+        # Column j1 gains row i2 and loses row i1, column j2 the reverse: G[j1, k] changes by
+        # M[i2, k] - M[i1, k] and G[j2, k] by the opposite; G[j1, j2] does not change.
+        diff = (Mi[i2] - Mi[i1]).astype(np.float32)
+        diff[[j1, j2]] = 0.0
+        g1, g2 = dev[j1], dev[j2]
+        delta = (np.abs(g1 + diff) - np.abs(g1)).sum() + (np.abs(g2 - diff) - np.abs(g2)).sum()
+        if delta < 0:
+            M[i1, j1] = M[i2, j2] = False
+            M[i1, j2] = M[i2, j1] = True
+            Mi[i1, j1] = Mi[i2, j2] = 0
+            Mi[i1, j2] = Mi[i2, j1] = 1
+            dev[j1] += diff
+            dev[:, j1] += diff
+            dev[j2] -= diff
+            dev[:, j2] -= diff
+    return M

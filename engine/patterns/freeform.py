@@ -1,0 +1,93 @@
+"""Patterns not bound to a tile grid: randomly placed tiles and sinuous patterns.
+
+Both break up the aliasing of a fixed tiling (paper section 4.1, figure 7 c-d). Each trial is
+drawn from its own generator, so trial ``t`` renders alone, in any order.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from engine.patterns.designs import trial_rng
+
+
+def random_tiles_masks(seed: int, t: int, *, shape_rc: tuple[int, int], tile_px: int,
+                       margin_px: int, fill: float) -> tuple[np.ndarray, np.ndarray]:
+    """Tiles dropped at uniform random positions, overlapping, until ``fill`` is reached.
+
+    Positions range over every placement that touches the grid (tiles may hang over the
+    edge), so each pixel is equally likely to be covered. The final fill exceeds ``fill`` by
+    less than one tile's area.
+
+    Returns
+    -------
+    lit : bool (rows, cols), the union of the tiles.
+    extract : bool (rows, cols), the union of the tiles shrunk by ``margin_px``.
+    """
+    rows, cols = shape_rc
+    rng = trial_rng(seed, t, stream=1)
+    lit = np.zeros(shape_rc, bool)
+    extract = np.zeros(shape_rc, bool)
+    target = int(round(fill * rows * cols))
+    covered = 0
+    inner = tile_px - margin_px
+    while covered < target:
+        # Draw in batches sized by the Poisson coverage estimate: Python loops, few RNG calls.
+        batch = max(16, int(-np.log1p(-min(fill, 0.999)) * rows * cols / tile_px ** 2 / 4))
+        r0s = rng.integers(-tile_px + 1, rows, size=batch)
+        c0s = rng.integers(-tile_px + 1, cols, size=batch)
+        for r0, c0 in zip(r0s.tolist(), c0s.tolist()):
+            patch = lit[max(r0, 0):r0 + tile_px, max(c0, 0):c0 + tile_px]
+            covered += patch.size - int(np.count_nonzero(patch))
+            patch[...] = True
+            extract[max(r0 + margin_px, 0):max(r0 + inner, 0),
+                    max(c0 + margin_px, 0):max(c0 + inner, 0)] = True
+            if covered >= target:
+                break
+    return lit, extract
+
+
+def sinuous_masks(seed: int, t: int, *, shape_rc: tuple[int, int], tile_px: int,
+                  margin_px: int, fill: float, blur_px: float | None = None
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """Random tiles blurred with a large Gaussian and cut at the quantile giving ``fill``.
+
+    Uniform random values on a tile grid at a random offset are blurred with a Gaussian of
+    standard deviation ``blur_px`` (default ``tile_px / 2``); the ``round(fill * rows * cols)``
+    highest pixels are lit, so the fill is exact. The extraction mask is the lit mask eroded
+    by ``margin_px`` (a square of side ``2 margin_px + 1``).
+
+    Returns
+    -------
+    lit, extract : bool (rows, cols)
+    """
+    rows, cols = shape_rc
+    rng = trial_rng(seed, t, stream=2)
+    sigma = float(tile_px) / 2.0 if blur_px is None else float(blur_px)
+    grid = rng.random((rows // tile_px + 2, cols // tile_px + 2)).astype(np.float32)
+    noise = cv2.resize(grid, (grid.shape[1] * tile_px, grid.shape[0] * tile_px),
+                       interpolation=cv2.INTER_NEAREST)
+    dr, dc = rng.integers(0, tile_px, size=2)
+    noise = np.ascontiguousarray(noise[dr:dr + rows, dc:dc + cols])
+    smooth = cv2.GaussianBlur(noise, (0, 0), sigmaX=sigma, sigmaY=sigma,
+                              borderType=cv2.BORDER_REFLECT)
+    count = int(round(fill * rows * cols))
+    lit = np.zeros(rows * cols, bool)
+    if count > 0:
+        # argpartition picks exactly `count` pixels even where blurred values tie.
+        lit[np.argpartition(smooth.ravel(), rows * cols - count)[rows * cols - count:]] = True
+    lit = lit.reshape(shape_rc)
+    return lit, erode(lit, margin_px)
+
+
+def erode(mask: np.ndarray, margin_px: int) -> np.ndarray:
+    """bool (rows, cols): pixels of ``mask`` whose whole (2 margin_px + 1)^2 square is in it.
+
+    The edge of the reference grid does not erode (it is no pattern edge).
+    """
+    mask = np.ascontiguousarray(mask, bool)
+    if margin_px == 0:
+        return mask.copy()
+    kernel = np.ones((2 * margin_px + 1, 2 * margin_px + 1), np.uint8)
+    return cv2.erode(mask.view(np.uint8), kernel).astype(bool)

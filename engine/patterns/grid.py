@@ -1,0 +1,117 @@
+"""The tile grid on the reference plane: tile index <-> pixels, lit and extraction masks.
+
+Tiles are ``tile_px`` squares laid from the grid origin (row 0, col 0); the last row and
+column of tiles are clipped by the edge of the reference grid when ``shape_rc`` is not a
+multiple of ``tile_px``. Tile ``j`` is at grid position ``divmod(j, grid_cols)`` (row-major,
+the lexicographic order of the paper's algorithm 1).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
+
+import numpy as np
+
+from engine.errors import SacError
+
+
+def check_positive_int(value, name: str) -> int:
+    """``value`` as an int, or a ``SacError`` naming ``name`` when it is not a positive integer."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value <= 0:
+        raise SacError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def check_shape_rc(shape_rc) -> tuple[int, int]:
+    """``shape_rc`` as ``(rows, cols)`` of positive ints, else a ``SacError``."""
+    try:
+        rows, cols = shape_rc
+    except (TypeError, ValueError):
+        raise SacError(f"shape_rc must be (rows, cols), got {shape_rc!r}") from None
+    return check_positive_int(rows, "shape_rc rows"), check_positive_int(cols, "shape_rc cols")
+
+
+@dataclass(frozen=True)
+class TileGrid:
+    """A grid of square tiles with a margin.
+
+    Attributes
+    ----------
+    shape_rc : (rows, cols) of the reference grid in pixels.
+    tile_px : tile side in reference pixels.
+    margin_px : margin removed on each side of a lit tile to give its extraction area.
+    """
+
+    shape_rc: tuple[int, int]
+    tile_px: int
+    margin_px: int = 0
+
+    def __post_init__(self):
+        check_shape_rc(self.shape_rc)
+        check_positive_int(self.tile_px, "tile_px")
+        if isinstance(self.margin_px, bool) or not isinstance(self.margin_px, (int, np.integer)) \
+                or self.margin_px < 0:
+            raise SacError(f"margin_px must be an integer >= 0, got {self.margin_px!r}")
+        if 2 * self.margin_px >= self.tile_px:
+            raise SacError(f"margin_px={self.margin_px} must be less than half of "
+                           f"tile_px={self.tile_px} (nothing would be extracted)")
+        if self.tile_px > min(self.shape_rc):
+            raise SacError(f"tile_px={self.tile_px} is larger than the reference grid "
+                           f"{self.shape_rc[0]}x{self.shape_rc[1]}")
+
+    @property
+    def grid_rc(self) -> tuple[int, int]:
+        """(tile rows, tile cols)."""
+        return (-(-self.shape_rc[0] // self.tile_px), -(-self.shape_rc[1] // self.tile_px))
+
+    @property
+    def n_tiles(self) -> int:
+        return self.grid_rc[0] * self.grid_rc[1]
+
+    @cached_property
+    def _inner_px(self) -> np.ndarray:
+        """bool (rows, cols): pixels at least ``margin_px`` inside their own tile."""
+        def axis(n: int) -> np.ndarray:
+            pos = np.arange(n) % self.tile_px
+            return (pos >= self.margin_px) & (pos < self.tile_px - self.margin_px)
+        return axis(self.shape_rc[0])[:, None] & axis(self.shape_rc[1])[None, :]
+
+    @cached_property
+    def tile_index(self) -> np.ndarray:
+        """int32 (rows, cols): the tile each pixel belongs to."""
+        rows, cols = self.shape_rc
+        r = np.arange(rows) // self.tile_px
+        c = np.arange(cols) // self.tile_px
+        return (r[:, None] * self.grid_rc[1] + c[None, :]).astype(np.int32)
+
+    def upsample(self, tile_values: np.ndarray) -> np.ndarray:
+        """Per-tile values (n_tiles,) -> per-pixel image (rows, cols), same dtype."""
+        grid = np.asarray(tile_values).reshape(self.grid_rc)
+        img = np.repeat(np.repeat(grid, self.tile_px, axis=0), self.tile_px, axis=1)
+        return img[:self.shape_rc[0], :self.shape_rc[1]]
+
+    def render(self, tiles_on: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Lit and extraction masks of one trial.
+
+        Parameters
+        ----------
+        tiles_on : bool (n_tiles,), which tiles are lit.
+
+        Returns
+        -------
+        lit : bool (rows, cols), the whole lit tiles (margins included).
+        extract : bool (rows, cols), the lit tiles shrunk by ``margin_px`` on each side.
+        """
+        lit = self.upsample(np.asarray(tiles_on, bool))
+        return lit, lit & self._inner_px if self.margin_px else lit.copy()
+
+    def tile_means(self, image: np.ndarray) -> np.ndarray:
+        """Mean of ``image`` (rows, cols) over each tile (clipped tiles: over their pixels).
+
+        Returns float64 (n_tiles,).
+        """
+        idx = self.tile_index.ravel()
+        sums = np.bincount(idx, weights=np.asarray(image, float).ravel(), minlength=self.n_tiles)
+        counts = np.bincount(idx, minlength=self.n_tiles)
+        return sums / counts
