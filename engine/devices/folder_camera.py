@@ -1,0 +1,177 @@
+"""A camera that picks up the files tethering software writes into a folder.
+
+gphoto2 (``--capture-tethered``), vendor tools and scanners write one file per exposure; this
+adapter polls the folder, waits until a new file's size and modification time have stopped
+changing (so a half-written file is never read), then decodes it: camera RAW linearly through
+``engine.devices.raw_linear``, TIFF/PNG as stored. The frame keeps its source path so a session
+can store the RAW file as delivered.
+
+The adapter does not trigger the camera: the tethering tool (or the operator) does. Exposure
+and gain are whatever the user set on the camera; the values given here are recorded in the
+frame metadata only.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from engine.devices.ports import CapturedFrame, CaptureTimeout, DeviceError
+from engine.devices.raw_linear import (MODES, decode_raw_linear, decode_raw_linear_with_levels,
+                                       is_raw_path)
+from engine.errors import SacError
+
+__all__ = ["FolderCamera", "decode_raw_linear", "read_image_file"]
+
+IMAGE_SUFFIXES = frozenset({".tif", ".tiff", ".png"})
+# Names tools use while a file is still being written (rsync, browsers, gphoto2 --filename).
+PARTIAL_MARKERS = (".tmp", ".part", ".partial", ".crdownload", "~")
+
+
+def read_image_file(path, *, colour: bool = False) -> np.ndarray:
+    """Read a TIFF or PNG frame as stored (uint8/uint16), grey unless ``colour``.
+
+    Returns (rows, cols) grey, or (rows, cols, 3) RGB when ``colour``; a colour file read as
+    grey is converted with OpenCV's luma weights. Raises ``SacError`` when it cannot be read.
+    """
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if image is None:
+        raise SacError(f"image file {Path(path).name} could not be read (expected TIFF or PNG)")
+    if image.dtype not in (np.uint8, np.uint16):
+        raise SacError(f"image file {Path(path).name} has dtype {image.dtype}, "
+                       "expected 8- or 16-bit")
+    if image.ndim == 3 and image.shape[2] == 4:
+        image = image[..., :3]  # alpha carries no light
+    if image.ndim == 3:
+        return cv2.cvtColor(image, cv2.COLOR_BGR2RGB) if colour else \
+            cv2.cvtColor(image, cv2.COLOR_BGR2GRAY)
+    return np.repeat(image[..., None], 3, axis=2) if colour else image
+
+
+class FolderCamera:
+    """A ``Camera`` fed by files appearing in ``folder``.
+
+    Parameters
+    ----------
+    folder : the watched folder (must exist).
+    mode : for RAW files, "green" (half-size linear green, float32) or "demosaic"
+        ((rows, cols, 3) linear RGB, float32). TIFF/PNG are returned as stored (uint8/uint16),
+        grey for "green", RGB for "demosaic".
+    frame_shape : expected shape of ``CapturedFrame.image`` (with the leading count axis of 1);
+        a file of another shape raises ``DeviceError``. None: take whatever arrives.
+    pattern : glob for the files to consider (default all).
+    include_existing : also deliver files already present at ``open`` (oldest first).
+    poll_s : polling period.
+    stable_s : a file counts as complete once its size and mtime have not changed for this long.
+    exposure_s, gain : the camera settings, recorded in the metadata.
+
+    Frames are ``CapturedFrame`` with ``image`` shaped (1, rows, cols) or (1, rows, cols, 3)
+    and ``source_path`` the file read.
+    """
+
+    def __init__(self, folder, *, mode: str = "green", frame_shape: tuple[int, ...] | None = None,
+                 pattern: str = "*", include_existing: bool = False, poll_s: float = 0.05,
+                 stable_s: float = 0.25, exposure_s: float = 0.0, gain: float = 1.0):
+        if mode not in MODES:
+            raise SacError(f"mode={mode!r} must be one of {', '.join(MODES)}")
+        if poll_s <= 0 or stable_s < 0:
+            raise SacError(f"poll_s={poll_s} must be > 0 and stable_s={stable_s} >= 0")
+        self.folder = Path(folder)
+        self.mode = mode
+        self.frame_shape = None if frame_shape is None else tuple(int(n) for n in frame_shape)
+        self.pattern = pattern
+        self.include_existing = include_existing
+        self.poll_s = float(poll_s)
+        self.stable_s = float(stable_s)
+        self.exposure_s = float(exposure_s)
+        self.gain = float(gain)
+        self._seen: set[str] = set()
+        self._open = False
+
+    # Camera port -----------------------------------------------------------------------
+    def open(self) -> None:
+        if not self.folder.is_dir():
+            raise SacError(f"folder camera: watched folder {self.folder} does not exist")
+        self._seen = set() if self.include_existing else {p.name for p in self._candidates()}
+        self._open = True
+
+    def capture(self, *, timeout_s: float = 5.0) -> CapturedFrame:
+        """Wait for the next new complete file and decode it.
+
+        Raises ``CaptureTimeout`` when none arrives within ``timeout_s``, ``DeviceError`` when
+        it has the wrong shape, ``SacError`` when it is not a supported image (e.g. a scanner
+        RAW). A file that failed is not offered again.
+        """
+        if not self._open:
+            raise SacError("folder camera: capture() called before open()")
+        path = self._wait_for_file(timeout_s)
+        self._seen.add(path.name)
+        image, meta = self._decode(path)
+        image = image[None]
+        if self.frame_shape is not None and image.shape != self.frame_shape:
+            raise DeviceError(f"folder camera: {path.name} gives a frame of shape {image.shape}, "
+                              f"expected {self.frame_shape}")
+        return CapturedFrame(image=image, timestamp_s=time.monotonic(),
+                             exposure_s=self.exposure_s, gain=self.gain,
+                             source_path=str(path), meta=meta)
+
+    def close(self) -> None:
+        self._open = False
+
+    def __enter__(self) -> "FolderCamera":
+        self.open()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # internals -------------------------------------------------------------------------
+    def _candidates(self) -> list[Path]:
+        files = []
+        for p in self.folder.glob(self.pattern):
+            name = p.name.lower()
+            if name.startswith(".") or name.endswith(PARTIAL_MARKERS) or not p.is_file():
+                continue
+            if is_raw_path(p) or p.suffix.lower() in IMAGE_SUFFIXES:
+                files.append(p)
+        return files
+
+    def _wait_for_file(self, timeout_s: float) -> Path:
+        deadline = time.monotonic() + float(timeout_s)
+        watched: dict[str, tuple[int, int, float]] = {}  # name -> (size, mtime_ns, since)
+        while True:
+            now = time.monotonic()
+            fresh = []
+            for p in self._candidates():
+                if p.name in self._seen:
+                    continue
+                try:
+                    st = p.stat()
+                except FileNotFoundError:  # renamed or removed between listing and stat
+                    continue
+                key = (st.st_size, st.st_mtime_ns)
+                if p.name not in watched or watched[p.name][:2] != key:
+                    watched[p.name] = (*key, now)
+                elif st.st_size > 0 and now - watched[p.name][2] >= self.stable_s:
+                    fresh.append((st.st_mtime_ns, p.name, p))
+            if fresh:
+                return min(fresh)[2]  # oldest complete file first: the order of exposure
+            if now >= deadline:
+                pending = f"; {len(watched)} file(s) still being written" if watched else ""
+                raise CaptureTimeout(f"folder camera: no new file in {self.folder} within "
+                                     f"{timeout_s:g} s{pending}")
+            time.sleep(min(self.poll_s, max(deadline - now, 0.0) + 1e-3))
+
+    def _decode(self, path: Path) -> tuple[np.ndarray, dict]:
+        meta = {"file_name": path.name, "file_size": os.path.getsize(path), "mode": self.mode}
+        if is_raw_path(path):
+            image, levels = decode_raw_linear_with_levels(path, mode=self.mode)
+            meta.update(levels, decoded="raw-linear")
+        else:
+            image = read_image_file(path, colour=self.mode == "demosaic")
+            meta.update(decoded="as-stored")
+        return image, meta
