@@ -1,0 +1,174 @@
+"""Warp one reference-plane image into every virtual projector; coalesce into physical frames.
+
+The paper's step "we coalesce 16 copies of this pattern to form a single 1024 x 768 pixel
+image": each virtual projector ``k`` owns ``region_rc`` of physical projector
+``physical_index`` and sees the reference plane through ``region_from_ref``. Each region is
+warped straight into a view of the output frame (``dst=`` with ``BORDER_TRANSPARENT``), so
+composing costs little more than the bare warps; what no region covers stays black.
+
+Refocusing (plane + parallax, design note): for a plane ``depth_mm`` in front of the reference
+plane, device ``k`` shows at reference location ``x`` the value ``P(x - shift_k)``,
+``shift_k = calibration.parallax_shift_px(device, depth_mm)``: every projector's copy of the
+pattern is translated so that the copies converge on the new plane.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from engine.calib.structure import Calibration, VirtualDevice
+from engine.errors import SacError
+from engine.geometry.homography import apply_homography, translation
+
+SAMPLINGS = ("nearest", "linear", "area")
+
+
+def device_homography(calibration: Calibration, device: VirtualDevice, *,
+                      depth_mm: float = 0.0) -> np.ndarray:
+    """(3, 3) region pixels <- reference pixels, for a focal plane ``depth_mm`` in front of
+    the reference plane: ``region_from_ref @ translation(shift_k)``."""
+    H = device.region_from_ref()
+    if depth_mm:
+        H = H @ translation(*calibration.parallax_shift_px(device, depth_mm))
+    return H
+
+
+def _check_image(ref_image, calibration: Calibration) -> np.ndarray:
+    img = np.asarray(ref_image)
+    if img.shape != tuple(calibration.ref_shape_rc):
+        raise SacError(f"reference image has shape {img.shape}, expected the calibration's "
+                       f"reference grid {tuple(calibration.ref_shape_rc)}")
+    if img.dtype != bool and not np.issubdtype(img.dtype, np.floating):
+        raise SacError(f"reference image must be bool or float in [0, 1], got dtype {img.dtype}")
+    return img
+
+
+def _is_binary(img: np.ndarray) -> bool:
+    return img.dtype == bool or bool(np.all((img == 0) | (img == 1)))
+
+
+def _source(img: np.ndarray, dtype: np.dtype, max_value: int) -> np.ndarray:
+    """The reference image in the projector's dtype, 0..1 -> 0..max_value."""
+    if img.dtype == bool:
+        return img.view(np.uint8) * dtype.type(max_value)
+    if not (np.all(np.isfinite(img)) and img.min() >= 0.0 and img.max() <= 1.0):
+        raise SacError("reference image values must lie in [0, 1]")
+    return np.rint(img.astype(np.float32) * np.float32(max_value)).astype(dtype)
+
+
+def _check_device(device: VirtualDevice, calibration: Calibration) -> None:
+    fmt = calibration.projector_format
+    row0, col0, rows, cols = device.region_rc
+    if not 0 <= device.physical_index < fmt.count:
+        raise SacError(f"projector {device.name!r}: physical_index {device.physical_index} is "
+                       f"outside 0..{fmt.count - 1}")
+    if rows <= 0 or cols <= 0 or row0 < 0 or col0 < 0 or row0 + rows > fmt.shape_rc[0] \
+            or col0 + cols > fmt.shape_rc[1]:
+        raise SacError(f"projector {device.name!r}: region_rc {tuple(device.region_rc)} is not "
+                       f"inside its {fmt.shape_rc[0]}x{fmt.shape_rc[1]} frame")
+
+
+def _area_prefilter(src: np.ndarray, H: np.ndarray, region_rc) -> tuple[np.ndarray, np.ndarray]:
+    """Box-filter ``src`` down to about the region's sampling rate (cv2.INTER_AREA) and return
+    it with the homography from the reduced image, so a linear warp then averages every
+    reference pixel a projector pixel covers instead of skipping some."""
+    rows, cols = region_rc[2:]
+    centre = np.array([(cols - 1) / 2.0, (rows - 1) / 2.0])
+    Hinv = np.linalg.inv(H)
+    around = centre + np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]])
+    ref = apply_homography(Hinv, around)
+    # Reference pixels per projector pixel: sqrt of the local |Jacobian| of ref <- region.
+    scale = float(np.sqrt(abs(np.linalg.det(np.stack([ref[1] - ref[0], ref[2] - ref[0]])))))
+    if scale <= 1.0:
+        return src, H
+    small = cv2.resize(src, None, fx=1.0 / scale, fy=1.0 / scale, interpolation=cv2.INTER_AREA)
+    sx, sy = src.shape[1] / small.shape[1], src.shape[0] / small.shape[0]
+    # cv2.resize puts reduced pixel u's centre at (u + 0.5) * s - 0.5 in the source.
+    ref_from_small = np.array([[sx, 0.0, 0.5 * sx - 0.5], [0.0, sy, 0.5 * sy - 0.5],
+                               [0.0, 0.0, 1.0]])
+    return small, H @ ref_from_small
+
+
+def _warp(src: np.ndarray, H: np.ndarray, region_rc, sampling: str, dst: np.ndarray) -> np.ndarray:
+    if sampling == "area":
+        src, H = _area_prefilter(src, H, region_rc)
+    flags = cv2.INTER_NEAREST if sampling == "nearest" else cv2.INTER_LINEAR
+    return cv2.warpPerspective(src, H, (region_rc[3], region_rc[2]), dst=dst, flags=flags,
+                               borderMode=cv2.BORDER_TRANSPARENT)
+
+
+def _sampling(img: np.ndarray, sampling: str | None) -> str:
+    if sampling is None:
+        return "nearest" if _is_binary(img) else "linear"
+    if sampling not in SAMPLINGS:
+        raise SacError(f"sampling {sampling!r} is not one of {', '.join(SAMPLINGS)}")
+    return sampling
+
+
+def compose_projector_frame(ref_image: np.ndarray, calibration: Calibration, *,
+                            depth_mm: float = 0.0, sampling: str | None = None,
+                            out: np.ndarray | None = None) -> np.ndarray:
+    """The physical projector frame(s) that light ``ref_image`` on the focal plane.
+
+    Parameters
+    ----------
+    ref_image : bool or float (rows, cols) on the reference grid, values in [0, 1] (a
+        pattern's lit mask, a matte, flood = all ones).
+    calibration : the rig's calibration (homographies, regions, projector format).
+    depth_mm : focal plane this far in front of the reference plane (plane + parallax).
+    sampling : "nearest" (default for binary images: the frame stays binary), "linear"
+        (default for mattes) or "area" (box-averages reference pixels when a projector pixel
+        covers several).
+    out : optional preallocated frame of ``projector_format.array_shape`` to fill.
+
+    Returns
+    -------
+    frame : (count, rows, cols) [or (..., channels)] in ``projector_format.dtype``;
+        0..1 maps to 0..max of the dtype, outside every region 0.
+    """
+    img = _check_image(ref_image, calibration)
+    fmt = calibration.projector_format
+    sampling = _sampling(img, sampling)
+    dtype = np.dtype(fmt.dtype)
+    src = _source(img, dtype, fmt.max_value)
+    if fmt.channels > 1:
+        src = np.ascontiguousarray(np.repeat(src[..., None], fmt.channels, axis=2))
+    if out is None:
+        frame = np.zeros(fmt.array_shape, dtype)
+    else:
+        if out.shape != fmt.array_shape or out.dtype != dtype:
+            raise SacError(f"out has shape {out.shape} {out.dtype}, expected "
+                           f"{fmt.array_shape} {dtype}")
+        frame = out
+        frame[...] = 0
+    for device in calibration.projectors:
+        _check_device(device, calibration)
+        row0, col0, rows, cols = device.region_rc
+        # Regions are disjoint on a mirror rig; if two overlap, the later device overwrites
+        # the earlier where its footprint reaches.
+        view = frame[device.physical_index, row0:row0 + rows, col0:col0 + cols]
+        _warp(src, device_homography(calibration, device, depth_mm=depth_mm), device.region_rc,
+              sampling, view)
+    return frame
+
+
+def warp_to_region(ref_image: np.ndarray, calibration: Calibration, device: VirtualDevice, *,
+                   depth_mm: float = 0.0, sampling: str | None = None) -> np.ndarray:
+    """One virtual projector's copy of ``ref_image``: (rows, cols) of its region, in the
+    projector dtype (the same pixels ``compose_projector_frame`` writes there)."""
+    img = _check_image(ref_image, calibration)
+    _check_device(device, calibration)
+    dtype = np.dtype(calibration.projector_format.dtype)
+    src = _source(img, dtype, calibration.projector_format.max_value)
+    region = np.zeros(device.region_rc[2:], dtype)
+    return _warp(src, device_homography(calibration, device, depth_mm=depth_mm),
+                 device.region_rc, _sampling(img, sampling), region)
+
+
+def region_masks(calibration: Calibration, *, depth_mm: float = 0.0) -> list[np.ndarray]:
+    """bool (rows, cols) per virtual projector: the pixels of its region that reach the
+    reference grid (its footprint), in projector order."""
+    flood = np.ones(calibration.ref_shape_rc, bool)
+    return [warp_to_region(flood, calibration, d, depth_mm=depth_mm) > 0
+            for d in calibration.projectors]
