@@ -1,0 +1,1 @@
+"""Sessions on disk: a manifest, the frames as they arrived and an append-only journal."""

@@ -1,0 +1,142 @@
+"""Frame files of a session: written whole or not at all, read back with validation.
+
+A frame is encoded in memory, written to ``<name>.tmp``, fsynced and ``os.replace``d, so a
+file with a frame's final name is always complete; its size and CRC-32 go into the journal so a
+reader can tell a whole file from a damaged one. Camera frames are stored as uncompressed TIFF
+in the camera's own dtype (16-bit for 16-bit cameras, 8-bit for 8-bit ones, 32-bit float for
+adapters that deliver linear float images), one file per physical camera; a frame that came
+from a RAW file (``CapturedFrame.source_path``) is stored as that file, copied byte for byte,
+and decoded linearly again when read.
+"""
+
+from __future__ import annotations
+
+import os
+import zlib
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from engine.calib.structure import FrameFormat
+from engine.devices.raw_linear import is_raw_path
+from engine.errors import SacError
+
+STORED_DTYPES = ("uint8", "uint16", "float32")
+IMAGE_SUFFIXES = (".tiff", ".tif", ".png")
+_TIFF_PARAMS = [cv2.IMWRITE_TIFF_COMPRESSION, 1]  # uncompressed: 10x faster to write than LZW
+
+
+def as_stack(image: np.ndarray, fmt: FrameFormat, *, what: str) -> np.ndarray:
+    """``image`` as (count, rows, cols[, channels]), checked against the camera format.
+
+    A single camera may deliver (rows, cols[, channels]); that gains the leading axis.
+    """
+    image = np.asarray(image)
+    expected = fmt.array_shape
+    if fmt.count == 1 and image.shape == expected[1:]:
+        image = image[None]
+    if image.shape != expected:
+        raise SacError(f"{what} has shape {tuple(image.shape)}, expected {expected} "
+                       f"(camera format {fmt.count} x {fmt.shape_rc[0]}x{fmt.shape_rc[1]})")
+    if image.dtype.name not in STORED_DTYPES:
+        raise SacError(f"{what} has dtype {image.dtype}, expected one of {', '.join(STORED_DTYPES)}")
+    return image
+
+
+def _write_bytes(path: Path, data: bytes | memoryview, *, fsync: bool) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    with open(tmp, "wb") as fh:
+        fh.write(data)
+        fh.flush()
+        if fsync:
+            os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def write_frame(frames_dir: Path, stem: str, stack: np.ndarray, *, source_path: str | None = None,
+                fsync: bool = True) -> dict:
+    """Write one step's frame; return its journal fields.
+
+    Parameters
+    ----------
+    frames_dir : the session's frames folder.
+    stem : file stem (``Step.name``).
+    stack : (count, rows, cols[, channels]) as returned by ``as_stack``.
+    source_path : the RAW file the camera read, copied as delivered instead of ``stack``.
+
+    Returns
+    -------
+    {"files": [relative to the session folder], "bytes": [...], "crc32": [...],
+    "format": "tiff" | "raw", "shape": [...], "dtype": str}
+    """
+    rel_dir = frames_dir.name
+    files, sizes, crcs = [], [], []
+    if source_path is not None and is_raw_path(source_path):
+        data = Path(source_path).read_bytes()
+        name = stem + Path(source_path).suffix.lower()
+        _write_bytes(frames_dir / name, data, fsync=fsync)
+        files, sizes, crcs, kind = [f"{rel_dir}/{name}"], [len(data)], [zlib.crc32(data)], "raw"
+    else:
+        kind = "tiff"
+        for k, image in enumerate(stack):
+            ok, buf = cv2.imencode(".tiff", np.ascontiguousarray(image), _TIFF_PARAMS)
+            if not ok:
+                raise SacError(f"frame {stem}: OpenCV could not encode a TIFF of {image.dtype}")
+            name = f"{stem}.tiff" if len(stack) == 1 else f"{stem}_c{k}.tiff"
+            data = buf.data
+            _write_bytes(frames_dir / name, data, fsync=fsync)
+            files.append(f"{rel_dir}/{name}")
+            sizes.append(len(data))
+            crcs.append(zlib.crc32(data))
+    return {"files": files, "bytes": sizes, "crc32": crcs, "format": kind,
+            "shape": list(stack.shape), "dtype": stack.dtype.name}
+
+
+def file_is_whole(path: Path, size: int, crc: int) -> bool:
+    """True when ``path`` exists with exactly ``size`` bytes and CRC-32 ``crc``."""
+    try:
+        if path.stat().st_size != size:
+            return False
+        return zlib.crc32(path.read_bytes()) == crc
+    except OSError:
+        return False
+
+
+def decode_file(path: Path, data: bytes, *, raw_mode: str = "green") -> np.ndarray:
+    """Decode a stored frame file: TIFF/PNG as stored, RAW linearly (``raw_linear``)."""
+    if is_raw_path(path):
+        from engine.devices.raw_linear import decode_raw_linear
+
+        return decode_raw_linear(path, mode=raw_mode)
+    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    if image is None:
+        raise SacError(f"frame file {path.name} could not be decoded (expected TIFF or PNG)")
+    return image
+
+
+def read_stack(paths: list[Path], fmt: FrameFormat, *, checks=None, raw_mode: str = "green",
+               what: str) -> np.ndarray:
+    """Read a step's files into (count, rows, cols[, channels]) and validate the shape.
+
+    ``checks`` is a list of (size, crc32) per file, from the journal, or None (frames written by
+    other tools carry none).
+    """
+    images = []
+    for k, path in enumerate(paths):
+        try:
+            data = path.read_bytes()
+        except OSError as exc:
+            raise SacError(f"{what}: cannot read {path.name} ({exc.strerror})") from None
+        if checks is not None:
+            size, crc = checks[k]
+            if len(data) != size or zlib.crc32(data) != crc:
+                raise SacError(f"{what}: {path.name} is damaged ({len(data)} bytes, journal "
+                               f"says {size} with another checksum)")
+        images.append(decode_file(path, data, raw_mode=raw_mode))
+    if len(images) == 1:
+        return as_stack(images[0], fmt, what=f"{what} ({paths[0].name})")
+    shapes = {im.shape for im in images}
+    if len(shapes) != 1:
+        raise SacError(f"{what}: its camera files have different shapes {sorted(shapes)}")
+    return as_stack(np.stack(images), fmt, what=what)

@@ -1,0 +1,117 @@
+"""The append-only journal: one JSON line per step whose frame files are complete.
+
+A line is appended (then flushed and fsynced) only after the step's files have their final
+names, so every complete line names whole files and a crash leaves at most a partial last line
+and the frame that was being written. Lines are in step order, from step 0, without gaps.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Iterator
+
+from engine.acquisition.plan import Plan
+from engine.errors import SacError
+from engine.sessions.frames import file_is_whole
+from engine.sessions.manifest import inside
+
+ENTRY_FIELDS = {"step", "kind", "trial", "frame_id", "files", "bytes", "crc32", "format",
+                "shape", "dtype", "raw_mode", "seen_id", "attempts", "timestamp_s",
+                "exposure_s", "gain", "written_utc", "meta"}
+REQUIRED_FIELDS = ("step", "kind", "trial", "frame_id", "files", "bytes", "crc32", "shape", "dtype")
+
+
+class Journal:
+    """Appends entries to ``path`` durably (flush + fsync per line)."""
+
+    def __init__(self, path: Path, *, fsync: bool = True):
+        self.path = path
+        self.fsync = fsync
+        self._fh = open(path, "ab")
+
+    def append(self, entry: dict) -> None:
+        line = json.dumps(entry, separators=(",", ":"), allow_nan=False) + "\n"
+        self._fh.write(line.encode("utf-8"))
+        self._fh.flush()
+        if self.fsync:
+            os.fsync(self._fh.fileno())
+
+    def close(self) -> None:
+        if not self._fh.closed:
+            self._fh.close()
+
+
+def check_entry(entry, plan: Plan, index: int, root: Path, *, where: str) -> list[Path]:
+    """Validate a journal entry for step ``index``; return its files' paths (inside ``root``)."""
+    if not isinstance(entry, dict):
+        raise SacError(f"{where}: expected a JSON object")
+    unknown = sorted(set(entry) - ENTRY_FIELDS)
+    if unknown:
+        raise SacError(f"{where}: unknown field(s) {', '.join(map(repr, unknown))}")
+    missing = [k for k in REQUIRED_FIELDS if k not in entry]
+    if missing:
+        raise SacError(f"{where}: missing field {missing[0]!r}")
+    if index >= len(plan):
+        raise SacError(f"{where}: the plan has only {len(plan)} steps (extra frame)")
+    step = plan.step(index)
+    if entry["step"] != index:
+        raise SacError(f"{where}: names step {entry['step']!r}, expected step {index} "
+                       "(steps must be in order without gaps)")
+    if (entry["kind"], entry["trial"], entry["frame_id"]) != (step.kind, step.trial, step.frame_id):
+        raise SacError(f"{where}: step {index} is {entry['kind']!r} trial {entry['trial']!r} id "
+                       f"{entry['frame_id']!r}, the plan says {step.kind!r} trial {step.trial!r} "
+                       f"id {step.frame_id}")
+    files, sizes, crcs = entry["files"], entry["bytes"], entry["crc32"]
+    if not (isinstance(files, list) and isinstance(sizes, list) and isinstance(crcs, list)
+            and len(files) == len(sizes) == len(crcs) >= 1):
+        raise SacError(f"{where}: 'files', 'bytes' and 'crc32' must be lists of equal length")
+    return [inside(root, f, what=where) for f in files]
+
+
+def iter_lines(path: Path) -> Iterator[tuple[int, bytes, int]]:
+    """Yield (line number from 1, line bytes without newline, byte offset after the line).
+
+    A last line without its newline is yielded with offset -1: it was being written when the
+    process stopped.
+    """
+    offset = 0
+    with open(path, "rb") as fh:
+        for number, raw in enumerate(fh, start=1):
+            complete = raw.endswith(b"\n")
+            offset += len(raw)
+            yield number, raw.rstrip(b"\n"), offset if complete else -1
+
+
+def parse_line(raw: bytes, *, where: str):
+    try:
+        return json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise SacError(f"{where}: not valid JSON ({exc})") from None
+
+
+def whole_prefix(path: Path, plan: Plan, root: Path) -> tuple[int, int, set[str]]:
+    """How much of a journal can be kept on resume.
+
+    Returns (number of good entries, byte length of the good prefix, relative file names the
+    good entries own). Stops at a partial last line or the first entry whose files are not
+    whole: the acquisition continues from that step. Raises ``SacError`` for a complete line
+    that is malformed, out of order or names a path outside ``root``.
+    """
+    good, good_bytes, owned = 0, 0, set()
+    if not path.exists():
+        return good, good_bytes, owned
+    for number, raw, end in iter_lines(path):
+        if end < 0:
+            break
+        # A crash can only leave a partial last line or an incomplete file; a complete line
+        # that is malformed, out of order or points outside was not written by sac: refuse.
+        entry = parse_line(raw, where=f"journal line {number}")
+        paths = check_entry(entry, plan, good, root, where=f"journal line {number}")
+        if not all(file_is_whole(p, int(s), int(c))
+                   for p, s, c in zip(paths, entry["bytes"], entry["crc32"])):
+            break
+        owned.update(entry["files"])
+        good, good_bytes = good + 1, end
+    return good, good_bytes, owned
