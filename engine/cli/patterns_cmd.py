@@ -1,0 +1,98 @@
+"""``sac patterns``: generate a pattern sequence, print its quality metrics, write a preview.
+
+Example::
+
+    sac patterns --family permuted --trials 16 --tile-px 8 --margin-px 1 --fill 0.5 \
+        --seed 3 --shape 256x256 --out strip.png
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from engine.errors import SacError
+from engine.patterns import FAMILIES, generate
+from engine.patterns.metrics import metrics
+
+#: Preview grey levels: dark, lit margin, extracted.
+PREVIEW_LEVELS = (0, 110, 255)
+SEPARATOR_PX = 4
+
+
+def parse_shape(text: str) -> tuple[int, int]:
+    """"ROWSxCOLS" -> (rows, cols)."""
+    try:
+        rows, cols = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise SacError(f"--shape must be ROWSxCOLS (e.g. 256x256), got {text!r}") from None
+    return rows, cols
+
+
+def preview_strip(seq, *, max_trials: int = 8) -> np.ndarray:
+    """uint8 (rows, n * (cols + sep) - sep): the first trials side by side; extraction
+    white, lit margins grey, dark black; separators mid-grey."""
+    rows, cols = seq.shape_rc
+    n = min(len(seq), max_trials)
+    strip = np.full((rows, n * (cols + SEPARATOR_PX) - SEPARATOR_PX), 64, np.uint8)
+    for t in range(n):
+        lit, extract = seq.trial(t)
+        tile = np.full(seq.shape_rc, PREVIEW_LEVELS[0], np.uint8)
+        tile[lit] = PREVIEW_LEVELS[1]
+        tile[extract] = PREVIEW_LEVELS[2]
+        if not seq.is_binary:
+            tile = np.rint(seq.image(t) * 255).astype(np.uint8)
+        strip[:, t * (cols + SEPARATOR_PX):t * (cols + SEPARATOR_PX) + cols] = tile
+    return strip
+
+
+def run(args) -> int:
+    options = {}
+    if args.spacing_tiles is not None:
+        options["spacing_tiles"] = args.spacing_tiles
+    if args.blur_px is not None:
+        options["blur_px"] = args.blur_px
+    if args.mask is not None:
+        options["mask_path"] = args.mask
+    seq = generate(args.family, shape_rc=parse_shape(args.shape), trials=args.trials,
+                   tile_px=args.tile_px, margin_px=args.margin_px, fill=args.fill,
+                   seed=args.seed, **options)
+    summary = {"family": seq.family, "fill": seq.fill, **metrics(seq).summary(below_k=args.below)}
+    if args.json:
+        print(json.dumps(summary, indent=1))
+    else:
+        for key, value in summary.items():
+            print(f"{key:>18}: {value:.4g}" if isinstance(value, float) else f"{key:>18}: {value}")
+    if args.out:
+        out = Path(args.out)
+        if not out.parent.is_dir():
+            raise SacError(f"--out folder {str(out.parent)!r} does not exist")
+        if not cv2.imwrite(str(out), preview_strip(seq, max_trials=args.preview_trials)):
+            raise SacError(f"--out {str(out)!r}: could not write the image (use .png)")
+        print(f"{'preview':>18}: {out}")
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("patterns", help="generate illumination patterns and measure them",
+                              description="Generate a pattern sequence on the reference grid, "
+                                          "print its quality metrics, write a preview strip.")
+    p.add_argument("--family", required=True, choices=FAMILIES)
+    p.add_argument("--trials", type=int, default=None,
+                   help="number of trials N (default: the family's own)")
+    p.add_argument("--tile-px", type=int, default=8)
+    p.add_argument("--margin-px", type=int, default=0)
+    p.add_argument("--fill", type=float, default=0.5)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--shape", default="256x256", help="reference grid ROWSxCOLS")
+    p.add_argument("--spacing-tiles", type=int, default=None, help="multispot: lattice pitch")
+    p.add_argument("--blur-px", type=float, default=None, help="sinuous: Gaussian sigma")
+    p.add_argument("--mask", default=None, help="mask family: matte image or .npy")
+    p.add_argument("--below", type=int, default=4, help="count tiles extracted in < BELOW trials")
+    p.add_argument("--out", default=None, help="preview strip PNG")
+    p.add_argument("--preview-trials", type=int, default=8)
+    p.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    p.set_defaults(func=run)
