@@ -1,0 +1,100 @@
+"""Pattern metrics against brute-force counts, and the paper's claims about its patterns."""
+
+from math import comb
+
+import numpy as np
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from engine.patterns import generate
+from engine.patterns.metrics import metrics, tiles_below
+
+FAST = settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+def _brute_corr(signals):
+    """Mean and max |r| over pairs of non-constant columns, by np.corrcoef."""
+    keep = signals.std(axis=0) > 0
+    R = np.abs(np.corrcoef(signals[:, keep].T))
+    off = R[~np.eye(R.shape[0], dtype=bool)]
+    return off.mean(), off.max()
+
+
+@FAST
+@given(family=st.sampled_from(["pseudo-random", "permuted", "sinuous", "random-tiles",
+                               "multispot", "hadamard"]),
+       tile=st.integers(4, 8), tiles_r=st.integers(2, 5), half_c=st.integers(1, 3),
+       extra=st.integers(0, 3), margin=st.integers(0, 1), seed=st.integers(0, 10 ** 6))
+def test_metrics_equal_a_brute_force_count(family, tile, tiles_r, half_c, extra, margin, seed):
+    tiles_c = 2 * half_c
+    # Tiled families on exact multiples (the permuted design needs an even tile count);
+    # the others on a grid with a ragged edge.
+    shape = (tiles_r * tile, tiles_c * tile) if family in ("permuted", "hadamard") \
+        else (tiles_r * tile + extra, tiles_c * tile + extra)
+    kw = dict(spacing_tiles=2) if family == "multispot" else {}
+    seq = generate(family, shape_rc=shape, tile_px=tile, margin_px=margin, seed=seed, **kw)
+    m = metrics(seq)
+    renders = [seq.trial(t) for t in range(len(seq))]
+    lit = np.stack([r[0] for r in renders])
+    extract = np.stack([r[1] for r in renders])
+    assert np.array_equal(m.pixel_counts, extract.sum(axis=0))
+    assert np.allclose(m.fill_per_trial, lit.mean(axis=(1, 2)))
+    assert np.allclose(m.duty_per_trial, extract.mean(axis=(1, 2)))
+    assert np.isclose(m.duty_factor, extract.mean())
+    gr, gc = -(-shape[0] // tile), -(-shape[1] // tile)
+    if seq.grid is not None:
+        corner = lit[:, ::tile, ::tile].reshape(len(seq), gr * gc)  # each tile's first pixel
+        assert np.array_equal(m.tile_counts, corner.sum(axis=0))
+        assert tiles_below(m.tile_counts, 4) == int((corner.sum(axis=0) < 4).sum())
+        signals = corner.astype(float)
+    else:
+        signals = np.array([[lit[t, r * tile:(r + 1) * tile, c * tile:(c + 1) * tile].mean()
+                             for r in range(gr) for c in range(gc)] for t in range(len(seq))])
+    if (signals.std(axis=0) > 0).sum() >= 2:
+        mean, peak = _brute_corr(signals)
+        assert np.isclose(m.tile_corr_mean, mean) and np.isclose(m.tile_corr_max, peak)
+    summary = m.summary(below_k=3)
+    px = extract.sum(axis=0)[m.extractable]
+    assert summary["pixels_below_3"] == int((px < 3).sum())
+
+
+def test_correlation_of_scan_and_s_matrix_equals_the_prediction():
+    # One-hot columns over T trials: r = -1/(T-1) for every pair.
+    scan = metrics(generate("scan", shape_rc=(40, 50), tile_px=10))
+    T = 20
+    assert np.isclose(scan.tile_corr_mean, 1 / (T - 1)) and np.isclose(scan.tile_corr_max, 1 / (T - 1))
+    # S-matrix: k = (N+1)/2 ones per column, pairwise overlap (N+1)/4.
+    had = generate("hadamard", shape_rc=(60, 75), tile_px=15)
+    N = len(had)
+    k, lam = (N + 1) / 2 / N, (N + 1) / 4 / N
+    r = abs((lam - k * k) / (k * (1 - k)))
+    m = metrics(had)
+    assert np.isclose(m.tile_corr_mean, r) and np.isclose(m.tile_corr_max, r)
+
+
+def test_paper_binomial_claim_for_pseudo_random_tiling():
+    # 16 trials, 1000 tiles (25 x 40 tiles of 10 px), fill 1/2: the number of tiles lit in
+    # fewer than 4 trials is Binomial(1000, P(Binom(16, 1/2) < 4)), about 10.6 on average.
+    p = sum(comb(16, k) for k in range(4)) / 2 ** 16
+    expected, var = 1000 * p, 1000 * p * (1 - p)
+    counts = np.array([tiles_below(generate("pseudo-random", shape_rc=(250, 400), tile_px=10,
+                                            trials=16, seed=s).tile_matrix().sum(axis=0), 4)
+                       for s in range(200)])
+    assert abs(counts.mean() - expected) < 4 * np.sqrt(var / len(counts))
+    # The spread over seeds is binomial too (sample variance within 4 sigma of its own
+    # normal-theory spread, 2 var^2 / (n - 1)).
+    assert abs(counts.var(ddof=1) - var) < 4 * np.sqrt(2 * var ** 2 / (len(counts) - 1))
+
+
+def test_randomly_permuted_tiling_is_balanced_and_less_correlated_than_pseudo_random():
+    permuted, pseudo = [], []
+    for seed in range(3):
+        kw = dict(shape_rc=(250, 400), tile_px=10, trials=16, fill=0.5, seed=seed)
+        mp = metrics(generate("permuted", **kw))
+        assert np.all(mp.tile_counts == 8)          # every tile exactly N f
+        assert np.all(mp.fill_per_trial == 0.5)     # every trial exactly half the tiles
+        permuted.append(mp.tile_corr_mean)
+        mr = metrics(generate("pseudo-random", **kw))
+        assert mr.tile_counts.min() < 8 < mr.tile_counts.max()
+        pseudo.append(mr.tile_corr_mean)
+    assert max(permuted) < min(pseudo)
