@@ -1,0 +1,376 @@
+"""Streaming accumulation of confocal trials and the estimators of the design note.
+
+``../shared/design/confocal-math.md`` is the specification. Trials arrive one at a time as
+rectified views ``I_t`` (V, rows, cols) with the trial's lit mask ``L_t`` and extraction mask
+``m_t`` (rows, cols) in reference coordinates; the accumulator keeps, per view,
+
+    n1 = sum m_t,  n0 = sum (1 - L_t),  S1 = sum m_t I_t,  S0 = sum (1 - L_t) I_t,  Sa = sum I_t
+
+(n1 and n0 depend only on the masks, so they are stored once for all views), plus the measured
+floodlit view F and, optionally, a coaxial probe (only the coaxial projector lit). Memory does
+not depend on the number of trials. Every estimator can be asked for at any moment.
+
+``f`` is the *lit* fraction of the patterns (mean of L_t), measured from the masks unless given.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import cv2
+import numpy as np
+
+from engine.calib.structure import Calibration
+from engine.errors import SacError
+from engine.recon.estimate import Estimate, make_estimate
+
+_FLOODLIT_SOURCES = ("auto", "measured", "synthesized")
+
+
+def _as_mask(mask, shape_rc, what: str) -> np.ndarray:
+    mask = np.asarray(mask)
+    if mask.shape != tuple(shape_rc):
+        raise SacError(f"{what} has shape {mask.shape}, expected {tuple(shape_rc)} "
+                       "(reference rows, cols)")
+    if mask.dtype != bool:
+        if not np.isin(mask, (0, 1)).all():
+            raise SacError(f"{what} must be a boolean mask (or 0/1)")
+        mask = mask.astype(bool)
+    return mask
+
+
+@dataclass(frozen=True)
+class TrialMasks:
+    """A trial's masks, checked: lit and extract (rows, cols) bool, and uint8 views for cv2."""
+
+    lit: np.ndarray
+    extract: np.ndarray
+    extract_u8: np.ndarray
+    dark_u8: np.ndarray
+
+
+class ConfocalAccumulator:
+    """Running sums of coded (or scanned) trials for V rectified views.
+
+    Parameters
+    ----------
+    views_shape : (V, rows, cols) of the rectified views.
+    projector_count : M, the number of virtual projectors (for the coaxial share s = 1/M).
+    coaxial : (V,) bool, which cameras share a centre with a projector (default none).
+    camera_valid : optional (V, rows, cols) bool, pixels each camera sees (``RectifyPlan.valid``).
+    fill_fraction : the lit fraction f; default the mean of the lit masks seen so far.
+    dtype : float32 (default, fast) or float64 for the sums.
+    """
+
+    def __init__(self, views_shape: Sequence[int], *, projector_count: int,
+                 coaxial: Sequence[bool] | None = None, camera_valid: np.ndarray | None = None,
+                 fill_fraction: float | None = None, dtype=np.float32):
+        shape = tuple(int(v) for v in views_shape)
+        if len(shape) != 3 or min(shape) < 1:
+            raise SacError(f"views_shape must be (V, rows, cols) with positive sizes, got {shape}")
+        if int(projector_count) < 2:
+            raise SacError(f"projector_count={projector_count}: confocal imaging needs M >= 2")
+        if fill_fraction is not None and not 0.0 < float(fill_fraction) < 1.0:
+            raise SacError(f"fill_fraction={fill_fraction} must be strictly between 0 and 1")
+        if np.dtype(dtype) not in (np.float32, np.float64):
+            raise SacError(f"dtype={dtype}: the sums are float32 or float64")
+        self.shape = shape
+        self.projector_count = int(projector_count)
+        self.coaxial = np.zeros(shape[0], bool) if coaxial is None else np.asarray(coaxial, bool)
+        if self.coaxial.shape != (shape[0],):
+            raise SacError(f"coaxial has {self.coaxial.size} entries, expected one per view "
+                           f"({shape[0]})")
+        if camera_valid is None:
+            camera_valid = np.ones(shape, bool)
+        self.camera_valid = _as_mask(camera_valid, shape, "camera_valid")
+        self._fill = None if fill_fraction is None else float(fill_fraction)
+        self._S1, self._S0, self._Sa = (np.zeros(shape, dtype) for _ in range(3))
+        self._n1 = np.zeros(shape[1:], np.int32)
+        self._n0 = np.zeros(shape[1:], np.int32)
+        self._sat_trials = np.zeros(shape, bool)
+        self._trials = 0
+        self._lit_sum = 0.0
+        self._F_sum = np.zeros(shape, np.float64)
+        self._F_count = 0
+        self._probe_sum = np.zeros(shape, np.float64)
+        self._probe_count = np.zeros(shape[0], np.int32)
+        self._sat_F = np.zeros(shape, bool)
+        self._sat_probe = np.zeros(shape, bool)
+
+    @classmethod
+    def for_calibration(cls, calibration: Calibration, *, camera_valid: np.ndarray | None = None,
+                        fill_fraction: float | None = None, dtype=np.float32) -> "ConfocalAccumulator":
+        """An accumulator for every camera of ``calibration`` (coaxial flags from the cameras)."""
+        coaxial = [cam.coaxial_with is not None for cam in calibration.cameras]
+        return cls((len(calibration.cameras), *calibration.ref_shape_rc),
+                   projector_count=len(calibration.projectors), coaxial=coaxial,
+                   camera_valid=camera_valid, fill_fraction=fill_fraction, dtype=dtype)
+
+    # input ------------------------------------------------------------------------------
+    def _check_views(self, views, what: str) -> np.ndarray:
+        views = np.asarray(views)
+        if views.shape != self.shape:
+            raise SacError(f"{what}: rectified views have shape {views.shape}, expected "
+                           f"{self.shape} (views, rows, cols)")
+        if views.dtype != np.float32:
+            views = views.astype(np.float32)
+        # one reduction instead of an elementwise test: any NaN or inf makes the sum non-finite
+        if not np.isfinite(views.sum()):
+            bad = int(np.argmax(~np.isfinite(views).reshape(views.shape[0], -1).all(axis=1)))
+            raise SacError(f"{what}: view {bad} holds non-finite values (NaN or inf)")
+        return views
+
+    def _check_saturated(self, saturated, what: str) -> np.ndarray | None:
+        if saturated is None:
+            return None
+        return _as_mask(saturated, self.shape, f"{what}: saturated")
+
+    def add_trial(self, rectified: np.ndarray, *, lit: np.ndarray, extract: np.ndarray,
+                  saturated: np.ndarray | None = None) -> None:
+        """Add one trial.
+
+        Parameters
+        ----------
+        rectified : (V, rows, cols) float32 linear views of the trial.
+        lit : (rows, cols) bool, the pattern as lit (with margins), L_t.
+        extract : (rows, cols) bool, the extraction mask m_t (must lie inside ``lit``).
+        saturated : optional (V, rows, cols) bool, pixels saturated in this trial.
+        """
+        views = self._check_views(rectified, self.next_trial_name)
+        masks = self.prepare_trial(lit=lit, extract=extract)
+        sat = self._check_saturated(saturated, self.next_trial_name)
+        for k in range(self.shape[0]):
+            self.accumulate_view(k, views[k], masks)
+        self.finish_trial(masks, saturated=sat)
+
+    # the three steps of add_trial, public so that a caller can rectify and accumulate view by
+    # view while the data is in cache (engine.recon.stream); views are independent, so
+    # accumulate_view may run concurrently for different k.
+    @property
+    def next_trial_name(self) -> str:
+        return f"trial {self._trials}"
+
+    def prepare_trial(self, *, lit: np.ndarray, extract: np.ndarray) -> TrialMasks:
+        """Check the masks of the next trial and convert them for accumulation."""
+        what = self.next_trial_name
+        lit = _as_mask(lit, self.shape[1:], f"{what}: lit mask")
+        extract = _as_mask(extract, self.shape[1:], f"{what}: extract mask")
+        if (extract & ~lit).any():
+            raise SacError(f"{what}: extract mask has pixels outside the lit mask "
+                           "(extraction must be the lit tiles shrunk by their margin)")
+        dark = ~lit
+        return TrialMasks(lit, extract, np.ascontiguousarray(extract).view(np.uint8),
+                          dark.view(np.uint8))
+
+    def accumulate_view(self, k: int, view: np.ndarray, masks: TrialMasks) -> None:
+        """Add view ``k`` (rows, cols) float32 of the trial being added."""
+        # cv2.accumulate: masked in-place sums without temporaries
+        cv2.accumulate(view, self._S1[k], mask=masks.extract_u8)
+        cv2.accumulate(view, self._S0[k], mask=masks.dark_u8)
+        cv2.accumulate(view, self._Sa[k])
+
+    def finish_trial(self, masks: TrialMasks, *, saturated: np.ndarray | None = None) -> None:
+        """Count the trial once all its views were accumulated."""
+        self._n1 += masks.extract
+        self._n0 += ~masks.lit
+        if saturated is not None:
+            self._sat_trials |= saturated
+        self._lit_sum += float(np.count_nonzero(masks.lit)) / masks.lit.size
+        self._trials += 1
+
+    def add_floodlit(self, rectified: np.ndarray, *, saturated: np.ndarray | None = None) -> None:
+        """Add the floodlit trial (every projector fully on); repeated calls are averaged."""
+        what = f"floodlit trial {self._F_count}"
+        views = self._check_views(rectified, what)
+        sat = self._check_saturated(saturated, what)
+        self._F_sum += views
+        self._F_count += 1
+        if sat is not None:
+            self._sat_F |= sat
+
+    def add_coaxial_probe(self, rectified: np.ndarray, *, views: Sequence[int] | None = None,
+                          saturated: np.ndarray | None = None) -> None:
+        """Add a probe trial with only the coaxial projector lit, for the measured share s.
+
+        ``views`` lists the views whose coaxial projector was the one lit (default every
+        coaxial view); other views of ``rectified`` are ignored.
+        """
+        what = "coaxial probe"
+        data = self._check_views(rectified, what)
+        sat = self._check_saturated(saturated, what)
+        idx = np.flatnonzero(self.coaxial) if views is None else np.asarray(views, int)
+        if idx.size == 0 or idx.min() < 0 or idx.max() >= self.shape[0]:
+            raise SacError(f"{what}: views {list(idx)} must name coaxial views among 0.."
+                           f"{self.shape[0] - 1}")
+        if not self.coaxial[idx].all():
+            raise SacError(f"{what}: view(s) {list(idx[~self.coaxial[idx]])} are not coaxial")
+        self._probe_sum[idx] += data[idx]
+        self._probe_count[idx] += 1
+        if sat is not None:
+            self._sat_probe[idx] |= sat[idx]
+
+    # state ------------------------------------------------------------------------------
+    @property
+    def trial_count(self) -> int:
+        return self._trials
+
+    @property
+    def n1(self) -> np.ndarray:
+        """(rows, cols) int32, trials in which each reference pixel was extracted."""
+        return self._n1
+
+    @property
+    def n0(self) -> np.ndarray:
+        """(rows, cols) int32, trials in which each reference pixel was dark."""
+        return self._n0
+
+    @property
+    def fill_fraction(self) -> float:
+        """f: the given lit fraction, else the mean lit fraction of the trials so far."""
+        if self._fill is not None:
+            return self._fill
+        self._require_trials("the fill fraction")
+        return self._lit_sum / self._trials
+
+    @property
+    def has_floodlit(self) -> bool:
+        return self._F_count > 0
+
+    @property
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The accumulator's state arrays (their sizes never depend on the trial count)."""
+        return {"S1": self._S1, "S0": self._S0, "Sa": self._Sa, "n1": self._n1, "n0": self._n0,
+                "sat_trials": self._sat_trials, "F_sum": self._F_sum, "probe_sum": self._probe_sum,
+                "sat_F": self._sat_F, "sat_probe": self._sat_probe}
+
+    def _require_trials(self, what: str) -> None:
+        if self._trials == 0:
+            raise SacError(f"no coded trials were added: add at least one trial before asking "
+                           f"for {what}")
+
+    def extracted_valid(self) -> np.ndarray:
+        """(V, rows, cols) bool: seen by the camera and extracted in at least one trial."""
+        return self.camera_valid & (self._n1 > 0)
+
+    def dark_valid(self) -> np.ndarray:
+        """(V, rows, cols) bool: seen by the camera and dark in at least one trial."""
+        return self.camera_valid & (self._n0 > 0)
+
+    @property
+    def saturated_trials(self) -> np.ndarray:
+        """(V, rows, cols) bool, OR of the coded trials' saturation masks."""
+        return self._sat_trials
+
+    # building blocks --------------------------------------------------------------------
+    def extracted_mean(self) -> np.ndarray:
+        """E1 = S1 / n1, (V, rows, cols) float64 (0 where never extracted)."""
+        self._require_trials("the extracted mean E1")
+        return self._S1 / np.maximum(self._n1, 1)
+
+    def dark_mean(self) -> np.ndarray:
+        """E0 = S0 / n0, (V, rows, cols) float64 (0 where never dark)."""
+        self._require_trials("the dark mean E0")
+        return self._S0 / np.maximum(self._n0, 1)
+
+    def measured_floodlit(self) -> Estimate:
+        """The floodlit trial F as measured."""
+        if not self.has_floodlit:
+            raise SacError("no floodlit trial was added (add_floodlit), and the estimator "
+                           "was asked for the measured floodlit")
+        return make_estimate(self._F_sum / self._F_count, self.camera_valid.copy(), self._sat_F)
+
+    def synthesized_floodlit(self) -> Estimate:
+        """F estimated from the trials alone: Sa / (N f)."""
+        self._require_trials("the synthesized floodlit")
+        image = self._Sa / (self._trials * self.fill_fraction)
+        return make_estimate(image, self.camera_valid.copy(), self._sat_trials)
+
+    def floodlit(self, source: str = "auto") -> Estimate:
+        """F: ``"measured"``, ``"synthesized"`` or ``"auto"`` (measured when it exists)."""
+        if source not in _FLOODLIT_SOURCES:
+            raise SacError(f"floodlit source {source!r} must be one of {_FLOODLIT_SOURCES}")
+        if source == "measured" or (source == "auto" and self.has_floodlit):
+            return self.measured_floodlit()
+        return self.synthesized_floodlit()
+
+    def coaxial_share(self, *, floodlit: str = "auto") -> tuple[np.ndarray, np.ndarray]:
+        """s per view and pixel: I_coax / F where a probe exists, else 1/M.
+
+        Returns ((V, rows, cols) float64 share, (V, rows, cols) bool valid). Non-coaxial views
+        get s = 0.
+        """
+        s = np.zeros(self.shape, np.float64)
+        valid = np.ones(self.shape, bool)
+        s[self.coaxial] = 1.0 / self.projector_count
+        probed = self._probe_count > 0
+        if probed.any():
+            F = self.floodlit(floodlit)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                measured = (self._probe_sum[probed] / self._probe_count[probed, None, None]
+                            / F.image[probed])
+            ok = F.valid[probed] & np.isfinite(measured) & (measured >= 0) & (measured < 0.99)
+            s[probed] = np.where(ok, measured, 0.0)
+            valid[probed] = ok & ~self._sat_probe[probed]
+        return s, valid
+
+    # estimators -------------------------------------------------------------------------
+    def scanned_aperture(self) -> Estimate:
+        """Algorithm 1: each pixel's extracted value (averaged if extracted more than once)."""
+        return make_estimate(self.extracted_mean(), self.extracted_valid(), self._sat_trials.copy())
+
+    def _paper_trials(self) -> tuple[np.ndarray, Estimate]:
+        self._require_trials("the paper's equations")
+        return self._S1 / self._trials, self.measured_floodlit()
+
+    def paper_eq1(self) -> Estimate:
+        """The paper's eq. (1) literally: I_trials - F/4, with I_trials = masked sum / N."""
+        trials, F = self._paper_trials()
+        return make_estimate(trials - F.image / 4.0, self.extracted_valid() & F.valid,
+                             self._sat_trials | F.saturated)
+
+    def paper_eq2(self) -> Estimate:
+        """The paper's eq. (2) literally: (M+1)/(M-1) (M/(M+1) I_trials - F/4)."""
+        trials, F = self._paper_trials()
+        M = self.projector_count
+        image = (M + 1) / (M - 1) * (M / (M + 1) * trials - F.image / 4.0)
+        return make_estimate(image, self.extracted_valid() & F.valid, self._sat_trials | F.saturated)
+
+    def paper_coded(self) -> Estimate:
+        """Eq. (1) for non-coaxial views, eq. (2) for coaxial ones, as the paper prescribes."""
+        e1, e2 = self.paper_eq1(), self.paper_eq2()
+        pick = self.coaxial[:, None, None]
+        return Estimate(np.where(pick, e2.image, e1.image), np.where(pick, e2.valid, e1.valid),
+                        e1.saturated)
+
+    def normalized(self, *, floodlit: str = "auto") -> Estimate:
+        """Normalised coded aperture (estimator 1).
+
+        Non-coaxial views: ``C = E1 - f F``; coaxial: ``C = (E1 - (s + f (1 - s)) F) / (1 - s)``
+        with s measured per pixel where a probe exists, else 1/M. On-plane ``(1 - f) W``,
+        off-plane 0. F is measured or synthesized per ``floodlit``.
+        """
+        E1 = self.extracted_mean()
+        F = self.floodlit(floodlit)
+        f = self.fill_fraction
+        s, s_valid = self.coaxial_share(floodlit=floodlit)
+        image = (E1 - (s + f * (1.0 - s)) * F.image) / (1.0 - s)
+        return make_estimate(image, self.extracted_valid() & F.valid & s_valid,
+                             self._sat_trials | F.saturated | self._sat_probe)
+
+    def differential(self, *, floodlit: str = "auto") -> Estimate:
+        """Differential estimator (estimator 2): ``D = E1 - E0``; coaxial ``(D - s F) / (1 - s)``.
+
+        Non-coaxial views need no floodlit trial. On-plane W, off-plane 0.
+        """
+        D = self.extracted_mean() - self.dark_mean()
+        valid = self.extracted_valid() & self.dark_valid()
+        saturated = self._sat_trials.copy()
+        if self.coaxial.any():
+            F = self.floodlit(floodlit)
+            s, s_valid = self.coaxial_share(floodlit=floodlit)
+            coax = self.coaxial[:, None, None]
+            D = np.where(coax, (D - s * F.image) / (1.0 - s), D)
+            valid &= ~coax | (F.valid & s_valid)
+            saturated |= coax & (F.saturated | self._sat_probe)
+        return make_estimate(D, valid, saturated)

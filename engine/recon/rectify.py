@@ -1,0 +1,300 @@
+"""Rectification: physical camera frames -> virtual camera views in reference coordinates.
+
+Each virtual camera owns a region of one physical camera frame. Its calibrated homography
+``region_from_ref`` maps reference pixels into that region, so one ``cv2.warpPerspective`` with
+``WARP_INVERSE_MAP`` samples the region at every reference pixel: no matrix inversion at run
+time, and mirrored devices (negative determinant) need nothing special.
+
+Everything that does not depend on the frame (matrices, regions, validity masks) is computed
+once in a :class:`RectifyPlan`, so a trial costs only the warps.
+
+Refocusing of already rectified views (plane + parallax) is a sub-pixel translation per view:
+a feature at relative depth ``mu`` sits at ``x_ref + shift_k`` in view ``k`` (``shift_k`` from
+``Calibration.parallax_shift_px``), so the refocused view is ``R_k(x + shift_k)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import cv2
+import numpy as np
+
+from engine.calib.structure import Calibration
+from engine.errors import SacError
+from engine.geometry.homography import apply_homography
+
+Linearize = Callable[[np.ndarray], np.ndarray]
+
+_WARP_FLAGS = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
+
+
+@dataclass(frozen=True)
+class RectifyPlan:
+    """What rectification needs, precomputed from a calibration.
+
+    Attributes
+    ----------
+    ref_shape_rc : (rows, cols) of the reference grid.
+    frame_shape : shape of the physical camera frame array, (count, rows, cols).
+    physical_index : (V,) int, which physical frame each virtual camera lives in.
+    regions_rc : V tuples (row0, col0, rows, cols).
+    region_from_ref : (V, 3, 3) float64, reference pixels -> region-local pixels.
+    valid : (V, rows, cols) bool, reference pixels whose sample lies inside the camera's region.
+    saturation_level : raw value at or above which a camera pixel counts as saturated.
+    names : V camera names (for error messages).
+    """
+
+    ref_shape_rc: tuple[int, int]
+    frame_shape: tuple[int, ...]
+    physical_index: np.ndarray
+    regions_rc: tuple[tuple[int, int, int, int], ...]
+    region_from_ref: np.ndarray
+    valid: np.ndarray
+    saturation_level: float
+    names: tuple[str, ...]
+
+    @property
+    def view_count(self) -> int:
+        return len(self.regions_rc)
+
+    @property
+    def views_shape(self) -> tuple[int, int, int]:
+        return (self.view_count, *self.ref_shape_rc)
+
+
+def region_validity(region_from_ref: np.ndarray, region_rc, ref_shape_rc) -> np.ndarray:
+    """Reference pixels that a camera's region actually sees.
+
+    Parameters
+    ----------
+    region_from_ref : (3, 3) homography, reference pixels -> region-local pixels.
+    region_rc : (row0, col0, rows, cols) of the region.
+    ref_shape_rc : (rows, cols) of the reference grid.
+
+    Returns
+    -------
+    (rows, cols) bool: True where the sample point lies inside the region (bilinear support
+    included) and in front of the device (positive homogeneous coordinate).
+    """
+    rows, cols = ref_shape_rc
+    region_rows, region_cols = region_rc[2], region_rc[3]
+    cc, rr = np.meshgrid(np.arange(cols, dtype=float), np.arange(rows, dtype=float))
+    H = np.asarray(region_from_ref, float)
+    w = H[2, 0] * cc + H[2, 1] * rr + H[2, 2]
+    # the overall sign of a homography is arbitrary: "in front" is the sign at the centre
+    w *= np.sign(H[2, 0] * (cols - 1) / 2 + H[2, 1] * (rows - 1) / 2 + H[2, 2]) or 1.0
+    pts = apply_homography(H, np.stack([cc, rr], axis=-1))
+    return ((w > 0) & (pts[..., 0] >= 0) & (pts[..., 0] <= region_cols - 1)
+            & (pts[..., 1] >= 0) & (pts[..., 1] <= region_rows - 1))
+
+
+def plan_rectification(calibration: Calibration) -> RectifyPlan:
+    """Precompute the per-camera warps of ``calibration``.
+
+    Raises
+    ------
+    SacError if a camera's region lies outside its physical frame or names a missing frame.
+    """
+    fmt = calibration.camera_format
+    frame_shape = fmt.array_shape
+    if fmt.channels != 1:
+        raise SacError(f"camera_format.channels={fmt.channels}: rectification expects grey "
+                       "frames (channels 1)")
+    if not calibration.cameras:
+        raise SacError("calibration has no cameras to rectify")
+    mats, regions, indices, masks = [], [], [], []
+    for cam in calibration.cameras:
+        row0, col0, rows, cols = (int(v) for v in cam.region_rc)
+        if not 0 <= cam.physical_index < fmt.count:
+            raise SacError(f"camera {cam.name!r}: physical_index {cam.physical_index} is not "
+                           f"one of the {fmt.count} physical cameras")
+        if row0 < 0 or col0 < 0 or rows < 2 or cols < 2 or row0 + rows > fmt.shape_rc[0] \
+                or col0 + cols > fmt.shape_rc[1]:
+            raise SacError(f"camera {cam.name!r}: region_rc {tuple(cam.region_rc)} does not fit "
+                           f"in the {fmt.shape_rc[0]}x{fmt.shape_rc[1]} camera frame")
+        H = cam.region_from_ref()
+        mats.append(H)
+        regions.append((row0, col0, rows, cols))
+        indices.append(cam.physical_index)
+        masks.append(region_validity(H, (row0, col0, rows, cols), calibration.ref_shape_rc))
+    return RectifyPlan(ref_shape_rc=tuple(calibration.ref_shape_rc), frame_shape=frame_shape,
+                       physical_index=np.array(indices, int), regions_rc=tuple(regions),
+                       region_from_ref=np.array(mats), valid=np.array(masks),
+                       saturation_level=float(fmt.max_value),
+                       names=tuple(c.name for c in calibration.cameras))
+
+
+def check_frames(frames: np.ndarray, plan: RectifyPlan, what: str) -> np.ndarray:
+    """``frames`` as an array, or SacError naming ``what`` if its shape is not the plan's."""
+    frames = np.asarray(frames)
+    if frames.shape != plan.frame_shape:
+        raise SacError(f"{what}: camera frame array has shape {frames.shape}, expected "
+                       f"{plan.frame_shape} (count, rows, cols) from the calibration")
+    return frames
+
+
+def rectify(frames: np.ndarray, plan: RectifyPlan, *, linearize: Linearize | None = None,
+            out: np.ndarray | None = None, what: str = "frame") -> np.ndarray:
+    """Warp every virtual camera's region of ``frames`` into reference coordinates.
+
+    Parameters
+    ----------
+    frames : (count, rows, cols) uint8 or uint16 (or float), the physical camera frames.
+    plan : from :func:`plan_rectification`.
+    linearize : optional callable ``frames -> float array of the same shape`` applied before
+        warping (the radiometric calibration's inverse response).
+    out : optional (V, ref_rows, ref_cols) float32 array to write into (no allocation).
+    what : name of the frame for error messages (e.g. ``"trial 3"``).
+
+    Returns
+    -------
+    (V, ref_rows, ref_cols) float32. Pixels outside a camera's region hold the nearest border
+    sample; ``plan.valid`` says which pixels are real.
+    """
+    frames = check_frames(frames, plan, what)
+    if linearize is not None:
+        frames = np.asarray(linearize(frames))
+        if frames.shape != plan.frame_shape:
+            raise SacError(f"{what}: linearize returned shape {frames.shape}, expected "
+                           f"{plan.frame_shape}")
+    if out is None:
+        out = np.empty(plan.views_shape, np.float32)
+    elif out.shape != plan.views_shape or out.dtype != np.float32:
+        raise SacError(f"out must be a float32 array of shape {plan.views_shape}")
+    for k in range(plan.view_count):
+        rectify_view(frames, plan, k, out=out[k])
+    return out
+
+
+def rectify_view(frames: np.ndarray, plan: RectifyPlan, k: int, *, out: np.ndarray) -> np.ndarray:
+    """Warp camera ``k``'s region of already checked ``frames`` into ``out`` (rows, cols) float32."""
+    row0, col0, rows, cols = plan.regions_rc[k]
+    crop = frames[plan.physical_index[k], row0:row0 + rows, col0:col0 + cols]
+    dsize = (plan.ref_shape_rc[1], plan.ref_shape_rc[0])
+    # uint16 and float32 warp exactly enough as they are; uint8 would be rounded to whole
+    # grey levels by the warp, so it goes through float32 first.
+    if crop.dtype not in (np.uint16, np.float32):
+        crop = crop.astype(np.float32)
+    if crop.dtype == np.float32:
+        cv2.warpPerspective(crop, plan.region_from_ref[k], dsize, dst=out, flags=_WARP_FLAGS,
+                            borderMode=cv2.BORDER_REPLICATE)
+    else:
+        np.copyto(out, cv2.warpPerspective(crop, plan.region_from_ref[k], dsize, flags=_WARP_FLAGS,
+                                           borderMode=cv2.BORDER_REPLICATE))
+    return out
+
+
+def saturated_view(frames: np.ndarray, plan: RectifyPlan, k: int, level: float) -> np.ndarray | None:
+    """(rows, cols) bool reference pixels of view ``k`` touched by a raw value >= ``level``,
+    or None when its region has none (one max() in the common case)."""
+    row0, col0, rows, cols = plan.regions_rc[k]
+    crop = frames[plan.physical_index[k], row0:row0 + rows, col0:col0 + cols]
+    if crop.max() < level:
+        return None
+    hot = (crop >= level).astype(np.uint8) * 255
+    dsize = (plan.ref_shape_rc[1], plan.ref_shape_rc[0])
+    # bilinear weights > 0 anywhere a saturated sample contributes
+    return cv2.warpPerspective(hot, plan.region_from_ref[k], dsize, flags=_WARP_FLAGS,
+                               borderMode=cv2.BORDER_REPLICATE) > 0
+
+
+def saturation_mask(frames: np.ndarray, plan: RectifyPlan, *, level: float | None = None,
+                    what: str = "frame") -> np.ndarray | None:
+    """Reference pixels of each view whose interpolation touched a saturated camera pixel.
+
+    Parameters
+    ----------
+    frames : (count, rows, cols) raw camera frames (before linearisation).
+    level : raw value counted as saturated; default the camera format's maximum.
+
+    Returns
+    -------
+    (V, ref_rows, ref_cols) bool, or None when no region holds a saturated pixel (the
+    common case costs one max() per region).
+    """
+    frames = check_frames(frames, plan, what)
+    level = plan.saturation_level if level is None else float(level)
+    result = None
+    for k in range(plan.view_count):
+        hot = saturated_view(frames, plan, k, level)
+        if hot is not None:
+            if result is None:
+                result = np.zeros(plan.views_shape, bool)
+            result[k] = hot
+    return result
+
+
+def camera_shifts_px(calibration: Calibration, depth_mm: float) -> np.ndarray:
+    """(V, 2) plane + parallax shifts (d_col, d_row) of every camera for a plane at ``depth_mm``."""
+    return np.array([calibration.parallax_shift_px(cam, depth_mm) for cam in calibration.cameras],
+                    float).reshape(len(calibration.cameras), 2)
+
+
+def _shift_mask_int(mask: np.ndarray, d_col: int, d_row: int) -> np.ndarray:
+    """out[r, c] = mask[r + d_row, c + d_col], False outside."""
+    rows, cols = mask.shape
+    out = np.zeros_like(mask)
+    r0, r1 = max(0, -d_row), min(rows, rows - d_row)
+    c0, c1 = max(0, -d_col), min(cols, cols - d_col)
+    if r0 < r1 and c0 < c1:
+        out[r0:r1, c0:c1] = mask[r0 + d_row:r1 + d_row, c0 + d_col:c1 + d_col]
+    return out
+
+
+def shift_mask(mask: np.ndarray, shift_cr) -> np.ndarray:
+    """Validity of ``R(x + shift)``: True only where every bilinear neighbour is valid.
+
+    mask : (rows, cols) bool; shift_cr : (d_col, d_row) in pixels, sub-pixel allowed.
+    """
+    d_col, d_row = float(shift_cr[0]), float(shift_cr[1])
+    fc, fr = int(np.floor(d_col)), int(np.floor(d_row))
+    out = _shift_mask_int(mask, fc, fr)
+    if d_col - fc > 1e-6:
+        out &= _shift_mask_int(mask, fc + 1, fr)
+    if d_row - fr > 1e-6:
+        out &= _shift_mask_int(mask, fc, fr + 1)
+        if d_col - fc > 1e-6:
+            out &= _shift_mask_int(mask, fc + 1, fr + 1)
+    return out
+
+
+def refocus(views: np.ndarray, shifts_cr: np.ndarray, *, valid: np.ndarray | None = None,
+            out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Shift rectified views so that a plane at another depth lines up: ``R_k(x + shift_k)``.
+
+    Parameters
+    ----------
+    views : (V, rows, cols) float32, rectified to the reference plane.
+    shifts_cr : (V, 2) (d_col, d_row) reference pixels, e.g. :func:`camera_shifts_px`.
+    valid : optional (V, rows, cols) bool validity of ``views`` (default all valid).
+    out : optional (V, rows, cols) float32 output array.
+
+    Returns
+    -------
+    (refocused (V, rows, cols) float32, valid (V, rows, cols) bool).
+    """
+    views = np.asarray(views)
+    if views.ndim != 3:
+        raise SacError(f"views must be (V, rows, cols), got shape {views.shape}")
+    shifts = np.asarray(shifts_cr, float)
+    if shifts.shape != (views.shape[0], 2):
+        raise SacError(f"shifts_cr has shape {shifts.shape}, expected ({views.shape[0]}, 2)")
+    if valid is None:
+        valid = np.ones(views.shape, bool)
+    elif valid.shape != views.shape:
+        raise SacError(f"valid has shape {valid.shape}, expected {views.shape}")
+    if views.dtype != np.float32:
+        views = views.astype(np.float32)
+    if out is None:
+        out = np.empty(views.shape, np.float32)
+    dsize = (views.shape[2], views.shape[1])
+    valid_out = np.empty(views.shape, bool)
+    for k in range(views.shape[0]):
+        d_col, d_row = shifts[k]
+        M = np.array([[1.0, 0.0, d_col], [0.0, 1.0, d_row]])
+        cv2.warpAffine(views[k], M, dsize, dst=out[k], flags=_WARP_FLAGS,
+                       borderMode=cv2.BORDER_REPLICATE)
+        valid_out[k] = shift_mask(valid[k], (d_col, d_row))
+    return out, valid_out
