@@ -1,0 +1,28 @@
+"""``sac rigs`` and ``sac scenes``: list what ships in ``resources/``."""
+
+from __future__ import annotations
+
+from engine.resources import resource_names
+from engine.rigs.schema import load_rig
+from engine.sim.scene import load_scene_document
+
+
+def _rigs(args) -> int:
+    for name in resource_names("rigs"):
+        spec = load_rig(name)
+        p, c = spec.projector, spec.camera
+        print(f"{name:10s} {spec.kind:13s} projector {p.size_rc[1]}x{p.size_rc[0]} {p.dtype}, "
+              f"camera {c.size_rc[1]}x{c.size_rc[0]} {c.bit_depth}-bit: {spec.description}")
+    return 0
+
+
+def _scenes(args) -> int:
+    for name in resource_names("scenes"):
+        doc = load_scene_document(name)
+        print(f"{name:10s} {doc.get('description', '')}")
+    return 0
+
+
+def register(subparsers) -> None:
+    subparsers.add_parser("rigs", help="list the shipped rigs").set_defaults(func=_rigs)
+    subparsers.add_parser("scenes", help="list the shipped scenes").set_defaults(func=_scenes)

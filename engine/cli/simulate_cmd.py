@@ -1,0 +1,53 @@
+"""``sac simulate``: one physical camera frame of the simulated bench."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from engine.errors import SacError
+from engine.imageio import read_image, write_preview_png, write_tiff16
+from engine.sim.load import make_bench
+
+
+def projector_frame_from_arg(value: str, fmt) -> np.ndarray:
+    """``flood``, ``black`` or an image file holding a physical projector frame."""
+    if value == "flood":
+        return np.full(fmt.array_shape, fmt.max_value, fmt.dtype)
+    if value == "black":
+        return np.zeros(fmt.array_shape, fmt.dtype)
+    image = read_image(Path(value), what="projector frame")
+    if image.ndim == 2:
+        image = image[None]
+    if image.shape != fmt.array_shape:
+        raise SacError(f"projector frame {value} has shape {image.shape}, expected {fmt.array_shape} "
+                       f"({fmt.count} frame(s) of {fmt.shape_rc[1]}x{fmt.shape_rc[0]})")
+    if image.dtype != np.dtype(fmt.dtype):
+        raise SacError(f"projector frame {value} has dtype {image.dtype}, expected {fmt.dtype}")
+    return image
+
+
+def _simulate(args) -> int:
+    bench = make_bench(args.rig, args.scene, seed=args.seed)
+    frame = projector_frame_from_arg(args.projector_frame, bench.rig.projector_format)
+    camera = bench.render(frame)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    for index, image in enumerate(camera):
+        stem = "camera" if len(camera) == 1 else f"camera-{index:02d}"
+        write_tiff16(out / f"{stem}.tif", image)
+        write_preview_png(out / f"{stem}.png", image, white=float((1 << bench.rig.spec.camera.bit_depth) - 1))
+    print(f"wrote {len(camera)} camera frame(s) of {camera.shape[2]}x{camera.shape[1]} to {out}")
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("simulate", help="render a physical camera frame on the simulated bench")
+    p.add_argument("--rig", default="demo")
+    p.add_argument("--scene", default="screen")
+    p.add_argument("--projector-frame", default="flood", help="flood, black, or an image file")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=_simulate)

@@ -1,0 +1,59 @@
+"""Reading and writing images with clear errors (16-bit TIFF for data, PNG for previews)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from engine.errors import SacError
+
+
+def read_image(path: Path, *, what: str = "image") -> np.ndarray:
+    """Read an image file unchanged (bit depth kept); a missing or corrupt file is a SacError."""
+    path = Path(path)
+    if not path.is_file():
+        raise SacError(f"{what} file not found: {path}")
+    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+    if image is None:
+        raise SacError(f"{what} file {path} could not be decoded (corrupt or unsupported format)")
+    return image
+
+
+def _atomic_write(path: Path, encoded: np.ndarray) -> None:
+    path = Path(path)
+    tmp = path.with_name(path.name + ".part")
+    with open(tmp, "wb") as fh:
+        fh.write(encoded.tobytes())
+        fh.flush()
+        os.fsync(fh.fileno())
+    os.replace(tmp, path)
+
+
+def write_tiff16(path: Path, image: np.ndarray) -> None:
+    """Write a uint16 (or uint8) image as TIFF, atomically."""
+    if image.dtype not in (np.uint8, np.uint16):
+        raise SacError(f"cannot write {image.dtype} as TIFF; expected uint8 or uint16")
+    ok, encoded = cv2.imencode(".tif", np.ascontiguousarray(image))
+    if not ok:
+        raise SacError(f"could not encode {path} as TIFF")
+    _atomic_write(path, encoded)
+
+
+def to_display_u8(image: np.ndarray, *, white: float | None = None, black: float = 0.0) -> np.ndarray:
+    """Scale an image to uint8 for display: ``black`` -> 0, ``white`` -> 255 (default: 99.5th percentile)."""
+    img = np.asarray(image, np.float32)
+    finite = np.isfinite(img)
+    if white is None:
+        white = float(np.percentile(img[finite], 99.5)) if finite.any() else 1.0
+    scale = 255.0 / max(white - black, 1e-12)
+    return np.clip((np.where(finite, img, 0) - black) * scale, 0, 255).astype(np.uint8)
+
+
+def write_preview_png(path: Path, image: np.ndarray, *, white: float | None = None, black: float = 0.0) -> None:
+    ok, encoded = cv2.imencode(".png", to_display_u8(image, white=white, black=black))
+    if not ok:
+        raise SacError(f"could not encode {path} as PNG")
+    _atomic_write(path, encoded)

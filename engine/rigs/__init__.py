@@ -1,0 +1,1 @@
+"""Rigs: physical and virtual devices, described in versioned JSON and built into geometry."""

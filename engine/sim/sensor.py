@@ -1,0 +1,88 @@
+"""The camera sensor: electrons -> digital numbers.
+
+Model (each step switchable through ``SensorOptions``): expected photo-electrons ``e`` are
+clipped at the full well; photon shot noise has variance equal to the mean in electrons
+(drawn as Gaussian with that variance above 20 e-, Poisson below, for speed); read noise is
+Gaussian in electrons; the signal is normalised by the full well, passed through the response
+curve (linear, gamma, or a supplied curve), scaled to the ADC range above the black level,
+rounded and clipped to ``bit_depth`` bits. Deterministic for a seed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from engine.rigs.schema import CameraSpec
+
+GAUSSIAN_SHOT_NOISE_ABOVE_E = 20.0
+
+
+@dataclass(frozen=True)
+class SensorOptions:
+    shot_noise: bool = True
+    read_noise: bool = True
+    quantize: bool = True
+
+
+def max_dn(spec: CameraSpec) -> int:
+    return (1 << spec.bit_depth) - 1
+
+
+def response_curve(spec: CameraSpec, normalised: np.ndarray, curve: np.ndarray | None = None) -> np.ndarray:
+    """Apply the camera response to signal normalised to [0, 1] of the full well."""
+    x = np.clip(normalised, 0.0, 1.0)
+    if curve is not None:
+        grid = np.linspace(0.0, 1.0, len(curve))
+        return np.interp(x, grid, curve).astype(np.float32)
+    if spec.response == "gamma":
+        return np.power(x, 1.0 / spec.response_gamma, dtype=np.float32)
+    return x
+
+
+def electrons_to_dn(electrons: np.ndarray, spec: CameraSpec, rng: np.random.Generator,
+                    *, options: SensorOptions = SensorOptions(), curve: np.ndarray | None = None) -> np.ndarray:
+    """Digital numbers (uint16) from expected electrons (float array)."""
+    e = np.maximum(electrons.astype(np.float32, copy=False), 0.0)
+    shot = options.shot_noise and spec.shot_noise
+    read = spec.read_noise_e if options.read_noise else 0.0
+    if shot or read > 0:
+        # One Gaussian draw carries both noises where the shot noise is Gaussian enough.
+        normal = rng.standard_normal(e.shape, dtype=np.float32)
+        variance = (e + read * read) if shot else np.full_like(e, read * read)
+        noisy = e + np.sqrt(variance) * normal
+        if shot:
+            small = (e > 0) & (e < GAUSSIAN_SHOT_NOISE_ABOVE_E)
+            if small.any():
+                noisy[small] = rng.poisson(e[small]).astype(np.float32) + read * normal[small]
+            zero = e == 0
+            noisy[zero] = read * normal[zero]
+        e = noisy
+    e = np.minimum(e, spec.full_well_e)
+    if spec.response == "linear" and curve is None:
+        # Read noise may take a dark pixel below the black level; the offset keeps it.
+        signal = e / spec.full_well_e
+    else:
+        signal = response_curve(spec, e / spec.full_well_e, curve)
+    top = max_dn(spec)
+    dn = spec.black_level_dn + signal * (top - spec.black_level_dn)
+    if options.quantize:
+        dn = np.rint(dn)
+    return np.clip(dn, 0, top).astype(np.uint16)
+
+
+def dn_to_electrons(dn: np.ndarray, spec: CameraSpec) -> np.ndarray:
+    """Inverse of the linear response (for tests and for the linear simulated camera)."""
+    top = max_dn(spec)
+    return (dn.astype(np.float32) - spec.black_level_dn) / (top - spec.black_level_dn) * spec.full_well_e
+
+
+def bayer_mosaic(colour: np.ndarray) -> np.ndarray:
+    """RGGB mosaic (rows, cols) of a colour image (rows, cols, 3)."""
+    out = np.empty(colour.shape[:2], colour.dtype)
+    out[0::2, 0::2] = colour[0::2, 0::2, 0]
+    out[0::2, 1::2] = colour[0::2, 1::2, 1]
+    out[1::2, 0::2] = colour[1::2, 0::2, 1]
+    out[1::2, 1::2] = colour[1::2, 1::2, 2]
+    return out

@@ -1,0 +1,145 @@
+"""Procedural RGBA textures for scene objects (deterministic per seed).
+
+Each function returns ``(albedo, alpha)``: albedo (rows, cols, 3) float32 in [0, 1] and alpha
+(rows, cols) float32 in [0, 1] (coverage), for a patch of ``size_mm`` sampled at ``texel_mm``.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from engine.errors import SacError
+
+
+def _grid(size_mm, texel_mm):
+    rows = max(2, int(round(size_mm[0] / texel_mm)))
+    cols = max(2, int(round(size_mm[1] / texel_mm)))
+    return rows, cols
+
+
+def _rgb(value) -> np.ndarray:
+    value = np.atleast_1d(np.asarray(value, np.float32))
+    return np.repeat(value, 3) if value.size == 1 else value[:3]
+
+
+def _noise(shape, rng, *, scale_px: float, amount: float) -> np.ndarray:
+    field = rng.standard_normal(shape).astype(np.float32)
+    field = cv2.GaussianBlur(field, (0, 0), max(scale_px, 0.5))
+    field /= field.std() + 1e-9
+    return 1.0 + amount * field
+
+
+def constant(size_mm, texel_mm, *, albedo=0.8, **_):
+    rows, cols = _grid(size_mm, texel_mm)
+    return np.broadcast_to(_rgb(albedo), (rows, cols, 3)).copy(), np.ones((rows, cols), np.float32)
+
+
+def leaves(size_mm, texel_mm, *, seed=0, coverage=0.45, albedo=(0.12, 0.42, 0.1), leaf_mm=14.0, **_):
+    """Foliage: overlapping elliptical leaves until ``coverage`` of the patch is covered."""
+    rng = np.random.default_rng(seed)
+    rows, cols = _grid(size_mm, texel_mm)
+    alpha = np.zeros((rows, cols), np.uint8)
+    leaf_px = leaf_mm / texel_mm
+    for _ in range(10000):
+        if alpha.mean() / 255.0 >= coverage:
+            break
+        centre = (int(rng.uniform(0, cols)), int(rng.uniform(0, rows)))
+        axes = (int(leaf_px * rng.uniform(0.5, 1.0)), int(leaf_px * rng.uniform(0.2, 0.4)))
+        cv2.ellipse(alpha, centre, axes, float(rng.uniform(0, 180)), 0, 360, 255, -1, cv2.LINE_AA)
+    shade = _noise((rows, cols), rng, scale_px=leaf_px / 3, amount=0.15)
+    albedo_img = np.clip(_rgb(albedo)[None, None, :] * shade[..., None], 0, 1)
+    return albedo_img.astype(np.float32), alpha.astype(np.float32) / 255.0
+
+
+def soldier(size_mm, texel_mm, *, part="body", albedo=(0.55, 0.5, 0.35), **_):
+    """A toy soldier's silhouette: ``part="body"`` (head, chest, legs) or ``"arms"``."""
+    rows, cols = _grid(size_mm, texel_mm)
+    alpha = np.zeros((rows, cols), np.uint8)
+    albedo_img = np.empty((rows, cols, 3), np.float32)
+    albedo_img[:] = _rgb(albedo)
+    s = min(rows, cols) / 100.0
+
+    def pt(x, y):
+        return int(cols / 2 + x * s), int(rows / 2 + y * s)
+
+    if part == "body":
+        cv2.circle(alpha, pt(0, -36), int(9 * s), 255, -1, cv2.LINE_AA)             # head
+        cv2.rectangle(alpha, pt(-5, -46), pt(5, -43), 255, -1)                       # cap
+        cv2.rectangle(alpha, pt(-13, -26), pt(13, 12), 255, -1)                      # chest
+        cv2.rectangle(alpha, pt(-12, 12), pt(-2, 48), 255, -1)                       # legs
+        cv2.rectangle(alpha, pt(2, 12), pt(12, 48), 255, -1)
+        belt = np.zeros_like(alpha)
+        cv2.rectangle(belt, pt(-13, 4), pt(13, 9), 255, -1)
+        albedo_img[belt > 0] = (0.1, 0.08, 0.05)
+        buttons = np.zeros_like(alpha)
+        for y in (-18, -10, -2):
+            cv2.circle(buttons, pt(0, y), max(1, int(1.6 * s)), 255, -1)
+        albedo_img[buttons > 0] = (0.9, 0.85, 0.3)
+        face = np.zeros_like(alpha)
+        cv2.circle(face, pt(0, -36), int(7 * s), 255, -1)
+        albedo_img[face > 0] = (0.8, 0.6, 0.5)
+    elif part == "arms":
+        cv2.rectangle(alpha, pt(-24, -24), pt(-15, 8), 255, -1)
+        cv2.rectangle(alpha, pt(15, -24), pt(24, 8), 255, -1)
+        cv2.rectangle(alpha, pt(20, -40), pt(23, 10), 255, -1)  # rifle
+    else:
+        raise SacError(f"texture soldier: part must be 'body' or 'arms', got {part!r}")
+    return albedo_img, alpha.astype(np.float32) / 255.0
+
+
+def text_card(size_mm, texel_mm, *, text="AT&T", albedo=0.85, ink=0.04, **_):
+    """A card with large printed text and a stripe (the paper's calling card)."""
+    rows, cols = _grid(size_mm, texel_mm)
+    img = np.full((rows, cols), 255, np.uint8)
+    lines = str(text).split("\n")
+    scale = cols / (160.0 * max(len(l) for l in lines) / 4.0)
+    for i, line in enumerate(lines):
+        thickness = max(1, int(scale * 2.2))
+        (w, h), _ = cv2.getTextSize(line, cv2.FONT_HERSHEY_DUPLEX, scale, thickness)
+        y = int(rows * (i + 1) / (len(lines) + 1) + h / 2)
+        cv2.putText(img, line, ((cols - w) // 2, y), cv2.FONT_HERSHEY_DUPLEX, scale, 0, thickness, cv2.LINE_AA)
+    cv2.rectangle(img, (0, int(rows * 0.06)), (cols, int(rows * 0.14)), 0, -1)  # magnetic stripe
+    value = ink + (albedo - ink) * img.astype(np.float32) / 255.0
+    return np.repeat(value[..., None], 3, axis=2), np.ones((rows, cols), np.float32)
+
+
+def wood(size_mm, texel_mm, *, seed=0, albedo=(0.6, 0.42, 0.25), **_):
+    rng = np.random.default_rng(seed)
+    rows, cols = _grid(size_mm, texel_mm)
+    yy = np.arange(rows, dtype=np.float32)[:, None] * texel_mm
+    grain = 0.85 + 0.15 * np.sin(yy * 1.3 + 3 * _noise((rows, cols), rng, scale_px=20 / texel_mm, amount=0.5))
+    return np.clip(_rgb(albedo) * grain[..., None], 0, 1).astype(np.float32), np.ones((rows, cols), np.float32)
+
+
+def coral(size_mm, texel_mm, *, seed=0, coverage=0.5, albedo=(0.8, 0.45, 0.4), **_):
+    """Branching blobs (a block of coral) with holes between them."""
+    rng = np.random.default_rng(seed)
+    rows, cols = _grid(size_mm, texel_mm)
+    field = cv2.GaussianBlur(rng.standard_normal((rows, cols)).astype(np.float32), (0, 0), 3.0 / texel_mm)
+    alpha = (field > np.quantile(field, 1.0 - coverage)).astype(np.float32)
+    alpha = cv2.GaussianBlur(alpha, (0, 0), 0.7)
+    return np.broadcast_to(_rgb(albedo), (rows, cols, 3)).copy(), alpha
+
+
+def checker(size_mm, texel_mm, *, square_mm=5.0, albedo=0.85, ink=0.05, **_):
+    rows, cols = _grid(size_mm, texel_mm)
+    yy, xx = np.mgrid[0:rows, 0:cols] * texel_mm
+    board = ((np.floor(yy / square_mm) + np.floor(xx / square_mm)) % 2).astype(np.float32)
+    value = ink + (albedo - ink) * board
+    return np.repeat(value[..., None], 3, axis=2), np.ones((rows, cols), np.float32)
+
+
+TEXTURES = {"constant": constant, "leaves": leaves, "soldier": soldier, "text": text_card,
+            "wood": wood, "coral": coral, "checker": checker}
+
+
+def make_texture(spec: dict, size_mm, texel_mm):
+    kind = spec.get("kind", "constant")
+    if kind not in TEXTURES:
+        raise SacError(f"texture kind {kind!r} is not known (expected one of: {', '.join(TEXTURES)})")
+    options = {k: v for k, v in spec.items() if k != "kind"}
+    try:
+        return TEXTURES[kind](size_mm, texel_mm, **options)
+    except TypeError as exc:
+        raise SacError(f"texture {kind!r}: {exc}") from None
