@@ -1,0 +1,223 @@
+"""Projector-frame composition with hand-made calibrations: spots land where the homographies
+say, frames stay black outside regions and binary when asked, refocusing converges."""
+
+from dataclasses import replace
+
+import cv2
+import numpy as np
+import pytest
+
+from engine.calib.structure import Calibration, FrameFormat, VirtualDevice
+from engine.errors import SacError
+from engine.geometry.homography import apply_homography, device_from_plane, orientation_sign
+from engine.geometry.pinhole import PinholeDevice, intrinsics_from_fov, look_at
+from engine.geometry.reference_plane import ReferencePlane
+from engine.patterns import generate
+from engine.projection import compose_projector_frame, region_masks, warp_to_region
+from engine.projection.handmade import fit_homography, grid_calibration
+
+REF = (128, 160)
+
+
+@pytest.fixture(scope="module")
+def rig():
+    # Two physical projectors of 2 x 3 regions each; device 4 is seen in a mirror.
+    return grid_calibration(ref_shape_rc=REF, frame_rc=(300, 480), grid_rc=(2, 3), count=2,
+                            mirrored=(4,), jitter=0.05, seed=2)
+
+
+def tile_image(row0, col0, size=8, shape=REF):
+    img = np.zeros(shape, bool)
+    img[row0:row0 + size, col0:col0 + size] = True
+    return img
+
+
+def spot_centroids(frame, calibration):
+    """(col, row) centroid, in full-frame pixels, of the lit pixels of each region."""
+    out = []
+    for d in calibration.projectors:
+        r0, c0, h, w = d.region_rc
+        rr, cc = np.nonzero(frame[d.physical_index, r0:r0 + h, c0:c0 + w])
+        out.append((cc.mean() + c0, rr.mean() + r0) if rr.size else (np.nan, np.nan))
+    return np.array(out)
+
+
+def test_a_lit_tile_lands_where_each_homography_says(rig):
+    assert orientation_sign(rig.projectors[4].frame_from_ref) == -1
+    assert all(orientation_sign(d.frame_from_ref) == 1 for i, d in enumerate(rig.projectors) if i != 4)
+    spots = {}
+    for name, col0 in (("left", 30), ("right", 110)):
+        frame = compose_projector_frame(tile_image(60, col0), rig)
+        assert frame.shape == (2, 300, 480) and frame.dtype == np.uint8
+        centre = np.array([col0 + 3.5, 63.5])
+        predicted = np.array([apply_homography(d.frame_from_ref, centre) for d in rig.projectors])
+        spots[name] = spot_centroids(frame, rig)
+        assert np.abs(spots[name] - predicted).max() < 0.75
+    # The mirrored device shows the right tile to the left of the left one; the others do not.
+    order = spots["right"][:, 0] > spots["left"][:, 0]
+    assert not order[4] and np.all(np.delete(order, 4))
+
+
+def test_outside_the_regions_stays_black_and_footprints_are_exact():
+    shape = (60, 90)
+    regions = [(10, 20, 80, 100), (100, 150, 90, 120)]
+    devices = []
+    for k, region in enumerate(regions):
+        local = fit_homography(shape, region, mirrored=k == 1, jitter=0.08,
+                               rng=np.random.default_rng(k))
+        shift = np.array([[1, 0, region[1]], [0, 1, region[0]], [0, 0, 1.0]])
+        devices.append(VirtualDevice(f"d{k}", 0, region, shift @ local, np.zeros(2)))
+    fmt = FrameFormat(1, (200, 300), "uint16")
+    cal = Calibration("two", shape, 1.0, 1000.0, tuple(devices), tuple(devices), fmt, fmt)
+    frame = compose_projector_frame(np.ones(shape, bool), cal)[0]
+    inside = np.zeros(frame.shape, bool)
+    for d in devices:
+        r0, c0, h, w = d.region_rc
+        inside[r0:r0 + h, c0:c0 + w] = True
+        rr, cc = np.mgrid[r0:r0 + h, c0:c0 + w]
+        ref = apply_homography(d.ref_from_frame, np.stack([cc, rr], -1).astype(float))
+        # Nearest sampling: lit iff the preimage rounds into the reference grid.
+        edge = np.minimum.reduce([ref[..., 0] + 0.5, shape[1] - 0.5 - ref[..., 0],
+                                  ref[..., 1] + 0.5, shape[0] - 0.5 - ref[..., 1]])
+        lit = frame[r0:r0 + h, c0:c0 + w] > 0
+        wrong = lit != (edge > 0)
+        assert np.all(np.abs(edge[wrong]) < 0.02)
+        assert lit.sum() > 0.3 * h * w
+    assert not frame[~inside].any()
+    assert set(np.unique(frame)) == {0, 65535}
+
+
+@pytest.mark.parametrize("dtype", ["uint8", "uint16"])
+def test_binary_stays_binary_unless_asked(rig, dtype):
+    cal = replace(rig, projector_format=replace(rig.projector_format, dtype=dtype))
+    lit, _ = generate("pseudo-random", shape_rc=REF, tile_px=8, seed=4).trial(0)
+    top = np.iinfo(dtype).max
+    for image in (lit, lit.astype(np.float32)):
+        frame = compose_projector_frame(image, cal)
+        assert frame.dtype == np.dtype(dtype) and set(np.unique(frame)) == {0, top}
+    smooth = compose_projector_frame(lit, cal, sampling="linear")
+    assert np.any((smooth > 0) & (smooth < top))
+
+
+def test_values_map_zero_one_to_the_dtype_range(rig):
+    cal16 = replace(rig, projector_format=replace(rig.projector_format, dtype="uint16"))
+    for cal, value in ((rig, 0.5), (cal16, 0.25)):
+        frame = compose_projector_frame(np.full(REF, value, np.float32), cal)
+        footprint = np.zeros(frame.shape, bool)
+        for d, mask in zip(cal.projectors, region_masks(cal)):
+            r0, c0, h, w = d.region_rc
+            footprint[d.physical_index, r0:r0 + h, c0:c0 + w] = mask
+        expected = round(value * np.iinfo(cal.projector_format.dtype).max)
+        inner = footprint & np.roll(footprint, 2, axis=1) & np.roll(footprint, -2, axis=1) \
+            & np.roll(footprint, 2, axis=2) & np.roll(footprint, -2, axis=2)
+        assert np.all(frame[inner] == expected)
+        # Linear sampling blends edge pixels with black up to one pixel beyond the
+        # nearest-sampling footprint; nothing further out is lit.
+        near = np.stack([cv2.dilate(f.view(np.uint8), np.ones((3, 3), np.uint8)) for f in footprint])
+        assert not frame[~near.astype(bool)].any()
+
+
+def test_depth_moves_each_copy_by_its_parallax_shift(rig):
+    depth = 120.0
+    centre = np.array([73.5, 63.5])
+    frame = compose_projector_frame(tile_image(60, 70), rig, depth_mm=depth)
+    mu = depth / (rig.focal_distance_mm - depth)
+    c_ref = np.mean([d.aperture_ref_px for d in rig.projectors], axis=0)
+    predicted = np.array([apply_homography(d.frame_from_ref, centre - mu * (d.aperture_ref_px - c_ref))
+                          for d in rig.projectors])
+    spots = spot_centroids(frame, rig)
+    assert np.abs(spots - predicted).max() < 0.75
+    at_plane = spot_centroids(compose_projector_frame(tile_image(60, 70), rig), rig)
+    assert np.abs(spots - at_plane).max() > 5  # the shift is not negligible
+
+
+def test_warp_to_region_and_masks_match_the_frame(rig):
+    lit, _ = generate("sinuous", shape_rc=REF, tile_px=8, seed=1).trial(0)
+    frame = compose_projector_frame(lit, rig, depth_mm=30.0)
+    flood = compose_projector_frame(np.ones(REF, bool), rig)
+    for d, mask in zip(rig.projectors, region_masks(rig)):
+        r0, c0, h, w = d.region_rc
+        assert np.array_equal(warp_to_region(lit, rig, d, depth_mm=30.0),
+                              frame[d.physical_index, r0:r0 + h, c0:c0 + w])
+        assert np.array_equal(mask, flood[d.physical_index, r0:r0 + h, c0:c0 + w] > 0)
+
+
+def test_area_sampling_averages_fine_detail():
+    cal = grid_calibration(ref_shape_rc=(512, 512), frame_rc=(384, 512), grid_rc=(2, 2),
+                           jitter=0.03, seed=3)
+    checker = (np.add.outer(np.arange(512), np.arange(512)) % 2).astype(bool)
+    masks = region_masks(cal)
+    for sampling, spread in (("area", 12.0), ("nearest", 100.0)):
+        frame = compose_projector_frame(checker, cal, sampling=sampling)
+        d, mask = cal.projectors[0], masks[0]
+        r0, c0, h, w = d.region_rc
+        values = frame[0, r0 + 20:r0 + h - 20, c0 + 20:c0 + w - 20][mask[20:-20, 20:-20]]
+        assert abs(values.mean() - 127.5) < 5  # half the light either way
+        assert (values.std() < spread) == (sampling == "area")
+
+
+def test_projector_array_and_refocus_converge_on_the_new_plane():
+    # Four pinhole projectors on the aperture plane z = 0, each its own physical device,
+    # verging on a reference plane at Z = 1000 mm: a real plane + parallax geometry.
+    Z, depth = 1000.0, 200.0
+    ref = ReferencePlane(np.array([0.0, 0.0, Z]), np.array([1.0, 0, 0]), np.array([0, 1.0, 0]),
+                         (161, 161), 1.0)
+    K = intrinsics_from_fov(size_rc=(240, 320), fov_deg=25)
+    devices, pins = [], []
+    for k, (x, y) in enumerate([(-150, -100), (150, -100), (-150, 100), (150, 100)]):
+        centre = np.array([x, y, 0.0])
+        pin = PinholeDevice.at(K=K, R=look_at(eye=centre, target=ref.center_mm), center_mm=centre,
+                               size_rc=(240, 320))
+        H = device_from_plane(pin, origin_mm=ref.origin_mm, col_axis_mm=ref.col_axis * ref.px_mm,
+                              row_axis_mm=ref.row_axis * ref.px_mm)
+        foot = ref.plane_coords(centre)[0]
+        devices.append(VirtualDevice(f"p{k}", k, (0, 0, 240, 320), H, foot))
+        pins.append(pin)
+    fmt = FrameFormat(4, (240, 320), "uint8")
+    cal = Calibration("array", ref.shape_rc, ref.px_mm, Z, tuple(devices), tuple(devices), fmt, fmt)
+    tile = np.zeros(ref.shape_rc, bool)
+    tile[96:101, 56:61] = True  # centre (58, 98)
+
+    def hits(frame, plane):
+        """Where each projector's spot ray meets ``plane`` (in-plane mm, (col, row))."""
+        out = []
+        for d, pin in zip(devices, pins):
+            rr, cc = np.nonzero(frame[d.physical_index])
+            ray = pin.rays(np.array([cc.mean(), rr.mean()]))
+            s = (plane.center_mm[2] - pin.center_mm[2]) / ray[2]
+            out.append(plane.plane_coords(pin.center_mm + s * ray)[0] * plane.px_mm)
+        return np.array(out)
+
+    near = ref.shifted(depth)
+    split = hits(compose_projector_frame(tile, cal), near)
+    # Unrefocused: rays meet on the reference plane, so at the near plane they split into M
+    # spots spaced like the devices, scaled by depth / Z (similar triangles).
+    spacing = np.linalg.norm(split[1] - split[0])
+    assert abs(spacing - 300.0 * depth / Z) < 0.5
+    refocused = hits(compose_projector_frame(tile, cal, depth_mm=depth), near)
+    assert np.ptp(refocused, axis=0).max() < 0.5  # the copies converge at the new depth
+    # ... on the point the reference viewpoint sees at the tile's reference location.
+    c_ref = np.mean([ref.plane_coords(p.center_mm)[0] for p in pins], axis=0) * ref.px_mm
+    expected = c_ref + (np.array([58.0, 98.0]) - c_ref) * (Z - depth) / Z
+    assert np.abs(refocused.mean(axis=0) - expected).max() < 0.5
+
+
+@pytest.mark.parametrize("change, word", [
+    (dict(image=np.zeros((10, 10), bool)), "shape"),
+    (dict(image=np.full(REF, 2.0)), r"\[0, 1\]"),
+    (dict(image=np.zeros(REF, np.uint8)), "dtype"),
+    (dict(sampling="cubic"), "sampling"),
+    (dict(region=(250, 0, 100, 100)), "region_rc"),
+    (dict(physical=5), "physical_index"),
+    (dict(depth_mm=5000.0), "depth_mm"),
+])
+def test_bad_input_raises_sac_error(rig, change, word):
+    cal = rig
+    if "region" in change or "physical" in change:
+        d = cal.projectors[0]
+        d = replace(d, region_rc=change.get("region", d.region_rc),
+                    physical_index=change.get("physical", d.physical_index))
+        cal = replace(cal, projectors=(d,) + cal.projectors[1:])
+    with pytest.raises(SacError, match=word):
+        compose_projector_frame(change.get("image", np.zeros(REF, bool)), cal,
+                                sampling=change.get("sampling"), depth_mm=change.get("depth_mm", 0.0))
