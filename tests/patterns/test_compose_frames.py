@@ -9,21 +9,39 @@ import pytest
 
 from engine.calib.structure import Calibration, FrameFormat, VirtualDevice
 from engine.errors import SacError
-from engine.geometry.homography import apply_homography, device_from_plane, orientation_sign
+from engine.geometry.homography import (apply_homography, device_from_plane, orientation_sign,
+                                        translation)
 from engine.geometry.pinhole import PinholeDevice, intrinsics_from_fov, look_at
 from engine.geometry.reference_plane import ReferencePlane
 from engine.patterns import generate
 from engine.projection import compose_projector_frame, region_masks, warp_to_region
-from engine.projection.handmade import fit_homography, grid_calibration
+from engine.recon.handmade import grid_calibration, mild_homography
 
 REF = (128, 160)
 
 
+def projector_array(calibration, count):
+    """The calibration's projectors repeated on ``count`` physical projectors (a device
+    array), each copy with its own homography jitter and aperture position."""
+    rng = np.random.default_rng(9)
+    devices = list(calibration.projectors)
+    for p in range(1, count):
+        for d in calibration.projectors:
+            jitter = translation(*rng.uniform(-3.0, 3.0, 2))
+            devices.append(replace(d, name=f"{d.name}@{p}", physical_index=p,
+                                   frame_from_ref=jitter @ d.frame_from_ref,
+                                   aperture_ref_px=d.aperture_ref_px + [7.0 * p, 3.0 * p]))
+    fmt = replace(calibration.projector_format, count=count)
+    return replace(calibration, projectors=tuple(devices), projector_format=fmt)
+
+
 @pytest.fixture(scope="module")
 def rig():
-    # Two physical projectors of 2 x 3 regions each; device 4 is seen in a mirror.
-    return grid_calibration(ref_shape_rc=REF, frame_rc=(300, 480), grid_rc=(2, 3), count=2,
-                            mirrored=(4,), jitter=0.05, seed=2)
+    # Two physical projectors of 2 x 3 regions each; device 4 (and its copy 10) is seen in a
+    # mirror.
+    one = grid_calibration(grid_rc=(2, 3), projector_region_rc=(150, 160), ref_shape_rc=REF,
+                           aperture_pitch_px=300.0, mirrored_every=5, margin=0.1, seed=2)
+    return projector_array(one, 2)
 
 
 def tile_image(row0, col0, size=8, shape=REF):
@@ -42,9 +60,12 @@ def spot_centroids(frame, calibration):
     return np.array(out)
 
 
+MIRRORED = [4, 10]
+
+
 def test_a_lit_tile_lands_where_each_homography_says(rig):
-    assert orientation_sign(rig.projectors[4].frame_from_ref) == -1
-    assert all(orientation_sign(d.frame_from_ref) == 1 for i, d in enumerate(rig.projectors) if i != 4)
+    signs = [orientation_sign(d.frame_from_ref) for d in rig.projectors]
+    assert [k for k, s in enumerate(signs) if s < 0] == MIRRORED
     spots = {}
     for name, col0 in (("left", 30), ("right", 110)):
         frame = compose_projector_frame(tile_image(60, col0), rig)
@@ -53,9 +74,9 @@ def test_a_lit_tile_lands_where_each_homography_says(rig):
         predicted = np.array([apply_homography(d.frame_from_ref, centre) for d in rig.projectors])
         spots[name] = spot_centroids(frame, rig)
         assert np.abs(spots[name] - predicted).max() < 0.75
-    # The mirrored device shows the right tile to the left of the left one; the others do not.
+    # Mirrored devices show the right tile to the left of the left one; the others do not.
     order = spots["right"][:, 0] > spots["left"][:, 0]
-    assert not order[4] and np.all(np.delete(order, 4))
+    assert not order[MIRRORED].any() and np.all(np.delete(order, MIRRORED))
 
 
 def test_outside_the_regions_stays_black_and_footprints_are_exact():
@@ -63,8 +84,8 @@ def test_outside_the_regions_stays_black_and_footprints_are_exact():
     regions = [(10, 20, 80, 100), (100, 150, 90, 120)]
     devices = []
     for k, region in enumerate(regions):
-        local = fit_homography(shape, region, mirrored=k == 1, jitter=0.08,
-                               rng=np.random.default_rng(k))
+        local = mild_homography(np.random.default_rng(k), src_shape_rc=shape,
+                                dst_shape_rc=region[2:], margin=0.15, mirrored=k == 1)
         shift = np.array([[1, 0, region[1]], [0, 1, region[0]], [0, 0, 1.0]])
         devices.append(VirtualDevice(f"d{k}", 0, region, shift @ local, np.zeros(2)))
     fmt = FrameFormat(1, (200, 300), "uint16")
@@ -143,8 +164,8 @@ def test_warp_to_region_and_masks_match_the_frame(rig):
 
 
 def test_area_sampling_averages_fine_detail():
-    cal = grid_calibration(ref_shape_rc=(512, 512), frame_rc=(384, 512), grid_rc=(2, 2),
-                           jitter=0.03, seed=3)
+    cal = grid_calibration(grid_rc=(2, 2), projector_region_rc=(192, 256),
+                           ref_shape_rc=(512, 512), seed=3)
     checker = (np.add.outer(np.arange(512), np.arange(512)) % 2).astype(bool)
     masks = region_masks(cal)
     for sampling, spread in (("area", 12.0), ("nearest", 100.0)):
