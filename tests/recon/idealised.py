@@ -1,0 +1,121 @@
+"""The design note's idealised bench as a synthetic model (no noise, no blur).
+
+Every reference pixel is one scene point. ``T`` tiles cover the plane (each point belongs to a
+tile); ``M`` projectors; trial ``t`` lights tile ``j`` with ``L[t, j]`` in {0, 1}. An on-plane
+point A in tile ``tau`` receives ``W = sum_j w_j`` when its tile is lit. An off-plane point B
+(the camera ray meets a surface before the plane) receives projector ``j``'s light through the
+tile ``b_j`` its ray crosses: ``I_t = sum_j w_j L[t, b_j]``, with the ``b_j`` independent tiles
+other than ``tau`` -- except for a coaxial camera, whose projector 0 ray lands on ``tau``
+itself. Points may also carry an albedo factor and extra "global" light from ``G`` further
+tiles (for direct/global separation).
+
+Two views: view 0 non-coaxial, view 1 coaxial with projector 0.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class Bench:
+    """The model's trials and ground truth.
+
+    trials : (N, V, rows, cols) float32 rectified views of each coded trial.
+    lit, extract : (N, rows, cols) bool masks.
+    floodlit : (V, rows, cols) float32; probe : (V, rows, cols) only projector 0 lit.
+    on_plane : (rows, cols) bool, which points are on the focal plane.
+    W : (V, rows, cols) irradiance times albedo when all projectors are on.
+    share : coaxial share w_0 / W.
+    direct, global_ : (V, rows, cols) ground-truth direct (own tile) and global flood light.
+    """
+
+    trials: np.ndarray
+    lit: np.ndarray
+    extract: np.ndarray
+    floodlit: np.ndarray
+    probe: np.ndarray
+    on_plane: np.ndarray
+    W: np.ndarray
+    share: float
+    fill: float
+    direct: np.ndarray
+    global_: np.ndarray
+    in_margin: np.ndarray
+
+
+def coded_patterns(rng, *, N: int, T: int, fill: float) -> np.ndarray:
+    """(N, T) random binary patterns, each tile lit independently with probability ``fill``."""
+    return rng.random((N, T)) < fill
+
+
+def scan_patterns(T: int) -> np.ndarray:
+    """(T, T) scanning sequence: trial t lights tile t only (algorithm 1)."""
+    return np.eye(T, dtype=bool)
+
+
+def make_bench(patterns: np.ndarray, *, M: int, shape_rc=(100, 200), weights=None,
+               on_fraction: float = 0.5, albedo_range=(1.0, 1.0), global_tiles: int = 0,
+               global_weight: float = 0.0, margin_fraction: float = 0.0, seed: int = 1) -> Bench:
+    """Render the idealised bench for ``patterns`` (N, T).
+
+    weights : (M,) projector shares w_j (default all 1, so W = M).
+    margin_fraction : fraction of each tile's points in its margin (lit, never extracted).
+    global_tiles, global_weight : every point also receives ``global_weight`` from each of
+        ``global_tiles`` random tiles (light scattered from elsewhere in the scene).
+    """
+    rng = np.random.default_rng(seed)
+    N, T = patterns.shape
+    rows, cols = shape_rc
+    w = np.ones(M) if weights is None else np.asarray(weights, float)
+    W0 = w.sum()
+    tau = rng.integers(0, T, shape_rc)
+    on_plane = rng.random(shape_rc) < on_fraction
+    in_margin = rng.random(shape_rc) < margin_fraction
+    albedo = rng.uniform(*albedo_range, size=(2, rows, cols))
+    lit = patterns[:, tau]                                    # (N, rows, cols)
+    extract = lit & ~in_margin
+    trials = np.zeros((N, 2, rows, cols))
+    flood = np.zeros((2, rows, cols))
+    probe = np.zeros((2, rows, cols))
+    for v, coaxial in enumerate((False, True)):
+        # tiles b_j != tau for every projector, independent of tau
+        b = (tau[None] + rng.integers(1, T, (M, rows, cols))) % T
+        if coaxial:
+            b[0] = tau
+        off = np.zeros((N, rows, cols))
+        for j in range(M):
+            off += w[j] * patterns[:, b[j]]
+        on = W0 * lit
+        trials[:, v] = np.where(on_plane, on, off)
+        flood[v] = W0
+        probe[v] = w[0]
+    direct = albedo * np.where(on_plane, W0, 0.0)
+    glob = np.zeros((2, rows, cols))
+    if global_tiles:
+        for v in range(2):
+            c = rng.integers(0, T, (global_tiles, rows, cols))
+            trials[:, v] += global_weight * patterns[:, c].sum(axis=1)
+            flood[v] += global_weight * global_tiles
+            glob[v] = global_weight * global_tiles
+    trials *= albedo[None]
+    flood *= albedo
+    probe *= albedo
+    glob = albedo * glob
+    return Bench(trials.astype(np.float32), lit, extract, flood.astype(np.float32),
+                 probe.astype(np.float32), on_plane, (albedo * W0).astype(np.float32),
+                 float(w[0] / W0), float(patterns.mean()), direct.astype(np.float32),
+                 glob.astype(np.float32), in_margin)
+
+
+def accumulate(bench: Bench, acc, *, floodlit: bool = True, probe: bool = False):
+    """Feed the bench's trials into ``acc`` one at a time; returns ``acc``."""
+    for t in range(bench.trials.shape[0]):
+        acc.add_trial(bench.trials[t], lit=bench.lit[t], extract=bench.extract[t])
+    if floodlit:
+        acc.add_floodlit(bench.floodlit)
+    if probe:
+        acc.add_coaxial_probe(bench.probe)
+    return acc

@@ -1,0 +1,185 @@
+"""The estimators against the design note's idealised bench (confocal-math.md).
+
+Points: half on the focal plane (A), half off it (B); view 0 non-coaxial, view 1 coaxial with
+projector 0. Sizes are chosen so that the sampling error of every mean is well under the 2%
+tolerance (about 10 000 points of each kind).
+"""
+
+import numpy as np
+import pytest
+
+from engine.recon.accumulator import ConfocalAccumulator
+
+from .idealised import accumulate, coded_patterns, make_bench, scan_patterns
+
+M, T, N, F_LIT = 16, 300, 32, 0.5
+TOL = 0.02
+
+
+def _acc(bench, **kw):
+    return ConfocalAccumulator(bench.trials.shape[1:], projector_count=M, coaxial=[False, True], **kw)
+
+
+@pytest.fixture(scope="module")
+def coded():
+    rng = np.random.default_rng(7)
+    bench = make_bench(coded_patterns(rng, N=N, T=T, fill=F_LIT), M=M, shape_rc=(100, 200))
+    return bench, accumulate(bench, _acc(bench))
+
+
+def _means(image, bench):
+    """Mean over on-plane and off-plane points of (V, rows, cols) -> ((V,), (V,))."""
+    on = bench.on_plane
+    return image[:, on].mean(axis=1), image[:, ~on].mean(axis=1)
+
+
+def test_accumulated_means_reproduce_the_note_tables(coded):
+    bench, acc = coded
+    W, f, s = float(M), acc.fill_fraction, 1.0 / M
+    assert abs(f - F_LIT) < 0.01
+    E1_on, E1_off = _means(acc.extracted_mean(), bench)
+    E0_on, E0_off = _means(acc.dark_mean(), bench)
+    F_on, F_off = _means(acc.measured_floodlit().image, bench)
+    Sa_on, Sa_off = _means(acc.arrays["Sa"] / acc.trial_count, bench)
+    table = {  # (E1, E0, F, Sa/N) for A and B, non-coaxial then coaxial
+        "A": [(W, 0, W, f * W), (W, 0, W, f * W)],
+        "B": [(f * W, f * W, W, f * W), ((s + f * (1 - s)) * W, f * (1 - s) * W, W, f * W)],
+    }
+    for view in (0, 1):
+        got_A = (E1_on[view], E0_on[view], F_on[view], Sa_on[view])
+        got_B = (E1_off[view], E0_off[view], F_off[view], Sa_off[view])
+        np.testing.assert_allclose(got_A, table["A"][view], atol=TOL * W)
+        np.testing.assert_allclose(got_B, table["B"][view], atol=TOL * W)
+
+
+@pytest.mark.parametrize("view", [0, 1])
+def test_normalized_estimator_gives_1_minus_f_W_on_and_0_off(coded, view):
+    bench, acc = coded
+    C = acc.normalized()
+    on, off = _means(C.image, bench)
+    expected_on = (1 - acc.fill_fraction) * M
+    assert on[view] == pytest.approx(expected_on, rel=TOL)
+    assert abs(off[view]) < TOL * expected_on
+    assert C.valid[view].mean() > 0.99  # n1 = 0 only where a tile was never extracted
+
+
+def test_paper_equations_literal_show_the_factor_two(coded):
+    """Eq. (1) on-plane ends at M/4 (not the paper's stated M/2); the normalised form gives M/2."""
+    bench, acc = coded
+    eq1_on, eq1_off = _means(acc.paper_eq1().image, bench)
+    eq2_on, eq2_off = _means(acc.paper_eq2().image, bench)
+    norm_on, _ = _means(acc.normalized().image, bench)
+    assert eq1_on[0] == pytest.approx(M / 4, rel=TOL)
+    assert abs(eq1_off[0]) < TOL * M / 4                  # eq. (1) is right for non-coaxial
+    assert eq2_on[1] == pytest.approx(M / 4, rel=TOL)
+    assert abs(eq2_off[1]) < TOL * M / 4                  # eq. (2) is right for coaxial
+    # eq. (1) applied to the coaxial view leaves the coaxial share: (1/2)(s + f(1-s))W - W/4
+    assert eq1_off[1] == pytest.approx(0.5 * (1 / M + 0.5 * (1 - 1 / M)) * M - M / 4, rel=0.1)
+    assert norm_on[0] / eq1_on[0] == pytest.approx(2.0, rel=TOL)
+    assert norm_on[0] == pytest.approx(M / 2, rel=TOL)
+    # paper_coded picks eq. (2) for the coaxial camera
+    coded_img = acc.paper_coded().image
+    np.testing.assert_allclose(coded_img[1], acc.paper_eq2().image[1])
+    np.testing.assert_allclose(coded_img[0], acc.paper_eq1().image[0])
+
+
+@pytest.mark.parametrize("view", [0, 1])
+def test_differential_estimator_gives_W_on_and_0_off(coded, view):
+    bench, acc = coded
+    on, off = _means(acc.differential().image, bench)
+    assert on[view] == pytest.approx(M, rel=TOL)
+    assert abs(off[view]) < TOL * M
+
+
+def test_differential_beats_normalized_by_sqrt2_note_figures():
+    """Note: M = 16, N = 32, T = 300: on/std(off) 15.7 (normalised) and 22.0 (differential).
+
+    Averaged over four pattern draws (the spread between draws is about 2%).
+    """
+    ratios = []
+    for seed in range(4):
+        rng = np.random.default_rng(100 + seed)
+        bench = make_bench(coded_patterns(rng, N=N, T=T, fill=F_LIT), M=M, shape_rc=(100, 200),
+                           seed=200 + seed)
+        acc = accumulate(bench, _acc(bench))
+        ratios.append([est.image[0][bench.on_plane].mean() / est.image[0][~bench.on_plane].std()
+                       for est in (acc.normalized(), acc.differential())])
+    normalized, differential = np.mean(ratios, axis=0)
+    assert normalized == pytest.approx(15.7, rel=0.05)
+    assert differential == pytest.approx(22.0, rel=0.05)
+    assert differential / normalized == pytest.approx(np.sqrt(2), rel=0.04)
+
+
+def test_synthesized_floodlit_matches_measured(coded):
+    bench, acc = coded
+    synth = acc.synthesized_floodlit().image
+    F = acc.measured_floodlit().image
+    assert synth.mean() / F.mean() == pytest.approx(1.0, abs=TOL)
+    # off-plane points receive f W on average whatever their tile: per-point error is small
+    off = ~bench.on_plane
+    assert np.median(np.abs(synth[:, off] / F[:, off] - 1)) < 0.15
+    # estimators can run without the floodlit trial
+    C = acc.normalized(floodlit="synthesized")
+    on, offm = _means(C.image, bench)
+    assert on[0] == pytest.approx((1 - acc.fill_fraction) * M, rel=0.05)
+    assert abs(offm[0]) < 0.05 * M
+
+
+def test_measured_coaxial_share_handles_unequal_projector_brightness():
+    """Projector 0 (coaxial) four times brighter: s = 4/19, not 1/16."""
+    rng = np.random.default_rng(3)
+    weights = np.ones(M)
+    weights[0] = 4.0
+    bench = make_bench(coded_patterns(rng, N=N, T=T, fill=F_LIT), M=M, weights=weights,
+                       shape_rc=(100, 150), albedo_range=(0.5, 1.5))
+    assumed = accumulate(bench, _acc(bench))
+    measured = accumulate(bench, _acc(bench), probe=True)
+    W, f, s, s0 = weights.sum(), assumed.fill_fraction, bench.share, 1.0 / M
+    off = ~bench.on_plane
+    share, valid = measured.coaxial_share()
+    np.testing.assert_allclose(share[1][valid[1]], s, rtol=1e-5)
+    # assuming s = 1/M leaves an off-plane residual (s - s0)(1 - f) W / (1 - s0) per unit albedo
+    ratio_assumed = assumed.normalized().image[1] / bench.W[1] * W
+    predicted = (s - s0) * (1 - f) * W / (1 - s0)
+    assert ratio_assumed[off].mean() == pytest.approx(predicted, rel=0.05)
+    for est in (measured.normalized(), measured.differential()):
+        per_w = est.image[1] / bench.W[1] * W
+        on_value = per_w[bench.on_plane].mean()
+        assert abs(per_w[off].mean()) < TOL * on_value
+    assert measured.normalized().image[1][bench.on_plane].mean() / bench.W[1][bench.on_plane].mean() \
+        == pytest.approx(1 - f, rel=TOL)
+
+
+def test_scanned_aperture_contrast_at_least_M():
+    T_scan = 64
+    bench = make_bench(scan_patterns(T_scan), M=M, shape_rc=(60, 100))
+    acc = ConfocalAccumulator(bench.trials.shape[1:], projector_count=M, coaxial=[False, True])
+    accumulate(bench, acc, floodlit=False)
+    img = acc.scanned_aperture()
+    assert img.valid.all()
+    on, off = _means(img.image, bench)
+    assert on == pytest.approx([M, M], rel=1e-6)
+    assert off[0] == pytest.approx(0.0, abs=1e-6)            # non-coaxial: dark
+    assert on[1] / off[1] == pytest.approx(M, rel=1e-6)       # coaxial: exactly M = 1/s
+
+
+def test_fill_coefficient_is_the_lit_fraction_not_the_duty_factor():
+    """With margins (20% of each tile lit but never extracted), f stays the lit fraction."""
+    rng = np.random.default_rng(5)
+    bench = make_bench(coded_patterns(rng, N=N, T=T, fill=F_LIT), M=M, shape_rc=(100, 150),
+                       margin_fraction=0.2)
+    acc = accumulate(bench, _acc(bench))
+    f = acc.fill_fraction
+    duty = bench.extract.mean()
+    assert duty == pytest.approx(0.8 * f, rel=0.03)
+    C = acc.normalized()
+    # margin points are never extracted: invalid, not zero-valued
+    assert not C.valid[:, bench.in_margin].any()
+    good = C.valid[0]
+    on, off = bench.on_plane & good, ~bench.on_plane & good
+    assert abs(C.image[0][off].mean()) < TOL * M
+    wrong = _acc(bench, fill_fraction=duty)
+    accumulate(bench, wrong)
+    # using the duty factor leaves (f - p) W off the plane
+    assert wrong.normalized().image[0][off].mean() == pytest.approx((f - duty) * M, rel=0.1)
+    assert C.image[0][on].mean() == pytest.approx((1 - f) * M, rel=TOL)
