@@ -24,6 +24,7 @@ from engine.devices.ports import CapturedFrame, CaptureTimeout, DeviceError
 from engine.devices.raw_linear import (MODES, decode_raw_linear, decode_raw_linear_with_levels,
                                        is_raw_path)
 from engine.errors import SacError
+from engine.imageio import read_image
 
 __all__ = ["FolderCamera", "decode_raw_linear", "read_image_file"]
 
@@ -38,9 +39,7 @@ def read_image_file(path, *, colour: bool = False) -> np.ndarray:
     Returns (rows, cols) grey, or (rows, cols, 3) RGB when ``colour``; a colour file read as
     grey is converted with OpenCV's luma weights. Raises ``SacError`` when it cannot be read.
     """
-    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if image is None:
-        raise SacError(f"image file {Path(path).name} could not be read (expected TIFF or PNG)")
+    image = read_image(path, what="camera")
     if image.dtype not in (np.uint8, np.uint16):
         raise SacError(f"image file {Path(path).name} has dtype {image.dtype}, "
                        "expected 8- or 16-bit")

@@ -46,6 +46,19 @@ def available_screens() -> list[tuple[str, tuple[int, int], float]]:
                           timeout_s=10.0)
 
 
+def serve_until(done: threading.Event, *, timeout_s: float | None = None) -> bool:
+    """Process Qt events on this, the GUI thread, until ``done`` is set (or the time-out).
+
+    For ``sac acquire``: open the projector on the main thread, run the sequencer on a worker
+    (its ``show`` calls are handed to this thread), and serve the window here until the run
+    ends. Returns whether ``done`` was set. Inside the GUI, its own event loop does this.
+    """
+    qt = _qt()
+    if qt.QGuiApplication.instance() is None or not _on_gui_thread_now(qt):
+        raise SacError("serve_until must be called on the thread that opened the projector")
+    return _pump_until(qt, done.is_set, float("inf") if timeout_s is None else timeout_s)
+
+
 class FullscreenProjector:
     """A ``Projector`` that is a fullscreen window on the screen called ``screen_name``.
 

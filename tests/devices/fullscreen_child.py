@@ -15,7 +15,8 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).parent))
 from xvfb_screens import grab  # noqa: E402
 
-from engine.devices.fullscreen import FullscreenProjector, available_screens  # noqa: E402
+from engine.devices.fullscreen import (FullscreenProjector, available_screens,  # noqa: E402
+                                       serve_until)
 from engine.errors import SacError  # noqa: E402
 
 ID_BITS, ID_CELL_PX = 8, 16
@@ -96,6 +97,21 @@ def main():
             return
         out({"backend": proj.backend_used, "dpr": proj.device_pixel_ratio})
         run_frames(job, proj, out)
+        proj.close()
+    elif job["mode"] == "serve":  # sac acquire: sequencer on a worker, main thread serves
+        proj.open()
+        out({"backend": proj.backend_used, "dpr": proj.device_pixel_ratio,
+             "gui_thread": threading.get_ident()})
+        done = threading.Event()
+
+        def worker():
+            try:
+                out({"worker_thread": threading.get_ident()})
+                run_frames(job, proj, out)
+            finally:
+                done.set()
+        threading.Thread(target=worker, daemon=True).start()
+        out({"served": serve_until(done, timeout_s=60)})
         proj.close()
     else:  # inside a GUI: the main thread runs the event loop, a worker calls show()
         from PySide6.QtWidgets import QApplication

@@ -55,6 +55,7 @@ def check_frames(records, n):
     {"mode": "pump"},                          # standalone: the adapter owns the application
     {"mode": "thread", "colour": True},        # inside a GUI: show() from a worker thread
     {"mode": "pump", "dtype": "uint16"},       # 16-bit frames reach the 8-bit display rounded
+    {"mode": "serve"},                         # sac acquire: worker shows, main thread serves
 ])
 def test_second_screen_shows_each_frame_pixel_for_pixel(two_screens, case):
     display, rects = two_screens
@@ -62,8 +63,10 @@ def test_second_screen_shows_each_frame_pixel_for_pixel(two_screens, case):
                                   "rect": rects["PROJ"], "seed": 7, **case})
     assert records[0]["dpr"] == 1.0 and records[0]["backend"] in ("opengl", "raster")
     check_frames(records, 3)
-    if case["mode"] == "thread":
+    if case["mode"] in ("thread", "serve"):
         assert records[1]["worker_thread"] != records[0]["gui_thread"]
+    if case["mode"] == "serve":
+        assert records[-1] == {"served": True}
 
 
 @needs_xvfb
