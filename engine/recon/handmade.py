@@ -28,7 +28,7 @@ def mild_homography(rng: np.random.Generator, *, src_shape_rc, dst_shape_rc, mar
     src = np.array([[0, 0], [s_cols - 1, 0], [s_cols - 1, s_rows - 1], [0, s_rows - 1]], np.float32)
     inset = np.array([[margin, margin], [1 - margin, margin], [1 - margin, 1 - margin],
                       [margin, 1 - margin]])
-    inset += rng.uniform(-margin / 2, margin / 2, inset.shape)
+    inset += rng.uniform(-1, 1, inset.shape) * abs(margin) / 2
     if mirrored:
         inset = inset[[1, 0, 3, 2]]
     dst = (inset * [d_cols - 1, d_rows - 1]).astype(np.float32)
