@@ -51,6 +51,11 @@ def read_image_file(path, *, colour: bool = False) -> np.ndarray:
     return np.repeat(image[..., None], 3, axis=2) if colour else image
 
 
+def _stamp(path: Path) -> tuple[int, int]:
+    st = path.stat()
+    return st.st_size, st.st_mtime_ns
+
+
 class FolderCamera:
     """A ``Camera`` fed by files appearing in ``folder``.
 
@@ -88,14 +93,15 @@ class FolderCamera:
         self.stable_s = float(stable_s)
         self.exposure_s = float(exposure_s)
         self.gain = float(gain)
-        self._seen: set[str] = set()
+        self._seen: dict[str, tuple[int, int]] = {}  # name -> (size, mtime_ns) when taken
         self._open = False
 
     # Camera port -----------------------------------------------------------------------
     def open(self) -> None:
         if not self.folder.is_dir():
             raise SacError(f"folder camera: watched folder {self.folder} does not exist")
-        self._seen = set() if self.include_existing else {p.name for p in self._candidates()}
+        self._seen = {} if self.include_existing else \
+            {p.name: _stamp(p) for p in self._candidates()[0]}
         self._open = True
 
     def capture(self, *, timeout_s: float = 5.0) -> CapturedFrame:
@@ -107,8 +113,8 @@ class FolderCamera:
         """
         if not self._open:
             raise SacError("folder camera: capture() called before open()")
-        path = self._wait_for_file(timeout_s)
-        self._seen.add(path.name)
+        path, key = self._wait_for_file(timeout_s)
+        self._seen[path.name] = key  # a later rewrite under the same name is a new frame
         image, meta = self._decode(path)
         image = image[None]
         if self.frame_shape is not None and image.shape != self.frame_shape:
@@ -129,40 +135,46 @@ class FolderCamera:
         self.close()
 
     # internals -------------------------------------------------------------------------
-    def _candidates(self) -> list[Path]:
-        files = []
+    def _candidates(self) -> tuple[list[Path], set[str]]:
+        """Readable files, and the suffixes of files skipped as unsupported (JPEG...)."""
+        files, skipped = [], set()
         for p in self.folder.glob(self.pattern):
             name = p.name.lower()
             if name.startswith(".") or name.endswith(PARTIAL_MARKERS) or not p.is_file():
                 continue
             if is_raw_path(p) or p.suffix.lower() in IMAGE_SUFFIXES:
                 files.append(p)
-        return files
+            else:
+                skipped.add(p.suffix.lower() or p.name)
+        return files, skipped
 
-    def _wait_for_file(self, timeout_s: float) -> Path:
+    def _wait_for_file(self, timeout_s: float) -> tuple[Path, tuple[int, int]]:
         deadline = time.monotonic() + float(timeout_s)
         watched: dict[str, tuple[int, int, float]] = {}  # name -> (size, mtime_ns, since)
         while True:
             now = time.monotonic()
             fresh = []
-            for p in self._candidates():
-                if p.name in self._seen:
-                    continue
+            files, skipped = self._candidates()
+            for p in files:
                 try:
-                    st = p.stat()
+                    key = _stamp(p)
                 except FileNotFoundError:  # renamed or removed between listing and stat
                     continue
-                key = (st.st_size, st.st_mtime_ns)
+                if self._seen.get(p.name) == key:
+                    continue
                 if p.name not in watched or watched[p.name][:2] != key:
                     watched[p.name] = (*key, now)
-                elif st.st_size > 0 and now - watched[p.name][2] >= self.stable_s:
-                    fresh.append((st.st_mtime_ns, p.name, p))
+                elif key[0] > 0 and now - watched[p.name][2] >= self.stable_s:
+                    fresh.append((key[1], p.name, p, key))
             if fresh:
-                return min(fresh)[2]  # oldest complete file first: the order of exposure
+                _, _, path, key = min(fresh)  # oldest complete file first: order of exposure
+                return path, key
             if now >= deadline:
                 pending = f"; {len(watched)} file(s) still being written" if watched else ""
+                ignored = (f"; ignored files of unsupported type {', '.join(sorted(skipped))} "
+                           "(expected camera RAW, TIFF or PNG)") if skipped else ""
                 raise CaptureTimeout(f"folder camera: no new file in {self.folder} within "
-                                     f"{timeout_s:g} s{pending}")
+                                     f"{timeout_s:g} s{pending}{ignored}")
             time.sleep(min(self.poll_s, max(deadline - now, 0.0) + 1e-3))
 
     def _decode(self, path: Path) -> tuple[np.ndarray, dict]:

@@ -71,12 +71,24 @@ def test_files_are_delivered_oldest_first_and_once(tmp_path):
 
 
 def test_time_out_when_no_file_arrives(tmp_path):
-    (tmp_path / "partial.dng.part").write_bytes(b"x")  # still being downloaded: ignored
     with FolderCamera(tmp_path, stable_s=0.05) as cam:
+        (tmp_path / "partial.dng.part").write_bytes(b"x")  # still being downloaded: ignored
+        (tmp_path / "preview.jpg").write_bytes(b"x")  # gamma-encoded JPEG: not a frame
         t0 = time.monotonic()
-        with pytest.raises(CaptureTimeout, match="no new file"):
+        with pytest.raises(CaptureTimeout, match=r"no new file.*unsupported type \.jpg"):
             cam.capture(timeout_s=0.3)
         assert 0.3 <= time.monotonic() - t0 < 2.0
+
+
+def test_a_file_rewritten_under_the_same_name_is_a_new_frame(tmp_path):
+    with FolderCamera(tmp_path, stable_s=0.05) as cam:
+        cv2.imwrite(str(tmp_path / "capture.png"), np.full((4, 4), 1, np.uint8))
+        assert cam.capture(timeout_s=3).image[0, 0, 0] == 1
+        with pytest.raises(CaptureTimeout):  # unchanged: not delivered twice
+            cam.capture(timeout_s=0.2)
+        time.sleep(0.01)
+        cv2.imwrite(str(tmp_path / "capture.png"), np.full((4, 4), 2, np.uint8))
+        assert cam.capture(timeout_s=3).image[0, 0, 0] == 2
 
 
 def test_wrong_frame_shape_and_bad_setup(tmp_path, shared_data):
