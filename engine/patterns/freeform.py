@@ -55,8 +55,8 @@ def sinuous_masks(seed: int, t: int, *, shape_rc: tuple[int, int], tile_px: int,
 
     Uniform random values on a tile grid at a random offset are blurred with a Gaussian of
     standard deviation ``blur_px`` (default ``tile_px / 2``); the ``round(fill * rows * cols)``
-    highest pixels are lit, so the fill is exact. The extraction mask is the lit mask eroded
-    by ``margin_px`` (a square of side ``2 margin_px + 1``).
+    highest pixels are lit, so the fill is exact (ties broken by position). The extraction
+    mask is the lit mask eroded by ``margin_px`` (a square of side ``2 margin_px + 1``).
 
     Returns
     -------
@@ -66,17 +66,27 @@ def sinuous_masks(seed: int, t: int, *, shape_rc: tuple[int, int], tile_px: int,
     rng = trial_rng(seed, t, stream=2)
     sigma = float(tile_px) / 2.0 if blur_px is None else float(blur_px)
     grid = rng.random((rows // tile_px + 2, cols // tile_px + 2)).astype(np.float32)
-    noise = cv2.resize(grid, (grid.shape[1] * tile_px, grid.shape[0] * tile_px),
-                       interpolation=cv2.INTER_NEAREST)
-    dr, dc = rng.integers(0, tile_px, size=2)
-    noise = np.ascontiguousarray(noise[dr:dr + rows, dc:dc + cols])
-    smooth = cv2.GaussianBlur(noise, (0, 0), sigmaX=sigma, sigmaY=sigma,
+    full_rc = (grid.shape[0] * tile_px, grid.shape[1] * tile_px)
+    # The blurred field is band-limited, so blur on a grid `step` times coarser (sigma still
+    # >= 2 coarse pixels) and interpolate up: step**2 less work than blurring at full size.
+    step = max(1, int(sigma // 2))
+    coarse_rc = (-(-full_rc[0] // step), -(-full_rc[1] // step))
+    coarse = cv2.resize(grid, coarse_rc[::-1], interpolation=cv2.INTER_NEAREST)
+    coarse = cv2.GaussianBlur(coarse, (0, 0), sigmaX=sigma / step, sigmaY=sigma / step,
                               borderType=cv2.BORDER_REFLECT)
+    smooth = cv2.resize(coarse, full_rc[::-1], interpolation=cv2.INTER_LINEAR)
+    dr, dc = rng.integers(0, tile_px, size=2)
+    smooth = smooth[dr:dr + rows, dc:dc + cols].ravel()
     count = int(round(fill * rows * cols))
-    lit = np.zeros(rows * cols, bool)
-    if count > 0:
-        # argpartition picks exactly `count` pixels even where blurred values tie.
-        lit[np.argpartition(smooth.ravel(), rows * cols - count)[rows * cols - count:]] = True
+    if count == 0:
+        lit = np.zeros(rows * cols, bool)
+    else:
+        # The count-th highest value is the threshold; ties at it are broken by position so
+        # that exactly `count` pixels are lit.
+        level = np.partition(smooth, rows * cols - count)[rows * cols - count]
+        lit = smooth > level
+        missing = count - int(np.count_nonzero(lit))
+        lit[np.flatnonzero(smooth == level)[:missing]] = True
     lit = lit.reshape(shape_rc)
     return lit, erode(lit, margin_px)
 

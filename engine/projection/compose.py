@@ -3,8 +3,9 @@
 The paper's step "we coalesce 16 copies of this pattern to form a single 1024 x 768 pixel
 image": each virtual projector ``k`` owns ``region_rc`` of physical projector
 ``physical_index`` and sees the reference plane through ``region_from_ref``. Each region is
-warped straight into a view of the output frame (``dst=`` with ``BORDER_TRANSPARENT``), so
-composing costs little more than the bare warps; what no region covers stays black.
+warped straight into a view of the output frame (a region-sized ``cv2.warpPerspective`` with
+``dst=`` that view and a black border), so composing costs little more than the bare warps;
+what no region covers stays black.
 
 Refocusing (plane + parallax, design note): for a plane ``depth_mm`` in front of the reference
 plane, device ``k`` shows at reference location ``x`` the value ``P(x - shift_k)``,
@@ -25,13 +26,25 @@ SAMPLINGS = ("nearest", "linear", "area")
 
 
 def device_homography(calibration: Calibration, device: VirtualDevice, *,
-                      depth_mm: float = 0.0) -> np.ndarray:
+                      depth_mm: float = 0.0, shift_px: np.ndarray | None = None) -> np.ndarray:
     """(3, 3) region pixels <- reference pixels, for a focal plane ``depth_mm`` in front of
-    the reference plane: ``region_from_ref @ translation(shift_k)``."""
+    the reference plane: ``region_from_ref @ translation(shift_k)``.
+
+    ``shift_px`` (d_col, d_row), when given, is ``calibration.parallax_shift_px(device,
+    depth_mm)`` computed by the caller (``parallax_shifts`` does all devices at once).
+    """
     H = device.region_from_ref()
-    if depth_mm:
-        H = H @ translation(*calibration.parallax_shift_px(device, depth_mm))
-    return H
+    if shift_px is None and depth_mm:
+        shift_px = calibration.parallax_shift_px(device, depth_mm)
+    return H if shift_px is None else H @ translation(*shift_px)
+
+
+def parallax_shifts(calibration: Calibration, depth_mm: float) -> np.ndarray:
+    """(M, 2) ``parallax_shift_px`` of every projector at once (c_ref computed once, not M
+    times): ``-mu * (c_k - c_ref)``."""
+    mu = calibration.relative_depth(depth_mm)
+    apertures = np.array([p.aperture_ref_px for p in calibration.projectors], float)
+    return -mu * (apertures - calibration.reference_aperture_px)
 
 
 def _check_image(ref_image, calibration: Calibration) -> np.ndarray:
@@ -44,17 +57,21 @@ def _check_image(ref_image, calibration: Calibration) -> np.ndarray:
     return img
 
 
-def _is_binary(img: np.ndarray) -> bool:
-    return img.dtype == bool or bool(np.all((img == 0) | (img == 1)))
-
-
-def _source(img: np.ndarray, dtype: np.dtype, max_value: int) -> np.ndarray:
-    """The reference image in the projector's dtype, 0..1 -> 0..max_value."""
+def _source(img: np.ndarray, dtype: np.dtype, max_value: int) -> tuple[np.ndarray, bool]:
+    """The reference image in the projector's dtype, 0..1 -> 0..max_value, and whether it is
+    binary there (only 0 and max_value)."""
     if img.dtype == bool:
-        return img.view(np.uint8) * dtype.type(max_value)
-    if not (np.all(np.isfinite(img)) and img.min() >= 0.0 and img.max() <= 1.0):
+        return np.ascontiguousarray(img).view(np.uint8) * dtype.type(max_value), True
+    img = np.ascontiguousarray(img, np.float32)
+    # checkRange is one pass and also refuses NaN and inf; its upper bound is exclusive.
+    if not cv2.checkRange(img, True, 0.0, float(np.nextafter(np.float32(1), np.float32(2))))[0]:
         raise SacError("reference image values must lie in [0, 1]")
-    return np.rint(img.astype(np.float32) * np.float32(max_value)).astype(dtype)
+    if dtype == np.uint8:
+        src = cv2.convertScaleAbs(img, alpha=float(max_value))  # rounds and saturates
+    else:
+        src = (img * np.float32(max_value) + np.float32(0.5)).astype(dtype)
+    between = cv2.countNonZero(cv2.inRange(src, 1, max_value - 1))
+    return src, between == 0
 
 
 def _check_device(device: VirtualDevice, calibration: Calibration) -> None:
@@ -94,13 +111,15 @@ def _warp(src: np.ndarray, H: np.ndarray, region_rc, sampling: str, dst: np.ndar
     if sampling == "area":
         src, H = _area_prefilter(src, H, region_rc)
     flags = cv2.INTER_NEAREST if sampling == "nearest" else cv2.INTER_LINEAR
+    # A region-sized warp with a black constant border writes every pixel of the region
+    # (black beyond the footprint); it measured ~10% faster than BORDER_TRANSPARENT.
     return cv2.warpPerspective(src, H, (region_rc[3], region_rc[2]), dst=dst, flags=flags,
-                               borderMode=cv2.BORDER_TRANSPARENT)
+                               borderMode=cv2.BORDER_CONSTANT, borderValue=0)
 
 
-def _sampling(img: np.ndarray, sampling: str | None) -> str:
+def _sampling(binary: bool, sampling: str | None) -> str:
     if sampling is None:
-        return "nearest" if _is_binary(img) else "linear"
+        return "nearest" if binary else "linear"
     if sampling not in SAMPLINGS:
         raise SacError(f"sampling {sampling!r} is not one of {', '.join(SAMPLINGS)}")
     return sampling
@@ -129,9 +148,10 @@ def compose_projector_frame(ref_image: np.ndarray, calibration: Calibration, *,
     """
     img = _check_image(ref_image, calibration)
     fmt = calibration.projector_format
-    sampling = _sampling(img, sampling)
     dtype = np.dtype(fmt.dtype)
-    src = _source(img, dtype, fmt.max_value)
+    src, binary = _source(img, dtype, fmt.max_value)
+    sampling = _sampling(binary, sampling)
+    shifts = parallax_shifts(calibration, depth_mm) if depth_mm else [None] * len(calibration.projectors)
     if fmt.channels > 1:
         src = np.ascontiguousarray(np.repeat(src[..., None], fmt.channels, axis=2))
     if out is None:
@@ -142,13 +162,13 @@ def compose_projector_frame(ref_image: np.ndarray, calibration: Calibration, *,
                            f"{fmt.array_shape} {dtype}")
         frame = out
         frame[...] = 0
-    for device in calibration.projectors:
+    for device, shift in zip(calibration.projectors, shifts):
         _check_device(device, calibration)
         row0, col0, rows, cols = device.region_rc
-        # Regions are disjoint on a mirror rig; if two overlap, the later device overwrites
-        # the earlier where its footprint reaches.
+        # Regions are disjoint on a mirror rig; if two overlap, the later device's region
+        # overwrites the earlier.
         view = frame[device.physical_index, row0:row0 + rows, col0:col0 + cols]
-        _warp(src, device_homography(calibration, device, depth_mm=depth_mm), device.region_rc,
+        _warp(src, device_homography(calibration, device, shift_px=shift), device.region_rc,
               sampling, view)
     return frame
 
@@ -160,10 +180,10 @@ def warp_to_region(ref_image: np.ndarray, calibration: Calibration, device: Virt
     img = _check_image(ref_image, calibration)
     _check_device(device, calibration)
     dtype = np.dtype(calibration.projector_format.dtype)
-    src = _source(img, dtype, calibration.projector_format.max_value)
+    src, binary = _source(img, dtype, calibration.projector_format.max_value)
     region = np.zeros(device.region_rc[2:], dtype)
     return _warp(src, device_homography(calibration, device, depth_mm=depth_mm),
-                 device.region_rc, _sampling(img, sampling), region)
+                 device.region_rc, _sampling(binary, sampling), region)
 
 
 def region_masks(calibration: Calibration, *, depth_mm: float = 0.0) -> list[np.ndarray]:
