@@ -1,0 +1,179 @@
+"""Camera and projector responses: real brackets against reference curves, synthetic devices."""
+
+import cv2
+import numpy as np
+import pytest
+
+from engine.calib.radiometric import (Response, camera_response_from_brackets, gamma_response,
+                                      linear_response, linearise, predistort,
+                                      projector_ramp_levels, projector_response_from_ramp)
+from engine.errors import SacError
+
+
+def _log_curve_error(ours, ref, *, at=128, codes=slice(32, 193)):
+    """Max |log ours - log ref| over ``codes`` once both are normalised at code ``at``."""
+    a = np.log(ours) - np.log(ours[at])
+    b = np.log(ref) - np.log(ref[at])
+    return float(np.abs(a - b)[codes].max()), float(np.corrcoef(a[codes], b[codes])[0, 1])
+
+
+def test_frobisher_curve_matches_colour_hdri_reference(shared_data):
+    folder = shared_data / "hdr-frobisher-colour"
+    images = [cv2.imread(str(folder / f"IMG_{k}.jpg")) for k in (2600, 2601, 2602)]
+    resp = camera_response_from_brackets(images, [0.125, 1.0, 8.0])  # EXIF times
+    assert resp.linear.shape == (256, 3) and resp.max_code == 255
+    ref = np.load(folder / "reference_npy" / "test_camera_response_function_Debevec1997_crfs.npy")
+    ref = ref[:, ::-1]  # colour-hdri is RGB, OpenCV BGR
+    for c in range(3):
+        err, corr = _log_curve_error(resp.linear[:, c], np.maximum(ref[:, c], 1e-6),
+                                     codes=slice(24, 193))
+        # measured: max log error 0.03-0.13 over codes 24-192 (a 3-shot bracket of JPEGs)
+        assert err < 0.2 and corr > 0.995, (c, err, corr)
+
+
+@pytest.fixture(scope="module")
+def memorial(shared_data):
+    folder = shared_data / "hdr-memorial-debevec"
+    rows = [line.split() for line in (folder / "image_list.txt").read_text().splitlines()
+            if line.strip() and not line.startswith("#")]
+    images = [cv2.imread(str(folder / r[0])) for r in rows]
+    times = np.array([1.0 / float(r[2]) for r in rows])  # t = 1 / (1/shutter_speed)
+    radiance = cv2.imread(str(folder / "memorial_std_header.hdr"), cv2.IMREAD_UNCHANGED)
+    return images, times, radiance
+
+
+def test_memorial_curve_matches_the_published_radiance_map(memorial):
+    images, times, radiance = memorial
+    assert len(images) == 16 and times[0] == 32.0 and times[-1] == 1.0 / 1024
+    resp = camera_response_from_brackets(images, times)
+    border = np.all(images[8] == [255, 0, 0], axis=-1)  # pure blue = shifted border areas
+    log_e = np.log(np.maximum(radiance, 1e-8))
+    for c in range(3):
+        # the reference curve: the median of log(E t) over every pixel that shows code k
+        codes = np.concatenate([im[..., c][~border] for im in images])
+        log_et = np.concatenate([(log_e[..., c] + np.log(t))[~border] for t in times])
+        order = np.argsort(codes, kind="stable")
+        sorted_log = log_et[order]
+        edges = np.searchsorted(codes[order], np.arange(257))
+        ref = np.array([np.median(sorted_log[edges[k]:edges[k + 1]]) if edges[k + 1] > edges[k]
+                        else np.nan for k in range(256)])
+        err, corr = _log_curve_error(resp.linear[:, c], np.exp(ref))
+        # measured: 0.21 (blue), 0.15, 0.13 over codes 32-192; correlation 0.993-0.998
+        assert err < 0.3 and corr > 0.99, (c, err, corr)
+    # merged with this response, the bracket reproduces Debevec's radiance map
+    merged = cv2.createMergeDebevec().process(images, times.astype(np.float32),
+                                              resp.linear.reshape(256, 1, 3).astype(np.float32))
+    ok = ~border & (radiance.min(axis=-1) > 0)
+    r = np.corrcoef(np.log(merged[ok].ravel() + 1e-9), np.log(radiance[ok].ravel()))[0, 1]
+    assert r > 0.975  # measured 0.980
+
+
+def test_robertson_also_runs_and_fills_unseen_codes(memorial):
+    images, times, _ = memorial
+    resp = camera_response_from_brackets(images[::3], times[::3], method="robertson")
+    assert np.all(np.isfinite(resp.linear)) and np.all(np.diff(resp.linear, axis=0) >= 0)
+
+
+def _synthetic_bracket(gamma, rng, times, *, dtype=np.uint8):
+    radiance = np.exp(rng.uniform(np.log(0.02), np.log(4.0), (120, 160)))
+    top = np.iinfo(dtype).max
+    return [np.clip(np.round(top * np.clip(radiance * t, 0, 1) ** (1 / gamma)
+                             + rng.normal(0, 0.3 * top / 255, radiance.shape)), 0, top).astype(dtype)
+            for t in times], radiance
+
+
+@pytest.mark.parametrize("dtype", [np.uint8, np.uint16])
+def test_gamma_camera_is_linearised(dtype):
+    rng = np.random.default_rng(0)
+    times = [1 / 16, 1 / 8, 1 / 4, 1 / 2, 1.0]
+    images, radiance = _synthetic_bracket(2.2, rng, times, dtype=dtype)
+    resp = camera_response_from_brackets(images, times)
+    assert resp.max_code == np.iinfo(dtype).max
+    lin = linearise(images[2], resp)
+    ok = (images[2] > 0.05 * resp.max_code) & (images[2] < 0.95 * resp.max_code)
+    ratio = lin[ok] / (radiance[ok] * times[2])
+    # linear in light: the ratio to the true exposure is constant (the scale is arbitrary)
+    assert np.std(np.log(ratio)) < 0.03
+    raw = (images[2][ok].astype(float) / resp.max_code) / (radiance[ok] * times[2])
+    assert np.std(np.log(raw)) > 0.3  # without linearisation it is far from constant
+
+
+def test_linearise_lut_and_interpolation_agree():
+    frame8 = np.arange(256, dtype=np.uint8).reshape(16, 16)
+    g8 = gamma_response(2.2)
+    np.testing.assert_allclose(linearise(frame8, g8), (np.arange(256) / 255.0).reshape(16, 16) ** 2.2,
+                               atol=1e-6)
+    frame16 = (np.arange(0, 65536, 97, dtype=np.uint32)).astype(np.uint16)
+    g16 = gamma_response(2.2, max_code=65535, knots=1024)
+    np.testing.assert_allclose(linearise(frame16, g16), (frame16 / 65535.0) ** 2.2, atol=2e-4)
+    np.testing.assert_allclose(linearise(frame16, linear_response(max_code=65535)), frame16 / 65535.0,
+                               atol=1e-6)
+    with pytest.raises(SacError, match="codes up to 255"):
+        linearise(frame16, g8)
+
+
+def test_all_under_or_over_exposed_brackets_refused():
+    dark = [np.full((50, 50), 3, np.uint8), np.full((50, 50), 6, np.uint8)]
+    with pytest.raises(SacError, match="cam0: all 2 brackets are under-exposed"):
+        camera_response_from_brackets(dark, [0.01, 0.02], name="cam0")
+    bright = [np.full((50, 50), 252, np.uint8), np.full((50, 50), 255, np.uint8)]
+    with pytest.raises(SacError, match="over-exposed"):
+        camera_response_from_brackets(bright, [0.5, 1.0])
+    with pytest.raises(SacError, match="distinct positive"):
+        camera_response_from_brackets(dark, [0.01, 0.01])
+
+
+def test_projector_gamma_measured_through_camera_and_inverted():
+    proj_gamma, cam_gamma = 2.2, 1.8
+    levels = projector_ramp_levels(17)
+    light = 0.02 + 0.9 * (levels / 255.0) ** proj_gamma  # with a black level (stray light)
+    camera = gamma_response(cam_gamma)
+    seen = np.round(255 * light ** (1 / cam_gamma)).astype(np.uint8)  # the camera's codes
+    resp = projector_response_from_ramp(levels, linearise(seen, camera))
+    wanted = np.linspace(0, 1, 101)
+    codes = predistort(wanted, resp)
+    produced = ((codes / 255.0) ** proj_gamma)  # relative light, black level removed
+    # linear in light within the ramp's interpolation and 8-bit quantisation
+    assert np.abs(produced - wanted).max() < 0.02
+    naive = (np.round(wanted * 255) / 255.0) ** proj_gamma
+    assert np.abs(naive - wanted).max() > 0.2
+
+
+def test_off_plane_residual_returns_to_linear_value_after_calibration():
+    """The normalised estimator C = E1 - f F at an off-plane point (paper eq. 1, f = 1/2).
+
+    The point receives light from M projectors, each independently lit with probability f;
+    a linear camera gives E1 = f W and C = 0; a gamma camera does not; linearised, it does.
+    """
+    rng = np.random.default_rng(5)
+    M, N, f = 16, 4000, 0.5
+    lit = rng.random((N, M)) < f  # per trial, which projectors light the off-plane point
+    extracted = rng.random(N) < f  # the trials in which the camera pixel's tile is extracted
+    irradiance = lit.sum(axis=1) / M  # W = 1 when every projector is on
+    camera = gamma_response(2.2)
+
+    def residual(codes, flood_code, response):
+        I = linearise(codes, response).astype(float)
+        F = float(linearise(np.array([flood_code], np.uint8), response)[0])
+        return (I[extracted].mean() - f * F) / F
+
+    codes = np.round(255 * (0.9 * irradiance) ** (1 / 2.2)).astype(np.uint8)
+    flood = np.uint8(round(255 * 0.9 ** (1 / 2.2)))
+    lin_codes = np.round(255 * 0.9 * irradiance).astype(np.uint8)
+    lin_flood = np.uint8(round(255 * 0.9))
+    linear_value = residual(lin_codes, lin_flood, linear_response())
+    uncalibrated = residual(codes, flood, linear_response())
+    calibrated = residual(codes, flood, camera)
+    assert abs(linear_value) < 0.02
+    assert uncalibrated > 0.15  # a gamma camera lifts the off-plane mean: a false signal
+    assert abs(calibrated - linear_value) < 0.02
+
+
+def test_response_json_round_trip():
+    resp = gamma_response(2.2, knots=33)
+    back = Response.from_json(resp.to_json())
+    np.testing.assert_array_equal(back.codes, resp.codes)
+    np.testing.assert_array_equal(back.linear, resp.linear)
+    assert back.kind == "gamma" and back.max_code == 255
+    with pytest.raises(SacError, match="radiometry"):
+        Response.from_json({"kind": "x", "codes": [1, 0], "linear": [0, 1], "max_code": 255})
