@@ -20,8 +20,8 @@ import xvfb_screens  # noqa: E402
 CHILD = Path(__file__).parent / "fullscreen_child.py"
 SCREENS = [("DESK", 800, 600), ("PROJ", 1024, 768)]
 
-needs_xvfb = pytest.mark.skipif(xvfb_screens.XVFB is None or xvfb_screens.IMPORT is None,
-                                reason="needs Xvfb and ImageMagick's import")
+needs_xvfb = pytest.mark.skipif(xvfb_screens.XVFB is None or not xvfb_screens.HAVE_XLIBS,
+                                reason="needs Xvfb, libX11 and libXrandr")
 
 
 @pytest.fixture(scope="module")

@@ -14,11 +14,10 @@ import os
 import shutil
 import subprocess
 
-import cv2
 import numpy as np
 
 XVFB = shutil.which("Xvfb")
-IMPORT = shutil.which("import")  # ImageMagick, for screenshots independent of Qt
+HAVE_XLIBS = bool(ctypes.util.find_library("X11") and ctypes.util.find_library("Xrandr"))
 
 
 class _MonitorInfo(ctypes.Structure):
@@ -27,6 +26,17 @@ class _MonitorInfo(ctypes.Structure):
                 ("x", ctypes.c_int), ("y", ctypes.c_int), ("width", ctypes.c_int),
                 ("height", ctypes.c_int), ("mwidth", ctypes.c_int), ("mheight", ctypes.c_int),
                 ("outputs", ctypes.POINTER(ctypes.c_ulong))]
+
+
+class _XImage(ctypes.Structure):
+    # The leading fields of Xlib's XImage (the function table that follows is not needed).
+    _fields_ = [("width", ctypes.c_int), ("height", ctypes.c_int), ("xoffset", ctypes.c_int),
+                ("format", ctypes.c_int), ("data", ctypes.POINTER(ctypes.c_ubyte)),
+                ("byte_order", ctypes.c_int), ("bitmap_unit", ctypes.c_int),
+                ("bitmap_bit_order", ctypes.c_int), ("bitmap_pad", ctypes.c_int),
+                ("depth", ctypes.c_int), ("bytes_per_line", ctypes.c_int),
+                ("bits_per_pixel", ctypes.c_int), ("red_mask", ctypes.c_ulong),
+                ("green_mask", ctypes.c_ulong), ("blue_mask", ctypes.c_ulong)]
 
 
 def _xlibs():
@@ -40,6 +50,10 @@ def _xlibs():
     x11.XInternAtom.argtypes = [ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int]
     x11.XSync.argtypes = [ctypes.c_void_p, ctypes.c_int]
     x11.XCloseDisplay.argtypes = [ctypes.c_void_p]
+    x11.XGetImage.restype = ctypes.POINTER(_XImage)
+    x11.XGetImage.argtypes = [ctypes.c_void_p, ctypes.c_ulong, ctypes.c_int, ctypes.c_int,
+                              ctypes.c_uint, ctypes.c_uint, ctypes.c_ulong, ctypes.c_int]
+    x11.XFree.argtypes = [ctypes.c_void_p]
     xrr.XRRAllocateMonitor.restype = ctypes.POINTER(_MonitorInfo)
     xrr.XRRAllocateMonitor.argtypes = [ctypes.c_void_p, ctypes.c_int]
     xrr.XRRSetMonitor.argtypes = [ctypes.c_void_p, ctypes.c_ulong, ctypes.POINTER(_MonitorInfo)]
@@ -102,9 +116,30 @@ def xvfb_monitors(monitors: list[tuple[str, int, int]], *, split: bool = True):
 
 
 def grab(display: str, rect: tuple[int, int, int, int]) -> np.ndarray:
-    """Screenshot of ``rect = (x, y, width, height)`` of the root window, (rows, cols, 3) RGB."""
-    png = subprocess.run([IMPORT, "-display", display, "-window", "root", "png:-"],
-                         capture_output=True, check=True, timeout=20).stdout
-    shot = cv2.imdecode(np.frombuffer(png, np.uint8), cv2.IMREAD_COLOR)
-    x, y, w, h = rect
-    return cv2.cvtColor(shot[y:y + h, x:x + w], cv2.COLOR_BGR2RGB)
+    """Screenshot of ``rect = (x, y, width, height)`` of the root window, (rows, cols, 3) RGB.
+
+    Read with ``XGetImage`` from the server itself, independent of Qt.
+    """
+    x11, _ = _xlibs()
+    dpy = x11.XOpenDisplay(display.encode())
+    if not dpy:
+        raise RuntimeError(f"cannot open X display {display}")
+    try:
+        x, y, w, h = rect
+        z_pixmap, all_planes = 2, 0xFFFFFFFF
+        ximage = x11.XGetImage(dpy, x11.XDefaultRootWindow(dpy), x, y, w, h, all_planes, z_pixmap)
+        if not ximage:
+            raise RuntimeError("XGetImage failed")
+        im = ximage.contents
+        if im.bits_per_pixel != 32 or im.byte_order != 0 or im.red_mask != 0xFF0000:
+            raise RuntimeError(f"unexpected X image layout: {im.bits_per_pixel} bpp, "
+                               f"byte order {im.byte_order}, red mask {im.red_mask:#x}")
+        line = im.bytes_per_line
+        raw = np.ctypeslib.as_array(im.data, shape=(h * line,)).copy()
+        # XDestroyImage is a macro: free the pixels, then the structure.
+        x11.XFree(im.data)
+        x11.XFree(ximage)
+    finally:
+        x11.XCloseDisplay(dpy)
+    bgrx = raw.reshape(h, line)[:, : 4 * w].reshape(h, w, 4)
+    return bgrx[..., 2::-1].copy()  # little-endian 0x00RRGGBB -> B, G, R, X in memory
