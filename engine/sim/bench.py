@@ -221,6 +221,9 @@ class SimulatedBench:
         origins, dirs = self.camera_rays(i)
         hits = self.surface_hits(origins, dirs)
         leg = self.camera_leg_factor(i, dirs)
+        if self.medium is not None:
+            t_in, t_out = medium_model.ray_tank_interval(self.rig.reference, self.medium,
+                                                         self.rig.cameras[i].device.center_mm, dirs)
         layers = []
         for o, (t, tex, alpha) in enumerate(hits):
             front = np.ones_like(alpha)
@@ -229,9 +232,7 @@ class SimulatedBench:
                     front *= np.where(t2 < t, 1.0 - alpha2, 1.0)
             weight = alpha * front * leg
             if self.medium is not None:
-                pts = origins + np.where(np.isfinite(t), t, 0.0)[..., None] * dirs
-                weight *= np.exp(-self.medium.sigma_t_per_mm * medium_model.path_in_tank(
-                    self.rig.reference, self.medium, pts, self.rig.cameras[i].device.center_mm))
+                weight *= np.exp(-self.medium.sigma_t_per_mm * (np.clip(t, t_in, t_out) - t_in))
             weight = np.where(np.isfinite(t), weight, 0.0).astype(np.float32)
             if not weight.any():
                 continue
@@ -299,13 +300,13 @@ class SimulatedBench:
             views.append(view)
         return views
 
-    def expected_electrons(self, frame: np.ndarray) -> np.ndarray:
+    def expected_electrons(self, frame: np.ndarray, *, exposure_s: float | None = None) -> np.ndarray:
         """Noise-free expected electrons of the physical camera frame (count, rows, cols[, 3])."""
         fmt = self.rig.camera_format
         c = self.rig.spec.camera
         shape = fmt.array_shape + ((3,) if self.colour else ())
         out = np.zeros(shape, np.float32)
-        scale = c.electrons_per_s * c.exposure_s
+        scale = c.electrons_per_s * (c.exposure_s if exposure_s is None else exposure_s)
         for truth, view in zip(self.rig.cameras, self.radiance_views(frame)):
             row0, col0, rows, cols = truth.region_rc
             out[truth.physical_index, row0:row0 + rows, col0:col0 + cols] += view * scale
@@ -327,13 +328,19 @@ class SimulatedBench:
             patch = patch[..., None]
         out[0, r0:r0 + h, c0:c0 + w] += FRAME_ID_CARD_GAIN * patch * scale
 
-    def render(self, frame: np.ndarray) -> np.ndarray:
-        """The physical camera frame (count, rows, cols) uint16 for a projector frame."""
-        electrons = self.expected_electrons(frame)
+    def render(self, frame: np.ndarray, *, exposure_s: float | None = None,
+               noise_key: int | None = None) -> np.ndarray:
+        """The physical camera frame (count, rows, cols) uint16 for a projector frame.
+
+        ``noise_key`` makes the noise a function of (seed, key) instead of the bench's running
+        stream, so a resumed acquisition sees the same noise for the same frame id.
+        """
+        electrons = self.expected_electrons(frame, exposure_s=exposure_s)
         if self.colour:
             electrons = np.stack([bayer_mosaic(e) for e in electrons])
         sensor = SensorOptions(self.options.shot_noise, self.options.read_noise, self.options.quantize)
-        return electrons_to_dn(electrons, self.rig.spec.camera, self.rng, options=sensor)
+        rng = self.rng if noise_key is None else np.random.default_rng([self.seed, int(noise_key)])
+        return electrons_to_dn(electrons, self.rig.spec.camera, rng, options=sensor)
 
     def with_options(self, **changes) -> "SimulatedBench":
         return SimulatedBench(self.rig, self.scene, seed=self.seed, options=replace(self.options, **changes))

@@ -57,6 +57,24 @@ def path_in_tank(reference: ReferencePlane, medium, points: np.ndarray, device_m
     return np.maximum(s_out - s_in, 0.0) * np.linalg.norm(d, axis=-1)
 
 
+def ray_tank_interval(reference: ReferencePlane, medium, origin: np.ndarray, dirs: np.ndarray):
+    """Entry and exit ray parameters (t_in, t_out) of rays ``origin + t * dirs`` in the tank
+    (t_in == t_out where a ray misses it)."""
+    a = _local(reference, np.broadcast_to(origin, dirs.shape))
+    d = _local(reference, np.asarray(reference.center_mm, float) + dirs)
+    lo = np.array([-medium.half_width_mm, -medium.half_width_mm, medium.depth_range_mm[0]])
+    hi = np.array([medium.half_width_mm, medium.half_width_mm, medium.depth_range_mm[1]])
+    t_in = np.zeros(dirs.shape[:-1])
+    t_out = np.full(dirs.shape[:-1], np.inf)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for axis in range(3):
+            t1 = (lo[axis] - a[..., axis]) / d[..., axis]
+            t2 = (hi[axis] - a[..., axis]) / d[..., axis]
+            t_in = np.maximum(t_in, np.nan_to_num(np.minimum(t1, t2), nan=-np.inf))
+            t_out = np.minimum(t_out, np.nan_to_num(np.maximum(t1, t2), nan=np.inf))
+    return t_in, np.maximum(t_out, t_in)
+
+
 def henyey_greenstein(cos_theta: np.ndarray, g: float) -> np.ndarray:
     return (1 - g * g) / (4 * np.pi * np.power(1 + g * g - 2 * g * cos_theta, 1.5))
 
@@ -113,6 +131,7 @@ class VolumeTransport:
         hw = self.medium.half_width_mm
         maps, weights = [], []
         cos_n = np.abs(dirs @ n)
+        t_in, t_out = ray_tank_interval(ref, self.medium, origin, dirs)
         for depth in self.depths:
             plane_pt = centre - depth * n
             t = ((plane_pt - origin) @ n) / (dirs @ n)
@@ -124,7 +143,7 @@ class VolumeTransport:
             front = np.ones(t.shape, np.float32)
             for t_o, _, alpha in hits:
                 front *= np.where(t_o < t, 1.0 - alpha, 1.0)
-            att = np.exp(-self.medium.sigma_t_per_mm * path_in_tank(ref, self.medium, pts, origin))
+            att = np.exp(-self.medium.sigma_t_per_mm * (np.clip(t, t_in, t_out) - t_in))
             w = np.where(inside, front * att * leg * self.step_mm / cos_n, 0.0)
             slice_index = int(np.argmin(np.abs(self.depths - depth)))
             maps.append(np.stack([col, row + slice_index * LATERAL_VOXELS], axis=-1))

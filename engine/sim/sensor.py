@@ -43,7 +43,7 @@ def response_curve(spec: CameraSpec, normalised: np.ndarray, curve: np.ndarray |
 
 def electrons_to_dn(electrons: np.ndarray, spec: CameraSpec, rng: np.random.Generator,
                     *, options: SensorOptions = SensorOptions(), curve: np.ndarray | None = None) -> np.ndarray:
-    """Digital numbers (uint16) from expected electrons (float array)."""
+    """Digital numbers from expected electrons: uint16, or float32 when ``quantize`` is off."""
     e = np.maximum(electrons.astype(np.float32, copy=False), 0.0)
     shot = options.shot_noise and spec.shot_noise
     read = spec.read_noise_e if options.read_noise else 0.0
@@ -59,6 +59,7 @@ def electrons_to_dn(electrons: np.ndarray, spec: CameraSpec, rng: np.random.Gene
             zero = e == 0
             noisy[zero] = read * normal[zero]
         e = noisy
+    # A full well reads as the white level whatever the read noise did (ADC saturation).
     e = np.minimum(e, spec.full_well_e)
     if spec.response == "linear" and curve is None:
         # Read noise may take a dark pixel below the black level; the offset keeps it.
@@ -67,9 +68,9 @@ def electrons_to_dn(electrons: np.ndarray, spec: CameraSpec, rng: np.random.Gene
         signal = response_curve(spec, e / spec.full_well_e, curve)
     top = max_dn(spec)
     dn = spec.black_level_dn + signal * (top - spec.black_level_dn)
-    if options.quantize:
-        dn = np.rint(dn)
-    return np.clip(dn, 0, top).astype(np.uint16)
+    if not options.quantize:
+        return np.clip(dn, 0, top).astype(np.float32)  # an ideal, continuous ADC
+    return np.clip(np.rint(dn), 0, top).astype(np.uint16)
 
 
 def dn_to_electrons(dn: np.ndarray, spec: CameraSpec) -> np.ndarray:

@@ -1,0 +1,105 @@
+"""Device adapters of the simulated bench: the simulated projector's current frame lights the
+simulated camera's scene.
+
+The engine talks to these exactly as to real devices (the ``Projector`` and ``Camera``
+ports); only ``SimulatedRig.calibration_truth`` reaches into the simulator's true geometry,
+as the stand-in for a measured calibration.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import numpy as np
+
+from engine.devices.ports import CapturedFrame, DeviceError, Presented, check_frame
+from engine.sim.bench import SimOptions, SimulatedBench
+from engine.sim.load import make_bench
+from engine.sim.truth import calibration_from_truth
+
+
+class SimulatedProjector:
+    """The physical projector(s) of a simulated rig."""
+
+    def __init__(self, rig: "SimulatedRig"):
+        fmt = rig.bench.rig.projector_format
+        self.frame_shape = fmt.array_shape
+        self.frame_dtype = np.dtype(fmt.dtype)
+        self._rig = rig
+
+    def open(self) -> None:
+        pass
+
+    def show(self, frame: np.ndarray, *, frame_id: int) -> Presented:
+        check_frame(frame, shape=self.frame_shape, dtype=self.frame_dtype, what="projector frame")
+        with self._rig.lock:
+            self._rig.current_frame = frame.copy()
+            self._rig.current_id = int(frame_id)
+        return Presented(int(frame_id), time.monotonic())
+
+    def close(self) -> None:
+        pass
+
+
+class SimulatedCamera:
+    """The physical camera(s) of a simulated rig.
+
+    ``fps`` limits the frame rate as a real camera would (None: as fast as rendering goes).
+    """
+
+    def __init__(self, rig: "SimulatedRig", *, fps: float | None = None):
+        fmt = rig.bench.rig.camera_format
+        self.frame_shape = fmt.array_shape
+        self.exposure_s = rig.bench.rig.spec.camera.exposure_s
+        self.gain = 1.0
+        self.fps = fps
+        self._rig = rig
+        self._last_capture = 0.0
+        self.is_open = False
+
+    def open(self) -> None:
+        self.is_open = True
+
+    def capture(self, *, timeout_s: float = 5.0) -> CapturedFrame:
+        if not self.is_open:
+            raise DeviceError("simulated camera is not open")
+        if self.fps:
+            wait = self._last_capture + 1.0 / self.fps - time.monotonic()
+            if wait > 0:
+                time.sleep(wait)
+        with self._rig.lock:
+            frame, frame_id = self._rig.current_frame, self._rig.current_id
+        image = self._rig.bench.render(frame, exposure_s=self.exposure_s, noise_key=frame_id)
+        self._last_capture = time.monotonic()
+        return CapturedFrame(image, self._last_capture, self.exposure_s, self.gain,
+                             meta={"simulated": True, "lit_by_frame_id": frame_id})
+
+    def close(self) -> None:
+        self.is_open = False
+
+
+class SimulatedRig:
+    """A simulated bench with its two ports.
+
+    Parameters
+    ----------
+    rig, scene : names (or paths) of a shipped rig and scene, or a ready ``SimulatedBench``
+        passed as ``bench``.
+    seed : noise seed; the noise of a frame depends only on (seed, frame id shown).
+    """
+
+    def __init__(self, rig: str = "demo", scene: str = "soldier", *, seed: int = 0,
+                 options: SimOptions = SimOptions(), camera_fps: float | None = None,
+                 bench: SimulatedBench | None = None):
+        self.bench = bench or make_bench(rig, scene, seed=seed, options=options)
+        self.lock = threading.Lock()
+        fmt = self.bench.rig.projector_format
+        self.current_frame = np.zeros(fmt.array_shape, fmt.dtype)
+        self.current_id = -1
+        self.projector = SimulatedProjector(self)
+        self.camera = SimulatedCamera(self, fps=camera_fps)
+
+    def calibration_truth(self):
+        """The simulator's true geometry in the engine's calibration structure."""
+        return calibration_from_truth(self.bench.rig)
