@@ -27,7 +27,7 @@ def test_frobisher_curve_matches_colour_hdri_reference(shared_data):
     for c in range(3):
         err, corr = _log_curve_error(resp.linear[:, c], np.maximum(ref[:, c], 1e-6),
                                      codes=slice(24, 193))
-        # measured: max log error 0.03-0.13 over codes 24-192 (a 3-shot bracket of JPEGs)
+        # measured: max log error 0.08 (B), 0.15 (G), 0.09 (R) over codes 24-192, r >= 0.998
         assert err < 0.2 and corr > 0.995, (c, err, corr)
 
 
