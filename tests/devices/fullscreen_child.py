@@ -85,6 +85,25 @@ def main():
             except SacError as exc:
                 out({"refused": str(exc)})
         return
+    if job["mode"] == "unserved":  # a worker shows while the GUI thread is busy elsewhere
+        from engine.devices.ports import DeviceError
+        proj = FullscreenProjector(job["screen"], frame_shape=(1, *job["shape_rc"]),
+                                   present_timeout_s=0.5)
+        proj.open()
+        result = {}
+
+        def worker():
+            t0 = time.monotonic()
+            try:
+                proj.show(np.zeros((1, *job["shape_rc"]), np.uint8), frame_id=1)
+                result["shown"] = True
+            except DeviceError as exc:
+                result["error"], result["waited_s"] = str(exc), time.monotonic() - t0
+        thread = threading.Thread(target=worker)
+        thread.start()
+        thread.join()  # the GUI thread does not serve events meanwhile
+        out(result)
+        return
     proj = FullscreenProjector(job["screen"], frame_shape=(1, *job["shape_rc"]) +
                                ((3,) if job.get("colour") else ()),
                                frame_dtype=job.get("dtype", "uint8"),
@@ -116,12 +135,13 @@ def main():
     else:  # inside a GUI: the main thread runs the event loop, a worker calls show()
         from PySide6.QtWidgets import QApplication
         app = QApplication([])
-        proj.open()
-        out({"backend": proj.backend_used, "dpr": proj.device_pixel_ratio,
-             "gui_thread": threading.get_ident()})
+        gui_thread = threading.get_ident()
 
-        def worker():
+        def worker():  # like the sequencer's start(): open and show from its own thread
             try:
+                proj.open()
+                out({"backend": proj.backend_used, "dpr": proj.device_pixel_ratio,
+                     "gui_thread": gui_thread})
                 out({"worker_thread": threading.get_ident()})
                 run_frames(job, proj, out)
             finally:

@@ -53,7 +53,7 @@ def check_frames(records, n):
 @pytest.mark.xvfb
 @pytest.mark.parametrize("case", [
     {"mode": "pump"},                          # standalone: the adapter owns the application
-    {"mode": "thread", "colour": True},        # inside a GUI: show() from a worker thread
+    {"mode": "thread", "colour": True},        # inside a GUI: open(), show() from a worker
     {"mode": "pump", "dtype": "uint16"},       # 16-bit frames reach the 8-bit display rounded
     {"mode": "serve"},                         # sac acquire: worker shows, main thread serves
 ])
@@ -107,6 +107,15 @@ def test_a_single_screen_is_refused():
         records = run_child(display, {"mode": "errors", "attempts": [["screen", [480, 640]]]})
     assert [s[0] for s in records[0]["screens"]] == ["screen"]
     assert "needs its own screen; Qt sees only screen" in records[1]["refused"]
+
+
+@needs_xvfb
+@pytest.mark.xvfb
+def test_show_from_a_worker_times_out_when_the_gui_thread_does_not_serve(two_screens):
+    display, _ = two_screens
+    [result] = run_child(display, {"mode": "unserved", "screen": "PROJ", "shape_rc": [768, 1024]})
+    assert "frame 1 not presented within 0.5 s" in result["error"]
+    assert 0.5 <= result["waited_s"] < 3
 
 
 def test_bad_parameters_need_no_display():
