@@ -91,6 +91,7 @@ class FullscreenProjector:
         self.backend = backend
         self.backend_used: str | None = None
         self.device_pixel_ratio: float | None = None
+        self.swap_interval: int | None = None  # granted by the driver (OpenGL backend)
         self._qt = None
         self._window = None
 
@@ -195,6 +196,9 @@ class FullscreenProjector:
             window.showFullScreen()
             if kind == "raster" or _pump_until(qt, window.is_ready, 5.0) and window.gl_ok():
                 self.backend_used = kind
+                # Drivers override the requested swap interval: record what was granted.
+                self.swap_interval = window.context().format().swapInterval() \
+                    if kind == "opengl" else None
                 return window
             window.close()
         raise SacError(f"fullscreen projector: no OpenGL context on screen {screen.name()}; "

@@ -119,7 +119,8 @@ class OpenCVCamera:
 
     @property
     def is_file_source(self) -> bool:
-        return isinstance(self.source, str) and "://" not in self.source
+        return (isinstance(self.source, str) and "://" not in self.source
+                and not self.source.startswith("/dev/"))  # /dev/video0 is a live camera
 
     # Camera port -----------------------------------------------------------------------
     def open(self) -> None:

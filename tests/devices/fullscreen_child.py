@@ -114,7 +114,8 @@ def main():
         except SacError as exc:
             out({"refused": str(exc)})
             return
-        out({"backend": proj.backend_used, "dpr": proj.device_pixel_ratio})
+        out({"backend": proj.backend_used, "dpr": proj.device_pixel_ratio,
+             "swap_interval": proj.swap_interval})
         run_frames(job, proj, out)
         proj.close()
     elif job["mode"] == "serve":  # sac acquire: sequencer on a worker, main thread serves

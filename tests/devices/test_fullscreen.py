@@ -62,6 +62,8 @@ def test_second_screen_shows_each_frame_pixel_for_pixel(two_screens, case):
     records = run_child(display, {"screen": "PROJ", "shape_rc": [768, 1024], "frames": 3,
                                   "rect": rects["PROJ"], "seed": 7, **case})
     assert records[0]["dpr"] == 1.0 and records[0]["backend"] in ("opengl", "raster")
+    if records[0].get("backend") == "opengl" and "swap_interval" in records[0]:
+        assert isinstance(records[0]["swap_interval"], int)
     check_frames(records, 3)
     if case["mode"] in ("thread", "serve"):
         assert records[1]["worker_thread"] != records[0]["gui_thread"]
