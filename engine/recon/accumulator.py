@@ -6,7 +6,9 @@ rectified views ``I_t`` (V, rows, cols) with the trial's lit mask ``L_t`` and ex
 
     n1 = sum m_t,  n0 = sum (1 - L_t),  S1 = sum m_t I_t,  S0 = sum (1 - L_t) I_t,  Sa = sum I_t
 
-(n1 and n0 depend only on the masks, so they are stored once for all views), plus the measured
+(n1 and n0 depend only on the masks, so they are stored once for all views; Sa is kept as
+S1 + S0 + Sm with Sm the sum over the margins, lit but not extracted, so that trials without
+margins cost two passes over the views instead of three), plus the measured
 floodlit view F and, optionally, a coaxial probe (only the coaxial projector lit). Memory does
 not depend on the number of trials. Every estimator can be asked for at any moment.
 
@@ -42,12 +44,14 @@ def _as_mask(mask, shape_rc, what: str) -> np.ndarray:
 
 @dataclass(frozen=True)
 class TrialMasks:
-    """A trial's masks, checked: lit and extract (rows, cols) bool, and uint8 views for cv2."""
+    """A trial's masks, checked: lit and extract (rows, cols) bool, and uint8 views for cv2
+    (margin_u8 None when the trial has no margin)."""
 
     lit: np.ndarray
     extract: np.ndarray
     extract_u8: np.ndarray
     dark_u8: np.ndarray
+    margin_u8: np.ndarray | None
 
 
 class ConfocalAccumulator:
@@ -85,7 +89,7 @@ class ConfocalAccumulator:
             camera_valid = np.ones(shape, bool)
         self.camera_valid = _as_mask(camera_valid, shape, "camera_valid")
         self._fill = None if fill_fraction is None else float(fill_fraction)
-        self._S1, self._S0, self._Sa = (np.zeros(shape, dtype) for _ in range(3))
+        self._S1, self._S0, self._Sm = (np.zeros(shape, dtype) for _ in range(3))
         self._n1 = np.zeros(shape[1:], np.int32)
         self._n0 = np.zeros(shape[1:], np.int32)
         self._sat_trials = np.zeros(shape, bool)
@@ -160,15 +164,17 @@ class ConfocalAccumulator:
             raise SacError(f"{what}: extract mask has pixels outside the lit mask "
                            "(extraction must be the lit tiles shrunk by their margin)")
         dark = ~lit
+        margin = lit & ~extract
         return TrialMasks(lit, extract, np.ascontiguousarray(extract).view(np.uint8),
-                          dark.view(np.uint8))
+                          dark.view(np.uint8), margin.view(np.uint8) if margin.any() else None)
 
     def accumulate_view(self, k: int, view: np.ndarray, masks: TrialMasks) -> None:
         """Add view ``k`` (rows, cols) float32 of the trial being added."""
         # cv2.accumulate: masked in-place sums without temporaries
         cv2.accumulate(view, self._S1[k], mask=masks.extract_u8)
         cv2.accumulate(view, self._S0[k], mask=masks.dark_u8)
-        cv2.accumulate(view, self._Sa[k])
+        if masks.margin_u8 is not None:
+            cv2.accumulate(view, self._Sm[k], mask=masks.margin_u8)
 
     def finish_trial(self, masks: TrialMasks, *, saturated: np.ndarray | None = None) -> None:
         """Count the trial once all its views were accumulated."""
@@ -240,7 +246,7 @@ class ConfocalAccumulator:
     @property
     def arrays(self) -> dict[str, np.ndarray]:
         """The accumulator's state arrays (their sizes never depend on the trial count)."""
-        return {"S1": self._S1, "S0": self._S0, "Sa": self._Sa, "n1": self._n1, "n0": self._n0,
+        return {"S1": self._S1, "S0": self._S0, "Sm": self._Sm, "n1": self._n1, "n0": self._n0,
                 "sat_trials": self._sat_trials, "F_sum": self._F_sum, "probe_sum": self._probe_sum,
                 "sat_F": self._sat_F, "sat_probe": self._sat_probe}
 
@@ -263,6 +269,10 @@ class ConfocalAccumulator:
         return self._sat_trials
 
     # building blocks --------------------------------------------------------------------
+    def all_trials_sum(self) -> np.ndarray:
+        """Sa = sum_t I_t, (V, rows, cols) float64."""
+        return self._S1.astype(np.float64) + self._S0 + self._Sm
+
     def extracted_mean(self) -> np.ndarray:
         """E1 = S1 / n1, (V, rows, cols) float64 (0 where never extracted)."""
         self._require_trials("the extracted mean E1")
@@ -283,7 +293,7 @@ class ConfocalAccumulator:
     def synthesized_floodlit(self) -> Estimate:
         """F estimated from the trials alone: Sa / (N f)."""
         self._require_trials("the synthesized floodlit")
-        image = self._Sa / (self._trials * self.fill_fraction)
+        image = self.all_trials_sum() / (self._trials * self.fill_fraction)
         return make_estimate(image, self.camera_valid.copy(), self._sat_trials)
 
     def floodlit(self, source: str = "auto") -> Estimate:

@@ -25,7 +25,7 @@ def _acc(bench, **kw):
 
 
 def test_memory_is_constant_in_the_number_of_trials():
-    bench = _bench(N=64)
+    bench = _bench(N=64, margin_fraction=0.2)
     acc = _acc(bench)
     sizes, ids = [], []
     for t in range(64):
@@ -39,6 +39,11 @@ def test_memory_is_constant_in_the_number_of_trials():
     assert acc.trial_count == 64
     np.testing.assert_array_equal(acc.n1, bench.extract.sum(axis=0))
     np.testing.assert_array_equal(acc.n0, (~bench.lit).sum(axis=0))
+    # the sums are the definitions of the note, margins included
+    I = bench.trials.astype(np.float64)
+    np.testing.assert_allclose(acc.all_trials_sum(), I.sum(axis=0), rtol=1e-6)
+    np.testing.assert_allclose(acc.arrays["S1"], (I * bench.extract[:, None]).sum(axis=0), rtol=1e-6)
+    np.testing.assert_allclose(acc.arrays["S0"], (I * ~bench.lit[:, None]).sum(axis=0), rtol=1e-6)
 
 
 def test_validity_marks_never_extracted_and_never_dark_pixels():

@@ -40,7 +40,7 @@ def test_accumulated_means_reproduce_the_note_tables(coded):
     E1_on, E1_off = _means(acc.extracted_mean(), bench)
     E0_on, E0_off = _means(acc.dark_mean(), bench)
     F_on, F_off = _means(acc.measured_floodlit().image, bench)
-    Sa_on, Sa_off = _means(acc.arrays["Sa"] / acc.trial_count, bench)
+    Sa_on, Sa_off = _means(acc.all_trials_sum() / acc.trial_count, bench)
     table = {  # (E1, E0, F, Sa/N) for A and B, non-coaxial then coaxial
         "A": [(W, 0, W, f * W), (W, 0, W, f * W)],
         "B": [(f * W, f * W, W, f * W), ((s + f * (1 - s)) * W, f * (1 - s) * W, W, f * W)],

@@ -139,7 +139,7 @@ def test_stream_matches_rectify_then_add_trial_and_flags_saturation(rig):
         for stream in streams:
             stream.add_trial(frames, lit=lit, extract=extract)
     for stream in streams:
-        for name in ("S1", "S0", "Sa", "n1", "n0", "sat_trials"):
+        for name in ("S1", "S0", "Sm", "n1", "n0", "sat_trials"):
             np.testing.assert_allclose(stream.accumulator.arrays[name], reference.arrays[name],
                                        rtol=1e-6)
         assert stream.accumulator.saturated_trials[0].any()
@@ -160,6 +160,6 @@ def test_stream_rejects_non_finite_linearised_frames_without_touching_the_sums(r
     with TrialStream(plan, acc, linearize=broken) as stream:
         with pytest.raises(SacError, match=r"trial 0: view 4 \(cam4\) holds non-finite"):
             stream.add_trial(analytic_frames(cal), lit=lit, extract=lit)
-    assert acc.trial_count == 0 and not acc.arrays["Sa"].any()
+    assert acc.trial_count == 0 and not acc.all_trials_sum().any()
     with pytest.raises(SacError, match="does not match the rectification plan"):
         TrialStream(plan, ConfocalAccumulator((2, 3, 4), projector_count=4))
