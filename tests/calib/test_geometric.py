@@ -1,0 +1,81 @@
+"""Device homographies measured from images of a synthetic projector-camera pair agree with
+the geometry that made the images (a mirrored camera, Gray codes and ChArUco)."""
+
+import cv2
+import numpy as np
+import pytest
+
+from engine.calib.geometric import camera_from_target, compare_homographies, projector_from_camera
+from engine.calib.graycode import decode_gray_code, gray_code_patterns
+from engine.calib.targets import CharucoSpec, render_charuco
+from engine.errors import SacError
+from engine.geometry.homography import device_from_plane
+from engine.geometry.pinhole import PinholeDevice, intrinsics_from_fov, look_at
+from engine.geometry.reference_plane import ReferencePlane
+
+REF = ReferencePlane(center_mm=np.array([0.0, 0.0, 500.0]), col_axis=np.array([1.0, 0, 0]),
+                     row_axis=np.array([0, 1.0, 0]), shape_rc=(200, 300), px_mm=1.0)
+SIZE = (480, 640)
+
+
+def _frame_from_ref(device):
+    return device_from_plane(device, origin_mm=REF.origin_mm, col_axis_mm=REF.px_mm * REF.col_axis,
+                             row_axis_mm=REF.px_mm * REF.row_axis)
+
+
+@pytest.fixture(scope="module")
+def pair():
+    K = intrinsics_from_fov(size_rc=SIZE, fov_deg=40.0)
+    proj = PinholeDevice.at(K=K, R=look_at(eye=np.array([-60.0, 0, 0]), target=REF.center_mm),
+                            center_mm=[-60.0, 0, 0], size_rc=SIZE, name="proj")
+    R = np.diag([-1.0, 1, 1]) @ look_at(eye=np.array([60.0, 10, 0]), target=REF.center_mm)
+    cam = PinholeDevice.at(K=K, R=R, center_mm=[60.0, 10, 0], size_rc=SIZE, name="cam (mirrored)")
+    H_p, H_c = _frame_from_ref(proj), _frame_from_ref(cam)
+    return H_p, H_c, H_c @ np.linalg.inv(H_p)
+
+
+def _view(frame, cam_from_proj, rng, noise=2.0):
+    img = cv2.warpPerspective(frame.astype(np.float32), cam_from_proj, SIZE[::-1], flags=cv2.INTER_LINEAR)
+    img = 0.8 * img + 20 + rng.normal(0, noise, img.shape)  # the screen's albedo, ambient, noise
+    return np.clip(np.round(img), 0, 255).astype(np.uint8)
+
+
+def test_graycode_homography_matches_truth(pair):
+    H_p, H_c, cam_from_proj = pair
+    rng = np.random.default_rng(0)
+    views = np.stack([_view(f, cam_from_proj, rng) for f in gray_code_patterns(SIZE)])
+    code = decode_gray_code(views, proj_shape_rc=SIZE, min_contrast=20)
+    fit = projector_from_camera(code, name="proj")
+    assert fit.orientation == -1  # a mirrored camera sees the projector's frame flipped
+    # the camera is the reference here: the projector's measured reference homography
+    measured = fit.H @ H_c
+    cmp = compare_homographies(measured, H_p, ref_shape_rc=REF.shape_rc)
+    # measured 0.009 / 0.012 ref px: the integer stripe codes average out over 60k points
+    assert cmp["mean_ref_px"] < 0.05 and cmp["max_ref_px"] < 0.1 and cmp["orientation_agrees"]
+    assert 0.25 < fit.rms_error_px < 0.5  # ~ the codes' quantisation, sqrt(2/12) = 0.41
+
+
+def test_charuco_homography_matches_truth(pair):
+    H_p, H_c, cam_from_proj = pair
+    rng = np.random.default_rng(1)
+    spec = CharucoSpec()
+    target = render_charuco((300, 260), spec)  # shown in a 300x260 part of the projector
+    frame = np.zeros(SIZE, np.uint8)
+    frame[90:390, 190:450] = target.image
+    view = _view(frame, cam_from_proj, rng, noise=1.0)
+    # ArUco is chiral: the mirrored camera's view is read flipped, as a bench would do
+    flipped = camera_from_target(view[:, ::-1], target, spec, target_offset_cr=(190, 90), name="cam")
+    flip = np.array([[-1.0, 0, SIZE[1] - 1], [0, 1, 0], [0, 0, 1]])
+    measured = np.linalg.inv(flip @ flipped.H) @ H_c
+    cmp = compare_homographies(measured, H_p, ref_shape_rc=REF.shape_rc)
+    assert flipped.inlier_count >= 16
+    assert cmp["mean_ref_px"] < 0.1 and cmp["max_ref_px"] < 0.3, cmp  # measured 0.028 / 0.105
+
+
+def test_too_few_decoded_pixels_named(pair):
+    _, _, cam_from_proj = pair
+    rng = np.random.default_rng(2)
+    views = np.stack([_view(f, cam_from_proj, rng) for f in gray_code_patterns(SIZE)])
+    code = decode_gray_code(views, proj_shape_rc=SIZE, min_contrast=20)
+    with pytest.raises(SacError, match=r"proj3: only \d Gray-code pixels decoded in the region \(need 200\)"):
+        projector_from_camera(code, projector_region_rc=(0, 0, 5, 5), name="proj3")
