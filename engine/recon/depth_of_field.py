@@ -1,0 +1,79 @@
+"""Predicted depth response of the confocal estimators (the note's "hot spot").
+
+A point B at depth ``d`` in front of the reference plane, seen by camera ``i`` at reference
+position ``x``, is lit by projector ``j`` through the reference point ``x + D_ij`` with
+``D_ij = shift_j - shift_i = -mu (c_j - c_i)`` (plane + parallax, ``mu = d / (Z - d)``). It
+is extracted with ``x``'s tile, so projector ``j`` contributes to the confocal signal only when
+``x + D_ij`` falls in that same tile. For square tiles of ``tile_px`` aligned with the
+reference axes and ``x`` uniform inside its tile, that happens with probability
+``prod_axes max(0, 1 - |D_ij| / tile_px)``; the response ``q(d)`` is the mean over projectors.
+
+Both the normalised estimator (``(1 - f) W q``) and the differential one (``W q``) scale with
+``q``; for a coaxial camera the estimators remove the coaxial projector's share, so it is left
+out of the mean. A cross-section of a surface therefore shows a band whose full width at half
+maximum is where ``q`` falls to 1/2 on both sides of the focal plane.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from engine.calib.structure import Calibration
+from engine.errors import SacError
+
+
+def depth_response(calibration: Calibration, depth_mm, *, tile_px: float, camera: int = 0
+                   ) -> np.ndarray:
+    """q(d): relative confocal response of camera ``camera`` to a surface at ``depth_mm``.
+
+    Parameters
+    ----------
+    depth_mm : scalar or (K,) depths in front of the reference plane (negative: behind it).
+    tile_px : tile width in reference pixels.
+
+    Returns
+    -------
+    float64 array shaped like ``depth_mm``; 1 on the focal plane, falling with |depth|.
+    """
+    if not tile_px > 0:
+        raise SacError(f"tile_px={tile_px} must be positive")
+    if not 0 <= camera < len(calibration.cameras):
+        raise SacError(f"camera {camera} is not one of the {len(calibration.cameras)} cameras")
+    cam = calibration.cameras[camera]
+    projectors = [p for j, p in enumerate(calibration.projectors) if j != cam.coaxial_with]
+    depths = np.atleast_1d(np.asarray(depth_mm, float))
+    c_cam = np.asarray(cam.aperture_ref_px, float)
+    c_proj = np.array([p.aperture_ref_px for p in projectors], float)      # (M', 2)
+    mu = np.array([calibration.relative_depth(d) for d in depths])         # (K,)
+    delta = -mu[:, None, None] * (c_proj - c_cam)[None]                    # (K, M', 2)
+    overlap = np.clip(1.0 - np.abs(delta) / tile_px, 0.0, 1.0).prod(axis=-1)
+    q = overlap.mean(axis=-1)
+    return q.reshape(np.shape(depth_mm))
+
+
+def _half_crossing(calibration, *, tile_px, camera, sign, step_mm) -> float:
+    """Depth on one side (sign +1 towards the devices, -1 behind) where q falls to 1/2."""
+    limit = calibration.focal_distance_mm
+    d_prev, d = 0.0, step_mm
+    while d < (0.999 * limit if sign > 0 else 50.0 * limit):
+        q = float(depth_response(calibration, sign * d, tile_px=tile_px, camera=camera))
+        if q <= 0.5:
+            lo, hi = d_prev, d  # bracketed: bisect
+            for _ in range(40):
+                mid = 0.5 * (lo + hi)
+                if float(depth_response(calibration, sign * mid, tile_px=tile_px, camera=camera)) > 0.5:
+                    lo = mid
+                else:
+                    hi = mid
+            return sign * 0.5 * (lo + hi)
+        d_prev, d = d, d * 1.25
+    raise SacError("the depth response never falls to 1/2: the aperture is too small for "
+                   f"tiles of {tile_px} px")
+
+
+def band_half_maximum_mm(calibration: Calibration, *, tile_px: float, camera: int = 0
+                         ) -> tuple[float, float]:
+    """(behind, in front) depths in mm where the response falls to half; FWHM = front - behind."""
+    step = calibration.focal_distance_mm * 1e-4
+    return (_half_crossing(calibration, tile_px=tile_px, camera=camera, sign=-1, step_mm=step),
+            _half_crossing(calibration, tile_px=tile_px, camera=camera, sign=+1, step_mm=step))
