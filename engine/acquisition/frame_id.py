@@ -236,8 +236,9 @@ def decode_frame_id(image: np.ndarray, spec: FrameIdSpec, *,
     Parameters
     ----------
     image : (rows, cols) or (rows, cols, channels) camera frame 0.
-    min_contrast : the least on-minus-off marker level accepted, in image units; default 2 % of
-        the dtype's maximum (0.02 for float images). Below it the patch is treated as dark.
+    min_contrast : the least on-minus-off marker level accepted, in image units; default 0.1 %
+        of the dtype's maximum (0.001 for float images). Below it the patch is treated as dark.
+        It is only a floor: the threshold itself is the marker's own mid level.
 
     Returns
     -------
@@ -246,7 +247,7 @@ def decode_frame_id(image: np.ndarray, spec: FrameIdSpec, *,
     """
     if min_contrast is None:
         dtype = np.asarray(image).dtype
-        min_contrast = 0.02 * (np.iinfo(dtype).max if dtype.kind in "ui" else 1.0)
+        min_contrast = 0.001 * (np.iinfo(dtype).max if dtype.kind in "ui" else 1.0)
     levels = cell_levels(image, spec)
     for grid in (levels, levels[::-1, :], levels[:, ::-1], levels[::-1, ::-1]):
         value = _decode_cells(grid.ravel(), spec.bits, min_contrast)

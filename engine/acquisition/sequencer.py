@@ -28,9 +28,9 @@ from typing import Callable
 
 import numpy as np
 
-from engine.acquisition.frame_id import stamp_frame_id
+from engine.acquisition.frame_id import spec_from_calibration, stamp_frame_id
 from engine.acquisition.plan import Step
-from engine.acquisition.verify import FrameIdCheck, make_check
+from engine.acquisition.verify import make_check
 from engine.devices.ports import CapturedFrame, DeviceError, check_frame
 from engine.errors import SacError
 from engine.sessions.writer import SessionWriter
@@ -127,6 +127,9 @@ class Sequencer:
         self.listeners = list(listeners)
         self.on_progress, self.on_state = on_progress, on_state
         self.check = make_check(writer.calibration, options.verify)
+        # The code is shown whenever the rig has a patch, checked or not, so the recorded
+        # frames do not depend on the verification mode.
+        self.frame_id_spec = spec_from_calibration(writer.calibration)
         self.state, self.message = "idle", ""
         self._lock = threading.Condition()
         self._pause_requested = self._cancel_requested = False
@@ -294,8 +297,8 @@ class Sequencer:
         frame = np.array(self.frame_for_step(step), copy=True)
         check_frame(frame, shape=fmt.array_shape, dtype=fmt.dtype,
                     what=f"projector frame of step {step.index}")
-        if isinstance(self.check, FrameIdCheck):
-            stamp_frame_id(frame, step.frame_id, self.check.spec)
+        if self.frame_id_spec is not None:
+            stamp_frame_id(frame, step.frame_id, self.frame_id_spec)
         attempts, reshow, presented = 0, True, None
         while True:
             attempts += 1

@@ -75,13 +75,15 @@ def camera_view(projector_frame: np.ndarray, spec: FrameIdSpec | None, *, seed: 
 class FakeProjector:
     """Records what it shows; tells the camera."""
 
-    def __init__(self, calibration: Calibration, *, delay_s: float = 0.0):
+    def __init__(self, calibration: Calibration, *, delay_s: float = 0.0, record: bool = True):
         self.frame_shape = calibration.projector_format.array_shape
         self.frame_dtype = np.dtype(calibration.projector_format.dtype)
         self.shown: list[int] = []
         self.current: np.ndarray | None = None
         self.previous: np.ndarray | None = None
         self.delay_s = delay_s
+        self.record = record  # off for memory measurements: the list grows with N
+        self.shows = 0
         self.opened = self.closed = False
 
     def open(self) -> None:
@@ -93,7 +95,9 @@ class FakeProjector:
         if self.current is not None and not np.array_equal(self.current, frame):
             self.previous = self.current
         self.current = frame.copy()
-        self.shown.append(frame_id)
+        self.shows += 1
+        if self.record:
+            self.shown.append(frame_id)
         return Presented(frame_id, time.monotonic())
 
     def close(self) -> None:

@@ -1,0 +1,50 @@
+import json
+
+import pytest
+
+from engine.acquisition.plan import Plan
+from engine.errors import SacError
+
+
+def test_order_kinds_and_ids():
+    plan = Plan(5, {"kind": "sinuous", "tile_px": 16}, dark=True, floodlit=True, coaxial=True,
+                id_bits=2)
+    steps = list(plan.steps())
+    assert len(plan) == len(steps) == 8
+    assert [s.kind for s in steps] == ["dark", "floodlit", "coaxial"] + ["trial"] * 5
+    assert [s.trial for s in steps] == [None] * 3 + [0, 1, 2, 3, 4]
+    assert [s.frame_id for s in steps] == [0, 1, 2, 3, 0, 1, 2, 3]  # modulo 2 ** id_bits
+    assert [s.index for s in steps] == list(range(8))
+    assert steps[4].name == "000004_trial_0001" and steps[1].name == "000001_floodlit"
+    assert [s.index for s in plan.steps(6)] == [6, 7]
+    assert plan.summary() == {"steps": 8, "counts": {"dark": 1, "floodlit": 1, "coaxial": 1,
+                                                       "trial": 5}}
+
+
+def test_round_trip_through_json():
+    plan = Plan(32, {"kind": "sinuous", "depth_mm": 0.0}, dark=True)
+    again = Plan.from_dict(json.loads(json.dumps(plan.to_dict())))
+    assert again == plan
+    assert [s for s in again.steps()] == [s for s in plan.steps()]
+
+
+@pytest.mark.parametrize("data,message", [
+    ({"schema": "sac-plan", "trials": 3, "surprise": 1}, "unknown field"),
+    ({"schema": "other", "trials": 3}, "schema"),
+    ({"schema": "sac-plan"}, "missing field 'trials'"),
+    ({"schema": "sac-plan", "trials": 3, "steps": 9}, "says 9 steps"),
+])
+def test_bad_plan_documents(data, message):
+    with pytest.raises(SacError, match=message):
+        Plan.from_dict(data)
+
+
+def test_bad_parameters():
+    with pytest.raises(SacError, match="trials"):
+        Plan(-1)
+    with pytest.raises(SacError, match="no steps"):
+        Plan(0, floodlit=False)
+    with pytest.raises(SacError, match="JSON-ready"):
+        Plan(3, {"f": object()})
+    with pytest.raises(SacError, match="outside"):
+        Plan(3).step(4)
