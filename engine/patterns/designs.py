@@ -107,16 +107,34 @@ def _pick_swap(M: np.ndarray, rng: np.random.Generator):
     return i1, i2, only1[rng.integers(only1.size)], only2[rng.integers(only2.size)]
 
 
+def _mix(M: np.ndarray, rounds: int, rng: np.random.Generator) -> None:
+    """Shuffle ``M`` in place by balance-keeping swaps, a row pair at a time.
+
+    For rows a, b the columns where they differ hold one 1 each; dealing those 1s between a
+    and b at random (a keeps as many as it had) is a product of the paper's 4-entry swaps, so
+    every row and column sum is kept. Each round pairs all rows at random.
+    """
+    N = M.shape[0]
+    for _ in range(rounds):
+        order = rng.permutation(N)
+        for a, b in zip(order[0::2], order[1::2]):
+            cols = np.flatnonzero(M[a] != M[b])
+            if cols.size:
+                dealt = rng.permutation(M[a, cols])
+                M[a, cols] = dealt
+                M[b, cols] = ~dealt
+
+
 def permuted_design(trials: int, n_tiles: int, fill: float, *, seed: int,
-                    mix_swaps: int | None = None, greedy_swaps: int | None = None) -> np.ndarray:
+                    mix_rounds: int | None = None, greedy_swaps: int | None = None) -> np.ndarray:
     """Randomly permuted tiling: balanced block design, then balance-keeping 4-entry swaps.
 
     A swap inverts ``M[i1,j1] = M[i2,j2] = 1, M[i1,j2] = M[i2,j1] = 0``, which keeps every row
-    and column sum. ``mix_swaps`` random swaps first break the block structure (default
-    ``4 * n_tiles``); then ``greedy_swaps`` proposals (default ``4 * n_tiles``) are kept only
-    when they lower ``sum |G_jk - N f^2|`` over tile pairs, ``G = M^T M``: with equal column
-    sums that is the sum of |covariance| between tiles, so mean |r| falls below what random
-    balanced (or pseudo-random) matrices give.
+    and column sum. ``mix_rounds`` rounds (default 8) of random swaps between randomly paired
+    rows first break the block structure; then ``greedy_swaps`` single-swap proposals (default
+    ``min(4 T, 20000)``) are kept only when they lower ``sum |G_jk - N f^2|`` over tile pairs,
+    ``G = M^T M``: with equal column sums that is the sum of |covariance| between tiles, so
+    mean |r| falls below what random balanced (or pseudo-random) matrices give.
 
     Returns
     -------
@@ -127,36 +145,25 @@ def permuted_design(trials: int, n_tiles: int, fill: float, *, seed: int,
     if trials < 2 or frac in (0, 1):
         return M
     rng = np.random.default_rng([int(seed), 7])
-    for _ in range(4 * n_tiles if mix_swaps is None else mix_swaps):
-        pick = _pick_swap(M, rng)
-        if pick is not None:
-            i1, i2, j1, j2 = pick
-            M[i1, j1] = M[i2, j2] = False
-            M[i1, j2] = M[i2, j1] = True
-    n_greedy = 4 * n_tiles if greedy_swaps is None else greedy_swaps
-    if n_greedy <= 0:
-        return M
-    Mi = M.astype(np.int16)
-    # G - N f^2 per tile pair (float32: exact for these small integers, half of float64's RAM)
-    dev = (Mi.T @ Mi).astype(np.float32) - np.float32(trials * float(frac) ** 2)
+    _mix(M, 8 if mix_rounds is None else mix_rounds, rng)
+    n_greedy = min(4 * n_tiles, 20000) if greedy_swaps is None else greedy_swaps
+    Mf = M.astype(np.float32)
+    target = np.float32(trials * float(frac) ** 2)
     for _ in range(n_greedy):
         pick = _pick_swap(M, rng)
         if pick is None:
             continue
         i1, i2, j1, j2 = pick
         # Column j1 gains row i2 and loses row i1, column j2 the reverse: G[j1, k] changes by
-        # M[i2, k] - M[i1, k] and G[j2, k] by the opposite; G[j1, j2] does not change.
-        diff = (Mi[i2] - Mi[i1]).astype(np.float32)
+        # M[i2, k] - M[i1, k] and G[j2, k] by the opposite; G[j1, j2] does not change. Rows
+        # of G are computed when needed (N x T work) so T x T is never held.
+        diff = Mf[i2] - Mf[i1]
         diff[[j1, j2]] = 0.0
-        g1, g2 = dev[j1], dev[j2]
+        g1 = Mf[:, j1] @ Mf - target
+        g2 = Mf[:, j2] @ Mf - target
         delta = (np.abs(g1 + diff) - np.abs(g1)).sum() + (np.abs(g2 - diff) - np.abs(g2)).sum()
         if delta < 0:
-            M[i1, j1] = M[i2, j2] = False
-            M[i1, j2] = M[i2, j1] = True
-            Mi[i1, j1] = Mi[i2, j2] = 0
-            Mi[i1, j2] = Mi[i2, j1] = 1
-            dev[j1] += diff
-            dev[:, j1] += diff
-            dev[j2] -= diff
-            dev[:, j2] -= diff
+            for a, b, value in ((i1, j1, False), (i2, j2, False), (i1, j2, True), (i2, j1, True)):
+                M[a, b] = value
+                Mf[a, b] = value
     return M

@@ -23,7 +23,7 @@ from engine.patterns.grid import TileGrid, check_positive_int, check_shape_rc
 TILED = ("scan", "multispot", "pseudo-random", "permuted", "hadamard")
 FAMILIES = TILED + ("random-tiles", "sinuous", "flood", "dark", "mask")
 _USES_FILL = ("pseudo-random", "permuted", "random-tiles", "sinuous")
-_OPTIONS = {"multispot": {"spacing_tiles"}, "permuted": {"mix_swaps", "greedy_swaps"},
+_OPTIONS = {"multispot": {"spacing_tiles"}, "permuted": {"mix_rounds", "greedy_swaps"},
             "sinuous": {"blur_px"}, "mask": {"mask", "mask_path"}}
 
 
@@ -158,7 +158,7 @@ def generate(family: str, *, shape_rc, trials: int | None = None, tile_px: int =
     ----------
     family : one of ``FAMILIES``: "scan" (algorithm 1, N = T), "multispot" (Nipkow-disk scan,
         option ``spacing_tiles``, N = spacing**2), "pseudo-random", "permuted" (balanced block
-        design + swaps; options ``mix_swaps``, ``greedy_swaps``), "random-tiles", "sinuous"
+        design + swaps; options ``mix_rounds``, ``greedy_swaps``), "random-tiles", "sinuous"
         (option ``blur_px``), "hadamard" (S-matrix, N = 2**k - 1 >= T), "flood", "dark",
         "mask" (a matte: option ``mask`` array or ``mask_path``).
     shape_rc : (rows, cols) of the reference grid.
@@ -215,7 +215,7 @@ def generate(family: str, *, shape_rc, trials: int | None = None, tile_px: int =
                    fill=fill)
     elif family == "permuted":
         swaps = {k: None if options.get(k) is None else int(options[k])
-                 for k in ("mix_swaps", "greedy_swaps")}
+                 for k in ("mix_rounds", "greedy_swaps")}
         params.update({k: v for k, v in swaps.items() if v is not None})
         matrix = designs.permuted_design(n, T, fill, seed=seed, **swaps)
         matrix.setflags(write=False)

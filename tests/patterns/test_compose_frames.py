@@ -242,3 +242,37 @@ def test_bad_input_raises_sac_error(rig, change, word):
     with pytest.raises(SacError, match=word):
         compose_projector_frame(change.get("image", np.zeros(REF, bool)), cal,
                                 sampling=change.get("sampling"), depth_mm=change.get("depth_mm", 0.0))
+
+
+def test_refocus_homography_is_the_calibrations_parallax_rule(rig):
+    from engine.projection import device_homography, parallax_shifts
+    shifts = parallax_shifts(rig, 75.0)
+    for d, shift in zip(rig.projectors, shifts):
+        assert np.allclose(shift, rig.parallax_shift_px(d, 75.0))
+        assert np.allclose(device_homography(rig, d, depth_mm=75.0),
+                           d.region_from_ref() @ translation(*rig.parallax_shift_px(d, 75.0)))
+
+
+def test_a_matte_loads_with_its_values_where_the_homographies_say(rig):
+    # A smooth matte (a ramp along columns) sampled linearly: the frame pixel p shows the
+    # matte at H^-1(p), rounded to the dtype.
+    matte = np.tile(np.linspace(0.0, 1.0, REF[1], dtype=np.float32), (REF[0], 1))
+    seq = generate("mask", shape_rc=REF, mask=matte)
+    frame = compose_projector_frame(seq.image(0), rig)
+    for d, mask in zip(rig.projectors, region_masks(rig)):
+        r0, c0, h, w = d.region_rc
+        inner = cv2.erode(mask.view(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+        rr, cc = np.nonzero(inner)
+        ref = apply_homography(d.ref_from_frame, np.stack([cc + c0, rr + r0], -1).astype(float))
+        expected = ref[:, 0] / (REF[1] - 1) * 255
+        got = frame[d.physical_index, r0:r0 + h, c0:c0 + w][inner].astype(float)
+        assert np.abs(got - expected).max() <= 1.0
+
+
+def test_colour_projectors_get_the_grey_frame_in_every_channel(rig):
+    colour = replace(rig, projector_format=replace(rig.projector_format, channels=3))
+    lit, _ = generate("sinuous", shape_rc=REF, tile_px=8, seed=2).trial(0)
+    frame = compose_projector_frame(lit, colour)
+    assert frame.shape == colour.projector_format.array_shape == (2, 300, 480, 3)
+    grey = compose_projector_frame(lit, rig)
+    assert all(np.array_equal(frame[..., c], grey) for c in range(3))

@@ -100,7 +100,7 @@ def test_permuted_tiling_is_exactly_balanced(tiles_r, tiles_c, blocks, frac, see
 def test_permuted_swaps_break_the_block_structure():
     M = generate("permuted", shape_rc=(64, 64), tile_px=4, trials=16, seed=1).tile_matrix()
     blocks = generate("permuted", shape_rc=(64, 64), tile_px=4, trials=16, seed=1,
-                      mix_swaps=0, greedy_swaps=0).tile_matrix()
+                      mix_rounds=0, greedy_swaps=0).tile_matrix()
     # The block design has only 2 distinct columns; after the swaps nearly all are distinct.
     assert len({c.tobytes() for c in blocks.T}) == 2
     assert len({c.tobytes() for c in M.T}) > 0.9 * M.shape[1]
