@@ -1,17 +1,21 @@
 """Speed of reconstruction, as ratios measured in one run on the same data.
 
 1. Per-trial update for a paper-like rig (16 virtual cameras, 4x4 regions of 768x512 in one
-   3072x2048 uint16 frame, 512x512 reference grid): rectify + update every estimator's sums,
-   against the 16 bare warpPerspective calls of the same views (goal <= 1.5x) and against
-   copying the frame.
+   3072x2048 uint16 frame, 512x512 reference grid): rectify + update every estimator's sums
+   (``TrialStream.add_trial``), against the 16 bare warpPerspective calls of the same views
+   (goal <= 1.5x) and against copying the frame.
 2. SAP refocus of 16 rectified 512x512 views against 16 bare warpPerspective (goal <= 1.0x).
 3. Median SAP against np.median(axis=0) (goal >= 5x faster).
 
-Run: /tmp/venv/bin/python bench/bench_recon.py
+Timing: the candidates of each comparison run interleaved, one call each per round, and each
+keeps its best round, so that load from other processes hits them alike.
+
+Run: /tmp/venv/bin/python bench/bench_recon.py [rounds]
 """
 
 from __future__ import annotations
 
+import sys
 import time
 
 import cv2
@@ -23,95 +27,92 @@ from engine.recon.rectify import camera_shifts_px, plan_rectification, rectify, 
 from engine.recon.sap import combine_views
 from engine.recon.stream import TrialStream
 
+WARP = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
 
-def best_ms(fn, *, repeat: int = 7, number: int = 5) -> float:
-    """Best of ``repeat`` mean times of ``number`` calls, in ms (robust to a busy machine)."""
-    fn()
-    best = np.inf
-    for _ in range(repeat):
-        start = time.perf_counter()
-        for _ in range(number):
+
+def interleaved_ms(candidates: dict, rounds: int) -> dict:
+    """Best time in ms of each callable over ``rounds`` interleaved rounds."""
+    best = {name: np.inf for name in candidates}
+    for fn in candidates.values():
+        fn()  # warm-up (allocation, thread pool)
+    for _ in range(rounds):
+        for name, fn in candidates.items():
+            start = time.perf_counter()
             fn()
-        best = min(best, (time.perf_counter() - start) / number)
-    return best * 1e3
+            best[name] = min(best[name], time.perf_counter() - start)
+    return {name: t * 1e3 for name, t in best.items()}
 
 
-def main() -> None:
-    cv2.setNumThreads(cv2.getNumThreads())
+def main(rounds: int = 40) -> None:
     rng = np.random.default_rng(0)
     cal = grid_calibration(grid_rc=(4, 4), camera_region_rc=(512, 768), ref_shape_rc=(512, 512))
     plan = plan_rectification(cal)
     frame = rng.integers(0, 60000, cal.camera_format.array_shape, dtype=np.uint16)
     lit = rng.random(cal.ref_shape_rc) < 0.5
-    extract = lit & (rng.random(cal.ref_shape_rc) < 0.8)
-    acc = ConfocalAccumulator.for_calibration(cal, camera_valid=plan.valid)
-    views = np.empty(plan.views_shape, np.float32)
+    extract = lit & (rng.random(cal.ref_shape_rc) < 0.8)   # with margins: three sums per view
     dsize = (cal.ref_shape_rc[1], cal.ref_shape_rc[0])
     crops = [frame[0, r0:r0 + h, c0:c0 + w] for r0, c0, h, w in plan.regions_rc]
 
+    def new_acc():
+        return ConfocalAccumulator.for_calibration(cal, camera_valid=plan.valid)
+
+    stream = TrialStream(plan, new_acc())
+    serial = TrialStream(plan, new_acc(), workers=1)
+    unfused_acc = new_acc()
+    views = np.empty(plan.views_shape, np.float32)
+
     def bare_warps():
         for k, crop in enumerate(crops):
-            cv2.warpPerspective(crop, plan.region_from_ref[k], dsize,
-                                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP)
+            cv2.warpPerspective(crop, plan.region_from_ref[k], dsize, flags=WARP)
 
-    stream = TrialStream(plan, acc)
-    serial = TrialStream(plan, ConfocalAccumulator.for_calibration(cal, camera_valid=plan.valid),
-                         workers=1)
-
-    def trial_update():
-        stream.add_trial(frame, lit=lit, extract=extract)
-
-    def trial_update_serial():
-        serial.add_trial(frame, lit=lit, extract=extract)
-
-    def trial_update_unfused():
+    def unfused():
         rectify(frame, plan, out=views)
-        sat = saturation_mask(frame, plan)
-        acc.add_trial(views, lit=lit, extract=extract, saturated=sat)
+        unfused_acc.add_trial(views, lit=lit, extract=extract, saturated=saturation_mask(frame, plan))
 
-    t_bare = best_ms(bare_warps)
-    t_copy = best_ms(frame.copy)
-    t_rect = best_ms(lambda: rectify(frame, plan, out=views))
-    t_trial = best_ms(trial_update)
-    t_serial = best_ms(trial_update_serial)
-    t_unfused = best_ms(trial_update_unfused)
-    print(f"per-trial update (16 views, 3072x2048 uint16 -> 16x512x512): {t_trial:.2f} ms")
-    print(f"  rectify alone {t_rect:.2f} ms, bare warps {t_bare:.2f} ms, frame copy {t_copy:.2f} ms")
-    print(f"  update / bare warps = {t_trial / t_bare:.2f}x (goal <= 1.5x)")
-    print(f"  update / frame copy = {t_trial / t_copy:.2f}x")
-    print(f"  one thread: {t_serial:.2f} ms = {t_serial / t_bare:.2f}x bare warps; rectify then "
-          f"add_trial (unfused): {t_unfused:.2f} ms = {t_unfused / t_bare:.2f}x")
-    stream.close()
+    t = interleaved_ms({
+        "bare": bare_warps, "copy": frame.copy,
+        "rectify": lambda: rectify(frame, plan, out=views),
+        "stream": lambda: stream.add_trial(frame, lit=lit, extract=extract),
+        "serial": lambda: serial.add_trial(frame, lit=lit, extract=extract),
+        "unfused": unfused}, rounds)
+    print(f"per-trial update (16 views, 3072x2048 uint16 -> 16x512x512, margins): "
+          f"{t['stream']:.2f} ms")
+    print(f"  bare warps {t['bare']:.2f} ms, rectify alone {t['rectify']:.2f} ms, frame copy "
+          f"{t['copy']:.2f} ms")
+    print(f"  update / bare warps = {t['stream'] / t['bare']:.2f}x (goal <= 1.5x)")
+    print(f"  update / frame copy = {t['stream'] / t['copy']:.1f}x")
+    print(f"  one thread {t['serial']:.2f} ms = {t['serial'] / t['bare']:.2f}x; rectify then "
+          f"add_trial {t['unfused']:.2f} ms = {t['unfused'] / t['bare']:.2f}x")
     views = stream.views.copy()
+    stream.close()
+    serial.close()
 
     shifts = camera_shifts_px(cal, 40.0)
     out = np.empty_like(views)
-    valid = plan.valid
 
     def bare_ref_warps():
         for k in range(views.shape[0]):
-            cv2.warpPerspective(views[k], plan.region_from_ref[0], dsize,
-                                flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP)
+            cv2.warpPerspective(views[k], plan.region_from_ref[0], dsize, flags=WARP)
 
-    t_ref = best_ms(lambda: refocus(views, shifts, valid=valid, out=out))
-    t_ref_bare = best_ms(bare_ref_warps)
-    print(f"SAP refocus of 16 views at 512x512: {t_ref:.2f} ms vs 16 bare warpPerspective "
-          f"{t_ref_bare:.2f} ms = {t_ref / t_ref_bare:.2f}x (goal <= 1.0x)")
-    t_mean = best_ms(lambda: combine_views(out, method="mean"))
-    print(f"  mean SAP combine {t_mean:.2f} ms")
-
-    t_med = best_ms(lambda: combine_views(views, method="median"))
-    t_np = best_ms(lambda: np.median(views, axis=0), repeat=3, number=2)
-    print(f"median SAP {t_med:.2f} ms vs np.median {t_np:.2f} ms = {t_np / t_med:.1f}x faster "
-          "(goal >= 5x)")
-    partial = valid.copy()
+    partial = plan.valid.copy()
     partial[3, :, :64] = False
-    t_med_partial = best_ms(lambda: combine_views(views, valid=partial, method="median"))
-    t_nan = best_ms(lambda: np.nanmedian(np.where(partial, views, np.nan), axis=0), repeat=3,
-                    number=1)
-    print(f"median SAP with one view 1/8 invalid {t_med_partial:.2f} ms vs np.nanmedian "
-          f"{t_nan:.2f} ms = {t_nan / t_med_partial:.1f}x faster")
+    t = interleaved_ms({
+        "refocus": lambda: refocus(views, shifts, valid=plan.valid, out=out),
+        "bare": bare_ref_warps,
+        "mean": lambda: combine_views(out, method="mean"),
+        "median": lambda: combine_views(views, method="median"),
+        "np_median": lambda: np.median(views, axis=0),
+        "median_partial": lambda: combine_views(views, valid=partial, method="median"),
+        "nanmedian": lambda: np.nanmedian(np.where(partial, views, np.nan), axis=0)},
+        max(3, rounds // 4))
+    print(f"SAP refocus of 16 views at 512x512: {t['refocus']:.2f} ms vs 16 bare "
+          f"warpPerspective {t['bare']:.2f} ms = {t['refocus'] / t['bare']:.2f}x (goal <= 1.0x); "
+          f"mean combine {t['mean']:.2f} ms")
+    print(f"median SAP {t['median']:.2f} ms vs np.median {t['np_median']:.2f} ms = "
+          f"{t['np_median'] / t['median']:.1f}x faster (goal >= 5x)")
+    print(f"median SAP, one view 1/8 invalid {t['median_partial']:.2f} ms vs np.nanmedian "
+          f"{t['nanmedian']:.2f} ms = {t['nanmedian'] / t['median_partial']:.1f}x faster")
 
 
 if __name__ == "__main__":
-    main()
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 40)

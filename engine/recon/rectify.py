@@ -212,13 +212,14 @@ def saturation_mask(frames: np.ndarray, plan: RectifyPlan, *, level: float | Non
     Returns
     -------
     (V, ref_rows, ref_cols) bool, or None when no region holds a saturated pixel (the
-    common case costs one max() per region).
+    common case costs one contiguous max() per physical frame).
     """
     frames = check_frames(frames, plan, what)
     level = plan.saturation_level if level is None else float(level)
     result = None
+    hot_frame = [bool(frames[i].max() >= level) for i in range(frames.shape[0])]
     for k in range(plan.view_count):
-        hot = saturated_view(frames, plan, k, level)
+        hot = saturated_view(frames, plan, k, level) if hot_frame[plan.physical_index[k]] else None
         if hot is not None:
             if result is None:
                 result = np.zeros(plan.views_shape, bool)

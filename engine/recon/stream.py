@@ -67,6 +67,8 @@ class TrialStream:
         level = self.plan.saturation_level
         check_finite = frames.dtype.kind == "f"
         any_hot = np.zeros(self.plan.view_count, bool)
+        # a contiguous max over the whole frame is ~10x cheaper than strided maxima per region
+        hot_frame = [bool(raw[i].max() >= level) for i in range(raw.shape[0])]
 
         def work(ks: Sequence[int]) -> None:
             for k in ks:
@@ -74,7 +76,8 @@ class TrialStream:
                 if check_finite and not np.isfinite(view.sum()):
                     raise SacError(f"{what}: view {k} ({self.plan.names[k]}) holds non-finite "
                                    "values after linearisation")
-                hot = saturated_view(raw, self.plan, k, level)
+                hot = (saturated_view(raw, self.plan, k, level)
+                       if hot_frame[self.plan.physical_index[k]] else None)
                 any_hot[k] = hot is not None
                 self._saturated[k] = False if hot is None else hot
                 if per_view is not None:
