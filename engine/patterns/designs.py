@@ -9,6 +9,7 @@ global) and builds it once.
 from __future__ import annotations
 
 from fractions import Fraction
+from functools import lru_cache
 
 import numpy as np
 
@@ -45,25 +46,50 @@ def pseudo_random_row(seed: int, t: int, *, n_tiles: int, fill: float) -> np.nda
     return trial_rng(seed, t).random(n_tiles) < fill
 
 
-def s_matrix_row(t: int, *, order: int, n_tiles: int) -> np.ndarray:
-    """Row ``t`` of the S-matrix of ``order = 2**k - 1`` (first ``n_tiles`` columns).
+# Primitive polynomials over GF(2), x^k + sum x^e + 1, as (k, e...): their linear recurrences
+# give maximal-length sequences of period 2^k - 1 (checked in the tests).
+_PRIMITIVE = {2: (2, 1), 3: (3, 2), 4: (4, 3), 5: (5, 3), 6: (6, 5), 7: (7, 6), 8: (8, 6, 5, 4),
+              9: (9, 5), 10: (10, 7), 11: (11, 9), 12: (12, 11, 10, 4), 13: (13, 12, 11, 8),
+              14: (14, 13, 12, 2), 15: (15, 14), 16: (16, 15, 13, 4)}
 
-    The S-matrix is the Sylvester Hadamard matrix of size ``order + 1`` with its first row and
-    column dropped and +1 -> 0, -1 -> 1: entry (i, j) is the parity of popcount((i+1) & (j+1)).
-    Every column has ``(order + 1) / 2`` ones and any two columns overlap in ``(order + 1) / 4``.
+
+@lru_cache(maxsize=8)
+def m_sequence(order: int) -> np.ndarray:
+    """bool (order,): a maximal-length sequence of period ``order = 2**k - 1``.
+
+    It has ``(order + 1) / 2`` ones and any two distinct cyclic shifts of it share
+    ``(order + 1) / 4`` of them (two-level autocorrelation), which is what makes its
+    circulant an S-matrix.
     """
-    cols = np.arange(1, n_tiles + 1, dtype=np.int64) & (t + 1)
-    parity = np.zeros(n_tiles, np.int64)
-    while np.any(cols):
-        parity ^= cols & 1
-        cols >>= 1
-    return parity.astype(bool)
+    k = order.bit_length()
+    taps = _PRIMITIVE[k]
+    exps = list(taps[1:]) + [0]
+    seq = [0] * (k - 1) + [1]
+    for n in range(order - k):
+        bit = 0
+        for e in exps:
+            bit ^= seq[n + e]
+        seq.append(bit)
+    out = np.array(seq, bool)
+    out.setflags(write=False)
+    return out
+
+
+def s_matrix_row(t: int, *, order: int, n_tiles: int) -> np.ndarray:
+    """Row ``t`` of the cyclic S-matrix of ``order = 2**k - 1``: its first ``n_tiles`` columns.
+
+    S[t, j] = s[(t + j) mod order] for the m-sequence s. Every column has ``(order + 1) / 2``
+    ones and any two columns overlap in ``(order + 1) / 4``; because each row is a window of
+    the m-sequence, a subset of consecutive columns keeps rows close to half full (the
+    Sylvester construction does not: some of its rows light a single tile of the subset).
+    """
+    return m_sequence(order)[(t + np.arange(n_tiles)) % order]
 
 
 def check_s_matrix_order(trials: int, n_tiles: int) -> None:
-    if (trials + 1) & trials or trials < 3:
+    if (trials + 1) & trials or not 3 <= trials <= 2 ** max(_PRIMITIVE) - 1:
         raise SacError(f"trials={trials} for the hadamard family must be 2**k - 1 (3, 7, 15, "
-                       f"31, 63, ...)")
+                       f"31, ..., {2 ** max(_PRIMITIVE) - 1})")
     if n_tiles > trials:
         raise SacError(f"hadamard with trials={trials} addresses at most {trials} tiles but the "
                        f"grid has {n_tiles}: raise tile_px or trials")

@@ -131,6 +131,20 @@ def test_hadamard_s_matrix_properties():
     assert np.all(overlap[~np.eye(20, dtype=bool)] == (N + 1) // 4)
     full = generate("hadamard", shape_rc=(7, 1), tile_px=1, trials=7).tile_matrix()
     assert np.all(full.sum(axis=1) == 4) and np.all(full.sum(axis=0) == 4)
+    # Every trial of the subset stays near half full (rows are windows of an m-sequence).
+    assert M.sum(axis=1).min() >= 0.25 * 20 and M.sum(axis=1).max() <= 0.75 * 20
+
+
+@pytest.mark.parametrize("k", range(2, 17))
+def test_m_sequences_are_maximal_and_two_level(k):
+    from engine.patterns.designs import m_sequence
+    order = 2 ** k - 1
+    s = m_sequence(order).astype(int)
+    assert s.sum() == (order + 1) // 2
+    # Period exactly `order`: no proper divisor period.
+    assert all(not np.array_equal(s, np.roll(s, p)) for p in range(1, order) if order % p == 0)
+    shifts = [1, 2, order // 3, order - 1] if order > 3 else [1, 2]
+    assert all((s & np.roll(s, p)).sum() == (order + 1) // 4 for p in shifts)
 
 
 @FAST
