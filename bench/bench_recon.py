@@ -57,6 +57,7 @@ def main(rounds: int = 40) -> None:
         return ConfocalAccumulator.for_calibration(cal, camera_valid=plan.valid)
 
     stream = TrialStream(plan, new_acc())
+    lean = TrialStream(plan, new_acc(), keep_views=False)
     serial = TrialStream(plan, new_acc(), workers=1)
     unfused_acc = new_acc()
     views = np.empty(plan.views_shape, np.float32)
@@ -74,6 +75,7 @@ def main(rounds: int = 40) -> None:
         "rectify": lambda: rectify(frame, plan, out=views),
         "stream": lambda: stream.add_trial(frame, lit=lit, extract=extract),
         "serial": lambda: serial.add_trial(frame, lit=lit, extract=extract),
+        "lean": lambda: lean.add_trial(frame, lit=lit, extract=extract),
         "unfused": unfused}, rounds)
     print(f"per-trial update (16 views, 3072x2048 uint16 -> 16x512x512, margins): "
           f"{t['stream']:.2f} ms")
@@ -82,10 +84,11 @@ def main(rounds: int = 40) -> None:
     print(f"  update / bare warps = {t['stream'] / t['bare']:.2f}x (goal <= 1.5x)")
     print(f"  update / frame copy = {t['stream'] / t['copy']:.1f}x")
     print(f"  one thread {t['serial']:.2f} ms = {t['serial'] / t['bare']:.2f}x; rectify then "
-          f"add_trial {t['unfused']:.2f} ms = {t['unfused'] / t['bare']:.2f}x")
+          f"add_trial {t['unfused']:.2f} ms = {t['unfused'] / t['bare']:.2f}x; without keeping "
+          f"the views {t['lean']:.2f} ms = {t['lean'] / t['bare']:.2f}x")
     views = stream.views.copy()
-    stream.close()
-    serial.close()
+    for s in (stream, serial, lean):
+        s.close()
 
     shifts = camera_shifts_px(cal, 40.0)
     out = np.empty_like(views)

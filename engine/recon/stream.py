@@ -29,6 +29,8 @@ class TrialStream:
     linearize : optional callable ``frames -> float array`` (inverse camera response),
         applied to the raw frame before warping; saturation is judged on the raw frame.
     workers : threads over which the views are spread (1 = serial).
+    keep_views : if False, coded trials are rectified through per-worker scratch buffers and
+        ``views`` is not filled (less memory traffic); floodlit and probe trials always fill it.
 
     Attributes
     ----------
@@ -37,7 +39,7 @@ class TrialStream:
     """
 
     def __init__(self, plan: RectifyPlan, accumulator: ConfocalAccumulator, *,
-                 linearize: Linearize | None = None, workers: int = 2):
+                 linearize: Linearize | None = None, workers: int = 2, keep_views: bool = True):
         if tuple(accumulator.shape) != plan.views_shape:
             raise SacError(f"accumulator views_shape {accumulator.shape} does not match the "
                            f"rectification plan {plan.views_shape}")
@@ -48,8 +50,12 @@ class TrialStream:
         self.linearize = linearize
         self.views = np.empty(plan.views_shape, np.float32)
         self._saturated = np.zeros(plan.views_shape, bool)
+        self._sat_dirty = np.zeros(plan.view_count, bool)
         self._pool = ThreadPoolExecutor(int(workers)) if int(workers) > 1 else None
         self._workers = int(workers)
+        self.keep_views = bool(keep_views)
+        # one cache-sized scratch view per worker when the views need not be kept
+        self._scratch = np.empty((self._workers, *plan.ref_shape_rc), np.float32)
 
     def close(self) -> None:
         if self._pool is not None:
@@ -62,34 +68,41 @@ class TrialStream:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def _run(self, raw: np.ndarray, frames: np.ndarray, per_view, what: str) -> np.ndarray | None:
-        """Rectify every view (and apply ``per_view(k, view)``); returns the saturation mask."""
+    def _run(self, raw: np.ndarray, frames: np.ndarray, per_view, what: str, *,
+             keep: bool = True) -> np.ndarray | None:
+        """Rectify every view (and apply ``per_view(k, view)``); returns the saturation mask.
+
+        With ``keep`` False the views go through per-worker scratch buffers, not ``views``."""
         level = self.plan.saturation_level
         check_finite = frames.dtype.kind == "f"
         any_hot = np.zeros(self.plan.view_count, bool)
         # a contiguous max over the whole frame is ~10x cheaper than strided maxima per region
         hot_frame = [bool(raw[i].max() >= level) for i in range(raw.shape[0])]
 
-        def work(ks: Sequence[int]) -> None:
+        def work(slot: int, ks: Sequence[int]) -> None:
             for k in ks:
-                view = rectify_view(frames, self.plan, k, out=self.views[k])
+                out = self.views[k] if keep else self._scratch[slot]
+                view = rectify_view(frames, self.plan, k, out=out)
                 if check_finite and not np.isfinite(view.sum()):
                     raise SacError(f"{what}: view {k} ({self.plan.names[k]}) holds non-finite "
                                    "values after linearisation")
                 hot = (saturated_view(raw, self.plan, k, level)
                        if hot_frame[self.plan.physical_index[k]] else None)
                 any_hot[k] = hot is not None
-                self._saturated[k] = False if hot is None else hot
+                if hot is not None or self._sat_dirty[k]:
+                    self._saturated[k] = False if hot is None else hot
+                    self._sat_dirty[k] = hot is not None
                 if per_view is not None:
                     per_view(k, view)
 
         V = self.plan.view_count
         if self._pool is None:
-            work(range(V))
+            work(0, range(V))
         else:
             # interleaved halves: neighbouring views cost the same
-            chunks = [range(i, V, self._workers) for i in range(self._workers)]
-            for future in [self._pool.submit(work, c) for c in chunks]:
+            futures = [self._pool.submit(work, i, range(i, V, self._workers))
+                       for i in range(self._workers)]
+            for future in futures:
                 future.result()
         return self._saturated if any_hot.any() else None
 
@@ -104,7 +117,8 @@ class TrialStream:
         return raw, lin.astype(np.float32, copy=False)
 
     def add_trial(self, frames: np.ndarray, *, lit: np.ndarray, extract: np.ndarray) -> np.ndarray:
-        """Rectify one coded trial's frames and add them. Returns ``self.views``.
+        """Rectify one coded trial's frames and add them. Returns ``self.views`` (not filled
+        for integer frames when ``keep_views`` is False).
 
         frames : (count, rows, cols) raw camera frames; lit, extract : (rows, cols) bool.
         """
@@ -118,7 +132,8 @@ class TrialStream:
             for k in range(self.plan.view_count):
                 acc.accumulate_view(k, self.views[k], masks)
         else:
-            sat = self._run(raw, frames, lambda k, v: acc.accumulate_view(k, v, masks), what)
+            sat = self._run(raw, frames, lambda k, v: acc.accumulate_view(k, v, masks), what,
+                            keep=self.keep_views)
         acc.finish_trial(masks, saturated=None if sat is None else sat.copy())
         return self.views
 

@@ -127,7 +127,7 @@ def test_stream_matches_rectify_then_add_trial_and_flags_saturation(rig):
     base = analytic_frames(cal)
     reference = ConfocalAccumulator.for_calibration(cal, camera_valid=plan.valid)
     streams = [TrialStream(plan, ConfocalAccumulator.for_calibration(cal, camera_valid=plan.valid),
-                           workers=w) for w in (1, 2)]
+                           workers=w, keep_views=keep) for w, keep in ((1, True), (2, True), (2, False))]
     for t in range(5):
         frames = np.clip(base * rng.uniform(0.5, 1.5), 0, 65535).astype(np.uint16)
         if t == 2:
@@ -138,6 +138,7 @@ def test_stream_matches_rectify_then_add_trial_and_flags_saturation(rig):
                             saturated=saturation_mask(frames, plan))
         for stream in streams:
             stream.add_trial(frames, lit=lit, extract=extract)
+        np.testing.assert_allclose(streams[1].views, rectify(frames, plan))
     for stream in streams:
         for name in ("S1", "S0", "Sm", "n1", "n0", "sat_trials"):
             np.testing.assert_allclose(stream.accumulator.arrays[name], reference.arrays[name],
