@@ -122,7 +122,8 @@ def plan_rectification(calibration: Calibration) -> RectifyPlan:
     return RectifyPlan(ref_shape_rc=tuple(calibration.ref_shape_rc), frame_shape=frame_shape,
                        physical_index=np.array(indices, int), regions_rc=tuple(regions),
                        region_from_ref=np.array(mats), valid=np.array(masks),
-                       saturation_level=float(fmt.max_value),
+                       # the sensor's white level when the format knows it (12-bit in uint16)
+                       saturation_level=float(getattr(fmt, "saturation_level", fmt.max_value)),
                        names=tuple(c.name for c in calibration.cameras))
 
 

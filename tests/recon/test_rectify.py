@@ -164,3 +164,16 @@ def test_stream_rejects_non_finite_linearised_frames_without_touching_the_sums(r
     assert acc.trial_count == 0 and not acc.all_trials_sum().any()
     with pytest.raises(SacError, match="does not match the rectification plan"):
         TrialStream(plan, ConfocalAccumulator((2, 3, 4), projector_count=4))
+
+
+def test_saturation_uses_the_sensor_white_level(rig):
+    cal, _ = rig
+    fmt = cal.camera_format
+    if not hasattr(fmt, "white_level"):
+        pytest.skip("FrameFormat has no white_level in this tree")
+    cal12 = replace(cal, camera_format=replace(fmt, white_level=4095))
+    plan = plan_rectification(cal12)
+    frames = np.clip(analytic_frames(cal), 0, 4000).astype(np.uint16)
+    assert saturation_mask(frames, plan) is None
+    frames[0, 20:23, 20:23] = 4095  # a 12-bit sensor's white, far below 65535
+    assert saturation_mask(frames, plan)[0].any()
