@@ -125,6 +125,32 @@ def _sampling(binary: bool, sampling: str | None) -> str:
     return sampling
 
 
+# (id(calibration), depth_mm) -> (calibration, [(physical_index, row slice, col slice, H)]).
+# The entry keeps the calibration alive, so its id cannot be reused while it is cached.
+_PLANS: dict = {}
+_PLAN_CACHE_SIZE = 8
+
+
+def _plan(calibration: Calibration, depth_mm: float) -> list:
+    """Checked devices and their homographies for one depth, computed once per calibration
+    object (calibrations are treated as immutable)."""
+    key = (id(calibration), float(depth_mm))
+    hit = _PLANS.get(key)
+    if hit is not None and hit[0] is calibration:
+        return hit[1]
+    shifts = parallax_shifts(calibration, depth_mm) if depth_mm else [None] * len(calibration.projectors)
+    plan = []
+    for device, shift in zip(calibration.projectors, shifts):
+        _check_device(device, calibration)
+        row0, col0, rows, cols = device.region_rc
+        plan.append((device.physical_index, slice(row0, row0 + rows), slice(col0, col0 + cols),
+                     device_homography(calibration, device, shift_px=shift), device.region_rc))
+    if len(_PLANS) >= _PLAN_CACHE_SIZE:
+        _PLANS.pop(next(iter(_PLANS)))
+    _PLANS[key] = (calibration, plan)
+    return plan
+
+
 def compose_projector_frame(ref_image: np.ndarray, calibration: Calibration, *,
                             depth_mm: float = 0.0, sampling: str | None = None,
                             out: np.ndarray | None = None) -> np.ndarray:
@@ -149,9 +175,9 @@ def compose_projector_frame(ref_image: np.ndarray, calibration: Calibration, *,
     img = _check_image(ref_image, calibration)
     fmt = calibration.projector_format
     dtype = np.dtype(fmt.dtype)
+    plan = _plan(calibration, depth_mm)
     src, binary = _source(img, dtype, fmt.max_value)
     sampling = _sampling(binary, sampling)
-    shifts = parallax_shifts(calibration, depth_mm) if depth_mm else [None] * len(calibration.projectors)
     if fmt.channels > 1:
         src = np.ascontiguousarray(np.repeat(src[..., None], fmt.channels, axis=2))
     if out is None:
@@ -162,14 +188,10 @@ def compose_projector_frame(ref_image: np.ndarray, calibration: Calibration, *,
                            f"{fmt.array_shape} {dtype}")
         frame = out
         frame[...] = 0
-    for device, shift in zip(calibration.projectors, shifts):
-        _check_device(device, calibration)
-        row0, col0, rows, cols = device.region_rc
-        # Regions are disjoint on a mirror rig; if two overlap, the later device's region
-        # overwrites the earlier.
-        view = frame[device.physical_index, row0:row0 + rows, col0:col0 + cols]
-        _warp(src, device_homography(calibration, device, shift_px=shift), device.region_rc,
-              sampling, view)
+    # Regions are disjoint on a mirror rig; if two overlap, the later device's region
+    # overwrites the earlier.
+    for physical, rows, cols, H, region_rc in plan:
+        _warp(src, H, region_rc, sampling, frame[physical, rows, cols])
     return frame
 
 
