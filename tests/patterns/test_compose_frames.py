@@ -276,3 +276,14 @@ def test_colour_projectors_get_the_grey_frame_in_every_channel(rig):
     assert frame.shape == colour.projector_format.array_shape == (2, 300, 480, 3)
     grey = compose_projector_frame(lit, rig)
     assert all(np.array_equal(frame[..., c], grey) for c in range(3))
+
+
+def test_a_changed_calibration_is_never_served_stale_homographies(rig):
+    tile = tile_image(60, 70)
+    before = spot_centroids(compose_projector_frame(tile, rig), rig)
+    moved = replace(rig, projectors=tuple(replace(d, frame_from_ref=translation(5.0, -3.0) @ d.frame_from_ref)
+                                          for d in rig.projectors))
+    after = spot_centroids(compose_projector_frame(tile, moved), moved)
+    assert np.allclose(after - before, [5.0, -3.0], atol=0.75)
+    again = spot_centroids(compose_projector_frame(tile, rig), rig)
+    assert np.array_equal(again, before)
