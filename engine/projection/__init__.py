@@ -2,7 +2,6 @@
 into the physical projectors' frames, at the reference plane or refocused to another depth."""
 
 from engine.projection.compose import (compose_projector_frame, device_homography,
-                                       parallax_shifts, region_masks, warp_to_region)
+                                       region_masks, warp_to_region)
 
-__all__ = ["compose_projector_frame", "device_homography", "parallax_shifts", "region_masks",
-           "warp_to_region"]
+__all__ = ["compose_projector_frame", "device_homography", "region_masks", "warp_to_region"]

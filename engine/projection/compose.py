@@ -26,25 +26,14 @@ SAMPLINGS = ("nearest", "linear", "area")
 
 
 def device_homography(calibration: Calibration, device: VirtualDevice, *,
-                      depth_mm: float = 0.0, shift_px: np.ndarray | None = None) -> np.ndarray:
+                      depth_mm: float = 0.0) -> np.ndarray:
     """(3, 3) region pixels <- reference pixels, for a focal plane ``depth_mm`` in front of
-    the reference plane: ``region_from_ref @ translation(shift_k)``.
-
-    ``shift_px`` (d_col, d_row), when given, is ``calibration.parallax_shift_px(device,
-    depth_mm)`` computed by the caller (``parallax_shifts`` does all devices at once).
-    """
+    the reference plane: ``region_from_ref @ translation(shift_k)`` with ``shift_k =
+    calibration.parallax_shift_px(device, depth_mm)`` (the rule of ``Calibration.at_depth``)."""
     H = device.region_from_ref()
-    if shift_px is None and depth_mm:
-        shift_px = calibration.parallax_shift_px(device, depth_mm)
-    return H if shift_px is None else H @ translation(*shift_px)
-
-
-def parallax_shifts(calibration: Calibration, depth_mm: float) -> np.ndarray:
-    """(M, 2) ``parallax_shift_px`` of every projector at once (c_ref computed once, not M
-    times): ``-mu * (c_k - c_ref)``."""
-    mu = calibration.relative_depth(depth_mm)
-    apertures = np.array([p.aperture_ref_px for p in calibration.projectors], float)
-    return -mu * (apertures - calibration.reference_aperture_px)
+    if depth_mm:
+        H = H @ translation(*calibration.parallax_shift_px(device, depth_mm))
+    return H
 
 
 def _check_image(ref_image, calibration: Calibration) -> np.ndarray:
@@ -138,13 +127,12 @@ def _plan(calibration: Calibration, depth_mm: float) -> list:
     hit = _PLANS.get(key)
     if hit is not None and hit[0] is calibration:
         return hit[1]
-    shifts = parallax_shifts(calibration, depth_mm) if depth_mm else [None] * len(calibration.projectors)
     plan = []
-    for device, shift in zip(calibration.projectors, shifts):
+    for device in calibration.at_depth(depth_mm).projectors:
         _check_device(device, calibration)
         row0, col0, rows, cols = device.region_rc
         plan.append((device.physical_index, slice(row0, row0 + rows), slice(col0, col0 + cols),
-                     device_homography(calibration, device, shift_px=shift), device.region_rc))
+                     device.region_from_ref(), device.region_rc))
     if len(_PLANS) >= _PLAN_CACHE_SIZE:
         _PLANS.pop(next(iter(_PLANS)))
     _PLANS[key] = (calibration, plan)

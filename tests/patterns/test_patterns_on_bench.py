@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from engine.patterns import generate
-from engine.projection import compose_projector_frame, parallax_shifts
+from engine.projection import compose_projector_frame
 from engine.recon.rectify import camera_shifts_px, plan_rectification, rectify, refocus
 from engine.sim.bench import SimOptions
 from engine.sim.load import make_bench
@@ -105,7 +105,7 @@ def test_off_the_plane_a_tile_splits_into_m_spots_and_refocusing_converges(near)
     M = len(cal.projectors)
     # Plane + parallax: projector k's copy meets the plane DEPTH_MM nearer where the
     # reference viewpoint sees x - shift_k.
-    predicted = centre - parallax_shifts(cal, DEPTH_MM)
+    predicted = centre - np.array([cal.parallax_shift_px(p, DEPTH_MM) for p in cal.projectors])
     fraction, valid = near.views(tile)
     for k in (0, 5, 10):
         # Each spot carries one projector's share (about 1/M of the flood): threshold at half.
