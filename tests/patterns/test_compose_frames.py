@@ -226,6 +226,8 @@ def test_projector_array_and_refocus_converge_on_the_new_plane():
 @pytest.mark.parametrize("change, word", [
     (dict(image=np.zeros((10, 10), bool)), "shape"),
     (dict(image=np.full(REF, 2.0)), r"\[0, 1\]"),
+    (dict(image=np.where(np.eye(*REF, dtype=bool), np.nan, 0.5)), r"\[0, 1\]"),
+    (dict(image=np.full(REF, -np.inf)), r"\[0, 1\]"),
     (dict(image=np.zeros(REF, np.uint8)), "dtype"),
     (dict(sampling="cubic"), "sampling"),
     (dict(region=(250, 0, 100, 100)), "region_rc"),
