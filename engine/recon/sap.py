@@ -77,7 +77,7 @@ def _ranked(views: np.ndarray, ranks: tuple[int, ...], reduce) -> np.ndarray:
     flat = views.reshape(V, -1)
     out = np.empty(flat.shape[1], np.float32)
     network = selection_network(V, ranks)
-    step = max(1, _BLOCK_ELEMENTS)
+    step = _BLOCK_ELEMENTS
     work = np.empty((V + 1, min(step, flat.shape[1])), np.float32)
     for start in range(0, flat.shape[1], step):
         stop = min(start + step, flat.shape[1])
