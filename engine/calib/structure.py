@@ -41,6 +41,7 @@ class FrameFormat:
     shape_rc: tuple[int, int]
     dtype: str
     channels: int = 1
+    white_level: int | None = None  # the largest code the sensor delivers (12-bit in uint16: 4095)
 
     @property
     def array_shape(self) -> tuple[int, ...]:
@@ -51,6 +52,11 @@ class FrameFormat:
     @property
     def max_value(self) -> int:
         return int(np.iinfo(self.dtype).max)
+
+    @property
+    def saturation_level(self) -> int:
+        """Codes at or above this are saturated."""
+        return int(self.white_level) if self.white_level is not None else self.max_value
 
 
 @dataclass(frozen=True)
@@ -138,6 +144,25 @@ class Calibration:
         mu = self.relative_depth(depth_mm)
         return -mu * (np.asarray(device.aperture_ref_px, float) - self.reference_aperture_px)
 
+    def at_depth(self, depth_mm: float) -> "Calibration":
+        """The calibration of the plane ``depth_mm`` in front of the reference plane.
+
+        Plane + parallax: device k sees that plane's reference pixel x where it sees the
+        reference plane's pixel ``x + shift_k``, so its homography becomes
+        ``frame_from_ref @ T(shift_k)``. Composition, rectification and refocusing then work
+        on it unchanged.
+        """
+        if not depth_mm:
+            return self
+
+        def moved(device: VirtualDevice) -> VirtualDevice:
+            d_col, d_row = self.parallax_shift_px(device, depth_mm)
+            shift = np.array([[1.0, 0.0, d_col], [0.0, 1.0, d_row], [0.0, 0.0, 1.0]])
+            return replace(device, frame_from_ref=np.asarray(device.frame_from_ref, float) @ shift)
+
+        return replace(self, projectors=tuple(moved(p) for p in self.projectors),
+                       cameras=tuple(moved(c) for c in self.cameras))
+
     def with_errors(self, **errors) -> "Calibration":
         return replace(self, errors={**self.errors, **errors})
 
@@ -152,7 +177,7 @@ class Calibration:
 
         def fmt(f: FrameFormat) -> dict:
             return {"count": f.count, "shape_rc": list(f.shape_rc), "dtype": f.dtype,
-                    "channels": f.channels}
+                    "channels": f.channels, "white_level": f.white_level}
 
         return {"schema": "sac-calibration", "schema_version": SCHEMA_VERSION,
                 "rig_name": self.rig_name, "ref_shape_rc": list(self.ref_shape_rc),
@@ -184,8 +209,10 @@ class Calibration:
                                      None if d.get("coaxial_with") is None else int(d["coaxial_with"]))
 
             def fmt(f: dict) -> FrameFormat:
+                white = f.get("white_level")
                 return FrameFormat(int(f["count"]), tuple(int(v) for v in f["shape_rc"]),
-                                   str(f["dtype"]), int(f.get("channels", 1)))
+                                   str(f["dtype"]), int(f.get("channels", 1)),
+                                   None if white is None else int(white))
 
             return Calibration(
                 rig_name=str(data["rig_name"]),

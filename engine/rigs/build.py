@@ -203,7 +203,8 @@ def build_rig(spec: RigSpec) -> RigGeometry:
     return RigGeometry(
         spec=spec, reference=reference, projectors=tuple(projectors), cameras=tuple(cameras),
         projector_format=FrameFormat(count_p, spec.projector.size_rc, spec.projector.dtype),
-        camera_format=FrameFormat(count_c, spec.camera.size_rc, "uint16"),
+        camera_format=FrameFormat(count_c, spec.camera.size_rc, "uint16",
+                                  white_level=(1 << spec.camera.bit_depth) - 1),
         aperture_center_mm=aperture,
         focal_distance_mm=float(np.dot(focal_point - aperture, normal)),
         frame_id=frame_id, mirrors=mirrors)

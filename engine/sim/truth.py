@@ -40,7 +40,35 @@ def calibration_from_truth(rig: RigGeometry) -> Calibration:
         projectors=tuple(virtual(p) for p in rig.projectors),
         cameras=tuple(virtual(c) for c in rig.cameras),
         projector_format=rig.projector_format, camera_format=rig.camera_format,
-        source="simulator-truth", frame_id=dict(rig.frame_id))
+        source="simulator-truth", frame_id=dict(rig.frame_id), radiometry=true_radiometry(rig))
+
+
+def true_radiometry(rig: RigGeometry) -> dict:
+    """The camera's and projector's true responses, as ``Calibration.radiometry`` holds them.
+
+    Camera: codes -> light in units of the full well (the black level maps to 0, the white
+    level to 1; codes below black stay negative so read noise averages out). Projector: codes
+    -> relative light, present only when the projector is not linear.
+    """
+    from engine.calib.radiometric import Response
+
+    c = rig.spec.camera
+    black, white = float(c.black_level_dn), float((1 << c.bit_depth) - 1)
+    top = float(np.iinfo(rig.camera_format.dtype).max)
+    if c.response == "linear":
+        codes = np.array([0.0, top])
+        light = (codes - black) / (white - black)
+    else:
+        codes = np.unique(np.concatenate([[0.0], np.linspace(black, white, 512), [top]]))
+        light = np.clip((codes - black) / (white - black), 0, 1) ** c.response_gamma
+    out = {"camera": Response(c.response, codes, light[:, None], int(top)).to_json()}
+    p = rig.spec.projector
+    if p.gamma != 1.0 or p.black_level != 0.0:
+        pmax = float(np.iinfo(p.dtype).max)
+        pcodes = np.linspace(0.0, pmax, 256)
+        plight = p.black_level + (1 - p.black_level) * (pcodes / pmax) ** p.gamma
+        out["projector"] = Response("gamma", pcodes, plight[:, None], int(pmax)).to_json()
+    return out
 
 
 @dataclass(frozen=True)
@@ -66,21 +94,25 @@ class GroundTruth:
         return np.abs(np.nan_to_num(self.depth_mm, nan=np.inf)) <= tolerance_mm
 
 
-def reference_rays(rig: RigGeometry, *, depth_mm: float = 0.0):
-    """Rays from the aperture centre through every reference pixel of the plane at ``depth_mm``."""
+def reference_rays(rig: RigGeometry, *, depth_mm: float = 0.0, viewpoint_mm=None):
+    """Rays from the aperture centre (or ``viewpoint_mm``) through every reference pixel of the
+    plane at ``depth_mm``."""
     ref = rig.reference.shifted(depth_mm)
     rows, cols = ref.shape_rc
     rr, cc = np.mgrid[0:rows, 0:cols]
     points = ref.world_points(np.stack([cc, rr], axis=-1).astype(float))
-    origin = np.asarray(rig.aperture_center_mm, float)
+    origin = np.asarray(rig.aperture_center_mm if viewpoint_mm is None else viewpoint_mm, float)
     dirs = points - origin
     dirs /= np.linalg.norm(dirs, axis=-1, keepdims=True)
     return np.broadcast_to(origin, dirs.shape), dirs
 
 
-def ground_truth(bench, *, depth_mm: float = 0.0) -> GroundTruth:
+def ground_truth(bench, *, depth_mm: float = 0.0, camera: int | None = None) -> GroundTruth:
+    """Ground truth seen from the aperture centre, or from virtual camera ``camera`` (what its
+    rectified view shows at each reference pixel)."""
     rig, scene = bench.rig, bench.scene
-    origins, dirs = reference_rays(rig, depth_mm=depth_mm)
+    viewpoint = None if camera is None else rig.cameras[camera].device.center_mm
+    origins, dirs = reference_rays(rig, depth_mm=depth_mm, viewpoint_mm=viewpoint)
     shape = dirs.shape[:-1]
     best_t = np.full(shape, np.inf)
     best_obj = np.full(shape, -1, np.int16)

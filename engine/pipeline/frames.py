@@ -1,0 +1,51 @@
+"""Projector frames for the steps of an acquisition plan."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from engine.acquisition.frame_id import spec_from_calibration, stamp_frame_id
+from engine.acquisition.plan import Step
+from engine.calib.structure import Calibration
+from engine.patterns.sequence import PatternSequence
+from engine.projection.compose import compose_projector_frame
+
+
+class PlanFrames:
+    """``frame_for_step(step)``: the physical projector frame of a plan step.
+
+    dark: all off; floodlit: every virtual projector fully on (inside its region); coaxial: only
+    projector 0 on (the coaxial probe of camera 0); trial t: pattern t's lit mask. Everything is
+    composed for the focal plane ``depth_mm`` (plane + parallax) and stamped with the step's
+    frame-id code when the rig has a frame-id patch.
+    """
+
+    def __init__(self, calibration: Calibration, patterns: PatternSequence, *, depth_mm: float = 0.0,
+                 frame_id: bool = True):
+        self.calibration = calibration.at_depth(depth_mm)
+        self.patterns = patterns
+        self.id_spec = spec_from_calibration(calibration) if frame_id else None
+        rows, cols = calibration.ref_shape_rc
+        self._ones = np.ones((rows, cols), bool)
+        self._buffer = np.zeros(calibration.projector_format.array_shape, calibration.projector_format.dtype)
+
+    def lit_mask(self, step: Step) -> np.ndarray:
+        if step.kind == "trial":
+            return self.patterns.trial(step.trial)[0]
+        return self._ones
+
+    def __call__(self, step: Step) -> np.ndarray:
+        if step.kind == "dark":
+            frame = np.zeros_like(self._buffer)
+        elif step.kind == "coaxial":
+            frame = np.zeros_like(self._buffer)
+            device = self.calibration.projectors[0]
+            row0, col0, rows, cols = device.region_rc
+            full = compose_projector_frame(self._ones, self.calibration)
+            frame[device.physical_index, row0:row0 + rows, col0:col0 + cols] = \
+                full[device.physical_index, row0:row0 + rows, col0:col0 + cols]
+        else:
+            frame = compose_projector_frame(self.lit_mask(step), self.calibration)
+        if self.id_spec is not None:
+            stamp_frame_id(frame, step.frame_id, self.id_spec)
+        return frame

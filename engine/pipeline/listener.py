@@ -1,0 +1,87 @@
+"""The listener that turns captured frames into confocal estimates."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from engine.acquisition.plan import Step
+from engine.calib.radiometric import Response, linearise
+from engine.calib.structure import Calibration
+from engine.errors import SacError
+from engine.patterns.sequence import PatternSequence
+from engine.recon.accumulator import ConfocalAccumulator
+from engine.recon.rectify import plan_rectification, rectify
+from engine.recon.stream import TrialStream
+
+
+def camera_linearizer(calibration: Calibration):
+    """``frames -> linear light`` from the calibration's camera response, or None if it has none."""
+    entry = calibration.radiometry.get("camera")
+    if entry is None:
+        return None
+    response = Response.from_json(entry[0] if isinstance(entry, list) else entry)
+    codes, light = response.codes, response.linear[:, 0].astype(np.float32)
+
+    def linearize(frames: np.ndarray) -> np.ndarray:
+        if frames.dtype.kind == "f":  # an ideal (unquantised) sensor: same curve, continuous codes
+            return np.interp(frames, codes, light).astype(np.float32)
+        return linearise(frames, response)
+
+    return linearize
+
+
+class ConfocalListener:
+    """Feeds each captured step into rectification and the streaming accumulator.
+
+    Parameters
+    ----------
+    calibration : the rig's calibration (at the reference plane).
+    patterns : the pattern sequence the trials were lit with.
+    depth_mm : the focal plane the trials were composed for.
+    workers : threads for rectification.
+
+    Attributes
+    ----------
+    accumulator : ConfocalAccumulator (every estimator, at any moment).
+    floodlit_views, dark_views : (V, rows, cols) float32 copies of those steps' rectified views.
+    last_views : the most recent step's rectified views (overwritten).
+    """
+
+    def __init__(self, calibration: Calibration, patterns: PatternSequence, *, depth_mm: float = 0.0,
+                 workers: int = 2):
+        self.calibration = calibration.at_depth(depth_mm)
+        self.patterns = patterns
+        self.depth_mm = float(depth_mm)
+        self.plan = plan_rectification(self.calibration)
+        self.accumulator = ConfocalAccumulator.for_calibration(
+            self.calibration, camera_valid=self.plan.valid, fill_fraction=patterns.fill)
+        self.stream = TrialStream(self.plan, self.accumulator, linearize=camera_linearizer(calibration),
+                                  workers=workers)
+        self.floodlit_views: np.ndarray | None = None
+        self.dark_views: np.ndarray | None = None
+        self.steps_seen = 0
+
+    @property
+    def last_views(self) -> np.ndarray:
+        return self.stream.views
+
+    def on_frame(self, step: Step, frames: np.ndarray) -> None:
+        """Add the camera frames (count, rows, cols) captured for ``step``."""
+        if step.kind == "trial":
+            lit, extract = self.patterns.trial(step.trial)
+            self.stream.add_trial(frames, lit=lit, extract=extract)
+        elif step.kind == "floodlit":
+            self.floodlit_views = self.stream.add_floodlit(frames).copy()
+        elif step.kind == "coaxial":
+            self.stream.add_coaxial_probe(frames, views=[0])
+        elif step.kind == "dark":
+            self.dark_views = self._rectify_only(frames)
+        else:
+            raise SacError(f"step {step.index}: unknown kind {step.kind!r}")
+        self.steps_seen += 1
+
+    def _rectify_only(self, frames: np.ndarray) -> np.ndarray:
+        return rectify(frames, self.plan, linearize=self.stream.linearize)
+
+    def close(self) -> None:
+        self.stream.close()
