@@ -62,6 +62,11 @@ class TrialStream:
             self._pool.shutdown()
             self._pool = None
 
+    def __del__(self) -> None:
+        pool = getattr(self, "_pool", None)
+        if pool is not None:
+            pool.shutdown(wait=False)
+
     def __enter__(self) -> "TrialStream":
         return self
 

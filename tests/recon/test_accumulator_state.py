@@ -46,6 +46,16 @@ def test_memory_is_constant_in_the_number_of_trials():
     np.testing.assert_allclose(acc.arrays["S0"], (I * ~bench.lit[:, None]).sum(axis=0), rtol=1e-6)
 
 
+def test_float64_sums_agree_with_float32():
+    bench = _bench(N=40)
+    a32 = accumulate(bench, _acc(bench))
+    a64 = accumulate(bench, _acc(bench, dtype=np.float64))
+    assert a64.arrays["S1"].dtype == np.float64
+    for name in ("normalized", "differential", "paper_eq2", "synthesized_floodlit"):
+        np.testing.assert_allclose(getattr(a64, name)().image, getattr(a32, name)().image,
+                                   rtol=1e-5, atol=1e-4)
+
+
 def test_validity_marks_never_extracted_and_never_dark_pixels():
     bench = _bench(N=6, T=20)
     acc = accumulate(bench, _acc(bench))
