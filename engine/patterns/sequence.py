@@ -257,3 +257,6 @@ def from_params(params: dict) -> PatternSequence:
     family = kwargs.pop("family")
     kwargs["shape_rc"] = tuple(kwargs["shape_rc"])
     return generate(family, **kwargs)
+
+
+PatternSequence.from_params = staticmethod(from_params)

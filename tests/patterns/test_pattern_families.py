@@ -1,5 +1,6 @@
 """Pattern families: the masks obey their definitions, designs are balanced, seeds repeat."""
 
+import json
 from fractions import Fraction
 
 import cv2
@@ -9,7 +10,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from engine.errors import SacError
-from engine.patterns import FAMILIES, from_params, generate
+from engine.patterns import FAMILIES, PatternSequence, from_params, generate
 
 FAST = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 RANDOM_FAMILIES = ("pseudo-random", "permuted", "random-tiles", "sinuous")
@@ -43,7 +44,7 @@ def _all_trials(seq):
 @given(layout=layouts(), family=st.sampled_from([f for f in FAMILIES if f not in ("mask", "hadamard")]))
 def test_extraction_lies_within_lit_and_same_seed_gives_same_patterns(layout, family):
     seq = generate(family, **_kwargs(family, layout))
-    again = from_params(seq.params)  # the params alone rebuild it
+    again = from_params(json.loads(json.dumps(seq.params)))  # the JSON params alone rebuild it
     for t in reversed(range(min(len(seq), 12))):  # any order: trials are independent
         lit, extract = seq.trial(t)
         assert lit.shape == extract.shape == seq.shape_rc and lit.dtype == extract.dtype == bool
@@ -176,7 +177,7 @@ def test_flood_dark_and_matte(tmp_path):
     assert len(seq) == 3 and not seq.is_binary
     assert np.array_equal(seq.image(2), matte)
     assert np.array_equal(seq.trial(0)[0], matte >= 0.5)
-    assert np.array_equal(from_params(seq.params).image(0), matte)
+    assert np.array_equal(PatternSequence.from_params(json.loads(json.dumps(seq.params))).image(0), matte)
     png = tmp_path / "matte.png"
     cv2.imwrite(str(png), np.rint(matte * 255).astype(np.uint8))
     loaded = generate("mask", shape_rc=(20, 30), mask_path=str(png))
