@@ -40,7 +40,8 @@ def make_estimate(image: np.ndarray, valid: np.ndarray, saturated: np.ndarray) -
     with np.errstate(invalid="ignore"):
         valid &= np.isfinite(image)
     image = np.where(valid, image, 0.0).astype(np.float32)
-    return Estimate(image, valid, saturated)
+    # a copy: callers must not reach the accumulator's running masks
+    return Estimate(image, valid, np.array(saturated, bool))
 
 
 def clamp_for_display(image: np.ndarray, *, lo: float = 0.0, hi: float | None = None,
