@@ -1,0 +1,103 @@
+"""What a confocal acquisition produces, computed from its listener: the images the demo
+writes, the GUI shows and a session reconstructs to."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from engine.calib.structure import Calibration
+from engine.errors import SacError
+from engine.projection.compose import compose_projector_frame
+from engine.recon.estimate import Estimate
+from engine.recon.matte import holdout_matte, inverse_matte
+from engine.recon.sap import confocal_sap, refocused_aperture
+from engine.recon.separation import separate_direct_global
+
+ESTIMATORS = ("normalized", "differential", "paper_eq", "scanned")
+
+
+def reference_camera(calibration: Calibration) -> int:
+    """Index of the camera nearest the aperture centre (the 'single view' of the figures)."""
+    centre = calibration.reference_aperture_px
+    distances = [np.hypot(*(np.asarray(c.aperture_ref_px) - centre)) for c in calibration.cameras]
+    return int(np.argmin(distances))
+
+
+def estimator_views(accumulator, name: str) -> Estimate:
+    """Per-camera confocal images (V, rows, cols) by one estimator.
+
+    normalized: the note's estimator 1 (paper eq. (1)/(2), normalised); differential: E1 - E0
+    (coaxially corrected); paper_eq: eqs. (1)/(2) literally; scanned: algorithm 1 (a scan
+    sequence's extracted values).
+    """
+    if name == "normalized":
+        return accumulator.normalized()
+    if name == "differential":
+        return accumulator.differential()
+    if name == "paper_eq":
+        return accumulator.paper_coded()
+    if name == "scanned":
+        return accumulator.scanned_aperture()
+    raise SacError(f"unknown estimator {name!r} (expected one of {', '.join(ESTIMATORS)})")
+
+
+@dataclass(frozen=True)
+class Products:
+    """The images of one acquisition (all in reference coordinates).
+
+    floodlit : (V, rows, cols) measured (or synthesised) floodlit views.
+    sap : (rows, cols) synthetic aperture photograph (floodlit views combined).
+    confocal : per estimator name, (V, rows, cols).
+    confocal_sap : (rows, cols) per-camera confocal images combined (the chosen estimator).
+    direct, global_ : (V, rows, cols) direct/global separation.
+    camera : index of the reference camera used for single-view images.
+    """
+
+    floodlit: Estimate
+    sap: Estimate
+    confocal: dict
+    confocal_sap: Estimate
+    direct: Estimate
+    global_: Estimate
+    camera: int
+    estimator: str
+
+
+def make_products(listener, *, estimator: str = "normalized", sap_method: str = "mean",
+                  estimators=("normalized", "differential", "paper_eq")) -> Products:
+    """Every product of the trials a ``ConfocalListener`` has seen so far."""
+    acc = listener.accumulator
+    if acc.trial_count == 0:
+        raise SacError("no trials acquired yet: nothing to reconstruct")
+    calibration = listener.calibration
+    floodlit = acc.floodlit()
+    sap = refocused_aperture(floodlit.image, calibration, 0.0, valid=floodlit.valid, method=sap_method)
+    names = tuple(dict.fromkeys((*estimators, estimator)))
+    confocal = {name: estimator_views(acc, name) for name in names}
+    combined = confocal_sap(confocal[estimator], method=sap_method)
+    separation = separate_direct_global(acc)
+    return Products(floodlit, sap, confocal, combined, separation.direct, separation.global_,
+                    reference_camera(calibration), estimator)
+
+
+def single_view(estimate: Estimate, camera: int) -> Estimate:
+    return Estimate(estimate.image[camera], estimate.valid[camera], estimate.saturated[camera])
+
+
+def view_matte(products: Products, *, lo: float, hi: float | None = None, inverse: bool = False,
+               camera: int | None = None) -> np.ndarray:
+    """Holdout matte (or its inverse) of one camera's confocal image over its floodlit view.
+
+    Returns float32 (rows, cols) alpha in [0, 1]."""
+    camera = products.camera if camera is None else camera
+    confocal = single_view(products.confocal[products.estimator], camera)
+    alpha = holdout_matte(confocal, single_view(products.floodlit, camera), lo=lo, hi=hi)
+    return inverse_matte(alpha) if inverse else alpha
+
+
+def matte_frame(alpha: np.ndarray, calibration: Calibration, *, depth_mm: float = 0.0) -> np.ndarray:
+    """The projector frame that lights the scene through a matte (paper figure 10)."""
+    return compose_projector_frame(np.clip(alpha, 0.0, 1.0).astype(np.float32), calibration,
+                                   depth_mm=depth_mm, sampling="linear")
