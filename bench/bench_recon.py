@@ -43,11 +43,12 @@ def interleaved_ms(candidates: dict, rounds: int) -> dict:
     return {name: t * 1e3 for name, t in best.items()}
 
 
-def main(rounds: int = 40) -> None:
+def trial_update(cal, rounds: int, label: str) -> np.ndarray:
+    """Print the per-trial update figures for ``cal``; return the last rectified views."""
     rng = np.random.default_rng(0)
-    cal = grid_calibration(grid_rc=(4, 4), camera_region_rc=(512, 768), ref_shape_rc=(512, 512))
     plan = plan_rectification(cal)
-    frame = rng.integers(0, 60000, cal.camera_format.array_shape, dtype=np.uint16)
+    level = int(plan.saturation_level)
+    frame = rng.integers(0, level, cal.camera_format.array_shape, dtype=np.uint16)
     lit = rng.random(cal.ref_shape_rc) < 0.5
     extract = lit & (rng.random(cal.ref_shape_rc) < 0.8)   # with margins: three sums per view
     dsize = (cal.ref_shape_rc[1], cal.ref_shape_rc[0])
@@ -57,14 +58,15 @@ def main(rounds: int = 40) -> None:
         return ConfocalAccumulator.for_calibration(cal, camera_valid=plan.valid)
 
     stream = TrialStream(plan, new_acc())
-    lean = TrialStream(plan, new_acc(), keep_views=False)
     serial = TrialStream(plan, new_acc(), workers=1)
+    lean = TrialStream(plan, new_acc(), keep_views=False)
     unfused_acc = new_acc()
     views = np.empty(plan.views_shape, np.float32)
 
-    def bare_warps():
+    def bare_warps():  # the same warps rectification does, nothing else
         for k, crop in enumerate(crops):
-            cv2.warpPerspective(crop, plan.region_from_ref[k], dsize, flags=WARP)
+            cv2.warpPerspective(crop, plan.region_from_ref[k], dsize, flags=WARP,
+                                borderMode=cv2.BORDER_REPLICATE)
 
     def unfused():
         rectify(frame, plan, out=views)
@@ -77,7 +79,9 @@ def main(rounds: int = 40) -> None:
         "serial": lambda: serial.add_trial(frame, lit=lit, extract=extract),
         "lean": lambda: lean.add_trial(frame, lit=lit, extract=extract),
         "unfused": unfused}, rounds)
-    print(f"per-trial update (16 views, 3072x2048 uint16 -> 16x512x512, margins): "
+    V, rows, cols = plan.views_shape
+    shape = "x".join(str(v) for v in cal.camera_format.shape_rc[::-1])
+    print(f"{label}: per-trial update ({V} views, {shape} uint16 -> {V}x{rows}x{cols}, margins): "
           f"{t['stream']:.2f} ms")
     print(f"  bare warps {t['bare']:.2f} ms, rectify alone {t['rectify']:.2f} ms, frame copy "
           f"{t['copy']:.2f} ms")
@@ -89,6 +93,23 @@ def main(rounds: int = 40) -> None:
     views = stream.views.copy()
     for s in (stream, serial, lean):
         s.close()
+    return views
+
+
+def main(rounds: int = 40) -> None:
+    cal = grid_calibration(grid_rc=(4, 4), camera_region_rc=(512, 768), ref_shape_rc=(512, 512))
+    views = trial_update(cal, rounds, "hand-made 4x4 rig")
+    try:  # the shipped paper rig, geometry from the simulator's truth (ref grid 400x320)
+        from engine.rigs.build import build_rig
+        from engine.rigs.schema import load_rig
+        from engine.sim.truth import calibration_from_truth
+        paper = calibration_from_truth(build_rig(load_rig("paper")))
+    except ImportError:
+        paper = None
+    if paper is not None:
+        trial_update(paper, rounds, "paper rig")
+    plan = plan_rectification(cal)
+    dsize = (cal.ref_shape_rc[1], cal.ref_shape_rc[0])
 
     shifts = camera_shifts_px(cal, 40.0)
     out = np.empty_like(views)
