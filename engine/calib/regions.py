@@ -2,10 +2,11 @@
 
 A mirror array splits one physical camera (or projector) frame into rectangular regions, one
 per mirror. The camera regions are found from a floodlit and a black capture: their
-difference is thresholded, split into connected components, and each component's four edges
-are placed at the half-height crossing of a profile taken across that edge, so that blur,
-noise and vignetting (which makes a global threshold shrink the dim regions) do not bias
-them. Per-region probes (one projector region lit at a time) tell which camera region sees
+difference is thresholded against half its local maximum (which separates neighbours across
+narrow gaps even where vignetting dims them), split into connected components, and each
+component's four edges are refined on the mean profile across that edge: a walk outward
+while the light continues (parts of a mirror may see the screen lit by only a few
+projectors), then the steepest rise, which is the centre of a blurred step whatever the blur. Per-region probes (one projector region lit at a time) tell which camera region sees
 which projector region. Regions are ``region_rc = (row0, col0, rows, cols)``.
 """
 
@@ -18,6 +19,7 @@ from engine.errors import SacError
 from engine.geometry.homography import apply_homography
 
 Region = tuple[int, int, int, int]
+SMOOTH = np.array([1.0, 4.0, 6.0, 4.0, 1.0]) / 16.0  # binomial: symmetric, so no shift
 
 
 def region_iou(a: Region, b: Region) -> float:
@@ -29,23 +31,51 @@ def region_iou(a: Region, b: Region) -> float:
     return inter / union if union > 0 else 0.0
 
 
-def _crossing(profile: np.ndarray, *, pad: int, inner: int) -> float:
-    """Index (fractional) where ``profile`` (outside -> inside) crosses half height.
+def _steepest(profile: np.ndarray) -> float:
+    """Fractional index of the steepest rise in ``profile`` (ordered outside -> inside).
 
-    The profile starts ``pad`` samples outside the rough edge; the plateau is the median of
-    the ``inner`` samples starting 4 past the rough edge, the background the minimum outside.
+    The profile is smoothed by a 5-tap binomial (symmetric: no shift); the gradient sample
+    between ``i`` and ``i + 1`` sits at ``i + 0.5`` and its peak is refined by a parabola. For
+    a blurred step this is the step's centre whatever the blur; where a dim first step is
+    followed by a slow ramp (parts of a mirror lit by only some projectors) it is the
+    mirror's sharp boundary, not a half-height point inside.
     """
-    bg = float(profile[:pad].min())
-    plateau = float(np.median(profile[pad + 4:pad + 4 + inner]))
-    if plateau <= bg:
-        return float(pad)
-    level = 0.5 * (bg + plateau)
-    above = np.flatnonzero(profile[:pad + 4 + inner] >= level)
-    i = int(above[0]) if len(above) else pad
-    if i == 0:
-        return 0.0
-    lo, hi = profile[i - 1], profile[i]
-    return i - 1 + float((level - lo) / (hi - lo)) if hi > lo else float(i)
+    smooth = np.convolve(profile, SMOOTH, mode="valid")  # index i -> profile i + len(SMOOTH) // 2
+    grad = np.diff(smooth)
+    k = int(np.argmax(grad))
+    shift = 0.0
+    if 0 < k < len(grad) - 1:
+        a, b, c = grad[k - 1], grad[k], grad[k + 1]
+        denom = a - 2 * b + c
+        shift = float(np.clip(0.5 * (a - c) / denom, -0.5, 0.5)) if denom < 0 else 0.0
+    return k + len(SMOOTH) // 2 + 0.5 + shift
+
+
+def _extend(profile: np.ndarray, start: int, step: int, *, inside_level: float,
+            max_px: int = 48) -> int:
+    """Walk outward from ``start`` (a padded-profile index) while the light continues.
+
+    A seed can stop short of a region's edge where part of the region is dimly lit (lit
+    by only some projectors, say). The walk goes on while the profile stays above 4% of
+    the way from the darkest value nearby to ``inside_level`` and does not rise again (the
+    gap before a neighbour); it returns the outermost index still lit.
+    """
+    lo, hi = (max(0, start - max_px), start + 1) if step < 0 else (start, min(len(profile), start + max_px + 1))
+    window = profile[lo:hi]
+    floor = float(window.min())
+    # the profile's own noise (robust, from sample-to-sample differences) keeps the walk
+    # from wandering through a noisy dark background
+    noise = 1.4826 * float(np.median(np.abs(np.diff(window) - np.median(np.diff(window))))) / np.sqrt(2)
+    lit = floor + max(0.04 * (inside_level - floor), 4.0 * noise)
+    rise = max(0.05 * (inside_level - floor), 4.0 * noise)
+    i, running = start, float(profile[start])
+    while lo <= i + step < hi:
+        v = float(profile[i + step])
+        if v < lit or v > running + rise:
+            break
+        running = min(running, v)
+        i += step
+    return i
 
 
 def _refine(diff: np.ndarray, box: tuple[int, int, int, int], pad: int) -> Region:
@@ -53,20 +83,29 @@ def _refine(diff: np.ndarray, box: tuple[int, int, int, int], pad: int) -> Regio
     x, y, w, h = box
     rows_total, cols_total = diff.shape
     inner_c, inner_r = max(1, min(12, w // 3)), max(1, min(12, h // 3))
-    band_r = slice(y + h // 4, y + h - h // 4 or y + 1)  # central rows, away from corners
-    band_c = slice(x + w // 4, x + w - w // 4 or x + 1)
-    padded = cv2.copyMakeBorder(diff, pad, pad + 20, pad, pad + 20, cv2.BORDER_REPLICATE)
-    col_prof = np.median(padded[band_r.start + pad:band_r.stop + pad], axis=0)
-    row_prof = np.median(padded[:, band_c.start + pad:band_c.stop + pad], axis=1)
-    n_c, n_r = pad + 4 + inner_c, pad + 4 + inner_r
-    # index p in a padded profile is frame coordinate p - pad; the edge between pixels
-    # k-1 and k sits at coordinate k - 0.5
-    left = _crossing(col_prof[x:x + n_c], pad=pad, inner=inner_c) + x - pad
-    right = x + w - 1 + pad - _crossing(col_prof[x + w - 1 + 2 * pad - n_c + 1:x + w + 2 * pad][::-1],
-                                        pad=pad, inner=inner_c)
-    top = _crossing(row_prof[y:y + n_r], pad=pad, inner=inner_r) + y - pad
-    bottom = y + h - 1 + pad - _crossing(row_prof[y + h - 1 + 2 * pad - n_r + 1:y + h + 2 * pad][::-1],
-                                         pad=pad, inner=inner_r)
+    P = pad + 64  # room for the outward walk
+    padded = cv2.copyMakeBorder(diff, P, P, P, P, cv2.BORDER_REPLICATE)
+    band_r = slice(y + 2 + P, y + h - 2 + P if h > 4 else y + h + P)
+    band_c = slice(x + 2 + P, x + w - 2 + P if w > 4 else x + w + P)
+    # the mean across the whole side: unbiased by noise, and a mirror's straight edge adds up
+    # to one sharp step even where the scene lights only part of that side
+    col_prof = padded[band_r].mean(axis=0)
+    row_prof = padded[:, band_c].mean(axis=1)
+
+    def edges(prof, first, last, inner):
+        """Frame coordinates of the low and high edges of [first, last] along ``prof``."""
+        lo_in = float(np.median(prof[first + P + 4:first + P + 4 + inner]))
+        hi_in = float(np.median(prof[last + P - 3 - inner:last + P - 3]))
+        a = _extend(prof, first + P, -1, inside_level=lo_in)  # padded index, outermost lit
+        b = _extend(prof, last + P, +1, inside_level=hi_in)
+        seg_lo = prof[a - pad:a + pad + 4]
+        seg_hi = prof[b - pad - 3:b + pad + 1][::-1]
+        low = a - pad + _steepest(seg_lo) - P  # frame coordinate; pixels k-1 | k meet at k - 0.5
+        high = b + pad - _steepest(seg_hi) - P
+        return low, high
+
+    left, right = edges(col_prof, x, x + w - 1, inner_c)
+    top, bottom = edges(row_prof, y, y + h - 1, inner_r)
     col0 = int(np.clip(np.floor(left + 0.5 + 0.5), 0, cols_total - 1))
     col1 = int(np.clip(np.floor(right - 0.5 + 0.5), col0, cols_total - 1))
     row0 = int(np.clip(np.floor(top + 0.5 + 0.5), 0, rows_total - 1))
@@ -75,7 +114,8 @@ def _refine(diff: np.ndarray, box: tuple[int, int, int, int], pad: int) -> Regio
 
 
 def find_regions(flood: np.ndarray, black: np.ndarray, *, seed_fraction: float = 0.1, local_px: int = 31,
-                 min_area_px: int = 64, expected: int | None = None, pad_px: int = 6,
+                 min_area_px: int = 64, min_area_fraction: float = 0.1,
+                 expected: int | None = None, pad_px: int = 6, exclude_rc=(),
                  name: str = "camera") -> list[Region]:
     """Rectangular lit regions of one physical frame.
 
@@ -86,10 +126,13 @@ def find_regions(flood: np.ndarray, black: np.ndarray, *, seed_fraction: float =
         its 99.9th percentile (low, so that vignetted regions are still found) and half
         its maximum within ``local_px``; the edges are then placed at each region's own
         half height.
-    min_area_px : smaller components are noise and dropped.
+    min_area_px, min_area_fraction : components smaller than this many pixels, or than
+        this fraction of the largest component, are noise or stray light and dropped.
     expected : if given, the number of regions there must be.
     pad_px : how far outside a rough edge the background is looked for (less than the gap
         between regions works best).
+    exclude_rc : rectangles ``(row0, col0, rows, cols)`` to ignore, e.g. the frame-id card
+        (``Calibration.frame_id["camera_rc"]``), which a flood lights too.
     name : the device, for error messages.
 
     Returns
@@ -102,6 +145,8 @@ def find_regions(flood: np.ndarray, black: np.ndarray, *, seed_fraction: float =
         raise SacError(f"{name}: flood and black must be matching (rows, cols) frames, got "
                        f"{flood.shape} and {black.shape}")
     diff = flood.astype(np.float32) - black.astype(np.float32)
+    for r0, c0, h, w in exclude_rc:
+        diff[max(r0, 0):r0 + h, max(c0, 0):c0 + w] = 0.0
     top = float(np.percentile(diff, 99.9))
     if not top > 0:
         raise SacError(f"{name}: the flood capture is no brighter than the black one "
@@ -114,8 +159,10 @@ def find_regions(flood: np.ndarray, black: np.ndarray, *, seed_fraction: float =
     seed = ((smooth > 0.5 * local_max) & (smooth > seed_fraction * top)).astype(np.uint8)
     seed = cv2.morphologyEx(seed, cv2.MORPH_OPEN, np.ones((3, 3), np.uint8))
     n, _, stats, _ = cv2.connectedComponentsWithStats(seed, connectivity=4)
+    areas = stats[1:, cv2.CC_STAT_AREA]
+    floor = max(min_area_px, min_area_fraction * (areas.max() if len(areas) else 0))
     boxes = [tuple(int(v) for v in stats[i, :4]) for i in range(1, n)
-             if stats[i, cv2.CC_STAT_AREA] >= min_area_px]
+             if stats[i, cv2.CC_STAT_AREA] >= floor]
     if not boxes:
         raise SacError(f"{name}: no lit region of at least {min_area_px} px found in flood - black")
     regions = []

@@ -104,3 +104,28 @@ def test_region_through_homography():
     mirror = np.array([[-1.0, 0, 639], [0, 1.0, 0], [0, 0, 1]])  # left-right flip of a frame
     assert region_through_homography((10, 20, 30, 40), mirror, shape_rc=(480, 640)) == (10, 580, 30, 40)
     assert region_through_homography((10, 20, 30, 40), np.eye(3), shape_rc=(30, 40)) == (10, 20, 20, 20)
+
+
+def test_dim_margins_and_frame_id_card():
+    """As on the simulated demo rig: parts of each mirror see the screen lit by only a few
+    projectors (a dim margin around a bright, tilted core), and the frame-id card, which a
+    flood lights too, touches a region."""
+    rng = np.random.default_rng(21)
+    truth = [(40, 30, 180, 200), (40, 250, 180, 200), (240, 30, 180, 200), (240, 250, 180, 200)]
+    light = np.zeros(SHAPE, np.float32)
+    for r0, c0, h, w in truth:
+        light[r0:r0 + h, c0:c0 + w] = 0.1  # the dim margin reaches the mirror's edge
+        core = np.array([[c0 + 30, r0 + 20], [c0 + w - 10, r0 + 35], [c0 + w - 35, r0 + h - 15],
+                         [c0 + 15, r0 + h - 30]], np.int32)
+        mask = np.zeros(SHAPE, np.uint8)
+        cv2.fillConvexPoly(mask, core, 1)
+        light[mask.astype(bool)] = 1.0
+    light = cv2.GaussianBlur(light, (0, 0), 4.0) * (light > 0)  # soft core, sharp mirror edge
+    card = (10, 200, 30, 120)  # rows 10..39, just above the top regions (row 40)
+    light[card[0]:card[0] + card[2], card[1]:card[1] + card[3]] = 1.0
+    flood = np.clip(10 + 220 * light + rng.normal(0, 2.0, SHAPE), 0, 255).astype(np.uint8)
+    black = np.clip(10 + rng.normal(0, 2.0, SHAPE), 0, 255).astype(np.uint8)
+    with pytest.raises(SacError, match="found 5 lit regions, expected 4"):
+        find_regions(flood, black, expected=4)
+    found = find_regions(flood, black, expected=4, exclude_rc=[card])
+    assert min(region_iou(f, t) for f, t in zip(found, truth)) >= 0.99, found
