@@ -1,7 +1,7 @@
 """Acquisition benchmarks: memory flat in the number of trials, throughput at the camera rate.
 
 1. Peak traced memory (tracemalloc) of a 1000-trial acquisition over a 10-trial one, same
-   small frames, after an untraced warm-up (CPython's bounded free lists fill during the first
+   small frames (240x320 camera, 256x384 projector), after an untraced warm-up (CPython's bounded free lists fill during the first
    thousand steps). Goal <= 1.2x.
 2. Trials per second with a camera that takes 1/30 s per capture (it sleeps out the rest of its
    frame period), as a fraction of the camera rate, with the pipelined writer (frames written
@@ -32,14 +32,15 @@ from engine.acquisition.sequencer import AcquisitionOptions, Sequencer  # noqa: 
 from engine.sessions.writer import SessionWriter  # noqa: E402
 
 
-def acquire(folder, trials, calibration, *, period_s=0.0, pipelined=True, fsync=True):
+def acquire(folder, trials, calibration, *, period_s=0.0, pipelined=True, fsync=True,
+            listeners=()):
     plan = Plan(trials, {"kind": "bench"})
     writer = SessionWriter.create(folder, plan, calibration, fsync=fsync)
     projector = FakeProjector(calibration, record=False)
     camera = FakeCamera(projector, calibration, seed=0, period_s=period_s)
     seq = Sequencer(writer, projector=projector, camera=camera,
                     frame_for_step=pattern_frames(0, shape_rc=calibration.projector_format.shape_rc),
-                    options=AcquisitionOptions(pipelined=pipelined))
+                    options=AcquisitionOptions(pipelined=pipelined), listeners=listeners)
     seq.setup()
     start = time.perf_counter()
     outcome = seq.run()
@@ -52,7 +53,10 @@ def acquire(folder, trials, calibration, *, period_s=0.0, pipelined=True, fsync=
 def traced_peak(folder, trials, calibration) -> int:
     tracemalloc.start()
     try:
-        acquire(folder, trials, calibration, fsync=False)
+        # a listener slower than the loop keeps the write queue full, so the 10-trial run
+        # already reaches the pipeline's worst case and the ratio shows growth with N only
+        acquire(folder, trials, calibration, fsync=False,
+                listeners=[lambda event: time.sleep(0.001)])
         return tracemalloc.get_traced_memory()[1]
     finally:
         tracemalloc.stop()
@@ -64,10 +68,11 @@ def main() -> int:
                         help="camera frame size for the throughput run")
     parser.add_argument("--trials", type=int, default=90)
     parser.add_argument("--fps", type=float, default=30.0)
+    parser.add_argument("--repeats", type=int, default=3)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        small_cal = make_calibration()
+        small_cal = make_calibration(proj_rc=(256, 384), cam_rc=(240, 320))
         acquire(tmp / "warm", 1000, small_cal, fsync=False)
         small = traced_peak(tmp / "m10", 10, small_cal)
         large = traced_peak(tmp / "m1000", 1000, small_cal)
@@ -78,13 +83,17 @@ def main() -> int:
         cal = make_calibration(proj_rc=(max(rows, 64), max(cols, 96)), cam_rc=(rows, cols))
         period = 1.0 / args.fps
         for pipelined in (True, False):
-            steps, elapsed = acquire(tmp / f"rate{pipelined}", args.trials, cal,
-                                     period_s=period, pipelined=pipelined)
-            rate = steps / elapsed
+            # Three runs: the machine is shared, so report the best and the median run.
+            fractions = []
+            for rep in range(args.repeats):
+                steps, elapsed = acquire(tmp / f"rate{pipelined}{rep}", args.trials, cal,
+                                         period_s=period, pipelined=pipelined)
+                fractions.append(steps / elapsed / args.fps)
+            fractions.sort()
             label = "pipelined writer" if pipelined else "inline writing  "
-            print(f"{label}: {rate:.2f} trials/s at a {args.fps:g} frames/s camera = "
-                  f"{rate / args.fps:.3f} of the camera rate ({rows}x{cols} uint16, fsync on; "
-                  "goal >= 0.95)")
+            print(f"{label}: trials/s over the {args.fps:g} frames/s camera rate: best "
+                  f"{fractions[-1]:.3f}, median {fractions[len(fractions) // 2]:.3f} of "
+                  f"{args.repeats} runs ({rows}x{cols} uint16, fsync on; goal >= 0.95)")
     return 0
 
 

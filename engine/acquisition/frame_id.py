@@ -20,7 +20,9 @@ whose start marker reads, so no orientation has to be configured.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
+import cv2
 import numpy as np
 
 from engine.errors import SacError
@@ -182,12 +184,28 @@ def stamp_frame_id(frame: np.ndarray, frame_id: int, spec: FrameIdSpec) -> np.nd
     return frame
 
 
+@lru_cache(maxsize=16)
+def _windows(spec: FrameIdSpec) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Row and column bounds (start, stop) of the middle half of every cell in the camera patch."""
+    rows, cols = spec.camera_rc[2:]
+    gr, gc = spec.grid_rc
+
+    def bounds(length, count):
+        edges = np.linspace(0, length, count + 1)
+        lo = np.floor(edges[:-1] + 0.25 * np.diff(edges)).astype(int)
+        hi = np.maximum(np.ceil(edges[:-1] + 0.75 * np.diff(edges)).astype(int), lo + 1)
+        return lo, np.minimum(hi, length)
+
+    return (*bounds(rows, gr), *bounds(cols, gc))
+
+
 def cell_levels(image: np.ndarray, spec: FrameIdSpec) -> np.ndarray:
     """Mean level of the inner half of every cell as seen by the camera, (grid rows, grid cols).
 
     ``image`` is camera frame 0: (rows, cols) or (rows, cols, channels), any numeric dtype.
     Only the middle half of each cell is averaged so blur and a slightly misplaced rectangle
-    do not mix neighbouring cells.
+    do not mix neighbouring cells. One summed-area table gives every cell's sum at once (this
+    runs once per captured frame, inside the acquisition loop).
     """
     r0, c0, rows, cols = spec.camera_rc
     patch = np.asarray(image[r0:r0 + rows, c0:c0 + cols], np.float32)
@@ -196,17 +214,10 @@ def cell_levels(image: np.ndarray, spec: FrameIdSpec) -> np.ndarray:
                        f"of shape {tuple(image.shape)}")
     if patch.ndim == 3:
         patch = patch.mean(axis=2)
-    gr, gc = spec.grid_rc
-    re_, ce = np.linspace(0, rows, gr + 1), np.linspace(0, cols, gc + 1)
-    levels = np.empty((gr, gc), np.float32)
-    for i in range(gr):
-        a, b = re_[i] + 0.25 * (re_[i + 1] - re_[i]), re_[i] + 0.75 * (re_[i + 1] - re_[i])
-        ra, rb = int(np.floor(a)), max(int(np.ceil(b)), int(np.floor(a)) + 1)
-        for j in range(gc):
-            c, d = ce[j] + 0.25 * (ce[j + 1] - ce[j]), ce[j] + 0.75 * (ce[j + 1] - ce[j])
-            ca, cb = int(np.floor(c)), max(int(np.ceil(d)), int(np.floor(c)) + 1)
-            levels[i, j] = patch[ra:rb, ca:cb].mean()
-    return levels
+    table = cv2.integral(np.ascontiguousarray(patch), sdepth=cv2.CV_64F)
+    ra, rb, ca, cb = _windows(spec)
+    sums = (table[rb][:, cb] - table[ra][:, cb] - table[rb][:, ca] + table[ra][:, ca])
+    return (sums / ((rb - ra)[:, None] * (cb - ca)[None, :])).astype(np.float32)
 
 
 def _decode_cells(cells: np.ndarray, bits: int, min_contrast: float) -> int | None:
@@ -264,8 +275,6 @@ def patch_as_seen(projector_frame: np.ndarray, spec: FrameIdSpec, camera_image: 
     rectangle, scaled by ``gain`` and optionally flipped, as a camera looking straight at the
     patch would see it. ``camera_image`` is (rows, cols) of any dtype (values are clipped to it).
     """
-    import cv2
-
     r0, c0, rows, cols = spec.projector_rc
     patch = np.asarray(projector_frame[0, r0:r0 + rows, c0:c0 + cols], np.float32)
     if patch.ndim == 3:

@@ -214,22 +214,36 @@ def test_bad_projector_frame_and_options_are_clear_errors(tmp_path, calibration)
                  options=AcquisitionOptions(verify="frame-id"))
 
 
-def test_memory_is_constant_in_the_number_of_trials(tmp_path, calibration):
+def test_memory_is_constant_in_the_number_of_trials(tmp_path):
+    # Frames of 100-150 kB: large enough that the interpreter's own jitter of a few tens of kB
+    # is small against one frame, small enough that 1000 trials take a few seconds. A leak of
+    # 300 bytes per step would already fail.
+    calibration = make_calibration(proj_rc=(256, 384), cam_rc=(240, 320))
+
     def peak(trials, name):
         tracemalloc.start()
         try:
             outcome, projector, _ = run_sync(tmp_path / name, Plan(trials, {"kind": "test"}),
-                                             calibration, record=False)
+                                             calibration, record=False,
+                                             frame_for_step=pattern_frames(SEED, shape_rc=(256, 384)),
+                                             listeners=[slow_listener])
             peak_b = tracemalloc.get_traced_memory()[1]
         finally:
             tracemalloc.stop()
         assert outcome.state == "done" and projector.shows == trials + 1
         return peak_b
 
+    # A listener slower than the loop keeps the write queue full in both runs, so the short
+    # run already reaches the pipeline's worst case (frames queued + written + captured) and
+    # the comparison measures growth with N, not the luck of thread timing.
+    def slow_listener(event):
+        time.sleep(0.001)
+
     # A long untraced warm-up first: CPython keeps freed tuples and floats on bounded free
     # lists (2000 per size) that fill during the first thousand steps; filled while traced they
     # would look like growth with N although they are a fixed cache.
-    run_sync(tmp_path / "warm", Plan(1000, {"kind": "test"}), calibration, record=False)
+    run_sync(tmp_path / "warm", Plan(1000, {"kind": "test"}), calibration, record=False,
+             frame_for_step=pattern_frames(SEED, shape_rc=(256, 384)))
     small, large = peak(10, "small"), peak(1000, "large")
     assert len(journal(tmp_path / "large")) == 1001
     assert large <= 1.2 * small, f"peak {large} B for 1000 trials vs {small} B for 10"
