@@ -129,3 +129,22 @@ def test_dim_margins_and_frame_id_card():
         find_regions(flood, black, expected=4)
     found = find_regions(flood, black, expected=4, exclude_rc=[card])
     assert min(region_iou(f, t) for f, t in zip(found, truth)) >= 0.99, found
+
+
+@pytest.mark.parametrize("rig", ["demo", "paper"])
+def test_camera_regions_on_the_simulated_bench(rig):
+    """Flood and black frames rendered by the simulated bench (engine.sim) of a shipped rig:
+    every virtual camera's region is found with IoU >= 0.99 against the simulator's truth."""
+    from engine.sim.load import make_bench
+    from engine.sim.truth import calibration_from_truth
+
+    bench = make_bench(rig, "screen", seed=0)
+    truth = calibration_from_truth(bench.rig)
+    fmt = truth.projector_format
+    flood = bench.render(np.full(fmt.array_shape, fmt.max_value, fmt.dtype))
+    black = bench.render(np.zeros(fmt.array_shape, fmt.dtype))
+    exclude = [truth.frame_id["camera_rc"]] if truth.frame_id else []
+    found = find_regions(flood[0], black[0], expected=len(truth.cameras), exclude_rc=exclude,
+                         name=f"{rig} camera")
+    ious = [max(region_iou(f, cam.region_rc) for f in found) for cam in truth.cameras]
+    assert min(ious) >= 0.99, ious
