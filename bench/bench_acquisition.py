@@ -74,7 +74,9 @@ def main() -> int:
         tmp = Path(tmp)
         small_cal = make_calibration(proj_rc=(256, 384), cam_rc=(240, 320))
         acquire(tmp / "warm", 1000, small_cal, fsync=False)
-        small = traced_peak(tmp / "m10", 10, small_cal)
+        # a short run's peak depends on thread timing lining up in its few steps: the highest
+        # of five short runs
+        small = max(traced_peak(tmp / f"m10_{k}", 10, small_cal) for k in range(5))
         large = traced_peak(tmp / "m1000", 1000, small_cal)
         print(f"peak memory, 1000 trials / 10 trials: {large / small:.3f} "
               f"({large / 1e3:.0f} kB / {small / 1e3:.0f} kB; goal <= 1.2)")

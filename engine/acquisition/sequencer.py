@@ -270,6 +270,7 @@ class Sequencer:
                     break
                 if writes is not None:
                     writes.put((step, *result))
+                    del result  # the queue owns the frame now: hold no extra one meanwhile
                 else:
                     try:
                         self._write(step, *result)
@@ -345,6 +346,7 @@ class Sequencer:
                     self._write(*item)
                 except Exception as exc:  # reported by run(); keep draining the queue
                     self._write_error = exc
+            del item  # do not hold the written frame while waiting for the next one
 
     def _write(self, step: Step, captured: CapturedFrame, stack, attempts: int, seen_id) -> None:
         entry = self.writer.write(step, captured, attempts=attempts, seen_id=seen_id)

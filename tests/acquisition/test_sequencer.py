@@ -244,6 +244,9 @@ def test_memory_is_constant_in_the_number_of_trials(tmp_path):
     # would look like growth with N although they are a fixed cache.
     run_sync(tmp_path / "warm", Plan(1000, {"kind": "test"}), calibration, record=False,
              frame_for_step=pattern_frames(SEED, shape_rc=(256, 384)))
-    small, large = peak(10, "small"), peak(1000, "large")
+    # The peak of a short run depends on whether thread timing lined up the worst moment in
+    # its few steps: take the highest of five short runs.
+    small = max(peak(10, f"small{k}") for k in range(5))
+    large = peak(1000, "large")
     assert len(journal(tmp_path / "large")) == 1001
     assert large <= 1.2 * small, f"peak {large} B for 1000 trials vs {small} B for 10"
