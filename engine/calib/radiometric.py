@@ -107,28 +107,40 @@ def _check_brackets(images: list[np.ndarray], exposure_s, name: str) -> np.ndarr
 
 
 def camera_response_from_brackets(images, exposure_s, *, method: str = "debevec", samples: int = 70,
-                                  smoothness: float = 10.0, name: str = "camera") -> Response:
+                                  smoothness: float = 10.0, white_level: int | None = None,
+                                  black_level: float | None = None, name: str = "camera") -> Response:
     """Camera response from an exposure bracket of a static scene.
 
     Parameters
     ----------
-    images : sequence of (rows, cols) or (rows, cols, 3) uint8 (uint16 is reduced to its
-        high byte for the fit; the curve is then stated on 16-bit codes).
+    images : sequence of (rows, cols) or (rows, cols, 3) uint8 or uint16 (uint16 is scaled
+        to 8 bits for OpenCV's fit by ``white_level``; the curve is stated on the original
+        codes and interpolated).
     exposure_s : exposure time of each image, seconds.
     method : "debevec" (``cv2.createCalibrateDebevec``) or "robertson".
     samples, smoothness : Debevec's sample count and lambda.
+    white_level : the largest code the sensor gives (e.g. 4095 for 12-bit data in uint16);
+        default the dtype's maximum.
+    black_level : the code of no light, if the sensor has an offset; the curve is then
+        shifted to 0 there (the log-domain fit never reaches zero light, and the estimators
+        need it: E1 - f F). Default: the curve as fitted.
 
     Returns
     -------
-    Response with 256 knots, normalised to 1 at the top code, non-decreasing.
+    Response with 256 knots, normalised to 1 at the white level, non-decreasing.
     """
     imgs = [np.asarray(im) for im in images]
     dtypes = {im.dtype for im in imgs}
     if dtypes - {np.dtype(np.uint8), np.dtype(np.uint16)} or len(dtypes) != 1:
         raise SacError(f"{name}: bracket images must all be uint8 or all uint16, got {sorted(map(str, dtypes))}")
     sixteen = imgs[0].dtype == np.uint16
-    if sixteen:
-        imgs = [(im >> 8).astype(np.uint8) for im in imgs]
+    white = float(white_level if white_level is not None else (65535 if sixteen else 255))
+    if not 0 <= (black_level or 0.0) < white <= (65535 if sixteen else 255):
+        raise SacError(f"{name}: need 0 <= black_level < white_level <= the dtype maximum, got "
+                       f"{black_level} and {white_level}")
+    if white != 255:
+        imgs = [np.clip(np.rint(im.astype(np.float32) * (255.0 / white)), 0, 255).astype(np.uint8)
+                for im in imgs]
     grey = imgs[0].ndim == 2
     imgs = [cv2.merge([im, im, im]) if im.ndim == 2 else im for im in imgs]
     times = _check_brackets(imgs, exposure_s, name)
@@ -147,11 +159,17 @@ def camera_response_from_brackets(images, exposure_s, *, method: str = "debevec"
     if grey:
         curve = curve.mean(axis=1, keepdims=True)
     curve = np.maximum.accumulate(np.maximum(curve, 0.0), axis=0)
+    codes = np.arange(256, dtype=float) * (white / 255.0)
+    if black_level is not None:
+        at_black = np.array([np.interp(black_level, codes, curve[:, c]) for c in range(curve.shape[1])])
+        curve = np.where(codes[:, None] <= black_level, 0.0, curve - at_black)
     if not np.all(curve[-1] > 0):
         raise SacError(f"{name}: the recovered response is flat (no usable variation in the bracket)")
     curve /= curve[-1]
     max_code = 65535 if sixteen else 255
-    codes = np.arange(256, dtype=float) * (max_code / 255.0)
+    if white < max_code:  # codes above the white level do not occur: hold the last value
+        codes = np.append(codes, float(max_code))
+        curve = np.vstack([curve, curve[-1:]])
     return Response(method, codes, curve, max_code)
 
 

@@ -177,3 +177,52 @@ def test_response_json_round_trip():
     assert back.kind == "gamma" and back.max_code == 255
     with pytest.raises(SacError, match="radiometry"):
         Response.from_json({"kind": "x", "codes": [1, 0], "linear": [0, 1], "max_code": 255})
+
+
+def test_simulated_bench_gamma_camera_and_projector_calibrated_to_linear():
+    """On the simulated demo bench with a gamma-2.2 camera (12-bit, black level 64) and a
+    gamma-2.2 projector: the camera response from a bracket matches the simulator's, and
+    patterns pre-distorted through the projector response measured with it are linear."""
+    from engine.rigs.build import build_rig
+    from engine.rigs.schema import load_rig_document, rig_from_dict
+    from engine.sim.load import make_bench
+    from engine.sim.truth import calibration_from_truth
+
+    doc = load_rig_document("demo")
+    doc["camera"].update(response="gamma", response_gamma=2.2)
+    doc["projector"]["gamma"] = 2.2
+    rig = build_rig(rig_from_dict(doc))
+    truth = calibration_from_truth(rig)
+    cam_true = Response.from_json(truth.radiometry["camera"])
+    fmt = truth.projector_format
+    target = make_bench(rig, "target", seed=0)  # a checker board: a range of radiances
+    times = [0.05 * 2.0 ** k for k in range(-4, 3)]
+    flood = np.full(fmt.array_shape, fmt.max_value, fmt.dtype)
+    bracket = [target.render(flood, exposure_s=t)[0] for t in times]
+    white = (1 << rig.spec.camera.bit_depth) - 1
+    cam = camera_response_from_brackets(bracket, times, white_level=white,
+                                        black_level=rig.spec.camera.black_level_dn)
+    codes = np.linspace(64, 4000, 40)
+    ours = np.interp(codes, cam.codes, cam.linear[:, 0])
+    true = np.interp(codes, cam_true.codes, cam_true.linear[:, 0])
+    # as a fraction of full scale (both 1 at code 4000), with 0 at the black level
+    err = np.abs(ours / ours[-1] - true / true[-1])
+    assert err.max() < 0.04, err.max()  # measured 0.024
+    # the projector, measured through the recovered camera response on a plain screen
+    screen = make_bench(rig, "screen", seed=1)
+    r0, c0, h, w = truth.cameras[5].region_rc
+    centre = np.s_[r0 + h // 4:r0 + 3 * h // 4, c0 + w // 4:c0 + 3 * w // 4]
+
+    def light(code):
+        frame = screen.render(np.full(fmt.array_shape, code, fmt.dtype))[0]
+        return float(linearise(frame[centre], cam).mean())
+
+    levels = projector_ramp_levels(17, dtype=fmt.dtype)
+    proj = projector_response_from_ramp(levels, [light(v) for v in levels])
+    wanted = np.linspace(0.0, 1.0, 5)
+    seen = np.array([light(c) for c in predistort(wanted, proj, dtype=fmt.dtype)])
+    seen = (seen - seen[0]) / (seen[-1] - seen[0])
+    assert np.abs(seen - wanted).max() < 0.03
+    naive = np.array([light(c) for c in np.round(wanted * fmt.max_value).astype(fmt.dtype)])
+    naive = (naive - naive[0]) / (naive[-1] - naive[0])
+    assert np.abs(naive - wanted).max() > 0.2  # gamma 2.2: a half level gives a fifth of the light
