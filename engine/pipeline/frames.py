@@ -8,7 +8,7 @@ from engine.acquisition.frame_id import spec_from_calibration, stamp_frame_id
 from engine.acquisition.plan import Step
 from engine.calib.structure import Calibration
 from engine.patterns.sequence import PatternSequence
-from engine.projection.compose import compose_projector_frame
+from engine.projection.compose import compose_projector_frame, warp_to_region
 
 
 class PlanFrames:
@@ -29,9 +29,10 @@ class PlanFrames:
         self._ones = np.ones((rows, cols), bool)
         self._buffer = np.zeros(calibration.projector_format.array_shape, calibration.projector_format.dtype)
 
-    def lit_mask(self, step: Step) -> np.ndarray:
+    def lit_image(self, step: Step) -> np.ndarray:
+        """What the step lights on the focal plane: the pattern (a matte keeps its values)."""
         if step.kind == "trial":
-            return self.patterns.trial(step.trial)[0]
+            return self.patterns.image(step.trial)
         return self._ones
 
     def __call__(self, step: Step) -> np.ndarray:
@@ -41,11 +42,10 @@ class PlanFrames:
             frame = np.zeros_like(self._buffer)
             device = self.calibration.projectors[0]
             row0, col0, rows, cols = device.region_rc
-            full = compose_projector_frame(self._ones, self.calibration)
             frame[device.physical_index, row0:row0 + rows, col0:col0 + cols] = \
-                full[device.physical_index, row0:row0 + rows, col0:col0 + cols]
+                warp_to_region(self._ones, self.calibration, device)
         else:
-            frame = compose_projector_frame(self.lit_mask(step), self.calibration)
+            frame = compose_projector_frame(self.lit_image(step), self.calibration)
         if self.id_spec is not None:
             stamp_frame_id(frame, step.frame_id, self.id_spec)
         return frame

@@ -82,6 +82,25 @@ def make_products(listener, *, estimator: str = "normalized", sap_method: str = 
                     reference_camera(calibration), estimator)
 
 
+def filled(estimate: Estimate, *, radius_px: float = 2.0) -> np.ndarray:
+    """The image with invalid pixels filled from valid neighbours (normalised convolution).
+
+    For showing and for mattes only: tiled patterns with margins never extract the margin
+    pixels, which would otherwise print the tile grid into every image and matte. Pixels with
+    no valid neighbour within a few radii stay 0. Raw values and validity stay in the Estimate.
+    """
+    image = np.where(estimate.valid, estimate.image, 0.0).astype(np.float32)
+    weight = estimate.valid.astype(np.float32)
+    if image.ndim == 3:
+        return np.stack([filled(Estimate(i, v, s), radius_px=radius_px)
+                         for i, v, s in zip(estimate.image, estimate.valid, estimate.saturated)])
+    import cv2
+    num = cv2.GaussianBlur(image, (0, 0), radius_px)
+    den = cv2.GaussianBlur(weight, (0, 0), radius_px)
+    out = np.where(den > 1e-3, num / np.maximum(den, 1e-6), 0.0)
+    return np.where(estimate.valid, image, out).astype(np.float32)
+
+
 def single_view(estimate: Estimate, camera: int) -> Estimate:
     return Estimate(estimate.image[camera], estimate.valid[camera], estimate.saturated[camera])
 
@@ -93,7 +112,10 @@ def view_matte(products: Products, *, lo: float, hi: float | None = None, invers
     Returns float32 (rows, cols) alpha in [0, 1]."""
     camera = products.camera if camera is None else camera
     confocal = single_view(products.confocal[products.estimator], camera)
-    alpha = holdout_matte(confocal, single_view(products.floodlit, camera), lo=lo, hi=hi)
+    floodlit = single_view(products.floodlit, camera)
+    # Fill never-extracted margin pixels first, so the matte carries no tile grid.
+    confocal = Estimate(filled(confocal), floodlit.valid, confocal.saturated)
+    alpha = holdout_matte(confocal, floodlit, lo=lo, hi=hi)
     return inverse_matte(alpha) if inverse else alpha
 
 

@@ -1,0 +1,43 @@
+"""Acquisitions of the demo on the simulated bench, in memory."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from engine.acquisition.plan import Plan
+from engine.devices.simulated import SimulatedRig
+from engine.patterns import generate
+from engine.pipeline.frames import PlanFrames
+from engine.pipeline.listener import ConfocalListener, camera_linearizer
+from engine.pipeline.run import run_in_memory
+from engine.recon.rectify import plan_rectification, rectify
+
+
+def confocal_run(rig: SimulatedRig, calibration, *, family: str, trials: int | None, tile_px: int,
+                 margin_px: int, seed: int = 0, depth_mm: float = 0.0, fill: float = 0.5,
+                 **options) -> ConfocalListener:
+    """Floodlit step plus ``trials`` coded trials, fed to a fresh ``ConfocalListener``."""
+    patterns = generate(family, shape_rc=calibration.ref_shape_rc, trials=trials, tile_px=tile_px,
+                        margin_px=margin_px, fill=fill, seed=seed, **options)
+    plan = Plan(len(patterns), pattern={**patterns.params, "depth_mm": depth_mm}, floodlit=True)
+    listener = ConfocalListener(calibration, patterns, depth_mm=depth_mm)
+    rig.camera.open()
+    run_in_memory(rig.projector, rig.camera, plan, PlanFrames(calibration, patterns, depth_mm=depth_mm), listener)
+    return listener
+
+
+def views_under(rig: SimulatedRig, calibration, frame: np.ndarray, *, frame_id: int = 900_000) -> np.ndarray:
+    """Rectified views (V, rows, cols) of the scene lit by one projector frame."""
+    rig.camera.open()
+    rig.projector.show(frame, frame_id=frame_id)
+    image = rig.camera.capture().image
+    return rectify(image, plan_rectification(calibration), linearize=camera_linearizer(calibration))
+
+
+def single_projector_frame(calibration, k: int) -> np.ndarray:
+    """Flood from virtual projector ``k`` only (side lighting with one projector)."""
+    fmt = calibration.projector_format
+    frame = np.zeros(fmt.array_shape, fmt.dtype)
+    row0, col0, rows, cols = calibration.projectors[k].region_rc
+    frame[calibration.projectors[k].physical_index, row0:row0 + rows, col0:col0 + cols] = fmt.max_value
+    return frame

@@ -1,0 +1,150 @@
+"""The demo of one scene: acquire, reconstruct, make mattes, relight, measure."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from engine.demo.acquire import confocal_run, single_projector_frame, views_under
+from engine.demo.figures import (band_figures, contrast_figures, correlation_figures, erode,
+                                 matte_iou, ncc, scanned_figures)
+from engine.demo.hotspot import tile_fraction
+from engine.demo.outputs import contact_sheet, display, write_image, write_report
+from engine.devices.simulated import SimulatedRig
+from engine.errors import SacError
+from engine.pipeline.products import make_products, matte_frame, single_view, view_matte
+from engine.sim.truth import ground_truth
+
+# Paper-like settings per scene (section 5: sinuous for figs. 8, 9, 12; pseudo-random for
+# fig. 6; randomly permuted for fig. 11d), with tiles fine enough for the demo rig.
+RECIPES = {
+    "soldier": dict(family="sinuous", trials=32, tile_px=16, margin_px=2),
+    "plant": dict(family="sinuous", trials=32, tile_px=16, margin_px=2),
+    "blocks": dict(family="pseudo-random", trials=32, tile_px=8, margin_px=1),
+    "murky": dict(family="permuted", trials=32, tile_px=8, margin_px=1),
+    "relief": dict(family="pseudo-random", trials=48, tile_px=8, margin_px=1),
+    "screen": dict(family="sinuous", trials=16, tile_px=16, margin_px=2),
+    "target": dict(family="sinuous", trials=16, tile_px=16, margin_px=2),
+}
+# Nipkow-style scan: spots spaced wider than the spread of an off-plane point's rays.
+SCAN = dict(family="multispot", trials=None, tile_px=16, margin_px=2, spacing_tiles=6)
+MATTE_LO, MATTE_HI = 0.1, 0.3
+RELIEF_DEPTHS_MM = (0.0, 12.0, 24.0)
+
+
+def hot_spot_edge_mm(calibration, camera: int, *, tile_px: int, margin_px: int) -> float:
+    """The smallest depth offset at which fewer than 2% of the rays still land in the tile."""
+    deltas = np.linspace(0.5, 100.0, 200)
+    q = tile_fraction(calibration, camera, deltas, tile_px=tile_px, margin_px=margin_px)
+    below = np.nonzero(q < 0.02)[0]
+    return float(deltas[below[0]]) if below.size else 100.0
+
+
+def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = None, seed: int = 0,
+             calibration=None, trials: int | None = None) -> dict:
+    """Run the whole loop on ``scene`` and return the report (written to ``out`` if given)."""
+    if scene not in RECIPES:
+        raise SacError(f"sac demo knows the scenes {', '.join(RECIPES)}; got {scene!r}")
+    started = time.perf_counter()
+    bench_rig = SimulatedRig(rig, scene, seed=seed)
+    calib = calibration or bench_rig.calibration_truth()
+    if calib.rig_name != bench_rig.bench.rig.spec.name:
+        raise SacError(f"calibration is for rig {calib.rig_name!r}, not {rig!r}")
+    recipe = dict(RECIPES[scene])
+    if trials is not None:
+        recipe["trials"] = int(trials)
+    listener = confocal_run(bench_rig, calib, seed=seed, **recipe)
+    products = make_products(listener)
+    cam = products.camera
+    truth_cam = ground_truth(bench_rig.bench, camera=cam)
+    truth_ref = ground_truth(bench_rig.bench)
+    holdout = view_matte(products, lo=MATTE_LO, hi=MATTE_HI)
+    inverse = view_matte(products, lo=MATTE_LO, hi=MATTE_HI, inverse=True)
+    lit_holdout = views_under(bench_rig, calib, matte_frame(holdout, calib))[cam]
+    lit_inverse = views_under(bench_rig, calib, matte_frame(inverse, calib))[cam]
+
+    report = {"scene": scene, "rig": rig, "seed": seed, "calibration": calib.source,
+              "pattern": listener.patterns.params, "trials": listener.accumulator.trial_count,
+              "camera": cam, "figures": {}}
+    figures = report["figures"]
+    target = truth_cam.target_visible & erode(single_view(products.floodlit, cam).valid, 3)
+    figures["matte"] = {
+        "lit_holdout_on_target_over_elsewhere": _ratio_inside(lit_holdout, target, single_view(products.floodlit, cam).valid),
+        "lit_inverse_on_target_over_elsewhere": _ratio_inside(lit_inverse, target, single_view(products.floodlit, cam).valid)}
+    images = [("floodlit (one view)", single_view(products.floodlit, cam)), ("SAP", products.sap)]
+    images += [(f"confocal {name}", single_view(est, cam)) for name, est in products.confocal.items()]
+    images += [("confocal + SAP", products.confocal_sap), ("direct", single_view(products.direct, cam)),
+               ("global", single_view(products.global_, cam)), ("holdout matte", holdout),
+               ("inverse matte", inverse), ("lit by holdout", lit_holdout), ("lit by inverse", lit_inverse)]
+
+    if scene == "blocks":
+        edge = hot_spot_edge_mm(calib, cam, tile_px=recipe["tile_px"], margin_px=recipe["margin_px"])
+        figures["contrast"] = {"off_min_mm": edge, **contrast_figures(products, truth_cam, off_min_mm=edge)}
+        scan = make_products(confocal_run(bench_rig, calib, seed=seed, **SCAN), estimators=("scanned",),
+                             estimator="scanned")
+        scan_edge = hot_spot_edge_mm(calib, cam, tile_px=SCAN["tile_px"], margin_px=SCAN["margin_px"])
+        figures["scanned"] = {"off_min_mm": scan_edge, **scanned_figures(scan, truth_cam, off_min_mm=scan_edge)}
+        figures["scanned"]["projectors"] = len(calib.projectors)
+        images.append(("scanned aperture", single_view(scan.confocal["scanned"], cam)))
+    if scene == "plant":
+        valid = erode(single_view(products.floodlit, cam).valid & products.confocal["normalized"].valid[cam], 3)
+        figures["plant_matte_iou"] = matte_iou(holdout, truth_cam.target_visible, valid)
+    if scene == "soldier":
+        valid = products.sap.valid & products.confocal_sap.valid & single_view(products.confocal["normalized"], cam).valid
+        figures["soldier_correlation"] = correlation_figures(
+            {"sap": products.sap, "confocal": single_view(products.confocal["normalized"], cam),
+             "confocal_sap": products.confocal_sap}, truth_ref, valid)
+    if scene == "murky":
+        figures["legibility"], extra = _murky(bench_rig, calib, products, truth_ref, seed)
+        images += extra
+    if scene == "relief":
+        bands = []
+        for depth in RELIEF_DEPTHS_MM:
+            run = products if depth == 0 else make_products(
+                confocal_run(bench_rig, calib, seed=seed, depth_mm=depth, **recipe))
+            bands.append(band_figures(run, truth_cam, calib, focal_depth_mm=depth, tile_px=recipe["tile_px"],
+                                      margin_px=recipe["margin_px"]))
+            images.append((f"cross-section {depth:g} mm", single_view(run.confocal["normalized"], cam)))
+        figures["cross_sections"] = bands
+    report["seconds"] = round(time.perf_counter() - started, 2)
+    if out is not None:
+        _write(Path(out), images, report)
+    return report
+
+
+def _ratio_inside(image: np.ndarray, inside: np.ndarray, valid: np.ndarray) -> float:
+    outside = valid & ~erode(inside | ~valid, 0) & ~inside
+    return float(np.mean(image[inside & valid]) / max(np.mean(image[outside]), 1e-12))
+
+
+def _murky(bench_rig, calib, products, truth, seed):
+    """Legibility of the card, paper figure 11: (a) side-lit, (b) SAI, (c) scanned, (d) coded,
+    (e) coded + SAP."""
+    cam = products.camera
+    corner = int(np.argmax([np.hypot(*(np.asarray(p.aperture_ref_px) - calib.reference_aperture_px))
+                            for p in calib.projectors]))
+    side = views_under(bench_rig, calib, single_projector_frame(calib, corner))[cam]
+    scan = make_products(confocal_run(bench_rig, calib, seed=seed, **SCAN), estimators=("scanned",),
+                         estimator="scanned")
+    card = erode(truth.target_image > 0, 4)
+    valid = card & products.confocal_sap.valid & single_view(products.floodlit, cam).valid
+    candidates = {"side_lit": side, "synthetic_aperture_illumination": single_view(products.floodlit, cam).image,
+                  "scanned_confocal": single_view(scan.confocal["scanned"], cam).image,
+                  "coded_confocal": single_view(products.confocal["normalized"], cam).image,
+                  "coded_confocal_sap": products.confocal_sap.image}
+    scores = {name: ncc(img, truth.target_image, valid) for name, img in candidates.items()}
+    extra = [("side-lit (one projector)", side), ("scanned confocal", single_view(scan.confocal["scanned"], cam))]
+    return scores, extra
+
+
+def _write(out: Path, images, report) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    tiles = []
+    for label, image in images:
+        name = label.replace(" ", "-").replace("(", "").replace(")", "").replace("+", "plus")
+        tiles.append((label, write_image(out, name, image)))
+    import cv2
+    cv2.imwrite(str(out / "contact-sheet.png"), contact_sheet(tiles))
+    write_report(out, report)
