@@ -169,7 +169,7 @@ class ConfocalAccumulator:
                           dark.view(np.uint8), margin.view(np.uint8) if margin.any() else None)
 
     def accumulate_view(self, k: int, view: np.ndarray, masks: TrialMasks) -> None:
-        """Add view ``k`` (rows, cols) float32 of the trial being added."""
+        """Add view ``k`` (rows, cols) float32 (or uint16) of the trial being added."""
         # cv2.accumulate: masked in-place sums without temporaries
         cv2.accumulate(view, self._S1[k], mask=masks.extract_u8)
         cv2.accumulate(view, self._S0[k], mask=masks.dark_u8)

@@ -169,8 +169,14 @@ def rectify(frames: np.ndarray, plan: RectifyPlan, *, linearize: Linearize | Non
     return out
 
 
-def rectify_view(frames: np.ndarray, plan: RectifyPlan, k: int, *, out: np.ndarray) -> np.ndarray:
-    """Warp camera ``k``'s region of already checked ``frames`` into ``out`` (rows, cols) float32."""
+def rectify_view(frames: np.ndarray, plan: RectifyPlan, k: int, *, out: np.ndarray,
+                 native: np.ndarray | None = None) -> np.ndarray:
+    """Warp camera ``k``'s region of already checked ``frames`` into reference coordinates.
+
+    Writes ``out`` (rows, cols) float32 and returns it. If ``native`` (rows, cols) uint16 is
+    given and the frames are uint16, the warp goes there instead and ``native`` is returned
+    (``out`` untouched): sums can be accumulated from it without a float32 copy.
+    """
     row0, col0, rows, cols = plan.regions_rc[k]
     crop = frames[plan.physical_index[k], row0:row0 + rows, col0:col0 + cols]
     dsize = (plan.ref_shape_rc[1], plan.ref_shape_rc[0])
@@ -181,9 +187,13 @@ def rectify_view(frames: np.ndarray, plan: RectifyPlan, k: int, *, out: np.ndarr
     if crop.dtype == np.float32:
         cv2.warpPerspective(crop, plan.region_from_ref[k], dsize, dst=out, flags=_WARP_FLAGS,
                             borderMode=cv2.BORDER_REPLICATE)
-    else:
-        np.copyto(out, cv2.warpPerspective(crop, plan.region_from_ref[k], dsize, flags=_WARP_FLAGS,
-                                           borderMode=cv2.BORDER_REPLICATE))
+        return out
+    if native is not None:
+        cv2.warpPerspective(crop, plan.region_from_ref[k], dsize, dst=native, flags=_WARP_FLAGS,
+                            borderMode=cv2.BORDER_REPLICATE)
+        return native
+    np.copyto(out, cv2.warpPerspective(crop, plan.region_from_ref[k], dsize, flags=_WARP_FLAGS,
+                                       borderMode=cv2.BORDER_REPLICATE))
     return out
 
 

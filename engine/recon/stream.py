@@ -56,6 +56,7 @@ class TrialStream:
         self.keep_views = bool(keep_views)
         # one cache-sized scratch view per worker when the views need not be kept
         self._scratch = np.empty((self._workers, *plan.ref_shape_rc), np.float32)
+        self._native = np.empty((self._workers, *plan.ref_shape_rc), np.uint16)
 
     def close(self) -> None:
         if self._pool is not None:
@@ -86,8 +87,11 @@ class TrialStream:
 
         def work(slot: int, ks: Sequence[int]) -> None:
             for k in ks:
-                out = self.views[k] if keep else self._scratch[slot]
-                view = rectify_view(frames, self.plan, k, out=out)
+                if keep:
+                    view = rectify_view(frames, self.plan, k, out=self.views[k])
+                else:  # uint16 frames stay uint16: cv2.accumulate adds them to float sums
+                    view = rectify_view(frames, self.plan, k, out=self._scratch[slot],
+                                        native=self._native[slot])
                 if check_finite and not np.isfinite(view.sum()):
                     raise SacError(f"{what}: view {k} ({self.plan.names[k]}) holds non-finite "
                                    "values after linearisation")
