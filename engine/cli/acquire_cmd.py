@@ -1,0 +1,177 @@
+"""``sac acquire``: drive a projector and a camera through a plan into a session folder.
+
+On the simulated bench (the default devices) the calibration is the simulator's truth unless
+``--calib`` is given; real devices (``--projector fullscreen:NAME --camera opencv:0`` ...) need
+``--calib``. ``--resume`` continues an interrupted session from its first missing step, with
+the plan, calibration and devices recorded in its manifest.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+from engine.errors import SacError
+
+SIM = "sim"
+
+
+def add_pattern_arguments(p) -> None:
+    """The rig, calibration and pattern options shared by ``sac acquire`` and ``sac plan``."""
+    p.add_argument("--rig", default="demo", help="a shipped rig name or a rig JSON file")
+    p.add_argument("--calib", default=None,
+                   help="calibration JSON (default on the simulated bench: its true geometry)")
+    p.add_argument("--pattern", default="sinuous", help="pattern family (see sac patterns)")
+    p.add_argument("--trials", type=int, default=32)
+    p.add_argument("--tile-px", type=int, default=16)
+    p.add_argument("--margin-px", type=int, default=2)
+    p.add_argument("--fill", type=float, default=0.5)
+    p.add_argument("--depth-mm", type=float, default=0.0, help="focal plane of the patterns")
+    p.add_argument("--seed", type=int, default=0, help="pattern (and simulated noise) seed")
+    p.add_argument("--dark", action="store_true", help="add a dark step before the trials")
+    p.add_argument("--no-floodlit", action="store_true", help="omit the floodlit step")
+    p.add_argument("--coaxial", action="store_true",
+                   help="add the coaxial-projector probe step (measured coaxial share)")
+
+
+def load_rig_and_calibration(rig: str, calib: str | None):
+    """(rig JSON snapshot, Calibration): from ``calib`` or else the simulator's truth."""
+    from engine.rigs.build import build_rig
+    from engine.rigs.schema import load_rig, load_rig_document
+
+    spec = load_rig(rig)
+    if calib:
+        from engine.calib.io import load_calibration
+
+        return load_rig_document(rig), load_calibration(calib, rig_name=spec.name)
+    from engine.sim.truth import calibration_from_truth
+
+    return load_rig_document(rig), calibration_from_truth(build_rig(spec))
+
+
+def plan_from_args(args, calibration):
+    """(Plan, PatternSequence, frame_for_step) for the pattern options on ``calibration``."""
+    from engine.acquisition.plan import Plan
+    from engine.patterns import generate
+    from engine.pipeline.frames import PlanFrames
+
+    patterns = generate(args.pattern, shape_rc=calibration.ref_shape_rc, trials=args.trials,
+                        tile_px=args.tile_px, margin_px=args.margin_px, fill=args.fill,
+                        seed=args.seed)
+    plan = Plan(len(patterns), pattern={**patterns.params, "depth_mm": args.depth_mm},
+                dark=args.dark, floodlit=not args.no_floodlit, coaxial=args.coaxial,
+                id_bits=int(calibration.frame_id.get("bits", 10)))
+    return plan, patterns, PlanFrames(calibration, patterns, depth_mm=args.depth_mm)
+
+
+def frames_for_plan(plan, calibration):
+    """``frame_for_step`` rebuilt from a plan's recorded pattern parameters (for --resume)."""
+    from engine.patterns.sequence import from_params
+    from engine.pipeline.frames import PlanFrames
+
+    params = dict(plan.pattern)
+    depth_mm = float(params.pop("depth_mm", 0.0))
+    return PlanFrames(calibration, from_params(params), depth_mm=depth_mm)
+
+
+def open_devices(devices: dict, calibration):
+    """(projector, camera) for a devices record {"projector", "camera", "rig", "scene", "seed"}."""
+    if devices["projector"] == SIM or devices["camera"] == SIM:
+        if devices["projector"] != devices["camera"]:
+            raise SacError("the simulated bench provides both devices: give neither --projector "
+                           "nor --camera, or both")
+        from engine.devices.simulated import SimulatedRig
+
+        rig = SimulatedRig(devices["rig"], devices["scene"], seed=int(devices["seed"]))
+        return rig.projector, rig.camera
+    from engine.devices.spec import camera_from_spec, projector_from_spec
+
+    return (projector_from_spec(devices["projector"], frame_format=calibration.projector_format),
+            camera_from_spec(devices["camera"], frame_format=calibration.camera_format))
+
+
+def progress_printer(stream=sys.stderr, width: int = 30):
+    """An ``on_progress`` callback drawing a one-line text progress bar."""
+
+    def show(p) -> None:
+        filled = int(width * p.done / p.total) if p.total else width
+        eta = "--" if p.eta_s is None else f"{p.eta_s:.0f} s"
+        rate = f"{p.rate_hz:.1f}/s" if p.rate_hz else "--/s"
+        stream.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {p.done}/{p.total} steps "
+                     f"{rate} ETA {eta}   ")
+        if p.done >= p.total:
+            stream.write("\n")
+        stream.flush()
+
+    return show
+
+
+def _acquire(args) -> int:
+    from engine.acquisition.sequencer import AcquisitionOptions, Sequencer
+    from engine.sessions.writer import SessionWriter
+
+    out = Path(args.out)
+    if args.resume:
+        writer = SessionWriter.resume(out)
+        recorded = writer.manifest.get("acquisition", {})
+        devices = dict(recorded.get("devices", {}))
+        if not devices:
+            raise SacError(f"session {str(out)!r} does not record its devices; it cannot be "
+                           "resumed by sac acquire")
+        options = AcquisitionOptions(**recorded.get("options", {}))
+        calibration, plan = writer.calibration, writer.plan
+        frame_for_step = frames_for_plan(plan, calibration)
+        print(f"resuming {out} at step {writer.next_index} of {len(plan)}", file=sys.stderr)
+    else:
+        options = AcquisitionOptions(settle_s=args.settle_s, capture_timeout_s=args.timeout_s,
+                                     max_retries=args.retries, verify=args.verify)
+        devices = {"projector": args.projector or SIM, "camera": args.camera or SIM,
+                   "rig": args.rig, "scene": args.scene, "seed": args.seed}
+        if devices["projector"] != SIM and not args.calib:
+            raise SacError("real devices need --calib (a measured calibration of the rig)")
+        rig_doc, calibration = load_rig_and_calibration(args.rig, args.calib)
+        plan, _, frame_for_step = plan_from_args(args, calibration)
+        writer = SessionWriter.create(out, plan, calibration, rig=rig_doc,
+                                      acquisition={"options": options.to_dict(),
+                                                   "devices": devices})
+    if writer.complete:
+        writer.close()
+        print(f"{out} is already complete ({len(plan)} steps)", file=sys.stderr)
+        return 0
+    try:
+        projector, camera = open_devices(devices, calibration)
+    except BaseException:
+        writer.close()
+        raise
+    seq = Sequencer(writer, projector=projector, camera=camera, frame_for_step=frame_for_step,
+                    options=options, on_progress=None if args.quiet else progress_printer())
+    try:
+        seq.setup()
+        outcome = seq.run(stop_on_fault=True)
+    finally:
+        seq.teardown()
+    if outcome.state == "paused":
+        raise SacError(f"{outcome.message}; fix the device and run: sac acquire --resume "
+                       f"--out {out}")
+    if outcome.state != "done":
+        raise SacError(outcome.message)
+    print(f"wrote {outcome.written} steps to {out}", file=sys.stderr)
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("acquire", help="acquire a session (simulated bench or real devices)")
+    add_pattern_arguments(p)
+    p.add_argument("--scene", default="soldier", help="scene of the simulated bench")
+    p.add_argument("--projector", default=None,
+                   help="projector spec (null, fullscreen:SCREEN); default: the simulated bench")
+    p.add_argument("--camera", default=None,
+                   help="camera spec (opencv:SOURCE, folder:PATH); default: the simulated bench")
+    p.add_argument("--settle-s", type=float, default=0.0, help="wait after each frame is shown")
+    p.add_argument("--timeout-s", type=float, default=5.0, help="capture time-out")
+    p.add_argument("--retries", type=int, default=3, help="failed captures allowed per step")
+    p.add_argument("--verify", default="auto", choices=("auto", "frame-id", "brightness", "none"))
+    p.add_argument("--out", required=True, help="the session folder")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted session")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_acquire)
