@@ -87,11 +87,12 @@ class TrialStream:
 
         def work(slot: int, ks: Sequence[int]) -> None:
             for k in ks:
-                if keep:
-                    view = rectify_view(frames, self.plan, k, out=self.views[k])
-                else:  # uint16 frames stay uint16: cv2.accumulate adds them to float sums
-                    view = rectify_view(frames, self.plan, k, out=self._scratch[slot],
-                                        native=self._native[slot])
+                # uint16 frames are warped as uint16 (cv2.accumulate adds them to float sums);
+                # the float32 copy is made only when the views are kept
+                out = self.views[k] if keep else self._scratch[slot]
+                view = rectify_view(frames, self.plan, k, out=out, native=self._native[slot])
+                if keep and view is not out:
+                    np.copyto(out, view)
                 if check_finite and not np.isfinite(view.sum()):
                     raise SacError(f"{what}: view {k} ({self.plan.names[k]}) holds non-finite "
                                    "values after linearisation")
