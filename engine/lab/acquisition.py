@@ -1,0 +1,145 @@
+"""One acquisition run from the lab: sequencer on a worker, listener, live frames, products.
+
+Everything a running acquisition shows is here, updated from the sequencer's threads and read
+from the GUI thread without waiting on them: the newest camera frame and rectified views
+(``LatestSlot``), the newest ``Progress`` and state, and the newest ``Products`` (recomputed on
+the writer thread at most every ``products_interval_s`` and after the last step), so the GUI
+thread never computes a reconstruction itself.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+
+from engine.acquisition.plan import Plan
+from engine.acquisition.sequencer import AcquisitionOptions, FrameEvent, Sequencer
+from engine.calib.structure import Calibration
+from engine.errors import SacError
+from engine.lab.live import LatestSlot
+from engine.patterns import PatternSequence
+from engine.pipeline.frames import PlanFrames
+from engine.pipeline.listener import ConfocalListener
+from engine.pipeline.products import make_products
+from engine.sessions.writer import SessionWriter
+
+
+class LabAcquisition:
+    """An acquisition of ``patterns`` at ``depth_mm`` into a new session ``folder``.
+
+    Parameters
+    ----------
+    folder : the new session folder (must not exist or be empty).
+    calibration : the rig's calibration (reference plane).
+    patterns : the trials' pattern sequence.
+    projector, camera : the ports.
+    depth_mm : focal plane the trials are composed for.
+    options : sequencer options.
+    estimator : the estimator of the confocal + SAP product.
+    products_interval_s : least time between two live product updates.
+
+    Attributes
+    ----------
+    listener : the ``ConfocalListener`` fed with every written frame.
+    frames : ``LatestSlot`` of ``(step, frame (count, rows, cols))``, the newest camera frame.
+    views : ``LatestSlot`` of the newest step's rectified views (V, rows, cols) float32.
+    products : ``LatestSlot`` of ``(steps_seen, Products)``.
+    floodlit_frame : the floodlit step's camera frame (for refocusing), once captured.
+    progress, state, message : the newest ``Progress`` and sequencer state/message.
+    """
+
+    def __init__(self, folder, *, calibration: Calibration, patterns: PatternSequence,
+                 projector, camera, depth_mm: float = 0.0,
+                 options: AcquisitionOptions = AcquisitionOptions(),
+                 estimator: str = "normalized", products_interval_s: float = 0.25,
+                 fsync: bool = True):
+        self.depth_mm = float(depth_mm)
+        calibration.relative_depth(self.depth_mm)  # refuses a plane at or behind the cameras
+        self.calibration, self.patterns, self.estimator = calibration, patterns, estimator
+        plan = Plan(len(patterns), pattern=dict(patterns.params), floodlit=True)
+        self.listener = ConfocalListener(calibration, patterns, depth_mm=self.depth_mm)
+        self.frames, self.views, self.products = LatestSlot(), LatestSlot(), LatestSlot()
+        self.floodlit_frame: np.ndarray | None = None
+        self.progress = None
+        self.state, self.message = "idle", ""
+        self.error: str | None = None
+        self.products_interval_s = float(products_interval_s)
+        self._last_products = -np.inf
+        self._lock = threading.Lock()
+        self.writer = SessionWriter.create(
+            Path(folder), plan, calibration,
+            acquisition={**options.to_dict(), "depth_mm": self.depth_mm, "estimator": estimator},
+            fsync=fsync)
+        self.sequencer = Sequencer(
+            self.writer, projector=projector, camera=camera,
+            # The sequencer stamps the frame-id code itself.
+            frame_for_step=PlanFrames(calibration, patterns, depth_mm=self.depth_mm,
+                                      frame_id=False),
+            options=options, listeners=[self._on_frame], on_progress=self._on_progress,
+            on_state=self._on_state)
+
+    @property
+    def folder(self) -> Path:
+        return self.writer.folder
+
+    @property
+    def total(self) -> int:
+        return len(self.writer.plan)
+
+    # Control ---------------------------------------------------------------------------
+    def start(self) -> None:
+        self.sequencer.start()
+
+    def pause(self) -> None:
+        self.sequencer.pause()
+
+    def resume(self) -> None:
+        self.sequencer.resume()
+
+    def cancel(self) -> None:
+        self.sequencer.cancel()
+
+    def wait(self, timeout_s: float | None = None):
+        return self.sequencer.wait(timeout_s)
+
+    @property
+    def finished(self) -> bool:
+        return self.state in ("done", "cancelled", "failed")
+
+    # Sequencer callbacks (its threads) -------------------------------------------------
+    def _on_frame(self, event: FrameEvent) -> None:
+        try:
+            with self._lock:
+                self.listener.on_frame(event.step, event.frame)
+                views = self.listener.last_views.copy()
+            if event.step.kind == "floodlit":
+                self.floodlit_frame = np.array(event.frame, copy=True)
+            self.frames.put((event.step, event.frame))
+            self.views.put(views)
+            last = event.step.index == self.total - 1
+            now = time.monotonic()
+            if self.listener.accumulator.trial_count and (
+                    last or now - self._last_products >= self.products_interval_s):
+                self.update_products()
+                self._last_products = time.monotonic()
+        except SacError as exc:
+            # The frame is safe on disk; only the live reconstruction stops.
+            self.error = f"reconstruction stopped at step {event.step.index}: {exc}"
+
+    def _on_progress(self, progress) -> None:
+        self.progress = progress
+
+    def _on_state(self, state: str, message: str) -> None:
+        self.state, self.message = state, message
+
+    def update_products(self) -> None:
+        """Recompute the products from the trials seen so far (any thread)."""
+        with self._lock:
+            if not self.listener.accumulator.trial_count:
+                return
+            steps = self.listener.steps_seen
+            products = make_products(self.listener, estimator=self.estimator)
+        self.products.put((steps, products))

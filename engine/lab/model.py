@@ -1,0 +1,299 @@
+"""The lab's state and actions, without Qt: bench, calibration, patterns, acquisitions,
+refocusing, mattes, relighting through a matte, and reprocessing saved sessions.
+
+The GUI holds a ``LabModel`` and calls it; slow calls (``open_bench``, ``light_with_matte``,
+``reprocess_session``) are plain functions the GUI runs on a worker thread.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from engine.acquisition.sequencer import AcquisitionOptions
+from engine.calib.io import load_calibration
+from engine.calib.structure import Calibration
+from engine.devices.ports import DeviceError
+from engine.devices.simulated import SimulatedRig
+from engine.errors import SacError
+from engine.lab.acquisition import LabAcquisition
+from engine.lab.devices import MirroredProjector
+from engine.lab.patterns import PatternSettings, pattern_summary
+from engine.patterns import PatternSequence, from_params
+from engine.pipeline.listener import ConfocalListener, camera_linearizer
+from engine.pipeline.products import Products, make_products, matte_frame, view_matte
+from engine.recon.estimate import Estimate
+from engine.recon.rectify import plan_rectification, rectify
+from engine.recon.sap import combine_views, refocused_aperture
+from engine.sessions.reader import Session, iter_frames, open_session
+
+
+def open_bench(rig: str = "demo", scene: str = "soldier", *, seed: int = 0) -> SimulatedRig:
+    """The simulated bench (slow: seconds; run it off the GUI thread)."""
+    return SimulatedRig(rig, scene, seed=seed)
+
+
+@dataclass(frozen=True)
+class LitResult:
+    """The scene lit through a matte.
+
+    frame : (count, rows, cols) the projector frame shown.
+    captured : (count, rows, cols) the camera frame.
+    views : (V, rows, cols) float32, the capture rectified at the matte's depth.
+    sap : (rows, cols) float32, the views combined (what the operator judges).
+    """
+
+    frame: np.ndarray
+    captured: np.ndarray
+    views: np.ndarray
+    sap: Estimate
+
+
+@dataclass(frozen=True)
+class Reprocessed:
+    """A saved session reconstructed again: its ``Session``, listener and products."""
+
+    session: Session
+    listener: ConfocalListener
+    products: Products
+    depth_mm: float
+
+
+def session_depth_mm(session: Session) -> float:
+    """The focal plane a session's trials were composed for (0 when it does not say)."""
+    acquisition = session.manifest.get("acquisition") or {}
+    value = acquisition.get("depth_mm", session.plan.pattern.get("depth_mm", 0.0))
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise SacError(f"session {session.folder.name}: depth_mm {value!r} is not a number") from None
+
+
+def session_patterns(session: Session) -> PatternSequence:
+    """The pattern sequence a session was lit with, rebuilt from its plan."""
+    params = {k: v for k, v in session.plan.pattern.items() if k != "depth_mm"}
+    if not params:
+        raise SacError(f"session {session.folder.name} records no pattern parameters, so its "
+                       "trials cannot be reconstructed")
+    return from_params(params)
+
+
+def reprocess_session(folder, *, estimator: str = "normalized") -> Reprocessed:
+    """Open a saved session read-only and reconstruct it through a fresh ``ConfocalListener``."""
+    session = open_session(folder)
+    patterns = session_patterns(session)
+    depth = session_depth_mm(session)
+    listener = ConfocalListener(session.calibration, patterns, depth_mm=depth)
+    try:
+        for step, frame in iter_frames(session):
+            listener.on_frame(step, frame)
+        products = make_products(listener, estimator=estimator)
+    finally:
+        listener.close()
+    return Reprocessed(session, listener, products, depth)
+
+
+def check_calibration_fits(calibration: Calibration, projector, camera) -> None:
+    """``SacError`` unless the calibration's frame formats are the devices' ones."""
+    for what, fmt, device in (("projector", calibration.projector_format, projector),
+                              ("camera", calibration.camera_format, camera)):
+        if tuple(fmt.array_shape) != tuple(device.frame_shape):
+            raise SacError(f"calibration {what} frames are {tuple(fmt.array_shape)}, the rig's "
+                           f"{what} gives {tuple(device.frame_shape)}")
+
+
+class LabModel:
+    """What the operator has chosen and what has been measured.
+
+    Attributes
+    ----------
+    rig_name, scene_name : the bench's names.
+    rig : the ``SimulatedRig`` (its ports are the devices), or None before ``set_bench``.
+    calibration : the calibration in use (the simulator's truth until a file is loaded).
+    calibration_path : the loaded file, or None.
+    settings : ``PatternSettings``.
+    depth_mm : the focal plane for the next acquisition and for refocusing.
+    estimator : the estimator of the confocal + SAP product.
+    acquisition : the current or last ``LabAcquisition``.
+    products : the newest products (live acquisition or reprocessed session).
+    products_depth_mm : the focal plane those products were acquired at.
+    """
+
+    def __init__(self):
+        self.rig_name, self.scene_name = "demo", "soldier"
+        self.rig: SimulatedRig | None = None
+        self.calibration: Calibration | None = None
+        self.calibration_path: Path | None = None
+        self.settings = PatternSettings()
+        self.depth_mm = 0.0
+        self.estimator = "normalized"
+        self.acquisition: LabAcquisition | None = None
+        self.products: Products | None = None
+        self.products_depth_mm = 0.0
+        self.mirror = None  # the projector window's FullscreenProjector, when enabled
+        self._refocus_views: tuple[int, Estimate] | None = None
+
+    # Bench and calibration ---------------------------------------------------------------
+    def set_bench(self, rig: SimulatedRig, rig_name: str, scene_name: str) -> None:
+        self._idle("change the bench")
+        self.rig, self.rig_name, self.scene_name = rig, rig_name, scene_name
+        self.calibration, self.calibration_path = rig.calibration_truth(), None
+        self.products, self._refocus_views = None, None
+
+    def _need_bench(self) -> SimulatedRig:
+        if self.rig is None:
+            raise SacError("the bench is not open yet")
+        return self.rig
+
+    def _idle(self, what: str) -> None:
+        if self.running:
+            raise SacError(f"cannot {what} while an acquisition is running (stop it first)")
+
+    @property
+    def running(self) -> bool:
+        return self.acquisition is not None and not self.acquisition.finished \
+            and self.acquisition.sequencer._thread is not None
+
+    def load_calibration(self, path) -> Calibration:
+        """Use the calibration file ``path``; refused (state unchanged) if it is another rig's."""
+        self._idle("change the calibration")
+        rig = self._need_bench()
+        calibration = load_calibration(path, rig_name=rig.calibration_truth().rig_name)
+        check_calibration_fits(calibration, rig.projector, rig.camera)
+        self.calibration, self.calibration_path = calibration, Path(path)
+        return calibration
+
+    def use_truth(self) -> Calibration:
+        self._idle("change the calibration")
+        self.calibration, self.calibration_path = self._need_bench().calibration_truth(), None
+        return self.calibration
+
+    def calibration_errors(self) -> list[tuple[str, str]]:
+        """Per-device error figures of the calibration, ``[(device, text), ...]``."""
+        if self.calibration is None:
+            return []
+        rows = []
+        for name, value in sorted(self.calibration.errors.items()):
+            if isinstance(value, dict):
+                text = ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
+                                 for k, v in value.items())
+            else:
+                text = f"{value:.3g}" if isinstance(value, float) else str(value)
+            rows.append((str(name), text))
+        return rows
+
+    # Patterns ----------------------------------------------------------------------------
+    def set_settings(self, settings: PatternSettings) -> dict:
+        """Adopt pattern settings if they build; returns their quality figures."""
+        sequence = settings.build(self._need_calibration().ref_shape_rc)
+        self.settings = settings
+        return pattern_summary(sequence)
+
+    def patterns(self) -> PatternSequence:
+        return self.settings.build(self._need_calibration().ref_shape_rc)
+
+    def _need_calibration(self) -> Calibration:
+        if self.calibration is None:
+            raise SacError("no calibration yet: open the bench first")
+        return self.calibration
+
+    # Acquisition -------------------------------------------------------------------------
+    def projector(self) -> MirroredProjector:
+        """The port acquisitions use: the rig's projector, mirrored to the projector window."""
+        return MirroredProjector(self._need_bench().projector, self.mirror)
+
+    def start_acquisition(self, folder, *, depth_mm: float | None = None,
+                          options: AcquisitionOptions = AcquisitionOptions(), camera=None,
+                          fsync: bool = True) -> LabAcquisition:
+        """Create the session ``folder`` and start acquiring on a worker thread."""
+        self._idle("start another acquisition")
+        rig = self._need_bench()
+        depth = self.depth_mm if depth_mm is None else float(depth_mm)
+        acq = LabAcquisition(folder, calibration=self._need_calibration(), patterns=self.patterns(),
+                             projector=self.projector(), camera=camera or rig.camera,
+                             depth_mm=depth, options=options, estimator=self.estimator,
+                             fsync=fsync)
+        self.acquisition = acq
+        acq.start()
+        return acq
+
+    def take_products(self) -> Products | None:
+        """The acquisition's newest products if there are new ones (adopted as ``products``)."""
+        if self.acquisition is None:
+            return None
+        item = self.acquisition.products.take()
+        if item is None:
+            return None
+        self.products, self.products_depth_mm = item[1], self.acquisition.depth_mm
+        return self.products
+
+    def adopt(self, reprocessed: Reprocessed) -> Products:
+        self.products, self.products_depth_mm = reprocessed.products, reprocessed.depth_mm
+        return self.products
+
+    # Refocusing, mattes, relighting --------------------------------------------------------
+    def refocused_sap(self, depth_mm: float) -> Estimate:
+        """SAP of the floodlit views refocused to ``depth_mm`` (the depth slider)."""
+        acq = self.acquisition
+        if acq is None or acq.floodlit_frame is None:
+            raise SacError("no floodlit frame yet: run an acquisition first")
+        calibration = acq.calibration
+        if self._refocus_views is None or self._refocus_views[0] != id(acq):
+            # Rectified once on the reference plane; every depth is then a shift of the views.
+            views = rectify(acq.floodlit_frame, plan_rectification(calibration),
+                            linearize=camera_linearizer(calibration))
+            valid = plan_rectification(calibration).valid
+            self._refocus_views = (id(acq), Estimate(views, valid, np.zeros_like(valid)))
+        views = self._refocus_views[1]
+        return refocused_aperture(views.image, calibration, float(depth_mm), valid=views.valid)
+
+    def matte(self, *, lo: float, hi: float | None = None, inverse: bool = False) -> np.ndarray:
+        """Holdout matte (or its inverse) of the current products, float32 (rows, cols)."""
+        if self.products is None:
+            raise SacError("no confocal image yet: run an acquisition or open a session")
+        if hi is not None and not hi > lo:
+            raise SacError(f"matte hi={hi} must be greater than lo={lo}")
+        return view_matte(self.products, lo=lo, hi=hi, inverse=inverse)
+
+    def light_with_matte(self, alpha: np.ndarray, *, camera=None) -> LitResult:
+        """Show the matte's projector frame, capture the scene it lights, rectify it.
+
+        The frame is composed for the plane the products were acquired at (paper figure 10).
+        Runs the devices directly, so it is refused while an acquisition runs.
+        """
+        self._idle("light the scene")
+        rig = self._need_bench()
+        calibration = self._need_calibration()
+        depth = self.products_depth_mm
+        frame = matte_frame(alpha, calibration, depth_mm=depth)
+        projector, camera = self.projector(), camera or rig.camera
+        projector.open()
+        camera.open()
+        try:
+            projector.show(frame, frame_id=0)
+            captured = camera.capture()
+        except DeviceError as exc:
+            raise SacError(f"lighting through the matte failed: {exc}") from None
+        finally:
+            camera.close()
+            projector.close()
+        at_depth = calibration.at_depth(depth)
+        plan = plan_rectification(at_depth)
+        stack = np.asarray(captured.image)
+        stack = stack if stack.ndim == len(calibration.camera_format.array_shape) else stack[None]
+        views = rectify(stack, plan, linearize=camera_linearizer(calibration))
+        return LitResult(frame, stack, views, combine_views(views, valid=plan.valid))
+
+    def snap(self, *, camera=None):
+        """One camera frame under whatever the projector shows now (``CapturedFrame``)."""
+        self._idle("snap a frame")
+        camera = camera or self._need_bench().camera
+        camera.open()
+        try:
+            return camera.capture()
+        except DeviceError as exc:
+            raise SacError(f"snap failed: {exc}") from None
+        finally:
+            camera.close()

@@ -1,0 +1,168 @@
+"""The lab model on the simulated bench: what the GUI shows, checked against physics and
+against the engine computed independently."""
+
+import json
+import os
+import time
+
+import numpy as np
+import pytest
+
+from engine.acquisition.sequencer import AcquisitionOptions
+from engine.calib.io import save_calibration
+from engine.devices.ports import CaptureTimeout
+from engine.errors import SacError
+from engine.lab.model import LabModel, reprocess_session
+from engine.lab.patterns import PatternSettings
+from engine.pipeline.products import make_products
+from engine.sim.truth import ground_truth
+
+
+def folder_state(folder):
+    """Every file under ``folder`` with its size and mtime (to prove nothing changed)."""
+    return sorted((str(p.relative_to(folder)), p.stat().st_size, p.stat().st_mtime_ns)
+                  for p in folder.rglob("*"))
+
+
+@pytest.fixture(scope="module")
+def acquired(demo_rig, tmp_path_factory):
+    model = LabModel()
+    model.set_bench(demo_rig, "demo", "soldier")
+    model.set_settings(PatternSettings(family="permuted", trials=8, tile_px=16, margin_px=2))
+    folder = tmp_path_factory.mktemp("lab") / "session"
+    acq = model.start_acquisition(folder, fsync=False)
+    outcome = acq.wait(60)
+    assert outcome is not None and outcome.state == "done", outcome
+    assert model.take_products() is not None
+    return model, acq
+
+
+def test_live_products_are_the_listeners_products(acquired):
+    model, acq = acquired
+    assert acq.progress.done == acq.progress.total == 9 and acq.progress.eta_s == 0
+    again = make_products(acq.listener, estimator=model.estimator)
+    np.testing.assert_array_equal(model.products.confocal_sap.image, again.confocal_sap.image)
+    np.testing.assert_array_equal(model.products.sap.image, again.sap.image)
+    # The newest frame in the live slot is the last step's.
+    step, frame = acq.frames.peek()
+    assert step.index == 8 and frame.shape == (1, 1152, 1152)
+
+
+def test_saved_session_reprocesses_to_the_same_images(acquired):
+    model, acq = acquired
+    before = folder_state(acq.folder)
+    again = reprocess_session(acq.folder)
+    assert folder_state(acq.folder) == before
+    np.testing.assert_allclose(again.products.confocal_sap.image, model.products.confocal_sap.image,
+                               atol=1e-6, equal_nan=True)
+
+
+def gradient_energy(image, where):
+    gy, gx = np.gradient(np.nan_to_num(image))
+    return float(np.hypot(gx, gy)[where].mean())
+
+
+def test_refocused_sap_is_sharpest_at_each_objects_depth(acquired, demo_rig):
+    model, _ = acquired
+    seen = ground_truth(demo_rig.bench).visible_object
+    names = [o.name for o in demo_rig.bench.scene.objects]
+    soldier, leaves = seen == names.index("soldier"), seen == names.index("leaves-back")
+    at0, at12, at40 = (model.refocused_sap(d).image for d in (0.0, 12.0, 40.0))
+    # Soldier's chest on the reference plane, back leaves 40 mm in front of it (at 40 mm the
+    # soldier's pixels pick up the sharp leaves in front of them, so compare with 12 mm).
+    assert gradient_energy(at0, soldier) > 1.2 * gradient_energy(at12, soldier)
+    assert gradient_energy(at40, leaves) > 1.5 * gradient_energy(at0, leaves)
+
+
+def test_matte_lights_the_focal_plane_object(acquired, demo_rig):
+    model, _ = acquired
+    on = ground_truth(demo_rig.bench).target_visible
+    alpha = model.matte(lo=0.3, hi=0.6)
+    assert alpha[on].mean() > 5 * alpha[~on].mean()
+    lit = model.light_with_matte(alpha)
+    assert np.nanmean(lit.sap.image[on]) > 3 * np.nanmean(lit.sap.image[~on])
+    inverse = model.light_with_matte(model.matte(lo=0.3, hi=0.6, inverse=True))
+    # The holdout lights the background instead: relatively darker on the target.
+    ratio = np.nanmean(inverse.sap.image[on]) / np.nanmean(inverse.sap.image[~on])
+    assert ratio < np.nanmean(lit.sap.image[on]) / np.nanmean(lit.sap.image[~on]) / 3
+
+
+def test_calibration_of_another_rig_is_refused_and_changes_nothing(acquired, tmp_path):
+    model, _ = acquired
+    other = model.calibration.__class__(**{**model.calibration.__dict__, "rig_name": "paper"})
+    path = save_calibration(tmp_path / "paper.json", other)
+    kept = model.calibration
+    with pytest.raises(SacError, match="rig 'paper', not 'demo'"):
+        model.load_calibration(path)
+    assert model.calibration is kept and model.calibration_path is None
+    own = save_calibration(tmp_path / "demo.json", kept)
+    model.load_calibration(own)
+    assert model.calibration_path == own
+    model.use_truth()
+
+
+def test_broken_session_is_refused_untouched(acquired, tmp_path):
+    _, acq = acquired
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    (broken / "frames").mkdir()
+    manifest = json.loads((acq.folder / "manifest.json").read_text())
+    (broken / "manifest.json").write_text(json.dumps(manifest))
+    journal = (acq.folder / "journal.jsonl").read_text().splitlines()
+    (broken / "journal.jsonl").write_text("\n".join(journal[:3]) + "\n")  # frames missing
+    before = folder_state(broken)
+    with pytest.raises(SacError, match="missing"):
+        reprocess_session(broken)
+    assert folder_state(broken) == before
+
+
+class StoppingCamera:
+    """The rig's camera, until it stops delivering after ``good`` frames."""
+
+    def __init__(self, camera, good):
+        self.camera, self.good, self.count = camera, good, 0
+        self.frame_shape, self.exposure_s, self.gain = camera.frame_shape, camera.exposure_s, 1.0
+
+    def open(self):
+        self.camera.open()
+
+    def close(self):
+        self.camera.close()
+
+    def capture(self, *, timeout_s=5.0):
+        self.count += 1
+        if self.count > self.good:
+            raise CaptureTimeout(f"no frame within {timeout_s:g} s")
+        return self.camera.capture(timeout_s=timeout_s)
+
+
+def test_camera_that_stops_pauses_with_a_message_and_keeps_frames(demo_rig, tmp_path):
+    model = LabModel()
+    model.set_bench(demo_rig, "demo", "soldier")
+    model.set_settings(PatternSettings(trials=4))
+    acq = model.start_acquisition(tmp_path / "s", fsync=False,
+                                  options=AcquisitionOptions(max_retries=1, capture_timeout_s=0.1),
+                                  camera=StoppingCamera(demo_rig.camera, good=3))
+    deadline = time.monotonic() + 30
+    while acq.state != "paused" and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert acq.state == "paused" and "step 3" in acq.message and "frames are safe on disk" in acq.message
+    with pytest.raises(SacError, match="while an acquisition is running"):
+        model.start_acquisition(tmp_path / "other")
+    acq.cancel()
+    assert acq.wait(10).state == "cancelled"
+    assert len((tmp_path / "s" / "journal.jsonl").read_text().splitlines()) == 3
+    assert not (tmp_path / "other").exists()
+    # Still usable: the camera works again and a new run completes.
+    model.set_settings(PatternSettings(trials=2))
+    assert model.start_acquisition(tmp_path / "again", fsync=False).wait(30).state == "done"
+
+
+def test_bad_pattern_settings_are_refused_and_kept(acquired):
+    model, _ = acquired
+    kept = model.settings
+    with pytest.raises(SacError, match="tile_px"):
+        model.set_settings(PatternSettings(tile_px=0))
+    with pytest.raises(SacError, match="cannot drive"):
+        model.set_settings(PatternSettings(family="flood"))
+    assert model.settings == kept
