@@ -98,6 +98,31 @@ class GrayCodeMap:
         return cam, proj
 
 
+    def centroids(self, *, min_count: int = 1, mask: np.ndarray | None = None
+                  ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """One correspondence per projector pixel: the centre of its camera footprint.
+
+        Where the camera oversamples the projector every projector pixel covers several
+        camera pixels; their mean position is a sub-pixel correspondence free of the
+        integer codes' quantisation.
+
+        Returns
+        -------
+        proj_cr : (K, 2) float64 projector pixels (col, row) seen at least ``min_count`` times.
+        cam_cr : (K, 2) float64 mean camera position of each.
+        counts : (K,) int camera pixels per projector pixel.
+        """
+        keep = self.valid if mask is None else (self.valid & np.asarray(mask, bool))
+        rr, cc = np.nonzero(keep)
+        index = self.row_map[rr, cc].astype(np.int64) * self.proj_shape_rc[1] + self.col_map[rr, cc]
+        ids, inverse, counts = np.unique(index, return_inverse=True, return_counts=True)
+        mean_c = np.bincount(inverse, weights=cc, minlength=len(ids)) / counts
+        mean_r = np.bincount(inverse, weights=rr, minlength=len(ids)) / counts
+        good = counts >= min_count
+        proj = np.stack([ids % self.proj_shape_rc[1], ids // self.proj_shape_rc[1]], axis=1).astype(float)
+        return proj[good], np.stack([mean_c, mean_r], axis=1)[good], counts[good]
+
+
 def _as_stack(captures, name: str) -> np.ndarray:
     stack = np.asarray(captures) if not isinstance(captures, (list, tuple)) else np.stack(captures)
     if stack.ndim == 4 and stack.shape[-1] == 3:

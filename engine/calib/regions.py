@@ -220,19 +220,28 @@ def assign_probes(response: np.ndarray, *, min_ratio: float = 2.0, name: str = "
 
 
 def region_through_homography(region_rc: Region, dst_from_src: np.ndarray, *,
-                              shape_rc: tuple[int, int]) -> Region:
+                              shape_rc: tuple[int, int], min_overlap_px: float | None = None) -> Region:
     """Bounding rectangle of a region mapped through a homography, clipped to ``shape_rc``.
 
     For a coaxial projector and camera the physical frames are related by one homography,
-    so the projector regions follow from the camera regions.
+    so the projector regions follow from the camera regions. By default a pixel belongs to
+    the result if its centre is inside the mapped outline; with ``min_overlap_px`` it
+    belongs if its cell overlaps the outline by more than that (the cover of the outline:
+    right when the source region holds only the pixels wholly inside a mirror's image and
+    the destination pixels are larger).
     """
     r0, c0, h, w = region_rc
     corners = np.array([[c0 - 0.5, r0 - 0.5], [c0 + w - 0.5, r0 - 0.5],
                         [c0 - 0.5, r0 + h - 0.5], [c0 + w - 0.5, r0 + h - 0.5]])
     mapped = apply_homography(dst_from_src, corners)
-    # the mapped outline's edges sit at k - 0.5 of the first pixel and k + 0.5 of the last
-    first = np.floor(mapped.min(axis=0) + 0.5 + 0.5).astype(int)
-    last = np.floor(mapped.max(axis=0) - 0.5 + 0.5).astype(int)
+    lo, hi = mapped.min(axis=0), mapped.max(axis=0)
+    # pixel k covers [k - 0.5, k + 0.5]
+    if min_overlap_px is None:
+        first = np.floor(lo + 0.5 + 0.5).astype(int)
+        last = np.floor(hi - 0.5 + 0.5).astype(int)
+    else:
+        first = np.floor(lo - 0.5 + min_overlap_px).astype(int) + 1
+        last = np.ceil(hi + 0.5 - min_overlap_px).astype(int) - 1
     first = np.clip(first, 0, [shape_rc[1] - 1, shape_rc[0] - 1])
     last = np.clip(last, first, [shape_rc[1] - 1, shape_rc[0] - 1])
     return (int(first[1]), int(first[0]), int(last[1] - first[1] + 1), int(last[0] - first[0] + 1))

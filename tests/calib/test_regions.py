@@ -148,3 +148,12 @@ def test_camera_regions_on_the_simulated_bench(rig):
                          name=f"{rig} camera")
     ious = [max(region_iou(f, cam.region_rc) for f in found) for cam in truth.cameras]
     assert min(ious) >= 0.99, ious
+
+
+def test_region_cover_mode():
+    H = np.array([[0.5, 0, -0.1], [0, 0.5, -0.1], [0, 0, 1]])  # camera 2x the projector
+    # outline [36.5, 299.5] -> [18.15, 149.65]: centres inside 19..149; cells overlapping it
+    # by more than 0.25 px 18..149 (pixel 18 by 0.35, pixel 150 by only 0.15)
+    assert region_through_homography((37, 37, 263, 263), H, shape_rc=(576, 576)) == (19, 19, 131, 131)
+    assert region_through_homography((37, 37, 263, 263), H, shape_rc=(576, 576),
+                                     min_overlap_px=0.25) == (18, 18, 132, 132)
