@@ -177,3 +177,15 @@ def test_saturation_uses_the_sensor_white_level(rig):
     assert saturation_mask(frames, plan) is None
     frames[0, 20:23, 20:23] = 4095  # a 12-bit sensor's white, far below 65535
     assert saturation_mask(frames, plan)[0].any()
+
+
+def test_frames_from_views_is_the_inverse_of_rectification(rig):
+    from engine.recon.handmade import frames_from_views
+
+    cal, plan = rig
+    truth = scene(*_ref_grid(plan)).astype(np.float32)
+    views = rectify(frames_from_views(np.repeat(truth[None], 6, 0), cal), plan)
+    inner = plan.valid & np.roll(plan.valid, 3, 1) & np.roll(plan.valid, -3, 1) \
+        & np.roll(plan.valid, 3, 2) & np.roll(plan.valid, -3, 2)
+    err = np.abs(views - truth)[inner]
+    assert err.mean() < 0.02 * AMP
