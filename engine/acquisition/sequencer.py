@@ -95,6 +95,10 @@ class Outcome:
     message: str = ""
 
 
+class _ListenerError(Exception):
+    pass
+
+
 class _Fault(Exception):
     def __init__(self, reason: str, *, reshow: bool):
         super().__init__(reason)
@@ -281,6 +285,8 @@ class Sequencer:
             if writes is not None:
                 writes.put(None)
                 worker.join()
+        if isinstance(self._write_error, _ListenerError):
+            return self._finish("failed", str(self._write_error))
         if self._write_error is not None:
             return self._finish("failed", f"writing the session failed: {self._write_error}")
         if state == "done" and not self.writer.complete:
@@ -352,7 +358,12 @@ class Sequencer:
         entry = self.writer.write(step, captured, attempts=attempts, seen_id=seen_id)
         event = FrameEvent(step, stack, captured, entry)
         for listener in self.listeners:
-            listener(event)
+            try:
+                listener(event)
+            except Exception as exc:
+                raise _ListenerError(f"a frame listener failed at step {step.index} "
+                                     f"({type(exc).__name__}: {exc}); the frames up to it are "
+                                     "on disk") from exc
         if self.on_progress is not None:
             done, total = self.writer.next_index, len(self.writer.plan)
             elapsed = time.monotonic() - self._t0

@@ -19,7 +19,7 @@ from engine.devices.simulated import SimulatedRig
 from engine.pipeline.listener import ConfocalListener
 from engine.sessions.reader import open_session, iter_frames, read_session
 
-RIG, SCENE, SEED, TRIALS = "demo", "screen", 3, 6
+RIG, SCENE, SEED, TRIALS = "demo", "screen", 3, 12
 PLAN_ARGS = ["--rig", RIG, "--pattern", "sinuous", "--tile-px", "16", "--margin-px", "2",
              "--depth-mm", "0", "--seed", str(SEED)]
 ARGS = [*PLAN_ARGS, "--scene", SCENE, "--quiet"]
@@ -100,14 +100,11 @@ def test_the_simulated_camera_sees_the_frame_id_of_every_step(session):
     assert [e["frame_id"] for e in entries] == list(range(TRIALS + 1))
 
 
-SUBPROCESS_TRIALS = 24
-
-
 def test_kill_9_during_sac_acquire_then_resume(tmp_path, session):
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "engine.cli.main", "acquire", *ARGS,
-           "--trials", str(SUBPROCESS_TRIALS), "--out", str(out)]
-    kill_at = random.Random(11).randint(2, SUBPROCESS_TRIALS - 4)
+           "--trials", str(TRIALS), "--out", str(out)]
+    kill_at = random.Random(11).randint(2, TRIALS - 3)
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     deadline = time.monotonic() + 120
     journal = out / "journal.jsonl"
@@ -117,15 +114,14 @@ def test_kill_9_during_sac_acquire_then_resume(tmp_path, session):
         time.sleep(0.005)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
-    assert journal.read_bytes().count(b"\n") < SUBPROCESS_TRIALS + 1
+    assert journal.read_bytes().count(b"\n") < TRIALS + 1, "the kill must land mid-run"
     done = subprocess.run([sys.executable, "-m", "engine.cli.main", "acquire", "--resume",
                            "--quiet", "--out", str(out)], capture_output=True, text=True,
                           timeout=120)
     assert done.returncode == 0, done.stderr
-    assert f"wrote {SUBPROCESS_TRIALS + 1} steps" in done.stderr
+    assert f"wrote {TRIALS + 1} steps" in done.stderr
 
-    straight = tmp_path / "straight"
-    assert main(["acquire", *ARGS, "--trials", str(SUBPROCESS_TRIALS), "--out", str(straight)]) == 0
+    straight = session  # the same command, uninterrupted
     for (sa, a), (sb, b) in zip(read_session(out), read_session(straight), strict=True):
         assert sa == sb and np.array_equal(a, b), f"step {sa.index} differs"
     assert_same_reconstruction(reconstruct(out), reconstruct(straight))

@@ -250,3 +250,37 @@ def test_memory_is_constant_in_the_number_of_trials(tmp_path):
     large = peak(1000, "large")
     assert len(journal(tmp_path / "large")) == 1001
     assert large <= 1.2 * small, f"peak {large} B for 1000 trials vs {small} B for 10"
+
+
+def test_a_failing_listener_stops_the_run_with_a_message_and_keeps_the_frames(tmp_path, calibration):
+    plan = Plan(8, {"kind": "test"})
+
+    def listener(event):
+        if event.step.index == 4:
+            raise ValueError("accumulator exploded")
+
+    outcome, _, _ = run_sync(tmp_path / "s", plan, calibration, listeners=[listener])
+    assert outcome.state == "failed" and outcome.written == 5
+    assert "listener failed at step 4" in outcome.message and "exploded" in outcome.message
+    outcome, _, _ = run_sync(tmp_path / "s", plan, calibration, resume=True)
+    assert outcome.state == "done"
+    assert_frames_equal_truth(tmp_path / "s", plan, calibration)
+
+
+def test_a_disk_error_fails_the_run_with_a_message(tmp_path, calibration, monkeypatch):
+    import engine.sessions.writer as writer_module
+
+    real = writer_module.write_frame
+    calls = []
+
+    def flaky(*args, **kwargs):
+        calls.append(1)
+        if len(calls) == 3:
+            raise OSError(28, "No space left on device")
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(writer_module, "write_frame", flaky)
+    outcome, _, _ = run_sync(tmp_path / "s", Plan(6, {"kind": "test"}), calibration)
+    assert outcome.state == "failed" and outcome.written == 2
+    assert "writing the session failed" in outcome.message and "No space" in outcome.message
+    assert len(journal(tmp_path / "s")) == 2
