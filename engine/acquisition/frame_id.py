@@ -154,8 +154,16 @@ def code_image(frame_id: int, spec: FrameIdSpec) -> np.ndarray:
     return grid.reshape(gr, gc)
 
 
-def _cell_edges(length: int, count: int) -> np.ndarray:
-    return np.round(np.linspace(0, length, count + 1)).astype(int)
+@lru_cache(maxsize=16)
+def _cell_index(spec: FrameIdSpec) -> np.ndarray:
+    """(rows, cols) of the projector patch -> row-major cell number (cached: once per rig)."""
+    rows, cols = spec.projector_rc[2:]
+    gr, gc = spec.grid_rc
+    r = np.minimum(np.arange(rows) * gr // rows, gr - 1)
+    c = np.minimum(np.arange(cols) * gc // cols, gc - 1)
+    index = r[:, None] * gc + c[None, :]
+    index.setflags(write=False)
+    return index
 
 
 def stamp_frame_id(frame: np.ndarray, frame_id: int, spec: FrameIdSpec) -> np.ndarray:
@@ -175,12 +183,10 @@ def stamp_frame_id(frame: np.ndarray, frame_id: int, spec: FrameIdSpec) -> np.nd
         raise SacError(f"frame_id projector_rc {list(spec.projector_rc)} does not fit a projector "
                        f"frame of shape {tuple(frame.shape)}")
     on = np.iinfo(frame.dtype).max if frame.dtype.kind in "ui" else 1.0
-    grid = code_image(frame_id, spec)
-    re_, ce = _cell_edges(rows, grid.shape[0]), _cell_edges(cols, grid.shape[1])
-    # Upsample the cell grid to the patch by repeating each cell its own number of pixels.
-    patch = np.repeat(np.repeat(grid, np.diff(re_), axis=0), np.diff(ce), axis=1)
+    levels = np.where(code_image(frame_id, spec).ravel(), on, 0).astype(frame.dtype)
+    patch = levels[_cell_index(spec)]
     view = frame[0, r0:r0 + rows, c0:c0 + cols]
-    view[...] = (patch * on).astype(frame.dtype).reshape(patch.shape + (1,) * (view.ndim - 2))
+    view[...] = patch.reshape(patch.shape + (1,) * (view.ndim - 2))
     return frame
 
 
