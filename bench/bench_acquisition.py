@@ -27,6 +27,8 @@ sys.path.insert(0, str(ROOT / "tests"))
 
 from acquisition.fakes import FakeCamera, FakeProjector, make_calibration, pattern_frames  # noqa: E402
 
+import numpy as np  # noqa: E402
+
 from engine.acquisition.plan import Plan  # noqa: E402
 from engine.acquisition.sequencer import AcquisitionOptions, Sequencer  # noqa: E402
 from engine.sessions.writer import SessionWriter  # noqa: E402
@@ -48,6 +50,16 @@ def acquire(folder, trials, calibration, *, period_s=0.0, pipelined=True, fsync=
     seq.teardown()
     assert outcome.state == "done", outcome
     return len(plan), elapsed
+
+
+def median_period_s(folder) -> float:
+    """Median interval between consecutive captures, from the journal's capture times: the
+    loop's steady rate, without the stalls a shared machine's scheduler adds now and then."""
+    import json
+
+    times = [json.loads(line)["timestamp_s"]
+             for line in (Path(folder) / "journal.jsonl").read_text().splitlines()]
+    return float(np.median(np.diff(times)))
 
 
 def traced_peak(folder, trials, calibration) -> int:
@@ -86,16 +98,19 @@ def main() -> int:
         period = 1.0 / args.fps
         for pipelined in (True, False):
             # Three runs: the machine is shared, so report the best and the median run.
-            fractions = []
+            fractions, steady = [], []
             for rep in range(args.repeats):
-                steps, elapsed = acquire(tmp / f"rate{pipelined}{rep}", args.trials, cal,
-                                         period_s=period, pipelined=pipelined)
+                folder = tmp / f"rate{pipelined}{rep}"
+                steps, elapsed = acquire(folder, args.trials, cal, period_s=period,
+                                         pipelined=pipelined)
                 fractions.append(steps / elapsed / args.fps)
+                steady.append(period / median_period_s(folder))
             fractions.sort()
             label = "pipelined writer" if pipelined else "inline writing  "
             print(f"{label}: trials/s over the {args.fps:g} frames/s camera rate: best "
                   f"{fractions[-1]:.3f}, median {fractions[len(fractions) // 2]:.3f} of "
-                  f"{args.repeats} runs ({rows}x{cols} uint16, fsync on; goal >= 0.95)")
+                  f"{args.repeats} runs; steady (median interval) {np.median(steady):.3f} "
+                  f"({rows}x{cols} uint16, fsync on; goal >= 0.95)")
     return 0
 
 
