@@ -24,8 +24,8 @@ def _region_mask(shape_rc, region_rc) -> np.ndarray:
 
 
 def projector_from_camera(code: GrayCodeMap, *, camera_region_rc=None, projector_region_rc=None,
-                          step: int = 2, ransac_px: float = 2.0, min_points: int = 200,
-                          name: str = "projector") -> HomographyFit:
+                          centroids: bool = True, step: int = 1, ransac_px: float = 2.0,
+                          min_points: int = 200, name: str = "projector") -> HomographyFit:
     """Homography camera frame -> projector frame from a decoded Gray-code map.
 
     Parameters
@@ -34,8 +34,12 @@ def projector_from_camera(code: GrayCodeMap, *, camera_region_rc=None, projector
     camera_region_rc : only camera pixels in this region take part (a virtual camera).
     projector_region_rc : only correspondences landing in this projector region take part
         (a virtual projector whose region alone carried the code).
-    step : camera-grid subsampling (dense maps have far more points than a fit needs).
-    min_points : refuse with fewer decoded pixels than this (name and count in the message).
+    centroids : fit one point per projector pixel, the centre of its camera footprint
+        (``GrayCodeMap.centroids``): unbiased and sub-pixel. Otherwise every ``step``-th
+        camera pixel; beware that subsampling a camera that oversamples the projector by the
+        same factor aliases (every kept pixel sits on the same side of its stripe: a bias of
+        a quarter of a projector pixel at 2x).
+    min_points : refuse with fewer correspondences than this (name and count in the message).
     """
     mask = code.valid.copy()
     if camera_region_rc is not None:
@@ -44,9 +48,12 @@ def projector_from_camera(code: GrayCodeMap, *, camera_region_rc=None, projector
         r0, c0, h, w = projector_region_rc
         mask &= (code.col_map >= c0) & (code.col_map < c0 + w) & \
                 (code.row_map >= r0) & (code.row_map < r0 + h)
-    cam, proj = code.correspondences(step=step, mask=mask)
+    if centroids:
+        proj, cam, _ = code.centroids(mask=mask)
+    else:
+        cam, proj = code.correspondences(step=step, mask=mask)
     if len(cam) < min_points:
-        raise SacError(f"{name}: only {len(cam)} Gray-code pixels decoded in the region "
+        raise SacError(f"{name}: only {len(cam)} Gray-code correspondences decoded in the region "
                        f"(need {min_points}); check exposure, focus and min_contrast")
     return fit_homography(cam, proj, ransac_px=ransac_px, name=name)
 
@@ -98,3 +105,34 @@ def compare_homographies(measured_frame_from_ref: np.ndarray, truth_frame_from_r
     return {"mean_ref_px": float(err.mean()), "max_ref_px": float(err.max()),
             "orientation_agrees": orientation_sign(measured_frame_from_ref, centre)
             == orientation_sign(truth_frame_from_ref, centre)}
+
+
+def align_reference(measured_frame_from_ref, truth_frame_from_ref, *, ref_shape_rc: tuple[int, int],
+                    points: int = 11) -> tuple[np.ndarray, list[dict]]:
+    """Compare homographies measured in an arbitrarily chosen reference frame with the truth.
+
+    The paper's reference frame is arbitrary (say, one camera's pixels); the simulator's is
+    its own grid. If measured reference coordinates are ``r' = S r``, then ``measured_k =
+    truth_k @ inv(S)`` for every device: ``S`` is fitted over all devices at once and each
+    device's remaining disagreement reported in reference pixels of the truth's grid.
+
+    Parameters
+    ----------
+    measured_frame_from_ref, truth_frame_from_ref : sequences of (3, 3), one per device.
+
+    Returns
+    -------
+    S : (3, 3) measured reference from truth reference.
+    figures : per device, ``compare_homographies`` of ``measured @ S`` against the truth.
+    """
+    rows, cols = ref_shape_rc
+    grid = np.stack(np.meshgrid(np.linspace(0, cols - 1, points), np.linspace(0, rows - 1, points)),
+                    -1).reshape(-1, 2)
+    src, dst = [], []
+    for M, T in zip(measured_frame_from_ref, truth_frame_from_ref):
+        src.append(grid)
+        dst.append(apply_homography(np.linalg.inv(M), apply_homography(T, grid)))
+    S = fit_homography(np.concatenate(src), np.concatenate(dst), ransac_px=1e9,
+                       name="reference alignment").H
+    return S, [compare_homographies(np.asarray(M) @ S, T, ref_shape_rc=ref_shape_rc)
+               for M, T in zip(measured_frame_from_ref, truth_frame_from_ref)]

@@ -5,7 +5,8 @@ import cv2
 import numpy as np
 import pytest
 
-from engine.calib.geometric import camera_from_target, compare_homographies, projector_from_camera
+from engine.calib.geometric import (align_reference, camera_from_target, compare_homographies,
+                                    projector_from_camera)
 from engine.calib.graycode import decode_gray_code, gray_code_patterns
 from engine.calib.targets import CharucoSpec, render_charuco
 from engine.errors import SacError
@@ -77,5 +78,44 @@ def test_too_few_decoded_pixels_named(pair):
     rng = np.random.default_rng(2)
     views = np.stack([_view(f, cam_from_proj, rng) for f in gray_code_patterns(SIZE)])
     code = decode_gray_code(views, proj_shape_rc=SIZE, min_contrast=20)
-    with pytest.raises(SacError, match=r"proj3: only \d Gray-code pixels decoded in the region \(need 200\)"):
+    with pytest.raises(SacError, match=r"proj3: only \d+ Gray-code correspondences decoded in the region \(need 200\)"):
         projector_from_camera(code, projector_region_rc=(0, 0, 5, 5), name="proj3")
+
+
+def test_demo_bench_reference_homographies_from_gray_codes():
+    """As in the paper's section 4 on the simulated demo bench: a Gray code on one virtual
+    projector at a time, decoded in the virtual cameras; the reference frame is camera 0's
+    pixels (arbitrary), so the result is compared with the simulator's truth after the one
+    re-parametrisation of the reference they all share."""
+    from engine.geometry.homography import translation
+    from engine.sim.load import make_bench
+    from engine.sim.truth import calibration_from_truth
+
+    bench = make_bench("demo", "screen", seed=0)
+    truth = calibration_from_truth(bench.rig)
+    fmt = truth.projector_format
+    codes = {}
+    for j in (0, 5):
+        r0, c0, h, w = truth.projectors[j].region_rc
+        caps = []
+        for pattern in gray_code_patterns((h, w), dtype=fmt.dtype):
+            frame = np.zeros(fmt.array_shape, fmt.dtype)
+            frame[0, r0:r0 + h, c0:c0 + w] = pattern
+            caps.append(bench.render(frame)[0])
+        codes[j] = decode_gray_code(np.stack(caps), proj_shape_rc=(h, w), min_contrast=8)
+    cam0 = truth.cameras[0].region_rc
+    measured, true = [], []
+    for j in (0, 5):  # projector j: frame_from_ref = proj_from_cam0 (ref = camera 0's pixels)
+        r0, c0 = truth.projectors[j].region_rc[:2]
+        fit = projector_from_camera(codes[j], camera_region_rc=cam0, name=f"P{j}")
+        measured.append(translation(c0, r0) @ fit.H)
+        true.append(truth.projectors[j].frame_from_ref)
+    r0, c0 = truth.projectors[0].region_rc[:2]
+    for k in (3, 12):  # camera k: cam_k_from_proj0 o proj0_from_ref
+        fit = projector_from_camera(codes[0], camera_region_rc=truth.cameras[k].region_rc, name=f"C{k}")
+        measured.append(np.linalg.inv(translation(c0, r0) @ fit.H) @ measured[0])
+        true.append(truth.cameras[k].frame_from_ref)
+    _, figures = align_reference(measured, true, ref_shape_rc=truth.ref_shape_rc)
+    # the issue's goal is 0.3 reference px; measured 0.004-0.022 (max 0.044)
+    assert max(f["mean_ref_px"] for f in figures) < 0.1, figures
+    assert all(f["orientation_agrees"] for f in figures)
