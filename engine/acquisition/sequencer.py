@@ -188,6 +188,16 @@ class Sequencer:
         self.projector.open()
         self.camera.open()
         self._opened = True
+        # A camera that declares its frame size is checked once here, so a wrong camera is one
+        # clear error instead of a retry storm of wrong-size frames.
+        cam_fmt = self.writer.calibration.camera_format
+        shape = getattr(self.camera, "frame_shape", None)
+        allowed = {tuple(cam_fmt.array_shape)}
+        if cam_fmt.count == 1:
+            allowed.add(tuple(cam_fmt.array_shape[1:]))
+        if shape is not None and tuple(shape) not in allowed:
+            raise SacError(f"camera frame shape {tuple(shape)} does not match the "
+                           f"calibration's {cam_fmt.array_shape}")
 
     def teardown(self) -> None:
         """Close the devices and the session (its manifest gets the completion time)."""

@@ -284,3 +284,11 @@ def test_a_disk_error_fails_the_run_with_a_message(tmp_path, calibration, monkey
     assert outcome.state == "failed" and outcome.written == 2
     assert "writing the session failed" in outcome.message and "No space" in outcome.message
     assert len(journal(tmp_path / "s")) == 2
+
+
+def test_a_camera_of_the_wrong_size_is_refused_at_setup(tmp_path, calibration):
+    seq, _, camera = make_run(tmp_path / "s", Plan(3, {"kind": "test"}), calibration)
+    camera.frame_shape = (1, 30, 40)
+    with pytest.raises(SacError, match=r"camera frame shape \(1, 30, 40\) does not match"):
+        seq.setup()
+    seq.teardown()
