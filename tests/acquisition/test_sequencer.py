@@ -292,3 +292,13 @@ def test_a_camera_of_the_wrong_size_is_refused_at_setup(tmp_path, calibration):
     with pytest.raises(SacError, match=r"camera frame shape \(1, 30, 40\) does not match"):
         seq.setup()
     seq.teardown()
+
+
+def test_a_setup_failure_on_the_worker_thread_ends_as_failed_with_the_message(tmp_path,
+                                                                              calibration):
+    seq, projector, camera = make_run(tmp_path / "s", Plan(3, {"kind": "test"}), calibration)
+    camera.frame_shape = (1, 30, 40)
+    seq.start()
+    outcome = seq.wait(10)
+    assert outcome.state == "failed" and "camera frame shape (1, 30, 40)" in outcome.message
+    assert camera.closed and projector.closed and seq.state == "failed"
