@@ -16,11 +16,11 @@ class MirroredProjector:
     the fullscreen window on the projector screen (``mirror``) shows the same frame, and its
     presentation time is the one reported to the sequencer. The mirror is opened and closed by
     its owner (the GUI, which opens it before a run so a refusal costs no session), so
-    ``open``/``close`` only reach ``primary``. ``shown`` holds the newest frame for the
-    preview dock.
+    ``open``/``close`` only reach ``primary``. ``shown`` (a ``LatestSlot``, shareable between
+    runs) holds the newest ``(frame_id, frame)`` for the preview dock.
     """
 
-    def __init__(self, primary, mirror=None):
+    def __init__(self, primary, mirror=None, *, shown: LatestSlot | None = None):
         self.primary = primary
         self.mirror = mirror
         self.frame_shape = tuple(primary.frame_shape)
@@ -30,7 +30,7 @@ class MirroredProjector:
             raise SacError(f"projector window takes {tuple(mirror.frame_shape)} "
                            f"{np.dtype(mirror.frame_dtype)} frames, the rig's projector "
                            f"{self.frame_shape} {self.frame_dtype}")
-        self.shown = LatestSlot()
+        self.shown = LatestSlot() if shown is None else shown
 
     def open(self) -> None:
         self.primary.open()

@@ -103,3 +103,25 @@ def display_frame(frame: np.ndarray, *, max_side_px: int = 2048) -> np.ndarray:
         raise SacError(f"camera frame must be 2-D or a stack of them, got shape {frame.shape}")
     step = max(1, -(-max(image.shape) // int(max_side_px)))
     return image[::step, ::step]
+
+
+class GapMeter:
+    """Longest gap between successive ``tick`` calls: a timer that should fire every few ms on
+    the GUI thread ticks it, so the longest gap is the longest time that thread was blocked."""
+
+    def __init__(self, *, clock=time.monotonic):
+        self._clock = clock
+        self._last: float | None = None
+        self.longest_s = 0.0
+        self.ticks = 0
+
+    def tick(self) -> float:
+        now = self._clock()
+        if self._last is not None:
+            self.longest_s = max(self.longest_s, now - self._last)
+        self._last = now
+        self.ticks += 1
+        return self.longest_s
+
+    def reset(self) -> None:
+        self._last, self.longest_s, self.ticks = None, 0.0, 0

@@ -20,6 +20,7 @@ from engine.devices.simulated import SimulatedRig
 from engine.errors import SacError
 from engine.lab.acquisition import LabAcquisition
 from engine.lab.devices import MirroredProjector
+from engine.lab.live import LatestSlot
 from engine.lab.patterns import PatternSettings, pattern_summary
 from engine.patterns import PatternSequence, from_params
 from engine.pipeline.listener import ConfocalListener, camera_linearizer
@@ -59,6 +60,7 @@ class Reprocessed:
     listener: ConfocalListener
     products: Products
     depth_mm: float
+    floodlit_frame: np.ndarray | None = None
 
 
 def session_depth_mm(session: Session) -> float:
@@ -86,13 +88,16 @@ def reprocess_session(folder, *, estimator: str = "normalized") -> Reprocessed:
     patterns = session_patterns(session)
     depth = session_depth_mm(session)
     listener = ConfocalListener(session.calibration, patterns, depth_mm=depth)
+    floodlit = None
     try:
         for step, frame in iter_frames(session):
             listener.on_frame(step, frame)
+            if step.kind == "floodlit":
+                floodlit = frame
         products = make_products(listener, estimator=estimator)
     finally:
         listener.close()
-    return Reprocessed(session, listener, products, depth)
+    return Reprocessed(session, listener, products, depth, floodlit)
 
 
 def check_calibration_fits(calibration: Calibration, projector, camera) -> None:
@@ -133,6 +138,9 @@ class LabModel:
         self.products: Products | None = None
         self.products_depth_mm = 0.0
         self.mirror = None  # the projector window's FullscreenProjector, when enabled
+        self.shown = LatestSlot()  # newest (frame_id, frame) any projector port showed
+        # (calibration, floodlit camera frame) behind the products: what the slider refocuses.
+        self.floodlit_source: tuple[Calibration, np.ndarray] | None = None
         self._refocus_views: tuple[int, Estimate] | None = None
 
     # Bench and calibration ---------------------------------------------------------------
@@ -140,7 +148,7 @@ class LabModel:
         self._idle("change the bench")
         self.rig, self.rig_name, self.scene_name = rig, rig_name, scene_name
         self.calibration, self.calibration_path = rig.calibration_truth(), None
-        self.products, self._refocus_views = None, None
+        self.products, self.floodlit_source, self._refocus_views = None, None, None
 
     def _need_bench(self) -> SimulatedRig:
         if self.rig is None:
@@ -202,7 +210,7 @@ class LabModel:
     # Acquisition -------------------------------------------------------------------------
     def projector(self) -> MirroredProjector:
         """The port acquisitions use: the rig's projector, mirrored to the projector window."""
-        return MirroredProjector(self._need_bench().projector, self.mirror)
+        return MirroredProjector(self._need_bench().projector, self.mirror, shown=self.shown)
 
     def start_acquisition(self, folder, *, depth_mm: float | None = None,
                           options: AcquisitionOptions = AcquisitionOptions(), camera=None,
@@ -226,26 +234,29 @@ class LabModel:
         item = self.acquisition.products.take()
         if item is None:
             return None
-        self.products, self.products_depth_mm = item[1], self.acquisition.depth_mm
+        acq = self.acquisition
+        self.products, self.products_depth_mm = item[1], acq.depth_mm
+        if acq.floodlit_frame is not None:
+            self.floodlit_source = (acq.calibration, acq.floodlit_frame)
         return self.products
 
     def adopt(self, reprocessed: Reprocessed) -> Products:
         self.products, self.products_depth_mm = reprocessed.products, reprocessed.depth_mm
+        if reprocessed.floodlit_frame is not None:
+            self.floodlit_source = (reprocessed.session.calibration, reprocessed.floodlit_frame)
         return self.products
 
     # Refocusing, mattes, relighting --------------------------------------------------------
     def refocused_sap(self, depth_mm: float) -> Estimate:
         """SAP of the floodlit views refocused to ``depth_mm`` (the depth slider)."""
-        acq = self.acquisition
-        if acq is None or acq.floodlit_frame is None:
-            raise SacError("no floodlit frame yet: run an acquisition first")
-        calibration = acq.calibration
-        if self._refocus_views is None or self._refocus_views[0] != id(acq):
+        if self.floodlit_source is None:
+            raise SacError("no floodlit frame yet: run an acquisition or open a session")
+        calibration, frame = self.floodlit_source
+        if self._refocus_views is None or self._refocus_views[0] is not frame:
             # Rectified once on the reference plane; every depth is then a shift of the views.
-            views = rectify(acq.floodlit_frame, plan_rectification(calibration),
-                            linearize=camera_linearizer(calibration))
-            valid = plan_rectification(calibration).valid
-            self._refocus_views = (id(acq), Estimate(views, valid, np.zeros_like(valid)))
+            plan = plan_rectification(calibration)
+            views = rectify(frame, plan, linearize=camera_linearizer(calibration))
+            self._refocus_views = (frame, Estimate(views, plan.valid, np.zeros_like(plan.valid)))
         views = self._refocus_views[1]
         return refocused_aperture(views.image, calibration, float(depth_mm), valid=views.valid)
 
@@ -297,3 +308,22 @@ class LabModel:
             raise SacError(f"snap failed: {exc}") from None
         finally:
             camera.close()
+
+
+def list_sessions(root) -> list[Path]:
+    """Session folders directly under ``root`` (those with a manifest), newest name first."""
+    root = Path(root)
+    if not root.is_dir():
+        return []
+    return sorted((p for p in root.iterdir() if (p / "manifest.json").is_file()),
+                  key=lambda p: p.name, reverse=True)
+
+
+def new_session_folder(root, *, stamp: str) -> Path:
+    """A fresh folder name ``root/session-<stamp>[-k]`` that does not exist yet."""
+    root = Path(root)
+    folder, k = root / f"session-{stamp}", 1
+    while folder.exists():
+        k += 1
+        folder = root / f"session-{stamp}-{k}"
+    return folder

@@ -1,9 +1,9 @@
 import pytest
 
-from engine.lab.model import open_bench
+from lab.bench import demo_rig as _demo_rig
 
 
 @pytest.fixture(scope="session")
 def demo_rig():
-    """The demo rig with the soldier scene, built once (seconds) for lab and GUI tests."""
-    return open_bench("demo", "soldier")
+    """The demo rig with the soldier scene (built once for lab and GUI tests)."""
+    return _demo_rig()

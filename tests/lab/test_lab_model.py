@@ -2,7 +2,6 @@
 against the engine computed independently."""
 
 import json
-import os
 import time
 
 import numpy as np
@@ -10,12 +9,12 @@ import pytest
 
 from engine.acquisition.sequencer import AcquisitionOptions
 from engine.calib.io import save_calibration
-from engine.devices.ports import CaptureTimeout
 from engine.errors import SacError
 from engine.lab.model import LabModel, reprocess_session
 from engine.lab.patterns import PatternSettings
 from engine.pipeline.products import make_products
 from engine.sim.truth import ground_truth
+from lab.bench import StoppingCamera
 
 
 def folder_state(folder):
@@ -114,26 +113,6 @@ def test_broken_session_is_refused_untouched(acquired, tmp_path):
     with pytest.raises(SacError, match="missing"):
         reprocess_session(broken)
     assert folder_state(broken) == before
-
-
-class StoppingCamera:
-    """The rig's camera, until it stops delivering after ``good`` frames."""
-
-    def __init__(self, camera, good):
-        self.camera, self.good, self.count = camera, good, 0
-        self.frame_shape, self.exposure_s, self.gain = camera.frame_shape, camera.exposure_s, 1.0
-
-    def open(self):
-        self.camera.open()
-
-    def close(self):
-        self.camera.close()
-
-    def capture(self, *, timeout_s=5.0):
-        self.count += 1
-        if self.count > self.good:
-            raise CaptureTimeout(f"no frame within {timeout_s:g} s")
-        return self.camera.capture(timeout_s=timeout_s)
 
 
 def test_camera_that_stops_pauses_with_a_message_and_keeps_frames(demo_rig, tmp_path):

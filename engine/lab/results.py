@@ -1,0 +1,51 @@
+"""The result images the lab shows and exports, by name, from a ``Products``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from engine.errors import SacError
+from engine.lab.export import export_image
+from engine.pipeline.products import Products, single_view
+
+
+def result_images(products: Products, *, refocused_sap=None) -> dict[str, np.ndarray]:
+    """``{name: (rows, cols) float32}``: every result, invalid pixels NaN.
+
+    Single-view images (floodlit, per-estimator confocal, direct, global) are those of the
+    reference camera ``products.camera``; ``refocused_sap`` (an ``Estimate``, the depth
+    slider's SAP) is added as "SAP refocused" when given.
+    """
+    cam = products.camera
+
+    def shown(estimate) -> np.ndarray:
+        return np.where(estimate.valid, estimate.image, np.nan).astype(np.float32)
+
+    images = {"floodlit": shown(single_view(products.floodlit, cam)), "SAP": shown(products.sap)}
+    if refocused_sap is not None:
+        images["SAP refocused"] = shown(refocused_sap)
+    for name, estimate in products.confocal.items():
+        images[f"confocal {name}"] = shown(single_view(estimate, cam))
+    images[f"confocal + SAP ({products.estimator})"] = shown(products.confocal_sap)
+    images["direct"] = shown(single_view(products.direct, cam))
+    images["global"] = shown(single_view(products.global_, cam))
+    return images
+
+
+def file_stem(name: str) -> str:
+    """A result name as a file name: ``"confocal + SAP (normalized)"`` -> ``confocal_SAP_normalized``."""
+    cleaned = "".join(ch if ch.isalnum() else "_" for ch in name)
+    return "_".join(part for part in cleaned.split("_") if part)
+
+
+def export_results(images: dict[str, np.ndarray], folder, *, suffix: str = ".tiff") -> list[Path]:
+    """Write every image to ``folder/<stem><suffix>`` (TIFF keeps values, PNG for display)."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise SacError(f"export folder {str(folder)!r} does not exist")
+    if not images:
+        raise SacError("nothing to export yet: run an acquisition or open a session")
+    return [export_image(folder / f"{file_stem(name)}{suffix}", image)
+            for name, image in images.items()]

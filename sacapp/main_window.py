@@ -1,0 +1,525 @@
+"""The operator's main window: live view, focal plane, trials, results, matte, projector.
+
+The window holds no science: every image and number comes from ``engine.lab`` (the
+``LabModel`` and the ``LabAcquisition`` it starts). The GUI thread only draws: acquisitions,
+bench loading, relighting and session reprocessing run on worker threads, and a 30 Hz timer
+takes the newest frame, views, products and progress from one-slot queues.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from pathlib import Path
+
+import numpy as np
+from PySide6.QtCore import QSettings, Qt, QTimer
+from PySide6.QtGui import QAction, QKeySequence
+from PySide6.QtWidgets import (QComboBox, QDockWidget, QFileDialog, QHBoxLayout, QLabel,
+                               QMainWindow, QPushButton, QTabWidget, QVBoxLayout, QWidget)
+
+from engine.errors import SacError
+from engine.lab.live import GapMeter, display_frame, mosaic
+from engine.lab.model import LabModel, list_sessions, new_session_folder, open_bench
+from engine.lab.patterns import PatternSettings, summary_lines
+from engine.lab.results import export_results, result_images
+from sacapp import imaging
+from sacapp.panels import (AcquirePanel, BenchPanel, MattePanel, PatternPanel, ProjectorPanel,
+                           SessionPanel)
+from sacapp.projector_control import ProjectorControl
+from sacapp.tasks import Tasks, error_text
+
+REFRESH_HZ = 30.0
+SHORTCUTS = {"start": "F5", "stop": "Esc", "snap": "F6"}
+
+
+class MainWindow(QMainWindow):
+    """The lab application window.
+
+    Parameters
+    ----------
+    settings : where layout and choices persist (default: the user's ``sac/sacapp``).
+    rig : a ready ``SimulatedRig`` (tests, benches); None opens the saved rig/scene on a thread.
+    session_root : where new sessions go and the browser looks (default: saved, else
+        ``~/sac-sessions``).
+    fsync : make session writes durable (off only for tests and benches).
+    """
+
+    def __init__(self, *, settings: QSettings | None = None, rig=None, session_root=None,
+                 fsync: bool = True):
+        super().__init__()
+        self.setWindowTitle("sac lab")
+        self.settings = settings or QSettings("sac", "sacapp")
+        self.model = LabModel()
+        self.tasks = Tasks(self)
+        self.fsync = fsync
+        self.messages: list[tuple[str, str]] = []  # (level, text), newest last
+        self.stall = GapMeter()
+        self._last_state: tuple[object, str] | None = None
+        self._refocused = None
+        self._lit = None
+        self._build()
+        self.projector_control = ProjectorControl(self)
+        self._restore(session_root)
+        self.refresh_timer = QTimer(self, interval=round(1000 / REFRESH_HZ))
+        self.refresh_timer.timeout.connect(self.refresh)
+        self.refresh_timer.start()
+        if rig is not None:
+            self._bench_ready((rig, self.bench_panel.rig.currentText(),
+                               self.bench_panel.scene.currentText()))
+        else:
+            self.open_bench()
+
+    # Layout ------------------------------------------------------------------------------
+    def _build(self) -> None:
+        self.live_view = imaging.make_view("live")
+        self.views_view = imaging.make_view("views")
+        self.focus_view = imaging.make_view("focus")
+        live = QWidget()
+        row = QHBoxLayout(live)
+        for title, view in (("Camera (newest frame)", self.live_view),
+                            ("Rectified views", self.views_view),
+                            ("SAP at the focal plane", self.focus_view)):
+            box = QVBoxLayout()
+            box.addWidget(QLabel(title))
+            box.addWidget(view, 1)
+            row.addLayout(box, 1)
+        self.result_choice = QComboBox()
+        self.result_view = imaging.make_view("result")
+        self.export_format = QComboBox()
+        self.export_format.addItems([".tiff", ".png"])
+        self.export_button = QPushButton("Export all results...")
+        results = QWidget()
+        col = QVBoxLayout(results)
+        bar = QHBoxLayout()
+        bar.addWidget(self.result_choice, 1)
+        bar.addWidget(self.export_format)
+        bar.addWidget(self.export_button)
+        col.addLayout(bar)
+        col.addWidget(self.result_view, 1)
+        self.tabs = QTabWidget()
+        self.tabs.addTab(live, "Live")
+        self.tabs.addTab(results, "Results")
+        self.message_label = QLabel()
+        self.message_label.setWordWrap(True)
+        central = QWidget()
+        main = QVBoxLayout(central)
+        main.addWidget(self.tabs, 1)
+        main.addWidget(self.message_label)
+        self.setCentralWidget(central)
+
+        self.acquire_panel = AcquirePanel()
+        self.pattern_panel = PatternPanel()
+        self.bench_panel = BenchPanel()
+        self.matte_panel = MattePanel()
+        self.projector_panel = ProjectorPanel()
+        self.session_panel = SessionPanel()
+        left = Qt.DockWidgetArea.LeftDockWidgetArea
+        right = Qt.DockWidgetArea.RightDockWidgetArea
+        self.docks = {}
+        for name, widget, area in (("Acquisition", self.acquire_panel, left),
+                                   ("Patterns", self.pattern_panel, left),
+                                   ("Bench", self.bench_panel, left),
+                                   ("Matte", self.matte_panel, right),
+                                   ("Projector", self.projector_panel, right),
+                                   ("Sessions", self.session_panel, right)):
+            dock = QDockWidget(name, self)
+            dock.setObjectName(f"dock-{name}")
+            dock.setWidget(widget)
+            self.addDockWidget(area, dock)
+            self.docks[name] = dock
+        self.tabifyDockWidget(self.docks["Patterns"], self.docks["Bench"])
+        self.tabifyDockWidget(self.docks["Projector"], self.docks["Sessions"])
+        self.docks["Patterns"].raise_()
+        self.docks["Projector"].raise_()
+
+        self.actions = {}
+        for key, text, slot in (("start", "Start acquisition", self.start_acquisition),
+                                ("stop", "Stop acquisition", self.stop_acquisition),
+                                ("snap", "Snap a camera frame", self.snap)):
+            action = QAction(text, self, shortcut=QKeySequence(SHORTCUTS[key]))
+            action.setShortcutContext(Qt.ShortcutContext.ApplicationShortcut)
+            action.triggered.connect(lambda *_, s=slot: s())
+            self.addAction(action)
+            self.actions[key] = action
+        menu = self.menuBar().addMenu("&Acquisition")
+        for action in self.actions.values():
+            menu.addAction(action)
+
+        ap = self.acquire_panel
+        ap.start_button.clicked.connect(lambda: self.start_acquisition())
+        ap.stop_button.clicked.connect(self.stop_acquisition)
+        ap.pause_button.toggled.connect(self.pause_acquisition)
+        ap.snap_button.clicked.connect(self.snap)
+        ap.reacquire_button.clicked.connect(lambda: self.start_acquisition(ap.depth_mm()))
+        ap.depth_changed.connect(self.set_depth)
+        ap.estimator.currentTextChanged.connect(self._estimator_changed)
+        self.pattern_panel.changed.connect(self.set_pattern_settings)
+        bp = self.bench_panel
+        bp.open_button.clicked.connect(self.open_bench)
+        bp.load_button.clicked.connect(self._choose_calibration)
+        bp.truth_button.clicked.connect(self.use_truth)
+        bp.wizard_button.clicked.connect(self.open_wizard)
+        self.matte_panel.changed.connect(self.update_matte)
+        self.matte_panel.light_button.clicked.connect(self.light_with_matte)
+        self.result_choice.currentTextChanged.connect(lambda *_: self._draw_result())
+        self.export_button.clicked.connect(self._choose_export)
+        sp = self.session_panel
+        sp.browse_button.clicked.connect(self._choose_session_root)
+        sp.root.editingFinished.connect(self.refresh_sessions)
+        sp.open_button.clicked.connect(self._open_selected_session)
+
+    # Messages ----------------------------------------------------------------------------
+    def info(self, text: str) -> None:
+        self.messages.append(("info", text))
+        self.message_label.setStyleSheet("")
+        self.message_label.setText(text)
+        self.statusBar().showMessage(text, 10000)
+
+    def error(self, text: str) -> None:
+        self.messages.append(("error", text))
+        self.message_label.setStyleSheet("color: #c0392b; font-weight: bold")
+        self.message_label.setText(text)
+        self.statusBar().showMessage(text, 20000)
+
+    def attempt(self, fn, *args, **kwargs):
+        """Run ``fn``; a user error becomes a message in the window (returns None)."""
+        try:
+            return fn(*args, **kwargs)
+        except Exception as exc:  # a message, never a traceback
+            self.error(error_text(exc))
+            return None
+
+    # Bench, calibration, patterns -----------------------------------------------------------
+    def open_bench(self) -> None:
+        if self.model.running:
+            self.error("cannot change the bench while an acquisition is running (stop it first)")
+            return
+        rig, scene = self.bench_panel.rig.currentText(), self.bench_panel.scene.currentText()
+        self.bench_panel.open_button.setEnabled(False)
+        self.info(f"opening the simulated bench {rig} / {scene} ...")
+        self.tasks.run(lambda: (open_bench(rig, scene), rig, scene), self._bench_ready,
+                       self._bench_failed, name="sac-open-bench")
+
+    def _bench_failed(self, text: str) -> None:
+        self.bench_panel.open_button.setEnabled(True)
+        self.error(text)
+
+    def _bench_ready(self, result) -> None:
+        rig, rig_name, scene_name = result
+        self.bench_panel.open_button.setEnabled(True)
+        try:
+            self.model.set_bench(rig, rig_name, scene_name)
+        except SacError as exc:
+            self.error(str(exc))
+            return
+        self._show_calibration()
+        self.set_pattern_settings(self.pattern_panel.settings())
+        self.projector_control.refresh_screens()
+        self.info(f"bench {rig_name} / {scene_name} ready")
+
+    def _show_calibration(self) -> None:
+        cal = self.model.calibration
+        where = self.model.calibration_path or "simulator truth"
+        fmt = cal.projector_format
+        self.bench_panel.calibration_label.setText(
+            f"calibration: {where}\nrig {cal.rig_name}, {len(cal.cameras)} cameras, "
+            f"{len(cal.projectors)} projectors, projector {fmt.shape_rc[1]}x{fmt.shape_rc[0]}")
+
+    def load_calibration(self, path) -> bool:
+        if self.attempt(self.model.load_calibration, path) is None:
+            return False
+        self._show_calibration()
+        self.info(f"calibration {Path(path).name} loaded")
+        return True
+
+    def use_truth(self) -> None:
+        if self.attempt(self.model.use_truth) is not None:
+            self._show_calibration()
+
+    def _choose_calibration(self) -> None:
+        path, _ = QFileDialog.getOpenFileName(self, "Calibration file", "", "JSON (*.json)")
+        if path:
+            self.load_calibration(path)
+
+    def open_wizard(self) -> None:
+        from sacapp.calibration_wizard import CalibrationWizard
+        self.wizard = CalibrationWizard(self)
+        self.wizard.show()
+
+    def set_pattern_settings(self, settings: PatternSettings) -> bool:
+        try:
+            summary = self.model.set_settings(settings)
+        except Exception as exc:
+            self.pattern_panel.metrics.setText(f"<span style='color:#c0392b'>"
+                                               f"{error_text(exc)}</span>")
+            self.error(error_text(exc))
+            return False
+        self.pattern_panel.metrics.setText("\n".join(summary_lines(summary)))
+        return True
+
+    def _estimator_changed(self, name: str) -> None:
+        self.model.estimator = name
+        acq = self.model.acquisition
+        if acq is not None and not self.model.running and acq.listener.accumulator.trial_count:
+            acq.estimator = name
+            self.attempt(acq.update_products)
+
+    # Acquisition ---------------------------------------------------------------------------
+    def session_root(self) -> Path:
+        return Path(self.session_panel.root.text()).expanduser()
+
+    def start_acquisition(self, depth_mm: float | None = None):
+        """Start acquiring into a new session folder; returns the ``LabAcquisition`` or None."""
+        depth = self.acquire_panel.depth_mm() if depth_mm is None else float(depth_mm)
+        if self.model.settings != self.pattern_panel.settings() and not self.model.running \
+                and not self.set_pattern_settings(self.pattern_panel.settings()):
+            return None  # what the panel shows cannot run: say so rather than run other trials
+        root = self.session_root()
+        try:
+            root.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            self.error(f"session folder {str(root)!r} cannot be created: {exc.strerror}")
+            return None
+        folder = new_session_folder(root, stamp=time.strftime("%Y%m%d-%H%M%S"))
+        acq = self.attempt(self.model.start_acquisition, folder, depth_mm=depth, fsync=self.fsync)
+        if acq is not None:
+            self.acquire_panel.pause_button.setChecked(False)
+            self.info(f"acquiring {acq.total} steps at {depth:g} mm into {folder.name}")
+        return acq
+
+    def stop_acquisition(self) -> None:
+        # Never wait for the worker here: it may be waiting for this thread to present a frame.
+        if self.model.running:
+            self.model.acquisition.cancel()
+
+    def pause_acquisition(self, paused: bool) -> None:
+        acq = self.model.acquisition
+        if acq is None or not self.model.running:
+            return
+        acq.pause() if paused else acq.resume()
+
+    def snap(self) -> None:
+        self.tasks.run(self.model.snap, lambda c: self._show_live(c.image), self.error,
+                       name="sac-snap")
+
+    def set_depth(self, depth_mm: float) -> None:
+        """The slider moved: refocus the SAP now (the confocal image waits for a new run)."""
+        self.model.depth_mm = float(depth_mm)
+        if self.model.floodlit_source is None:
+            return
+        self._refocused = self.attempt(self.model.refocused_sap, depth_mm)
+        if self._refocused is not None:
+            imaging.show(self.focus_view, self._refocused.image)
+            self._update_results()
+
+    # The 30 Hz refresh -------------------------------------------------------------------------
+    def refresh(self) -> None:
+        """Draw whatever is new; called by the timer on the GUI thread."""
+        acq = self.model.acquisition
+        frame = self.projector_control.take_frame()
+        if frame is not None:
+            imaging.show(self.projector_panel.preview, frame[1][0])
+        if acq is None:
+            return
+        item = acq.frames.take()
+        if item is not None:
+            self._show_live(item[1])
+        views = acq.views.take()
+        if views is not None:
+            imaging.show(self.views_view, mosaic(views))
+        had_floodlit = self.model.floodlit_source is not None
+        if self.model.take_products() is not None:
+            if not had_floodlit or self._refocused is None:
+                self.set_depth(self.acquire_panel.depth_mm())
+            self._update_results()
+            self.update_matte()
+        progress = acq.progress
+        done = progress.done if progress else acq.writer.next_index
+        self.acquire_panel.show_progress(done, acq.total, progress.eta_s if progress else None,
+                                         acq.state)
+        state = (acq, acq.state)
+        if state != self._last_state:
+            self._last_state = state
+            self._state_changed(acq)
+
+    def _state_changed(self, acq) -> None:
+        if acq.state == "done":
+            self.info(f"{acq.folder.name}: {acq.message}")
+            self.refresh_sessions()
+        elif acq.state in ("paused", "failed", "cancelled") and acq.message:
+            (self.info if acq.state == "cancelled" or acq.message == "paused"
+             else self.error)(f"{acq.folder.name}: {acq.message}")
+            self.refresh_sessions()
+        if acq.error:
+            self.error(acq.error)
+
+    def _show_live(self, frame) -> None:
+        imaging.show(self.live_view, display_frame(frame))
+
+    # Results -------------------------------------------------------------------------------
+    def current_results(self) -> dict:
+        if self.model.products is None:
+            return {}
+        return result_images(self.model.products, refocused_sap=self._refocused)
+
+    def _update_results(self) -> None:
+        names = list(self.current_results())
+        current = self.result_choice.currentText()
+        if names != [self.result_choice.itemText(i) for i in range(self.result_choice.count())]:
+            self.result_choice.blockSignals(True)
+            self.result_choice.clear()
+            self.result_choice.addItems(names)
+            pick = current if current in names else next(n for n in names if "+ SAP" in n)
+            self.result_choice.setCurrentText(pick)
+            self.result_choice.blockSignals(False)
+        self._draw_result()
+
+    def _draw_result(self) -> None:
+        images = self.current_results()
+        name = self.result_choice.currentText()
+        if name in images:
+            imaging.show(self.result_view, images[name])
+
+    def export_all(self, folder, suffix: str | None = None) -> list[Path]:
+        suffix = suffix or self.export_format.currentText()
+        written = self.attempt(export_results, self.current_results(), folder, suffix=suffix)
+        if written:
+            self.info(f"{len(written)} results written to {folder}")
+        return written or []
+
+    def _choose_export(self) -> None:
+        folder = QFileDialog.getExistingDirectory(self, "Export results to")
+        if folder:
+            self.export_all(folder)
+
+    # Matte -------------------------------------------------------------------------------
+    def current_matte(self) -> np.ndarray | None:
+        mp = self.matte_panel
+        return self.model.matte(lo=mp.lo.value(), hi=mp.hi.value(), inverse=mp.inverse.isChecked())
+
+    def update_matte(self) -> None:
+        if self.model.products is None:
+            return
+        alpha = self.attempt(self.current_matte)
+        if alpha is not None:
+            imaging.show(self.matte_panel.preview, alpha)
+
+    def light_with_matte(self) -> None:
+        alpha = self.attempt(self.current_matte)
+        if alpha is None:
+            return
+        self.matte_panel.light_button.setEnabled(False)
+        self.tasks.run(lambda: self.model.light_with_matte(alpha), self._lit_ready,
+                       self._lit_failed, name="sac-light")
+
+    def _lit_ready(self, lit) -> None:
+        self.matte_panel.light_button.setEnabled(True)
+        self._lit = lit
+        imaging.show(self.matte_panel.lit, lit.sap.image)
+        self._show_live(lit.captured)
+        self.info("scene lit through the matte and captured")
+
+    def _lit_failed(self, text: str) -> None:
+        self.matte_panel.light_button.setEnabled(True)
+        self.error(text)
+
+    # Sessions ----------------------------------------------------------------------------
+    def refresh_sessions(self) -> None:
+        panel = self.session_panel
+        panel.list.clear()
+        for folder in list_sessions(self.session_root()):
+            panel.list.addItem(folder.name)
+
+    def _choose_session_root(self) -> None:
+        folder = QFileDialog.getExistingDirectory(self, "Session folder", str(self.session_root()))
+        if folder:
+            self.session_panel.root.setText(folder)
+            self.refresh_sessions()
+
+    def _open_selected_session(self) -> None:
+        item = self.session_panel.list.currentItem()
+        if item is None:
+            self.error("pick a session in the list first")
+            return
+        self.open_session(self.session_root() / item.text())
+
+    def open_session(self, folder) -> None:
+        """Reconstruct a saved session again (on a worker); its results replace the shown ones."""
+        from engine.lab.model import reprocess_session
+        folder = Path(folder)
+        estimator = self.model.estimator
+        self.info(f"reprocessing {folder.name} ...")
+        self.tasks.run(lambda: reprocess_session(folder, estimator=estimator),
+                       self._session_ready, lambda text: self.error(f"{folder.name}: {text}"),
+                       name="sac-reprocess")
+
+    def _session_ready(self, reprocessed) -> None:
+        self.model.adopt(reprocessed)
+        self._refocused = None
+        self.set_depth(self.acquire_panel.depth_mm())
+        self._update_results()
+        self.update_matte()
+        self.info(f"{reprocessed.session.folder.name}: reprocessed "
+                  f"{len(reprocessed.session.plan)} steps at {reprocessed.depth_mm:g} mm")
+
+    # Settings ------------------------------------------------------------------------------
+    def _restore(self, session_root) -> None:
+        s = self.settings
+        for combo, key in ((self.bench_panel.rig, "rig"), (self.bench_panel.scene, "scene")):
+            value = s.value(key, "demo" if key == "rig" else "soldier")
+            if combo.findText(str(value)) >= 0:
+                combo.setCurrentText(str(value))
+        try:
+            pattern = json.loads(str(s.value("pattern", "{}")))
+        except ValueError:
+            pattern = {}
+        self.pattern_panel.set_settings(PatternSettings.from_dict(pattern))
+        for view, key in ((self.live_view, "levels/live"), (self.result_view, "levels/result")):
+            try:
+                imaging.set_levels(view, json.loads(str(s.value(key, "null"))))
+            except ValueError:
+                pass
+        root = session_root or s.value("session_root", str(Path.home() / "sac-sessions"))
+        self.session_panel.root.setText(str(root))
+        try:
+            self.acquire_panel.depth_spin.setValue(float(s.value("depth_mm", 0.0)))
+        except (TypeError, ValueError):
+            pass
+        self.acquire_panel.estimator.setCurrentText(str(s.value("estimator", "normalized")))
+        self.projector_control.preferred_screen = str(s.value("screen", ""))
+        if s.value("geometry") is not None:
+            self.restoreGeometry(s.value("geometry"))
+        if s.value("window_state") is not None:
+            self.restoreState(s.value("window_state"))
+        self.refresh_sessions()
+
+    def save_settings(self) -> None:
+        s = self.settings
+        s.setValue("geometry", self.saveGeometry())
+        s.setValue("window_state", self.saveState())
+        s.setValue("rig", self.bench_panel.rig.currentText())
+        s.setValue("scene", self.bench_panel.scene.currentText())
+        s.setValue("pattern", json.dumps(self.pattern_panel.settings().to_dict()))
+        for view, key in ((self.live_view, "levels/live"), (self.result_view, "levels/result")):
+            if imaging.levels(view) is not None:
+                s.setValue(key, json.dumps(imaging.levels(view)))
+        s.setValue("session_root", str(self.session_root()))
+        s.setValue("depth_mm", self.acquire_panel.depth_mm())
+        s.setValue("estimator", self.acquire_panel.estimator.currentText())
+        s.setValue("screen", self.projector_control.preferred_screen)
+        s.sync()
+
+    def closeEvent(self, event) -> None:
+        from PySide6.QtCore import QCoreApplication
+        self.save_settings()
+        if self.model.running:
+            # Let the worker reach its end: it may need this thread to present a last frame.
+            self.model.acquisition.cancel()
+            deadline = time.monotonic() + 10.0
+            while self.model.running and time.monotonic() < deadline:
+                QCoreApplication.processEvents()
+                time.sleep(0.005)
+        self.projector_control.close_window()
+        self.refresh_timer.stop()
+        super().closeEvent(event)

@@ -1,0 +1,28 @@
+import pytest
+from PySide6.QtCore import QSettings
+
+from lab.conftest import demo_rig  # noqa: F401  (the shared bench fixture)
+
+
+@pytest.fixture
+def make_window(qtbot, demo_rig, tmp_path):  # noqa: F811
+    """``make_window()`` -> a MainWindow on the shared bench, settings and sessions in tmp."""
+    from sacapp.main_window import MainWindow
+
+    def make(**kwargs):
+        settings = QSettings(str(tmp_path / "sacapp.ini"), QSettings.Format.IniFormat)
+        window = MainWindow(settings=settings, rig=demo_rig, session_root=tmp_path / "sessions",
+                            fsync=False, **kwargs)
+        qtbot.addWidget(window)
+        window.show()
+        return window
+
+    return make
+
+
+def wait_done(qtbot, window, *, timeout_ms=60000):
+    """Wait until the window's acquisition has finished and its last products are shown."""
+    qtbot.waitUntil(lambda: window.model.acquisition is not None
+                    and window.model.acquisition.finished, timeout=timeout_ms)
+    qtbot.wait(100)  # one more refresh tick draws the last products
+    return window.model.acquisition

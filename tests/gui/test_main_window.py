@@ -1,0 +1,186 @@
+"""The lab window on the simulated bench (offscreen): what the widgets show is checked against
+the engine results behind them and against the bench's ground truth."""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+from PySide6.QtCore import Qt
+from PySide6.QtWidgets import QApplication
+
+from engine.calib.io import save_calibration
+from engine.lab.results import result_images
+from engine.pipeline.products import make_products, view_matte
+from engine.sim.truth import ground_truth
+from gui.conftest import wait_done
+from lab.bench import StoppingCamera
+from sacapp import imaging
+
+
+def shown(view):
+    return imaging.shown_image(view)
+
+
+def drawn(image):
+    return np.nan_to_num(image, nan=0.0)
+
+
+def folder_state(folder):
+    return sorted((str(p.relative_to(folder)), p.stat().st_size, p.stat().st_mtime_ns)
+                  for p in folder.rglob("*"))
+
+
+def test_acquire_refocus_matte_and_light(make_window, qtbot, demo_rig, tmp_path):
+    window = make_window()
+    window.pattern_panel.trials.setValue(8)
+    assert window.model.settings.trials == 8
+    assert "trials: 8" in window.pattern_panel.metrics.text()
+    updates = []
+    window.refresh_timer.timeout.connect(
+        lambda: updates.append(window.model.products and id(window.model.products)))
+    qtbot.mouseClick(window.acquire_panel.start_button, Qt.MouseButton.LeftButton)
+    acq = wait_done(qtbot, window)
+    assert acq.state == "done", acq.message
+    # The confocal image was updated more than once as trials arrived.
+    assert len({u for u in updates if u}) >= 2
+    assert window.acquire_panel.progress.value() == window.acquire_panel.progress.maximum() == 9
+    assert window.acquire_panel.progress_label.text().startswith("done: 9 of 9")
+
+    # The confocal + SAP image shown is make_products on the same listener.
+    expected = result_images(make_products(acq.listener))
+    name = window.result_choice.currentText()
+    assert name == "confocal + SAP (normalized)"
+    np.testing.assert_array_equal(shown(window.result_view), drawn(expected[name]))
+    window.result_choice.setCurrentText("direct")
+    np.testing.assert_array_equal(shown(window.result_view), drawn(expected["direct"]))
+    # The live view holds the last camera frame, the grid the last rectified views.
+    step, frame = acq.frames.peek()
+    np.testing.assert_array_equal(shown(window.live_view), frame[0])
+    assert shown(window.views_view).shape == (4 * 256 + 6, 4 * 256 + 6)
+
+    # Moving the slider refocuses the SAP at once; the confocal image stays.
+    before = shown(window.result_view).copy()
+    window.acquire_panel.depth_slider.setValue(24)  # 12 mm in 0.5 mm steps
+    assert window.acquire_panel.depth_mm() == 12.0
+    np.testing.assert_array_equal(shown(window.focus_view),
+                                  drawn(window.model.refocused_sap(12.0).image))
+    assert not np.array_equal(shown(window.focus_view),
+                              drawn(window.model.refocused_sap(0.0).image))
+    np.testing.assert_array_equal(shown(window.result_view), before)
+
+    # The matte preview is the engine's matte; lighting through it brightens the target.
+    window.matte_panel.lo.setValue(0.3)
+    window.matte_panel.hi.setValue(0.6)
+    alpha = view_matte(window.model.products, lo=0.3, hi=0.6)
+    np.testing.assert_array_equal(shown(window.matte_panel.preview), alpha)
+    qtbot.mouseClick(window.matte_panel.light_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: window._lit is not None, timeout=30000)
+    on = ground_truth(demo_rig.bench).target_visible
+    lit = window._lit.sap.image
+    assert np.nanmean(lit[on]) > 3 * np.nanmean(lit[~on])
+    np.testing.assert_array_equal(shown(window.matte_panel.lit), drawn(lit))
+    # The projector dock shows the matte frame that was sent.
+    qtbot.waitUntil(lambda: shown(window.projector_panel.preview) is not None
+                    and np.array_equal(shown(window.projector_panel.preview),
+                                       window._lit.frame[0]), timeout=5000)
+
+    # Every result exports, TIFF keeping the values.
+    out = tmp_path / "export"
+    out.mkdir()
+    written = window.export_all(out, ".tiff")
+    assert len(written) == len(window.current_results())
+    confocal = cv2.imread(str(out / "confocal_SAP_normalized.tiff"), cv2.IMREAD_UNCHANGED)
+    np.testing.assert_array_equal(confocal, expected[name].astype(np.float32))
+    assert len(window.export_all(out, ".png")) == len(written)
+
+    # The saved session reprocesses to the same image from the browser.
+    window.refresh_sessions()
+    assert window.session_panel.list.count() == 1
+    window.session_panel.list.setCurrentRow(0)
+    window.model.products = None
+    qtbot.mouseClick(window.session_panel.open_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: window.model.products is not None, timeout=30000)
+    window.result_choice.setCurrentText(name)
+    np.testing.assert_allclose(shown(window.result_view), drawn(expected[name]), atol=1e-6)
+
+
+def test_shortcuts_start_and_stop(make_window, qtbot):
+    window = make_window()
+    window.pattern_panel.trials.setValue(32)
+    window.activateWindow()
+    qtbot.waitUntil(lambda: QApplication.activeWindow() is window, timeout=5000)
+    qtbot.wait(50)  # the shortcut map settles after activation
+    qtbot.keyClick(window, Qt.Key.Key_F5)
+    qtbot.waitUntil(lambda: window.model.running, timeout=5000)
+    qtbot.waitUntil(lambda: window.model.acquisition.writer.next_index >= 2, timeout=30000)
+    qtbot.keyClick(window, Qt.Key.Key_Escape)
+    acq = wait_done(qtbot, window)
+    assert acq.state == "cancelled" and acq.writer.next_index < acq.total
+    assert window.messages[-1][0] == "info" and "cancelled" in window.messages[-1][1]
+
+
+def test_bad_input_gives_messages_and_leaves_the_app_usable(make_window, qtbot, demo_rig,
+                                                           tmp_path, monkeypatch):
+    window = make_window()
+    # A calibration from another rig: refused, the current one kept.
+    kept = window.model.calibration
+    other = kept.__class__(**{**kept.__dict__, "rig_name": "paper"})
+    assert not window.load_calibration(save_calibration(tmp_path / "paper.json", other))
+    assert window.messages[-1][0] == "error" and "rig 'paper', not 'demo'" in window.messages[-1][1]
+    assert window.model.calibration is kept
+    assert "simulator truth" in window.bench_panel.calibration_label.text()
+
+    # A session that fails to load: message, folder untouched.
+    broken = tmp_path / "sessions" / "session-broken"
+    (broken / "frames").mkdir(parents=True)
+    (broken / "manifest.json").write_text(json.dumps({"schema": "sac-session"}))
+    before = folder_state(broken)
+    window.open_session(broken)
+    qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=10000)
+    assert window.messages[-1][0] == "error" and window.messages[-1][1].startswith("session-broken:")
+    assert folder_state(broken) == before
+
+    # No second screen (offscreen has one): the projector window is refused.
+    window.projector_control.refresh_screens()
+    assert not window.projector_control.open_window()
+    assert "needs a second screen" in window.messages[-1][1]
+    assert "needs a second screen" in window.projector_panel.size_label.text()
+
+    # A camera that stops delivering: the run pauses with a message, frames stay on disk.
+    window.pattern_panel.trials.setValue(4)
+    monkeypatch.setattr(demo_rig, "camera", StoppingCamera(demo_rig.camera, good=3))
+    acq = window.start_acquisition()
+    qtbot.waitUntil(lambda: acq.state == "paused", timeout=30000)
+    qtbot.wait(100)
+    assert window.messages[-1][0] == "error" and "step 3" in window.messages[-1][1]
+    window.stop_acquisition()
+    acq = wait_done(qtbot, window)
+    assert acq.state == "cancelled"
+    assert len((acq.folder / "journal.jsonl").read_text().splitlines()) == 3
+    # Still usable once the camera is back.
+    monkeypatch.undo()
+    window.pattern_panel.trials.setValue(2)
+    window.start_acquisition()
+    assert wait_done(qtbot, window).state == "done"
+
+
+def test_settings_persist(make_window, qtbot):
+    window = make_window()
+    window.pattern_panel.trials.setValue(5)  # odd: the permuted design refuses it
+    assert "multiple of 2" in window.pattern_panel.metrics.text()
+    assert window.start_acquisition() is None and window.model.acquisition is None
+    window.pattern_panel.trials.setValue(6)
+    window.pattern_panel.seed.setValue(7)
+    window.acquire_panel.depth_spin.setValue(6.5)
+    window.start_acquisition()
+    wait_done(qtbot, window)
+    window.live_view.setLevels(100.0, 900.0)
+    window.close()
+    again = make_window()
+    assert again.pattern_panel.settings().trials == 6 and again.pattern_panel.settings().seed == 7
+    assert again.model.settings.seed == 7, again.messages
+    assert again.acquire_panel.depth_mm() == 6.5
+    again.snap()
+    qtbot.waitUntil(lambda: shown(again.live_view) is not None, timeout=10000)
+    assert imaging.levels(again.live_view) == [100.0, 900.0]
