@@ -263,3 +263,35 @@ def predistort(pattern_light: np.ndarray, response: Response, *, dtype: str = "u
     codes = np.interp(target, light[keep], response.codes[keep])
     top = np.iinfo(dtype).max
     return np.clip(np.round(codes * (top / response.max_code)), 0, top).astype(dtype)
+
+
+def _entry(radiometry: dict, key: str, index: int):
+    entry = radiometry.get(key)
+    if isinstance(entry, list):
+        if not 0 <= index < len(entry):
+            raise SacError(f"radiometry: no {key} response for physical device {index} "
+                           f"({len(entry)} stored)")
+        entry = entry[index]
+    return entry
+
+
+def camera_response_of(calibration, index: int = 0) -> Response:
+    """The response to linearise physical camera ``index``'s frames with.
+
+    ``calibration.radiometry["camera"]`` is one response dict or a list (one per physical
+    camera); without one the camera is taken as linear up to its format's white level.
+    """
+    entry = _entry(calibration.radiometry, "camera", index)
+    if entry is not None:
+        return Response.from_json(entry)
+    fmt = calibration.camera_format
+    top = int(np.iinfo(fmt.dtype).max)
+    white = getattr(fmt, "white_level", None) or top
+    codes = np.array([0.0, float(white)] + ([float(top)] if white < top else []))
+    return Response("linear", codes, np.minimum(codes / white, 1.0)[:, None], top)
+
+
+def projector_response_of(calibration, index: int = 0) -> Response | None:
+    """Physical projector ``index``'s response, or None if it is linear (nothing to undo)."""
+    entry = _entry(calibration.radiometry, "projector", index)
+    return None if entry is None else Response.from_json(entry)

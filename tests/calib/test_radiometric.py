@@ -226,3 +226,28 @@ def test_simulated_bench_gamma_camera_and_projector_calibrated_to_linear():
     naive = np.array([light(c) for c in np.round(wanted * fmt.max_value).astype(fmt.dtype)])
     naive = (naive - naive[0]) / (naive[-1] - naive[0])
     assert np.abs(naive - wanted).max() > 0.2  # gamma 2.2: a half level gives a fifth of the light
+
+
+def test_responses_from_a_calibration():
+    from engine.calib.radiometric import camera_response_of, projector_response_of
+    from engine.calib.structure import Calibration, FrameFormat
+
+    def calib(radiometry, camera_format):
+        return Calibration("r", (10, 10), 1.0, 100.0, (), (), FrameFormat(1, (8, 8), "uint8"),
+                           camera_format, radiometry=radiometry)
+
+    fmt16 = FrameFormat(2, (8, 8), "uint16")
+    plain = calib({}, fmt16)
+    np.testing.assert_allclose(linearise(np.array([0, 32768, 65535], np.uint16), camera_response_of(plain)),
+                               [0.0, 32768 / 65535, 1.0], rtol=1e-6)
+    assert projector_response_of(plain) is None
+    twelve = calib({}, FrameFormat(1, (8, 8), "uint16", white_level=4095))  # 12-bit data
+    np.testing.assert_allclose(linearise(np.array([0, 2048, 4095, 5000], np.uint16),
+                                         camera_response_of(twelve)), [0, 2048 / 4095, 1, 1], rtol=1e-6)
+    two = calib({"camera": [gamma_response(2.2, max_code=65535).to_json(),
+                            linear_response(max_code=65535).to_json()],
+                 "projector": gamma_response(2.0).to_json()}, fmt16)
+    assert camera_response_of(two, 0).kind == "gamma" and camera_response_of(two, 1).kind == "linear"
+    assert projector_response_of(two).kind == "gamma"
+    with pytest.raises(SacError, match="no camera response for physical device 2"):
+        camera_response_of(two, 2)
