@@ -129,6 +129,11 @@ class Calibration:
         """c_ref: the mean aperture position of the projectors (col, row)."""
         return np.mean([p.aperture_ref_px for p in self.projectors], axis=0)
 
+    def central_camera(self) -> int:
+        """Index of the camera nearest the aperture centre (the single view of figures)."""
+        centre = self.reference_aperture_px
+        return int(np.argmin([np.hypot(*(np.asarray(c.aperture_ref_px, float) - centre)) for c in self.cameras]))
+
     def relative_depth(self, depth_mm: float) -> float:
         """mu = d / (Z - d) for a plane ``depth_mm`` in front of the reference plane."""
         if depth_mm >= self.focal_distance_mm:

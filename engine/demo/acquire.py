@@ -15,11 +15,13 @@ from engine.recon.rectify import plan_rectification, rectify
 
 def confocal_run(rig: SimulatedRig, calibration, *, family: str, trials: int | None, tile_px: int,
                  margin_px: int, seed: int = 0, depth_mm: float = 0.0, fill: float = 0.5,
-                 **options) -> ConfocalListener:
-    """Floodlit step plus ``trials`` coded trials, fed to a fresh ``ConfocalListener``."""
+                 coaxial_probe: bool = False, **options) -> ConfocalListener:
+    """Floodlit step (and optionally the coaxial probe of the central camera) plus ``trials``
+    coded trials, fed to a fresh ``ConfocalListener``."""
     patterns = generate(family, shape_rc=calibration.ref_shape_rc, trials=trials, tile_px=tile_px,
                         margin_px=margin_px, fill=fill, seed=seed, **options)
-    plan = Plan(len(patterns), pattern={**patterns.params, "depth_mm": depth_mm}, floodlit=True)
+    plan = Plan(len(patterns), pattern={**patterns.params, "depth_mm": depth_mm}, floodlit=True,
+                coaxial=coaxial_probe)
     listener = ConfocalListener(calibration, patterns, depth_mm=depth_mm)
     rig.camera.open()
     run_in_memory(rig.projector, rig.camera, plan, PlanFrames(calibration, patterns, depth_mm=depth_mm), listener)

@@ -84,7 +84,8 @@ def band_figures(products, truth, calibration, *, focal_depth_mm: float, tile_px
     cam = products.camera
     F = single_view(products.floodlit, cam)
     C = single_view(products.confocal["normalized"], cam)
-    valid = F.valid & C.valid & (F.image > 0.2 * np.percentile(F.image[F.valid], 99)) & truth.target_visible
+    # Every surface counts (a cross-section cuts whatever is there), lit well enough to judge.
+    valid = F.valid & C.valid & (F.image > 0.05 * np.percentile(F.image[F.valid], 99)) & (truth.visible_object >= 0)
     valid = erode(valid, 2)
     offset = np.nan_to_num(truth.depth_mm, nan=np.inf) - focal_depth_mm
     ratio = C.image / np.where(valid, F.image, 1.0)
@@ -92,7 +93,7 @@ def band_figures(products, truth, calibration, *, focal_depth_mm: float, tile_px
     measured = np.full(centres.shape, np.nan)
     for i, c in enumerate(centres):
         sel = valid & (np.abs(offset - c) <= bin_mm / 2)
-        if sel.sum() >= 30:
+        if sel.sum() >= 100:
             measured[i] = float(np.mean(ratio[sel]))
     fine = np.linspace(-span_mm, span_mm, 401)
     q = tile_fraction(calibration, cam, fine, tile_px=tile_px, margin_px=margin_px, focal_depth_mm=focal_depth_mm)

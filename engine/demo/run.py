@@ -14,7 +14,8 @@ from engine.demo.hotspot import tile_fraction
 from engine.demo.outputs import contact_sheet, display, write_image, write_report
 from engine.devices.simulated import SimulatedRig
 from engine.errors import SacError
-from engine.pipeline.products import make_products, matte_frame, single_view, view_matte
+from engine.pipeline.products import filled, make_products, matte_frame, single_view, view_matte
+from engine.recon.estimate import Estimate
 from engine.sim.truth import ground_truth
 
 # Paper-like settings per scene (section 5: sinuous for figs. 8, 9, 12; pseudo-random for
@@ -23,15 +24,15 @@ RECIPES = {
     "soldier": dict(family="sinuous", trials=32, tile_px=16, margin_px=2),
     "plant": dict(family="sinuous", trials=32, tile_px=16, margin_px=2),
     "blocks": dict(family="pseudo-random", trials=32, tile_px=8, margin_px=1),
-    "murky": dict(family="permuted", trials=32, tile_px=8, margin_px=1),
-    "relief": dict(family="pseudo-random", trials=48, tile_px=8, margin_px=1),
+    "murky": dict(family="sinuous", trials=32, tile_px=16, margin_px=2, coaxial_probe=True),
+    "relief": dict(family="pseudo-random", trials=48, tile_px=16, margin_px=2),
     "screen": dict(family="sinuous", trials=16, tile_px=16, margin_px=2),
     "target": dict(family="sinuous", trials=16, tile_px=16, margin_px=2),
 }
 # Nipkow-style scan: spots spaced wider than the spread of an off-plane point's rays.
 SCAN = dict(family="multispot", trials=None, tile_px=16, margin_px=2, spacing_tiles=6)
 MATTE_LO, MATTE_HI = 0.1, 0.3
-RELIEF_DEPTHS_MM = (0.0, 12.0, 24.0)
+RELIEF_DEPTHS_MM = (0.0, 8.0, 16.0)
 
 
 def hot_spot_edge_mm(calibration, camera: int, *, tile_px: int, margin_px: int) -> float:
@@ -45,14 +46,14 @@ def hot_spot_edge_mm(calibration, camera: int, *, tile_px: int, margin_px: int) 
 def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = None, seed: int = 0,
              calibration=None, trials: int | None = None) -> dict:
     """Run the whole loop on ``scene`` and return the report (written to ``out`` if given)."""
-    if scene not in RECIPES:
+    if Path(scene).stem not in RECIPES:
         raise SacError(f"sac demo knows the scenes {', '.join(RECIPES)}; got {scene!r}")
     started = time.perf_counter()
     bench_rig = SimulatedRig(rig, scene, seed=seed)
     calib = calibration or bench_rig.calibration_truth()
     if calib.rig_name != bench_rig.bench.rig.spec.name:
         raise SacError(f"calibration is for rig {calib.rig_name!r}, not {rig!r}")
-    recipe = dict(RECIPES[scene])
+    recipe = dict(RECIPES[Path(scene).stem])
     if trials is not None:
         recipe["trials"] = int(trials)
     listener = confocal_run(bench_rig, calib, seed=seed, **recipe)
@@ -96,7 +97,7 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
         figures["soldier_correlation"] = correlation_figures(
             {"sap": products.sap, "confocal": single_view(products.confocal["normalized"], cam),
              "confocal_sap": products.confocal_sap}, truth_ref, valid)
-    if scene == "murky":
+    if Path(scene).stem == "murky":
         figures["legibility"], extra = _murky(bench_rig, calib, products, truth_ref, seed)
         images += extra
     if scene == "relief":
@@ -130,11 +131,13 @@ def _murky(bench_rig, calib, products, truth, seed):
                          estimator="scanned")
     card = erode(truth.target_image > 0, 4)
     valid = card & products.confocal_sap.valid & single_view(products.floodlit, cam).valid
-    candidates = {"side_lit": side, "synthetic_aperture_illumination": single_view(products.floodlit, cam).image,
-                  "scanned_confocal": single_view(scan.confocal["scanned"], cam).image,
-                  "coded_confocal": single_view(products.confocal["normalized"], cam).image,
-                  "coded_confocal_sap": products.confocal_sap.image}
-    scores = {name: ncc(img, truth.target_image, valid) for name, img in candidates.items()}
+    candidates = {"side_lit": side, "synthetic_aperture_illumination": single_view(products.floodlit, cam),
+                  "scanned_confocal": single_view(scan.confocal["scanned"], cam),
+                  "coded_confocal": single_view(products.confocal["normalized"], cam),
+                  "coded_confocal_sap": products.confocal_sap}
+    # What a reader sees: never-extracted margin pixels filled from their neighbours.
+    shown = {name: filled(img) if isinstance(img, Estimate) else img for name, img in candidates.items()}
+    scores = {name: ncc(img, truth.target_image, valid) for name, img in shown.items()}
     extra = [("side-lit (one projector)", side), ("scanned confocal", single_view(scan.confocal["scanned"], cam))]
     return scores, extra
 

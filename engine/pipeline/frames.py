@@ -7,6 +7,7 @@ import numpy as np
 from engine.acquisition.frame_id import spec_from_calibration, stamp_frame_id
 from engine.acquisition.plan import Step
 from engine.calib.structure import Calibration
+from engine.errors import SacError
 from engine.patterns.sequence import PatternSequence
 from engine.projection.compose import compose_projector_frame, warp_to_region
 
@@ -15,16 +16,18 @@ class PlanFrames:
     """``frame_for_step(step)``: the physical projector frame of a plan step.
 
     dark: all off; floodlit: every virtual projector fully on (inside its region); coaxial: only
-    projector 0 on (the coaxial probe of camera 0); trial t: pattern t's lit mask. Everything is
+    the projector coaxial with ``probe_camera`` on (default: the central camera); trial t:
+    pattern t's lit image. Everything is
     composed for the focal plane ``depth_mm`` (plane + parallax) and stamped with the step's
     frame-id code when the rig has a frame-id patch.
     """
 
     def __init__(self, calibration: Calibration, patterns: PatternSequence, *, depth_mm: float = 0.0,
-                 frame_id: bool = True):
+                 frame_id: bool = True, probe_camera: int | None = None):
         self.calibration = calibration.at_depth(depth_mm)
         self.patterns = patterns
         self.id_spec = spec_from_calibration(calibration) if frame_id else None
+        self.probe_camera = calibration.central_camera() if probe_camera is None else probe_camera
         rows, cols = calibration.ref_shape_rc
         self._ones = np.ones((rows, cols), bool)
         self._buffer = np.zeros(calibration.projector_format.array_shape, calibration.projector_format.dtype)
@@ -40,7 +43,10 @@ class PlanFrames:
             frame = np.zeros_like(self._buffer)
         elif step.kind == "coaxial":
             frame = np.zeros_like(self._buffer)
-            device = self.calibration.projectors[0]
+            coaxial = self.calibration.cameras[self.probe_camera].coaxial_with
+            if coaxial is None:
+                raise SacError(f"camera {self.probe_camera} has no coaxial projector to probe")
+            device = self.calibration.projectors[coaxial]
             row0, col0, rows, cols = device.region_rc
             frame[device.physical_index, row0:row0 + rows, col0:col0 + cols] = \
                 warp_to_region(self._ones, self.calibration, device)

@@ -38,6 +38,7 @@ class ConfocalListener:
     calibration : the rig's calibration (at the reference plane).
     patterns : the pattern sequence the trials were lit with.
     depth_mm : the focal plane the trials were composed for.
+    probe_camera : the camera whose coaxial share the plan's coaxial step measures.
     workers : threads for rectification.
 
     Attributes
@@ -48,7 +49,7 @@ class ConfocalListener:
     """
 
     def __init__(self, calibration: Calibration, patterns: PatternSequence, *, depth_mm: float = 0.0,
-                 workers: int = 2):
+                 workers: int = 2, probe_camera: int | None = None):
         self.calibration = calibration.at_depth(depth_mm)
         self.patterns = patterns
         self.depth_mm = float(depth_mm)
@@ -60,6 +61,7 @@ class ConfocalListener:
         self.floodlit_views: np.ndarray | None = None
         self.dark_views: np.ndarray | None = None
         self.steps_seen = 0
+        self.probe_camera = calibration.central_camera() if probe_camera is None else probe_camera
 
     @property
     def last_views(self) -> np.ndarray:
@@ -73,7 +75,7 @@ class ConfocalListener:
         elif step.kind == "floodlit":
             self.floodlit_views = self.stream.add_floodlit(frames).copy()
         elif step.kind == "coaxial":
-            self.stream.add_coaxial_probe(frames, views=[0])
+            self.stream.add_coaxial_probe(frames, views=[self.probe_camera])
         elif step.kind == "dark":
             self.dark_views = self._rectify_only(frames)
         else:

@@ -18,13 +18,6 @@ from engine.recon.separation import separate_direct_global
 ESTIMATORS = ("normalized", "differential", "paper_eq", "scanned")
 
 
-def reference_camera(calibration: Calibration) -> int:
-    """Index of the camera nearest the aperture centre (the 'single view' of the figures)."""
-    centre = calibration.reference_aperture_px
-    distances = [np.hypot(*(np.asarray(c.aperture_ref_px) - centre)) for c in calibration.cameras]
-    return int(np.argmin(distances))
-
-
 def estimator_views(accumulator, name: str) -> Estimate:
     """Per-camera confocal images (V, rows, cols) by one estimator.
 
@@ -79,7 +72,7 @@ def make_products(listener, *, estimator: str = "normalized", sap_method: str = 
     combined = confocal_sap(confocal[estimator], method=sap_method)
     separation = separate_direct_global(acc)
     return Products(floodlit, sap, confocal, combined, separation.direct, separation.global_,
-                    reference_camera(calibration), estimator)
+                    calibration.central_camera(), estimator)
 
 
 def filled(estimate: Estimate, *, radius_px: float = 2.0) -> np.ndarray:

@@ -1,0 +1,70 @@
+"""The reconstruction issue's figures, measured by ``sac demo`` against ground truth."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from engine.demo.run import run_demo
+
+
+@pytest.fixture(scope="module")
+def reports(tmp_path_factory):
+    cache = {}
+
+    def get(scene):
+        if scene not in cache:
+            cache[scene] = run_demo(scene, out=tmp_path_factory.mktemp(scene))
+        return cache[scene]
+
+    return get
+
+
+def test_blocks_residual_differential_and_scanned_contrast(reports):
+    figures = reports("blocks")["figures"]
+    contrast, scanned = figures["contrast"], figures["scanned"]
+    assert contrast["off_pixels"] > 3000 and contrast["on_pixels"] > 3000
+    assert abs(contrast["off_plane_residual"]) <= 0.10
+    assert contrast["differential_gain"] >= 1.25
+    assert scanned["scanned_on_over_off"] >= scanned["projectors"] / 2
+
+
+def test_plant_holdout_matte_matches_the_visible_screen(reports):
+    figures = reports("plant")["figures"]
+    assert figures["plant_matte_iou"] >= 0.95
+    # Loading the matte back lights the screen and leaves the leaves dark (paper figure 10).
+    assert figures["matte"]["lit_holdout_on_target_over_elsewhere"] > 2.0
+    assert figures["matte"]["lit_inverse_on_target_over_elsewhere"] < 0.5
+
+
+def test_soldier_confocal_plus_sap_makes_the_plant_vanish(reports):
+    corr = reports("soldier")["figures"]["soldier_correlation"]
+    assert corr["confocal_sap"] > corr["sap"]
+    assert corr["confocal_sap"] > corr["confocal"]
+
+
+def test_murky_legibility_follows_figure_11(reports):
+    scores = reports("murky")["figures"]["legibility"]
+    order = ["side_lit", "synthetic_aperture_illumination", "scanned_confocal", "coded_confocal",
+             "coded_confocal_sap"]
+    values = [scores[name] for name in order]
+    assert values == sorted(values), scores
+
+
+def test_relief_cross_sections_have_the_predicted_band(reports):
+    bands = reports("relief")["figures"]["cross_sections"]
+    assert len(bands) == 3
+    for band in bands:
+        assert band["measured_fwhm_mm"] == pytest.approx(band["predicted_fwhm_mm"], rel=0.25), band
+
+
+def test_sac_demo_writes_the_contact_sheet_and_report(tmp_path):
+    result = subprocess.run([sys.executable, "-m", "engine.cli.main", "demo", "--scene", "blocks",
+                             "--out", str(tmp_path)], capture_output=True, text=True)
+    assert result.returncode == 0, result.stderr
+    report = json.loads((tmp_path / "report.json").read_text())
+    assert report["scene"] == "blocks" and "contrast" in report["figures"]
+    for name in ("contact-sheet.png", "floodlit-one-view.png", "SAP.png", "confocal-normalized.tif",
+                 "confocal-plus-SAP.png", "holdout-matte.png", "lit-by-holdout.png", "direct.png"):
+        assert (tmp_path / name).is_file(), name
