@@ -8,9 +8,26 @@ import pyqtgraph as pg
 pg.setConfigOptions(imageAxisOrder="row-major", antialias=False)
 
 
+HISTOGRAM_BINS = 64
+
+
+class _ImageItem(pg.ImageItem):
+    """An image item whose histogram has few bins.
+
+    The histogram is redrawn with every frame; pyqtgraph's automatic bins (hundreds for
+    16-bit data) make its filled curve the costliest thing painted on the GUI thread.
+    """
+
+    def getHistogram(self, bins=HISTOGRAM_BINS, step="auto", perChannel=False,
+                     targetImageSize=200, **kwargs):
+        return super().getHistogram(bins=bins, step=step, perChannel=perChannel,
+                                    targetImageSize=targetImageSize, **kwargs)
+
+
 def make_view(name: str) -> pg.ImageView:
     """An image view with a histogram and levels, without the ROI/normalisation buttons."""
-    view = pg.ImageView(name=name)
+    # ImageView insists on an item that already holds an image: a 1x1 placeholder.
+    view = pg.ImageView(name=name, imageItem=_ImageItem(np.zeros((1, 1), np.float32)))
     view.ui.roiBtn.hide()
     view.ui.menuBtn.hide()
     view.setObjectName(name)
@@ -32,6 +49,9 @@ def show(view: pg.ImageView, image: np.ndarray, *, keep_levels: bool = True) -> 
     else:
         view.setImage(image, autoLevels=first or not keep_levels, autoRange=first,
                       autoHistogramRange=first or not keep_levels)
+    if first:
+        # Fitted once; later frames keep the operator's zoom and skip the bounds pass.
+        view.getView().disableAutoRange()
     view.has_image = True
 
 
@@ -54,4 +74,4 @@ def set_levels(view: pg.ImageView, lo_hi) -> None:
 
 def shown_image(view: pg.ImageView) -> np.ndarray | None:
     """The array the view currently draws (what tests compare with the engine)."""
-    return None if view.image is None else np.asarray(view.image)
+    return np.asarray(view.image) if view.has_image else None

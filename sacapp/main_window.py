@@ -9,6 +9,7 @@ takes the newest frame, views, products and progress from one-slot queues.
 from __future__ import annotations
 
 import json
+import sys
 import time
 from pathlib import Path
 
@@ -48,6 +49,9 @@ class MainWindow(QMainWindow):
     def __init__(self, *, settings: QSettings | None = None, rig=None, session_root=None,
                  fsync: bool = True):
         super().__init__()
+        # The acquisition's threads (capture, writing, rectification) hold the GIL between
+        # their numpy calls; a 1 ms switch interval (not 5) lets the GUI thread back sooner.
+        sys.setswitchinterval(min(sys.getswitchinterval(), 0.001))
         self.setWindowTitle("sac lab")
         self.settings = settings or QSettings("sac", "sacapp")
         self.model = LabModel()
@@ -58,6 +62,9 @@ class MainWindow(QMainWindow):
         self._last_state: tuple[object, str] | None = None
         self._refocused = None
         self._lit = None
+        self._starting = False
+        self._pattern_request = None
+        self._pending: dict = {}  # view -> callable giving its newest image (drawn one a tick)
         self._build()
         self.projector_control = ProjectorControl(self)
         self._restore(session_root)
@@ -154,7 +161,11 @@ class MainWindow(QMainWindow):
         ap.reacquire_button.clicked.connect(lambda: self.start_acquisition(ap.depth_mm()))
         ap.depth_changed.connect(self.set_depth)
         ap.estimator.currentTextChanged.connect(self._estimator_changed)
-        self.pattern_panel.changed.connect(self.set_pattern_settings)
+        # Typing in a spin box changes it per keystroke: check once the operator pauses.
+        self._pattern_timer = QTimer(self, singleShot=True, interval=150)
+        self._pattern_timer.timeout.connect(
+            lambda: self.set_pattern_settings(self.pattern_panel.settings()))
+        self.pattern_panel.changed.connect(lambda *_: self._pattern_timer.start())
         bp = self.bench_panel
         bp.open_button.clicked.connect(self.open_bench)
         bp.load_button.clicked.connect(self._choose_calibration)
@@ -247,16 +258,27 @@ class MainWindow(QMainWindow):
         self.wizard = CalibrationWizard(self)
         self.wizard.show()
 
-    def set_pattern_settings(self, settings: PatternSettings) -> bool:
-        try:
-            summary = self.model.set_settings(settings)
-        except Exception as exc:
-            self.pattern_panel.metrics.setText(f"<span style='color:#c0392b'>"
-                                               f"{error_text(exc)}</span>")
-            self.error(error_text(exc))
-            return False
+    def set_pattern_settings(self, settings: PatternSettings) -> None:
+        """Check the panel's settings on a worker (a large design takes a while) and adopt
+        them with their figures, unless the operator has changed them again meanwhile."""
+        self._pattern_request = settings
+        self.pattern_panel.metrics.setText("computing the pattern figures ...")
+        self.tasks.run(lambda: self.model.check_settings(settings),
+                       lambda summary: self._pattern_checked(settings, summary),
+                       lambda text: self._pattern_refused(settings, text), name="sac-patterns")
+
+    def _pattern_checked(self, settings: PatternSettings, summary: dict) -> None:
+        if settings != self._pattern_request:
+            return
+        if not self.model.running:
+            self.model.settings = settings
         self.pattern_panel.metrics.setText("\n".join(summary_lines(summary)))
-        return True
+
+    def _pattern_refused(self, settings: PatternSettings, text: str) -> None:
+        if settings != self._pattern_request:
+            return
+        self.pattern_panel.metrics.setText(f"<span style='color:#c0392b'>{text}</span>")
+        self.error(text)
 
     def _estimator_changed(self, name: str) -> None:
         self.model.estimator = name
@@ -269,12 +291,17 @@ class MainWindow(QMainWindow):
     def session_root(self) -> Path:
         return Path(self.session_panel.root.text()).expanduser()
 
-    def start_acquisition(self, depth_mm: float | None = None):
-        """Start acquiring into a new session folder; returns the ``LabAcquisition`` or None."""
+    def start_acquisition(self, depth_mm: float | None = None) -> bool:
+        """Start acquiring the panel's patterns into a new session folder.
+
+        The acquisition is built on a worker (patterns, listener, session folder) and then
+        runs on the sequencer's thread; returns whether the request was accepted (refusals
+        and build errors appear as messages).
+        """
         depth = self.acquire_panel.depth_mm() if depth_mm is None else float(depth_mm)
-        if self.model.settings != self.pattern_panel.settings() and not self.model.running \
-                and not self.set_pattern_settings(self.pattern_panel.settings()):
-            return None  # what the panel shows cannot run: say so rather than run other trials
+        if self._starting or self.model.running:
+            self.error("an acquisition is already running (stop it first)")
+            return False
         root = self.session_root()
         try:
             root.mkdir(parents=True, exist_ok=True)
@@ -282,11 +309,21 @@ class MainWindow(QMainWindow):
             self.error(f"session folder {str(root)!r} cannot be created: {exc.strerror}")
             return None
         folder = new_session_folder(root, stamp=time.strftime("%Y%m%d-%H%M%S"))
-        acq = self.attempt(self.model.start_acquisition, folder, depth_mm=depth, fsync=self.fsync)
-        if acq is not None:
-            self.acquire_panel.pause_button.setChecked(False)
-            self.info(f"acquiring {acq.total} steps at {depth:g} mm into {folder.name}")
-        return acq
+        settings, fsync = self.pattern_panel.settings(), self.fsync
+        self._starting = True
+        self.tasks.run(lambda: self.model.start_acquisition(folder, depth_mm=depth,
+                                                            settings=settings, fsync=fsync),
+                       self._started, self._start_failed, name="sac-start")
+        return True
+
+    def _started(self, acq) -> None:
+        self._starting = False
+        self.acquire_panel.pause_button.setChecked(False)
+        self.info(f"acquiring {acq.total} steps at {acq.depth_mm:g} mm into {acq.folder.name}")
+
+    def _start_failed(self, text: str) -> None:
+        self._starting = False
+        self.error(text)
 
     def stop_acquisition(self) -> None:
         # Never wait for the worker here: it may be waiting for this thread to present a frame.
@@ -319,15 +356,21 @@ class MainWindow(QMainWindow):
         acq = self.model.acquisition
         frame = self.projector_control.take_frame()
         if frame is not None:
-            imaging.show(self.projector_panel.preview, frame[1][0])
+            self._pending[self.projector_panel.preview] = lambda f=frame[1][0]: f
+        if acq is not None:
+            item = acq.frames.take()
+            if item is not None:
+                self._pending[self.live_view] = lambda f=item[1]: display_frame(f)
+            views = acq.views.take()
+            if views is not None:
+                self._pending[self.views_view] = lambda v=views: mosaic(v)
+        if self._pending:
+            # One large image per tick: each event-loop turn stays short, and at 30 Hz every
+            # view still shows its newest image within a few ticks.
+            view = next(iter(self._pending))
+            imaging.show(view, self._pending.pop(view)())
         if acq is None:
             return
-        item = acq.frames.take()
-        if item is not None:
-            self._show_live(item[1])
-        views = acq.views.take()
-        if views is not None:
-            imaging.show(self.views_view, mosaic(views))
         had_floodlit = self.model.floodlit_source is not None
         if self.model.take_products() is not None:
             if not had_floodlit or self._refocused is None:

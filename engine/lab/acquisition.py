@@ -20,6 +20,7 @@ from engine.acquisition.sequencer import AcquisitionOptions, FrameEvent, Sequenc
 from engine.calib.structure import Calibration
 from engine.errors import SacError
 from engine.lab.live import LatestSlot
+from engine.lab.refocus import reference_views
 from engine.patterns import PatternSequence
 from engine.pipeline.frames import PlanFrames
 from engine.pipeline.listener import ConfocalListener
@@ -47,7 +48,8 @@ class LabAcquisition:
     frames : ``LatestSlot`` of ``(step, frame (count, rows, cols))``, the newest camera frame.
     views : ``LatestSlot`` of the newest step's rectified views (V, rows, cols) float32.
     products : ``LatestSlot`` of ``(steps_seen, Products)``.
-    floodlit_frame : the floodlit step's camera frame (for refocusing), once captured.
+    floodlit_frame : the floodlit step's camera frame, once captured.
+    floodlit_ref : its views rectified on the reference plane (``Estimate``), for refocusing.
     progress, state, message : the newest ``Progress`` and sequencer state/message.
     """
 
@@ -63,6 +65,7 @@ class LabAcquisition:
         self.listener = ConfocalListener(calibration, patterns, depth_mm=self.depth_mm)
         self.frames, self.views, self.products = LatestSlot(), LatestSlot(), LatestSlot()
         self.floodlit_frame: np.ndarray | None = None
+        self.floodlit_ref = None  # its views on the reference plane (Estimate), for refocusing
         self.progress = None
         self.state, self.message = "idle", ""
         self.error: str | None = None
@@ -117,6 +120,7 @@ class LabAcquisition:
                 views = self.listener.last_views.copy()
             if event.step.kind == "floodlit":
                 self.floodlit_frame = np.array(event.frame, copy=True)
+                self.floodlit_ref = reference_views(self.calibration, self.floodlit_frame)
             self.frames.put((event.step, event.frame))
             self.views.put(views)
             last = event.step.index == self.total - 1

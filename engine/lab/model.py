@@ -22,6 +22,7 @@ from engine.lab.acquisition import LabAcquisition
 from engine.lab.devices import MirroredProjector
 from engine.lab.live import LatestSlot
 from engine.lab.patterns import PatternSettings, pattern_summary
+from engine.lab.refocus import reference_views
 from engine.patterns import PatternSequence, from_params
 from engine.pipeline.listener import ConfocalListener, camera_linearizer
 from engine.pipeline.products import Products, make_products, matte_frame, view_matte
@@ -54,13 +55,14 @@ class LitResult:
 
 @dataclass(frozen=True)
 class Reprocessed:
-    """A saved session reconstructed again: its ``Session``, listener and products."""
+    """A saved session reconstructed again: its ``Session``, listener and products, and its
+    floodlit views rectified on the reference plane (for refocusing)."""
 
     session: Session
     listener: ConfocalListener
     products: Products
     depth_mm: float
-    floodlit_frame: np.ndarray | None = None
+    floodlit_ref: Estimate | None = None
 
 
 def session_depth_mm(session: Session) -> float:
@@ -93,7 +95,7 @@ def reprocess_session(folder, *, estimator: str = "normalized") -> Reprocessed:
         for step, frame in iter_frames(session):
             listener.on_frame(step, frame)
             if step.kind == "floodlit":
-                floodlit = frame
+                floodlit = reference_views(session.calibration, frame)
         products = make_products(listener, estimator=estimator)
     finally:
         listener.close()
@@ -139,16 +141,16 @@ class LabModel:
         self.products_depth_mm = 0.0
         self.mirror = None  # the projector window's FullscreenProjector, when enabled
         self.shown = LatestSlot()  # newest (frame_id, frame) any projector port showed
-        # (calibration, floodlit camera frame) behind the products: what the slider refocuses.
-        self.floodlit_source: tuple[Calibration, np.ndarray] | None = None
-        self._refocus_views: tuple[int, Estimate] | None = None
+        # (calibration, floodlit views on the reference plane) behind the products: what the
+        # depth slider refocuses.
+        self.floodlit_source: tuple[Calibration, Estimate] | None = None
 
     # Bench and calibration ---------------------------------------------------------------
     def set_bench(self, rig: SimulatedRig, rig_name: str, scene_name: str) -> None:
         self._idle("change the bench")
         self.rig, self.rig_name, self.scene_name = rig, rig_name, scene_name
         self.calibration, self.calibration_path = rig.calibration_truth(), None
-        self.products, self.floodlit_source, self._refocus_views = None, None, None
+        self.products, self.floodlit_source = None, None
 
     def _need_bench(self) -> SimulatedRig:
         if self.rig is None:
@@ -193,11 +195,16 @@ class LabModel:
         return rows
 
     # Patterns ----------------------------------------------------------------------------
+    def check_settings(self, settings: PatternSettings) -> dict:
+        """The quality figures of ``settings`` (``SacError`` if they do not build); changes
+        nothing, so the GUI can run it on a worker while the operator keeps typing."""
+        return pattern_summary(settings.build(self._need_calibration().ref_shape_rc))
+
     def set_settings(self, settings: PatternSettings) -> dict:
         """Adopt pattern settings if they build; returns their quality figures."""
-        sequence = settings.build(self._need_calibration().ref_shape_rc)
+        summary = self.check_settings(settings)
         self.settings = settings
-        return pattern_summary(sequence)
+        return summary
 
     def patterns(self) -> PatternSequence:
         return self.settings.build(self._need_calibration().ref_shape_rc)
@@ -213,13 +220,23 @@ class LabModel:
         return MirroredProjector(self._need_bench().projector, self.mirror, shown=self.shown)
 
     def start_acquisition(self, folder, *, depth_mm: float | None = None,
+                          settings: PatternSettings | None = None,
                           options: AcquisitionOptions = AcquisitionOptions(), camera=None,
                           fsync: bool = True) -> LabAcquisition:
-        """Create the session ``folder`` and start acquiring on a worker thread."""
+        """Create the session ``folder`` and start acquiring on a worker thread.
+
+        ``settings`` (default: ``self.settings``) are adopted once they have built, before the
+        session folder is created, so refused settings leave no folder behind. Building the
+        patterns and the listener takes a fraction of a second: the GUI calls this off its
+        thread.
+        """
         self._idle("start another acquisition")
         rig = self._need_bench()
         depth = self.depth_mm if depth_mm is None else float(depth_mm)
-        acq = LabAcquisition(folder, calibration=self._need_calibration(), patterns=self.patterns(),
+        settings = self.settings if settings is None else settings
+        patterns = settings.build(self._need_calibration().ref_shape_rc)
+        self.settings = settings
+        acq = LabAcquisition(folder, calibration=self._need_calibration(), patterns=patterns,
                              projector=self.projector(), camera=camera or rig.camera,
                              depth_mm=depth, options=options, estimator=self.estimator,
                              fsync=fsync)
@@ -236,28 +253,23 @@ class LabModel:
             return None
         acq = self.acquisition
         self.products, self.products_depth_mm = item[1], acq.depth_mm
-        if acq.floodlit_frame is not None:
-            self.floodlit_source = (acq.calibration, acq.floodlit_frame)
+        if acq.floodlit_ref is not None:
+            self.floodlit_source = (acq.calibration, acq.floodlit_ref)
         return self.products
 
     def adopt(self, reprocessed: Reprocessed) -> Products:
         self.products, self.products_depth_mm = reprocessed.products, reprocessed.depth_mm
-        if reprocessed.floodlit_frame is not None:
-            self.floodlit_source = (reprocessed.session.calibration, reprocessed.floodlit_frame)
+        if reprocessed.floodlit_ref is not None:
+            self.floodlit_source = (reprocessed.session.calibration, reprocessed.floodlit_ref)
         return self.products
 
     # Refocusing, mattes, relighting --------------------------------------------------------
     def refocused_sap(self, depth_mm: float) -> Estimate:
-        """SAP of the floodlit views refocused to ``depth_mm`` (the depth slider)."""
+        """SAP of the floodlit views refocused to ``depth_mm`` (the depth slider; milliseconds:
+        the views were rectified on the reference plane by the acquisition's thread)."""
         if self.floodlit_source is None:
             raise SacError("no floodlit frame yet: run an acquisition or open a session")
-        calibration, frame = self.floodlit_source
-        if self._refocus_views is None or self._refocus_views[0] is not frame:
-            # Rectified once on the reference plane; every depth is then a shift of the views.
-            plan = plan_rectification(calibration)
-            views = rectify(frame, plan, linearize=camera_linearizer(calibration))
-            self._refocus_views = (frame, Estimate(views, plan.valid, np.zeros_like(plan.valid)))
-        views = self._refocus_views[1]
+        calibration, views = self.floodlit_source
         return refocused_aperture(views.image, calibration, float(depth_mm), valid=views.valid)
 
     def matte(self, *, lo: float, hi: float | None = None, inverse: bool = False) -> np.ndarray:

@@ -22,7 +22,14 @@ def make_window(qtbot, demo_rig, tmp_path):  # noqa: F811
 
 def wait_done(qtbot, window, *, timeout_ms=60000):
     """Wait until the window's acquisition has finished and its last products are shown."""
+    qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=timeout_ms)  # started (or refused)
     qtbot.waitUntil(lambda: window.model.acquisition is not None
                     and window.model.acquisition.finished, timeout=timeout_ms)
     qtbot.wait(100)  # one more refresh tick draws the last products
     return window.model.acquisition
+
+
+def settle(qtbot, window, *, timeout_ms=10000):
+    """Wait until pattern edits have been checked and every background task has reported."""
+    qtbot.waitUntil(lambda: not window._pattern_timer.isActive() and window.tasks.busy == 0,
+                    timeout=timeout_ms)

@@ -13,7 +13,7 @@ from engine.calib.io import save_calibration
 from engine.lab.results import result_images
 from engine.pipeline.products import make_products, view_matte
 from engine.sim.truth import ground_truth
-from gui.conftest import wait_done
+from gui.conftest import settle, wait_done
 from lab.bench import StoppingCamera
 from sacapp import imaging
 
@@ -34,7 +34,9 @@ def folder_state(folder):
 def test_acquire_refocus_matte_and_light(make_window, qtbot, demo_rig, tmp_path):
     window = make_window()
     window.pattern_panel.trials.setValue(8)
-    assert window.model.settings.trials == 8
+    window.pattern_panel.seed.setValue(3)
+    settle(qtbot, window)
+    assert window.model.settings.seed == 3
     assert "trials: 8" in window.pattern_panel.metrics.text()
     updates = []
     window.refresh_timer.timeout.connect(
@@ -150,7 +152,9 @@ def test_bad_input_gives_messages_and_leaves_the_app_usable(make_window, qtbot, 
     # A camera that stops delivering: the run pauses with a message, frames stay on disk.
     window.pattern_panel.trials.setValue(4)
     monkeypatch.setattr(demo_rig, "camera", StoppingCamera(demo_rig.camera, good=3))
-    acq = window.start_acquisition()
+    assert window.start_acquisition()
+    qtbot.waitUntil(lambda: window.model.acquisition is not None, timeout=10000)
+    acq = window.model.acquisition
     qtbot.waitUntil(lambda: acq.state == "paused", timeout=30000)
     qtbot.wait(100)
     assert window.messages[-1][0] == "error" and "step 3" in window.messages[-1][1]
@@ -168,8 +172,12 @@ def test_bad_input_gives_messages_and_leaves_the_app_usable(make_window, qtbot, 
 def test_settings_persist(make_window, qtbot):
     window = make_window()
     window.pattern_panel.trials.setValue(5)  # odd: the permuted design refuses it
+    settle(qtbot, window)
     assert "multiple of 2" in window.pattern_panel.metrics.text()
-    assert window.start_acquisition() is None and window.model.acquisition is None
+    assert window.start_acquisition()
+    qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=10000)
+    assert window.model.acquisition is None and "multiple of 2" in window.messages[-1][1]
+    assert not (window.session_root()).exists() or not any(window.session_root().iterdir())
     window.pattern_panel.trials.setValue(6)
     window.pattern_panel.seed.setValue(7)
     window.acquire_panel.depth_spin.setValue(6.5)
@@ -178,6 +186,7 @@ def test_settings_persist(make_window, qtbot):
     window.live_view.setLevels(100.0, 900.0)
     window.close()
     again = make_window()
+    settle(qtbot, again)
     assert again.pattern_panel.settings().trials == 6 and again.pattern_panel.settings().seed == 7
     assert again.model.settings.seed == 7, again.messages
     assert again.acquire_panel.depth_mm() == 6.5
