@@ -55,6 +55,29 @@ def contact_sheet(tiles: list[tuple[str, np.ndarray]], *, columns: int = 4, size
     return sheet
 
 
+def product_images(products, mattes: dict | None = None) -> list[tuple[str, object]]:
+    """The labelled images of a ``Products`` (single views from its central camera)."""
+    from engine.pipeline.products import single_view
+
+    cam = products.camera
+    images = [("floodlit (one view)", single_view(products.floodlit, cam)), ("SAP", products.sap)]
+    images += [(f"confocal {name}", single_view(est, cam)) for name, est in products.confocal.items()]
+    images += [("confocal + SAP", products.confocal_sap), ("direct", single_view(products.direct, cam)),
+               ("global", single_view(products.global_, cam))]
+    return images + list((mattes or {}).items())
+
+
+def write_outputs(out: Path, images, report: dict) -> None:
+    """Every image (PNG + float TIFF), a labelled contact sheet and ``report.json``."""
+    out.mkdir(parents=True, exist_ok=True)
+    tiles = []
+    for label, image in images:
+        name = label.replace(" ", "-").replace("(", "").replace(")", "").replace("+", "plus")
+        tiles.append((label, write_image(out, name, image)))
+    cv2.imwrite(str(out / "contact-sheet.png"), contact_sheet(tiles))
+    write_report(out, report)
+
+
 def _json_ready(value):
     if isinstance(value, dict):
         return {str(k): _json_ready(v) for k, v in value.items()}

@@ -11,7 +11,7 @@ from engine.demo.acquire import confocal_run, single_projector_frame, views_unde
 from engine.demo.figures import (band_figures, contrast_figures, correlation_figures, erode,
                                  matte_iou, ncc, scanned_figures)
 from engine.demo.hotspot import tile_fraction
-from engine.demo.outputs import contact_sheet, display, write_image, write_report
+from engine.demo.outputs import product_images, write_outputs
 from engine.devices.simulated import SimulatedRig
 from engine.errors import SacError
 from engine.pipeline.products import filled, make_products, matte_frame, single_view, view_matte
@@ -74,11 +74,8 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
     figures["matte"] = {
         "lit_holdout_on_target_over_elsewhere": _ratio_inside(lit_holdout, target, single_view(products.floodlit, cam).valid),
         "lit_inverse_on_target_over_elsewhere": _ratio_inside(lit_inverse, target, single_view(products.floodlit, cam).valid)}
-    images = [("floodlit (one view)", single_view(products.floodlit, cam)), ("SAP", products.sap)]
-    images += [(f"confocal {name}", single_view(est, cam)) for name, est in products.confocal.items()]
-    images += [("confocal + SAP", products.confocal_sap), ("direct", single_view(products.direct, cam)),
-               ("global", single_view(products.global_, cam)), ("holdout matte", holdout),
-               ("inverse matte", inverse), ("lit by holdout", lit_holdout), ("lit by inverse", lit_inverse)]
+    images = product_images(products, {"holdout matte": holdout, "inverse matte": inverse,
+                                       "lit by holdout": lit_holdout, "lit by inverse": lit_inverse})
 
     if scene == "blocks":
         edge = hot_spot_edge_mm(calib, cam, tile_px=recipe["tile_px"], margin_px=recipe["margin_px"])
@@ -111,7 +108,7 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
         figures["cross_sections"] = bands
     report["seconds"] = round(time.perf_counter() - started, 2)
     if out is not None:
-        _write(Path(out), images, report)
+        write_outputs(Path(out), images, report)
     return report
 
 
@@ -140,14 +137,3 @@ def _murky(bench_rig, calib, products, truth, seed):
     scores = {name: ncc(img, truth.target_image, valid) for name, img in shown.items()}
     extra = [("side-lit (one projector)", side), ("scanned confocal", single_view(scan.confocal["scanned"], cam))]
     return scores, extra
-
-
-def _write(out: Path, images, report) -> None:
-    out.mkdir(parents=True, exist_ok=True)
-    tiles = []
-    for label, image in images:
-        name = label.replace(" ", "-").replace("(", "").replace(")", "").replace("+", "plus")
-        tiles.append((label, write_image(out, name, image)))
-    import cv2
-    cv2.imwrite(str(out / "contact-sheet.png"), contact_sheet(tiles))
-    write_report(out, report)

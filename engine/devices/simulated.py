@@ -70,7 +70,8 @@ class SimulatedCamera:
                 time.sleep(wait)
         with self._rig.lock:
             frame, frame_id = self._rig.current_frame, self._rig.current_id
-        image = self._rig.bench.render(frame, exposure_s=self.exposure_s, noise_key=frame_id)
+        image = self._rig.bench.render(frame, exposure_s=self.exposure_s,
+                                       noise_key=frame_id if frame_id >= 0 else None)
         self._last_capture = time.monotonic()
         return CapturedFrame(image, self._last_capture, self.exposure_s, self.gain,
                              meta={"simulated": True, "lit_by_frame_id": frame_id})

@@ -41,6 +41,10 @@ from engine.sim.scene import Scene
 from engine.sim.sensor import SensorOptions, bayer_mosaic, electrons_to_dn
 
 FRAME_ID_CARD_GAIN = 8.0
+# Irradiance is computed on blocks of IRRADIANCE_STRIDE^2 texels and interpolated back: light
+# varies on the scale of a projector pixel (about 2.5 texels at the demo rig's focal plane,
+# blurred further by the optics), albedo on the scale of a texel.
+IRRADIANCE_STRIDE = 2
 
 
 @dataclass(frozen=True)
@@ -113,8 +117,12 @@ class SimulatedBench:
         self.colour = rig.spec.camera.bayer if options.colour is None else options.colour
         self.medium = scene.medium if options.medium else None
         self._sources = [self._source(k) for k in range(len(rig.projectors))]
+        camera_hits = [self._camera_hits(i) for i in range(len(rig.cameras))]
+        # Only texels some camera sees need light: big backdrops and the far sides of spheres
+        # would otherwise cost most of every trial.
+        self.texel_windows = self._texel_windows(camera_hits)
         self._lighting = [self._object_lighting(o) for o in range(len(scene.objects))]
-        self._views = [self._camera_layers(i) for i in range(len(rig.cameras))]
+        self._views = [self._camera_layers(hits) for hits in camera_hits]
         self._volume = (medium_model.VolumeTransport(self, self.medium) if self.medium is not None else None)
 
     # ---------------------------------------------------------------- precomputation
@@ -167,9 +175,39 @@ class SimulatedBench:
         gain = np.where(depth > 0, gain, 0.0).astype(np.float32)
         return crop_cr, gain
 
+    def _texel_windows(self, camera_hits) -> list[tuple[slice, slice]]:
+        """Per object, the (rows, cols) slices of its texel grid that any camera sees."""
+        windows = []
+        for o, obj in enumerate(self.scene.objects):
+            rows, cols = obj.alpha.shape
+            seen = [tex[weight > 0] for hits in camera_hits for (o2, tex, weight) in hits if o2 == o]
+            seen = np.concatenate(seen) if seen else np.zeros((0, 2))
+            if len(seen) == 0:
+                windows.append((slice(0, 0), slice(0, 0)))
+                continue
+            c0, r0 = np.maximum(np.floor(seen.min(axis=0)).astype(int) - 2, 0)
+            c1, r1 = np.ceil(seen.max(axis=0)).astype(int) + 3
+            stride = IRRADIANCE_STRIDE
+            r1 = min(r0 + -(-(r1 - r0) // stride) * stride, rows - (rows - r0) % stride)
+            c1 = min(c0 + -(-(c1 - c0) // stride) * stride, cols - (cols - c0) % stride)
+            windows.append((slice(r0, r1), slice(c0, c1)))
+        return windows
+
+    @staticmethod
+    def _blocks(values: np.ndarray) -> np.ndarray:
+        """Means over IRRADIANCE_STRIDE^2 blocks of a (rows, cols, 3) texel array."""
+        k = IRRADIANCE_STRIDE
+        rows, cols = values.shape[0] // k, values.shape[1] // k
+        return values[:rows * k, :cols * k].reshape(rows, k, cols, k, -1).mean(axis=(1, 3))
+
     def _object_lighting(self, o: int) -> list[_Lighting]:
         obj = self.scene.objects[o]
+        window = self.texel_windows[o]
         points, normals = obj.texels()
+        points, normals = self._blocks(points[window]), self._blocks(normals[window])
+        normals /= np.linalg.norm(normals, axis=-1, keepdims=True)
+        if points.size == 0:
+            return []
         out = []
         for k in range(len(self.rig.projectors)):
             crop_cr, gain = self.projector_leg_gain(points, normals, k, skip=obj,
@@ -217,7 +255,8 @@ class SimulatedBench:
             hits.append((t, tex, alpha))
         return hits
 
-    def _camera_layers(self, i: int) -> list[_ViewLayer]:
+    def _camera_hits(self, i: int) -> list[tuple[int, np.ndarray, np.ndarray]]:
+        """Per object seen by camera ``i``: (object, texel coords, compositing weight)."""
         origins, dirs = self.camera_rays(i)
         hits = self.surface_hits(origins, dirs)
         leg = self.camera_leg_factor(i, dirs)
@@ -234,9 +273,15 @@ class SimulatedBench:
             if self.medium is not None:
                 weight *= np.exp(-self.medium.sigma_t_per_mm * (np.clip(t, t_in, t_out) - t_in))
             weight = np.where(np.isfinite(t), weight, 0.0).astype(np.float32)
-            if not weight.any():
-                continue
-            map1, map2 = _fixed_maps(np.where(np.isfinite(t)[..., None], tex, -10.0))
+            if weight.any():
+                layers.append((o, np.where(np.isfinite(t)[..., None], tex, -10.0), weight))
+        return layers
+
+    def _camera_layers(self, hits) -> list[_ViewLayer]:
+        layers = []
+        for o, tex, weight in hits:
+            rows, cols = self.texel_windows[o]
+            map1, map2 = _fixed_maps(tex - np.array([cols.start, rows.start], float))
             layers.append(_ViewLayer(o, map1, map2, weight))
         return layers
 
@@ -264,13 +309,17 @@ class SimulatedBench:
         return out
 
     def irradiance(self, sources: list[np.ndarray]) -> list[np.ndarray]:
-        """Irradiance on every object's texel grid."""
+        """Irradiance on every object's texel grid, inside ``texel_windows`` (what cameras see)."""
         out = []
-        for obj, lights in zip(self.scene.objects, self._lighting):
-            irr = np.zeros(obj.alpha.shape, np.float32)
+        k = IRRADIANCE_STRIDE
+        for obj, window, lights in zip(self.scene.objects, self.texel_windows, self._lighting):
+            rows, cols = obj.alpha[window].shape
+            irr = np.zeros((rows // k, cols // k), np.float32)
             for light in lights:
                 cv2.accumulateProduct(_remap(sources[light.projector], light.map1, light.map2), light.gain, irr)
-            out.append(irr)
+            # Block centres sit at texel (k i + (k - 1) / 2): exactly where cv2.resize puts them.
+            out.append(cv2.resize(irr, (cols, rows), interpolation=cv2.INTER_LINEAR) if irr.size else
+                       np.zeros((rows, cols), np.float32))
         return out
 
     def radiance_views(self, frame: np.ndarray) -> list[np.ndarray]:
@@ -278,12 +327,11 @@ class SimulatedBench:
         in units of irradiance x albedo."""
         sources = self.virtual_sources(self.projector_light(frame))
         irr = self.irradiance(sources)
+        albedo = [obj.albedo[w] for obj, w in zip(self.scene.objects, self.texel_windows)]
         if self.colour:
-            radiance = [np.ascontiguousarray(e[..., None] * obj.albedo, np.float32)
-                        for e, obj in zip(irr, self.scene.objects)]
+            radiance = [np.ascontiguousarray(e[..., None] * a, np.float32) for e, a in zip(irr, albedo)]
         else:
-            radiance = [np.ascontiguousarray(e * obj.albedo[..., 1], np.float32)
-                        for e, obj in zip(irr, self.scene.objects)]
+            radiance = [np.ascontiguousarray(e * a[..., 1], np.float32) for e, a in zip(irr, albedo)]
         scatter = self._volume.views(sources) if self._volume is not None else None
         views = []
         for i, layers in enumerate(self._views):

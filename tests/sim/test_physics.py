@@ -79,7 +79,7 @@ def test_shadow_of_an_occluder_gets_nothing_from_that_projector(demo_rig):
     k = 3
     sources = bench.virtual_sources(bench.projector_light(region_only_frame(demo_rig, k)))
     irr = bench.irradiance(sources)[0]
-    points, _ = screen_obj.texels()
+    points = screen_obj.texels()[0][bench.texel_windows[0]]
     proj = demo_rig.projectors[k].device.center_mm
     dirs = proj - points
     dist = np.linalg.norm(dirs, axis=-1)

@@ -28,7 +28,9 @@ def test_one_lit_projector_pixel_lights_one_spot_where_the_geometry_says(ideal_s
         world = rig.reference.world_points(ref_cr)
         expected_tex = ((world - screen.center_mm) @ screen.col_axis + screen.size_mm[1] / 2) / screen.texel_mm - 0.5, \
                        ((world - screen.center_mm) @ screen.row_axis + screen.size_mm[0] / 2) / screen.texel_mm - 0.5
-        assert np.hypot(centroids[1][0] - expected_tex[0], centroids[1][1] - expected_tex[1]) < 1.0
+        rows, cols = bench.texel_windows[0]
+        assert np.hypot(centroids[1][0] + cols.start - expected_tex[0],
+                        centroids[1][1] + rows.start - expected_tex[1]) < 1.0
         # About one projector pixel wide: a ~0.6 mm footprint on a 0.27 mm texel grid.
         assert stats[1, cv2.CC_STAT_AREA] < 60
 

@@ -1,0 +1,41 @@
+"""``sac reconstruct SESSION``: reprocess a saved session offline."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from engine.demo.outputs import product_images, write_outputs
+from engine.errors import SacError
+from engine.pipeline.products import make_products, view_matte
+
+
+def _reconstruct(args) -> int:
+    from engine.pipeline.replay import replay_session
+
+    folder = Path(args.session)
+    out = Path(args.out) if args.out else folder.parent / f"{folder.name}-reconstruction"
+    if out.resolve() == folder.resolve() or folder.resolve() in out.resolve().parents:
+        raise SacError(f"--out {out} must lie outside the session folder (sessions are never modified)")
+    listener = replay_session(folder)
+    products = make_products(listener, estimator=args.estimator)
+    mattes = {"holdout matte": view_matte(products, lo=args.matte_lo, hi=args.matte_hi),
+              "inverse matte": view_matte(products, lo=args.matte_lo, hi=args.matte_hi, inverse=True)}
+    report = {"session": str(folder), "trials": listener.accumulator.trial_count,
+              "pattern": listener.patterns.params, "depth_mm": listener.depth_mm,
+              "camera": products.camera, "estimator": products.estimator,
+              "calibration": listener.calibration.source}
+    write_outputs(out, product_images(products, mattes), report)
+    print(json.dumps(report))
+    print(f"wrote {out}/ (contact-sheet.png, report.json, images as PNG and float32 TIFF)")
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("reconstruct", help="reprocess a saved session into images")
+    p.add_argument("session", help="a session folder written by sac acquire (or a plan folder filled by other software)")
+    p.add_argument("--out", default=None, help="output folder (default: SESSION-reconstruction beside it)")
+    p.add_argument("--estimator", default="normalized", choices=("normalized", "differential", "paper_eq"))
+    p.add_argument("--matte-lo", type=float, default=0.1)
+    p.add_argument("--matte-hi", type=float, default=0.3)
+    p.set_defaults(func=_reconstruct)
