@@ -1,0 +1,517 @@
+"""The calibration procedure of paper section 4, through the device ports.
+
+Nothing about the rig's geometry is taken on trust: the regions, homographies, aperture
+positions and responses are measured from captures. What the procedure knows beforehand is
+the rig's *design* (:class:`Layout`): frame formats, the number of mirrors, the reference
+grid's size and pixel pitch, where the frame-id card is, and whether the views are seen
+through one reflection.
+
+The operator moves things between *stations*: ``devices_at(surface, depth_mm)`` returns the
+``(projector, camera)`` ports once the diffuse screen (``surface="screen"``) or the checker
+board (``"board"``, squares of ``board_square_mm``, its edges along the reference axes) stands
+``depth_mm`` in front of the vergence point (on hardware it prompts; on the simulated bench
+it builds the moved scene, :func:`simulated_stations`).
+
+Steps (see docs/calibration.md):
+
+1. dark and flood captures -> camera regions (the frame-id card excluded);
+2. a Gray code on the card -> the coaxial map -> projector regions;
+3. a Gray code on virtual projector 0, decoded in every virtual camera: each camera's
+   homography to a provisional reference (projector 0's frame). The coaxial map is then refit
+   as a full homography from the card plus projector 0 seen by its coaxial camera, and every
+   projector's homography is its coaxial camera's mapped through it;
+4. the reference frame is fixed as the rig defines it: the checker board at the vergence
+   point gives metric axes (one reference pixel = ``ref_px_mm``); the vergence point (where
+   every projector's region centre lands, by the mirrors' design) is the grid centre; of the
+   board's eight symmetries the one is taken whose columns run with projector 0's frame
+   columns and whose handedness is the views' (mirrored through one reflection);
+5. plane + parallax: the screen (Gray code on projector 0) and the board at each further
+   depth; the board's scale change gives ``Z``, the rank-1 displacements the aperture offsets;
+6. radiometry: an exposure bracket of the board (camera response, Debevec) and a ramp of
+   projector levels on the screen (projector response through the linearised camera).
+"""
+
+from __future__ import annotations
+
+import copy
+import itertools
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from engine.calib.coaxial import coaxial_map, patch_frames, projector_regions
+from engine.calib.geometric import projector_from_camera
+from engine.calib.graycode import decode_gray_code, gray_code_patterns
+from engine.calib.homography_fit import fit_homography, reprojection_errors
+from engine.calib.parallax import fit_plane_parallax
+from engine.calib.radiometric import (camera_response_from_brackets, linearise,
+                                      projector_ramp_levels, projector_response_from_ramp)
+from engine.calib.regions import find_regions
+from engine.calib.structure import Calibration, FrameFormat, VirtualDevice
+from engine.errors import SacError
+from engine.geometry.homography import apply_homography, translation
+
+SURFACES = ("screen", "board")
+
+
+@dataclass(frozen=True)
+class Layout:
+    """What the rig's design says before anything is measured.
+
+    Attributes
+    ----------
+    rig_name : the rig file's name (the calibration belongs to it).
+    views : number of mirrors (virtual projector / camera pairs).
+    projector_format, camera_format : physical frame formats.
+    ref_shape_rc, ref_px_mm : the reference grid the rig file asks for.
+    frame_id : ``{"projector_rc", "camera_rc", "bits"}`` of the frame-id card.
+    mirrored : every view is seen through one reflection (det < 0 to the reference).
+    """
+
+    rig_name: str
+    views: int
+    projector_format: FrameFormat
+    camera_format: FrameFormat
+    ref_shape_rc: tuple[int, int]
+    ref_px_mm: float
+    frame_id: dict
+    mirrored: bool = True
+
+
+def layout_of_rig(rig) -> Layout:
+    """The :class:`Layout` of a rig name, path, or ``RigSpec`` (design fields only)."""
+    from engine.rigs.build import build_rig
+    from engine.rigs.schema import RigSpec, load_rig
+
+    spec = rig if isinstance(rig, RigSpec) else load_rig(rig)
+    if spec.kind != "mirror-array":
+        raise SacError(f"rig {spec.name!r}: the calibration procedure handles mirror-array rigs "
+                       f"with a coaxial camera; kind {spec.kind!r} is not supported yet")
+    design = build_rig(spec)  # formats and the card's rectangles follow from the design
+    if not design.frame_id:
+        raise SacError(f"rig {spec.name!r} has no frame-id card (frame_id_bits, border_px >= 4): "
+                       f"the coaxial map is measured on it")
+    return Layout(spec.name, len(design.projectors), design.projector_format,
+                  design.camera_format, tuple(spec.ref_shape_rc), float(spec.ref_px_mm),
+                  dict(design.frame_id), True)
+
+
+def simulated_stations(rig="demo", *, seed: int = 0, board_square_mm: float = 5.0, options=None):
+    """``devices_at(surface, depth_mm)`` for the simulated bench: the screen or the board
+    moved to ``depth_mm`` (a new bench, as an operator moves the screen). ``rig`` is a name,
+    path, ``RigSpec`` or rig document (dict)."""
+    from engine.devices.simulated import SimulatedRig
+    from engine.rigs.build import build_rig
+    from engine.rigs.schema import RigSpec, load_rig, rig_from_dict
+    from engine.sim.bench import SimOptions
+    from engine.sim.load import make_bench
+    from engine.sim.scene import load_scene_document
+
+    spec = rig_from_dict(rig) if isinstance(rig, dict) else rig if isinstance(rig, RigSpec) else load_rig(rig)
+    geometry = build_rig(spec)
+    cache = {}
+
+    def devices_at(surface: str, depth_mm: float):
+        if surface not in SURFACES:
+            raise SacError(f"surface={surface!r}: expected one of {', '.join(SURFACES)}")
+        key = (surface, float(depth_mm))
+        if key not in cache:
+            doc = copy.deepcopy(load_scene_document("screen" if surface == "screen" else "target"))
+            doc["objects"][0]["center_mm"][2] = float(depth_mm)
+            if surface == "board":
+                doc["objects"][0]["texture"]["square_mm"] = float(board_square_mm)
+            bench = make_bench(geometry, doc, seed=seed, options=options or SimOptions())
+            sim = SimulatedRig(bench=bench)
+            sim.camera.open()
+            cache.clear()  # one station at a time, as on the bench
+            cache[key] = sim
+        sim = cache[key]
+        return sim.projector, sim.camera
+
+    devices_at.geometry = geometry  # for comparisons in tests only, never read by the procedure
+    return devices_at
+
+
+def shoot(projector, camera, frames, ids) -> np.ndarray:
+    """Show each frame and capture it: (n, *frame_shape) -> (n, count, rows, cols) captures."""
+    out = []
+    for frame in frames:
+        projector.show(np.ascontiguousarray(frame), frame_id=next(ids))
+        image = np.asarray(camera.capture().image)
+        out.append(image if image.ndim == 3 else image[None])
+    return np.stack(out)
+
+
+def _in_frame(patterns: np.ndarray, region_rc, fmt: FrameFormat, index: int = 0) -> np.ndarray:
+    """Region-sized patterns (n, h, w) placed in full projector frames (n, *array_shape)."""
+    r0, c0, h, w = region_rc
+    frames = np.zeros((len(patterns), *fmt.array_shape), fmt.dtype)
+    frames[:, index, r0:r0 + h, c0:c0 + w] = patterns
+    return frames
+
+
+def _full(fmt: FrameFormat, level) -> np.ndarray:
+    return np.full((1, *fmt.array_shape), level, fmt.dtype)
+
+
+def _region_centre(region_rc) -> np.ndarray:
+    r0, c0, h, w = region_rc
+    return np.array([c0 + (w - 1) / 2.0, r0 + (h - 1) / 2.0])
+
+
+def _jacobian(H: np.ndarray, point_cr) -> np.ndarray:
+    """(2, 2) d(frame)/d(src) of a homography at a point: columns per source axis."""
+    p = np.asarray(point_cr, float)
+    q = apply_homography(H, np.array([p, p + [1.0, 0.0], p + [0.0, 1.0]]))
+    return np.column_stack([q[1] - q[0], q[2] - q[0]])
+
+
+def _scale_at(H: np.ndarray, point_cr) -> float:
+    """Frame pixels per source pixel at a point (square root of the Jacobian's |det|)."""
+    return float(np.sqrt(abs(np.linalg.det(_jacobian(H, point_cr)))))
+
+
+def _dihedral() -> list[np.ndarray]:
+    """The eight symmetries of a square lattice as 3x3 linear maps."""
+    out = []
+    for swap in (False, True):
+        for sc in (1.0, -1.0):
+            for sr in (1.0, -1.0):
+                A = np.array([[0.0, 1.0], [1.0, 0.0]]) if swap else np.eye(2)
+                M = np.eye(3)
+                M[:2, :2] = np.diag([sc, sr]) @ A
+                out.append(M)
+    return out
+
+
+def board_lattice(view: np.ndarray, region_rc, *, square_mm: float, min_corners: int = 36,
+                  name: str = "camera") -> tuple[np.ndarray, dict]:
+    """``board_from_frame``: camera frame pixels -> board mm, from a checker seen in a region.
+
+    The board may be larger than the view: ``cv2.findChessboardCornersSB`` finds a square
+    sub-board; its corners are labelled from their positions (:func:`_lattice_labels`), so
+    the result is defined up to a lattice translation and one of the lattice's symmetries.
+
+    Returns
+    -------
+    (3, 3) homography, and the fit's figures (``mean_px`` etc., in board mm).
+    """
+    r0, c0, h, w = region_rc
+    crop = np.asarray(view, np.float32)[r0:r0 + h, c0:c0 + w]
+    grey = cv2.normalize(crop, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
+    found, corners = False, None
+    # a sub-board of the visible lattice (OpenCV 5's CALIB_CB_LARGER skips rows here)
+    base = cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY
+    for flags, size in itertools.product((base, base | cv2.CALIB_CB_LARGER), ((10, 10), (8, 8), (6, 6))):
+        found, corners = cv2.findChessboardCornersSB(grey, size, flags=flags)
+        if found:
+            break
+    n = 0 if corners is None or not found else len(corners)
+    if n < min_corners:
+        raise SacError(f"{name}: checker board not found in region {tuple(region_rc)} "
+                       f"({n} corners found, need {min_corners}); check the board and exposure")
+    cam = np.asarray(corners, float).reshape(-1, 2)
+    labels = _lattice_labels(cam, name=name)
+    fit = fit_homography(cam + [c0, r0], labels * float(square_mm), ransac_px=0.2 * square_mm,
+                         name=f"{name} board")
+    return fit.H, {**fit.summary(), "corners": int(n)}
+
+
+def _lattice_labels(points_cr: np.ndarray, *, name: str) -> np.ndarray:
+    """Integer lattice coordinates (N, 2) of checker corners, from their positions only.
+
+    The two lattice steps are read off the corner nearest the middle and its nearest
+    neighbours; labels are first rounded in that affine frame, then refined through a
+    homography fitted to the labels so far (perspective bends the lattice away from the
+    middle).
+    """
+    pts = np.asarray(points_cr, float)
+    middle = int(np.argmin(np.linalg.norm(pts - pts.mean(axis=0), axis=1)))
+    rel = pts - pts[middle]
+    dist = np.linalg.norm(rel, axis=1)
+    near = np.argsort(dist)[1:9]
+    v1 = rel[near[0]]
+    # the second step: the nearest neighbour most nearly perpendicular to the first
+    cos = np.abs(rel[near] @ v1) / (dist[near] * np.linalg.norm(v1))
+    v2 = rel[near[int(np.argmin(cos))]]
+    # the detector may return every other row of a larger board: a step of two squares
+    v2 = v2 / max(1.0, np.round(np.linalg.norm(v2) / np.linalg.norm(v1)))
+    basis = np.column_stack([v1, v2])
+    if abs(np.linalg.det(basis)) < 0.3 * np.linalg.norm(v1) * np.linalg.norm(v2):
+        raise SacError(f"{name}: checker corners do not form a lattice")
+    labels = np.round(np.linalg.solve(basis, rel.T).T)
+    for _ in range(4):
+        H, _ = cv2.findHomography(pts, labels, 0)
+        if H is None:
+            raise SacError(f"{name}: checker corners do not form a lattice")
+        again = np.round(apply_homography(H, pts))
+        if np.array_equal(again, labels):
+            break
+        labels = again
+    if len(np.unique(labels, axis=0)) != len(labels):
+        raise SacError(f"{name}: checker corners could not be labelled uniquely")
+    return labels
+
+
+def _fit_cameras(code, camera_regions, proj_region_rc, *, names, ransac_px):
+    """``cam_k_from_proj`` (full frames) for every camera region, and the fits."""
+    T = translation(proj_region_rc[1], proj_region_rc[0])
+    out = []
+    for region, name in zip(camera_regions, names):
+        fit = projector_from_camera(code, camera_region_rc=region, ransac_px=ransac_px, name=name)
+        out.append((np.linalg.inv(T @ fit.H), fit))
+    return out
+
+
+def _code_captures(projector, camera, region_rc, fmt, ids, *, min_contrast, name):
+    """Gray code on one projector region, decoded over the whole (first) camera frame."""
+    h, w = region_rc[2:]
+    caps = shoot(projector, camera, _in_frame(gray_code_patterns((h, w), dtype=fmt.dtype), region_rc, fmt), ids)
+    return decode_gray_code(caps[:, 0], proj_shape_rc=(h, w), min_contrast=min_contrast, name=name)
+
+
+def _coaxial_points(code, proj_region_rc, cam_region_rc):
+    """Correspondences (proj full-frame, cam full-frame) of a projector seen by its coaxial camera."""
+    mask = np.zeros(code.valid.shape, bool)
+    r0, c0, h, w = cam_region_rc
+    mask[r0:r0 + h, c0:c0 + w] = True
+    proj, cam, _ = code.centroids(mask=mask)
+    return proj + [proj_region_rc[1], proj_region_rc[0]], cam
+
+
+def _reference_from_board(board_from_prov, frame0_from_prov, vergence_prov, layout, *, square_mm):
+    """``ref_from_prov``: board mm -> reference pixels centred on the vergence point.
+
+    Of the lattice's eight symmetries the one is kept whose reference columns run with
+    projector 0's frame columns and whose handedness is the views' (one reflection: det < 0).
+    """
+    rows, cols = layout.ref_shape_rc
+    scale = np.diag([1.0 / layout.ref_px_mm, 1.0 / layout.ref_px_mm, 1.0])
+    want = -1.0 if layout.mirrored else 1.0
+    best, best_score = None, -np.inf
+    for D in _dihedral():
+        S = scale @ D @ board_from_prov
+        c = apply_homography(S, vergence_prov[None])[0]
+        S = translation((cols - 1) / 2.0 - c[0], (rows - 1) / 2.0 - c[1]) @ S
+        J = _jacobian(frame0_from_prov @ np.linalg.inv(S), ((cols - 1) / 2.0, (rows - 1) / 2.0))
+        if np.sign(np.linalg.det(J)) != want:
+            continue
+        score = J[0, 0] / np.linalg.norm(J[:, 0])
+        if score > best_score:
+            best, best_score = S, score
+    return best
+
+
+def _ref_errors(fit, H_frame_from_ref, layout) -> dict:
+    """A fit's figures plus its errors converted to reference pixels at the grid centre."""
+    rows, cols = layout.ref_shape_rc
+    k = _scale_at(H_frame_from_ref, ((cols - 1) / 2.0, (rows - 1) / 2.0))
+    s = fit.summary() if hasattr(fit, "summary") else dict(fit)
+    return {**s, "mean_ref_px": s["mean_px"] / k, "max_ref_px": s["max_px"] / k}
+
+
+def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_square_mm: float = 5.0,
+              min_contrast: int = 8, ransac_px: float = 2.0, exposure_stops=(-3, -2, -1, 0, 1, 2, 3),
+              ramp_levels: int = 17, radiometry: bool = True, progress=None) -> Calibration:
+    """Measure a rig's calibration from captures (paper section 4, see the module docstring).
+
+    Parameters
+    ----------
+    devices_at : ``(surface, depth_mm) -> (projector, camera)``, opened ports with the screen
+        or the board ``depth_mm`` in front of the vergence point.
+    layout : the rig's design (:func:`layout_of_rig`).
+    depths_mm : further screen/board positions for plane + parallax (one or more, > 0).
+    board_square_mm : the checker board's square size.
+    min_contrast : Gray-code bit contrast, in camera codes.
+    exposure_stops : the camera bracket, in stops around the camera's current exposure.
+    ramp_levels : projector levels of the response ramp.
+    radiometry : measure the responses (else none are stored: linear up to the white level).
+    progress : optional ``callable(str)`` told of each step.
+
+    Returns
+    -------
+    Calibration with ``source="measured"`` and ``errors`` per device (``mean_ref_px`` etc.),
+    plus ``coaxial``, ``reference``, ``parallax`` and ``radiometry`` figures.
+    """
+    say = progress or (lambda message: None)
+    depths = [float(d) for d in np.atleast_1d(depths_mm)]
+    if not depths or any(not d > 0 for d in depths):
+        raise SacError(f"depths_mm={list(depths_mm)}: plane + parallax needs one or more depths > 0 mm")
+    pf, cf = layout.projector_format, layout.camera_format
+    if pf.count != 1 or cf.count != 1:
+        raise SacError("the procedure drives one physical projector and one camera (a mirror array)")
+    ids = itertools.count(1_000_001)
+    V = layout.views
+    card_p, card_c = layout.frame_id["projector_rc"], layout.frame_id["camera_rc"]
+    errors: dict = {}
+
+    # 1-2. regions: dark / flood, then the coaxial map on the card -----------------------
+    say("screen at the vergence point: dark and flood captures, camera regions")
+    projector, camera = devices_at("screen", 0.0)
+    black, flood = shoot(projector, camera, np.concatenate([_full(pf, 0), _full(pf, pf.max_value)]), ids)[:, 0]
+    cam_regions = find_regions(flood, black, expected=V, exclude_rc=[card_c], name="camera")
+    say("Gray code on the frame-id card: coaxial map, projector regions")
+    card_caps = shoot(projector, camera, patch_frames(card_p, frame_shape_rc=pf.shape_rc, dtype=pf.dtype)[:, None], ids)[:, 0]
+    H_sim, card_fig = coaxial_map(card_caps, patch_rc=card_p, camera_rc=card_c, min_contrast=min_contrast,
+                                  name="frame-id card")
+    proj_regions = projector_regions(cam_regions, H_sim, proj_shape_rc=pf.shape_rc)
+
+    # 3. every camera from a Gray code on projector 0; projectors through the coaxial map --
+    say("Gray code on projector P0, decoded in every camera")
+    p0 = proj_regions[0]
+    code0 = _code_captures(projector, camera, p0, pf, ids, min_contrast=min_contrast, name="P0 code")
+    cams = _fit_cameras(code0, cam_regions, p0, names=[f"C{k} (P0 code)" for k in range(V)], ransac_px=ransac_px)
+    cam_from_prov = [H for H, _ in cams]  # provisional reference: projector 0's full frame
+    r0, c0, h, w = card_c
+    card_code = decode_gray_code(card_caps[:, r0:r0 + h, c0:c0 + w], proj_shape_rc=tuple(card_p[2:]),
+                                 min_contrast=min_contrast, name="frame-id card")
+    cp, cc, _ = card_code.centroids()
+    pp, pc = _coaxial_points(code0, p0, cam_regions[0])
+    coax = fit_homography(np.concatenate([cp + [card_p[1], card_p[0]], pp]),
+                          np.concatenate([cc + [c0, r0], pc]), ransac_px=1.0, name="coaxial map")
+    proj_from_prov = [np.linalg.inv(coax.H) @ H for H in cam_from_prov]
+
+    # 4. the reference frame: the board at the vergence point ------------------------------
+    say("checker board at the vergence point: the reference grid")
+    projector, camera = devices_at("board", 0.0)
+    board_view = shoot(projector, camera, _full(pf, pf.max_value), ids)[0, 0]
+    board_from_cam0, board_fig = board_lattice(board_view, cam_regions[0], square_mm=board_square_mm, name="C0")
+    vergence = np.mean([apply_homography(np.linalg.inv(H), _region_centre(r)[None])[0]
+                        for H, r in zip(proj_from_prov, proj_regions)], axis=0)
+    ref_from_prov = _reference_from_board(board_from_cam0 @ cam_from_prov[0], proj_from_prov[0], vergence,
+                                          layout, square_mm=board_square_mm)
+    prov_from_ref = np.linalg.inv(ref_from_prov)
+    cam_H = [H @ prov_from_ref for H in cam_from_prov]
+    proj_H = [H @ prov_from_ref for H in proj_from_prov]
+    for k, (H, fit) in enumerate(cams):
+        errors[f"C{k}"] = _ref_errors(fit, cam_H[k], layout)
+    coax_err = reprojection_errors(coax.H, *(np.concatenate(a) for a in (
+        [cp + [card_p[1], card_p[0]], pp], [cc + [c0, r0], pc])))
+    for j in range(V):  # a projector's error is its camera's plus the coaxial map's
+        e = errors[f"C{j}"]
+        kc = _scale_at(cam_H[j], (np.array(layout.ref_shape_rc[::-1]) - 1) / 2.0)
+        errors[f"P{j}"] = {"via": f"C{j} and the coaxial map",
+                           "mean_ref_px": e["mean_ref_px"] + float(coax_err.mean()) / kc,
+                           "max_ref_px": e["max_ref_px"] + float(coax_err.max()) / kc}
+    errors["coaxial"] = {**coax.summary(), "card_similarity": card_fig}
+    errors["reference"] = {"board": board_fig, "vergence_prov_cr": vergence.tolist()}
+
+    # 5. plane + parallax --------------------------------------------------------------------
+    Hd = []
+    for d in depths:
+        say(f"screen at {d:g} mm: Gray code on P0")
+        projector, camera = devices_at("screen", d)
+        code = _code_captures(projector, camera, p0, pf, ids, min_contrast=min_contrast, name=f"P0 code at {d:g} mm")
+        cam_d = [H for H, _ in _fit_cameras(code, cam_regions, p0, ransac_px=ransac_px,
+                                            names=[f"C{k} at {d:g} mm" for k in range(V)])]
+        say(f"checker board at {d:g} mm")
+        projector, camera = devices_at("board", d)
+        view = shoot(projector, camera, _full(pf, pf.max_value), ids)[0, 0]
+        board_d, _ = board_lattice(view, cam_regions[0], square_mm=board_square_mm, name=f"C0 at {d:g} mm")
+        # target coordinates: the board in reference pixels, in the symmetry closest to the
+        # reference grid's own (the board was moved along the normal, not turned)
+        cam0_from_target = None
+        for D in _dihedral():
+            T = np.linalg.inv(np.diag([1.0 / layout.ref_px_mm] * 2 + [1.0]) @ D @ board_d)
+            A = _jacobian(np.linalg.inv(cam_H[0]) @ T, (0.0, 0.0))
+            if cam0_from_target is None or np.trace(A) > best:
+                cam0_from_target, best = T, np.trace(A)
+        prov_d = np.linalg.inv(cam_d[0]) @ cam0_from_target  # P0 frame from target
+        Hd.append([H @ prov_d for H in cam_d])
+    pts = apply_homography(np.linalg.inv(Hd[0][0]), np.array(
+        [[cam_regions[0][1] + f * cam_regions[0][3], cam_regions[0][0] + g * cam_regions[0][2]]
+         for f in (0.25, 0.5, 0.75) for g in (0.25, 0.5, 0.75)]))
+    pfit = fit_plane_parallax(np.array(cam_H), np.array(Hd), depths, points_cr=pts, target_on_ref_grid=True)
+    errors["parallax"] = {"focal_distance_mm": pfit.focal_distance_mm, "residual_px": pfit.residual_px,
+                          "rank1_ratio": pfit.rank1_ratio, "depths_mm": depths}
+    apertures = pfit.aperture_ref_px  # coaxial: projector k shares camera k's centre
+
+    # 6. radiometry ---------------------------------------------------------------------------
+    radio = {}
+    if radiometry:
+        radio, errors["radiometry"] = measure_radiometry(devices_at, layout, cam_regions, black, ids,
+                                                         exposure_stops=exposure_stops,
+                                                         ramp_levels=ramp_levels, say=say)
+    projectors = tuple(VirtualDevice(f"P{j}", 0, tuple(proj_regions[j]), proj_H[j], apertures[j])
+                       for j in range(V))
+    cameras = tuple(VirtualDevice(f"C{k}", 0, tuple(cam_regions[k]), cam_H[k], apertures[k], k)
+                    for k in range(V))
+    return Calibration(rig_name=layout.rig_name, ref_shape_rc=tuple(layout.ref_shape_rc),
+                       ref_px_mm=layout.ref_px_mm, focal_distance_mm=pfit.focal_distance_mm,
+                       projectors=projectors, cameras=cameras, projector_format=pf, camera_format=cf,
+                       source="measured", errors=errors, radiometry=radio, frame_id=dict(layout.frame_id))
+
+
+def measure_radiometry(devices_at, layout: Layout, camera_regions, black, ids, *,
+                       exposure_stops=(-3, -2, -1, 0, 1, 2, 3), ramp_levels: int = 17, say=None):
+    """Camera response from an exposure bracket of the floodlit board, projector response
+    from a ramp of levels on the screen seen through the linearised camera.
+
+    ``black`` is the camera's dark frame (rows, cols): its median inside the regions is the
+    sensor's black level. Returns (``Calibration.radiometry`` dict, figures).
+    """
+    say = say or (lambda message: None)
+    pf, cf = layout.projector_format, layout.camera_format
+    inside = np.zeros(cf.shape_rc, bool)
+    for r0, c0, h, w in camera_regions:
+        inside[r0:r0 + h, c0:c0 + w] = True
+    black_level = float(np.median(np.asarray(black)[inside]))
+    say("checker board at the vergence point: exposure bracket")
+    projector, camera = devices_at("board", 0.0)
+    base = float(camera.exposure_s)
+    times = [base * 2.0 ** s for s in exposure_stops]
+    images = []
+    try:
+        for t in times:
+            camera.exposure_s = t
+            images.append(shoot(projector, camera, _full(pf, pf.max_value), ids)[0, 0])
+    finally:
+        camera.exposure_s = base
+    # the mirrors' views only: the dark surround would outweigh the mid-tones
+    r0, c0 = (min(r[i] for r in camera_regions) for i in (0, 1))
+    r1 = max(r[0] + r[2] for r in camera_regions)
+    c1 = max(r[1] + r[3] for r in camera_regions)
+    response = camera_response_from_brackets([im[r0:r1, c0:c1] for im in images], times,
+                                             white_level=cf.white_level, black_level=black_level,
+                                             name="camera bracket")
+    say("screen at the vergence point: projector ramp")
+    projector, camera = devices_at("screen", 0.0)
+    levels = projector_ramp_levels(ramp_levels, dtype=pf.dtype)
+    caps = shoot(projector, camera, np.stack([_full(pf, v)[0] for v in levels]), ids)[:, 0]
+    light = np.array([linearise(c, response)[inside].mean() for c in caps])
+    proj = projector_response_from_ramp(levels, light, name="projector ramp")
+    figures = {"black_level": black_level, "exposure_s": times,
+               "camera_mid_code_light": float(np.interp(0.5 * (cf.saturation_level + black_level),
+                                                        response.codes, response.linear[:, 0])),
+               "projector_half_level_light": float(np.interp(0.5 * np.iinfo(pf.dtype).max,
+                                                             proj.codes, proj.linear[:, 0]))}
+    return {"camera": response.to_json(), "projector": proj.to_json()}, figures
+
+
+def compare_with_truth(measured: Calibration, truth: Calibration, *, depth_mm: float = 50.0) -> dict:
+    """Figures of a measured calibration against another (the simulator's truth).
+
+    Returns ``{"devices": {name: {"mean_ref_px", "max_ref_px", "iou"}}, "mean_ref_px",
+    "max_ref_px", "min_iou", "parallax_rel_err", "focal_distance_mm"}``: the parallax error is
+    the largest |shift_meas - shift_true| over the devices at ``depth_mm`` relative to the
+    largest true shift.
+    """
+    from engine.calib.geometric import compare_homographies
+    from engine.calib.regions import region_iou
+
+    devices = {}
+    for m, t in zip(measured.projectors + measured.cameras, truth.projectors + truth.cameras):
+        cmp = compare_homographies(m.frame_from_ref, t.frame_from_ref, ref_shape_rc=truth.ref_shape_rc)
+        devices[t.name] = {"mean_ref_px": cmp["mean_ref_px"], "max_ref_px": cmp["max_ref_px"],
+                           "orientation_agrees": cmp["orientation_agrees"],
+                           "iou": region_iou(m.region_rc, t.region_rc)}
+    shift_m = np.array([measured.parallax_shift_px(d, depth_mm) for d in measured.projectors])
+    shift_t = np.array([truth.parallax_shift_px(d, depth_mm) for d in truth.projectors])
+    rel = float(np.linalg.norm(shift_m - shift_t, axis=1).max() / np.linalg.norm(shift_t, axis=1).max())
+    return {"devices": devices,
+            "mean_ref_px": float(np.mean([d["mean_ref_px"] for d in devices.values()])),
+            "max_ref_px": float(np.max([d["max_ref_px"] for d in devices.values()])),
+            "min_iou": float(np.min([d["iou"] for d in devices.values()])),
+            "parallax_rel_err": rel, "parallax_depth_mm": depth_mm,
+            "focal_distance_mm": [measured.focal_distance_mm, truth.focal_distance_mm]}
