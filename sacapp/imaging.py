@@ -31,6 +31,7 @@ def make_view(name: str) -> pg.ImageView:
     view.ui.roiBtn.hide()
     view.ui.menuBtn.hide()
     view.setObjectName(name)
+    view.imageItem.hide()  # until a real image arrives
     view.has_image = False
     return view
 
@@ -42,6 +43,8 @@ def show(view: pg.ImageView, image: np.ndarray, *, keep_levels: bool = True) -> 
     first = not view.has_image
     if image.dtype.kind == "f":
         image = np.nan_to_num(image, nan=0.0, posinf=0.0, neginf=0.0)
+    if first:
+        view.imageItem.show()  # before the first fit, which skips hidden items
     saved = getattr(view, "saved_levels", None)
     if first and saved is not None:  # levels restored from the settings win over auto levels
         view.setImage(image, autoLevels=False, levels=saved, autoRange=True,

@@ -16,7 +16,8 @@ from pathlib import Path
 import numpy as np
 from PySide6.QtCore import QSettings, Qt, QTimer
 from PySide6.QtGui import QAction, QKeySequence
-from PySide6.QtWidgets import (QComboBox, QDockWidget, QFileDialog, QHBoxLayout, QLabel,
+from PySide6.QtWidgets import (QComboBox, QDockWidget, QFileDialog, QGridLayout, QHBoxLayout,
+                               QLabel,
                                QMainWindow, QPushButton, QTabWidget, QVBoxLayout, QWidget)
 
 from engine.errors import SacError
@@ -83,14 +84,16 @@ class MainWindow(QMainWindow):
         self.views_view = imaging.make_view("views")
         self.focus_view = imaging.make_view("focus")
         live = QWidget()
-        row = QHBoxLayout(live)
-        for title, view in (("Camera (newest frame)", self.live_view),
-                            ("Rectified views", self.views_view),
-                            ("SAP at the focal plane", self.focus_view)):
+        grid = QGridLayout(live)
+        for title, view, (r, c, rs) in (("Camera (newest frame)", self.live_view, (0, 0, 2)),
+                                        ("Rectified views", self.views_view, (0, 1, 1)),
+                                        ("SAP at the focal plane", self.focus_view, (1, 1, 1))):
             box = QVBoxLayout()
             box.addWidget(QLabel(title))
             box.addWidget(view, 1)
-            row.addLayout(box, 1)
+            grid.addLayout(box, r, c, rs, 1)
+        grid.setColumnStretch(0, 3)
+        grid.setColumnStretch(1, 2)
         self.result_choice = QComboBox()
         self.result_view = imaging.make_view("result")
         self.export_format = QComboBox()

@@ -61,8 +61,6 @@ class ProjectorControl:
             text = f"{name}: {sizes[name][0]}x{sizes[name][1]} px matches the {native}"
         else:
             text = f"{problem}"
-        if len(self.screens) < 2:
-            text += "; frames are previewed below"
         self.panel.size_label.setText(text)
         self.panel.open_button.setEnabled(problem is None and self.projector is None)
 
