@@ -203,7 +203,7 @@ def board_lattice(view: np.ndarray, region_rc, *, square_mm: float, min_corners:
     found, corners = False, None
     # a sub-board of the visible lattice (OpenCV 5's CALIB_CB_LARGER skips rows here)
     base = cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY
-    for flags, size in itertools.product((base, base | cv2.CALIB_CB_LARGER), ((10, 10), (8, 8), (6, 6))):
+    for flags, size in itertools.product((base, base | cv2.CALIB_CB_LARGER), ((8, 8), (6, 6))):
         found, corners = cv2.findChessboardCornersSB(grey, size, flags=flags)
         if found:
             break
@@ -252,6 +252,48 @@ def _lattice_labels(points_cr: np.ndarray, *, name: str) -> np.ndarray:
     if len(np.unique(labels, axis=0)) != len(labels):
         raise SacError(f"{name}: checker corners could not be labelled uniquely")
     return labels
+
+
+def board_from_views(view, camera_regions, cam_from_prov, *, square_mm: float):
+    """``board_from_prov`` from the checker seen in every camera region, fitted jointly.
+
+    Each camera labels its corners on its own (a lattice translation and symmetry apart);
+    camera 0's fit predicts every other camera's labels, which are moved onto it (the
+    prediction is good to far better than a square) before one fit over all corners.
+    """
+    H0, fig0 = board_lattice(view, camera_regions[0], square_mm=square_mm, name="C0")
+    first = H0 @ cam_from_prov[0]
+    src, dst = [], []
+    n = len(camera_regions)
+    side = int(round(np.sqrt(n)))
+    views = sorted({0, side - 1, n - side, n - 1, n // 2 + side // 2}) if side * side == n else range(n)
+    for k in views:  # the corners and the middle of the array span the field (detection is slow)
+        region = camera_regions[k]
+        try:
+            Hk, _ = board_lattice(view, region, square_mm=square_mm, name=f"C{k}")
+        except SacError:
+            if k == 0:
+                raise
+            continue  # a view the detector misses only thins the fit
+        r0, c0, h, w = region
+        grid = np.array([[c0 + f * w, r0 + g * h] for f in (0.2, 0.5, 0.8) for g in (0.2, 0.5, 0.8)])
+        prov = apply_homography(np.linalg.inv(cam_from_prov[k]), grid)
+        own = apply_homography(Hk, grid) / square_mm
+        pred = apply_homography(first, prov) / square_mm
+        best = None
+        for D in _dihedral():
+            mapped = own @ D[:2, :2].T
+            shift = np.round(np.median(pred - mapped, axis=0))
+            err = np.abs(mapped + shift - pred).max()
+            if best is None or err < best[0]:
+                best = (err, D, shift)
+        if best[0] > 0.3:
+            continue
+        src.append(prov)
+        dst.append((own @ best[1][:2, :2].T + best[2]) * square_mm)
+    fit = fit_homography(np.concatenate(src), np.concatenate(dst), ransac_px=0.1 * square_mm,
+                         name="board over all views")
+    return fit.H, {**fig0, "views": len(src), "joint_mean_mm": fit.mean_error_px}
 
 
 def _fit_cameras(code, camera_regions, proj_region_rc, *, names, ransac_px):
@@ -368,6 +410,12 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
                                  min_contrast=min_contrast, name="frame-id card")
     cp, cc, _ = card_code.centroids()
     pp, pc = _coaxial_points(code0, p0, cam_regions[0])
+    # the last projector, seen by its coaxial camera, spans the frame for the coaxial fit
+    say(f"Gray code on projector P{V - 1}, decoded in its coaxial camera")
+    code_l = _code_captures(projector, camera, proj_regions[-1], pf, ids, min_contrast=min_contrast,
+                            name=f"P{V - 1} code")
+    lp, lc = _coaxial_points(code_l, proj_regions[-1], cam_regions[-1])
+    pp, pc = np.concatenate([pp, lp]), np.concatenate([pc, lc])
     coax = fit_homography(np.concatenate([cp + [card_p[1], card_p[0]], pp]),
                           np.concatenate([cc + [c0, r0], pc]), ransac_px=1.0, name="coaxial map")
     proj_from_prov = [np.linalg.inv(coax.H) @ H for H in cam_from_prov]
@@ -376,10 +424,12 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
     say("checker board at the vergence point: the reference grid")
     projector, camera = devices_at("board", 0.0)
     board_view = shoot(projector, camera, _full(pf, pf.max_value), ids)[0, 0]
-    board_from_cam0, board_fig = board_lattice(board_view, cam_regions[0], square_mm=board_square_mm, name="C0")
-    vergence = np.mean([apply_homography(np.linalg.inv(H), _region_centre(r)[None])[0]
-                        for H, r in zip(proj_from_prov, proj_regions)], axis=0)
-    ref_from_prov = _reference_from_board(board_from_cam0 @ cam_from_prov[0], proj_from_prov[0], vergence,
+    board_from_prov, board_fig = board_from_views(board_view, cam_regions, cam_from_prov,
+                                                  square_mm=board_square_mm)
+    # by the mirrors' design every projector region's centre lands on the vergence point;
+    # projector 0's frame is the provisional reference, so its centre is measured directly
+    vergence = _region_centre(p0)
+    ref_from_prov = _reference_from_board(board_from_prov, proj_from_prov[0], vergence,
                                           layout, square_mm=board_square_mm)
     prov_from_ref = np.linalg.inv(ref_from_prov)
     cam_H = [H @ prov_from_ref for H in cam_from_prov]
