@@ -41,21 +41,30 @@ def live_rate(app, frames, *, reduce: bool) -> float:
     return rate
 
 
-def stall_during(app, done) -> tuple[float, int]:
-    """Longest gap of a 2 ms GUI-thread timer while the event loop runs until ``done()``."""
+def stall_during(app, done) -> tuple[float, np.ndarray]:
+    """Longest gap of a 2 ms GUI-thread timer while the event loop runs until ``done()``, and
+    every gap (s)."""
     from PySide6.QtCore import QTimer
 
     from engine.lab.live import GapMeter
 
-    meter = GapMeter()
+    meter, gaps, last = GapMeter(), [], [None]
+
+    def tick():
+        now = time.monotonic()
+        if last[0] is not None:
+            gaps.append(now - last[0])
+        last[0] = now
+        meter.tick()
+
     timer = QTimer(interval=2)
-    timer.timeout.connect(meter.tick)
+    timer.timeout.connect(tick)
     timer.start()
     while not done():
         app.processEvents()
         time.sleep(0.001)
     timer.stop()
-    return meter.longest_s, meter.ticks
+    return meter.longest_s, np.array(gaps)
 
 
 def after(seconds: float):
@@ -103,13 +112,16 @@ def main() -> None:
                 tail.append(after(0.3))
             return bool(tail) and tail[0]()
 
-        busy, ticks = stall_during(app, finished)
+        busy, gaps = stall_during(app, finished)
         acq = window.model.acquisition
         took = time.monotonic() - t0
         print(f"{args.trials}-trial acquisition ({acq.state}, {took:.1f} s, "
               f"{acq.total / took:.1f} steps/s): longest GUI-thread stall {busy * 1e3:.1f} ms "
-              f"(goal <= 50), {ticks} ticks of a 2 ms timer; idle baseline "
-              f"{idle * 1e3:.1f} ms; ratio {busy / idle:.1f}x")
+              f"(goal <= 50); idle baseline {idle * 1e3:.1f} ms; ratio {busy / idle:.1f}x")
+        print(f"  gaps of a 2 ms timer: {gaps.size}, 99th percentile "
+              f"{np.percentile(gaps, 99) * 1e3:.1f} ms, {int((gaps > 0.05).sum())} over 50 ms, "
+              f"{int((gaps > 0.02).sum())} over 20 ms; CPUs {os.cpu_count()}, load "
+              f"{os.getloadavg()[0]:.1f} (other processes share them)")
         window.close()
 
 

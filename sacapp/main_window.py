@@ -112,6 +112,8 @@ class MainWindow(QMainWindow):
         self.tabs.addTab(results, "Results")
         self.message_label = QLabel()
         self.message_label.setWordWrap(True)
+        # A fixed height: a message must not re-lay-out (and so repaint) every image view.
+        self.message_label.setFixedHeight(2 * self.message_label.fontMetrics().lineSpacing() + 4)
         central = QWidget()
         main = QVBoxLayout(central)
         main.addWidget(self.tabs, 1)

@@ -6,7 +6,8 @@ from __future__ import annotations
 from PySide6.QtCore import Qt, Signal
 from PySide6.QtWidgets import (QCheckBox, QComboBox, QDoubleSpinBox, QFormLayout, QGridLayout,
                                QHBoxLayout, QLabel, QLineEdit, QListWidget, QProgressBar,
-                               QPushButton, QSlider, QSpinBox, QVBoxLayout, QWidget)
+                               QPushButton, QSizePolicy, QSlider, QSpinBox, QVBoxLayout,
+                               QWidget)
 
 from engine.lab.patterns import ACQUISITION_FAMILIES, PatternSettings
 from engine.pipeline.products import ESTIMATORS
@@ -44,6 +45,8 @@ class AcquirePanel(QWidget):
         self.snap_button = QPushButton("Snap")
         self.progress = QProgressBar()
         self.progress_label = QLabel("idle")
+        self.progress_label.setSizePolicy(QSizePolicy.Policy.Ignored,
+                                          QSizePolicy.Policy.Fixed)  # text changes, layout not
         form = QFormLayout()
         depth = QHBoxLayout()
         depth.addWidget(self.depth_slider, 1)
