@@ -1,0 +1,138 @@
+"""``sac sweep``: a focal sweep, one confocal session per depth, into a stack and a depth map.
+
+``sac sweep --rig demo --scene relief --depths=-20:20:2 --pattern pseudo-random --trials 16
+--tile-px 16 --margin-px 2 --out SWEEP`` acquires, for each depth, a session with the patterns
+refocused there (under ``SWEEP/depth_<k>_<depth>mm/``, written frame by frame by the same
+sequencer and session writer as ``sac acquire``), reconstructs each, and writes ``stack.tif``,
+``stack-sap.tif``, ``depth-map.tif`` + ``.png``, ``confidence.tif`` and ``sweep.json`` (see
+``docs/sweep.md``). ``--resume --out SWEEP`` continues an interrupted sweep with the recorded
+parameters. Write a negative first depth as ``--depths=-20:20:2`` (argparse would read
+``-20:20:2`` as an option).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from engine.cli.acquire_cmd import (SIM, add_pattern_arguments, load_rig_and_calibration,
+                                    open_devices, plan_from_args, progress_printer)
+from engine.errors import SacError
+
+# The options a sweep records in sweep.json and takes back on --resume.
+RECORDED = ("rig", "calib", "scene", "projector", "camera", "depths", "pattern", "trials",
+            "tile_px", "margin_px", "fill", "seed", "dark", "coaxial", "settle_s", "timeout_s",
+            "retries", "verify", "min_confidence")
+
+
+def _recorded_args(out: Path) -> argparse.Namespace:
+    from engine.sweep.reconstruct import read_sweep_json
+
+    params = read_sweep_json(out).get("parameters")
+    if not isinstance(params, dict) or set(RECORDED) - set(params):
+        raise SacError(f"{out / 'sweep.json'}: 'parameters' must record {', '.join(RECORDED)}")
+    return argparse.Namespace(**{k: params[k] for k in RECORDED}, depth_mm=None,
+                              no_floodlit=False, out=str(out), resume=True,
+                              quiet=False)
+
+
+def _sweep(args) -> int:
+    from engine.acquisition.sequencer import AcquisitionOptions
+    from engine.sweep.acquire import acquire_sweep
+    from engine.sweep.depths import parse_depths
+    from engine.sweep.reconstruct import reconstruct_sweep, write_sweep_json, SWEEP_SCHEMA, SWEEP_VERSION
+
+    out = Path(args.out)
+    quiet = args.quiet
+    if args.resume:
+        args = _recorded_args(out)
+    else:
+        if args.depths is None:
+            raise SacError("--depths A:B:STEP is required (mm, e.g. --depths=-20:20:2)")
+        if args.depth_mm is not None:
+            raise SacError("sac sweep takes --depths A:B:STEP, not --depth-mm")
+        if args.no_floodlit:
+            raise SacError("sac sweep needs the floodlit step (cross-sections are C / F)")
+        if out.exists() and (not out.is_dir() or any(out.iterdir())):
+            raise SacError(f"sweep folder {str(out)!r} already exists and is not empty "
+                           "(--resume it, or choose another --out)")
+        if args.calib:
+            args.calib = str(Path(args.calib).resolve())
+    parse_depths(args.depths)  # the syntax, before anything is loaded
+    devices = {"projector": args.projector or SIM, "camera": args.camera or SIM,
+               "rig": args.rig, "scene": args.scene, "seed": args.seed}
+    if devices["projector"] != SIM and not args.calib:
+        raise SacError("real devices need --calib (a measured calibration of the rig)")
+    options = AcquisitionOptions(settle_s=args.settle_s, capture_timeout_s=args.timeout_s,
+                                 max_retries=args.retries, verify=args.verify)
+    if not 0 <= args.min_confidence < 1:
+        raise SacError(f"--min-confidence must be in [0, 1), got {args.min_confidence}")
+    rig_doc, calibration = load_rig_and_calibration(args.rig, args.calib)
+    depths = parse_depths(args.depths, focal_distance_mm=calibration.focal_distance_mm)
+
+    def plan_for_depth(depth_mm: float):
+        plan, _, frame_for_step = plan_from_args(argparse.Namespace(**{**vars(args),
+                                                                       "depth_mm": depth_mm,
+                                                                       "no_floodlit": False}),
+                                                 calibration)
+        return plan, frame_for_step
+
+    plan_for_depth(float(depths[0]))  # bad pattern options fail before the folder is made
+    parameters = {k: getattr(args, k) for k in RECORDED}
+    if not args.resume:
+        out.mkdir(parents=True, exist_ok=True)
+        write_sweep_json(out, {"schema": SWEEP_SCHEMA, "schema_version": SWEEP_VERSION,
+                               "state": "acquiring", "depths_mm": depths.tolist(),
+                               "parameters": parameters})
+    projector, camera = open_devices(devices, calibration)
+
+    def on_depth(index, depth_mm, folder, next_step):
+        if not quiet:
+            start = f" from step {next_step}" if next_step else ""
+            print(f"depth {index + 1}/{len(depths)}: {depth_mm:g} mm -> {folder.name}{start}",
+                  file=sys.stderr)
+
+    folders = acquire_sweep(out, depths, calibration=calibration, plan_for_depth=plan_for_depth,
+                            projector=projector, camera=camera, rig_doc=rig_doc, devices=devices,
+                            options=options, on_depth=on_depth,
+                            on_progress=None if quiet else progress_printer())
+    report = reconstruct_sweep(out, folders, depths, calibration=calibration,
+                               parameters=parameters, min_confidence=args.min_confidence)
+    band = report["band"]
+    print(f"wrote {len(depths)} cross-sections to {out / 'stack.tif'}; band FWHM "
+          f"{_mm(band['measured_fwhm_mm'])} measured, {_mm(band['predicted_fwhm_mm'])} predicted; "
+          f"{100 * report['depth_map']['confident_fraction']:.0f}% of pixels have a depth",
+          file=sys.stderr)
+    return 0
+
+
+def _mm(value) -> str:
+    return "n/a" if value is None or value != value else f"{value:.1f} mm"
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("sweep", help="focal sweep: confocal cross-sections at many depths, "
+                                            "a depth map and the band width")
+    add_pattern_arguments(p)
+    for action in p._actions:  # the sweep's depths come from --depths; keep --depth-mm out of sight
+        if action.dest == "depth_mm":
+            action.default, action.help = None, argparse.SUPPRESS
+    p.set_defaults(pattern="pseudo-random")
+    p.add_argument("--depths", default=None,
+                   help="A:B:STEP focal depths in mm in front of the reference plane "
+                        "(write --depths=-20:20:2 when A is negative)")
+    p.add_argument("--scene", default="relief", help="scene of the simulated bench")
+    p.add_argument("--projector", default=None, help="projector spec; default: the simulated bench")
+    p.add_argument("--camera", default=None, help="camera spec; default: the simulated bench")
+    p.add_argument("--settle-s", type=float, default=0.0, help="wait after each frame is shown")
+    p.add_argument("--timeout-s", type=float, default=5.0, help="capture time-out")
+    p.add_argument("--retries", type=int, default=3, help="failed captures allowed per step")
+    p.add_argument("--verify", default="auto", choices=("auto", "frame-id", "brightness", "none"))
+    p.add_argument("--min-confidence", type=float, default=0.3,
+                   help="confidence (in units of the on-plane response) below which a pixel "
+                        "has no depth")
+    p.add_argument("--out", required=True, help="the sweep folder")
+    p.add_argument("--resume", action="store_true", help="continue an interrupted sweep")
+    p.add_argument("--quiet", action="store_true", help="no progress output")
+    p.set_defaults(func=_sweep)

@@ -1,0 +1,142 @@
+"""Reconstructing a sweep from its session folders into the stack, depth map and band width."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from engine.errors import SacError
+from engine.imageio import to_display_u8
+from engine.patterns.sequence import from_params
+from engine.pipeline.listener import ConfocalListener
+from engine.pipeline.products import make_products
+from engine.sessions import manifest as mf
+from engine.sessions.reader import iter_frames, open_session
+from engine.sweep.band import measured_band, predicted_band
+from engine.sweep.depth_map import DepthMap, peak_depth
+from engine.sweep.stack import cross_sections, write_stack
+
+SWEEP_NAME = "sweep.json"
+SWEEP_SCHEMA = "sac-sweep"
+SWEEP_VERSION = 1
+# Confidence is in units of the on-plane response; noise alone stays near 0.1 (see docs/sweep.md).
+MIN_CONFIDENCE = 0.3
+
+
+def session_cross_sections(folder) -> tuple[np.ndarray, np.ndarray, dict]:
+    """(C / F of the central camera, confocal + SAP over SAP, pattern parameters) of one
+    session, read back from disk (read-only) exactly as ``sac reconstruct`` would."""
+    session = open_session(folder)
+    params = dict(session.plan.pattern)
+    depth_mm = float(params.pop("depth_mm", 0.0))
+    if not params:
+        raise SacError(f"session {Path(folder).name} records no pattern parameters")
+    patterns = from_params(params)
+    listener = ConfocalListener(session.calibration, patterns, depth_mm=depth_mm)
+    try:
+        for step, frame in iter_frames(session):
+            listener.on_frame(step, frame)
+        products = make_products(listener, estimators=("normalized",))
+    finally:
+        listener.close()
+    single, combined = cross_sections(products)
+    return single, combined, {**params, "depth_mm": depth_mm, "fill": patterns.fill,
+                              "camera": products.camera}
+
+
+def _finite(value):
+    """JSON has no NaN: None instead."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if isinstance(value, dict):
+        return {k: _finite(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_finite(v) for v in value]
+    return value
+
+
+def depth_preview(depth_map: DepthMap, depths_mm: np.ndarray) -> np.ndarray:
+    """(rows, cols, 3) uint8: depth in the turbo colour map over the swept range, black where
+    no depth responds."""
+    lo, hi = float(depths_mm[0]), float(depths_mm[-1])
+    have = np.isfinite(depth_map.depth_mm)
+    scaled = np.where(have, (depth_map.depth_mm - lo) / (hi - lo), 0.0)
+    image = cv2.applyColorMap(to_display_u8(scaled, white=1.0), cv2.COLORMAP_TURBO)
+    image[~have] = 0
+    return image
+
+
+def reconstruct_sweep(out, folders, depths_mm: np.ndarray, *, calibration, parameters: dict,
+                      min_confidence: float = MIN_CONFIDENCE) -> dict:
+    """Reconstruct every depth's session and write the sweep's outputs into ``out``.
+
+    Writes ``stack.tif`` and ``stack-sap.tif`` (K float32 pages: C / F of the central camera,
+    and confocal + SAP over SAP), ``depth-map.tif`` (float32 mm, NaN where no depth responds),
+    ``depth-map.png`` (preview), ``confidence.tif`` (float32) and ``sweep.json`` (returned).
+    """
+    out = Path(out)
+    depths_mm = np.asarray(depths_mm, float)
+    singles, combined, recorded = [], [], None
+    for folder in folders:
+        single, sap, params = session_cross_sections(folder)
+        singles.append(single)
+        combined.append(sap)
+        recorded = params
+    stack, stack_sap = np.stack(singles), np.stack(combined)
+    fill, camera = float(recorded["fill"]), int(recorded["camera"])
+    depth_map = peak_depth(stack, depths_mm, on_plane=1.0 - fill, min_confidence=min_confidence)
+    write_stack(out / "stack.tif", stack)
+    write_stack(out / "stack-sap.tif", stack_sap)
+    cv2.imwrite(str(out / "depth-map.tif"), depth_map.depth_mm)
+    cv2.imwrite(str(out / "confidence.tif"), depth_map.confidence)
+    cv2.imwrite(str(out / "depth-map.png"), depth_preview(depth_map, depths_mm))
+    tile_px, margin_px = int(recorded["tile_px"]), int(recorded.get("margin_px", 0))
+    measured = measured_band(stack, depths_mm, depth_map, min_confidence=min_confidence)
+    predicted = predicted_band(calibration, camera, tile_px=tile_px, margin_px=margin_px,
+                               focal_depth_mm=float(np.median(depths_mm)))
+    ratio = measured["fwhm_mm"] / predicted["fwhm_mm"] if predicted["fwhm_mm"] else float("nan")
+    confident = np.isfinite(depth_map.depth_mm)
+    report = {
+        "schema": SWEEP_SCHEMA, "schema_version": SWEEP_VERSION, "state": "done",
+        "depths_mm": depths_mm.round(6).tolist(), "sessions": [Path(f).name for f in folders],
+        "parameters": parameters, "camera": camera, "fill": fill,
+        "band": {"measured_fwhm_mm": measured["fwhm_mm"], "predicted_fwhm_mm": predicted["fwhm_mm"],
+                 "measured_over_predicted": ratio, "pixels": measured["pixels"],
+                 "prediction": predicted, "profile_offset_mm": measured["profile_offset_mm"],
+                 "profile_response": measured["profile_response"]},
+        "depth_map": {"min_confidence": min_confidence, "confident_pixels": int(confident.sum()),
+                      "confident_fraction": float(confident.mean()),
+                      "depth_range_mm": [float(np.nanmin(depth_map.depth_mm)),
+                                         float(np.nanmax(depth_map.depth_mm))] if confident.any()
+                      else None},
+        "outputs": {"stack": "stack.tif", "stack_sap": "stack-sap.tif",
+                    "depth_map": "depth-map.tif", "depth_preview": "depth-map.png",
+                    "confidence": "confidence.tif"},
+    }
+    write_sweep_json(out, report)
+    return report
+
+
+def write_sweep_json(out, report: dict) -> None:
+    mf.write_json_atomic(Path(out) / SWEEP_NAME, _finite(report))
+
+
+def read_sweep_json(out) -> dict:
+    """The sweep record of folder ``out`` (``SacError`` if absent, damaged or of a newer version)."""
+    path = Path(out) / SWEEP_NAME
+    if not path.is_file():
+        raise SacError(f"{str(out)!r} has no {SWEEP_NAME}: it is not a sweep folder")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError) as exc:
+        raise SacError(f"{path}: not readable JSON ({exc})") from None
+    if not isinstance(data, dict) or data.get("schema") != SWEEP_SCHEMA:
+        raise SacError(f"{path}: field 'schema' must be {SWEEP_SCHEMA!r}")
+    if data.get("schema_version") != SWEEP_VERSION:
+        raise SacError(f"{path}: schema_version {data.get('schema_version')!r} is not supported "
+                       f"(expected {SWEEP_VERSION})")
+    return data
