@@ -1,0 +1,149 @@
+"""``sac sweep`` on the simulated demo bench: a plane tilted 30 degrees about the row axis,
+so its depth runs linearly across the columns (about -21 to +20 mm), over a strip that leaves
+the top and bottom of the field empty (the light trap). The sweep covers -24..6 mm in 3 mm
+steps, so the plane's near part has no surface in the swept range.
+
+Ground truth is the depth seen from the aperture centre: ``Calibration.at_depth`` keeps the
+reference viewpoint fixed, so the refocused plane's reference pixel x lies on the ray from the
+aperture centre through x (the central camera is 1.4 mm of depth off that ray on this plane).
+"""
+
+import json
+
+import cv2
+import numpy as np
+import pytest
+
+from engine.cli.main import main
+from engine.demo.hotspot import full_width_half_max, tile_fraction
+from engine.sessions.reader import open_session
+from engine.sim.load import make_bench
+from engine.sim.truth import calibration_from_truth, ground_truth
+from engine.sweep.reconstruct import session_cross_sections
+from engine.sweep.stack import read_stack
+
+LO, HI, STEP = -24.0, 6.0, 3.0
+DEPTHS = np.arange(LO, HI + 1e-9, STEP)
+TILE, MARGIN, TRIALS, SEED = 16, 2, 8, 1
+SCENE = {"schema": "sac-scene", "schema_version": 1, "name": "tilted",
+         "description": "a plane tilted 30 degrees, 56 mm high: depth linear across the columns",
+         "objects": [{"type": "plane", "name": "slab", "center_mm": [0, 0, 0], "size_mm": [56, 200],
+                      "tilt_deg": [30, 0], "texture": {"kind": "wood", "seed": 2}, "role": "target"}],
+         "target": "slab"}
+ARGS = ["--rig", "demo", "--pattern", "pseudo-random", "--tile-px", str(TILE), "--margin-px",
+        str(MARGIN), "--seed", str(SEED), "--quiet"]
+
+
+@pytest.fixture(scope="module")
+def scene_path(tmp_path_factory):
+    path = tmp_path_factory.mktemp("scene") / "tilted.json"
+    path.write_text(json.dumps(SCENE))
+    return path
+
+
+@pytest.fixture(scope="module")
+def sweep(tmp_path_factory, scene_path):
+    out = tmp_path_factory.mktemp("sweep") / "out"
+    assert main(["sweep", *ARGS, "--scene", str(scene_path), f"--depths={LO:g}:{HI:g}:{STEP:g}",
+                 "--trials", str(TRIALS), "--out", str(out)]) == 0
+    bench = make_bench("demo", str(scene_path), seed=SEED)
+    truth = ground_truth(bench).depth_mm
+    report = json.loads((out / "sweep.json").read_text())
+    depth = cv2.imread(str(out / "depth-map.tif"), cv2.IMREAD_UNCHANGED)
+    confidence = cv2.imread(str(out / "confidence.tif"), cv2.IMREAD_UNCHANGED)
+    return dict(out=out, truth=truth, report=report, depth=depth, confidence=confidence,
+                calibration=calibration_from_truth(bench.rig))
+
+
+def test_the_scene_spans_the_sweep_and_beyond(sweep):
+    truth = sweep["truth"]
+    assert np.nanmin(truth) < LO + STEP and np.nanmax(truth) > HI + 10  # near part out of range
+    assert 0.2 < np.isnan(truth).mean() < 0.4                         # empty top and bottom
+
+
+def test_depth_map_matches_the_true_depth_on_confident_pixels(sweep):
+    """Tolerance: a parabola through the peak sample and its neighbours lands within half a
+    step of the true peak (0.09 step for a symmetric tent-shaped q); 90% of pixels must be
+    within step/2 and half within step/4; a pixel off by more than half the band width
+    (FWHM/2) would have its peak outside the band, and 99% must not be."""
+    truth, depth, conf = sweep["truth"], sweep["depth"], sweep["confidence"]
+    fwhm = sweep["report"]["band"]["predicted_fwhm_mm"]
+    in_range = np.isfinite(truth) & (truth > LO + STEP) & (truth < HI - STEP)
+    confident = in_range & np.isfinite(depth)
+    assert confident.sum() / in_range.sum() > 0.9
+    assert np.all(conf[confident] >= sweep["report"]["depth_map"]["min_confidence"])
+    err = np.abs(depth[confident] - truth[confident])
+    assert np.median(err) <= STEP / 4, np.median(err)
+    assert np.percentile(err, 90) <= STEP / 2, np.percentile(err, 90)
+    assert np.percentile(err, 99) <= fwhm / 2, np.percentile(err, 99)
+    assert abs(np.median(depth[confident] - truth[confident])) < STEP / 10  # no bias
+
+
+def test_confidence_is_low_where_no_surface_is_in_the_swept_range(sweep):
+    truth, depth, conf = sweep["truth"], sweep["depth"], sweep["confidence"]
+    fwhm = sweep["report"]["band"]["predicted_fwhm_mm"]
+    in_range = np.isfinite(truth) & (truth > LO + STEP) & (truth < HI - STEP)
+    beyond = np.isfinite(truth) & (truth > HI + fwhm / 2)
+    nothing = cv2.erode(np.isnan(truth).astype(np.uint8), np.ones((7, 7), np.uint8)) > 0
+    assert beyond.sum() > 5000 and nothing.sum() > 10000
+    assert np.mean(conf[beyond]) < 0.25 * np.mean(conf[in_range])
+    assert np.mean(np.isfinite(depth[beyond])) < 0.02
+    assert np.all(conf[nothing] == 0) and np.all(np.isnan(depth[nothing]))
+
+
+def test_band_fwhm_matches_the_prediction_from_the_rig_geometry(sweep):
+    band, cal = sweep["report"]["band"], sweep["calibration"]
+    cam = cal.central_camera()
+    assert sweep["report"]["camera"] == cam
+    # the prediction is the design note's q(d) of the central camera (tile_fraction)
+    offsets = np.linspace(-40, 40, 801)
+    q = tile_fraction(cal, cam, offsets, tile_px=TILE, margin_px=MARGIN,
+                      focal_depth_mm=float(np.median(DEPTHS)))
+    assert band["predicted_fwhm_mm"] == pytest.approx(full_width_half_max(offsets, q), rel=0.01)
+    assert band["measured_fwhm_mm"] == pytest.approx(band["predicted_fwhm_mm"], rel=0.25)
+    # the same band measured against the true depth instead of the recovered one
+    stack = read_stack(sweep["out"] / "stack.tif")
+    truth = sweep["truth"]
+    use = np.isfinite(truth) & (truth > LO + STEP) & (truth < HI - STEP) & np.all(np.isfinite(stack), 0)
+    peak = np.max(stack[:, use], axis=0)
+    offset = (DEPTHS[:, None] - truth[use][None]).ravel()
+    value = (stack[:, use] / peak).ravel()
+    centres = np.arange(-24, 24.01, 0.75)
+    profile = [value[np.abs(offset - c) <= 0.375].mean() for c in centres]
+    true_fwhm = full_width_half_max(centres, np.maximum(profile, 0))
+    assert true_fwhm == pytest.approx(band["predicted_fwhm_mm"], rel=0.25)
+
+
+def test_stack_is_a_multipage_float32_tiff_of_every_depths_cross_section(sweep):
+    out, report = sweep["out"], sweep["report"]
+    for name in ("stack.tif", "stack-sap.tif"):
+        assert cv2.imcount(str(out / name)) == len(DEPTHS)
+        ok, pages = cv2.imreadmulti(str(out / name), flags=cv2.IMREAD_UNCHANGED)
+        assert ok and len(pages) == len(DEPTHS)
+        assert all(p.dtype == np.float32 and p.shape == (256, 256) for p in pages)
+    stack = read_stack(out / "stack.tif")
+    sap = read_stack(out / "stack-sap.tif")
+    # each page is its session reconstructed again from disk, value for value
+    for k in (0, len(DEPTHS) // 2, len(DEPTHS) - 1):
+        single, combined, params = session_cross_sections(out / report["sessions"][k])
+        assert params["depth_mm"] == pytest.approx(DEPTHS[k])
+        np.testing.assert_array_equal(stack[k], single)
+        np.testing.assert_array_equal(sap[k], combined)
+    # physics: at each depth the response is highest where the plane crosses that depth
+    truth = sweep["truth"]
+    for k in range(1, len(DEPTHS) - 1):
+        near = np.isfinite(truth) & (np.abs(truth - DEPTHS[k]) < 1.0)
+        far = np.isfinite(truth) & (np.abs(truth - DEPTHS[k]) > 15.0)
+        assert np.nanmean(stack[k][near]) > 4 * max(np.nanmean(stack[k][far]), 0.01), k
+
+
+def test_every_depth_is_a_session_with_the_patterns_refocused_there(sweep):
+    report = sweep["report"]
+    assert report["depths_mm"] == pytest.approx(DEPTHS.tolist())
+    frames = []
+    for name, depth in zip(report["sessions"], DEPTHS):
+        session = open_session(sweep["out"] / name)
+        assert session.plan.pattern["depth_mm"] == pytest.approx(depth)
+        assert session.plan.trials == TRIALS and session.plan.floodlit
+        frames.append(session.manifest["acquisition"]["depth_mm"])
+    assert frames == pytest.approx(DEPTHS.tolist())
