@@ -1,0 +1,71 @@
+"""``sac calibrate``: measure a rig's calibration from images and save it.
+
+On the simulated bench by default (the screen and the checker board are moved by building a
+new bench per station); with ``--projector``/``--camera`` specs on hardware, where the operator
+is asked to place the screen or the board at each depth.
+"""
+
+from __future__ import annotations
+
+from engine.errors import SacError
+
+
+def _hardware_stations(args, layout):
+    from engine.devices.spec import camera_from_spec, projector_from_spec
+
+    projector = projector_from_spec(args.projector, frame_format=layout.projector_format)
+    camera = camera_from_spec(args.camera, frame_format=layout.camera_format)
+    projector.open()
+    camera.open()
+    where = {}
+
+    def devices_at(surface: str, depth_mm: float):
+        if where.get("at") != (surface, depth_mm):
+            what = "diffuse screen" if surface == "screen" else "checker board"
+            input(f"Place the {what} {depth_mm:g} mm in front of the vergence point, then press Enter ")
+            where["at"] = (surface, depth_mm)
+        return projector, camera
+
+    return devices_at
+
+
+def _calibrate(args) -> int:
+    from engine.calib.io import save_calibration
+    from engine.calib.procedure import calibrate, compare_with_truth, layout_of_rig, simulated_stations
+
+    depths = [float(v) for v in str(args.depths).split(",") if v.strip()]
+    layout = layout_of_rig(args.rig)
+    if bool(args.projector) != bool(args.camera):
+        raise SacError("give both --projector and --camera for hardware, or neither for the simulated bench")
+    stations = _hardware_stations(args, layout) if args.projector else simulated_stations(args.rig, seed=args.seed)
+    calibration = calibrate(stations, layout, depths_mm=depths, board_square_mm=args.square_mm,
+                            radiometry=not args.no_radiometry, progress=lambda m: print(f"- {m}", flush=True))
+    save_calibration(args.out, calibration)
+    print("device  mean_ref_px  max_ref_px")
+    for name, e in calibration.errors.items():
+        if "mean_ref_px" in e:
+            print(f"{name:6s}  {e['mean_ref_px']:11.3f}  {e['max_ref_px']:10.3f}")
+    p = calibration.errors["parallax"]
+    print(f"focal distance {p['focal_distance_mm']:.1f} mm, parallax residual {p['residual_px']:.3f} px")
+    if not args.projector:
+        from engine.sim.truth import calibration_from_truth
+
+        cmp = compare_with_truth(calibration, calibration_from_truth(stations.geometry))
+        print(f"against the simulator's truth: mean {cmp['mean_ref_px']:.3f} ref px, max "
+              f"{cmp['max_ref_px']:.3f}, region IoU >= {cmp['min_iou']:.3f}, parallax "
+              f"{100 * cmp['parallax_rel_err']:.2f} %")
+    print(f"wrote {args.out}")
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("calibrate", help="measure a rig's calibration from images")
+    p.add_argument("--rig", default="demo")
+    p.add_argument("--out", required=True, help="the calibration JSON to write")
+    p.add_argument("--depths", default="40,80", help="further screen/board depths in mm, comma-separated")
+    p.add_argument("--square-mm", type=float, default=5.0, help="the checker board's square size")
+    p.add_argument("--no-radiometry", action="store_true", help="skip the response curves")
+    p.add_argument("--projector", default=None, help="hardware projector spec (e.g. fullscreen:HDMI-1)")
+    p.add_argument("--camera", default=None, help="hardware camera spec (e.g. opencv:0)")
+    p.add_argument("--seed", type=int, default=0)
+    p.set_defaults(func=_calibrate)

@@ -1,0 +1,114 @@
+"""The calibration procedure on the simulated demo bench: geometry measured from images agrees
+with the simulator's truth, the demo's figures hold on it, and radiometric calibration undoes a
+gamma camera."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from engine.calib.io import load_calibration, save_calibration
+from engine.calib.procedure import (board_lattice, calibrate, compare_with_truth, layout_of_rig,
+                                    measure_radiometry, shoot, simulated_stations, _full)
+from engine.calib.regions import find_regions
+from engine.demo.run import run_demo
+from engine.errors import SacError
+from engine.sim.truth import calibration_from_truth
+
+
+@pytest.fixture(scope="module")
+def measured():
+    stations = simulated_stations("demo")
+    calibration = calibrate(stations, layout_of_rig("demo"))
+    return calibration, calibration_from_truth(stations.geometry)
+
+
+@pytest.fixture(scope="module")
+def blocks_truth():
+    return run_demo("blocks")["figures"]
+
+
+def test_geometry_from_images_agrees_with_truth(measured):
+    calibration, truth = measured
+    cmp = compare_with_truth(calibration, truth)
+    # measured: mean 0.127 ref px over all 32 devices, worst device max 0.35; IoU 1.000;
+    # parallax shifts at 50 mm within 0.15 % of the largest
+    assert all(d["mean_ref_px"] <= 0.3 for d in cmp["devices"].values()), cmp["devices"]
+    assert cmp["max_ref_px"] < 0.6
+    assert all(d["orientation_agrees"] for d in cmp["devices"].values())
+    assert cmp["min_iou"] >= 0.99
+    assert cmp["parallax_rel_err"] <= 0.02
+    assert calibration.source == "measured"
+    # the self-reported camera errors are the Gray-code fits' (integer codes: ~0.3 px rms)
+    assert all(calibration.errors[f"C{k}"]["mean_ref_px"] < 0.5 for k in range(16))
+
+
+def test_saved_file_round_trips(measured, tmp_path):
+    calibration, _ = measured
+    path = save_calibration(tmp_path / "calib.json", calibration)
+    back = load_calibration(path, rig_name="demo")
+    for a, b in zip(back.projectors, calibration.projectors):
+        assert np.allclose(a.frame_from_ref, b.frame_from_ref) and a.region_rc == b.region_rc
+    with pytest.raises(SacError, match="not 'paper'"):
+        load_calibration(path, rig_name="paper")
+
+
+def test_demo_figures_hold_on_the_measured_calibration(measured, blocks_truth):
+    calibration, _ = measured
+    on_measured = run_demo("blocks", calibration=calibration)["figures"]
+    for figures in (blocks_truth, on_measured):  # the thresholds of tests/demo/test_scenes.py
+        contrast, scanned = figures["contrast"], figures["scanned"]
+        assert contrast["off_pixels"] > 3000 and contrast["on_pixels"] > 3000
+        assert abs(contrast["off_plane_residual"]) <= 0.10
+        assert contrast["differential_gain"] >= 1.25
+        assert scanned["scanned_on_over_off"] >= scanned["projectors"] / 2
+    a, b = blocks_truth["contrast"], on_measured["contrast"]
+    assert abs(a["off_plane_residual"] - b["off_plane_residual"]) < 0.02, (a, b)
+    assert b["differential_gain"] == pytest.approx(a["differential_gain"], rel=0.1)
+    assert b["normalized_on"] == pytest.approx(a["normalized_on"], rel=0.1)
+
+
+def test_gamma_devices_linear_again_after_radiometric_calibration(blocks_truth, tmp_path):
+    from engine.rigs.schema import load_rig_document
+
+    doc = load_rig_document("demo")
+    doc["name"] = "demo-gamma"
+    doc["camera"].update(response="gamma", response_gamma=2.2)
+    doc["projector"]["gamma"] = 2.2
+    rig_path = tmp_path / "demo-gamma.json"
+    rig_path.write_text(json.dumps(doc))
+    stations = simulated_stations(doc)
+    layout = layout_of_rig(rig_path)
+    projector, camera = stations("screen", 0.0)
+    ids = iter(range(1, 10_000))
+    pf = layout.projector_format
+    black, flood = shoot(projector, camera, np.concatenate([_full(pf, 0), _full(pf, 255)]), ids)[:, 0]
+    regions = find_regions(flood, black, expected=16, exclude_rc=[layout.frame_id["camera_rc"]])
+    radiometry, figures = measure_radiometry(stations, layout, regions, black, ids)
+    # a gamma-2.2 projector gives a fifth of the light at half level; measured through the
+    # linearised gamma camera the curve says so
+    assert figures["projector_half_level_light"] == pytest.approx(0.5 ** 2.2, abs=0.03)
+    truth = calibration_from_truth(stations.geometry)
+    without = truth.__class__(**{**truth.__dict__, "radiometry": {}})
+    with_measured = truth.__class__(**{**truth.__dict__, "radiometry": radiometry})
+    linear = blocks_truth["contrast"]["off_plane_residual"]
+    raw = run_demo("blocks", rig=str(rig_path), calibration=without)["figures"]["contrast"]["off_plane_residual"]
+    fixed = run_demo("blocks", rig=str(rig_path), calibration=with_measured)["figures"]["contrast"]["off_plane_residual"]
+    assert abs(raw - linear) > 0.05, (raw, linear)  # uncorrected, the estimator's residual is off
+    assert abs(fixed - linear) < 0.02, (fixed, linear)
+
+
+def test_board_not_found_names_the_device_and_count():
+    flat = np.full((300, 300), 1000, np.uint16)
+    with pytest.raises(SacError, match=r"C3: checker board not found in region .* \(0 corners found, need 36\)"):
+        board_lattice(flat, (0, 0, 300, 300), square_mm=5.0, name="C3")
+
+
+def test_cli_bad_depth_is_one_line_exit_2(tmp_path):
+    result = subprocess.run([sys.executable, "-m", "engine.cli.main", "calibrate", "--rig", "demo",
+                             "--out", str(tmp_path / "c.json"), "--depths=-5"], capture_output=True, text=True)
+    assert result.returncode == 2
+    assert result.stderr.strip().count("\n") == 0 and "depths_mm" in result.stderr
+    assert not (tmp_path / "c.json").exists()
