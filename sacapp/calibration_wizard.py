@@ -1,28 +1,35 @@
-"""The calibration wizard: choose where the calibration comes from, check it device by
-device, save it.
+"""The calibration wizard: measure the rig with the calibration procedure step by step (or
+take the simulator's truth or a file), see the per-device errors, use it, save it.
 
-There is no step-by-step measuring procedure in the engine yet (``engine/calib/procedure.py``
-has not landed), so the wizard's steps are: 1. source (simulator truth or a calibration file,
-refused if it belongs to another rig), 2. per-device errors and frame formats, as the
-calibration records them, 3. save to a file.
+1. Source: measure (``engine.calib.procedure`` through ``engine.lab.calibration``; on the
+   simulated bench the screen and the checker board are moved for the operator), simulator
+   truth, or a calibration file (refused if it belongs to another rig).
+2. Procedure (measuring only): runs on a worker; each step appears as the procedure announces
+   it; Next is enabled once it has finished.
+3. Errors: per virtual device, the fit's mean and max reprojection error in reference pixels
+   and (simulated bench) the mean distance to the truth; the other recorded figures below.
+   Finishing the wizard makes this the calibration in use.
+4. Save (optional).
 """
 
 from __future__ import annotations
 
-from PySide6.QtWidgets import (QFileDialog, QHBoxLayout, QLabel, QLineEdit, QPushButton,
-                               QRadioButton, QTableWidget, QTableWidgetItem, QVBoxLayout,
-                               QWizard, QWizardPage)
+from PySide6.QtCore import Signal
+from PySide6.QtWidgets import (QFileDialog, QHBoxLayout, QLabel, QLineEdit, QListWidget,
+                               QPushButton, QRadioButton, QTableWidget, QTableWidgetItem,
+                               QVBoxLayout, QWizard, QWizardPage)
 
-from engine.calib.io import save_calibration
+from engine.calib.io import load_calibration, save_calibration
+from engine.lab.calibration import device_errors, figure_lines, run_procedure
 from sacapp.tasks import error_text
 
 
 class SourcePage(QWizardPage):
-    def __init__(self, window):
+    def __init__(self, wizard):
         super().__init__()
-        self.window = window
         self.setTitle("1. Where the calibration comes from")
-        self.truth = QRadioButton("The simulated bench's true geometry", checked=True)
+        self.measure = QRadioButton("Measure it: run the calibration procedure", checked=True)
+        self.truth = QRadioButton("The simulated bench's true geometry")
         self.file = QRadioButton("A calibration file")
         self.path = QLineEdit()
         browse = QPushButton("Browse...")
@@ -31,8 +38,8 @@ class SourcePage(QWizardPage):
         row.addWidget(self.path, 1)
         row.addWidget(browse)
         layout = QVBoxLayout(self)
-        layout.addWidget(self.truth)
-        layout.addWidget(self.file)
+        for w in (self.measure, self.truth, self.file):
+            layout.addWidget(w)
         layout.addLayout(row)
         self.path.textChanged.connect(lambda *_: self.file.setChecked(True))
 
@@ -42,54 +49,113 @@ class SourcePage(QWizardPage):
             self.path.setText(path)
 
     def validatePage(self) -> bool:
-        """Apply the choice; a refused file keeps the page (message shown) and the old one."""
-        model = self.window.model
+        wizard = self.wizard()
+        wizard.result, wizard.versus_truth = None, None
         try:
+            model = wizard.window.model
             if self.file.isChecked():
-                model.load_calibration(self.path.text())
-            else:
-                model.use_truth()
+                wizard.result = load_calibration(self.path.text(),
+                                                 rig_name=model.rig.calibration_truth().rig_name)
+            elif self.truth.isChecked():
+                wizard.result = model.rig.calibration_truth()
         except Exception as exc:
-            self.wizard().error_label.setText(error_text(exc))
-            self.window.error(error_text(exc))
-            return False
-        self.wizard().error_label.setText("")
-        self.window._show_calibration()
+            return wizard.refuse(error_text(exc))
+        wizard.error_label.setText("")
         return True
 
+    def nextId(self) -> int:
+        return 1 if self.measure.isChecked() else 2
 
-class CheckPage(QWizardPage):
-    def __init__(self, window):
+
+class ProcedurePage(QWizardPage):
+    step = Signal(str)  # emitted from the procedure's thread, delivered on the GUI thread
+
+    def __init__(self, wizard):
         super().__init__()
-        self.window = window
-        self.setTitle("2. Per-device errors")
+        self.setTitle("2. Calibration procedure")
+        self.steps = QListWidget()
+        self.status = QLabel()
+        layout = QVBoxLayout(self)
+        layout.addWidget(self.steps, 1)
+        layout.addWidget(self.status)
+        self.step.connect(self.steps.addItem)
+        self.running = False
+
+    def initializePage(self) -> None:
+        wizard = self.wizard()
+        self.steps.clear()
+        self.running, wizard.result = True, None
+        self.status.setText(f"measuring rig {wizard.window.model.rig_name} ...")
+        rig_name, emit = wizard.window.model.rig_name, self.step.emit
+        wizard.window.tasks.run(
+            lambda: run_procedure(rig_name, on_step=emit, **wizard.procedure_options),
+            self._done, self._failed, name="sac-calibrate")
+        self.completeChanged.emit()
+
+    def _done(self, result) -> None:
+        wizard = self.wizard()
+        self.running = False
+        wizard.result, wizard.versus_truth = result.calibration, result.versus_truth
+        self.status.setText(f"done: {len(result.steps)} steps")
+        self.completeChanged.emit()
+
+    def _failed(self, text: str) -> None:
+        self.running = False
+        self.status.setText(f"failed: {text}")
+        self.wizard().refuse(text)
+        self.completeChanged.emit()
+
+    def isComplete(self) -> bool:
+        return not self.running and self.wizard().result is not None
+
+
+class ErrorsPage(QWizardPage):
+    def __init__(self, wizard):
+        super().__init__()
+        self.setTitle("3. Per-device errors")
         self.summary = QLabel()
-        self.table = QTableWidget(0, 2)
-        self.table.setHorizontalHeaderLabels(["device", "error"])
+        self.summary.setWordWrap(True)
+        self.table = QTableWidget(0, 4)
+        self.table.setHorizontalHeaderLabels(["device", "mean (ref px)", "max (ref px)",
+                                              "vs truth mean (ref px)"])
+        self.figures = QLabel()
+        self.figures.setWordWrap(True)
         layout = QVBoxLayout(self)
         layout.addWidget(self.summary)
         layout.addWidget(self.table, 1)
+        layout.addWidget(self.figures)
 
     def initializePage(self) -> None:
-        model = self.window.model
-        cal = model.calibration
-        rows = model.calibration_errors()
+        wizard = self.wizard()
+        cal = wizard.result
+        rows = device_errors(cal, versus_truth=wizard.versus_truth)
         self.summary.setText(
             f"rig {cal.rig_name} ({cal.source}): {len(cal.cameras)} cameras, "
-            f"{len(cal.projectors)} projectors; projector frames {cal.projector_format.array_shape}, "
-            f"camera frames {cal.camera_format.array_shape}"
-            + ("" if rows else "; no fit errors recorded (simulator truth is exact)"))
+            f"{len(cal.projectors)} projectors, focal distance {cal.focal_distance_mm:.1f} mm"
+            + ("" if any(r[1] is not None for r in rows) else
+               "; no fit errors recorded (the simulator's truth is exact)"))
         self.table.setRowCount(len(rows))
-        for i, (device, text) in enumerate(rows):
-            self.table.setItem(i, 0, QTableWidgetItem(device))
-            self.table.setItem(i, 1, QTableWidgetItem(text))
+        for i, row in enumerate(rows):
+            for j, value in enumerate(row):
+                text = "" if value is None else value if j == 0 else f"{value:.3f}"
+                self.table.setItem(i, j, QTableWidgetItem(text))
+        self.figures.setText("\n".join(figure_lines(cal)))
+
+    def validatePage(self) -> bool:
+        wizard = self.wizard()
+        try:
+            wizard.window.model.use_calibration(wizard.result)
+        except Exception as exc:
+            return wizard.refuse(error_text(exc))
+        wizard.window._show_calibration()
+        wizard.window.info(f"calibration in use: {wizard.result.source}")
+        return True
 
 
 class SavePage(QWizardPage):
-    def __init__(self, window):
+    def __init__(self, wizard):
         super().__init__()
-        self.window = window
-        self.setTitle("3. Save (optional)")
+        self.setTitle("4. Save (optional)")
         self.path = QLineEdit()
         layout = QVBoxLayout(self)
         layout.addWidget(QLabel("Save the calibration to (leave empty to skip):"))
@@ -98,23 +164,37 @@ class SavePage(QWizardPage):
     def validatePage(self) -> bool:
         if not self.path.text():
             return True
+        wizard = self.wizard()
         try:
-            save_calibration(self.path.text(), self.window.model.calibration)
+            save_calibration(self.path.text(), wizard.result)
         except Exception as exc:
-            self.wizard().error_label.setText(error_text(exc))
-            self.window.error(error_text(exc))
-            return False
-        self.window.info(f"calibration saved to {self.path.text()}")
+            return wizard.refuse(error_text(exc))
+        wizard.window.info(f"calibration saved to {self.path.text()}")
         return True
 
 
 class CalibrationWizard(QWizard):
-    def __init__(self, window):
+    """The wizard over ``window`` (a ``MainWindow``); ``procedure_options`` go to
+    ``engine.lab.calibration.run_procedure`` (depths, radiometry, a stand-in procedure)."""
+
+    def __init__(self, window, **procedure_options):
         super().__init__(window)
+        self.window = window
+        self.procedure_options = procedure_options
+        self.result = None
+        self.versus_truth = None
         self.setWindowTitle("Calibration")
         self.error_label = QLabel()
+        self.error_label.setWordWrap(True)
         self.error_label.setStyleSheet("color: #c0392b")
-        self.source, self.check, self.save = SourcePage(window), CheckPage(window), SavePage(window)
-        for page in (self.source, self.check, self.save):
-            self.addPage(page)
+        self.source, self.procedure = SourcePage(self), ProcedurePage(self)
+        self.errors, self.save = ErrorsPage(self), SavePage(self)
+        for i, page in enumerate((self.source, self.procedure, self.errors, self.save)):
+            self.setPage(i, page)
         self.setSideWidget(self.error_label)
+
+    def refuse(self, text: str) -> bool:
+        """Show why a step cannot go on (here and in the main window); the page stays."""
+        self.error_label.setText(text)
+        self.window.error(text)
+        return False

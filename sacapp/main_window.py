@@ -175,7 +175,7 @@ class MainWindow(QMainWindow):
         bp.open_button.clicked.connect(self.open_bench)
         bp.load_button.clicked.connect(self._choose_calibration)
         bp.truth_button.clicked.connect(self.use_truth)
-        bp.wizard_button.clicked.connect(self.open_wizard)
+        bp.wizard_button.clicked.connect(lambda: self.open_wizard())
         self.matte_panel.changed.connect(self.update_matte)
         self.matte_panel.light_button.clicked.connect(self.light_with_matte)
         self.result_choice.currentTextChanged.connect(lambda *_: self._draw_result())
@@ -258,10 +258,18 @@ class MainWindow(QMainWindow):
         if path:
             self.load_calibration(path)
 
-    def open_wizard(self) -> None:
+    def open_wizard(self, **procedure_options):
+        """The calibration wizard (non-modal, so the window keeps drawing)."""
         from sacapp.calibration_wizard import CalibrationWizard
-        self.wizard = CalibrationWizard(self)
+        if self.model.rig is None:
+            self.error("the bench is not open yet")
+            return None
+        if self.model.running:
+            self.error("cannot calibrate while an acquisition is running (stop it first)")
+            return None
+        self.wizard = CalibrationWizard(self, **procedure_options)
         self.wizard.show()
+        return self.wizard
 
     def set_pattern_settings(self, settings: PatternSettings) -> None:
         """Check the panel's settings on a worker (a large design takes a while) and adopt

@@ -171,28 +171,24 @@ class LabModel:
         self._idle("change the calibration")
         rig = self._need_bench()
         calibration = load_calibration(path, rig_name=rig.calibration_truth().rig_name)
+        return self.use_calibration(calibration, path=Path(path))
+
+    def use_calibration(self, calibration: Calibration, *, path=None) -> Calibration:
+        """Use a calibration (e.g. just measured by the wizard); refused (state unchanged) if
+        it belongs to another rig or its frames are not the devices'."""
+        self._idle("change the calibration")
+        rig = self._need_bench()
+        own = rig.calibration_truth().rig_name
+        if calibration.rig_name != own:
+            raise SacError(f"this calibration is for rig {calibration.rig_name!r}, not {own!r}")
         check_calibration_fits(calibration, rig.projector, rig.camera)
-        self.calibration, self.calibration_path = calibration, Path(path)
+        self.calibration, self.calibration_path = calibration, path
         return calibration
 
     def use_truth(self) -> Calibration:
         self._idle("change the calibration")
         self.calibration, self.calibration_path = self._need_bench().calibration_truth(), None
         return self.calibration
-
-    def calibration_errors(self) -> list[tuple[str, str]]:
-        """Per-device error figures of the calibration, ``[(device, text), ...]``."""
-        if self.calibration is None:
-            return []
-        rows = []
-        for name, value in sorted(self.calibration.errors.items()):
-            if isinstance(value, dict):
-                text = ", ".join(f"{k}={v:.3g}" if isinstance(v, float) else f"{k}={v}"
-                                 for k, v in value.items())
-            else:
-                text = f"{value:.3g}" if isinstance(value, float) else str(value)
-            rows.append((str(name), text))
-        return rows
 
     # Patterns ----------------------------------------------------------------------------
     def check_settings(self, settings: PatternSettings) -> dict:

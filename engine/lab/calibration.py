@@ -1,0 +1,76 @@
+"""The calibration wizard's engine side: run ``engine.calib.procedure`` step by step on the
+simulated bench, and the per-device error table of any calibration."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from engine.calib.structure import Calibration
+
+
+@dataclass(frozen=True)
+class ProcedureResult:
+    """A measured calibration, the procedure's steps as they were announced, and (on the
+    simulated bench) its figures against the simulator's truth
+    (``engine.calib.procedure.compare_with_truth``)."""
+
+    calibration: Calibration
+    steps: tuple[str, ...]
+    versus_truth: dict | None
+
+
+def run_procedure(rig_name: str, *, seed: int = 0, depths_mm=(40.0, 80.0),
+                  radiometry: bool = True, on_step=None, procedure=None) -> ProcedureResult:
+    """Measure ``rig_name``'s calibration on the simulated bench (tens of seconds: run it on a
+    worker). ``on_step(message)`` is told of each step as it starts (any thread).
+
+    ``procedure`` replaces ``engine.calib.procedure.calibrate`` (same signature), e.g. a
+    faster stand-in in GUI tests.
+    """
+    from engine.calib import procedure as proc
+    from engine.sim.truth import calibration_from_truth
+
+    steps: list[str] = []
+
+    def say(message: str) -> None:
+        steps.append(str(message))
+        if on_step is not None:
+            on_step(str(message))
+
+    stations = proc.simulated_stations(rig_name, seed=seed)
+    layout = proc.layout_of_rig(rig_name)
+    calibrate = procedure or proc.calibrate
+    calibration = calibrate(stations, layout, depths_mm=depths_mm, radiometry=radiometry,
+                            progress=say)
+    truth = calibration_from_truth(stations.geometry)
+    return ProcedureResult(calibration, tuple(steps), proc.compare_with_truth(calibration, truth))
+
+
+def device_errors(calibration: Calibration, *, versus_truth: dict | None = None) -> list[tuple]:
+    """Rows ``(device, mean_ref_px, max_ref_px, vs_truth_mean_ref_px)`` for every virtual
+    device, in the calibration's order; None where a figure is not recorded (the simulator's
+    truth records no fit errors)."""
+    against = (versus_truth or {}).get("devices", {})
+    rows = []
+    for device in calibration.projectors + calibration.cameras:
+        fit = calibration.errors.get(device.name, {})
+        fit = fit if isinstance(fit, dict) else {}
+        rows.append((device.name, fit.get("mean_ref_px"), fit.get("max_ref_px"),
+                     against.get(device.name, {}).get("mean_ref_px")))
+    return rows
+
+
+def figure_lines(calibration: Calibration) -> list[str]:
+    """The calibration's other recorded figures (coaxial map, parallax, radiometry, ...)."""
+    devices = {d.name for d in calibration.projectors + calibration.cameras}
+    lines = []
+    for name, value in calibration.errors.items():
+        if name in devices:
+            continue
+        if isinstance(value, dict):
+            parts = [f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}"
+                     for k, v in value.items() if isinstance(v, (int, float, str))]
+            lines.append(f"{name}: {', '.join(parts)}")
+        else:
+            lines.append(f"{name}: {value}")
+    return lines
