@@ -193,3 +193,27 @@ def test_settings_persist(make_window, qtbot):
     again.snap()
     qtbot.waitUntil(lambda: shown(again.live_view) is not None, timeout=10000)
     assert imaging.levels(again.live_view) == [100.0, 900.0]
+
+
+def test_confocal_at_a_new_depth_keeps_the_old_image_until_ready(make_window, qtbot):
+    window = make_window()
+    window.pattern_panel.trials.setValue(4)
+    settle(qtbot, window)
+    window.start_acquisition()
+    first = wait_done(qtbot, window)
+    old_products = window.model.products
+    old_image = shown(window.result_view).copy()
+    window.acquire_panel.depth_spin.setValue(12.0)
+    qtbot.mouseClick(window.acquire_panel.reacquire_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: window.model.acquisition is not first, timeout=10000)
+    second = window.model.acquisition
+    assert second.depth_mm == 12.0
+    # Until the new run's first products, the old image and products stay.
+    if second.listener.accumulator.trial_count == 0:
+        assert window.model.products is old_products
+        np.testing.assert_array_equal(shown(window.result_view), old_image)
+    wait_done(qtbot, window)
+    assert window.model.products is not old_products and window.model.products_depth_mm == 12.0
+    fresh = result_images(make_products(second.listener))["confocal + SAP (normalized)"]
+    np.testing.assert_array_equal(shown(window.result_view), drawn(fresh))
+    assert not np.array_equal(shown(window.result_view), old_image)
