@@ -43,7 +43,8 @@ def parse_depths(text: str, *, focal_distance_mm: float | None = None) -> np.nda
     if count > MAX_DEPTHS:
         raise SacError(f"--depths {text!r} gives {count} depths; at most {MAX_DEPTHS} are allowed")
     depths = start + step * np.arange(count)
-    if focal_distance_mm is not None and depths[-1] >= focal_distance_mm:
+    # "At" allows for rounding: a rig's focal distance is computed (1200.0000000000007 mm).
+    if focal_distance_mm is not None and depths[-1] >= focal_distance_mm - 1e-6:
         raise SacError(f"--depths reaches {depths[-1]:g} mm, at or beyond the focal distance "
                        f"{focal_distance_mm:.1f} mm (depths must be less)")
     return depths

@@ -20,7 +20,7 @@ from engine.sessions.reader import open_session
 from engine.sim.load import make_bench
 from engine.sim.truth import calibration_from_truth, ground_truth
 from engine.sweep.reconstruct import session_cross_sections
-from engine.sweep.stack import read_stack
+from engine.sweep.stack import read_stack, write_stack
 
 LO, HI, STEP = -24.0, 6.0, 3.0
 DEPTHS = np.arange(LO, HI + 1e-9, STEP)
@@ -123,12 +123,22 @@ def test_stack_is_a_multipage_float32_tiff_of_every_depths_cross_section(sweep):
         assert all(p.dtype == np.float32 and p.shape == (256, 256) for p in pages)
     stack = read_stack(out / "stack.tif")
     sap = read_stack(out / "stack-sap.tif")
-    # each page is its session reconstructed again from disk, value for value
+    # each page is its session reconstructed again from disk (to float32 rounding: the
+    # threaded accumulation does not add in a fixed order)
     for k in (0, len(DEPTHS) // 2, len(DEPTHS) - 1):
         single, combined, params = session_cross_sections(out / report["sessions"][k])
         assert params["depth_mm"] == pytest.approx(DEPTHS[k])
-        np.testing.assert_array_equal(stack[k], single)
-        np.testing.assert_array_equal(sap[k], combined)
+        np.testing.assert_allclose(stack[k], single, rtol=1e-6, atol=1e-9, equal_nan=True)
+        np.testing.assert_allclose(sap[k], combined, rtol=1e-6, atol=1e-9, equal_nan=True)
+        assert np.array_equal(np.isnan(stack[k]), np.isnan(single))
+    # and the file holds exactly what was written, NaN and negative excursions included
+    pages = stack.copy()
+    pages[0, :3, :3] = [[np.nan, -1e-3, 1e30], [np.inf, 0.0, -0.0], [1e-38, 7.25, -2.5]]
+    write_stack(sweep["out"] / "again.tif", pages)
+    back = read_stack(sweep["out"] / "again.tif")
+    assert back.dtype == np.float32 and back.shape == pages.shape
+    assert np.array_equal(back.view(np.uint32), pages.view(np.uint32))
+    (sweep["out"] / "again.tif").unlink()
     # physics: at each depth the response is highest where the plane crosses that depth
     truth = sweep["truth"]
     for k in range(1, len(DEPTHS) - 1):
