@@ -8,12 +8,10 @@ takes the newest frame, views, products and progress from one-slot queues.
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from pathlib import Path
 
-import numpy as np
 from PySide6.QtCore import QSettings, Qt, QTimer
 from PySide6.QtGui import QAction, QKeySequence
 from PySide6.QtWidgets import (QComboBox, QDockWidget, QFileDialog, QGridLayout, QHBoxLayout,
@@ -22,20 +20,21 @@ from PySide6.QtWidgets import (QComboBox, QDockWidget, QFileDialog, QGridLayout,
 
 from engine.errors import SacError
 from engine.lab.live import GapMeter, display_frame, mosaic
-from engine.lab.model import LabModel, list_sessions, new_session_folder, open_bench
+from engine.lab.model import LabModel, new_session_folder, open_bench
 from engine.lab.patterns import PatternSettings, summary_lines
-from engine.lab.results import export_results, result_images
 from sacapp import imaging
 from sacapp.panels import (AcquirePanel, BenchPanel, MattePanel, PatternPanel, ProjectorPanel,
                            SessionPanel)
 from sacapp.projector_control import ProjectorControl
 from sacapp.tasks import Tasks, error_text
+from sacapp.window_results import ResultsMixin
+from sacapp.window_settings import SettingsMixin
 
 REFRESH_HZ = 30.0
 SHORTCUTS = {"start": "F5", "stop": "Esc", "snap": "F6"}
 
 
-class MainWindow(QMainWindow):
+class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
     """The lab application window.
 
     Parameters
@@ -412,159 +411,6 @@ class MainWindow(QMainWindow):
 
     def _show_live(self, frame) -> None:
         imaging.show(self.live_view, display_frame(frame))
-
-    # Results -------------------------------------------------------------------------------
-    def current_results(self) -> dict:
-        if self.model.products is None:
-            return {}
-        return result_images(self.model.products, refocused_sap=self._refocused)
-
-    def _update_results(self) -> None:
-        names = list(self.current_results())
-        current = self.result_choice.currentText()
-        if names != [self.result_choice.itemText(i) for i in range(self.result_choice.count())]:
-            self.result_choice.blockSignals(True)
-            self.result_choice.clear()
-            self.result_choice.addItems(names)
-            pick = current if current in names else next(n for n in names if "+ SAP" in n)
-            self.result_choice.setCurrentText(pick)
-            self.result_choice.blockSignals(False)
-        self._draw_result()
-
-    def _draw_result(self) -> None:
-        images = self.current_results()
-        name = self.result_choice.currentText()
-        if name in images:
-            imaging.show(self.result_view, images[name])
-
-    def export_all(self, folder, suffix: str | None = None) -> list[Path]:
-        suffix = suffix or self.export_format.currentText()
-        written = self.attempt(export_results, self.current_results(), folder, suffix=suffix)
-        if written:
-            self.info(f"{len(written)} results written to {folder}")
-        return written or []
-
-    def _choose_export(self) -> None:
-        folder = QFileDialog.getExistingDirectory(self, "Export results to")
-        if folder:
-            self.export_all(folder)
-
-    # Matte -------------------------------------------------------------------------------
-    def current_matte(self) -> np.ndarray | None:
-        mp = self.matte_panel
-        return self.model.matte(lo=mp.lo.value(), hi=mp.hi.value(), inverse=mp.inverse.isChecked())
-
-    def update_matte(self) -> None:
-        if self.model.products is None:
-            return
-        alpha = self.attempt(self.current_matte)
-        if alpha is not None:
-            imaging.show(self.matte_panel.preview, alpha)
-
-    def light_with_matte(self) -> None:
-        alpha = self.attempt(self.current_matte)
-        if alpha is None:
-            return
-        self.matte_panel.light_button.setEnabled(False)
-        self.tasks.run(lambda: self.model.light_with_matte(alpha), self._lit_ready,
-                       self._lit_failed, name="sac-light")
-
-    def _lit_ready(self, lit) -> None:
-        self.matte_panel.light_button.setEnabled(True)
-        self._lit = lit
-        imaging.show(self.matte_panel.lit, lit.sap.image)
-        self._show_live(lit.captured)
-        self.info("scene lit through the matte and captured")
-
-    def _lit_failed(self, text: str) -> None:
-        self.matte_panel.light_button.setEnabled(True)
-        self.error(text)
-
-    # Sessions ----------------------------------------------------------------------------
-    def refresh_sessions(self) -> None:
-        panel = self.session_panel
-        panel.list.clear()
-        for folder in list_sessions(self.session_root()):
-            panel.list.addItem(folder.name)
-
-    def _choose_session_root(self) -> None:
-        folder = QFileDialog.getExistingDirectory(self, "Session folder", str(self.session_root()))
-        if folder:
-            self.session_panel.root.setText(folder)
-            self.refresh_sessions()
-
-    def _open_selected_session(self) -> None:
-        item = self.session_panel.list.currentItem()
-        if item is None:
-            self.error("pick a session in the list first")
-            return
-        self.open_session(self.session_root() / item.text())
-
-    def open_session(self, folder) -> None:
-        """Reconstruct a saved session again (on a worker); its results replace the shown ones."""
-        from engine.lab.model import reprocess_session
-        folder = Path(folder)
-        estimator = self.model.estimator
-        self.info(f"reprocessing {folder.name} ...")
-        self.tasks.run(lambda: reprocess_session(folder, estimator=estimator),
-                       self._session_ready, lambda text: self.error(f"{folder.name}: {text}"),
-                       name="sac-reprocess")
-
-    def _session_ready(self, reprocessed) -> None:
-        self.model.adopt(reprocessed)
-        self._refocused = None
-        self.set_depth(self.acquire_panel.depth_mm())
-        self._update_results()
-        self.update_matte()
-        self.info(f"{reprocessed.session.folder.name}: reprocessed "
-                  f"{len(reprocessed.session.plan)} steps at {reprocessed.depth_mm:g} mm")
-
-    # Settings ------------------------------------------------------------------------------
-    def _restore(self, session_root) -> None:
-        s = self.settings
-        for combo, key in ((self.bench_panel.rig, "rig"), (self.bench_panel.scene, "scene")):
-            value = s.value(key, "demo" if key == "rig" else "soldier")
-            if combo.findText(str(value)) >= 0:
-                combo.setCurrentText(str(value))
-        try:
-            pattern = json.loads(str(s.value("pattern", "{}")))
-        except ValueError:
-            pattern = {}
-        self.pattern_panel.set_settings(PatternSettings.from_dict(pattern))
-        for view, key in ((self.live_view, "levels/live"), (self.result_view, "levels/result")):
-            try:
-                imaging.set_levels(view, json.loads(str(s.value(key, "null"))))
-            except ValueError:
-                pass
-        root = session_root or s.value("session_root", str(Path.home() / "sac-sessions"))
-        self.session_panel.root.setText(str(root))
-        try:
-            self.acquire_panel.depth_spin.setValue(float(s.value("depth_mm", 0.0)))
-        except (TypeError, ValueError):
-            pass
-        self.acquire_panel.estimator.setCurrentText(str(s.value("estimator", "normalized")))
-        self.projector_control.preferred_screen = str(s.value("screen", ""))
-        if s.value("geometry") is not None:
-            self.restoreGeometry(s.value("geometry"))
-        if s.value("window_state") is not None:
-            self.restoreState(s.value("window_state"))
-        self.refresh_sessions()
-
-    def save_settings(self) -> None:
-        s = self.settings
-        s.setValue("geometry", self.saveGeometry())
-        s.setValue("window_state", self.saveState())
-        s.setValue("rig", self.bench_panel.rig.currentText())
-        s.setValue("scene", self.bench_panel.scene.currentText())
-        s.setValue("pattern", json.dumps(self.pattern_panel.settings().to_dict()))
-        for view, key in ((self.live_view, "levels/live"), (self.result_view, "levels/result")):
-            if imaging.levels(view) is not None:
-                s.setValue(key, json.dumps(imaging.levels(view)))
-        s.setValue("session_root", str(self.session_root()))
-        s.setValue("depth_mm", self.acquire_panel.depth_mm())
-        s.setValue("estimator", self.acquire_panel.estimator.currentText())
-        s.setValue("screen", self.projector_control.preferred_screen)
-        s.sync()
 
     def closeEvent(self, event) -> None:
         from PySide6.QtCore import QCoreApplication

@@ -7,7 +7,7 @@ The GUI holds a ``LabModel`` and calls it; slow calls (``open_bench``, ``light_w
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
