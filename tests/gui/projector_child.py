@@ -39,7 +39,7 @@ class Grabbing:
                 break
             time.sleep(0.1)
         out({"frame_id": frame_id, "mismatched_px": bad, "attempts": attempt,
-             "lit_px": int((frame[0] > 0).sum())})
+             "lit_px": int((frame[0] > 0).sum()), "presented_s": presented.timestamp_s})
         return presented
 
 

@@ -106,7 +106,7 @@ def test_acquire_refocus_matte_and_light(make_window, qtbot, demo_rig, tmp_path)
     np.testing.assert_allclose(shown(window.result_view), drawn(expected[name]), atol=1e-6)
 
 
-def test_shortcuts_start_and_stop(make_window, qtbot):
+def test_shortcuts_start_stop_and_snap(make_window, qtbot, demo_rig):
     window = make_window()
     window.pattern_panel.trials.setValue(32)
     window.activateWindow()
@@ -119,6 +119,16 @@ def test_shortcuts_start_and_stop(make_window, qtbot):
     acq = wait_done(qtbot, window)
     assert acq.state == "cancelled" and acq.writer.next_index < acq.total
     assert window.messages[-1][0] == "info" and "cancelled" in window.messages[-1][1]
+    # Snap: one camera frame under the frame the projector shows now (the simulated camera's
+    # noise depends on the frame shown only, so an independent capture must match it).
+    window.live_view.clear()
+    window.live_view.has_image = False
+    qtbot.keyClick(window, Qt.Key.Key_F6)
+    qtbot.waitUntil(lambda: window.tasks.busy == 0 and shown(window.live_view) is not None,
+                    timeout=10000)
+    demo_rig.camera.open()
+    np.testing.assert_array_equal(shown(window.live_view), demo_rig.camera.capture().image[0])
+    demo_rig.camera.close()
 
 
 def test_bad_input_gives_messages_and_leaves_the_app_usable(make_window, qtbot, demo_rig,
@@ -183,12 +193,14 @@ def test_settings_persist(make_window, qtbot):
     window.start_acquisition()
     wait_done(qtbot, window)
     window.live_view.setLevels(100.0, 900.0)
+    window.docks["Sessions"].hide()
     window.close()
     again = make_window()
     settle(qtbot, again)
     assert again.pattern_panel.settings().trials == 6 and again.pattern_panel.settings().seed == 7
     assert again.model.settings.seed == 7, again.messages
     assert again.acquire_panel.depth_mm() == 6.5
+    assert again.docks["Sessions"].isHidden() and not again.docks["Matte"].isHidden()
     again.snap()
     qtbot.waitUntil(lambda: shown(again.live_view) is not None, timeout=10000)
     assert imaging.levels(again.live_view) == [100.0, 900.0]

@@ -41,6 +41,7 @@ def test_projector_window_shows_every_frame_the_sequencer_sends(tmp_path):
     assert all(r["mismatched_px"] == 0 for r in frames), frames
     assert len({r["lit_px"] for r in frames}) > 2  # the trials really differ
     assert records[-1]["state"] == "done", records[-1]
-    # The session has every step.
+    # The session has every step, each stamped with the window's own presentation time.
     session = next((tmp_path / "sessions").iterdir())
-    assert len((session / "journal.jsonl").read_text().splitlines()) == 9
+    entries = [json.loads(line) for line in (session / "journal.jsonl").read_text().splitlines()]
+    assert [e["meta"]["presented_s"] for e in entries] == [r["presented_s"] for r in frames]
