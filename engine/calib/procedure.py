@@ -151,7 +151,8 @@ def _in_frame(patterns: np.ndarray, region_rc, fmt: FrameFormat, index: int = 0)
     return frames
 
 
-def _full(fmt: FrameFormat, level) -> np.ndarray:
+def flat_frame(fmt: FrameFormat, level) -> np.ndarray:
+    """One frame (1, *array_shape) of ``fmt`` with every pixel at ``level``."""
     return np.full((1, *fmt.array_shape), level, fmt.dtype)
 
 
@@ -221,36 +222,50 @@ def board_lattice(view: np.ndarray, region_rc, *, square_mm: float, min_corners:
 def _lattice_labels(points_cr: np.ndarray, *, name: str) -> np.ndarray:
     """Integer lattice coordinates (N, 2) of checker corners, from their positions only.
 
-    The two lattice steps are read off the corner nearest the middle and its nearest
-    neighbours; labels are first rounded in that affine frame, then refined through a
-    homography fitted to the labels so far (perspective bends the lattice away from the
-    middle).
+    The lattice steps are the dominant nearest-neighbour vectors (the detector may return
+    only every other row of a larger board: a perpendicular step of two squares counts as
+    two). Labels are rounded near the middle first, then outwards through a homography
+    fitted to the labels so far (perspective bends the lattice away from the middle).
     """
     pts = np.asarray(points_cr, float)
+    if len(pts) < 9:
+        raise SacError(f"{name}: too few checker corners to label ({len(pts)})")
+    d = np.linalg.norm(pts[:, None] - pts[None], axis=-1)
+    np.fill_diagonal(d, np.inf)
+    near = np.argsort(d, axis=1)[:, :4]
+    vec = (pts[near] - pts[:, None]).reshape(-1, 2)
+    step = float(np.median(d.min(axis=1)))
+    angle = np.mod(np.arctan2(vec[:, 1], vec[:, 0]), np.pi)
+    short = np.linalg.norm(vec, axis=1) < 1.3 * step
+    hist = np.bincount((angle[short] / np.pi * 36).astype(int) % 36, minlength=36)
+    a1 = (np.argmax(hist) + 0.5) * np.pi / 36
+    u1 = np.array([np.cos(a1), np.sin(a1)])
+    along = np.abs(vec @ u1) / np.linalg.norm(vec, axis=1)
+    sel1 = short & (along > 0.95)
+    v1 = np.median(vec[sel1] * np.sign(vec[sel1] @ u1)[:, None], axis=0)
+    sel2 = along < 0.35
+    if sel1.sum() < 4 or sel2.sum() < 4:
+        raise SacError(f"{name}: checker corners do not form a lattice")
+    n2 = np.maximum(1.0, np.round(np.linalg.norm(vec[sel2], axis=1) / step))
+    u2 = np.array([-u1[1], u1[0]])
+    v2 = np.median(vec[sel2] / n2[:, None] * np.sign(vec[sel2] @ u2)[:, None], axis=0)
     middle = int(np.argmin(np.linalg.norm(pts - pts.mean(axis=0), axis=1)))
     rel = pts - pts[middle]
-    dist = np.linalg.norm(rel, axis=1)
-    near = np.argsort(dist)[1:9]
-    v1 = rel[near[0]]
-    # the second step: the nearest neighbour most nearly perpendicular to the first
-    cos = np.abs(rel[near] @ v1) / (dist[near] * np.linalg.norm(v1))
-    v2 = rel[near[int(np.argmin(cos))]]
-    # the detector may return every other row of a larger board: a step of two squares
-    v2 = v2 / max(1.0, np.round(np.linalg.norm(v2) / np.linalg.norm(v1)))
-    basis = np.column_stack([v1, v2])
-    if abs(np.linalg.det(basis)) < 0.3 * np.linalg.norm(v1) * np.linalg.norm(v2):
-        raise SacError(f"{name}: checker corners do not form a lattice")
-    labels = np.round(np.linalg.solve(basis, rel.T).T)
-    for _ in range(4):
-        H, _ = cv2.findHomography(pts, labels, 0)
-        if H is None:
-            raise SacError(f"{name}: checker corners do not form a lattice")
-        again = np.round(apply_homography(H, pts))
-        if np.array_equal(again, labels):
+    to_lattice = lambda q: np.linalg.solve(np.column_stack([v1, v2]), (q - pts[middle]).T).T
+    radius = 3.5 * step
+    labels = None
+    while True:
+        inside = np.linalg.norm(rel, axis=1) <= radius
+        labels = np.round(to_lattice(pts[inside]))
+        if len(np.unique(labels, axis=0)) != len(labels):
+            raise SacError(f"{name}: checker corners could not be labelled uniquely")
+        if inside.all():
             break
-        labels = again
-    if len(np.unique(labels, axis=0)) != len(labels):
-        raise SacError(f"{name}: checker corners could not be labelled uniquely")
+        if inside.sum() >= 8:
+            H, _ = cv2.findHomography(pts[inside], labels, 0)
+            if H is not None:
+                to_lattice = lambda q, H=H: apply_homography(H, q)
+        radius *= 1.6
     return labels
 
 
@@ -391,7 +406,7 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
     # 1-2. regions: dark / flood, then the coaxial map on the card -----------------------
     say("screen at the vergence point: dark and flood captures, camera regions")
     projector, camera = devices_at("screen", 0.0)
-    black, flood = shoot(projector, camera, np.concatenate([_full(pf, 0), _full(pf, pf.max_value)]), ids)[:, 0]
+    black, flood = shoot(projector, camera, np.concatenate([flat_frame(pf, 0), flat_frame(pf, pf.max_value)]), ids)[:, 0]
     cam_regions = find_regions(flood, black, expected=V, exclude_rc=[card_c], name="camera")
     say("Gray code on the frame-id card: coaxial map, projector regions")
     card_caps = shoot(projector, camera, patch_frames(card_p, frame_shape_rc=pf.shape_rc, dtype=pf.dtype)[:, None], ids)[:, 0]
@@ -423,7 +438,7 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
     # 4. the reference frame: the board at the vergence point ------------------------------
     say("checker board at the vergence point: the reference grid")
     projector, camera = devices_at("board", 0.0)
-    board_view = shoot(projector, camera, _full(pf, pf.max_value), ids)[0, 0]
+    board_view = shoot(projector, camera, flat_frame(pf, pf.max_value), ids)[0, 0]
     board_from_prov, board_fig = board_from_views(board_view, cam_regions, cam_from_prov,
                                                   square_mm=board_square_mm)
     # by the mirrors' design every projector region's centre lands on the vergence point;
@@ -457,7 +472,7 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
                                             names=[f"C{k} at {d:g} mm" for k in range(V)])]
         say(f"checker board at {d:g} mm")
         projector, camera = devices_at("board", d)
-        view = shoot(projector, camera, _full(pf, pf.max_value), ids)[0, 0]
+        view = shoot(projector, camera, flat_frame(pf, pf.max_value), ids)[0, 0]
         board_d, _ = board_lattice(view, cam_regions[0], square_mm=board_square_mm, name=f"C0 at {d:g} mm")
         # target coordinates: the board in reference pixels, in the symmetry closest to the
         # reference grid's own (the board was moved along the normal, not turned)
@@ -515,7 +530,7 @@ def measure_radiometry(devices_at, layout: Layout, camera_regions, black, ids, *
     try:
         for t in times:
             camera.exposure_s = t
-            images.append(shoot(projector, camera, _full(pf, pf.max_value), ids)[0, 0])
+            images.append(shoot(projector, camera, flat_frame(pf, pf.max_value), ids)[0, 0])
     finally:
         camera.exposure_s = base
     # the mirrors' views only: the dark surround would outweigh the mid-tones
@@ -528,7 +543,7 @@ def measure_radiometry(devices_at, layout: Layout, camera_regions, black, ids, *
     say("screen at the vergence point: projector ramp")
     projector, camera = devices_at("screen", 0.0)
     levels = projector_ramp_levels(ramp_levels, dtype=pf.dtype)
-    caps = shoot(projector, camera, np.stack([_full(pf, v)[0] for v in levels]), ids)[:, 0]
+    caps = shoot(projector, camera, np.stack([flat_frame(pf, v)[0] for v in levels]), ids)[:, 0]
     light = np.array([linearise(c, response)[inside].mean() for c in caps])
     proj = projector_response_from_ramp(levels, light, name="projector ramp")
     figures = {"black_level": black_level, "exposure_s": times,

@@ -5,13 +5,14 @@ gamma camera."""
 import json
 import subprocess
 import sys
+from dataclasses import replace
 
 import numpy as np
 import pytest
 
 from engine.calib.io import load_calibration, save_calibration
 from engine.calib.procedure import (board_lattice, calibrate, compare_with_truth, layout_of_rig,
-                                    measure_radiometry, shoot, simulated_stations, _full)
+                                    flat_frame, measure_radiometry, shoot, simulated_stations)
 from engine.calib.regions import find_regions
 from engine.demo.run import run_demo
 from engine.errors import SacError
@@ -64,8 +65,10 @@ def test_demo_figures_hold_on_the_measured_calibration(measured, blocks_truth):
         assert abs(contrast["off_plane_residual"]) <= 0.10
         assert contrast["differential_gain"] >= 1.25
         assert scanned["scanned_on_over_off"] >= scanned["projectors"] / 2
+    # measured -0.031 vs -0.013 on truth: the demo's central camera is a four-way tie on a 4x4
+    # array (C5, C6, C9, C10) that the measured apertures break towards C9, the truth's C10
     a, b = blocks_truth["contrast"], on_measured["contrast"]
-    assert abs(a["off_plane_residual"] - b["off_plane_residual"]) < 0.02, (a, b)
+    assert abs(a["off_plane_residual"] - b["off_plane_residual"]) < 0.03, (a, b)
     assert b["differential_gain"] == pytest.approx(a["differential_gain"], rel=0.1)
     assert b["normalized_on"] == pytest.approx(a["normalized_on"], rel=0.1)
 
@@ -84,19 +87,20 @@ def test_gamma_devices_linear_again_after_radiometric_calibration(blocks_truth, 
     projector, camera = stations("screen", 0.0)
     ids = iter(range(1, 10_000))
     pf = layout.projector_format
-    black, flood = shoot(projector, camera, np.concatenate([_full(pf, 0), _full(pf, 255)]), ids)[:, 0]
+    black, flood = shoot(projector, camera, np.concatenate([flat_frame(pf, 0), flat_frame(pf, 255)]), ids)[:, 0]
     regions = find_regions(flood, black, expected=16, exclude_rc=[layout.frame_id["camera_rc"]])
     radiometry, figures = measure_radiometry(stations, layout, regions, black, ids)
     # a gamma-2.2 projector gives a fifth of the light at half level; measured through the
     # linearised gamma camera the curve says so
     assert figures["projector_half_level_light"] == pytest.approx(0.5 ** 2.2, abs=0.03)
     truth = calibration_from_truth(stations.geometry)
-    without = truth.__class__(**{**truth.__dict__, "radiometry": {}})
-    with_measured = truth.__class__(**{**truth.__dict__, "radiometry": radiometry})
+    # the geometry is the demo's (tested above); only the responses differ here
+    without, with_measured = replace(truth, radiometry={}), replace(truth, radiometry=radiometry)
     linear = blocks_truth["contrast"]["off_plane_residual"]
     raw = run_demo("blocks", rig=str(rig_path), calibration=without)["figures"]["contrast"]["off_plane_residual"]
     fixed = run_demo("blocks", rig=str(rig_path), calibration=with_measured)["figures"]["contrast"]["off_plane_residual"]
-    assert abs(raw - linear) > 0.05, (raw, linear)  # uncorrected, the estimator's residual is off
+    # measured: linear rig -0.013, gamma devices uncorrected 0.43, with the measured responses -0.019
+    assert abs(raw - linear) > 0.2, (raw, linear)
     assert abs(fixed - linear) < 0.02, (fixed, linear)
 
 
