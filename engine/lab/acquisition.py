@@ -67,6 +67,7 @@ class LabAcquisition:
         self.floodlit_frame: np.ndarray | None = None
         self.floodlit_ref = None  # its views on the reference plane (Estimate), for refocusing
         self.progress = None
+        self.started = False
         self.state, self.message = "idle", ""
         self.error: str | None = None
         self.products_interval_s = float(products_interval_s)
@@ -95,6 +96,7 @@ class LabAcquisition:
     # Control ---------------------------------------------------------------------------
     def start(self) -> None:
         self.sequencer.start()
+        self.started = True
 
     def pause(self) -> None:
         self.sequencer.pause()

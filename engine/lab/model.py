@@ -7,6 +7,8 @@ The GUI holds a ``LabModel`` and calls it; slow calls (``open_bench``, ``light_w
 
 from __future__ import annotations
 
+import threading
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -141,6 +143,9 @@ class LabModel:
         self.products_depth_mm = 0.0
         self.mirror = None  # the projector window's FullscreenProjector, when enabled
         self.shown = LatestSlot()  # newest (frame_id, frame) any projector port showed
+        # Held while one action drives the devices (starting a run, lighting, snapping), so
+        # two worker threads never capture at once.
+        self._devices = threading.Lock()
         # (calibration, floodlit views on the reference plane) behind the products: what the
         # depth slider refocuses.
         self.floodlit_source: tuple[Calibration, Estimate] | None = None
@@ -157,14 +162,25 @@ class LabModel:
             raise SacError("the bench is not open yet")
         return self.rig
 
+    @contextmanager
+    def _using_devices(self, what: str):
+        self._idle(what)
+        if not self._devices.acquire(blocking=False):
+            raise SacError(f"cannot {what}: the camera and projector are busy with another action")
+        try:
+            self._idle(what)
+            yield
+        finally:
+            self._devices.release()
+
     def _idle(self, what: str) -> None:
         if self.running:
             raise SacError(f"cannot {what} while an acquisition is running (stop it first)")
 
     @property
     def running(self) -> bool:
-        return self.acquisition is not None and not self.acquisition.finished \
-            and self.acquisition.sequencer._thread is not None
+        return self.acquisition is not None and self.acquisition.started \
+            and not self.acquisition.finished
 
     def load_calibration(self, path) -> Calibration:
         """Use the calibration file ``path``; refused (state unchanged) if it is another rig's."""
@@ -226,7 +242,10 @@ class LabModel:
         patterns and the listener takes a fraction of a second: the GUI calls this off its
         thread.
         """
-        self._idle("start another acquisition")
+        with self._using_devices("start another acquisition"):
+            return self._start(folder, depth_mm, settings, options, camera, fsync)
+
+    def _start(self, folder, depth_mm, settings, options, camera, fsync) -> LabAcquisition:
         rig = self._need_bench()
         depth = self.depth_mm if depth_mm is None else float(depth_mm)
         settings = self.settings if settings is None else settings
@@ -282,22 +301,22 @@ class LabModel:
         The frame is composed for the plane the products were acquired at (paper figure 10).
         Runs the devices directly, so it is refused while an acquisition runs.
         """
-        self._idle("light the scene")
         rig = self._need_bench()
         calibration = self._need_calibration()
         depth = self.products_depth_mm
         frame = matte_frame(alpha, calibration, depth_mm=depth)
         projector, camera = self.projector(), camera or rig.camera
-        projector.open()
-        camera.open()
-        try:
-            projector.show(frame, frame_id=0)
-            captured = camera.capture()
-        except DeviceError as exc:
-            raise SacError(f"lighting through the matte failed: {exc}") from None
-        finally:
-            camera.close()
-            projector.close()
+        with self._using_devices("light the scene"):
+            projector.open()
+            camera.open()
+            try:
+                projector.show(frame, frame_id=0)
+                captured = camera.capture()
+            except DeviceError as exc:
+                raise SacError(f"lighting through the matte failed: {exc}") from None
+            finally:
+                camera.close()
+                projector.close()
         at_depth = calibration.at_depth(depth)
         plan = plan_rectification(at_depth)
         stack = np.asarray(captured.image)
@@ -307,15 +326,15 @@ class LabModel:
 
     def snap(self, *, camera=None):
         """One camera frame under whatever the projector shows now (``CapturedFrame``)."""
-        self._idle("snap a frame")
         camera = camera or self._need_bench().camera
-        camera.open()
-        try:
-            return camera.capture()
-        except DeviceError as exc:
-            raise SacError(f"snap failed: {exc}") from None
-        finally:
-            camera.close()
+        with self._using_devices("snap a frame"):
+            camera.open()
+            try:
+                return camera.capture()
+            except DeviceError as exc:
+                raise SacError(f"snap failed: {exc}") from None
+            finally:
+                camera.close()
 
 
 def list_sessions(root) -> list[Path]:

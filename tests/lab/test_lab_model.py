@@ -2,6 +2,7 @@
 against the engine computed independently."""
 
 import json
+import threading
 import time
 
 import numpy as np
@@ -145,3 +146,28 @@ def test_bad_pattern_settings_are_refused_and_kept(acquired):
     with pytest.raises(SacError, match="cannot drive"):
         model.set_settings(PatternSettings(family="flood"))
     assert model.settings == kept
+
+
+class SlowCamera(StoppingCamera):
+    """The rig's camera, half a second per frame."""
+
+    def capture(self, *, timeout_s=5.0):
+        time.sleep(0.5)
+        return self.camera.capture(timeout_s=timeout_s)
+
+
+def test_one_action_drives_the_devices_at_a_time(acquired, demo_rig, tmp_path):
+    model, _ = acquired
+    alpha = model.matte(lo=0.3, hi=0.6)
+    box = {}
+    worker = threading.Thread(target=lambda: box.setdefault(
+        "lit", model.light_with_matte(alpha, camera=SlowCamera(demo_rig.camera, good=10))))
+    worker.start()
+    time.sleep(0.1)
+    with pytest.raises(SacError, match="busy with another action"):
+        model.start_acquisition(tmp_path / "s")
+    with pytest.raises(SacError, match="busy with another action"):
+        model.snap()
+    worker.join()
+    assert not (tmp_path / "s").exists() and box["lit"].views.shape == (16, 256, 256)
+    assert model.snap().image.shape == (1, 1152, 1152)  # free again
