@@ -269,23 +269,31 @@ def _lattice_labels(points_cr: np.ndarray, *, name: str) -> np.ndarray:
     return labels
 
 
-def board_from_views(view, camera_regions, cam_from_prov, *, square_mm: float):
+def _corner_views(n: int) -> list[int]:
+    """Indices of the corner views of a square array of ``n`` (raster order), 0 first."""
+    side = int(round(np.sqrt(n)))
+    if side * side != n:
+        return [0, n - 1] if n > 1 else [0]
+    return sorted({0, side - 1, n - side, n - 1})
+
+
+def board_from_views(view, camera_regions, cam_from_prov, *, square_mm: float, name: str = ""):
     """``board_from_prov`` from the checker seen in every camera region, fitted jointly.
 
     Each camera labels its corners on its own (a lattice translation and symmetry apart);
     camera 0's fit predicts every other camera's labels, which are moved onto it (the
     prediction is good to far better than a square) before one fit over all corners.
     """
-    H0, fig0 = board_lattice(view, camera_regions[0], square_mm=square_mm, name="C0")
+    H0, fig0 = board_lattice(view, camera_regions[0], square_mm=square_mm, name=f"C0 {name}".strip())
     first = H0 @ cam_from_prov[0]
     src, dst = [], []
     n = len(camera_regions)
     side = int(round(np.sqrt(n)))
-    views = sorted({0, side - 1, n - side, n - 1, n // 2 + side // 2}) if side * side == n else range(n)
+    views = _corner_views(n) + ([n // 2 + side // 2] if side * side == n and n > 4 else [])
     for k in views:  # the corners and the middle of the array span the field (detection is slow)
         region = camera_regions[k]
         try:
-            Hk, _ = board_lattice(view, region, square_mm=square_mm, name=f"C{k}")
+            Hk, _ = board_lattice(view, region, square_mm=square_mm, name=f"C{k} {name}".strip())
         except SacError:
             if k == 0:
                 raise
@@ -307,7 +315,7 @@ def board_from_views(view, camera_regions, cam_from_prov, *, square_mm: float):
         src.append(prov)
         dst.append((own @ best[1][:2, :2].T + best[2]) * square_mm)
     fit = fit_homography(np.concatenate(src), np.concatenate(dst), ransac_px=0.1 * square_mm,
-                         name="board over all views")
+                         name=f"board over all views {name}".strip())
     return fit.H, {**fig0, "views": len(src), "joint_mean_mm": fit.mean_error_px}
 
 
@@ -425,12 +433,14 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
                                  min_contrast=min_contrast, name="frame-id card")
     cp, cc, _ = card_code.centroids()
     pp, pc = _coaxial_points(code0, p0, cam_regions[0])
-    # the last projector, seen by its coaxial camera, spans the frame for the coaxial fit
-    say(f"Gray code on projector P{V - 1}, decoded in its coaxial camera")
-    code_l = _code_captures(projector, camera, proj_regions[-1], pf, ids, min_contrast=min_contrast,
-                            name=f"P{V - 1} code")
-    lp, lc = _coaxial_points(code_l, proj_regions[-1], cam_regions[-1])
-    pp, pc = np.concatenate([pp, lp]), np.concatenate([pc, lc])
+    # the array's other corner projectors, each seen by its coaxial camera, make the coaxial
+    # fit span the frame (from the card and one corner its perspective terms are loose)
+    for j in _corner_views(V)[1:]:
+        say(f"Gray code on projector P{j}, decoded in its coaxial camera")
+        code_j = _code_captures(projector, camera, proj_regions[j], pf, ids, min_contrast=min_contrast,
+                                name=f"P{j} code")
+        lp, lc = _coaxial_points(code_j, proj_regions[j], cam_regions[j])
+        pp, pc = np.concatenate([pp, lp]), np.concatenate([pc, lc])
     coax = fit_homography(np.concatenate([cp + [card_p[1], card_p[0]], pp]),
                           np.concatenate([cc + [c0, r0], pc]), ransac_px=1.0, name="coaxial map")
     proj_from_prov = [np.linalg.inv(coax.H) @ H for H in cam_from_prov]
@@ -473,16 +483,16 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
         say(f"checker board at {d:g} mm")
         projector, camera = devices_at("board", d)
         view = shoot(projector, camera, flat_frame(pf, pf.max_value), ids)[0, 0]
-        board_d, _ = board_lattice(view, cam_regions[0], square_mm=board_square_mm, name=f"C0 at {d:g} mm")
+        board_d, _ = board_from_views(view, cam_regions, cam_d, square_mm=board_square_mm,
+                                      name=f"at {d:g} mm")  # board mm from P0's frame at d
         # target coordinates: the board in reference pixels, in the symmetry closest to the
         # reference grid's own (the board was moved along the normal, not turned)
-        cam0_from_target = None
+        prov_d, best = None, -np.inf
         for D in _dihedral():
             T = np.linalg.inv(np.diag([1.0 / layout.ref_px_mm] * 2 + [1.0]) @ D @ board_d)
-            A = _jacobian(np.linalg.inv(cam_H[0]) @ T, (0.0, 0.0))
-            if cam0_from_target is None or np.trace(A) > best:
-                cam0_from_target, best = T, np.trace(A)
-        prov_d = np.linalg.inv(cam_d[0]) @ cam0_from_target  # P0 frame from target
+            A = _jacobian(np.linalg.inv(cam_H[0]) @ cam_d[0] @ T, (0.0, 0.0))
+            if np.trace(A) > best:
+                prov_d, best = T, np.trace(A)  # P0 frame from target
         Hd.append([H @ prov_d for H in cam_d])
     pts = apply_homography(np.linalg.inv(Hd[0][0]), np.array(
         [[cam_regions[0][1] + f * cam_regions[0][3], cam_regions[0][0] + g * cam_regions[0][2]]
