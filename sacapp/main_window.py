@@ -65,6 +65,7 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
         self._starting = False
         self._pattern_request = None
         self._pending: dict = {}  # view -> callable giving its newest image (drawn one a tick)
+        self._deferring = False
         self._build()
         self.projector_control = ProjectorControl(self)
         self._restore(session_root)
@@ -359,7 +360,7 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
             return
         self._refocused = self.attempt(self.model.refocused_sap, depth_mm)
         if self._refocused is not None:
-            imaging.show(self.focus_view, self._refocused.image)
+            self._draw(self.focus_view, self._refocused.image)
             self._update_results()
 
     # The 30 Hz refresh -------------------------------------------------------------------------
@@ -385,10 +386,14 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
             return
         had_floodlit = self.model.floodlit_source is not None
         if self.model.take_products() is not None:
-            if not had_floodlit or self._refocused is None:
-                self.set_depth(self.acquire_panel.depth_mm())
-            self._update_results()
-            self.update_matte()
+            self._deferring = True  # new products redraw several views: spread over ticks
+            try:
+                if not had_floodlit or self._refocused is None:
+                    self.set_depth(self.acquire_panel.depth_mm())
+                self._update_results()
+                self.update_matte()
+            finally:
+                self._deferring = False
         progress = acq.progress
         done = progress.done if progress else acq.writer.next_index
         self.acquire_panel.show_progress(done, acq.total, progress.eta_s if progress else None,
@@ -408,6 +413,14 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
             self.refresh_sessions()
         if acq.error:
             self.error(acq.error)
+
+    def _draw(self, view, image) -> None:
+        """Draw now (the operator's own action) or on a coming tick (new products)."""
+        if self._deferring:
+            self._pending[view] = lambda: image
+        else:
+            self._pending.pop(view, None)
+            imaging.show(view, image)
 
     def _show_live(self, frame) -> None:
         imaging.show(self.live_view, display_frame(frame))

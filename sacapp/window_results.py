@@ -39,7 +39,7 @@ class ResultsMixin:
         images = self.current_results()
         name = self.result_choice.currentText()
         if name in images:
-            imaging.show(self.result_view, images[name])
+            self._draw(self.result_view, images[name])
 
     def export_all(self, folder, suffix: str | None = None) -> list[Path]:
         suffix = suffix or self.export_format.currentText()
@@ -63,7 +63,7 @@ class ResultsMixin:
             return
         alpha = self.attempt(self.current_matte)
         if alpha is not None:
-            imaging.show(self.matte_panel.preview, alpha)
+            self._draw(self.matte_panel.preview, alpha)
 
     def light_with_matte(self) -> None:
         alpha = self.attempt(self.current_matte)

@@ -62,7 +62,9 @@ class LabAcquisition:
         calibration.relative_depth(self.depth_mm)  # refuses a plane at or behind the cameras
         self.calibration, self.patterns, self.estimator = calibration, patterns, estimator
         plan = Plan(len(patterns), pattern=dict(patterns.params), floodlit=True)
-        self.listener = ConfocalListener(calibration, patterns, depth_mm=self.depth_mm)
+        # One rectification thread: the camera thread and the writer already take a core, and
+        # a second rectifier only competes with the GUI thread (bench_gui: no slower run).
+        self.listener = ConfocalListener(calibration, patterns, depth_mm=self.depth_mm, workers=1)
         self.frames, self.views, self.products = LatestSlot(), LatestSlot(), LatestSlot()
         self.floodlit_frame: np.ndarray | None = None
         self.floodlit_ref = None  # its views on the reference plane (Estimate), for refocusing

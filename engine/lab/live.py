@@ -39,6 +39,12 @@ class LatestSlot:
             self._fresh = False
             return self._item
 
+    @property
+    def fresh(self) -> bool:
+        """Whether an item is waiting to be taken."""
+        with self._lock:
+            return self._fresh
+
     def peek(self):
         """The newest item, taken or not (None before the first ``put``)."""
         with self._lock:

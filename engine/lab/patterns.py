@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, replace
+from functools import lru_cache
 
 from engine.errors import SacError
 from engine.patterns import FAMILIES, PatternSequence, generate, metrics
@@ -30,7 +31,14 @@ class PatternSettings:
     seed: int = 0
 
     def build(self, shape_rc: tuple[int, int]) -> PatternSequence:
-        """The sequence on a reference grid of ``shape_rc`` (``SacError`` for bad settings)."""
+        """The sequence on a reference grid of ``shape_rc`` (``SacError`` for bad settings).
+
+        The last few are kept: the figures are computed when the operator edits the settings
+        and the same sequence then drives the acquisition (a large design takes a while).
+        """
+        return _build(self, tuple(int(n) for n in shape_rc))
+
+    def _generate(self, shape_rc: tuple[int, int]) -> PatternSequence:
         if self.family not in ACQUISITION_FAMILIES:
             raise SacError(f"pattern family {self.family!r} cannot drive an acquisition "
                            f"(expected one of {', '.join(ACQUISITION_FAMILIES)})")
@@ -64,6 +72,11 @@ class PatternSettings:
                 continue
             changes[name] = value
         return replace(base, **changes)
+
+
+@lru_cache(maxsize=4)
+def _build(settings: PatternSettings, shape_rc: tuple[int, int]) -> PatternSequence:
+    return settings._generate(shape_rc)
 
 
 def pattern_summary(sequence: PatternSequence, *, below_k: int = 4) -> dict:

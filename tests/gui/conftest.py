@@ -25,7 +25,10 @@ def wait_done(qtbot, window, *, timeout_ms=60000):
     qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=timeout_ms)  # started (or refused)
     qtbot.waitUntil(lambda: window.model.acquisition is not None
                     and window.model.acquisition.finished, timeout=timeout_ms)
-    qtbot.wait(100)  # one more refresh tick draws the last products
+    acq = window.model.acquisition
+    # The last frame, views and products are taken, then drawn over the next refresh ticks.
+    qtbot.waitUntil(lambda: not (acq.frames.fresh or acq.views.fresh or acq.products.fresh
+                                 or window._pending), timeout=timeout_ms)
     return window.model.acquisition
 
 

@@ -21,7 +21,8 @@ def test_latest_slot_keeps_only_the_newest_item():
     assert slot.take() is None
     for i in range(5):
         slot.put(i)
-    assert slot.take() == 4 and slot.take() is None and slot.peek() == 4
+    assert slot.fresh
+    assert slot.take() == 4 and slot.take() is None and slot.peek() == 4 and not slot.fresh
     assert slot.dropped == 4 and slot.put_count == 5
 
 
