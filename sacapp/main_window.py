@@ -297,8 +297,8 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
         self.model.estimator = name
         acq = self.model.acquisition
         if acq is not None and not self.model.running and acq.listener.accumulator.trial_count:
-            acq.estimator = name
-            self.attempt(acq.update_products)
+            acq.estimator = name  # recomputed off this thread; the refresh picks the result up
+            self.tasks.run(acq.update_products, lambda _: None, self.error, name="sac-products")
 
     # Acquisition ---------------------------------------------------------------------------
     def session_root(self) -> Path:
@@ -320,7 +320,7 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
             root.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             self.error(f"session folder {str(root)!r} cannot be created: {exc.strerror}")
-            return None
+            return False
         folder = new_session_folder(root, stamp=time.strftime("%Y%m%d-%H%M%S"))
         settings, fsync = self.pattern_panel.settings(), self.fsync
         self._starting = True

@@ -228,3 +228,18 @@ def test_confocal_at_a_new_depth_keeps_the_old_image_until_ready(make_window, qt
     fresh = result_images(make_products(second.listener))["confocal + SAP (normalized)"]
     np.testing.assert_array_equal(shown(window.result_view), drawn(fresh))
     assert not np.array_equal(shown(window.result_view), old_image)
+
+
+def test_changing_the_estimator_recomputes_the_products(make_window, qtbot):
+    window = make_window()
+    window.pattern_panel.trials.setValue(4)
+    settle(qtbot, window)
+    window.start_acquisition()
+    acq = wait_done(qtbot, window)
+    window.acquire_panel.estimator.setCurrentText("differential")
+    qtbot.waitUntil(lambda: window.model.products.estimator == "differential", timeout=10000)
+    wait_done(qtbot, window)
+    name = "confocal + SAP (differential)"
+    assert window.result_choice.currentText() == name
+    expected = result_images(make_products(acq.listener, estimator="differential"))[name]
+    np.testing.assert_array_equal(shown(window.result_view), drawn(expected))
