@@ -61,7 +61,9 @@ class LabAcquisition:
         self.depth_mm = float(depth_mm)
         calibration.relative_depth(self.depth_mm)  # refuses a plane at or behind the cameras
         self.calibration, self.patterns, self.estimator = calibration, patterns, estimator
-        plan = Plan(len(patterns), pattern=dict(patterns.params), floodlit=True)
+        # The focal depth travels with the pattern, as in ``sac acquire``, so that ``sac
+        # reconstruct`` and every other reader find it in one place.
+        plan = Plan(len(patterns), pattern={**patterns.params, "depth_mm": self.depth_mm}, floodlit=True)
         # One rectification thread: the camera thread and the writer already take a core, and
         # a second rectifier only competes with the GUI thread (bench_gui: no slower run).
         self.listener = ConfocalListener(calibration, patterns, depth_mm=self.depth_mm, workers=1)

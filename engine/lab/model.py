@@ -25,13 +25,14 @@ from engine.lab.devices import MirroredProjector
 from engine.lab.live import LatestSlot
 from engine.lab.patterns import PatternSettings, pattern_summary
 from engine.lab.refocus import reference_views
-from engine.patterns import PatternSequence, from_params
+from engine.patterns import PatternSequence
 from engine.pipeline.listener import ConfocalListener, camera_linearizer
 from engine.pipeline.products import Products, make_products, matte_frame, view_matte
+from engine.pipeline.replay import replay
 from engine.recon.estimate import Estimate
 from engine.recon.rectify import plan_rectification, rectify
 from engine.recon.sap import combine_views, refocused_aperture
-from engine.sessions.reader import Session, iter_frames, open_session
+from engine.sessions.reader import Session, open_session
 
 
 def open_bench(rig: str = "demo", scene: str = "soldier", *, seed: int = 0) -> SimulatedRig:
@@ -67,41 +68,18 @@ class Reprocessed:
     floodlit_ref: Estimate | None = None
 
 
-def session_depth_mm(session: Session) -> float:
-    """The focal plane a session's trials were composed for (0 when it does not say)."""
-    acquisition = session.manifest.get("acquisition") or {}
-    value = acquisition.get("depth_mm", session.plan.pattern.get("depth_mm", 0.0))
-    try:
-        return float(value)
-    except (TypeError, ValueError):
-        raise SacError(f"session {session.folder.name}: depth_mm {value!r} is not a number") from None
-
-
-def session_patterns(session: Session) -> PatternSequence:
-    """The pattern sequence a session was lit with, rebuilt from its plan."""
-    params = {k: v for k, v in session.plan.pattern.items() if k != "depth_mm"}
-    if not params:
-        raise SacError(f"session {session.folder.name} records no pattern parameters, so its "
-                       "trials cannot be reconstructed")
-    return from_params(params)
-
-
 def reprocess_session(folder, *, estimator: str = "normalized") -> Reprocessed:
     """Open a saved session read-only and reconstruct it through a fresh ``ConfocalListener``."""
     session = open_session(folder)
-    patterns = session_patterns(session)
-    depth = session_depth_mm(session)
-    listener = ConfocalListener(session.calibration, patterns, depth_mm=depth)
-    floodlit = None
-    try:
-        for step, frame in iter_frames(session):
-            listener.on_frame(step, frame)
-            if step.kind == "floodlit":
-                floodlit = reference_views(session.calibration, frame)
-        products = make_products(listener, estimator=estimator)
-    finally:
-        listener.close()
-    return Reprocessed(session, listener, products, depth, floodlit)
+    floodlit = []
+
+    def keep_floodlit(step, frame):
+        if step.kind == "floodlit":
+            floodlit.append(reference_views(session.calibration, frame))
+
+    listener = replay(session, on_step=keep_floodlit)
+    products = make_products(listener, estimator=estimator)
+    return Reprocessed(session, listener, products, listener.depth_mm, floodlit[-1] if floodlit else None)
 
 
 def check_calibration_fits(calibration: Calibration, projector, camera) -> None:

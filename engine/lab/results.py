@@ -8,7 +8,7 @@ import numpy as np
 
 from engine.errors import SacError
 from engine.lab.export import export_image
-from engine.pipeline.products import Products, single_view
+from engine.pipeline.products import filled, Products, single_view
 
 
 def result_images(products: Products, *, refocused_sap=None) -> dict[str, np.ndarray]:
@@ -21,7 +21,11 @@ def result_images(products: Products, *, refocused_sap=None) -> dict[str, np.nda
     cam = products.camera
 
     def shown(estimate) -> np.ndarray:
-        return np.where(estimate.valid, estimate.image, np.nan).astype(np.float32)
+        # Never-extracted tile margins are filled from their neighbours so the tile grid does
+        # not print into the image; valid pixels keep their raw values, the rest stays NaN.
+        image = filled(estimate)
+        reached = estimate.valid | (image != 0)
+        return np.where(reached, image, np.nan).astype(np.float32)
 
     images = {"floodlit": shown(single_view(products.floodlit, cam)), "SAP": shown(products.sap)}
     if refocused_sap is not None:

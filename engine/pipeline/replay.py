@@ -2,25 +2,37 @@
 
 from __future__ import annotations
 
+from engine.errors import SacError
 from engine.patterns.sequence import from_params
 from engine.pipeline.listener import ConfocalListener
-from engine.sessions.reader import iter_frames, open_session
+from engine.sessions.reader import Session, iter_frames, open_session
 
 
-def patterns_of(plan_pattern: dict):
-    """The pattern sequence and focal depth recorded in a plan's pattern parameters."""
-    params = dict(plan_pattern)
-    depth_mm = float(params.pop("depth_mm", 0.0))
+def patterns_of(session: Session):
+    """The pattern sequence and focal depth (mm) a session's trials were lit with.
+
+    The depth travels in the plan's pattern parameters (``sac acquire``, the GUI); sessions
+    that kept it in the manifest's ``acquisition`` block are read too.
+    """
+    params = dict(session.plan.pattern)
+    acquisition = session.manifest.get("acquisition") or {}
+    depth = params.pop("depth_mm", acquisition.get("depth_mm", 0.0))
+    if not params:
+        raise SacError(f"session {session.folder.name} records no pattern parameters, so its "
+                       "trials cannot be reconstructed")
+    try:
+        depth_mm = float(depth)
+    except (TypeError, ValueError):
+        raise SacError(f"session {session.folder.name}: depth_mm {depth!r} is not a number") from None
     return from_params(params), depth_mm
 
 
-def replay_session(folder, *, on_step=None) -> ConfocalListener:
-    """A ``ConfocalListener`` fed with every frame of the session at ``folder`` (read-only).
+def replay(session: Session, *, on_step=None) -> ConfocalListener:
+    """A ``ConfocalListener`` fed with every frame of an opened session (read-only).
 
-    ``on_step(step, frame)`` is called after each step (progress in the GUI).
+    ``on_step(step, frame)`` is called after each step (progress, floodlit capture).
     """
-    session = open_session(folder)
-    patterns, depth_mm = patterns_of(session.plan.pattern)
+    patterns, depth_mm = patterns_of(session)
     listener = ConfocalListener(session.calibration, patterns, depth_mm=depth_mm)
     try:
         for step, frame in iter_frames(session):
@@ -30,3 +42,8 @@ def replay_session(folder, *, on_step=None) -> ConfocalListener:
     finally:
         listener.close()
     return listener
+
+
+def replay_session(folder, *, on_step=None) -> ConfocalListener:
+    """``replay`` of the session folder ``folder`` (validated by ``open_session``)."""
+    return replay(open_session(folder), on_step=on_step)
