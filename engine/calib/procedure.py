@@ -202,9 +202,10 @@ def board_lattice(view: np.ndarray, region_rc, *, square_mm: float, min_corners:
     crop = np.asarray(view, np.float32)[r0:r0 + h, c0:c0 + w]
     grey = cv2.normalize(crop, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
     found, corners = False, None
-    # a sub-board of the visible lattice (OpenCV 5's CALIB_CB_LARGER skips rows here)
-    base = cv2.CALIB_CB_EXHAUSTIVE | cv2.CALIB_CB_ACCURACY
-    for flags, size in itertools.product((base, base | cv2.CALIB_CB_LARGER), ((8, 8), (6, 6))):
+    # CALIB_CB_LARGER finds most of a board larger than the view, quickly when it succeeds
+    # (OpenCV 5 may return every other row: the labelling copes); a sub-board otherwise
+    A, E, L = cv2.CALIB_CB_ACCURACY, cv2.CALIB_CB_EXHAUSTIVE, cv2.CALIB_CB_LARGER
+    for flags, size in itertools.product((A | E | L, A | E, A | L), ((8, 8), (6, 6))):
         found, corners = cv2.findChessboardCornersSB(grey, size, flags=flags)
         if found:
             break
