@@ -116,3 +116,27 @@ def test_cli_bad_depth_is_one_line_exit_2(tmp_path):
     assert result.returncode == 2
     assert result.stderr.strip().count("\n") == 0 and "depths_mm" in result.stderr
     assert not (tmp_path / "c.json").exists()
+
+
+class _Flat:
+    """A projector that shows anything and a camera that always returns one frame."""
+
+    def __init__(self, level, shape_rc):
+        self.level, self.shape_rc, self.exposure_s, self.gain = level, shape_rc, 0.05, 1.0
+
+    def show(self, frame, *, frame_id):
+        pass
+
+    def capture(self):
+        from engine.devices.ports import CapturedFrame
+        return CapturedFrame(np.full((1, *self.shape_rc), self.level, np.uint16), 0.0, self.exposure_s)
+
+
+@pytest.mark.parametrize("level, word", [(4095, "over-exposed"), (64, "under-exposed")])
+def test_bracket_all_over_or_under_exposed_is_refused(level, word):
+    layout = layout_of_rig("demo")
+    device = _Flat(level, layout.camera_format.shape_rc)
+    regions = [(40, 40, 200, 200)]
+    black = np.full(layout.camera_format.shape_rc, 64, np.uint16)
+    with pytest.raises(SacError, match=f"camera bracket: all 7 brackets are {word}"):
+        measure_radiometry(lambda surface, depth: (device, device), layout, regions, black, iter(range(100)))
