@@ -34,8 +34,8 @@ def blocks_truth():
 def test_geometry_from_images_agrees_with_truth(measured):
     calibration, truth = measured
     cmp = compare_with_truth(calibration, truth)
-    # measured: mean 0.127 ref px over all 32 devices, worst device max 0.35; IoU 1.000;
-    # parallax shifts at 50 mm within 0.15 % of the largest
+    # measured: mean 0.12 ref px over all 32 devices (worst device 0.14), max 0.32; IoU 1.000;
+    # parallax shifts at 50 mm within 0.11 % of the largest
     assert all(d["mean_ref_px"] <= 0.3 for d in cmp["devices"].values()), cmp["devices"]
     assert cmp["max_ref_px"] < 0.6
     assert all(d["orientation_agrees"] for d in cmp["devices"].values())
@@ -65,12 +65,24 @@ def test_demo_figures_hold_on_the_measured_calibration(measured, blocks_truth):
         assert abs(contrast["off_plane_residual"]) <= 0.10
         assert contrast["differential_gain"] >= 1.25
         assert scanned["scanned_on_over_off"] >= scanned["projectors"] / 2
-    # measured -0.031 vs -0.013 on truth: the demo's central camera is a four-way tie on a 4x4
+    # measured -0.028 vs -0.013 on truth: the demo's central camera is a four-way tie on a 4x4
     # array (C5, C6, C9, C10) that the measured apertures break towards C9, the truth's C10
     a, b = blocks_truth["contrast"], on_measured["contrast"]
     assert abs(a["off_plane_residual"] - b["off_plane_residual"]) < 0.03, (a, b)
     assert b["differential_gain"] == pytest.approx(a["differential_gain"], rel=0.1)
     assert b["normalized_on"] == pytest.approx(a["normalized_on"], rel=0.1)
+
+
+def test_plant_matte_holds_on_the_measured_calibration(measured):
+    calibration, _ = measured
+    truth_figures = run_demo("plant")["figures"]
+    figures = run_demo("plant", calibration=calibration)["figures"]
+    for f in (truth_figures, figures):  # the thresholds of tests/demo/test_scenes.py
+        assert f["plant_matte_iou"] >= 0.95
+        assert f["matte"]["lit_holdout_on_target_over_elsewhere"] > 2.0
+        assert f["matte"]["lit_inverse_on_target_over_elsewhere"] < 0.5
+    # measured 0.964 on the measured calibration, 0.965 on the truth
+    assert abs(figures["plant_matte_iou"] - truth_figures["plant_matte_iou"]) < 0.01
 
 
 def test_gamma_devices_linear_again_after_radiometric_calibration(blocks_truth, tmp_path):
