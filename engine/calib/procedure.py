@@ -346,7 +346,7 @@ def _coaxial_points(code, proj_region_rc, cam_region_rc):
     return proj + [proj_region_rc[1], proj_region_rc[0]], cam
 
 
-def _reference_from_board(board_from_prov, frame0_from_prov, vergence_prov, layout, *, square_mm):
+def _reference_from_board(board_from_prov, frame0_from_prov, vergence_prov, layout):
     """``ref_from_prov``: board mm -> reference pixels centred on the vergence point.
 
     Of the lattice's eight symmetries the one is kept whose reference columns run with
@@ -369,12 +369,51 @@ def _reference_from_board(board_from_prov, frame0_from_prov, vergence_prov, layo
     return best
 
 
-def _ref_errors(fit, H_frame_from_ref, layout) -> dict:
-    """A fit's figures plus its errors converted to reference pixels at the grid centre."""
-    rows, cols = layout.ref_shape_rc
-    k = _scale_at(H_frame_from_ref, ((cols - 1) / 2.0, (rows - 1) / 2.0))
-    s = fit.summary() if hasattr(fit, "summary") else dict(fit)
-    return {**s, "mean_ref_px": s["mean_px"] / k, "max_ref_px": s["max_px"] / k}
+def _ref_errors(summary: dict, frame_px_per_ref_px: float) -> dict:
+    """A fit's figures plus its errors converted to reference pixels."""
+    return {**summary, "mean_ref_px": summary["mean_px"] / frame_px_per_ref_px,
+            "max_ref_px": summary["max_px"] / frame_px_per_ref_px}
+
+
+def _coaxial_fit(projector, camera, layout, card_caps, code0, proj_regions, cam_regions, ids, *,
+                 min_contrast, say):
+    """The physical coaxial map ``cam_from_proj`` as a full homography, and its errors (cam px).
+
+    Correspondences: the card's Gray code, projector 0's code seen by camera 0, and a code on
+    each other corner projector seen by its coaxial camera, so that the fit spans the frame
+    (from the card and one corner its perspective terms are loose).
+    """
+    pf = layout.projector_format
+    card_p, (r0, c0, h, w) = layout.frame_id["projector_rc"], layout.frame_id["camera_rc"]
+    card_code = decode_gray_code(card_caps[:, r0:r0 + h, c0:c0 + w], proj_shape_rc=tuple(card_p[2:]),
+                                 min_contrast=min_contrast, name="frame-id card")
+    cp, cc, _ = card_code.centroids()
+    proj, cam = [cp + [card_p[1], card_p[0]]], [cc + [c0, r0]]
+    for j in _corner_views(len(cam_regions)):
+        if j == 0:
+            code = code0
+        else:
+            say(f"Gray code on projector P{j}, decoded in its coaxial camera")
+            code = _code_captures(projector, camera, proj_regions[j], pf, ids, min_contrast=min_contrast,
+                                  name=f"P{j} code")
+        p, c = _coaxial_points(code, proj_regions[j], cam_regions[j])
+        proj.append(p)
+        cam.append(c)
+    proj, cam = np.concatenate(proj), np.concatenate(cam)
+    fit = fit_homography(proj, cam, ransac_px=1.0, name="coaxial map")
+    return fit, reprojection_errors(fit.H, proj[fit.inliers], cam[fit.inliers])
+
+
+def _target_at_depth(board_from_prov_d, cam0_from_prov_d, ref_from_cam0, layout) -> np.ndarray:
+    """``prov_from_target`` at a depth: the board in reference-pixel units, in the symmetry
+    closest to the reference grid's own (the board was moved along the normal, not turned)."""
+    best, out = -np.inf, None
+    for D in _dihedral():
+        T = np.linalg.inv(np.diag([1.0 / layout.ref_px_mm] * 2 + [1.0]) @ D @ board_from_prov_d)
+        trace = np.trace(_jacobian(ref_from_cam0 @ cam0_from_prov_d @ T, (0.0, 0.0)))
+        if trace > best:
+            best, out = trace, T
+    return out
 
 
 def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_square_mm: float = 5.0,
@@ -429,21 +468,8 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
     code0 = _code_captures(projector, camera, p0, pf, ids, min_contrast=min_contrast, name="P0 code")
     cams = _fit_cameras(code0, cam_regions, p0, names=[f"C{k} (P0 code)" for k in range(V)], ransac_px=ransac_px)
     cam_from_prov = [H for H, _ in cams]  # provisional reference: projector 0's full frame
-    r0, c0, h, w = card_c
-    card_code = decode_gray_code(card_caps[:, r0:r0 + h, c0:c0 + w], proj_shape_rc=tuple(card_p[2:]),
-                                 min_contrast=min_contrast, name="frame-id card")
-    cp, cc, _ = card_code.centroids()
-    pp, pc = _coaxial_points(code0, p0, cam_regions[0])
-    # the array's other corner projectors, each seen by its coaxial camera, make the coaxial
-    # fit span the frame (from the card and one corner its perspective terms are loose)
-    for j in _corner_views(V)[1:]:
-        say(f"Gray code on projector P{j}, decoded in its coaxial camera")
-        code_j = _code_captures(projector, camera, proj_regions[j], pf, ids, min_contrast=min_contrast,
-                                name=f"P{j} code")
-        lp, lc = _coaxial_points(code_j, proj_regions[j], cam_regions[j])
-        pp, pc = np.concatenate([pp, lp]), np.concatenate([pc, lc])
-    coax = fit_homography(np.concatenate([cp + [card_p[1], card_p[0]], pp]),
-                          np.concatenate([cc + [c0, r0], pc]), ransac_px=1.0, name="coaxial map")
+    coax, coax_err = _coaxial_fit(projector, camera, layout, card_caps, code0, proj_regions, cam_regions, ids,
+                                  min_contrast=min_contrast, say=say)
     proj_from_prov = [np.linalg.inv(coax.H) @ H for H in cam_from_prov]
 
     # 4. the reference frame: the board at the vergence point ------------------------------
@@ -455,18 +481,15 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
     # by the mirrors' design every projector region's centre lands on the vergence point;
     # projector 0's frame is the provisional reference, so its centre is measured directly
     vergence = _region_centre(p0)
-    ref_from_prov = _reference_from_board(board_from_prov, proj_from_prov[0], vergence,
-                                          layout, square_mm=board_square_mm)
+    ref_from_prov = _reference_from_board(board_from_prov, proj_from_prov[0], vergence, layout)
     prov_from_ref = np.linalg.inv(ref_from_prov)
     cam_H = [H @ prov_from_ref for H in cam_from_prov]
     proj_H = [H @ prov_from_ref for H in proj_from_prov]
-    for k, (H, fit) in enumerate(cams):
-        errors[f"C{k}"] = _ref_errors(fit, cam_H[k], layout)
-    coax_err = reprojection_errors(coax.H, *(np.concatenate(a) for a in (
-        [cp + [card_p[1], card_p[0]], pp], [cc + [c0, r0], pc])))
+    centre = (np.array(layout.ref_shape_rc[::-1], float) - 1) / 2.0
+    for k, (_, fit) in enumerate(cams):  # the Gray-code fits' errors are in P0's pixels
+        errors[f"C{k}"] = _ref_errors(fit.summary(), _scale_at(prov_from_ref, centre))
     for j in range(V):  # a projector's error is its camera's plus the coaxial map's
-        e = errors[f"C{j}"]
-        kc = _scale_at(cam_H[j], (np.array(layout.ref_shape_rc[::-1]) - 1) / 2.0)
+        e, kc = errors[f"C{j}"], _scale_at(cam_H[j], centre)
         errors[f"P{j}"] = {"via": f"C{j} and the coaxial map",
                            "mean_ref_px": e["mean_ref_px"] + float(coax_err.mean()) / kc,
                            "max_ref_px": e["max_ref_px"] + float(coax_err.max()) / kc}
@@ -486,14 +509,7 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
         view = shoot(projector, camera, flat_frame(pf, pf.max_value), ids)[0, 0]
         board_d, _ = board_from_views(view, cam_regions, cam_d, square_mm=board_square_mm,
                                       name=f"at {d:g} mm")  # board mm from P0's frame at d
-        # target coordinates: the board in reference pixels, in the symmetry closest to the
-        # reference grid's own (the board was moved along the normal, not turned)
-        prov_d, best = None, -np.inf
-        for D in _dihedral():
-            T = np.linalg.inv(np.diag([1.0 / layout.ref_px_mm] * 2 + [1.0]) @ D @ board_d)
-            A = _jacobian(np.linalg.inv(cam_H[0]) @ cam_d[0] @ T, (0.0, 0.0))
-            if np.trace(A) > best:
-                prov_d, best = T, np.trace(A)  # P0 frame from target
+        prov_d = _target_at_depth(board_d, cam_d[0], np.linalg.inv(cam_H[0]), layout)
         Hd.append([H @ prov_d for H in cam_d])
     pts = apply_homography(np.linalg.inv(Hd[0][0]), np.array(
         [[cam_regions[0][1] + f * cam_regions[0][3], cam_regions[0][0] + g * cam_regions[0][2]]
