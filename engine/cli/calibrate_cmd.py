@@ -33,7 +33,14 @@ def _calibrate(args) -> int:
     from engine.calib.io import save_calibration
     from engine.calib.procedure import calibrate, compare_with_truth, layout_of_rig, simulated_stations
 
-    depths = [float(v) for v in str(args.depths).split(",") if v.strip()]
+    from pathlib import Path
+
+    if not Path(args.out).resolve().parent.is_dir():  # before minutes of captures, not after
+        raise SacError(f"--out {args.out}: folder {Path(args.out).resolve().parent} does not exist")
+    try:
+        depths = [float(v) for v in str(args.depths).split(",") if v.strip()]
+    except ValueError:
+        raise SacError(f"--depths {args.depths!r}: expected depths in mm separated by commas, e.g. 40,80") from None
     layout = layout_of_rig(args.rig)
     if bool(args.projector) != bool(args.camera):
         raise SacError("give both --projector and --camera for hardware, or neither for the simulated bench")
@@ -41,10 +48,12 @@ def _calibrate(args) -> int:
     calibration = calibrate(stations, layout, depths_mm=depths, board_square_mm=args.square_mm,
                             radiometry=not args.no_radiometry, progress=lambda m: print(f"- {m}", flush=True))
     save_calibration(args.out, calibration)
-    print("device  mean_ref_px  max_ref_px")
+    # per-point residuals of each device's fit (Gray-code centroids: integer codes scatter by
+    # ~0.3 px); projectors add the coaxial map's. The homographies themselves are far tighter.
+    print("device  residual mean / max, reference px")
     for name, e in calibration.errors.items():
         if "mean_ref_px" in e:
-            print(f"{name:6s}  {e['mean_ref_px']:11.3f}  {e['max_ref_px']:10.3f}")
+            print(f"{name:6s}  {e['mean_ref_px']:.3f} / {e['max_ref_px']:.3f}")
     p = calibration.errors["parallax"]
     print(f"focal distance {p['focal_distance_mm']:.1f} mm, parallax residual {p['residual_px']:.3f} px")
     if not args.projector:
