@@ -22,7 +22,11 @@ def _hardware_stations(args, layout):
     def devices_at(surface: str, depth_mm: float):
         if where.get("at") != (surface, depth_mm):
             what = "diffuse screen" if surface == "screen" else "checker board"
-            input(f"Place the {what} {depth_mm:g} mm in front of the vergence point, then press Enter ")
+            try:
+                input(f"Place the {what} {depth_mm:g} mm in front of the vergence point, then press Enter ")
+            except EOFError:
+                raise SacError(f"sac calibrate on hardware needs an operator to place the {what} "
+                               f"(stdin is closed)") from None
             where["at"] = (surface, depth_mm)
         return projector, camera
 
