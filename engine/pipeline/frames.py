@@ -9,6 +9,7 @@ from engine.acquisition.plan import Step
 from engine.calib.structure import Calibration
 from engine.errors import SacError
 from engine.patterns.sequence import PatternSequence
+from engine.pipeline.products import linear_light_codes
 from engine.projection.compose import compose_projector_frame, warp_to_region
 
 
@@ -51,7 +52,8 @@ class PlanFrames:
             frame[device.physical_index, row0:row0 + rows, col0:col0 + cols] = \
                 warp_to_region(self._ones, self.calibration, device)
         else:
-            frame = compose_projector_frame(self.lit_image(step), self.calibration)
+            frame = compose_projector_frame(linear_light_codes(self.lit_image(step), self.calibration),
+                                            self.calibration)
         if self.id_spec is not None:
             stamp_frame_id(frame, step.frame_id, self.id_spec)
         return frame

@@ -112,7 +112,24 @@ def view_matte(products: Products, *, lo: float, hi: float | None = None, invers
     return inverse_matte(alpha) if inverse else alpha
 
 
+def linear_light_codes(image: np.ndarray, calibration: Calibration) -> np.ndarray:
+    """Code fractions (0..1) that make the projector emit ``image`` as relative light.
+
+    With a measured projector response (``calibration.radiometry["projector"]``) grey levels
+    are pre-distorted through its inverse, so mattes and grey patterns are linear in light;
+    binary images and linear projectors pass unchanged (0 and 1 are fixed points).
+    """
+    from engine.calib.radiometric import predistort, projector_response_of
+
+    image = np.clip(np.asarray(image, np.float32), 0.0, 1.0)
+    response = projector_response_of(calibration, 0)
+    if response is None or np.all((image == 0) | (image == 1)):
+        return image
+    return predistort(image, response, dtype="uint16").astype(np.float32) / 65535.0
+
+
 def matte_frame(alpha: np.ndarray, calibration: Calibration, *, depth_mm: float = 0.0) -> np.ndarray:
-    """The projector frame that lights the scene through a matte (paper figure 10)."""
-    return compose_projector_frame(np.clip(alpha, 0.0, 1.0).astype(np.float32), calibration,
+    """The projector frame that lights the scene through a matte (paper figure 10), linear in
+    light when the projector's response is calibrated."""
+    return compose_projector_frame(linear_light_codes(alpha, calibration), calibration,
                                    depth_mm=depth_mm, sampling="linear")

@@ -49,3 +49,24 @@ def test_reconstruct_leaves_the_session_untouched(reconstructed):
 def test_reconstruct_refuses_bad_folders(tmp_path, capsys):
     assert main(["reconstruct", str(tmp_path / "missing")]) == 2
     assert "does not exist" in capsys.readouterr().err
+
+
+def test_matte_frames_are_linear_in_light_through_a_gamma_projector():
+    """A calibrated gamma-2.2 projector: the matte's grey levels come out as that much light."""
+    import dataclasses
+
+    from engine.calib.radiometric import Response
+    from engine.pipeline.products import matte_frame
+
+    rig = SimulatedRig("demo", "screen")
+    calib = rig.calibration_truth()
+    codes = np.linspace(0, 255, 256)
+    gamma = Response("gamma", codes, ((codes / 255) ** 2.2)[:, None], 255).to_json()
+    calib = dataclasses.replace(calib, radiometry={**calib.radiometry, "projector": gamma})
+    alpha = np.full(calib.ref_shape_rc, 0.25, np.float32)
+    frame = matte_frame(alpha, calib)
+    row0, col0, rows, cols = calib.projectors[5].region_rc
+    inside = frame[0, row0 + rows // 2, col0 + cols // 2]
+    assert (inside / 255.0) ** 2.2 == pytest.approx(0.25, abs=0.01)
+    binary = matte_frame(np.ones(calib.ref_shape_rc, np.float32), calib)
+    assert binary[0, row0 + rows // 2, col0 + cols // 2] == 255
