@@ -37,9 +37,9 @@ import copy
 import itertools
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 
+from engine.calib.board import board_from_views, board_symmetries, corner_views, jacobian_at, scale_at
 from engine.calib.coaxial import coaxial_map, patch_frames, projector_regions
 from engine.calib.geometric import projector_from_camera
 from engine.calib.graycode import decode_gray_code, gray_code_patterns
@@ -161,165 +161,6 @@ def _region_centre(region_rc) -> np.ndarray:
     return np.array([c0 + (w - 1) / 2.0, r0 + (h - 1) / 2.0])
 
 
-def _jacobian(H: np.ndarray, point_cr) -> np.ndarray:
-    """(2, 2) d(frame)/d(src) of a homography at a point: columns per source axis."""
-    p = np.asarray(point_cr, float)
-    q = apply_homography(H, np.array([p, p + [1.0, 0.0], p + [0.0, 1.0]]))
-    return np.column_stack([q[1] - q[0], q[2] - q[0]])
-
-
-def _scale_at(H: np.ndarray, point_cr) -> float:
-    """Frame pixels per source pixel at a point (square root of the Jacobian's |det|)."""
-    return float(np.sqrt(abs(np.linalg.det(_jacobian(H, point_cr)))))
-
-
-def _dihedral() -> list[np.ndarray]:
-    """The eight symmetries of a square lattice as 3x3 linear maps."""
-    out = []
-    for swap in (False, True):
-        for sc in (1.0, -1.0):
-            for sr in (1.0, -1.0):
-                A = np.array([[0.0, 1.0], [1.0, 0.0]]) if swap else np.eye(2)
-                M = np.eye(3)
-                M[:2, :2] = np.diag([sc, sr]) @ A
-                out.append(M)
-    return out
-
-
-def board_lattice(view: np.ndarray, region_rc, *, square_mm: float, min_corners: int = 36,
-                  name: str = "camera") -> tuple[np.ndarray, dict]:
-    """``board_from_frame``: camera frame pixels -> board mm, from a checker seen in a region.
-
-    The board may be larger than the view: ``cv2.findChessboardCornersSB`` finds a square
-    sub-board; its corners are labelled from their positions (:func:`_lattice_labels`), so
-    the result is defined up to a lattice translation and one of the lattice's symmetries.
-
-    Returns
-    -------
-    (3, 3) homography, and the fit's figures (``mean_px`` etc., in board mm).
-    """
-    r0, c0, h, w = region_rc
-    crop = np.asarray(view, np.float32)[r0:r0 + h, c0:c0 + w]
-    grey = cv2.normalize(crop, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
-    found, corners = False, None
-    # CALIB_CB_LARGER finds most of a board larger than the view, quickly when it succeeds
-    # (OpenCV 5 may return every other row: the labelling copes); a sub-board otherwise
-    A, E, L = cv2.CALIB_CB_ACCURACY, cv2.CALIB_CB_EXHAUSTIVE, cv2.CALIB_CB_LARGER
-    for flags, size in itertools.product((A | E | L, A | E, A | L), ((8, 8), (6, 6))):
-        found, corners = cv2.findChessboardCornersSB(grey, size, flags=flags)
-        if found:
-            break
-    n = 0 if corners is None or not found else len(corners)
-    if n < min_corners:
-        raise SacError(f"{name}: checker board not found in region {tuple(region_rc)} "
-                       f"({n} corners found, need {min_corners}); check the board and exposure")
-    cam = np.asarray(corners, float).reshape(-1, 2)
-    labels = _lattice_labels(cam, name=name)
-    fit = fit_homography(cam + [c0, r0], labels * float(square_mm), ransac_px=0.2 * square_mm,
-                         name=f"{name} board")
-    return fit.H, {**fit.summary(), "corners": int(n)}
-
-
-def _lattice_labels(points_cr: np.ndarray, *, name: str) -> np.ndarray:
-    """Integer lattice coordinates (N, 2) of checker corners, from their positions only.
-
-    The lattice steps are the dominant nearest-neighbour vectors (the detector may return
-    only every other row of a larger board: a perpendicular step of two squares counts as
-    two). Labels are rounded near the middle first, then outwards through a homography
-    fitted to the labels so far (perspective bends the lattice away from the middle).
-    """
-    pts = np.asarray(points_cr, float)
-    if len(pts) < 9:
-        raise SacError(f"{name}: too few checker corners to label ({len(pts)})")
-    d = np.linalg.norm(pts[:, None] - pts[None], axis=-1)
-    np.fill_diagonal(d, np.inf)
-    near = np.argsort(d, axis=1)[:, :4]
-    vec = (pts[near] - pts[:, None]).reshape(-1, 2)
-    step = float(np.median(d.min(axis=1)))
-    angle = np.mod(np.arctan2(vec[:, 1], vec[:, 0]), np.pi)
-    short = np.linalg.norm(vec, axis=1) < 1.3 * step
-    hist = np.bincount((angle[short] / np.pi * 36).astype(int) % 36, minlength=36)
-    a1 = (np.argmax(hist) + 0.5) * np.pi / 36
-    u1 = np.array([np.cos(a1), np.sin(a1)])
-    along = np.abs(vec @ u1) / np.linalg.norm(vec, axis=1)
-    sel1 = short & (along > 0.95)
-    v1 = np.median(vec[sel1] * np.sign(vec[sel1] @ u1)[:, None], axis=0)
-    sel2 = along < 0.35
-    if sel1.sum() < 4 or sel2.sum() < 4:
-        raise SacError(f"{name}: checker corners do not form a lattice")
-    n2 = np.maximum(1.0, np.round(np.linalg.norm(vec[sel2], axis=1) / step))
-    u2 = np.array([-u1[1], u1[0]])
-    v2 = np.median(vec[sel2] / n2[:, None] * np.sign(vec[sel2] @ u2)[:, None], axis=0)
-    middle = int(np.argmin(np.linalg.norm(pts - pts.mean(axis=0), axis=1)))
-    rel = pts - pts[middle]
-    to_lattice = lambda q: np.linalg.solve(np.column_stack([v1, v2]), (q - pts[middle]).T).T
-    radius = 3.5 * step
-    labels = None
-    while True:
-        inside = np.linalg.norm(rel, axis=1) <= radius
-        labels = np.round(to_lattice(pts[inside]))
-        if len(np.unique(labels, axis=0)) != len(labels):
-            raise SacError(f"{name}: checker corners could not be labelled uniquely")
-        if inside.all():
-            break
-        if inside.sum() >= 8:
-            H, _ = cv2.findHomography(pts[inside], labels, 0)
-            if H is not None:
-                to_lattice = lambda q, H=H: apply_homography(H, q)
-        radius *= 1.6
-    return labels
-
-
-def _corner_views(n: int) -> list[int]:
-    """Indices of the corner views of a square array of ``n`` (raster order), 0 first."""
-    side = int(round(np.sqrt(n)))
-    if side * side != n:
-        return [0, n - 1] if n > 1 else [0]
-    return sorted({0, side - 1, n - side, n - 1})
-
-
-def board_from_views(view, camera_regions, cam_from_prov, *, square_mm: float, name: str = ""):
-    """``board_from_prov`` from the checker seen in every camera region, fitted jointly.
-
-    Each camera labels its corners on its own (a lattice translation and symmetry apart);
-    camera 0's fit predicts every other camera's labels, which are moved onto it (the
-    prediction is good to far better than a square) before one fit over all corners.
-    """
-    H0, fig0 = board_lattice(view, camera_regions[0], square_mm=square_mm, name=f"C0 {name}".strip())
-    first = H0 @ cam_from_prov[0]
-    src, dst = [], []
-    n = len(camera_regions)
-    side = int(round(np.sqrt(n)))
-    views = _corner_views(n) + ([n // 2 + side // 2] if side * side == n and n > 4 else [])
-    for k in views:  # the corners and the middle of the array span the field (detection is slow)
-        region = camera_regions[k]
-        try:
-            Hk, _ = board_lattice(view, region, square_mm=square_mm, name=f"C{k} {name}".strip())
-        except SacError:
-            if k == 0:
-                raise
-            continue  # a view the detector misses only thins the fit
-        r0, c0, h, w = region
-        grid = np.array([[c0 + f * w, r0 + g * h] for f in (0.2, 0.5, 0.8) for g in (0.2, 0.5, 0.8)])
-        prov = apply_homography(np.linalg.inv(cam_from_prov[k]), grid)
-        own = apply_homography(Hk, grid) / square_mm
-        pred = apply_homography(first, prov) / square_mm
-        best = None
-        for D in _dihedral():
-            mapped = own @ D[:2, :2].T
-            shift = np.round(np.median(pred - mapped, axis=0))
-            err = np.abs(mapped + shift - pred).max()
-            if best is None or err < best[0]:
-                best = (err, D, shift)
-        if best[0] > 0.3:
-            continue
-        src.append(prov)
-        dst.append((own @ best[1][:2, :2].T + best[2]) * square_mm)
-    fit = fit_homography(np.concatenate(src), np.concatenate(dst), ransac_px=0.1 * square_mm,
-                         name=f"board over all views {name}".strip())
-    return fit.H, {**fig0, "views": len(src), "joint_mean_mm": fit.mean_error_px}
-
-
 def _fit_cameras(code, camera_regions, proj_region_rc, *, names, ransac_px):
     """``cam_k_from_proj`` (full frames) for every camera region, and the fits."""
     T = translation(proj_region_rc[1], proj_region_rc[0])
@@ -356,11 +197,11 @@ def _reference_from_board(board_from_prov, frame0_from_prov, vergence_prov, layo
     scale = np.diag([1.0 / layout.ref_px_mm, 1.0 / layout.ref_px_mm, 1.0])
     want = -1.0 if layout.mirrored else 1.0
     best, best_score = None, -np.inf
-    for D in _dihedral():
+    for D in board_symmetries():
         S = scale @ D @ board_from_prov
         c = apply_homography(S, vergence_prov[None])[0]
         S = translation((cols - 1) / 2.0 - c[0], (rows - 1) / 2.0 - c[1]) @ S
-        J = _jacobian(frame0_from_prov @ np.linalg.inv(S), ((cols - 1) / 2.0, (rows - 1) / 2.0))
+        J = jacobian_at(frame0_from_prov @ np.linalg.inv(S), ((cols - 1) / 2.0, (rows - 1) / 2.0))
         if np.sign(np.linalg.det(J)) != want:
             continue
         score = J[0, 0] / np.linalg.norm(J[:, 0])
@@ -389,7 +230,7 @@ def _coaxial_fit(projector, camera, layout, card_caps, code0, proj_regions, cam_
                                  min_contrast=min_contrast, name="frame-id card")
     cp, cc, _ = card_code.centroids()
     proj, cam = [cp + [card_p[1], card_p[0]]], [cc + [c0, r0]]
-    for j in _corner_views(len(cam_regions)):
+    for j in corner_views(len(cam_regions)):
         if j == 0:
             code = code0
         else:
@@ -408,9 +249,9 @@ def _target_at_depth(board_from_prov_d, cam0_from_prov_d, ref_from_cam0, layout)
     """``prov_from_target`` at a depth: the board in reference-pixel units, in the symmetry
     closest to the reference grid's own (the board was moved along the normal, not turned)."""
     best, out = -np.inf, None
-    for D in _dihedral():
+    for D in board_symmetries():
         T = np.linalg.inv(np.diag([1.0 / layout.ref_px_mm] * 2 + [1.0]) @ D @ board_from_prov_d)
-        trace = np.trace(_jacobian(ref_from_cam0 @ cam0_from_prov_d @ T, (0.0, 0.0)))
+        trace = np.trace(jacobian_at(ref_from_cam0 @ cam0_from_prov_d @ T, (0.0, 0.0)))
         if trace > best:
             best, out = trace, T
     return out
@@ -487,9 +328,9 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
     proj_H = [H @ prov_from_ref for H in proj_from_prov]
     centre = (np.array(layout.ref_shape_rc[::-1], float) - 1) / 2.0
     for k, (_, fit) in enumerate(cams):  # the Gray-code fits' errors are in P0's pixels
-        errors[f"C{k}"] = _ref_errors(fit.summary(), _scale_at(prov_from_ref, centre))
+        errors[f"C{k}"] = _ref_errors(fit.summary(), scale_at(prov_from_ref, centre))
     for j in range(V):  # a projector's error is its camera's plus the coaxial map's
-        e, kc = errors[f"C{j}"], _scale_at(cam_H[j], centre)
+        e, kc = errors[f"C{j}"], scale_at(cam_H[j], centre)
         errors[f"P{j}"] = {"via": f"C{j} and the coaxial map",
                            "mean_ref_px": e["mean_ref_px"] + float(coax_err.mean()) / kc,
                            "max_ref_px": e["max_ref_px"] + float(coax_err.max()) / kc}

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from engine.calib.io import load_calibration, save_calibration
-from engine.calib.procedure import (board_lattice, calibrate, compare_with_truth, layout_of_rig,
+from engine.calib.board import board_lattice
+from engine.calib.procedure import (calibrate, compare_with_truth, layout_of_rig,
                                     flat_frame, measure_radiometry, shoot, simulated_stations)
 from engine.calib.regions import find_regions
 from engine.demo.run import run_demo
