@@ -107,7 +107,8 @@ def progress_printer(stream=sys.stderr, width: int = 30):
 
 
 def _acquire(args) -> int:
-    from engine.acquisition.sequencer import AcquisitionOptions, Sequencer
+    from engine.acquisition.run import run_to_end
+    from engine.acquisition.sequencer import AcquisitionOptions
     from engine.sessions.writer import SessionWriter
 
     out = Path(args.out)
@@ -143,18 +144,9 @@ def _acquire(args) -> int:
     except BaseException:
         writer.close()
         raise
-    seq = Sequencer(writer, projector=projector, camera=camera, frame_for_step=frame_for_step,
-                    options=options, on_progress=None if args.quiet else progress_printer())
-    try:
-        seq.setup()
-        outcome = seq.run(stop_on_fault=True)
-    finally:
-        seq.teardown()
-    if outcome.state == "paused":
-        raise SacError(f"{outcome.message}; fix the device and run: sac acquire --resume "
-                       f"--out {out}")
-    if outcome.state != "done":
-        raise SacError(outcome.message)
+    outcome = run_to_end(writer, projector=projector, camera=camera, frame_for_step=frame_for_step,
+                         options=options, on_progress=None if args.quiet else progress_printer(),
+                         resume_command=f"sac acquire --resume --out {out}")
     print(f"wrote {outcome.written} steps to {out}", file=sys.stderr)
     return 0
 

@@ -8,7 +8,8 @@ from typing import Callable
 
 import numpy as np
 
-from engine.acquisition.sequencer import AcquisitionOptions, Sequencer
+from engine.acquisition.run import run_to_end
+from engine.acquisition.sequencer import AcquisitionOptions
 from engine.errors import SacError
 from engine.sessions import manifest as mf
 from engine.sessions.writer import SessionWriter
@@ -66,16 +67,7 @@ def acquire_sweep(out, depths_mm: np.ndarray, *, calibration, plan_for_depth: Ca
             continue
         if on_depth is not None:
             on_depth(index, float(depth), folder, writer.next_index)
-        seq = Sequencer(writer, projector=projector, camera=camera, frame_for_step=frame_for_step,
-                        options=options, on_progress=on_progress)
-        try:
-            seq.setup()
-            outcome = seq.run(stop_on_fault=True)
-        finally:
-            seq.teardown()
-        if outcome.state == "paused":
-            raise SacError(f"depth {float(depth):g} mm: {outcome.message}; fix the device and "
-                           f"run: sac sweep --resume --out {out}")
-        if outcome.state != "done":
-            raise SacError(f"depth {float(depth):g} mm: {outcome.message}")
+        run_to_end(writer, projector=projector, camera=camera, frame_for_step=frame_for_step,
+                   options=options, on_progress=on_progress, context=f"depth {float(depth):g} mm",
+                   resume_command=f"sac sweep --resume --out {out}")
     return folders
