@@ -19,9 +19,15 @@ from sacapp import imaging
 class ResultsMixin:
     # Results -------------------------------------------------------------------------------
     def current_results(self) -> dict:
-        if self.model.products is None:
+        """The result images of the current products, computed once per products and SAP."""
+        products, refocused = self.model.products, self._refocused
+        if products is None:
             return {}
-        return result_images(self.model.products, refocused_sap=self._refocused)
+        cached = getattr(self, "_results_cache", None)
+        if cached is None or cached[0] is not products or cached[1] is not refocused:
+            cached = (products, refocused, result_images(products, refocused_sap=refocused))
+            self._results_cache = cached
+        return cached[2]
 
     def _update_results(self) -> None:
         names = list(self.current_results())
