@@ -160,8 +160,8 @@ class VolumeTransport:
         for map1, map2, weights, (rows, cols) in self.cameras:
             samples = _remap(source, map1, map2).reshape(weights.shape)
             small = np.sum(samples * weights, axis=0)
-            view = cv2.resize(small, (cols, rows), interpolation=cv2.INTER_LINEAR)
             if self.glow_gain > 0:
-                view = view + self.glow_gain * cv2.GaussianBlur(view, (0, 0), self.glow_sigma_px)
-            out.append(view)
+                # The glow is smooth: blur at the integration's quarter resolution.
+                small = small + self.glow_gain * cv2.GaussianBlur(small, (0, 0), self.glow_sigma_px / CAMERA_STRIDE)
+            out.append(cv2.resize(small, (cols, rows), interpolation=cv2.INTER_LINEAR))
         return out
