@@ -46,14 +46,15 @@ def hot_spot_edge_mm(calibration, camera: int, *, tile_px: int, margin_px: int) 
 def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = None, seed: int = 0,
              calibration=None, trials: int | None = None) -> dict:
     """Run the whole loop on ``scene`` and return the report (written to ``out`` if given)."""
-    if Path(scene).stem not in RECIPES:
+    name = Path(scene).stem  # a shipped scene name, or a scene file of the same name
+    if name not in RECIPES:
         raise SacError(f"sac demo knows the scenes {', '.join(RECIPES)}; got {scene!r}")
     started = time.perf_counter()
     bench_rig = SimulatedRig(rig, scene, seed=seed)
     calib = calibration or bench_rig.calibration_truth()
     if calib.rig_name != bench_rig.bench.rig.spec.name:
         raise SacError(f"calibration is for rig {calib.rig_name!r}, not {rig!r}")
-    recipe = dict(RECIPES[Path(scene).stem])
+    recipe = dict(RECIPES[name])
     if trials is not None:
         recipe["trials"] = int(trials)
     listener = confocal_run(bench_rig, calib, seed=seed, **recipe)
@@ -77,7 +78,7 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
     images = product_images(products, {"holdout matte": holdout, "inverse matte": inverse,
                                        "lit by holdout": lit_holdout, "lit by inverse": lit_inverse})
 
-    if scene == "blocks":
+    if name == "blocks":
         edge = hot_spot_edge_mm(calib, cam, tile_px=recipe["tile_px"], margin_px=recipe["margin_px"])
         figures["contrast"] = {"off_min_mm": edge, **contrast_figures(products, truth_cam, off_min_mm=edge)}
         scan = make_products(confocal_run(bench_rig, calib, seed=seed, **SCAN), estimators=("scanned",),
@@ -86,18 +87,18 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
         figures["scanned"] = {"off_min_mm": scan_edge, **scanned_figures(scan, truth_cam, off_min_mm=scan_edge)}
         figures["scanned"]["projectors"] = len(calib.projectors)
         images.append(("scanned aperture", single_view(scan.confocal["scanned"], cam)))
-    if scene == "plant":
+    if name == "plant":
         valid = erode(single_view(products.floodlit, cam).valid & products.confocal["normalized"].valid[cam], 3)
         figures["plant_matte_iou"] = matte_iou(holdout, truth_cam.target_visible, valid)
-    if scene == "soldier":
+    if name == "soldier":
         valid = products.sap.valid & products.confocal_sap.valid & single_view(products.confocal["normalized"], cam).valid
         figures["soldier_correlation"] = correlation_figures(
             {"sap": products.sap, "confocal": single_view(products.confocal["normalized"], cam),
              "confocal_sap": products.confocal_sap}, truth_ref, valid)
-    if Path(scene).stem == "murky":
+    if name == "murky":
         figures["legibility"], extra = _murky(bench_rig, calib, products, truth_ref, seed)
         images += extra
-    if scene == "relief":
+    if name == "relief":
         bands = []
         for depth in RELIEF_DEPTHS_MM:
             run = products if depth == 0 else make_products(
@@ -113,8 +114,8 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
 
 
 def _ratio_inside(image: np.ndarray, inside: np.ndarray, valid: np.ndarray) -> float:
-    outside = valid & ~erode(inside | ~valid, 0) & ~inside
-    return float(np.mean(image[inside & valid]) / max(np.mean(image[outside]), 1e-12))
+    """Mean of ``image`` inside the mask over its mean elsewhere (both within ``valid``)."""
+    return float(np.mean(image[inside & valid]) / max(np.mean(image[valid & ~inside]), 1e-12))
 
 
 def _murky(bench_rig, calib, products, truth, seed):
