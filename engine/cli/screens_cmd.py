@@ -1,0 +1,27 @@
+"""``sac screens``: the screens a fullscreen projector can be opened on, by name."""
+
+from __future__ import annotations
+
+from engine.rigs.schema import load_rig
+
+
+def _screens(args) -> int:
+    # Qt is imported only here (the fullscreen adapter), never by ``import engine``.
+    from engine.devices.fullscreen import available_screens
+
+    native = None
+    if args.rig:
+        native = tuple(reversed(load_rig(args.rig).projector.size_rc))
+    for name, (width, height), dpr in available_screens():
+        fits = ""
+        if native is not None:
+            fits = "  fits the projector" if (width, height) == native else \
+                f"  does not match the projector's {native[0]}x{native[1]}"
+        print(f"{name}\t{width}x{height} px\tdevice pixel ratio {dpr:g}{fits}")
+    return 0
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser("screens", help="list screens by name for --projector fullscreen:NAME")
+    p.add_argument("--rig", default=None, help="also say which screens match this rig's projector size")
+    p.set_defaults(func=_screens)
