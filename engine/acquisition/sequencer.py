@@ -338,8 +338,10 @@ class Sequencer:
                 reshow = reshow or not isinstance(exc, _Fault) or exc.reshow
                 if attempts <= self.options.max_retries:
                     continue
+                # Every earlier step was captured; the writer thread may still be finishing
+                # the last one, so count steps, not the files already written.
                 reason = (f"step {step.index} ({step.name}) failed {attempts} times, last: "
-                          f"{exc}; {self.writer.next_index} frames are safe on disk")
+                          f"{exc}; the {step.index} frames before it are safe on disk")
                 if stop_on_fault:
                     return reason
                 self.pause()

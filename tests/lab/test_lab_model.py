@@ -126,7 +126,7 @@ def test_camera_that_stops_pauses_with_a_message_and_keeps_frames(demo_rig, tmp_
     deadline = time.monotonic() + 30
     while acq.state != "paused" and time.monotonic() < deadline:
         time.sleep(0.02)
-    assert acq.state == "paused" and "step 3" in acq.message and "frames are safe on disk" in acq.message
+    assert acq.state == "paused" and "step 3" in acq.message and "the 3 frames before it are safe on disk" in acq.message
     with pytest.raises(SacError, match="while an acquisition is running"):
         model.start_acquisition(tmp_path / "other")
     acq.cancel()
