@@ -12,26 +12,15 @@ from __future__ import annotations
 import numpy as np
 
 from engine.calib.structure import Calibration
+from engine.recon.depth_of_field import depth_response
 
 
 def tile_fraction(calibration: Calibration, camera: int, delta_mm: np.ndarray, *, tile_px: int,
-                  margin_px: int = 0, focal_depth_mm: float = 0.0, samples: int = 24) -> np.ndarray:
-    """q(delta) for each offset in ``delta_mm`` (1-D), for square tiles of ``tile_px``."""
-    cam = calibration.cameras[camera]
-    others = [p for k, p in enumerate(calibration.projectors) if k != cam.coaxial_with]
-    offsets = np.array([np.asarray(p.aperture_ref_px) - np.asarray(cam.aperture_ref_px) for p in others])
-    z = calibration.focal_distance_mm - focal_depth_mm
-    inner = margin_px + (np.arange(samples) + 0.5) / samples * (tile_px - 2 * margin_px)
-    xs, ys = np.meshgrid(inner, inner)
-    out = []
-    for delta in np.atleast_1d(delta_mm):
-        mu = delta / (z - delta)
-        landed = []
-        for d_col, d_row in -mu * offsets:
-            bx, by = xs + d_col, ys + d_row
-            landed.append((bx >= 0) & (bx < tile_px) & (by >= 0) & (by < tile_px))
-        out.append(np.mean(landed))
-    return np.array(out)
+                  margin_px: int = 0, focal_depth_mm: float = 0.0) -> np.ndarray:
+    """q(delta) for each offset in ``delta_mm`` (1-D) from the focal plane, for square tiles
+    of ``tile_px`` extracted ``margin_px`` inside their edges (``engine.recon.depth_of_field``)."""
+    return depth_response(calibration, np.atleast_1d(delta_mm), tile_px=tile_px, camera=camera,
+                          margin_px=margin_px, focal_depth_mm=focal_depth_mm)
 
 
 def full_width_half_max(x: np.ndarray, y: np.ndarray) -> float:

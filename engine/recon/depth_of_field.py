@@ -22,14 +22,17 @@ from engine.calib.structure import Calibration
 from engine.errors import SacError
 
 
-def depth_response(calibration: Calibration, depth_mm, *, tile_px: float, camera: int = 0
-                   ) -> np.ndarray:
+def depth_response(calibration: Calibration, depth_mm, *, tile_px: float, camera: int = 0,
+                   margin_px: float = 0.0, focal_depth_mm: float = 0.0) -> np.ndarray:
     """q(d): relative confocal response of camera ``camera`` to a surface at ``depth_mm``.
 
     Parameters
     ----------
-    depth_mm : scalar or (K,) depths in front of the reference plane (negative: behind it).
+    depth_mm : scalar or (K,) depths in front of the focal plane (negative: behind it).
     tile_px : tile width in reference pixels.
+    margin_px : the extraction margin: x is uniform over the tile shrunk by it on each side,
+        while projector j's ray must land anywhere in the (whole, lit) tile.
+    focal_depth_mm : where the focal plane is, in front of the reference plane.
 
     Returns
     -------
@@ -37,6 +40,8 @@ def depth_response(calibration: Calibration, depth_mm, *, tile_px: float, camera
     """
     if not tile_px > 0:
         raise SacError(f"tile_px={tile_px} must be positive")
+    if not 0 <= margin_px < tile_px / 2:
+        raise SacError(f"margin_px={margin_px} must be in [0, tile_px / 2)")
     if not 0 <= camera < len(calibration.cameras):
         raise SacError(f"camera {camera} is not one of the {len(calibration.cameras)} cameras")
     cam = calibration.cameras[camera]
@@ -44,9 +49,15 @@ def depth_response(calibration: Calibration, depth_mm, *, tile_px: float, camera
     depths = np.atleast_1d(np.asarray(depth_mm, float))
     c_cam = np.asarray(cam.aperture_ref_px, float)
     c_proj = np.array([p.aperture_ref_px for p in projectors], float)      # (M', 2)
-    mu = np.array([calibration.relative_depth(d) for d in depths])         # (K,)
+    z = calibration.focal_distance_mm - float(focal_depth_mm)
+    if np.any(depths >= z):
+        raise SacError(f"depths must lie in front of the devices (< {z:.1f} mm from the focal plane)")
+    mu = depths / (z - depths)                                             # (K,)
     delta = -mu[:, None, None] * (c_proj - c_cam)[None]                    # (K, M', 2)
-    overlap = np.clip(1.0 - np.abs(delta) / tile_px, 0.0, 1.0).prod(axis=-1)
+    # x uniform on [m, w - m); x + delta must stay in [0, w): the overlap of two intervals.
+    w, m = float(tile_px), float(margin_px)
+    inside = np.minimum(w - m, w - delta) - np.maximum(m, -delta)
+    overlap = (np.clip(inside, 0.0, None) / (w - 2 * m)).prod(axis=-1)
     q = overlap.mean(axis=-1)
     return q.reshape(np.shape(depth_mm))
 
