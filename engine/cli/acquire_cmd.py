@@ -11,6 +11,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from engine.cli.progress import ProgressLine, sequencer_progress
 from engine.errors import SacError
 
 SIM = "sim"
@@ -90,20 +91,9 @@ def open_devices(devices: dict, calibration):
             camera_from_spec(devices["camera"], frame_format=calibration.camera_format))
 
 
-def progress_printer(stream=sys.stderr, width: int = 30):
-    """An ``on_progress`` callback drawing a one-line text progress bar."""
-
-    def show(p) -> None:
-        filled = int(width * p.done / p.total) if p.total else width
-        eta = "--" if p.eta_s is None else f"{p.eta_s:.0f} s"
-        rate = f"{p.rate_hz:.1f}/s" if p.rate_hz else "--/s"
-        stream.write(f"\r[{'#' * filled}{'.' * (width - filled)}] {p.done}/{p.total} steps "
-                     f"{rate} ETA {eta}   ")
-        if p.done >= p.total:
-            stream.write("\n")
-        stream.flush()
-
-    return show
+def progress_printer(label: str = "acquire"):
+    """An ``on_progress`` callback of the sequencer: counts, rate and ETA on stderr."""
+    return sequencer_progress(ProgressLine(0, label=label))
 
 
 def _acquire(args) -> int:

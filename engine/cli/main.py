@@ -38,7 +38,15 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="sac", description="Synthetic aperture confocal imaging")
+    from engine import __version__
+    from engine.cli.explain import HelpFormatter
+
+    parser = _Parser(prog="sac", formatter_class=HelpFormatter,
+                     description="Synthetic aperture confocal imaging (Levoy et al. 2004): "
+                                 "calibrate, acquire, reconstruct, sweep, on a simulated bench "
+                                 "or real devices.",
+                     epilog="Run 'sac COMMAND --help' for a command's options and an example.")
+    parser.add_argument("--version", action="version", version=f"sac {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for module_name in COMMANDS:
         try:
