@@ -43,7 +43,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser = _Parser(prog="sac", formatter_class=HelpFormatter,
                      description="Synthetic aperture confocal imaging (Levoy et al. 2004): "
-                                 "calibrate, acquire, reconstruct, sweep, on a simulated bench "
+                                 "calibrate, acquire, reconstruct, sweep,\n"
+                                 "on a simulated bench "
                                  "or real devices.",
                      epilog="Run 'sac COMMAND --help' for a command's options and an example.")
     parser.add_argument("--version", action="version", version=f"sac {__version__}")
