@@ -19,7 +19,7 @@ from PySide6.QtWidgets import (QFileDialog, QHBoxLayout, QLabel, QLineEdit, QLis
                                QPushButton, QRadioButton, QTableWidget, QTableWidgetItem,
                                QVBoxLayout, QWizard, QWizardPage)
 
-from engine.calib.io import load_calibration, save_calibration
+from engine.calib.io import save_calibration
 from engine.lab.calibration import device_errors, figure_lines, run_procedure
 from sacapp.tasks import error_text
 
@@ -54,10 +54,11 @@ class SourcePage(QWizardPage):
         try:
             model = wizard.window.model
             if self.file.isChecked():
-                wizard.result = load_calibration(self.path.text(),
-                                                 rig_name=model.rig.calibration_truth().rig_name)
+                wizard.result = model.read_calibration(self.path.text())
             elif self.truth.isChecked():
-                wizard.result = model.rig.calibration_truth()
+                wizard.result = model.truth()
+                if wizard.result is None:
+                    return wizard.refuse("this bench has no true calibration (it is not simulated)")
         except Exception as exc:
             return wizard.refuse(error_text(exc))
         wizard.error_label.setText("")

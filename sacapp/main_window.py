@@ -261,7 +261,7 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
     def open_wizard(self, **procedure_options):
         """The calibration wizard (non-modal, so the window keeps drawing)."""
         from sacapp.calibration_wizard import CalibrationWizard
-        if self.model.rig is None:
+        if not self.model.bench_open:
             self.error("the bench is not open yet")
             return None
         if self.model.running:
@@ -283,8 +283,7 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
     def _pattern_checked(self, settings: PatternSettings, summary: dict) -> None:
         if settings != self._pattern_request:
             return
-        if not self.model.running:
-            self.model.settings = settings
+        self.model.adopt_settings(settings)
         self.pattern_panel.metrics.setText("\n".join(summary_lines(summary)))
 
     def _pattern_refused(self, settings: PatternSettings, text: str) -> None:
@@ -294,11 +293,10 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
         self.error(text)
 
     def _estimator_changed(self, name: str) -> None:
-        self.model.estimator = name
-        acq = self.model.acquisition
-        if acq is not None and not self.model.running and acq.listener.accumulator.trial_count:
-            acq.estimator = name  # recomputed off this thread; the refresh picks the result up
-            self.tasks.run(acq.update_products, lambda _: None, self.error, name="sac-products")
+        if self.model.set_estimator(name):
+            # Recomputed off this thread; the refresh picks the result up.
+            self.tasks.run(self.model.recompute_products, lambda _: None, self.error,
+                           name="sac-products")
 
     # Acquisition ---------------------------------------------------------------------------
     def session_root(self) -> Path:
@@ -356,7 +354,7 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
     def set_depth(self, depth_mm: float) -> None:
         """The slider moved: refocus the SAP now (the confocal image waits for a new run)."""
         self.model.depth_mm = float(depth_mm)
-        if self.model.floodlit_source is None:
+        if not self.model.can_refocus:
             return
         self._refocused = self.attempt(self.model.refocused_sap, depth_mm)
         if self._refocused is not None:
@@ -384,7 +382,7 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
             imaging.show(view, self._pending.pop(view)())
         if acq is None:
             return
-        had_floodlit = self.model.floodlit_source is not None
+        had_floodlit = self.model.can_refocus
         if self.model.take_products() is not None:
             self._deferring = True  # new products redraw several views: spread over ticks
             try:
@@ -394,10 +392,7 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
                 self.update_matte()
             finally:
                 self._deferring = False
-        progress = acq.progress
-        done = progress.done if progress else acq.writer.next_index
-        self.acquire_panel.show_progress(done, acq.total, progress.eta_s if progress else None,
-                                         acq.state)
+        self.acquire_panel.show_progress(self.model.progress())
         state = (acq, acq.state)
         if state != self._last_state:
             self._last_state = state

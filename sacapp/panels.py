@@ -74,11 +74,11 @@ class AcquirePanel(QWidget):
     def depth_mm(self) -> float:
         return float(self.depth_spin.value())
 
-    def show_progress(self, done: int, total: int, eta_s: float | None, state: str) -> None:
-        self.progress.setRange(0, max(total, 1))
-        self.progress.setValue(done)
-        eta = "" if eta_s is None else f", ETA {eta_s:.1f} s"
-        self.progress_label.setText(f"{state}: {done} of {total}{eta}")
+    def show_progress(self, progress) -> None:
+        """Show a ``engine.lab.acquisition.LabProgress``."""
+        self.progress.setRange(0, max(progress.total, 1))
+        self.progress.setValue(progress.done)
+        self.progress_label.setText(progress.text())
 
 
 class PatternPanel(QWidget):

@@ -29,8 +29,8 @@ class ProjectorControl:
         self.panel.close_button.setEnabled(False)
 
     def frame_shape(self):
-        rig = self.window.model.rig
-        return None if rig is None else tuple(rig.projector.frame_shape)
+        model = self.window.model
+        return model.projector_format()[0] if model.bench_open else None
 
     def refresh_screens(self) -> None:
         try:
@@ -83,16 +83,20 @@ class ProjectorControl:
         if problem is not None:
             window.error(f"projector window refused: {problem}")
             return False
-        rig = window.model.rig
         projector = FullscreenProjector(name, frame_shape=shape,
-                                        frame_dtype=rig.projector.frame_dtype)
+                                        frame_dtype=window.model.projector_format()[1])
         try:
             projector.open()
         except Exception as exc:
             window.error(f"projector window refused: {error_text(exc)}")
             return False
+        try:
+            window.model.set_mirror(projector)
+        except Exception as exc:
+            projector.close()
+            window.error(f"projector window refused: {error_text(exc)}")
+            return False
         self.projector = projector
-        window.model.mirror = projector
         self.preferred_screen = name
         self.panel.open_button.setEnabled(False)
         self.panel.close_button.setEnabled(True)
@@ -106,7 +110,7 @@ class ProjectorControl:
             self.window.error("stop the acquisition before closing the projector window")
             return
         projector, self.projector = self.projector, None
-        self.window.model.mirror = None
+        self.window.model.set_mirror(None)
         try:
             projector.close()
         except Exception as exc:
@@ -116,4 +120,4 @@ class ProjectorControl:
 
     def take_frame(self):
         """The newest ``(frame_id, frame)`` any projector port showed, if new."""
-        return self.window.model.shown.take()
+        return self.window.model.take_shown()

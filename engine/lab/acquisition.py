@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import threading
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +20,7 @@ from engine.acquisition.plan import Plan
 from engine.acquisition.sequencer import AcquisitionOptions, FrameEvent, Sequencer
 from engine.calib.structure import Calibration
 from engine.errors import SacError
+from engine.lab.convergence import ConvergenceTracker
 from engine.lab.live import LatestSlot
 from engine.lab.refocus import reference_views
 from engine.patterns import PatternSequence
@@ -26,6 +28,33 @@ from engine.pipeline.frames import PlanFrames
 from engine.pipeline.listener import ConfocalListener
 from engine.pipeline.products import make_products
 from engine.sessions.writer import SessionWriter
+
+
+@dataclass(frozen=True)
+class LabProgress:
+    """Where a run is, by step kind: what the counter and the progress bar show.
+
+    done, total : steps written of the plan's steps (the floodlit step counts as one).
+    floodlit_done : whether the floodlit step is written.
+    trials_done, trials_total : coded (probe) trials written of the plan's trials.
+    eta_s : seconds left from this run's rate (None before the rate is known).
+    state : the sequencer's state ("idle", "running", "paused", "done", ...).
+    """
+
+    done: int
+    total: int
+    floodlit_done: bool
+    trials_done: int
+    trials_total: int
+    eta_s: float | None
+    state: str
+
+    def text(self) -> str:
+        """``"running: floodlit done, trial 5 of 16 (6 of 17 steps), ETA 3.2 s"``."""
+        flood = "floodlit done" if self.floodlit_done else "floodlit pending"
+        eta = "" if self.eta_s is None or self.state != "running" else f", ETA {self.eta_s:.1f} s"
+        return (f"{self.state}: {flood}, trial {self.trials_done} of {self.trials_total} "
+                f"({self.done} of {self.total} steps){eta}")
 
 
 class LabAcquisition:
@@ -48,6 +77,7 @@ class LabAcquisition:
     frames : ``LatestSlot`` of ``(step, frame (count, rows, cols))``, the newest camera frame.
     views : ``LatestSlot`` of the newest step's rectified views (V, rows, cols) float32.
     products : ``LatestSlot`` of ``(steps_seen, Products)``.
+    convergence_points() : one point per coded trial (the convergence plot).
     floodlit_frame : the floodlit step's camera frame, once captured.
     floodlit_ref : its views rectified on the reference plane (``Estimate``), for refocusing.
     progress, state, message : the newest ``Progress`` and sequencer state/message.
@@ -77,6 +107,9 @@ class LabAcquisition:
         self.products_interval_s = float(products_interval_s)
         self._last_products = -np.inf
         self._lock = threading.Lock()
+        self._points: list[tuple[int, float]] = []
+        self._points_lock = threading.Lock()
+        self._convergence = ConvergenceTracker(self.listener.probe_camera)
         self.writer = SessionWriter.create(
             Path(folder), plan, calibration,
             acquisition={**options.to_dict(), "depth_mm": self.depth_mm, "estimator": estimator},
@@ -96,6 +129,34 @@ class LabAcquisition:
     @property
     def total(self) -> int:
         return len(self.writer.plan)
+
+    @property
+    def steps_done(self) -> int:
+        """Steps written and journaled so far."""
+        return self.writer.next_index
+
+    @property
+    def trial_count(self) -> int:
+        """Coded trials the live reconstruction has accumulated."""
+        return self.listener.accumulator.trial_count
+
+    def lab_progress(self) -> LabProgress:
+        """The run's progress by step kind (any thread)."""
+        plan, progress = self.writer.plan, self.progress
+        done = progress.done if progress is not None else self.steps_done
+        head = len(plan) - plan.trials
+        floodlit_at = next((i for i in range(head) if plan.step(i).kind == "floodlit"), None)
+        return LabProgress(done=done, total=len(plan),
+                           floodlit_done=floodlit_at is not None and done > floodlit_at,
+                           trials_done=max(0, done - head), trials_total=plan.trials,
+                           eta_s=progress.eta_s if progress is not None else None,
+                           state=self.state)
+
+    def convergence_points(self) -> np.ndarray:
+        """(n, 2) float64 rows ``(trials, change)``, one per coded trial so far: ``change`` is
+        ``engine.lab.convergence.relative_change`` of the confocal estimate that trial made."""
+        with self._points_lock:
+            return np.array(self._points, np.float64).reshape(-1, 2)
 
     # Control ---------------------------------------------------------------------------
     def start(self) -> None:
@@ -124,6 +185,10 @@ class LabAcquisition:
             with self._lock:
                 self.listener.on_frame(event.step, event.frame)
                 views = self.listener.last_views.copy()
+                if event.step.kind == "trial":
+                    point = self._convergence.update(self.listener.accumulator)
+                    with self._points_lock:
+                        self._points.append(point)
             if event.step.kind == "floodlit":
                 self.floodlit_frame = np.array(event.frame, copy=True)
                 self.floodlit_ref = reference_views(self.calibration, self.floodlit_frame)

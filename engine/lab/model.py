@@ -132,8 +132,38 @@ class LabModel:
     def set_bench(self, rig: SimulatedRig, rig_name: str, scene_name: str) -> None:
         self._idle("change the bench")
         self.rig, self.rig_name, self.scene_name = rig, rig_name, scene_name
-        self.calibration, self.calibration_path = rig.calibration_truth(), None
+        self.calibration, self.calibration_path = self.truth(), None
         self.products, self.floodlit_source = None, None
+
+    @property
+    def bench_open(self) -> bool:
+        return self.rig is not None
+
+    def truth(self) -> Calibration | None:
+        """The bench's true calibration when it knows one (the simulator), else None: what
+        the wizard compares a measured calibration with."""
+        known = getattr(self._need_bench(), "calibration_truth", None)
+        return None if known is None else known()
+
+    def own_rig_name(self) -> str:
+        """The rig name a calibration must carry to be used on this bench."""
+        truth = self.truth()
+        return truth.rig_name if truth is not None else self._need_calibration().rig_name
+
+    def projector_format(self) -> tuple[tuple[int, ...], np.dtype]:
+        """The projector port's frame shape and dtype (what a projector window must take)."""
+        projector = self._need_bench().projector
+        return tuple(projector.frame_shape), np.dtype(projector.frame_dtype)
+
+    def set_mirror(self, projector) -> None:
+        """Mirror every projector frame to ``projector`` (the projector window), or stop
+        mirroring with None; refused while an acquisition runs."""
+        self._idle("change the projector window")
+        self.mirror = projector
+
+    def take_shown(self):
+        """The newest ``(frame_id, frame)`` any projector port showed, if not taken yet."""
+        return self.shown.take()
 
     def _need_bench(self) -> SimulatedRig:
         if self.rig is None:
@@ -164,15 +194,18 @@ class LabModel:
         """Use the calibration file ``path``; refused (state unchanged) if it is another rig's."""
         self._idle("change the calibration")
         rig = self._need_bench()
-        calibration = load_calibration(path, rig_name=rig.calibration_truth().rig_name)
-        return self.use_calibration(calibration, path=Path(path))
+        return self.use_calibration(self.read_calibration(path), path=Path(path))
+
+    def read_calibration(self, path) -> Calibration:
+        """The calibration file ``path``, refused unless it is this rig's; not put in use."""
+        return load_calibration(path, rig_name=self.own_rig_name())
 
     def use_calibration(self, calibration: Calibration, *, path=None) -> Calibration:
         """Use a calibration (e.g. just measured by the wizard); refused (state unchanged) if
         it belongs to another rig or its frames are not the devices'."""
         self._idle("change the calibration")
         rig = self._need_bench()
-        own = rig.calibration_truth().rig_name
+        own = self.own_rig_name()
         if calibration.rig_name != own:
             raise SacError(f"this calibration is for rig {calibration.rig_name!r}, not {own!r}")
         check_calibration_fits(calibration, rig.projector, rig.camera)
@@ -181,7 +214,10 @@ class LabModel:
 
     def use_truth(self) -> Calibration:
         self._idle("change the calibration")
-        self.calibration, self.calibration_path = self._need_bench().calibration_truth(), None
+        truth = self.truth()
+        if truth is None:
+            raise SacError("this bench has no true calibration (it is not simulated)")
+        self.calibration, self.calibration_path = truth, None
         return self.calibration
 
     # Patterns ----------------------------------------------------------------------------
@@ -195,6 +231,14 @@ class LabModel:
         summary = self.check_settings(settings)
         self.settings = settings
         return summary
+
+    def adopt_settings(self, settings: PatternSettings) -> bool:
+        """Adopt settings already checked with ``check_settings``; kept (False) while an
+        acquisition runs, whose patterns are fixed."""
+        if self.running:
+            return False
+        self.settings = settings
+        return True
 
     def patterns(self) -> PatternSequence:
         return self.settings.build(self._need_calibration().ref_shape_rc)
@@ -236,6 +280,31 @@ class LabModel:
         self.acquisition = acq
         acq.start()
         return acq
+
+    def progress(self):
+        """The current or last acquisition's ``LabProgress``, or None before the first."""
+        return None if self.acquisition is None else self.acquisition.lab_progress()
+
+    def set_estimator(self, name: str) -> bool:
+        """Use estimator ``name`` from now on; True when the last (finished) acquisition's
+        products must be recomputed with it (``recompute_products``, on a worker)."""
+        self.estimator = str(name)
+        acq = self.acquisition
+        if acq is None or self.running or not acq.trial_count:
+            return False
+        acq.estimator = self.estimator
+        return True
+
+    def recompute_products(self) -> None:
+        """Recompute the last acquisition's products (slow: a worker); ``take_products``
+        then returns them."""
+        if self.acquisition is not None:
+            self.acquisition.update_products()
+
+    @property
+    def can_refocus(self) -> bool:
+        """Whether floodlit views are there for the depth slider to refocus."""
+        return self.floodlit_source is not None
 
     def take_products(self) -> Products | None:
         """The acquisition's newest products if there are new ones (adopted as ``products``)."""

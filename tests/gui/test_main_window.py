@@ -46,7 +46,7 @@ def test_acquire_refocus_matte_and_light(make_window, qtbot, demo_rig, tmp_path)
     # The confocal image was updated more than once as trials arrived.
     assert len({u for u in updates if u}) >= 2
     assert window.acquire_panel.progress.value() == window.acquire_panel.progress.maximum() == 9
-    assert window.acquire_panel.progress_label.text().startswith("done: 9 of 9")
+    assert window.acquire_panel.progress_label.text() == "done: floodlit done, trial 8 of 8 (9 of 9 steps)"
 
     # The confocal + SAP image shown is make_products on the same listener.
     expected = result_images(make_products(acq.listener))
@@ -114,10 +114,10 @@ def test_shortcuts_start_stop_and_snap(make_window, qtbot, demo_rig):
     qtbot.wait(50)  # the shortcut map settles after activation
     qtbot.keyClick(window, Qt.Key.Key_F5)
     qtbot.waitUntil(lambda: window.model.running, timeout=5000)
-    qtbot.waitUntil(lambda: window.model.acquisition.writer.next_index >= 2, timeout=30000)
+    qtbot.waitUntil(lambda: window.model.acquisition.steps_done >= 2, timeout=30000)
     qtbot.keyClick(window, Qt.Key.Key_Escape)
     acq = wait_done(qtbot, window)
-    assert acq.state == "cancelled" and acq.writer.next_index < acq.total
+    assert acq.state == "cancelled" and acq.steps_done < acq.total
     assert window.messages[-1][0] == "info" and "cancelled" in window.messages[-1][1]
     # Snap: one camera frame under the frame the projector shows now (the simulated camera's
     # noise depends on the frame shown only, so an independent capture must match it).
@@ -220,7 +220,7 @@ def test_confocal_at_a_new_depth_keeps_the_old_image_until_ready(make_window, qt
     second = window.model.acquisition
     assert second.depth_mm == 12.0
     # Until the new run's first products, the old image and products stay.
-    if second.listener.accumulator.trial_count == 0:
+    if second.trial_count == 0:
         assert window.model.products is old_products
         np.testing.assert_array_equal(shown(window.result_view), old_image)
     wait_done(qtbot, window)

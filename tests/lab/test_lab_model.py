@@ -171,3 +171,38 @@ def test_one_action_drives_the_devices_at_a_time(acquired, demo_rig, tmp_path):
     worker.join()
     assert not (tmp_path / "s").exists() and box["lit"].views.shape == (16, 256, 256)
     assert model.snap().image.shape == (1, 1152, 1152)  # free again
+
+
+def test_progress_names_the_floodlit_step_and_the_trials(acquired):
+    model, acq = acquired
+    progress = model.progress()
+    assert (progress.done, progress.total, progress.trials_done, progress.trials_total) == (9, 9, 8, 8)
+    assert progress.floodlit_done
+    assert progress.text() == "done: floodlit done, trial 8 of 8 (9 of 9 steps)"
+
+
+def test_convergence_has_one_point_per_trial_and_falls(acquired):
+    model, acq = acquired
+    points = acq.convergence_points()
+    np.testing.assert_array_equal(points[:, 0], np.arange(1, 9))
+    # Once every pixel has been extracted (permuted, fill 1/2: after two trials) each trial
+    # moves the mean by ~1/n1 of its spread: the change falls.
+    assert points[-1, 1] < points[2, 1]
+
+
+def test_model_api_for_the_gui(acquired, demo_rig):
+    model, acq = acquired
+    assert model.bench_open and model.own_rig_name() == "demo"
+    assert model.truth().rig_name == "demo"
+    shape, dtype = model.projector_format()
+    assert shape == tuple(demo_rig.projector.frame_shape) and dtype == demo_rig.projector.frame_dtype
+    assert model.can_refocus
+    assert model.adopt_settings(model.settings)
+    try:
+        assert model.set_estimator("differential")
+        model.recompute_products()
+        assert model.take_products().estimator == "differential"
+    finally:
+        model.set_estimator("normalized")
+        model.recompute_products()
+        model.take_products()
