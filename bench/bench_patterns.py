@@ -24,7 +24,7 @@ import numpy as np
 
 from engine.patterns import generate
 from engine.patterns.metrics import metrics, tiles_below
-from engine.projection import compose_projector_frame, device_homography
+from engine.projection import compose_projector_frame
 from engine.recon.handmade import grid_calibration
 from engine.rigs.build import build_rig
 from engine.rigs.schema import load_rig
@@ -47,8 +47,8 @@ def bare_warps(src: np.ndarray, calibration, *, flags: int, depth_mm: float = 0.
     """The warps a frame needs and nothing else: one region-sized cv2.warpPerspective per
     virtual projector, homographies precomputed, outputs preallocated and reused (the
     strictest baseline: no frame, no page faults, no checks)."""
-    jobs = [(device_homography(calibration, d, depth_mm=depth_mm), (d.region_rc[3], d.region_rc[2]),
-             np.zeros(d.region_rc[2:], src.dtype)) for d in calibration.projectors]
+    jobs = [(d.region_from_ref(), (d.region_rc[3], d.region_rc[2]), np.zeros(d.region_rc[2:], src.dtype))
+            for d in calibration.at_depth(depth_mm).projectors]
 
     def run():
         for H, size, dst in jobs:

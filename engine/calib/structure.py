@@ -27,6 +27,7 @@ import numpy as np
 from engine.errors import SacError
 
 SCHEMA_VERSION = 1
+_DEPTH_CACHE_SIZE = 8  # depths kept per calibration (a sweep revisits few at a time)
 
 
 @dataclass(frozen=True)
@@ -123,6 +124,9 @@ class Calibration:
     errors: dict = field(default_factory=dict)
     radiometry: dict = field(default_factory=dict)
     frame_id: dict = field(default_factory=dict)
+    # at_depth results by depth, owned by this (immutable) calibration: a copy made by
+    # ``replace`` starts empty, and nothing keyed by id() can outlive it.
+    _depth_cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
     @property
     def reference_aperture_px(self) -> np.ndarray:
@@ -155,11 +159,21 @@ class Calibration:
         Plane + parallax: device k sees that plane's reference pixel x where it sees the
         reference plane's pixel ``x + shift_k``, so its homography becomes
         ``frame_from_ref @ T(shift_k)``. Composition, rectification and refocusing then work
-        on it unchanged.
+        on it unchanged. The result is kept on this calibration (a few depths), so callers
+        that refocus every frame get the same object back.
         """
         if not depth_mm:
             return self
+        key = float(depth_mm)
+        hit = self._depth_cache.get(key)
+        if hit is None:
+            hit = self._moved_to(key)
+            if len(self._depth_cache) >= _DEPTH_CACHE_SIZE:
+                self._depth_cache.pop(next(iter(self._depth_cache)), None)
+            self._depth_cache[key] = hit
+        return hit
 
+    def _moved_to(self, depth_mm: float) -> "Calibration":
         def moved(device: VirtualDevice) -> VirtualDevice:
             d_col, d_row = self.parallax_shift_px(device, depth_mm)
             shift = np.array([[1.0, 0.0, d_col], [0.0, 1.0, d_row], [0.0, 0.0, 1.0]])

@@ -7,10 +7,9 @@ warped straight into a view of the output frame (a region-sized ``cv2.warpPerspe
 ``dst=`` that view and a black border), so composing costs little more than the bare warps;
 what no region covers stays black.
 
-Refocusing (plane + parallax, design note): for a plane ``depth_mm`` in front of the reference
-plane, device ``k`` shows at reference location ``x`` the value ``P(x - shift_k)``,
-``shift_k = calibration.parallax_shift_px(device, depth_mm)``: every projector's copy of the
-pattern is translated so that the copies converge on the new plane.
+Refocusing: a focal plane ``depth_mm`` in front of the reference plane is composed with the
+devices of ``calibration.at_depth(depth_mm)``, the one depth mechanism (plane + parallax, design
+note), so that every projector's copy of the pattern converges on the new plane.
 """
 
 from __future__ import annotations
@@ -20,20 +19,9 @@ import numpy as np
 
 from engine.calib.structure import Calibration, VirtualDevice
 from engine.errors import SacError
-from engine.geometry.homography import apply_homography, translation
+from engine.geometry.homography import apply_homography
 
 SAMPLINGS = ("nearest", "linear", "area")
-
-
-def device_homography(calibration: Calibration, device: VirtualDevice, *,
-                      depth_mm: float = 0.0) -> np.ndarray:
-    """(3, 3) region pixels <- reference pixels, for a focal plane ``depth_mm`` in front of
-    the reference plane: ``region_from_ref @ translation(shift_k)`` with ``shift_k =
-    calibration.parallax_shift_px(device, depth_mm)`` (the rule of ``Calibration.at_depth``)."""
-    H = device.region_from_ref()
-    if depth_mm:
-        H = H @ translation(*calibration.parallax_shift_px(device, depth_mm))
-    return H
 
 
 def _check_image(ref_image, calibration: Calibration) -> np.ndarray:
@@ -115,29 +103,26 @@ def _sampling(binary: bool, sampling: str | None) -> str:
     return sampling
 
 
-# (id(calibration), depth_mm) -> (calibration, [(physical_index, row slice, col slice, H)]).
-# The entry keeps the calibration alive, so its id cannot be reused while it is cached.
-_PLANS: dict = {}
-_PLAN_CACHE_SIZE = 8
-
-
 def _plan(calibration: Calibration, depth_mm: float) -> list:
-    """Checked devices and their homographies for one depth, computed once per calibration
-    object (calibrations are treated as immutable)."""
-    key = (id(calibration), float(depth_mm))
-    hit = _PLANS.get(key)
-    if hit is not None and hit[0] is calibration:
-        return hit[1]
+    """Checked devices of the focal plane ``depth_mm`` (``Calibration.at_depth``, cached on
+    the calibration) with their frame slices and region homographies."""
     plan = []
     for device in calibration.at_depth(depth_mm).projectors:
         _check_device(device, calibration)
         row0, col0, rows, cols = device.region_rc
         plan.append((device.physical_index, slice(row0, row0 + rows), slice(col0, col0 + cols),
                      device.region_from_ref(), device.region_rc))
-    if len(_PLANS) >= _PLAN_CACHE_SIZE:
-        _PLANS.pop(next(iter(_PLANS)))
-    _PLANS[key] = (calibration, plan)
     return plan
+
+
+def _at_depth(calibration: Calibration, device: VirtualDevice, depth_mm: float) -> VirtualDevice:
+    """``device`` (one of ``calibration.projectors``) as ``calibration.at_depth`` moves it."""
+    if not depth_mm:
+        return device
+    for own, moved in zip(calibration.projectors, calibration.at_depth(depth_mm).projectors):
+        if own is device:
+            return moved
+    raise SacError(f"projector {device.name!r} is not one of the calibration's projectors")
 
 
 def compose_projector_frame(ref_image: np.ndarray, calibration: Calibration, *,
@@ -193,7 +178,7 @@ def warp_to_region(ref_image: np.ndarray, calibration: Calibration, device: Virt
     dtype = np.dtype(calibration.projector_format.dtype)
     src, binary = _source(img, dtype, calibration.projector_format.max_value)
     region = np.zeros(device.region_rc[2:], dtype)
-    return _warp(src, device_homography(calibration, device, depth_mm=depth_mm),
+    return _warp(src, _at_depth(calibration, device, depth_mm).region_from_ref(),
                  device.region_rc, _sampling(binary, sampling), region)
 
 

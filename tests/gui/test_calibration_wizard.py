@@ -4,6 +4,7 @@ The real procedure takes ~30 s on the demo rig (its own tests measure it against
 here a stand-in with the procedure's signature announces steps and returns the truth with
 known per-device errors, so what the wizard shows can be checked number by number."""
 
+import dataclasses
 import numpy as np
 import pytest
 
@@ -21,7 +22,7 @@ def stand_in(steps):
         errors = {d.name: {"mean_ref_px": 0.01 * (i + 1), "max_ref_px": 0.1 * (i + 1)}
                   for i, d in enumerate(cal.projectors + cal.cameras)}
         errors["parallax"] = {"focal_distance_mm": 1200.0, "residual_px": 0.02}
-        return cal.__class__(**{**cal.__dict__, "source": "measured", "errors": errors})
+        return dataclasses.replace(cal, source="measured", errors=errors)
     return calibrate
 
 
@@ -61,7 +62,7 @@ def test_wizard_refuses_a_file_of_another_rig(make_window, qtbot, tmp_path):
     window = make_window()
     settle(qtbot, window)
     kept = window.model.calibration
-    other = kept.__class__(**{**kept.__dict__, "rig_name": "paper"})
+    other = dataclasses.replace(kept, rig_name="paper")
     wizard = window.open_wizard()
     wizard.source.path.setText(str(save_calibration(tmp_path / "paper.json", other)))
     assert wizard.source.file.isChecked() and not wizard.source.validatePage()

@@ -1,6 +1,7 @@
 """The lab window on the simulated bench (offscreen): what the widgets show is checked against
 the engine results behind them and against the bench's ground truth."""
 
+import dataclasses
 import json
 
 import cv2
@@ -136,7 +137,7 @@ def test_bad_input_gives_messages_and_leaves_the_app_usable(make_window, qtbot, 
     window = make_window()
     # A calibration from another rig: refused, the current one kept.
     kept = window.model.calibration
-    other = kept.__class__(**{**kept.__dict__, "rig_name": "paper"})
+    other = dataclasses.replace(kept, rig_name="paper")
     assert not window.load_calibration(save_calibration(tmp_path / "paper.json", other))
     assert window.messages[-1][0] == "error" and "rig 'paper', not 'demo'" in window.messages[-1][1]
     assert window.model.calibration is kept

@@ -1,6 +1,7 @@
 """The lab model on the simulated bench: what the GUI shows, checked against physics and
 against the engine computed independently."""
 
+import dataclasses
 import json
 import threading
 import time
@@ -89,7 +90,7 @@ def test_matte_lights_the_focal_plane_object(acquired, demo_rig):
 
 def test_calibration_of_another_rig_is_refused_and_changes_nothing(acquired, tmp_path):
     model, _ = acquired
-    other = model.calibration.__class__(**{**model.calibration.__dict__, "rig_name": "paper"})
+    other = dataclasses.replace(model.calibration, rig_name="paper")
     path = save_calibration(tmp_path / "paper.json", other)
     kept = model.calibration
     with pytest.raises(SacError, match="rig 'paper', not 'demo'"):

@@ -247,9 +247,10 @@ def test_bad_input_raises_sac_error(rig, change, word):
 
 
 def test_refocus_is_the_calibrations_parallax_rule(rig):
-    from engine.projection import device_homography
+    from engine.geometry.homography import translation
     for d, moved in zip(rig.projectors, rig.at_depth(75.0).projectors):
-        assert np.allclose(device_homography(rig, d, depth_mm=75.0), moved.region_from_ref())
+        shifted = d.region_from_ref() @ translation(*rig.parallax_shift_px(d, 75.0))
+        assert np.allclose(shifted, moved.region_from_ref())
     lit, _ = generate("sinuous", shape_rc=REF, tile_px=8, seed=7).trial(0)
     assert np.array_equal(compose_projector_frame(lit, rig, depth_mm=75.0),
                           compose_projector_frame(lit, rig.at_depth(75.0)))
