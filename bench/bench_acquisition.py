@@ -41,7 +41,8 @@ def acquire(folder, trials, calibration, *, period_s=0.0, pipelined=True, fsync=
     projector = FakeProjector(calibration, record=False)
     camera = FakeCamera(projector, calibration, seed=0, period_s=period_s)
     seq = Sequencer(writer, projector=projector, camera=camera,
-                    frame_for_step=pattern_frames(0, shape_rc=calibration.projector_format.shape_rc),
+                    frame_for_step=pattern_frames(0, shape_rc=calibration.projector_format.shape_rc,
+                                                   calibration=calibration),
                     options=AcquisitionOptions(pipelined=pipelined), listeners=listeners)
     seq.setup()
     start = time.perf_counter()

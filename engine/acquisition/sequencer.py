@@ -5,8 +5,8 @@ the plan's missing steps synchronously (the CLI), ``teardown()`` closes everythi
 does all three on a worker thread (the GUI) and ``pause()``, ``resume()``, ``cancel()`` and
 ``wait()`` control it from any thread.
 
-Per step: the projector frame comes from ``frame_for_step(step)``, gets the frame-id code
-stamped, is shown (``projector.show`` returns once presented; a GUI projector marshals that to
+Per step: the projector frame comes from ``frame_for_step(step)`` (``PlanFrames``, which
+stamps the step's frame-id code: the in-memory path shows the very same frames), is shown (``projector.show`` returns once presented; a GUI projector marshals that to
 its own thread), then the sequencer waits ``settle_s``, captures, checks the frame's size and id
 (see ``engine.acquisition.verify``) and hands it to the writer thread, which writes it (frame
 files, then the journal line) and only then tells the listeners. A stale or unreadable frame is
@@ -28,7 +28,6 @@ from typing import Callable
 
 import numpy as np
 
-from engine.acquisition.frame_id import spec_from_calibration, stamp_frame_id
 from engine.acquisition.plan import Step
 from engine.acquisition.verify import make_check
 from engine.devices.ports import CapturedFrame, DeviceError, check_frame
@@ -131,9 +130,6 @@ class Sequencer:
         self.listeners = list(listeners)
         self.on_progress, self.on_state = on_progress, on_state
         self.check = make_check(writer.calibration, options.verify)
-        # The code is shown whenever the rig has a patch, checked or not, so the recorded
-        # frames do not depend on the verification mode.
-        self.frame_id_spec = spec_from_calibration(writer.calibration)
         self.state, self.message = "idle", ""
         self._lock = threading.Condition()
         self._pause_requested = self._cancel_requested = False
@@ -314,8 +310,6 @@ class Sequencer:
         frame = np.array(self.frame_for_step(step), copy=True)
         check_frame(frame, shape=fmt.array_shape, dtype=fmt.dtype,
                     what=f"projector frame of step {step.index}")
-        if self.frame_id_spec is not None:
-            stamp_frame_id(frame, step.frame_id, self.frame_id_spec)
         attempts, reshow, presented = 0, True, None
         while True:
             attempts += 1

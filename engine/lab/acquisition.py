@@ -116,9 +116,7 @@ class LabAcquisition:
             fsync=fsync)
         self.sequencer = Sequencer(
             self.writer, projector=projector, camera=camera,
-            # The sequencer stamps the frame-id code itself.
-            frame_for_step=PlanFrames(calibration, patterns, depth_mm=self.depth_mm,
-                                      frame_id=False),
+            frame_for_step=PlanFrames(calibration, patterns, depth_mm=self.depth_mm),
             options=options, listeners=[self._on_frame], on_progress=self._on_progress,
             on_state=self._on_state)
 

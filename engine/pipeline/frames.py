@@ -20,14 +20,15 @@ class PlanFrames:
     the projector coaxial with ``probe_camera`` on (default: the central camera); trial t:
     pattern t's lit image. Everything is
     composed for the focal plane ``depth_mm`` (plane + parallax) and stamped with the step's
-    frame-id code when the rig has a frame-id patch.
+    frame-id code when the rig has a frame-id patch, checked or not, so the recorded frames do
+    not depend on the verification mode. This is the one place the code is stamped.
     """
 
     def __init__(self, calibration: Calibration, patterns: PatternSequence, *, depth_mm: float = 0.0,
-                 frame_id: bool = True, probe_camera: int | None = None):
+                 probe_camera: int | None = None):
         self.calibration = calibration.at_depth(depth_mm)
         self.patterns = patterns
-        self.id_spec = spec_from_calibration(calibration) if frame_id else None
+        self.id_spec = spec_from_calibration(calibration)
         self.probe_camera = calibration.central_camera() if probe_camera is None else probe_camera
         rows, cols = calibration.ref_shape_rc
         self._ones = np.ones((rows, cols), bool)

@@ -39,9 +39,13 @@ def make_calibration(*, frame_id: bool = True, proj_rc=PROJ_RC, cam_rc=CAM_RC) -
                        source="simulator-truth", frame_id=dict(FRAME_ID) if frame_id else {})
 
 
-def pattern_frames(seed: int, *, shape_rc=PROJ_RC):
-    """``frame_for_step`` for tests: random 8-px tiles per trial in the mirror region."""
+def pattern_frames(seed: int, *, shape_rc=PROJ_RC, calibration: Calibration | None = None):
+    """``frame_for_step`` for tests: random 8-px tiles per trial in the mirror region, stamped
+    with the step's frame-id code when ``calibration`` has a patch (as ``PlanFrames`` does)."""
+    from engine.acquisition.frame_id import spec_from_calibration, stamp_frame_id
+
     r0, c0, rows, cols = PROJ_REGION
+    spec = None if calibration is None else spec_from_calibration(calibration)
 
     def frame_for_step(step: Step) -> np.ndarray:
         frame = np.zeros((1, *shape_rc), np.uint8)
@@ -52,6 +56,8 @@ def pattern_frames(seed: int, *, shape_rc=PROJ_RC):
             tiles = rng.random((-(-rows // 8), -(-cols // 8))) < 0.5
             lit = np.kron(tiles, np.ones((8, 8), bool))[:rows, :cols]
             frame[0, r0:r0 + rows, c0:c0 + cols] = lit * 255
+        if spec is not None:
+            stamp_frame_id(frame, step.frame_id, spec)
         return frame
 
     return frame_for_step
@@ -162,15 +168,13 @@ class FakeCamera:
 
 def truth_frames(plan, calibration: Calibration, *, seed: int) -> list[np.ndarray]:
     """The frames an ideal acquisition of ``plan`` records, computed without the sequencer."""
-    from engine.acquisition.frame_id import spec_from_calibration, stamp_frame_id
+    from engine.acquisition.frame_id import spec_from_calibration
 
     spec = spec_from_calibration(calibration)
     frames = []
-    compose = pattern_frames(seed)
+    compose = pattern_frames(seed, calibration=calibration)
     for step in plan.steps():
         frame = compose(step)
-        if spec is not None:
-            stamp_frame_id(frame, step.frame_id, spec)
         frames.append(camera_view(frame, spec, seed=seed,
                                   shape_rc=calibration.camera_format.shape_rc)[None])
     return frames

@@ -28,7 +28,8 @@ def make_run(folder, plan, calibration, *, faults=None, options=AcquisitionOptio
     projector = FakeProjector(calibration, record=record)
     camera = FakeCamera(projector, calibration, seed=SEED, faults=faults, period_s=period_s)
     seq = Sequencer(writer, projector=projector, camera=camera,
-                    frame_for_step=frame_for_step or pattern_frames(SEED), options=options,
+                    frame_for_step=frame_for_step or pattern_frames(SEED, calibration=calibration),
+                    options=options,
                     **kwargs)
     return seq, projector, camera
 
@@ -225,7 +226,7 @@ def test_memory_is_constant_in_the_number_of_trials(tmp_path):
         try:
             outcome, projector, _ = run_sync(tmp_path / name, Plan(trials, {"kind": "test"}),
                                              calibration, record=False,
-                                             frame_for_step=pattern_frames(SEED, shape_rc=(256, 384)),
+                                             frame_for_step=pattern_frames(SEED, shape_rc=(256, 384), calibration=calibration),
                                              listeners=[slow_listener])
             peak_b = tracemalloc.get_traced_memory()[1]
         finally:
@@ -243,7 +244,7 @@ def test_memory_is_constant_in_the_number_of_trials(tmp_path):
     # lists (2000 per size) that fill during the first thousand steps; filled while traced they
     # would look like growth with N although they are a fixed cache.
     run_sync(tmp_path / "warm", Plan(1000, {"kind": "test"}), calibration, record=False,
-             frame_for_step=pattern_frames(SEED, shape_rc=(256, 384)))
+             frame_for_step=pattern_frames(SEED, shape_rc=(256, 384), calibration=calibration))
     # The peak of a short run depends on whether thread timing lined up the worst moment in
     # its few steps: take the highest of five short runs.
     small = max(peak(10, f"small{k}") for k in range(5))
