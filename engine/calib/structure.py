@@ -72,6 +72,8 @@ class VirtualDevice:
     frame_from_ref : (3, 3) homography, reference pixels -> physical frame pixels.
     aperture_ref_px : (2,) its position on the aperture plane in reference pixels (col, row).
     coaxial_with : for a camera, the index of the projector sharing its centre, else None.
+    height_mm : distance of its centre from the reference plane (towards the devices), or None
+        for the calibration's ``focal_distance_mm`` (every centre on one aperture plane).
     """
 
     name: str
@@ -80,6 +82,7 @@ class VirtualDevice:
     frame_from_ref: np.ndarray
     aperture_ref_px: np.ndarray
     coaxial_with: int | None = None
+    height_mm: float | None = None
 
     @property
     def ref_from_frame(self) -> np.ndarray:
@@ -138,6 +141,11 @@ class Calibration:
         centre = self.reference_aperture_px
         return int(np.argmin([np.hypot(*(np.asarray(c.aperture_ref_px, float) - centre)) for c in self.cameras]))
 
+    def center_px(self, device: VirtualDevice) -> np.ndarray:
+        """(3,) the device's centre (col, row, height) in reference pixels."""
+        height = self.focal_distance_mm if device.height_mm is None else device.height_mm
+        return np.array([*np.asarray(device.aperture_ref_px, float), height / self.ref_px_mm])
+
     def relative_depth(self, depth_mm: float) -> float:
         """mu = d / (Z - d) for a plane ``depth_mm`` in front of the reference plane."""
         if depth_mm >= self.focal_distance_mm:
@@ -153,31 +161,45 @@ class Calibration:
         mu = self.relative_depth(depth_mm)
         return -mu * (np.asarray(device.aperture_ref_px, float) - self.reference_aperture_px)
 
-    def at_depth(self, depth_mm: float) -> "Calibration":
-        """The calibration of the plane ``depth_mm`` in front of the reference plane.
+    def at_depth(self, depth_mm: float, *, tilt_rows_deg: float = 0.0,
+                 tilt_cols_deg: float = 0.0) -> "Calibration":
+        """The calibration of the focal plane ``depth_mm`` in front of the reference plane,
+        optionally tilted (``engine.geometry.plane_induced.FocalPlane``).
 
-        Plane + parallax: device k sees that plane's reference pixel x where it sees the
-        reference plane's pixel ``x + shift_k``, so its homography becomes
-        ``frame_from_ref @ T(shift_k)``. Composition, rectification and refocusing then work
-        on it unchanged. The result is kept on this calibration (a few depths), so callers
-        that refocus every frame get the same object back.
+        Device k sees that plane's reference pixel x (where the reference viewpoint sees it)
+        where it sees the reference plane's pixel ``H_k x``, the exact plane-induced map of
+        its centre (``ref_from_plane_view``), so its homography becomes ``frame_from_ref @
+        H_k``. With every centre on one aperture plane and no tilt, ``H_k`` is the plane +
+        parallax translation ``T(shift_k)``. Composition, rectification and refocusing then
+        work on the result unchanged. The result is kept on this calibration (a few planes),
+        so callers that refocus every frame get the same object back.
         """
-        if not depth_mm:
+        if not depth_mm and not tilt_rows_deg and not tilt_cols_deg:
             return self
-        key = float(depth_mm)
+        key = (float(depth_mm), float(tilt_rows_deg), float(tilt_cols_deg))
         hit = self._depth_cache.get(key)
         if hit is None:
-            hit = self._moved_to(key)
+            hit = self._moved_to(*key)
             if len(self._depth_cache) >= _DEPTH_CACHE_SIZE:
                 self._depth_cache.pop(next(iter(self._depth_cache)), None)
             self._depth_cache[key] = hit
         return hit
 
-    def _moved_to(self, depth_mm: float) -> "Calibration":
+    def _moved_to(self, depth_mm: float, tilt_rows_deg: float, tilt_cols_deg: float) -> "Calibration":
+        from engine.geometry.plane_induced import FocalPlane, check_plane_in_front, ref_from_plane_view
+
+        plane = FocalPlane(depth_mm, tilt_rows_deg, tilt_cols_deg)
+        if not plane.tilted:
+            self.relative_depth(depth_mm)  # the plain message for a plane at or behind the devices
+        n, e = plane.plane_px(ref_px_mm=self.ref_px_mm, ref_shape_rc=self.ref_shape_rc)
+        c_ref = np.mean([self.center_px(p) for p in self.projectors], axis=0)
+        devices = self.projectors + self.cameras
+        check_plane_in_front([self.center_px(d) for d in devices], c_ref, n, e,
+                             ref_shape_rc=self.ref_shape_rc, names=[d.name for d in devices])
+
         def moved(device: VirtualDevice) -> VirtualDevice:
-            d_col, d_row = self.parallax_shift_px(device, depth_mm)
-            shift = np.array([[1.0, 0.0, d_col], [0.0, 1.0, d_row], [0.0, 0.0, 1.0]])
-            return replace(device, frame_from_ref=np.asarray(device.frame_from_ref, float) @ shift)
+            H = ref_from_plane_view(self.center_px(device), c_ref, n, e)
+            return replace(device, frame_from_ref=np.asarray(device.frame_from_ref, float) @ H)
 
         return replace(self, projectors=tuple(moved(p) for p in self.projectors),
                        cameras=tuple(moved(c) for c in self.cameras))
@@ -192,7 +214,8 @@ class Calibration:
                     "region_rc": list(d.region_rc),
                     "frame_from_ref": np.asarray(d.frame_from_ref, float).tolist(),
                     "aperture_ref_px": np.asarray(d.aperture_ref_px, float).tolist(),
-                    "coaxial_with": d.coaxial_with}
+                    "coaxial_with": d.coaxial_with,
+                    **({} if d.height_mm is None else {"height_mm": float(d.height_mm)})}
 
         def fmt(f: FrameFormat) -> dict:
             return {"count": f.count, "shape_rc": list(f.shape_rc), "dtype": f.dtype,
@@ -222,10 +245,14 @@ class Calibration:
                 H = np.asarray(d["frame_from_ref"], float)
                 if H.shape != (3, 3) or not np.all(np.isfinite(H)):
                     raise SacError(f"device {d.get('name')!r}: frame_from_ref must be a finite 3x3 matrix")
+                height = d.get("height_mm")
+                if height is not None and not (np.isfinite(float(height)) and float(height) > 0):
+                    raise SacError(f"device {d.get('name')!r}: height_mm must be a positive number")
                 return VirtualDevice(str(d["name"]), int(d["physical_index"]),
                                      tuple(int(v) for v in d["region_rc"]), H,
                                      np.asarray(d["aperture_ref_px"], float),
-                                     None if d.get("coaxial_with") is None else int(d["coaxial_with"]))
+                                     None if d.get("coaxial_with") is None else int(d["coaxial_with"]),
+                                     None if height is None else float(height))
 
             def fmt(f: dict) -> FrameFormat:
                 white = f.get("white_level")

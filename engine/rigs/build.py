@@ -104,13 +104,25 @@ def _mirror_array(spec: RigSpec):
     regions = _grid_regions(p_spec.size_rc, m.grid_rc, border_px=m.border_px, gap_px=m.gap_px)
     centre_px = np.array([(p_spec.size_rc[1] - 1) / 2.0, (p_spec.size_rc[0] - 1) / 2.0])
     scale = 2.0 * m.mirror_distance_mm / K_p[0, 0]
+    radius = m.aperture_radius_mm
+
+    def centre_at(ab_):
+        # on the aperture plane through c0, or on the sphere of ``radius`` through c0 whose
+        # centre lies towards F on the axis (curved layout; radius = focal distance: centred on F)
+        sag = 0.0
+        if radius is not None:
+            r2 = radius ** 2 - ab_[0] ** 2 - ab_[1] ** 2
+            if r2 <= 0:
+                raise SacError("mirror_array.aperture_radius_mm is smaller than the aperture")
+            sag = radius - np.sqrt(r2)
+        return c0 + ab_[0] * e1 + ab_[1] * e2 + sag * normal
     virtual_projectors, mirrors = [], []
     for region in regions:
         target = _region_center_cr(region)
         ab = (target - centre_px) * scale * np.array([-1.0, 1.0])
 
         def residual(ab_):
-            virtual, _ = _bisector_reflection(projector, c0 + ab_[0] * e1 + ab_[1] * e2)
+            virtual, _ = _bisector_reflection(projector, centre_at(ab_))
             return virtual.project(focal_point)[0] - target
 
         for _ in range(30):
@@ -124,7 +136,7 @@ def _mirror_array(spec: RigSpec):
             ab = ab - np.linalg.solve(J, r)
         if np.max(np.abs(residual(ab))) > 1e-6:
             raise SacError("mirror layout did not converge; check mirror_array distances and angle")
-        virtual, plane = _bisector_reflection(projector, c0 + ab[0] * e1 + ab[1] * e2)
+        virtual, plane = _bisector_reflection(projector, centre_at(ab))
         virtual_projectors.append(virtual)
         mirrors.append(plane)
 

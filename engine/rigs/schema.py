@@ -79,6 +79,9 @@ class MirrorArraySpec:
     focal_distance_mm: float
     return_angle_deg: float
     reflectivity: float = 0.92
+    # None: virtual centres on a plane parallel to the focal plane; a radius: on the sphere of
+    # that radius through the central one, curving towards the focal point (orthotomic-like)
+    aperture_radius_mm: float | None = None
 
 
 @dataclass(frozen=True)
@@ -160,7 +163,8 @@ def rig_from_dict(data: dict, *, origin: str = "rig") -> RigSpec:
     mirror = device = None
     if kind == "mirror-array":
         m = top.sub("mirror_array", known={"grid_rc", "gap_px", "border_px", "mirror_distance_mm",
-                                           "focal_distance_mm", "return_angle_deg", "reflectivity"})
+                                           "focal_distance_mm", "return_angle_deg", "reflectivity",
+                                           "aperture_radius_mm"})
         mirror = MirrorArraySpec(
             grid_rc=m.vector("grid_rc", 2, integer=True, positive=True),
             gap_px=m.integer("gap_px", 4, low=0),
@@ -168,7 +172,9 @@ def rig_from_dict(data: dict, *, origin: str = "rig") -> RigSpec:
             mirror_distance_mm=m.number("mirror_distance_mm", positive=True),
             focal_distance_mm=m.number("focal_distance_mm", positive=True),
             return_angle_deg=m.number("return_angle_deg", low=0.0, high=80.0),
-            reflectivity=m.number("reflectivity", 0.92, low=0.01, high=1.0))
+            reflectivity=m.number("reflectivity", 0.92, low=0.01, high=1.0),
+            aperture_radius_mm=(None if m.raw("aperture_radius_mm", None) is None
+                                else m.number("aperture_radius_mm", positive=True)))
         if mirror.focal_distance_mm <= mirror.mirror_distance_mm:
             raise SacError(f"{origin}: field 'mirror_array.focal_distance_mm' must exceed mirror_distance_mm")
     else:

@@ -30,9 +30,10 @@ def calibration_from_truth(rig: RigGeometry) -> Calibration:
     ref = rig.reference
 
     def virtual(truth: TrueDevice) -> VirtualDevice:
-        aperture, _ = ref.plane_coords(truth.device.center_mm)
+        aperture, height = ref.plane_coords(truth.device.center_mm)
         return VirtualDevice(truth.device.name, truth.physical_index, truth.region_rc,
-                             frame_from_ref(rig, truth), aperture, truth.coaxial_with)
+                             frame_from_ref(rig, truth), aperture, truth.coaxial_with,
+                             float(height))
 
     return Calibration(
         rig_name=rig.spec.name, ref_shape_rc=ref.shape_rc, ref_px_mm=ref.px_mm,

@@ -9,7 +9,7 @@ from engine.rigs.schema import load_rig
 from engine.sim.truth import calibration_from_truth, frame_from_ref
 
 
-@pytest.mark.parametrize("name", ["demo", "paper", "array"])
+@pytest.mark.parametrize("name", ["demo", "paper", "array", "curved"])
 def test_reference_plane_lands_inside_every_region(name):
     rig = build_rig(load_rig(name))
     rows, cols = rig.reference.shape_rc
@@ -69,3 +69,42 @@ def _foot_on_focal_plane(rig, origin, world):
     t = np.dot(ref.center_mm - origin, ref.normal) / np.dot(direction, ref.normal)
     coords, _ = ref.plane_coords(origin + t * direction)
     return coords
+
+
+def test_curved_rig_refocuses_exactly_where_translation_is_wrong():
+    """Devices on a sphere about the focal point: the exact plane-induced homographies of
+    ``Calibration.at_depth`` match the true projection of the (tilted) focal plane to well under
+    0.1 reference px; dropping the heights (translation only) is pixels off."""
+    import importlib.util
+    from pathlib import Path
+    spec = importlib.util.spec_from_file_location(
+        "bench_geometry", Path(__file__).parents[2] / "bench" / "bench_geometry.py")
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    rig = build_rig(load_rig("curved"))
+    cal = calibration_from_truth(rig)
+    heights = [cal.center_px(d)[2] * cal.ref_px_mm for d in cal.projectors]
+    assert max(heights) - min(heights) > 50.0
+    for depth in (-80.0, -40.0, 40.0, 80.0):
+        assert bench.max_error_ref_px(rig, cal, depth_mm=depth, step=32) < 1e-3
+        assert bench.max_error_ref_px(rig, bench.flattened(cal), depth_mm=depth, step=32) > 2.0
+    assert bench.max_error_ref_px(rig, cal, depth_mm=30.0, tilt_rows_deg=12.0, tilt_cols_deg=-7.0,
+                                  step=32) < 1e-3
+
+
+def test_flat_rig_at_depth_is_the_plane_parallax_translation():
+    cal = calibration_from_truth(build_rig(load_rig("demo")))
+    for dev, moved in zip(cal.cameras, cal.at_depth(60.0).cameras):
+        H = np.linalg.inv(dev.frame_from_ref) @ moved.frame_from_ref
+        np.testing.assert_allclose(H[:2, 2], cal.parallax_shift_px(dev, 60.0), atol=1e-6)
+        np.testing.assert_allclose(H[:2, :2], np.eye(2), atol=1e-9)
+        np.testing.assert_allclose(H[2], [0, 0, 1], atol=1e-12)
+
+
+def test_a_tilt_beyond_what_the_rig_can_focus_is_refused():
+    from engine.errors import SacError
+    cal = calibration_from_truth(build_rig(load_rig("demo")))
+    with pytest.raises(SacError, match="tilt"):
+        cal.at_depth(0.0, tilt_rows_deg=85.0)
+    with pytest.raises(SacError, match="reaches the devices|behind"):
+        cal.at_depth(0.0, tilt_rows_deg=79.0)

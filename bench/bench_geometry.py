@@ -1,0 +1,97 @@
+"""Refocusing geometry against the simulator's truth: translation-only vs exact homographies.
+
+For each rig and depth (and tilt), every virtual device's homography of the focal plane from
+``Calibration.at_depth`` is compared with the true projection of that plane: reference pixels
+x on a grid are cast from the reference viewpoint onto the true (tilted) plane, projected by
+the device's true pinhole, and mapped back through the calibration's homography. The error is
+the largest distance in reference pixels over devices and grid points. "translation" is the
+plane + parallax model with every centre on one aperture plane (heights dropped).
+
+    PYTHONPATH=. python bench/bench_geometry.py [--rigs curved,demo] [--tilt 0,5]
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+from dataclasses import replace
+
+import numpy as np
+
+from engine.geometry.homography import apply_homography
+from engine.rigs.build import build_rig
+from engine.rigs.schema import load_rig
+from engine.sim.truth import calibration_from_truth
+
+
+def true_frame_points(rig, truth, ref_cr, *, depth_mm, tilt_rows_deg=0.0, tilt_cols_deg=0.0):
+    """Where device ``truth`` sees the focal plane's point that the reference viewpoint sees
+    through reference pixel ``ref_cr`` (P, 2): true frame pixels (P, 2)."""
+    ref = rig.reference
+    rows, cols = ref.shape_rc
+    q = ref.world_points(ref_cr)  # on the reference plane
+    origin = np.asarray(rig.aperture_center_mm, float)
+    towards = -np.asarray(ref.normal, float)  # reference plane -> devices
+    pivot = ref.world_points(np.array([(cols - 1) / 2.0, (rows - 1) / 2.0]))
+    tc, tr = np.tan(np.deg2rad(tilt_cols_deg)), np.tan(np.deg2rad(tilt_rows_deg))
+    # plane: height(X) = depth + tc * (col - pc) mm + tr * (row - pr) mm, height along `towards`
+    n = towards - tc * np.asarray(ref.col_axis, float) - tr * np.asarray(ref.row_axis, float)
+    e = float(n @ (pivot + depth_mm * towards))
+    d = q - origin
+    t = (e - origin @ n) / (d @ n)
+    world = origin + t[:, None] * d
+    return truth.device.project(world)[0]
+
+
+def flattened(calibration):
+    """The same calibration with every height dropped: translation-only plane + parallax."""
+    return replace(calibration, projectors=tuple(replace(d, height_mm=None) for d in calibration.projectors),
+                   cameras=tuple(replace(d, height_mm=None) for d in calibration.cameras))
+
+
+def max_error_ref_px(rig, calibration, *, depth_mm, tilt_rows_deg=0.0, tilt_cols_deg=0.0, step=16):
+    rows, cols = rig.reference.shape_rc
+    cc, rr = np.meshgrid(np.arange(0, cols, step, float), np.arange(0, rows, step, float))
+    pts = np.stack([cc.ravel(), rr.ravel()], axis=-1)
+    at = calibration.at_depth(depth_mm, tilt_rows_deg=tilt_rows_deg, tilt_cols_deg=tilt_cols_deg)
+    worst = 0.0
+    truths = rig.projectors + rig.cameras
+    for truth, dev in zip(truths, at.projectors + at.cameras):
+        seen = true_frame_points(rig, truth, pts, depth_mm=depth_mm, tilt_rows_deg=tilt_rows_deg,
+                                 tilt_cols_deg=tilt_cols_deg)
+        back = apply_homography(np.linalg.inv(dev.frame_from_ref), seen)
+        worst = max(worst, float(np.abs(np.linalg.norm(back - pts, axis=-1)).max()))
+    return worst
+
+
+def cpu_model() -> str:
+    try:
+        with open("/proc/cpuinfo") as f:
+            return next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
+    except (OSError, StopIteration):
+        return platform.processor() or platform.machine()
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--rigs", default="curved,demo")
+    ap.add_argument("--depths", default="-80,-40,0,40,80")
+    ap.add_argument("--tilt", default="0,0", help="tilt_rows_deg,tilt_cols_deg")
+    args = ap.parse_args()
+    tilt_r, tilt_c = (float(v) for v in args.tilt.split(","))
+    print(f"CPU: {cpu_model()}")
+    print(f"tilt rows {tilt_r:g} deg, cols {tilt_c:g} deg; max error over devices and a 16 px grid, ref px")
+    for name in args.rigs.split(","):
+        rig = build_rig(load_rig(name))
+        cal = calibration_from_truth(rig)
+        heights = np.array([cal.center_px(d)[2] * cal.ref_px_mm for d in cal.projectors])
+        print(f"{name}: device heights {heights.min():.1f}..{heights.max():.1f} mm")
+        for depth in (float(v) for v in args.depths.split(",")):
+            kw = dict(depth_mm=depth, tilt_rows_deg=tilt_r, tilt_cols_deg=tilt_c)
+            exact = max_error_ref_px(rig, cal, **kw)
+            trans = max_error_ref_px(rig, flattened(cal), **kw)
+            print(f"  depth {depth:+6.1f} mm: translation-only {trans:8.4f}   exact {exact:8.5f}")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,107 @@
+"""Exact plane-induced maps on the reference plane: where a device sees a focal plane.
+
+Coordinates are reference pixels: ``(col, row)`` on the reference plane and the height above it
+(towards the devices) in reference pixels too (``height_mm / ref_px_mm``). A device is a centre
+``(col, row, height)``; the reference viewpoint ``C_ref`` is the mean of the projectors' centres.
+
+A focal plane (depth in front of the reference plane, optionally tilted) is parametrised by the
+reference pixel ``x`` through which ``C_ref`` sees each of its points. Device ``k`` sees that
+point where it sees the reference plane's pixel ``H_k x``; ``H_k`` is a homography (two central
+projections between planes), so a device's homography at the plane is ``frame_from_ref @ H_k``.
+
+Special cases: when every centre has the same height and the plane is parallel to the reference
+plane, ``H_k`` is the translation ``-mu (c_k - c_ref)`` of plane + parallax; when heights differ
+it is a homology toward the device's epipole (the foot of the line ``C_ref C_k`` on the reference
+plane) with its own scale; a tilted plane adds a perspective part.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from engine.errors import SacError
+
+
+@dataclass(frozen=True)
+class FocalPlane:
+    """A focal plane ``depth_mm`` in front of the reference plane at ``pivot_cr``, tilted.
+
+    ``tilt_rows_deg`` turns it about the reference grid's horizontal axis (its depth grows down
+    the rows by ``tan(tilt_rows_deg)`` mm per mm), ``tilt_cols_deg`` about the vertical axis (its
+    depth grows along the columns). ``pivot_cr`` (col, row) is where the tilt leaves the depth
+    unchanged; None means the centre of the reference grid.
+    """
+
+    depth_mm: float = 0.0
+    tilt_rows_deg: float = 0.0
+    tilt_cols_deg: float = 0.0
+    pivot_cr: tuple[float, float] | None = None
+
+    @property
+    def tilted(self) -> bool:
+        return bool(self.tilt_rows_deg or self.tilt_cols_deg)
+
+    def plane_px(self, *, ref_px_mm: float, ref_shape_rc) -> tuple[np.ndarray, float]:
+        """``(n, e)``: the plane is ``n . X = e`` for X = (col, row, height) in reference px."""
+        for name, value in (("tilt_rows_deg", self.tilt_rows_deg), ("tilt_cols_deg", self.tilt_cols_deg)):
+            if not np.isfinite(value) or abs(value) >= 80.0:
+                raise SacError(f"{name}={value}: a focal plane's tilt must be finite and within "
+                               "+-80 degrees")
+        if not np.isfinite(self.depth_mm):
+            raise SacError(f"depth_mm={self.depth_mm} must be a finite number")
+        rows, cols = ref_shape_rc
+        pc, pr = ((cols - 1) / 2.0, (rows - 1) / 2.0) if self.pivot_cr is None else self.pivot_cr
+        tc, tr = np.tan(np.deg2rad(self.tilt_cols_deg)), np.tan(np.deg2rad(self.tilt_rows_deg))
+        # height = d + tc (col - pc) + tr (row - pr)
+        n = np.array([-tc, -tr, 1.0])
+        return n, float(self.depth_mm / ref_px_mm - tc * pc - tr * pr)
+
+
+def ref_from_plane_view(center_k, center_ref, plane_n, plane_e) -> np.ndarray:
+    """(3, 3) homography: reference pixel ``x`` as ``C_ref`` sees the plane -> the reference
+    pixel at which device ``k`` (centre ``center_k``) sees the same plane point.
+
+    Parameters
+    ----------
+    center_k, center_ref : (3,) (col, row, height) in reference pixels, heights > 0.
+    plane_n, plane_e : the focal plane ``n . X = e`` (see :meth:`FocalPlane.plane_px`).
+    """
+    C = np.asarray(center_ref, float)
+    Ck = np.asarray(center_k, float)
+    n = np.asarray(plane_n, float)
+    a = float(plane_e - n @ C)
+    # Back-projection from C_ref: X = C + t (q - C) with q = (x, y, 0), t = a / (n . (q - C)).
+    # Homogeneously X ~ (b - a) C + a q with b = n . (q - C) = beta . (x, y, 1).
+    beta = np.array([n[0], n[1], -float(n @ C)])
+    M = np.zeros((4, 3))
+    M[:3] = np.outer(C, beta - np.array([0.0, 0.0, a]))
+    M[0, 0] += a
+    M[1, 1] += a
+    M[3] = beta
+    # Central projection from C_k onto height 0: x = (Ckz X - Ckx Z) / (Ckz - Z), same for y.
+    P = np.array([[Ck[2], 0.0, -Ck[0], 0.0], [0.0, Ck[2], -Ck[1], 0.0], [0.0, 0.0, -1.0, Ck[2]]])
+    H = P @ M
+    return H / H[2, 2]
+
+
+def check_plane_in_front(centers_px: np.ndarray, center_ref, plane_n, plane_e, *, ref_shape_rc,
+                         names) -> None:
+    """SacError unless every device and the reference viewpoint lie strictly in front of the
+    plane (on the side away from the reference plane) over the whole reference grid."""
+    n = np.asarray(plane_n, float)
+    C = np.asarray(center_ref, float)
+    rows, cols = ref_shape_rc
+    corners = np.array([[0, 0, 0], [cols - 1, 0, 0], [0, rows - 1, 0], [cols - 1, rows - 1, 0]], float)
+    # where C_ref's rays through the corners meet the plane: t > 0 in front of C_ref
+    # (t > 1 is behind the reference plane, which a sweep may reach)
+    t = (plane_e - n @ C) / ((corners - C) @ n)
+    if not np.all(t > 0) or not n @ C > plane_e:
+        raise SacError("the focal plane (depth and tilt) reaches the devices or passes behind "
+                       "the reference plane's viewpoint somewhere over the reference grid; "
+                       "use a smaller depth or tilt")
+    for name, Ck in zip(names, np.asarray(centers_px, float)):
+        if not n @ Ck > plane_e:
+            raise SacError(f"the focal plane (depth and tilt) lies at or behind device {name!r}; "
+                           "use a smaller depth or tilt")
