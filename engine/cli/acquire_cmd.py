@@ -148,7 +148,7 @@ def register(subparsers) -> None:
     p.add_argument("--projector", default=None,
                    help="projector spec (null, fullscreen:SCREEN); default: the simulated bench")
     p.add_argument("--camera", default=None,
-                   help="camera spec (opencv:SOURCE, folder:PATH); default: the simulated bench")
+                   help="camera spec (opencv:SOURCE, folder:PATH, pylon:SERIAL); default: the simulated bench")
     p.add_argument("--settle-s", type=float, default=0.0, help="wait after each frame is shown")
     p.add_argument("--timeout-s", type=float, default=5.0, help="capture time-out")
     p.add_argument("--retries", type=int, default=3, help="failed captures allowed per step")

@@ -19,6 +19,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from engine.devices.controls import ControlRanges, check_choice
 from engine.devices.ports import CapturedFrame, CaptureTimeout, DeviceError
 from engine.errors import SacError
 
@@ -179,7 +180,25 @@ class OpenCVCamera:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    # settings ----------------------------------------------------------------------------
+    # camera controls ---------------------------------------------------------------------
+    # VideoCapture reports no ranges: a value the driver refuses is recorded and noted.
+    trigger = "free"  # the driver streams; flush_frames drops what it buffered
+
+    @property
+    def pixel_format(self) -> str:
+        bits = 8 if self.dtype == np.uint8 else 16
+        return f"RGB{bits}" if self.colour else f"Mono{bits}"
+
+    def control_ranges(self) -> ControlRanges:
+        return ControlRanges(None, None, (self.pixel_format,), ("free",))
+
+    def set_pixel_format(self, name: str) -> None:
+        check_choice("pixel format", name, (self.pixel_format,),
+                     device=f"opencv camera {self.source!r}")
+
+    def set_trigger(self, mode: str) -> None:
+        check_choice("trigger", mode, ("free",), device=f"opencv camera {self.source!r}")
+
     def set_exposure_s(self, exposure_s: float) -> bool:
         """Ask the backend for manual exposure ``exposure_s``; False (and a note) if refused."""
         if not exposure_s > 0:

@@ -80,7 +80,7 @@ def decode_raw_linear_with_levels(path, *, mode: str = "green",
             raise SacError(f"RAW file {path.name}: data reach {int(mosaic.max())} above the "
                            f"declared white level {int(white)}; levels cannot be trusted")
         if mode == "green":
-            image = _green_half(mosaic, colours, desc, black, white, path.name)
+            image = green_half(mosaic, colours, desc, black, white, path.name)
         else:
             image = _demosaic(raw)
         levels = {"black_level_per_channel": [int(b) for b in raw.black_level_per_channel],
@@ -113,7 +113,13 @@ def _flat_mosaic(raw, name: str) -> tuple[np.ndarray, np.ndarray, str]:
     return mosaic, colours, desc
 
 
-def _green_half(mosaic, colours, desc, black, white, name) -> np.ndarray:
+def green_half(mosaic, colours, desc, black, white, name) -> np.ndarray:
+    """(rows // 2, cols // 2) float32: the mean of the two linear green sites of each 2x2 cell.
+
+    ``colours`` gives each site's index into ``desc`` (at least its top-left 2x2 cell);
+    ``black`` a level per index; ``white`` the white level. Used for RAW files and for the
+    Bayer frames of machine-vision cameras alike.
+    """
     rows, cols = (mosaic.shape[0] // 2) * 2, (mosaic.shape[1] // 2) * 2
     if rows == 0 or cols == 0:
         raise SacError(f"RAW file {name} has an empty visible area {mosaic.shape}")

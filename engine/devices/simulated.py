@@ -13,6 +13,7 @@ import time
 
 import numpy as np
 
+from engine.devices.controls import ControlRanges, check_choice, check_value
 from engine.devices.ports import CapturedFrame, DeviceError, Presented, check_frame
 from engine.sim.bench import SimOptions, SimulatedBench
 from engine.sim.load import make_bench
@@ -43,10 +44,14 @@ class SimulatedProjector:
 
 
 class SimulatedCamera:
-    """The physical camera(s) of a simulated rig.
+    """The physical camera(s) of a simulated rig, with the camera controls a real one has.
 
     ``fps`` limits the frame rate as a real camera would (None: as fast as rendering goes).
+    Exposure scales the rendered signal (and its noise) as the sensor model says; the
+    simulated sensor has unit gain, one pixel format (its rig's) and fires per capture.
     """
+
+    EXPOSURE_RANGE_S = (1e-5, 10.0)
 
     def __init__(self, rig: "SimulatedRig", *, fps: float | None = None):
         fmt = rig.bench.rig.camera_format
@@ -54,9 +59,30 @@ class SimulatedCamera:
         self.exposure_s = rig.bench.rig.spec.camera.exposure_s
         self.gain = 1.0
         self.fps = fps
+        self.pixel_format = f"Mono{8 if np.dtype(fmt.dtype) == np.uint8 else 16}"
+        self.trigger = "software"
         self._rig = rig
         self._last_capture = 0.0
         self.is_open = False
+
+    def control_ranges(self) -> ControlRanges:
+        return ControlRanges(self.EXPOSURE_RANGE_S, (1.0, 1.0), (self.pixel_format,),
+                             ("software",))
+
+    def set_exposure_s(self, exposure_s: float) -> bool:
+        self.exposure_s = check_value("exposure_s", exposure_s, self.EXPOSURE_RANGE_S,
+                                      unit=" s", device="simulated camera")
+        return True
+
+    def set_gain(self, gain: float) -> bool:
+        self.gain = check_value("gain", gain, (1.0, 1.0), device="simulated camera")
+        return True
+
+    def set_pixel_format(self, name: str) -> None:
+        check_choice("pixel format", name, (self.pixel_format,), device="simulated camera")
+
+    def set_trigger(self, mode: str) -> None:
+        check_choice("trigger", mode, ("software",), device="simulated camera")
 
     def open(self) -> None:
         self.is_open = True

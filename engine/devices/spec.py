@@ -3,7 +3,8 @@
 Projectors: ``null`` (bring your own frames), ``fullscreen:SCREEN_NAME`` (``QScreen.name()``,
 see ``sac``'s screen listing / ``engine.devices.fullscreen.available_screens``).
 Cameras: ``opencv:SOURCE`` (device index, video file, ``frames/%04d.png`` or URL),
-``folder:PATH`` (files written by tethering software).
+``folder:PATH`` (files written by tethering software), ``pylon:SERIAL_OR_MODEL`` (a Basler
+camera; ``pylon:`` alone takes the only one; needs the ``sac[pylon]`` extra).
 The simulated bench's devices come from ``engine.devices.simulated`` and are not built here.
 """
 
@@ -13,7 +14,7 @@ from engine.calib.structure import FrameFormat
 from engine.errors import SacError
 
 PROJECTOR_KINDS = ("null", "fullscreen")
-CAMERA_KINDS = ("opencv", "folder")
+CAMERA_KINDS = ("opencv", "folder", "pylon")
 
 
 def _split(spec: str, kinds: tuple[str, ...], what: str) -> tuple[str, str]:
@@ -49,7 +50,7 @@ def camera_from_spec(spec: str, *, frame_format: FrameFormat | None = None,
     the folder camera's RAW decoding ("green" half-size or "demosaic").
     """
     kind, argument = _split(spec, CAMERA_KINDS, "camera")
-    if not argument:
+    if not argument and kind != "pylon":
         raise SacError(f"camera spec {spec!r}: expected {kind}:"
                        + ("SOURCE" if kind == "opencv" else "PATH"))
     shape = None if frame_format is None else frame_format.array_shape
@@ -62,6 +63,14 @@ def camera_from_spec(spec: str, *, frame_format: FrameFormat | None = None,
                             colour=frame_format is not None and frame_format.channels == 3,
                             dtype=frame_format.dtype if frame_format is not None else "uint8",
                             exposure_s=exposure_s, gain=gain, flush_frames=flush_frames)
+    if kind == "pylon":
+        from engine.devices.pylon_camera import PylonCamera
+        pixel_format = None
+        if frame_format is not None:
+            pixel_format = "Mono8" if frame_format.dtype == "uint8" else \
+                f"Mono{(frame_format.white_level or 65535).bit_length()}"
+        return PylonCamera(argument, pixel_format=pixel_format, exposure_s=exposure_s,
+                           gain=gain, frame_shape=shape)
     from engine.devices.folder_camera import FolderCamera
     return FolderCamera(argument, mode=raw_mode, frame_shape=shape,
                         exposure_s=exposure_s or 0.0, gain=1.0 if gain is None else gain)

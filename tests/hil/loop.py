@@ -1,0 +1,84 @@
+"""The hardware-in-the-loop harness: only the optics are simulated.
+
+Light leaves through a projector port (the simulated one, or the real fullscreen window on an
+Xvfb screen, read back from the X server), is rendered through the simulated mirrors and scene,
+and returns through pylon's emulated camera in its image-file mode, so every frame passes the
+real camera driver: pixel format, trigger, grab engine, result buffers.
+
+The trick lives here, not in the adapter: the emulator serves the file named by
+``ImageFilename`` (``TestImageSelector`` Off, ``ImageFileMode`` On), and that node is writable
+only while not grabbing, so each capture stops grabbing, points the node at the frame just
+rendered and starts again. A 16-bit PNG in Mono16 passes the simulated sensor's 12-bit codes
+unchanged (Mono12 would scale an 8-bit file by 16 and cut a 16-bit one).
+"""
+
+from __future__ import annotations
+
+import os
+import zlib
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+os.environ.setdefault("PYLON_CAMEMU", "2")  # before pypylon is first imported
+
+try:
+    import pypylon  # noqa: F401
+    HAVE_PYLON = True
+except ImportError:
+    HAVE_PYLON = False
+
+
+class LoopCamera:
+    """A ``Camera`` port: the simulated optics in front of a ``PylonCamera`` on the emulator.
+
+    Parameters
+    ----------
+    bench : the ``SimulatedBench`` whose optics render what the screen shows.
+    screen : ``() -> (frame (count, rows, cols), noise_key)``: what the projector shows now.
+    camera : an unopened ``PylonCamera`` (Mono16, software trigger).
+    folder : where the rendered frames are written for the emulator to read.
+    fail_after : close the pylon device after this many captures (a camera lost mid-run).
+    """
+
+    def __init__(self, bench, screen, camera, folder, *, fail_after: int | None = None):
+        self.bench, self.screen, self.camera = bench, screen, camera
+        self.folder = Path(folder)
+        self.folder.mkdir(parents=True, exist_ok=True)
+        self.fail_after = fail_after
+        self.captures = 0
+        fmt = bench.rig.camera_format
+        self.frame_shape = fmt.array_shape
+        self.exposure_s = bench.rig.spec.camera.exposure_s
+        self.gain = 1.0
+
+    def open(self) -> None:
+        self.camera.open()
+        cam = self.camera._cam
+        self.camera._while_stopped(lambda: (setattr(cam.TestImageSelector, "Value", "Off"),
+                                            setattr(cam.ImageFileMode, "Value", "On")))
+
+    def capture(self, *, timeout_s: float = 5.0):
+        if self.fail_after is not None and self.captures >= self.fail_after:
+            cam = self.camera._cam
+            if cam is not None and cam.IsOpen():
+                cam.StopGrabbing()
+                cam.Close()  # as if unplugged: the adapter must report it, not hang
+        self.captures += 1
+        frame, key = self.screen()
+        image = self.bench.render(frame, exposure_s=self.exposure_s, noise_key=key)
+        path = self.folder / f"lit_{self.captures % 2}.png"  # never the file being served
+        assert cv2.imwrite(str(path), image[0], [cv2.IMWRITE_PNG_COMPRESSION, 1])
+        cam = self.camera._cam
+        if cam is not None and cam.IsOpen():
+            self.camera._while_stopped(lambda: setattr(cam.ImageFilename, "Value", str(path)))
+        return self.camera.capture(timeout_s=timeout_s)
+
+    def close(self) -> None:
+        self.camera.close()
+
+
+def frame_key(frame: np.ndarray) -> int:
+    """A noise key from a frame's content (the same frame lit twice has the same noise)."""
+    return zlib.crc32(np.ascontiguousarray(frame).tobytes()) & 0x7FFFFFFF
