@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 from engine.errors import SacError
+from engine.storage.atomic import write_bytes
 
 
 def read_image(path: Path, *, what: str = "image") -> np.ndarray:
@@ -23,13 +23,7 @@ def read_image(path: Path, *, what: str = "image") -> np.ndarray:
 
 
 def _atomic_write(path: Path, encoded: np.ndarray) -> None:
-    path = Path(path)
-    tmp = path.with_name(path.name + ".part")
-    with open(tmp, "wb") as fh:
-        fh.write(encoded.tobytes())
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    write_bytes(path, encoded.tobytes(), what="image")
 
 
 def write_tiff16(path: Path, image: np.ndarray) -> None:

@@ -9,9 +9,6 @@ one line otherwise.
 
 from __future__ import annotations
 
-import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +16,8 @@ import numpy as np
 from engine.calib.radiometric import Response
 from engine.calib.structure import SCHEMA_VERSION, Calibration
 from engine.errors import SacError
+from engine.storage.atomic import write_json
+from engine.storage.json_reader import check_version, read_json
 
 # Older schema versions that can be upgraded: version -> function(dict) -> dict of the next
 # version. There is none yet (version 1 is the first); a future change of the format adds
@@ -29,43 +28,10 @@ MIGRATIONS: dict = {}
 def save_calibration(path, calibration: Calibration) -> Path:
     """Write ``calibration`` as JSON to ``path`` atomically; returns the path."""
     path = Path(path)
-    try:
-        text = json.dumps(calibration.to_dict(), indent=1, allow_nan=False)
-    except ValueError:
-        raise SacError("calibration has non-finite numbers (NaN or inf); refusing to save it") from None
-    except TypeError as exc:
-        raise SacError(f"calibration holds something that is not JSON ({exc}); errors and "
-                       f"radiometry must be plain numbers, strings, lists and dicts") from None
     if not path.parent.is_dir():
         raise SacError(f"cannot save the calibration: folder {path.parent} does not exist")
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as handle:
-            handle.write(text + "\n")
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    write_json(path, calibration.to_dict(), what="calibration")
     return path
-
-
-def _migrate(data: dict, path: Path) -> dict:
-    version = data.get("schema_version")
-    if not isinstance(version, int):
-        raise SacError(f"{path}: field 'schema_version' must be an integer, got {version!r}")
-    if version > SCHEMA_VERSION:
-        raise SacError(f"{path}: calibration schema_version {version} is newer than this sac "
-                       f"understands ({SCHEMA_VERSION}); update sac or recalibrate")
-    while version < SCHEMA_VERSION:
-        if version not in MIGRATIONS:
-            raise SacError(f"{path}: calibration schema_version {version} is older than "
-                           f"{SCHEMA_VERSION} and cannot be migrated; recalibrate")
-        data = MIGRATIONS[version](dict(data))
-        version = data["schema_version"]
-    return data
 
 
 def validate_calibration(calibration: Calibration, *, source: str = "calibration") -> None:
@@ -111,19 +77,13 @@ def load_calibration(path, *, rig_name: str | None = None) -> Calibration:
     rig_name : if given, the calibration must belong to this rig.
     """
     path = Path(path)
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise SacError(f"calibration file not found: {path}") from None
-    except OSError as exc:
-        raise SacError(f"cannot read calibration file {path}: {exc.strerror}") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise SacError(f"{path}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
-    if not isinstance(data, dict) or data.get("schema") != "sac-calibration":
-        raise SacError(f"{path}: not a sac calibration file (field 'schema' must be 'sac-calibration')")
-    calibration = Calibration.from_dict(_migrate(data, path))
+    source = f"calibration file {str(path)!r}"
+    data = read_json(path, what="calibration")
+    if data.get("schema") != "sac-calibration":
+        raise SacError(f"{source}: not a sac calibration file (field 'schema' must be 'sac-calibration')")
+    data = check_version(data, schema="sac-calibration", version=SCHEMA_VERSION, source=source,
+                         migrations=MIGRATIONS, advice="recalibrate")
+    calibration = Calibration.from_dict(data)
     if rig_name is not None and calibration.rig_name != rig_name:
         raise SacError(f"{path}: this calibration is for rig {calibration.rig_name!r}, not "
                        f"{rig_name!r}; calibrate rig {rig_name!r} or pick its file")

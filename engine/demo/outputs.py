@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import json
-import os
 from pathlib import Path
 
 import cv2
@@ -12,6 +10,7 @@ import numpy as np
 from engine.imageio import to_display_u8
 from engine.pipeline.products import filled
 from engine.recon.estimate import Estimate
+from engine.storage.atomic import write_json
 
 
 def display(image, valid=None) -> np.ndarray:
@@ -94,7 +93,5 @@ def _json_ready(value):
 
 def write_report(out: Path, report: dict) -> Path:
     path = out / "report.json"
-    tmp = path.with_suffix(".json.part")
-    tmp.write_text(json.dumps(_json_ready(report), indent=2))
-    os.replace(tmp, path)
+    write_json(path, _json_ready(report), indent=2, what="report")
     return path

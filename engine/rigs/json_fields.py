@@ -2,24 +2,16 @@
 
 from __future__ import annotations
 
-import json
+import math
 from pathlib import Path
 
 from engine.errors import SacError
+from engine.storage.json_reader import read_json
 
 
 def load_json(path: Path, *, what: str) -> dict:
-    try:
-        text = Path(path).read_text()
-    except OSError as exc:
-        raise SacError(f"cannot read {what} file {path}: {exc.strerror}") from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as exc:
-        raise SacError(f"{what} file {path} is not valid JSON: {exc.msg} at line {exc.lineno}") from None
-    if not isinstance(data, dict):
-        raise SacError(f"{what} file {path} must hold a JSON object")
-    return data
+    """A JSON object from ``path`` through the hardened reader (``engine.storage``)."""
+    return read_json(path, what=what)
 
 
 class Fields:
@@ -53,6 +45,8 @@ class Fields:
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise SacError(f"field '{self._name(key)}' must be a number, got {value!r}")
+        if not math.isfinite(value):
+            raise SacError(f"field '{self._name(key)}' must be a finite number, got {value!r}")
         if positive and not value > 0:
             raise SacError(f"field '{self._name(key)}' must be > 0, got {value!r}")
         if (low is not None and value < low) or (high is not None and value > high):
@@ -88,6 +82,8 @@ class Fields:
                 or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)
                 or (integer and any(not isinstance(v, int) for v in value))):
             raise SacError(f"field '{self._name(key)}' must be a list of {length} {kind}, got {value!r}")
+        if not all(math.isfinite(v) for v in value):
+            raise SacError(f"field '{self._name(key)}' must hold finite numbers, got {value!r}")
         if positive and any(v <= 0 for v in value):
             raise SacError(f"field '{self._name(key)}' must hold values > 0, got {value!r}")
         return tuple(int(v) if integer else float(v) for v in value)

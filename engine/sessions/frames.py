@@ -11,7 +11,6 @@ and decoded linearly again when read.
 
 from __future__ import annotations
 
-import os
 import zlib
 from pathlib import Path
 
@@ -21,6 +20,7 @@ import numpy as np
 from engine.calib.structure import FrameFormat
 from engine.devices.raw_linear import is_raw_path
 from engine.errors import SacError
+from engine.storage.atomic import write_bytes
 
 STORED_DTYPES = ("uint8", "uint16", "float32")
 IMAGE_SUFFIXES = (".tiff", ".tif", ".png")
@@ -44,16 +44,6 @@ def as_stack(image: np.ndarray, fmt: FrameFormat, *, what: str) -> np.ndarray:
     return image
 
 
-def _write_bytes(path: Path, data: bytes | memoryview, *, fsync: bool) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "wb") as fh:
-        fh.write(data)
-        fh.flush()
-        if fsync:
-            os.fsync(fh.fileno())
-    os.replace(tmp, path)
-
-
 def write_frame(frames_dir: Path, stem: str, stack: np.ndarray, *, source_path: str | None = None,
                 fsync: bool = True) -> dict:
     """Write one step's frame; return its journal fields.
@@ -75,7 +65,7 @@ def write_frame(frames_dir: Path, stem: str, stack: np.ndarray, *, source_path: 
     if source_path is not None and is_raw_path(source_path):
         data = Path(source_path).read_bytes()
         name = stem + Path(source_path).suffix.lower()
-        _write_bytes(frames_dir / name, data, fsync=fsync)
+        write_bytes(frames_dir / name, data, fsync=fsync, what="frame")
         files, sizes, crcs, kind = [f"{rel_dir}/{name}"], [len(data)], [zlib.crc32(data)], "raw"
     else:
         kind = "tiff"
@@ -85,7 +75,7 @@ def write_frame(frames_dir: Path, stem: str, stack: np.ndarray, *, source_path: 
                 raise SacError(f"frame {stem}: OpenCV could not encode a TIFF of {image.dtype}")
             name = f"{stem}.tiff" if len(stack) == 1 else f"{stem}_c{k}.tiff"
             data = buf.data
-            _write_bytes(frames_dir / name, data, fsync=fsync)
+            write_bytes(frames_dir / name, data, fsync=fsync, what="frame")
             files.append(f"{rel_dir}/{name}")
             sizes.append(len(data))
             crcs.append(zlib.crc32(data))

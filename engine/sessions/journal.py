@@ -16,6 +16,7 @@ from engine.acquisition.plan import Plan
 from engine.errors import SacError
 from engine.sessions.frames import file_is_whole
 from engine.sessions.manifest import inside
+from engine.storage.json_reader import parse_json
 
 ENTRY_FIELDS = {"step", "kind", "trial", "frame_id", "files", "bytes", "crc32", "format",
                 "shape", "dtype", "raw_mode", "seen_id", "attempts", "timestamp_s",
@@ -85,10 +86,7 @@ def iter_lines(path: Path) -> Iterator[tuple[int, bytes, int]]:
 
 
 def parse_line(raw: bytes, *, where: str):
-    try:
-        return json.loads(raw.decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise SacError(f"{where}: not valid JSON ({exc})") from None
+    return parse_json(raw, source=where)
 
 
 def whole_prefix(path: Path, plan: Plan, root: Path) -> tuple[int, int, set[str]]:

@@ -8,14 +8,14 @@ See ``docs/session-format.md``.
 
 from __future__ import annotations
 
-import json
-import os
 from datetime import datetime, timezone
 from pathlib import Path
 
 from engine.acquisition.plan import Plan
 from engine.calib.structure import Calibration
 from engine.errors import SacError
+from engine.storage import atomic
+from engine.storage.json_reader import read_json
 
 SESSION_SCHEMA = "sac-session"
 SESSION_VERSION = 1
@@ -54,13 +54,7 @@ def build_manifest(plan: Plan, calibration: Calibration, *, rig: dict | None = N
 
 def write_json_atomic(path: Path, data: dict) -> None:
     """Write ``data`` as JSON to a temporary file beside ``path``, fsync, then ``os.replace``."""
-    tmp = path.with_name(path.name + ".tmp")
-    with open(tmp, "w", encoding="utf-8") as fh:
-        json.dump(data, fh, indent=1, allow_nan=False)
-        fh.write("\n")
-        fh.flush()
-        os.fsync(fh.fileno())
-    os.replace(tmp, path)
+    atomic.write_json(path, data, what=path.stem)
 
 
 def inside(root: Path, relative: str, *, what: str) -> Path:
@@ -111,11 +105,7 @@ def read_manifest(folder: Path) -> dict:
         raise SacError(f"session folder {str(folder)!r} does not exist")
     if not path.is_file():
         raise SacError(f"{str(folder)!r} is not a session: it has no {MANIFEST_NAME}")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-        raise SacError(f"{path}: not valid JSON ({exc})") from None
-    return check_manifest(data)
+    return check_manifest(read_json(path, what="manifest"))
 
 
 def manifest_plan(data: dict) -> Plan:

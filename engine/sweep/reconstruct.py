@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -19,6 +18,7 @@ from engine.sessions.reader import iter_frames, open_session
 from engine.sweep.band import measured_band, predicted_band
 from engine.sweep.depth_map import DepthMap, peak_depth
 from engine.sweep.stack import cross_sections, write_stack
+from engine.storage.json_reader import read_versioned
 
 SWEEP_NAME = "sweep.json"
 SWEEP_SCHEMA = "sac-sweep"
@@ -130,13 +130,4 @@ def read_sweep_json(out) -> dict:
     path = Path(out) / SWEEP_NAME
     if not path.is_file():
         raise SacError(f"{str(out)!r} has no {SWEEP_NAME}: it is not a sweep folder")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError) as exc:
-        raise SacError(f"{path}: not readable JSON ({exc})") from None
-    if not isinstance(data, dict) or data.get("schema") != SWEEP_SCHEMA:
-        raise SacError(f"{path}: field 'schema' must be {SWEEP_SCHEMA!r}")
-    if data.get("schema_version") != SWEEP_VERSION:
-        raise SacError(f"{path}: schema_version {data.get('schema_version')!r} is not supported "
-                       f"(expected {SWEEP_VERSION})")
-    return data
+    return read_versioned(path, what="sweep record", schema=SWEEP_SCHEMA, version=SWEEP_VERSION)

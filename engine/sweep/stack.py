@@ -10,6 +10,7 @@ import numpy as np
 from engine.errors import SacError
 from engine.pipeline.products import Products, filled, single_view
 from engine.recon.estimate import Estimate
+from engine.storage.atomic import replacing
 
 # Pixels whose floodlit view is below this fraction of its 99th percentile see nothing lit
 # (the light trap, shadows): their ratio would be noise over noise.
@@ -59,11 +60,10 @@ def write_stack(path, pages: np.ndarray) -> Path:
     if pages.ndim != 3 or pages.shape[0] < 1:
         raise SacError(f"a stack needs (pages, rows, cols) images, got shape {pages.shape}")
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp.tif")
-    ok = cv2.imwritemulti(str(tmp), [np.ascontiguousarray(p, np.float32) for p in pages])
-    if not ok:
-        raise SacError(f"could not write the TIFF stack {str(path)!r}")
-    tmp.replace(path)
+    with replacing(path, suffix=".tmp.tif", what="TIFF stack") as tmp:
+        ok = cv2.imwritemulti(str(tmp), [np.ascontiguousarray(p, np.float32) for p in pages])
+        if not ok:
+            raise SacError(f"could not write the TIFF stack {str(path)!r}")
     return path
 
 

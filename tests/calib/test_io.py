@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import engine.calib.io as calib_io
+from engine.storage import atomic
 from engine.calib.io import load_calibration, save_calibration
 from engine.calib.radiometric import gamma_response
 from engine.calib.structure import Calibration, FrameFormat, VirtualDevice
@@ -50,11 +51,21 @@ def test_write_is_atomic(tmp_path, monkeypatch):
     def crash(src, dst):
         raise OSError("disk full")
 
-    monkeypatch.setattr(calib_io.os, "replace", crash)
-    with pytest.raises(OSError):
+    monkeypatch.setattr(atomic.os, "replace", crash)
+    with pytest.raises(SacError, match="cannot write calibration file .*disk full"):
         save_calibration(path, _calibration(rig="other"))
     assert path.read_bytes() == before  # the old file is intact
     assert sorted(os.listdir(tmp_path)) == ["calib.json"]  # and no temporary file is left
+
+
+def test_file_mode_follows_the_umask(tmp_path):
+    # mkstemp's 0600 hid a calibration from the rest of the lab (issue 16)
+    old = os.umask(0o022)
+    try:
+        path = save_calibration(tmp_path / "calib.json", _calibration())
+    finally:
+        os.umask(old)
+    assert path.stat().st_mode & 0o777 == 0o644
 
 
 def test_other_rig_refused(tmp_path):
