@@ -1,0 +1,11 @@
+"""Which packages the sac distribution installs (all other metadata is in pyproject.toml).
+
+The shipped rigs and scenes stay in the top-level ``resources/`` folder of the source tree;
+the wheel and the sdist carry them as the package data of ``engine.shipped``, where an
+installed sac finds them (``engine/resources.py``).
+"""
+
+from setuptools import find_packages, setup
+
+setup(packages=[*find_packages(include=["engine", "engine.*", "sacapp", "sacapp.*"]), "engine.shipped"],
+      package_dir={"engine.shipped": "resources"})

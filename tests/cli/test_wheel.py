@@ -1,0 +1,73 @@
+"""The built wheel carries the shipped rigs and scenes and finds them without a checkout.
+
+CI (.ci/run) also installs the wheel into a fresh venv; this test is the quick form: build the
+wheel from a copy of the source tree, unpack it elsewhere and run ``sac rigs``/``sac scenes``
+from a third folder with only the unpacked wheel on the path.
+"""
+
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+SOURCES = ("engine", "sacapp", "resources", "setup.py", "pyproject.toml", "README.md")
+
+
+@pytest.fixture(scope="module")
+def wheel(tmp_path_factory) -> Path:
+    src = tmp_path_factory.mktemp("src")
+    for name in SOURCES:
+        (shutil.copytree if (ROOT / name).is_dir() else shutil.copy2)(
+            ROOT / name, src / name, **({"ignore": shutil.ignore_patterns("__pycache__")}
+                                      if (ROOT / name).is_dir() else {}))
+    dist = tmp_path_factory.mktemp("dist")
+    subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps",
+                    "-w", str(dist), str(src)], check=True, capture_output=True)
+    (whl,) = dist.glob("sac-*.whl")
+    return whl
+
+
+def test_wheel_lists_every_rig_and_scene(wheel):
+    names = set(zipfile.ZipFile(wheel).namelist())
+    for kind in ("rigs", "scenes"):
+        for f in (ROOT / "resources" / kind).glob("*.json"):
+            assert f"engine/shipped/{kind}/{f.name}" in names
+    assert not any(n.startswith(("tests/", "resources/")) for n in names)
+
+
+def test_unpacked_wheel_finds_its_resources_from_another_folder(wheel, tmp_path):
+    site = tmp_path / "site"
+    zipfile.ZipFile(wheel).extractall(site)
+    cwd = tmp_path / "elsewhere"
+    cwd.mkdir()
+    env = {"PATH": "/usr/bin:/bin", "PYTHONPATH": str(site)}
+
+    def sac(*args):
+        return subprocess.run([sys.executable, "-m", "engine.cli.main", *args], cwd=cwd, env=env,
+                              capture_output=True, text=True)
+
+    rigs = sac("rigs")
+    assert rigs.returncode == 0, rigs.stderr
+    shipped = sorted(p.stem for p in (ROOT / "resources" / "rigs").glob("*.json"))
+    assert sorted(line.split()[0] for line in rigs.stdout.splitlines()) == shipped
+    scenes = sac("scenes")
+    assert scenes.returncode == 0 and "soldier" in scenes.stdout
+    where = subprocess.run([sys.executable, "-c", "import engine.resources as r; print(r.resources_dir())"],
+                           cwd=cwd, env=env, capture_output=True, text=True)
+    assert Path(where.stdout.strip()) == site / "engine" / "shipped"
+
+
+def test_an_installation_without_resources_is_an_error(wheel, tmp_path):
+    site = tmp_path / "site"
+    zipfile.ZipFile(wheel).extractall(site)
+    shutil.rmtree(site / "engine" / "shipped" / "scenes")
+    (site / "engine" / "shipped" / "scenes").mkdir()
+    r = subprocess.run([sys.executable, "-m", "engine.cli.main", "scenes"], cwd=tmp_path,
+                       env={"PATH": "/usr/bin:/bin", "PYTHONPATH": str(site)},
+                       capture_output=True, text=True)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
+    assert "ships no scenes" in r.stderr
