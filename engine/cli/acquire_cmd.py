@@ -11,8 +11,10 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from engine.cli.explain import add_command, add_quiet_argument
 from engine.cli.progress import ProgressLine, sequencer_progress
 from engine.errors import SacError
+from engine.patterns import FAMILIES
 
 SIM = "sim"
 
@@ -22,17 +24,30 @@ def add_pattern_arguments(p) -> None:
     p.add_argument("--rig", default="demo", help="a shipped rig name or a rig JSON file")
     p.add_argument("--calib", default=None,
                    help="calibration JSON (default on the simulated bench: its true geometry)")
-    p.add_argument("--pattern", default="sinuous", help="pattern family (see sac patterns)")
-    p.add_argument("--trials", type=int, default=32)
-    p.add_argument("--tile-px", type=int, default=16)
-    p.add_argument("--margin-px", type=int, default=2)
-    p.add_argument("--fill", type=float, default=0.5)
-    p.add_argument("--depth-mm", type=float, default=0.0, help="focal plane of the patterns")
+    p.add_argument("--pattern", default="sinuous", metavar="FAMILY",
+                   help=f"pattern family: {', '.join(FAMILIES)} (see sac patterns)")
+    p.add_argument("--trials", type=int, default=32, help="number of pattern trials N")
+    p.add_argument("--tile-px", type=int, default=16, help="tile side, reference-grid px")
+    p.add_argument("--margin-px", type=int, default=2,
+                   help="lit margin around each extracted tile, reference-grid px")
+    p.add_argument("--fill", type=float, default=0.5, help="fraction of tiles lit per trial")
+    p.add_argument("--depth-mm", type=float, default=0.0,
+                   help="focal plane of the patterns, mm in front of the reference plane")
     p.add_argument("--seed", type=int, default=0, help="pattern (and simulated noise) seed")
     p.add_argument("--dark", action="store_true", help="add a dark step before the trials")
     p.add_argument("--no-floodlit", action="store_true", help="omit the floodlit step")
     p.add_argument("--coaxial", action="store_true",
                    help="add the coaxial-projector probe step (measured coaxial share)")
+
+
+def add_device_options(p) -> None:
+    """The capture options shared by ``sac acquire`` and ``sac sweep``."""
+    p.add_argument("--settle-s", type=float, default=0.0,
+                   help="wait after each frame is shown, s (a real projector's latency)")
+    p.add_argument("--timeout-s", type=float, default=5.0, help="capture time-out, s")
+    p.add_argument("--retries", type=int, default=3, help="failed captures allowed per step")
+    p.add_argument("--verify", default="auto", choices=("auto", "frame-id", "brightness", "none"),
+                   help="how each capture is checked to show the frame it should")
 
 
 def load_rig_and_calibration(rig: str, calib: str | None):
@@ -142,18 +157,19 @@ def _acquire(args) -> int:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("acquire", help="acquire a session (simulated bench or real devices)")
+    p = add_command(subparsers, "acquire", summary="acquire a session (simulated bench or real devices)",
+                    example=["sac acquire --rig demo --scene soldier --trials 32 --out out/session",
+                             "sac acquire --out out/session --resume"],
+                    details="Every frame is on disk as it arrives; --resume continues an "
+                            "interrupted session.")
     add_pattern_arguments(p)
     p.add_argument("--scene", default="soldier", help="scene of the simulated bench")
     p.add_argument("--projector", default=None,
                    help="projector spec (null, fullscreen:SCREEN); default: the simulated bench")
     p.add_argument("--camera", default=None,
                    help="camera spec (opencv:SOURCE, folder:PATH, pylon:SERIAL); default: the simulated bench")
-    p.add_argument("--settle-s", type=float, default=0.0, help="wait after each frame is shown")
-    p.add_argument("--timeout-s", type=float, default=5.0, help="capture time-out")
-    p.add_argument("--retries", type=int, default=3, help="failed captures allowed per step")
-    p.add_argument("--verify", default="auto", choices=("auto", "frame-id", "brightness", "none"))
+    add_device_options(p)
     p.add_argument("--out", required=True, help="the session folder")
     p.add_argument("--resume", action="store_true", help="continue an interrupted session")
-    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    add_quiet_argument(p)
     p.set_defaults(func=_acquire)

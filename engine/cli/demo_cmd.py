@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from engine.cli.explain import add_command
 from engine.demo.run import RECIPES, run_demo
 
 
@@ -21,11 +22,18 @@ def _demo(args) -> int:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("demo", help="run the whole loop on the simulated bench")
-    p.add_argument("--scene", default="soldier", choices=sorted(RECIPES))
-    p.add_argument("--rig", default="demo")
-    p.add_argument("--calib", default=None, help="a calibration file to use instead of the simulator's truth")
-    p.add_argument("--trials", type=int, default=None)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", default="out/demo")
+    p = add_command(subparsers, "demo", summary="run the whole loop on the simulated bench",
+                    example=["sac demo --scene soldier --out out/demo",
+                             "sac demo --scene blocks --calib out/calib.json --out out/demo-measured"],
+                    details="Acquire, reconstruct, make mattes and relight one scene; write the "
+                            "images, a contact sheet and report.json measured against the "
+                            "simulator's ground truth.")
+    p.add_argument("--scene", default="soldier", choices=sorted(RECIPES), help="the scene and its recipe")
+    p.add_argument("--rig", default="demo", help="a shipped rig name (sac rigs) or a rig JSON file")
+    p.add_argument("--calib", default=None,
+                   help="a calibration file to use instead of the simulator's truth")
+    p.add_argument("--trials", type=int, default=None,
+                   help="number of pattern trials (default: the scene's recipe)")
+    p.add_argument("--seed", type=int, default=0, help="pattern and sensor noise seed")
+    p.add_argument("--out", default="out/demo", help="output folder")
     p.set_defaults(func=_demo)

@@ -14,6 +14,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from engine.cli.explain import add_command
 from engine.errors import SacError
 from engine.patterns import FAMILIES, generate
 from engine.patterns.metrics import metrics
@@ -77,22 +78,25 @@ def run(args) -> int:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("patterns", help="generate illumination patterns and measure them",
-                              description="Generate a pattern sequence on the reference grid, "
-                                          "print its quality metrics, write a preview strip.")
-    p.add_argument("--family", required=True, choices=FAMILIES)
+    p = add_command(subparsers, "patterns", summary="generate illumination patterns and measure them",
+                    example="sac patterns --family sinuous --trials 32 --tile-px 16 --margin-px 2 "
+                            "--out out/strip.png",
+                    details="Generate a pattern sequence on the reference grid, print its quality "
+                            "metrics, write a preview strip (docs/patterns.md).")
+    p.add_argument("--family", required=True, choices=FAMILIES, help="pattern family")
     p.add_argument("--trials", type=int, default=None,
                    help="number of trials N (default: the family's own)")
-    p.add_argument("--tile-px", type=int, default=8)
-    p.add_argument("--margin-px", type=int, default=0)
-    p.add_argument("--fill", type=float, default=0.5)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--shape", default="256x256", help="reference grid ROWSxCOLS")
-    p.add_argument("--spacing-tiles", type=int, default=None, help="multispot: lattice pitch")
-    p.add_argument("--blur-px", type=float, default=None, help="sinuous: Gaussian sigma")
+    p.add_argument("--tile-px", type=int, default=8, help="tile side, reference-grid px")
+    p.add_argument("--margin-px", type=int, default=0,
+                   help="lit margin around each extracted tile, reference-grid px")
+    p.add_argument("--fill", type=float, default=0.5, help="fraction of tiles lit per trial")
+    p.add_argument("--seed", type=int, default=0, help="pattern seed")
+    p.add_argument("--shape", default="256x256", help="reference grid ROWSxCOLS, px")
+    p.add_argument("--spacing-tiles", type=int, default=None, help="multispot: lattice pitch, tiles")
+    p.add_argument("--blur-px", type=float, default=None, help="sinuous: Gaussian sigma, px")
     p.add_argument("--mask", default=None, help="mask family: matte image or .npy")
     p.add_argument("--below", type=int, default=4, help="count tiles extracted in < BELOW trials")
     p.add_argument("--out", default=None, help="preview strip PNG")
-    p.add_argument("--preview-trials", type=int, default=8)
+    p.add_argument("--preview-trials", type=int, default=8, help="trials shown in the preview strip")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
     p.set_defaults(func=run)

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import sys
 
+from engine.cli.explain import add_command
 from engine.cli.acquire_cmd import add_pattern_arguments, load_rig_and_calibration, plan_from_args
 
 
@@ -24,8 +25,11 @@ def _plan(args) -> int:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("plan", help="write projector frames and a manifest for "
-                                           "acquisition with other software")
+    p = add_command(subparsers, "plan", summary="write projector frames and a manifest for "
+                                                "acquisition with other software",
+                    example="sac plan --rig demo --pattern sinuous --trials 32 --out out/plan",
+                    details="Show projector/<step>.png in order, save each capture as "
+                            "frames/<step>.tiff, then run sac reconstruct PLAN.")
     add_pattern_arguments(p)
     p.add_argument("--out", required=True, help="the plan folder")
     p.set_defaults(func=_plan)

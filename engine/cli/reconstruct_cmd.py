@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from engine.cli.explain import add_command
 from engine.demo.outputs import product_images, write_outputs
 from engine.errors import SacError
 from engine.pipeline.products import make_products, view_matte
@@ -32,10 +33,16 @@ def _reconstruct(args) -> int:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("reconstruct", help="reprocess a saved session into images")
+    p = add_command(subparsers, "reconstruct", summary="reprocess a saved session into images",
+                    example="sac reconstruct out/session --out out/recon",
+                    details="Reads a session written by sac acquire (or a plan folder filled by "
+                            "other software) without modifying it.")
     p.add_argument("session", help="a session folder written by sac acquire (or a plan folder filled by other software)")
     p.add_argument("--out", default=None, help="output folder (default: SESSION-reconstruction beside it)")
-    p.add_argument("--estimator", default="normalized", choices=("normalized", "differential", "paper_eq"))
-    p.add_argument("--matte-lo", type=float, default=0.1)
-    p.add_argument("--matte-hi", type=float, default=0.3)
+    p.add_argument("--estimator", default="normalized", choices=("normalized", "differential", "paper_eq"),
+                   help="confocal estimator (docs/estimators.md)")
+    p.add_argument("--matte-lo", type=float, default=0.1,
+                   help="confocal / floodlit ratio at and below which the holdout matte is 0")
+    p.add_argument("--matte-hi", type=float, default=0.3,
+                   help="confocal / floodlit ratio at and above which the holdout matte is 1")
     p.set_defaults(func=_reconstruct)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from engine.cli.explain import add_command
 from engine.resources import resource_names
 from engine.rigs.schema import load_rig
 from engine.sim.scene import load_scene_document
@@ -24,5 +25,7 @@ def _scenes(args) -> int:
 
 
 def register(subparsers) -> None:
-    subparsers.add_parser("rigs", help="list the shipped rigs").set_defaults(func=_rigs)
-    subparsers.add_parser("scenes", help="list the shipped scenes").set_defaults(func=_scenes)
+    add_command(subparsers, "rigs", summary="list the shipped rigs (give one to --rig by name)",
+                example="sac rigs").set_defaults(func=_rigs)
+    add_command(subparsers, "scenes", summary="list the shipped scenes of the simulated bench",
+                example="sac scenes").set_defaults(func=_scenes)

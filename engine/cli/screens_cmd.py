@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from engine.cli.explain import add_command
 from engine.rigs.schema import load_rig
 
 
@@ -22,6 +23,8 @@ def _screens(args) -> int:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("screens", help="list screens by name for --projector fullscreen:NAME")
+    p = add_command(subparsers, "screens", summary="list screens by name for --projector fullscreen:NAME",
+                    example="sac screens --rig demo", details="Needs a display (DISPLAY or "
+                    "WAYLAND_DISPLAY); says which screen has the projector's native size.")
     p.add_argument("--rig", default=None, help="also say which screens match this rig's projector size")
     p.set_defaults(func=_screens)

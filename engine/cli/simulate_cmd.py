@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from engine.cli.explain import add_command
 from engine.errors import SacError
 from engine.imageio import read_image, write_preview_png, write_tiff16
 from engine.sim.load import make_bench
@@ -43,10 +44,13 @@ def _simulate(args) -> int:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("simulate", help="render a physical camera frame on the simulated bench")
-    p.add_argument("--rig", default="demo")
-    p.add_argument("--scene", default="screen")
-    p.add_argument("--projector-frame", default="flood", help="flood, black, or an image file")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--out", required=True)
+    p = add_command(subparsers, "simulate", summary="render a physical camera frame on the simulated bench",
+                    example="sac simulate --rig demo --scene soldier --projector-frame flood --out out/sim",
+                    details="Writes camera.tif (raw sensor values, uint16) and camera.png (preview).")
+    p.add_argument("--rig", default="demo", help="a shipped rig name (sac rigs) or a rig JSON file")
+    p.add_argument("--scene", default="screen", help="a shipped scene name (sac scenes) or a scene JSON file")
+    p.add_argument("--projector-frame", default="flood",
+                   help="flood, black, or an image file holding a physical projector frame")
+    p.add_argument("--seed", type=int, default=0, help="sensor noise seed")
+    p.add_argument("--out", required=True, help="output folder")
     p.set_defaults(func=_simulate)

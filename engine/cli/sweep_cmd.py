@@ -16,8 +16,10 @@ import argparse
 import sys
 from pathlib import Path
 
-from engine.cli.acquire_cmd import (SIM, add_pattern_arguments, load_rig_and_calibration,
-                                    open_devices, plan_from_args, progress_printer)
+from engine.cli.acquire_cmd import (SIM, add_device_options, add_pattern_arguments,
+                                    load_rig_and_calibration, open_devices, plan_from_args,
+                                    progress_printer)
+from engine.cli.explain import add_command, add_quiet_argument
 from engine.errors import SacError
 
 # The options a sweep records in sweep.json and takes back on --resume.
@@ -112,12 +114,19 @@ def _mm(value) -> str:
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("sweep", help="focal sweep: confocal cross-sections at many depths, "
-                                            "a depth map and the band width")
+    p = add_command(subparsers, "sweep", summary="focal sweep: confocal cross-sections at many "
+                                                 "depths, a depth map and the band width",
+                    example=["sac sweep --rig demo --scene relief --depths=-30:30:3 --trials 12 "
+                             "--out out/sweep",
+                             "sac sweep --out out/sweep --resume"],
+                    details="Write a negative first depth as --depths=-30:30:3 (argparse reads "
+                            "-30:30:3 as an option).")
     add_pattern_arguments(p)
     for action in p._actions:  # the sweep's depths come from --depths; keep --depth-mm out of sight
         if action.dest == "depth_mm":
             action.default, action.help = None, argparse.SUPPRESS
+        if action.dest == "no_floodlit":  # cross-sections are C / F: refused if given
+            action.help = argparse.SUPPRESS
     p.set_defaults(pattern="pseudo-random")
     p.add_argument("--depths", default=None,
                    help="A:B:STEP focal depths in mm in front of the reference plane "
@@ -125,14 +134,11 @@ def register(subparsers) -> None:
     p.add_argument("--scene", default="relief", help="scene of the simulated bench")
     p.add_argument("--projector", default=None, help="projector spec; default: the simulated bench")
     p.add_argument("--camera", default=None, help="camera spec; default: the simulated bench")
-    p.add_argument("--settle-s", type=float, default=0.0, help="wait after each frame is shown")
-    p.add_argument("--timeout-s", type=float, default=5.0, help="capture time-out")
-    p.add_argument("--retries", type=int, default=3, help="failed captures allowed per step")
-    p.add_argument("--verify", default="auto", choices=("auto", "frame-id", "brightness", "none"))
+    add_device_options(p)
     p.add_argument("--min-confidence", type=float, default=0.3,
                    help="confidence (in units of the on-plane response) below which a pixel "
                         "has no depth")
     p.add_argument("--out", required=True, help="the sweep folder")
     p.add_argument("--resume", action="store_true", help="continue an interrupted sweep")
-    p.add_argument("--quiet", action="store_true", help="no progress output")
+    add_quiet_argument(p)
     p.set_defaults(func=_sweep)
