@@ -11,7 +11,7 @@ from engine.errors import SacError
 MAX_DEPTHS = 1000
 
 
-def parse_depths(text: str, *, focal_distance_mm: float | None = None) -> np.ndarray:
+def parse_depths(text: str, *, focal_distance_mm: float | None = None, min_count: int = 3) -> np.ndarray:
     """Depths ``A, A + STEP, ... <= B`` (mm, in front of the reference plane) from ``"A:B:STEP"``.
 
     Parameters
@@ -22,7 +22,7 @@ def parse_depths(text: str, *, focal_distance_mm: float | None = None) -> np.nda
 
     Returns
     -------
-    (K,) float64, increasing, K >= 3 (a peak needs a neighbour on each side).
+    (K,) float64, increasing, K >= ``min_count``.
     """
     parts = str(text).split(":")
     if len(parts) != 3:
@@ -35,11 +35,11 @@ def parse_depths(text: str, *, focal_distance_mm: float | None = None) -> np.nda
         raise SacError(f"--depths must be finite numbers, got {text!r}")
     if step <= 0:
         raise SacError(f"--depths step must be positive (mm), got {step:g} in {text!r}")
-    if stop <= start:
+    if stop < start or (stop == start and min_count > 1):
         raise SacError(f"--depths needs A < B (from the far depth A to the near depth B), got {text!r}")
     count = int(math.floor((stop - start) / step + 1e-9)) + 1
-    if count < 3:
-        raise SacError(f"--depths {text!r} gives {count} depth(s); a sweep needs at least 3")
+    if count < min_count:
+        raise SacError(f"--depths {text!r} gives {count} depth(s); a sweep needs at least {min_count}")
     if count > MAX_DEPTHS:
         raise SacError(f"--depths {text!r} gives {count} depths; at most {MAX_DEPTHS} are allowed")
     depths = start + step * np.arange(count)
