@@ -185,6 +185,27 @@ class ConfocalAccumulator:
         self._lit_sum += float(np.count_nonzero(masks.lit)) / masks.lit.size
         self._trials += 1
 
+    def load_sums(self, *, S1: np.ndarray, S0: np.ndarray, Sa: np.ndarray, n1: np.ndarray,
+                  n0: np.ndarray, trials: int, lit_sum: float,
+                  saturated: np.ndarray | None = None) -> None:
+        """Replace the coded-trial state by sums accumulated elsewhere (engine.live keeps them
+        in camera space and rectifies them only when an image is wanted).
+
+        S1, S0, Sa : (V, rows, cols) extracted, dark and all-trials sums; n1, n0 : (rows, cols)
+        counts; trials : N; lit_sum : sum over the trials of their lit fraction.
+        """
+        for name, arr in (("S1", S1), ("S0", S0), ("Sa", Sa)):
+            if np.shape(arr) != self.shape:
+                raise SacError(f"load_sums: {name} has shape {np.shape(arr)}, expected {self.shape}")
+        self._S1[...] = S1
+        self._S0[...] = S0
+        self._Sm[...] = np.asarray(Sa) - self._S1 - self._S0
+        self._n1[...] = n1
+        self._n0[...] = n0
+        self._trials = int(trials)
+        self._lit_sum = float(lit_sum)
+        self._sat_trials[...] = False if saturated is None else saturated
+
     def add_floodlit(self, rectified: np.ndarray, *, saturated: np.ndarray | None = None) -> None:
         """Add the floodlit trial (every projector fully on); repeated calls are averaged."""
         what = f"floodlit trial {self._F_count}"

@@ -1,0 +1,230 @@
+"""Live confocal speed: the per-trial update against a frame copy and against today's path.
+
+1. Paper rig (16 views of 320x400 from one 3072x2048 uint16 frame, tiles 16 px with 2 px
+   margins): today's ``TrialStream.add_trial`` (warp every view, then accumulate) against the
+   camera-space update of ``engine.live`` at full resolution and 2x2-binned, in one batch and
+   in a sliding window of 32 trials; printed as "N.Nx a frame copy". Then how the images
+   differ from today's path (extracted and dark means, relative to the extracted mean).
+2. High-speed 1-megapixel frame (1024x1024, 16 views of 256x256): trials per second of the
+   windowed update, and the latency from a trial's frame to the updated displayed image
+   (update + rectify the sums + estimator + confocal SAP).
+3. Sliding-window cost per trial at W = 16, 64, 256 (it must not grow with W).
+
+Timing: the candidates of each comparison run interleaved, one call each per round, each
+keeps its best round (load from other processes hits them alike).
+
+Run: python bench/bench_live.py [rounds]
+"""
+
+from __future__ import annotations
+
+import platform
+import sys
+import time
+
+import cv2
+import numpy as np
+
+from engine.live.camera_space import plan_camera_space
+from engine.live.images import live_images
+from engine.live.window import LiveAccumulator
+from engine.patterns.sequence import generate
+from engine.recon.accumulator import ConfocalAccumulator
+from engine.recon.handmade import grid_calibration
+from engine.recon.rectify import plan_rectification
+from engine.recon.stream import TrialStream
+
+
+def cpu_model() -> str:
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown CPU"
+
+
+def interleaved_ms(candidates: dict, rounds: int) -> dict:
+    """Best time in ms of each callable over ``rounds`` interleaved rounds."""
+    best = {name: np.inf for name in candidates}
+    for fn in candidates.values():
+        fn()
+    for _ in range(rounds):
+        for name, fn in candidates.items():
+            start = time.perf_counter()
+            fn()
+            best[name] = min(best[name], time.perf_counter() - start)
+    return {name: t * 1e3 for name, t in best.items()}
+
+
+def scene_frames(cal, count: int, rng) -> list[np.ndarray]:
+    """Smooth random uint16 camera frames (a textured scene, 12-bit)."""
+    shape = cal.camera_format.array_shape
+    out = []
+    for _ in range(count):
+        noise = rng.random(shape[1:]).astype(np.float32)
+        smooth = cv2.GaussianBlur(noise, (0, 0), 3.0)
+        smooth = (smooth - smooth.min()) / (np.ptp(smooth) + 1e-9)
+        out.append((200 + 3500 * smooth).astype(np.uint16)[None])
+    return out
+
+
+class Trials:
+    """A cyclic schedule over ``frames``: trial t shows pattern t mod P."""
+
+    def __init__(self, frames, patterns):
+        self.frames, self.patterns, self.t = frames, patterns, 0
+
+    def next(self):
+        p = self.t % len(self.patterns)
+        frame = self.frames[self.t % len(self.frames)]
+        self.t += 1
+        return frame, p
+
+
+def today_stream(cal):
+    plan = plan_rectification(cal)
+    return TrialStream(plan, ConfocalAccumulator.for_calibration(cal, camera_valid=plan.valid))
+
+
+def paper_rig(rounds: int) -> None:
+    from engine.rigs.build import build_rig
+    from engine.rigs.schema import load_rig
+    from engine.sim.truth import calibration_from_truth
+    cal = calibration_from_truth(build_rig(load_rig("paper")))
+    rng = np.random.default_rng(0)
+    patterns = generate("permuted", shape_rc=cal.ref_shape_rc, trials=32, tile_px=16, margin_px=2)
+    frames = scene_frames(cal, 4, rng)
+    masks = [patterns.trial(p) for p in range(len(patterns))]
+    today = today_stream(cal)
+    plans = {b: plan_camera_space(cal, patterns, bin_factor=b) for b in (1, 2)}
+    runs = {}
+    for b in (1, 2):
+        for window in (None, 32):
+            live = LiveAccumulator(plans[b], window=window)
+            feed = Trials(frames, patterns)
+            runs[f"b{b} W{window}"] = (lambda live=live, feed=feed: live.add_trial(*feed.next()))
+    feed_today = Trials(frames, patterns)
+
+    def today_trial():
+        frame, p = feed_today.next()
+        today.add_trial(frame, lit=masks[p][0], extract=masks[p][1])
+
+    for fn in runs.values():      # fill the windows first: the steady state is what counts
+        for _ in range(40):
+            fn()
+    t = interleaved_ms({"copy": frames[0].copy, "today": today_trial, **runs}, rounds)
+    today.close()
+    V, rows, cols = (len(cal.cameras), *cal.ref_shape_rc)
+    print(f"paper rig: {V} views of {rows}x{cols} from a {cal.camera_format.shape_rc[1]}x"
+          f"{cal.camera_format.shape_rc[0]} uint16 frame; frame copy {t['copy']:.2f} ms")
+    print(f"  today's path (warp every view, then accumulate): {t['today']:.2f} ms = "
+          f"{t['today'] / t['copy']:.1f}x a frame copy")
+    for name, label in (("b1 WNone", "camera space, full resolution, all trials"),
+                        ("b1 W32", "camera space, full resolution, window of 32"),
+                        ("b2 WNone", "camera space, 2x2 binned, all trials"),
+                        ("b2 W32", "camera space, 2x2 binned, window of 32")):
+        print(f"  {label}: {t[name]:.2f} ms = {t[name] / t['copy']:.1f}x a frame copy, "
+              f"{t['today'] / t[name]:.1f}x faster than today's path")
+    best = min(runs, key=t.get)
+    print(f"  best per-trial update ({best}): {t[best] / t['copy']:.1f}x a frame copy (goal <= 3x)")
+    differences(cal, patterns, frames, plans)
+
+
+def differences(cal, patterns, frames, plans) -> None:
+    """How the camera-space images differ from today's path on the same trials."""
+    today = today_stream(cal)
+    P = len(patterns)
+    lives = {b: LiveAccumulator(plans[b]) for b in plans}
+    for p in range(P):
+        lit, extract = patterns.trial(p)
+        today.add_trial(frames[p % len(frames)], lit=lit, extract=extract)
+        for live in lives.values():
+            live.add_trial(frames[p % len(frames)], p)
+    ref = today.accumulator
+    level = ref.extracted_mean()[ref.extracted_valid()].mean()
+    for b, live in lives.items():
+        acc = live.accumulator()
+        parts = []
+        for what, a, r, valid in (("E1", acc.extracted_mean(), ref.extracted_mean(),
+                                   acc.extracted_valid() & ref.extracted_valid()),
+                                  ("E0", acc.dark_mean(), ref.dark_mean(),
+                                   acc.dark_valid() & ref.dark_valid())):
+            d = np.abs(a - r)[valid] / level
+            parts.append(f"{what} median {np.median(d):.1e}, {100 * (d > 1e-3).mean():.0f}% of "
+                         f"pixels > 1e-3, max {d.max():.3f}")
+        print(f"  vs today's images, bin {b} (|difference| / mean extracted value): " + "; ".join(parts))
+    today.close()
+
+
+def high_speed(rounds: int) -> None:
+    cal = grid_calibration(grid_rc=(4, 4), camera_region_rc=(256, 256), ref_shape_rc=(256, 256))
+    rng = np.random.default_rng(1)
+    patterns = generate("permuted", shape_rc=cal.ref_shape_rc, trials=32, tile_px=16, margin_px=2)
+    frames = scene_frames(cal, 4, rng)
+    plan = plan_camera_space(cal, patterns)
+    live = LiveAccumulator(plan, window=32)
+    feed = Trials(frames, patterns)
+    batch = LiveAccumulator(plan)
+    feed_b = Trials(frames, patterns)
+    today = today_stream(cal)
+    feed_t = Trials(frames, patterns)
+    masks = [patterns.trial(p) for p in range(len(patterns))]
+
+    def today_trial():
+        frame, p = feed_t.next()
+        today.add_trial(frame, lit=masks[p][0], extract=masks[p][1])
+
+    for _ in range(40):
+        live.add_trial(*feed.next())
+    t = interleaved_ms({"copy": frames[0].copy, "window": lambda: live.add_trial(*feed.next()),
+                        "batch": lambda: batch.add_trial(*feed_b.next()), "today": today_trial,
+                        "display": lambda: live_images(live)}, rounds)
+    today.close()
+    # sustained rate: many trials back to back, as a camera would deliver them
+    n = 2000
+    start = time.perf_counter()
+    for _ in range(n):
+        live.add_trial(*feed.next())
+    sustained = n / (time.perf_counter() - start)
+    print(f"1-megapixel high-speed frame (1024x1024 uint16, 16 views of 256x256): frame copy "
+          f"{t['copy']:.3f} ms")
+    print(f"  windowed update (W=32): {t['window']:.3f} ms = {1e3 / t['window']:.0f} trials/s best, "
+          f"{sustained:.0f} trials/s sustained over {n} trials (goal >= 1000); all-trials update "
+          f"{t['batch']:.3f} ms; today's path {t['today']:.2f} ms = {1e3 / t['today']:.0f} trials/s")
+    print(f"  bound: three masked accumulations and one subtraction over the 1M-pixel frame "
+          f"(float32 sums, 16 MB touched per trial; {t['window'] / t['copy']:.1f}x a frame copy "
+          f"that stays in cache)")
+    print(f"  display: rectify the sums + estimator + confocal SAP {t['display']:.1f} ms; latency "
+          f"from a trial's frame to the updated image {t['window'] + t['display']:.1f} ms")
+    # a 16-pattern plan: its period divides every window below
+    window_cost(cal, generate("permuted", shape_rc=cal.ref_shape_rc, trials=16, tile_px=16,
+                              margin_px=2), frames, rounds)
+
+
+def window_cost(cal, patterns, frames, rounds: int) -> None:
+    plan = plan_camera_space(cal, patterns)
+    runs, feeds = {}, {}
+    for W in (16, 64, 256):
+        live = LiveAccumulator(plan, window=W)
+        feed = Trials(frames, patterns)
+        for _ in range(W + 8):
+            live.add_trial(*feed.next())
+        runs[W] = (lambda live=live, feed=feed: live.add_trial(*feed.next()))
+        feeds[W] = live
+    t = interleaved_ms(runs, rounds)
+    print("  sliding window cost per trial: " + ", ".join(
+        f"W={W} {t[W]:.3f} ms ({feeds[W].ring_bytes / 2**20:.0f} MB ring)" for W in runs)
+        + f"; W=256 / W=16 = {t[256] / t[16]:.2f}x")
+
+
+def main(rounds: int = 30) -> None:
+    print(f"CPU: {cpu_model()}, {__import__('os').cpu_count()} cores; OpenCV threads "
+          f"{cv2.getNumThreads()}")
+    paper_rig(rounds)
+    high_speed(rounds)
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 30)

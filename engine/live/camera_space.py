@@ -1,0 +1,248 @@
+"""Confocal sums kept in camera space: what a trial needs, precomputed once per plan and depth.
+
+Today's path (``engine.recon.stream``) warps every view of every trial into reference
+coordinates and then accumulates. Warping is linear, so the sums can as well be accumulated on
+the camera frame itself and rectified only when an image is wanted: a trial then costs a few
+passes over the frame and no warp at all. For that, each pattern of the plan is carried into
+camera space once: every camera pixel takes the class (dark, extracted, margin) of its nearest
+reference pixel through the view's homography, whatever that homography is (plane-induced,
+tilted: it comes from ``Calibration.at_depth``).
+
+Rectifying the sums (:func:`rectify_sums`) divides each warped class sum by the warped count of
+the same class (normalised convolution). Where a class is constant over a reference pixel's
+bilinear footprint (tile interiors) this equals today's result to float rounding; at class
+borders a reference pixel averages only the camera samples of its own class, where today's
+path blends the lit neighbour into a dark pixel. Margins absorb the difference.
+
+``bin_factor`` 2 averages 2x2 camera pixels before anything else (a box prefilter): four times
+less to accumulate where the camera is denser than the reference grid, at the price of the
+camera's resolution (the bench says how much it changes the image).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from engine.calib.structure import Calibration
+from engine.errors import SacError
+from engine.patterns.sequence import PatternSequence
+from engine.recon.rectify import plan_rectification
+
+DARK, EXTRACT, MARGIN, NONE = 0, 1, 2, 255
+_WARP = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
+
+
+@dataclass(frozen=True)
+class CameraView:
+    """One virtual camera's crop of the (binned) camera frame.
+
+    physical_index : which physical frame; crop_rc : (row0, col0, rows, cols) in binned pixels;
+    crop_from_ref : (3, 3) reference pixels -> crop pixels; near_map : two (rows, cols) float32
+    maps, crop pixels -> reference pixels (for nearest look-ups); owned : (rows, cols) bool, crop
+    pixels whose centre lies in this camera's region (neighbouring crops may share a binned row).
+    """
+
+    physical_index: int
+    crop_rc: tuple[int, int, int, int]
+    crop_from_ref: np.ndarray
+    near_map: tuple[np.ndarray, np.ndarray]
+    owned: np.ndarray
+
+
+@dataclass(frozen=True)
+class CameraSpacePlan:
+    """Everything a camera-space trial needs, for one calibration (at one depth) and patterns.
+
+    Attributes
+    ----------
+    calibration : the calibration at the plan's depth.
+    bin_factor : 1 or 2.
+    frame_shape : (count, rows, cols) of the raw camera frames.
+    binned_shape : (count, rows, cols) of the accumulated frames.
+    views : V :class:`CameraView`.
+    ref_valid : (V, rows, cols) bool, reference pixels each camera sees.
+    extract_u8, dark_u8 : (P, count, rows, cols) uint8 camera-space masks of the P patterns.
+    ref_extract, ref_dark : (P, rows, cols) bool, the same masks in reference coordinates.
+    lit_fraction : (P,) lit fraction of each pattern.
+    saturation_level : raw value counted as saturated.
+    """
+
+    calibration: Calibration
+    bin_factor: int
+    frame_shape: tuple[int, int, int]
+    binned_shape: tuple[int, int, int]
+    views: tuple[CameraView, ...]
+    ref_valid: np.ndarray
+    extract_u8: np.ndarray
+    dark_u8: np.ndarray
+    ref_extract: np.ndarray
+    ref_dark: np.ndarray
+    lit_fraction: np.ndarray
+    saturation_level: float
+
+    @property
+    def ref_shape_rc(self) -> tuple[int, int]:
+        return tuple(self.ref_valid.shape[1:])
+
+    @property
+    def pattern_count(self) -> int:
+        return len(self.lit_fraction)
+
+
+def _binned_from_frame(b: int) -> np.ndarray:
+    """Full-resolution pixel centres -> binned pixel coordinates (box of b x b)."""
+    return np.array([[1.0 / b, 0, -(b - 1) / (2.0 * b)], [0, 1.0 / b, -(b - 1) / (2.0 * b)], [0, 0, 1]])
+
+
+def _camera_view(cam, b: int, binned_rc) -> CameraView:
+    row0, col0, rows, cols = (int(v) for v in cam.region_rc)
+    r0, c0 = row0 // b, col0 // b
+    r1, c1 = min(-(-(row0 + rows) // b), binned_rc[0]), min(-(-(col0 + cols) // b), binned_rc[1])
+    frame_from_region = np.array([[1.0, 0, col0], [0, 1.0, row0], [0, 0, 1]])
+    crop_from_binned = np.array([[1.0, 0, -c0], [0, 1.0, -r0], [0, 0, 1]])
+    crop_from_ref = crop_from_binned @ _binned_from_frame(b) @ frame_from_region @ cam.region_from_ref()
+    ref_from_crop = np.linalg.inv(crop_from_ref)
+    cc, rr = np.meshgrid(np.arange(c1 - c0, dtype=np.float64), np.arange(r1 - r0, dtype=np.float64))
+    w = ref_from_crop[2, 0] * cc + ref_from_crop[2, 1] * rr + ref_from_crop[2, 2]
+    map_x = (ref_from_crop[0, 0] * cc + ref_from_crop[0, 1] * rr + ref_from_crop[0, 2]) / w
+    map_y = (ref_from_crop[1, 0] * cc + ref_from_crop[1, 1] * rr + ref_from_crop[1, 2]) / w
+    # a binned pixel belongs to the region that holds its centre in full resolution
+    centre_r = (r0 + np.arange(r1 - r0)) * b + (b - 1) / 2.0
+    centre_c = (c0 + np.arange(c1 - c0)) * b + (b - 1) / 2.0
+    owned = (((centre_r >= row0) & (centre_r <= row0 + rows - 1))[:, None]
+             & ((centre_c >= col0) & (centre_c <= col0 + cols - 1))[None, :])
+    return CameraView(int(cam.physical_index), (r0, c0, r1 - r0, c1 - c0), crop_from_ref,
+                      (map_x.astype(np.float32), map_y.astype(np.float32)), owned)
+
+
+def pull_nearest(ref_image: np.ndarray, view: CameraView, *, border: float) -> np.ndarray:
+    """(crop rows, cols): each crop pixel takes ``ref_image`` at its nearest reference pixel."""
+    return cv2.remap(ref_image, view.near_map[0], view.near_map[1], cv2.INTER_NEAREST,
+                     borderMode=cv2.BORDER_CONSTANT, borderValue=border)
+
+
+def plan_camera_space(calibration: Calibration, patterns: PatternSequence, *,
+                      bin_factor: int = 1) -> CameraSpacePlan:
+    """Carry every pattern of ``patterns`` into camera space once.
+
+    Parameters
+    ----------
+    calibration : at the plan's depth (``Calibration.at_depth``); its per-view homographies
+        are used as they are.
+    patterns : the P patterns the live schedule cycles through.
+    bin_factor : 1 (full camera resolution) or 2 (2x2 average first).
+
+    Memory: two uint8 masks per pattern and camera pixel (binned).
+    """
+    if int(bin_factor) not in (1, 2):
+        raise SacError(f"bin_factor={bin_factor}: camera-space accumulation bins by 1 or 2")
+    b = int(bin_factor)
+    rect = plan_rectification(calibration)  # checks regions and formats, gives validity
+    if tuple(patterns.shape_rc) != tuple(rect.ref_shape_rc):
+        raise SacError(f"patterns are {patterns.shape_rc[0]}x{patterns.shape_rc[1]}, the "
+                       f"calibration's reference grid is {rect.ref_shape_rc[0]}x{rect.ref_shape_rc[1]}")
+    count, rows, cols = rect.frame_shape
+    binned = (count, rows // b, cols // b)
+    views = tuple(_camera_view(cam, b, binned[1:]) for cam in calibration.cameras)
+    P = len(patterns)
+    extract_u8 = np.zeros((P, *binned), np.uint8)
+    dark_u8 = np.zeros((P, *binned), np.uint8)
+    ref_extract = np.zeros((P, *rect.ref_shape_rc), bool)
+    ref_dark = np.zeros((P, *rect.ref_shape_rc), bool)
+    lit_fraction = np.zeros(P)
+    for p in range(P):
+        lit, extract = patterns.trial(p)
+        ref_extract[p], ref_dark[p] = extract, ~lit
+        lit_fraction[p] = np.count_nonzero(lit) / lit.size
+        classes = np.full(lit.shape, MARGIN, np.uint8)
+        classes[extract] = EXTRACT
+        classes[~lit] = DARK
+        for view in views:
+            r0, c0, h, w = view.crop_rc
+            label = pull_nearest(classes, view, border=NONE)
+            for masks, cls in ((extract_u8, EXTRACT), (dark_u8, DARK)):
+                crop = masks[p, view.physical_index, r0:r0 + h, c0:c0 + w]
+                crop[view.owned] = (label[view.owned] == cls)
+    return CameraSpacePlan(calibration, b, rect.frame_shape, binned, views, rect.valid,
+                           extract_u8, dark_u8, ref_extract, ref_dark, lit_fraction,
+                           rect.saturation_level)
+
+
+def bin_frames(frames: np.ndarray, plan: CameraSpacePlan, *, out: np.ndarray | None = None) -> np.ndarray:
+    """(count, rows, cols) frames at the plan's binning (a 2x2 box average for bin_factor 2;
+    the frames themselves, or a copy into ``out``, for 1)."""
+    b = plan.bin_factor
+    count, rows, cols = plan.binned_shape
+    if b == 1:
+        if out is None:
+            return frames
+        np.copyto(out, frames)
+        return out
+    if out is None:
+        out = np.empty(plan.binned_shape, frames.dtype)
+    for i in range(count):
+        cv2.resize(frames[i, :rows * b, :cols * b], (cols, rows), dst=out[i],
+                   interpolation=cv2.INTER_AREA)
+    return out
+
+
+def count_weights(plan: CameraSpacePlan, counts: dict) -> dict:
+    """The normalised convolution's denominators: for each class, the reference counts pulled
+    into camera space (nearest) and warped back, (V, rows, cols) float32. They change only when
+    the counts do (never, in a full window of a cyclic schedule), so callers cache them."""
+    V = len(plan.views)
+    rows, cols = plan.ref_shape_rc
+    out = {}
+    for n_name in ("n1", "n0"):
+        n_ref = counts[n_name].astype(np.float32)
+        weights = np.empty((V, rows, cols), np.float32)
+        for k, view in enumerate(plan.views):
+            cv2.warpPerspective(pull_nearest(n_ref, view, border=0.0), view.crop_from_ref,
+                                (cols, rows), dst=weights[k], flags=_WARP,
+                                borderMode=cv2.BORDER_REPLICATE)
+        out[n_name] = weights
+    return out
+
+
+def rectify_sums(plan: CameraSpacePlan, sums: dict, counts: dict, *, weights: dict | None = None,
+                 saturated_cam=None) -> dict:
+    """Camera-space class sums -> reference-space sums ``S1, S0, Sa`` (V, rows, cols) float32.
+
+    sums : ``{"S1", "S0", "Sa"}`` (count, rows, cols) float32 camera-space sums;
+    counts : ``{"n1", "n0"}`` (rows, cols) reference-space counts.
+    weights : :func:`count_weights` of ``counts`` (computed when not given).
+    saturated_cam : optional (count, rows, cols) bool, camera pixels saturated in a trial.
+
+    Returns S1, S0, Sa and ``valid`` (V, rows, cols) bool, ``saturated`` (V, rows, cols) bool.
+    S1 and S0 are normalised-convolution means times the reference counts, so that
+    ``S1 / n1`` is the mean of the extracted samples a pixel's bilinear footprint saw.
+    """
+    weights = count_weights(plan, counts) if weights is None else weights
+    V = len(plan.views)
+    rows, cols = plan.ref_shape_rc
+    out = {name: np.empty((V, rows, cols), np.float32) for name in ("S1", "S0", "Sa")}
+    saturated = np.zeros((V, rows, cols), bool)
+    for k, view in enumerate(plan.views):
+        r0, c0, h, w = view.crop_rc
+        i = view.physical_index
+        for name in out:
+            cv2.warpPerspective(sums[name][i, r0:r0 + h, c0:c0 + w], view.crop_from_ref,
+                                (cols, rows), dst=out[name][k], flags=_WARP,
+                                borderMode=cv2.BORDER_REPLICATE)
+        if saturated_cam is not None:
+            hot = saturated_cam[i, r0:r0 + h, c0:c0 + w].astype(np.uint8) * 255
+            saturated[k] = cv2.warpPerspective(hot, view.crop_from_ref, (cols, rows), flags=_WARP,
+                                               borderMode=cv2.BORDER_REPLICATE) > 0
+    valid = plan.ref_valid.copy()
+    for name, n_name in (("S1", "n1"), ("S0", "n0")):
+        n_ref = counts[n_name].astype(np.float32)
+        ok = weights[n_name] > 1e-3
+        total = out[name] * n_ref
+        out[name] = np.divide(total, weights[n_name], out=np.zeros_like(total), where=ok)
+        valid &= ok | (n_ref == 0)
+    out["valid"] = valid
+    out["saturated"] = saturated
+    return out

@@ -1,0 +1,171 @@
+"""Live confocal sums over all trials or over a sliding window of the last W trials.
+
+A trial adds its (binned) camera frame to three camera-space sums: all trials, extracted, dark
+(the margin sum is their difference). With a window, the trial that leaves is subtracted: its
+frame waits in a ring of W frames (the only memory that grows with W). When it was lit by the
+same pattern as the trial that arrives (a cyclic schedule whose period divides W), one
+difference image is accumulated instead of two frames, so the windowed update costs one pass
+more than the unwindowed one, whatever W.
+
+Exactness: integer frames make integer sums, which float32 holds exactly below 2**24 (W x the
+largest camera value), so a window's sums equal the batch sums of the same W trials bit for
+bit; linearised (float) frames agree to float rounding.
+"""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import cv2
+import numpy as np
+
+from engine.errors import SacError
+from engine.live.camera_space import CameraSpacePlan, bin_frames, count_weights, rectify_sums
+from engine.recon.accumulator import ConfocalAccumulator
+from engine.recon.rectify import Linearize
+
+
+class LiveAccumulator:
+    """Camera-space confocal sums, per trial, optionally over the last ``window`` trials.
+
+    Parameters
+    ----------
+    plan : from :func:`engine.live.camera_space.plan_camera_space`.
+    window : W, the number of trials kept (None: every trial since the start).
+    linearize : optional inverse camera response, ``frames -> float array`` (per trial; it
+        costs a pass over the frame and makes the sums float).
+    fill_fraction : the estimators' f (default: the mean lit fraction of the trials summed).
+    """
+
+    def __init__(self, plan: CameraSpacePlan, *, window: int | None = None,
+                 linearize: Linearize | None = None, fill_fraction: float | None = None):
+        if window is not None and int(window) < 1:
+            raise SacError(f"window={window}: a sliding window holds at least one trial")
+        self.plan = plan
+        self.window = None if window is None else int(window)
+        self.linearize: Callable | None = linearize
+        shape = plan.binned_shape
+        self._S = {name: np.zeros(shape, np.float32) for name in ("Sa", "S1", "S0")}
+        self._n1 = np.zeros(plan.ref_shape_rc, np.int32)
+        self._n0 = np.zeros(plan.ref_shape_rc, np.int32)
+        self._lit_sum = 0.0
+        self._count = 0          # trials in the sums
+        self.trials_seen = 0     # trials ever added
+        self._sat = np.zeros(shape, np.uint16)
+        self._sat_trials = 0     # trials in the sums with a saturated pixel
+        self._ring: list[np.ndarray | None] = [None] * (self.window or 0)
+        self._ring_pattern = np.full(self.window or 0, -1, int)
+        self._ring_hot: dict[int, np.ndarray] = {}
+        self._spare: np.ndarray | None = None
+        self._diff = np.empty(shape, np.float32)
+        self._weights: dict | None = None   # count_weights of the current counts
+        self._acc = ConfocalAccumulator.for_calibration(plan.calibration, camera_valid=plan.ref_valid,
+                                                        fill_fraction=fill_fraction)
+
+    @property
+    def trial_count(self) -> int:
+        """Trials in the sums now (at most ``window``)."""
+        return self._count
+
+    @property
+    def ring_bytes(self) -> int:
+        """Memory held for the window (W binned frames)."""
+        return sum(a.nbytes for a in self._ring if a is not None)
+
+    def _prepared(self, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+        """Binned (and linearised) frames, in the spare buffer when a window keeps them;
+        and the binned saturation mask or None."""
+        frames = np.asarray(frames)
+        if frames.shape != self.plan.frame_shape:
+            raise SacError(f"trial {self.trials_seen}: camera frame array has shape {frames.shape}, "
+                           f"expected {self.plan.frame_shape} (count, rows, cols)")
+        hot = None
+        if frames.dtype.kind != "f" and frames.max() >= self.plan.saturation_level:
+            hot = bin_frames((frames >= self.plan.saturation_level).view(np.uint8), self.plan) > 0
+        if self.linearize is not None:
+            frames = np.asarray(self.linearize(frames), np.float32)
+        elif frames.dtype.kind == "f":
+            frames = frames.astype(np.float32, copy=False)
+        if frames.dtype.kind == "f" and not np.isfinite(frames.sum()):
+            raise SacError(f"trial {self.trials_seen}: frame holds non-finite values")
+        if self.window is None:
+            return bin_frames(frames, self.plan), hot
+        if self._spare is None or self._spare.dtype != frames.dtype:
+            self._spare = np.empty(self.plan.binned_shape, frames.dtype)
+        return bin_frames(frames, self.plan, out=self._spare), hot
+
+    def _apply(self, frames: np.ndarray, p: int, sign: int) -> None:
+        S = self._S
+        ext, dark = self.plan.extract_u8[p], self.plan.dark_u8[p]
+        for i in range(frames.shape[0]):
+            if sign > 0:
+                cv2.accumulate(frames[i], S["Sa"][i])
+                cv2.accumulate(frames[i], S["S1"][i], mask=ext[i])
+                cv2.accumulate(frames[i], S["S0"][i], mask=dark[i])
+            else:
+                cv2.subtract(S["Sa"][i], frames[i], dst=S["Sa"][i], dtype=cv2.CV_32F)
+                cv2.subtract(S["S1"][i], frames[i], dst=S["S1"][i], mask=ext[i], dtype=cv2.CV_32F)
+                cv2.subtract(S["S0"][i], frames[i], dst=S["S0"][i], mask=dark[i], dtype=cv2.CV_32F)
+        self._n1 += sign * self.plan.ref_extract[p]
+        self._n0 += sign * self.plan.ref_dark[p]
+        self._lit_sum += sign * float(self.plan.lit_fraction[p])
+        self._count += sign
+        self._weights = None
+
+    def add_trial(self, frames: np.ndarray, pattern: int) -> None:
+        """Add one trial's raw camera frames (count, rows, cols), lit by pattern ``pattern``
+        of the plan; with a full window, the oldest trial leaves."""
+        p = int(pattern)
+        if not 0 <= p < self.plan.pattern_count:
+            raise SacError(f"trial {self.trials_seen}: pattern {pattern} is not one of the "
+                           f"plan's {self.plan.pattern_count} patterns")
+        new, hot = self._prepared(frames)
+        if self.window is None:
+            self._apply(new, p, +1)
+        else:
+            slot = self.trials_seen % self.window
+            old, p_old = self._ring[slot], int(self._ring_pattern[slot])
+            if old is not None and p_old == p and old.dtype == new.dtype:
+                # same masks: one difference image instead of adding and subtracting
+                for i in range(new.shape[0]):
+                    cv2.subtract(new[i], old[i], dst=self._diff[i], dtype=cv2.CV_32F)
+                    cv2.accumulate(self._diff[i], self._S["Sa"][i])
+                    cv2.accumulate(self._diff[i], self._S["S1"][i], mask=self.plan.extract_u8[p][i])
+                    cv2.accumulate(self._diff[i], self._S["S0"][i], mask=self.plan.dark_u8[p][i])
+            else:
+                if old is not None:
+                    self._apply(old, p_old, -1)
+                self._apply(new, p, +1)
+            old_hot = self._ring_hot.pop(slot, None)
+            if old is not None and old_hot is not None:
+                self._sat -= old_hot
+                self._sat_trials -= 1
+            if hot is not None:
+                self._ring_hot[slot] = hot
+            # the arriving frame's buffer joins the ring; the leaving one becomes the spare
+            self._ring[slot], self._spare = new, old
+            self._ring_pattern[slot] = p
+        if hot is not None:
+            self._sat += hot
+            self._sat_trials += 1
+        self.trials_seen += 1
+
+    def camera_sums(self) -> dict:
+        """The camera-space sums (views into the live state) and reference-space counts."""
+        return {**self._S, "n1": self._n1, "n0": self._n0, "N": self._count}
+
+    def accumulator(self) -> ConfocalAccumulator:
+        """A :class:`ConfocalAccumulator` holding the window's sums rectified now (every
+        estimator of the engine applies). Costs three warps per view and class."""
+        if self._count == 0:
+            raise SacError("no trials in the live window yet: nothing to reconstruct")
+        sat = self._sat > 0 if self._sat_trials else None
+        counts = {"n1": self._n1, "n0": self._n0}
+        if self._weights is None:
+            self._weights = count_weights(self.plan, counts)
+        r = rectify_sums(self.plan, self._S, counts, weights=self._weights, saturated_cam=sat)
+        acc = self._acc
+        acc.camera_valid = r["valid"]
+        acc.load_sums(S1=r["S1"], S0=r["S0"], Sa=r["Sa"], n1=self._n1, n0=self._n0,
+                      trials=self._count, lit_sum=self._lit_sum, saturated=r["saturated"])
+        return acc

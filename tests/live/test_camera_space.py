@@ -1,0 +1,141 @@
+"""Camera-space live sums: equal to today's warp-then-accumulate path where a trial's class is
+constant over a pixel's footprint, windows equal to the batch of their trials, balanced blocks."""
+
+import cv2
+import numpy as np
+import pytest
+
+from engine.errors import SacError
+from engine.live.camera_space import plan_camera_space
+from engine.live.schedule import check_window, pattern_of_trial
+from engine.live.window import LiveAccumulator
+from engine.patterns.sequence import generate
+from engine.recon.accumulator import ConfocalAccumulator
+from engine.recon.handmade import grid_calibration
+from engine.recon.rectify import plan_rectification
+from engine.recon.stream import TrialStream
+
+
+@pytest.fixture(scope="module")
+def rig():
+    cal = grid_calibration(grid_rc=(2, 2), camera_region_rc=(150, 180), ref_shape_rc=(120, 144),
+                           seed=1)
+    patterns = generate("permuted", shape_rc=cal.ref_shape_rc, trials=12, tile_px=12, margin_px=2)
+    return cal, patterns
+
+
+def smooth_frames(cal, n, seed=0, noise=0):
+    """A textured (smooth) scene, 12-bit, with optional per-frame shot-like noise."""
+    rng = np.random.default_rng(seed)
+    shape = cal.camera_format.array_shape
+    base = cv2.GaussianBlur(rng.random(shape[1:]).astype(np.float32), (0, 0), 3.0)
+    base = 300 + 3000 * (base - base.min()) / np.ptp(base)
+    return [np.clip(base + rng.normal(0, noise, base.shape) if noise else base, 0, 4095)
+            .astype(np.uint16)[None] for _ in range(n)]
+
+
+def interior(masks, radius=2):
+    """Reference pixels whose class (extract / margin / dark) is the same over a
+    (2 radius + 1)^2 neighbourhood in every trial."""
+    k = np.ones((2 * radius + 1,) * 2, np.uint8)
+    keep = np.ones(masks[0][0].shape, bool)
+    for lit, extract in masks:
+        for m in (extract, lit & ~extract, ~lit):
+            u8 = m.astype(np.uint8)
+            keep &= (cv2.erode(u8, k) == cv2.dilate(u8, k))
+    return keep
+
+
+def test_equals_todays_path_inside_tiles_and_stays_close_at_borders(rig):
+    cal, patterns = rig
+    frames = smooth_frames(cal, len(patterns))
+    plan = plan_rectification(cal)
+    today = TrialStream(plan, ConfocalAccumulator.for_calibration(cal, camera_valid=plan.valid),
+                        workers=1)
+    live = LiveAccumulator(plan_camera_space(cal, patterns))
+    masks = [patterns.trial(p) for p in range(len(patterns))]
+    for p, frame in enumerate(frames):
+        today.add_trial(frame, lit=masks[p][0], extract=masks[p][1])
+        live.add_trial(frame, p)
+    acc, ref = live.accumulator(), today.accumulator
+    inside = interior(masks)[None] & plan.valid
+    level = ref.extracted_mean()[ref.extracted_valid()].mean()
+    for mine, theirs, valid in ((acc.extracted_mean(), ref.extracted_mean(), ref.extracted_valid()),
+                                (acc.dark_mean(), ref.dark_mean(), ref.dark_valid())):
+        both = valid & inside
+        assert both.sum() > 0.08 * valid.sum()   # the centres of the tiles
+        # today's path warps uint16 frames to uint16: each sample is rounded to a whole grey
+        # level there, never here
+        np.testing.assert_allclose(mine[both], theirs[both], rtol=0, atol=0.5 + 1e-3)
+        # at class borders the two differ by how much of the neighbour each blends in
+        border = valid & ~inside & plan.valid
+        assert np.percentile(np.abs(mine - theirs)[border], 95) < 0.02 * level
+    np.testing.assert_allclose(acc.synthesized_floodlit().image[plan.valid],
+                               ref.synthesized_floodlit().image[plan.valid], atol=0.5 / patterns.fill + 1e-3)
+    today.close()
+
+
+@pytest.mark.parametrize("period", [12, 8])   # 8 does not divide 24: add-and-subtract path
+def test_window_equals_the_batch_of_its_trials_exactly(rig, period):
+    cal, _ = rig
+    patterns = generate("permuted", shape_rc=cal.ref_shape_rc, trials=period, tile_px=12,
+                        margin_px=2)
+    plan = plan_camera_space(cal, patterns)
+    W, total = 24, 24 * 2 + 5
+    frames = smooth_frames(cal, total, noise=40)
+    row0, col0 = cal.cameras[0].region_rc[:2]
+    frames[20][0, row0 + 40:row0 + 50, col0 + 40:col0 + 50] = plan.saturation_level  # leaves the window again
+    window = LiveAccumulator(plan, window=W)
+    for t in range(total):
+        window.add_trial(frames[t], pattern_of_trial(t, period))
+    batch = LiveAccumulator(plan)
+    for t in range(total - W, total):
+        batch.add_trial(frames[t], pattern_of_trial(t, period))
+    mine, theirs = window.camera_sums(), batch.camera_sums()
+    for name in ("Sa", "S1", "S0", "n1", "n0"):
+        np.testing.assert_array_equal(mine[name], theirs[name])   # integer sums: bit-exact
+    a, b = window.accumulator(), batch.accumulator()
+    np.testing.assert_array_equal(a.differential().image, b.differential().image)
+    assert not a.saturated_trials.any()   # the saturated trial left the window
+    assert window.trial_count == W and window.ring_bytes == W * frames[0].nbytes
+
+
+def test_saturation_inside_the_window_is_flagged(rig):
+    cal, patterns = rig
+    plan = plan_camera_space(cal, patterns)
+    live = LiveAccumulator(plan, window=12)
+    frames = smooth_frames(cal, 12)
+    row0, col0, rows, cols = cal.cameras[0].region_rc
+    frames[5][0, row0 + rows // 2:row0 + rows // 2 + 5, col0 + cols // 2:col0 + cols // 2 + 5] = plan.saturation_level
+    for t, frame in enumerate(frames):
+        live.add_trial(frame, t)
+    saturated = live.accumulator().saturated_trials
+    assert saturated[0].any() and not saturated[1:].any()
+    assert 16 <= saturated[0].sum() <= 64   # the 5x5 patch, 1.25 camera px per reference px
+
+
+def test_every_window_of_whole_blocks_is_as_balanced_as_the_plan(rig):
+    cal, patterns = rig
+    P = len(patterns)
+    plan_n1 = sum(patterns.trial(p)[1].astype(int) for p in range(P))
+    for start in range(0, 2 * P):
+        n1 = sum(patterns.trial(pattern_of_trial(t, P))[1].astype(int)
+                 for t in range(start, start + 2 * P))
+        np.testing.assert_array_equal(n1, 2 * plan_n1)
+    assert check_window(24, 12) == 24
+    with pytest.raises(SacError, match="not a multiple"):
+        check_window(20, 12)
+
+
+def test_bad_input_is_one_clear_error(rig):
+    cal, patterns = rig
+    plan = plan_camera_space(cal, patterns)
+    live = LiveAccumulator(plan, window=12)
+    with pytest.raises(SacError, match="shape"):
+        live.add_trial(np.zeros((1, 10, 10), np.uint16), 0)
+    with pytest.raises(SacError, match="pattern 99"):
+        live.add_trial(smooth_frames(cal, 1)[0], 99)
+    with pytest.raises(SacError, match="no trials"):
+        live.accumulator()
+    with pytest.raises(SacError, match="bin_factor"):
+        plan_camera_space(cal, patterns, bin_factor=3)
