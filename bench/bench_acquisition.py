@@ -29,7 +29,7 @@ from acquisition.fakes import FakeCamera, FakeProjector, make_calibration, patte
 
 import numpy as np  # noqa: E402
 
-from engine.acquisition.plan import Plan  # noqa: E402
+from engine.base.plan import Plan  # noqa: E402
 from engine.acquisition.sequencer import AcquisitionOptions, Sequencer  # noqa: E402
 from engine.sessions.writer import SessionWriter  # noqa: E402
 

@@ -10,7 +10,7 @@ import threading
 
 from PySide6.QtCore import QObject, Qt, Signal, Slot
 
-from engine.devices.ports import DeviceError
+from engine.base.ports import DeviceError
 from engine.errors import SacError
 
 

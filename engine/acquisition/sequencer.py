@@ -28,9 +28,10 @@ from typing import Callable
 
 import numpy as np
 
-from engine.acquisition.plan import Step
+from engine.base.plan import Step
 from engine.acquisition.verify import make_check
-from engine.devices.ports import CapturedFrame, DeviceError, check_frame
+from engine.base.frames import check_frame
+from engine.base.ports import CapturedFrame, DeviceError
 from engine.errors import SacError
 from engine.sessions.writer import SessionWriter
 

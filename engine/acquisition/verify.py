@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from engine.acquisition.frame_id import FrameIdSpec, decode_frame_id, spec_from_calibration
-from engine.acquisition.plan import Step
+from engine.base.plan import Step
 from engine.errors import SacError
 
 MODES = ("auto", "frame-id", "brightness", "none")

@@ -28,7 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from engine.calib.structure import Calibration, FrameFormat, VirtualDevice
+from engine.base.frames import FrameFormat
+from engine.calib.structure import Calibration, VirtualDevice
 from engine.errors import SacError
 
 

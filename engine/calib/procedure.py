@@ -10,7 +10,7 @@ The operator moves things between *stations*: ``devices_at(surface, depth_mm)`` 
 ``(projector, camera)`` ports once the diffuse screen (``surface="screen"``) or the checker
 board (``"board"``, squares of ``board_square_mm``, its edges along the reference axes) stands
 ``depth_mm`` in front of the vergence point (on hardware it prompts; on the simulated bench
-it builds the moved scene, :func:`simulated_stations`).
+it builds the moved scene, ``engine.devices.sim_stations.simulated_stations``).
 
 Steps (see docs/calibration.md):
 
@@ -33,7 +33,6 @@ Steps (see docs/calibration.md):
 
 from __future__ import annotations
 
-import copy
 import itertools
 from dataclasses import dataclass
 
@@ -48,7 +47,8 @@ from engine.calib.parallax import fit_plane_parallax
 from engine.calib.radiometric import (camera_response_from_brackets, linearise,
                                       projector_ramp_levels, projector_response_from_ramp)
 from engine.calib.regions import find_regions
-from engine.calib.structure import Calibration, FrameFormat, VirtualDevice
+from engine.base.frames import FrameFormat
+from engine.calib.structure import Calibration, VirtualDevice
 from engine.errors import SacError
 from engine.geometry.homography import apply_homography, translation
 
@@ -95,42 +95,6 @@ def layout_of_rig(rig) -> Layout:
     return Layout(spec.name, len(design.projectors), design.projector_format,
                   design.camera_format, tuple(spec.ref_shape_rc), float(spec.ref_px_mm),
                   dict(design.frame_id), True)
-
-
-def simulated_stations(rig="demo", *, seed: int = 0, board_square_mm: float = 5.0, options=None):
-    """``devices_at(surface, depth_mm)`` for the simulated bench: the screen or the board
-    moved to ``depth_mm`` (a new bench, as an operator moves the screen). ``rig`` is a name,
-    path, ``RigSpec`` or rig document (dict)."""
-    from engine.devices.simulated import SimulatedRig
-    from engine.rigs.build import build_rig
-    from engine.rigs.schema import RigSpec, load_rig, rig_from_dict
-    from engine.sim.bench import SimOptions
-    from engine.sim.load import make_bench
-    from engine.sim.scene import load_scene_document
-
-    spec = rig_from_dict(rig) if isinstance(rig, dict) else rig if isinstance(rig, RigSpec) else load_rig(rig)
-    geometry = build_rig(spec)
-    cache = {}
-
-    def devices_at(surface: str, depth_mm: float):
-        if surface not in SURFACES:
-            raise SacError(f"surface={surface!r}: expected one of {', '.join(SURFACES)}")
-        key = (surface, float(depth_mm))
-        if key not in cache:
-            doc = copy.deepcopy(load_scene_document("screen" if surface == "screen" else "target"))
-            doc["objects"][0]["center_mm"][2] = float(depth_mm)
-            if surface == "board":
-                doc["objects"][0]["texture"]["square_mm"] = float(board_square_mm)
-            bench = make_bench(geometry, doc, seed=seed, options=options or SimOptions())
-            sim = SimulatedRig(bench=bench)
-            sim.camera.open()
-            cache.clear()  # one station at a time, as on the bench
-            cache[key] = sim
-        sim = cache[key]
-        return sim.projector, sim.camera
-
-    devices_at.geometry = geometry  # for comparisons in tests only, never read by the procedure
-    return devices_at
 
 
 def shoot(projector, camera, frames, ids) -> np.ndarray:

@@ -24,40 +24,11 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from engine.base.frames import FrameFormat
 from engine.errors import SacError
 
 SCHEMA_VERSION = 1
 _DEPTH_CACHE_SIZE = 8  # depths kept per calibration (a sweep revisits few at a time)
-
-
-@dataclass(frozen=True)
-class FrameFormat:
-    """Shape and dtype of the frames one kind of physical device takes or gives.
-
-    ``count`` physical devices, each of ``shape_rc`` (rows, cols) and ``dtype``
-    (``"uint8"`` or ``"uint16"``); ``channels`` is 1 for grey or 3 for colour.
-    """
-
-    count: int
-    shape_rc: tuple[int, int]
-    dtype: str
-    channels: int = 1
-    white_level: int | None = None  # the largest code the sensor delivers (12-bit in uint16: 4095)
-
-    @property
-    def array_shape(self) -> tuple[int, ...]:
-        """Shape of the array holding one frame for every physical device."""
-        shape = (self.count, *self.shape_rc)
-        return shape + ((self.channels,) if self.channels > 1 else ())
-
-    @property
-    def max_value(self) -> int:
-        return int(np.iinfo(self.dtype).max)
-
-    @property
-    def saturation_level(self) -> int:
-        """Codes at or above this are saturated."""
-        return int(self.white_level) if self.white_level is not None else self.max_value
 
 
 @dataclass(frozen=True)

@@ -67,7 +67,7 @@ def load_rig_and_calibration(rig: str, calib: str | None):
 
 def plan_from_args(args, calibration):
     """(Plan, PatternSequence, frame_for_step) for the pattern options on ``calibration``."""
-    from engine.acquisition.plan import Plan
+    from engine.base.plan import Plan
     from engine.patterns import generate
     from engine.pipeline.frames import PlanFrames
 

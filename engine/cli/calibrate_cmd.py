@@ -36,7 +36,8 @@ def _hardware_stations(args, layout):
 
 def _calibrate(args) -> int:
     from engine.calib.io import save_calibration
-    from engine.calib.procedure import calibrate, compare_with_truth, layout_of_rig, simulated_stations
+    from engine.calib.procedure import calibrate, compare_with_truth, layout_of_rig
+    from engine.devices.sim_stations import simulated_stations
 
     from pathlib import Path
 

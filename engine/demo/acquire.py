@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.acquisition.plan import Plan
+from engine.base.plan import Plan
 from engine.devices.simulated import SimulatedRig
 from engine.patterns import generate
 from engine.pipeline.frames import PlanFrames

@@ -20,7 +20,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from engine.devices.ports import CapturedFrame, CaptureTimeout, DeviceError
+from engine.base.ports import CapturedFrame, CaptureTimeout, DeviceError
 from engine.devices.raw_linear import (MODES, decode_raw_linear, decode_raw_linear_with_levels,
                                        is_raw_path)
 from engine.errors import SacError

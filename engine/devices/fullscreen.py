@@ -28,7 +28,8 @@ import types
 
 import numpy as np
 
-from engine.devices.ports import DeviceError, Presented, check_frame
+from engine.base.frames import check_frame
+from engine.base.ports import DeviceError, Presented
 from engine.errors import SacError
 
 BACKENDS = ("auto", "opengl", "raster")

@@ -10,7 +10,8 @@ import time
 
 import numpy as np
 
-from engine.devices.ports import Presented, check_frame
+from engine.base.frames import check_frame
+from engine.base.ports import Presented
 from engine.errors import SacError
 
 

@@ -19,8 +19,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from engine.base.ports import CapturedFrame, CaptureTimeout, DeviceError
 from engine.devices.controls import ControlRanges, check_choice
-from engine.devices.ports import CapturedFrame, CaptureTimeout, DeviceError
 from engine.errors import SacError
 
 

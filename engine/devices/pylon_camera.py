@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 
 from engine.devices.controls import ControlRanges, check_choice, check_value
-from engine.devices.ports import CapturedFrame, CaptureTimeout, DeviceError
+from engine.base.ports import CapturedFrame, CaptureTimeout, DeviceError
 from engine.devices.raw_linear import green_half
 from engine.errors import SacError
 

@@ -13,8 +13,9 @@ import time
 
 import numpy as np
 
+from engine.base.frames import check_frame
+from engine.base.ports import CapturedFrame, DeviceError, Presented
 from engine.devices.controls import ControlRanges, check_choice, check_value
-from engine.devices.ports import CapturedFrame, DeviceError, Presented, check_frame
 from engine.sim.bench import SimOptions, SimulatedBench
 from engine.sim.load import make_bench
 from engine.sim.truth import calibration_from_truth

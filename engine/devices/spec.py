@@ -10,7 +10,7 @@ The simulated bench's devices come from ``engine.devices.simulated`` and are not
 
 from __future__ import annotations
 
-from engine.calib.structure import FrameFormat
+from engine.base.frames import FrameFormat
 from engine.errors import SacError
 
 PROJECTOR_KINDS = ("null", "fullscreen")

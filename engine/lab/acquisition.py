@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from engine.acquisition.plan import Plan
+from engine.base.plan import Plan
 from engine.acquisition.sequencer import AcquisitionOptions, FrameEvent, Sequencer
 from engine.calib.structure import Calibration
 from engine.errors import SacError

@@ -28,6 +28,7 @@ def run_procedure(rig_name: str, *, seed: int = 0, depths_mm=(40.0, 80.0),
     faster stand-in in GUI tests.
     """
     from engine.calib import procedure as proc
+    from engine.devices.sim_stations import simulated_stations
     from engine.sim.truth import calibration_from_truth
 
     steps: list[str] = []
@@ -37,7 +38,7 @@ def run_procedure(rig_name: str, *, seed: int = 0, depths_mm=(40.0, 80.0),
         if on_step is not None:
             on_step(str(message))
 
-    stations = proc.simulated_stations(rig_name, seed=seed)
+    stations = simulated_stations(rig_name, seed=seed)
     layout = proc.layout_of_rig(rig_name)
     calibrate = procedure or proc.calibrate
     calibration = calibrate(stations, layout, depths_mm=depths_mm, radiometry=radiometry,

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.devices.ports import Presented
+from engine.base.ports import Presented
 from engine.errors import SacError
 from engine.lab.live import LatestSlot
 

@@ -17,7 +17,7 @@ import numpy as np
 from engine.acquisition.sequencer import AcquisitionOptions
 from engine.calib.io import load_calibration
 from engine.calib.structure import Calibration
-from engine.devices.ports import DeviceError
+from engine.base.ports import DeviceError
 from engine.devices.simulated import SimulatedRig
 from engine.errors import SacError
 from engine.lab.acquisition import LabAcquisition

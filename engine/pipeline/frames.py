@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from engine.acquisition.frame_id import spec_from_calibration, stamp_frame_id
-from engine.acquisition.plan import Step
+from engine.base.plan import Step
 from engine.calib.structure import Calibration
 from engine.errors import SacError
 from engine.patterns.sequence import PatternSequence

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.acquisition.plan import Step
+from engine.base.plan import Step
 from engine.calib.radiometric import Response, linearise
 from engine.calib.structure import Calibration
 from engine.errors import SacError

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 from typing import Callable
 
-from engine.acquisition.plan import Plan, Step
-from engine.devices.ports import Camera, Projector
+from engine.base.plan import Plan, Step
+from engine.base.ports import Camera, Projector
 
 
 def run_in_memory(projector: Projector, camera: Camera, plan: Plan,

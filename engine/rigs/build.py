@@ -18,7 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from engine.calib.structure import FrameFormat
+from engine.base.frames import FrameFormat
 from engine.errors import SacError
 from engine.geometry.pinhole import PinholeDevice, intrinsics_from_fov, look_at, reflect_device
 from engine.geometry.reference_plane import ReferencePlane

@@ -17,7 +17,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from engine.calib.structure import FrameFormat
+from engine.base.frames import FrameFormat
 from engine.devices.raw_linear import is_raw_path
 from engine.errors import SacError
 from engine.storage.atomic import write_bytes

@@ -12,7 +12,7 @@ import os
 from pathlib import Path
 from typing import Iterator
 
-from engine.acquisition.plan import Plan
+from engine.base.plan import Plan
 from engine.errors import SacError
 from engine.sessions.frames import file_is_whole
 from engine.sessions.manifest import inside

@@ -11,7 +11,7 @@ from __future__ import annotations
 from datetime import datetime, timezone
 from pathlib import Path
 
-from engine.acquisition.plan import Plan
+from engine.base.plan import Plan
 from engine.calib.structure import Calibration
 from engine.errors import SacError
 from engine.storage import atomic

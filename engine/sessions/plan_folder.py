@@ -14,9 +14,9 @@ from typing import Callable
 import cv2
 import numpy as np
 
-from engine.acquisition.plan import Plan, Step
+from engine.base.plan import Plan, Step
 from engine.calib.structure import Calibration
-from engine.devices.ports import check_frame
+from engine.base.frames import check_frame
 from engine.errors import SacError
 from engine.sessions import manifest as mf
 

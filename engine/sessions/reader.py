@@ -20,7 +20,7 @@ from typing import Iterator
 
 import numpy as np
 
-from engine.acquisition.plan import Plan, Step
+from engine.base.plan import Plan, Step
 from engine.calib.structure import Calibration
 from engine.devices.raw_linear import RAW_SUFFIXES
 from engine.errors import SacError

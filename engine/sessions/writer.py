@@ -12,9 +12,9 @@ from pathlib import Path
 
 import numpy as np
 
-from engine.acquisition.plan import Plan, Step
+from engine.base.plan import Plan, Step
 from engine.calib.structure import Calibration
-from engine.devices.ports import CapturedFrame
+from engine.base.ports import CapturedFrame
 from engine.errors import SacError
 from engine.sessions import manifest as mf
 from engine.sessions.frames import as_stack, write_frame

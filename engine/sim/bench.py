@@ -32,7 +32,7 @@ from dataclasses import dataclass, replace
 import cv2
 import numpy as np
 
-from engine.devices.ports import check_frame
+from engine.base.frames import check_frame
 from engine.rigs.build import RigGeometry
 from engine.sim import medium as medium_model
 from engine.sim.objects import Sphere, sample, transmittance

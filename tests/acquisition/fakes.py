@@ -16,9 +16,10 @@ import cv2
 import numpy as np
 
 from engine.acquisition.frame_id import FrameIdSpec, patch_as_seen
-from engine.acquisition.plan import Step
-from engine.calib.structure import Calibration, FrameFormat, VirtualDevice
-from engine.devices.ports import CapturedFrame, CaptureTimeout, DeviceError, Presented
+from engine.base.plan import Step
+from engine.base.frames import FrameFormat
+from engine.calib.structure import Calibration, VirtualDevice
+from engine.base.ports import CapturedFrame, CaptureTimeout, DeviceError, Presented
 
 PROJ_RC = (64, 96)
 CAM_RC = (60, 80)

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from engine.acquisition.plan import Plan
+from engine.base.plan import Plan
 from engine.sessions.reader import read_session
 
 from .fakes import make_calibration, truth_frames
@@ -27,7 +27,7 @@ sys.path.insert(0, sys.argv[1])
 from pathlib import Path
 from acquisition.fakes import make_calibration
 from acquisition.test_sequencer import run_sync
-from engine.acquisition.plan import Plan
+from engine.base.plan import Plan
 folder, trials, resume = Path(sys.argv[2]), int(sys.argv[3]), sys.argv[4] == "resume"
 outcome, _, _ = run_sync(folder, Plan(trials, {"kind": "test"}), make_calibration(),
                          resume=resume, period_s=0.01)

@@ -2,7 +2,7 @@ import json
 
 import pytest
 
-from engine.acquisition.plan import Plan
+from engine.base.plan import Plan
 from engine.errors import SacError
 
 

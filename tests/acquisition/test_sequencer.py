@@ -9,7 +9,7 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from engine.acquisition.plan import Plan
+from engine.base.plan import Plan
 from engine.acquisition.sequencer import AcquisitionOptions, Sequencer
 from engine.errors import SacError
 from engine.sessions.reader import read_session

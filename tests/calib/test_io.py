@@ -10,7 +10,8 @@ import engine.calib.io as calib_io
 from engine.storage import atomic
 from engine.calib.io import load_calibration, save_calibration
 from engine.calib.radiometric import gamma_response
-from engine.calib.structure import Calibration, FrameFormat, VirtualDevice
+from engine.base.frames import FrameFormat
+from engine.calib.structure import Calibration, VirtualDevice
 from engine.errors import SacError
 
 

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from engine.calib.parallax import fit_plane_parallax, parallax_from_displacements, views_of_target
-from engine.calib.structure import Calibration, FrameFormat, VirtualDevice
+from engine.base.frames import FrameFormat
+from engine.calib.structure import Calibration, VirtualDevice
 from engine.errors import SacError
 from engine.geometry.homography import device_from_plane
 from engine.geometry.pinhole import PinholeDevice, intrinsics_from_fov, look_at

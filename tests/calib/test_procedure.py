@@ -13,7 +13,8 @@ import pytest
 from engine.calib.io import load_calibration, save_calibration
 from engine.calib.board import board_lattice
 from engine.calib.procedure import (calibrate, compare_with_truth, layout_of_rig,
-                                    flat_frame, measure_radiometry, shoot, simulated_stations)
+                                    flat_frame, measure_radiometry, shoot)
+from engine.devices.sim_stations import simulated_stations
 from engine.calib.regions import find_regions
 from engine.demo.run import run_demo
 from engine.errors import SacError
@@ -141,7 +142,7 @@ class _Flat:
         pass
 
     def capture(self):
-        from engine.devices.ports import CapturedFrame
+        from engine.base.ports import CapturedFrame
         return CapturedFrame(np.full((1, *self.shape_rc), self.level, np.uint16), 0.0, self.exposure_s)
 
 

@@ -230,7 +230,8 @@ def test_simulated_bench_gamma_camera_and_projector_calibrated_to_linear():
 
 def test_responses_from_a_calibration():
     from engine.calib.radiometric import camera_response_of, projector_response_of
-    from engine.calib.structure import Calibration, FrameFormat
+    from engine.base.frames import FrameFormat
+    from engine.calib.structure import Calibration
 
     def calib(radiometry, camera_format):
         return Calibration("r", (10, 10), 1.0, 100.0, (), (), FrameFormat(1, (8, 8), "uint8"),

@@ -86,7 +86,7 @@ def main():
                 out({"refused": str(exc)})
         return
     if job["mode"] == "unserved":  # a worker shows while the GUI thread is busy elsewhere
-        from engine.devices.ports import DeviceError
+        from engine.base.ports import DeviceError
         proj = FullscreenProjector(job["screen"], frame_shape=(1, *job["shape_rc"]),
                                    present_timeout_s=0.5)
         proj.open()

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from engine.devices.folder_camera import FolderCamera
-from engine.devices.ports import Camera, CaptureTimeout, DeviceError
+from engine.base.ports import Camera, CaptureTimeout, DeviceError
 from engine.devices.raw_linear import decode_raw_linear
 from engine.errors import SacError
 

@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 
 from engine.devices.null_projector import NullProjector
-from engine.devices.ports import Projector
+from engine.base.ports import Projector
 from engine.errors import SacError
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from engine.devices.opencv_camera import OpenCVCamera
-from engine.devices.ports import Camera, CaptureTimeout, DeviceError
+from engine.base.ports import Camera, CaptureTimeout, DeviceError
 from engine.errors import SacError
 
 

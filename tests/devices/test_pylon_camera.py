@@ -11,7 +11,7 @@ os.environ.setdefault("PYLON_CAMEMU", "2")  # before pypylon is first imported
 pytest.importorskip("pypylon", reason="pypylon not installed (pip install 'sac[pylon]')")
 
 from engine.devices.controls import CameraControls, apply_controls  # noqa: E402
-from engine.devices.ports import Camera, DeviceError  # noqa: E402
+from engine.base.ports import Camera, DeviceError  # noqa: E402
 from engine.devices.pylon_camera import PylonCamera, available_cameras  # noqa: E402
 from engine.errors import SacError  # noqa: E402
 

@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from engine.calib.structure import FrameFormat
+from engine.base.frames import FrameFormat
 from engine.devices.spec import camera_from_spec, projector_from_spec
 from engine.errors import SacError
 

@@ -2,7 +2,7 @@
 
 from functools import lru_cache
 
-from engine.devices.ports import CaptureTimeout
+from engine.base.ports import CaptureTimeout
 from engine.lab.model import open_bench
 
 

@@ -7,7 +7,7 @@ import cv2
 import numpy as np
 import pytest
 
-from engine.devices.ports import Presented
+from engine.base.ports import Presented
 from engine.errors import SacError
 from engine.lab.devices import MirroredProjector, screen_check
 from engine.lab.export import export_image

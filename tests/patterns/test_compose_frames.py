@@ -7,7 +7,8 @@ import cv2
 import numpy as np
 import pytest
 
-from engine.calib.structure import Calibration, FrameFormat, VirtualDevice
+from engine.base.frames import FrameFormat
+from engine.calib.structure import Calibration, VirtualDevice
 from engine.errors import SacError
 from engine.geometry.homography import (apply_homography, device_from_plane, orientation_sign,
                                         translation)

@@ -12,7 +12,8 @@ import cv2
 import numpy as np
 import pytest
 
-from engine.calib.structure import Calibration, FrameFormat, VirtualDevice
+from engine.base.frames import FrameFormat
+from engine.calib.structure import Calibration, VirtualDevice
 from engine.recon.rectify import camera_shifts_px, plan_rectification, rectify, refocus
 from engine.recon.sap import combine_views
 

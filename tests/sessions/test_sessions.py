@@ -10,8 +10,8 @@ import cv2
 import numpy as np
 import pytest
 
-from engine.acquisition.plan import Plan
-from engine.devices.ports import CapturedFrame
+from engine.base.plan import Plan
+from engine.base.ports import CapturedFrame
 from engine.errors import SacError
 from engine.sessions.manifest import build_manifest, write_json_atomic
 from engine.sessions.reader import iter_frames, open_session, read_session
@@ -225,7 +225,7 @@ def test_frames_from_other_software_are_read_by_name(tmp_path, calibration):
 def test_raw_frames_are_kept_as_delivered_and_decoded_linearly(tmp_path, shared_data):
     from dataclasses import replace
 
-    from engine.calib.structure import FrameFormat
+    from engine.base.frames import FrameFormat
     from engine.devices.raw_linear import decode_raw_linear
 
     raw = shared_data / "raw-kodak-dc50" / "RAW_KODAK_DC50.KDC"

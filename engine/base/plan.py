@@ -1,0 +1,137 @@
+"""An acquisition plan: the ordered steps to show and capture, and the pattern parameters.
+
+The plan holds no frames and not even a list of steps: step ``i`` is computed on demand, so a
+1000-trial acquisition takes the same memory as a 10-trial one. The projector frame of a step
+comes from a callable ``frame_for_step(step) -> (count, rows, cols)`` that the caller supplies
+(the pattern engine's compose function), so the plan stays JSON-ready.
+
+Order: the optional ``dark`` step (every projector off), the optional ``floodlit`` step (every
+projector fully on), the optional ``coaxial`` step (only the projector coaxial with the camera
+on, for the measured coaxial share), then ``trials`` coded trials.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from typing import Iterator
+
+from engine.errors import SacError
+
+KINDS = ("dark", "floodlit", "coaxial", "trial")
+PLAN_SCHEMA = "sac-plan"
+
+
+@dataclass(frozen=True)
+class Step:
+    """One show-and-capture step.
+
+    Attributes
+    ----------
+    index : position in the plan, from 0.
+    kind : "dark" | "floodlit" | "coaxial" | "trial".
+    trial : the trial number for ``kind == "trial"``, else None.
+    frame_id : the id stamped into the projector frame (``index mod 2 ** id_bits``).
+    """
+
+    index: int
+    kind: str
+    trial: int | None
+    frame_id: int
+
+    @property
+    def name(self) -> str:
+        """File stem of the step's frames: ``000003_trial_0001``, ``000000_floodlit``."""
+        stem = f"{self.index:06d}_{self.kind}"
+        return stem if self.trial is None else f"{stem}_{self.trial:04d}"
+
+    def to_dict(self) -> dict:
+        return {"index": self.index, "kind": self.kind, "trial": self.trial,
+                "frame_id": self.frame_id}
+
+
+@dataclass(frozen=True)
+class Plan:
+    """The steps of an acquisition, computed on demand.
+
+    Attributes
+    ----------
+    trials : number of coded trials.
+    pattern : JSON-ready pattern parameters (kind, tile_px, margin_px, depth_mm, seed ...).
+    dark, floodlit, coaxial : whether those steps come before the trials.
+    id_bits : bits of the frame-id code (ids wrap modulo ``2 ** id_bits``).
+    """
+
+    trials: int
+    pattern: dict = field(default_factory=dict)
+    dark: bool = False
+    floodlit: bool = True
+    coaxial: bool = False
+    id_bits: int = 10
+
+    def __post_init__(self):
+        if not isinstance(self.trials, int) or self.trials < 0:
+            raise SacError(f"trials must be a non-negative integer, got {self.trials!r}")
+        if len(self) == 0:
+            raise SacError("the plan has no steps: give trials >= 1 or a floodlit/dark step")
+        if not isinstance(self.id_bits, int) or not 1 <= self.id_bits <= 24:
+            raise SacError(f"id_bits must be an integer in 1..24, got {self.id_bits!r}")
+        try:
+            json.dumps(self.pattern, allow_nan=False)
+        except (TypeError, ValueError) as exc:
+            raise SacError(f"pattern parameters must be JSON-ready: {exc}") from None
+
+    @property
+    def _head(self) -> tuple[str, ...]:
+        return tuple(k for k, on in (("dark", self.dark), ("floodlit", self.floodlit),
+                                     ("coaxial", self.coaxial)) if on)
+
+    def __len__(self) -> int:
+        return len(self._head) + self.trials
+
+    def step(self, index: int) -> Step:
+        """Step ``index`` (0 <= index < len(plan))."""
+        if not 0 <= index < len(self):
+            raise SacError(f"step {index} is outside the plan's {len(self)} steps")
+        head = self._head
+        fid = index % (2 ** self.id_bits)
+        if index < len(head):
+            return Step(index, head[index], None, fid)
+        return Step(index, "trial", index - len(head), fid)
+
+    def steps(self, start: int = 0) -> Iterator[Step]:
+        """Iterate the steps from ``start`` on, one at a time."""
+        for i in range(start, len(self)):
+            yield self.step(i)
+
+    def summary(self) -> dict:
+        """Counts per kind, as written in a session manifest."""
+        counts = {k: 1 for k in self._head}
+        counts["trial"] = self.trials
+        return {"steps": len(self), "counts": counts}
+
+    def to_dict(self) -> dict:
+        return {"schema": PLAN_SCHEMA, "trials": self.trials, "dark": self.dark,
+                "floodlit": self.floodlit, "coaxial": self.coaxial, "id_bits": self.id_bits,
+                "pattern": self.pattern, **self.summary()}
+
+    @staticmethod
+    def from_dict(data: dict) -> "Plan":
+        if not isinstance(data, dict) or data.get("schema") != PLAN_SCHEMA:
+            raise SacError(f"plan: field 'schema' must be {PLAN_SCHEMA!r}")
+        known = {"schema", "trials", "dark", "floodlit", "coaxial", "id_bits", "pattern",
+                 "steps", "counts"}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise SacError(f"plan has unknown field(s) {', '.join(map(repr, unknown))}")
+        try:
+            plan = Plan(int(data["trials"]), dict(data.get("pattern", {})),
+                        bool(data.get("dark", False)), bool(data.get("floodlit", True)),
+                        bool(data.get("coaxial", False)), int(data.get("id_bits", 10)))
+        except KeyError as exc:
+            raise SacError(f"plan is missing field {exc.args[0]!r}") from None
+        except (TypeError, ValueError) as exc:
+            raise SacError(f"plan has a malformed field: {exc}") from None
+        if "steps" in data and data["steps"] != len(plan):
+            raise SacError(f"plan says {data['steps']} steps but its fields give {len(plan)}")
+        return plan
