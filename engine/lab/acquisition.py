@@ -22,7 +22,7 @@ from engine.calib.structure import Calibration
 from engine.errors import SacError
 from engine.lab.convergence import ConvergenceTracker
 from engine.lab.live import LatestSlot
-from engine.lab.refocus import reference_views
+from engine.lab.refocus import FloodlitFrame
 from engine.patterns import PatternSequence
 from engine.pipeline.frames import PlanFrames
 from engine.pipeline.listener import ConfocalListener
@@ -79,7 +79,7 @@ class LabAcquisition:
     products : ``LatestSlot`` of ``(steps_seen, Products)``.
     convergence_points() : one point per coded trial (the convergence plot).
     floodlit_frame : the floodlit step's camera frame, once captured.
-    floodlit_ref : its views rectified on the reference plane (``Estimate``), for refocusing.
+    floodlit : ``FloodlitFrame`` of it and the calibration, for refocusing.
     progress, state, message : the newest ``Progress`` and sequencer state/message.
     """
 
@@ -99,7 +99,7 @@ class LabAcquisition:
         self.listener = ConfocalListener(calibration, patterns, depth_mm=self.depth_mm, workers=1)
         self.frames, self.views, self.products = LatestSlot(), LatestSlot(), LatestSlot()
         self.floodlit_frame: np.ndarray | None = None
-        self.floodlit_ref = None  # its views on the reference plane (Estimate), for refocusing
+        self.floodlit: FloodlitFrame | None = None  # for refocusing
         self.progress = None
         self.started = False
         self.state, self.message = "idle", ""
@@ -189,7 +189,7 @@ class LabAcquisition:
                         self._points.append(point)
             if event.step.kind == "floodlit":
                 self.floodlit_frame = np.array(event.frame, copy=True)
-                self.floodlit_ref = reference_views(self.calibration, self.floodlit_frame)
+                self.floodlit = FloodlitFrame(self.calibration, self.floodlit_frame)
             self.frames.put((event.step, event.frame))
             self.views.put(views)
             last = event.step.index == self.total - 1

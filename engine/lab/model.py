@@ -24,14 +24,14 @@ from engine.lab.acquisition import LabAcquisition
 from engine.lab.devices import MirroredProjector
 from engine.lab.live import LatestSlot
 from engine.lab.patterns import PatternSettings, pattern_summary
-from engine.lab.refocus import reference_views
+from engine.lab.refocus import FloodlitFrame
 from engine.patterns import PatternSequence
 from engine.pipeline.listener import ConfocalListener, camera_linearizer
 from engine.pipeline.products import Products, make_products, matte_frame, view_matte
 from engine.pipeline.replay import replay
 from engine.recon.estimate import Estimate
 from engine.recon.rectify import plan_rectification, rectify
-from engine.recon.sap import combine_views, refocused_aperture
+from engine.recon.sap import combine_views
 from engine.sessions.reader import Session, open_session
 
 
@@ -59,13 +59,13 @@ class LitResult:
 @dataclass(frozen=True)
 class Reprocessed:
     """A saved session reconstructed again: its ``Session``, listener and products, and its
-    floodlit views rectified on the reference plane (for refocusing)."""
+    floodlit frame (for refocusing)."""
 
     session: Session
     listener: ConfocalListener
     products: Products
     depth_mm: float
-    floodlit_ref: Estimate | None = None
+    floodlit: FloodlitFrame | None = None
 
 
 def reprocess_session(folder, *, estimator: str = "normalized") -> Reprocessed:
@@ -75,7 +75,7 @@ def reprocess_session(folder, *, estimator: str = "normalized") -> Reprocessed:
 
     def keep_floodlit(step, frame):
         if step.kind == "floodlit":
-            floodlit.append(reference_views(session.calibration, frame))
+            floodlit.append(FloodlitFrame(session.calibration, np.array(frame, copy=True)))
 
     listener = replay(session, on_step=keep_floodlit)
     products = make_products(listener, estimator=estimator)
@@ -124,9 +124,8 @@ class LabModel:
         # Held while one action drives the devices (starting a run, lighting, snapping), so
         # two worker threads never capture at once.
         self._devices = threading.Lock()
-        # (calibration, floodlit views on the reference plane) behind the products: what the
-        # depth slider refocuses.
-        self.floodlit_source: tuple[Calibration, Estimate] | None = None
+        # the floodlit frame behind the products: what the depth slider refocuses
+        self.floodlit_source: FloodlitFrame | None = None
 
     # Bench and calibration ---------------------------------------------------------------
     def set_bench(self, rig: SimulatedRig, rig_name: str, scene_name: str) -> None:
@@ -315,24 +314,25 @@ class LabModel:
             return None
         acq = self.acquisition
         self.products, self.products_depth_mm = item[1], acq.depth_mm
-        if acq.floodlit_ref is not None:
-            self.floodlit_source = (acq.calibration, acq.floodlit_ref)
+        if acq.floodlit is not None:
+            self.floodlit_source = acq.floodlit
         return self.products
 
     def adopt(self, reprocessed: Reprocessed) -> Products:
         self.products, self.products_depth_mm = reprocessed.products, reprocessed.depth_mm
-        if reprocessed.floodlit_ref is not None:
-            self.floodlit_source = (reprocessed.session.calibration, reprocessed.floodlit_ref)
+        if reprocessed.floodlit is not None:
+            self.floodlit_source = reprocessed.floodlit
         return self.products
 
     # Refocusing, mattes, relighting --------------------------------------------------------
-    def refocused_sap(self, depth_mm: float) -> Estimate:
-        """SAP of the floodlit views refocused to ``depth_mm`` (the depth slider; milliseconds:
-        the views were rectified on the reference plane by the acquisition's thread)."""
+    def refocused_sap(self, depth_mm: float, *, tilt_rows_deg: float = 0.0,
+                      tilt_cols_deg: float = 0.0) -> Estimate:
+        """SAP of the floodlit frame refocused to the plane ``depth_mm`` (tilted): the depth
+        slider and tilt controls. Each view is sampled once from the frame (0.1-0.2 s)."""
         if self.floodlit_source is None:
             raise SacError("no floodlit frame yet: run an acquisition or open a session")
-        calibration, views = self.floodlit_source
-        return refocused_aperture(views.image, calibration, float(depth_mm), valid=views.valid)
+        return self.floodlit_source.sap_at(depth_mm, tilt_rows_deg=tilt_rows_deg,
+                                           tilt_cols_deg=tilt_cols_deg)
 
     def matte(self, *, lo: float, hi: float | None = None, inverse: bool = False) -> np.ndarray:
         """Holdout matte (or its inverse) of the current products, float32 (rows, cols)."""

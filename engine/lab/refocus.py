@@ -1,23 +1,32 @@
-"""Floodlit views kept on the reference plane, so the depth slider only shifts them."""
+"""The floodlit frame behind the products, kept raw so that the depth slider samples it once."""
 
 from __future__ import annotations
+
+from dataclasses import dataclass
 
 import numpy as np
 
 from engine.calib.structure import Calibration
 from engine.pipeline.listener import camera_linearizer
 from engine.recon.estimate import Estimate
-from engine.recon.rectify import plan_rectification, rectify
+from engine.recon.sap import sap_at_plane
 
 
-def reference_views(calibration: Calibration, frame: np.ndarray) -> Estimate:
-    """A camera frame (count, rows, cols) rectified on the reference plane.
+@dataclass(frozen=True)
+class FloodlitFrame:
+    """A floodlit camera frame (count, rows, cols) and the calibration it was taken with.
 
-    Returns an ``Estimate`` of (V, rows, cols) float32 linear views with their validity
-    (nothing flagged saturated). ``engine.recon.sap.refocused_aperture`` refocuses them to any
-    depth exactly (plane + parallax is a shift of reference-plane views), in milliseconds;
-    the rectification plan costs ~0.2 s, so this runs on a worker thread.
+    ``sap_at`` refocuses it to any (tilted) plane by sampling every view once from the frame
+    through that plane's homographies (``engine.recon.sap.sap_at_plane``); shifting views
+    rectified on the reference plane would resample twice and be exact only when every camera
+    lies on one aperture plane. About 0.1-0.2 s on the demo rig (the rectification plan).
     """
-    plan = plan_rectification(calibration)
-    views = rectify(frame, plan, linearize=camera_linearizer(calibration))
-    return Estimate(views, plan.valid, np.zeros_like(plan.valid))
+
+    calibration: Calibration
+    frame: np.ndarray
+
+    def sap_at(self, depth_mm: float, *, tilt_rows_deg: float = 0.0, tilt_cols_deg: float = 0.0,
+               method: str = "mean") -> Estimate:
+        return sap_at_plane(self.frame, self.calibration, float(depth_mm),
+                            tilt_rows_deg=tilt_rows_deg, tilt_cols_deg=tilt_cols_deg, method=method,
+                            linearize=camera_linearizer(self.calibration))

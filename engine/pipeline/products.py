@@ -12,7 +12,7 @@ from engine.errors import SacError
 from engine.projection.compose import compose_projector_frame
 from engine.recon.estimate import Estimate
 from engine.recon.matte import holdout_matte, inverse_matte
-from engine.recon.sap import confocal_sap, refocused_aperture
+from engine.recon.sap import combine_views, confocal_sap
 from engine.recon.separation import separate_direct_global
 
 ESTIMATORS = ("normalized", "differential", "paper_eq", "scanned")
@@ -66,7 +66,8 @@ def make_products(listener, *, estimator: str = "normalized", sap_method: str = 
         raise SacError("no trials acquired yet: nothing to reconstruct")
     calibration = listener.calibration
     floodlit = acc.floodlit()
-    sap = refocused_aperture(floodlit.image, calibration, 0.0, valid=floodlit.valid, method=sap_method)
+    # the views were sampled once, at the acquisition's focal plane: combine them as they are
+    sap = combine_views(floodlit.image, valid=floodlit.valid, method=sap_method)
     names = tuple(dict.fromkeys((*estimators, estimator)))
     confocal = {name: estimator_views(acc, name) for name in names}
     combined = confocal_sap(confocal[estimator], method=sap_method)

@@ -19,9 +19,7 @@ from engine.calib.poses import (calibration_from_poses, intrinsics_from_fov, rea
 from engine.calib.structure import Calibration
 from engine.errors import SacError
 from engine.imageio import read_image
-from engine.recon.estimate import Estimate
-from engine.recon.rectify import plan_rectification, rectify
-from engine.recon.sap import combine_views
+from engine.recon.sap import sap_at_plane
 
 _IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp", ".pgm")
 
@@ -137,17 +135,6 @@ def posed_calibration(poses_path, images_dir, *, fov_deg: float | None = None,
     calibration = calibration_from_poses(poses, plane, units_mm=units_mm, dtype=str(frames[0].dtype),
                                          name=f"{fmt}:{poses_path.stem}")
     return calibration, np.stack(frames)
-
-
-def sap_at_plane(frames: np.ndarray, calibration: Calibration, depth_mm: float, *,
-                 tilt_rows_deg: float = 0.0, tilt_cols_deg: float = 0.0, method: str = "mean",
-                 linearize=None) -> Estimate:
-    """SAP image of the focal plane ``depth_mm`` (tilted): each view sampled once from its frame
-    through ``calibration.at_depth(...)``, combined over the views valid there."""
-    at = calibration.at_depth(depth_mm, tilt_rows_deg=tilt_rows_deg, tilt_cols_deg=tilt_cols_deg)
-    plan = plan_rectification(at)
-    views = rectify(frames, plan, linearize=linearize)
-    return combine_views(views, valid=plan.valid, method=method)
 
 
 def refocus_stack(frames: np.ndarray, calibration: Calibration, depths_mm, *,

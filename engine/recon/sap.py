@@ -19,7 +19,7 @@ import numpy as np
 from engine.calib.structure import Calibration
 from engine.errors import SacError
 from engine.recon.estimate import Estimate
-from engine.recon.rectify import camera_shifts_px, refocus
+from engine.recon.rectify import plan_rectification, rectify, refocus
 
 METHODS = ("mean", "median", "trimmed")
 _BLOCK_ELEMENTS = 1 << 15  # pixels per block: V planes of this size stay in L2 cache
@@ -198,16 +198,24 @@ def synthetic_aperture(views: np.ndarray, *, valid: np.ndarray | None = None,
     return combine_views(views, valid=valid, method=method, trim_fraction=trim_fraction)
 
 
-def refocused_aperture(views: np.ndarray, calibration: Calibration, depth_mm: float, *,
-                       valid: np.ndarray | None = None, method: str = "mean",
-                       trim_fraction: float = 0.25) -> Estimate:
-    """SAP focused on the plane ``depth_mm`` in front of the reference plane (plane + parallax)."""
-    if views.shape[0] != len(calibration.cameras):
-        raise SacError(f"views hold {views.shape[0]} cameras, the calibration has "
-                       f"{len(calibration.cameras)}")
-    shifts = None if depth_mm == 0 else camera_shifts_px(calibration, depth_mm)
-    return synthetic_aperture(views, valid=valid, shifts_cr=shifts, method=method,
-                              trim_fraction=trim_fraction)
+def sap_at_plane(frames: np.ndarray, calibration: Calibration, depth_mm: float, *,
+                 tilt_rows_deg: float = 0.0, tilt_cols_deg: float = 0.0, method: str = "mean",
+                 linearize=None, trim_fraction: float = 0.25) -> Estimate:
+    """SAP image of the focal plane ``depth_mm`` (optionally tilted) from camera frames.
+
+    Each view is sampled once, from its camera frame through the homography of that plane
+    (``calibration.at_depth``): not rectified on the reference plane and then shifted, which
+    would resample twice and be exact only for devices on one aperture plane.
+
+    Parameters
+    ----------
+    frames : (count, rows, cols) raw camera frames (the calibration's camera format).
+    linearize : optional ``frames -> linear light`` (``engine.pipeline.listener.camera_linearizer``).
+    """
+    at = calibration.at_depth(depth_mm, tilt_rows_deg=tilt_rows_deg, tilt_cols_deg=tilt_cols_deg)
+    plan = plan_rectification(at)
+    views = rectify(frames, plan, linearize=linearize, what="SAP frame")
+    return combine_views(views, valid=plan.valid, method=method, trim_fraction=trim_fraction)
 
 
 def confocal_sap(confocal: Estimate, *, shifts_cr: np.ndarray | None = None,

@@ -7,7 +7,7 @@ from engine.errors import SacError
 from engine.recon.estimate import Estimate
 from engine.recon.handmade import grid_calibration
 from engine.recon.rectify import camera_shifts_px, refocus, shift_mask
-from engine.recon.sap import (combine_views, confocal_sap, refocused_aperture, selection_network,
+from engine.recon.sap import (combine_views, confocal_sap, selection_network, synthetic_aperture,
                               sorting_network)
 
 
@@ -134,7 +134,7 @@ def test_sap_sees_through_an_occluder_and_refocuses_onto_it():
     assert few.mean() > 0.85
     np.testing.assert_allclose(images["median"][few], background[few], atol=1e-6)
     # refocused to the occluder's depth the leaves line up: sharp and dark where they are
-    at_leaves = refocused_aperture(views, cal, 100.0, method="median")
+    at_leaves = synthetic_aperture(views, shifts_cr=shifts, method="median")
     seen = at_leaves.valid
     assert at_leaves.image[leaves & seen].mean() < 0.1
     focal = combine_views(views, method="median").image
