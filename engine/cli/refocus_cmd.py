@@ -124,12 +124,12 @@ def register(subparsers) -> None:
     p.add_argument("--fov-deg", type=float, default=None,
                    help="horizontal field of view in degrees, for poses without intrinsics (AOS)")
     p.add_argument("--units-mm", type=float, default=1000.0,
-                   help="millimetres per world unit of the poses (1000: metres)")
+                   help="mm per world unit of the poses (1000: metres)")
     p.add_argument("--plane-distance", type=float, default=None,
                    help="COLMAP: reference plane distance along the mean viewing direction, world "
                         "units (default: the median depth of points3D.txt)")
     p.add_argument("--ref-px-mm", type=float, default=None,
-                   help="reference pixel size in mm (default: the median ground resolution)")
+                   help="reference pixel size, mm (default: the median ground resolution)")
     p.add_argument("--ref-shape", default=None,
                    help="ROWS,COLS of the reference grid (default: the images' size)")
     p.add_argument("--out", required=True, help="output folder")
