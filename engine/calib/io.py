@@ -83,7 +83,10 @@ def load_calibration(path, *, rig_name: str | None = None) -> Calibration:
         raise SacError(f"{source}: not a sac calibration file (field 'schema' must be 'sac-calibration')")
     data = check_version(data, schema="sac-calibration", version=SCHEMA_VERSION, source=source,
                          migrations=MIGRATIONS, advice="recalibrate")
-    calibration = Calibration.from_dict(data)
+    try:
+        calibration = Calibration.from_dict(data)
+    except SacError as exc:
+        raise SacError(f"{source}: {exc}") from None
     if rig_name is not None and calibration.rig_name != rig_name:
         raise SacError(f"{path}: this calibration is for rig {calibration.rig_name!r}, not "
                        f"{rig_name!r}; calibrate rig {rig_name!r} or pick its file")

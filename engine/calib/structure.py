@@ -26,8 +26,15 @@ import numpy as np
 
 from engine.base.frames import FrameFormat
 from engine.errors import SacError
+from engine.storage.fields import Fields
+from engine.storage.limits import MAX_LENGTH_MM, MAX_SIDE_PX, check_image_shape
 
 SCHEMA_VERSION = 1
+_CALIBRATION_FIELDS = {"schema", "schema_version", "rig_name", "ref_shape_rc", "ref_px_mm",
+                       "focal_distance_mm", "source", "projector_format", "camera_format",
+                       "projectors", "cameras", "errors", "radiometry", "frame_id"}
+_DEVICE_FIELDS = {"name", "physical_index", "region_rc", "frame_from_ref", "aperture_ref_px",
+                  "coaxial_with", "height_mm"}
 _DEPTH_CACHE_SIZE = 8  # depths kept per calibration (a sweep revisits few at a time)
 
 
@@ -205,46 +212,44 @@ class Calibration:
 
     @staticmethod
     def from_dict(data: dict) -> "Calibration":
-        if not isinstance(data, dict) or data.get("schema") != "sac-calibration":
+        """Validate a calibration document field by field (errors name the field)."""
+        top = Fields(data, "", known=_CALIBRATION_FIELDS)
+        if top.raw("schema", None) != "sac-calibration":
             raise SacError("not a sac calibration file (field 'schema' must be 'sac-calibration')")
-        version = data.get("schema_version")
+        version = top.integer("schema_version")
         if version != SCHEMA_VERSION:
             raise SacError(f"calibration schema_version {version!r} is not supported "
                            f"(expected {SCHEMA_VERSION})")
-        try:
-            def dev(d: dict) -> VirtualDevice:
-                H = np.asarray(d["frame_from_ref"], float)
-                if H.shape != (3, 3) or not np.all(np.isfinite(H)):
-                    raise SacError(f"device {d.get('name')!r}: frame_from_ref must be a finite 3x3 matrix")
-                height = d.get("height_mm")
-                if height is not None and not (np.isfinite(float(height)) and float(height) > 0):
-                    raise SacError(f"device {d.get('name')!r}: height_mm must be a positive number")
-                return VirtualDevice(str(d["name"]), int(d["physical_index"]),
-                                     tuple(int(v) for v in d["region_rc"]), H,
-                                     np.asarray(d["aperture_ref_px"], float),
-                                     None if d.get("coaxial_with") is None else int(d["coaxial_with"]),
-                                     None if height is None else float(height))
 
-            def fmt(f: dict) -> FrameFormat:
-                white = f.get("white_level")
-                return FrameFormat(int(f["count"]), tuple(int(v) for v in f["shape_rc"]),
-                                   str(f["dtype"]), int(f.get("channels", 1)),
-                                   None if white is None else int(white))
+        def fmt(key: str) -> FrameFormat:
+            f = top.sub(key, known={"count", "shape_rc", "dtype", "channels", "white_level"})
+            count = f.integer("count", low=1, high=256)
+            shape = f.vector("shape_rc", 2, integer=True, positive=True, high=MAX_SIDE_PX)
+            check_image_shape(shape, name=f"field '{key}.shape_rc'", count=count)
+            return FrameFormat(count, shape, f.string("dtype", choices=("uint8", "uint16")),
+                               f.integer("channels", 1, low=1, high=3),
+                               f.optional("white_level", "integer", low=1, high=65535))
 
-            return Calibration(
-                rig_name=str(data["rig_name"]),
-                ref_shape_rc=tuple(int(v) for v in data["ref_shape_rc"]),
-                ref_px_mm=float(data["ref_px_mm"]),
-                focal_distance_mm=float(data["focal_distance_mm"]),
-                projectors=tuple(dev(p) for p in data["projectors"]),
-                cameras=tuple(dev(c) for c in data["cameras"]),
-                projector_format=fmt(data["projector_format"]),
-                camera_format=fmt(data["camera_format"]),
-                source=str(data.get("source", "measured")),
-                errors=dict(data.get("errors", {})),
-                radiometry=dict(data.get("radiometry", {})),
-                frame_id=dict(data.get("frame_id", {})))
-        except KeyError as exc:
-            raise SacError(f"calibration file is missing field {exc.args[0]!r}") from None
-        except (TypeError, ValueError) as exc:
-            raise SacError(f"calibration file has a malformed field: {exc}") from None
+        def dev(d: Fields) -> VirtualDevice:
+            return VirtualDevice(d.string("name"), d.integer("physical_index", low=0, high=255),
+                                 d.vector("region_rc", 4, integer=True, low=0, high=MAX_SIDE_PX),
+                                 d.matrix("frame_from_ref", (3, 3)),
+                                 np.array(d.vector("aperture_ref_px", 2, low=-1e7, high=1e7)),
+                                 d.optional("coaxial_with", "integer", low=0, high=4095),
+                                 d.optional("height_mm", "number", positive=True,
+                                            high=MAX_LENGTH_MM))
+
+        ref_shape = top.vector("ref_shape_rc", 2, integer=True, positive=True, high=MAX_SIDE_PX)
+        check_image_shape(ref_shape, name="field 'ref_shape_rc'")
+        devices = {key: tuple(dev(d) for d in top.items(key, known=_DEVICE_FIELDS, low=1, high=4096))
+                   for key in ("projectors", "cameras")}
+        return Calibration(
+            rig_name=top.string("rig_name"), ref_shape_rc=ref_shape,
+            ref_px_mm=top.number("ref_px_mm", positive=True, high=100.0),
+            focal_distance_mm=top.number("focal_distance_mm", positive=True, high=MAX_LENGTH_MM),
+            projectors=devices["projectors"], cameras=devices["cameras"],
+            projector_format=fmt("projector_format"), camera_format=fmt("camera_format"),
+            source=top.string("source", "measured"),
+            errors=dict(top.sub("errors", default={}).data),
+            radiometry=dict(top.sub("radiometry", default={}).data),
+            frame_id=dict(top.sub("frame_id", default={}).data))

@@ -11,6 +11,8 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from engine.cli.numbers import integer, number
+from engine.storage.limits import MAX_LENGTH_MM, MAX_SETTLE_S, MAX_TIMEOUT_S, MAX_TRIALS
 from engine.cli.explain import add_command, add_quiet_argument
 from engine.cli.progress import ProgressLine, sequencer_progress
 from engine.errors import SacError
@@ -26,14 +28,14 @@ def add_pattern_arguments(p) -> None:
                    help="calibration JSON (default on the simulated bench: its true geometry)")
     p.add_argument("--pattern", default="sinuous", metavar="FAMILY",
                    help=f"pattern family: {', '.join(FAMILIES)} (see sac patterns)")
-    p.add_argument("--trials", type=int, default=32, help="number of pattern trials N")
-    p.add_argument("--tile-px", type=int, default=16, help="tile side, reference-grid px")
-    p.add_argument("--margin-px", type=int, default=2,
+    p.add_argument("--trials", type=integer(low=1, high=MAX_TRIALS), default=32, help="number of pattern trials N")
+    p.add_argument("--tile-px", type=integer(low=1, high=4096), default=16, help="tile side, reference-grid px")
+    p.add_argument("--margin-px", type=integer(low=0, high=4096), default=2,
                    help="lit margin around each extracted tile, reference-grid px")
-    p.add_argument("--fill", type=float, default=0.5, help="fraction of tiles lit per trial")
-    p.add_argument("--depth-mm", type=float, default=0.0,
+    p.add_argument("--fill", type=number(low=0.0, high=1.0), default=0.5, help="fraction of tiles lit per trial")
+    p.add_argument("--depth-mm", type=number(low=-MAX_LENGTH_MM, high=MAX_LENGTH_MM, unit="mm"), default=0.0,
                    help="focal plane of the patterns, mm in front of the reference plane")
-    p.add_argument("--seed", type=int, default=0, help="pattern (and simulated noise) seed")
+    p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="pattern (and simulated noise) seed")
     p.add_argument("--dark", action="store_true", help="add a dark step before the trials")
     p.add_argument("--no-floodlit", action="store_true", help="omit the floodlit step")
     p.add_argument("--coaxial", action="store_true",
@@ -42,10 +44,10 @@ def add_pattern_arguments(p) -> None:
 
 def add_device_options(p) -> None:
     """The capture options shared by ``sac acquire`` and ``sac sweep``."""
-    p.add_argument("--settle-s", type=float, default=0.0,
+    p.add_argument("--settle-s", type=number(low=0.0, high=MAX_SETTLE_S, unit="s"), default=0.0,
                    help="wait after each frame is shown, s (a real projector's latency)")
-    p.add_argument("--timeout-s", type=float, default=5.0, help="capture time-out, s")
-    p.add_argument("--retries", type=int, default=3, help="failed captures allowed per step")
+    p.add_argument("--timeout-s", type=number(positive=True, high=MAX_TIMEOUT_S, unit="s"), default=5.0, help="capture time-out, s")
+    p.add_argument("--retries", type=integer(low=0, high=100), default=3, help="failed captures allowed per step")
     p.add_argument("--verify", default="auto", choices=("auto", "frame-id", "brightness", "none"),
                    help="how each capture is checked to show the frame it should")
 

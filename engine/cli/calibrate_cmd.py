@@ -7,6 +7,7 @@ is asked to place the screen or the board at each depth.
 
 from __future__ import annotations
 
+from engine.cli.numbers import integer, number
 from engine.cli.explain import add_command
 from engine.errors import SacError
 
@@ -84,9 +85,9 @@ def register(subparsers) -> None:
     p.add_argument("--rig", default="demo", help="a shipped rig name (sac rigs) or a rig JSON file")
     p.add_argument("--out", required=True, help="the calibration JSON to write")
     p.add_argument("--depths", default="40,80", help="further screen/board depths in mm, comma-separated")
-    p.add_argument("--square-mm", type=float, default=5.0, help="the checker board's square size, mm")
+    p.add_argument("--square-mm", type=number(positive=True, high=1000.0, unit="mm"), default=5.0, help="the checker board's square size, mm")
     p.add_argument("--no-radiometry", action="store_true", help="skip the response curves")
     p.add_argument("--projector", default=None, help="hardware projector spec (e.g. fullscreen:HDMI-1)")
     p.add_argument("--camera", default=None, help="hardware camera spec (e.g. opencv:0)")
-    p.add_argument("--seed", type=int, default=0, help="simulated bench noise seed")
+    p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="simulated bench noise seed")
     p.set_defaults(func=_calibrate)

@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from engine.cli.numbers import integer
+from engine.storage.limits import MAX_TRIALS
 from engine.cli.explain import add_command
 from engine.demo.run import RECIPES, run_demo
 
@@ -32,8 +34,8 @@ def register(subparsers) -> None:
     p.add_argument("--rig", default="demo", help="a shipped rig name (sac rigs) or a rig JSON file")
     p.add_argument("--calib", default=None,
                    help="a calibration file to use instead of the simulator's truth")
-    p.add_argument("--trials", type=int, default=None,
+    p.add_argument("--trials", type=integer(low=1, high=MAX_TRIALS), default=None,
                    help="number of pattern trials (default: the scene's recipe)")
-    p.add_argument("--seed", type=int, default=0, help="pattern and sensor noise seed")
+    p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="pattern and sensor noise seed")
     p.add_argument("--out", default="out/demo", help="output folder")
     p.set_defaults(func=_demo)

@@ -14,6 +14,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from engine.cli.numbers import integer, number
+from engine.storage.limits import MAX_TRIALS, check_image_shape
 from engine.cli.explain import add_command
 from engine.errors import SacError
 from engine.patterns import FAMILIES, generate
@@ -30,7 +32,7 @@ def parse_shape(text: str) -> tuple[int, int]:
         rows, cols = (int(v) for v in text.lower().split("x"))
     except ValueError:
         raise SacError(f"--shape must be ROWSxCOLS (e.g. 256x256), got {text!r}") from None
-    return rows, cols
+    return check_image_shape((rows, cols), name="--shape")
 
 
 def preview_strip(seq, *, max_trials: int = 8) -> np.ndarray:
@@ -84,19 +86,19 @@ def register(subparsers) -> None:
                     details="Generate a pattern sequence on the reference grid, print its quality "
                             "metrics, write a preview strip (docs/patterns.md).")
     p.add_argument("--family", required=True, choices=FAMILIES, help="pattern family")
-    p.add_argument("--trials", type=int, default=None,
+    p.add_argument("--trials", type=integer(low=1, high=MAX_TRIALS), default=None,
                    help="number of trials N (default: the family's own)")
-    p.add_argument("--tile-px", type=int, default=8, help="tile side, reference-grid px")
-    p.add_argument("--margin-px", type=int, default=0,
+    p.add_argument("--tile-px", type=integer(low=1, high=4096), default=8, help="tile side, reference-grid px")
+    p.add_argument("--margin-px", type=integer(low=0, high=4096), default=0,
                    help="lit margin around each extracted tile, reference-grid px")
-    p.add_argument("--fill", type=float, default=0.5, help="fraction of tiles lit per trial")
-    p.add_argument("--seed", type=int, default=0, help="pattern seed")
+    p.add_argument("--fill", type=number(low=0.0, high=1.0), default=0.5, help="fraction of tiles lit per trial")
+    p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="pattern seed")
     p.add_argument("--shape", default="256x256", help="reference grid ROWSxCOLS, px")
-    p.add_argument("--spacing-tiles", type=int, default=None, help="multispot: lattice pitch, tiles")
-    p.add_argument("--blur-px", type=float, default=None, help="sinuous: Gaussian sigma, px")
+    p.add_argument("--spacing-tiles", type=integer(low=1, high=4096), default=None, help="multispot: lattice pitch, tiles")
+    p.add_argument("--blur-px", type=number(low=0.0, high=1000.0, unit="px"), default=None, help="sinuous: Gaussian sigma, px")
     p.add_argument("--mask", default=None, help="mask family: matte image or .npy")
-    p.add_argument("--below", type=int, default=4, help="count tiles extracted in < BELOW trials")
+    p.add_argument("--below", type=integer(low=1, high=MAX_TRIALS), default=4, help="count tiles extracted in < BELOW trials")
     p.add_argument("--out", default=None, help="preview strip PNG")
-    p.add_argument("--preview-trials", type=int, default=8, help="trials shown in the preview strip")
+    p.add_argument("--preview-trials", type=integer(low=1, high=1024), default=8, help="trials shown in the preview strip")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
     p.set_defaults(func=run)

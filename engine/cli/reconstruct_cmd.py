@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from engine.cli.numbers import number
 from engine.cli.explain import add_command
 from engine.demo.outputs import product_images, write_outputs
 from engine.errors import SacError
@@ -41,8 +42,8 @@ def register(subparsers) -> None:
     p.add_argument("--out", default=None, help="output folder (default: SESSION-reconstruction beside it)")
     p.add_argument("--estimator", default="normalized", choices=("normalized", "differential", "paper_eq"),
                    help="confocal estimator (docs/estimators.md)")
-    p.add_argument("--matte-lo", type=float, default=0.1,
+    p.add_argument("--matte-lo", type=number(low=0.0, high=10.0), default=0.1,
                    help="confocal / floodlit ratio at and below which the holdout matte is 0")
-    p.add_argument("--matte-hi", type=float, default=0.3,
+    p.add_argument("--matte-hi", type=number(low=0.0, high=10.0), default=0.3,
                    help="confocal / floodlit ratio at and above which the holdout matte is 1")
     p.set_defaults(func=_reconstruct)

@@ -11,6 +11,7 @@ import math
 import sys
 from pathlib import Path
 
+from engine.cli.numbers import number
 from engine.cli.explain import add_command, add_quiet_argument
 from engine.cli.progress import ProgressLine
 from engine.errors import SacError
@@ -121,14 +122,14 @@ def register(subparsers) -> None:
                         "columns by the tangent of these angles (default: no tilt)")
     p.add_argument("--method", default="mean", choices=("mean", "median", "trimmed"),
                    help="how the views are combined per pixel")
-    p.add_argument("--fov-deg", type=float, default=None,
+    p.add_argument("--fov-deg", type=number(low=1.0, high=170.0, unit="deg"), default=None,
                    help="horizontal field of view in degrees, for poses without intrinsics (AOS)")
-    p.add_argument("--units-mm", type=float, default=1000.0,
+    p.add_argument("--units-mm", type=number(positive=True, high=1e9, unit="mm"), default=1000.0,
                    help="mm per world unit of the poses (1000: metres)")
-    p.add_argument("--plane-distance", type=float, default=None,
+    p.add_argument("--plane-distance", type=number(positive=True, high=1e12), default=None,
                    help="COLMAP: reference plane distance along the mean viewing direction, world "
                         "units (default: the median depth of points3D.txt)")
-    p.add_argument("--ref-px-mm", type=float, default=None,
+    p.add_argument("--ref-px-mm", type=number(positive=True, high=1e6, unit="mm"), default=None,
                    help="reference pixel size, mm (default: the median ground resolution)")
     p.add_argument("--ref-shape", default=None,
                    help="ROWS,COLS of the reference grid (default: the images' size)")

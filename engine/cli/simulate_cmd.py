@@ -6,6 +6,7 @@ from pathlib import Path
 
 import numpy as np
 
+from engine.cli.numbers import integer
 from engine.cli.explain import add_command
 from engine.errors import SacError
 from engine.imageio import read_image, write_preview_png, write_tiff16
@@ -51,6 +52,6 @@ def register(subparsers) -> None:
     p.add_argument("--scene", default="screen", help="a shipped scene name (sac scenes) or a scene JSON file")
     p.add_argument("--projector-frame", default="flood",
                    help="flood, black, or an image file holding a physical projector frame")
-    p.add_argument("--seed", type=int, default=0, help="sensor noise seed")
+    p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="sensor noise seed")
     p.add_argument("--out", required=True, help="output folder")
     p.set_defaults(func=_simulate)

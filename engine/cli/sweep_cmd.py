@@ -16,6 +16,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from engine.cli.numbers import number
 from engine.cli.acquire_cmd import (SIM, add_device_options, add_pattern_arguments,
                                     load_rig_and_calibration, open_devices, plan_from_args,
                                     progress_printer)
@@ -135,7 +136,7 @@ def register(subparsers) -> None:
     p.add_argument("--projector", default=None, help="projector spec; default: the simulated bench")
     p.add_argument("--camera", default=None, help="camera spec; default: the simulated bench")
     add_device_options(p)
-    p.add_argument("--min-confidence", type=float, default=0.3,
+    p.add_argument("--min-confidence", type=number(low=0.0, high=1000.0), default=0.3,
                    help="confidence (in units of the on-plane response) below which a pixel "
                         "has no depth")
     p.add_argument("--out", required=True, help="the sweep folder")

@@ -14,6 +14,7 @@ from functools import cached_property
 import numpy as np
 
 from engine.errors import SacError
+from engine.storage.limits import check_image_shape
 
 
 def check_positive_int(value, name: str) -> int:
@@ -29,7 +30,8 @@ def check_shape_rc(shape_rc) -> tuple[int, int]:
         rows, cols = shape_rc
     except (TypeError, ValueError):
         raise SacError(f"shape_rc must be (rows, cols), got {shape_rc!r}") from None
-    return check_positive_int(rows, "shape_rc rows"), check_positive_int(cols, "shape_rc cols")
+    shape = check_positive_int(rows, "shape_rc rows"), check_positive_int(cols, "shape_rc cols")
+    return check_image_shape(shape, name="reference grid")
 
 
 @dataclass(frozen=True)

@@ -17,7 +17,8 @@ from pathlib import Path
 
 from engine.errors import SacError
 from engine.resources import resource_path
-from engine.rigs.json_fields import Fields, load_json
+from engine.storage.fields import Fields, load_json
+from engine.storage.limits import MAX_LENGTH_MM, MAX_SIDE_PX, check_image_shape
 
 RIG_SCHEMA = "sac-rig"
 RIG_SCHEMA_VERSION = 1
@@ -118,33 +119,33 @@ _CAMERA_FIELDS = {"size_rc", "fov_deg", "bit_depth", "full_well_e", "read_noise_
 
 def _projector(f: Fields) -> ProjectorSpec:
     return ProjectorSpec(
-        size_rc=f.vector("size_rc", 2, integer=True, positive=True),
+        size_rc=f.vector("size_rc", 2, integer=True, positive=True, high=MAX_SIDE_PX),
         fov_deg=f.number("fov_deg", low=1.0, high=120.0),
         dtype=f.string("dtype", "uint8", choices=("uint8", "uint16")),
         gamma=f.number("gamma", 1.0, low=0.2, high=5.0),
         black_level=f.number("black_level", 0.0, low=0.0, high=0.5),
-        power=f.number("power", 1.0, positive=True),
-        defocus_px_per_mm=f.number("defocus_px_per_mm", 0.0, low=0.0),
-        base_blur_px=f.number("base_blur_px", 0.0, low=0.0),
+        power=f.number("power", 1.0, positive=True, high=1e6),
+        defocus_px_per_mm=f.number("defocus_px_per_mm", 0.0, low=0.0, high=10.0),
+        base_blur_px=f.number("base_blur_px", 0.0, low=0.0, high=100.0),
         crosstalk=f.number("crosstalk", 0.0, low=0.0, high=0.5),
         crosstalk_px=f.integer("crosstalk_px", 3, low=0, high=64))
 
 
 def _camera(f: Fields) -> CameraSpec:
     return CameraSpec(
-        size_rc=f.vector("size_rc", 2, integer=True, positive=True),
+        size_rc=f.vector("size_rc", 2, integer=True, positive=True, high=MAX_SIDE_PX),
         fov_deg=f.number("fov_deg", low=1.0, high=120.0),
         bit_depth=f.integer("bit_depth", 12, low=8, high=16),
-        full_well_e=f.number("full_well_e", 20000.0, positive=True),
-        read_noise_e=f.number("read_noise_e", 4.0, low=0.0),
-        black_level_dn=f.number("black_level_dn", 64.0, low=0.0),
-        exposure_s=f.number("exposure_s", 0.05, positive=True),
-        electrons_per_s=f.number("electrons_per_s", 4.0e5, positive=True),
+        full_well_e=f.number("full_well_e", 20000.0, positive=True, high=1e8),
+        read_noise_e=f.number("read_noise_e", 4.0, low=0.0, high=1e5),
+        black_level_dn=f.number("black_level_dn", 64.0, low=0.0, high=65535.0),
+        exposure_s=f.number("exposure_s", 0.05, positive=True, high=3600.0),
+        electrons_per_s=f.number("electrons_per_s", 4.0e5, positive=True, high=1e12),
         response=f.string("response", "linear", choices=("linear", "gamma")),
         response_gamma=f.number("response_gamma", 1.0, low=0.2, high=5.0),
         bayer=f.boolean("bayer", False),
         vignetting=f.number("vignetting", 0.0, low=0.0, high=1.0),
-        blur_px=f.number("blur_px", 0.0, low=0.0),
+        blur_px=f.number("blur_px", 0.0, low=0.0, high=100.0),
         shot_noise=f.boolean("shot_noise", True))
 
 
@@ -166,38 +167,41 @@ def rig_from_dict(data: dict, *, origin: str = "rig") -> RigSpec:
                                            "focal_distance_mm", "return_angle_deg", "reflectivity",
                                            "aperture_radius_mm"})
         mirror = MirrorArraySpec(
-            grid_rc=m.vector("grid_rc", 2, integer=True, positive=True),
-            gap_px=m.integer("gap_px", 4, low=0),
-            border_px=m.integer("border_px", 0, low=0),
-            mirror_distance_mm=m.number("mirror_distance_mm", positive=True),
-            focal_distance_mm=m.number("focal_distance_mm", positive=True),
+            grid_rc=m.vector("grid_rc", 2, integer=True, positive=True, high=64),
+            gap_px=m.integer("gap_px", 4, low=0, high=MAX_SIDE_PX),
+            border_px=m.integer("border_px", 0, low=0, high=MAX_SIDE_PX),
+            mirror_distance_mm=m.number("mirror_distance_mm", positive=True, high=MAX_LENGTH_MM),
+            focal_distance_mm=m.number("focal_distance_mm", positive=True, high=MAX_LENGTH_MM),
             return_angle_deg=m.number("return_angle_deg", low=0.0, high=80.0),
             reflectivity=m.number("reflectivity", 0.92, low=0.01, high=1.0),
             aperture_radius_mm=(None if m.raw("aperture_radius_mm", None) is None
-                                else m.number("aperture_radius_mm", positive=True)))
+                                else m.number("aperture_radius_mm", positive=True, high=MAX_LENGTH_MM)))
         if mirror.focal_distance_mm <= mirror.mirror_distance_mm:
             raise SacError(f"{origin}: field 'mirror_array.focal_distance_mm' must exceed mirror_distance_mm")
     else:
         d = top.sub("device_array", known={"projector_grid_rc", "camera_grid_rc", "pitch_mm",
                                            "camera_offset_mm", "coaxial", "focal_distance_mm"})
         device = DeviceArraySpec(
-            projector_grid_rc=d.vector("projector_grid_rc", 2, integer=True, positive=True),
-            camera_grid_rc=d.vector("camera_grid_rc", 2, integer=True, positive=True),
-            pitch_mm=d.number("pitch_mm", positive=True),
-            camera_offset_mm=d.vector("camera_offset_mm", 2, (0.0, 0.0)),
+            projector_grid_rc=d.vector("projector_grid_rc", 2, integer=True, positive=True, high=64),
+            camera_grid_rc=d.vector("camera_grid_rc", 2, integer=True, positive=True, high=64),
+            pitch_mm=d.number("pitch_mm", positive=True, high=MAX_LENGTH_MM),
+            camera_offset_mm=d.vector("camera_offset_mm", 2, (0.0, 0.0), low=-MAX_LENGTH_MM, high=MAX_LENGTH_MM),
             coaxial=d.boolean("coaxial", False),
-            focal_distance_mm=d.number("focal_distance_mm", positive=True))
+            focal_distance_mm=d.number("focal_distance_mm", positive=True, high=MAX_LENGTH_MM))
         if device.coaxial and device.projector_grid_rc != device.camera_grid_rc:
             raise SacError(f"{origin}: a coaxial device array needs camera_grid_rc equal to projector_grid_rc")
     spec = RigSpec(
         name=top.string("name"), description=top.string("description", ""), kind=kind,
         projector=_projector(top.sub("projector", known=_PROJECTOR_FIELDS)),
         camera=_camera(top.sub("camera", known=_CAMERA_FIELDS)),
-        ref_shape_rc=ref.vector("shape_rc", 2, integer=True, positive=True),
-        ref_px_mm=ref.number("px_mm", positive=True),
+        ref_shape_rc=ref.vector("shape_rc", 2, integer=True, positive=True, high=MAX_SIDE_PX),
+        ref_px_mm=ref.number("px_mm", positive=True, high=100.0),
         mirror_array=mirror, device_array=device,
         frame_id_bits=top.integer("frame_id_bits", 0, low=0, high=24),
-        source=dict(top.raw("source", {})))
+        source=dict(top.sub("source", default={}).data))
+    check_image_shape(spec.projector.size_rc, name=f"{origin}: projector.size_rc")
+    check_image_shape(spec.camera.size_rc, name=f"{origin}: camera.size_rc")
+    check_image_shape(spec.ref_shape_rc, name=f"{origin}: reference.shape_rc")
     return spec
 
 

@@ -113,7 +113,15 @@ def manifest_plan(data: dict) -> Plan:
 
 
 def manifest_calibration(data: dict) -> Calibration:
-    return Calibration.from_dict(data["calibration"])
+    """The manifest's calibration, validated like a calibration file."""
+    from engine.calib.io import validate_calibration
+
+    try:
+        calibration = Calibration.from_dict(data["calibration"])
+        validate_calibration(calibration, source="calibration")
+    except SacError as exc:
+        raise SacError(f"manifest field 'calibration': {exc}") from None
+    return calibration
 
 
 def manifest_paths(folder: Path, data: dict) -> tuple[Path, Path]:

@@ -15,7 +15,8 @@ import numpy as np
 from engine.errors import SacError
 from engine.geometry.reference_plane import ReferencePlane
 from engine.resources import resource_path
-from engine.rigs.json_fields import Fields, load_json
+from engine.storage.fields import Fields, load_json
+from engine.storage.limits import MAX_LENGTH_MM
 from engine.sim.objects import Plane, Sphere
 from engine.sim.textures import make_texture
 
@@ -64,6 +65,9 @@ class Scene:
         raise SacError(f"scene {self.name!r} has no object named {name!r}")
 
 
+MAX_OBJECT_MM = 10_000.0  # 10 m: a bench scene object (its texture is drawn at texel_mm)
+
+
 def load_scene_document(name_or_path: str | Path) -> dict:
     path = resource_path("scenes", name_or_path)
     data = load_json(path, what="scene")
@@ -91,25 +95,25 @@ def build_scene(data: dict, reference: ReferencePlane, *, texel_mm: float) -> Sc
     # Focal-plane frame: columns 0, rows 1, depth 2 (towards the devices = -normal).
     frame = np.column_stack([reference.col_axis, reference.row_axis, -reference.normal])
     objects = []
-    for item in top.items("objects"):
+    for item in top.items("objects", low=1, high=256):
         kind = item.string("type", choices=("plane", "sphere"))
         name = item.string("name")
-        centre_local = np.array(item.vector("center_mm", 3))
+        centre_local = np.array(item.vector("center_mm", 3, low=-MAX_LENGTH_MM, high=MAX_LENGTH_MM))
         centre = np.asarray(reference.center_mm, float) + frame @ centre_local
         texture = item.raw("texture", {"kind": "constant", "albedo": 0.8})
-        if not isinstance(texture, dict):
-            raise SacError(f"{origin}: field 'objects.{name}.texture' must be an object")
+        where = f"{item.prefix}.texture"
         role = item.string("role", "")
         if kind == "plane":
-            size = item.vector("size_mm", 2, positive=True)
-            rot = frame @ _rotation(item.vector("tilt_deg", 2, (0.0, 0.0))) @ frame.T
-            albedo, alpha = make_texture(texture, size, texel_mm)
+            size = item.vector("size_mm", 2, positive=True, high=MAX_OBJECT_MM)
+            rot = frame @ _rotation(item.vector("tilt_deg", 2, (0.0, 0.0), low=-89.0, high=89.0)) @ frame.T
+            albedo, alpha = make_texture(texture, size, texel_mm, where=where)
             objects.append(Plane(name, centre, rot @ reference.col_axis, rot @ reference.row_axis,
                                  size, texel_mm, albedo, alpha, role))
         else:
-            radius = item.number("radius_mm", positive=True)
+            radius = item.number("radius_mm", positive=True, high=MAX_OBJECT_MM / 2)
             circumference = 2 * np.pi * radius
-            albedo, alpha = make_texture(texture, (circumference / 2, circumference), texel_mm)
+            albedo, alpha = make_texture(texture, (circumference / 2, circumference), texel_mm,
+                                         where=where)
             objects.append(Sphere(name, centre, radius, -reference.normal, reference.col_axis,
                                   texel_mm, albedo, alpha, role))
     names = [o.name for o in objects]
@@ -119,12 +123,14 @@ def build_scene(data: dict, reference: ReferencePlane, *, texel_mm: float) -> Sc
     if top.raw("medium", None) is not None:
         m = top.sub("medium", known={"sigma_s_per_mm", "sigma_a_per_mm", "g", "depth_range_mm",
                                      "half_width_mm", "multiple_scattering"})
-        back, front = m.vector("depth_range_mm", 2)
+        back, front = m.vector("depth_range_mm", 2, low=-MAX_LENGTH_MM, high=MAX_LENGTH_MM)
         if front <= back:
             raise SacError(f"{origin}: field 'medium.depth_range_mm' must be [back, front] with front > back")
-        medium = Medium(m.number("sigma_s_per_mm", low=0.0), m.number("sigma_a_per_mm", 0.0, low=0.0),
+        medium = Medium(m.number("sigma_s_per_mm", low=0.0, high=100.0),
+                        m.number("sigma_a_per_mm", 0.0, low=0.0, high=100.0),
                         m.number("g", 0.0, low=-0.99, high=0.99), (back, front),
-                        m.number("half_width_mm", positive=True), m.number("multiple_scattering", 1.0, low=0.0))
+                        m.number("half_width_mm", positive=True, high=MAX_OBJECT_MM),
+                        m.number("multiple_scattering", 1.0, low=0.0, high=100.0))
     target = top.raw("target", None)
     if target is not None and target not in names:
         raise SacError(f"{origin}: field 'target' names {target!r}, which is not an object")

@@ -10,11 +10,19 @@ import cv2
 import numpy as np
 
 from engine.errors import SacError
+from engine.storage.fields import Fields
+
+
+MAX_TEXELS = 16_000_000  # 64 MB of float32 albedo per channel: far beyond any bench scene
 
 
 def _grid(size_mm, texel_mm):
     rows = max(2, int(round(size_mm[0] / texel_mm)))
     cols = max(2, int(round(size_mm[1] / texel_mm)))
+    if rows * cols > MAX_TEXELS:
+        raise SacError(f"a texture of {size_mm[0]:g} x {size_mm[1]:g} mm at {texel_mm:g} mm per "
+                       f"texel needs {rows * cols / 1e6:.0f} M texels (at most "
+                       f"{MAX_TEXELS / 1e6:.0f} M); make the object smaller")
     return rows, cols
 
 
@@ -134,12 +142,40 @@ TEXTURES = {"constant": constant, "leaves": leaves, "soldier": soldier, "text": 
             "wood": wood, "coral": coral, "checker": checker}
 
 
-def make_texture(spec: dict, size_mm, texel_mm):
+# The options each texture takes; every value is checked before the texture is drawn.
+OPTIONS = {"constant": {"albedo"}, "leaves": {"seed", "coverage", "albedo", "leaf_mm"},
+           "soldier": {"part", "albedo"}, "text": {"text", "albedo", "ink"},
+           "wood": {"seed", "albedo"}, "coral": {"seed", "coverage", "albedo"},
+           "checker": {"square_mm", "albedo", "ink"}}
+
+
+def _option(f: Fields, key: str):
+    if key == "albedo":
+        if isinstance(f.raw(key), list):
+            return f.vector(key, 3, low=0.0, high=1.0)
+        return f.number(key, low=0.0, high=1.0)
+    if key == "seed":
+        return f.integer(key, low=0, high=2**32 - 1)
+    if key in ("coverage", "ink"):
+        return f.number(key, low=0.0, high=1.0)
+    if key in ("leaf_mm", "square_mm"):
+        return f.number(key, positive=True, high=1000.0)
+    if key == "part":
+        return f.string(key, choices=("body", "arms"))
+    text = f.string(key)
+    if not 1 <= len(text) <= 64 or len(text.split("\n")) > 8:
+        raise SacError(f"field '{f._name(key)}' must be 1 to 64 characters on at most 8 lines")
+    return text
+
+
+def make_texture(spec: dict, size_mm, texel_mm, *, where: str = "texture"):
+    """(albedo, alpha) of texture ``spec`` ({"kind": ..., options}) on a patch of ``size_mm``."""
+    if not isinstance(spec, dict):
+        raise SacError(f"field '{where}' must be an object")
     kind = spec.get("kind", "constant")
     if kind not in TEXTURES:
-        raise SacError(f"texture kind {kind!r} is not known (expected one of: {', '.join(TEXTURES)})")
-    options = {k: v for k, v in spec.items() if k != "kind"}
-    try:
-        return TEXTURES[kind](size_mm, texel_mm, **options)
-    except TypeError as exc:
-        raise SacError(f"texture {kind!r}: {exc}") from None
+        raise SacError(f"field '{where}.kind': texture kind {kind!r} is not known "
+                       f"(expected one of: {', '.join(TEXTURES)})")
+    f = Fields(spec, where, known=OPTIONS[kind] | {"kind"})
+    options = {k: _option(f, k) for k in spec if k != "kind"}
+    return TEXTURES[kind](size_mm, texel_mm, **options)

@@ -125,7 +125,7 @@ def test_bad_files_refused(tmp_path):
         load_calibration(bad)
     del data["ref_px_mm"]
     bad.write_text(json.dumps(data))
-    with pytest.raises(SacError, match="missing field 'ref_px_mm'"):
+    with pytest.raises(SacError, match="field 'ref_px_mm' is missing"):
         load_calibration(bad)
 
 

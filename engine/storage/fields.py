@@ -1,9 +1,16 @@
-"""Small validators for JSON documents: each failure names the field and what was expected."""
+"""Typed access to a loaded JSON document: each failure names the field and what was expected.
+
+Every number is checked finite (a document built in memory, e.g. a manifest's calibration,
+never went through the JSON reader's NaN check) and, where the schema gives them, within
+bounds, so no NaN, infinity or absurd size reaches the numeric code.
+"""
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
+
+import numpy as np
 
 from engine.errors import SacError
 from engine.storage.json_reader import read_json
@@ -75,7 +82,8 @@ class Fields:
             raise SacError(f"field '{self._name(key)}' must be true or false, got {value!r}")
         return value
 
-    def vector(self, key: str, length: int, default=..., *, integer=False, positive=False) -> tuple:
+    def vector(self, key: str, length: int, default=..., *, integer=False, positive=False,
+               low=None, high=None) -> tuple:
         value = self.raw(key, default)
         kind = "integers" if integer else "numbers"
         if (not isinstance(value, (list, tuple)) or len(value) != length
@@ -86,14 +94,39 @@ class Fields:
             raise SacError(f"field '{self._name(key)}' must hold finite numbers, got {value!r}")
         if positive and any(v <= 0 for v in value):
             raise SacError(f"field '{self._name(key)}' must hold values > 0, got {value!r}")
+        if (low is not None and min(value) < low) or (high is not None and max(value) > high):
+            raise SacError(f"field '{self._name(key)}' must hold values within [{low}, {high}], "
+                           f"got {value!r}")
         return tuple(int(v) if integer else float(v) for v in value)
+
+    def matrix(self, key: str, shape: tuple[int, int]) -> np.ndarray:
+        """A finite float matrix of ``shape`` (a list of row lists)."""
+        value = self.raw(key)
+        rows, cols = shape
+        if (not isinstance(value, list) or len(value) != rows
+                or any(not isinstance(r, list) or len(r) != cols for r in value)
+                or any(isinstance(v, bool) or not isinstance(v, (int, float))
+                       or not math.isfinite(v) for r in value for v in r)):
+            raise SacError(f"field '{self._name(key)}' must be a {rows}x{cols} matrix of "
+                           f"finite numbers")
+        return np.array(value, float)
+
+    def optional(self, key: str, read: str, **kwargs):
+        """``None`` when ``key`` is absent or null, else ``getattr(self, read)(key, **kwargs)``."""
+        if self.data.get(key) is None:
+            return None
+        return getattr(self, read)(key, **kwargs)
 
     def sub(self, key: str, *, known: set[str] | None = None, default=...) -> "Fields":
         value = self.raw(key, default)
         return Fields(value, self._name(key), known=known)
 
-    def items(self, key: str) -> list["Fields"]:
+    def items(self, key: str, *, known: set[str] | None = None, low: int = 0,
+              high: int | None = None) -> list["Fields"]:
         value = self.raw(key)
         if not isinstance(value, list):
             raise SacError(f"field '{self._name(key)}' must be a list")
-        return [Fields(v, f"{self._name(key)}[{i}]") for i, v in enumerate(value)]
+        if len(value) < low or (high is not None and len(value) > high):
+            raise SacError(f"field '{self._name(key)}' must hold {low} to {high} items, "
+                           f"got {len(value)}")
+        return [Fields(v, f"{self._name(key)}[{i}]", known=known) for i, v in enumerate(value)]
