@@ -20,6 +20,8 @@ from engine.errors import SacError
 
 KINDS = ("dark", "floodlit", "coaxial", "trial")
 PLAN_SCHEMA = "sac-plan"
+#: DLP bit-plane orders a plan may name (their tables: ``engine.projection.dlp.ORDERS``).
+DLP_ORDERS = ("dlpc350", "dlpc900", "rgb")
 
 
 @dataclass(frozen=True)
@@ -60,6 +62,9 @@ class Plan:
     pattern : JSON-ready pattern parameters (kind, tile_px, margin_px, depth_mm, seed ...).
     dark, floodlit, coaxial : whether those steps come before the trials.
     id_bits : bits of the frame-id code (ids wrap modulo ``2 ** id_bits``).
+    dlp : None (one projector frame per step), or ``{"order": NAME}`` when a DLP in
+        pattern-sequence mode plays the steps as bit-planes, 24 per packed frame: step i is
+        bit-plane ``i mod 24`` of frame ``i // 24`` (``engine.projection.dlp``).
     """
 
     trials: int
@@ -68,6 +73,7 @@ class Plan:
     floodlit: bool = True
     coaxial: bool = False
     id_bits: int = 10
+    dlp: dict | None = None
 
     def __post_init__(self):
         if not isinstance(self.trials, int) or self.trials < 0:
@@ -80,6 +86,10 @@ class Plan:
             json.dumps(self.pattern, allow_nan=False)
         except (TypeError, ValueError) as exc:
             raise SacError(f"pattern parameters must be JSON-ready: {exc}") from None
+        if self.dlp is not None and (not isinstance(self.dlp, dict) or set(self.dlp) != {"order"}
+                                     or self.dlp["order"] not in DLP_ORDERS):
+            raise SacError(f"plan: 'dlp' must be {{\"order\": one of {', '.join(DLP_ORDERS)}}}, "
+                           f"got {self.dlp!r}")
 
     @property
     def _head(self) -> tuple[str, ...]:
@@ -111,23 +121,27 @@ class Plan:
         return {"steps": len(self), "counts": counts}
 
     def to_dict(self) -> dict:
-        return {"schema": PLAN_SCHEMA, "trials": self.trials, "dark": self.dark,
+        data = {"schema": PLAN_SCHEMA, "trials": self.trials, "dark": self.dark,
                 "floodlit": self.floodlit, "coaxial": self.coaxial, "id_bits": self.id_bits,
                 "pattern": self.pattern, **self.summary()}
+        if self.dlp is not None:
+            data["dlp"] = dict(self.dlp)
+        return data
 
     @staticmethod
     def from_dict(data: dict) -> "Plan":
         if not isinstance(data, dict) or data.get("schema") != PLAN_SCHEMA:
             raise SacError(f"plan: field 'schema' must be {PLAN_SCHEMA!r}")
         known = {"schema", "trials", "dark", "floodlit", "coaxial", "id_bits", "pattern",
-                 "steps", "counts"}
+                 "steps", "counts", "dlp"}
         unknown = sorted(set(data) - known)
         if unknown:
             raise SacError(f"plan has unknown field(s) {', '.join(map(repr, unknown))}")
         try:
             plan = Plan(int(data["trials"]), dict(data.get("pattern", {})),
                         bool(data.get("dark", False)), bool(data.get("floodlit", True)),
-                        bool(data.get("coaxial", False)), int(data.get("id_bits", 10)))
+                        bool(data.get("coaxial", False)), int(data.get("id_bits", 10)),
+                        data.get("dlp"))
         except KeyError as exc:
             raise SacError(f"plan is missing field {exc.args[0]!r}") from None
         except (TypeError, ValueError) as exc:
