@@ -1,4 +1,4 @@
-"""Reading and writing images with clear errors (16-bit TIFF for data, PNG for previews)."""
+"""Reading images with clear errors, and writing PNG previews (TIFF data: ``engine.tiffio``)."""
 
 from __future__ import annotations
 
@@ -26,16 +26,6 @@ def _atomic_write(path: Path, encoded: np.ndarray) -> None:
     write_bytes(path, encoded.tobytes(), what="image")
 
 
-def write_tiff16(path: Path, image: np.ndarray) -> None:
-    """Write a uint16 (or uint8) image as TIFF, atomically."""
-    if image.dtype not in (np.uint8, np.uint16):
-        raise SacError(f"cannot write {image.dtype} as TIFF; expected uint8 or uint16")
-    ok, encoded = cv2.imencode(".tif", np.ascontiguousarray(image))
-    if not ok:
-        raise SacError(f"could not encode {path} as TIFF")
-    _atomic_write(path, encoded)
-
-
 def to_display_u8(image: np.ndarray, *, white: float | None = None, black: float = 0.0) -> np.ndarray:
     """Scale an image to uint8 for display: ``black`` -> 0, ``white`` -> 255 (default: 99.5th percentile)."""
     img = np.asarray(image, np.float32)
@@ -44,6 +34,15 @@ def to_display_u8(image: np.ndarray, *, white: float | None = None, black: float
         white = float(np.percentile(img[finite], 99.5)) if finite.any() else 1.0
     scale = 255.0 / max(white - black, 1e-12)
     return np.clip((np.where(finite, img, 0) - black) * scale, 0, 255).astype(np.uint8)
+
+
+def write_png(path: Path, image: np.ndarray) -> Path:
+    """Write a uint8/uint16 image (grey or BGR) as PNG, atomically; a failed encode is a SacError."""
+    ok, encoded = cv2.imencode(".png", np.ascontiguousarray(image))
+    if not ok:
+        raise SacError(f"could not encode {path} as PNG")
+    _atomic_write(path, encoded)
+    return Path(path)
 
 
 def write_preview_png(path: Path, image: np.ndarray, *, white: float | None = None, black: float = 0.0) -> None:

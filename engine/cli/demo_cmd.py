@@ -7,7 +7,7 @@ from pathlib import Path
 
 from engine.cli.numbers import integer
 from engine.storage.limits import MAX_TRIALS
-from engine.cli.explain import add_command
+from engine.cli.explain import add_command, record_outputs
 from engine.demo.run import RECIPES, run_demo
 
 
@@ -19,7 +19,8 @@ def _demo(args) -> int:
     report = run_demo(args.scene, rig=args.rig, out=Path(args.out), seed=args.seed,
                       calibration=calibration, trials=args.trials)
     print(json.dumps(report["figures"], indent=1, default=str)[:4000])
-    print(f"wrote {args.out}/ (contact-sheet.png, report.json) in {report['seconds']} s")
+    record_outputs(args, args.out)
+    print(f"wrote {args.out}/ (contact-sheet.png, report.json, made-by.json) in {report['seconds']} s")
     return 0
 
 

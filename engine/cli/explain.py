@@ -52,6 +52,15 @@ def add_command(subparsers, name: str, *, summary: str, example: str | list[str]
                                  formatter_class=HelpFormatter)
 
 
+def record_outputs(args: argparse.Namespace, folder) -> None:
+    """Write ``folder/made-by.json`` (``engine.sidecar``): this command line, its parameters
+    and what each file of the folder holds. Call it after the folder's files are written."""
+    from engine.sidecar import write_sidecar
+
+    parameters = {k: v for k, v in vars(args).items() if k not in ("func", "command_line", "command")}
+    write_sidecar(folder, command=getattr(args, "command_line", "sac"), parameters=parameters)
+
+
 def add_quiet_argument(parser: argparse.ArgumentParser) -> None:
     """The ``--quiet`` flag of every command that shows progress."""
     parser.add_argument("--quiet", action="store_true", help="no progress output on stderr")

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import shlex
 import sys
 
 from engine.errors import SacError
@@ -62,10 +63,12 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
+    words = sys.argv[1:] if argv is None else list(argv)
     try:
-        args = parser.parse_args(argv)
+        args = parser.parse_args(words)
     except SystemExit as exc:  # --help (0) or an option refused by argparse (2)
         return exc.code if isinstance(exc.code, int) else 2
+    args.command_line = shlex.join(["sac", *words])  # for the output folders' made-by.json
     if not getattr(args, "func", None):
         parser.print_help()
         return 2

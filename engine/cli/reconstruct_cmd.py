@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 from engine.cli.numbers import number
-from engine.cli.explain import add_command
+from engine.cli.explain import add_command, record_outputs
 from engine.demo.outputs import product_images, write_outputs
 from engine.errors import SacError
 from engine.pipeline.products import make_products, view_matte
@@ -27,9 +27,11 @@ def _reconstruct(args) -> int:
               "pattern": listener.patterns.params, "depth_mm": listener.depth_mm,
               "camera": products.camera, "estimator": products.estimator,
               "calibration": listener.calibration.source}
-    write_outputs(out, product_images(products, mattes), report)
+    write_outputs(out, product_images(products, mattes), report,
+                  ref_px_mm=listener.calibration.ref_px_mm)
     print(json.dumps(report))
-    print(f"wrote {out}/ (contact-sheet.png, report.json, images as PNG and float32 TIFF)")
+    record_outputs(args, out)
+    print(f"wrote {out}/ (contact-sheet.png, report.json, made-by.json, images as PNG and float32 TIFF)")
     return 0
 
 

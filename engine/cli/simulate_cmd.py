@@ -7,9 +7,10 @@ from pathlib import Path
 import numpy as np
 
 from engine.cli.numbers import integer
-from engine.cli.explain import add_command
+from engine.cli.explain import add_command, record_outputs
 from engine.errors import SacError
-from engine.imageio import read_image, write_preview_png, write_tiff16
+from engine.imageio import read_image, write_preview_png
+from engine.tiffio import write_tiff
 from engine.sim.load import make_bench
 
 
@@ -38,8 +39,10 @@ def _simulate(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     for index, image in enumerate(camera):
         stem = "camera" if len(camera) == 1 else f"camera-{index:02d}"
-        write_tiff16(out / f"{stem}.tif", image)
+        write_tiff(out / f"{stem}.tif", image, axes="YX", bit_depth=bench.rig.spec.camera.bit_depth,
+                   what="camera frame")
         write_preview_png(out / f"{stem}.png", image, white=float((1 << bench.rig.spec.camera.bit_depth) - 1))
+    record_outputs(args, out)
     print(f"wrote {len(camera)} camera frame(s) of {camera.shape[2]}x{camera.shape[1]} to {out}")
     return 0
 

@@ -20,7 +20,7 @@ from engine.cli.numbers import number
 from engine.cli.acquire_cmd import (SIM, add_device_options, add_pattern_arguments,
                                     load_rig_and_calibration, open_devices, plan_from_args,
                                     progress_printer)
-from engine.cli.explain import add_command, add_quiet_argument
+from engine.cli.explain import add_command, add_quiet_argument, record_outputs
 from engine.errors import SacError
 
 # The options a sweep records in sweep.json and takes back on --resume.
@@ -102,6 +102,7 @@ def _sweep(args) -> int:
                             on_progress=None if quiet else progress_printer())
     report = reconstruct_sweep(out, folders, depths, calibration=calibration,
                                parameters=parameters, min_confidence=args.min_confidence)
+    record_outputs(args, out)
     band = report["band"]
     print(f"wrote {len(depths)} cross-sections to {out / 'stack.tif'}; band FWHM "
           f"{_mm(band['measured_fwhm_mm'])} measured, {_mm(band['predicted_fwhm_mm'])} predicted; "

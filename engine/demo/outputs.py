@@ -7,7 +7,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from engine.imageio import to_display_u8
+from engine.imageio import to_display_u8, write_png
+from engine.tiffio import write_tiff
 from engine.pipeline.products import filled
 from engine.recon.estimate import Estimate
 from engine.storage.atomic import write_json
@@ -26,15 +27,18 @@ def display(image, valid=None) -> np.ndarray:
     return to_display_u8(img, white=max(white, 1e-12))
 
 
-def write_image(out: Path, name: str, image, valid=None) -> np.ndarray:
-    """``name.png`` (display) and ``name.tif`` (raw float32 values) in ``out``."""
+def write_image(out: Path, name: str, image, valid=None, *, ref_px_mm: float | None = None) -> np.ndarray:
+    """``name.png`` (display) and ``name.tif`` (raw float32 values, NaN where invalid) in ``out``.
+
+    ``ref_px_mm`` : pixel size on the reference plane, recorded in the TIFF for Fiji/napari.
+    """
     raw = image.image if isinstance(image, Estimate) else np.asarray(image, np.float32)
     if isinstance(image, Estimate):
         valid = image.valid
     shown = display(image if isinstance(image, Estimate) else raw, valid)
-    cv2.imwrite(str(out / f"{name}.png"), shown)
-    cv2.imwrite(str(out / f"{name}.tif"), np.where(valid, raw, np.nan).astype(np.float32) if valid is not None
-                else raw.astype(np.float32))
+    write_png(out / f"{name}.png", shown)
+    write_tiff(out / f"{name}.tif", np.where(valid, raw, np.nan).astype(np.float32) if valid is not None
+               else raw.astype(np.float32), axes="YX", pixel_mm=ref_px_mm)
     return shown
 
 
@@ -66,14 +70,15 @@ def product_images(products, mattes: dict | None = None) -> list[tuple[str, obje
     return images + list((mattes or {}).items())
 
 
-def write_outputs(out: Path, images, report: dict) -> None:
-    """Every image (PNG + float TIFF), a labelled contact sheet and ``report.json``."""
+def write_outputs(out: Path, images, report: dict, *, ref_px_mm: float | None = None) -> None:
+    """Every image (PNG + float TIFF at ``ref_px_mm`` per pixel), a labelled contact sheet and
+    ``report.json``."""
     out.mkdir(parents=True, exist_ok=True)
     tiles = []
     for label, image in images:
         name = label.replace(" ", "-").replace("(", "").replace(")", "").replace("+", "plus")
-        tiles.append((label, write_image(out, name, image)))
-    cv2.imwrite(str(out / "contact-sheet.png"), contact_sheet(tiles))
+        tiles.append((label, write_image(out, name, image, ref_px_mm=ref_px_mm)))
+    write_png(out / "contact-sheet.png", contact_sheet(tiles))
     write_report(out, report)
 
 

@@ -109,7 +109,7 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
         figures["cross_sections"] = bands
     report["seconds"] = round(time.perf_counter() - started, 2)
     if out is not None:
-        write_outputs(Path(out), images, report)
+        write_outputs(Path(out), images, report, ref_px_mm=calib.ref_px_mm)
     return report
 
 

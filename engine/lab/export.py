@@ -4,20 +4,22 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from engine.errors import SacError
-from engine.imageio import _atomic_write, write_preview_png, write_tiff16
+from engine.imageio import write_preview_png
+from engine.tiffio import write_tiff
 
 EXPORT_SUFFIXES = (".tif", ".tiff", ".png")
 
 
-def export_image(path, image: np.ndarray, *, white: float | None = None) -> Path:
+def export_image(path, image: np.ndarray, *, white: float | None = None,
+                 ref_px_mm: float | None = None) -> Path:
     """Write ``image`` (rows, cols) to ``path``; the suffix picks the format.
 
     .tif/.tiff : uint8/uint16 as they are, anything else as float32 (the reconstruction's
-    values, NaN kept). .png : 8-bit preview scaled by ``white`` (default: 99.5th percentile).
+    values, NaN kept), with the pixel size ``ref_px_mm`` (mm on the reference plane) for
+    Fiji/napari. .png : 8-bit preview scaled by ``white`` (default: 99.5th percentile).
     """
     path = Path(path)
     suffix = path.suffix.lower()
@@ -30,11 +32,7 @@ def export_image(path, image: np.ndarray, *, white: float | None = None) -> Path
         raise SacError(f"export folder {str(path.parent)!r} does not exist")
     if suffix == ".png":
         write_preview_png(path, image, white=white)
-    elif image.dtype in (np.uint8, np.uint16):
-        write_tiff16(path, image)
     else:
-        ok, encoded = cv2.imencode(".tif", np.ascontiguousarray(image, np.float32))
-        if not ok:
-            raise SacError(f"could not encode {path} as TIFF")
-        _atomic_write(path, encoded)
+        data = image if image.dtype in (np.uint8, np.uint16) else image.astype(np.float32)
+        write_tiff(path, data, axes="YX", pixel_mm=ref_px_mm, what="export")
     return path

@@ -44,12 +44,14 @@ def file_stem(name: str) -> str:
     return "_".join(part for part in cleaned.split("_") if part)
 
 
-def export_results(images: dict[str, np.ndarray], folder, *, suffix: str = ".tiff") -> list[Path]:
-    """Write every image to ``folder/<stem><suffix>`` (TIFF keeps values, PNG for display)."""
+def export_results(images: dict[str, np.ndarray], folder, *, suffix: str = ".tiff",
+                   ref_px_mm: float | None = None) -> list[Path]:
+    """Write every image to ``folder/<stem><suffix>`` (TIFF keeps values and the pixel size
+    ``ref_px_mm``, PNG for display)."""
     folder = Path(folder)
     if not folder.is_dir():
         raise SacError(f"export folder {str(folder)!r} does not exist")
     if not images:
         raise SacError("nothing to export yet: run an acquisition or open a session")
-    return [export_image(folder / f"{file_stem(name)}{suffix}", image)
+    return [export_image(folder / f"{file_stem(name)}{suffix}", image, ref_px_mm=ref_px_mm)
             for name, image in images.items()]

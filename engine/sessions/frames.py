@@ -2,8 +2,8 @@
 
 A frame is encoded in memory, written to ``<name>.tmp``, fsynced and ``os.replace``d, so a
 file with a frame's final name is always complete; its size and CRC-32 go into the journal so a
-reader can tell a whole file from a damaged one. Camera frames are stored as uncompressed TIFF
-in the camera's own dtype (16-bit for 16-bit cameras, 8-bit for 8-bit ones, 32-bit float for
+reader can tell a whole file from a damaged one. Camera frames are stored as uncompressed ImageJ TIFF
+(``engine.tiffio``: raw codes, the bit depth recorded) in the camera's own dtype (16-bit for 16-bit cameras, 8-bit for 8-bit ones, 32-bit float for
 adapters that deliver linear float images), one file per physical camera; a frame that came
 from a RAW file (``CapturedFrame.source_path``) is stored as that file, copied byte for byte,
 and decoded linearly again when read.
@@ -21,10 +21,10 @@ from engine.base.frames import FrameFormat
 from engine.devices.raw_linear import is_raw_path
 from engine.errors import SacError
 from engine.storage.atomic import write_bytes
+from engine.tiffio import encode_tiff
 
 STORED_DTYPES = ("uint8", "uint16", "float32")
 IMAGE_SUFFIXES = (".tiff", ".tif", ".png")
-_TIFF_PARAMS = [cv2.IMWRITE_TIFF_COMPRESSION, 1]  # uncompressed: 10x faster to write than LZW
 
 
 def as_stack(image: np.ndarray, fmt: FrameFormat, *, what: str) -> np.ndarray:
@@ -45,7 +45,7 @@ def as_stack(image: np.ndarray, fmt: FrameFormat, *, what: str) -> np.ndarray:
 
 
 def write_frame(frames_dir: Path, stem: str, stack: np.ndarray, *, source_path: str | None = None,
-                fsync: bool = True) -> dict:
+                fsync: bool = True, bit_depth: int | None = None) -> dict:
     """Write one step's frame; return its journal fields.
 
     Parameters
@@ -54,6 +54,7 @@ def write_frame(frames_dir: Path, stem: str, stack: np.ndarray, *, source_path: 
     stem : file stem (``Step.name``).
     stack : (count, rows, cols[, channels]) as returned by ``as_stack``.
     source_path : the RAW file the camera read, copied as delivered instead of ``stack``.
+    bit_depth : significant bits of integer codes (12 in uint16), recorded in the TIFF.
 
     Returns
     -------
@@ -70,17 +71,25 @@ def write_frame(frames_dir: Path, stem: str, stack: np.ndarray, *, source_path: 
     else:
         kind = "tiff"
         for k, image in enumerate(stack):
-            ok, buf = cv2.imencode(".tiff", np.ascontiguousarray(image), _TIFF_PARAMS)
-            if not ok:
-                raise SacError(f"frame {stem}: OpenCV could not encode a TIFF of {image.dtype}")
+            data = _encode(image, bit_depth=bit_depth, stem=stem)
             name = f"{stem}.tiff" if len(stack) == 1 else f"{stem}_c{k}.tiff"
-            data = buf.data
             write_bytes(frames_dir / name, data, fsync=fsync, what="frame")
             files.append(f"{rel_dir}/{name}")
             sizes.append(len(data))
             crcs.append(zlib.crc32(data))
     return {"files": files, "bytes": sizes, "crc32": crcs, "format": kind,
             "shape": list(stack.shape), "dtype": stack.dtype.name}
+
+
+def _encode(image: np.ndarray, *, bit_depth: int | None, stem: str) -> bytes:
+    """Uncompressed TIFF bytes: grey frames as ImageJ TIFF with the bit depth; colour frames
+    through OpenCV, whose reader gives back the same BGR channel order."""
+    if image.ndim == 2:
+        return encode_tiff(image, axes="YX", bit_depth=bit_depth if image.dtype.kind == "u" else None)
+    ok, buf = cv2.imencode(".tiff", np.ascontiguousarray(image), [cv2.IMWRITE_TIFF_COMPRESSION, 1])
+    if not ok:
+        raise SacError(f"frame {stem}: OpenCV could not encode a TIFF of {image.dtype}")
+    return buf.tobytes()
 
 
 def file_is_whole(path: Path, size: int, crc: int) -> bool:

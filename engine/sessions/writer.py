@@ -52,6 +52,9 @@ class SessionWriter:
         self.frames_dir, journal_path = mf.manifest_paths(folder, manifest)
         self.next_index = next_index
         self.fsync = fsync
+        fmt = self.calibration.camera_format  # the bit depth recorded in each frame's TIFF
+        self._bit_depth = int(fmt.white_level).bit_length() if fmt.white_level else \
+            8 * np.dtype(fmt.dtype).itemsize
         self._journal = Journal(journal_path, fsync=fsync)
 
     # Opening ---------------------------------------------------------------------------
@@ -125,7 +128,8 @@ class SessionWriter:
         entry = {**step.to_dict()}
         entry["step"] = entry.pop("index")
         entry.update(write_frame(self.frames_dir, step.name, stack,
-                                 source_path=captured.source_path, fsync=self.fsync))
+                                 source_path=captured.source_path, fsync=self.fsync,
+                                 bit_depth=self._bit_depth))
         if entry["format"] == "raw":
             entry["raw_mode"] = str(captured.meta.get("mode", "green"))
         entry.update(seen_id=seen_id, attempts=int(attempts),

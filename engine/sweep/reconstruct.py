@@ -9,7 +9,8 @@ import cv2
 import numpy as np
 
 from engine.errors import SacError
-from engine.imageio import to_display_u8
+from engine.colour_bar import with_colour_bar
+from engine.imageio import to_display_u8, write_png
 from engine.patterns.sequence import from_params
 from engine.pipeline.listener import ConfocalListener
 from engine.pipeline.products import make_products
@@ -19,6 +20,7 @@ from engine.sweep.band import measured_band, predicted_band
 from engine.sweep.depth_map import DepthMap, peak_depth
 from engine.sweep.stack import cross_sections, write_stack
 from engine.storage.json_reader import read_versioned
+from engine.tiffio import write_tiff
 
 SWEEP_NAME = "sweep.json"
 SWEEP_SCHEMA = "sac-sweep"
@@ -60,14 +62,14 @@ def _finite(value):
 
 
 def depth_preview(depth_map: DepthMap, depths_mm: np.ndarray) -> np.ndarray:
-    """(rows, cols, 3) uint8: depth in the turbo colour map over the swept range, black where
-    no depth responds."""
+    """(rows, cols + bar, 3) uint8: depth in the turbo colour map over the swept range, black
+    where no depth responds, and a colour bar labelled in mm on the right."""
     lo, hi = float(depths_mm[0]), float(depths_mm[-1])
     have = np.isfinite(depth_map.depth_mm)
     scaled = np.where(have, (depth_map.depth_mm - lo) / (hi - lo), 0.0)
     image = cv2.applyColorMap(to_display_u8(scaled, white=1.0), cv2.COLORMAP_TURBO)
     image[~have] = 0
-    return image
+    return with_colour_bar(image, lo, hi, unit="depth mm")
 
 
 def reconstruct_sweep(out, folders, depths_mm: np.ndarray, *, calibration, parameters: dict,
@@ -89,11 +91,13 @@ def reconstruct_sweep(out, folders, depths_mm: np.ndarray, *, calibration, param
     stack, stack_sap = np.stack(singles), np.stack(combined)
     fill, camera = float(recorded["fill"]), int(recorded["camera"])
     depth_map = peak_depth(stack, depths_mm, on_plane=1.0 - fill, min_confidence=min_confidence)
-    write_stack(out / "stack.tif", stack)
-    write_stack(out / "stack-sap.tif", stack_sap)
-    cv2.imwrite(str(out / "depth-map.tif"), depth_map.depth_mm)
-    cv2.imwrite(str(out / "confidence.tif"), depth_map.confidence)
-    cv2.imwrite(str(out / "depth-map.png"), depth_preview(depth_map, depths_mm))
+    px_mm = calibration.ref_px_mm
+    write_stack(out / "stack.tif", stack, ref_px_mm=px_mm, depths_mm=depths_mm)
+    write_stack(out / "stack-sap.tif", stack_sap, ref_px_mm=px_mm, depths_mm=depths_mm)
+    write_tiff(out / "depth-map.tif", depth_map.depth_mm, pixel_mm=px_mm, info={"values": "depth mm"})
+    write_tiff(out / "confidence.tif", depth_map.confidence, pixel_mm=px_mm,
+               info={"values": "confidence, units of the on-plane response"})
+    write_png(out / "depth-map.png", depth_preview(depth_map, depths_mm))
     tile_px, margin_px = int(recorded["tile_px"]), int(recorded.get("margin_px", 0))
     measured = measured_band(stack, depths_mm, depth_map, min_confidence=min_confidence)
     predicted = predicted_band(calibration, camera, tile_px=tile_px, margin_px=margin_px,

@@ -4,13 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import cv2
 import numpy as np
 
 from engine.errors import SacError
 from engine.pipeline.products import Products, filled, single_view
 from engine.recon.estimate import Estimate
-from engine.storage.atomic import replacing
+from engine.tiffio import read_tiff, write_tiff
 
 # Pixels whose floodlit view is below this fraction of its 99th percentile see nothing lit
 # (the light trap, shadows): their ratio would be noise over noise.
@@ -54,22 +53,29 @@ def cross_sections(products: Products, *, camera: int | None = None) -> tuple[np
     return single, combined
 
 
-def write_stack(path, pages: np.ndarray) -> Path:
-    """Write (K, rows, cols) float32 pages as a K-page TIFF (Fiji and napari open it)."""
+def write_stack(path, pages: np.ndarray, *, ref_px_mm: float | None = None,
+                depths_mm: np.ndarray | None = None) -> Path:
+    """Write (K, rows, cols) float32 pages as a K-slice ImageJ TIFF (axes ZYX).
+
+    ``ref_px_mm`` (pixel size on the reference plane) and ``depths_mm`` (K evenly spaced focal
+    depths: z-spacing and the first slice's depth) go into its metadata, so Fiji and napari
+    open the stack at physical scale (docs/sweep.md).
+    """
     pages = np.asarray(pages)
     if pages.ndim != 3 or pages.shape[0] < 1:
         raise SacError(f"a stack needs (pages, rows, cols) images, got shape {pages.shape}")
-    path = Path(path)
-    with replacing(path, suffix=".tmp.tif", what="TIFF stack") as tmp:
-        ok = cv2.imwritemulti(str(tmp), [np.ascontiguousarray(p, np.float32) for p in pages])
-        if not ok:
-            raise SacError(f"could not write the TIFF stack {str(path)!r}")
-    return path
+    z = {}
+    if depths_mm is not None:
+        depths_mm = np.asarray(depths_mm, float)
+        if depths_mm.shape != (pages.shape[0],):
+            raise SacError(f"{pages.shape[0]} stack pages need as many depths, got {depths_mm.size}")
+        step = float(depths_mm[1] - depths_mm[0]) if depths_mm.size > 1 else 0.0
+        z = {"z_spacing_mm": step or None, "z_origin_mm": float(depths_mm[0]) if step else None}
+    return write_tiff(path, pages.astype(np.float32, copy=False), axes="ZYX", pixel_mm=ref_px_mm,
+                      what="TIFF stack", **z)
 
 
 def read_stack(path) -> np.ndarray:
     """(K, rows, cols) float32 pages of a stack written by ``write_stack``."""
-    ok, pages = cv2.imreadmulti(str(path), flags=cv2.IMREAD_UNCHANGED)
-    if not ok or not pages:
-        raise SacError(f"could not read the TIFF stack {str(path)!r}")
-    return np.stack(pages)
+    pages = read_tiff(path, what="TIFF stack")
+    return pages[None] if pages.ndim == 2 else pages
