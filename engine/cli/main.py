@@ -29,6 +29,7 @@ COMMANDS = [
     "engine.cli.sweep_cmd",
     "engine.cli.refocus_cmd",
     "engine.cli.screens_cmd",
+    "engine.cli.bench_cmd",
 ]
 
 

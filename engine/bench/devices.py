@@ -1,0 +1,139 @@
+"""The devices, calibration and timing a bench file describes (built, not opened).
+
+Every camera gets its controls (exposure, gain, pixel format, trigger) through the
+camera-controls protocol when it is opened, so a bench drives the OpenCV, pylon and simulated
+cameras alike. Real devices need the bench's measured calibration for acquisition; the
+calibration procedure and ``sac bench check`` need only the rig's design (frame formats and
+the frame-id card), see :func:`bench_formats`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from engine.bench.schema import BenchSpec
+from engine.devices.controls import apply_controls
+from engine.errors import SacError
+
+
+class ControlledCamera:
+    """A camera whose bench-file controls are applied right after it opens.
+
+    Everything else is the wrapped camera's (attributes and methods are delegated), so the
+    sequencer, the GUI and ``sac bench check`` see one ``Camera`` with ``CameraControls``.
+    """
+
+    def __init__(self, camera, controls: dict):
+        self.__dict__["inner"] = camera
+        self.__dict__["controls"] = {k: v for k, v in controls.items() if v is not None}
+        self.__dict__["notes"] = []
+
+    def open(self) -> None:
+        self.inner.open()
+        try:
+            self.notes.extend(apply_controls(self.inner, self.controls))
+        except BaseException:
+            self.inner.close()
+            raise
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
+
+    def __setattr__(self, name, value):
+        setattr(self.inner, name, value)
+
+
+@dataclass(frozen=True)
+class BenchFormats:
+    """What the bench's rig design says its devices take and give."""
+
+    projector_format: object
+    camera_format: object
+    frame_id: dict
+
+
+def bench_formats(spec: BenchSpec) -> BenchFormats:
+    """Frame formats and the frame-id card from the bench's calibration, else its rig design."""
+    if spec.calibration_path:
+        calibration = bench_calibration(spec)
+        return BenchFormats(calibration.projector_format, calibration.camera_format,
+                            dict(calibration.frame_id))
+    from engine.rigs.build import build_rig
+    from engine.rigs.schema import load_rig
+
+    design = build_rig(load_rig(spec.rig_path))
+    return BenchFormats(design.projector_format, design.camera_format, dict(design.frame_id))
+
+
+def bench_calibration(spec: BenchSpec):
+    """The bench's ``Calibration``: its file, or on the simulated bench the simulator's truth."""
+    from engine.rigs.schema import load_rig
+
+    rig = load_rig(spec.rig_path)
+    if spec.calibration_path:
+        from engine.calib.io import load_calibration
+
+        return load_calibration(spec.calibration_path, rig_name=rig.name)
+    if not spec.simulated:
+        raise SacError(f"bench {spec.name!r} has real devices but no 'calibration': measure it "
+                       "with sac calibrate --bench FILE --out calib.json and name that file in "
+                       "the bench")
+    from engine.rigs.build import build_rig
+    from engine.sim.truth import calibration_from_truth
+
+    return calibration_from_truth(build_rig(rig))
+
+
+def bench_devices(spec: BenchSpec, formats: BenchFormats | None = None):
+    """(projector, camera) ports of the bench, not opened yet.
+
+    ``formats`` (default :func:`bench_formats`) fixes the frame shapes the adapters take and
+    deliver. On the simulated bench the camera is the ``SimulatedRig``'s, so both see one scene.
+    """
+    formats = formats or bench_formats(spec)
+    p, c = spec.projector, spec.camera
+    controls = {k: c.settings.get(k) for k in ("exposure_s", "gain", "pixel_format", "trigger")}
+    if spec.simulated:
+        from engine.devices.simulated import SimulatedRig
+
+        sim = SimulatedRig(spec.rig_path, spec.simulation["scene"], seed=spec.simulation["seed"])
+        return sim.projector, ControlledCamera(sim.camera, controls)
+    pf, cf = formats.projector_format, formats.camera_format
+    if p.adapter == "null":
+        from engine.devices.null_projector import NullProjector
+
+        projector = NullProjector(pf.array_shape, pf.dtype)
+    else:
+        from engine.devices.fullscreen import FullscreenProjector
+
+        projector = FullscreenProjector(p.settings["screen"], frame_shape=pf.array_shape,
+                                        frame_dtype=pf.dtype,
+                                        present_timeout_s=spec.timing.present_timeout_s,
+                                        backend=p.settings.get("backend", "auto"))
+    if cf.count != 1:
+        raise SacError(f"bench {spec.name!r}: one camera drives a rig of {cf.count} cameras")
+    if c.adapter == "pylon":
+        from engine.devices.pylon_camera import PylonCamera
+
+        camera = PylonCamera(c.settings.get("device", ""), frame_shape=cf.array_shape,
+                             bayer_mode=c.settings.get("bayer_mode", "green"),
+                             pixel_format=controls.pop("pixel_format"),
+                             trigger=controls.pop("trigger") or "software")
+    else:
+        from engine.devices.spec import camera_from_spec
+
+        argument = c.settings["source" if c.adapter == "opencv" else "path"]
+        camera = camera_from_spec(f"{c.adapter}:{argument}", frame_format=cf,
+                                  raw_mode=c.settings.get("raw_mode", "green"))
+    return projector, ControlledCamera(camera, controls)
+
+
+def acquisition_options(spec: BenchSpec, **overrides):
+    """``AcquisitionOptions`` from the bench's timing; ``overrides`` that are not None win."""
+    from engine.acquisition.sequencer import AcquisitionOptions
+
+    t = spec.timing
+    values = {"settle_s": t.settle_s, "capture_timeout_s": t.capture_timeout_s,
+              "max_retries": t.max_retries}
+    values.update({k: v for k, v in overrides.items() if v is not None})
+    return AcquisitionOptions(**values)

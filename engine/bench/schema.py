@@ -1,0 +1,217 @@
+"""Bench files: which devices make up a bench, in the manner of Micro-Manager's hardware
+configuration. A versioned JSON document::
+
+    {"format": "sac-bench", "version": 1, "name": "lab bench 2",
+     "rig": "demo",                      # shipped rig name or rig JSON (relative to the file)
+     "calibration": "calib.json",        # measured calibration (relative); null on the simulator
+     "projector": {"adapter": "fullscreen", "screen": "HDMI-1", "backend": "auto"},
+     "camera": {"adapter": "pylon", "device": "40012345", "pixel_format": "Mono12",
+                "exposure_s": 0.02, "gain": 0.0, "trigger": "software"},
+     "timing": {"settle_s": 0.05, "capture_timeout_s": 5.0, "present_timeout_s": 5.0,
+                "max_retries": 3}}
+
+Adapters: projector ``simulated | null | fullscreen`` (``screen`` = ``QScreen.name()``);
+camera ``simulated | opencv`` (``source``) ``| folder`` (``path``, ``raw_mode``) ``| pylon``
+(``device`` = serial or model, ``bayer_mode``). Camera controls (``exposure_s``, ``gain``,
+``pixel_format``, ``trigger``; null: the camera's own) go through
+``engine.devices.controls`` for every adapter alike. The simulated bench (both adapters
+``simulated``, plus ``"simulation": {"scene", "seed"}``) is one such file, shipped as
+``resources/benches/simulated.json``.
+
+A wrong field is one line naming it (``SacError``); nothing is opened while reading.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+from engine.errors import SacError
+from engine.resources import RESOURCES_DIR
+from engine.rigs.json_fields import Fields, load_json
+
+FORMAT, VERSION = "sac-bench", 1
+PROJECTOR_ADAPTERS = ("simulated", "null", "fullscreen")
+CAMERA_ADAPTERS = ("simulated", "opencv", "folder", "pylon")
+SHIPPED = RESOURCES_DIR / "benches"
+DEFAULT_BENCH = SHIPPED / "simulated.json"
+
+_CONTROLS = ("exposure_s", "gain", "pixel_format", "trigger")
+_CAMERA_FIELDS = {"simulated": (), "opencv": ("source",), "folder": ("path", "raw_mode"),
+                  "pylon": ("device", "bayer_mode")}
+_PROJECTOR_FIELDS = {"simulated": (), "null": (), "fullscreen": ("screen", "backend")}
+
+
+@dataclass(frozen=True)
+class Timing:
+    settle_s: float = 0.0
+    capture_timeout_s: float = 5.0
+    present_timeout_s: float = 5.0
+    max_retries: int = 3
+
+
+@dataclass(frozen=True)
+class DeviceEntry:
+    """One device: its adapter and the adapter's settings (JSON values)."""
+
+    adapter: str
+    settings: dict = field(default_factory=dict)
+
+    def to_dict(self) -> dict:
+        return {"adapter": self.adapter, **self.settings}
+
+
+@dataclass(frozen=True)
+class BenchSpec:
+    """A parsed bench file. Paths are resolved against the file's folder (``base``)."""
+
+    name: str
+    rig: str
+    calibration: str | None
+    projector: DeviceEntry
+    camera: DeviceEntry
+    timing: Timing = Timing()
+    simulation: dict = field(default_factory=dict)
+    base: Path = Path(".")
+
+    @property
+    def simulated(self) -> bool:
+        return self.projector.adapter == "simulated"
+
+    def resolve(self, relative: str | None) -> str | None:
+        """A path of the file made absolute against its folder (shipped rig names stay)."""
+        if relative is None:
+            return None
+        path = Path(relative)
+        if path.suffix != ".json" and not (self.base / path).exists():
+            return relative  # a shipped rig name such as "demo"
+        return str(path if path.is_absolute() else (self.base / path))
+
+    @property
+    def rig_path(self) -> str:
+        return self.resolve(self.rig)
+
+    @property
+    def calibration_path(self) -> str | None:
+        return self.resolve(self.calibration)
+
+    def to_dict(self) -> dict:
+        doc = {"format": FORMAT, "version": VERSION, "name": self.name, "rig": self.rig,
+               "calibration": self.calibration, "projector": self.projector.to_dict(),
+               "camera": self.camera.to_dict(), "timing": asdict(self.timing)}
+        if self.simulation:
+            doc["simulation"] = dict(self.simulation)
+        return doc
+
+    def absolute(self) -> "BenchSpec":
+        """The same bench with its paths made absolute (for a session manifest)."""
+        return replace(self, rig=self.rig_path, calibration=self.calibration_path,
+                       base=Path("/"))
+
+
+def _device(fields: Fields, adapters, extra: dict[str, tuple[str, ...]], *, camera: bool):
+    adapter = fields.string("adapter", choices=adapters)
+    allowed = {"adapter", *extra[adapter], *(_CONTROLS if camera else ())}
+    Fields(fields.data, fields.prefix, known=allowed)  # unknown keys: one line naming them
+    settings = {}
+    for key in extra[adapter]:
+        if fields.has(key):
+            settings[key] = fields.string(key)
+    if camera:
+        for key in ("exposure_s", "gain"):
+            if fields.raw(key, None) is not None:
+                settings[key] = fields.number(key, positive=key == "exposure_s")
+        for key in ("pixel_format", "trigger"):
+            if fields.raw(key, None) is not None:
+                settings[key] = fields.string(key)
+    required = {"opencv": "source", "folder": "path", "fullscreen": "screen"}.get(adapter)
+    if required and not settings.get(required):
+        raise SacError(f"field '{fields.prefix}.{required}' is missing (adapter {adapter!r})")
+    return DeviceEntry(adapter, settings)
+
+
+def bench_from_dict(data: dict, *, base: Path = Path("."), where: str = "bench") -> BenchSpec:
+    """Validate a bench document; ``SacError`` naming the first wrong field."""
+    top = Fields(data, "", known={"format", "version", "name", "rig", "calibration", "projector",
+                                  "camera", "timing", "simulation"})
+    if top.raw("format", None) != FORMAT:
+        raise SacError(f"{where}: field 'format' must be {FORMAT!r}, got {top.raw('format', None)!r}")
+    version = top.integer("version")
+    if version != VERSION:
+        raise SacError(f"{where}: field 'version' is {version}; this sac reads version {VERSION}")
+    try:
+        projector = _device(top.sub("projector"), PROJECTOR_ADAPTERS, _PROJECTOR_FIELDS, camera=False)
+        camera = _device(top.sub("camera"), CAMERA_ADAPTERS, _CAMERA_FIELDS, camera=True)
+        t = top.sub("timing", known=set(Timing.__dataclass_fields__), default={})
+        timing = Timing(t.number("settle_s", 0.0, low=0.0),
+                        t.number("capture_timeout_s", 5.0, positive=True),
+                        t.number("present_timeout_s", 5.0, positive=True),
+                        t.integer("max_retries", 3, low=0))
+        calibration = top.raw("calibration", None)
+        if calibration is not None:
+            calibration = top.string("calibration")
+        sim = top.sub("simulation", known={"scene", "seed"}, default={})
+        simulation = {}
+        if sim.data:
+            simulation = {"scene": sim.string("scene", "soldier"), "seed": sim.integer("seed", 0)}
+        spec = BenchSpec(top.string("name", "bench"), top.string("rig"), calibration,
+                         projector, camera, timing, simulation, Path(base))
+    except SacError as exc:
+        raise SacError(f"{where}: {exc}") from None
+    if (projector.adapter == "simulated") != (camera.adapter == "simulated"):
+        raise SacError(f"{where}: the simulated bench provides both devices; 'projector.adapter'"
+                       f" is {projector.adapter!r} but 'camera.adapter' is {camera.adapter!r}")
+    if spec.simulated:
+        spec = replace(spec, simulation={"scene": "soldier", "seed": 0, **simulation})
+    elif simulation:
+        raise SacError(f"{where}: field 'simulation' is only for the simulated bench")
+    return spec
+
+
+def load_bench(path=None) -> BenchSpec:
+    """Read a bench file (None: the shipped simulated bench; a bare name: a shipped bench)."""
+    if path is None:
+        path = DEFAULT_BENCH
+    path = Path(path)
+    if path.suffix != ".json" and not path.exists() and (SHIPPED / f"{path}.json").is_file():
+        path = SHIPPED / f"{path}.json"
+    if not path.is_file():
+        raise SacError(f"bench file {path} does not exist (sac bench new {path} writes one)")
+    return bench_from_dict(load_json(path, what="bench"), base=path.resolve().parent,
+                           where=f"bench file {path}")
+
+
+def save_bench(path, spec: BenchSpec) -> Path:
+    """Write ``spec`` to ``path`` atomically (its paths as given, relative to the file)."""
+    from engine.sessions.manifest import write_json_atomic
+
+    path = Path(path)
+    if not path.resolve().parent.is_dir():
+        raise SacError(f"folder {path.resolve().parent} does not exist")
+    bench_from_dict(spec.to_dict(), base=path.resolve().parent, where=f"bench {path}")
+    write_json_atomic(path, spec.to_dict())
+    return path
+
+
+def bench_from_specs(*, rig: str, calibration: str | None, projector: str | None,
+                     camera: str | None, name: str = "bench", scene: str = "soldier",
+                     seed: int = 0, **controls) -> BenchSpec:
+    """A bench from the command line's ``kind:argument`` device specs (None: simulated)."""
+    if projector is None and camera is None:
+        return BenchSpec(name, rig, calibration, DeviceEntry("simulated"),
+                         DeviceEntry("simulated"), simulation={"scene": scene, "seed": seed})
+    if projector is None or camera is None:
+        raise SacError("give both a projector and a camera, or neither for the simulated bench")
+    p_kind, _, p_arg = projector.partition(":")
+    c_kind, _, c_arg = camera.partition(":")
+    p_key = {"fullscreen": "screen"}.get(p_kind)
+    c_key = {"opencv": "source", "folder": "path", "pylon": "device"}.get(c_kind)
+    if p_kind not in PROJECTOR_ADAPTERS[1:]:
+        raise SacError(f"projector spec {projector!r}: expected null or fullscreen:SCREEN")
+    if c_key is None:
+        raise SacError(f"camera spec {camera!r}: expected opencv:SOURCE, folder:PATH or "
+                       "pylon:SERIAL")
+    settings = {c_key: c_arg, **{k: v for k, v in controls.items() if v is not None}}
+    return BenchSpec(name, rig, calibration,
+                     DeviceEntry(p_kind, {p_key: p_arg} if p_key else {}),
+                     DeviceEntry(c_kind, settings))
