@@ -47,7 +47,7 @@ class CheckReport:
     @property
     def recommended_settle_s(self) -> float:
         need = max(self.settle_needed_s, default=0.0)
-        return math.ceil(need * SETTLE_MARGIN * 1000.0) / 1000.0
+        return math.ceil(round(need * SETTLE_MARGIN * 1000.0, 6)) / 1000.0  # whole ms, up
 
     @property
     def ok(self) -> bool:

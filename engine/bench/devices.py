@@ -75,9 +75,9 @@ def bench_calibration(spec: BenchSpec):
 
         return load_calibration(spec.calibration_path, rig_name=rig.name)
     if not spec.simulated:
-        raise SacError(f"bench {spec.name!r} has real devices but no 'calibration': measure it "
-                       "with sac calibrate --bench FILE --out calib.json and name that file in "
-                       "the bench")
+        raise SacError(f"real devices need --calib or a bench file naming a 'calibration' (bench "
+                       f"{spec.name!r} names none); measure one with sac calibrate --bench FILE "
+                       "--out calib.json")
     from engine.rigs.build import build_rig
     from engine.sim.truth import calibration_from_truth
 

@@ -1,7 +1,7 @@
 """Bench files: which devices make up a bench, in the manner of Micro-Manager's hardware
 configuration. A versioned JSON document::
 
-    {"format": "sac-bench", "version": 1, "name": "lab bench 2",
+    {"schema": "sac-bench", "schema_version": 1, "name": "lab bench 2",
      "rig": "demo",                      # shipped rig name or rig JSON (relative to the file)
      "calibration": "calib.json",        # measured calibration (relative); null on the simulator
      "projector": {"adapter": "fullscreen", "screen": "HDMI-1", "backend": "auto"},
@@ -16,7 +16,7 @@ camera ``simulated | opencv`` (``source``) ``| folder`` (``path``, ``raw_mode``)
 ``pixel_format``, ``trigger``; null: the camera's own) go through
 ``engine.devices.controls`` for every adapter alike. The simulated bench (both adapters
 ``simulated``, plus ``"simulation": {"scene", "seed"}``) is one such file, shipped as
-``resources/benches/simulated.json``.
+``resources/benches/simulated.json`` (``sac bench show simulated``).
 
 A wrong field is one line naming it (``SacError``); nothing is opened while reading.
 """
@@ -27,14 +27,19 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from engine.errors import SacError
-from engine.resources import RESOURCES_DIR
-from engine.rigs.json_fields import Fields, load_json
+from engine.rigs.json_fields import Fields
+from engine.storage.json_reader import check_version, read_json
 
-FORMAT, VERSION = "sac-bench", 1
+SCHEMA, VERSION = "sac-bench", 1
 PROJECTOR_ADAPTERS = ("simulated", "null", "fullscreen")
 CAMERA_ADAPTERS = ("simulated", "opencv", "folder", "pylon")
-SHIPPED = RESOURCES_DIR / "benches"
-DEFAULT_BENCH = SHIPPED / "simulated.json"
+DEFAULT_BENCH = "simulated"  # resources/benches/simulated.json
+
+
+def _shipped(name: str) -> Path:
+    from engine.resources import resources_dir
+
+    return resources_dir() / "benches" / f"{name}.json"
 
 _CONTROLS = ("exposure_s", "gain", "pixel_format", "trigger")
 _CAMERA_FIELDS = {"simulated": (), "opencv": ("source",), "folder": ("path", "raw_mode"),
@@ -96,7 +101,7 @@ class BenchSpec:
         return self.resolve(self.calibration)
 
     def to_dict(self) -> dict:
-        doc = {"format": FORMAT, "version": VERSION, "name": self.name, "rig": self.rig,
+        doc = {"schema": SCHEMA, "schema_version": VERSION, "name": self.name, "rig": self.rig,
                "calibration": self.calibration, "projector": self.projector.to_dict(),
                "camera": self.camera.to_dict(), "timing": asdict(self.timing)}
         if self.simulation:
@@ -132,14 +137,10 @@ def _device(fields: Fields, adapters, extra: dict[str, tuple[str, ...]], *, came
 
 def bench_from_dict(data: dict, *, base: Path = Path("."), where: str = "bench") -> BenchSpec:
     """Validate a bench document; ``SacError`` naming the first wrong field."""
-    top = Fields(data, "", known={"format", "version", "name", "rig", "calibration", "projector",
-                                  "camera", "timing", "simulation"})
-    if top.raw("format", None) != FORMAT:
-        raise SacError(f"{where}: field 'format' must be {FORMAT!r}, got {top.raw('format', None)!r}")
-    version = top.integer("version")
-    if version != VERSION:
-        raise SacError(f"{where}: field 'version' is {version}; this sac reads version {VERSION}")
+    data = check_version(data, schema=SCHEMA, version=VERSION, source=where)
     try:
+        top = Fields(data, "", known={"schema", "schema_version", "name", "rig", "calibration",
+                                      "projector", "camera", "timing", "simulation"})
         projector = _device(top.sub("projector"), PROJECTOR_ADAPTERS, _PROJECTOR_FIELDS, camera=False)
         camera = _device(top.sub("camera"), CAMERA_ADAPTERS, _CAMERA_FIELDS, camera=True)
         t = top.sub("timing", known=set(Timing.__dataclass_fields__), default={})
@@ -170,36 +171,37 @@ def bench_from_dict(data: dict, *, base: Path = Path("."), where: str = "bench")
 
 def load_bench(path=None) -> BenchSpec:
     """Read a bench file (None: the shipped simulated bench; a bare name: a shipped bench)."""
-    if path is None:
-        path = DEFAULT_BENCH
-    path = Path(path)
-    if path.suffix != ".json" and not path.exists() and (SHIPPED / f"{path}.json").is_file():
-        path = SHIPPED / f"{path}.json"
+    path = Path(DEFAULT_BENCH if path is None else path)
+    if path.suffix != ".json" and not path.exists() and _shipped(str(path)).is_file():
+        path = _shipped(str(path))
     if not path.is_file():
         raise SacError(f"bench file {path} does not exist (sac bench new {path} writes one)")
-    return bench_from_dict(load_json(path, what="bench"), base=path.resolve().parent,
-                           where=f"bench file {path}")
+    return bench_from_dict(read_json(path, what="bench"), base=path.resolve().parent,
+                           where=f"bench file {str(path)!r}")
 
 
 def save_bench(path, spec: BenchSpec) -> Path:
     """Write ``spec`` to ``path`` atomically (its paths as given, relative to the file)."""
-    from engine.sessions.manifest import write_json_atomic
+    from engine.storage.atomic import write_json
 
     path = Path(path)
     if not path.resolve().parent.is_dir():
         raise SacError(f"folder {path.resolve().parent} does not exist")
     bench_from_dict(spec.to_dict(), base=path.resolve().parent, where=f"bench {path}")
-    write_json_atomic(path, spec.to_dict())
-    return path
+    return write_json(path, spec.to_dict(), what="bench file")
 
 
 def bench_from_specs(*, rig: str, calibration: str | None, projector: str | None,
                      camera: str | None, name: str = "bench", scene: str = "soldier",
                      seed: int = 0, **controls) -> BenchSpec:
-    """A bench from the command line's ``kind:argument`` device specs (None: simulated)."""
+    """A bench from the command line's ``kind:argument`` device specs; neither given: the
+    shipped simulated bench with ``rig``, ``calibration``, ``scene`` and ``seed``."""
     if projector is None and camera is None:
-        return BenchSpec(name, rig, calibration, DeviceEntry("simulated"),
-                         DeviceEntry("simulated"), simulation={"scene": scene, "seed": seed})
+        shipped = load_bench(None)
+        settings = {k: v for k, v in controls.items() if v is not None}
+        return replace(shipped, name=name if name != "bench" else shipped.name, rig=rig,
+                       calibration=calibration, simulation={"scene": scene, "seed": seed},
+                       camera=DeviceEntry("simulated", settings), base=Path.cwd())
     if projector is None or camera is None:
         raise SacError("give both a projector and a camera, or neither for the simulated bench")
     p_kind, _, p_arg = projector.partition(":")

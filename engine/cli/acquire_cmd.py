@@ -15,6 +15,7 @@ from engine.cli.numbers import integer, number
 from engine.storage.limits import MAX_LENGTH_MM, MAX_SETTLE_S, MAX_TIMEOUT_S, MAX_TRIALS
 from engine.cli.explain import add_command, add_quiet_argument
 from engine.cli.progress import ProgressLine, sequencer_progress
+from engine.cli.bench_args import add_bench_argument
 from engine.errors import SacError
 from engine.patterns import FAMILIES
 
@@ -23,7 +24,8 @@ SIM = "sim"
 
 def add_pattern_arguments(p) -> None:
     """The rig, calibration and pattern options shared by ``sac acquire`` and ``sac plan``."""
-    p.add_argument("--rig", default="demo", help="a shipped rig name or a rig JSON file")
+    p.add_argument("--rig", default=None,
+                   help="a shipped rig name or a rig JSON file (default: demo, or the bench's)")
     p.add_argument("--calib", default=None,
                    help="calibration JSON (default on the simulated bench: its true geometry)")
     p.add_argument("--pattern", default="sinuous", metavar="FAMILY",
@@ -44,10 +46,13 @@ def add_pattern_arguments(p) -> None:
 
 def add_device_options(p) -> None:
     """The capture options shared by ``sac acquire`` and ``sac sweep``."""
-    p.add_argument("--settle-s", type=number(low=0.0, high=MAX_SETTLE_S, unit="s"), default=0.0,
-                   help="wait after each frame is shown, s (a real projector's latency)")
-    p.add_argument("--timeout-s", type=number(positive=True, high=MAX_TIMEOUT_S, unit="s"), default=5.0, help="capture time-out, s")
-    p.add_argument("--retries", type=integer(low=0, high=100), default=3, help="failed captures allowed per step")
+    p.add_argument("--settle-s", type=number(low=0.0, high=MAX_SETTLE_S, unit="s"), default=None,
+                   help="wait after each frame is shown, s (a real projector's latency; "
+                        "default: the bench's, 0)")
+    p.add_argument("--timeout-s", type=number(positive=True, high=MAX_TIMEOUT_S, unit="s"),
+                   default=None, help="capture time-out, s (default: the bench's, 5)")
+    p.add_argument("--retries", type=integer(low=0, high=100), default=None,
+                   help="failed captures allowed per step (default: the bench's, 3)")
     p.add_argument("--verify", default="auto", choices=("auto", "frame-id", "brightness", "none"),
                    help="how each capture is checked to show the frame it should")
 
@@ -57,6 +62,7 @@ def load_rig_and_calibration(rig: str, calib: str | None):
     from engine.rigs.build import build_rig
     from engine.rigs.schema import load_rig, load_rig_document
 
+    rig = rig or "demo"
     spec = load_rig(rig)
     if calib:
         from engine.calib.io import load_calibration
@@ -92,8 +98,22 @@ def frames_for_plan(plan, calibration):
     return PlanFrames(calibration, from_params(params), depth_mm=depth_mm)
 
 
+def devices_record(spec) -> dict:
+    """What a manifest records of a run's devices: the whole bench, its paths absolute."""
+    return {"bench": spec.absolute().to_dict()}
+
+
 def open_devices(devices: dict, calibration):
-    """(projector, camera) for a devices record {"projector", "camera", "rig", "scene", "seed"}."""
+    """(projector, camera) for a devices record: {"bench": bench document}, or the older
+    {"projector", "camera", "rig", "scene", "seed"}."""
+    if "bench" in devices:
+        from engine.bench.devices import BenchFormats, bench_devices
+        from engine.bench.schema import bench_from_dict
+
+        spec = bench_from_dict(devices["bench"], base=Path("/"), where="the recorded bench")
+        return bench_devices(spec, BenchFormats(calibration.projector_format,
+                                                calibration.camera_format,
+                                                dict(calibration.frame_id)))
     if devices["projector"] == SIM or devices["camera"] == SIM:
         if devices["projector"] != devices["camera"]:
             raise SacError("the simulated bench provides both devices: give neither --projector "
@@ -131,13 +151,15 @@ def _acquire(args) -> int:
         frame_for_step = frames_for_plan(plan, calibration)
         print(f"resuming {out} at step {writer.next_index} of {len(plan)}", file=sys.stderr)
     else:
-        options = AcquisitionOptions(settle_s=args.settle_s, capture_timeout_s=args.timeout_s,
-                                     max_retries=args.retries, verify=args.verify)
-        devices = {"projector": args.projector or SIM, "camera": args.camera or SIM,
-                   "rig": args.rig, "scene": args.scene, "seed": args.seed}
-        if devices["projector"] != SIM and not args.calib:
-            raise SacError("real devices need --calib (a measured calibration of the rig)")
-        rig_doc, calibration = load_rig_and_calibration(args.rig, args.calib)
+        from engine.bench.devices import acquisition_options
+        from engine.cli.bench_args import bench_of_args, rig_and_calibration
+
+        bench = bench_of_args(args)
+        options = acquisition_options(bench, settle_s=args.settle_s,
+                                      capture_timeout_s=args.timeout_s,
+                                      max_retries=args.retries, verify=args.verify)
+        devices = devices_record(bench)
+        rig_doc, calibration = rig_and_calibration(bench, args.calib)
         plan, _, frame_for_step = plan_from_args(args, calibration)
         writer = SessionWriter.create(out, plan, calibration, rig=rig_doc,
                                       acquisition={"options": options.to_dict(),
@@ -155,7 +177,20 @@ def _acquire(args) -> int:
                          options=options, on_progress=None if args.quiet else progress_printer(),
                          resume_command=f"sac acquire --resume --out {out}")
     print(f"wrote {outcome.written} steps to {out}", file=sys.stderr)
+    print(session_timing(out), file=sys.stderr)
     return 0
+
+
+def session_timing(folder) -> str:
+    """One line on the session's presentation intervals, latency and retaken steps."""
+    import json
+
+    from engine.acquisition.timing import describe, journal_timing
+    from engine.sessions.manifest import manifest_paths, read_manifest
+
+    _, journal = manifest_paths(Path(folder), read_manifest(Path(folder)))
+    entries = [json.loads(line) for line in journal.read_text().splitlines() if line.strip()]
+    return "timing: " + describe(journal_timing(entries))
 
 
 def register(subparsers) -> None:
@@ -170,6 +205,7 @@ def register(subparsers) -> None:
                    help="projector spec (null, fullscreen:SCREEN); default: the simulated bench")
     p.add_argument("--camera", default=None,
                    help="camera spec (opencv:SOURCE, folder:PATH, pylon:SERIAL); default: the simulated bench")
+    add_bench_argument(p)
     add_device_options(p)
     p.add_argument("--out", required=True, help="the session folder")
     p.add_argument("--resume", action="store_true", help="continue an interrupted session")

@@ -9,14 +9,15 @@ from __future__ import annotations
 
 from engine.cli.numbers import integer, number
 from engine.cli.explain import add_command
+from engine.cli.bench_args import add_bench_argument
 from engine.errors import SacError
 
 
-def _hardware_stations(args, layout):
-    from engine.devices.spec import camera_from_spec, projector_from_spec
+def _hardware_stations(bench, layout):
+    from engine.bench.devices import BenchFormats, bench_devices
 
-    projector = projector_from_spec(args.projector, frame_format=layout.projector_format)
-    camera = camera_from_spec(args.camera, frame_format=layout.camera_format)
+    projector, camera = bench_devices(bench, BenchFormats(layout.projector_format,
+                                                          layout.camera_format, layout.frame_id))
     projector.open()
     camera.open()
     where = {}
@@ -48,10 +49,12 @@ def _calibrate(args) -> int:
         depths = [float(v) for v in str(args.depths).split(",") if v.strip()]
     except ValueError:
         raise SacError(f"--depths {args.depths!r}: expected depths in mm separated by commas, e.g. 40,80") from None
-    layout = layout_of_rig(args.rig)
-    if bool(args.projector) != bool(args.camera):
-        raise SacError("give both --projector and --camera for hardware, or neither for the simulated bench")
-    stations = _hardware_stations(args, layout) if args.projector else simulated_stations(args.rig, seed=args.seed)
+    from engine.cli.bench_args import bench_of_args
+
+    bench = bench_of_args(args)
+    layout = layout_of_rig(bench.rig_path)
+    stations = (simulated_stations(bench.rig_path, seed=bench.simulation["seed"])
+                if bench.simulated else _hardware_stations(bench, layout))
     calibration = calibrate(stations, layout, depths_mm=depths, board_square_mm=args.square_mm,
                             radiometry=not args.no_radiometry, progress=lambda m: print(f"- {m}", flush=True))
     save_calibration(args.out, calibration)
@@ -63,7 +66,7 @@ def _calibrate(args) -> int:
             print(f"{name:6s}  {e['mean_ref_px']:.3f} / {e['max_ref_px']:.3f}")
     p = calibration.errors["parallax"]
     print(f"focal distance {p['focal_distance_mm']:.1f} mm, parallax residual {p['residual_px']:.3f} px")
-    if not args.projector:
+    if bench.simulated:
         from engine.sim.truth import calibration_from_truth
 
         cmp = compare_with_truth(calibration, calibration_from_truth(stations.geometry))
@@ -82,12 +85,14 @@ def register(subparsers) -> None:
                     details="On the simulated bench by default; with --projector and --camera "
                             "the operator places the screen and the board at each depth. See "
                             "docs/calibration.md.")
-    p.add_argument("--rig", default="demo", help="a shipped rig name (sac rigs) or a rig JSON file")
+    p.add_argument("--rig", default=None,
+                   help="a shipped rig name (sac rigs) or a rig JSON file (default: demo, or the bench's)")
     p.add_argument("--out", required=True, help="the calibration JSON to write")
     p.add_argument("--depths", default="40,80", help="further screen/board depths in mm, comma-separated")
     p.add_argument("--square-mm", type=number(positive=True, high=1000.0, unit="mm"), default=5.0, help="the checker board's square size, mm")
     p.add_argument("--no-radiometry", action="store_true", help="skip the response curves")
     p.add_argument("--projector", default=None, help="hardware projector spec (e.g. fullscreen:HDMI-1)")
     p.add_argument("--camera", default=None, help="hardware camera spec (e.g. opencv:0)")
+    add_bench_argument(p)
     p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="simulated bench noise seed")
     p.set_defaults(func=_calibrate)

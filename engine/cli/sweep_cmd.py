@@ -17,9 +17,10 @@ import sys
 from pathlib import Path
 
 from engine.cli.numbers import number
-from engine.cli.acquire_cmd import (SIM, add_device_options, add_pattern_arguments,
-                                    load_rig_and_calibration, open_devices, plan_from_args,
+from engine.cli.acquire_cmd import (add_device_options, add_pattern_arguments,
+                                    devices_record, open_devices, plan_from_args,
                                     progress_printer)
+from engine.cli.bench_args import add_bench_argument
 from engine.cli.explain import add_command, add_quiet_argument, record_outputs
 from engine.errors import SacError
 
@@ -27,6 +28,7 @@ from engine.errors import SacError
 RECORDED = ("rig", "calib", "scene", "projector", "camera", "depths", "pattern", "trials",
             "tile_px", "margin_px", "fill", "seed", "dark", "coaxial", "settle_s", "timeout_s",
             "retries", "verify", "min_confidence")
+OPTIONAL = ("bench",)  # recorded since bench files; older sweeps lack it
 
 
 def _recorded_args(out: Path) -> argparse.Namespace:
@@ -35,7 +37,8 @@ def _recorded_args(out: Path) -> argparse.Namespace:
     params = read_sweep_json(out).get("parameters")
     if not isinstance(params, dict) or set(RECORDED) - set(params):
         raise SacError(f"{out / 'sweep.json'}: 'parameters' must record {', '.join(RECORDED)}")
-    return argparse.Namespace(**{k: params[k] for k in RECORDED}, depth_mm=None,
+    return argparse.Namespace(**{k: params[k] for k in RECORDED},
+                              **{k: params.get(k) for k in OPTIONAL}, depth_mm=None,
                               no_floodlit=False, out=str(out), resume=True,
                               quiet=False)
 
@@ -62,16 +65,19 @@ def _sweep(args) -> int:
                            "(--resume it, or choose another --out)")
         if args.calib:
             args.calib = str(Path(args.calib).resolve())
+        if args.bench:
+            args.bench = str(Path(args.bench).resolve())
     parse_depths(args.depths)  # the syntax, before anything is loaded
-    devices = {"projector": args.projector or SIM, "camera": args.camera or SIM,
-               "rig": args.rig, "scene": args.scene, "seed": args.seed}
-    if devices["projector"] != SIM and not args.calib:
-        raise SacError("real devices need --calib (a measured calibration of the rig)")
-    options = AcquisitionOptions(settle_s=args.settle_s, capture_timeout_s=args.timeout_s,
-                                 max_retries=args.retries, verify=args.verify)
+    from engine.bench.devices import acquisition_options
+    from engine.cli.bench_args import bench_of_args, rig_and_calibration
+
+    bench = bench_of_args(args)
+    devices = devices_record(bench)
+    options = acquisition_options(bench, settle_s=args.settle_s, capture_timeout_s=args.timeout_s,
+                                  max_retries=args.retries, verify=args.verify)
     if not 0 <= args.min_confidence < 1:
         raise SacError(f"--min-confidence must be in [0, 1), got {args.min_confidence}")
-    rig_doc, calibration = load_rig_and_calibration(args.rig, args.calib)
+    rig_doc, calibration = rig_and_calibration(bench, args.calib)
     depths = parse_depths(args.depths, focal_distance_mm=calibration.focal_distance_mm)
 
     def plan_for_depth(depth_mm: float):
@@ -82,7 +88,7 @@ def _sweep(args) -> int:
         return plan, frame_for_step
 
     plan_for_depth(float(depths[0]))  # bad pattern options fail before the folder is made
-    parameters = {k: getattr(args, k) for k in RECORDED}
+    parameters = {k: getattr(args, k, None) for k in RECORDED + OPTIONAL}
     if not args.resume:
         out.mkdir(parents=True, exist_ok=True)
         write_sweep_json(out, {"schema": SWEEP_SCHEMA, "schema_version": SWEEP_VERSION,
@@ -136,6 +142,7 @@ def register(subparsers) -> None:
     p.add_argument("--scene", default="relief", help="scene of the simulated bench")
     p.add_argument("--projector", default=None, help="projector spec; default: the simulated bench")
     p.add_argument("--camera", default=None, help="camera spec; default: the simulated bench")
+    add_bench_argument(p)
     add_device_options(p)
     p.add_argument("--min-confidence", type=number(low=0.0, high=1000.0), default=0.3,
                    help="confidence (in units of the on-plane response) below which a pixel "

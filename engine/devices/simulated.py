@@ -60,7 +60,7 @@ class SimulatedCamera:
         self.exposure_s = rig.bench.rig.spec.camera.exposure_s
         self.gain = 1.0
         self.fps = fps
-        self.pixel_format = f"Mono{8 if np.dtype(fmt.dtype) == np.uint8 else 16}"
+        self.pixel_format = f"Mono{(fmt.white_level or fmt.max_value).bit_length()}"
         self.trigger = "software"
         self._rig = rig
         self._last_capture = 0.0

@@ -83,7 +83,7 @@ def test_acquired_session_reconstructs_like_the_in_memory_path(session):
     assert len(frames) == len(captured) == TRIALS + 1
     assert all(np.array_equal(a, b) for a, b in zip(frames, captured))
     manifest = open_session(session).manifest
-    assert manifest["acquisition"]["devices"]["scene"] == SCENE
+    assert manifest["acquisition"]["devices"]["bench"]["simulation"]["scene"] == SCENE
     assert manifest["plan"]["pattern"]["family"] == "sinuous"
 
 

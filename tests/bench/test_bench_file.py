@@ -1,0 +1,115 @@
+"""Bench files: the shipped simulated bench, strict fields, and ``sac bench check``'s figures."""
+
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from engine.bench.check import check_bench
+from engine.bench.devices import BenchFormats
+from engine.bench.schema import bench_from_specs, load_bench, save_bench
+from engine.acquisition.frame_id import FrameIdSpec, patch_as_seen
+from engine.calib.structure import FrameFormat
+from engine.devices.ports import CapturedFrame, Presented
+from engine.errors import SacError
+
+
+def sac(*argv, cwd=None):
+    return subprocess.run([sys.executable, "-m", "engine.cli.main", *map(str, argv)],
+                          capture_output=True, text=True, cwd=cwd)
+
+
+def test_the_shipped_simulated_bench_is_a_bench_file_and_round_trips(tmp_path):
+    spec = load_bench("simulated")
+    assert spec.simulated and spec.rig == "demo" and spec.simulation == {"scene": "soldier", "seed": 0}
+    save_bench(tmp_path / "copy.json", spec)
+    again = load_bench(tmp_path / "copy.json")
+    assert again.to_dict() == spec.to_dict()
+
+
+@pytest.mark.parametrize("change,message", [
+    (lambda d: d["camera"].update(exposure=0.1), "field 'camera.exposure' is not known"),
+    (lambda d: d["timing"].update(settle_s="fast"), "field 'timing.settle_s' must be a number"),
+    (lambda d: d["projector"].update(adapter="hdmi"), "field 'projector.adapter' must be one of"),
+    (lambda d: d.update(schema_version=7), "schema_version 7 is newer"),
+    (lambda d: d["camera"].update(adapter="pylon"), "the simulated bench provides both devices"),
+])
+def test_a_wrong_field_is_one_line_naming_it_exit_2(tmp_path, change, message):
+    doc = load_bench("simulated").to_dict()
+    change(doc)
+    (tmp_path / "bad.json").write_text(json.dumps(doc))
+    result = sac("bench", "show", tmp_path / "bad.json")
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    assert message in result.stderr and result.stderr.count("\n") == 1, result.stderr
+
+
+def test_bench_new_then_show_a_real_bench_with_relative_calibration(tmp_path):
+    result = sac("bench", "new", "lab.json", "--projector", "fullscreen:HDMI-1", "--camera",
+                 "pylon:40012345", "--pixel-format", "Mono12", "--exposure-s", "0.02",
+                 "--calib", "calib.json", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    spec = load_bench(tmp_path / "lab.json")
+    assert spec.camera.settings == {"device": "40012345", "pixel_format": "Mono12", "exposure_s": 0.02}
+    assert spec.calibration_path == str(tmp_path / "calib.json")  # relative to the bench file
+    assert sac("bench", "new", "lab.json", cwd=tmp_path).returncode == 2  # no silent overwrite
+
+
+def test_bench_check_on_the_simulated_bench_prints_what_it_measured(tmp_path):
+    result = sac("bench", "check", "simulated", "--cards", "4", "--json", tmp_path / "check.json")
+    assert result.returncode == 0, result.stderr
+    assert "camera frames: 1152x1152 px (cols x rows), uint16, 12 bits" in result.stdout
+    assert "4 of 4 seen; 0 late" in result.stdout
+    report = json.loads((tmp_path / "check.json").read_text())
+    assert report["recommended_settle_s"] == 0.0 and report["bit_depth"] == 12
+    assert report["camera"]["pixel_format"] == "Mono12"
+
+
+class _Clock:
+    def __init__(self):
+        self.t = 0.0
+
+    def __call__(self):
+        return self.t
+
+
+class _LaggingBench:
+    """A projector and a camera that sees a frame only ``lag_s`` after it was presented;
+    each capture takes ``period_s`` of the fake clock."""
+
+    def __init__(self, fmt_p, fmt_c, spec, clock, *, lag_s, period_s):
+        self.fmt_p, self.fmt_c, self.spec, self.clock = fmt_p, fmt_c, spec, clock
+        self.lag_s, self.period_s = lag_s, period_s
+        self.shown = []  # (time, frame)
+        self.frame_shape, self.frame_dtype = fmt_p.array_shape, np.uint8
+
+    def show(self, frame, *, frame_id):
+        self.shown.append((self.clock.t, frame.copy()))
+        return Presented(frame_id, self.clock.t)
+
+    def capture(self, *, timeout_s=5.0):
+        start = self.clock.t
+        visible = [f for t, f in self.shown if t + self.lag_s <= start]
+        image = np.zeros(self.fmt_c.array_shape, np.uint16)
+        if visible:
+            patch_as_seen(visible[-1], self.spec, image[0], gain=16.0)
+        self.clock.t += self.period_s
+        return CapturedFrame(image, self.clock.t, 0.01)
+
+
+def test_check_counts_late_frames_and_recommends_the_settle_that_avoids_them():
+    frame_id = {"projector_rc": [48, 8, 12, 80], "camera_rc": [46, 4, 12, 72], "bits": 10}
+    fmt_p, fmt_c = FrameFormat(1, (64, 96), "uint8"), FrameFormat(1, (60, 80), "uint16", 1, 4095)
+    clock = _Clock()
+    bench = _LaggingBench(fmt_p, fmt_c, FrameIdSpec.from_dict(frame_id), clock,
+                          lag_s=0.035, period_s=0.010)
+    report = check_bench(bench, bench, BenchFormats(fmt_p, fmt_c, frame_id), cards=5, burst=3,
+                         clock=clock)
+    # captures start 0, 10, 20, 30, 40 ms after each card: four still show the card before
+    # (the first card: nothing readable), the fifth shows it, 50 ms after it was presented
+    assert report.ok and report.seen == 5
+    assert report.stale == 4 * 4 and report.unreadable == 4 and report.mismatched == 0
+    assert report.latencies_s == pytest.approx([0.05] * 5)
+    assert report.recommended_settle_s == pytest.approx(0.050)  # 40 ms needed, +25 %
+    assert report.bit_depth == 12
