@@ -115,7 +115,9 @@ def register(subparsers) -> None:
                     example=["sac bench new lab.json --projector fullscreen:HDMI-1 --camera "
                              "pylon:40012345 --calib calib.json",
                              "sac bench check lab.json"])
-    sub = p.add_subparsers(dest="bench_command", metavar="ACTION", parser_class=type(p))
+    sub = p.add_subparsers(dest="bench_command", metavar="ACTION", parser_class=type(p),
+                           help="new (write a bench file), show (validate and print it), check "
+                                "(open and measure its devices)")
     new = add_command(sub, "new", summary="write a bench file from device specs",
                       example="sac bench new lab.json --projector fullscreen:HDMI-1 --camera opencv:0")
     new.add_argument("file", help="the bench file to write")
