@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from engine.errors import SacError
-from engine.rigs.json_fields import Fields
+from engine.storage.fields import Fields
 from engine.storage.json_reader import check_version, read_json
 
 SCHEMA, VERSION = "sac-bench", 1
