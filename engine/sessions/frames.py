@@ -22,6 +22,8 @@ from engine.devices.raw_linear import is_raw_path
 from engine.errors import SacError
 from engine.storage.atomic import write_bytes
 from engine.tiffio import encode_tiff
+from engine.storage.json_reader import read_bytes
+from engine.storage.limits import MAX_IMAGE_PX
 
 STORED_DTYPES = ("uint8", "uint16", "float32")
 IMAGE_SUFFIXES = (".tiff", ".tif", ".png")
@@ -92,13 +94,19 @@ def _encode(image: np.ndarray, *, bit_depth: int | None, stem: str) -> bytes:
     return buf.tobytes()
 
 
+def read_frame_file(path: Path, *, what: str) -> bytes:
+    """A frame file's bytes; a folder, FIFO or device in its place is a ``SacError`` (a FIFO
+    would block the read forever)."""
+    return read_bytes(path, what=what, max_bytes=MAX_FRAME_FILE_BYTES)
+
+
 def file_is_whole(path: Path, size: int, crc: int) -> bool:
-    """True when ``path`` exists with exactly ``size`` bytes and CRC-32 ``crc``."""
+    """True when ``path`` is a regular file with exactly ``size`` bytes and CRC-32 ``crc``."""
     try:
-        if path.stat().st_size != size:
+        if not path.is_file() or path.stat().st_size != size:
             return False
-        return zlib.crc32(path.read_bytes()) == crc
-    except OSError:
+        return zlib.crc32(read_frame_file(path, what="frame")) == crc
+    except (OSError, SacError):
         return False
 
 
@@ -108,7 +116,10 @@ def decode_file(path: Path, data: bytes, *, raw_mode: str = "green") -> np.ndarr
         from engine.devices.raw_linear import decode_raw_linear
 
         return decode_raw_linear(path, mode=raw_mode)
-    image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    try:
+        image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
+    except (cv2.error, MemoryError):  # e.g. a header claiming 200000 x 200000 pixels
+        image = None
     if image is None:
         raise SacError(f"frame file {path.name} could not be decoded (expected TIFF or PNG)")
     return image
@@ -123,10 +134,7 @@ def read_stack(paths: list[Path], fmt: FrameFormat, *, checks=None, raw_mode: st
     """
     images = []
     for k, path in enumerate(paths):
-        try:
-            data = path.read_bytes()
-        except OSError as exc:
-            raise SacError(f"{what}: cannot read {path.name} ({exc.strerror})") from None
+        data = read_frame_file(path, what=f"{what}:")
         if checks is not None:
             size, crc = checks[k]
             if len(data) != size or zlib.crc32(data) != crc:

@@ -14,8 +14,8 @@ from typing import Iterator
 
 from engine.base.plan import Plan
 from engine.errors import SacError
-from engine.sessions.frames import file_is_whole
-from engine.sessions.manifest import inside
+from engine.sessions.frames import MAX_FRAME_FILE_BYTES, file_is_whole
+from engine.sessions.manifest import inside, regular_file
 from engine.storage.json_reader import parse_json
 
 ENTRY_FIELDS = {"step", "kind", "trial", "frame_id", "files", "bytes", "crc32", "format",
@@ -66,8 +66,14 @@ def check_entry(entry, plan: Plan, index: int, root: Path, *, where: str) -> lis
                        f"id {step.frame_id}")
     files, sizes, crcs = entry["files"], entry["bytes"], entry["crc32"]
     if not (isinstance(files, list) and isinstance(sizes, list) and isinstance(crcs, list)
-            and len(files) == len(sizes) == len(crcs) >= 1):
+            and 1 <= len(files) == len(sizes) == len(crcs) <= 256):
         raise SacError(f"{where}: 'files', 'bytes' and 'crc32' must be lists of equal length")
+    if not all(isinstance(f, str) for f in files):
+        raise SacError(f"{where}: field 'files' must hold file names, got {files!r}"[:200])
+    for key, values, high in (("bytes", sizes, MAX_FRAME_FILE_BYTES), ("crc32", crcs, 2**32 - 1)):
+        if not all(type(v) is int and 0 <= v <= high for v in values):
+            raise SacError(f"{where}: field {key!r} must hold integers within [0, {high}], "
+                           f"got {values!r}"[:200])
     return [inside(root, f, what=where) for f in files]
 
 
@@ -78,6 +84,7 @@ def iter_lines(path: Path) -> Iterator[tuple[int, bytes, int]]:
     process stopped.
     """
     offset = 0
+    regular_file(path, what="journal")
     with open(path, "rb") as fh:
         for number, raw in enumerate(fh, start=1):
             complete = raw.endswith(b"\n")

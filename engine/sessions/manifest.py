@@ -8,6 +8,7 @@ See ``docs/session-format.md``.
 
 from __future__ import annotations
 
+import stat
 from datetime import datetime, timezone
 from pathlib import Path
 
@@ -73,6 +74,19 @@ def inside(root: Path, relative: str, *, what: str) -> Path:
     return full
 
 
+def regular_file(path: Path, *, what: str) -> Path:
+    """``path`` if it is a regular file (a symlink to one counts); a folder, FIFO or device in
+    its place is a ``SacError`` (opening a FIFO would block)."""
+    try:
+        mode = path.stat().st_mode
+    except OSError as exc:
+        raise SacError(f"{what} {str(path)!r}: {exc.strerror}") from None
+    if not stat.S_ISREG(mode):
+        kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file"
+        raise SacError(f"{what} {str(path)!r} is {kind}")
+    return path
+
+
 def check_manifest(data) -> dict:
     """Validate a manifest dict; raise ``SacError`` naming the first problem."""
     if not isinstance(data, dict) or data.get("schema") != SESSION_SCHEMA:
@@ -105,6 +119,7 @@ def read_manifest(folder: Path) -> dict:
         raise SacError(f"session folder {str(folder)!r} does not exist")
     if not path.is_file():
         raise SacError(f"{str(folder)!r} is not a session: it has no {MANIFEST_NAME}")
+    inside(folder, MANIFEST_NAME, what="manifest")  # a link to a file elsewhere is not this session's
     return check_manifest(read_json(path, what="manifest"))
 
 

@@ -84,7 +84,11 @@ def _named_files(session: Session, step: Step, listing: dict[str, list[Path]]) -
         if len(found) > 1:
             raise SacError(f"step {step.index} has several frame files: "
                            f"{', '.join(sorted(p.name for p in found))}")
-        paths.append(found[0])
+        # Frames written by other software carry no journal: check here what the journal
+        # path checks (inside the session, a regular file, not a FIFO that blocks the read).
+        rel = found[0].relative_to(session.folder).as_posix()
+        path = mf.inside(session.folder, rel, what=f"frame of step {step.index}")
+        paths.append(mf.regular_file(path, what=f"frame of step {step.index}"))
     return paths
 
 
@@ -115,8 +119,9 @@ def open_session(folder) -> Session:
     if session.journal is not None:
         for step, entry, paths in _journal_entries(session):
             for path, size in zip(paths, entry["bytes"]):
-                if not path.is_file():
+                if not path.exists():
                     raise SacError(f"session is missing {path.name} (step {step.index})")
+                mf.regular_file(path, what=f"frame of step {step.index}")
                 if path.stat().st_size != size:
                     raise SacError(f"{path.name} has {path.stat().st_size} bytes, the journal "
                                    f"says {size}: the file is damaged (step {step.index})")
