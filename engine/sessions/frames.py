@@ -27,6 +27,8 @@ from engine.storage.limits import MAX_IMAGE_PX
 
 STORED_DTYPES = ("uint8", "uint16", "float32")
 IMAGE_SUFFIXES = (".tiff", ".tif", ".png")
+# A stored frame of the largest image sac accepts (3 channels of float32), with room to spare.
+MAX_FRAME_FILE_BYTES = MAX_IMAGE_PX * 12 + 2**20
 
 
 def as_stack(image: np.ndarray, fmt: FrameFormat, *, what: str) -> np.ndarray:
