@@ -35,15 +35,22 @@ class LiveAccumulator:
     linearize : optional inverse camera response, ``frames -> float array`` (per trial; it
         costs a pass over the frame and makes the sums float).
     fill_fraction : the estimators' f (default: the mean lit fraction of the trials summed).
+    response : optional ``(offset, gain)``: an affine camera response ``light = offset + gain
+        code`` (a linear sensor with a black level), applied to the sums when an image is
+        made instead of to every frame (sums of codes are affine in the sums of light).
     """
 
     def __init__(self, plan: CameraSpacePlan, *, window: int | None = None,
-                 linearize: Linearize | None = None, fill_fraction: float | None = None):
+                 linearize: Linearize | None = None, fill_fraction: float | None = None,
+                 response: tuple[float, float] | None = None):
         if window is not None and int(window) < 1:
             raise SacError(f"window={window}: a sliding window holds at least one trial")
         self.plan = plan
         self.window = None if window is None else int(window)
         self.linearize: Callable | None = linearize
+        if response is not None and linearize is not None:
+            raise SacError("give either linearize (per frame) or an affine response, not both")
+        self.response = None if response is None else (float(response[0]), float(response[1]))
         shape = plan.binned_shape
         self._S = {name: np.zeros(shape, np.float32) for name in ("Sa", "S1", "S0")}
         self._n1 = np.zeros(plan.ref_shape_rc, np.int32)
@@ -164,8 +171,29 @@ class LiveAccumulator:
         if self._weights is None:
             self._weights = count_weights(self.plan, counts)
         r = rectify_sums(self.plan, self._S, counts, weights=self._weights, saturated_cam=sat)
+        if self.response is not None:
+            offset, gain = self.response
+            for name, n in (("S1", self._n1), ("S0", self._n0), ("Sa", self._count)):
+                r[name] = gain * r[name] + offset * np.asarray(n, np.float32)
         acc = self._acc
         acc.camera_valid = r["valid"]
         acc.load_sums(S1=r["S1"], S0=r["S0"], Sa=r["Sa"], n1=self._n1, n0=self._n0,
                       trials=self._count, lit_sum=self._lit_sum, saturated=r["saturated"])
         return acc
+
+
+def affine_response(calibration) -> tuple[float, float] | None:
+    """``(offset, gain)`` when the calibration's camera response is affine (two points, or
+    collinear points), else None (then frames must be linearised one by one)."""
+    entry = calibration.radiometry.get("camera")
+    if entry is None:
+        return (0.0, 1.0)
+    from engine.calib.radiometric import Response
+    response = Response.from_json(entry[0] if isinstance(entry, list) else entry)
+    codes = np.asarray(response.codes, float)
+    light = np.asarray(response.linear, float)[:, 0]
+    gain = (light[-1] - light[0]) / (codes[-1] - codes[0])
+    offset = light[0] - gain * codes[0]
+    if np.allclose(offset + gain * codes, light, rtol=1e-6, atol=1e-9):
+        return float(offset), float(gain)
+    return None
