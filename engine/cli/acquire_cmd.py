@@ -37,6 +37,9 @@ def add_pattern_arguments(p) -> None:
     p.add_argument("--fill", type=number(low=0.0, high=1.0), default=0.5, help="fraction of tiles lit per trial")
     p.add_argument("--depth-mm", type=number(low=-MAX_LENGTH_MM, high=MAX_LENGTH_MM, unit="mm"), default=0.0,
                    help="focal plane of the patterns, mm in front of the reference plane")
+    p.add_argument("--tilt", default="0,0", metavar="ROWS,COLS",
+                   help="tilt of the focal plane in degrees: its depth grows down the rows / along "
+                        "the columns by the tangent of these angles")
     p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="pattern (and simulated noise) seed")
     p.add_argument("--dark", action="store_true", help="add a dark step before the trials")
     p.add_argument("--no-floodlit", action="store_true", help="omit the floodlit step")
@@ -82,10 +85,13 @@ def plan_from_args(args, calibration):
     patterns = generate(args.pattern, shape_rc=calibration.ref_shape_rc, trials=args.trials,
                         tile_px=args.tile_px, margin_px=args.margin_px, fill=args.fill,
                         seed=args.seed)
-    plan = Plan(len(patterns), pattern={**patterns.params, "depth_mm": args.depth_mm},
+    from engine.geometry.plane_induced import parse_tilt, tilt_params
+
+    tilt = parse_tilt(getattr(args, "tilt", None))
+    plan = Plan(len(patterns), pattern={**patterns.params, "depth_mm": args.depth_mm, **tilt_params(tilt)},
                 dark=args.dark, floodlit=not args.no_floodlit, coaxial=args.coaxial,
                 id_bits=int(calibration.frame_id.get("bits", 10)))
-    return plan, patterns, PlanFrames(calibration, patterns, depth_mm=args.depth_mm)
+    return plan, patterns, PlanFrames(calibration, patterns, depth_mm=args.depth_mm, tilt_deg=tilt)
 
 
 def frames_for_plan(plan, calibration):
@@ -93,9 +99,11 @@ def frames_for_plan(plan, calibration):
     from engine.patterns.sequence import from_params
     from engine.pipeline.frames import PlanFrames
 
+    from engine.geometry.plane_induced import pop_focal_plane
+
     params = dict(plan.pattern)
-    depth_mm = float(params.pop("depth_mm", 0.0))
-    return PlanFrames(calibration, from_params(params), depth_mm=depth_mm)
+    depth_mm, tilt_deg = pop_focal_plane(params)
+    return PlanFrames(calibration, from_params(params), depth_mm=depth_mm, tilt_deg=tilt_deg)
 
 
 def devices_record(spec) -> dict:

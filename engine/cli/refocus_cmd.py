@@ -15,20 +15,7 @@ from engine.cli.numbers import number
 from engine.cli.explain import add_command, add_quiet_argument
 from engine.cli.progress import ProgressLine
 from engine.errors import SacError
-
-
-def parse_tilt(text: str | None) -> tuple[float, float]:
-    """``"ROWS,COLS"`` degrees -> (tilt_rows_deg, tilt_cols_deg)."""
-    if not text:
-        return 0.0, 0.0
-    parts = str(text).split(",")
-    try:
-        values = tuple(float(p) for p in parts)
-    except ValueError:
-        values = ()
-    if len(values) != 2 or not all(math.isfinite(v) for v in values):
-        raise SacError(f"--tilt must be ROWS,COLS in degrees (e.g. --tilt 5,0), got {text!r}")
-    return values
+from engine.geometry.plane_induced import parse_tilt
 
 
 def parse_refocus_depths(text: str):

@@ -23,12 +23,13 @@ from engine.cli.acquire_cmd import (add_device_options, add_pattern_arguments,
 from engine.cli.bench_args import add_bench_argument
 from engine.cli.explain import add_command, add_quiet_argument, record_outputs
 from engine.errors import SacError
+from engine.geometry.plane_induced import parse_tilt
 
 # The options a sweep records in sweep.json and takes back on --resume.
 RECORDED = ("rig", "calib", "scene", "projector", "camera", "depths", "pattern", "trials",
             "tile_px", "margin_px", "fill", "seed", "dark", "coaxial", "settle_s", "timeout_s",
             "retries", "verify", "min_confidence")
-OPTIONAL = ("bench",)  # recorded since bench files; older sweeps lack it
+OPTIONAL = ("bench", "tilt")  # recorded since bench files / tilted planes; older sweeps lack them
 
 
 def _recorded_args(out: Path) -> argparse.Namespace:
@@ -88,6 +89,9 @@ def _sweep(args) -> int:
         return plan, frame_for_step
 
     plan_for_depth(float(depths[0]))  # bad pattern options fail before the folder is made
+    tilt_r, tilt_c = parse_tilt(args.tilt)
+    for depth in depths:  # and a plane (depth and tilt) the rig cannot focus
+        calibration.at_depth(float(depth), tilt_rows_deg=tilt_r, tilt_cols_deg=tilt_c)
     parameters = {k: getattr(args, k, None) for k in RECORDED + OPTIONAL}
     if not args.resume:
         out.mkdir(parents=True, exist_ok=True)

@@ -6,6 +6,7 @@ import numpy as np
 
 from engine.base.plan import Plan
 from engine.devices.simulated import SimulatedRig
+from engine.geometry.plane_induced import tilt_params
 from engine.patterns import generate
 from engine.pipeline.frames import PlanFrames
 from engine.pipeline.listener import ConfocalListener, camera_linearizer
@@ -15,16 +16,18 @@ from engine.recon.rectify import plan_rectification, rectify
 
 def confocal_run(rig: SimulatedRig, calibration, *, family: str, trials: int | None, tile_px: int,
                  margin_px: int, seed: int = 0, depth_mm: float = 0.0, fill: float = 0.5,
-                 coaxial_probe: bool = False, **options) -> ConfocalListener:
+                 coaxial_probe: bool = False, tilt_deg=(0.0, 0.0), **options) -> ConfocalListener:
     """Floodlit step (and optionally the coaxial probe of the central camera) plus ``trials``
-    coded trials, fed to a fresh ``ConfocalListener``."""
+    coded trials, fed to a fresh ``ConfocalListener``, focused on the plane ``depth_mm`` tilted
+    by ``tilt_deg`` (rows, cols degrees)."""
     patterns = generate(family, shape_rc=calibration.ref_shape_rc, trials=trials, tile_px=tile_px,
                         margin_px=margin_px, fill=fill, seed=seed, **options)
-    plan = Plan(len(patterns), pattern={**patterns.params, "depth_mm": depth_mm}, floodlit=True,
-                coaxial=coaxial_probe)
-    listener = ConfocalListener(calibration, patterns, depth_mm=depth_mm)
+    plan = Plan(len(patterns), pattern={**patterns.params, "depth_mm": depth_mm, **tilt_params(tilt_deg)},
+                floodlit=True, coaxial=coaxial_probe)
+    listener = ConfocalListener(calibration, patterns, depth_mm=depth_mm, tilt_deg=tilt_deg)
     rig.camera.open()
-    run_in_memory(rig.projector, rig.camera, plan, PlanFrames(calibration, patterns, depth_mm=depth_mm), listener)
+    run_in_memory(rig.projector, rig.camera, plan,
+                  PlanFrames(calibration, patterns, depth_mm=depth_mm, tilt_deg=tilt_deg), listener)
     return listener
 
 

@@ -17,6 +17,7 @@ plane) with its own scale; a tilted plane adds a perspective part.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -105,3 +106,41 @@ def check_plane_in_front(centers_px: np.ndarray, center_ref, plane_n, plane_e, *
         if not n @ Ck > plane_e:
             raise SacError(f"the focal plane (depth and tilt) lies at or behind device {name!r}; "
                            "use a smaller depth or tilt")
+
+
+TILT_KEY = "tilt_deg"  # [rows, cols] degrees, next to "depth_mm" in a plan's pattern parameters
+
+
+def tilt_params(tilt_deg) -> dict:
+    """The pattern-parameter entry of a tilt: empty for an untilted plane (older plans)."""
+    rows, cols = (float(v) for v in tilt_deg)
+    return {TILT_KEY: [rows, cols]} if (rows or cols) else {}
+
+
+def pop_focal_plane(params: dict, *, what: str = "plan") -> tuple[float, tuple[float, float]]:
+    """Remove and return ``(depth_mm, (tilt_rows_deg, tilt_cols_deg))`` from pattern parameters."""
+    depth = params.pop("depth_mm", 0.0)
+    tilt = params.pop(TILT_KEY, (0.0, 0.0))
+    try:
+        depth = float(depth)
+        rows, cols = (float(v) for v in tilt)
+    except (TypeError, ValueError):
+        raise SacError(f"{what}: depth_mm {depth!r} / {TILT_KEY} {tilt!r} must be a number and "
+                       "two numbers (degrees)") from None
+    if not all(np.isfinite(v) for v in (depth, rows, cols)):
+        raise SacError(f"{what}: the focal plane's depth and tilt must be finite")
+    return depth, (rows, cols)
+
+
+def parse_tilt(text: str | None) -> tuple[float, float]:
+    """``"ROWS,COLS"`` degrees -> (tilt_rows_deg, tilt_cols_deg)."""
+    if not text:
+        return 0.0, 0.0
+    parts = str(text).split(",")
+    try:
+        values = tuple(float(p) for p in parts)
+    except ValueError:
+        values = ()
+    if len(values) != 2 or not all(math.isfinite(v) for v in values):
+        raise SacError(f"--tilt must be ROWS,COLS in degrees (e.g. --tilt 5,0), got {text!r}")
+    return values

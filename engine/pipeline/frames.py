@@ -19,14 +19,16 @@ class PlanFrames:
     dark: all off; floodlit: every virtual projector fully on (inside its region); coaxial: only
     the projector coaxial with ``probe_camera`` on (default: the central camera); trial t:
     pattern t's lit image. Everything is
-    composed for the focal plane ``depth_mm`` (plane + parallax) and stamped with the step's
+    composed for the focal plane ``depth_mm`` (tilted by ``tilt_deg`` = (rows, cols) degrees,
+    ``Calibration.at_depth``) and stamped with the step's
     frame-id code when the rig has a frame-id patch, checked or not, so the recorded frames do
     not depend on the verification mode. This is the one place the code is stamped.
     """
 
     def __init__(self, calibration: Calibration, patterns: PatternSequence, *, depth_mm: float = 0.0,
-                 probe_camera: int | None = None):
-        self.calibration = calibration.at_depth(depth_mm)
+                 tilt_deg=(0.0, 0.0), probe_camera: int | None = None):
+        self.calibration = calibration.at_depth(depth_mm, tilt_rows_deg=float(tilt_deg[0]),
+                                                tilt_cols_deg=float(tilt_deg[1]))
         self.patterns = patterns
         self.id_spec = spec_from_calibration(calibration)
         self.probe_camera = calibration.central_camera() if probe_camera is None else probe_camera

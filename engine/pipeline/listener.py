@@ -38,6 +38,7 @@ class ConfocalListener:
     calibration : the rig's calibration (at the reference plane).
     patterns : the pattern sequence the trials were lit with.
     depth_mm : the focal plane the trials were composed for.
+    tilt_deg : its tilt (rows, cols) in degrees (``Calibration.at_depth``).
     probe_camera : the camera whose coaxial share the plan's coaxial step measures.
     workers : threads for rectification.
 
@@ -49,8 +50,10 @@ class ConfocalListener:
     """
 
     def __init__(self, calibration: Calibration, patterns: PatternSequence, *, depth_mm: float = 0.0,
-                 workers: int = 2, probe_camera: int | None = None):
-        self.calibration = calibration.at_depth(depth_mm)
+                 tilt_deg=(0.0, 0.0), workers: int = 2, probe_camera: int | None = None):
+        self.calibration = calibration.at_depth(depth_mm, tilt_rows_deg=float(tilt_deg[0]),
+                                                tilt_cols_deg=float(tilt_deg[1]))
+        self.tilt_deg = (float(tilt_deg[0]), float(tilt_deg[1]))
         self.patterns = patterns
         self.depth_mm = float(depth_mm)
         self.plan = plan_rectification(self.calibration)

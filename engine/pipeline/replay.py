@@ -3,28 +3,27 @@
 from __future__ import annotations
 
 from engine.errors import SacError
+from engine.geometry.plane_induced import pop_focal_plane
 from engine.patterns.sequence import from_params
 from engine.pipeline.listener import ConfocalListener
 from engine.sessions.reader import Session, iter_frames, open_session
 
 
 def patterns_of(session: Session):
-    """The pattern sequence and focal depth (mm) a session's trials were lit with.
+    """The pattern sequence, focal depth (mm) and tilt (rows, cols degrees) a session's trials
+    were lit with.
 
     The depth travels in the plan's pattern parameters (``sac acquire``, the GUI); sessions
     that kept it in the manifest's ``acquisition`` block are read too.
     """
     params = dict(session.plan.pattern)
     acquisition = session.manifest.get("acquisition") or {}
-    depth = params.pop("depth_mm", acquisition.get("depth_mm", 0.0))
+    params.setdefault("depth_mm", acquisition.get("depth_mm", 0.0))
+    depth_mm, tilt_deg = pop_focal_plane(params, what=f"session {session.folder.name}")
     if not params:
         raise SacError(f"session {session.folder.name} records no pattern parameters, so its "
                        "trials cannot be reconstructed")
-    try:
-        depth_mm = float(depth)
-    except (TypeError, ValueError):
-        raise SacError(f"session {session.folder.name}: depth_mm {depth!r} is not a number") from None
-    return from_params(params), depth_mm
+    return from_params(params), depth_mm, tilt_deg
 
 
 def replay(session: Session, *, on_step=None) -> ConfocalListener:
@@ -32,8 +31,8 @@ def replay(session: Session, *, on_step=None) -> ConfocalListener:
 
     ``on_step(step, frame)`` is called after each step (progress, floodlit capture).
     """
-    patterns, depth_mm = patterns_of(session)
-    listener = ConfocalListener(session.calibration, patterns, depth_mm=depth_mm)
+    patterns, depth_mm, tilt_deg = patterns_of(session)
+    listener = ConfocalListener(session.calibration, patterns, depth_mm=depth_mm, tilt_deg=tilt_deg)
     try:
         for step, frame in iter_frames(session):
             listener.on_frame(step, frame)

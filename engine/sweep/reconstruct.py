@@ -10,6 +10,7 @@ import numpy as np
 
 from engine.errors import SacError
 from engine.colour_bar import with_colour_bar
+from engine.geometry.plane_induced import pop_focal_plane, tilt_params
 from engine.imageio import to_display_u8, write_png
 from engine.patterns.sequence import from_params
 from engine.pipeline.listener import ConfocalListener
@@ -34,11 +35,11 @@ def session_cross_sections(folder) -> tuple[np.ndarray, np.ndarray, dict]:
     session, read back from disk (read-only) exactly as ``sac reconstruct`` would."""
     session = open_session(folder)
     params = dict(session.plan.pattern)
-    depth_mm = float(params.pop("depth_mm", 0.0))
+    depth_mm, tilt_deg = pop_focal_plane(params, what=f"session {Path(folder).name}")
     if not params:
         raise SacError(f"session {Path(folder).name} records no pattern parameters")
     patterns = from_params(params)
-    listener = ConfocalListener(session.calibration, patterns, depth_mm=depth_mm)
+    listener = ConfocalListener(session.calibration, patterns, depth_mm=depth_mm, tilt_deg=tilt_deg)
     try:
         for step, frame in iter_frames(session):
             listener.on_frame(step, frame)
@@ -46,7 +47,7 @@ def session_cross_sections(folder) -> tuple[np.ndarray, np.ndarray, dict]:
     finally:
         listener.close()
     single, combined = cross_sections(products)
-    return single, combined, {**params, "depth_mm": depth_mm, "fill": patterns.fill,
+    return single, combined, {**params, "depth_mm": depth_mm, **tilt_params(tilt_deg), "fill": patterns.fill,
                               "camera": products.camera}
 
 
