@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from engine.acquisition.sequencer import Outcome, Sequencer
+from engine.base.ports import DeviceError
 from engine.errors import SacError
 
 
@@ -16,14 +17,23 @@ def run_to_end(writer, *, projector, camera, frame_for_step, options, on_progres
     """
     seq = Sequencer(writer, projector=projector, camera=camera, frame_for_step=frame_for_step,
                     options=options, on_progress=on_progress)
+    prefix = f"{context}: " if context else ""
     try:
         seq.setup()
         outcome = seq.run(stop_on_fault=True)
+    except DeviceError as exc:  # a device that cannot open (no display, camera unplugged)
+        raise SacError(f"{prefix}{exc}") from None
+    except KeyboardInterrupt:
+        raise KeyboardInterrupt(f"{prefix}interrupted after {writer.next_index} of "
+                                f"{len(writer.plan)} steps; continue with: {resume_command}") from None
     finally:
         seq.teardown()
-    prefix = f"{context}: " if context else ""
     if outcome.state == "paused":
         raise SacError(f"{prefix}{outcome.message}; fix the device and run: {resume_command}")
     if outcome.state != "done":
-        raise SacError(f"{prefix}{outcome.message}")
+        # every refusal of a running acquisition says how to continue: the frames written
+        # so far are kept (a full disk, a failed listener, a lost device)
+        hint = (f"; {writer.next_index} of {len(writer.plan)} steps are on disk, continue with: "
+                f"{resume_command}" if writer.next_index else "")
+        raise SacError(f"{prefix}{outcome.message}{hint}")
     return outcome

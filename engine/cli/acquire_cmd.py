@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from engine.cli.numbers import integer, number
-from engine.storage.limits import MAX_LENGTH_MM, MAX_SETTLE_S, MAX_TIMEOUT_S, MAX_TRIALS
+from engine.storage.limits import MAX_LENGTH_MM, MAX_SETTLE_S, MAX_TIMEOUT_S, MAX_TRIALS, check_duration
 from engine.cli.explain import add_command, add_quiet_argument
 from engine.cli.progress import ProgressLine, sequencer_progress
 from engine.cli.bench_args import add_bench_argument
@@ -169,6 +169,10 @@ def _acquire(args) -> int:
         devices = devices_record(bench)
         rig_doc, calibration = rig_and_calibration(bench, args.calib)
         plan, _, frame_for_step = plan_from_args(args, calibration)
+        check_duration(options.settle_s * len(plan),
+                       what=f"{len(plan)} steps with --settle-s {options.settle_s:g}")
+        # The devices (an unknown scene, a bad spec) before the folder: a refusal leaves nothing.
+        projector, camera = open_devices(devices, calibration)
         writer = SessionWriter.create(out, plan, calibration, rig=rig_doc,
                                       acquisition={"options": options.to_dict(),
                                                    "devices": devices})
@@ -176,14 +180,21 @@ def _acquire(args) -> int:
         writer.close()
         print(f"{out} is already complete ({len(plan)} steps)", file=sys.stderr)
         return 0
+    if args.resume:
+        try:
+            projector, camera = open_devices(devices, calibration)
+        except BaseException:
+            writer.close()
+            raise
     try:
-        projector, camera = open_devices(devices, calibration)
+        outcome = run_to_end(writer, projector=projector, camera=camera,
+                             frame_for_step=frame_for_step, options=options,
+                             on_progress=None if args.quiet else progress_printer(),
+                             resume_command=f"sac acquire --resume --out {out}")
     except BaseException:
-        writer.close()
+        if not args.resume:  # a projector refused on open (no display): no folder left behind
+            writer.discard()
         raise
-    outcome = run_to_end(writer, projector=projector, camera=camera, frame_for_step=frame_for_step,
-                         options=options, on_progress=None if args.quiet else progress_printer(),
-                         resume_command=f"sac acquire --resume --out {out}")
     print(f"wrote {outcome.written} steps to {out}", file=sys.stderr)
     print(session_timing(out), file=sys.stderr)
     return 0

@@ -73,13 +73,18 @@ def main(argv: list[str] | None = None) -> int:
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
+    from engine.cli.progress import close_open_lines
+
     try:
         return int(args.func(args) or 0)
     except SacError as exc:
+        close_open_lines()
         print(f"sac: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("sac: interrupted", file=sys.stderr)
+    except KeyboardInterrupt as exc:
+        close_open_lines()
+        # run_to_end puts how to continue into the interrupt's message
+        print(f"sac: {exc.args[0] if exc.args else 'interrupted'}", file=sys.stderr)
         return 130
 
 

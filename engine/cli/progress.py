@@ -18,8 +18,17 @@ from __future__ import annotations
 
 import sys
 import time
+import weakref
 
 BAR_WIDTH = 24
+_LINES: "weakref.WeakSet[ProgressLine]" = weakref.WeakSet()
+
+
+def close_open_lines() -> None:
+    """End every redrawn line left open, so an error printed next starts on its own line
+    (``sac: interrupted`` was printed on the progress line)."""
+    for line in list(_LINES):
+        line.close()
 
 
 def format_duration(seconds: float) -> str:
@@ -59,6 +68,7 @@ class ProgressLine:
         self._last_shown = None
         self._open_line = False
         self.done = 0
+        _LINES.add(self)
 
     def eta_s(self, now: float) -> float | None:
         """Seconds left at this run's rate, None before the rate is known."""

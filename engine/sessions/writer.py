@@ -7,7 +7,9 @@ The writer keeps nothing per frame in memory (the journal on disk is the record)
 from __future__ import annotations
 
 import json
+import os
 import re
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +21,9 @@ from engine.errors import SacError
 from engine.sessions import manifest as mf
 from engine.sessions.frames import as_stack, write_frame
 from engine.sessions.journal import Journal, whole_prefix
+from engine.storage import atomic
+from engine.storage.limits import check_disk
+from engine.storage.lock import LOCK_NAME, FolderLock
 
 # Names the writer itself produces in frames/: "<6-digit step>_<kind>[_<trial>][_c<k>].<ext>"
 _OWN_NAME = re.compile(r"^(\d{6})_[a-z]+(?:_\d{4})?(?:_c\d+)?\.[A-Za-z0-9]+(?:\.tmp)?$")
@@ -30,6 +35,42 @@ def _json_ready(value: dict) -> dict:
         return value
     except (TypeError, ValueError):
         return {}
+
+
+def is_unstarted(folder: Path) -> bool:
+    """True for an empty folder, or one a crash left before any frame was journaled: nothing
+    but an empty ``frames/``, an empty journal, a lock file and temporary manifest files."""
+    for path in folder.iterdir():
+        name, link = path.name, path.is_symlink()
+        if name == mf.FRAMES_DIR and path.is_dir() and not link and not any(path.iterdir()):
+            continue
+        if name == mf.JOURNAL_NAME and path.is_file() and not link and path.stat().st_size == 0:
+            continue
+        if name in (LOCK_NAME, mf.MANIFEST_NAME + atomic.TMP_SUFFIX) and path.is_file() and not link:
+            continue
+        return False
+    return True
+
+
+def session_bytes(plan: Plan, calibration: Calibration) -> int:
+    """Disk space the frames of ``plan`` take (uncompressed TIFF, one file per camera)."""
+    fmt = calibration.camera_format
+    frame = int(np.prod(fmt.array_shape)) * np.dtype(fmt.dtype).itemsize + 4096 * fmt.count
+    return frame * len(plan) + 1024 * len(plan)  # + a journal line per step
+
+
+def make_parents(folder: Path, *, what: str) -> Path | None:
+    """Create ``folder`` and its missing parents; return the topmost one created (to remove
+    on failure), or None when it existed."""
+    missing = None
+    probe = Path(folder).absolute()
+    while not probe.exists():
+        missing, probe = probe, probe.parent
+    try:
+        Path(folder).mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise atomic.write_error(folder, exc, what=f"{what} folder") from exc
+    return missing
 
 
 class SessionWriter:
@@ -44,8 +85,10 @@ class SessionWriter:
     next_index : the first step not yet written.
     """
 
-    def __init__(self, folder: Path, manifest: dict, next_index: int, *, fsync: bool = True):
+    def __init__(self, folder: Path, manifest: dict, next_index: int, *, fsync: bool = True,
+                 lock: FolderLock | None = None):
         self.folder = folder
+        self._lock = lock
         self.manifest = manifest
         self.plan: Plan = mf.manifest_plan(manifest)
         self.calibration: Calibration = mf.manifest_calibration(manifest)
@@ -61,16 +104,54 @@ class SessionWriter:
     @classmethod
     def create(cls, folder, plan: Plan, calibration: Calibration, *, rig: dict | None = None,
                acquisition: dict | None = None, fsync: bool = True) -> "SessionWriter":
-        """Create a new session folder (it must not exist, or be empty)."""
+        """Create a new session folder (it must not exist, be empty, or be what a crash left
+        before a session's manifest existed).
+
+        Everything that can be refused is checked first (NaN in the manifest, disk space for
+        every frame); the folder is then built under a hidden name beside the target, locked,
+        and renamed into place with its manifest, so a refused or killed command leaves no
+        folder that blocks a rerun.
+        """
         folder = Path(folder)
-        if folder.exists() and (not folder.is_dir() or any(folder.iterdir())):
+        manifest = mf.build_manifest(plan, calibration, rig=rig, acquisition=acquisition)
+        text = atomic.dumps_json(manifest, what="the session manifest") + "\n"
+        if folder.is_symlink() or (folder.exists() and not folder.is_dir()):
+            raise SacError(f"session folder {str(folder)!r} is a file; choose another --out")
+        if folder.exists() and not is_unstarted(folder):
             raise SacError(f"session folder {str(folder)!r} already exists and is not empty "
                            "(resume it, or choose another --out)")
-        manifest = mf.build_manifest(plan, calibration, rig=rig, acquisition=acquisition)
-        folder.mkdir(parents=True, exist_ok=True)
-        (folder / mf.FRAMES_DIR).mkdir(exist_ok=True)
-        mf.write_json_atomic(folder / mf.MANIFEST_NAME, manifest)
-        return cls(folder, manifest, 0, fsync=fsync)
+        check_disk(folder, session_bytes(plan, calibration) + len(text),
+                   what=f"a session of {len(plan)} steps")
+        stage = folder.with_name(f".{folder.name}.creating")
+        created = make_parents(folder.parent, what="session")
+        lock = None
+        try:
+            if stage.exists():  # a create that was killed; refused if it is still running
+                with FolderLock(stage, what="session being created"):
+                    pass
+                shutil.rmtree(stage)
+            stage.mkdir()
+            lock = FolderLock(stage, what="session").acquire()
+            (stage / mf.FRAMES_DIR).mkdir()
+            atomic.write_text(stage / mf.MANIFEST_NAME, text, fsync=fsync, what="manifest")
+            if folder.exists():  # empty, or left by a crash before its manifest: reuse it
+                with FolderLock(folder, what="session"):
+                    pass
+                shutil.rmtree(folder)
+            os.rename(stage, folder)
+            lock.moved_to(folder)
+            if fsync:
+                atomic.fsync_folder(folder.parent)
+        except BaseException as exc:
+            if lock is not None:
+                lock.release()
+            shutil.rmtree(stage, ignore_errors=True)
+            if created is not None:
+                shutil.rmtree(created, ignore_errors=True)
+            if isinstance(exc, OSError):
+                raise atomic.write_error(folder, exc, what="session folder") from exc
+            raise
+        return cls(folder, manifest, 0, fsync=fsync, lock=lock)
 
     @classmethod
     def resume(cls, folder, *, fsync: bool = True) -> "SessionWriter":
@@ -79,8 +160,22 @@ class SessionWriter:
         Keeps every journal entry whose files are whole, truncates the journal after them, and
         removes the files of the step that was in flight (temporary or unjournaled files with
         the writer's own names). A file it did not write stops it with ``SacError`` before
-        anything is changed.
+        anything is changed; so does another process writing the session (the lock).
         """
+        folder = Path(folder)
+        if folder.is_dir() and not (folder / mf.MANIFEST_NAME).exists() and is_unstarted(folder):
+            raise SacError(f"{str(folder)!r} has no manifest: the acquisition stopped before it "
+                           "started; run the same command without --resume (the folder is reused)")
+        mf.read_manifest(folder)  # "not a session" before a lock file is made in the folder
+        lock = FolderLock(folder, what="session").acquire()
+        try:
+            return cls._resume_locked(folder, lock, fsync=fsync)
+        except BaseException:
+            lock.release()
+            raise
+
+    @classmethod
+    def _resume_locked(cls, folder: Path, lock: FolderLock, *, fsync: bool) -> "SessionWriter":
         folder = Path(folder)
         manifest = mf.read_manifest(folder)
         if manifest.get("kind", "session") != "session":
@@ -107,7 +202,7 @@ class SessionWriter:
             with open(journal_path, "r+b") as fh:
                 fh.truncate(good_bytes)
                 fh.flush()
-        return cls(folder, manifest, good, fsync=fsync)
+        return cls(folder, manifest, good, fsync=fsync, lock=lock)
 
     # Writing ---------------------------------------------------------------------------
     @property
@@ -146,8 +241,25 @@ class SessionWriter:
             self.manifest = {**self.manifest, "completed_utc": mf.utc_now()}
             mf.write_json_atomic(self.folder / mf.MANIFEST_NAME, self.manifest)
 
+    def discard(self) -> None:
+        """Remove a session this writer created when not one step was written (a device that
+        failed to open, an interrupt before the first frame): it would only block a rerun."""
+        self.close()
+        if self.next_index:
+            return
+        try:
+            with FolderLock(self.folder, what="session"):  # not if another writer took it over
+                journal = self._journal.path
+                if (not (self.frames_dir.is_dir() and any(self.frames_dir.iterdir()))
+                        and (not journal.exists() or journal.stat().st_size == 0)):
+                    shutil.rmtree(self.folder, ignore_errors=True)
+        except SacError:
+            pass
+
     def close(self) -> None:
         self._journal.close()
+        if self._lock is not None:
+            self._lock.release()
 
     def __enter__(self) -> "SessionWriter":
         return self
