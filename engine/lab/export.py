@@ -14,12 +14,13 @@ EXPORT_SUFFIXES = (".tif", ".tiff", ".png")
 
 
 def export_image(path, image: np.ndarray, *, white: float | None = None,
-                 ref_px_mm: float | None = None) -> Path:
+                 black: float = 0.0, ref_px_mm: float | None = None) -> Path:
     """Write ``image`` (rows, cols) to ``path``; the suffix picks the format.
 
     .tif/.tiff : uint8/uint16 as they are, anything else as float32 (the reconstruction's
     values, NaN kept), with the pixel size ``ref_px_mm`` (mm on the reference plane) for
-    Fiji/napari. .png : 8-bit preview scaled by ``white`` (default: 99.5th percentile).
+    Fiji/napari. .png : 8-bit preview from ``black`` to ``white`` (default: 0 to the 99.5th
+    percentile).
     """
     path = Path(path)
     suffix = path.suffix.lower()
@@ -31,7 +32,7 @@ def export_image(path, image: np.ndarray, *, white: float | None = None,
     if not path.parent.is_dir():
         raise SacError(f"export folder {str(path.parent)!r} does not exist")
     if suffix == ".png":
-        write_preview_png(path, image, white=white)
+        write_preview_png(path, image, white=white, black=black)
     else:
         data = image if image.dtype in (np.uint8, np.uint16) else image.astype(np.float32)
         write_tiff(path, data, axes="YX", pixel_mm=ref_px_mm, what="export")

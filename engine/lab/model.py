@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from engine.acquisition.plan import Step
 from engine.acquisition.sequencer import AcquisitionOptions
 from engine.calib.io import load_calibration
 from engine.calib.structure import Calibration
@@ -26,6 +27,7 @@ from engine.lab.live import LatestSlot
 from engine.lab.patterns import PatternSettings, pattern_summary
 from engine.lab.refocus import FloodlitFrame
 from engine.patterns import PatternSequence
+from engine.pipeline.frames import PlanFrames
 from engine.pipeline.listener import ConfocalListener, camera_linearizer
 from engine.pipeline.products import Products, make_products, matte_frame, view_matte
 from engine.pipeline.replay import replay
@@ -238,6 +240,25 @@ class LabModel:
             return False
         self.settings = settings
         return True
+
+    def pattern_preview(self, trial: int, *, settings: PatternSettings | None = None,
+                        depth_mm: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Trial ``trial`` of ``settings`` (default: the adopted ones) as the pattern dock shows it.
+
+        Returns (pattern (rows, cols) float32 on the reference grid: 1 where extracted, 0.5
+        lit margin, 0 dark; frame (rows, cols) the first projector's composed frame for the
+        focal plane ``depth_mm``, default the model's). Composing takes tens of ms: a worker.
+        """
+        settings = self.settings if settings is None else settings
+        calibration = self._need_calibration()
+        patterns = settings.build(calibration.ref_shape_rc)
+        trial = int(np.clip(trial, 0, len(patterns) - 1))
+        lit, extract = patterns.trial(trial)
+        pattern = np.where(extract, 1.0, np.where(lit, 0.5, 0.0)).astype(np.float32)
+        depth = self.depth_mm if depth_mm is None else float(depth_mm)
+        frames = PlanFrames(calibration, patterns, depth_mm=depth, frame_id=False)
+        frame = frames(Step(trial, "trial", trial, 0))
+        return pattern, np.asarray(frame)[0]
 
     def patterns(self) -> PatternSequence:
         return self.settings.build(self._need_calibration().ref_shape_rc)

@@ -90,3 +90,61 @@ def summary_lines(summary: dict) -> list[str]:
     for key, value in summary.items():
         lines.append(f"{key}: {value:.3g}" if isinstance(value, float) else f"{key}: {value}")
     return lines
+
+
+# name -> (label, what it measures and why it matters, out-of-range test on (value, settings))
+METRICS = {
+    "trials": ("trials", "N, coded trials in the sequence (the floodlit step comes on top).",
+               None),
+    "pixel_count_min": ("least extractions per pixel",
+                        "n1 of the pixel extracted least often; 0 leaves a hole in every "
+                        "confocal image (paper 4.1 property 1).", lambda v, s: v < 1),
+    "pixel_count_mean": ("mean extractions per pixel", "n1 averaged over the extractable "
+                         "pixels: the estimate's noise falls as 1/sqrt(n1).", None),
+    "pixel_count_max": ("most extractions per pixel", "n1 of the pixel extracted most often.",
+                        None),
+    "fill_mean": ("mean lit fraction", "f, lit share of the projector per trial; the paper "
+                  "uses 1/2 (the normalized estimator's coefficient).",
+                  lambda v, s: abs(v - s.fill) > 0.1),
+    "fill_min": ("least lit fraction", "the emptiest trial's lit share (paper 4.1 property "
+                 "3: every trial equally full).", lambda v, s: v < 0.5 * s.fill),
+    "fill_max": ("most lit fraction", "the fullest trial's lit share.",
+                 lambda v, s: v > min(1.0, 1.5 * s.fill)),
+    "duty_factor": ("duty factor", "p, share extracted per trial (tile interiors); the paper "
+                    "sees p about 0.4 at f = 1/2.", lambda v, s: v <= 0),
+    "tile_corr_mean": ("mean tile correlation", "mean |r| between tiles over the trials; "
+                       "tiles must be lit independently (paper 4.1 property 2).",
+                       lambda v, s: v > 0.3),
+    "tile_corr_max": ("largest tile correlation", "largest |r| between two tiles; near 1 two "
+                      "tiles are always lit together and their light cannot be told apart.",
+                      lambda v, s: v > 0.9),
+    "tiles": ("tiles", "tiles on the reference grid.", None),
+    "tile_count_min": ("least trials lit per tile", "a tile lit in no trial is never seen "
+                       "confocally.", lambda v, s: v < 1),
+    "tile_count_mean": ("mean trials lit per tile", "about N f.", None),
+    "tile_count_max": ("most trials lit per tile", "the tile lit most often (property 1: "
+                       "every tile lit equally often).", None),
+}
+
+
+def metric_rows(summary: dict, settings: PatternSettings) -> list[tuple[str, str, bool, str]]:
+    """The figures as table rows ``(label, value, out_of_range, tooltip)``, in summary order.
+
+    Counts "below k" (pixels or tiles extracted in fewer than k trials) are out of range when
+    any is; unknown keys are shown as they are.
+    """
+    rows = []
+    for key, value in summary.items():
+        label, tip, bad = METRICS.get(key, (key.replace("_", " "), "", None))
+        if key.startswith(("pixels_below_", "tiles_below_")):
+            k = key.rsplit("_", 1)[1]
+            what = key.split("_", 1)[0]
+            label = f"{what} in fewer than {k} trials"
+            tip = (f"{what} extracted fewer than {k} times: their confocal estimate rests on "
+                   f"few samples and is noisy (more trials, or a design that lights each "
+                   f"tile equally often).")
+            bad = lambda v, s: v > 0  # noqa: E731
+        text = f"{value:.3g}" if isinstance(value, float) else str(value)
+        out = bool(bad(value, settings)) if bad is not None and value == value else False
+        rows.append((label, text, out, tip))
+    return rows
