@@ -13,25 +13,36 @@ import time
 from pathlib import Path
 
 from PySide6.QtCore import QSettings, Qt, QTimer
-from PySide6.QtGui import QAction, QKeySequence
-from PySide6.QtWidgets import (QComboBox, QDockWidget, QFileDialog, QGridLayout, QHBoxLayout,
-                               QLabel,
-                               QMainWindow, QPushButton, QTabWidget, QVBoxLayout, QWidget)
+from PySide6.QtGui import QAction, QCursor, QKeySequence
+from PySide6.QtWidgets import (QApplication, QFileDialog, QLabel, QMainWindow, QSizePolicy,
+                               QTabWidget)
 
 from engine.errors import SacError
 from engine.lab.live import GapMeter, display_frame, mosaic
 from engine.lab.model import LabModel, new_session_folder, open_bench
-from engine.lab.patterns import PatternSettings, summary_lines
+from engine.lab.patterns import PatternSettings, metric_rows
 from sacapp import imaging
-from sacapp.panels import (AcquirePanel, BenchPanel, MattePanel, PatternPanel, ProjectorPanel,
-                           SessionPanel)
+from sacapp.help import add_help_menu
+from sacapp.imaging import ImagePane
+from sacapp.layout import LEFT, RIGHT, add_dock, size_docks
+from sacapp.panes.acquire import AcquirePanel
+from sacapp.panes.bench import BenchPanel
+from sacapp.panes.live import LiveTab
+from sacapp.panes.matte import MattePanel
+from sacapp.panes.patterns import PatternPanel
+from sacapp.panes.projector import ProjectorPanel
+from sacapp.panes.results import ResultsTab
+from sacapp.panes.sessions import SessionPanel
+from sacapp.panes.sweep import SweepTab
 from sacapp.projector_control import ProjectorControl
 from sacapp.tasks import Tasks, error_text
 from sacapp.window_results import ResultsMixin
 from sacapp.window_settings import SettingsMixin
 
 REFRESH_HZ = 30.0
-SHORTCUTS = {"start": "F5", "stop": "Esc", "snap": "F6"}
+SHORTCUTS = {"start": ("F5", "start an acquisition"), "stop": ("Esc", "stop the acquisition"),
+             "snap": ("F6", "snap a camera frame"),
+             "auto": ("A", "auto levels of the image under the pointer")}
 
 
 class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
@@ -66,8 +77,10 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
         self._pattern_request = None
         self._pending: dict = {}  # view -> callable giving its newest image (drawn one a tick)
         self._deferring = False
+        self._convergence_shown = -1
         self._build()
         self.projector_control = ProjectorControl(self)
+        self._default_state = self.saveState()
         self._restore(session_root)
         self.refresh_timer = QTimer(self, interval=round(1000 / REFRESH_HZ))
         self.refresh_timer.timeout.connect(self.refresh)
@@ -80,45 +93,30 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
 
     # Layout ------------------------------------------------------------------------------
     def _build(self) -> None:
-        self.live_view = imaging.make_view("live")
-        self.views_view = imaging.make_view("views")
-        self.focus_view = imaging.make_view("focus")
-        live = QWidget()
-        grid = QGridLayout(live)
-        for title, view, (r, c, rs) in (("Camera (newest frame)", self.live_view, (0, 0, 2)),
-                                        ("Rectified views", self.views_view, (0, 1, 1)),
-                                        ("SAP at the focal plane", self.focus_view, (1, 1, 1))):
-            box = QVBoxLayout()
-            box.addWidget(QLabel(title))
-            box.addWidget(view, 1)
-            grid.addLayout(box, r, c, rs, 1)
-        grid.setColumnStretch(0, 3)
-        grid.setColumnStretch(1, 2)
-        self.result_choice = QComboBox()
-        self.result_view = imaging.make_view("result")
-        self.export_format = QComboBox()
-        self.export_format.addItems([".tiff", ".png"])
-        self.export_button = QPushButton("Export all results...")
-        results = QWidget()
-        col = QVBoxLayout(results)
-        bar = QHBoxLayout()
-        bar.addWidget(self.result_choice, 1)
-        bar.addWidget(self.export_format)
-        bar.addWidget(self.export_button)
-        col.addLayout(bar)
-        col.addWidget(self.result_view, 1)
+        self.live_tab, self.results_tab, self.sweep_tab = LiveTab(), ResultsTab(), SweepTab()
+        self.live_view, self.views_view = self.live_tab.camera, self.live_tab.views
+        self.focus_view = self.live_tab.focus
+        rt = self.results_tab
+        self.result_view, self.compare_view, self.result_choice = rt.view, rt.compare, rt.choice
+        self.export_format, self.export_button = rt.export_format, rt.export_button
         self.tabs = QTabWidget()
-        self.tabs.addTab(live, "Live")
-        self.tabs.addTab(results, "Results")
+        self.tabs.addTab(self.live_tab, "Live")
+        self.tabs.addTab(self.results_tab, "Results")
+        self.tabs.addTab(self.sweep_tab, "Sweep")
+        self.tabs.setToolTip("Live: camera and refocusing; Results: the products to measure "
+                             "and compare; Sweep: a focal sweep by depth")
+        self.tabs.setObjectName("central")
+        self.setCentralWidget(self.tabs)
+        # Messages in the status bar: one line whose width never follows the text, so a
+        # message does not re-lay-out (and so repaint) the image views.
         self.message_label = QLabel()
-        self.message_label.setWordWrap(True)
-        # A fixed height: a message must not re-lay-out (and so repaint) every image view.
-        self.message_label.setFixedHeight(2 * self.message_label.fontMetrics().lineSpacing() + 4)
-        central = QWidget()
-        main = QVBoxLayout(central)
-        main.addWidget(self.tabs, 1)
-        main.addWidget(self.message_label)
-        self.setCentralWidget(central)
+        self.message_label.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Fixed)
+        self.message_label.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
+        self.bench_label = QLabel("no bench")
+        self.state_label = QLabel("idle")
+        self.statusBar().addWidget(self.message_label, 1)
+        for label in (self.bench_label, self.state_label):
+            self.statusBar().addPermanentWidget(label)
 
         self.acquire_panel = AcquirePanel()
         self.pattern_panel = PatternPanel()
@@ -126,38 +124,45 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
         self.matte_panel = MattePanel()
         self.projector_panel = ProjectorPanel()
         self.session_panel = SessionPanel()
-        left = Qt.DockWidgetArea.LeftDockWidgetArea
-        right = Qt.DockWidgetArea.RightDockWidgetArea
-        self.docks = {}
-        for name, widget, area in (("Acquisition", self.acquire_panel, left),
-                                   ("Patterns", self.pattern_panel, left),
-                                   ("Bench", self.bench_panel, left),
-                                   ("Matte", self.matte_panel, right),
-                                   ("Projector", self.projector_panel, right),
-                                   ("Sessions", self.session_panel, right)):
-            dock = QDockWidget(name, self)
-            dock.setObjectName(f"dock-{name}")
-            dock.setWidget(widget)
-            self.addDockWidget(area, dock)
-            self.docks[name] = dock
-        self.tabifyDockWidget(self.docks["Patterns"], self.docks["Bench"])
-        self.tabifyDockWidget(self.docks["Projector"], self.docks["Sessions"])
-        self.docks["Patterns"].raise_()
-        self.docks["Projector"].raise_()
+        # Docks are not tabified: Qt leaves stale dock tab bars drawn over the content after
+        # a layout change (seen at 1280x800 and after restoreState); pages of one dock are
+        # tabs of a QTabWidget inside it instead.
+        self.setDockOptions(QMainWindow.DockOption.AnimatedDocks)
+        self.docks, self.pages = {}, {}
+        add_dock(self, "Acquisition", [("Acquisition", self.acquire_panel)], LEFT)
+        add_dock(self, "Setup", [("Patterns", self.pattern_panel), ("Bench", self.bench_panel)],
+                 LEFT)
+        add_dock(self, "Matte", [("Matte", self.matte_panel)], RIGHT)
+        add_dock(self, "Output", [("Projector", self.projector_panel),
+                                  ("Sessions", self.session_panel)], RIGHT)
 
         self.actions = {}
-        for key, text, slot in (("start", "Start acquisition", self.start_acquisition),
-                                ("stop", "Stop acquisition", self.stop_acquisition),
-                                ("snap", "Snap a camera frame", self.snap)):
-            action = QAction(text, self, shortcut=QKeySequence(SHORTCUTS[key]))
-            action.setShortcutContext(Qt.ShortcutContext.ApplicationShortcut)
+        for key, (text, slot) in {"start": ("Start acquisition", self.start_acquisition),
+                                  "stop": ("Stop acquisition", self.stop_acquisition),
+                                  "snap": ("Snap a camera frame", self.snap),
+                                  "auto": ("Auto levels (image under the pointer)",
+                                           self.auto_levels_here)}.items():
+            action = QAction(text, self, shortcut=QKeySequence(SHORTCUTS[key][0]))
+            # Anywhere in the window, whichever widget has the focus.
+            action.setShortcutContext(Qt.ShortcutContext.WindowShortcut)
+            action.setToolTip(f"{text} ({SHORTCUTS[key][0]})")
             action.triggered.connect(lambda *_, s=slot: s())
             self.addAction(action)
             self.actions[key] = action
         menu = self.menuBar().addMenu("&Acquisition")
-        for action in self.actions.values():
-            menu.addAction(action)
+        for key in ("start", "stop", "snap"):
+            menu.addAction(self.actions[key])
+        view_menu = self.menuBar().addMenu("&View")
+        view_menu.addAction(self.actions["auto"])
+        for dock in self.docks.values():
+            view_menu.addAction(dock.toggleViewAction())
+        reset = QAction("Reset layout", self)
+        reset.triggered.connect(self.reset_layout)
+        view_menu.addAction(reset)
+        add_help_menu(self, SHORTCUTS)
+        self._wire()
 
+    def _wire(self) -> None:
         ap = self.acquire_panel
         ap.start_button.clicked.connect(lambda: self.start_acquisition())
         ap.stop_button.clicked.connect(self.stop_acquisition)
@@ -171,6 +176,7 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
         self._pattern_timer.timeout.connect(
             lambda: self.set_pattern_settings(self.pattern_panel.settings()))
         self.pattern_panel.changed.connect(lambda *_: self._pattern_timer.start())
+        self.pattern_panel.trial_changed.connect(lambda *_: self.update_pattern_preview())
         bp = self.bench_panel
         bp.open_button.clicked.connect(self.open_bench)
         bp.load_button.clicked.connect(self._choose_calibration)
@@ -178,25 +184,42 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
         bp.wizard_button.clicked.connect(lambda: self.open_wizard())
         self.matte_panel.changed.connect(self.update_matte)
         self.matte_panel.light_button.clicked.connect(self.light_with_matte)
-        self.result_choice.currentTextChanged.connect(lambda *_: self._draw_result())
-        self.export_button.clicked.connect(self._choose_export)
+        self.wire_results()
         sp = self.session_panel
         sp.browse_button.clicked.connect(self._choose_session_root)
         sp.root.editingFinished.connect(self.refresh_sessions)
         sp.open_button.clicked.connect(self._open_selected_session)
+
+    def image_panes(self) -> list:
+        """Every image pane of the window (the layout test measures them)."""
+        return [p for p in self.findChildren(ImagePane)]
+
+    def auto_levels_here(self) -> None:
+        """Auto levels for the image pane under the pointer (all shown panes if none)."""
+        under = QApplication.widgetAt(QCursor.pos())
+        while under is not None and not isinstance(under, ImagePane):
+            under = under.parentWidget()
+        panes = [under] if under is not None else [p for p in self.image_panes()
+                                                   if p.isVisible()]
+        for pane in panes:
+            pane.auto_levels()
+
+    def reset_layout(self) -> None:
+        self.restoreState(self._default_state)
+        size_docks(self, self.width())
 
     # Messages ----------------------------------------------------------------------------
     def info(self, text: str) -> None:
         self.messages.append(("info", text))
         self.message_label.setStyleSheet("")
         self.message_label.setText(text)
-        self.statusBar().showMessage(text, 10000)
+        self.message_label.setToolTip(text)
 
     def error(self, text: str) -> None:
         self.messages.append(("error", text))
         self.message_label.setStyleSheet("color: #c0392b; font-weight: bold")
         self.message_label.setText(text)
-        self.statusBar().showMessage(text, 20000)
+        self.message_label.setToolTip(text)
 
     def attempt(self, fn, *args, **kwargs):
         """Run ``fn``; a user error becomes a message in the window (returns None)."""
@@ -232,10 +255,16 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
         self._show_calibration()
         self.set_pattern_settings(self.pattern_panel.settings())
         self.projector_control.refresh_screens()
+        self.bench_label.setText(f"bench {rig_name} / {scene_name}")
         self.info(f"bench {rig_name} / {scene_name} ready")
 
     def _show_calibration(self) -> None:
         cal = self.model.calibration
+        # Reference-plane images: readout in mm and a scale bar.
+        for pane in (self.focus_view, self.result_view, self.compare_view,
+                     self.matte_panel.preview, self.matte_panel.lit,
+                     self.pattern_panel.pattern_view):
+            pane.set_px_mm(cal.ref_px_mm)
         where = self.model.calibration_path or "simulator truth"
         fmt = cal.projector_format
         self.bench_panel.calibration_label.setText(
@@ -275,7 +304,7 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
         """Check the panel's settings on a worker (a large design takes a while) and adopt
         them with their figures, unless the operator has changed them again meanwhile."""
         self._pattern_request = settings
-        self.pattern_panel.metrics.setText("computing the pattern figures ...")
+        self.pattern_panel.status.setText("computing the pattern figures ...")
         self.tasks.run(lambda: self.model.check_settings(settings),
                        lambda summary: self._pattern_checked(settings, summary),
                        lambda text: self._pattern_refused(settings, text), name="sac-patterns")
@@ -284,12 +313,14 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
         if settings != self._pattern_request:
             return
         self.model.adopt_settings(settings)
-        self.pattern_panel.metrics.setText("\n".join(summary_lines(summary)))
+        self.pattern_panel.show_metrics(metric_rows(summary, settings),
+                                        trials=int(summary.get("trials", 1)))
+        self.update_pattern_preview()
 
     def _pattern_refused(self, settings: PatternSettings, text: str) -> None:
         if settings != self._pattern_request:
             return
-        self.pattern_panel.metrics.setText(f"<span style='color:#c0392b'>{text}</span>")
+        self.pattern_panel.show_problem(text)
         self.error(text)
 
     def _estimator_changed(self, name: str) -> None:
@@ -392,7 +423,13 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
                 self.update_matte()
             finally:
                 self._deferring = False
-        self.acquire_panel.show_progress(self.model.progress())
+        progress = self.model.progress()
+        self.acquire_panel.show_progress(progress)
+        self.state_label.setText(progress.text())
+        points = acq.convergence_points()
+        if len(points) != self._convergence_shown:
+            self._convergence_shown = len(points)
+            self.acquire_panel.show_convergence(points)
         state = (acq, acq.state)
         if state != self._last_state:
             self._last_state = state

@@ -48,3 +48,47 @@ class Tasks(QObject):
     def _deliver(self, callback, result, error) -> None:
         self.busy -= 1
         callback(result if error is None else error)
+
+
+class LatestJob:
+    """One kind of background computation whose newest request is the only one that matters
+    (result images for the newest products, the matte for the newest thresholds).
+
+    ``submit(*args)`` runs ``fn(*args)`` on a worker; requests made while it runs are
+    coalesced into one run with the newest arguments. ``on_done(result)`` is called on the
+    GUI thread for a run only if no newer request is waiting, so a stale result never
+    replaces a fresh one.
+    """
+
+    def __init__(self, tasks: Tasks, fn, on_done, on_error, *, name: str):
+        self.tasks, self.fn, self.on_done, self.on_error, self.name = tasks, fn, on_done, on_error, name
+        self._running = False
+        self._waiting = None  # the newest arguments not yet run
+
+    @property
+    def busy(self) -> bool:
+        return self._running or self._waiting is not None
+
+    def submit(self, *args) -> None:
+        self._waiting = args
+        if not self._running:
+            self._next()
+
+    def _next(self) -> None:
+        args, self._waiting = self._waiting, None
+        self._running = True
+        self.tasks.run(lambda: self.fn(*args), self._done, self._failed, name=self.name)
+
+    def _done(self, result) -> None:
+        self._running = False
+        if self._waiting is not None:
+            self._next()
+        else:
+            self.on_done(result)
+
+    def _failed(self, text: str) -> None:
+        self._running = False
+        if self._waiting is not None:
+            self._next()
+        else:
+            self.on_error(text)

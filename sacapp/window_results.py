@@ -1,7 +1,9 @@
-"""The main window's results, matte and session-browser actions (a mixin of ``MainWindow``).
+"""The main window's results, matte, pattern-preview, sweep and session actions (a mixin of
+``MainWindow``).
 
 Every image comes from ``engine.lab``: ``result_images`` of the model's products, the
-model's matte, its relighting, and ``reprocess_session`` run on a worker.
+model's matte, its relighting, ``reprocess_session``; all of them are computed on workers
+(``LatestJob``), the GUI thread only draws.
 """
 
 from __future__ import annotations
@@ -11,41 +13,71 @@ from pathlib import Path
 import numpy as np
 from PySide6.QtWidgets import QFileDialog
 
+from engine.lab.export import export_image
 from engine.lab.model import list_sessions, reprocess_session
-from engine.lab.results import export_results, result_images
+from engine.lab.results import contact_sheet, export_results, result_images
+from engine.lab.sweep_view import open_sweep
 from sacapp import imaging
+from sacapp.tasks import LatestJob
 
 
 class ResultsMixin:
+    def wire_results(self) -> None:
+        self._results = {}  # name -> image of the products shown
+        self._results_for = None  # (products, refocused) they were computed from
+        self.results_job = LatestJob(self.tasks, self._compute_results, self._results_ready,
+                                     self.error, name="sac-results")
+        self.matte_job = LatestJob(self.tasks, lambda lo, hi, inv: self.model.matte(
+            lo=lo, hi=hi, inverse=inv), lambda alpha: self._draw(self.matte_panel.preview, alpha),
+            self.error, name="sac-matte")
+        self.pattern_job = LatestJob(
+            self.tasks, lambda trial, settings, depth: self.model.pattern_preview(
+                trial, settings=settings, depth_mm=depth),
+            self._pattern_ready, lambda text: None, name="sac-pattern-preview")
+        rt = self.results_tab
+        rt.choice.currentTextChanged.connect(lambda *_: self._draw_result())
+        rt.compare_choice.currentTextChanged.connect(lambda *_: self._draw_result())
+        rt.export_button.triggered.connect(self._choose_export)
+        rt.view_button.triggered.connect(self._choose_view_export)
+        rt.sheet_button.triggered.connect(self._choose_contact_sheet)
+        self.sweep_tab.open_button.clicked.connect(self._choose_sweep)
+
     # Results -------------------------------------------------------------------------------
+    @staticmethod
+    def _compute_results(products, refocused):
+        return (products, refocused), result_images(products, refocused_sap=refocused)
+
     def current_results(self) -> dict:
-        """The result images of the current products, computed once per products and SAP."""
-        products, refocused = self.model.products, self._refocused
-        if products is None:
-            return {}
-        cached = getattr(self, "_results_cache", None)
-        if cached is None or cached[0] is not products or cached[1] is not refocused:
-            cached = (products, refocused, result_images(products, refocused_sap=refocused))
-            self._results_cache = cached
-        return cached[2]
+        """The result images shown (computed on a worker for the newest products and SAP)."""
+        return self._results
 
     def _update_results(self) -> None:
-        names = list(self.current_results())
-        current = self.result_choice.currentText()
-        if names != [self.result_choice.itemText(i) for i in range(self.result_choice.count())]:
-            self.result_choice.blockSignals(True)
-            self.result_choice.clear()
-            self.result_choice.addItems(names)
-            pick = current if current in names else next(n for n in names if "+ SAP" in n)
-            self.result_choice.setCurrentText(pick)
-            self.result_choice.blockSignals(False)
+        """Ask for the result images of the current products and refocused SAP."""
+        if self.model.products is not None:
+            self.results_job.submit(self.model.products, self._refocused)
+
+    def _results_ready(self, result) -> None:
+        self._results_for, self._results = result
+        names = list(self._results)
+        rt = self.results_tab
+        for combo, prefer in ((rt.choice, "+ SAP"), (rt.compare_choice, "floodlit")):
+            current = combo.currentText()
+            if names != [combo.itemText(i) for i in range(combo.count())]:
+                combo.blockSignals(True)
+                combo.clear()
+                combo.addItems(names)
+                pick = current if current in names else next(n for n in names if prefer in n)
+                combo.setCurrentText(pick)
+                combo.blockSignals(False)
         self._draw_result()
 
     def _draw_result(self) -> None:
-        images = self.current_results()
-        name = self.result_choice.currentText()
-        if name in images:
-            self._draw(self.result_view, images[name])
+        images, rt = self._results, self.results_tab
+        for combo, view in ((rt.choice, rt.view), (rt.compare_choice, rt.compare)):
+            name = combo.currentText()
+            if name in images:
+                view.title.setText(name)
+                self._draw(view, images[name])
 
     def export_all(self, folder, suffix: str | None = None) -> list[Path]:
         suffix = suffix or self.export_format.currentText()
@@ -54,10 +86,55 @@ class ResultsMixin:
             self.info(f"{len(written)} results written to {folder}")
         return written or []
 
+    def export_view(self, path) -> Path | None:
+        """The left result image as shown: PNG from its black to its white level."""
+        view = self.result_view
+        if view.data is None:
+            self.error("nothing to export yet: run an acquisition or open a session")
+            return None
+        lo, hi = view.levels()
+        written = self.attempt(export_image, path, view.data, black=lo, white=hi)
+        if written:
+            self.info(f"view written to {written}")
+        return written
+
+    def export_contact_sheet(self, path) -> Path | None:
+        levels = {self.result_choice.currentText(): tuple(self.result_view.levels() or ())}
+        levels = {k: v for k, v in levels.items() if v}
+        sheet = self.attempt(contact_sheet, self.current_results(), levels=levels)
+        if sheet is None:
+            return None
+        written = self.attempt(export_image, path, sheet)
+        if written:
+            self.info(f"contact sheet of {len(self.current_results())} results written to {written}")
+        return written
+
     def _choose_export(self) -> None:
         folder = QFileDialog.getExistingDirectory(self, "Export results to")
         if folder:
             self.export_all(folder)
+
+    def _choose_view_export(self) -> None:
+        path, _ = QFileDialog.getSaveFileName(self, "Export the view", "view.png", "PNG (*.png)")
+        if path:
+            self.export_view(path)
+
+    def _choose_contact_sheet(self) -> None:
+        path, _ = QFileDialog.getSaveFileName(self, "Contact sheet", "contact-sheet.png",
+                                              "PNG (*.png)")
+        if path:
+            self.export_contact_sheet(path)
+
+    # Patterns ------------------------------------------------------------------------------
+    def update_pattern_preview(self) -> None:
+        if self.model.bench_open and self.model.calibration is not None:
+            self.pattern_job.submit(self.pattern_panel.trial.value(), self.pattern_panel.settings(),
+                                    self.acquire_panel.depth_mm())
+
+    def _pattern_ready(self, result) -> None:
+        pattern, frame = result
+        self.pattern_panel.pattern_view.show_image(pattern)
+        self.pattern_panel.frame_view.show_image(frame)
 
     # Matte -------------------------------------------------------------------------------
     def current_matte(self) -> np.ndarray | None:
@@ -67,9 +144,8 @@ class ResultsMixin:
     def update_matte(self) -> None:
         if self.model.products is None:
             return
-        alpha = self.attempt(self.current_matte)
-        if alpha is not None:
-            self._draw(self.matte_panel.preview, alpha)
+        mp = self.matte_panel
+        self.matte_job.submit(mp.lo.value(), mp.hi.value(), mp.inverse.isChecked())
 
     def light_with_matte(self) -> None:
         alpha = self.attempt(self.current_matte)
@@ -89,6 +165,23 @@ class ResultsMixin:
     def _lit_failed(self, text: str) -> None:
         self.matte_panel.light_button.setEnabled(True)
         self.error(text)
+
+    # Sweeps ------------------------------------------------------------------------------
+    def open_sweep(self, folder) -> None:
+        folder = Path(folder)
+        self.tasks.run(lambda: open_sweep(folder), self._sweep_ready,
+                       lambda text: self.error(f"{folder.name}: {text}"), name="sac-sweep")
+
+    def _sweep_ready(self, sweep) -> None:
+        cal = self.model.calibration
+        self.sweep_tab.show_sweep(sweep, px_mm=None if cal is None else cal.ref_px_mm)
+        self.tabs.setCurrentWidget(self.sweep_tab)
+        self.info(f"sweep {sweep.folder.name}: {len(sweep.depths_mm)} depths")
+
+    def _choose_sweep(self) -> None:
+        folder = QFileDialog.getExistingDirectory(self, "Sweep folder", str(self.session_root()))
+        if folder:
+            self.open_sweep(folder)
 
     # Sessions ----------------------------------------------------------------------------
     def refresh_sessions(self) -> None:
@@ -127,4 +220,3 @@ class ResultsMixin:
         self.update_matte()
         self.info(f"{reprocessed.session.folder.name}: reprocessed "
                   f"{len(reprocessed.session.plan)} steps at {reprocessed.depth_mm:g} mm")
-

@@ -1,6 +1,6 @@
 """What the main window keeps between runs, in ``QSettings`` (a mixin of ``MainWindow``):
-layout and dock state, rig and scene, pattern settings, levels, depth, estimator, session
-folder, projector screen."""
+layout and dock state, rig and scene, pattern settings, locked levels, depth, estimator,
+session folder, projector screen. The first start (nothing saved) fills most of the screen."""
 
 from __future__ import annotations
 
@@ -9,6 +9,7 @@ from pathlib import Path
 
 from engine.lab.patterns import PatternSettings
 from sacapp import imaging
+from sacapp.layout import first_start_size
 
 
 class SettingsMixin:
@@ -37,8 +38,8 @@ class SettingsMixin:
             pass
         self.acquire_panel.estimator.setCurrentText(str(s.value("estimator", "normalized")))
         self.projector_control.preferred_screen = str(s.value("screen", ""))
-        if s.value("geometry") is not None:
-            self.restoreGeometry(s.value("geometry"))
+        if s.value("geometry") is None or not self.restoreGeometry(s.value("geometry")):
+            first_start_size(self)  # fills most of the screen
         if s.value("window_state") is not None:
             self.restoreState(s.value("window_state"))
         self.refresh_sessions()
@@ -51,8 +52,11 @@ class SettingsMixin:
         s.setValue("scene", self.bench_panel.scene.currentText())
         s.setValue("pattern", json.dumps(self.pattern_panel.settings().to_dict()))
         for view, key in ((self.live_view, "levels/live"), (self.result_view, "levels/result")):
-            if imaging.levels(view) is not None:
-                s.setValue(key, json.dumps(imaging.levels(view)))
+            # Only levels the operator locked are kept; the others follow each new image.
+            if view.locked and view.levels() is not None:
+                s.setValue(key, json.dumps(view.levels()))
+            else:
+                s.remove(key)
         s.setValue("session_root", str(self.session_root()))
         s.setValue("depth_mm", self.acquire_panel.depth_mm())
         s.setValue("estimator", self.acquire_panel.estimator.currentText())

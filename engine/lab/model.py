@@ -256,7 +256,7 @@ class LabModel:
         lit, extract = patterns.trial(trial)
         pattern = np.where(extract, 1.0, np.where(lit, 0.5, 0.0)).astype(np.float32)
         depth = self.depth_mm if depth_mm is None else float(depth_mm)
-        frames = PlanFrames(calibration, patterns, depth_mm=depth, frame_id=False)
+        frames = PlanFrames(calibration, patterns, depth_mm=depth)
         frame = frames(Step(trial, "trial", trial, 0))
         return pattern, np.asarray(frame)[0]
 

@@ -84,14 +84,6 @@ def pattern_summary(sequence: PatternSequence, *, below_k: int = 4) -> dict:
     return metrics(sequence).summary(below_k=below_k)
 
 
-def summary_lines(summary: dict) -> list[str]:
-    """The figures as short ``name: value`` lines for a label."""
-    lines = []
-    for key, value in summary.items():
-        lines.append(f"{key}: {value:.3g}" if isinstance(value, float) else f"{key}: {value}")
-    return lines
-
-
 # name -> (label, what it measures and why it matters, out-of-range test on (value, settings))
 METRICS = {
     "trials": ("trials", "N, coded trials in the sequence (the floodlit step comes on top).",

@@ -27,12 +27,14 @@ def wait_done(qtbot, window, *, timeout_ms=60000):
                     and window.model.acquisition.finished, timeout=timeout_ms)
     acq = window.model.acquisition
     # The last frame, views and products are taken, then drawn over the next refresh ticks.
+    # Result images and the matte are computed on workers, then drawn.
     qtbot.waitUntil(lambda: not (acq.frames.fresh or acq.views.fresh or acq.products.fresh
-                                 or window._pending), timeout=timeout_ms)
+                                 or window._pending) and window.tasks.busy == 0,
+                    timeout=timeout_ms)
     return window.model.acquisition
 
 
 def settle(qtbot, window, *, timeout_ms=10000):
     """Wait until pattern edits have been checked and every background task has reported."""
-    qtbot.waitUntil(lambda: not window._pattern_timer.isActive() and window.tasks.busy == 0,
-                    timeout=timeout_ms)
+    qtbot.waitUntil(lambda: not window._pattern_timer.isActive() and window.tasks.busy == 0
+                    and not window._pending, timeout=timeout_ms)

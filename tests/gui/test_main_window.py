@@ -37,7 +37,7 @@ def test_acquire_refocus_matte_and_light(make_window, qtbot, demo_rig, tmp_path)
     window.pattern_panel.seed.setValue(3)
     settle(qtbot, window)
     assert window.model.settings.seed == 3
-    assert "trials: 8" in window.pattern_panel.metrics.text()
+    assert "trials: 8" in window.pattern_panel.metrics_text()
     updates = []
     window.refresh_timer.timeout.connect(
         lambda: updates.append(window.model.products and id(window.model.products)))
@@ -113,18 +113,23 @@ def test_shortcuts_start_stop_and_snap(make_window, qtbot, demo_rig):
     window.activateWindow()
     qtbot.waitUntil(lambda: QApplication.activeWindow() is window, timeout=5000)
     qtbot.wait(50)  # the shortcut map settles after activation
-    qtbot.keyClick(window, Qt.Key.Key_F5)
+    # Shortcuts work wherever the focus is in the window, a spin box included.
+    spin = window.pattern_panel.trials
+    spin.setFocus()
+    qtbot.waitUntil(spin.hasFocus, timeout=5000)
+    qtbot.keyClick(spin, Qt.Key.Key_F5)
     qtbot.waitUntil(lambda: window.model.running, timeout=5000)
     qtbot.waitUntil(lambda: window.model.acquisition.steps_done >= 2, timeout=30000)
-    qtbot.keyClick(window, Qt.Key.Key_Escape)
+    depth = window.acquire_panel.depth_spin
+    depth.setFocus()
+    qtbot.keyClick(depth, Qt.Key.Key_Escape)
     acq = wait_done(qtbot, window)
     assert acq.state == "cancelled" and acq.steps_done < acq.total
     assert window.messages[-1][0] == "info" and "cancelled" in window.messages[-1][1]
     # Snap: one camera frame under the frame the projector shows now (the simulated camera's
     # noise depends on the frame shown only, so an independent capture must match it).
     window.live_view.clear()
-    window.live_view.has_image = False
-    qtbot.keyClick(window, Qt.Key.Key_F6)
+    qtbot.keyClick(depth, Qt.Key.Key_F6)
     qtbot.waitUntil(lambda: window.tasks.busy == 0 and shown(window.live_view) is not None,
                     timeout=10000)
     demo_rig.camera.open()
@@ -183,7 +188,7 @@ def test_settings_persist(make_window, qtbot):
     window = make_window()
     window.pattern_panel.trials.setValue(5)  # odd: the permuted design refuses it
     settle(qtbot, window)
-    assert "multiple of 2" in window.pattern_panel.metrics.text()
+    assert "multiple of 2" in window.pattern_panel.metrics_text()
     assert window.start_acquisition()
     qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=10000)
     assert window.model.acquisition is None and "multiple of 2" in window.messages[-1][1]
@@ -194,14 +199,14 @@ def test_settings_persist(make_window, qtbot):
     window.start_acquisition()
     wait_done(qtbot, window)
     window.live_view.setLevels(100.0, 900.0)
-    window.docks["Sessions"].hide()
+    window.docks["Output"].hide()
     window.close()
     again = make_window()
     settle(qtbot, again)
     assert again.pattern_panel.settings().trials == 6 and again.pattern_panel.settings().seed == 7
     assert again.model.settings.seed == 7, again.messages
     assert again.acquire_panel.depth_mm() == 6.5
-    assert again.docks["Sessions"].isHidden() and not again.docks["Matte"].isHidden()
+    assert again.docks["Output"].isHidden() and not again.docks["Matte"].isHidden()
     again.snap()
     qtbot.waitUntil(lambda: shown(again.live_view) is not None, timeout=10000)
     assert imaging.levels(again.live_view) == [100.0, 900.0]

@@ -1,0 +1,120 @@
+"""Window layout: docks added by name, the first-start size, and what the layout tests
+measure (how much of its pane each image gets, dock tabs overlapping other widgets)."""
+
+from __future__ import annotations
+
+from PySide6.QtCore import QRect, Qt
+from PySide6.QtWidgets import QDockWidget, QMainWindow, QTabBar, QTabWidget, QWidget
+
+LEFT = Qt.DockWidgetArea.LeftDockWidgetArea
+RIGHT = Qt.DockWidgetArea.RightDockWidgetArea
+FIRST_START_SHARE = 0.94  # of the screen's available area
+DOCK_SHARE = 0.21  # of the window's width, per dock column
+
+
+def add_dock(window: QMainWindow, name: str, pages: list[tuple[str, QWidget]], area) -> QDockWidget:
+    """Add dock ``name`` (object name ``dock-<name>``, kept by the saved layout) holding
+    ``pages`` ``[(title, widget), ...]``: one page is the dock's widget, several are tabs of a
+    ``QTabWidget`` in it. ``window.docks[name]`` holds the dock, ``window.pages[title]`` each
+    page as ``(dock, tabs or None, widget)``."""
+    dock = QDockWidget(name, window)
+    dock.setObjectName(f"dock-{name}")
+    if len(pages) == 1:
+        tabs, (_, content) = None, pages[0]
+    else:
+        tabs = content = QTabWidget()
+        tabs.setObjectName(f"tabs-{name}")
+        tabs.setDocumentMode(True)
+        for title, widget in pages:
+            tabs.addTab(widget, title)
+    dock.setWidget(content)
+    dock.setFeatures(QDockWidget.DockWidgetFeature.DockWidgetMovable
+                     | QDockWidget.DockWidgetFeature.DockWidgetFloatable
+                     | QDockWidget.DockWidgetFeature.DockWidgetClosable)
+    window.addDockWidget(area, dock)
+    window.docks[name] = dock
+    for title, widget in pages:
+        window.pages[title] = (dock, tabs, widget)
+    return dock
+
+
+def add_page(window: QMainWindow, dock_name: str, title: str, widget: QWidget) -> None:
+    """One more page in dock ``dock_name`` (a tab; the dock must have been made with tabs)."""
+    dock = window.docks[dock_name]
+    tabs = dock.widget()
+    if not isinstance(tabs, QTabWidget):
+        raise TypeError(f"dock {dock_name!r} has no tabs; make it with several pages")
+    tabs.addTab(widget, title)
+    window.pages[title] = (dock, tabs, widget)
+
+
+def show_page(window: QMainWindow, title: str) -> None:
+    """Show page ``title``: its dock visible and raised, its tab current."""
+    dock, tabs, widget = window.pages[title]
+    dock.show()
+    dock.raise_()
+    if tabs is not None:
+        tabs.setCurrentWidget(widget)
+
+
+def first_start_size(window: QMainWindow) -> None:
+    """Fill most of the screen the window is on, centred; dock columns at ``DOCK_SHARE``."""
+    screen = window.screen() or window.windowHandle() and window.windowHandle().screen()
+    if screen is None:
+        return
+    area = screen.availableGeometry()
+    width, height = int(area.width() * FIRST_START_SHARE), int(area.height() * FIRST_START_SHARE)
+    window.resize(width, height)
+    window.move(area.x() + (area.width() - width) // 2, area.y() + (area.height() - height) // 2)
+    size_docks(window, width)
+
+
+def size_docks(window: QMainWindow, width: int) -> None:
+    columns = {}
+    for dock in window.docks.values():
+        if dock.isVisible() or not dock.isHidden():
+            columns.setdefault(window.dockWidgetArea(dock), dock)
+    docks = list(columns.values())
+    if docks:
+        window.resizeDocks(docks, [int(width * DOCK_SHARE)] * len(docks),
+                           Qt.Orientation.Horizontal)
+
+
+# What the layout tests measure --------------------------------------------------------
+def global_rect(widget: QWidget) -> QRect:
+    return QRect(widget.mapToGlobal(widget.rect().topLeft()), widget.size())
+
+
+def image_occupancy(pane) -> float:
+    """How much of its pane an image pane's image gets: the image's drawn width over the
+    width it would have if fitted to the whole pane (aspect kept), so 1.0 means the title,
+    level controls and readout take no room from the image.
+
+    pane : a ``sacapp.imaging.ImagePane`` showing an image.
+    """
+    item, box = pane.imageItem, pane.view_box
+    rows, cols = pane.image.shape[:2]
+    shown = box.mapViewToDevice(item.mapRectToView(item.boundingRect())).boundingRect()
+    # The visible part of the image inside the view (zoomed in counts as the whole view).
+    view = box.mapRectToDevice(box.boundingRect())
+    visible = shown.intersected(view)
+    fitted_width = min(pane.width(), pane.height() * cols / rows)
+    return float(visible.width() / fitted_width) if fitted_width > 0 else 0.0
+
+
+def tab_overlaps(window: QMainWindow) -> list[str]:
+    """Tab bars (of dock areas or of tab widgets) drawn over the content of a dock or of the
+    central widget they do not belong to: one line per overlap (empty when clean)."""
+    problems = []
+    bars = [b for b in window.findChildren(QTabBar) if b.isVisible()]
+    contents = [window.centralWidget()] + [d.widget() for d in window.docks.values()
+                                           if d.isVisible()]
+    for bar in bars:
+        rect = global_rect(bar)
+        for content in contents:
+            if content is None or not content.isVisible() or content.isAncestorOf(bar):
+                continue
+            if rect.intersects(global_rect(content)):
+                problems.append(f"tab bar {[bar.tabText(i) for i in range(bar.count())]} "
+                                f"over {content.objectName() or type(content).__name__}")
+    return problems

@@ -1,0 +1,109 @@
+"""The Acquisition dock: focal plane, estimator, run controls, progress by step kind, and the
+convergence plot (how much each trial still changes the confocal estimate)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pyqtgraph as pg
+from PySide6.QtCore import Qt, Signal
+from PySide6.QtWidgets import (QComboBox, QDoubleSpinBox, QFormLayout, QGridLayout, QHBoxLayout,
+                               QLabel, QProgressBar, QPushButton, QSizePolicy, QSlider,
+                               QVBoxLayout, QWidget)
+
+from engine.pipeline.products import ESTIMATORS
+
+DEPTH_RANGE_MM = (-100.0, 200.0)
+DEPTH_STEP_MM = 0.5
+
+
+class AcquirePanel(QWidget):
+    """Focal-plane depth (slider + spin box), run controls, progress, convergence.
+
+    ``depth_row`` is the form row layout beside the depth slider, where more focal-plane
+    controls (e.g. tilt) go.
+    """
+
+    depth_changed = Signal(float)
+
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.depth_spin = QDoubleSpinBox(decimals=1, singleStep=DEPTH_STEP_MM, suffix=" mm")
+        self.depth_spin.setRange(*DEPTH_RANGE_MM)
+        self.depth_spin.setToolTip("Focal plane depth from the reference plane (mm): the SAP "
+                                   "refocuses at once; the confocal image needs a new run")
+        self.depth_slider = QSlider(Qt.Orientation.Horizontal)
+        self.depth_slider.setRange(round(DEPTH_RANGE_MM[0] / DEPTH_STEP_MM),
+                                   round(DEPTH_RANGE_MM[1] / DEPTH_STEP_MM))
+        self.depth_slider.setToolTip(self.depth_spin.toolTip())
+        self.depth_slider.valueChanged.connect(
+            lambda v: self.depth_spin.setValue(v * DEPTH_STEP_MM))
+        self.depth_spin.valueChanged.connect(self._spin_moved)
+        self.estimator = QComboBox()
+        self.estimator.addItems(ESTIMATORS[:3])
+        self.estimator.setToolTip("Estimator of the confocal + SAP product (docs/confocal-math.md)")
+        self.start_button = QPushButton("Start")
+        self.start_button.setToolTip("Acquire the floodlit step and the pattern's trials into a "
+                                     "new session (F5)")
+        self.pause_button = QPushButton("Pause")
+        self.pause_button.setCheckable(True)
+        self.pause_button.setToolTip("Pause or resume the running acquisition")
+        self.stop_button = QPushButton("Stop")
+        self.stop_button.setToolTip("Stop the acquisition; the frames written stay (Esc)")
+        self.reacquire_button = QPushButton("Confocal at this depth")
+        self.reacquire_button.setToolTip("Acquire again with the trials composed for the depth "
+                                         "shown; the current images stay until it is done")
+        self.snap_button = QPushButton("Snap")
+        self.snap_button.setToolTip("One camera frame under what the projector shows now (F6)")
+        self.progress = QProgressBar()
+        self.progress.setToolTip("Steps written of the plan (floodlit step + trials)")
+        self.progress_label = QLabel("idle")
+        self.progress_label.setSizePolicy(QSizePolicy.Policy.Ignored,
+                                          QSizePolicy.Policy.Fixed)  # text changes, layout not
+        self.convergence = pg.PlotWidget()
+        self.convergence.setToolTip(
+            "Change of the confocal estimate made by each trial, relative RMS in %: about "
+            "1/n once every pixel is extracted; when it flattens, more trials stop paying")
+        self.convergence.setLabel("bottom", "trials")
+        self.convergence.setLabel("left", "change / trial (%)")
+        self.convergence.setMinimumHeight(80)
+        self.convergence_curve = self.convergence.plot([], [], pen=pg.mkPen("y", width=2),
+                                                       symbol="o", symbolSize=5)
+        form = QFormLayout()
+        self.depth_row = QHBoxLayout()
+        self.depth_row.addWidget(self.depth_slider, 1)
+        self.depth_row.addWidget(self.depth_spin)
+        form.addRow("Focal plane", self.depth_row)
+        form.addRow("Estimator", self.estimator)
+        self.form = form
+        buttons = QGridLayout()
+        for i, button in enumerate((self.start_button, self.pause_button, self.stop_button)):
+            buttons.addWidget(button, 0, i)
+        buttons.addWidget(self.snap_button, 1, 0)
+        buttons.addWidget(self.reacquire_button, 1, 1, 1, 2)
+        layout = QVBoxLayout(self)
+        layout.addLayout(form)
+        layout.addLayout(buttons)
+        layout.addWidget(self.progress)
+        layout.addWidget(self.progress_label)
+        layout.addWidget(self.convergence, 1)
+
+    def _spin_moved(self, value: float) -> None:
+        self.depth_slider.blockSignals(True)
+        self.depth_slider.setValue(round(value / DEPTH_STEP_MM))
+        self.depth_slider.blockSignals(False)
+        self.depth_changed.emit(float(value))
+
+    def depth_mm(self) -> float:
+        return float(self.depth_spin.value())
+
+    def show_progress(self, progress) -> None:
+        """Show a ``engine.lab.acquisition.LabProgress``."""
+        self.progress.setRange(0, max(progress.total, 1))
+        self.progress.setValue(progress.done)
+        self.progress_label.setText(progress.text())
+
+    def show_convergence(self, points: np.ndarray) -> None:
+        """(n, 2) rows ``(trials, change)``, change as a fraction (drawn in %)."""
+        points = np.asarray(points, float).reshape(-1, 2)
+        keep = np.isfinite(points[:, 1])
+        self.convergence_curve.setData(points[keep, 0], 100 * points[keep, 1])

@@ -1,0 +1,57 @@
+"""The Sweep tab: a finished focal sweep (``sac sweep``) browsed by depth, beside its depth
+map in mm with a colour bar."""
+
+from __future__ import annotations
+
+from PySide6.QtCore import Qt
+from PySide6.QtWidgets import (QHBoxLayout, QLabel, QPushButton, QSizePolicy, QSlider,
+                               QVBoxLayout, QWidget)
+
+from sacapp.imaging import make_view
+
+
+class SweepTab(QWidget):
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.open_button = QPushButton("Open sweep...")
+        self.open_button.setToolTip("A folder written by `sac sweep` (sweep.json, stack.tif, "
+                                    "depth-map.tif)")
+        self.depth = QSlider(Qt.Orientation.Horizontal, minimum=0, maximum=0)
+        self.depth.setToolTip("Cross-section shown: the swept focal plane")
+        self.depth_label = QLabel("no sweep open")
+        self.depth_label.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Fixed)
+        self.section = make_view("sweep-section", "Cross-section (confocal / floodlit)")
+        self.depth_map = make_view("sweep-depth", "Depth map", colormap="viridis",
+                                   units="depth (mm)")
+        bar = QHBoxLayout()
+        bar.addWidget(self.open_button)
+        bar.addWidget(self.depth, 2)
+        bar.addWidget(self.depth_label, 1)
+        images = QHBoxLayout()
+        images.addWidget(self.section)
+        images.addWidget(self.depth_map)
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.addLayout(bar)
+        layout.addLayout(images, 1)
+        self.sweep = None
+        self.depth.valueChanged.connect(self._show_section)
+        self.section.view_box.setXLink(self.depth_map.view_box)
+        self.section.view_box.setYLink(self.depth_map.view_box)
+
+    def show_sweep(self, sweep, *, px_mm: float | None = None) -> None:
+        """Show a ``engine.lab.sweep_view.SweepView``."""
+        self.sweep = sweep
+        for pane in (self.section, self.depth_map):
+            pane.set_px_mm(px_mm)
+        self.depth_map.show_image(sweep.depth_map_mm)
+        self.depth.setMaximum(len(sweep.depths_mm) - 1)
+        self._show_section(self.depth.value())
+
+    def _show_section(self, index: int) -> None:
+        if self.sweep is None:
+            return
+        index = min(int(index), len(self.sweep.depths_mm) - 1)
+        self.section.show_image(self.sweep.stack[index])
+        self.depth_label.setText(f"{self.sweep.depths_mm[index]:g} mm "
+                                 f"({index + 1} of {len(self.sweep.depths_mm)})")

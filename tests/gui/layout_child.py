@@ -1,0 +1,76 @@
+"""Run under Xvfb by test_layout.py: the lab window at its first-start size, after a short
+acquisition, every tab shown in turn; then started again (restored layout). One JSON line per
+record on stdout: each image pane's occupancy and every dock tab overlap.
+
+argv[1] is a JSON job: workdir, trials.
+"""
+
+import json
+import sys
+import time
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+sys.path[:0] = [str(HERE.parent)]
+
+
+def pump(app, seconds=0.0, until=None, timeout_s=120.0):
+    end = time.monotonic() + (timeout_s if until else seconds)
+    while time.monotonic() < end and not (until and until()):
+        app.processEvents()
+        time.sleep(0.005)
+
+
+def measure(app, window, label):
+    from sacapp.layout import image_occupancy, tab_overlaps
+
+    for index in range(window.tabs.count()):
+        window.tabs.setCurrentIndex(index)
+        pump(app, 0.3)
+        for pane in window.image_panes():
+            if pane.isVisible() and pane.has_image:
+                print(json.dumps({"when": label, "tab": window.tabs.tabText(index),
+                                  "pane": pane.objectName(), "size": pane.size().toTuple(),
+                                  "occupancy": round(image_occupancy(pane), 3)}), flush=True)
+    print(json.dumps({"when": label, "window": window.size().toTuple(),
+                      "screen": window.screen().availableGeometry().size().toTuple(),
+                      "overlaps": tab_overlaps(window)}), flush=True)
+
+
+def main():
+    job = json.loads(sys.argv[1])
+    from PySide6.QtCore import QSettings
+    from PySide6.QtWidgets import QApplication
+
+    app = QApplication([])
+    from lab.bench import demo_rig
+    from sacapp.main_window import MainWindow
+
+    work = Path(job["workdir"])
+    settings = QSettings(str(work / "sacapp.ini"), QSettings.Format.IniFormat)
+    window = MainWindow(settings=settings, rig=demo_rig(), session_root=work / "sessions",
+                        fsync=False)
+    window.show()
+    window.pattern_panel.trials.setValue(job["trials"])
+    pump(app, 0.5, until=lambda: window.tasks.busy == 0 and not window._pattern_timer.isActive())
+    window.start_acquisition()
+    pump(app, until=lambda: window.model.acquisition is not None
+         and window.model.acquisition.finished)
+    pump(app, until=lambda: window.tasks.busy == 0 and not window._pending)
+    window.acquire_panel.depth_spin.setValue(12.0)
+    window.light_with_matte()
+    pump(app, until=lambda: window._lit is not None)
+    measure(app, window, "first start")
+    window.close()
+    again = MainWindow(settings=QSettings(str(work / "sacapp.ini"), QSettings.Format.IniFormat),
+                       rig=demo_rig(), session_root=work / "sessions", fsync=False)
+    again.show()
+    pump(app, 1.0)
+    print(json.dumps({"when": "restored", "window": again.size().toTuple(),
+                      "overlaps": __import__("sacapp.layout").layout.tab_overlaps(again)}),
+          flush=True)
+    again.close()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,40 @@
+"""Under Xvfb at 1600x1000 and 1280x800: the lab window at its first-start size fits the
+screen, every image pane's image gets at least 60% of its pane, and no dock tab bar lies
+over another widget (also once the saved layout is restored). Runs in a subprocess on Qt's
+xcb platform."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "devices"))
+import xvfb_screens  # noqa: E402
+
+CHILD = Path(__file__).parent / "layout_child.py"
+
+
+@pytest.mark.xvfb
+@pytest.mark.skipif(xvfb_screens.XVFB is None, reason="needs Xvfb")
+@pytest.mark.parametrize("width, height", [(1600, 1000), (1280, 800)])
+def test_images_get_most_of_their_panes_and_no_tab_overlaps(tmp_path, width, height):
+    with xvfb_screens.xvfb_monitors([("DESK", width, height)], split=False) as (display, _):
+        env = dict(os.environ, DISPLAY=display, QT_QPA_PLATFORM="xcb", QT_SCALE_FACTOR="1")
+        job = {"workdir": str(tmp_path), "trials": 4}
+        proc = subprocess.run([sys.executable, str(CHILD), json.dumps(job)], env=env,
+                              capture_output=True, text=True, timeout=240)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    records = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+    panes = [r for r in records if "occupancy" in r]
+    # Every tab's panes were measured: live (3), results (2), and the docks' previews.
+    assert {r["tab"] for r in panes} >= {"Live", "Results"} and len(panes) >= 9, panes
+    small = [r for r in panes if r["occupancy"] < 0.6]
+    assert not small, small
+    first, restored = (r for r in records if "overlaps" in r)
+    assert first["overlaps"] == [] and restored["overlaps"] == [], (first, restored)
+    assert first["window"][0] <= first["screen"][0] and first["window"][1] <= first["screen"][1]
+    assert first["window"][0] >= 0.9 * width * 0.9  # fills most of the screen
+    assert restored["window"] == first["window"]
