@@ -81,7 +81,9 @@ class ResultsMixin:
 
     def export_all(self, folder, suffix: str | None = None) -> list[Path]:
         suffix = suffix or self.export_format.currentText()
-        written = self.attempt(export_results, self.current_results(), folder, suffix=suffix)
+        cal = self.model.calibration
+        written = self.attempt(export_results, self.current_results(), folder, suffix=suffix,
+                               ref_px_mm=None if cal is None else cal.ref_px_mm)
         if written:
             self.info(f"{len(written)} results written to {folder}")
         return written or []
@@ -104,7 +106,7 @@ class ResultsMixin:
         sheet = self.attempt(contact_sheet, self.current_results(), levels=levels)
         if sheet is None:
             return None
-        written = self.attempt(export_image, path, sheet)
+        written = self.attempt(export_image, path, sheet, black=0.0, white=255.0)
         if written:
             self.info(f"contact sheet of {len(self.current_results())} results written to {written}")
         return written
