@@ -190,59 +190,55 @@ def bin_frames(frames: np.ndarray, plan: CameraSpacePlan, *, out: np.ndarray | N
 
 
 def count_weights(plan: CameraSpacePlan, counts: dict) -> dict:
-    """The normalised convolution's denominators: for each class, the reference counts pulled
-    into camera space (nearest) and warped back, (V, rows, cols) float32. They change only when
-    the counts do (never, in a full window of a cyclic schedule), so callers cache them."""
+    """The normalised convolution's denominators, precomputed: for each class, the reference
+    counts pulled into camera space (nearest) and warped back; returned as ``inv_n1, inv_n0``
+    (V, rows, cols) float32 reciprocals (0 where no sample of the class is near) and the
+    ``valid`` mask they leave. They change only when the counts do (never, in a full window of
+    a cyclic schedule), so callers cache them."""
     V = len(plan.views)
     rows, cols = plan.ref_shape_rc
-    out = {}
+    out = {"valid": plan.ref_valid.copy()}
+    weight = np.empty((rows, cols), np.float32)
     for n_name in ("n1", "n0"):
         n_ref = counts[n_name].astype(np.float32)
-        weights = np.empty((V, rows, cols), np.float32)
+        inverse = np.zeros((V, rows, cols), np.float32)
         for k, view in enumerate(plan.views):
             cv2.warpPerspective(pull_nearest(n_ref, view, border=0.0), view.crop_from_ref,
-                                (cols, rows), dst=weights[k], flags=_WARP,
+                                (cols, rows), dst=weight, flags=_WARP,
                                 borderMode=cv2.BORDER_REPLICATE)
-        out[n_name] = weights
+            ok = weight > 1e-3
+            np.divide(1.0, weight, out=inverse[k], where=ok)
+            out["valid"][k] &= ok | (n_ref == 0)
+        out["inv_" + n_name] = inverse
     return out
 
 
-def rectify_sums(plan: CameraSpacePlan, sums: dict, counts: dict, *, weights: dict | None = None,
-                 saturated_cam=None) -> dict:
-    """Camera-space class sums -> reference-space sums ``S1, S0, Sa`` (V, rows, cols) float32.
+def rectify_sums(plan: CameraSpacePlan, sums: dict, weights: dict, *, saturated_cam=None) -> dict:
+    """Camera-space class sums -> reference-space class means, (V, rows, cols) float32.
 
     sums : ``{"S1", "S0", "Sa"}`` (count, rows, cols) float32 camera-space sums;
-    counts : ``{"n1", "n0"}`` (rows, cols) reference-space counts.
-    weights : :func:`count_weights` of ``counts`` (computed when not given).
+    weights : :func:`count_weights` of the reference counts.
     saturated_cam : optional (count, rows, cols) bool, camera pixels saturated in a trial.
 
-    Returns S1, S0, Sa and ``valid`` (V, rows, cols) bool, ``saturated`` (V, rows, cols) bool.
-    S1 and S0 are normalised-convolution means times the reference counts, so that
-    ``S1 / n1`` is the mean of the extracted samples a pixel's bilinear footprint saw.
+    Returns ``E1, E0`` (the mean of the extracted, dark samples each pixel's bilinear footprint
+    saw: normalised convolution), ``Sa`` (the all-trials sum), ``valid`` and ``saturated``.
     """
-    weights = count_weights(plan, counts) if weights is None else weights
     V = len(plan.views)
     rows, cols = plan.ref_shape_rc
-    out = {name: np.empty((V, rows, cols), np.float32) for name in ("S1", "S0", "Sa")}
+    warped = {name: np.empty((V, rows, cols), np.float32) for name in ("S1", "S0", "Sa")}
     saturated = np.zeros((V, rows, cols), bool)
     for k, view in enumerate(plan.views):
         r0, c0, h, w = view.crop_rc
         i = view.physical_index
-        for name in out:
+        for name, out in warped.items():
             cv2.warpPerspective(sums[name][i, r0:r0 + h, c0:c0 + w], view.crop_from_ref,
-                                (cols, rows), dst=out[name][k], flags=_WARP,
+                                (cols, rows), dst=out[k], flags=_WARP,
                                 borderMode=cv2.BORDER_REPLICATE)
         if saturated_cam is not None:
             hot = saturated_cam[i, r0:r0 + h, c0:c0 + w].astype(np.uint8) * 255
             saturated[k] = cv2.warpPerspective(hot, view.crop_from_ref, (cols, rows), flags=_WARP,
                                                borderMode=cv2.BORDER_REPLICATE) > 0
-    valid = plan.ref_valid.copy()
-    for name, n_name in (("S1", "n1"), ("S0", "n0")):
-        n_ref = counts[n_name].astype(np.float32)
-        ok = weights[n_name] > 1e-3
-        total = out[name] * n_ref
-        out[name] = np.divide(total, weights[n_name], out=np.zeros_like(total), where=ok)
-        valid &= ok | (n_ref == 0)
-    out["valid"] = valid
-    out["saturated"] = saturated
-    return out
+    E1 = np.multiply(warped["S1"], weights["inv_n1"], out=warped["S1"])
+    E0 = np.multiply(warped["S0"], weights["inv_n0"], out=warped["S0"])
+    return {"E1": E1, "E0": E0, "Sa": warped["Sa"], "valid": weights["valid"],
+            "saturated": saturated}

@@ -1,35 +1,73 @@
-"""The images live mode shows, from a :class:`~engine.live.window.LiveAccumulator`."""
+"""The images live mode shows, straight from a window's rectified sums, in float32.
+
+The estimators are the accumulator's (``engine.recon.accumulator``, design note estimators 1
+and 2) with the floodlit synthesised from the window's own trials (``Sa / (N f)``, so it moves
+with the scene) and the coaxial share ``s = 1/M`` (live mode has no probe trial); they are
+computed here in float32 on exactly what is shown, which makes an image several times cheaper
+than through ``ConfocalAccumulator`` (tests/live check that both agree).
+"""
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from engine.pipeline.products import estimator_views
+import numpy as np
+
+from engine.errors import SacError
 from engine.recon.estimate import Estimate
-from engine.recon.sap import confocal_sap, synthetic_aperture
+
+ESTIMATORS = ("differential", "normalized")
 
 
 @dataclass(frozen=True)
 class LiveImages:
     """confocal : (rows, cols) one camera's confocal image; confocal_sap : (rows, cols) every
     camera's confocal image combined; sap : (rows, cols) the synthesised floodlit views combined
-    (the window's SAP); trials : trials in the window."""
+    (the window's SAP); views : (V, rows, cols) the per-camera confocal images; trials : trials
+    in the window."""
 
     confocal: Estimate
     confocal_sap: Estimate
     sap: Estimate
+    views: Estimate
     trials: int
 
 
+def _mean_over_views(image: np.ndarray, valid: np.ndarray) -> Estimate:
+    count = valid.sum(axis=0)
+    total = np.where(valid, image, np.float32(0)).sum(axis=0, dtype=np.float32)
+    combined = np.divide(total, count, out=np.zeros_like(total), where=count > 0)
+    return Estimate(combined, count > 0, np.zeros(count.shape, bool))
+
+
 def live_images(live, *, estimator: str = "differential", camera: int | None = None) -> LiveImages:
-    """Rectify the live sums now and make the shown images (estimator as in
-    :func:`engine.pipeline.products.estimator_views`; the floodlit is synthesised from the
-    window's own trials, so it moves with the scene)."""
-    acc = live.accumulator()
+    """Rectify the live window's sums now and make the shown images.
+
+    live : a :class:`~engine.live.window.LiveAccumulator`; estimator : "differential"
+    (``E1 - E0``) or "normalized" (``E1 - f F``), coaxial views corrected with ``s = 1/M``.
+    """
+    if estimator not in ESTIMATORS:
+        raise SacError(f"live estimator {estimator!r} must be one of {', '.join(ESTIMATORS)}")
+    r = live.rectified()
+    acc = live._acc
+    n1, n0, N = r["n1"], r["n0"], r["N"]
+    f = acc.fill_fraction if acc._fill is not None else r["lit_sum"] / N
+    ok = r["valid"] & ~r["saturated"]
+    E1 = r["E1"]
+    F = r["Sa"] * np.float32(1.0 / (N * f))
+    s = np.where(acc.coaxial, np.float32(1.0 / acc.projector_count), np.float32(0))[:, None, None]
+    if estimator == "differential":
+        image = E1 - r["E0"]
+        if acc.coaxial.any():
+            image = (image - s * F) / (1 - s)
+        valid = ok & (n1 > 0) & (n0 > 0)
+    else:
+        image = (E1 - (s + np.float32(f) * (1 - s)) * F) / (1 - s)
+        valid = ok & (n1 > 0)
+    image = np.where(valid, image, np.float32(0)).astype(np.float32, copy=False)
+    views = Estimate(image, valid, r["saturated"])
     camera = live.plan.calibration.central_camera() if camera is None else camera
-    views = estimator_views(acc, estimator) if estimator != "normalized" \
-        else acc.normalized(floodlit="synthesized")
-    floodlit = acc.synthesized_floodlit()
-    one = Estimate(views.image[camera], views.valid[camera], views.saturated[camera])
-    return LiveImages(one, confocal_sap(views), synthetic_aperture(floodlit.image, valid=floodlit.valid),
-                      acc.trial_count)
+    one = Estimate(image[camera], valid[camera], r["saturated"][camera])
+    combined = _mean_over_views(image, valid)
+    combined = Estimate(combined.image, combined.valid, r["saturated"].any(axis=0))
+    return LiveImages(one, combined, _mean_over_views(F, ok), views, N)

@@ -10,6 +10,7 @@ kept in memory and written to disk only on request (:meth:`LiveSession.save_ring
 
 from __future__ import annotations
 
+import time
 from collections import deque
 from dataclasses import dataclass
 from pathlib import Path
@@ -73,6 +74,7 @@ class LiveSession:
         self.dlp = None if dlp is None else {"order": dlp}
         self.ring: deque[RingFrame] = deque(maxlen=int(ring) or None) if ring else deque(maxlen=0)
         self.trial = 0
+        self.update_s = 0.0   # time spent updating the sums (capture excluded)
         self.response = affine_response(calibration)
         self._linearize = None if self.response is not None else camera_linearizer(calibration)
         self.aim(depth_mm)
@@ -108,7 +110,9 @@ class LiveSession:
         p = pattern_of_trial(t, len(self.patterns))
         time_s = t / self.rate_hz
         frames = np.asarray(self.capture(self.projector_frame(t), trial=t, time_s=time_s))
+        start = time.perf_counter()
         self.live.add_trial(frames, p)
+        self.update_s += time.perf_counter() - start
         if self.ring.maxlen:
             self.ring.append(RingFrame(t, p, time_s, self.depth_mm, self.bitplane(t), frames.copy()))
         self.trial += 1
@@ -123,7 +127,7 @@ class LiveSession:
 
     def save_ring(self, out: Path) -> Path:
         """Write the ring's frames (16-bit TIFF) and ``live.json`` describing each of them."""
-        from engine.imageio import write_tiff16
+        from engine.tiffio import write_tiff
         from engine.storage.atomic import write_json
 
         if not self.ring:
@@ -133,8 +137,9 @@ class LiveSession:
         entries = []
         for item in self.ring:
             name = f"trial_{item.trial:07d}.tif"
-            write_tiff16(out / "frames" / name, item.frames[0] if item.frames.shape[0] == 1
-                         else item.frames)
+            write_tiff(out / "frames" / name, item.frames[0] if item.frames.shape[0] == 1
+                       else item.frames, axes="YX" if item.frames.shape[0] == 1 else "ZYX",
+                       what="live ring frame")
             entries.append({"trial": item.trial, "pattern": item.pattern, "time_s": item.time_s,
                             "depth_mm": item.depth_mm, "bitplane": item.bitplane,
                             "file": f"frames/{name}"})

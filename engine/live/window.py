@@ -161,26 +161,36 @@ class LiveAccumulator:
         """The camera-space sums (views into the live state) and reference-space counts."""
         return {**self._S, "n1": self._n1, "n0": self._n0, "N": self._count}
 
-    def accumulator(self) -> ConfocalAccumulator:
-        """A :class:`ConfocalAccumulator` holding the window's sums rectified now (every
-        estimator of the engine applies). Costs three warps per view and class."""
+    def rectified(self) -> dict:
+        """The window rectified now: ``E1, E0`` class means and ``Sa`` sum (:func:`rectify_sums`,
+        camera response applied), ``valid``, ``saturated`` (V, rows, cols), the counts ``n1, n0``,
+        ``N`` and ``lit_sum``. Costs three warps per view."""
         if self._count == 0:
             raise SacError("no trials in the live window yet: nothing to reconstruct")
         sat = self._sat > 0 if self._sat_trials else None
         counts = {"n1": self._n1, "n0": self._n0}
         if self._weights is None:
             self._weights = count_weights(self.plan, counts)
-        r = rectify_sums(self.plan, self._S, counts, weights=self._weights, saturated_cam=sat)
+        r = rectify_sums(self.plan, self._S, self._weights, saturated_cam=sat)
         if self.response is not None:
-            offset, gain = self.response
-            for name, n in (("S1", self._n1), ("S0", self._n0), ("Sa", self._count)):
-                r[name] = gain * r[name] + offset * np.asarray(n, np.float32)
+            offset, gain = (np.float32(v) for v in self.response)
+            for name in ("E1", "E0"):
+                r[name] *= gain
+                r[name] += offset
+            r["Sa"] *= gain
+            r["Sa"] += offset * np.float32(self._count)
+        return {**r, **counts, "N": self._count, "lit_sum": self._lit_sum}
+
+    def accumulator(self) -> ConfocalAccumulator:
+        """A :class:`ConfocalAccumulator` holding the window's sums rectified now (every
+        estimator of the engine applies)."""
+        r = self.rectified()
         acc = self._acc
         acc.camera_valid = r["valid"]
-        acc.load_sums(S1=r["S1"], S0=r["S0"], Sa=r["Sa"], n1=self._n1, n0=self._n0,
-                      trials=self._count, lit_sum=self._lit_sum, saturated=r["saturated"])
+        acc.load_sums(S1=r["E1"] * self._n1, S0=r["E0"] * self._n0, Sa=r["Sa"], n1=self._n1,
+                      n0=self._n0, trials=self._count, lit_sum=self._lit_sum,
+                      saturated=r["saturated"])
         return acc
-
 
 def affine_response(calibration) -> tuple[float, float] | None:
     """``(offset, gain)`` when the calibration's camera response is affine (two points, or

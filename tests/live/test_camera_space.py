@@ -139,3 +139,21 @@ def test_bad_input_is_one_clear_error(rig):
         live.accumulator()
     with pytest.raises(SacError, match="bin_factor"):
         plan_camera_space(cal, patterns, bin_factor=3)
+
+
+@pytest.mark.parametrize("estimator", ["differential", "normalized"])
+def test_live_images_are_the_accumulators_estimators(rig, estimator):
+    from engine.live.images import live_images
+    from engine.recon.sap import confocal_sap
+
+    cal, patterns = rig
+    live = LiveAccumulator(plan_camera_space(cal, patterns), window=12, fill_fraction=patterns.fill)
+    for t, frame in enumerate(smooth_frames(cal, 12, noise=30)):
+        live.add_trial(frame, t)
+    mine = live_images(live, estimator=estimator)
+    acc = live.accumulator()
+    theirs = acc.differential() if estimator == "differential" else acc.normalized(floodlit="synthesized")
+    np.testing.assert_array_equal(mine.views.valid, theirs.valid)
+    np.testing.assert_allclose(mine.views.image, theirs.image, rtol=1e-4, atol=1e-2)
+    combined = confocal_sap(theirs)
+    np.testing.assert_allclose(mine.confocal_sap.image, combined.image, rtol=1e-4, atol=1e-2)

@@ -1,0 +1,158 @@
+"""``sac live``: confocal video on the simulated bench, patterns projected continuously.
+
+Trial t shows pattern ``t mod N`` of the plan; the confocal + SAP image of the last
+``--window`` trials is made every ``--every`` trials and written as a video frame
+(``video/frame_NNNNNN.png`` and ``video.avi``). ``--aim DEPTH@TRIAL`` re-aims the patterns at
+another plane from that trial on (the depth slider of the GUI). The last ``--ring`` camera
+frames stay in memory and are written only with ``--save-ring``. ``live.json`` reports the
+processing rate (the simulator's rendering excluded: it is far slower than a real bench) and,
+on moving scenes, each video frame's correlation with the unoccluded target where it is then.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from engine.cli.explain import add_command, add_quiet_argument
+from engine.cli.numbers import integer, number
+from engine.errors import SacError
+from engine.patterns import FAMILIES
+from engine.storage.limits import MAX_LENGTH_MM
+
+ESTIMATORS = ("differential", "normalized")
+
+
+def _aims(values) -> dict[int, float]:
+    aims = {}
+    for text in values or []:
+        depth, sep, trial = text.partition("@")
+        try:
+            aims[int(trial)] = float(depth)
+        except ValueError:
+            raise SacError(f"--aim {text!r}: expected DEPTH_MM@TRIAL, e.g. 12@64") from None
+        if not sep or int(trial) < 0 or abs(float(depth)) > MAX_LENGTH_MM:
+            raise SacError(f"--aim {text!r}: expected DEPTH_MM@TRIAL with TRIAL >= 0")
+    return aims
+
+
+def _live(args) -> int:
+    import cv2
+    import numpy as np
+
+    from engine.cli.progress import ProgressLine
+    from engine.demo.figures import ncc
+    from engine.imageio import to_display_u8
+    from engine.live.session import LiveSession
+    from engine.live.simulated import SimulatedLiveSource
+    from engine.patterns.sequence import generate
+    from engine.pipeline.products import filled
+    from engine.storage.atomic import write_json
+
+    from engine.live.schedule import check_window
+
+    aims = _aims(args.aim)
+    check_window(args.window, args.trials)   # before the bench is built
+    out = Path(args.out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise SacError(f"output folder {str(out)!r} already exists and is not empty")
+    source = SimulatedLiveSource(args.rig, args.scene, seed=args.seed)
+    cal = source.calibration
+    patterns = generate(args.pattern, shape_rc=cal.ref_shape_rc, trials=args.trials,
+                        tile_px=args.tile_px, margin_px=args.margin_px, fill=args.fill, seed=args.seed)
+    session = LiveSession(cal, patterns, source, window=args.window, depth_mm=args.depth_mm,
+                          rate_hz=args.rate_hz, bin_factor=args.bin, ring=args.ring,
+                          estimator=args.estimator, dlp=args.dlp)
+    (out / "video").mkdir(parents=True, exist_ok=True)
+    progress = ProgressLine(args.frames, label="sac live", unit="trials", enabled=not args.quiet)
+    writer, shown, white = None, [], None
+    image_s = 0.0
+    for _ in range(args.frames):
+        if session.trial in aims:
+            session.aim(aims[session.trial])
+            progress.say(f"trial {session.trial}: re-aimed at {session.depth_mm:g} mm; the window restarts")
+        session.step()
+        progress.advance()
+        if not session.window_full or (session.trial - session.window) % args.every:
+            continue
+        start = time.perf_counter()
+        images = session.images()
+        picture = filled(images.confocal_sap)
+        image_s += time.perf_counter() - start
+        white = float(np.percentile(picture, 99.5)) if white is None else white
+        u8 = to_display_u8(np.clip(picture, 0, None), white=white)
+        cv2.imwrite(str(out / "video" / f"frame_{session.trial:06d}.png"), u8)
+        if writer is None:
+            writer = cv2.VideoWriter(str(out / "video.avi"), cv2.VideoWriter_fourcc(*"MJPG"),
+                                     max(1.0, args.rate_hz / args.every), u8.shape[::-1], False)
+        writer.write(u8)
+        entry = {"trial": session.trial - 1, "depth_mm": session.depth_mm,
+                 "file": f"video/frame_{session.trial:06d}.png"}
+        truth = source.bench.truth_at((session.trial - 1) / session.rate_hz,
+                                      depth_mm=session.depth_mm)
+        if truth.target_image.any():   # the unoccluded target where it is at this trial
+            entry["ncc_with_target_now"] = ncc(images.confocal_sap.image, truth.target_image,
+                                               images.confocal_sap.valid)
+        shown.append(entry)
+    progress.close()
+    if writer is not None:
+        writer.release()
+    n_images = max(1, len(shown))
+    report = {"schema": "sac-live-report", "rig": args.rig, "scene": args.scene,
+              "moving": source.bench.moving, "trials": session.trial, "window": session.window,
+              "pattern": patterns.params, "rate_hz": args.rate_hz, "dlp": session.dlp,
+              "benches_built": source.bench.benches_built,
+              "update_ms_per_trial": 1e3 * session.update_s / max(1, session.trial),
+              "image_ms": 1e3 * image_s / n_images,
+              "images": shown}
+    write_json(out / "live.json", report, what="live report")
+    if args.save_ring:
+        session.save_ring(Path(args.save_ring))
+    if not args.quiet:
+        print(f"sac live: {session.trial} trials, {len(shown)} video frames in {out}; update "
+              f"{report['update_ms_per_trial']:.2f} ms/trial, image {report['image_ms']:.1f} ms "
+              f"(rendering excluded)")
+    return 0
+
+
+def register(subparsers) -> None:
+    p = add_command(subparsers, "live", summary="confocal video: patterns projected continuously, "
+                    "the image of the last trials shown as they arrive",
+                    example=["sac live --scene soldier-walking --window 32 --frames 96 --out out/live",
+                             "sac live --scene soldier --aim 12@64 --frames 128 --save-ring out/ring "
+                             "--ring 32 --out out/live2"])
+    p.add_argument("--rig", default="demo", help="a shipped rig name or a rig JSON file")
+    p.add_argument("--scene", default="soldier-walking", help="a shipped scene (moving or not)")
+    p.add_argument("--pattern", default="permuted", metavar="FAMILY",
+                   help=f"pattern family: {', '.join(FAMILIES)}")
+    p.add_argument("--trials", type=integer(low=1, high=4096), default=16,
+                   help="patterns in the plan, N (the schedule cycles through them)")
+    p.add_argument("--tile-px", type=integer(low=1, high=4096), default=16, help="tile side, reference-grid px")
+    p.add_argument("--margin-px", type=integer(low=0, high=4096), default=2,
+                   help="lit margin around each extracted tile, reference-grid px")
+    p.add_argument("--fill", type=number(low=0.0, high=1.0), default=0.5, help="fraction of tiles lit per trial")
+    p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="pattern and noise seed")
+    p.add_argument("--window", type=integer(low=1, high=65536), default=32,
+                   help="trials in the sliding window (a multiple of --trials)")
+    p.add_argument("--depth-mm", type=number(low=-MAX_LENGTH_MM, high=MAX_LENGTH_MM, unit="mm"),
+                   default=0.0, help="focal plane, mm in front of the reference plane")
+    p.add_argument("--aim", action="append", metavar="DEPTH@TRIAL",
+                   help="re-aim at DEPTH mm from trial TRIAL on (repeatable), e.g. 12@64")
+    p.add_argument("--frames", type=integer(low=1, high=10**7), default=96, help="trials to run")
+    p.add_argument("--every", type=integer(low=1, high=10**6), default=4,
+                   help="trials between two video frames")
+    p.add_argument("--rate-hz", type=number(positive=True, high=1e6), default=100.0,
+                   help="trial rate of the simulated camera, Hz (the trials' time stamps)")
+    p.add_argument("--bin", type=integer(low=1, high=2), default=1,
+                   help="camera-space binning, 1 or 2 (2: a quarter of the work, half the resolution)")
+    p.add_argument("--estimator", default="differential", choices=ESTIMATORS,
+                   help="confocal estimator (the floodlit is synthesised from the window)")
+    p.add_argument("--dlp", default=None, choices=("dlpc350", "dlpc900", "rgb"),
+                   help="record the DLP bit-plane each trial would be played as (order)")
+    p.add_argument("--ring", type=integer(low=0, high=100000), default=0,
+                   help="camera frames kept in memory (0: none)")
+    p.add_argument("--save-ring", default=None, metavar="DIR",
+                   help="write the ring's frames and live.json to DIR at the end")
+    p.add_argument("--out", required=True, help="output folder (video frames, video.avi, live.json)")
+    add_quiet_argument(p)
+    p.set_defaults(func=_live)
