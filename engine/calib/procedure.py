@@ -77,6 +77,7 @@ class Layout:
     ref_px_mm: float
     frame_id: dict
     mirrored: bool = True
+    projector_regions: tuple = ()  # the design's, where a plan made ahead puts its Gray codes
 
 
 def layout_of_rig(rig) -> Layout:
@@ -94,7 +95,8 @@ def layout_of_rig(rig) -> Layout:
                        f"the coaxial map is measured on it")
     return Layout(spec.name, len(design.projectors), design.projector_format,
                   design.camera_format, tuple(spec.ref_shape_rc), float(spec.ref_px_mm),
-                  dict(design.frame_id), True)
+                  dict(design.frame_id), True,
+                  tuple(tuple(int(v) for v in p.region_rc) for p in design.projectors))
 
 
 def shoot(projector, camera, frames, ids) -> np.ndarray:
@@ -223,7 +225,8 @@ def _target_at_depth(board_from_prov_d, cam0_from_prov_d, ref_from_cam0, layout)
 
 def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_square_mm: float = 5.0,
               min_contrast: int = 8, ransac_px: float = 2.0, exposure_stops=(-3, -2, -1, 0, 1, 2, 3),
-              ramp_levels: int = 17, radiometry: bool = True, progress=None) -> Calibration:
+              ramp_levels: int = 17, radiometry: bool = True, code_regions=None,
+              progress=None) -> Calibration:
     """Measure a rig's calibration from captures (paper section 4, see the module docstring).
 
     Parameters
@@ -237,6 +240,10 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
     exposure_stops : the camera bracket, in stops around the camera's current exposure.
     ramp_levels : projector levels of the response ramp.
     radiometry : measure the responses (else none are stored: linear up to the white level).
+    code_regions : projector regions the Gray codes are put on; None: the measured ones. A
+        plan written ahead of the captures (``sac plan --calibration``) uses the design's
+        (``layout.projector_regions``), so that every frame is known before anything is seen;
+        the regions and homographies are measured from the captures all the same.
     progress : optional ``callable(str)`` told of each step.
 
     Returns
@@ -269,11 +276,12 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
 
     # 3. every camera from a Gray code on projector 0; projectors through the coaxial map --
     say("Gray code on projector P0, decoded in every camera")
-    p0 = proj_regions[0]
+    coded = proj_regions if code_regions is None else [tuple(r) for r in code_regions]
+    p0 = coded[0]
     code0 = _code_captures(projector, camera, p0, pf, ids, min_contrast=min_contrast, name="P0 code")
     cams = _fit_cameras(code0, cam_regions, p0, names=[f"C{k} (P0 code)" for k in range(V)], ransac_px=ransac_px)
     cam_from_prov = [H for H, _ in cams]  # provisional reference: projector 0's full frame
-    coax, coax_err = _coaxial_fit(projector, camera, layout, card_caps, code0, proj_regions, cam_regions, ids,
+    coax, coax_err = _coaxial_fit(projector, camera, layout, card_caps, code0, coded, cam_regions, ids,
                                   min_contrast=min_contrast, say=say)
     proj_from_prov = [np.linalg.inv(coax.H) @ H for H in cam_from_prov]
 
@@ -285,7 +293,7 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
                                                   square_mm=board_square_mm)
     # by the mirrors' design every projector region's centre lands on the vergence point;
     # projector 0's frame is the provisional reference, so its centre is measured directly
-    vergence = _region_centre(p0)
+    vergence = _region_centre(proj_regions[0])
     ref_from_prov = _reference_from_board(board_from_prov, proj_from_prov[0], vergence, layout)
     prov_from_ref = np.linalg.inv(ref_from_prov)
     cam_H = [H @ prov_from_ref for H in cam_from_prov]

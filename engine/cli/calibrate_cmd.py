@@ -36,6 +36,22 @@ def _hardware_stations(bench, layout):
     return devices_at
 
 
+def _offline(args, say):
+    """Calibrate from a plan folder filled by other software (``sac plan --calibration``)."""
+    from engine.bench.calib_plan import plan_stations
+    from engine.calib.procedure import calibrate
+
+    if args.projector or args.camera or args.bench:
+        raise SacError("--from calibrates from saved captures: give it without devices")
+    stations, layout, options = plan_stations(args.from_dir)
+    calibration = calibrate(stations, layout, depths_mm=options["depths_mm"],
+                            board_square_mm=options["board_square_mm"],
+                            radiometry=options["radiometry"], code_regions=layout.projector_regions,
+                            progress=say)
+    stations.finished()
+    return calibration
+
+
 def _calibrate(args) -> int:
     from engine.calib.io import save_calibration
     from engine.calib.procedure import calibrate, compare_with_truth, layout_of_rig
@@ -51,12 +67,17 @@ def _calibrate(args) -> int:
         raise SacError(f"--depths {args.depths!r}: expected depths in mm separated by commas, e.g. 40,80") from None
     from engine.cli.bench_args import bench_of_args
 
-    bench = bench_of_args(args)
-    layout = layout_of_rig(bench.rig_path)
-    stations = (simulated_stations(bench.rig_path, seed=bench.simulation["seed"])
-                if bench.simulated else _hardware_stations(bench, layout))
-    calibration = calibrate(stations, layout, depths_mm=depths, board_square_mm=args.square_mm,
-                            radiometry=not args.no_radiometry, progress=lambda m: print(f"- {m}", flush=True))
+    say = lambda m: print(f"- {m}", flush=True)  # noqa: E731
+    if args.from_dir:
+        calibration = _offline(args, say)
+        bench = None
+    else:
+        bench = bench_of_args(args)
+        layout = layout_of_rig(bench.rig_path)
+        stations = (simulated_stations(bench.rig_path, seed=bench.simulation["seed"])
+                    if bench.simulated else _hardware_stations(bench, layout))
+        calibration = calibrate(stations, layout, depths_mm=depths, board_square_mm=args.square_mm,
+                                radiometry=not args.no_radiometry, progress=say)
     save_calibration(args.out, calibration)
     # per-point residuals of each device's fit (Gray-code centroids: integer codes scatter by
     # ~0.3 px); projectors add the coaxial map's. The homographies themselves are far tighter.
@@ -66,7 +87,7 @@ def _calibrate(args) -> int:
             print(f"{name:6s}  {e['mean_ref_px']:.3f} / {e['max_ref_px']:.3f}")
     p = calibration.errors["parallax"]
     print(f"focal distance {p['focal_distance_mm']:.1f} mm, parallax residual {p['residual_px']:.3f} px")
-    if bench.simulated:
+    if bench is not None and bench.simulated:
         from engine.sim.truth import calibration_from_truth
 
         cmp = compare_with_truth(calibration, calibration_from_truth(stations.geometry))
@@ -94,5 +115,8 @@ def register(subparsers) -> None:
     p.add_argument("--projector", default=None, help="hardware projector spec (e.g. fullscreen:HDMI-1)")
     p.add_argument("--camera", default=None, help="hardware camera spec (e.g. opencv:0)")
     add_bench_argument(p)
+    p.add_argument("--from", dest="from_dir", default=None, metavar="DIR",
+                   help="calibrate offline from a plan folder (sac plan --calibration) whose "
+                        "frames/ holds the captures")
     p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="simulated bench noise seed")
     p.set_defaults(func=_calibrate)

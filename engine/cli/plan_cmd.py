@@ -9,13 +9,44 @@ from __future__ import annotations
 
 import sys
 
+from engine.errors import SacError
+
 from engine.cli.explain import add_command
 from engine.cli.acquire_cmd import add_pattern_arguments, load_rig_and_calibration, plan_from_args
+
+
+def _calibration_plan(args) -> int:
+    from engine.bench.calib_plan import write_calibration_plan
+
+    try:
+        depths = [float(v) for v in str(args.depths).split(",") if v.strip()]
+    except ValueError:
+        raise SacError(f"--depths {args.depths!r}: expected depths in mm separated by commas") from None
+    print("recording the calibration frames (a dry run on the design's simulated bench)",
+          file=sys.stderr)
+    manifest, _ = write_calibration_plan(args.out, args.rig or "demo", depths_mm=depths,
+                                         board_square_mm=args.square_mm,
+                                         radiometry=not args.no_radiometry)
+    print(f"wrote {manifest['frames']} projector frames in {len(manifest['groups'])} groups to "
+          f"{args.out}/projector; before each group do what manifest.json says, save each "
+          f"capture as {args.out}/frames/<same name>.tiff, then: sac calibrate --from "
+          f"{args.out} --out calib.json", file=sys.stderr)
+    for k, group in enumerate(manifest["groups"]):
+        first, last = group["frames"][0]["name"], group["frames"][-1]["name"]
+        factors = sorted({f["exposure_factor"] for f in group["frames"]})
+        exposure = "" if factors == [1.0] else (
+            f" Set the camera exposure per frame: {' / '.join(f'{v:g}' for v in factors)} x "
+            f"{manifest['camera']['base_exposure_s']:g} s (manifest: exposure_factor).")
+        print(f"group {k + 1}: frames {first}-{last}: {group['instruction']}{exposure}",
+              file=sys.stderr)
+    return 0
 
 
 def _plan(args) -> int:
     from engine.sessions.plan_folder import write_plan_folder
 
+    if args.calibration:
+        return _calibration_plan(args)
     rig_doc, calibration = load_rig_and_calibration(args.rig, args.calib)
     plan, _, frame_for_step = plan_from_args(args, calibration)
     out = write_plan_folder(args.out, plan, calibration, frame_for_step, rig=rig_doc)
@@ -27,9 +58,19 @@ def _plan(args) -> int:
 def register(subparsers) -> None:
     p = add_command(subparsers, "plan", summary="write projector frames and a manifest for "
                                                 "acquisition with other software",
-                    example="sac plan --rig demo --pattern sinuous --trials 32 --out out/plan",
+                    example=["sac plan --rig demo --pattern sinuous --trials 32 --out out/plan",
+                             "sac plan --calibration --rig demo --out out/calib-plan"],
                     details="Show projector/<step>.png in order, save each capture as "
                             "frames/<step>.tiff, then run sac reconstruct PLAN.")
     add_pattern_arguments(p)
+    p.add_argument("--calibration", action="store_true",
+                   help="write the calibration frames instead (then sac calibrate --from DIR); "
+                        "the pattern options are not used")
+    p.add_argument("--depths", default="40,80",
+                   help="with --calibration: further screen/board depths in mm, comma-separated")
+    p.add_argument("--square-mm", type=float, default=5.0,
+                   help="with --calibration: the checker board's square size, mm")
+    p.add_argument("--no-radiometry", action="store_true",
+                   help="with --calibration: no exposure bracket and projector ramp")
     p.add_argument("--out", required=True, help="the plan folder")
     p.set_defaults(func=_plan)

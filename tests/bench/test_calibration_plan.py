@@ -1,0 +1,89 @@
+"""Bring-your-own captures: ``sac plan --calibration`` writes every calibration frame with the
+operator's instructions; the simulator fills the folder as other software would; ``sac
+calibrate --from`` calibrates offline and equals the live run through the same frames."""
+
+import json
+import subprocess
+import sys
+
+import cv2
+import numpy as np
+import pytest
+
+from engine.bench.calib_plan import FRAMES_DIR, PROJECTOR_DIR, write_calibration_plan
+
+
+def _fill(folder, manifest, *, seed=0):
+    """Show each planned frame on the simulated bench and save its capture, in order."""
+    from engine.devices.sim_stations import simulated_stations
+
+    stations = simulated_stations(manifest["rig"], seed=seed)
+    base = manifest["camera"]["base_exposure_s"]
+    for group in manifest["groups"]:
+        projector, camera = stations(group["surface"], group["depth_mm"])
+        for f in group["frames"]:
+            frame = cv2.imread(str(folder / PROJECTOR_DIR / f"{f['name']}.png"), cv2.IMREAD_UNCHANGED)
+            projector.show(frame[None], frame_id=f["frame_id"])
+            camera.exposure_s = f["exposure_factor"] * base
+            image = camera.capture().image[0]
+            assert cv2.imwrite(str(folder / FRAMES_DIR / f"{f['name']}.tiff"), image)
+        camera.exposure_s = base
+
+
+def sac(*argv):
+    return subprocess.run([sys.executable, "-m", "engine.cli.main", *map(str, argv)],
+                          capture_output=True, text=True)
+
+
+@pytest.fixture(scope="module")
+def filled(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("calib") / "plan"
+    manifest, live = write_calibration_plan(folder, "demo", depths_mm=(40.0,))
+    _fill(folder, manifest)
+    return folder, manifest, live
+
+
+def test_the_plan_says_what_to_do_before_each_group(filled):
+    folder, manifest, _ = filled
+    groups = manifest["groups"]
+    assert [(g["surface"], g["depth_mm"]) for g in groups] == [
+        ("screen", 0.0), ("board", 0.0), ("screen", 40.0), ("board", 40.0), ("board", 0.0),
+        ("screen", 0.0)]
+    assert groups[2]["instruction"] == ("Place the diffuse white screen 40 mm in front of the "
+                                        "vergence point, parallel to the focal plane.")
+    assert sorted({f["exposure_factor"] for f in groups[4]["frames"]}) == [2.0 ** s for s in range(-3, 4)]
+    names = [f["name"] for g in groups for f in g["frames"]]
+    assert len(names) == manifest["frames"] == len(list((folder / PROJECTOR_DIR).glob("*.png")))
+
+
+def test_offline_calibration_equals_the_live_one_through_the_same_frames(filled, tmp_path):
+    from engine.calib.io import load_calibration
+    from engine.calib.procedure import compare_with_truth
+    from engine.rigs.build import build_rig
+    from engine.rigs.schema import load_rig
+    from engine.sim.truth import calibration_from_truth
+
+    folder, _, live = filled
+    result = sac("calibrate", "--from", folder, "--out", tmp_path / "offline.json")
+    assert result.returncode == 0, result.stderr
+    offline = load_calibration(tmp_path / "offline.json", rig_name="demo")
+    same = compare_with_truth(offline, live)
+    assert same["max_ref_px"] <= 0.05 and same["min_iou"] == 1.0, same
+    truth = compare_with_truth(offline, calibration_from_truth(build_rig(load_rig("demo"))))
+    assert truth["max_ref_px"] <= 0.35 and truth["parallax_rel_err"] < 0.01, truth
+    print(f"offline vs live: max {same['max_ref_px']:.4f} ref px; vs truth: mean "
+          f"{truth['mean_ref_px']:.3f}, max {truth['max_ref_px']:.3f} ref px")
+
+
+def test_a_missing_capture_is_one_line_naming_it(filled, tmp_path):
+    import shutil
+
+    folder, manifest, _ = filled
+    copy = tmp_path / "copy"
+    shutil.copytree(folder, copy)
+    name = manifest["groups"][3]["frames"][0]["name"]
+    (copy / FRAMES_DIR / f"{name}.tiff").unlink()
+    result = sac("calibrate", "--from", copy, "--out", tmp_path / "c.json")
+    assert result.returncode == 2 and result.stderr.count("\n") == 1
+    assert f"1 of {manifest['frames']} captures missing" in result.stderr and name in result.stderr
+    assert not (tmp_path / "c.json").exists()
