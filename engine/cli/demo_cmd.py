@@ -12,14 +12,18 @@ from engine.demo.run import RECIPES, run_demo
 
 
 def _demo(args) -> int:
+    from engine.storage.outputs import check_output_folder, output_folder
+
+    check_output_folder(args.out)  # before minutes of work
     calibration = None
     if args.calib:
         from engine.calib.io import load_calibration
         calibration = load_calibration(args.calib, rig_name=args.rig)
-    report = run_demo(args.scene, rig=args.rig, out=Path(args.out), seed=args.seed,
-                      calibration=calibration, trials=args.trials)
+    with output_folder(args.out):
+        report = run_demo(args.scene, rig=args.rig, out=Path(args.out), seed=args.seed,
+                          calibration=calibration, trials=args.trials)
+        record_outputs(args, args.out)
     print(json.dumps(report["figures"], indent=1, default=str)[:4000])
-    record_outputs(args, args.out)
     print(f"wrote {args.out}/ (contact-sheet.png, report.json, made-by.json) in {report['seconds']} s")
     return 0
 

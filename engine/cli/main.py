@@ -82,6 +82,11 @@ def main(argv: list[str] | None = None) -> int:
         close_open_lines()
         print(f"sac: error: {exc}", file=sys.stderr)
         return 2
+    except OSError as exc:  # a file problem no check foresaw: still one line, exit 2
+        close_open_lines()
+        where = f" {exc.filename!r}" if exc.filename else ""
+        print(f"sac: error: cannot use{where}: {exc.strerror or exc}", file=sys.stderr)
+        return 2
     except KeyboardInterrupt as exc:
         close_open_lines()
         # run_to_end puts how to continue into the interrupt's message

@@ -9,6 +9,7 @@ from engine.cli.numbers import number
 from engine.cli.explain import add_command, record_outputs
 from engine.demo.outputs import product_images, write_outputs
 from engine.errors import SacError
+from engine.storage.outputs import check_output_folder, output_folder
 from engine.pipeline.products import make_products, view_matte
 
 
@@ -19,6 +20,7 @@ def _reconstruct(args) -> int:
     out = Path(args.out) if args.out else folder.parent / f"{folder.name}-reconstruction"
     if out.resolve() == folder.resolve() or folder.resolve() in out.resolve().parents:
         raise SacError(f"--out {out} must lie outside the session folder (sessions are never modified)")
+    check_output_folder(out)  # before the reconstruction, not after it
     listener = replay_session(folder)
     products = make_products(listener, estimator=args.estimator)
     mattes = {"holdout matte": view_matte(products, lo=args.matte_lo, hi=args.matte_hi),
@@ -27,10 +29,11 @@ def _reconstruct(args) -> int:
               "pattern": listener.patterns.params, "depth_mm": listener.depth_mm,
               "camera": products.camera, "estimator": products.estimator,
               "calibration": listener.calibration.source}
-    write_outputs(out, product_images(products, mattes), report,
-                  ref_px_mm=listener.calibration.ref_px_mm)
+    with output_folder(out):
+        write_outputs(out, product_images(products, mattes), report,
+                      ref_px_mm=listener.calibration.ref_px_mm)
+        record_outputs(args, out)
     print(json.dumps(report))
-    record_outputs(args, out)
     print(f"wrote {out}/ (contact-sheet.png, report.json, made-by.json, images as PNG and float32 TIFF)")
     return 0
 

@@ -33,13 +33,12 @@ def _refocus(args) -> int:
     from engine.imageio import write_preview_png
     from engine.recon.posed import posed_calibration, refocus_stack
     from engine.storage.atomic import write_json
+    from engine.storage.outputs import check_output_folder, output_folder
     from engine.sweep.stack import write_stack
 
     depths = parse_refocus_depths(args.depths)
     tilt_r, tilt_c = parse_tilt(args.tilt)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise SacError(f"--out {out} exists and is not a folder")
+    out = check_output_folder(args.out)
     loading = ProgressLine(1, label="refocus: reading views", unit="views", enabled=not args.quiet)
     ref_shape = None
     if args.ref_shape:
@@ -62,25 +61,25 @@ def _refocus(args) -> int:
                           method=args.method, progress=lambda done, total: line.update(
                               done, note=f"{depths[done - 1]:g} mm"))
     line.close()
-    out.mkdir(parents=True, exist_ok=True)
-    write_stack(out / "stack-sap.tif", pages)
-    finite = pages[np.isfinite(pages)]
-    white = float(np.percentile(finite, 99.5)) if finite.size else 1.0
-    black = float(np.percentile(finite, 0.5)) if finite.size else 0.0
-    previews = []
-    for depth, page in zip(depths, pages):
-        name = f"sap_{depth:+.0f}mm.png"
-        write_preview_png(out / name, page, white=white, black=black)
-        previews.append(name)
-    report = {"schema": "sac-refocus", "schema_version": 1, "poses": str(args.poses),
-              "images": str(args.images), "views": len(calibration.cameras),
-              "depths_mm": [float(d) for d in depths], "tilt_rows_deg": tilt_r,
-              "tilt_cols_deg": tilt_c, "method": args.method,
-              "ref_shape_rc": list(calibration.ref_shape_rc), "ref_px_mm": calibration.ref_px_mm,
-              "focal_distance_mm": calibration.focal_distance_mm,
-              "view_heights_mm": [round(float(d.height_mm), 3) for d in calibration.cameras],
-              "outputs": {"stack": "stack-sap.tif", "previews": previews}}
-    write_json(out / "refocus.json", report, what="the refocus report")
+    with output_folder(out):
+        write_stack(out / "stack-sap.tif", pages)
+        finite = pages[np.isfinite(pages)]
+        white = float(np.percentile(finite, 99.5)) if finite.size else 1.0
+        black = float(np.percentile(finite, 0.5)) if finite.size else 0.0
+        previews = []
+        for depth, page in zip(depths, pages):
+            name = f"sap_{depth:+.0f}mm.png"
+            write_preview_png(out / name, page, white=white, black=black)
+            previews.append(name)
+        report = {"schema": "sac-refocus", "schema_version": 1, "poses": str(args.poses),
+                  "images": str(args.images), "views": len(calibration.cameras),
+                  "depths_mm": [float(d) for d in depths], "tilt_rows_deg": tilt_r,
+                  "tilt_cols_deg": tilt_c, "method": args.method,
+                  "ref_shape_rc": list(calibration.ref_shape_rc), "ref_px_mm": calibration.ref_px_mm,
+                  "focal_distance_mm": calibration.focal_distance_mm,
+                  "view_heights_mm": [round(float(d.height_mm), 3) for d in calibration.cameras],
+                  "outputs": {"stack": "stack-sap.tif", "previews": previews}}
+        write_json(out / "refocus.json", report, what="the refocus report")
     print(f"wrote {len(depths)} SAP images of {len(calibration.cameras)} views to "
           f"{out / 'stack-sap.tif'} (previews sap_*.png, refocus.json)", file=sys.stderr)
     return 0

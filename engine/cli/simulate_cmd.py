@@ -9,6 +9,7 @@ import numpy as np
 from engine.cli.numbers import integer
 from engine.cli.explain import add_command, record_outputs
 from engine.errors import SacError
+from engine.storage.outputs import check_output_folder, output_folder
 from engine.imageio import read_image, write_preview_png
 from engine.tiffio import write_tiff
 from engine.sim.load import make_bench
@@ -32,17 +33,18 @@ def projector_frame_from_arg(value: str, fmt) -> np.ndarray:
 
 
 def _simulate(args) -> int:
+    out = check_output_folder(args.out)
     bench = make_bench(args.rig, args.scene, seed=args.seed)
     frame = projector_frame_from_arg(args.projector_frame, bench.rig.projector_format)
     camera = bench.render(frame)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
-    for index, image in enumerate(camera):
-        stem = "camera" if len(camera) == 1 else f"camera-{index:02d}"
-        write_tiff(out / f"{stem}.tif", image, axes="YX", bit_depth=bench.rig.spec.camera.bit_depth,
-                   what="camera frame")
-        write_preview_png(out / f"{stem}.png", image, white=float((1 << bench.rig.spec.camera.bit_depth) - 1))
-    record_outputs(args, out)
+    with output_folder(out):
+        for index, image in enumerate(camera):
+            stem = "camera" if len(camera) == 1 else f"camera-{index:02d}"
+            write_tiff(out / f"{stem}.tif", image, axes="YX",
+                       bit_depth=bench.rig.spec.camera.bit_depth, what="camera frame")
+            write_preview_png(out / f"{stem}.png", image,
+                              white=float((1 << bench.rig.spec.camera.bit_depth) - 1))
+        record_outputs(args, out)
     print(f"wrote {len(camera)} camera frame(s) of {camera.shape[2]}x{camera.shape[1]} to {out}")
     return 0
 

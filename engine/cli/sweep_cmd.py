@@ -23,6 +23,8 @@ from engine.cli.acquire_cmd import (add_device_options, add_pattern_arguments,
 from engine.cli.bench_args import add_bench_argument
 from engine.cli.explain import add_command, add_quiet_argument, record_outputs
 from engine.errors import SacError
+from engine.storage.lock import FolderLock
+from engine.storage.outputs import check_output_folder, only_lock_inside, output_folder
 from engine.geometry.plane_induced import parse_tilt
 
 # The options a sweep records in sweep.json and takes back on --resume.
@@ -61,7 +63,8 @@ def _sweep(args) -> int:
             raise SacError("sac sweep takes --depths A:B:STEP, not --depth-mm")
         if args.no_floodlit:
             raise SacError("sac sweep needs the floodlit step (cross-sections are C / F)")
-        if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        check_output_folder(out, what="sweep folder")
+        if out.exists() and not only_lock_inside(out):
             raise SacError(f"sweep folder {str(out)!r} already exists and is not empty "
                            "(--resume it, or choose another --out)")
         if args.calib:
@@ -93,32 +96,35 @@ def _sweep(args) -> int:
     for depth in depths:  # and a plane (depth and tilt) the rig cannot focus
         calibration.at_depth(float(depth), tilt_rows_deg=tilt_r, tilt_cols_deg=tilt_c)
     parameters = {k: getattr(args, k, None) for k in RECORDED + OPTIONAL}
+    projector, camera = open_devices(devices, calibration)  # a bad device before the folder
     if not args.resume:
-        out.mkdir(parents=True, exist_ok=True)
-        write_sweep_json(out, {"schema": SWEEP_SCHEMA, "schema_version": SWEEP_VERSION,
-                               "state": "acquiring", "depths_mm": depths.tolist(),
-                               "parameters": parameters})
-    projector, camera = open_devices(devices, calibration)
+        with output_folder(out, what="sweep folder"):  # removed again if this fails
+            write_sweep_json(out, {"schema": SWEEP_SCHEMA, "schema_version": SWEEP_VERSION,
+                                   "state": "acquiring", "depths_mm": depths.tolist(),
+                                   "parameters": parameters})
+    lock = FolderLock(out, what="sweep").acquire()  # one sweep writer at a time, --resume included
+    try:
+        def on_depth(index, depth_mm, folder, next_step):
+            if not quiet:
+                start = f" from step {next_step}" if next_step else ""
+                print(f"depth {index + 1}/{len(depths)}: {depth_mm:g} mm -> {folder.name}{start}",
+                      file=sys.stderr)
 
-    def on_depth(index, depth_mm, folder, next_step):
-        if not quiet:
-            start = f" from step {next_step}" if next_step else ""
-            print(f"depth {index + 1}/{len(depths)}: {depth_mm:g} mm -> {folder.name}{start}",
-                  file=sys.stderr)
-
-    folders = acquire_sweep(out, depths, calibration=calibration, plan_for_depth=plan_for_depth,
-                            projector=projector, camera=camera, rig_doc=rig_doc, devices=devices,
-                            options=options, on_depth=on_depth,
-                            on_progress=None if quiet else progress_printer())
-    report = reconstruct_sweep(out, folders, depths, calibration=calibration,
-                               parameters=parameters, min_confidence=args.min_confidence)
-    record_outputs(args, out)
-    band = report["band"]
-    print(f"wrote {len(depths)} cross-sections to {out / 'stack.tif'}; band FWHM "
-          f"{_mm(band['measured_fwhm_mm'])} measured, {_mm(band['predicted_fwhm_mm'])} predicted; "
-          f"{100 * report['depth_map']['confident_fraction']:.0f}% of pixels have a depth",
-          file=sys.stderr)
-    return 0
+        folders = acquire_sweep(out, depths, calibration=calibration, plan_for_depth=plan_for_depth,
+                                projector=projector, camera=camera, rig_doc=rig_doc, devices=devices,
+                                options=options, on_depth=on_depth,
+                                on_progress=None if quiet else progress_printer())
+        report = reconstruct_sweep(out, folders, depths, calibration=calibration,
+                                   parameters=parameters, min_confidence=args.min_confidence)
+        record_outputs(args, out)
+        band = report["band"]
+        print(f"wrote {len(depths)} cross-sections to {out / 'stack.tif'}; band FWHM "
+              f"{_mm(band['measured_fwhm_mm'])} measured, {_mm(band['predicted_fwhm_mm'])} predicted; "
+              f"{100 * report['depth_map']['confident_fraction']:.0f}% of pixels have a depth",
+              file=sys.stderr)
+        return 0
+    finally:
+        lock.release()
 
 
 def _mm(value) -> str:

@@ -46,7 +46,8 @@ def fsync_folder(folder: Path) -> None:
 
 def write_error(path: Path, exc: OSError, *, what: str = "") -> SacError:
     """A one-line ``SacError`` for an ``OSError`` while writing ``path``."""
-    label = f"{what} file {str(path)!r}" if what else repr(str(path))
+    noun = "" if what.endswith(("folder", "file")) else " file"
+    label = f"{what}{noun} {str(path)!r}" if what else repr(str(path))
     reason = exc.strerror or str(exc)
     hint = ""
     if exc.errno in (errno.ENOSPC, errno.EDQUOT):

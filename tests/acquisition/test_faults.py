@@ -165,3 +165,29 @@ def test_a_failed_write_says_how_to_continue(tmp_path, capsys, monkeypatch):
     assert f"2 of 3 steps are on disk, continue with: sac acquire --resume --out {out}" in err
     monkeypatch.undo()
     assert main(["acquire", "--resume", "--quiet", "--out", str(out)]) == 0
+
+
+@pytest.mark.parametrize("command", [
+    ["simulate", "--rig", "demo", "--scene", "screen", "--projector-frame", "flood"],
+    ["demo", "--scene", "soldier", "--trials", "2"],
+    ["sweep", "--rig", "demo", "--scene", "relief", "--depths=-3:3:3", "--trials", "2"],
+    ["calibrate", "--rig", "demo"],
+])
+def test_out_naming_a_file_or_unmakeable_folder_is_refused_before_the_work(tmp_path, capsys,
+                                                                            command):
+    (tmp_path / "file").write_text("mine")
+    out = tmp_path / "file" if command[0] != "calibrate" else tmp_path / "file" / "c.json"
+    assert main([*command, "--out", str(out)]) == 2
+    err = one_line_error(capsys)
+    assert "is a file" in err or "does not exist" in err
+    assert sorted(os.listdir(tmp_path)) == ["file"] and (tmp_path / "file").read_text() == "mine"
+    assert main([*command, "--out", "/proc/no/such/out"]) == 2
+    one_line_error(capsys)
+
+
+def test_a_failed_reconstruction_leaves_no_output_folder(tmp_path, capsys):
+    (tmp_path / "notasession").mkdir()
+    assert main(["reconstruct", str(tmp_path / "notasession"), "--out",
+                 str(tmp_path / "a" / "b")]) == 2
+    assert "is not a session" in one_line_error(capsys)
+    assert os.listdir(tmp_path) == ["notasession"]

@@ -1,0 +1,68 @@
+"""Output folders of commands (``sac reconstruct``, ``simulate``, ``demo``, ``refocus``,
+``sweep``): checked before the work, locked while written, removed when a refused or failed
+command made them, so nothing is left behind that blocks or confuses a rerun.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import shutil
+from pathlib import Path
+from typing import Iterator
+
+from engine.errors import SacError
+from engine.storage.atomic import write_error
+from engine.storage.lock import LOCK_NAME, FolderLock
+
+
+def check_output_folder(out, *, what: str = "output folder") -> Path:
+    """Refuse ``out`` early (before minutes of work) when it cannot become a writable folder:
+    it names a file, or its nearest existing parent is not a writable folder."""
+    out = Path(out)
+    if out.is_symlink() and not out.is_dir():
+        raise SacError(f"{what} {str(out)!r} is a broken link; choose another --out")
+    if out.exists() and not out.is_dir():
+        raise SacError(f"{what} {str(out)!r} is a file; choose another --out")
+    probe = out.absolute()
+    while not probe.exists():
+        probe = probe.parent
+    if not probe.is_dir():
+        raise SacError(f"{what} {str(out)!r} cannot be made: {str(probe)!r} is a file")
+    if not os.access(probe, os.W_OK | os.X_OK):
+        raise SacError(f"{what} {str(out)!r} cannot be written: {str(probe)!r} is not writable "
+                       "(pick a folder you can write to)")
+    return out
+
+
+def only_lock_inside(folder: Path) -> bool:
+    """True for an empty folder or one holding only a stale lock file."""
+    return all(p.name == LOCK_NAME for p in folder.iterdir())
+
+
+@contextlib.contextmanager
+def output_folder(out, *, what: str = "output folder") -> Iterator[Path]:
+    """Make (or reuse) ``out``, hold its lock while the block writes into it, and remove what
+    this call created if the block raises (the folder, or the parents it had to make).
+
+    A folder that existed before is kept on failure (it may hold earlier results).
+    """
+    out = check_output_folder(out, what=what)
+    created = None
+    probe = out.absolute()
+    while not probe.exists():
+        created, probe = probe, probe.parent
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise write_error(out, exc, what=what) from exc
+    lock = FolderLock(out, what=what)
+    try:
+        lock.acquire()
+        yield out
+    except BaseException:
+        lock.release()
+        if created is not None:
+            shutil.rmtree(created, ignore_errors=True)
+        raise
+    lock.release()
