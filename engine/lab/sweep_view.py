@@ -8,9 +8,9 @@ from pathlib import Path
 import numpy as np
 
 from engine.errors import SacError
-from engine.imageio import read_image
 from engine.sweep.reconstruct import read_sweep_json
 from engine.sweep.stack import read_stack
+from engine.tiffio import read_tiff
 
 
 @dataclass(frozen=True)
@@ -41,8 +41,8 @@ def open_sweep(folder) -> SweepView:
     try:
         depths = np.asarray(report["depths_mm"], np.float64)
         stack = read_stack(folder / outputs["stack"])
-        depth_map = read_image(folder / outputs["depth_map"], what="depth map")
-        confidence = read_image(folder / outputs["confidence"], what="confidence map")
+        depth_map = read_tiff(folder / outputs["depth_map"], what="depth map")
+        confidence = read_tiff(folder / outputs["confidence"], what="confidence map")
     except (KeyError, TypeError, ValueError) as exc:
         raise SacError(f"{folder / 'sweep.json'}: missing or malformed entry {exc}") from None
     if stack.shape[0] != depths.size or depth_map.shape != stack.shape[1:] \

@@ -1,0 +1,164 @@
+"""The lab window as an instrument (offscreen): honest levels, measurements equal to numpy on
+the products, one convergence point per trial, the pattern dock, exports, sweeps, tooltips."""
+
+import cv2
+import numpy as np
+import pytest
+from PySide6.QtWidgets import (QAbstractButton, QAbstractSpinBox, QComboBox, QLineEdit,
+                               QListWidget, QSlider, QWidget)
+
+from engine.lab.levels import clipped_fraction
+from engine.lab.results import result_images
+from engine.pipeline.products import make_products
+from engine.sweep.reconstruct import write_sweep_json
+from engine.sweep.stack import write_stack
+from engine.tiffio import write_tiff
+from gui.conftest import settle, wait_done
+from sacapp import imaging
+
+
+@pytest.fixture
+def acquired(make_window, qtbot, demo_rig):
+    """A window that snapped under a dark projector, then acquired 6 trials."""
+    window = make_window()
+    window.pattern_panel.trials.setValue(6)
+    settle(qtbot, window)
+    demo_rig.projector.show(np.zeros(demo_rig.projector.frame_shape, demo_rig.projector.frame_dtype),
+                            frame_id=0)
+    window.snap()
+    qtbot.waitUntil(lambda: window.tasks.busy == 0 and window.live_view.has_image, timeout=10000)
+    dark_levels = window.live_view.levels()
+    window.start_acquisition()
+    acq = wait_done(qtbot, window)
+    assert acq.state == "done", acq.message
+    return window, acq, dark_levels
+
+
+def test_levels_follow_each_new_frame_unless_locked(acquired):
+    window, acq, dark_levels = acquired
+    frame = imaging.shown_image(window.live_view)
+    step, last = acq.frames.peek()
+    np.testing.assert_array_equal(frame, last[0])
+    lo, hi = window.live_view.levels()
+    # The dark snap's levels would have drawn most of the lit frame saturated white...
+    assert clipped_fraction(frame, *dark_levels)[1] > 0.2
+    # ... the frame got its own percentile levels: at most ~0.5% drawn clipped at each end.
+    below, above = clipped_fraction(frame, lo, hi)
+    assert above <= 0.01 and below <= 0.02 and hi <= frame.max()
+    # Locked levels stay for new images; Auto unlocks and re-levels.
+    window.live_view.set_levels(0.0, 10.0)
+    window.live_view.show_image(last[0])
+    assert window.live_view.levels() == [0.0, 10.0] and window.live_view.locked
+    window.live_view.auto_levels()
+    assert window.live_view.levels() == [lo, hi] and not window.live_view.locked
+
+
+def test_roi_and_profile_are_numpy_on_the_product(acquired, qtbot):
+    window, acq, _ = acquired
+    name = window.result_choice.currentText()
+    product = result_images(make_products(acq.listener))[name]
+    tab = window.results_tab
+    tab.roi_box.setChecked(True)
+    tab.place_roi((60, 140), (50, 170))
+    text = tab.measure()
+    patch = product[60:140, 50:170]
+    mean, std = np.nanmean(patch), np.nanstd(patch)
+    assert f"mean {mean:.4g}, std {std:.4g}, contrast {std / mean:.3f}" in text, text
+    assert f"({np.isfinite(patch).sum()} px)" in text
+    px = window.model.calibration.ref_px_mm
+    assert f"80x120 px ({80 * px:.2f} x {120 * px:.2f} mm)" in text
+    tab.line_box.setChecked(True)
+    tab.line.setPos((0, 0))
+    ends = tab.line_ends()
+    x, y = tab.profile_curve.getData()
+    assert len(x) == int(np.ceil(np.hypot(ends[1][0] - ends[0][0], ends[1][1] - ends[0][1]))) + 1
+    r, c = (int(round(v)) for v in ends[0])
+    assert y[0] == pytest.approx(np.nan_to_num(product[r, c]), abs=1e-6)
+    # Readout: row, col, mm on the reference plane, value.
+    assert window.result_view.value_text(10.5, 20.2) == \
+        f"row 10, col 20 ({10 * px:.2f}, {20 * px:.2f} mm): " + \
+        (f"{product[10, 20]:.4g}" if np.isfinite(product[10, 20]) else "NaN")
+
+
+def test_convergence_plot_has_one_point_per_trial(acquired):
+    window, acq, _ = acquired
+    x, y = window.acquire_panel.convergence_curve.getData()
+    np.testing.assert_array_equal(x, np.arange(1, 7))
+    np.testing.assert_allclose(y, 100 * acq.convergence_points()[:, 1])
+    assert window.acquire_panel.progress_label.text() == \
+        "done: floodlit done, trial 6 of 6 (7 of 7 steps)"
+
+
+def test_pattern_dock_shows_the_pattern_and_flags_figures(make_window, qtbot):
+    window = make_window()
+    panel = window.pattern_panel
+    panel.trials.setValue(2)  # every pixel extracted once: fewer than 4 times everywhere
+    settle(qtbot, window)
+    assert "pixels in fewer than 4 trials" in panel.out_of_range()
+    assert "least extractions per pixel" not in panel.out_of_range()
+    tips = [panel.table.item(i, 0).toolTip() for i in range(panel.table.rowCount())]
+    assert all(tips)
+    panel.trial.setValue(1)
+    settle(qtbot, window)
+    pattern, frame = window.model.pattern_preview(1, settings=panel.settings(),
+                                                  depth_mm=window.acquire_panel.depth_mm())
+    np.testing.assert_array_equal(imaging.shown_image(panel.pattern_view), pattern)
+    np.testing.assert_array_equal(imaging.shown_image(panel.frame_view), frame)
+    lit, extract = panel.settings().build(window.model.calibration.ref_shape_rc).trial(1)
+    np.testing.assert_array_equal(pattern == 1.0, extract)
+
+
+def test_exports_of_the_view_and_a_contact_sheet(acquired, tmp_path):
+    window, acq, _ = acquired
+    lo, hi = window.result_view.levels()
+    view = window.export_view(tmp_path / "view.png")
+    png = cv2.imread(str(view), cv2.IMREAD_UNCHANGED)
+    data = window.result_view.data
+    expected = np.clip((np.nan_to_num(data) - lo) / (hi - lo), 0, 1) * 255
+    assert png.shape == data.shape and np.abs(png.astype(float) - expected).max() <= 1.0
+    sheet = cv2.imread(str(window.export_contact_sheet(tmp_path / "sheet.png")),
+                       cv2.IMREAD_UNCHANGED)
+    n = len(window.current_results())
+    cols = int(np.ceil(np.sqrt(n)))
+    assert sheet.shape == (-(-n // cols) * (320 + 22), cols * 320)
+
+
+def test_sweep_tab_browses_cross_sections_and_the_depth_map(make_window, qtbot, tmp_path):
+    window = make_window()
+    depths = np.array([0.0, 5.0, 10.0])
+    stack = np.stack([np.full((32, 48), k, np.float32) for k in range(3)])
+    depth_map = np.linspace(0, 10, 32 * 48, dtype=np.float32).reshape(32, 48)
+    depth_map[0, 0] = np.nan
+    write_stack(tmp_path / "stack.tif", stack)
+    write_tiff(tmp_path / "depth-map.tif", depth_map)
+    write_tiff(tmp_path / "confidence.tif", np.ones_like(depth_map))
+    write_sweep_json(tmp_path, {"schema": "sac-sweep", "schema_version": 1, "state": "done",
+                                "depths_mm": depths.tolist(),
+                                "outputs": {"stack": "stack.tif", "depth_map": "depth-map.tif",
+                                            "confidence": "confidence.tif"}})
+    window.open_sweep(tmp_path)
+    qtbot.waitUntil(lambda: window.sweep_tab.sweep is not None, timeout=10000)
+    tab = window.sweep_tab
+    tab.depth.setValue(2)
+    np.testing.assert_array_equal(imaging.shown_image(tab.section), stack[2])
+    assert tab.depth_label.text().startswith("10 mm (3 of 3)")
+    lo, hi = tab.depth_map.levels()
+    assert 0 <= lo < 0.2 and 9.8 < hi <= 10  # mm, NaN left out
+    assert tab.depth_map.color_bar.levels() == (lo, hi)
+    window.open_sweep(tmp_path / "missing")
+    qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=10000)
+    assert window.messages[-1][0] == "error" and "not a sweep folder" in window.messages[-1][1]
+
+
+def test_every_control_has_a_tooltip(make_window):
+    window = make_window()
+    kinds = (QAbstractButton, QAbstractSpinBox, QComboBox, QSlider, QLineEdit, QListWidget)
+    missing = [f"{type(w).__name__} {w.objectName() or getattr(w, 'text', lambda: '')()}"
+               for w in window.findChildren(QWidget)
+               if isinstance(w, kinds) and not w.toolTip()
+               and not w.objectName().startswith(("qt_", "Scroll"))  # Qt's own buttons
+               and w.isVisibleTo(window)
+               and not (isinstance(w, QLineEdit) and isinstance(w.parent(), QAbstractSpinBox))
+               and not (isinstance(w, QLineEdit) and isinstance(w.parent(), QComboBox))]
+    assert not missing, missing
+    assert [a.text() for a in window.menuBar().actions()] == ["&Acquisition", "&View", "&Help"]
