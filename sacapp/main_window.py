@@ -28,6 +28,7 @@ from sacapp.layout import LEFT, RIGHT, add_dock, size_docks
 from sacapp.panes.acquire import AcquirePanel
 from sacapp.panes.bench import BenchPanel
 from sacapp.panes.live import LiveTab
+from sacapp.panes.live_confocal import LiveConfocalTab
 from sacapp.panes.matte import MattePanel
 from sacapp.panes.patterns import PatternPanel
 from sacapp.panes.projector import ProjectorPanel
@@ -103,6 +104,9 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
         self.tabs.addTab(self.live_tab, "Live")
         self.tabs.addTab(self.results_tab, "Results")
         self.tabs.addTab(self.sweep_tab, "Sweep")
+        self.live_confocal_tab = LiveConfocalTab()
+        self.tabs.addTab(self.live_confocal_tab, "Live confocal")
+        self.live_confocal = None   # engine.lab.live_confocal.LiveConfocal while it runs
         self.tabs.setToolTip("Live: camera and refocusing; Results: the products to measure "
                              "and compare; Sweep: a focal sweep by depth")
         self.tabs.setObjectName("central")
@@ -170,6 +174,7 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
         ap.snap_button.clicked.connect(self.snap)
         ap.reacquire_button.clicked.connect(lambda: self.start_acquisition(ap.depth_mm()))
         ap.depth_changed.connect(self.set_depth)
+        self.live_confocal_tab.start_button.toggled.connect(self.toggle_live_confocal)
         ap.estimator.currentTextChanged.connect(self._estimator_changed)
         # Typing in a spin box changes it per keystroke: check once the operator pauses.
         self._pattern_timer = QTimer(self, singleShot=True, interval=150)
@@ -344,6 +349,9 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
         if self._starting or self.model.running:
             self.error("an acquisition is already running (stop it first)")
             return False
+        if self.live_confocal is not None:
+            self.error("live confocal is running on the bench (stop it first)")
+            return False
         root = self.session_root()
         try:
             root.mkdir(parents=True, exist_ok=True)
@@ -382,9 +390,50 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
         self.tasks.run(self.model.snap, lambda c: self._show_live(c.image), self.error,
                        name="sac-snap")
 
+    def toggle_live_confocal(self, on: bool) -> None:
+        """Start or stop live confocal video (not while an acquisition runs)."""
+        from engine.lab.live_confocal import LiveConfocal
+
+        if not on:
+            if self.live_confocal is not None:
+                self.live_confocal.stop()
+                self.live_confocal = None
+            self.live_confocal_tab.status.setText("stopped")
+            return
+        if self.model.running or not self.model.bench_open:
+            self.error("live confocal needs an open bench and no acquisition running")
+            self.live_confocal_tab.start_button.setChecked(False)
+            return
+        patterns = self.attempt(self.model.patterns)
+        if patterns is None:
+            self.live_confocal_tab.start_button.setChecked(False)
+            return
+        estimator = self.model.estimator if self.model.estimator in ("differential", "normalized") \
+            else "differential"
+        self.live_confocal = self.attempt(
+            LiveConfocal, self.model.rig, self.model.calibration, patterns,
+            window=self.live_confocal_tab.window.value() * len(patterns),
+            depth_mm=self.acquire_panel.depth_mm(), estimator=estimator)
+        if self.live_confocal is None:
+            self.live_confocal_tab.start_button.setChecked(False)
+
+    def _refresh_live_confocal(self) -> None:
+        live = self.live_confocal
+        if live is None:
+            return
+        images = live.images.take()
+        if images is not None:
+            from engine.pipeline.products import filled
+            self._pending[self.live_confocal_tab.video] = lambda i=images: filled(i.confocal_sap)
+        self.live_confocal_tab.status.setText(
+            f"{live.state}: {live.images_per_s:.0f} images/s, window {live.session.window} "
+            f"trials at {live.session.depth_mm:g} mm" if not live.error else live.error)
+
     def set_depth(self, depth_mm: float) -> None:
         """The slider moved: refocus the SAP now (the confocal image waits for a new run)."""
         self.model.depth_mm = float(depth_mm)
+        if self.live_confocal is not None:
+            self.live_confocal.aim(depth_mm)   # re-aim the live patterns for the next window
         if not self.model.can_refocus:
             return
         self._refocused = self.attempt(self.model.refocused_sap, depth_mm)
@@ -396,6 +445,7 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
     def refresh(self) -> None:
         """Draw whatever is new; called by the timer on the GUI thread."""
         acq = self.model.acquisition
+        self._refresh_live_confocal()
         frame = self.projector_control.take_frame()
         if frame is not None:
             self._pending[self.projector_panel.preview] = lambda f=frame[1][0]: f
@@ -460,6 +510,8 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
     def closeEvent(self, event) -> None:
         from PySide6.QtCore import QCoreApplication
         self.save_settings()
+        if self.live_confocal is not None:
+            self.live_confocal.stop()
         if self.model.running:
             # Let the worker reach its end: it may need this thread to present a last frame.
             self.model.acquisition.cancel()

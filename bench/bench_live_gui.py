@@ -1,0 +1,96 @@
+"""Live confocal video in the GUI (printed, no asserts): images drawn per second on the demo
+rig from replayed frames, and what limits it.
+
+    QT_QPA_PLATFORM=offscreen python bench/bench_live_gui.py [--seconds 8]
+
+The Live confocal tab records one frame per pattern on the simulated bench (its renderer takes
+~0.3 s a frame, far slower than a camera), then replays them continuously through the live
+window; the worker makes an image whenever the GUI took the last one, and the 30 Hz redraw
+draws at most one large image per tick. Printed: images drawn per second (the window's
+confocal + SAP, margins filled), images made per second by the worker, and the time to make
+one image (rectify the window's sums, estimator, combine) and one trial update.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+
+os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
+
+
+def main(seconds: float) -> None:
+    from PySide6.QtCore import QSettings
+    from PySide6.QtWidgets import QApplication
+
+    from engine.devices.simulated import SimulatedRig
+    from sacapp.main_window import MainWindow
+
+    app = QApplication.instance() or QApplication([])
+    rig = SimulatedRig("demo", "soldier")
+    tmp = tempfile.mkdtemp()
+    window = MainWindow(settings=QSettings(os.path.join(tmp, "s.ini"), QSettings.Format.IniFormat),
+                        rig=rig, session_root=os.path.join(tmp, "sessions"), fsync=False)
+    window.resize(1400, 900)
+    window.show()
+    window.pattern_panel.family.setCurrentText("permuted")
+    window.pattern_panel.trials.setValue(16)
+    deadline = time.monotonic() + 5
+    while time.monotonic() < deadline:
+        app.processEvents()
+    window.tabs.setCurrentWidget(window.live_confocal_tab)
+    drawn = []
+    video = window.live_confocal_tab.video
+    original = video.show_image
+    video.show_image = lambda image: (drawn.append(time.perf_counter()), original(image))
+    window.live_confocal_tab.start_button.setChecked(True)
+    live = window.live_confocal
+    start = time.monotonic()
+    while live.state != "live" and time.monotonic() - start < 120:
+        app.processEvents()
+        time.sleep(0.005)
+    recorded_s = time.monotonic() - start
+    while live.images_made < 2:
+        app.processEvents()
+    drawn.clear()
+    made0, t0 = live.images_made, time.perf_counter()
+    while time.perf_counter() - t0 < seconds:
+        app.processEvents()
+        time.sleep(0.002)
+    elapsed = time.perf_counter() - t0
+    made = live.images_made - made0
+    image_ms = _image_ms(live)
+    trials = live.session.trial
+    update_ms = 1e3 * live.session.update_s / max(1, trials)
+    window.live_confocal_tab.start_button.setChecked(False)
+    print(f"CPU: {_cpu()}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    print(f"demo rig, 16 patterns, window {live.session.window} trials: recorded the patterns in "
+          f"{recorded_s:.1f} s (simulator), then replayed")
+    print(f"  drawn {len(drawn) / elapsed:.1f} images/s (goal >= 10), made {made / elapsed:.1f} "
+          f"images/s; one image {image_ms:.0f} ms, one trial update {update_ms:.2f} ms")
+    print("  limits: each image rectifies the window's sums (3 warps x 16 views) and combines the "
+          "views on the worker, which shares the GIL and 2 cores with the GUI thread drawing it")
+    window.close()
+
+
+def _image_ms(live) -> float:
+    from engine.live.images import live_images
+    start = time.perf_counter()
+    for _ in range(5):
+        live_images(live.session.live, estimator=live.session.estimator)
+    return (time.perf_counter() - start) / 5 * 1e3
+
+
+def _cpu() -> str:
+    for line in open("/proc/cpuinfo"):
+        if line.startswith("model name"):
+            return line.split(":", 1)[1].strip()
+    return "unknown"
+
+
+if __name__ == "__main__":
+    parser = argparse.ArgumentParser(description=__doc__)
+    parser.add_argument("--seconds", type=float, default=8.0)
+    main(parser.parse_args().seconds)

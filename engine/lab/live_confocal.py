@@ -1,0 +1,109 @@
+"""Live confocal mode of the lab: confocal video on a worker thread, newest image in a slot.
+
+The simulated bench renders a frame in a few hundred milliseconds, far slower than a camera,
+so live mode records one cycle of the plan's patterns (one frame per pattern, at the aimed
+depth) and then replays those frames continuously through the live window
+(``engine.live.session.LiveSession``), as a real bench would deliver them. ``aim(depth_mm)``
+(the depth slider) records the patterns of the new plane and restarts the window. The GUI
+takes the newest :class:`~engine.live.images.LiveImages` from ``images`` (a one-slot queue)
+at its redraw rate; ``images_per_s`` is the rate at which they are made.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+
+from engine.errors import SacError
+from engine.lab.live import LatestSlot
+from engine.live.session import LiveSession
+from engine.patterns.sequence import PatternSequence
+
+
+class LiveConfocal:
+    """Runs live confocal imaging on ``rig`` (a SimulatedRig or anything with ``projector`` and
+    ``camera`` ports) until :meth:`stop`.
+
+    Parameters
+    ----------
+    calibration, patterns : as for an acquisition. window : W, a multiple of len(patterns).
+    depth_mm : the first plane. estimator : "differential" or "normalized".
+    """
+
+    def __init__(self, rig, calibration, patterns: PatternSequence, *, window: int,
+                 depth_mm: float = 0.0, estimator: str = "differential"):
+        self.rig, self.calibration, self.patterns = rig, calibration, patterns
+        self.images = LatestSlot()
+        self.error: str | None = None
+        self.state = "recording"
+        self._recorded: list = []
+        self._depth_request: float | None = float(depth_mm)
+        self._stop = threading.Event()
+        self._lock = threading.Lock()
+        self.images_made = 0
+        self._made_times: list[float] = []
+        self.session = LiveSession(calibration, patterns, self._replay, window=window,
+                                   depth_mm=depth_mm, estimator=estimator)
+        self._thread = threading.Thread(target=self._run, name="sac-live-confocal", daemon=True)
+        self._thread.start()
+
+    def _replay(self, projector_frame, *, trial: int, time_s: float):
+        return self._recorded[trial % len(self._recorded)]
+
+    def _record(self, depth_mm: float) -> None:
+        """Aim at ``depth_mm`` and capture one frame per pattern (the slow part)."""
+        self.state = "recording"
+        self.session.aim(depth_mm)
+        recorded = []
+        for p in range(len(self.patterns)):
+            if self._stop.is_set():
+                return
+            self.rig.projector.show(self.session.projector_frame(p), frame_id=p)
+            recorded.append(self.rig.camera.capture().image)
+        self._recorded = recorded
+        self.session.trial = 0
+        self.state = "live"
+
+    def _run(self) -> None:
+        try:
+            self.rig.camera.open()
+            while not self._stop.is_set():
+                with self._lock:
+                    depth, self._depth_request = self._depth_request, None
+                if depth is not None:
+                    self._record(depth)
+                    continue
+                self.session.step()
+                # an image whenever the GUI took the last one: never more than it draws
+                if self.session.window_full and not self.images.fresh:
+                    self.images.put(self.session.images())
+                    self.images_made += 1
+                    self._made_times = (self._made_times + [time.monotonic()])[-30:]
+        except SacError as exc:
+            self.error = str(exc)
+            self.state = "failed"
+        except Exception as exc:  # a worker must never die silently
+            self.error = f"live confocal stopped: {exc}"
+            self.state = "failed"
+        else:
+            self.state = "stopped"
+
+    def aim(self, depth_mm: float) -> None:
+        """Re-aim the patterns at ``depth_mm`` (recorded and live again shortly)."""
+        with self._lock:
+            self._depth_request = float(depth_mm)
+
+    @property
+    def images_per_s(self) -> float:
+        times = self._made_times
+        if len(times) < 2 or times[-1] <= times[0]:
+            return 0.0
+        return (len(times) - 1) / (times[-1] - times[0])
+
+    def stop(self, timeout_s: float = 10.0) -> None:
+        self._stop.set()
+        self._thread.join(timeout_s)
+
+    @property
+    def running(self) -> bool:
+        return self._thread.is_alive()

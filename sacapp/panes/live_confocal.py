@@ -1,0 +1,36 @@
+"""The Live confocal tab: confocal + SAP video of the last trials, Start/Stop and the window.
+
+The depth slider of the Acquisition dock re-aims the patterns while it runs."""
+
+from __future__ import annotations
+
+from PySide6.QtWidgets import QGridLayout, QHBoxLayout, QLabel, QPushButton, QSpinBox, QWidget
+
+from sacapp.imaging import make_view
+
+
+class LiveConfocalTab(QWidget):
+    def __init__(self, parent=None):
+        super().__init__(parent)
+        self.video = make_view("live-confocal", "Confocal + SAP of the last trials (live)")
+        self.start_button = QPushButton("Start live confocal", checkable=True)
+        self.start_button.setToolTip("Project the patterns continuously and show the confocal "
+                                     "image of the last trials as video (the depth slider re-aims)")
+        self.window = QSpinBox(minimum=1, maximum=4096, value=2)
+        self.window.setPrefix("window: ")
+        self.window.setSuffix(" cycles of the patterns")
+        self.window.setToolTip("Trials in the sliding window, in whole cycles of the plan "
+                               "(so every window is as balanced as the plan)")
+        self.status = QLabel("stopped")
+        row = QHBoxLayout()
+        for widget in (self.start_button, self.window, self.status):
+            row.addWidget(widget)
+        row.addStretch(1)
+        grid = QGridLayout(self)
+        grid.setContentsMargins(0, 0, 0, 0)
+        grid.addLayout(row, 0, 0)
+        grid.addWidget(self.video, 1, 0)
+        grid.setRowStretch(1, 1)
+
+    def panes(self):
+        return (self.video,)

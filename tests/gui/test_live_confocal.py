@@ -1,0 +1,36 @@
+"""The Live confocal tab: video of the window's confocal + SAP, re-aimed by the depth slider."""
+
+import numpy as np
+from PySide6.QtCore import Qt
+
+from engine.demo.figures import ncc
+from engine.pipeline.products import filled
+from engine.sim.truth import ground_truth
+from gui.conftest import settle
+from sacapp import imaging
+
+
+def test_live_confocal_video_follows_the_window_and_the_slider(make_window, qtbot, demo_rig):
+    window = make_window()
+    window.pattern_panel.family.setCurrentText("permuted")
+    window.pattern_panel.trials.setValue(8)
+    settle(qtbot, window)
+    tab = window.live_confocal_tab
+    qtbot.mouseClick(tab.start_button, Qt.MouseButton.LeftButton)
+    live = window.live_confocal
+    assert live is not None and live.session.window == 16
+    qtbot.waitUntil(lambda: live.images_made >= 3 and tab.video.has_image, timeout=90000)
+    # what is drawn is the window's confocal + SAP (margins filled), and it shows the soldier
+    image = imaging.shown_image(tab.video)
+    truth = ground_truth(demo_rig.bench)
+    assert ncc(image, truth.target_image, image > 0) > 0.3
+    assert "live" in tab.status.text() and "images/s" in tab.status.text()
+    # an acquisition cannot start on the same bench meanwhile
+    assert window.start_acquisition() is False
+    window.set_depth(6.0)   # what the depth slider calls
+    qtbot.waitUntil(lambda: live.session.depth_mm == 6.0 and live.state == "live", timeout=90000)
+    made = live.images_made
+    qtbot.waitUntil(lambda: live.images_made > made, timeout=30000)
+    qtbot.mouseClick(tab.start_button, Qt.MouseButton.LeftButton)
+    assert window.live_confocal is None and not live.running
+    assert isinstance(filled(live.images.peek().confocal_sap), np.ndarray)

@@ -1,0 +1,32 @@
+"""The lab's live confocal worker (headless): records one cycle, replays it, images in a slot."""
+
+from engine.demo.figures import ncc
+from engine.devices.simulated import SimulatedRig
+from engine.lab.live_confocal import LiveConfocal
+from engine.patterns.sequence import generate
+from engine.sim.truth import ground_truth
+
+
+def test_live_confocal_worker_makes_images_and_reaims():
+    rig = SimulatedRig("demo", "soldier", seed=4)
+    cal = rig.calibration_truth()
+    patterns = generate("permuted", shape_rc=cal.ref_shape_rc, trials=8, tile_px=16, margin_px=2)
+    live = LiveConfocal(rig, cal, patterns, window=16)
+    try:
+        import time
+        deadline = time.monotonic() + 90
+        while live.images_made < 3 and time.monotonic() < deadline and live.error is None:
+            live.images.take()          # the GUI takes what is made
+            time.sleep(0.01)
+        assert live.error is None and live.images_made >= 3
+        images = live.images.peek()
+        assert images.trials == 16
+        truth = ground_truth(rig.bench)
+        assert ncc(images.confocal_sap.image, truth.target_image, images.confocal_sap.valid) > 0.3
+        # never more images than taken: an untaken image is not replaced
+        made = live.images_made
+        time.sleep(0.3)
+        assert live.images_made == made
+    finally:
+        live.stop()
+    assert not live.running and live.state == "stopped"
