@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 
@@ -16,13 +17,36 @@ def prefer_x11(environ=os.environ) -> None:
         environ["QT_QPA_PLATFORM"] = "xcb"
 
 
+def build_parser() -> argparse.ArgumentParser:
+    """``sacapp`` options; parsed before Qt starts, so --help and --version need no display."""
+    from engine import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="sacapp", description="The sac lab application: calibrate, acquire, reconstruct and "
+        "relight on the simulated bench or on a real projector and camera (docs/gui.md).",
+        epilog="Qt options (e.g. -platform offscreen, -style fusion) are passed on to Qt. "
+               "Without a display, run it under xvfb-run -a sacapp.")
+    parser.add_argument("--version", action="version", version=f"sacapp {__version__}")
+    return parser
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Start the GUI; without a usable display, one line on stderr and exit code 2."""
+    words = sys.argv[1:] if argv is None else list(argv)
+    _, qt_args = build_parser().parse_known_args(words)  # exits for --help / --version
     prefer_x11()
+    if "-platform" not in qt_args:
+        from engine.devices.display import display_problem
+
+        problem = display_problem(command="sacapp")
+        if problem:
+            print(f"sacapp: error: {problem}", file=sys.stderr)
+            return 2
     from PySide6.QtWidgets import QApplication
 
     from sacapp.main_window import MainWindow
 
-    app = QApplication.instance() or QApplication(sys.argv if argv is None else argv)
+    app = QApplication.instance() or QApplication(["sacapp", *qt_args])
     window = MainWindow()
     window.show()
     return app.exec()

@@ -223,6 +223,12 @@ def _target_at_depth(board_from_prov_d, cam0_from_prov_d, ref_from_cam0, layout)
     return out
 
 
+def stage_count(layout: Layout, *, depths_mm, radiometry: bool = True) -> int:
+    """How many stages :func:`calibrate` announces through ``progress`` (for counts and ETA)."""
+    corners = len(corner_views(layout.views))
+    return 4 + (corners - 1) + 2 * len(np.atleast_1d(depths_mm)) + (2 if radiometry else 0)
+
+
 def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_square_mm: float = 5.0,
               min_contrast: int = 8, ransac_px: float = 2.0, exposure_stops=(-3, -2, -1, 0, 1, 2, 3),
               ramp_levels: int = 17, radiometry: bool = True, code_regions=None,

@@ -8,7 +8,8 @@ is asked to place the screen or the board at each depth.
 from __future__ import annotations
 
 from engine.cli.numbers import integer, number
-from engine.cli.explain import add_command
+from engine.cli.explain import add_command, add_quiet_argument
+from engine.cli.progress import ProgressLine
 from engine.cli.bench_args import add_bench_argument
 from engine.errors import SacError
 
@@ -36,7 +37,22 @@ def _hardware_stations(bench, layout):
     return devices_at
 
 
-def _offline(args, say):
+def _stages(args, layout, depths_mm, *, radiometry: bool):
+    """(stage callback for ``calibrate(progress=...)``, finish): stages counted, with an ETA."""
+    from engine.calib.procedure import stage_count
+
+    line = ProgressLine(stage_count(layout, depths_mm=depths_mm, radiometry=radiometry),
+                        label="calibrate", unit="stages", min_interval_s=0, enabled=not args.quiet)
+    started = []
+
+    def stage(message: str) -> None:  # a stage's message comes as it starts
+        line.update(len(started), note=message)
+        started.append(message)
+
+    return stage, lambda: line.update(line.total, note="fits done")
+
+
+def _offline(args):
     """Calibrate from a plan folder filled by other software (``sac plan --calibration``)."""
     from engine.bench.calib_plan import plan_stations
     from engine.calib.procedure import calibrate
@@ -44,10 +60,12 @@ def _offline(args, say):
     if args.projector or args.camera or args.bench:
         raise SacError("--from calibrates from saved captures: give it without devices")
     stations, layout, options = plan_stations(args.from_dir)
+    stage, finish = _stages(args, layout, options["depths_mm"], radiometry=options["radiometry"])
     calibration = calibrate(stations, layout, depths_mm=options["depths_mm"],
                             board_square_mm=options["board_square_mm"],
                             radiometry=options["radiometry"], code_regions=layout.projector_regions,
-                            progress=say)
+                            progress=stage)
+    finish()
     stations.finished()
     return calibration
 
@@ -67,17 +85,18 @@ def _calibrate(args) -> int:
         raise SacError(f"--depths {args.depths!r}: expected depths in mm separated by commas, e.g. 40,80") from None
     from engine.cli.bench_args import bench_of_args
 
-    say = lambda m: print(f"- {m}", flush=True)  # noqa: E731
     if args.from_dir:
-        calibration = _offline(args, say)
+        calibration = _offline(args)
         bench = None
     else:
         bench = bench_of_args(args)
         layout = layout_of_rig(bench.rig_path)
         stations = (simulated_stations(bench.rig_path, seed=bench.simulation["seed"])
                     if bench.simulated else _hardware_stations(bench, layout))
+        stage, finish = _stages(args, layout, depths, radiometry=not args.no_radiometry)
         calibration = calibrate(stations, layout, depths_mm=depths, board_square_mm=args.square_mm,
-                                radiometry=not args.no_radiometry, progress=say)
+                                radiometry=not args.no_radiometry, progress=stage)
+        finish()
     save_calibration(args.out, calibration)
     # per-point residuals of each device's fit (Gray-code centroids: integer codes scatter by
     # ~0.3 px); projectors add the coaxial map's. The homographies themselves are far tighter.
@@ -119,4 +138,5 @@ def register(subparsers) -> None:
                    help="calibrate offline from a plan folder (sac plan --calibration) whose "
                         "frames/ holds the captures")
     p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="simulated bench noise seed")
+    add_quiet_argument(p)
     p.set_defaults(func=_calibrate)

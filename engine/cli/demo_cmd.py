@@ -7,7 +7,8 @@ from pathlib import Path
 
 from engine.cli.numbers import integer
 from engine.storage.limits import MAX_TRIALS
-from engine.cli.explain import add_command, record_outputs
+from engine.cli.explain import add_command, add_quiet_argument, record_outputs
+from engine.cli.progress import ProgressLine
 from engine.demo.run import RECIPES, run_demo
 
 
@@ -19,9 +20,16 @@ def _demo(args) -> int:
     if args.calib:
         from engine.calib.io import load_calibration
         calibration = load_calibration(args.calib, rig_name=args.rig)
+    lines: dict = {}
+
+    def progress(label: str, done: int, total: int) -> None:
+        if label not in lines:
+            lines[label] = ProgressLine(total, label=f"demo: acquire {label}", enabled=not args.quiet)
+        lines[label].update(done, total=total)
+
     with output_folder(args.out):
         report = run_demo(args.scene, rig=args.rig, out=Path(args.out), seed=args.seed,
-                          calibration=calibration, trials=args.trials)
+                          calibration=calibration, trials=args.trials, progress=progress)
         record_outputs(args, args.out)
     print(json.dumps(report["figures"], indent=1, default=str)[:4000])
     print(f"wrote {args.out}/ (contact-sheet.png, report.json, made-by.json) in {report['seconds']} s")
@@ -43,4 +51,5 @@ def register(subparsers) -> None:
                    help="number of pattern trials (default: the scene's recipe)")
     p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="pattern and sensor noise seed")
     p.add_argument("--out", default="out/demo", help="output folder")
+    add_quiet_argument(p)
     p.set_defaults(func=_demo)

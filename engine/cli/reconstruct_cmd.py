@@ -6,7 +6,8 @@ import json
 from pathlib import Path
 
 from engine.cli.numbers import number
-from engine.cli.explain import add_command, record_outputs
+from engine.cli.explain import add_command, add_quiet_argument, record_outputs
+from engine.cli.progress import ProgressLine
 from engine.demo.outputs import product_images, write_outputs
 from engine.errors import SacError
 from engine.storage.outputs import check_output_folder, output_folder
@@ -14,14 +15,17 @@ from engine.pipeline.products import make_products, view_matte
 
 
 def _reconstruct(args) -> int:
-    from engine.pipeline.replay import replay_session
+    from engine.pipeline.replay import replay
+    from engine.sessions.reader import open_session
 
     folder = Path(args.session)
     out = Path(args.out) if args.out else folder.parent / f"{folder.name}-reconstruction"
     if out.resolve() == folder.resolve() or folder.resolve() in out.resolve().parents:
         raise SacError(f"--out {out} must lie outside the session folder (sessions are never modified)")
     check_output_folder(out)  # before the reconstruction, not after it
-    listener = replay_session(folder)
+    session = open_session(folder)
+    line = ProgressLine(len(session.plan), label="reconstruct", enabled=not args.quiet)
+    listener = replay(session, on_step=lambda step, frame: line.advance())
     products = make_products(listener, estimator=args.estimator)
     mattes = {"holdout matte": view_matte(products, lo=args.matte_lo, hi=args.matte_hi),
               "inverse matte": view_matte(products, lo=args.matte_lo, hi=args.matte_hi, inverse=True)}
@@ -51,4 +55,5 @@ def register(subparsers) -> None:
                    help="confocal / floodlit ratio at and below which the holdout matte is 0")
     p.add_argument("--matte-hi", type=number(low=0.0, high=10.0), default=0.3,
                    help="confocal / floodlit ratio at and above which the holdout matte is 1")
+    add_quiet_argument(p)
     p.set_defaults(func=_reconstruct)

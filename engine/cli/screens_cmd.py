@@ -3,12 +3,19 @@
 from __future__ import annotations
 
 from engine.cli.explain import add_command
+from engine.errors import SacError
 from engine.rigs.schema import load_rig
 
 
 def _screens(args) -> int:
-    # Qt is imported only here (the fullscreen adapter), never by ``import engine``.
+    # Qt is imported only here (the fullscreen adapter), never by ``import engine``; without a
+    # display Qt would abort the process, so that is asked first.
+    from engine.devices.display import display_problem
     from engine.devices.fullscreen import available_screens
+
+    problem = display_problem(command="sac screens")
+    if problem:
+        raise SacError(problem)
 
     native = None
     if args.rig:

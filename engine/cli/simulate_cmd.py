@@ -7,7 +7,8 @@ from pathlib import Path
 import numpy as np
 
 from engine.cli.numbers import integer
-from engine.cli.explain import add_command, record_outputs
+from engine.cli.explain import add_command, add_quiet_argument, record_outputs
+from engine.cli.progress import ProgressLine
 from engine.errors import SacError
 from engine.storage.outputs import check_output_folder, output_folder
 from engine.imageio import read_image, write_preview_png
@@ -36,7 +37,10 @@ def _simulate(args) -> int:
     out = check_output_folder(args.out)
     bench = make_bench(args.rig, args.scene, seed=args.seed)
     frame = projector_frame_from_arg(args.projector_frame, bench.rig.projector_format)
+    line = ProgressLine(1, label="simulate", unit="frames", enabled=not args.quiet)
+    line.update(0, note=f"rendering {args.scene} on {args.rig}")
     camera = bench.render(frame)
+    line.update(1)
     with output_folder(out):
         for index, image in enumerate(camera):
             stem = "camera" if len(camera) == 1 else f"camera-{index:02d}"
@@ -59,4 +63,5 @@ def register(subparsers) -> None:
                    help="flood, black, or an image file holding a physical projector frame")
     p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="sensor noise seed")
     p.add_argument("--out", required=True, help="output folder")
+    add_quiet_argument(p)
     p.set_defaults(func=_simulate)

@@ -18,9 +18,9 @@ from pathlib import Path
 
 from engine.cli.numbers import number
 from engine.cli.acquire_cmd import (add_device_options, add_pattern_arguments,
-                                    devices_record, open_devices, plan_from_args,
-                                    progress_printer)
+                                    devices_record, open_devices, plan_from_args)
 from engine.cli.bench_args import add_bench_argument
+from engine.cli.progress import ProgressLine, format_duration
 from engine.cli.explain import add_command, add_quiet_argument, record_outputs
 from engine.errors import SacError
 from engine.storage.lock import FolderLock
@@ -91,7 +91,8 @@ def _sweep(args) -> int:
                                                  calibration)
         return plan, frame_for_step
 
-    plan_for_depth(float(depths[0]))  # bad pattern options fail before the folder is made
+    # bad pattern options fail before the folder is made
+    steps_per_depth = len(plan_for_depth(float(depths[0]))[0])
     tilt_r, tilt_c = parse_tilt(args.tilt)
     for depth in depths:  # and a plane (depth and tilt) the rig cannot focus
         calibration.at_depth(float(depth), tilt_rows_deg=tilt_r, tilt_cols_deg=tilt_c)
@@ -104,18 +105,30 @@ def _sweep(args) -> int:
                                    "parameters": parameters})
     lock = FolderLock(out, what="sweep").acquire()  # one sweep writer at a time, --resume included
     try:
+        # One line for the whole sweep (steps of all depths, its ETA) counting the depth's own too.
+        line = ProgressLine(len(depths) * steps_per_depth, label="sweep", enabled=not quiet)
+        at = {"index": 0, "depth_mm": float(depths[0])}
+
         def on_depth(index, depth_mm, folder, next_step):
-            if not quiet:
-                start = f" from step {next_step}" if next_step else ""
-                print(f"depth {index + 1}/{len(depths)}: {depth_mm:g} mm -> {folder.name}{start}",
-                      file=sys.stderr)
+            at.update(index=index, depth_mm=depth_mm)
+            if next_step:
+                line.say(f"depth {index + 1}/{len(depths)} ({depth_mm:g} mm): resuming "
+                         f"{folder.name} at step {next_step}")
+
+        def on_progress(p):
+            eta = "" if p.eta_s is None or p.done >= p.total else f" ETA {format_duration(p.eta_s)}"
+            line.update(at["index"] * steps_per_depth + p.done,
+                        note=f"depth {at['index'] + 1}/{len(depths)} ({at['depth_mm']:g} mm) "
+                             f"{p.done}/{p.total}{eta}")
 
         folders = acquire_sweep(out, depths, calibration=calibration, plan_for_depth=plan_for_depth,
                                 projector=projector, camera=camera, rig_doc=rig_doc, devices=devices,
-                                options=options, on_depth=on_depth,
-                                on_progress=None if quiet else progress_printer())
+                                options=options, on_depth=on_depth, on_progress=on_progress)
+        rebuilt = ProgressLine(len(folders), label="sweep: reconstruct", unit="depths",
+                               enabled=not quiet)
         report = reconstruct_sweep(out, folders, depths, calibration=calibration,
-                                   parameters=parameters, min_confidence=args.min_confidence)
+                                   parameters=parameters, min_confidence=args.min_confidence,
+                                   progress=lambda done, total: rebuilt.update(done, total=total))
         record_outputs(args, out)
         band = report["band"]
         print(f"wrote {len(depths)} cross-sections to {out / 'stack.tif'}; band FWHM "

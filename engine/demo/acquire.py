@@ -16,18 +16,26 @@ from engine.recon.rectify import plan_rectification, rectify
 
 def confocal_run(rig: SimulatedRig, calibration, *, family: str, trials: int | None, tile_px: int,
                  margin_px: int, seed: int = 0, depth_mm: float = 0.0, fill: float = 0.5,
-                 coaxial_probe: bool = False, tilt_deg=(0.0, 0.0), **options) -> ConfocalListener:
+                 coaxial_probe: bool = False, tilt_deg=(0.0, 0.0), progress=None,
+                 **options) -> ConfocalListener:
     """Floodlit step (and optionally the coaxial probe of the central camera) plus ``trials``
     coded trials, fed to a fresh ``ConfocalListener``, focused on the plane ``depth_mm`` tilted
-    by ``tilt_deg`` (rows, cols degrees)."""
+    by ``tilt_deg`` (rows, cols degrees); ``progress(done, total)`` after each step."""
     patterns = generate(family, shape_rc=calibration.ref_shape_rc, trials=trials, tile_px=tile_px,
                         margin_px=margin_px, fill=fill, seed=seed, **options)
     plan = Plan(len(patterns), pattern={**patterns.params, "depth_mm": depth_mm, **tilt_params(tilt_deg)},
                 floodlit=True, coaxial=coaxial_probe)
     listener = ConfocalListener(calibration, patterns, depth_mm=depth_mm, tilt_deg=tilt_deg)
     rig.camera.open()
+    done = [0]
+
+    def on_step(step, captured) -> None:
+        done[0] += 1
+        progress(done[0], len(plan))
+
     run_in_memory(rig.projector, rig.camera, plan,
-                  PlanFrames(calibration, patterns, depth_mm=depth_mm, tilt_deg=tilt_deg), listener)
+                  PlanFrames(calibration, patterns, depth_mm=depth_mm, tilt_deg=tilt_deg), listener,
+                  on_step=on_step if progress else None)
     return listener
 
 

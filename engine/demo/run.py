@@ -44,8 +44,12 @@ def hot_spot_edge_mm(calibration, camera: int, *, tile_px: int, margin_px: int) 
 
 
 def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = None, seed: int = 0,
-             calibration=None, trials: int | None = None) -> dict:
-    """Run the whole loop on ``scene`` and return the report (written to ``out`` if given)."""
+             calibration=None, trials: int | None = None, progress=None) -> dict:
+    """Run the whole loop on ``scene`` and return the report (written to ``out`` if given).
+
+    ``progress(label, done, total)`` is told of every captured step of each acquisition
+    (the long part), ``label`` naming the acquisition.
+    """
     name = Path(scene).stem  # a shipped scene name, or a scene file of the same name
     if name not in RECIPES:
         raise SacError(f"sac demo knows the scenes {', '.join(RECIPES)}; got {scene!r}")
@@ -57,7 +61,11 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
     recipe = dict(RECIPES[name])
     if trials is not None:
         recipe["trials"] = int(trials)
-    listener = confocal_run(bench_rig, calib, seed=seed, **recipe)
+    def acquire(label, **kwargs):
+        told = (lambda done, total: progress(label, done, total)) if progress else None
+        return confocal_run(bench_rig, calib, seed=seed, progress=told, **kwargs)
+
+    listener = acquire(f"{name} {recipe['family']}", **recipe)
     products = make_products(listener)
     cam = products.camera
     truth_cam = ground_truth(bench_rig.bench, camera=cam)
@@ -81,7 +89,7 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
     if name == "blocks":
         edge = hot_spot_edge_mm(calib, cam, tile_px=recipe["tile_px"], margin_px=recipe["margin_px"])
         figures["contrast"] = {"off_min_mm": edge, **contrast_figures(products, truth_cam, off_min_mm=edge)}
-        scan = make_products(confocal_run(bench_rig, calib, seed=seed, **SCAN), estimators=("scanned",),
+        scan = make_products(acquire("scanned", **SCAN), estimators=("scanned",),
                              estimator="scanned")
         scan_edge = hot_spot_edge_mm(calib, cam, tile_px=SCAN["tile_px"], margin_px=SCAN["margin_px"])
         figures["scanned"] = {"off_min_mm": scan_edge, **scanned_figures(scan, truth_cam, off_min_mm=scan_edge)}
@@ -96,13 +104,13 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
             {"sap": products.sap, "confocal": single_view(products.confocal["normalized"], cam),
              "confocal_sap": products.confocal_sap}, truth_ref, valid)
     if name == "murky":
-        figures["legibility"], extra = _murky(bench_rig, calib, products, truth_ref, seed)
+        figures["legibility"], extra = _murky(bench_rig, calib, products, truth_ref, seed, acquire)
         images += extra
     if name == "relief":
         bands = []
         for depth in RELIEF_DEPTHS_MM:
             run = products if depth == 0 else make_products(
-                confocal_run(bench_rig, calib, seed=seed, depth_mm=depth, **recipe))
+                acquire(f"cross-section {depth:g} mm", depth_mm=depth, **recipe))
             bands.append(band_figures(run, truth_cam, calib, focal_depth_mm=depth, tile_px=recipe["tile_px"],
                                       margin_px=recipe["margin_px"]))
             images.append((f"cross-section {depth:g} mm", single_view(run.confocal["normalized"], cam)))
@@ -118,14 +126,14 @@ def _ratio_inside(image: np.ndarray, inside: np.ndarray, valid: np.ndarray) -> f
     return float(np.mean(image[inside & valid]) / max(np.mean(image[valid & ~inside]), 1e-12))
 
 
-def _murky(bench_rig, calib, products, truth, seed):
+def _murky(bench_rig, calib, products, truth, seed, acquire):
     """Legibility of the card, paper figure 11: (a) side-lit, (b) SAI, (c) scanned, (d) coded,
     (e) coded + SAP."""
     cam = products.camera
     corner = int(np.argmax([np.hypot(*(np.asarray(p.aperture_ref_px) - calib.reference_aperture_px))
                             for p in calib.projectors]))
     side = views_under(bench_rig, calib, single_projector_frame(calib, corner))[cam]
-    scan = make_products(confocal_run(bench_rig, calib, seed=seed, **SCAN), estimators=("scanned",),
+    scan = make_products(acquire("scanned", **SCAN), estimators=("scanned",),
                          estimator="scanned")
     card = erode(truth.target_image > 0, 4)
     valid = card & products.confocal_sap.valid & single_view(products.floodlit, cam).valid

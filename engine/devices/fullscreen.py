@@ -325,7 +325,13 @@ def _qt() -> types.SimpleNamespace:
 def _ensure_app(qt) -> None:
     app = qt.QGuiApplication.instance()
     if app is None:
-        # Standalone (``sac acquire``): this thread becomes the GUI thread.
+        # Standalone (``sac acquire``): this thread becomes the GUI thread. Qt would abort the
+        # process without a display, so that is asked first.
+        from engine.devices.display import display_problem
+
+        problem = display_problem(command="sac ...")
+        if problem:
+            raise SacError(f"fullscreen projector: {problem}")
         app = qt.QGuiApplication(["sac-projector"])
         qt.owned_app = app
     if qt.bridge is None or qt.bridge_app is not app:

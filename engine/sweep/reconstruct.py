@@ -74,18 +74,21 @@ def depth_preview(depth_map: DepthMap, depths_mm: np.ndarray) -> np.ndarray:
 
 
 def reconstruct_sweep(out, folders, depths_mm: np.ndarray, *, calibration, parameters: dict,
-                      min_confidence: float = MIN_CONFIDENCE) -> dict:
+                      min_confidence: float = MIN_CONFIDENCE, progress=None) -> dict:
     """Reconstruct every depth's session and write the sweep's outputs into ``out``.
 
     Writes ``stack.tif`` and ``stack-sap.tif`` (K float32 pages: C / F of the central camera,
     and confocal + SAP over SAP), ``depth-map.tif`` (float32 mm, NaN where no depth responds),
     ``depth-map.png`` (preview), ``confidence.tif`` (float32) and ``sweep.json`` (returned).
+    ``progress(done, total)`` is told after each session is reconstructed.
     """
     out = Path(out)
     depths_mm = np.asarray(depths_mm, float)
     singles, combined, recorded = [], [], None
-    for folder in folders:
+    for k, folder in enumerate(folders):
         single, sap, params = session_cross_sections(folder)
+        if progress is not None:
+            progress(k + 1, len(folders))
         singles.append(single)
         combined.append(sap)
         recorded = params
