@@ -193,9 +193,13 @@ def high_speed(rounds: int) -> None:
     print(f"  windowed update (W=32): {t['window']:.3f} ms = {1e3 / t['window']:.0f} trials/s best, "
           f"{sustained:.0f} trials/s sustained over {n} trials (goal >= 1000); all-trials update "
           f"{t['batch']:.3f} ms; today's path {t['today']:.2f} ms = {1e3 / t['today']:.0f} trials/s")
-    print(f"  bound: three masked accumulations and one subtraction over the 1M-pixel frame "
-          f"(float32 sums, 16 MB touched per trial; {t['window'] / t['copy']:.1f}x a frame copy "
-          f"that stays in cache)")
+    px = sum((r.stop - r.start) * (c.stop - c.start) for _, r, c in plan.tiles)
+    # subtract (2 + 2 read, 4 written) + 3 accumulations of the float32 difference into float32
+    # sums (4 + 4 read, 4 written, + 1 mask byte for two of them)
+    touched = px * (8 + 3 * 12 + 2) / 2**20
+    print(f"  bound: memory traffic of one subtraction and three accumulations over the "
+          f"{px / 1e6:.2f} M pixels the views own: {touched:.0f} MB per trial against 4 MB for "
+          f"a frame copy ({t['window'] / t['copy']:.1f}x a frame copy in time)")
     print(f"  display: rectify the sums + estimator + confocal SAP {t['display']:.1f} ms; latency "
           f"from a trial's frame to the updated image {t['window'] + t['display']:.1f} ms")
     # a 16-pattern plan: its period divides every window below
@@ -204,24 +208,33 @@ def high_speed(rounds: int) -> None:
 
 
 def window_cost(cal, patterns, frames, rounds: int) -> None:
+    """Per-trial cost at W = 16, 64, 256, each run for a block of trials in a row (its own
+    steady state: the leaving frame is W trials old, as live), blocks of the three interleaved
+    over the rounds; best block per W."""
     plan = plan_camera_space(cal, patterns)
-    runs, feeds = {}, {}
+    lives, feeds = {}, {}
     for W in (16, 64, 256):
-        live = LiveAccumulator(plan, window=W)
-        feed = Trials(frames, patterns)
+        lives[W], feeds[W] = LiveAccumulator(plan, window=W), Trials(frames, patterns)
         for _ in range(W + 8):
-            live.add_trial(*feed.next())
-        runs[W] = (lambda live=live, feed=feed: live.add_trial(*feed.next()))
-        feeds[W] = live
-    t = interleaved_ms(runs, rounds)
+            lives[W].add_trial(*feeds[W].next())
+    best = {W: np.inf for W in lives}
+    block = 32
+    for _ in range(max(3, rounds // 5)):
+        for W, live in lives.items():
+            start = time.perf_counter()
+            for _ in range(block):
+                live.add_trial(*feeds[W].next())
+            best[W] = min(best[W], (time.perf_counter() - start) / block * 1e3)
     print("  sliding window cost per trial: " + ", ".join(
-        f"W={W} {t[W]:.3f} ms ({feeds[W].ring_bytes / 2**20:.0f} MB ring)" for W in runs)
-        + f"; W=256 / W=16 = {t[256] / t[16]:.2f}x")
+        f"W={W} {best[W]:.3f} ms ({lives[W].ring_bytes / 2**20:.0f} MB ring)" for W in lives)
+        + f"; W=256 / W=16 = {best[256] / best[16]:.2f}x (same operations; the ring's memory "
+          "is what grows)")
 
 
 def main(rounds: int = 30) -> None:
-    print(f"CPU: {cpu_model()}, {__import__('os').cpu_count()} cores; OpenCV threads "
-          f"{cv2.getNumThreads()}")
+    import os
+    print(f"CPU: {cpu_model()}, {os.cpu_count()} cores; OpenCV threads {cv2.getNumThreads()}; "
+          f"load average {os.getloadavg()[0]:.1f} (other processes share the cores)")
     paper_rig(rounds)
     high_speed(rounds)
 

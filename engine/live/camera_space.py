@@ -68,6 +68,9 @@ class CameraSpacePlan:
     ref_extract, ref_dark : (P, rows, cols) bool, the same masks in reference coordinates.
     lit_fraction : (P,) lit fraction of each pattern.
     saturation_level : raw value counted as saturated.
+    tiles : per view, ``(physical_index, rows slice, cols slice)`` of the binned pixels it owns
+        (disjoint): the only pixels a trial touches, so the frame's border, gaps between
+        mirrors and the frame-id card cost nothing.
     """
 
     calibration: Calibration
@@ -82,6 +85,7 @@ class CameraSpacePlan:
     ref_dark: np.ndarray
     lit_fraction: np.ndarray
     saturation_level: float
+    tiles: tuple = ()
 
     @property
     def ref_shape_rc(self) -> tuple[int, int]:
@@ -166,27 +170,54 @@ def plan_camera_space(calibration: Calibration, patterns: PatternSequence, *,
             for masks, cls in ((extract_u8, EXTRACT), (dark_u8, DARK)):
                 crop = masks[p, view.physical_index, r0:r0 + h, c0:c0 + w]
                 crop[view.owned] = (label[view.owned] == cls)
+    tiles = []
+    for view in views:
+        rows_owned, cols_owned = np.flatnonzero(view.owned.any(axis=1)), np.flatnonzero(view.owned.any(axis=0))
+        r0, c0 = view.crop_rc[:2]
+        tiles.append((view.physical_index, slice(r0 + rows_owned[0], r0 + rows_owned[-1] + 1),
+                      slice(c0 + cols_owned[0], c0 + cols_owned[-1] + 1)))
     return CameraSpacePlan(calibration, b, rect.frame_shape, binned, views, rect.valid,
                            extract_u8, dark_u8, ref_extract, ref_dark, lit_fraction,
-                           rect.saturation_level)
+                           rect.saturation_level, tuple(tiles))
 
 
 def bin_frames(frames: np.ndarray, plan: CameraSpacePlan, *, out: np.ndarray | None = None) -> np.ndarray:
-    """(count, rows, cols) frames at the plan's binning (a 2x2 box average for bin_factor 2;
-    the frames themselves, or a copy into ``out``, for 1)."""
+    """(count, rows, cols) frames at the plan's binning, on the plan's tiles (a 2x2 box
+    average for bin_factor 2; for 1 the frames themselves, or their tiles copied into ``out``).
+    Pixels outside the tiles are left as they were in ``out``."""
     b = plan.bin_factor
-    count, rows, cols = plan.binned_shape
-    if b == 1:
-        if out is None:
-            return frames
-        np.copyto(out, frames)
-        return out
+    if b == 1 and out is None:
+        return frames
     if out is None:
         out = np.empty(plan.binned_shape, frames.dtype)
-    for i in range(count):
-        cv2.resize(frames[i, :rows * b, :cols * b], (cols, rows), dst=out[i],
-                   interpolation=cv2.INTER_AREA)
+    for i, rows, cols in plan.tiles:
+        if b == 1:
+            out[i, rows, cols] = frames[i, rows, cols]
+        else:
+            cv2.resize(frames[i, rows.start * b:rows.stop * b, cols.start * b:cols.stop * b],
+                       (cols.stop - cols.start, rows.stop - rows.start), dst=out[i, rows, cols],
+                       interpolation=cv2.INTER_AREA)
     return out
+
+
+def saturated_tiles(frames: np.ndarray, plan: CameraSpacePlan) -> np.ndarray | None:
+    """(count, rows, cols) bool binned pixels touched by a raw value >= the saturation level
+    (inside the tiles), or None when there is none (one max per tile in the common case)."""
+    level = plan.saturation_level
+    hot = None
+    b = plan.bin_factor
+    for i, rows, cols in plan.tiles:
+        crop = frames[i, rows.start * b:rows.stop * b, cols.start * b:cols.stop * b]
+        if crop.max() < level:
+            continue
+        if hot is None:
+            hot = np.zeros(plan.binned_shape, bool)
+        over = (crop >= level).astype(np.uint8)
+        if b > 1:
+            over = cv2.resize(over, (cols.stop - cols.start, rows.stop - rows.start),
+                              interpolation=cv2.INTER_AREA) > 0
+        hot[i, rows, cols] = over > 0
+    return hot
 
 
 def count_weights(plan: CameraSpacePlan, counts: dict) -> dict:

@@ -20,7 +20,8 @@ import cv2
 import numpy as np
 
 from engine.errors import SacError
-from engine.live.camera_space import CameraSpacePlan, bin_frames, count_weights, rectify_sums
+from engine.live.camera_space import (CameraSpacePlan, bin_frames, count_weights, rectify_sums,
+                                      saturated_tiles)
 from engine.recon.accumulator import ConfocalAccumulator
 from engine.recon.rectify import Linearize
 
@@ -86,9 +87,7 @@ class LiveAccumulator:
         if frames.shape != self.plan.frame_shape:
             raise SacError(f"trial {self.trials_seen}: camera frame array has shape {frames.shape}, "
                            f"expected {self.plan.frame_shape} (count, rows, cols)")
-        hot = None
-        if frames.dtype.kind != "f" and frames.max() >= self.plan.saturation_level:
-            hot = bin_frames((frames >= self.plan.saturation_level).view(np.uint8), self.plan) > 0
+        hot = saturated_tiles(frames, self.plan) if frames.dtype.kind != "f" else None
         if self.linearize is not None:
             frames = np.asarray(self.linearize(frames), np.float32)
         elif frames.dtype.kind == "f":
@@ -104,15 +103,17 @@ class LiveAccumulator:
     def _apply(self, frames: np.ndarray, p: int, sign: int) -> None:
         S = self._S
         ext, dark = self.plan.extract_u8[p], self.plan.dark_u8[p]
-        for i in range(frames.shape[0]):
+        for i, rows, cols in self.plan.tiles:
+            f, e, d = frames[i, rows, cols], ext[i, rows, cols], dark[i, rows, cols]
+            Sa, S1, S0 = S["Sa"][i, rows, cols], S["S1"][i, rows, cols], S["S0"][i, rows, cols]
             if sign > 0:
-                cv2.accumulate(frames[i], S["Sa"][i])
-                cv2.accumulate(frames[i], S["S1"][i], mask=ext[i])
-                cv2.accumulate(frames[i], S["S0"][i], mask=dark[i])
+                cv2.accumulate(f, Sa)
+                cv2.accumulate(f, S1, mask=e)
+                cv2.accumulate(f, S0, mask=d)
             else:
-                cv2.subtract(S["Sa"][i], frames[i], dst=S["Sa"][i], dtype=cv2.CV_32F)
-                cv2.subtract(S["S1"][i], frames[i], dst=S["S1"][i], mask=ext[i], dtype=cv2.CV_32F)
-                cv2.subtract(S["S0"][i], frames[i], dst=S["S0"][i], mask=dark[i], dtype=cv2.CV_32F)
+                cv2.subtract(Sa, f, dst=Sa, dtype=cv2.CV_32F)
+                cv2.subtract(S1, f, dst=S1, mask=e, dtype=cv2.CV_32F)
+                cv2.subtract(S0, f, dst=S0, mask=d, dtype=cv2.CV_32F)
         self._n1 += sign * self.plan.ref_extract[p]
         self._n0 += sign * self.plan.ref_dark[p]
         self._lit_sum += sign * float(self.plan.lit_fraction[p])
@@ -134,11 +135,13 @@ class LiveAccumulator:
             old, p_old = self._ring[slot], int(self._ring_pattern[slot])
             if old is not None and p_old == p and old.dtype == new.dtype:
                 # same masks: one difference image instead of adding and subtracting
-                for i in range(new.shape[0]):
-                    cv2.subtract(new[i], old[i], dst=self._diff[i], dtype=cv2.CV_32F)
-                    cv2.accumulate(self._diff[i], self._S["Sa"][i])
-                    cv2.accumulate(self._diff[i], self._S["S1"][i], mask=self.plan.extract_u8[p][i])
-                    cv2.accumulate(self._diff[i], self._S["S0"][i], mask=self.plan.dark_u8[p][i])
+                ext, dark, S = self.plan.extract_u8[p], self.plan.dark_u8[p], self._S
+                for i, rows, cols in self.plan.tiles:
+                    diff = self._diff[i, rows, cols]
+                    cv2.subtract(new[i, rows, cols], old[i, rows, cols], dst=diff, dtype=cv2.CV_32F)
+                    cv2.accumulate(diff, S["Sa"][i, rows, cols])
+                    cv2.accumulate(diff, S["S1"][i, rows, cols], mask=ext[i, rows, cols])
+                    cv2.accumulate(diff, S["S0"][i, rows, cols], mask=dark[i, rows, cols])
             else:
                 if old is not None:
                     self._apply(old, p_old, -1)
