@@ -1,4 +1,5 @@
-"""An acquisition plan: the ordered steps to show and capture, and the pattern parameters.
+"""An acquisition plan: the ordered steps to show and capture, the pattern parameters and the
+focal plane the trials are composed for.
 
 The plan holds no frames and not even a list of steps: step ``i`` is computed on demand, so a
 1000-trial acquisition takes the same memory as a 10-trial one. The projector frame of a step
@@ -8,20 +9,35 @@ comes from a callable ``frame_for_step(step) -> (count, rows, cols)`` that the c
 Order: the optional ``dark`` step (every projector off), the optional ``floodlit`` step (every
 projector fully on), the optional ``coaxial`` step (only the projector coaxial with the camera
 on, for the measured coaxial share), then ``trials`` coded trials.
+
+The focal plane (depth, tilt) is the plan's own field, ``Plan.focal_plane``: every writer builds
+it with :meth:`Plan.for_patterns` and every reader (the sequencer's frames, the live listener,
+``sac reconstruct``, the sweep, the GUI's session browser) takes it from there. Sessions written
+before it was a field kept it in the pattern parameters; :meth:`Plan.from_dict` reads those
+once, here.
 """
 
 from __future__ import annotations
 
 import json
+import math
 from dataclasses import dataclass, field
 from typing import Iterator
 
 from engine.errors import SacError
+from engine.geometry.plane_induced import FocalPlane, pop_focal_plane
 
 KINDS = ("dark", "floodlit", "coaxial", "trial")
 PLAN_SCHEMA = "sac-plan"
 #: DLP bit-plane orders a plan may name (their tables: ``engine.projection.dlp.ORDERS``).
 DLP_ORDERS = ("dlpc350", "dlpc900", "rgb")
+FOCAL_FIELDS = ("depth_mm", "tilt_rows_deg", "tilt_cols_deg")  # as the plan records its focal plane
+# pattern parameters that held the focal plane before it was the plan's field
+OLD_FOCAL_PARAMS = ("depth_mm", "tilt_deg")
+
+
+def _focal_values(plane: FocalPlane) -> tuple:
+    return tuple(getattr(plane, k) for k in FOCAL_FIELDS)
 
 
 @dataclass(frozen=True)
@@ -59,12 +75,14 @@ class Plan:
     Attributes
     ----------
     trials : number of coded trials.
-    pattern : JSON-ready pattern parameters (kind, tile_px, margin_px, depth_mm, seed ...).
+    pattern : JSON-ready pattern parameters (kind, tile_px, margin_px, seed ...).
     dark, floodlit, coaxial : whether those steps come before the trials.
     id_bits : bits of the frame-id code (ids wrap modulo ``2 ** id_bits``).
     dlp : None (one projector frame per step), or ``{"order": NAME}`` when a DLP in
         pattern-sequence mode plays the steps as bit-planes, 24 per packed frame: step i is
         bit-plane ``i mod 24`` of frame ``i // 24`` (``engine.projection.dlp``).
+    focal_plane : the plane the trials are composed for (depth in front of the reference
+        plane, tilts), read by every path that shows or reconstructs them.
     """
 
     trials: int
@@ -74,6 +92,16 @@ class Plan:
     coaxial: bool = False
     id_bits: int = 10
     dlp: dict | None = None
+    focal_plane: FocalPlane = FocalPlane()
+
+    @staticmethod
+    def for_patterns(patterns, *, focal_plane: FocalPlane = FocalPlane(), dark: bool = False,
+                     floodlit: bool = True, coaxial: bool = False, id_bits: int = 10,
+                     dlp: dict | None = None) -> "Plan":
+        """The plan of a pattern sequence (one trial per pattern, its ``params`` recorded)
+        composed for ``focal_plane``."""
+        return Plan(len(patterns), dict(patterns.params), dark, floodlit, coaxial, id_bits, dlp,
+                    focal_plane)
 
     def __post_init__(self):
         if not isinstance(self.trials, int) or self.trials < 0:
@@ -90,6 +118,13 @@ class Plan:
                                      or self.dlp["order"] not in DLP_ORDERS):
             raise SacError(f"plan: 'dlp' must be {{\"order\": one of {', '.join(DLP_ORDERS)}}}, "
                            f"got {self.dlp!r}")
+        if set(OLD_FOCAL_PARAMS) & set(self.pattern):
+            raise SacError("the focal plane is the plan's focal_plane, not a pattern parameter")
+        plane = self.focal_plane
+        if not isinstance(plane, FocalPlane) or plane.pivot_cr is not None or not all(
+                isinstance(v, (int, float)) and math.isfinite(v) for v in _focal_values(plane)):
+            raise SacError(f"focal_plane must be a FocalPlane of finite depth and tilts (about the "
+                           f"grid centre), got {plane!r}")
 
     @property
     def _head(self) -> tuple[str, ...]:
@@ -123,7 +158,9 @@ class Plan:
     def to_dict(self) -> dict:
         data = {"schema": PLAN_SCHEMA, "trials": self.trials, "dark": self.dark,
                 "floodlit": self.floodlit, "coaxial": self.coaxial, "id_bits": self.id_bits,
-                "pattern": self.pattern, **self.summary()}
+                "pattern": self.pattern,
+                "focal_plane": dict(zip(FOCAL_FIELDS, _focal_values(self.focal_plane))),
+                **self.summary()}
         if self.dlp is not None:
             data["dlp"] = dict(self.dlp)
         return data
@@ -133,15 +170,25 @@ class Plan:
         if not isinstance(data, dict) or data.get("schema") != PLAN_SCHEMA:
             raise SacError(f"plan: field 'schema' must be {PLAN_SCHEMA!r}")
         known = {"schema", "trials", "dark", "floodlit", "coaxial", "id_bits", "pattern",
-                 "steps", "counts", "dlp"}
+                 "steps", "counts", "dlp", "focal_plane"}
         unknown = sorted(set(data) - known)
         if unknown:
             raise SacError(f"plan has unknown field(s) {', '.join(map(repr, unknown))}")
         try:
-            plan = Plan(int(data["trials"]), dict(data.get("pattern", {})),
+            pattern = dict(data.get("pattern", {}))
+            if "focal_plane" in data:
+                focal = data["focal_plane"]
+                if not isinstance(focal, dict) or not set(focal) <= set(FOCAL_FIELDS):
+                    raise SacError(f"plan: focal_plane must hold {', '.join(FOCAL_FIELDS)}, "
+                                   f"got {focal!r}")
+                plane = FocalPlane(*(float(focal.get(k, 0.0)) for k in FOCAL_FIELDS))
+            else:  # written before the plan had a focal plane: it was in the pattern parameters
+                depth_mm, (rows_deg, cols_deg) = pop_focal_plane(pattern)
+                plane = FocalPlane(depth_mm, rows_deg, cols_deg)
+            plan = Plan(int(data["trials"]), pattern,
                         bool(data.get("dark", False)), bool(data.get("floodlit", True)),
                         bool(data.get("coaxial", False)), int(data.get("id_bits", 10)),
-                        data.get("dlp"))
+                        data.get("dlp"), plane)
         except KeyError as exc:
             raise SacError(f"plan is missing field {exc.args[0]!r}") from None
         except (TypeError, ValueError) as exc:

@@ -163,6 +163,11 @@ class Calibration:
             self._depth_cache[key] = hit
         return hit
 
+    def at_plane(self, plane) -> "Calibration":
+        """``at_depth`` of a ``FocalPlane`` (a plan's ``focal_plane``)."""
+        return self.at_depth(plane.depth_mm, tilt_rows_deg=plane.tilt_rows_deg,
+                             tilt_cols_deg=plane.tilt_cols_deg)
+
     def _moved_to(self, depth_mm: float, tilt_rows_deg: float, tilt_cols_deg: float) -> "Calibration":
         from engine.geometry.plane_induced import FocalPlane, check_plane_in_front, ref_from_plane_view
 

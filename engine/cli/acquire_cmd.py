@@ -79,31 +79,27 @@ def load_rig_and_calibration(rig: str, calib: str | None):
 def plan_from_args(args, calibration):
     """(Plan, PatternSequence, frame_for_step) for the pattern options on ``calibration``."""
     from engine.base.plan import Plan
+    from engine.geometry.plane_induced import FocalPlane, parse_tilt
     from engine.patterns import generate
-    from engine.pipeline.frames import PlanFrames
 
     patterns = generate(args.pattern, shape_rc=calibration.ref_shape_rc, trials=args.trials,
                         tile_px=args.tile_px, margin_px=args.margin_px, fill=args.fill,
                         seed=args.seed)
-    from engine.geometry.plane_induced import parse_tilt, tilt_params
-
-    tilt = parse_tilt(getattr(args, "tilt", None))
-    plan = Plan(len(patterns), pattern={**patterns.params, "depth_mm": args.depth_mm, **tilt_params(tilt)},
-                dark=args.dark, floodlit=not args.no_floodlit, coaxial=args.coaxial,
-                id_bits=int(calibration.frame_id.get("bits", 10)))
-    return plan, patterns, PlanFrames(calibration, patterns, depth_mm=args.depth_mm, tilt_deg=tilt)
+    focal_plane = FocalPlane(float(args.depth_mm), *parse_tilt(getattr(args, "tilt", None)))
+    plan = Plan.for_patterns(patterns, focal_plane=focal_plane, dark=args.dark,
+                             floodlit=not args.no_floodlit, coaxial=args.coaxial,
+                             id_bits=int(calibration.frame_id.get("bits", 10)))
+    return plan, patterns, frames_for_plan(plan, calibration, patterns)
 
 
-def frames_for_plan(plan, calibration):
-    """``frame_for_step`` rebuilt from a plan's recorded pattern parameters (for --resume)."""
+def frames_for_plan(plan, calibration, patterns=None):
+    """``frame_for_step`` of a plan: its patterns (rebuilt from the recorded parameters for
+    --resume) composed for its focal plane."""
     from engine.patterns.sequence import from_params
     from engine.pipeline.frames import PlanFrames
 
-    from engine.geometry.plane_induced import pop_focal_plane
-
-    params = dict(plan.pattern)
-    depth_mm, tilt_deg = pop_focal_plane(params)
-    return PlanFrames(calibration, from_params(params), depth_mm=depth_mm, tilt_deg=tilt_deg)
+    patterns = from_params(plan.pattern) if patterns is None else patterns
+    return PlanFrames(calibration, patterns, focal_plane=plan.focal_plane)
 
 
 def devices_record(spec) -> dict:

@@ -6,7 +6,7 @@ import numpy as np
 
 from engine.base.plan import Plan
 from engine.devices.simulated import SimulatedRig
-from engine.geometry.plane_induced import tilt_params
+from engine.geometry.plane_induced import FocalPlane
 from engine.patterns import generate
 from engine.pipeline.frames import PlanFrames
 from engine.pipeline.listener import ConfocalListener, camera_linearizer
@@ -23,9 +23,9 @@ def confocal_run(rig: SimulatedRig, calibration, *, family: str, trials: int | N
     by ``tilt_deg`` (rows, cols degrees); ``progress(done, total)`` after each step."""
     patterns = generate(family, shape_rc=calibration.ref_shape_rc, trials=trials, tile_px=tile_px,
                         margin_px=margin_px, fill=fill, seed=seed, **options)
-    plan = Plan(len(patterns), pattern={**patterns.params, "depth_mm": depth_mm, **tilt_params(tilt_deg)},
-                floodlit=True, coaxial=coaxial_probe)
-    listener = ConfocalListener(calibration, patterns, depth_mm=depth_mm, tilt_deg=tilt_deg)
+    plan = Plan.for_patterns(patterns, focal_plane=FocalPlane(float(depth_mm), *map(float, tilt_deg)),
+                             floodlit=True, coaxial=coaxial_probe)
+    listener = ConfocalListener(calibration, patterns, focal_plane=plan.focal_plane)
     rig.camera.open()
     done = [0]
 
@@ -34,7 +34,7 @@ def confocal_run(rig: SimulatedRig, calibration, *, family: str, trials: int | N
         progress(done[0], len(plan))
 
     run_in_memory(rig.projector, rig.camera, plan,
-                  PlanFrames(calibration, patterns, depth_mm=depth_mm, tilt_deg=tilt_deg), listener,
+                  PlanFrames(calibration, patterns, focal_plane=plan.focal_plane), listener,
                   on_step=on_step if progress else None)
     return listener
 

@@ -108,17 +108,14 @@ def check_plane_in_front(centers_px: np.ndarray, center_ref, plane_n, plane_e, *
                            "use a smaller depth or tilt")
 
 
-TILT_KEY = "tilt_deg"  # [rows, cols] degrees, next to "depth_mm" in a plan's pattern parameters
-
-
-def tilt_params(tilt_deg) -> dict:
-    """The pattern-parameter entry of a tilt: empty for an untilted plane (older plans)."""
-    rows, cols = (float(v) for v in tilt_deg)
-    return {TILT_KEY: [rows, cols]} if (rows or cols) else {}
+# [rows, cols] degrees, next to "depth_mm" in the pattern parameters of plans written before the
+# focal plane was the plan's own field (``engine.base.plan.Plan.focal_plane``)
+TILT_KEY = "tilt_deg"
 
 
 def pop_focal_plane(params: dict, *, what: str = "plan") -> tuple[float, tuple[float, float]]:
-    """Remove and return ``(depth_mm, (tilt_rows_deg, tilt_cols_deg))`` from pattern parameters."""
+    """Remove and return ``(depth_mm, (tilt_rows_deg, tilt_cols_deg))`` from the pattern
+    parameters of an older plan (``Plan.from_dict`` reads those)."""
     depth = params.pop("depth_mm", 0.0)
     tilt = params.pop(TILT_KEY, (0.0, 0.0))
     try:

@@ -20,6 +20,7 @@ from engine.base.plan import Plan
 from engine.acquisition.sequencer import AcquisitionOptions, FrameEvent, Sequencer
 from engine.calib.structure import Calibration
 from engine.errors import SacError
+from engine.geometry.plane_induced import FocalPlane
 from engine.lab.convergence import ConvergenceTracker
 from engine.lab.live import LatestSlot
 from engine.lab.refocus import FloodlitFrame
@@ -91,12 +92,12 @@ class LabAcquisition:
         self.depth_mm = float(depth_mm)
         calibration.relative_depth(self.depth_mm)  # refuses a plane at or behind the cameras
         self.calibration, self.patterns, self.estimator = calibration, patterns, estimator
-        # The focal depth travels with the pattern, as in ``sac acquire``, so that ``sac
-        # reconstruct`` and every other reader find it in one place.
-        plan = Plan(len(patterns), pattern={**patterns.params, "depth_mm": self.depth_mm}, floodlit=True)
+        # The focal plane is the plan's, as in ``sac acquire``, so that ``sac reconstruct`` and
+        # every other reader find it in one place.
+        plan = Plan.for_patterns(patterns, focal_plane=FocalPlane(self.depth_mm), floodlit=True)
         # One rectification thread: the camera thread and the writer already take a core, and
         # a second rectifier only competes with the GUI thread (bench_gui: no slower run).
-        self.listener = ConfocalListener(calibration, patterns, depth_mm=self.depth_mm, workers=1)
+        self.listener = ConfocalListener(calibration, patterns, focal_plane=plan.focal_plane, workers=1)
         self.frames, self.views, self.products = LatestSlot(), LatestSlot(), LatestSlot()
         self.floodlit_frame: np.ndarray | None = None
         self.floodlit: FloodlitFrame | None = None  # for refocusing
@@ -112,11 +113,11 @@ class LabAcquisition:
         self._convergence = ConvergenceTracker(self.listener.probe_camera)
         self.writer = SessionWriter.create(
             Path(folder), plan, calibration,
-            acquisition={**options.to_dict(), "depth_mm": self.depth_mm, "estimator": estimator},
+            acquisition={**options.to_dict(), "estimator": estimator},
             fsync=fsync)
         self.sequencer = Sequencer(
             self.writer, projector=projector, camera=camera,
-            frame_for_step=PlanFrames(calibration, patterns, depth_mm=self.depth_mm),
+            frame_for_step=PlanFrames(calibration, patterns, focal_plane=plan.focal_plane),
             options=options, listeners=[self._on_frame], on_progress=self._on_progress,
             on_state=self._on_state)
 

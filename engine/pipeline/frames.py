@@ -8,6 +8,7 @@ from engine.acquisition.frame_id import spec_from_calibration, stamp_frame_id
 from engine.base.plan import Step
 from engine.calib.structure import Calibration
 from engine.errors import SacError
+from engine.geometry.plane_induced import FocalPlane
 from engine.patterns.sequence import PatternSequence
 from engine.pipeline.products import linear_light_codes
 from engine.projection.compose import compose_projector_frame, warp_to_region
@@ -19,16 +20,14 @@ class PlanFrames:
     dark: all off; floodlit: every virtual projector fully on (inside its region); coaxial: only
     the projector coaxial with ``probe_camera`` on (default: the central camera); trial t:
     pattern t's lit image. Everything is
-    composed for the focal plane ``depth_mm`` (tilted by ``tilt_deg`` = (rows, cols) degrees,
-    ``Calibration.at_depth``) and stamped with the step's
+    composed for the plan's ``focal_plane`` (``Calibration.at_plane``) and stamped with the step's
     frame-id code when the rig has a frame-id patch, checked or not, so the recorded frames do
     not depend on the verification mode. This is the one place the code is stamped.
     """
 
-    def __init__(self, calibration: Calibration, patterns: PatternSequence, *, depth_mm: float = 0.0,
-                 tilt_deg=(0.0, 0.0), probe_camera: int | None = None):
-        self.calibration = calibration.at_depth(depth_mm, tilt_rows_deg=float(tilt_deg[0]),
-                                                tilt_cols_deg=float(tilt_deg[1]))
+    def __init__(self, calibration: Calibration, patterns: PatternSequence, *,
+                 focal_plane: FocalPlane = FocalPlane(), probe_camera: int | None = None):
+        self.calibration = calibration.at_plane(focal_plane)
         self.patterns = patterns
         self.id_spec = spec_from_calibration(calibration)
         self.probe_camera = calibration.central_camera() if probe_camera is None else probe_camera

@@ -8,6 +8,7 @@ from engine.base.plan import Step
 from engine.calib.radiometric import Response, linearise
 from engine.calib.structure import Calibration
 from engine.errors import SacError
+from engine.geometry.plane_induced import FocalPlane
 from engine.patterns.sequence import PatternSequence
 from engine.recon.accumulator import ConfocalAccumulator
 from engine.recon.rectify import plan_rectification, rectify
@@ -37,8 +38,7 @@ class ConfocalListener:
     ----------
     calibration : the rig's calibration (at the reference plane).
     patterns : the pattern sequence the trials were lit with.
-    depth_mm : the focal plane the trials were composed for.
-    tilt_deg : its tilt (rows, cols) in degrees (``Calibration.at_depth``).
+    focal_plane : the plan's focal plane (depth, tilt), the one the trials were composed for.
     probe_camera : the camera whose coaxial share the plan's coaxial step measures.
     workers : threads for rectification.
 
@@ -49,13 +49,12 @@ class ConfocalListener:
     last_views : the most recent step's rectified views (overwritten).
     """
 
-    def __init__(self, calibration: Calibration, patterns: PatternSequence, *, depth_mm: float = 0.0,
-                 tilt_deg=(0.0, 0.0), workers: int = 2, probe_camera: int | None = None):
-        self.calibration = calibration.at_depth(depth_mm, tilt_rows_deg=float(tilt_deg[0]),
-                                                tilt_cols_deg=float(tilt_deg[1]))
-        self.tilt_deg = (float(tilt_deg[0]), float(tilt_deg[1]))
+    def __init__(self, calibration: Calibration, patterns: PatternSequence, *,
+                 focal_plane: FocalPlane = FocalPlane(), workers: int = 2,
+                 probe_camera: int | None = None):
+        self.calibration = calibration.at_plane(focal_plane)
+        self.focal_plane = focal_plane
         self.patterns = patterns
-        self.depth_mm = float(depth_mm)
         self.plan = plan_rectification(self.calibration)
         self.accumulator = ConfocalAccumulator.for_calibration(
             self.calibration, camera_valid=self.plan.valid, fill_fraction=patterns.fill)
@@ -65,6 +64,14 @@ class ConfocalListener:
         self.dark_views: np.ndarray | None = None
         self.steps_seen = 0
         self.probe_camera = calibration.central_camera() if probe_camera is None else probe_camera
+
+    @property
+    def depth_mm(self) -> float:
+        return float(self.focal_plane.depth_mm)
+
+    @property
+    def tilt_deg(self) -> tuple[float, float]:
+        return float(self.focal_plane.tilt_rows_deg), float(self.focal_plane.tilt_cols_deg)
 
     @property
     def last_views(self) -> np.ndarray:

@@ -124,7 +124,12 @@ def read_manifest(folder: Path) -> dict:
 
 
 def manifest_plan(data: dict) -> Plan:
-    return Plan.from_dict(data["plan"])
+    plan = data["plan"]
+    legacy = (data.get("acquisition") or {}).get("depth_mm") if isinstance(plan, dict) else None
+    if legacy is not None and "focal_plane" not in plan and "depth_mm" not in (plan.get("pattern") or {}):
+        # early GUI sessions kept the focal depth only in the manifest's acquisition block
+        plan = {**plan, "focal_plane": {"depth_mm": legacy}}
+    return Plan.from_dict(plan)
 
 
 def manifest_calibration(data: dict) -> Calibration:

@@ -58,8 +58,7 @@ def acquire_sweep(out, depths_mm: np.ndarray, *, calibration, plan_for_depth: Ca
         else:
             writer = SessionWriter.create(folder, plan, calibration, rig=rig_doc,
                                           acquisition={"options": options.to_dict(),
-                                                       "devices": devices,
-                                                       "depth_mm": float(depth)})
+                                                       "devices": devices})
         folders.append(folder)
         if writer.complete:
             writer.finish()

@@ -10,13 +10,10 @@ import numpy as np
 
 from engine.errors import SacError
 from engine.colour_bar import with_colour_bar
-from engine.geometry.plane_induced import pop_focal_plane, tilt_params
 from engine.imageio import to_display_u8, write_png
-from engine.patterns.sequence import from_params
-from engine.pipeline.listener import ConfocalListener
 from engine.pipeline.products import make_products
+from engine.pipeline.replay import replay_session
 from engine.sessions import manifest as mf
-from engine.sessions.reader import iter_frames, open_session
 from engine.sweep.band import measured_band, predicted_band
 from engine.sweep.depth_map import DepthMap, peak_depth
 from engine.sweep.stack import cross_sections, write_stack
@@ -32,22 +29,12 @@ MIN_CONFIDENCE = 0.3
 
 def session_cross_sections(folder) -> tuple[np.ndarray, np.ndarray, dict]:
     """(C / F of the central camera, confocal + SAP over SAP, pattern parameters) of one
-    session, read back from disk (read-only) exactly as ``sac reconstruct`` would."""
-    session = open_session(folder)
-    params = dict(session.plan.pattern)
-    depth_mm, tilt_deg = pop_focal_plane(params, what=f"session {Path(folder).name}")
-    if not params:
-        raise SacError(f"session {Path(folder).name} records no pattern parameters")
-    patterns = from_params(params)
-    listener = ConfocalListener(session.calibration, patterns, depth_mm=depth_mm, tilt_deg=tilt_deg)
-    try:
-        for step, frame in iter_frames(session):
-            listener.on_frame(step, frame)
-        products = make_products(listener, estimators=("normalized",))
-    finally:
-        listener.close()
+    session, read back from disk (read-only) by ``sac reconstruct``'s replay."""
+    listener = replay_session(folder)
+    products = make_products(listener, estimators=("normalized",))
     single, combined = cross_sections(products)
-    return single, combined, {**params, "depth_mm": depth_mm, **tilt_params(tilt_deg), "fill": patterns.fill,
+    return single, combined, {**listener.patterns.params, "depth_mm": listener.depth_mm,
+                              "tilt_deg": list(listener.tilt_deg), "fill": listener.patterns.fill,
                               "camera": products.camera}
 
 

@@ -30,9 +30,8 @@ def reconstruct(folder) -> dict:
     from engine.patterns.sequence import from_params
 
     session = open_session(folder)
-    params = dict(session.plan.pattern)
-    depth = params.pop("depth_mm")
-    listener = ConfocalListener(session.calibration, from_params(params), depth_mm=depth)
+    listener = ConfocalListener(session.calibration, from_params(session.plan.pattern),
+                                focal_plane=session.plan.focal_plane)
     try:
         for step, frame in iter_frames(session):
             listener.on_frame(step, frame)

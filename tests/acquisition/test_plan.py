@@ -3,6 +3,7 @@ import json
 import pytest
 
 from engine.base.plan import Plan
+from engine.geometry.plane_induced import FocalPlane
 from engine.errors import SacError
 
 
@@ -22,7 +23,7 @@ def test_order_kinds_and_ids():
 
 
 def test_round_trip_through_json():
-    plan = Plan(32, {"kind": "sinuous", "depth_mm": 0.0}, dark=True)
+    plan = Plan(32, {"kind": "sinuous"}, dark=True, focal_plane=FocalPlane(12.5, 2.0))
     again = Plan.from_dict(json.loads(json.dumps(plan.to_dict())))
     assert again == plan
     assert [s for s in again.steps()] == [s for s in plan.steps()]

@@ -153,7 +153,7 @@ def test_every_depth_is_a_session_with_the_patterns_refocused_there(sweep):
     frames = []
     for name, depth in zip(report["sessions"], DEPTHS):
         session = open_session(sweep["out"] / name)
-        assert session.plan.pattern["depth_mm"] == pytest.approx(depth)
+        assert session.plan.focal_plane.depth_mm == pytest.approx(depth)
         assert session.plan.trials == TRIALS and session.plan.floodlit
-        frames.append(session.manifest["acquisition"]["depth_mm"])
+        frames.append(session.manifest["plan"]["focal_plane"]["depth_mm"])
     assert frames == pytest.approx(DEPTHS.tolist())
