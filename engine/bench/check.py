@@ -19,7 +19,7 @@ import numpy as np
 
 from engine.acquisition.frame_id import FrameIdSpec, decode_frame_id, stamp_frame_id
 from engine.acquisition.timing import describe, interval_summary, latency_summary
-from engine.devices.ports import DeviceError
+from engine.base.ports import DeviceError
 from engine.errors import SacError
 
 SETTLE_MARGIN = 1.25

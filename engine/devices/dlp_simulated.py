@@ -9,7 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from engine.devices.ports import CapturedFrame, DeviceError, Presented, check_frame
+from engine.base.frames import check_frame
+from engine.base.ports import CapturedFrame, DeviceError, Presented
 from engine.projection.dlp import PLANES_PER_FRAME, bitplane_name, unpack_bitplanes
 
 

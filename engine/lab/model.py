@@ -14,13 +14,14 @@ from pathlib import Path
 
 import numpy as np
 
-from engine.acquisition.plan import Step
+from engine.base.plan import Step
 from engine.acquisition.sequencer import AcquisitionOptions
 from engine.calib.io import load_calibration
 from engine.calib.structure import Calibration
 from engine.base.ports import DeviceError
 from engine.devices.simulated import SimulatedRig
 from engine.errors import SacError
+from engine.geometry.plane_induced import FocalPlane
 from engine.lab.acquisition import LabAcquisition
 from engine.lab.devices import MirroredProjector
 from engine.lab.live import LatestSlot
@@ -256,7 +257,7 @@ class LabModel:
         lit, extract = patterns.trial(trial)
         pattern = np.where(extract, 1.0, np.where(lit, 0.5, 0.0)).astype(np.float32)
         depth = self.depth_mm if depth_mm is None else float(depth_mm)
-        frames = PlanFrames(calibration, patterns, depth_mm=depth)
+        frames = PlanFrames(calibration, patterns, focal_plane=FocalPlane(depth))
         frame = frames(Step(trial, "trial", trial, 0))
         return pattern, np.asarray(frame)[0]
 

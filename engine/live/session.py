@@ -22,6 +22,7 @@ from engine.acquisition.frame_id import stamp_frame_id
 from engine.base.plan import Step
 from engine.calib.structure import Calibration
 from engine.errors import SacError
+from engine.geometry.plane_induced import FocalPlane
 from engine.live.camera_space import plan_camera_space
 from engine.live.images import LiveImages, live_images
 from engine.live.schedule import check_window, pattern_of_trial
@@ -83,7 +84,7 @@ class LiveSession:
         """Aim the patterns and the reconstruction at the plane ``depth_mm``; the window
         starts again from the next trial."""
         self.depth_mm = float(depth_mm)
-        frames = PlanFrames(self.calibration, self.patterns, depth_mm=self.depth_mm)
+        frames = PlanFrames(self.calibration, self.patterns, focal_plane=FocalPlane(self.depth_mm))
         self._id_spec = frames.id_spec
         self._frames = [frames(Step(p, "trial", p, 0)) for p in range(len(self.patterns))]
         self.plan = plan_camera_space(self.calibration.at_depth(self.depth_mm), self.patterns,

@@ -11,8 +11,8 @@ from engine.bench.check import check_bench
 from engine.bench.devices import BenchFormats
 from engine.bench.schema import bench_from_specs, load_bench, save_bench
 from engine.acquisition.frame_id import FrameIdSpec, patch_as_seen
-from engine.calib.structure import FrameFormat
-from engine.devices.ports import CapturedFrame, Presented
+from engine.base.frames import FrameFormat
+from engine.base.ports import CapturedFrame, Presented
 from engine.errors import SacError
 
 
