@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import os
 import zlib
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -35,48 +36,65 @@ class LoopCamera:
 
     Parameters
     ----------
-    bench : the ``SimulatedBench`` whose optics render what the screen shows.
+    bench : the ``SimulatedBench`` whose optics render what the screen shows, or a callable
+        returning the current one (the operator moves the screen between stations).
     screen : ``() -> (frame (count, rows, cols), noise_key)``: what the projector shows now.
     camera : an unopened ``PylonCamera`` (Mono16, software trigger).
     folder : where the rendered frames are written for the emulator to read.
     fail_after : close the pylon device after this many captures (a camera lost mid-run).
+    late_at : at this capture, render what the screen showed at the capture before (a frame
+        that arrives late), once.
+
+    Exposure is the simulated sensor's (the emulator's own exposure does not scale a file).
     """
 
-    def __init__(self, bench, screen, camera, folder, *, fail_after: int | None = None):
-        self.bench, self.screen, self.camera = bench, screen, camera
+    def __init__(self, bench, screen, camera, folder, *, fail_after: int | None = None,
+                 late_at: int | None = None):
+        self._bench = bench if callable(bench) else (lambda: bench)
+        self.screen, self.camera = screen, camera
+        self.pylon = getattr(camera, "inner", camera)  # under the bench's controls wrapper
         self.folder = Path(folder)
         self.folder.mkdir(parents=True, exist_ok=True)
-        self.fail_after = fail_after
-        self.captures = 0
-        fmt = bench.rig.camera_format
-        self.frame_shape = fmt.array_shape
-        self.exposure_s = bench.rig.spec.camera.exposure_s
+        self.fail_after, self.late_at = fail_after, late_at
+        self.captures = self.injected = 0
+        self._previous = None
+        rig = self._bench().rig
+        self.frame_shape = rig.camera_format.array_shape
+        self.exposure_s = rig.spec.camera.exposure_s
         self.gain = 1.0
 
     def open(self) -> None:
         self.camera.open()
-        cam = self.camera._cam
-        self.camera._while_stopped(lambda: (setattr(cam.TestImageSelector, "Value", "Off"),
-                                            setattr(cam.ImageFileMode, "Value", "On")))
+        cam = self.pylon._cam
+        self.pylon._while_stopped(lambda: (setattr(cam.TestImageSelector, "Value", "Off"),
+                                           setattr(cam.ImageFileMode, "Value", "On")))
 
     def capture(self, *, timeout_s: float = 5.0):
+        cam = self.pylon._cam
         if self.fail_after is not None and self.captures >= self.fail_after:
-            cam = self.camera._cam
             if cam is not None and cam.IsOpen():
                 cam.StopGrabbing()
                 cam.Close()  # as if unplugged: the adapter must report it, not hang
         self.captures += 1
         frame, key = self.screen()
-        image = self.bench.render(frame, exposure_s=self.exposure_s, noise_key=key)
+        if self.captures == self.late_at and self._previous is not None:
+            (frame, key), self.injected = self._previous, self.injected + 1
+        self._previous = (frame, key)
+        image = self._bench().render(frame, exposure_s=self.exposure_s, noise_key=key)
         path = self.folder / f"lit_{self.captures % 2}.png"  # never the file being served
         assert cv2.imwrite(str(path), image[0], [cv2.IMWRITE_PNG_COMPRESSION, 1])
-        cam = self.camera._cam
         if cam is not None and cam.IsOpen():
-            self.camera._while_stopped(lambda: setattr(cam.ImageFilename, "Value", str(path)))
-        return self.camera.capture(timeout_s=timeout_s)
+            self.pylon._while_stopped(lambda: setattr(cam.ImageFilename, "Value", str(path)))
+        captured = self.camera.capture(timeout_s=timeout_s)
+        return replace(captured, exposure_s=self.exposure_s)
 
     def close(self) -> None:
         self.camera.close()
+
+    def __getattr__(self, name):  # pixel_format, trigger, control_ranges...: the camera's
+        if name.startswith("_") or name in ("camera", "pylon"):
+            raise AttributeError(name)
+        return getattr(self.camera, name)
 
 
 def frame_key(frame: np.ndarray) -> int:
