@@ -13,6 +13,8 @@ import json
 import sys
 from pathlib import Path
 
+from engine.cli.numbers import integer, number
+from engine.storage.limits import MAX_SETTLE_S, MAX_TIMEOUT_S
 from engine.cli.explain import add_command
 from engine.errors import SacError
 
@@ -127,14 +129,14 @@ def register(subparsers) -> None:
     new.add_argument("--camera", default=None,
                      help="opencv:SOURCE, folder:PATH or pylon:SERIAL; none: simulated")
     new.add_argument("--scene", default="soldier", help="scene of the simulated bench")
-    new.add_argument("--seed", type=int, default=0, help="noise seed of the simulated bench")
-    new.add_argument("--exposure-s", type=float, default=None, help="camera exposure in s")
-    new.add_argument("--gain", type=float, default=None, help="camera gain (camera's units)")
+    new.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="noise seed of the simulated bench")
+    new.add_argument("--exposure-s", type=number(positive=True, high=3600.0, unit="s"), default=None, help="camera exposure in s")
+    new.add_argument("--gain", type=number(low=0.0, high=1e6), default=None, help="camera gain (camera's units)")
     new.add_argument("--pixel-format", default=None, help="Mono8, Mono12, BayerRG8...")
     new.add_argument("--trigger", default=None, help="software, free or line1...")
-    new.add_argument("--settle-s", type=float, default=0.0, help="wait after each frame in s")
-    new.add_argument("--timeout-s", type=float, default=5.0, help="capture/present time-out in s")
-    new.add_argument("--retries", type=int, default=3, help="failed captures allowed per step")
+    new.add_argument("--settle-s", type=number(low=0.0, high=MAX_SETTLE_S, unit="s"), default=0.0, help="wait after each frame in s")
+    new.add_argument("--timeout-s", type=number(positive=True, high=MAX_TIMEOUT_S, unit="s"), default=5.0, help="capture/present time-out in s")
+    new.add_argument("--retries", type=integer(low=0, high=100), default=3, help="failed captures allowed per step")
     new.add_argument("--name", default=None, help="the bench's name (default: the file's stem)")
     new.add_argument("--force", action="store_true", help="replace an existing file")
     new.set_defaults(func=_new)
@@ -145,7 +147,7 @@ def register(subparsers) -> None:
     check = add_command(sub, "check", summary="open the devices, capture frame-id cards, print "
                         "latency, settle time and late frames", example="sac bench check lab.json")
     check.add_argument("file", help="the bench file (or a shipped name: simulated)")
-    check.add_argument("--cards", type=int, default=10, help="frame-id cards to show")
+    check.add_argument("--cards", type=integer(low=1, high=1024), default=10, help="frame-id cards to show")
     check.add_argument("--json", default=None, help="also write the measurements to this file")
     check.set_defaults(func=_check)
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])

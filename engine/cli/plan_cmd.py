@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import sys
 
+from engine.cli.numbers import number
 from engine.errors import SacError
 
 from engine.cli.explain import add_command
@@ -68,7 +69,7 @@ def register(subparsers) -> None:
                         "the pattern options are not used")
     p.add_argument("--depths", default="40,80",
                    help="with --calibration: further screen/board depths in mm, comma-separated")
-    p.add_argument("--square-mm", type=float, default=5.0,
+    p.add_argument("--square-mm", type=number(positive=True, high=1000.0, unit="mm"), default=5.0,
                    help="with --calibration: the checker board's square size, mm")
     p.add_argument("--no-radiometry", action="store_true",
                    help="with --calibration: no exposure bracket and projector ramp")

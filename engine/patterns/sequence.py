@@ -16,6 +16,7 @@ import cv2
 import numpy as np
 
 from engine.errors import SacError
+from engine.storage.limits import MAX_TRIALS, check_number
 from engine.patterns import designs, freeform
 from engine.patterns.grid import TileGrid, check_positive_int, check_shape_rc
 
@@ -171,6 +172,8 @@ def generate(family: str, *, shape_rc, trials: int | None = None, tile_px: int =
     if family not in FAMILIES:
         raise SacError(f"unknown pattern family {family!r} (expected one of {', '.join(FAMILIES)})")
     shape_rc = check_shape_rc(shape_rc)
+    if trials is not None:  # lazily rendered, but a tile matrix is N x T: bound N first
+        trials = int(check_number(trials, name="trials", low=1, high=MAX_TRIALS, integer=True))
     unknown = set(options) - _OPTIONS.get(family, set())
     if unknown:
         raise SacError(f"option {sorted(unknown)[0]!r} does not apply to the {family} family")
@@ -214,7 +217,8 @@ def generate(family: str, *, shape_rc, trials: int | None = None, tile_px: int =
         seq = dict(tile_row=partial(designs.pseudo_random_row, seed, n_tiles=T, fill=fill),
                    fill=fill)
     elif family == "permuted":
-        swaps = {k: None if options.get(k) is None else int(options[k])
+        swaps = {k: None if options.get(k) is None else
+                 int(check_number(options[k], name=k, low=0, high=10**6, integer=True))
                  for k in ("mix_rounds", "greedy_swaps")}
         params.update({k: v for k, v in swaps.items() if v is not None})
         matrix = designs.permuted_design(n, T, fill, seed=seed, **swaps)
@@ -226,9 +230,7 @@ def generate(family: str, *, shape_rc, trials: int | None = None, tile_px: int =
     elif family == "sinuous":
         blur = options.get("blur_px")
         if blur is not None:
-            blur = float(blur)
-            if not blur > 0:
-                raise SacError(f"blur_px must be > 0, got {blur}")
+            blur = float(check_number(blur, name="blur_px", positive=True, high=1000.0, unit="px"))
             params["blur_px"] = blur
         count = round(fill * shape_rc[0] * shape_rc[1])
         seq = dict(masks=partial(freeform.sinuous_masks, seed, tile_px=grid.tile_px, fill=fill,
@@ -255,7 +257,8 @@ def from_params(params: dict) -> PatternSequence:
         raise SacError("pattern params must be a dict with at least 'family' and 'shape_rc'")
     kwargs = dict(params)
     family = kwargs.pop("family")
-    kwargs["shape_rc"] = tuple(kwargs["shape_rc"])
+    if not isinstance(family, str):
+        raise SacError(f"pattern params: family must be a name, got {family!r}")
     return generate(family, **kwargs)
 
 

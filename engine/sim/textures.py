@@ -49,12 +49,20 @@ def leaves(size_mm, texel_mm, *, seed=0, coverage=0.45, albedo=(0.12, 0.42, 0.1)
     rows, cols = _grid(size_mm, texel_mm)
     alpha = np.zeros((rows, cols), np.uint8)
     leaf_px = leaf_mm / texel_mm
+    # The covered sum is updated inside each leaf's bounding box only: the same stopping
+    # point as taking alpha.mean() every leaf, without 10000 passes over a large texture.
+    covered, target = 0, coverage * 255.0 * rows * cols
     for _ in range(10000):
-        if alpha.mean() / 255.0 >= coverage:
+        if covered >= target:
             break
         centre = (int(rng.uniform(0, cols)), int(rng.uniform(0, rows)))
         axes = (int(leaf_px * rng.uniform(0.5, 1.0)), int(leaf_px * rng.uniform(0.2, 0.4)))
+        reach = max(axes) + 2
+        box = (slice(max(centre[1] - reach, 0), centre[1] + reach + 1),
+               slice(max(centre[0] - reach, 0), centre[0] + reach + 1))
+        before = int(alpha[box].sum(dtype=np.int64))
         cv2.ellipse(alpha, centre, axes, float(rng.uniform(0, 180)), 0, 360, 255, -1, cv2.LINE_AA)
+        covered += int(alpha[box].sum(dtype=np.int64)) - before
     shade = _noise((rows, cols), rng, scale_px=leaf_px / 3, amount=0.15)
     albedo_img = np.clip(_rgb(albedo)[None, None, :] * shade[..., None], 0, 1)
     return albedo_img.astype(np.float32), alpha.astype(np.float32) / 255.0
@@ -173,7 +181,7 @@ def make_texture(spec: dict, size_mm, texel_mm, *, where: str = "texture"):
     if not isinstance(spec, dict):
         raise SacError(f"field '{where}' must be an object")
     kind = spec.get("kind", "constant")
-    if kind not in TEXTURES:
+    if not isinstance(kind, str) or kind not in TEXTURES:
         raise SacError(f"field '{where}.kind': texture kind {kind!r} is not known "
                        f"(expected one of: {', '.join(TEXTURES)})")
     f = Fields(spec, where, known=OPTIONS[kind] | {"kind"})
