@@ -80,7 +80,9 @@ def test_calibration_files(tmp_path_factory, raw):
 
     def valid(calibration):
         assert all_finite(calibration.to_dict())
-        calibration.at_depth(10.0)  # usable downstream, not only parsed
+        # usable downstream, not only parsed: refocus to a tenth of the way to the devices
+        moved = calibration.at_depth(0.1 * calibration.focal_distance_mm)
+        assert all(np.isfinite(np.asarray(d.frame_from_ref)).all() for d in moved.projectors)
 
     run_case("calibration", lambda: load_calibration(path, rig_name="demo"), valid)
     assert os.listdir(folder) == ["calib.json"]
