@@ -16,7 +16,7 @@ import cv2
 import numpy as np
 
 from engine.errors import SacError
-from engine.storage.limits import MAX_TRIALS, check_number
+from engine.storage.limits import check_memory, check_number
 from engine.patterns import designs, freeform
 from engine.patterns.grid import TileGrid, check_positive_int, check_shape_rc
 
@@ -172,8 +172,8 @@ def generate(family: str, *, shape_rc, trials: int | None = None, tile_px: int =
     if family not in FAMILIES:
         raise SacError(f"unknown pattern family {family!r} (expected one of {', '.join(FAMILIES)})")
     shape_rc = check_shape_rc(shape_rc)
-    if trials is not None:  # lazily rendered, but a tile matrix is N x T: bound N first
-        trials = int(check_number(trials, name="trials", low=1, high=MAX_TRIALS, integer=True))
+    if trials is not None:  # rendered lazily; the permuted family's N x T matrix is checked below
+        trials = int(check_number(trials, name="trials", low=1, high=10**7, integer=True))
     unknown = set(options) - _OPTIONS.get(family, set())
     if unknown:
         raise SacError(f"option {sorted(unknown)[0]!r} does not apply to the {family} family")
@@ -221,6 +221,7 @@ def generate(family: str, *, shape_rc, trials: int | None = None, tile_px: int =
                  int(check_number(options[k], name=k, low=0, high=10**6, integer=True))
                  for k in ("mix_rounds", "greedy_swaps")}
         params.update({k: v for k, v in swaps.items() if v is not None})
+        check_memory(4.0 * n * T, what=f"a permuted design of {n} trials x {T} tiles")
         matrix = designs.permuted_design(n, T, fill, seed=seed, **swaps)
         matrix.setflags(write=False)
         seq = dict(tile_row=matrix.__getitem__, fill=float(matrix[0].mean()))
