@@ -1,0 +1,105 @@
+"""Every ``sac`` command of README.md runs as written, from a fresh folder, and makes what the
+README says it makes; each has a --help with an example.
+
+The commands run through bash exactly as the README spells them (``.venv/bin/sac`` is a shim
+for this checkout's ``python -m engine.cli.main``). A few are shortened so the test stays quick:
+each shortening below is an exact text replacement that must match, so a README edit cannot
+silently lengthen the test.
+"""
+
+import os
+import re
+import shlex
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+PREFIX = ".venv/bin/sac "
+
+# Shortenings (README text -> what runs): fewer trials and depths, same commands and folders.
+SHORTER = {
+    "sac demo --scene soldier --out out/demo": "sac demo --scene soldier --out out/demo --trials 8",
+    "--trials 32 --tile-px 16 \\\n    --margin-px 2 --depth-mm 0 --out out/session":
+        "--trials 8 --tile-px 16 \\\n    --margin-px 2 --depth-mm 0 --out out/session",
+    "sac calibrate --rig demo --out out/calib.json":
+        "sac calibrate --rig demo --out out/calib.json --depths 40 --no-radiometry",
+    "--calib out/calib.json --out out/demo-measured": "--calib out/calib.json --out out/demo-measured --trials 8",
+    "--depths=-30:30:3 --pattern pseudo-random \\\n    --trials 12": "--depths=-6:6:6 --pattern pseudo-random \\\n    --trials 4",
+}
+# What the README says each command makes, checked after it ran.
+MAKES = {
+    "simulate": ["out/sim/camera.tif", "out/sim/camera.png", "out/sim/made-by.json"],
+    "patterns": ["out/strip.png"],
+    "demo --scene soldier": ["out/demo/contact-sheet.png", "out/demo/report.json"],
+    "acquire --rig": ["out/session/manifest.json"],
+    "reconstruct": ["out/recon/contact-sheet.png", "out/recon/report.json"],
+    "plan": ["out/plan/manifest.json"],
+    "calibrate": ["out/calib.json"],
+    "demo --scene blocks": ["out/demo-measured/report.json"],
+    "sweep": ["out/sweep/stack.tif", "out/sweep/depth-map.tif", "out/sweep/depth-map.png"],
+}
+
+
+def readme_commands(text: str) -> list[str]:
+    """The ``.venv/bin/sac`` command lines of the README's bash blocks, continuations joined."""
+    commands = []
+    for block in re.findall(r"```bash\n(.*?)```", text, flags=re.S):
+        for command in re.split(r"(?<!\\)\n", block):
+            if command.startswith(PREFIX):
+                commands.append(command)
+    return commands
+
+
+TEXT = README.read_text()
+for before in SHORTER:
+    assert before in TEXT, f"README no longer says {before!r}: update SHORTER in {__file__}"
+SHORT = TEXT
+for before, after in SHORTER.items():
+    SHORT = SHORT.replace(before, after)
+COMMANDS = readme_commands(SHORT)
+
+
+@pytest.fixture(scope="module")
+def bench_folder(tmp_path_factory) -> Path:
+    folder = tmp_path_factory.mktemp("readme")
+    shim = folder / ".venv" / "bin" / "sac"
+    shim.parent.mkdir(parents=True)
+    shim.write_text(f"#!/bin/sh\nexec {shlex.quote(sys.executable)} -m engine.cli.main \"$@\"\n")
+    shim.chmod(0o755)
+    return folder
+
+
+def run(command: str, cwd: Path) -> subprocess.CompletedProcess:
+    env = {**os.environ, "PYTHONPATH": str(ROOT)}
+    return subprocess.run(["bash", "-c", command], cwd=cwd, env=env, capture_output=True, text=True)
+
+
+def test_the_readme_lists_the_command_line():
+    assert len(COMMANDS) >= 12
+    assert all(c.split()[1] for c in COMMANDS)
+
+
+def test_every_readme_command_runs_as_written_and_makes_what_it_says(bench_folder):
+    for command in COMMANDS:  # in order: later commands read what earlier ones wrote
+        result = run(command, bench_folder)
+        assert result.returncode == 0, f"{command}\n{result.stderr[-2000:]}"
+        words = command[len(PREFIX):]
+        for key, files in MAKES.items():
+            if words.startswith(key):
+                for name in files:
+                    assert (bench_folder / name).is_file(), f"{command}: no {name}"
+        said = re.search(r"# shipped (rigs|scenes): (.*)$", command)
+        if said:  # the comment lists exactly what the command prints
+            listed = {line.split()[0] for line in result.stdout.splitlines()}
+            assert listed == {n.strip() for n in said.group(2).split(",")}, command
+
+
+@pytest.mark.parametrize("name", sorted({c[len(PREFIX):].split()[0] for c in readme_commands(TEXT)}))
+def test_every_readme_command_has_help_with_an_example(name):
+    result = subprocess.run([sys.executable, "-m", "engine.cli.main", name, "--help"],
+                            capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    assert result.returncode == 0 and f"  sac {name}" in result.stdout.split("example:")[-1]
