@@ -10,6 +10,9 @@
    (update + rectify the sums + estimator + confocal SAP).
 3. Sliding-window cost per trial at W = 16, 64, 256 (it must not grow with W).
 
+Frames are handed over to the window (``keep=True``, as a camera that allocates each frame; a
+driver that reuses its buffers costs one frame copy more at bin 1).
+
 Timing: the candidates of each comparison run interleaved, one call each per round, each
 keeps its best round (load from other processes hits them alike).
 
@@ -102,9 +105,11 @@ def paper_rig(rounds: int) -> None:
     runs = {}
     for b in (1, 2):
         for window in (None, 32):
-            live = LiveAccumulator(plans[b], window=window)
-            feed = Trials(frames, patterns)
-            runs[f"b{b} W{window}"] = (lambda live=live, feed=feed: live.add_trial(*feed.next()))
+            for sums in ("pattern", "class"):
+                live = LiveAccumulator(plans[b], window=window, sums=sums)
+                feed = Trials(frames, patterns)
+                runs[(b, window, sums)] = (lambda live=live, feed=feed:
+                                           live.add_trial(*feed.next(), keep=True))
     feed_today = Trials(frames, patterns)
 
     def today_trial():
@@ -121,14 +126,16 @@ def paper_rig(rounds: int) -> None:
           f"{cal.camera_format.shape_rc[0]} uint16 frame; frame copy {t['copy']:.2f} ms")
     print(f"  today's path (warp every view, then accumulate): {t['today']:.2f} ms = "
           f"{t['today'] / t['copy']:.1f}x a frame copy")
-    for name, label in (("b1 WNone", "camera space, full resolution, all trials"),
-                        ("b1 W32", "camera space, full resolution, window of 32"),
-                        ("b2 WNone", "camera space, 2x2 binned, all trials"),
-                        ("b2 W32", "camera space, 2x2 binned, window of 32")):
+    for (b, window, sums), _ in runs.items():
+        label = (f"camera space, {'full resolution' if b == 1 else '2x2 binned'}, "
+                 f"{'all trials' if window is None else f'window of {window}'}, {sums} sums")
+        name = (b, window, sums)
         print(f"  {label}: {t[name]:.2f} ms = {t[name] / t['copy']:.1f}x a frame copy, "
               f"{t['today'] / t[name]:.1f}x faster than today's path")
-    best = min(runs, key=t.get)
-    print(f"  best per-trial update ({best}): {t[best] / t['copy']:.1f}x a frame copy (goal <= 3x)")
+    for b in (1, 2):
+        name = min((k for k in runs if k[0] == b and k[1] == 32), key=t.get)
+        print(f"  best windowed update at bin {b} ({name[2]} sums): {t[name] / t['copy']:.1f}x a "
+              f"frame copy (goal <= 3x)")
     differences(cal, patterns, frames, plans)
 
 
@@ -168,6 +175,8 @@ def high_speed(rounds: int) -> None:
     feed = Trials(frames, patterns)
     batch = LiveAccumulator(plan)
     feed_b = Trials(frames, patterns)
+    klass = LiveAccumulator(plan, window=32, sums="class")
+    feed_c = Trials(frames, patterns)
     today = today_stream(cal)
     feed_t = Trials(frames, patterns)
     masks = [patterns.trial(p) for p in range(len(patterns))]
@@ -178,15 +187,19 @@ def high_speed(rounds: int) -> None:
 
     for _ in range(40):
         live.add_trial(*feed.next())
-    t = interleaved_ms({"copy": frames[0].copy, "window": lambda: live.add_trial(*feed.next()),
+        klass.add_trial(*feed_c.next())
+    t = interleaved_ms({"copy": frames[0].copy,
+                        "window": lambda: live.add_trial(*feed.next(), keep=True),
                         "batch": lambda: batch.add_trial(*feed_b.next()), "today": today_trial,
-                        "display": lambda: live_images(live)}, rounds)
+                        "class": lambda: klass.add_trial(*feed_c.next(), keep=True),
+                        "display": lambda: live_images(live),
+                        "display_class": lambda: live_images(klass)}, rounds)
     today.close()
     # sustained rate: many trials back to back, as a camera would deliver them
     n = 2000
     start = time.perf_counter()
     for _ in range(n):
-        live.add_trial(*feed.next())
+        live.add_trial(*feed.next(), keep=True)
     sustained = n / (time.perf_counter() - start)
     print(f"1-megapixel high-speed frame (1024x1024 uint16, 16 views of 256x256): frame copy "
           f"{t['copy']:.3f} ms")
@@ -194,14 +207,17 @@ def high_speed(rounds: int) -> None:
           f"{sustained:.0f} trials/s sustained over {n} trials (goal >= 1000); all-trials update "
           f"{t['batch']:.3f} ms; today's path {t['today']:.2f} ms = {1e3 / t['today']:.0f} trials/s")
     px = sum((r.stop - r.start) * (c.stop - c.start) for _, r, c in plan.tiles)
-    # subtract (2 + 2 read, 4 written) + 3 accumulations of the float32 difference into float32
-    # sums (4 + 4 read, 4 written, + 1 mask byte for two of them)
-    touched = px * (8 + 3 * 12 + 2) / 2**20
-    print(f"  bound: memory traffic of one subtraction and three accumulations over the "
-          f"{px / 1e6:.2f} M pixels the views own: {touched:.0f} MB per trial against 4 MB for "
-          f"a frame copy ({t['window'] / t['copy']:.1f}x a frame copy in time)")
-    print(f"  display: rectify the sums + estimator + confocal SAP {t['display']:.1f} ms; latency "
-          f"from a trial's frame to the updated image {t['window'] + t['display']:.1f} ms")
+    # saturation max (2) + accumulate the new frame into its pattern's float32 sum and subtract
+    # the old one from it (2 + 4 read, 4 written, twice)
+    touched = px * (2 + 2 * 10) / 2**20
+    print(f"  bound: memory traffic of the saturation check, one accumulation and one subtraction over "
+          f"the {px / 1e6:.2f} M pixels the views own: {touched:.0f} MB per trial against 4 MB "
+          f"for a frame copy ({t['window'] / t['copy']:.1f}x a frame copy in time)")
+    print(f"  display (pattern sums): form the estimator sums, rectify, estimator, confocal SAP "
+          f"{t['display']:.1f} ms; latency from a trial's frame to the updated image "
+          f"{t['window'] + t['display']:.1f} ms")
+    print(f"  with class sums instead: update {t['class']:.3f} ms = {1e3 / t['class']:.0f} trials/s, "
+          f"display {t['display_class']:.1f} ms, latency {t['class'] + t['display_class']:.1f} ms")
     # a 16-pattern plan: its period divides every window below
     window_cost(cal, generate("permuted", shape_rc=cal.ref_shape_rc, trials=16, tile_px=16,
                               margin_px=2), frames, rounds)
@@ -223,7 +239,7 @@ def window_cost(cal, patterns, frames, rounds: int) -> None:
         for W, live in lives.items():
             start = time.perf_counter()
             for _ in range(block):
-                live.add_trial(*feeds[W].next())
+                live.add_trial(*feeds[W].next(), keep=True)
             best[W] = min(best[W], (time.perf_counter() - start) / block * 1e3)
     print("  sliding window cost per trial: " + ", ".join(
         f"W={W} {best[W]:.3f} ms ({lives[W].ring_bytes / 2**20:.0f} MB ring)" for W in lives)
@@ -231,7 +247,7 @@ def window_cost(cal, patterns, frames, rounds: int) -> None:
           "is what grows)")
 
 
-def main(rounds: int = 30) -> None:
+def main(rounds: int = 60) -> None:
     import os
     print(f"CPU: {cpu_model()}, {os.cpu_count()} cores; OpenCV threads {cv2.getNumThreads()}; "
           f"load average {os.getloadavg()[0]:.1f} (other processes share the cores)")
@@ -240,4 +256,4 @@ def main(rounds: int = 30) -> None:
 
 
 if __name__ == "__main__":
-    main(int(sys.argv[1]) if len(sys.argv) > 1 else 30)
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 60)

@@ -62,7 +62,7 @@ def _live(args) -> int:
                         tile_px=args.tile_px, margin_px=args.margin_px, fill=args.fill, seed=args.seed)
     session = LiveSession(cal, patterns, source, window=args.window, depth_mm=args.depth_mm,
                           rate_hz=args.rate_hz, bin_factor=args.bin, ring=args.ring,
-                          estimator=args.estimator, dlp=args.dlp)
+                          estimator=args.estimator, dlp=args.dlp, sums=args.sums)
     (out / "video").mkdir(parents=True, exist_ok=True)
     progress = ProgressLine(args.frames, label="sac live", unit="trials", enabled=not args.quiet)
     writer, shown, white = None, [], None
@@ -145,6 +145,9 @@ def register(subparsers) -> None:
                    help="trial rate of the simulated camera, Hz (the trials' time stamps)")
     p.add_argument("--bin", type=integer(low=1, high=2), default=1,
                    help="camera-space binning, 1 or 2 (2: a quarter of the work, half the resolution)")
+    p.add_argument("--sums", default="pattern", choices=("pattern", "class"),
+                   help="keep frames summed per pattern (one pass a trial, 3N per image) or the "
+                        "estimator sums (three passes a trial, none per image)")
     p.add_argument("--estimator", default="differential", choices=ESTIMATORS,
                    help="confocal estimator (the floodlit is synthesised from the window)")
     p.add_argument("--dlp", default=None, choices=("dlpc350", "dlpc900", "rgb"),

@@ -42,8 +42,9 @@ class LiveConfocal:
         self._lock = threading.Lock()
         self.images_made = 0
         self._made_times: list[float] = []
+        # an image every few trials: the estimator sums kept per trial are cheaper here
         self.session = LiveSession(calibration, patterns, self._replay, window=window,
-                                   depth_mm=depth_mm, estimator=estimator)
+                                   depth_mm=depth_mm, estimator=estimator, sums="class")
         self._thread = threading.Thread(target=self._run, name="sac-live-confocal", daemon=True)
         self._thread.start()
 

@@ -60,11 +60,13 @@ class LiveSession:
     window : W, a multiple of P. rate_hz : trials per second (the trials' time stamps).
     bin_factor : camera-space binning (1 or 2). ring : raw frames kept in memory.
     dlp : a DLP bit-plane order when a DLP plays the patterns as bit-planes (recorded per trial).
+    sums : "pattern" or "class" (:class:`~engine.live.window.LiveAccumulator`).
     """
 
     def __init__(self, calibration: Calibration, patterns: PatternSequence, capture: Capture, *,
                  window: int, depth_mm: float = 0.0, rate_hz: float = 100.0, bin_factor: int = 1,
-                 ring: int = 0, estimator: str = "differential", dlp: str | None = None):
+                 ring: int = 0, estimator: str = "differential", dlp: str | None = None,
+                 sums: str = "pattern"):
         if not rate_hz > 0:
             raise SacError(f"rate_hz={rate_hz} must be positive")
         if int(ring) < 0:
@@ -72,6 +74,7 @@ class LiveSession:
         self.calibration, self.patterns, self.capture = calibration, patterns, capture
         self.window = check_window(window, len(patterns))
         self.rate_hz, self.bin_factor, self.estimator = float(rate_hz), int(bin_factor), estimator
+        self.sums = sums
         self.dlp = None if dlp is None else {"order": dlp}
         self.ring: deque[RingFrame] = deque(maxlen=int(ring) or None) if ring else deque(maxlen=0)
         self.trial = 0
@@ -90,7 +93,8 @@ class LiveSession:
         self.plan = plan_camera_space(self.calibration.at_depth(self.depth_mm), self.patterns,
                                       bin_factor=self.bin_factor)
         self.live = LiveAccumulator(self.plan, window=self.window, linearize=self._linearize,
-                                    fill_fraction=self.patterns.fill, response=self.response)
+                                    fill_fraction=self.patterns.fill, response=self.response,
+                                    sums=self.sums)
 
     def projector_frame(self, trial: int) -> np.ndarray:
         frame = self._frames[pattern_of_trial(trial, len(self.patterns))]
@@ -112,7 +116,8 @@ class LiveSession:
         time_s = t / self.rate_hz
         frames = np.asarray(self.capture(self.projector_frame(t), trial=t, time_s=time_s))
         start = time.perf_counter()
-        self.live.add_trial(frames, p)
+        # a capture returns a frame nobody writes into again: the window keeps it as it is
+        self.live.add_trial(frames, p, keep=True)
         self.update_s += time.perf_counter() - start
         if self.ring.maxlen:
             self.ring.append(RingFrame(t, p, time_s, self.depth_mm, self.bitplane(t), frames.copy()))

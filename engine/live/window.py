@@ -1,11 +1,17 @@
 """Live confocal sums over all trials or over a sliding window of the last W trials.
 
-A trial adds its (binned) camera frame to three camera-space sums: all trials, extracted, dark
-(the margin sum is their difference). With a window, the trial that leaves is subtracted: its
-frame waits in a ring of W frames (the only memory that grows with W). When it was lit by the
-same pattern as the trial that arrives (a cyclic schedule whose period divides W), one
-difference image is accumulated instead of two frames, so the windowed update costs one pass
-more than the unwindowed one, whatever W.
+A trial adds its (binned) camera frame to the sum of the frames lit by its own pattern, ``A_p``
+(one unmasked pass over the pixels the views own). The estimator sums are masked sums of these,
+``S1 = sum_p m_p A_p``, ``S0 = sum_p (1 - L_p) A_p``, ``Sa = sum_p A_p``, formed only when an
+image is made (3 P passes then, none per trial): a trial costs one pass instead of three. With
+a window, the trial that leaves is subtracted from its pattern's sum (one pass more): its frame
+waits in a ring of W frames, the only memory that grows with W; the P pattern sums take
+P frames of float32.
+
+``sums="class"`` keeps the three estimator sums themselves instead (three masked passes per
+trial, none per image; with a window, one difference image when the leaving trial had the same
+pattern): cheaper when images are wanted more often than every 3 P / 2 trials (the GUI
+replaying frames), dearer at camera rates.
 
 Exactness: integer frames make integer sums, which float32 holds exactly below 2**24 (W x the
 largest camera value), so a window's sums equal the batch sums of the same W trials bit for
@@ -25,6 +31,9 @@ from engine.live.camera_space import (CameraSpacePlan, bin_frames, count_weights
 from engine.recon.accumulator import ConfocalAccumulator
 from engine.recon.rectify import Linearize
 
+#: The pattern sums live in memory: a bound against plans too large for live mode.
+MAX_PATTERN_SUMS_BYTES = 4 * 2**30
+
 
 class LiveAccumulator:
     """Camera-space confocal sums, per trial, optionally over the last ``window`` trials.
@@ -43,7 +52,7 @@ class LiveAccumulator:
 
     def __init__(self, plan: CameraSpacePlan, *, window: int | None = None,
                  linearize: Linearize | None = None, fill_fraction: float | None = None,
-                 response: tuple[float, float] | None = None):
+                 response: tuple[float, float] | None = None, sums: str = "pattern"):
         if window is not None and int(window) < 1:
             raise SacError(f"window={window}: a sliding window holds at least one trial")
         self.plan = plan
@@ -52,12 +61,23 @@ class LiveAccumulator:
         if response is not None and linearize is not None:
             raise SacError("give either linearize (per frame) or an affine response, not both")
         self.response = None if response is None else (float(response[0]), float(response[1]))
+        if sums not in ("pattern", "class"):
+            raise SacError(f"sums={sums!r} must be 'pattern' or 'class'")
+        self.sums = sums
         shape = plan.binned_shape
+        P = plan.pattern_count
+        if sums == "pattern" and P * int(np.prod(shape)) * 4 > MAX_PATTERN_SUMS_BYTES:
+            raise SacError(f"{P} patterns of {shape[1]}x{shape[2]} camera pixels need "
+                           f"{P * int(np.prod(shape)) * 4 / 2**30:.1f} GiB of pattern sums: use "
+                           "fewer patterns in the live plan, or bin 2")
+        # frames summed per pattern (sums "pattern"), or the estimator sums kept (sums "class")
+        self._A = np.zeros((P, *shape), np.float32) if sums == "pattern" else None
         self._S = {name: np.zeros(shape, np.float32) for name in ("Sa", "S1", "S0")}
         self._n1 = np.zeros(plan.ref_shape_rc, np.int32)
         self._n0 = np.zeros(plan.ref_shape_rc, np.int32)
         self._lit_sum = 0.0
         self._count = 0          # trials in the sums
+        self._per_pattern = np.zeros(P, int)   # of which, lit by each pattern
         self.trials_seen = 0     # trials ever added
         self._sat = np.zeros(shape, np.uint16)
         self._sat_trials = 0     # trials in the sums with a saturated pixel
@@ -65,7 +85,8 @@ class LiveAccumulator:
         self._ring_pattern = np.full(self.window or 0, -1, int)
         self._ring_hot: dict[int, np.ndarray] = {}
         self._spare: np.ndarray | None = None
-        self._diff = np.empty(shape, np.float32)
+        self._ring_ours = np.zeros(self.window or 0, bool)   # ring buffers we may reuse
+        self._diff: np.ndarray | None = None
         self._weights: dict | None = None   # count_weights of the current counts
         self._acc = ConfocalAccumulator.for_calibration(plan.calibration, camera_valid=plan.ref_valid,
                                                         fill_fraction=fill_fraction)
@@ -80,10 +101,10 @@ class LiveAccumulator:
         """Memory held for the window (W binned frames)."""
         return sum(a.nbytes for a in self._ring if a is not None)
 
-    def _prepared(self, frames: np.ndarray) -> tuple[np.ndarray, np.ndarray | None]:
+    def _prepared(self, frames: np.ndarray, keep: bool) -> tuple[np.ndarray, np.ndarray | None]:
         """Binned (and linearised) frames, in the spare buffer when a window keeps them;
         and the binned saturation mask or None."""
-        frames = np.asarray(frames)
+        frames = original = np.asarray(frames)
         if frames.shape != self.plan.frame_shape:
             raise SacError(f"trial {self.trials_seen}: camera frame array has shape {frames.shape}, "
                            f"expected {self.plan.frame_shape} (count, rows, cols)")
@@ -94,58 +115,60 @@ class LiveAccumulator:
             frames = frames.astype(np.float32, copy=False)
         if frames.dtype.kind == "f" and not np.isfinite(frames.sum()):
             raise SacError(f"trial {self.trials_seen}: frame holds non-finite values")
-        if self.window is None:
+        if self.window is None or (keep and self.plan.bin_factor == 1 and frames is original):
             return bin_frames(frames, self.plan), hot
         if self._spare is None or self._spare.dtype != frames.dtype:
             self._spare = np.empty(self.plan.binned_shape, frames.dtype)
         return bin_frames(frames, self.plan, out=self._spare), hot
 
-    def _apply(self, frames: np.ndarray, p: int, sign: int) -> None:
-        S = self._S
-        ext, dark = self.plan.extract_u8[p], self.plan.dark_u8[p]
+    def _apply(self, frames: np.ndarray, p: int, sign: int, *, counts: bool = True) -> None:
+        """Add (sign +1) or subtract (-1) ``frames`` to pattern ``p``'s sum; ``counts`` False
+        when a trial of the same pattern leaves as this one arrives (counts unchanged)."""
+        if self._A is not None:
+            targets = ((self._A[p], None),)
+        else:
+            targets = ((self._S["Sa"], None), (self._S["S1"], self.plan.extract_u8[p]),
+                       (self._S["S0"], self.plan.dark_u8[p]))
         for i, rows, cols in self.plan.tiles:
-            f, e, d = frames[i, rows, cols], ext[i, rows, cols], dark[i, rows, cols]
-            Sa, S1, S0 = S["Sa"][i, rows, cols], S["S1"][i, rows, cols], S["S0"][i, rows, cols]
-            if sign > 0:
-                cv2.accumulate(f, Sa)
-                cv2.accumulate(f, S1, mask=e)
-                cv2.accumulate(f, S0, mask=d)
-            else:
-                cv2.subtract(Sa, f, dst=Sa, dtype=cv2.CV_32F)
-                cv2.subtract(S1, f, dst=S1, mask=e, dtype=cv2.CV_32F)
-                cv2.subtract(S0, f, dst=S0, mask=d, dtype=cv2.CV_32F)
-        self._n1 += sign * self.plan.ref_extract[p]
-        self._n0 += sign * self.plan.ref_dark[p]
-        self._lit_sum += sign * float(self.plan.lit_fraction[p])
-        self._count += sign
-        self._weights = None
+            f = frames[i, rows, cols]
+            for target, mask in targets:
+                t, m = target[i, rows, cols], None if mask is None else mask[i, rows, cols]
+                if sign > 0:
+                    cv2.accumulate(f, t, mask=m)
+                else:
+                    cv2.subtract(t, f, dst=t, mask=m, dtype=cv2.CV_32F)
+        if counts:
+            self._n1 += sign * self.plan.ref_extract[p]
+            self._n0 += sign * self.plan.ref_dark[p]
+            self._lit_sum += sign * float(self.plan.lit_fraction[p])
+            self._count += sign
+            self._per_pattern[p] += sign
+            self._weights = None
 
-    def add_trial(self, frames: np.ndarray, pattern: int) -> None:
+    def add_trial(self, frames: np.ndarray, pattern: int, *, keep: bool = False) -> None:
         """Add one trial's raw camera frames (count, rows, cols), lit by pattern ``pattern``
-        of the plan; with a full window, the oldest trial leaves."""
+        of the plan; with a full window, the oldest trial leaves. ``keep`` True lets the window
+        hold ``frames`` itself instead of a copy (the caller never writes into it again)."""
         p = int(pattern)
         if not 0 <= p < self.plan.pattern_count:
             raise SacError(f"trial {self.trials_seen}: pattern {pattern} is not one of the "
                            f"plan's {self.plan.pattern_count} patterns")
-        new, hot = self._prepared(frames)
+        new, hot = self._prepared(frames, keep)
+        ours = new is not frames
+        if new is self._spare:
+            self._spare = None        # it joins the ring below
         if self.window is None:
             self._apply(new, p, +1)
         else:
             slot = self.trials_seen % self.window
             old, p_old = self._ring[slot], int(self._ring_pattern[slot])
-            if old is not None and p_old == p and old.dtype == new.dtype:
-                # same masks: one difference image instead of adding and subtracting
-                ext, dark, S = self.plan.extract_u8[p], self.plan.dark_u8[p], self._S
-                for i, rows, cols in self.plan.tiles:
-                    diff = self._diff[i, rows, cols]
-                    cv2.subtract(new[i, rows, cols], old[i, rows, cols], dst=diff, dtype=cv2.CV_32F)
-                    cv2.accumulate(diff, S["Sa"][i, rows, cols])
-                    cv2.accumulate(diff, S["S1"][i, rows, cols], mask=ext[i, rows, cols])
-                    cv2.accumulate(diff, S["S0"][i, rows, cols], mask=dark[i, rows, cols])
+            same = old is not None and p_old == p   # a cyclic schedule whose period divides W
+            if same and self._A is None:
+                self._class_difference(new, old, p)
             else:
+                self._apply(new, p, +1, counts=not same)
                 if old is not None:
-                    self._apply(old, p_old, -1)
-                self._apply(new, p, +1)
+                    self._apply(old, p_old, -1, counts=not same)
             old_hot = self._ring_hot.pop(slot, None)
             if old is not None and old_hot is not None:
                 self._sat -= old_hot
@@ -153,16 +176,44 @@ class LiveAccumulator:
             if hot is not None:
                 self._ring_hot[slot] = hot
             # the arriving frame's buffer joins the ring; the leaving one becomes the spare
-            self._ring[slot], self._spare = new, old
+            self._ring[slot] = new
+            if old is not None and self._ring_ours[slot]:
+                self._spare = old     # only a buffer of ours is written into again
+            self._ring_ours[slot] = ours
             self._ring_pattern[slot] = p
         if hot is not None:
             self._sat += hot
             self._sat_trials += 1
         self.trials_seen += 1
 
+    def _class_difference(self, new: np.ndarray, old: np.ndarray, p: int) -> None:
+        """Class sums, same pattern in and out: one difference image, three masked passes."""
+        ext, dark, S = self.plan.extract_u8[p], self.plan.dark_u8[p], self._S
+        if self._diff is None:
+            self._diff = np.empty(self.plan.binned_shape, np.float32)
+        for i, rows, cols in self.plan.tiles:
+            diff = self._diff[i, rows, cols]
+            cv2.subtract(new[i, rows, cols], old[i, rows, cols], dst=diff, dtype=cv2.CV_32F)
+            cv2.accumulate(diff, S["Sa"][i, rows, cols])
+            cv2.accumulate(diff, S["S1"][i, rows, cols], mask=ext[i, rows, cols])
+            cv2.accumulate(diff, S["S0"][i, rows, cols], mask=dark[i, rows, cols])
+
     def camera_sums(self) -> dict:
-        """The camera-space sums (views into the live state) and reference-space counts."""
-        return {**self._S, "n1": self._n1, "n0": self._n0, "N": self._count}
+        """The estimator sums in camera space, formed now from the pattern sums (3 passes per
+        pattern), and the reference-space counts. The arrays are reused by the next call."""
+        S = self._S
+        if self._A is None:
+            return {**S, "n1": self._n1, "n0": self._n0, "N": self._count}
+        for arr in S.values():
+            arr.fill(0)
+        for p in np.flatnonzero(self._per_pattern):
+            A, ext, dark = self._A[p], self.plan.extract_u8[p], self.plan.dark_u8[p]
+            for i, rows, cols in self.plan.tiles:
+                a = A[i, rows, cols]
+                cv2.accumulate(a, S["Sa"][i, rows, cols])
+                cv2.accumulate(a, S["S1"][i, rows, cols], mask=ext[i, rows, cols])
+                cv2.accumulate(a, S["S0"][i, rows, cols], mask=dark[i, rows, cols])
+        return {**S, "n1": self._n1, "n0": self._n0, "N": self._count}
 
     def rectified(self) -> dict:
         """The window rectified now: ``E1, E0`` class means and ``Sa`` sum (:func:`rectify_sums`,
@@ -174,7 +225,7 @@ class LiveAccumulator:
         counts = {"n1": self._n1, "n0": self._n0}
         if self._weights is None:
             self._weights = count_weights(self.plan, counts)
-        r = rectify_sums(self.plan, self._S, self._weights, saturated_cam=sat)
+        r = rectify_sums(self.plan, self.camera_sums(), self._weights, saturated_cam=sat)
         if self.response is not None:
             offset, gain = (np.float32(v) for v in self.response)
             for name in ("E1", "E0"):

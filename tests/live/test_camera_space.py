@@ -75,8 +75,9 @@ def test_equals_todays_path_inside_tiles_and_stays_close_at_borders(rig):
     today.close()
 
 
+@pytest.mark.parametrize("sums", ["pattern", "class"])
 @pytest.mark.parametrize("period", [12, 8])   # 8 does not divide 24: add-and-subtract path
-def test_window_equals_the_batch_of_its_trials_exactly(rig, period):
+def test_window_equals_the_batch_of_its_trials_exactly(rig, period, sums):
     cal, _ = rig
     patterns = generate("permuted", shape_rc=cal.ref_shape_rc, trials=period, tile_px=12,
                         margin_px=2)
@@ -85,9 +86,9 @@ def test_window_equals_the_batch_of_its_trials_exactly(rig, period):
     frames = smooth_frames(cal, total, noise=40)
     row0, col0 = cal.cameras[0].region_rc[:2]
     frames[20][0, row0 + 40:row0 + 50, col0 + 40:col0 + 50] = plan.saturation_level  # leaves the window again
-    window = LiveAccumulator(plan, window=W)
-    for t in range(total):
-        window.add_trial(frames[t], pattern_of_trial(t, period))
+    window = LiveAccumulator(plan, window=W, sums=sums)
+    for t in range(total):   # kept frames (no copy) and copied ones alternate in the ring
+        window.add_trial(frames[t], pattern_of_trial(t, period), keep=t % 3 == 0)
     batch = LiveAccumulator(plan)
     for t in range(total - W, total):
         batch.add_trial(frames[t], pattern_of_trial(t, period))
