@@ -3,7 +3,8 @@
 gphoto2 (``--capture-tethered``), vendor tools and scanners write one file per exposure; this
 adapter polls the folder, waits until a new file's size and modification time have stopped
 changing (so a half-written file is never read), then decodes it: camera RAW linearly through
-``engine.devices.raw_linear``, TIFF/PNG as stored. The frame keeps its source path so a session
+``engine.devices.raw_linear``, TIFF/PNG/JPEG as stored (JPEG with a warning: its codes are not
+linear unless the camera response is calibrated). The frame keeps its source path so a session
 can store the RAW file as delivered.
 
 The adapter does not trigger the camera: the tethering tool (or the operator) does. Exposure
@@ -14,6 +15,7 @@ frame metadata only.
 from __future__ import annotations
 
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -28,13 +30,21 @@ from engine.imageio import read_image
 
 __all__ = ["FolderCamera", "decode_raw_linear", "read_image_file"]
 
-IMAGE_SUFFIXES = frozenset({".tif", ".tiff", ".png"})
+JPEG_SUFFIXES = frozenset({".jpg", ".jpeg"})
+IMAGE_SUFFIXES = frozenset({".tif", ".tiff", ".png"}) | JPEG_SUFFIXES
+JPEG_WARNING = ("folder camera: {name} is JPEG, whose codes are not linear in light (tone "
+                "curve, compression); confocal ratios are only right once the camera response is "
+                "calibrated (sac calibrate measures it); prefer RAW or TIFF")
+
+
+def _warn_on_stderr(message: str) -> None:
+    print(f"sac: warning: {message}", file=sys.stderr, flush=True)
 # Names tools use while a file is still being written (rsync, browsers, gphoto2 --filename).
 PARTIAL_MARKERS = (".tmp", ".part", ".partial", ".crdownload", "~")
 
 
 def read_image_file(path, *, colour: bool = False) -> np.ndarray:
-    """Read a TIFF or PNG frame as stored (uint8/uint16), grey unless ``colour``.
+    """Read a TIFF, PNG or JPEG frame as stored (uint8/uint16), grey unless ``colour``.
 
     Returns (rows, cols) grey, or (rows, cols, 3) RGB when ``colour``; a colour file read as
     grey is converted with OpenCV's luma weights. Raises ``SacError`` when it cannot be read.
@@ -79,7 +89,8 @@ class FolderCamera:
 
     def __init__(self, folder, *, mode: str = "green", frame_shape: tuple[int, ...] | None = None,
                  pattern: str = "*", include_existing: bool = False, poll_s: float = 0.05,
-                 stable_s: float = 0.25, exposure_s: float = 0.0, gain: float = 1.0):
+                 stable_s: float = 0.25, exposure_s: float = 0.0, gain: float = 1.0,
+                 warn=_warn_on_stderr):
         if mode not in MODES:
             raise SacError(f"mode={mode!r} must be one of {', '.join(MODES)}")
         if poll_s <= 0 or stable_s < 0:
@@ -93,6 +104,8 @@ class FolderCamera:
         self.stable_s = float(stable_s)
         self.exposure_s = float(exposure_s)
         self.gain = float(gain)
+        self.warn = warn  # told once, at the first JPEG frame
+        self._warned_jpeg = False
         self._seen: dict[str, tuple[int, int]] = {}  # name -> (size, mtime_ns) when taken
         self._open = False
 
@@ -172,7 +185,7 @@ class FolderCamera:
             if now >= deadline:
                 pending = f"; {len(watched)} file(s) still being written" if watched else ""
                 ignored = (f"; ignored files of unsupported type {', '.join(sorted(skipped))} "
-                           "(expected camera RAW, TIFF or PNG)") if skipped else ""
+                           "(expected camera RAW, TIFF, PNG or JPEG)") if skipped else ""
                 raise CaptureTimeout(f"folder camera: no new file in {self.folder} within "
                                      f"{timeout_s:g} s{pending}{ignored}")
             time.sleep(min(self.poll_s, max(deadline - now, 0.0) + 1e-3))
@@ -185,4 +198,9 @@ class FolderCamera:
         else:
             image = read_image_file(path, colour=self.mode == "demosaic")
             meta.update(decoded="as-stored")
+            if path.suffix.lower() in JPEG_SUFFIXES:
+                meta.update(linear=False)
+                if not self._warned_jpeg and self.warn is not None:
+                    self.warn(JPEG_WARNING.format(name=path.name))
+                self._warned_jpeg = True
         return image, meta

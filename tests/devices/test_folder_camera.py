@@ -73,11 +73,26 @@ def test_files_are_delivered_oldest_first_and_once(tmp_path):
 def test_time_out_when_no_file_arrives(tmp_path):
     with FolderCamera(tmp_path, stable_s=0.05) as cam:
         (tmp_path / "partial.dng.part").write_bytes(b"x")  # still being downloaded: ignored
-        (tmp_path / "preview.jpg").write_bytes(b"x")  # gamma-encoded JPEG: not a frame
+        (tmp_path / "notes.txt").write_bytes(b"x")  # not an image
         t0 = time.monotonic()
-        with pytest.raises(CaptureTimeout, match=r"no new file.*unsupported type \.jpg"):
+        with pytest.raises(CaptureTimeout, match=r"no new file.*unsupported type \.txt"):
             cam.capture(timeout_s=0.3)
         assert 0.3 <= time.monotonic() - t0 < 2.0
+
+
+def test_jpeg_frames_are_accepted_with_one_warning_that_they_are_not_linear(tmp_path):
+    told = []
+    ramp = np.tile(np.arange(0, 256, 4, dtype=np.uint8), (64, 1))
+    with FolderCamera(tmp_path, stable_s=0.05, warn=told.append) as cam:
+        for name in ("a.jpg", "b.jpeg"):
+            cv2.imwrite(str(tmp_path / name), ramp, [cv2.IMWRITE_JPEG_QUALITY, 95])
+            time.sleep(0.02)
+        first, second = cam.capture(timeout_s=3), cam.capture(timeout_s=3)
+    assert first.image.shape == (1, 64, 64) and first.image.dtype == np.uint8
+    assert np.abs(first.image[0].astype(int) - ramp).max() <= 4  # JPEG at quality 95
+    assert first.meta["linear"] is False and second.meta["linear"] is False
+    assert len(told) == 1 and "a.jpg is JPEG" in told[0] and "not linear" in told[0]
+    assert "calibrat" in told[0]
 
 
 def test_a_file_rewritten_under_the_same_name_is_a_new_frame(tmp_path):
