@@ -19,6 +19,7 @@ from engine.storage.limits import MAX_TRIALS, check_image_shape
 from engine.cli.explain import add_command
 from engine.errors import SacError
 from engine.patterns import FAMILIES, generate
+from engine.patterns.families import cli_options
 from engine.patterns.metrics import metrics
 
 #: Preview grey levels: dark, lit margin, extracted.
@@ -52,14 +53,13 @@ def preview_strip(seq, *, max_trials: int = 8) -> np.ndarray:
     return strip
 
 
+def _option_dest(option) -> str:
+    return option.cli.lstrip("-").replace("-", "_")
+
+
 def run(args) -> int:
-    options = {}
-    if args.spacing_tiles is not None:
-        options["spacing_tiles"] = args.spacing_tiles
-    if args.blur_px is not None:
-        options["blur_px"] = args.blur_px
-    if args.mask is not None:
-        options["mask_path"] = args.mask
+    options = {o.name: getattr(args, _option_dest(o)) for _, o in cli_options()
+               if getattr(args, _option_dest(o)) is not None}
     seq = generate(args.family, shape_rc=parse_shape(args.shape), trials=args.trials,
                    tile_px=args.tile_px, margin_px=args.margin_px, fill=args.fill,
                    seed=args.seed, **options)
@@ -94,9 +94,11 @@ def register(subparsers) -> None:
     p.add_argument("--fill", type=number(low=0.0, high=1.0), default=0.5, help="fraction of tiles lit per trial")
     p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="pattern seed")
     p.add_argument("--shape", default="256x256", help="reference grid ROWSxCOLS, px")
-    p.add_argument("--spacing-tiles", type=integer(low=1, high=4096), default=None, help="multispot: lattice pitch, tiles")
-    p.add_argument("--blur-px", type=number(low=0.0, high=1000.0, unit="px"), default=None, help="sinuous: Gaussian sigma, px")
-    p.add_argument("--mask", default=None, help="mask family: matte image or .npy")
+    for _, option in cli_options():  # each family's own parameters, from the families table
+        kind = {"int": lambda o: integer(low=o.low, high=o.high),
+                "float": lambda o: number(low=o.low, high=o.high, positive=o.positive,
+                                          unit=o.unit)}.get(option.kind)
+        p.add_argument(option.cli, type=kind(option) if kind else str, default=None, help=option.help)
     p.add_argument("--below", type=integer(low=1, high=MAX_TRIALS), default=4, help="count tiles extracted in < BELOW trials")
     p.add_argument("--out", default=None, help="preview strip PNG")
     p.add_argument("--preview-trials", type=integer(low=1, high=1024), default=8, help="trials shown in the preview strip")

@@ -6,10 +6,11 @@ from dataclasses import asdict, dataclass, replace
 from functools import lru_cache
 
 from engine.errors import SacError
-from engine.patterns import FAMILIES, PatternSequence, generate, metrics
+from engine.patterns import PatternSequence, generate, metrics
+from engine.patterns.families import ACQUISITION_FAMILIES, REGISTRY
 
-# Families that make sense for a confocal acquisition (flood/dark/mask are single frames).
-ACQUISITION_FAMILIES = tuple(f for f in FAMILIES if f not in ("flood", "dark", "mask"))
+#: One line per acquisition family, from the families table (the GUI's tool tips).
+FAMILY_SUMMARIES = {name: REGISTRY[name].summary for name in ACQUISITION_FAMILIES}
 
 
 @dataclass(frozen=True)

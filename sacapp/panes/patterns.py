@@ -10,7 +10,7 @@ from PySide6.QtWidgets import (QComboBox, QDoubleSpinBox, QGridLayout, QHBoxLayo
                                QHeaderView, QLabel, QSizePolicy, QSlider, QSpinBox,
                                QTableWidget, QTableWidgetItem, QVBoxLayout, QWidget)
 
-from engine.lab.patterns import ACQUISITION_FAMILIES, PatternSettings
+from engine.lab.patterns import ACQUISITION_FAMILIES, FAMILY_SUMMARIES, PatternSettings
 from sacapp.imaging import make_view
 
 OUT_OF_RANGE = QColor("#f5b7b1")
@@ -34,6 +34,8 @@ class PatternPanel(QWidget):
         super().__init__(parent)
         self.family = QComboBox()
         self.family.addItems(ACQUISITION_FAMILIES)
+        for i, name in enumerate(ACQUISITION_FAMILIES):  # the families table's descriptions
+            self.family.setItemData(i, FAMILY_SUMMARIES[name], Qt.ItemDataRole.ToolTipRole)
         self.trials = QSpinBox(minimum=1, maximum=100000)
         self.tile_px = QSpinBox(minimum=1, maximum=1024)
         self.margin_px = QSpinBox(minimum=0, maximum=256)

@@ -225,3 +225,26 @@ def test_bad_input_names_the_parameter(family, kwargs, word):
     with pytest.raises(SacError, match=word) as info:
         generate(family, **kw)
     assert "\n" not in str(info.value)
+
+
+def test_the_families_table_drives_generate_the_cli_the_gui_and_the_docs():
+    from pathlib import Path
+
+    from engine.cli.main import build_parser
+    from engine.lab.patterns import ACQUISITION_FAMILIES
+    from engine.patterns.families import REGISTRY, cli_options
+
+    assert set(FAMILIES) == set(REGISTRY)
+    assert set(ACQUISITION_FAMILIES) == {n for n, f in REGISTRY.items() if f.acquisition}
+    for name, row in REGISTRY.items():  # generate builds what the row describes
+        kw = {"spacing_tiles": 2} if name == "multispot" else {"mask": np.ones((32, 32))} if name == "mask" else {}
+        seq = generate(name, shape_rc=(32, 32), tile_px=8, **kw)
+        assert seq.family == name and (seq.grid is not None) == row.tiled
+        assert ("fill" in seq.params) == row.uses_fill
+    note = (Path(__file__).resolve().parents[2] / "docs" / "patterns.md").read_text()
+    table = note.split("| family | trials N |")[1].split("\n\n")[0]
+    rows = [line for line in table.splitlines() if line.startswith("| `")]
+    assert rows == [f.doc_row() for f in REGISTRY.values()]
+    # every family option sac patterns offers is a flag there
+    args = build_parser().parse_args(["patterns", "--family", "scan"])
+    assert cli_options() and all(hasattr(args, o.cli.lstrip("-").replace("-", "_")) for _, o in cli_options())

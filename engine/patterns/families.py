@@ -1,0 +1,300 @@
+"""The pattern families, registered in one table: name -> generator, parameters, limits.
+
+``generate`` (``engine.patterns.sequence``) looks the family up here and calls its ``build``;
+``sac patterns`` takes its family choices and family options from here, the GUI its
+acquisition families and their descriptions, and ``docs/patterns.md`` shows the table's
+``trials`` / ``lit`` / ``fill`` columns (``tests/patterns/test_pattern_families.py`` checks
+that the note and the table agree).
+
+A builder takes a :class:`Build` (the checked common parameters) and returns ``(n, sequence)``:
+the trial count and the keyword arguments of ``PatternSequence`` that render the trials
+(``tile_row``, ``masks`` or ``matte``, and ``fill``). It records the options it uses in
+``build.params``, so ``from_params(params)`` rebuilds the same sequence.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import partial
+from pathlib import Path
+from typing import Callable
+
+import cv2
+import numpy as np
+
+from engine.errors import SacError
+from engine.storage.limits import check_memory, check_number
+from engine.patterns import designs, freeform
+from engine.patterns.grid import TileGrid, check_positive_int
+
+RANDOM_DEFAULT_TRIALS = 16  # the random families' N when none is asked for
+
+
+@dataclass(frozen=True)
+class Option:
+    """A family-specific parameter.
+
+    ``kind`` is "int", "float" or "matte"; ``low``/``high`` (and ``positive``: > 0) the limits
+    ``generate`` and ``sac patterns`` enforce; ``cli`` its flag there (None: not on the command
+    line); ``help`` one line.
+    """
+
+    name: str
+    kind: str
+    help: str
+    low: float | None = None
+    high: float | None = None
+    cli: str | None = None
+    unit: str | None = None
+    positive: bool = False
+
+    def value(self, options: dict):
+        """The checked value of this option in ``options``, or None when not given."""
+        if options.get(self.name) is None:
+            return None
+        return check_number(options[self.name], name=self.name, low=self.low, high=self.high,
+                            positive=self.positive, integer=self.kind == "int", unit=self.unit or "")
+
+
+@dataclass
+class Build:
+    """What every builder gets: the checked common parameters and the params to record."""
+
+    shape_rc: tuple[int, int]
+    grid: TileGrid
+    trials: int | None
+    fill: float
+    seed: int
+    margin_px: int
+    options: dict
+    params: dict = field(default_factory=dict)
+
+    @property
+    def common(self) -> dict:
+        return dict(shape_rc=self.shape_rc, margin_px=self.margin_px)
+
+
+@dataclass(frozen=True)
+class Family:
+    """One row of the table.
+
+    name : the family's name in ``generate``, the CLI and the GUI.
+    summary : one line for help texts and tool tips.
+    trials, lit, fill : what the docs' table says of its trial count N, its lit / extracted
+        masks and its lit fraction.
+    build : ``Build -> (n, PatternSequence keyword arguments)``.
+    tiled : trials light whole cells of the tile grid (a tile matrix exists).
+    uses_fill : the ``fill`` argument sets its lit fraction (checked in (0, 1), recorded).
+    acquisition : it can drive a confocal acquisition (flood, dark, mask are single frames).
+    options : its own parameters beyond the common ones.
+    """
+
+    name: str
+    summary: str
+    trials: str
+    lit: str
+    fill: str
+    build: Callable[[Build], tuple[int, dict]]
+    tiled: bool = False
+    uses_fill: bool = False
+    acquisition: bool = True
+    options: tuple[Option, ...] = ()
+
+    def doc_row(self) -> str:
+        """Its row of the family table in ``docs/patterns.md``."""
+        return f"| `{self.name}` | {self.trials} | {self.lit} | {self.fill} |"
+
+
+def check_fill(fill) -> float:
+    try:
+        fill = float(fill)
+    except (TypeError, ValueError):
+        raise SacError(f"fill must be a number in (0, 1), got {fill!r}") from None
+    if not 0.0 < fill < 1.0:
+        raise SacError(f"fill must be strictly between 0 and 1, got {fill}")
+    return fill
+
+
+def _exact_trials(b: Build, family: str, natural: int, what: str) -> int:
+    if b.trials is None:
+        return natural
+    trials = check_positive_int(b.trials, "trials")
+    if trials != natural:
+        raise SacError(f"trials={trials} but the {family} family needs exactly {natural} "
+                       f"({what}); omit trials or change tile_px")
+    return trials
+
+
+def _any_trials(b: Build, default: int) -> int:
+    return default if b.trials is None else check_positive_int(b.trials, "trials")
+
+
+def load_matte(mask=None, mask_path=None, *, shape_rc) -> np.ndarray:
+    """A matte as float32 (rows, cols) in [0, 1], from an array or an image / .npy file.
+
+    Integer images are scaled by their dtype's maximum; float arrays must already lie in
+    [0, 1].
+    """
+    if (mask is None) == (mask_path is None):
+        raise SacError("the mask family needs exactly one of mask (an array) or mask_path")
+    if mask_path is not None:
+        path = Path(mask_path)
+        if not path.is_file():
+            raise SacError(f"mask_path {str(path)!r} does not exist")
+        mask = np.load(path) if path.suffix == ".npy" else cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if mask is None:
+            raise SacError(f"mask_path {str(path)!r} is not a readable image")
+        if mask.ndim == 3:
+            mask = mask[..., :3].mean(axis=2).astype(mask.dtype)
+    mask = np.asarray(mask)
+    if mask.dtype == bool:
+        mask = mask.astype(np.float32)
+    elif np.issubdtype(mask.dtype, np.integer):
+        mask = mask.astype(np.float32) / np.iinfo(mask.dtype).max
+    mask = mask.astype(np.float32)
+    if mask.shape != tuple(shape_rc):
+        raise SacError(f"mask has shape {mask.shape}, expected the reference grid {tuple(shape_rc)}")
+    if not np.all(np.isfinite(mask)) or mask.min() < 0.0 or mask.max() > 1.0:
+        raise SacError("mask values must lie in [0, 1]")
+    return mask
+
+
+# Options with limits, and the builders ----------------------------------------------------
+SPACING_TILES = Option("spacing_tiles", "int", "multispot: lattice pitch, tiles", low=1, high=4096,
+                       cli="--spacing-tiles")
+MIX_ROUNDS = Option("mix_rounds", "int", "permuted: rounds of balance-keeping random swaps",
+                    low=0, high=10**6)
+GREEDY_SWAPS = Option("greedy_swaps", "int", "permuted: greedy 4-entry swaps kept when they lower "
+                                             "the tile correlations", low=0, high=10**6)
+BLUR_PX = Option("blur_px", "float", "sinuous: Gaussian sigma, px", high=1000.0, positive=True,
+                 cli="--blur-px", unit="px")
+
+
+def _scan(b: Build):
+    T = b.grid.n_tiles
+    return (_exact_trials(b, "scan", T, "one per tile"),
+            dict(tile_row=partial(designs.scan_row, n_tiles=T), fill=1.0 / T))
+
+
+def _multispot(b: Build):
+    s = check_positive_int(b.options.get("spacing_tiles", 4), "spacing_tiles")
+    if s > min(b.grid.grid_rc):
+        raise SacError(f"spacing_tiles={s} exceeds the tile grid {b.grid.grid_rc[0]}x"
+                       f"{b.grid.grid_rc[1]}")
+    b.params["spacing_tiles"] = s
+    return (_exact_trials(b, "multispot", s * s, "spacing_tiles squared"),
+            dict(tile_row=partial(designs.multispot_row, grid_rc=b.grid.grid_rc, spacing_tiles=s),
+                 fill=1.0 / (s * s)))
+
+
+def _hadamard(b: Build):
+    T = b.grid.n_tiles
+    n = _any_trials(b, 2 ** int(np.ceil(np.log2(T + 1))) - 1)
+    designs.check_s_matrix_order(n, T)
+    return n, dict(tile_row=partial(designs.s_matrix_row, order=n, n_tiles=T),
+                   fill=(n + 1) / (2.0 * n))
+
+
+def _pseudo_random(b: Build):
+    return (_any_trials(b, RANDOM_DEFAULT_TRIALS),
+            dict(tile_row=partial(designs.pseudo_random_row, b.seed, n_tiles=b.grid.n_tiles,
+                                  fill=b.fill), fill=b.fill))
+
+
+def _permuted(b: Build):
+    n = _any_trials(b, RANDOM_DEFAULT_TRIALS)
+    swaps = {o.name: o.value(b.options) for o in (MIX_ROUNDS, GREEDY_SWAPS)}
+    b.params.update({k: v for k, v in swaps.items() if v is not None})
+    check_memory(4.0 * n * b.grid.n_tiles, what=f"a permuted design of {n} trials x {b.grid.n_tiles} tiles")
+    matrix = designs.permuted_design(n, b.grid.n_tiles, b.fill, seed=b.seed, **swaps)
+    matrix.setflags(write=False)
+    return n, dict(tile_row=matrix.__getitem__, fill=float(matrix[0].mean()))
+
+
+def _random_tiles(b: Build):
+    return (_any_trials(b, RANDOM_DEFAULT_TRIALS),
+            dict(masks=partial(freeform.random_tiles_masks, b.seed, tile_px=b.grid.tile_px,
+                               fill=b.fill, **b.common), fill=b.fill))
+
+
+def _sinuous(b: Build):
+    blur = BLUR_PX.value(b.options)
+    if blur is not None:
+        blur = float(blur)
+        b.params["blur_px"] = blur
+    rows, cols = b.shape_rc
+    count = round(b.fill * rows * cols)
+    return (_any_trials(b, RANDOM_DEFAULT_TRIALS),
+            dict(masks=partial(freeform.sinuous_masks, b.seed, tile_px=b.grid.tile_px,
+                               fill=b.fill, blur_px=blur, **b.common), fill=count / (rows * cols)))
+
+
+def _constant(value: float, b: Build):
+    return _any_trials(b, 1), dict(matte=np.full(b.shape_rc, np.float32(value), np.float32),
+                                   fill=float(value))
+
+
+def _mask(b: Build):
+    matte = load_matte(b.options.get("mask"), b.options.get("mask_path"), shape_rc=b.shape_rc)
+    matte.setflags(write=False)
+    if b.options.get("mask_path") is not None:
+        b.params["mask_path"] = str(b.options["mask_path"])
+    else:
+        b.params["mask"] = matte.tolist()
+    return _any_trials(b, 1), dict(matte=matte, fill=float(matte.mean()))
+
+
+# The table ---------------------------------------------------------------------------------
+_TABLE = (
+    Family("scan", "algorithm 1: one tile per trial, row-major",
+           "T (one tile per trial, row-major)", "tile / tile shrunk by margin", "1/T",
+           _scan, tiled=True),
+    Family("multispot", "Nipkow-disk scan: a lattice of tiles lit together",
+           "s² (`spacing_tiles` s); tile (i,j) lit in trial (i%s)s + j%s", "same", "1/s²",
+           _multispot, tiled=True, options=(SPACING_TILES,)),
+    Family("pseudo-random", "a coin of probability fill per tile and trial",
+           "any (default 16)", "coin of probability `fill` per tile and trial", "`fill`",
+           _pseudo_random, tiled=True, uses_fill=True),
+    Family("permuted", "randomly permuted tiling: balanced block design plus swaps",
+           "multiple of n for fill m/n; T a multiple of n too", "balanced block design + swaps",
+           "m/n exactly", _permuted, tiled=True, uses_fill=True, options=(MIX_ROUNDS, GREEDY_SWAPS)),
+    Family("random-tiles", "tiles at random positions until the fill is reached",
+           "any", "tiles at random positions until the fill is reached / union of shrunk tiles",
+           "`fill` (overshoot < one tile)", _random_tiles, uses_fill=True),
+    Family("sinuous", "blurred random tile values, thresholded to the fill",
+           "any", "random tile values, Gaussian blur (`blur_px`, default tile/2), top "
+                  "`round(f·size)` pixels / lit eroded by margin", "exact",
+           _sinuous, uses_fill=True, options=(BLUR_PX,)),
+    Family("hadamard", "cyclic S-matrix rows from an m-sequence",
+           "2^k − 1 ≥ T, k ≤ 16 (cyclic S-matrix from an m-sequence, first T columns)",
+           "row t: a window of the m-sequence", "(N+1)/2N", _hadamard, tiled=True),
+    Family("flood", "every projector fully on", "any (default 1)", "all", "1",
+           partial(_constant, 1.0), acquisition=False),
+    Family("dark", "every projector off", "any (default 1)", "none", "0",
+           partial(_constant, 0.0), acquisition=False),
+    Family("mask", "a matte: image(t) is the matte, lit where it is >= 0.5",
+           "any (default 1)", "a matte (`mask=` array or `mask_path=`): `image(t)` is the matte, "
+                              "lit = matte ≥ 0.5", "mean of matte", _mask, acquisition=False,
+           options=(Option("mask", "matte", "mask: the matte as an array"),
+                    Option("mask_path", "matte", "mask family: matte image or .npy", cli="--mask"))),
+)
+
+REGISTRY: dict[str, Family] = {f.name: f for f in _TABLE}
+#: Families whose trials light whole cells of a tile grid (they have a tile matrix).
+TILED = tuple(f.name for f in _TABLE if f.tiled)
+FAMILIES = TILED + tuple(f.name for f in _TABLE if not f.tiled)
+#: Families that can drive a confocal acquisition.
+ACQUISITION_FAMILIES = tuple(name for name in FAMILIES if REGISTRY[name].acquisition)
+
+
+def family(name: str) -> Family:
+    """The table's row for ``name`` (``SacError`` naming the families otherwise)."""
+    try:
+        return REGISTRY[name]
+    except (KeyError, TypeError):
+        raise SacError(f"unknown pattern family {name!r} (expected one of {', '.join(FAMILIES)})") from None
+
+
+def cli_options() -> list[tuple[Family, Option]]:
+    """The family options ``sac patterns`` offers, in table order."""
+    return [(f, o) for f in _TABLE for o in f.options if o.cli]
