@@ -7,8 +7,8 @@ ENGINE_MODULES_SCRIPT = r"""
 import importlib, pkgutil, sys
 import engine
 for info in pkgutil.walk_packages(engine.__path__, "engine."):
-    if info.name == "engine.devices.fullscreen":
-        continue  # the one adapter allowed to import Qt, and only when opened
+    if info.name == "engine.devices.fullscreen_qt":
+        continue  # the Qt side of the one adapter allowed Qt, imported when it is opened
     importlib.import_module(info.name)
 qt = sorted(m for m in sys.modules if m.split(".")[0] in {"PySide6", "PyQt5", "PyQt6", "pyqtgraph", "shiboken6"})
 print(",".join(qt))
