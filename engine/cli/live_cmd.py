@@ -42,7 +42,7 @@ def _live(args) -> int:
 
     from engine.cli.progress import ProgressLine
     from engine.demo.figures import ncc
-    from engine.imageio import to_display_u8
+    from engine.imageio import to_display_u8, write_png
     from engine.live.session import LiveSession
     from engine.live.simulated import SimulatedLiveSource
     from engine.patterns.sequence import generate
@@ -81,7 +81,7 @@ def _live(args) -> int:
         image_s += time.perf_counter() - start
         white = float(np.percentile(picture, 99.5)) if white is None else white
         u8 = to_display_u8(np.clip(picture, 0, None), white=white)
-        cv2.imwrite(str(out / "video" / f"frame_{session.trial:06d}.png"), u8)
+        write_png(out / "video" / f"frame_{session.trial:06d}.png", u8)
         if writer is None:
             writer = cv2.VideoWriter(str(out / "video.avi"), cv2.VideoWriter_fourcc(*"MJPG"),
                                      max(1.0, args.rate_hz / args.every), u8.shape[::-1], False)

@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 from engine.cli.numbers import number
-from engine.cli.explain import add_command, add_quiet_argument
+from engine.cli.explain import add_command, add_quiet_argument, record_outputs
 from engine.cli.progress import ProgressLine
 from engine.errors import SacError
 from engine.geometry.plane_induced import parse_tilt
@@ -62,7 +62,8 @@ def _refocus(args) -> int:
                               done, note=f"{depths[done - 1]:g} mm"))
     line.close()
     with output_folder(out):
-        write_stack(out / "stack-sap.tif", pages)
+        write_stack(out / "stack-sap.tif", pages, ref_px_mm=calibration.ref_px_mm,
+                    depths_mm=np.asarray(depths, float))
         finite = pages[np.isfinite(pages)]
         white = float(np.percentile(finite, 99.5)) if finite.size else 1.0
         black = float(np.percentile(finite, 0.5)) if finite.size else 0.0
@@ -80,6 +81,7 @@ def _refocus(args) -> int:
                   "view_heights_mm": [round(float(d.height_mm), 3) for d in calibration.cameras],
                   "outputs": {"stack": "stack-sap.tif", "previews": previews}}
         write_json(out / "refocus.json", report, what="the refocus report")
+        record_outputs(args, out)
     print(f"wrote {len(depths)} SAP images of {len(calibration.cameras)} views to "
           f"{out / 'stack-sap.tif'} (previews sap_*.png, refocus.json)", file=sys.stderr)
     return 0
