@@ -18,7 +18,7 @@ from PySide6.QtWidgets import (QApplication, QFileDialog, QLabel, QMainWindow, Q
                                QTabWidget)
 
 from engine.errors import SacError
-from engine.lab.live import GapMeter, display_frame, mosaic
+from engine.lab.live import GapMeter, display_frame
 from engine.lab.model import LabModel, new_session_folder, open_bench
 from engine.lab.patterns import PatternSettings, metric_rows
 from sacapp import imaging
@@ -36,7 +36,7 @@ from sacapp.panes.results import ResultsTab
 from sacapp.panes.sessions import SessionPanel
 from sacapp.panes.sweep import SweepTab
 from sacapp.projector_control import ProjectorControl
-from sacapp.tasks import Tasks, error_text
+from sacapp.tasks import LatestJob, Tasks, error_text
 from sacapp.window_results import ResultsMixin
 from sacapp.window_settings import SettingsMixin
 
@@ -190,6 +190,8 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
         self.matte_panel.changed.connect(self.update_matte)
         self.matte_panel.light_button.clicked.connect(self.light_with_matte)
         self.wire_results()
+        self.refocus_job = LatestJob(self.tasks, self.model.refocused_sap, self._refocus_ready,
+                                     self.error, name="sac-refocus")
         sp = self.session_panel
         sp.browse_button.clicked.connect(self._choose_session_root)
         sp.root.editingFinished.connect(self.refresh_sessions)
@@ -430,16 +432,18 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
             f"trials at {live.session.depth_mm:g} mm" if not live.error else live.error)
 
     def set_depth(self, depth_mm: float) -> None:
-        """The slider moved: refocus the SAP now (the confocal image waits for a new run)."""
+        """The slider moved: refocus the SAP on a worker (0.1-0.2 s; a drag is coalesced into
+        the newest depth); the confocal image waits for a new run."""
         self.model.depth_mm = float(depth_mm)
         if self.live_confocal is not None:
             self.live_confocal.aim(depth_mm)   # re-aim the live patterns for the next window
-        if not self.model.can_refocus:
-            return
-        self._refocused = self.attempt(self.model.refocused_sap, depth_mm)
-        if self._refocused is not None:
-            self._draw(self.focus_view, self._refocused.image)
-            self._update_results()
+        if self.model.can_refocus:
+            self.refocus_job.submit(float(depth_mm))
+
+    def _refocus_ready(self, refocused) -> None:
+        self._refocused = refocused
+        self._draw(self.focus_view, refocused.image)
+        self._update_results()
 
     # The 30 Hz refresh -------------------------------------------------------------------------
     def refresh(self) -> None:
@@ -453,9 +457,9 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
             item = acq.frames.take()
             if item is not None:
                 self._pending[self.live_view] = lambda f=item[1]: display_frame(f)
-            views = acq.views.take()
+            views = acq.views.take()  # already a mosaic (made on the acquisition's thread)
             if views is not None:
-                self._pending[self.views_view] = lambda v=views: mosaic(v)
+                self._pending[self.views_view] = lambda v=views: v
         if self._pending:
             # One large image per tick: each event-loop turn stays short, and at 30 Hz every
             # view still shows its newest image within a few ticks.

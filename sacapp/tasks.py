@@ -6,12 +6,29 @@ anything else as ``"<Type>: <message>"`` — never a traceback in the window.
 
 from __future__ import annotations
 
+import os
 import threading
 
 from PySide6.QtCore import QObject, Qt, Signal, Slot
 
 from engine.base.ports import DeviceError
 from engine.errors import SacError
+
+
+BACKGROUND_NICE = 5  # added to the process's nice value for worker threads
+
+
+def lower_this_thread(by: int = BACKGROUND_NICE) -> None:
+    """Give the calling thread a lower CPU priority than the GUI thread (Linux: nice is per
+    thread, and threads it starts inherit it, so a sequencer started from a worker runs its
+    camera, writer and rectification threads at this priority too). On a loaded machine the
+    GUI thread then waits for the cores behind other processes, not behind our own workers
+    (bench/bench_gui.py splits each stall into GUI work, run-queue wait and sleep)."""
+    try:
+        tid = threading.get_native_id()
+        os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + by))
+    except (AttributeError, OSError):  # not Linux, or not allowed: keep the priority
+        pass
 
 
 def error_text(exc: BaseException) -> str:
@@ -35,12 +52,17 @@ class Tasks(QObject):
         self.busy += 1
 
         def work():
+            lower_this_thread()
             try:
                 result = fn()
             except BaseException as exc:  # reported in the window, never lost on a thread
-                self._delivered.emit(on_error, None, error_text(exc))
+                delivery = (on_error, None, error_text(exc))
             else:
-                self._delivered.emit(on_done, result, None)
+                delivery = (on_done, result, None)
+            try:
+                self._delivered.emit(*delivery)
+            except RuntimeError:  # the window closed meanwhile: nobody to tell
+                pass
 
         threading.Thread(target=work, name=name, daemon=True).start()
 

@@ -22,7 +22,7 @@ from engine.calib.structure import Calibration
 from engine.errors import SacError
 from engine.geometry.plane_induced import FocalPlane
 from engine.lab.convergence import ConvergenceTracker
-from engine.lab.live import LatestSlot
+from engine.lab.live import LatestSlot, mosaic
 from engine.lab.refocus import FloodlitFrame
 from engine.patterns import PatternSequence
 from engine.pipeline.frames import PlanFrames
@@ -76,7 +76,8 @@ class LabAcquisition:
     ----------
     listener : the ``ConfocalListener`` fed with every written frame.
     frames : ``LatestSlot`` of ``(step, frame (count, rows, cols))``, the newest camera frame.
-    views : ``LatestSlot`` of the newest step's rectified views (V, rows, cols) float32.
+    views : ``LatestSlot`` of the newest step's rectified views tiled into one image
+        (``engine.lab.live.mosaic``, gaps 0): made here so the GUI thread only draws it.
     products : ``LatestSlot`` of ``(steps_seen, Products)``.
     convergence_points() : one point per coded trial (the convergence plot).
     floodlit_frame : the floodlit step's camera frame, once captured.
@@ -192,7 +193,7 @@ class LabAcquisition:
                 self.floodlit_frame = np.array(event.frame, copy=True)
                 self.floodlit = FloodlitFrame(self.calibration, self.floodlit_frame)
             self.frames.put((event.step, event.frame))
-            self.views.put(views)
+            self.views.put(mosaic(views, fill=0.0))
             last = event.step.index == self.total - 1
             now = time.monotonic()
             if self.listener.accumulator.trial_count and (

@@ -65,6 +65,7 @@ def test_acquire_refocus_matte_and_light(make_window, qtbot, demo_rig, tmp_path)
     before = shown(window.result_view).copy()
     window.acquire_panel.depth_slider.setValue(24)  # 12 mm in 0.5 mm steps
     assert window.acquire_panel.depth_mm() == 12.0
+    qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=10000)  # refocused on a worker
     np.testing.assert_array_equal(shown(window.focus_view),
                                   drawn(window.model.refocused_sap(12.0).image))
     assert not np.array_equal(shown(window.focus_view),
