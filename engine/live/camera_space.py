@@ -178,7 +178,35 @@ def plan_camera_space(calibration: Calibration, patterns: PatternSequence, *,
                       slice(c0 + cols_owned[0], c0 + cols_owned[-1] + 1)))
     return CameraSpacePlan(calibration, b, rect.frame_shape, binned, views, rect.valid,
                            extract_u8, dark_u8, ref_extract, ref_dark, lit_fraction,
-                           rect.saturation_level, tuple(tiles))
+                           rect.saturation_level, merge_tiles(tiles))
+
+
+def merge_tiles(tiles) -> tuple:
+    """Join tiles that touch along a whole side into one rectangle (regions that tile the
+    frame without gaps become one tile): fewer, larger passes per trial, the same pixels."""
+    tiles = list(tiles)
+    merged = True
+    while merged:
+        merged = False
+        for a in range(len(tiles)):
+            for b in range(len(tiles)):
+                if a == b:
+                    continue
+                (ia, ra, ca), (ib, rb, cb) = tiles[a], tiles[b]
+                if ia != ib:
+                    continue
+                if ra == rb and ca.stop == cb.start:
+                    joined = (ia, ra, slice(ca.start, cb.stop))
+                elif ca == cb and ra.stop == rb.start:
+                    joined = (ia, slice(ra.start, rb.stop), ca)
+                else:
+                    continue
+                tiles = [t for k, t in enumerate(tiles) if k not in (a, b)] + [joined]
+                merged = True
+                break
+            if merged:
+                break
+    return tuple(sorted(tiles, key=lambda t: (t[0], t[1].start, t[2].start)))
 
 
 def bin_frames(frames: np.ndarray, plan: CameraSpacePlan, *, out: np.ndarray | None = None) -> np.ndarray:
