@@ -21,7 +21,6 @@ views that do not share an aperture plane exactly.
 
 from __future__ import annotations
 
-import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -31,6 +30,7 @@ import numpy as np
 from engine.base.frames import FrameFormat
 from engine.calib.structure import Calibration, VirtualDevice
 from engine.errors import SacError
+from engine.storage.json_reader import read_json
 
 
 @dataclass(frozen=True)
@@ -83,13 +83,8 @@ def _check_rotation(R: np.ndarray, what: str) -> np.ndarray:
 def read_aos_poses(path) -> list[CameraPose]:
     """Poses of an AOS JSON file (intrinsics unknown: ``K`` None)."""
     path = Path(path)
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise SacError(f"pose file {path}: {exc.strerror or exc}") from None
-    except ValueError as exc:
-        raise SacError(f"pose file {path}: not readable JSON ({exc})") from None
-    images = data.get("images") if isinstance(data, dict) else None
+    data = read_json(path, what="pose")  # the hardened reader: size, depth, NaN, one line
+    images = data.get("images")
     if not isinstance(images, list) or not images:
         raise SacError(f"pose file {path}: expected {{'images': [{{'imagefile', 'M3x4'}}, ...]}}")
     poses = []

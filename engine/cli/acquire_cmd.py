@@ -198,13 +198,13 @@ def _acquire(args) -> int:
 
 def session_timing(folder) -> str:
     """One line on the session's presentation intervals, latency and retaken steps."""
-    import json
-
     from engine.acquisition.timing import describe, journal_timing
+    from engine.sessions.journal import iter_lines, parse_line
     from engine.sessions.manifest import manifest_paths, read_manifest
 
     _, journal = manifest_paths(Path(folder), read_manifest(Path(folder)))
-    entries = [json.loads(line) for line in journal.read_text().splitlines() if line.strip()]
+    entries = [parse_line(raw, where=f"{journal.name} line {n}")
+               for n, raw, _ in iter_lines(journal) if raw.strip()]
     return "timing: " + describe(journal_timing(entries))
 
 

@@ -17,6 +17,7 @@ from engine.cli.numbers import integer, number
 from engine.storage.limits import MAX_SETTLE_S, MAX_TIMEOUT_S
 from engine.cli.explain import add_command
 from engine.errors import SacError
+from engine.storage.atomic import write_json
 
 
 def _new(args) -> int:
@@ -102,7 +103,7 @@ def _check(args) -> int:
     for note in getattr(camera, "notes", []):
         print(f"note: {note}")
     if args.json:
-        Path(args.json).write_text(json.dumps(report.to_dict(), indent=1) + "\n")
+        write_json(Path(args.json), report.to_dict(), what="bench report")
     if not report.ok:
         raise SacError(f"bench {spec.name!r} failed its check: {report.problems[0]}")
     if report.recommended_settle_s > spec.timing.settle_s:

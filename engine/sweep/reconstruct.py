@@ -13,10 +13,10 @@ from engine.colour_bar import with_colour_bar
 from engine.imageio import to_display_u8, write_png
 from engine.pipeline.products import make_products
 from engine.pipeline.replay import replay_session
-from engine.sessions import manifest as mf
 from engine.sweep.band import measured_band, predicted_band
 from engine.sweep.depth_map import DepthMap, peak_depth
 from engine.sweep.stack import cross_sections, write_stack
+from engine.storage.atomic import write_json
 from engine.storage.json_reader import read_versioned
 from engine.tiffio import write_tiff
 
@@ -117,7 +117,7 @@ def reconstruct_sweep(out, folders, depths_mm: np.ndarray, *, calibration, param
 
 
 def write_sweep_json(out, report: dict) -> None:
-    mf.write_json_atomic(Path(out) / SWEEP_NAME, _finite(report))
+    write_json(Path(out) / SWEEP_NAME, _finite(report), what="sweep record")
 
 
 def read_sweep_json(out) -> dict:
