@@ -46,9 +46,14 @@ def resource_names(kind: str) -> list[str]:
 
 
 def resource_path(kind: str, name_or_path: str | Path) -> Path:
-    """Resolve a shipped resource name, or an explicit path to a JSON file."""
+    """Resolve a shipped resource name, or an explicit path to a JSON file.
+
+    A path is a name ending in ``.json``, one with a folder part, or an existing file; a folder
+    in the working directory that happens to be called ``demo`` (say, an output folder) does
+    not hide the shipped rig of that name.
+    """
     candidate = Path(name_or_path)
-    if candidate.suffix == ".json" or candidate.exists():
+    if candidate.suffix == ".json" or len(candidate.parts) > 1 or candidate.is_file():
         if not candidate.is_file():
             raise SacError(f"{kind[:-1]} file not found: {candidate}")
         return candidate

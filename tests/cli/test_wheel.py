@@ -71,3 +71,15 @@ def test_an_installation_without_resources_is_an_error(wheel, tmp_path):
                        capture_output=True, text=True)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert "ships no scenes" in r.stderr
+
+
+def test_a_folder_named_like_a_rig_does_not_hide_it(tmp_path, monkeypatch):
+    from engine.resources import resource_path
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "demo").mkdir()  # e.g. the output folder of `sac demo --out demo`
+    assert resource_path("rigs", "demo") == ROOT / "resources" / "rigs" / "demo.json"
+    (tmp_path / "mine.json").write_text("{}")
+    assert resource_path("rigs", "mine.json") == Path("mine.json")
+    with pytest.raises(Exception, match="rig file not found: sub/none"):
+        resource_path("rigs", "sub/none")
