@@ -19,6 +19,7 @@ from engine.calib.poses import intrinsics_from_fov, read_aos_poses, read_colmap_
 from engine.calib.poses import calibration_from_poses
 from engine.geometry.homography import apply_homography
 from engine.sweep.stack import read_stack
+from engine.tiffio import read_tiff_info
 
 ROOT = Path(__file__).resolve().parents[2]
 FOV = 50.815436217896945
@@ -46,6 +47,12 @@ def test_sac_refocus_matches_an_exact_per_depth_warp_on_the_forest(shared_data, 
     sac = read_stack(tmp_path / "stack-sap.tif")
     report = json.loads((tmp_path / "refocus.json").read_text())
     assert report["depths_mm"] == [0.0, 12000.0]
+    info = read_tiff_info(tmp_path / "stack-sap.tif")  # Fiji/napari open it at physical scale
+    assert info.axes == "ZYX" and info.z_spacing_mm == 12000.0 and info.z_origin_mm == 0.0
+    assert info.pixel_mm == pytest.approx(report["ref_px_mm"], rel=1e-6)
+    made_by = json.loads((tmp_path / "made-by.json").read_text())
+    assert made_by["made_by"]["command"].startswith("sac refocus")
+    assert made_by["files"]["stack-sap.tif"]["pixel_mm"] == pytest.approx(report["ref_px_mm"], rel=1e-6)
     # the views' heights spread 26..58 m: no common aperture plane
     assert max(report["view_heights_mm"]) - min(report["view_heights_mm"]) > 30000
     poses = [p.with_intrinsics(intrinsics_from_fov((512, 512), FOV), (512, 512))
