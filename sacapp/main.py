@@ -27,13 +27,25 @@ def build_parser() -> argparse.ArgumentParser:
         epilog="Qt options (e.g. -platform offscreen, -style fusion) are passed on to Qt. "
                "Without a display, run it under xvfb-run -a sacapp.")
     parser.add_argument("--version", action="version", version=f"sacapp {__version__}")
+    parser.add_argument("--bench", default=None, metavar="FILE",
+                        help="open this bench file (sac bench new); default: the last one used, "
+                             "else the simulated bench")
     return parser
 
 
 def main(argv: list[str] | None = None) -> int:
     """Start the GUI; without a usable display, one line on stderr and exit code 2."""
     words = sys.argv[1:] if argv is None else list(argv)
-    _, qt_args = build_parser().parse_known_args(words)  # exits for --help / --version
+    args, qt_args = build_parser().parse_known_args(words)  # exits for --help / --version
+    if args.bench:
+        from engine.bench.schema import load_bench
+        from engine.errors import SacError
+
+        try:
+            load_bench(args.bench)  # a wrong field: one line before any window opens
+        except SacError as exc:
+            print(f"sacapp: error: {exc}", file=sys.stderr)
+            return 2
     prefer_x11()
     if "-platform" not in qt_args:
         from engine.devices.display import display_problem
@@ -47,7 +59,7 @@ def main(argv: list[str] | None = None) -> int:
     from sacapp.main_window import MainWindow
 
     app = QApplication.instance() or QApplication(["sacapp", *qt_args])
-    window = MainWindow()
+    window = MainWindow(bench_file=args.bench)
     window.show()
     return app.exec()
 

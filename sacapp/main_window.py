@@ -39,6 +39,7 @@ from sacapp.projector_control import ProjectorControl
 from sacapp.tasks import LatestJob, Tasks, error_text
 from sacapp.window_results import ResultsMixin
 from sacapp.window_settings import SettingsMixin
+from sacapp.bench_files import BenchFileMixin
 
 REFRESH_HZ = 30.0
 SHORTCUTS = {"start": ("F5", "start an acquisition"), "stop": ("Esc", "stop the acquisition"),
@@ -46,7 +47,7 @@ SHORTCUTS = {"start": ("F5", "start an acquisition"), "stop": ("Esc", "stop the 
              "auto": ("A", "auto levels of the image under the pointer")}
 
 
-class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
+class MainWindow(BenchFileMixin, ResultsMixin, SettingsMixin, QMainWindow):
     """The lab application window.
 
     Parameters
@@ -59,7 +60,7 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
     """
 
     def __init__(self, *, settings: QSettings | None = None, rig=None, session_root=None,
-                 fsync: bool = True):
+                 fsync: bool = True, bench_file=None):
         super().__init__()
         # The acquisition's threads (capture, writing, rectification) hold the GIL between
         # their numpy calls; a 1 ms switch interval (not 5) lets the GUI thread back sooner.
@@ -89,6 +90,8 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
         if rig is not None:
             self._bench_ready((rig, self.bench_panel.rig.currentText(),
                                self.bench_panel.scene.currentText()))
+        elif bench_file or self.last_bench_file():
+            self.open_bench_file(bench_file or self.last_bench_file())
         else:
             self.open_bench()
 
@@ -153,6 +156,7 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
             action.triggered.connect(lambda *_, s=slot: s())
             self.addAction(action)
             self.actions[key] = action
+        self.add_bench_menu()
         menu = self.menuBar().addMenu("&Acquisition")
         for key in ("start", "stop", "snap"):
             menu.addAction(self.actions[key])
@@ -242,6 +246,7 @@ class MainWindow(ResultsMixin, SettingsMixin, QMainWindow):
             self.error("cannot change the bench while an acquisition is running (stop it first)")
             return
         rig, scene = self.bench_panel.rig.currentText(), self.bench_panel.scene.currentText()
+        self.settings.remove("bench_file")  # the simulated bench chosen: reopen it next time
         self.bench_panel.open_button.setEnabled(False)
         self.info(f"opening the simulated bench {rig} / {scene} ...")
         self.tasks.run(lambda: (open_bench(rig, scene), rig, scene), self._bench_ready,

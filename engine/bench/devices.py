@@ -122,7 +122,7 @@ def bench_devices(spec: BenchSpec, formats: BenchFormats | None = None):
     else:
         from engine.devices.spec import camera_from_spec
 
-        argument = c.settings["source" if c.adapter == "opencv" else "path"]
+        argument = spec.beside(c.settings["source" if c.adapter == "opencv" else "path"])
         camera = camera_from_spec(f"{c.adapter}:{argument}", frame_format=cf,
                                   raw_mode=c.settings.get("raw_mode", "green"))
     return projector, ControlledCamera(camera, controls)
@@ -137,3 +137,51 @@ def acquisition_options(spec: BenchSpec, **overrides):
               "max_retries": t.max_retries}
     values.update({k: v for k, v in overrides.items() if v is not None})
     return AcquisitionOptions(**values)
+
+
+class DeviceBench:
+    """A bench of real devices for the lab: its two ports and its calibration (no truth).
+
+    The lab's model sees a bench as ``projector``, ``camera`` and, for the simulator only,
+    ``calibration_truth()``; this is the real-device side of that.
+    """
+
+    def __init__(self, spec: BenchSpec, projector, camera):
+        self.spec, self.projector, self.camera = spec, projector, camera
+
+
+@dataclass(frozen=True)
+class OpenedBench:
+    """What the lab needs of a bench file: the bench object (a ``SimulatedRig`` or a
+    ``DeviceBench``), its rig and scene names, and the calibration to start with (None: the
+    simulator's truth, or none yet on real devices)."""
+
+    bench: object
+    rig_name: str
+    scene_name: str
+    calibration: object
+    spec: BenchSpec
+
+
+def open_bench_file(path=None) -> OpenedBench:
+    """Build the bench of a bench file (None: the shipped simulated bench), not opened yet.
+
+    Slow on the simulated bench (seconds: the scene is loaded); run it off the GUI thread.
+    """
+    from engine.bench.schema import load_bench
+    from engine.rigs.schema import load_rig
+
+    spec = load_bench(path)
+    rig_name = load_rig(spec.rig_path).name
+    calibration = bench_calibration(spec) if spec.calibration_path else None
+    formats = bench_formats(spec)
+    if spec.simulated:
+        from engine.devices.simulated import SimulatedRig
+
+        sim = SimulatedRig(spec.rig_path, spec.simulation["scene"], seed=spec.simulation["seed"])
+        controls = {k: spec.camera.settings.get(k) for k in ("exposure_s", "gain", "pixel_format",
+                                                             "trigger")}
+        apply_controls(sim.camera, {k: v for k, v in controls.items() if v is not None})
+        return OpenedBench(sim, rig_name, spec.simulation["scene"], calibration, spec)
+    projector, camera = bench_devices(spec, formats)
+    return OpenedBench(DeviceBench(spec, projector, camera), rig_name, "", calibration, spec)

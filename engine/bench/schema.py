@@ -92,6 +92,13 @@ class BenchSpec:
             return relative  # a shipped rig name such as "demo"
         return str(path if path.is_absolute() else (self.base / path))
 
+    def beside(self, source: str) -> str:
+        """A camera file or folder named in the bench, relative to the file; device indices,
+        URLs and device nodes stay as they are."""
+        if source.strip().isdigit() or "://" in source or source.startswith("/dev/"):
+            return source
+        return str(Path(source) if Path(source).is_absolute() else self.base / source)
+
     @property
     def rig_path(self) -> str:
         return self.resolve(self.rig)
@@ -110,8 +117,12 @@ class BenchSpec:
 
     def absolute(self) -> "BenchSpec":
         """The same bench with its paths made absolute (for a session manifest)."""
+        settings = dict(self.camera.settings)
+        for key in ("source", "path"):
+            if key in settings:
+                settings[key] = self.beside(settings[key])
         return replace(self, rig=self.rig_path, calibration=self.calibration_path,
-                       base=Path("/"))
+                       camera=DeviceEntry(self.camera.adapter, settings), base=Path("/"))
 
 
 def _device(fields: Fields, adapters, extra: dict[str, tuple[str, ...]], *, camera: bool):

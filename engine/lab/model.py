@@ -100,7 +100,8 @@ class LabModel:
     Attributes
     ----------
     rig_name, scene_name : the bench's names.
-    rig : the ``SimulatedRig`` (its ports are the devices), or None before ``set_bench``.
+    rig : the bench: the ``SimulatedRig`` or a bench file's ``DeviceBench`` (its ports are
+        the devices), or None before ``set_bench``.
     calibration : the calibration in use (the simulator's truth until a file is loaded).
     calibration_path : the loaded file, or None.
     settings : ``PatternSettings``.
@@ -131,11 +132,26 @@ class LabModel:
         self.floodlit_source: FloodlitFrame | None = None
 
     # Bench and calibration ---------------------------------------------------------------
-    def set_bench(self, rig: SimulatedRig, rig_name: str, scene_name: str) -> None:
+    def set_bench(self, rig, rig_name: str, scene_name: str, *,
+                  calibration: Calibration | None = None, calibration_path=None) -> None:
+        """Use ``rig``: anything with ``projector`` and ``camera`` ports (the simulated bench,
+        or a bench file's devices, ``engine.bench.devices.open_bench_file``). Its calibration
+        is ``calibration`` when given, else the simulator's truth (None on real devices until
+        one is loaded or measured)."""
         self._idle("change the bench")
         self.rig, self.rig_name, self.scene_name = rig, rig_name, scene_name
-        self.calibration, self.calibration_path = self.truth(), None
+        if calibration is not None:
+            check_calibration_fits(calibration, rig.projector, rig.camera)
+        self.calibration = calibration if calibration is not None else self.truth()
+        self.calibration_path = None if calibration is None else calibration_path
         self.products, self.floodlit_source = None, None
+
+    def set_bench_file(self, opened) -> None:
+        """Use an ``OpenedBench`` (``engine.bench.devices.open_bench_file``)."""
+        self.set_bench(opened.bench, opened.rig_name, opened.scene_name,
+                       calibration=opened.calibration,
+                       calibration_path=opened.spec.calibration_path)
+        self.bench_spec = opened.spec
 
     @property
     def bench_open(self) -> bool:
@@ -167,7 +183,9 @@ class LabModel:
         """The newest ``(frame_id, frame)`` any projector port showed, if not taken yet."""
         return self.shown.take()
 
-    def _need_bench(self) -> SimulatedRig:
+    bench_spec = None  # the bench file's spec when the bench came from one
+
+    def _need_bench(self):
         if self.rig is None:
             raise SacError("the bench is not open yet")
         return self.rig
