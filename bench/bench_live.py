@@ -37,6 +37,8 @@ from engine.recon.handmade import grid_calibration
 from engine.recon.rectify import plan_rectification
 from engine.recon.stream import TrialStream
 
+from bench_recon import interleaved_ms  # the same interleaved best-of timing
+
 
 def cpu_model() -> str:
     try:
@@ -46,19 +48,6 @@ def cpu_model() -> str:
     except OSError:
         pass
     return platform.processor() or "unknown CPU"
-
-
-def interleaved_ms(candidates: dict, rounds: int) -> dict:
-    """Best time in ms of each callable over ``rounds`` interleaved rounds."""
-    best = {name: np.inf for name in candidates}
-    for fn in candidates.values():
-        fn()
-    for _ in range(rounds):
-        for name, fn in candidates.items():
-            start = time.perf_counter()
-            fn()
-            best[name] = min(best[name], time.perf_counter() - start)
-    return {name: t * 1e3 for name, t in best.items()}
 
 
 def scene_frames(cal, count: int, rng) -> list[np.ndarray]:

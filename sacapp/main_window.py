@@ -428,10 +428,9 @@ class MainWindow(BenchFileMixin, ResultsMixin, SettingsMixin, QMainWindow):
         live = self.live_confocal
         if live is None:
             return
-        images = live.images.take()
-        if images is not None:
-            from engine.pipeline.products import filled
-            self._pending[self.live_confocal_tab.video] = lambda i=images: filled(i.confocal_sap)
+        item = live.images.take()
+        if item is not None:   # (LiveImages, the confocal + SAP with margins filled)
+            self._pending[self.live_confocal_tab.video] = lambda picture=item[1]: picture
         self.live_confocal_tab.status.setText(
             f"{live.state}: {live.images_per_s:.0f} images/s, window {live.session.window} "
             f"trials at {live.session.depth_mm:g} mm" if not live.error else live.error)

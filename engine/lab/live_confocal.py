@@ -5,7 +5,8 @@ so live mode records one cycle of the plan's patterns (one frame per pattern, at
 depth) and then replays those frames continuously through the live window
 (``engine.live.session.LiveSession``), as a real bench would deliver them. ``aim(depth_mm)``
 (the depth slider) records the patterns of the new plane and restarts the window. The GUI
-takes the newest :class:`~engine.live.images.LiveImages` from ``images`` (a one-slot queue)
+takes the newest ``(LiveImages, picture)`` from ``images`` (a one-slot queue; ``picture`` is the
+confocal + SAP with the never-extracted margins filled, made here so the GUI thread only draws)
 at its redraw rate; ``images_per_s`` is the rate at which they are made.
 """
 
@@ -17,6 +18,7 @@ import time
 from engine.errors import SacError
 from engine.lab.live import LatestSlot
 from engine.live.session import LiveSession
+from engine.pipeline.products import filled
 from engine.patterns.sequence import PatternSequence
 
 
@@ -77,7 +79,8 @@ class LiveConfocal:
                 self.session.step()
                 # an image whenever the GUI took the last one: never more than it draws
                 if self.session.window_full and not self.images.fresh:
-                    self.images.put(self.session.images())
+                    images = self.session.images()
+                    self.images.put((images, filled(images.confocal_sap)))
                     self.images_made += 1
                     self._made_times = (self._made_times + [time.monotonic()])[-30:]
         except SacError as exc:

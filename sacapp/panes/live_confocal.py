@@ -22,6 +22,8 @@ class LiveConfocalTab(QWidget):
         self.window.setToolTip("Trials in the sliding window, in whole cycles of the plan "
                                "(so every window is as balanced as the plan)")
         self.status = QLabel("stopped")
+        self.start_button.toggled.connect(
+            lambda on: self.start_button.setText("Stop live confocal" if on else "Start live confocal"))
         row = QHBoxLayout()
         for widget in (self.start_button, self.window, self.status):
             row.addWidget(widget)

@@ -17,6 +17,7 @@ def test_live_confocal_video_follows_the_window_and_the_slider(make_window, qtbo
     settle(qtbot, window)
     tab = window.live_confocal_tab
     qtbot.mouseClick(tab.start_button, Qt.MouseButton.LeftButton)
+    assert tab.start_button.text() == "Stop live confocal"
     live = window.live_confocal
     assert live is not None and live.session.window == 16
     qtbot.waitUntil(lambda: live.images_made >= 3 and tab.video.has_image, timeout=90000)
@@ -33,4 +34,5 @@ def test_live_confocal_video_follows_the_window_and_the_slider(make_window, qtbo
     qtbot.waitUntil(lambda: live.images_made > made, timeout=30000)
     qtbot.mouseClick(tab.start_button, Qt.MouseButton.LeftButton)
     assert window.live_confocal is None and not live.running
-    assert isinstance(filled(live.images.peek().confocal_sap), np.ndarray)
+    images, picture = live.images.peek()
+    np.testing.assert_array_equal(picture, filled(images.confocal_sap))

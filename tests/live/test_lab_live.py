@@ -19,7 +19,7 @@ def test_live_confocal_worker_makes_images_and_reaims():
             live.images.take()          # the GUI takes what is made
             time.sleep(0.01)
         assert live.error is None and live.images_made >= 3
-        images = live.images.peek()
+        images, _ = live.images.peek()
         assert images.trials == 16
         truth = ground_truth(rig.bench)
         assert ncc(images.confocal_sap.image, truth.target_image, images.confocal_sap.valid) > 0.3
