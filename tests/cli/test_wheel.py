@@ -31,11 +31,12 @@ def wheel(tmp_path_factory) -> Path:
     return whl
 
 
-def test_wheel_lists_every_rig_and_scene(wheel):
+def test_wheel_lists_every_shipped_resource(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
-    for kind in ("rigs", "scenes"):
-        for f in (ROOT / "resources" / kind).glob("*.json"):
-            assert f"engine/shipped/{kind}/{f.name}" in names
+    shipped = sorted((ROOT / "resources").glob("*/*.json"))  # rigs, scenes, benches, ...
+    assert {f.parent.name for f in shipped} >= {"rigs", "scenes"}
+    for f in shipped:
+        assert f"engine/shipped/{f.parent.name}/{f.name}" in names, f"{f} is not in the wheel"
     assert not any(n.startswith(("tests/", "resources/")) for n in names)
 
 
