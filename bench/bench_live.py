@@ -28,6 +28,8 @@ import time
 import cv2
 import numpy as np
 
+from timing import interleaved_ms  # noqa: E402  (bench/timing.py)
+
 from engine.live.camera_space import plan_camera_space
 from engine.live.images import live_images
 from engine.live.window import LiveAccumulator

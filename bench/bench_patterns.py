@@ -22,6 +22,8 @@ from math import comb
 import cv2
 import numpy as np
 
+from timing import best_ms, interleaved_ms  # noqa: E402  (bench/timing.py)
+
 from engine.patterns import generate
 from engine.patterns.metrics import metrics, tiles_below
 from engine.projection import compose_projector_frame
@@ -29,18 +31,6 @@ from engine.recon.handmade import grid_calibration
 from engine.rigs.build import build_rig
 from engine.rigs.schema import load_rig
 from engine.sim.truth import calibration_from_truth
-
-
-def best_ms(fn, *, repeat: int = 7, number: int = 20) -> float:
-    """Best of ``repeat`` mean times of ``number`` calls, in ms (robust to a busy machine)."""
-    fn()
-    best = np.inf
-    for _ in range(repeat):
-        start = time.perf_counter()
-        for _ in range(number):
-            fn()
-        best = min(best, (time.perf_counter() - start) / number)
-    return best * 1e3
 
 
 def bare_warps(src: np.ndarray, calibration, *, flags: int, depth_mm: float = 0.0):
@@ -54,20 +44,6 @@ def bare_warps(src: np.ndarray, calibration, *, flags: int, depth_mm: float = 0.
         for H, size, dst in jobs:
             cv2.warpPerspective(src, H, size, dst=dst, flags=flags)
     return run
-
-
-def interleaved_ms(fns: dict, *, repeat: int = 25, number: int = 10) -> dict:
-    """Best mean time (ms) of each callable, measured in turns so load changes hit all alike."""
-    best = {k: np.inf for k in fns}
-    for f in fns.values():
-        f()
-    for _ in range(repeat):
-        for k, f in fns.items():
-            start = time.perf_counter()
-            for _ in range(number):
-                f()
-            best[k] = min(best[k], (time.perf_counter() - start) / number * 1e3)
-    return best
 
 
 def compose_section(name: str, cal) -> None:
@@ -89,7 +65,7 @@ def compose_section(name: str, cal) -> None:
           f"{fmt.shape_rc[1]}x{fmt.shape_rc[0]} {fmt.dtype}, reference {cal.ref_shape_rc[1]}x"
           f"{cal.ref_shape_rc[0]})")
     for label, composed, bare in rows:
-        times = interleaved_ms({"compose": composed, "bare": bare})
+        times = interleaved_ms({"compose": composed, "bare": bare}, 25, number=10)
         t_compose, t_bare = times["compose"], times["bare"]
         print(f"   {label:<26} compose {t_compose:6.3f} ms   bare warps {t_bare:6.3f} ms   "
               f"ratio {t_compose / t_bare:4.2f}x (goal <= 1.2x)")

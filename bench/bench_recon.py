@@ -16,10 +16,11 @@ Run: /tmp/venv/bin/python bench/bench_recon.py [rounds]
 from __future__ import annotations
 
 import sys
-import time
 
 import cv2
 import numpy as np
+
+from timing import interleaved_ms  # noqa: E402  (bench/timing.py)
 
 from engine.recon.accumulator import ConfocalAccumulator
 from engine.recon.handmade import grid_calibration
@@ -28,19 +29,6 @@ from engine.recon.sap import combine_views
 from engine.recon.stream import TrialStream
 
 WARP = cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP
-
-
-def interleaved_ms(candidates: dict, rounds: int) -> dict:
-    """Best time in ms of each callable over ``rounds`` interleaved rounds."""
-    best = {name: np.inf for name in candidates}
-    for fn in candidates.values():
-        fn()  # warm-up (allocation, thread pool)
-    for _ in range(rounds):
-        for name, fn in candidates.items():
-            start = time.perf_counter()
-            fn()
-            best[name] = min(best[name], time.perf_counter() - start)
-    return {name: t * 1e3 for name, t in best.items()}
 
 
 def trial_update(cal, rounds: int, label: str) -> np.ndarray:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
+from engine.cli.pattern_options import add_tile_arguments
 from engine.cli.numbers import integer, number
 from engine.storage.limits import MAX_LENGTH_MM, MAX_SETTLE_S, MAX_TIMEOUT_S, MAX_TRIALS, check_duration
 from engine.cli.explain import add_command, add_quiet_argument
@@ -31,10 +32,7 @@ def add_pattern_arguments(p) -> None:
     p.add_argument("--pattern", default="sinuous", metavar="FAMILY",
                    help=f"pattern family: {', '.join(FAMILIES)} (see sac patterns)")
     p.add_argument("--trials", type=integer(low=1, high=MAX_TRIALS), default=32, help="number of pattern trials N")
-    p.add_argument("--tile-px", type=integer(low=1, high=4096), default=16, help="tile side, reference-grid px")
-    p.add_argument("--margin-px", type=integer(low=0, high=4096), default=2,
-                   help="lit margin around each extracted tile, reference-grid px")
-    p.add_argument("--fill", type=number(low=0.0, high=1.0), default=0.5, help="fraction of tiles lit per trial")
+    add_tile_arguments(p, tile_px=16, margin_px=2)
     p.add_argument("--depth-mm", type=number(low=-MAX_LENGTH_MM, high=MAX_LENGTH_MM, unit="mm"), default=0.0,
                    help="focal plane of the patterns, mm in front of the reference plane")
     p.add_argument("--tilt", default="0,0", metavar="ROWS,COLS",

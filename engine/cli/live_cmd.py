@@ -15,6 +15,7 @@ import time
 from pathlib import Path
 
 from engine.cli.explain import add_command, add_quiet_argument
+from engine.cli.pattern_options import add_tile_arguments
 from engine.cli.numbers import integer, number
 from engine.errors import SacError
 from engine.patterns import FAMILIES
@@ -127,10 +128,7 @@ def register(subparsers) -> None:
                    help=f"pattern family: {', '.join(FAMILIES)}")
     p.add_argument("--trials", type=integer(low=1, high=4096), default=16,
                    help="patterns in the plan, N (the schedule cycles through them)")
-    p.add_argument("--tile-px", type=integer(low=1, high=4096), default=16, help="tile side, reference-grid px")
-    p.add_argument("--margin-px", type=integer(low=0, high=4096), default=2,
-                   help="lit margin around each extracted tile, reference-grid px")
-    p.add_argument("--fill", type=number(low=0.0, high=1.0), default=0.5, help="fraction of tiles lit per trial")
+    add_tile_arguments(p, tile_px=16, margin_px=2)
     p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="pattern and noise seed")
     p.add_argument("--window", type=integer(low=1, high=65536), default=32,
                    help="trials in the sliding window (a multiple of --trials)")

@@ -14,6 +14,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from engine.cli.pattern_options import add_tile_arguments
 from engine.cli.numbers import integer, number
 from engine.storage.limits import MAX_TRIALS, check_image_shape
 from engine.cli.explain import add_command
@@ -88,10 +89,7 @@ def register(subparsers) -> None:
     p.add_argument("--family", required=True, choices=FAMILIES, help="pattern family")
     p.add_argument("--trials", type=integer(low=1, high=MAX_TRIALS), default=None,
                    help="number of trials N (default: the family's own)")
-    p.add_argument("--tile-px", type=integer(low=1, high=4096), default=8, help="tile side, reference-grid px")
-    p.add_argument("--margin-px", type=integer(low=0, high=4096), default=0,
-                   help="lit margin around each extracted tile, reference-grid px")
-    p.add_argument("--fill", type=number(low=0.0, high=1.0), default=0.5, help="fraction of tiles lit per trial")
+    add_tile_arguments(p, tile_px=8, margin_px=0)
     p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="pattern seed")
     p.add_argument("--shape", default="256x256", help="reference grid ROWSxCOLS, px")
     for _, option in cli_options():  # each family's own parameters, from the families table

@@ -76,6 +76,19 @@ def _commit(tmp: Path, path: Path, *, fsync: bool) -> None:
         fsync_folder(path.parent)
 
 
+@contextlib.contextmanager
+def _removed_on_failure(tmp: Path, path: Path, *, what: str):
+    """Remove ``tmp`` when the block fails; an ``OSError`` becomes one ``SacError`` on ``path``."""
+    try:
+        yield
+    except OSError as exc:
+        _unlink_quietly(tmp)
+        raise write_error(path, exc, what=what) from exc
+    except BaseException:
+        _unlink_quietly(tmp)
+        raise
+
+
 def write_bytes(path, data: bytes | bytearray | memoryview, *, fsync: bool = True,
                 what: str = "") -> Path:
     """Write ``data`` to ``path`` atomically; returns the path.
@@ -89,7 +102,7 @@ def write_bytes(path, data: bytes | bytearray | memoryview, *, fsync: bool = Tru
     """
     path = Path(path)
     tmp = temp_path(path)
-    try:
+    with _removed_on_failure(tmp, path, what=what):
         fd = _open_new(tmp)
         try:
             view = memoryview(data).cast("B")
@@ -100,12 +113,6 @@ def write_bytes(path, data: bytes | bytearray | memoryview, *, fsync: bool = Tru
         finally:
             os.close(fd)
         _commit(tmp, path, fsync=fsync)
-    except OSError as exc:
-        _unlink_quietly(tmp)
-        raise write_error(path, exc, what=what) from exc
-    except BaseException:
-        _unlink_quietly(tmp)
-        raise
     return path
 
 
@@ -142,7 +149,7 @@ def replacing(path, *, suffix: str = TMP_SUFFIX, fsync: bool = True,
     """
     path = Path(path)
     tmp = temp_path(path, suffix=suffix)
-    try:
+    with _removed_on_failure(tmp, path, what=what):
         _unlink_quietly(tmp)
         yield tmp
         if not tmp.is_file():
@@ -154,9 +161,3 @@ def replacing(path, *, suffix: str = TMP_SUFFIX, fsync: bool = True,
             finally:
                 os.close(fd)
         _commit(tmp, path, fsync=fsync)
-    except OSError as exc:
-        _unlink_quietly(tmp)
-        raise write_error(path, exc, what=what) from exc
-    except BaseException:
-        _unlink_quietly(tmp)
-        raise

@@ -11,7 +11,8 @@ from engine.errors import SacError
 from engine.sessions.manifest import build_manifest, write_json_atomic
 from engine.sessions.reader import open_session
 
-from sessions.test_sessions import PLAN, edit_journal, read_all, session, calibration, tree  # noqa: F401
+from sessions.test_sessions import (PLAN, calibration, edit_journal, read_all,  # noqa: F401
+                                    refused_in_one_line_and_untouched, session, tree)
 
 
 def _journal_is_a_folder(folder):
@@ -58,13 +59,7 @@ HOSTILE = {
 
 @pytest.mark.parametrize("case", sorted(HOSTILE))
 def test_hostile_sessions_are_refused_in_one_line_and_left_untouched(session, case):
-    mutate, message = HOSTILE[case]
-    mutate(session)
-    before = tree(session)
-    with pytest.raises(SacError, match=message) as err:
-        read_all(session)
-    assert "\n" not in str(err.value)
-    assert tree(session) == before
+    refused_in_one_line_and_untouched(session, *HOSTILE[case])
 
 
 def test_manifest_calibration_with_non_finite_numbers_built_in_memory_is_refused(session):

@@ -144,15 +144,19 @@ BAD = {
 }
 
 
+def refused_in_one_line_and_untouched(folder, mutate, message) -> None:
+    """``mutate(folder)``, then reading it raises one line matching ``message`` and changes nothing."""
+    mutate(folder)
+    before = tree(folder)
+    with pytest.raises(SacError, match=message) as err:
+        read_all(folder)
+    assert "\n" not in str(err.value)
+    assert tree(folder) == before
+
+
 @pytest.mark.parametrize("case", sorted(BAD))
 def test_bad_sessions_are_refused_and_left_untouched(session, case):
-    mutate, message = BAD[case]
-    mutate(session)
-    before = tree(session)
-    with pytest.raises(SacError, match=message) as err:
-        read_all(session)
-    assert "\n" not in str(err.value)
-    assert tree(session) == before
+    refused_in_one_line_and_untouched(session, *BAD[case])
 
 
 def test_creating_over_a_non_empty_folder_is_refused(session, calibration):

@@ -1,0 +1,16 @@
+"""The tile options every command that builds patterns takes (``sac acquire``, ``sac plan``,
+``sac sweep``, ``sac live``, ``sac patterns``), with one wording and one set of limits."""
+
+from __future__ import annotations
+
+from engine.cli.numbers import integer, number
+
+
+def add_tile_arguments(p, *, tile_px: int, margin_px: int) -> None:
+    """``--tile-px``, ``--margin-px`` and ``--fill`` with the command's defaults."""
+    p.add_argument("--tile-px", type=integer(low=1, high=4096), default=tile_px,
+                   help="tile side, reference-grid px")
+    p.add_argument("--margin-px", type=integer(low=0, high=4096), default=margin_px,
+                   help="lit margin around each extracted tile, reference-grid px")
+    p.add_argument("--fill", type=number(low=0.0, high=1.0), default=0.5,
+                   help="fraction of tiles lit per trial")
