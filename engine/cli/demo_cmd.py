@@ -29,7 +29,8 @@ def _demo(args) -> int:
 
     with output_folder(args.out):
         report = run_demo(args.scene, rig=args.rig, out=Path(args.out), seed=args.seed,
-                          calibration=calibration, trials=args.trials, progress=progress)
+                          calibration=calibration, trials=args.trials, progress=progress,
+                          grid_offsets=args.grid_offsets)
         record_outputs(args, args.out)
     print(json.dumps(report["figures"], indent=1, default=str)[:4000])
     print(f"wrote {args.out}/ (contact-sheet.png, report.json, made-by.json) in {report['seconds']} s")
@@ -51,5 +52,8 @@ def register(subparsers) -> None:
                    help="number of pattern trials (default: the scene's recipe)")
     p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="pattern and sensor noise seed")
     p.add_argument("--out", default="out/demo", help="output folder")
+    p.add_argument("--grid-offsets", default=None, choices=("random", "fixed"),
+                   help="tiled patterns: shift the tile grid per trial (random) or keep it fixed "
+                        "(default: the family's, random for pseudo-random)")
     add_quiet_argument(p)
     p.set_defaults(func=_demo)

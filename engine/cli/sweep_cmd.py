@@ -31,7 +31,7 @@ from engine.geometry.plane_induced import parse_tilt
 RECORDED = ("rig", "calib", "scene", "projector", "camera", "depths", "pattern", "trials",
             "tile_px", "margin_px", "fill", "seed", "dark", "coaxial", "settle_s", "timeout_s",
             "retries", "verify", "min_confidence")
-OPTIONAL = ("bench", "tilt")  # recorded since bench files / tilted planes; older sweeps lack them
+OPTIONAL = ("bench", "tilt", "grid_offsets")  # recorded by newer sweeps only
 
 
 def _recorded_args(out: Path) -> argparse.Namespace:

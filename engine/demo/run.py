@@ -14,6 +14,7 @@ from engine.demo.hotspot import tile_fraction
 from engine.demo.outputs import product_images, write_outputs
 from engine.devices.simulated import SimulatedRig
 from engine.errors import SacError
+from engine.patterns.sequence import TILED
 from engine.pipeline.products import filled, make_products, matte_frame, single_view, view_matte
 from engine.recon.estimate import Estimate
 from engine.sim.truth import ground_truth
@@ -44,7 +45,8 @@ def hot_spot_edge_mm(calibration, camera: int, *, tile_px: int, margin_px: int) 
 
 
 def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = None, seed: int = 0,
-             calibration=None, trials: int | None = None, progress=None) -> dict:
+             calibration=None, trials: int | None = None, progress=None,
+             grid_offsets: str | None = None) -> dict:
     """Run the whole loop on ``scene`` and return the report (written to ``out`` if given).
 
     ``progress(label, done, total)`` is told of every captured step of each acquisition
@@ -61,6 +63,8 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
     recipe = dict(RECIPES[name])
     if trials is not None:
         recipe["trials"] = int(trials)
+    if grid_offsets is not None and recipe["family"] in TILED:
+        recipe["grid_offsets"] = grid_offsets
     def acquire(label, **kwargs):
         told = (lambda done, total: progress(label, done, total)) if progress else None
         return confocal_run(bench_rig, calib, seed=seed, progress=told, **kwargs)

@@ -2,7 +2,10 @@
 
 Tiles are ``tile_px`` squares laid from the grid origin (row 0, col 0); the last row and
 column of tiles are clipped by the edge of the reference grid when ``shape_rc`` is not a
-multiple of ``tile_px``. Tile ``j`` is at grid position ``divmod(j, grid_cols)`` (row-major,
+multiple of ``tile_px``. A grid with ``shifted=True`` is rendered moved up and left by a
+per-trial offset ``(d_row, d_col)`` in ``[0, tile_px)``: pixel (r, c) then lies in tile
+``((r + d_row) // tile_px, (c + d_col) // tile_px)``, so it has one more row and column of
+tiles, and the margins (never extracted on a fixed grid) fall elsewhere in every trial. Tile ``j`` is at grid position ``divmod(j, grid_cols)`` (row-major,
 the lexicographic order of the paper's algorithm 1).
 """
 
@@ -43,11 +46,13 @@ class TileGrid:
     shape_rc : (rows, cols) of the reference grid in pixels.
     tile_px : tile side in reference pixels.
     margin_px : margin removed on each side of a lit tile to give its extraction area.
+    shifted : rendered with a per-trial offset (one extra row and column of tiles).
     """
 
     shape_rc: tuple[int, int]
     tile_px: int
     margin_px: int = 0
+    shifted: bool = False
 
     def __post_init__(self):
         check_shape_rc(self.shape_rc)
@@ -65,7 +70,9 @@ class TileGrid:
     @property
     def grid_rc(self) -> tuple[int, int]:
         """(tile rows, tile cols)."""
-        return (-(-self.shape_rc[0] // self.tile_px), -(-self.shape_rc[1] // self.tile_px))
+        extra = self.tile_px - 1 if self.shifted else 0
+        return (-(-(self.shape_rc[0] + extra) // self.tile_px),
+                -(-(self.shape_rc[1] + extra) // self.tile_px))
 
     @property
     def n_tiles(self) -> int:
@@ -93,20 +100,38 @@ class TileGrid:
         img = np.repeat(np.repeat(grid, self.tile_px, axis=0), self.tile_px, axis=1)
         return img[:self.shape_rc[0], :self.shape_rc[1]]
 
-    def render(self, tiles_on: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _inner_at(self, offset_rc) -> np.ndarray:
+        d_row, d_col = offset_rc
+        def axis(n: int, d: int) -> np.ndarray:
+            pos = (np.arange(n) + d) % self.tile_px
+            return (pos >= self.margin_px) & (pos < self.tile_px - self.margin_px)
+        return axis(self.shape_rc[0], d_row)[:, None] & axis(self.shape_rc[1], d_col)[None, :]
+
+    def render(self, tiles_on: np.ndarray, *, offset_rc=(0, 0)) -> tuple[np.ndarray, np.ndarray]:
         """Lit and extraction masks of one trial.
 
         Parameters
         ----------
         tiles_on : bool (n_tiles,), which tiles are lit.
+        offset_rc : (d_row, d_col) in [0, tile_px), the trial's shift (``shifted`` grids only).
 
         Returns
         -------
         lit : bool (rows, cols), the whole lit tiles (margins included).
         extract : bool (rows, cols), the lit tiles shrunk by ``margin_px`` on each side.
         """
-        lit = self.upsample(np.asarray(tiles_on, bool))
-        return lit, lit & self._inner_px if self.margin_px else lit.copy()
+        d_row, d_col = (int(v) for v in offset_rc)
+        if not (d_row or d_col):
+            lit = self.upsample(np.asarray(tiles_on, bool))
+            return lit, lit & self._inner_px if self.margin_px else lit.copy()
+        if not self.shifted or not (0 <= d_row < self.tile_px and 0 <= d_col < self.tile_px):
+            raise SacError(f"offset_rc {tuple(offset_rc)} needs a shifted grid and offsets in "
+                           f"[0, {self.tile_px})")
+        grid = np.asarray(tiles_on, bool).reshape(self.grid_rc)
+        full = np.repeat(np.repeat(grid, self.tile_px, axis=0), self.tile_px, axis=1)
+        rows, cols = self.shape_rc
+        lit = np.ascontiguousarray(full[d_row:d_row + rows, d_col:d_col + cols])
+        return lit, lit & self._inner_at((d_row, d_col)) if self.margin_px else lit.copy()
 
     def tile_means(self, image: np.ndarray) -> np.ndarray:
         """Mean of ``image`` (rows, cols) over each tile (clipped tiles: over their pixels).
@@ -117,3 +142,30 @@ class TileGrid:
         sums = np.bincount(idx, weights=np.asarray(image, float).ravel(), minlength=self.n_tiles)
         counts = np.bincount(idx, minlength=self.n_tiles)
         return sums / counts
+
+
+def _bit_reversed(n: int) -> list[int]:
+    """0..n-1 in an order whose every prefix of length 2**j is spread evenly (van der Corput)."""
+    bits = max(1, (n - 1).bit_length())
+    order = sorted(range(1 << bits), key=lambda v: int(f"{v:0{bits}b}"[::-1], 2))
+    return [v for v in order if v < n]
+
+
+def grid_shifts(seed: int, trials: int, tile_px: int) -> np.ndarray:
+    """(trials, 2) int per-trial grid offsets (d_row, d_col) in [0, tile_px).
+
+    The offsets run along the lines ``d_col = d_row + c (mod tile_px)`` of the offset lattice,
+    the lines taken in van der Corput order of ``c`` and each line whole before the next, then
+    dealt to the trials in random order. Each line spreads the margins evenly over the rows
+    and the columns; ``tile_px / 2`` lines (an even ``tile_px``) form the lattice's index-2
+    subgroup, over which the expected extraction count is the same at every pixel of a tile
+    for a margin of one pixel (and over all ``tile_px`` lines for any margin).
+    """
+    rng = np.random.default_rng([int(seed), 7])
+    pairs: list[tuple[int, int]] = []
+    while len(pairs) < trials:
+        for c in _bit_reversed(tile_px):
+            rows = rng.permutation(tile_px)
+            pairs.extend((int(r), int((r + c) % tile_px)) for r in rows)
+    chosen = np.array(pairs[:trials], np.int64)
+    return chosen[rng.permutation(trials)]

@@ -99,6 +99,18 @@ def metrics(seq: PatternSequence) -> PatternMetrics:
     every trial once."""
     N = len(seq)
     size = seq.shape_rc[0] * seq.shape_rc[1]
+    if seq.grid is not None and seq.offsets_rc is not None:
+        # a shifted grid: tiles from the matrix, pixels by rendering (every pixel extractable)
+        matrix = seq.tile_matrix()
+        pixel_counts = np.zeros(seq.shape_rc, np.int32)
+        fill, duty = np.empty(N), np.empty(N)
+        for t in range(N):
+            lit, extract = seq.trial(t)
+            pixel_counts += extract
+            fill[t], duty[t] = lit.mean(), extract.mean()
+        mean, peak = tile_correlation(matrix)
+        return PatternMetrics(N, matrix.sum(axis=0), pixel_counts, np.ones(seq.shape_rc, bool),
+                              fill, duty, mean, peak)
     if seq.grid is not None:
         grid: TileGrid = seq.grid
         matrix = seq.tile_matrix()

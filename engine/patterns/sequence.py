@@ -18,7 +18,7 @@ from engine.storage.limits import check_number
 from engine.patterns import freeform
 from engine.patterns.families import (FAMILIES, TILED, Build, check_fill, family as family_row,  # noqa: F401
                                       load_matte)
-from engine.patterns.grid import TileGrid, check_positive_int, check_shape_rc
+from engine.patterns.grid import TileGrid, check_positive_int, check_shape_rc, grid_shifts
 
 
 
@@ -39,9 +39,10 @@ class PatternSequence:
     def __init__(self, family: str, params: dict, *, shape_rc, trials: int, fill: float,
                  grid: TileGrid | None = None, tile_row: Callable | None = None,
                  masks: Callable | None = None, matte: np.ndarray | None = None,
-                 margin_px: int = 0):
+                 margin_px: int = 0, offsets_rc: np.ndarray | None = None):
         self.family, self.params, self.shape_rc = family, params, tuple(shape_rc)
         self.fill, self.grid = float(fill), grid
+        self.offsets_rc = offsets_rc  # (trials, 2) per-trial grid shifts, or None (fixed grid)
         self._trials, self._tile_row, self._masks, self._matte = trials, tile_row, masks, matte
         self._margin_px = margin_px
         self.is_binary = matte is None or bool(np.all((matte == 0) | (matte == 1)))
@@ -74,7 +75,8 @@ class PatternSequence:
         """
         t = self._check(t)
         if self._tile_row is not None:
-            return self.grid.render(self._tile_row(t))
+            offset = (0, 0) if self.offsets_rc is None else self.offsets_rc[t]
+            return self.grid.render(self._tile_row(t), offset_rc=offset)
         if self._masks is not None:
             return self._masks(t)
         lit = self._matte >= 0.5
@@ -100,8 +102,16 @@ class PatternSequence:
         return from_params(params)
 
 
+#: Tiled families whose grid is shifted per trial unless ``grid_offsets="fixed"``: a random
+#: design keeps its statistics under any shift. Scan and multispot would leave pixels never
+#: extracted, Hadamard would lose its exact design, permuted its divisibility.
+SHIFTED_BY_DEFAULT = ("pseudo-random",)
+GRID_OFFSETS = ("random", "fixed")
+
+
 def generate(family: str, *, shape_rc, trials: int | None = None, tile_px: int = 8,
-             margin_px: int = 0, fill: float = 0.5, seed: int = 0, **options) -> PatternSequence:
+             margin_px: int = 0, fill: float = 0.5, seed: int = 0, grid_offsets: str | None = None,
+             **options) -> PatternSequence:
     """Build a pattern sequence on a reference grid of ``shape_rc``.
 
     Parameters
@@ -117,6 +127,10 @@ def generate(family: str, *, shape_rc, trials: int | None = None, tile_px: int =
     tile_px, margin_px : tile side and the margin removed on each side for extraction.
     fill : lit fraction per trial, in (0, 1) (random families; others have their own).
     seed : int >= 0; same seed, same patterns.
+    grid_offsets : tiled families: "random" shifts the tile grid per trial (stratified
+        offsets, ``engine.patterns.grid.grid_shifts``) so that every pixel, margins included,
+        is extracted in some trials; "fixed" keeps the grid at the origin. Default: random for
+        ``SHIFTED_BY_DEFAULT``, else fixed.
     """
     row = family_row(family)
     shape_rc = check_shape_rc(shape_rc)
@@ -129,7 +143,14 @@ def generate(family: str, *, shape_rc, trials: int | None = None, tile_px: int =
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
         raise SacError(f"seed must be an integer >= 0, got {seed!r}")
     seed = int(seed)
-    grid = TileGrid(shape_rc, check_positive_int(tile_px, "tile_px"), margin_px)
+    if grid_offsets is None:
+        grid_offsets = "random" if family in SHIFTED_BY_DEFAULT else "fixed"
+    if grid_offsets not in GRID_OFFSETS:
+        raise SacError(f"grid_offsets {grid_offsets!r} must be one of {', '.join(GRID_OFFSETS)}")
+    if grid_offsets == "random" and not row.tiled:
+        raise SacError(f"grid_offsets='random' applies to the tiled families ({', '.join(TILED)})")
+    shifted = grid_offsets == "random"
+    grid = TileGrid(shape_rc, check_positive_int(tile_px, "tile_px"), margin_px, shifted=shifted)
     if row.uses_fill:
         fill = check_fill(fill)
     params = {"family": family, "shape_rc": list(shape_rc), "tile_px": grid.tile_px,
@@ -139,8 +160,12 @@ def generate(family: str, *, shape_rc, trials: int | None = None, tile_px: int =
     build = Build(shape_rc, grid, trials, fill, seed, int(margin_px), options, params)
     n, seq = row.build(build)
     params["trials"] = n
+    offsets = None
+    if shifted:
+        params["grid_offsets"] = "random"  # absent in older plans: their grids were fixed
+        offsets = grid_shifts(seed, n, grid.tile_px)
     return PatternSequence(family, params, trials=n, grid=grid if row.tiled else None,
-                           **build.common, **seq)
+                           offsets_rc=offsets, **build.common, **seq)
 
 
 def from_params(params: dict) -> PatternSequence:
@@ -151,5 +176,6 @@ def from_params(params: dict) -> PatternSequence:
     family = kwargs.pop("family")
     if not isinstance(family, str):
         raise SacError(f"pattern params: family must be a name, got {family!r}")
+    kwargs.setdefault("grid_offsets", "fixed")  # plans from before shifted grids
     return generate(family, **kwargs)
 

@@ -57,7 +57,8 @@ class ConfocalListener:
         self.patterns = patterns
         self.plan = plan_rectification(self.calibration)
         self.accumulator = ConfocalAccumulator.for_calibration(
-            self.calibration, camera_valid=self.plan.valid, fill_fraction=patterns.fill)
+            # f from the masks as lit, per pixel (the nominal fill is only the design's aim)
+            self.calibration, camera_valid=self.plan.valid)
         self.stream = TrialStream(self.plan, self.accumulator, linearize=camera_linearizer(calibration),
                                   workers=workers)
         self.floodlit_views: np.ndarray | None = None

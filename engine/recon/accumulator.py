@@ -13,6 +13,10 @@ floodlit view F and, optionally, a coaxial probe (only the coaxial projector lit
 not depend on the number of trials. Every estimator can be asked for at any moment.
 
 ``f`` is the *lit* fraction of the patterns (mean of L_t), measured from the masks unless given.
+The normalised estimator uses the fraction realised at each pixel instead: the mean lit
+fraction of the trials in which that pixel was extracted, ``f(x) = sum m_t f_t / n1`` (one more
+(rows, cols) sum), so a design whose trials light a little more or less than nominal (random
+tiles: 0.5025 for 0.5) leaves no off-plane bias.
 """
 
 from __future__ import annotations
@@ -92,6 +96,7 @@ class ConfocalAccumulator:
         self._S1, self._S0, self._Sm = (np.zeros(shape, dtype) for _ in range(3))
         self._n1 = np.zeros(shape[1:], np.int32)
         self._n0 = np.zeros(shape[1:], np.int32)
+        self._fx_sum = np.zeros(shape[1:], np.float64)  # sum_t m_t f_t
         self._sat_trials = np.zeros(shape, bool)
         self._trials = 0
         self._lit_sum = 0.0
@@ -182,17 +187,20 @@ class ConfocalAccumulator:
         self._n0 += ~masks.lit
         if saturated is not None:
             self._sat_trials |= saturated
-        self._lit_sum += float(np.count_nonzero(masks.lit)) / masks.lit.size
+        lit_fraction = float(np.count_nonzero(masks.lit)) / masks.lit.size
+        self._fx_sum += lit_fraction * masks.extract
+        self._lit_sum += lit_fraction
         self._trials += 1
 
     def load_sums(self, *, S1: np.ndarray, S0: np.ndarray, Sa: np.ndarray, n1: np.ndarray,
                   n0: np.ndarray, trials: int, lit_sum: float,
-                  saturated: np.ndarray | None = None) -> None:
+                  saturated: np.ndarray | None = None, fx_sum: np.ndarray | None = None) -> None:
         """Replace the coded-trial state by sums accumulated elsewhere (engine.live keeps them
         in camera space and rectifies them only when an image is wanted).
 
         S1, S0, Sa : (V, rows, cols) extracted, dark and all-trials sums; n1, n0 : (rows, cols)
-        counts; trials : N; lit_sum : sum over the trials of their lit fraction.
+        counts; trials : N; lit_sum : sum over the trials of their lit fraction; fx_sum :
+        optional (rows, cols) sum of m_t f_t (default: every pixel at the mean lit fraction).
         """
         for name, arr in (("S1", S1), ("S0", S0), ("Sa", Sa)):
             if np.shape(arr) != self.shape:
@@ -204,6 +212,8 @@ class ConfocalAccumulator:
         self._n0[...] = n0
         self._trials = int(trials)
         self._lit_sum = float(lit_sum)
+        self._fx_sum[...] = (np.asarray(n1, np.float64) * (float(lit_sum) / max(int(trials), 1))
+                             if fx_sum is None else fx_sum)
         self._sat_trials[...] = False if saturated is None else saturated
 
     def add_floodlit(self, rectified: np.ndarray, *, saturated: np.ndarray | None = None) -> None:
@@ -268,8 +278,15 @@ class ConfocalAccumulator:
     def arrays(self) -> dict[str, np.ndarray]:
         """The accumulator's state arrays (their sizes never depend on the trial count)."""
         return {"S1": self._S1, "S0": self._S0, "Sm": self._Sm, "n1": self._n1, "n0": self._n0,
+                "fx_sum": self._fx_sum,
                 "sat_trials": self._sat_trials, "F_sum": self._F_sum, "probe_sum": self._probe_sum,
                 "sat_F": self._sat_F, "sat_probe": self._sat_probe}
+
+    def realised_fill(self) -> np.ndarray:
+        """(rows, cols) float64: the mean lit fraction of the trials in which each pixel was
+        extracted (``fill_fraction`` where it never was)."""
+        self._require_trials("the realised fill")
+        return np.where(self._n1 > 0, self._fx_sum / np.maximum(self._n1, 1), self.fill_fraction)
 
     def _require_trials(self, what: str) -> None:
         if self._trials == 0:
@@ -379,11 +396,12 @@ class ConfocalAccumulator:
 
         Non-coaxial views: ``C = E1 - f F``; coaxial: ``C = (E1 - (s + f (1 - s)) F) / (1 - s)``
         with s measured per pixel where a probe exists, else 1/M. On-plane ``(1 - f) W``,
-        off-plane 0. F is measured or synthesized per ``floodlit``.
+        off-plane 0. F is measured or synthesized per ``floodlit``; f is the lit fraction
+        realised at each pixel (``realised_fill``) unless the accumulator was given one.
         """
         E1 = self.extracted_mean()
         F = self.floodlit(floodlit)
-        f = self.fill_fraction
+        f = self.realised_fill() if self._fill is None else self._fill
         s, s_valid = self.coaxial_share(floodlit=floodlit)
         image = (E1 - (s + f * (1.0 - s)) * F.image) / (1.0 - s)
         return make_estimate(image, self.extracted_valid() & F.valid & s_valid,

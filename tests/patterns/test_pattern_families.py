@@ -152,11 +152,18 @@ def test_m_sequences_are_maximal_and_two_level(k):
 @given(layout=layouts())
 def test_margins_shrink_tiles_or_erode(layout):
     m, tile = layout["margin_px"], layout["tile_px"]
-    seq = generate("pseudo-random", **layout)
-    lit, extract = seq.trial(0)
-    rr, cc = np.mgrid[:lit.shape[0], :lit.shape[1]]
-    inside = ((rr % tile >= m) & (rr % tile < tile - m) & (cc % tile >= m) & (cc % tile < tile - m))
-    assert np.array_equal(extract, lit & inside)
+    for offsets in ("fixed", "random"):
+        seq = generate("pseudo-random", **layout, grid_offsets=offsets)
+        dr, dc = (0, 0) if seq.offsets_rc is None else seq.offsets_rc[0]
+        lit, extract = seq.trial(0)
+        rr, cc = np.mgrid[:lit.shape[0], :lit.shape[1]]
+        rr, cc = rr + dr, cc + dc  # a shifted grid: pixel (r, c) sits at (r + dr, c + dc) of it
+        inside = ((rr % tile >= m) & (rr % tile < tile - m) & (cc % tile >= m) & (cc % tile < tile - m))
+        assert np.array_equal(extract, lit & inside)
+        # whole tiles: lit is constant over each tile of the shifted grid
+        tiles = (rr // tile) * 10_000 + cc // tile
+        for j in np.unique(tiles)[:20]:
+            assert len(np.unique(lit[tiles == j])) == 1
     lit, extract = generate("sinuous", **layout).trial(1)
     # Brute force erosion: a pixel is extracted iff its whole (2m+1)^2 square (clipped to the
     # grid) is lit.

@@ -7,6 +7,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from engine.patterns import generate
+from engine.patterns.sequence import from_params
 from engine.patterns.metrics import metrics, tiles_below
 
 FAST = settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -32,6 +33,8 @@ def test_metrics_equal_a_brute_force_count(family, tile, tiles_r, half_c, extra,
     shape = (tiles_r * tile, tiles_c * tile) if family in ("permuted", "hadamard") \
         else (tiles_r * tile + extra, tiles_c * tile + extra)
     kw = dict(spacing_tiles=2) if family == "multispot" else {}
+    if family == "pseudo-random":
+        kw["grid_offsets"] = "fixed"  # the tile checks below read the fixed grid's corners
     seq = generate(family, shape_rc=shape, tile_px=tile, margin_px=margin, seed=seed, **kw)
     m = metrics(seq)
     renders = [seq.trial(t) for t in range(len(seq))]
@@ -78,7 +81,8 @@ def test_paper_binomial_claim_for_pseudo_random_tiling():
     p = sum(comb(16, k) for k in range(4)) / 2 ** 16
     expected, var = 1000 * p, 1000 * p * (1 - p)
     counts = np.array([tiles_below(generate("pseudo-random", shape_rc=(250, 400), tile_px=10,
-                                            trials=16, seed=s).tile_matrix().sum(axis=0), 4)
+                                            trials=16, seed=s, grid_offsets="fixed"
+                                            ).tile_matrix().sum(axis=0), 4)
                        for s in range(200)])
     assert abs(counts.mean() - expected) < 4 * np.sqrt(var / len(counts))
     # The spread over seeds is binomial too (sample variance within 4 sigma of its own
@@ -98,3 +102,25 @@ def test_randomly_permuted_tiling_is_balanced_and_less_correlated_than_pseudo_ra
         assert mr.tile_counts.min() < 8 < mr.tile_counts.max()
         pseudo.append(mr.tile_corr_mean)
     assert max(permuted) < min(pseudo)
+
+
+def test_shifted_grid_extracts_every_pixel_and_keeps_tile_counts():
+    seq = generate("pseudo-random", shape_rc=(64, 72), tile_px=8, margin_px=1, trials=32, seed=3)
+    assert seq.params["grid_offsets"] == "random" and seq.offsets_rc.shape == (32, 2)
+    m = metrics(seq)
+    extract = np.stack([seq.trial(t)[1] for t in range(len(seq))])
+    assert np.array_equal(m.pixel_counts, extract.sum(axis=0))
+    assert m.pixel_counts.min() > 0  # margins fall elsewhere in other trials
+    # every residue of the shift along each axis equally often: the margins spread evenly
+    for axis in (0, 1):
+        assert np.bincount(seq.offsets_rc[:, axis], minlength=8).tolist() == [4] * 8
+    # the expected extraction count is the same at every position in a tile (index-2 lattice)
+    pos = np.zeros((8, 8))
+    for dr, dc in seq.offsets_rc:
+        inner = lambda d: ((np.arange(8) + d) % 8 >= 1) & ((np.arange(8) + d) % 8 < 7)
+        pos += np.outer(inner(dr), inner(dc))
+    assert np.ptp(pos) == 0
+    # plans from before shifted grids rebuild with the fixed grid
+    old = dict(seq.params)
+    old.pop("grid_offsets")
+    assert from_params(old).offsets_rc is None

@@ -63,7 +63,8 @@ def test_screen_under_a_pattern_shows_the_reference_pattern(on_plane, family):
     # Projector and camera blur round the pattern's corners: the IoU loss is an edge band of
     # fixed width, about 2% for 16 px tiles and 1.3% for 24 px ones (measured; registration
     # itself is within a few hundredths of a pixel, checked below).
-    lit, _ = generate(family, shape_rc=on_plane.cal.ref_shape_rc, tile_px=24, seed=4).trial(0)
+    kw = {"grid_offsets": "fixed"} if family == "pseudo-random" else {}  # the pattern measured
+    lit, _ = generate(family, shape_rc=on_plane.cal.ref_shape_rc, tile_px=24, seed=4, **kw).trial(0)
     fraction, valid = on_plane.views(lit)
     for k in range(len(on_plane.cal.cameras)):
         seen = fraction[k] > 0.5

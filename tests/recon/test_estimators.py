@@ -183,3 +183,24 @@ def test_fill_coefficient_is_the_lit_fraction_not_the_duty_factor():
     # using the duty factor leaves (f - p) W off the plane
     assert wrong.normalized().image[0][off].mean() == pytest.approx((f - duty) * M, rel=0.1)
     assert C.image[0][on].mean() == pytest.approx((1 - f) * M, rel=TOL)
+
+
+def test_normalized_uses_the_lit_fraction_realised_at_each_pixel():
+    """Trials that light more than the nominal fill (random tiles: 0.5025 for 0.5), and by a
+    different amount each: the nominal f leaves (f_real - f) W off the plane, the realised
+    per-pixel fraction none."""
+    rng = np.random.default_rng(11)
+    fills = rng.uniform(0.45, 0.65, N)  # mean about 0.55, nominal 0.5
+    patterns = np.zeros((N, T), bool)
+    for t, f in enumerate(fills):
+        patterns[t, rng.permutation(T)[:round(f * T)]] = True
+    bench = make_bench(patterns, M=M, shape_rc=(100, 200))
+    realised = accumulate(bench, _acc(bench))
+    nominal = accumulate(bench, _acc(bench, fill_fraction=0.5))
+    off = ~bench.on_plane & realised.normalized().valid[0]
+    bias_nominal = nominal.normalized().image[0][off].mean() / M
+    bias_realised = realised.normalized().image[0][off].mean() / M
+    assert bias_nominal == pytest.approx(patterns.mean() - 0.5, rel=0.15)
+    assert abs(bias_realised) < 0.1 * abs(bias_nominal)
+    f_x = realised.realised_fill()
+    assert f_x.min() < patterns.mean() < f_x.max()  # per pixel, not one number

@@ -30,8 +30,10 @@ SCENE = {"schema": "sac-scene", "schema_version": 1, "name": "tilted",
          "objects": [{"type": "plane", "name": "slab", "center_mm": [0, 0, 0], "size_mm": [56, 200],
                       "tilt_deg": [30, 0], "texture": {"kind": "wood", "seed": 2}, "role": "target"}],
          "target": "slab"}
+# The fixed grid: with 8 trials a shifted grid extracts each pixel about 2.3 times instead of
+# 4 (inner pixels) and 0 (margins), so its depth map is complete but noisier than these bounds.
 ARGS = ["--rig", "demo", "--pattern", "pseudo-random", "--tile-px", str(TILE), "--margin-px",
-        str(MARGIN), "--seed", str(SEED), "--quiet"]
+        str(MARGIN), "--seed", str(SEED), "--grid-offsets", "fixed", "--quiet"]
 
 
 @pytest.fixture(scope="module")
