@@ -48,7 +48,7 @@ def run_demo(out: Path, *, grid: str, calib: Path | None) -> np.ndarray:
     from engine.tiffio import read_tiff
 
     cmd = [sys.executable, "-m", "engine.cli.main", "demo", "--scene", "blocks", "--out", str(out),
-           "--grid-offsets", grid]
+           "--grid-offsets", grid, "--quiet"]
     if calib is not None:
         cmd += ["--calib", str(calib)]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
