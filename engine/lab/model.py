@@ -411,6 +411,55 @@ class LabModel:
         views = rectify(stack, plan, linearize=camera_linearizer(calibration))
         return LitResult(frame, stack, views, combine_views(views, valid=plan.valid))
 
+    # Live mode ---------------------------------------------------------------------------
+    live = None  # the running LiveStream
+
+    def live_regions(self) -> list:
+        """The camera's mirror regions: the calibration's, else the rig design's."""
+        if self.calibration is not None:
+            return [tuple(c.region_rc) for c in self.calibration.cameras]
+        from engine.rigs.build import build_rig
+        from engine.rigs.schema import load_rig
+
+        rig = self.bench_spec.rig_path if self.bench_spec is not None else self.rig_name
+        return [tuple(c.region_rc) for c in build_rig(load_rig(rig)).cameras]
+
+    def live_frame(self, kind: str) -> np.ndarray:
+        """The projector frame of live mode ``kind`` (flood, black, card, focus-target)."""
+        from engine.lab.framing import live_frame
+
+        shape, dtype = self.projector_format()
+        from engine.base.frames import FrameFormat
+
+        fmt = FrameFormat(shape[0], tuple(shape[1:3]), str(dtype))
+        cal = self.calibration
+        return live_frame(kind, fmt, frame_id=cal.frame_id if cal is not None else None,
+                          regions_rc=[tuple(p.region_rc) for p in cal.projectors] if cal else ())
+
+    def start_live(self, kind: str = "flood"):
+        """Stream the camera while the projector shows ``kind``; holds the devices until
+        ``stop_live`` (an acquisition or a snap is refused meanwhile)."""
+        from engine.lab.framing import LiveStream
+
+        self._idle("start live mode")
+        rig = self._need_bench()
+        if not self._devices.acquire(blocking=False):
+            raise SacError("cannot start live mode: the camera and projector are busy")
+        try:
+            stream = LiveStream(self.projector(), rig.camera, self.live_frame(kind))
+            stream.start()
+        except BaseException:
+            self._devices.release()
+            raise
+        self.live = stream
+        return stream
+
+    def stop_live(self) -> None:
+        stream, self.live = self.live, None
+        if stream is not None:
+            stream.stop()
+            self._devices.release()
+
     def snap(self, *, camera=None):
         """One camera frame under whatever the projector shows now (``CapturedFrame``)."""
         camera = camera or self._need_bench().camera
