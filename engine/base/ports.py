@@ -51,6 +51,17 @@ class CapturedFrame:
     meta: dict = field(default_factory=dict)
 
 
+class OpenedInWith:
+    """``with device:`` opens a port and closes it again; the adapters inherit it."""
+
+    def __enter__(self):
+        self.open()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+
 @runtime_checkable
 class Projector(Protocol):
     """A physical projector (or an array of them) that shows whole frames.

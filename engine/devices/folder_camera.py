@@ -22,7 +22,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from engine.base.ports import CapturedFrame, CaptureTimeout, DeviceError
+from engine.base.ports import CaptureTimeout, CapturedFrame, DeviceError, OpenedInWith
 from engine.devices.raw_linear import (MODES, decode_raw_linear, decode_raw_linear_with_levels,
                                        is_raw_path)
 from engine.errors import SacError
@@ -66,7 +66,7 @@ def _stamp(path: Path) -> tuple[int, int]:
     return st.st_size, st.st_mtime_ns
 
 
-class FolderCamera:
+class FolderCamera(OpenedInWith):
     """A ``Camera`` fed by files appearing in ``folder``.
 
     Parameters
@@ -139,13 +139,6 @@ class FolderCamera:
 
     def close(self) -> None:
         self._open = False
-
-    def __enter__(self) -> "FolderCamera":
-        self.open()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
 
     # internals -------------------------------------------------------------------------
     def _candidates(self) -> tuple[list[Path], set[str]]:

@@ -28,7 +28,7 @@ import threading
 import numpy as np
 
 from engine.base.frames import check_frame
-from engine.base.ports import DeviceError, Presented
+from engine.base.ports import DeviceError, OpenedInWith, Presented
 from engine.errors import SacError
 
 BACKENDS = ("auto", "opengl", "raster")
@@ -58,7 +58,7 @@ def serve_until(done: threading.Event, *, timeout_s: float | None = None) -> boo
     return qt.pump_until(done.is_set, float("inf") if timeout_s is None else timeout_s)
 
 
-class FullscreenProjector:
+class FullscreenProjector(OpenedInWith):
     """A ``Projector`` that is a fullscreen window on the screen called ``screen_name``.
 
     Parameters
@@ -129,13 +129,6 @@ class FullscreenProjector:
         window, self._window = self._window, None
         if window is not None:
             self._qt.on_gui_thread(window.close, timeout_s=5.0)
-
-    def __enter__(self) -> "FullscreenProjector":
-        self.open()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
 
     # GUI-thread side -----------------------------------------------------------------------
     def _open_on_gui(self) -> None:

@@ -11,11 +11,11 @@ import time
 import numpy as np
 
 from engine.base.frames import check_frame
-from engine.base.ports import Presented
+from engine.base.ports import OpenedInWith, Presented
 from engine.errors import SacError
 
 
-class NullProjector:
+class NullProjector(OpenedInWith):
     """A ``Projector`` that records frames instead of showing them.
 
     Parameters
@@ -63,10 +63,3 @@ class NullProjector:
 
     def close(self) -> None:
         self._open = False
-
-    def __enter__(self) -> "NullProjector":
-        self.open()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()

@@ -19,7 +19,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from engine.base.ports import CapturedFrame, CaptureTimeout, DeviceError
+from engine.base.ports import CaptureTimeout, CapturedFrame, DeviceError, OpenedInWith
 from engine.devices.controls import ControlRanges, check_choice
 from engine.errors import SacError
 
@@ -66,7 +66,7 @@ class _Worker:
         self._jobs.put(None)
 
 
-class OpenCVCamera:
+class OpenCVCamera(OpenedInWith):
     """A ``Camera`` over ``cv2.VideoCapture``.
 
     Parameters
@@ -172,13 +172,6 @@ class OpenCVCamera:
             self._worker.stop()
             self._worker = None
         self._late = None
-
-    def __enter__(self) -> "OpenCVCamera":
-        self.open()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
 
     # camera controls ---------------------------------------------------------------------
     # VideoCapture reports no ranges: a value the driver refuses is recorded and noted.

@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 
 from engine.devices.controls import ControlRanges, check_choice, check_value
-from engine.base.ports import CapturedFrame, CaptureTimeout, DeviceError
+from engine.base.ports import CaptureTimeout, CapturedFrame, DeviceError, OpenedInWith
 from engine.devices.raw_linear import green_half
 from engine.errors import SacError
 
@@ -62,7 +62,7 @@ def _describe(cameras) -> str:
     return ", ".join(f"{c['serial']} ({c['model']})" for c in cameras) or "none"
 
 
-class PylonCamera:
+class PylonCamera(OpenedInWith):
     """A ``Camera`` (with ``CameraControls``) on a Basler camera.
 
     Parameters
@@ -178,13 +178,6 @@ class PylonCamera:
             cam.DestroyDevice()
         except genicam.GenericException:
             pass  # already gone (unplugged): nothing left to release
-
-    def __enter__(self) -> "PylonCamera":
-        self.open()
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
 
     # Camera controls ---------------------------------------------------------------------
     def control_ranges(self) -> ControlRanges:
