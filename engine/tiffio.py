@@ -1,9 +1,9 @@
 """TIFF files with their physics, through ``tifffile``, readable by Fiji, napari and plain tifffile.
 
 One compression policy everywhere: **uncompressed**. Plain ``tifffile`` (no ``imagecodecs``),
-OpenCV, ImageJ's own opener and napari read it; it is the fastest to write (camera frames are
-written while the bench runs); and noisy sensor data and float32 images gain little from
-lossless compression.
+OpenCV, ImageJ's own opener and napari read it; and it is the fastest to write: camera frames
+are written while the bench runs, and deflate, which halves a 12-bit frame in uint16, took about
+0.5 s per 1152x1152 frame here (float32 stacks shrink only about 1.1x). See docs/files.md.
 
 Every file carries ImageJ metadata:
 
