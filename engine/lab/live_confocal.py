@@ -79,7 +79,7 @@ class LiveConfocal:
                 self.session.step()
                 # an image whenever the GUI took the last one: never more than it draws
                 if self.session.window_full and not self.images.fresh:
-                    images = self.session.images()
+                    images = self.session.images(sap=False)   # the tab shows confocal + SAP
                     self.images.put((images, filled(images.confocal_sap)))
                     self.images_made += 1
                     self._made_times = (self._made_times + [time.monotonic()])[-30:]

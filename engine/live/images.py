@@ -28,7 +28,7 @@ class LiveImages:
 
     confocal: Estimate
     confocal_sap: Estimate
-    sap: Estimate
+    sap: Estimate | None
     views: Estimate
     trials: int
 
@@ -40,11 +40,14 @@ def _mean_over_views(image: np.ndarray, valid: np.ndarray) -> Estimate:
     return Estimate(combined, count > 0, np.zeros(count.shape, bool))
 
 
-def live_images(live, *, estimator: str = "differential", camera: int | None = None) -> LiveImages:
+def live_images(live, *, estimator: str = "differential", camera: int | None = None,
+                sap: bool = True) -> LiveImages:
     """Rectify the live window's sums now and make the shown images.
 
     live : a :class:`~engine.live.window.LiveAccumulator`; estimator : "differential"
     (``E1 - E0``) or "normalized" (``E1 - f F``), coaxial views corrected with ``s = 1/M``.
+    sap : False skips the floodlit SAP (``sap`` is then None): a display that shows only the
+    confocal image saves its passes.
     """
     if estimator not in ESTIMATORS:
         raise SacError(f"live estimator {estimator!r} must be one of {', '.join(ESTIMATORS)}")
@@ -70,4 +73,4 @@ def live_images(live, *, estimator: str = "differential", camera: int | None = N
     one = Estimate(image[camera], valid[camera], r["saturated"][camera])
     combined = _mean_over_views(image, valid)
     combined = Estimate(combined.image, combined.valid, r["saturated"].any(axis=0))
-    return LiveImages(one, combined, _mean_over_views(F, ok), views, N)
+    return LiveImages(one, combined, _mean_over_views(F, ok) if sap else None, views, N)

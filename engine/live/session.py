@@ -128,8 +128,8 @@ class LiveSession:
     def window_full(self) -> bool:
         return self.live.trial_count >= self.window
 
-    def images(self) -> LiveImages:
-        return live_images(self.live, estimator=self.estimator)
+    def images(self, *, sap: bool = True) -> LiveImages:
+        return live_images(self.live, estimator=self.estimator, sap=sap)
 
     def save_ring(self, out: Path) -> Path:
         """Write the ring's frames (16-bit TIFF) and ``live.json`` describing each of them."""
