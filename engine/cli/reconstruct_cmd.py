@@ -31,6 +31,7 @@ def _reconstruct(args) -> int:
               "inverse matte": view_matte(products, lo=args.matte_lo, hi=args.matte_hi, inverse=True)}
     report = {"session": str(folder), "trials": listener.accumulator.trial_count,
               "pattern": listener.patterns.params, "depth_mm": listener.depth_mm,
+              "tilt_deg": list(listener.tilt_deg),
               "camera": products.camera, "estimator": products.estimator,
               "calibration": listener.calibration.source}
     with output_folder(out):
