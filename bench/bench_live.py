@@ -1,11 +1,11 @@
 """Live confocal speed: the per-trial update against a frame copy and against today's path.
 
-1. Paper rig (16 views of 320x400 from one 3072x2048 uint16 frame, tiles 16 px with 2 px
+1. Paper rig (16 views of 320x400 from one 3072x2048 uint16 frame, 12-bit, tiles 16 px with 2 px
    margins): today's ``TrialStream.add_trial`` (warp every view, then accumulate) against the
    camera-space update of ``engine.live`` at full resolution and 2x2-binned, in one batch and
    in a sliding window of 32 trials; printed as "N.Nx a frame copy". Then how the images
    differ from today's path (extracted and dark means, relative to the extracted mean).
-2. High-speed 1-megapixel frame (1024x1024, 16 views of 256x256): trials per second of the
+2. High-speed 1-megapixel frame (1024x1024, 12-bit, 16 views of 256x256): trials per second of the
    windowed update, and the latency from a trial's frame to the updated displayed image
    (update + rectify the sums + estimator + confocal SAP).
 3. Sliding-window cost per trial at W = 16, 64, 256 (it must not grow with W).
@@ -157,7 +157,11 @@ def differences(cal, patterns, frames, plans) -> None:
 
 
 def high_speed(rounds: int) -> None:
+    import dataclasses
     cal = grid_calibration(grid_rc=(4, 4), camera_region_rc=(256, 256), ref_shape_rc=(256, 256))
+    # a 12-bit high-speed camera (white level 4095), as the scene frames are
+    cal = dataclasses.replace(cal, camera_format=dataclasses.replace(cal.camera_format,
+                                                                    white_level=4095))
     rng = np.random.default_rng(1)
     patterns = generate("permuted", shape_rc=cal.ref_shape_rc, trials=32, tile_px=16, margin_px=2)
     frames = scene_frames(cal, 4, rng)
@@ -198,10 +202,12 @@ def high_speed(rounds: int) -> None:
           f"{sustained:.0f} trials/s sustained over {n} trials (goal >= 1000); all-trials update "
           f"{t['batch']:.3f} ms; today's path {t['today']:.2f} ms = {1e3 / t['today']:.0f} trials/s")
     px = sum((r.stop - r.start) * (c.stop - c.start) for _, r, c in plan.tiles)
-    # saturation max (2) + accumulate the new frame into its pattern's float32 sum and subtract
-    # the old one from it (2 + 4 read, 4 written, twice)
-    touched = px * (2 + 2 * 10) / 2**20
-    print(f"  bound: memory traffic of the saturation check, one accumulation and one subtraction over "
+    # saturation max (2) + add the new frame to its pattern's sum and subtract the old one
+    # (frame 2 + sum read and written, twice)
+    item = live._A.itemsize
+    touched = px * (2 + 2 * (2 + 2 * item)) / 2**20
+    print(f"  bound: memory traffic of the saturation check, one addition and one subtraction "
+          f"({'uint16' if item == 2 else 'float32'} pattern sums) over "
           f"the {px / 1e6:.2f} M pixels the views own: {touched:.0f} MB per trial against 4 MB "
           f"for a frame copy ({t['window'] / t['copy']:.1f}x a frame copy in time)")
     print(f"  display (pattern sums): form the estimator sums, rectify, estimator, confocal SAP "
@@ -234,8 +240,9 @@ def window_cost(cal, patterns, frames, rounds: int) -> None:
             best[W] = min(best[W], (time.perf_counter() - start) / block * 1e3)
     print("  sliding window cost per trial: " + ", ".join(
         f"W={W} {best[W]:.3f} ms ({lives[W].ring_bytes / 2**20:.0f} MB ring)" for W in lives)
-        + f"; W=256 / W=16 = {best[256] / best[16]:.2f}x (same operations; the ring's memory "
-          "is what grows)")
+        + f"; W=256 / W=16 = {best[256] / best[16]:.2f}x (same operations on "
+          f"{', '.join(sorted({str(live._A.dtype) for live in lives.values()}))} pattern sums; the "
+          "ring's memory is what grows)")
 
 
 def main(rounds: int = 60) -> None:

@@ -228,15 +228,19 @@ def bin_frames(frames: np.ndarray, plan: CameraSpacePlan, *, out: np.ndarray | N
     return out
 
 
-def saturated_tiles(frames: np.ndarray, plan: CameraSpacePlan) -> np.ndarray | None:
+def saturated_tiles(frames: np.ndarray, plan: CameraSpacePlan) -> tuple[np.ndarray | None, float]:
     """(count, rows, cols) bool binned pixels touched by a raw value >= the saturation level
-    (inside the tiles), or None when there is none (one max per tile in the common case)."""
+    (inside the tiles), or None when there is none (one max per tile in the common case); and
+    the largest raw value in the tiles."""
     level = plan.saturation_level
     hot = None
     b = plan.bin_factor
+    peak = 0.0
     for i, rows, cols in plan.tiles:
         crop = frames[i, rows.start * b:rows.stop * b, cols.start * b:cols.stop * b]
-        if crop.max() < level:
+        top = float(crop.max())
+        peak = max(peak, top)
+        if top < level:
             continue
         if hot is None:
             hot = np.zeros(plan.binned_shape, bool)
@@ -245,7 +249,7 @@ def saturated_tiles(frames: np.ndarray, plan: CameraSpacePlan) -> np.ndarray | N
             over = cv2.resize(over, (cols.stop - cols.start, rows.stop - rows.start),
                               interpolation=cv2.INTER_AREA) > 0
         hot[i, rows, cols] = over > 0
-    return hot
+    return hot, peak
 
 
 def count_weights(plan: CameraSpacePlan, counts: dict) -> dict:

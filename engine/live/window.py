@@ -6,7 +6,8 @@ A trial adds its (binned) camera frame to the sum of the frames lit by its own p
 image is made (3 P passes then, none per trial): a trial costs one pass instead of three. With
 a window, the trial that leaves is subtracted from its pattern's sum (one pass more): its frame
 waits in a ring of W frames, the only memory that grows with W; the P pattern sums take
-P frames of float32.
+P frames of float32, or of uint16 when a window of integer frames cannot overflow them (at most
+ceil(W / P) frames per pattern of values up to the white level: half the memory traffic).
 
 ``sums="class"`` keeps the three estimator sums themselves instead (three masked passes per
 trial, none per image; with a window, one difference image when the leaving trial had the same
@@ -71,7 +72,13 @@ class LiveAccumulator:
                            f"{P * int(np.prod(shape)) * 4 / 2**30:.1f} GiB of pattern sums: use "
                            "fewer patterns in the live plan, or bin 2")
         # frames summed per pattern (sums "pattern"), or the estimator sums kept (sums "class")
-        self._A = np.zeros((P, *shape), np.float32) if sums == "pattern" else None
+        integer = linearize is None and np.dtype(plan.calibration.camera_format.dtype).kind in "ui"
+        per_pattern_max = None if self.window is None else -(-self.window // P)
+        narrow = integer and per_pattern_max is not None \
+            and per_pattern_max * plan.saturation_level <= np.iinfo(np.uint16).max
+        self._A = (np.zeros((P, *shape), np.uint16 if narrow else np.float32)
+                   if sums == "pattern" else None)
+        self._A_max_count = per_pattern_max if narrow else None
         self._S = {name: np.zeros(shape, np.float32) for name in ("Sa", "S1", "S0")}
         self._n1 = np.zeros(plan.ref_shape_rc, np.int32)
         self._n0 = np.zeros(plan.ref_shape_rc, np.int32)
@@ -108,7 +115,11 @@ class LiveAccumulator:
         if frames.shape != self.plan.frame_shape:
             raise SacError(f"trial {self.trials_seen}: camera frame array has shape {frames.shape}, "
                            f"expected {self.plan.frame_shape} (count, rows, cols)")
-        hot = saturated_tiles(frames, self.plan) if frames.dtype.kind != "f" else None
+        hot = None
+        if frames.dtype.kind != "f":
+            hot, peak = saturated_tiles(frames, self.plan)
+            if peak > self.plan.saturation_level:
+                self._widen()   # values above the white level: uint16 sums could overflow
         if self.linearize is not None:
             frames = np.asarray(self.linearize(frames), np.float32)
         elif frames.dtype.kind == "f":
@@ -121,10 +132,19 @@ class LiveAccumulator:
             self._spare = np.empty(self.plan.binned_shape, frames.dtype)
         return bin_frames(frames, self.plan, out=self._spare), hot
 
+    def _widen(self) -> None:
+        """Pattern sums to float32 (when uint16 could no longer hold them)."""
+        if self._A is not None and self._A.dtype != np.float32:
+            self._A = self._A.astype(np.float32)
+            self._A_max_count = None
+
     def _apply(self, frames: np.ndarray, p: int, sign: int, *, counts: bool = True) -> None:
         """Add (sign +1) or subtract (-1) ``frames`` to pattern ``p``'s sum; ``counts`` False
         when a trial of the same pattern leaves as this one arrives (counts unchanged)."""
         if self._A is not None:
+            if (self._A_max_count is not None and sign > 0 and counts
+                    and self._per_pattern[p] + 1 > self._A_max_count) or frames.dtype.kind == "f":
+                self._widen()   # more trials of one pattern than a cyclic window holds
             targets = ((self._A[p], None),)
         else:
             targets = ((self._S["Sa"], None), (self._S["S1"], self.plan.extract_u8[p]),
@@ -133,7 +153,9 @@ class LiveAccumulator:
             f = frames[i, rows, cols]
             for target, mask in targets:
                 t, m = target[i, rows, cols], None if mask is None else mask[i, rows, cols]
-                if sign > 0:
+                if t.dtype == np.uint16:    # exact: the sum never exceeds 65535 (see __init__)
+                    (cv2.add if sign > 0 else cv2.subtract)(t, f, dst=t)
+                elif sign > 0:
                     cv2.accumulate(f, t, mask=m)
                 else:
                     cv2.subtract(t, f, dst=t, mask=m, dtype=cv2.CV_32F)

@@ -158,3 +158,33 @@ def test_live_images_are_the_accumulators_estimators(rig, estimator):
     np.testing.assert_allclose(mine.views.image, theirs.image, rtol=1e-4, atol=1e-2)
     combined = confocal_sap(theirs)
     np.testing.assert_allclose(mine.confocal_sap.image, combined.image, rtol=1e-4, atol=1e-2)
+
+
+def test_narrow_pattern_sums_of_a_12_bit_camera_are_exact_and_widen_when_needed(rig):
+    import dataclasses
+
+    cal, patterns = rig
+    cal12 = dataclasses.replace(cal, camera_format=dataclasses.replace(cal.camera_format,
+                                                                      white_level=4095))
+    plan = plan_camera_space(cal12, patterns)
+    P, W = len(patterns), 2 * len(patterns)
+    frames = smooth_frames(cal, 3 * W, noise=40)          # 12-bit values
+    window = LiveAccumulator(plan, window=W)
+    assert window._A.dtype == np.uint16                   # 2 frames x 4095 per pattern fit
+    for t in range(2 * W):
+        window.add_trial(frames[t], t % P)
+    batch = LiveAccumulator(plan)
+    for t in range(W, 2 * W):
+        batch.add_trial(frames[t], t % P)
+    for name in ("Sa", "S1", "S0"):
+        np.testing.assert_array_equal(window.camera_sums()[name], batch.camera_sums()[name])
+    hot = frames[2 * W].copy()
+    hot[0, 5, 5] = 60000                                  # above the white level: widen
+    window.add_trial(hot, 0)
+    assert window._A.dtype == np.float32
+    batch = LiveAccumulator(plan)
+    for t in range(W + 1, 2 * W):
+        batch.add_trial(frames[t], t % P)
+    batch.add_trial(hot, 0)
+    for name in ("Sa", "S1", "S0"):
+        np.testing.assert_array_equal(window.camera_sums()[name], batch.camera_sums()[name])
