@@ -40,6 +40,8 @@ from sacapp.tasks import LatestJob, Tasks, error_text
 from sacapp.window_results import ResultsMixin
 from sacapp.window_settings import SettingsMixin
 from sacapp.bench_files import BenchFileMixin
+from sacapp.live_mode import LiveModeMixin
+from sacapp.panes.live_mode import LiveModePanel
 
 REFRESH_HZ = 30.0
 SHORTCUTS = {"start": ("F5", "start an acquisition"), "stop": ("Esc", "stop the acquisition"),
@@ -47,7 +49,7 @@ SHORTCUTS = {"start": ("F5", "start an acquisition"), "stop": ("Esc", "stop the 
              "auto": ("A", "auto levels of the image under the pointer")}
 
 
-class MainWindow(BenchFileMixin, ResultsMixin, SettingsMixin, QMainWindow):
+class MainWindow(LiveModeMixin, BenchFileMixin, ResultsMixin, SettingsMixin, QMainWindow):
     """The lab application window.
 
     Parameters
@@ -140,6 +142,8 @@ class MainWindow(BenchFileMixin, ResultsMixin, SettingsMixin, QMainWindow):
         add_dock(self, "Setup", [("Patterns", self.pattern_panel), ("Bench", self.bench_panel)],
                  LEFT)
         add_dock(self, "Matte", [("Matte", self.matte_panel)], RIGHT)
+        self.live_mode_panel = LiveModePanel()
+        add_dock(self, "Live mode", [("Live mode", self.live_mode_panel)], RIGHT)
         add_dock(self, "Output", [("Projector", self.projector_panel),
                                   ("Sessions", self.session_panel)], RIGHT)
 
@@ -171,6 +175,7 @@ class MainWindow(BenchFileMixin, ResultsMixin, SettingsMixin, QMainWindow):
         self._wire()
 
     def _wire(self) -> None:
+        self._wire_live_mode()
         ap = self.acquire_panel
         ap.start_button.clicked.connect(lambda: self.start_acquisition())
         ap.stop_button.clicked.connect(self.stop_acquisition)
@@ -454,6 +459,7 @@ class MainWindow(BenchFileMixin, ResultsMixin, SettingsMixin, QMainWindow):
         """Draw whatever is new; called by the timer on the GUI thread."""
         acq = self.model.acquisition
         self._refresh_live_confocal()
+        self._refresh_live_mode()
         frame = self.projector_control.take_frame()
         if frame is not None:
             self._pending[self.projector_panel.preview] = lambda f=frame[1][0]: f
@@ -518,6 +524,7 @@ class MainWindow(BenchFileMixin, ResultsMixin, SettingsMixin, QMainWindow):
     def closeEvent(self, event) -> None:
         from PySide6.QtCore import QCoreApplication
         self.save_settings()
+        self.model.stop_live()
         if self.live_confocal is not None:
             self.live_confocal.stop()
         if self.model.running:
