@@ -15,7 +15,9 @@ def test_import_contracts_are_kept():
     # lint-imports of the interpreter running the tests (the venv's bin dir), run from the
     # checkout so that it reads this pyproject.toml and analyses these packages.
     lint = Path(sys.executable).with_name("lint-imports")
-    result = subprocess.run([str(lint)], cwd=ROOT, capture_output=True, text=True)
+    assert lint.is_file(), f"{lint} is missing: import-linter is in the test extra (pip install -e '.[test]')"
+    # --no-cache: nothing written into the checkout, nothing stale read from it
+    result = subprocess.run([str(lint), "--no-cache"], cwd=ROOT, capture_output=True, text=True)
     report = result.stdout + result.stderr
     assert result.returncode == 0, report[-4000:]
     assert re.search(r"Contracts: (\d+) kept, 0 broken", report)
