@@ -20,6 +20,7 @@ the reference viewpoint ``c_ref`` (the mean of the projectors' positions) sees i
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -36,6 +37,7 @@ _CALIBRATION_FIELDS = {"schema", "schema_version", "rig_name", "ref_shape_rc", "
 _DEVICE_FIELDS = {"name", "physical_index", "region_rc", "frame_from_ref", "aperture_ref_px",
                   "coaxial_with", "height_mm"}
 _DEPTH_CACHE_SIZE = 8  # depths kept per calibration (a sweep revisits few at a time)
+_DEPTH_CACHE_LOCK = threading.Lock()  # guards the eviction, not the (per-calibration) caches
 
 
 @dataclass(frozen=True)
@@ -158,9 +160,10 @@ class Calibration:
         hit = self._depth_cache.get(key)
         if hit is None:
             hit = self._moved_to(*key)
-            if len(self._depth_cache) >= _DEPTH_CACHE_SIZE:
-                self._depth_cache.pop(next(iter(self._depth_cache)), None)
-            self._depth_cache[key] = hit
+            with _DEPTH_CACHE_LOCK:  # the GUI's workers refocus the same calibration at once
+                if len(self._depth_cache) >= _DEPTH_CACHE_SIZE:
+                    self._depth_cache.pop(next(iter(self._depth_cache)), None)
+                self._depth_cache[key] = hit
         return hit
 
     def at_plane(self, plane) -> "Calibration":
