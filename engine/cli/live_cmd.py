@@ -14,7 +14,7 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from engine.cli.explain import add_command, add_quiet_argument
+from engine.cli.explain import add_command, add_quiet_argument, record_outputs
 from engine.cli.pattern_options import add_tile_arguments
 from engine.cli.numbers import integer, number
 from engine.errors import SacError
@@ -107,6 +107,7 @@ def _live(args) -> int:
               "image_ms": 1e3 * image_s / n_images,
               "images": shown}
     write_json(out / "live.json", report, what="live report")
+    record_outputs(args, out)
     if args.save_ring:
         session.save_ring(Path(args.save_ring))
     if not args.quiet:
