@@ -9,18 +9,22 @@ from engine.sim.scene import load_scene_document
 
 
 def _rigs(args) -> int:
-    for name in resource_names("rigs"):
+    names = resource_names("rigs")
+    width = max(map(len, names))
+    for name in names:
         spec = load_rig(name)
         p, c = spec.projector, spec.camera
-        print(f"{name:10s} {spec.kind:13s} projector {p.size_rc[1]}x{p.size_rc[0]} {p.dtype}, "
+        print(f"{name:{width}s} {spec.kind:13s} projector {p.size_rc[1]}x{p.size_rc[0]} {p.dtype}, "
               f"camera {c.size_rc[1]}x{c.size_rc[0]} {c.bit_depth}-bit: {spec.description}")
     return 0
 
 
 def _scenes(args) -> int:
-    for name in resource_names("scenes"):
+    names = resource_names("scenes")
+    width = max(map(len, names))
+    for name in names:
         doc = load_scene_document(name)
-        print(f"{name:10s} {doc.get('description', '')}")
+        print(f"{name:{width}s} {doc.get('description', '')}")
     return 0
 
 
