@@ -24,7 +24,20 @@ class BenchFileMixin:
         action = QAction("Open bench file...", self)
         action.triggered.connect(lambda *_: self.choose_bench_file())
         menu.addAction(action)
+        devices = QAction("Devices...", self)
+        devices.triggered.connect(lambda *_: self.open_devices_dialog())
+        menu.addAction(devices)
         self.bench_menu = menu
+
+    def open_devices_dialog(self):
+        """The devices dialog (non-modal), filled with what this machine has."""
+        from engine.bench.check import available_devices
+        from sacapp.devices_dialog import DevicesDialog
+
+        dialog = DevicesDialog(self, available_devices())
+        dialog.show()
+        self.devices_dialog = dialog
+        return dialog
 
     def open_bench_file(self, path) -> None:
         """Build the bench of ``path`` off the GUI thread, then use it."""

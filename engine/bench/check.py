@@ -143,3 +143,45 @@ def check_bench(projector, camera, formats, *, cards: int = 10, burst: int = 30,
               for i in range(burst)]
     report.intervals = interval_summary(stamps)
     return report
+
+
+def check_bench_file(spec, *, cards: int = 10) -> tuple[CheckReport, list[str]]:
+    """Open the devices of a ``BenchSpec``, run ``check_bench``, close them again.
+
+    Returns the report and the camera's notes (controls it did not apply). What the devices
+    dialog's Test button and ``sac bench check`` run.
+    """
+    from engine.bench.devices import bench_devices, bench_formats
+
+    formats = bench_formats(spec)
+    projector, camera = bench_devices(spec, formats)
+    projector.open()
+    try:
+        camera.open()
+        try:
+            report = check_bench(projector, camera, formats, cards=cards,
+                                 capture_timeout_s=spec.timing.capture_timeout_s)
+        finally:
+            camera.close()
+    finally:
+        projector.close()
+    return report, list(getattr(camera, "notes", []))
+
+
+def available_devices() -> dict:
+    """What this machine offers: ``{"screens": [(name, (w, h))], "pylon": [serials and
+    models] , "pylon_error": why none, or ""}`` (imports Qt for the screens)."""
+    out = {"screens": [], "screens_error": "", "pylon": [], "pylon_error": ""}
+    try:
+        from engine.devices.fullscreen import available_screens
+
+        out["screens"] = [(name, size) for name, size, _ in available_screens()]
+    except SacError as exc:
+        out["screens_error"] = str(exc)
+    try:
+        from engine.devices.pylon_camera import available_cameras
+
+        out["pylon"] = available_cameras()
+    except SacError as exc:
+        out["pylon_error"] = str(exc)
+    return out

@@ -81,26 +81,14 @@ def _show(args) -> int:
 
 
 def _check(args) -> int:
-    from engine.bench.check import check_bench
-    from engine.bench.devices import bench_devices, bench_formats
+    from engine.bench.check import check_bench_file
     from engine.bench.schema import load_bench
 
     spec = load_bench(args.file)
-    formats = bench_formats(spec)
-    projector, camera = bench_devices(spec, formats)
-    projector.open()
-    try:
-        camera.open()
-        try:
-            report = check_bench(projector, camera, formats, cards=args.cards,
-                                 capture_timeout_s=spec.timing.capture_timeout_s)
-        finally:
-            camera.close()
-    finally:
-        projector.close()
+    report, notes = check_bench_file(spec, cards=args.cards)
     for line in report.lines():
         print(line)
-    for note in getattr(camera, "notes", []):
+    for note in notes:
         print(f"note: {note}")
     if args.json:
         write_json(Path(args.json), report.to_dict(), what="bench report")
