@@ -184,6 +184,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, ResultsMixin, SettingsMixin, QMa
         ap.reacquire_button.clicked.connect(lambda: self.start_acquisition(ap.depth_mm()))
         ap.depth_changed.connect(self.set_depth)
         self.live_confocal_tab.start_button.toggled.connect(self.toggle_live_confocal)
+        self.live_confocal_tab.image.currentIndexChanged.connect(self._live_image_changed)
         ap.estimator.currentTextChanged.connect(self._estimator_changed)
         # Typing in a spin box changes it per keystroke: check once the operator pauses.
         self._pattern_timer = QTimer(self, singleShot=True, interval=150)
@@ -428,6 +429,12 @@ class MainWindow(LiveModeMixin, BenchFileMixin, ResultsMixin, SettingsMixin, QMa
             depth_mm=self.acquire_panel.depth_mm(), estimator=estimator)
         if self.live_confocal is None:
             self.live_confocal_tab.start_button.setChecked(False)
+        else:
+            self._live_image_changed(self.live_confocal_tab.image.currentIndex())
+
+    def _live_image_changed(self, index: int) -> None:
+        if self.live_confocal is not None:
+            self.live_confocal.show = "confocal" if index == 1 else "confocal_sap"
 
     def _refresh_live_confocal(self) -> None:
         live = self.live_confocal

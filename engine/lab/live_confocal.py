@@ -30,12 +30,18 @@ class LiveConfocal:
     ----------
     calibration, patterns : as for an acquisition. window : W, a multiple of len(patterns).
     depth_mm : the first plane. estimator : "differential" or "normalized".
+
+    Attributes
+    ----------
+    show : which image the picture is: "confocal_sap" (every camera combined) or "confocal"
+        (the reference camera's); may be changed while it runs.
     """
 
     def __init__(self, rig, calibration, patterns: PatternSequence, *, window: int,
                  depth_mm: float = 0.0, estimator: str = "differential"):
         self.rig, self.calibration, self.patterns = rig, calibration, patterns
         self.images = LatestSlot()
+        self.show = "confocal_sap"
         self.error: str | None = None
         self.state = "recording"
         self._recorded: list = []
@@ -79,8 +85,9 @@ class LiveConfocal:
                 self.session.step()
                 # an image whenever the GUI took the last one: never more than it draws
                 if self.session.window_full and not self.images.fresh:
-                    images = self.session.images(sap=False)   # the tab shows confocal + SAP
-                    self.images.put((images, filled(images.confocal_sap)))
+                    images = self.session.images(sap=False)   # the tab shows confocal images
+                    shown = images.confocal if self.show == "confocal" else images.confocal_sap
+                    self.images.put((images, filled(shown)))
                     self.images_made += 1
                     self._made_times = (self._made_times + [time.monotonic()])[-30:]
         except SacError as exc:

@@ -4,7 +4,8 @@ The depth slider of the Acquisition dock re-aims the patterns while it runs."""
 
 from __future__ import annotations
 
-from PySide6.QtWidgets import QGridLayout, QHBoxLayout, QLabel, QPushButton, QSpinBox, QWidget
+from PySide6.QtWidgets import (QComboBox, QGridLayout, QHBoxLayout, QLabel, QPushButton, QSpinBox,
+                               QWidget)
 
 from sacapp.imaging import make_view
 
@@ -12,7 +13,7 @@ from sacapp.imaging import make_view
 class LiveConfocalTab(QWidget):
     def __init__(self, parent=None):
         super().__init__(parent)
-        self.video = make_view("live-confocal", "Confocal + SAP of the last trials (live)")
+        self.video = make_view("live-confocal", "Confocal image of the last trials (live)")
         self.start_button = QPushButton("Start live confocal", checkable=True)
         self.start_button.setToolTip("Project the patterns continuously and show the confocal "
                                      "image of the last trials as video (the depth slider re-aims)")
@@ -21,11 +22,14 @@ class LiveConfocalTab(QWidget):
         self.window.setSuffix(" cycles of the patterns")
         self.window.setToolTip("Trials in the sliding window, in whole cycles of the plan "
                                "(so every window is as balanced as the plan)")
+        self.image = QComboBox()
+        self.image.addItems(["confocal + SAP", "confocal (reference camera)"])
+        self.image.setToolTip("Every camera's confocal image combined, or the reference camera's")
         self.status = QLabel("stopped")
         self.start_button.toggled.connect(
             lambda on: self.start_button.setText("Stop live confocal" if on else "Start live confocal"))
         row = QHBoxLayout()
-        for widget in (self.start_button, self.window, self.status):
+        for widget in (self.start_button, self.window, self.image, self.status):
             row.addWidget(widget)
         row.addStretch(1)
         grid = QGridLayout(self)

@@ -32,7 +32,12 @@ def test_live_confocal_video_follows_the_window_and_the_slider(make_window, qtbo
     qtbot.waitUntil(lambda: live.session.depth_mm == 6.0 and live.state == "live", timeout=90000)
     made = live.images_made
     qtbot.waitUntil(lambda: live.images_made > made, timeout=30000)
+    # the reference camera's confocal image instead, when chosen
+    tab.image.setCurrentIndex(1)
+    assert live.show == "confocal"
+    made = live.images_made
+    qtbot.waitUntil(lambda: live.images_made > made + 1, timeout=30000)
     qtbot.mouseClick(tab.start_button, Qt.MouseButton.LeftButton)
     assert window.live_confocal is None and not live.running
     images, picture = live.images.peek()
-    np.testing.assert_array_equal(picture, filled(images.confocal_sap))
+    np.testing.assert_array_equal(picture, filled(images.confocal))
