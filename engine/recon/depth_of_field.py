@@ -8,6 +8,13 @@ is extracted with ``x``'s tile, so projector ``j`` contributes to the confocal s
 reference axes and ``x`` uniform inside its tile, that happens with probability
 ``prod_axes max(0, 1 - |D_ij| / tile_px)``; the response ``q(d)`` is the mean over projectors.
 
+``D_ij`` is taken from the exact plane-induced maps, at the reference grid's centre:
+``D_ij = A_j(F)^-1 A_j(F + d) A_i(F + d)^-1 A_i(F) x - x`` with ``A_k(D)`` device k's map of
+the plane at depth D (``engine.geometry.plane_induced``), so it holds for devices off one
+aperture plane (``VirtualDevice.height_mm``) too. On a flat rig it is the plane + parallax
+shift above in the focal plane's own pixels: ``-mu (c_j - c_i) Z / (Z - F)`` with
+``mu = d / (Z - F - d)`` for a focal plane F in front of the reference plane.
+
 Both the normalised estimator (``(1 - f) W q``) and the differential one (``W q``) scale with
 ``q``; for a coaxial camera the estimators remove the coaxial projector's share, so it is left
 out of the mean. A cross-section of a surface therefore shows a band whose full width at half
@@ -47,19 +54,41 @@ def depth_response(calibration: Calibration, depth_mm, *, tile_px: float, camera
     cam = calibration.cameras[camera]
     projectors = [p for j, p in enumerate(calibration.projectors) if j != cam.coaxial_with]
     depths = np.atleast_1d(np.asarray(depth_mm, float))
-    c_cam = np.asarray(cam.aperture_ref_px, float)
-    c_proj = np.array([p.aperture_ref_px for p in projectors], float)      # (M', 2)
     z = calibration.focal_distance_mm - float(focal_depth_mm)
     if np.any(depths >= z):
         raise SacError(f"depths must lie in front of the devices (< {z:.1f} mm from the focal plane)")
-    mu = depths / (z - depths)                                             # (K,)
-    delta = -mu[:, None, None] * (c_proj - c_cam)[None]                    # (K, M', 2)
+    delta = _exact_offsets(calibration, cam, projectors, depths, float(focal_depth_mm))
     # x uniform on [m, w - m); x + delta must stay in [0, w): the overlap of two intervals.
     w, m = float(tile_px), float(margin_px)
     inside = np.minimum(w - m, w - delta) - np.maximum(m, -delta)
     overlap = (np.clip(inside, 0.0, None) / (w - 2 * m)).prod(axis=-1)
     q = overlap.mean(axis=-1)
     return q.reshape(np.shape(depth_mm))
+
+
+def _exact_offsets(calibration: Calibration, cam, projectors, depths, focal_mm: float) -> np.ndarray:
+    """(K, M', 2) D_ij at the reference grid's centre from the exact plane-induced maps."""
+    from engine.geometry.plane_induced import FocalPlane, ref_from_plane_view
+
+    c_ref = np.mean([calibration.center_px(p) for p in calibration.projectors], axis=0)
+    rows, cols = calibration.ref_shape_rc
+    x = np.array([(cols - 1) / 2.0, (rows - 1) / 2.0, 1.0])
+
+    def maps(depth_mm: float):
+        n, e = FocalPlane(depth_mm).plane_px(ref_px_mm=calibration.ref_px_mm,
+                                             ref_shape_rc=calibration.ref_shape_rc)
+        return (ref_from_plane_view(calibration.center_px(cam), c_ref, n, e),
+                [ref_from_plane_view(calibration.center_px(p), c_ref, n, e) for p in projectors])
+
+    cam_f, proj_f = maps(focal_mm)
+    out = np.empty((len(depths), len(projectors), 2))
+    for k, d in enumerate(depths):
+        cam_d, proj_d = maps(focal_mm + float(d))
+        u = np.linalg.solve(cam_d, cam_f @ x)
+        for j, (pf, pd) in enumerate(zip(proj_f, proj_d)):
+            y = np.linalg.solve(pf, pd @ u)
+            out[k, j] = y[:2] / y[2] - x[:2]
+    return out
 
 
 def _half_crossing(calibration, *, tile_px, camera, sign, step_mm) -> float:

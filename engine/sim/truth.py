@@ -95,25 +95,36 @@ class GroundTruth:
         return np.abs(np.nan_to_num(self.depth_mm, nan=np.inf)) <= tolerance_mm
 
 
-def reference_rays(rig: RigGeometry, *, depth_mm: float = 0.0, viewpoint_mm=None):
+def reference_rays(rig: RigGeometry, *, depth_mm: float = 0.0, viewpoint_mm=None,
+                   focal_depth_mm: float | None = None):
     """Rays from the aperture centre (or ``viewpoint_mm``) through every reference pixel of the
-    plane at ``depth_mm``."""
+    plane at ``depth_mm``; or, with ``focal_depth_mm``, through the points of the plane at that
+    depth that the aperture centre sees through each reference pixel (the focal plane's pixels
+    as ``Calibration.at_depth`` registers them: a view rectified there shows them)."""
     ref = rig.reference.shifted(depth_mm)
     rows, cols = ref.shape_rc
     rr, cc = np.mgrid[0:rows, 0:cols]
     points = ref.world_points(np.stack([cc, rr], axis=-1).astype(float))
+    if focal_depth_mm:
+        centre = np.asarray(rig.aperture_center_mm, float)
+        _, height = rig.reference.plane_coords(centre)
+        on_ref = rig.reference.world_points(np.stack([cc, rr], axis=-1).astype(float))
+        points = centre + (1.0 - float(focal_depth_mm) / float(height)) * (on_ref - centre)
     origin = np.asarray(rig.aperture_center_mm if viewpoint_mm is None else viewpoint_mm, float)
     dirs = points - origin
     dirs /= np.linalg.norm(dirs, axis=-1, keepdims=True)
     return np.broadcast_to(origin, dirs.shape), dirs
 
 
-def ground_truth(bench, *, depth_mm: float = 0.0, camera: int | None = None) -> GroundTruth:
+def ground_truth(bench, *, depth_mm: float = 0.0, camera: int | None = None,
+                 focal_depth_mm: float | None = None) -> GroundTruth:
     """Ground truth seen from the aperture centre, or from virtual camera ``camera`` (what its
-    rectified view shows at each reference pixel)."""
+    rectified view shows at each reference pixel); ``focal_depth_mm``: what its view rectified
+    at that focal plane shows (``reference_rays``)."""
     rig, scene = bench.rig, bench.scene
     viewpoint = None if camera is None else rig.cameras[camera].device.center_mm
-    origins, dirs = reference_rays(rig, depth_mm=depth_mm, viewpoint_mm=viewpoint)
+    origins, dirs = reference_rays(rig, depth_mm=depth_mm, viewpoint_mm=viewpoint,
+                                   focal_depth_mm=focal_depth_mm)
     shape = dirs.shape[:-1]
     best_t = np.full(shape, np.inf)
     best_obj = np.full(shape, -1, np.int16)

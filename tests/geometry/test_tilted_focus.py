@@ -42,3 +42,28 @@ def test_sweep_and_acquire_refuse_a_tilt_the_rig_cannot_focus(tmp_path):
         assert "tilt" in done.stderr and "Traceback" not in done.stderr
         assert len(done.stderr.strip().splitlines()) == 1, done.stderr
         assert not out.exists() or not any(out.iterdir())
+
+
+def test_curved_rig_cross_section_off_the_reference_plane_is_sharper_with_exact_refocus():
+    """relief moved 40 mm towards the curved rig and focused there: the exact homographies give
+    the predicted band (within 25%), translation-only a wider, lower one."""
+    path = Path(__file__).resolve().parents[2] / "bench" / "bench_curved.py"
+    spec = importlib.util.spec_from_file_location("bench_curved", path)
+    bench = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(bench)
+    from engine.devices.simulated import SimulatedRig
+    from engine.sim.load import make_bench
+    from engine.sim.scene import load_scene_document
+    from engine.sim.truth import ground_truth
+
+    scene = load_scene_document("relief")
+    for obj in scene["objects"]:
+        obj["center_mm"] = [*obj["center_mm"][:2], obj["center_mm"][2] + 40.0]
+    rig = SimulatedRig(bench=make_bench("curved", scene, seed=0))
+    exact = rig.calibration_truth()
+    truth = ground_truth(rig.bench, camera=exact.central_camera(), focal_depth_mm=40.0)
+    good = bench.band(rig, exact, truth, 40.0, prediction_calibration=exact, trials=24)
+    flat = bench.band(rig, bench.flattened(exact), truth, 40.0, prediction_calibration=exact, trials=24)
+    assert abs(good["fwhm_ratio"] - 1.0) <= 0.25
+    assert good["measured_fwhm_mm"] < flat["measured_fwhm_mm"]
+    assert good["peak"] > flat["peak"]
