@@ -6,7 +6,7 @@ rig from replayed frames, and what limits it.
 The Live confocal tab records one frame per pattern on the simulated bench (its renderer takes
 ~0.3 s a frame, far slower than a camera), then replays them continuously through the live
 window; the worker makes an image whenever the GUI took the last one, and the 30 Hz redraw
-draws at most one large image per tick. Printed: images drawn per second (the window's
+draws at most one large image per tick (trials and images run on two worker threads). Printed: images drawn per second (the window's
 confocal + SAP, margins filled), images made per second by the worker, and the time to make
 one image (rectify the window's sums, estimator, combine) and one trial update.
 """
@@ -61,17 +61,18 @@ def main(seconds: float) -> None:
         time.sleep(0.002)
     elapsed = time.perf_counter() - t0
     made = live.images_made - made0
-    image_ms = _image_ms(live)
     trials = live.session.trial
     update_ms = 1e3 * live.session.update_s / max(1, trials)
     window.live_confocal_tab.start_button.setChecked(False)
+    image_ms = _image_ms(live)   # alone, once the worker threads have stopped
     print(f"CPU: {_cpu()}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
     print(f"demo rig, 16 patterns, window {live.session.window} trials: recorded the patterns in "
           f"{recorded_s:.1f} s (simulator), then replayed")
     print(f"  drawn {len(drawn) / elapsed:.1f} images/s (goal >= 10), made {made / elapsed:.1f} "
           f"images/s; one image {image_ms:.0f} ms, one trial update {update_ms:.2f} ms")
-    print("  limits: each image rectifies the window's sums (3 warps x 16 views) and combines the "
-          "views on the worker, which shares the GIL and 2 cores with the GUI thread drawing it")
+    print("  limits: each image rectifies the window's sums (3 warps x 16 views, under the lock the "
+          "trials share) and combines the views on its own thread; trials, images and the GUI "
+          "thread drawing share the GIL and 2 cores (with the other processes on them)")
     window.close()
 
 

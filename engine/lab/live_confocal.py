@@ -17,6 +17,7 @@ import time
 
 from engine.errors import SacError
 from engine.lab.live import LatestSlot
+from engine.live.images import images_from_rectified
 from engine.live.session import LiveSession
 from engine.pipeline.products import filled
 from engine.patterns.sequence import PatternSequence
@@ -53,51 +54,80 @@ class LiveConfocal:
         # an image every few trials: the estimator sums kept per trial are cheaper here
         self.session = LiveSession(calibration, patterns, self._replay, window=window,
                                    depth_mm=depth_mm, estimator=estimator, sums="class")
-        self._thread = threading.Thread(target=self._run, name="sac-live-confocal", daemon=True)
+        self._state_lock = threading.Lock()     # the session, between trials and images
+        self._want_image = threading.Event()
+        self._thread = threading.Thread(target=self._run, name="sac-live-trials", daemon=True)
+        self._drawer = threading.Thread(target=self._draw, name="sac-live-images", daemon=True)
         self._thread.start()
+        self._drawer.start()
 
     def _replay(self, projector_frame, *, trial: int, time_s: float):
         return self._recorded[trial % len(self._recorded)]
 
-    def _record(self, depth_mm: float) -> None:
-        """Aim at ``depth_mm`` and capture one frame per pattern (the slow part)."""
-        self.state = "recording"
-        self.session.aim(depth_mm)
+    def _record(self) -> None:
+        """Capture one frame per pattern at the aimed depth (the slow part)."""
         recorded = []
         for p in range(len(self.patterns)):
             if self._stop.is_set():
                 return
             self.rig.projector.show(self.session.projector_frame(p), frame_id=p)
             recorded.append(self.rig.camera.capture().image)
-        self._recorded = recorded
-        self.session.trial = 0
-        self.state = "live"
+        with self._state_lock:
+            self._recorded = recorded
+            self.session.trial = 0
+            self.state = "live"
 
     def _run(self) -> None:
+        """Trials: record when (re-)aimed, else replay one trial after another."""
         try:
             self.rig.camera.open()
             while not self._stop.is_set():
                 with self._lock:
                     depth, self._depth_request = self._depth_request, None
                 if depth is not None:
-                    self._record(depth)
+                    with self._state_lock:        # the image thread sees no half-aimed session
+                        self.state = "recording"
+                        self.session.aim(depth)
+                    self._record()
                     continue
-                self.session.step()
-                # an image whenever the GUI took the last one: never more than it draws
-                if self.session.window_full and not self.images.fresh:
-                    images = self.session.images(sap=False)   # the tab shows confocal images
-                    shown = images.confocal if self.show == "confocal" else images.confocal_sap
-                    self.images.put((images, filled(shown)))
-                    self.images_made += 1
-                    self._made_times = (self._made_times + [time.monotonic()])[-30:]
-        except SacError as exc:
-            self.error = str(exc)
-            self.state = "failed"
+                if self._want_image.is_set():
+                    time.sleep(0.0005)            # let the image thread take the lock
+                    continue
+                with self._state_lock:
+                    self.session.step()
         except Exception as exc:  # a worker must never die silently
-            self.error = f"live confocal stopped: {exc}"
-            self.state = "failed"
-        else:
-            self.state = "stopped"
+            self._fail(exc)
+        finally:
+            self._stop.set()
+
+    def _draw(self) -> None:
+        """Images, on their own thread: the window is rectified under the lock (the warps
+        read the sums), the estimator runs beside the next trials (a second core)."""
+        try:
+            while not self._stop.is_set():
+                if self.state != "live" or self.images.fresh or not self.session.window_full:
+                    time.sleep(0.002)
+                    continue
+                self._want_image.set()
+                with self._state_lock:
+                    self._want_image.clear()
+                    live = self.session.live
+                    if self.state != "live" or not self.session.window_full:
+                        continue
+                    r = live.rectified()
+                    r = {**r, "n1": r["n1"].copy(), "n0": r["n0"].copy()}
+                images = images_from_rectified(r, live, estimator=self.session.estimator, sap=False)
+                shown = images.confocal if self.show == "confocal" else images.confocal_sap
+                self.images.put((images, filled(shown)))
+                self.images_made += 1
+                self._made_times = (self._made_times + [time.monotonic()])[-30:]
+        except Exception as exc:
+            self._fail(exc)
+            self._stop.set()
+
+    def _fail(self, exc: Exception) -> None:
+        self.error = str(exc) if isinstance(exc, SacError) else f"live confocal stopped: {exc}"
+        self.state = "failed"
 
     def aim(self, depth_mm: float) -> None:
         """Re-aim the patterns at ``depth_mm`` (recorded and live again shortly)."""
@@ -114,7 +144,10 @@ class LiveConfocal:
     def stop(self, timeout_s: float = 10.0) -> None:
         self._stop.set()
         self._thread.join(timeout_s)
+        self._drawer.join(timeout_s)
+        if self.state != "failed":
+            self.state = "stopped"
 
     @property
     def running(self) -> bool:
-        return self._thread.is_alive()
+        return self._thread.is_alive() or self._drawer.is_alive()

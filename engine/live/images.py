@@ -49,9 +49,15 @@ def live_images(live, *, estimator: str = "differential", camera: int | None = N
     sap : False skips the floodlit SAP (``sap`` is then None): a display that shows only the
     confocal image saves its passes.
     """
+    return images_from_rectified(live.rectified(), live, estimator=estimator, camera=camera, sap=sap)
+
+
+def images_from_rectified(r: dict, live, *, estimator: str = "differential",
+                          camera: int | None = None, sap: bool = True) -> LiveImages:
+    """:func:`live_images` from an already rectified window ``r`` (``live.rectified()``, its
+    counts copied): the part that reads no live state, so it may run beside new trials."""
     if estimator not in ESTIMATORS:
         raise SacError(f"live estimator {estimator!r} must be one of {', '.join(ESTIMATORS)}")
-    r = live.rectified()
     acc = live._acc
     n1, n0, N = r["n1"], r["n0"], r["N"]
     f = acc.fill_fraction if acc._fill is not None else r["lit_sum"] / N
