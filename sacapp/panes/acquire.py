@@ -65,6 +65,10 @@ class AcquirePanel(QWidget):
             "1/n once every pixel is extracted; when it flattens, more trials stop paying")
         self.convergence.setLabel("bottom", "trials")
         self.convergence.setLabel("left", "change / trial (%)")
+        # Log scale: the change falls as ~1/n; decade labels only (no crowded minor ticks).
+        self.convergence.setLogMode(x=False, y=True)
+        self.convergence.getAxis("left").setStyle(maxTextLevel=0)
+        self.convergence_points = np.zeros((0, 2))
         self.convergence.setMinimumHeight(80)
         self.convergence_curve = self.convergence.plot([], [], pen=pg.mkPen("y", width=2),
                                                        symbol="o", symbolSize=5)
@@ -105,5 +109,6 @@ class AcquirePanel(QWidget):
     def show_convergence(self, points: np.ndarray) -> None:
         """(n, 2) rows ``(trials, change)``, change as a fraction (drawn in %)."""
         points = np.asarray(points, float).reshape(-1, 2)
-        keep = np.isfinite(points[:, 1])
+        self.convergence_points = points
+        keep = np.isfinite(points[:, 1]) & (points[:, 1] > 0)  # a log axis
         self.convergence_curve.setData(points[keep, 0], 100 * points[keep, 1])

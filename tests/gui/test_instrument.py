@@ -82,9 +82,11 @@ def test_roi_and_profile_are_numpy_on_the_product(acquired, qtbot):
 
 def test_convergence_plot_has_one_point_per_trial(acquired):
     window, acq, _ = acquired
-    x, y = window.acquire_panel.convergence_curve.getData()
-    np.testing.assert_array_equal(x, np.arange(1, 7))
-    np.testing.assert_allclose(y, 100 * acq.convergence_points()[:, 1])
+    panel = window.acquire_panel
+    np.testing.assert_array_equal(panel.convergence_points, acq.convergence_points())
+    np.testing.assert_array_equal(panel.convergence_points[:, 0], np.arange(1, 7))
+    x, _ = panel.convergence_curve.getData()
+    assert len(x) == 6  # every trial drawn
     assert window.acquire_panel.progress_label.text() == \
         "done: floodlit done, trial 6 of 6 (7 of 7 steps)"
 
