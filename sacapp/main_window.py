@@ -143,9 +143,11 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
                  LEFT)
         add_dock(self, "Matte", [("Matte", self.matte_panel)], RIGHT)
         self.live_mode_panel = LiveModePanel()
-        add_dock(self, "Live mode", [("Live mode", self.live_mode_panel)], RIGHT)
+        # A page, not a third dock on the right: a third dock left the projector preview
+        # 83 px tall at 1600x1000 (tests/gui/test_layout.py).
         add_dock(self, "Output", [("Projector", self.projector_panel),
-                                  ("Sessions", self.session_panel)], RIGHT)
+                                  ("Sessions", self.session_panel),
+                                  ("Live mode", self.live_mode_panel)], RIGHT)
 
         self.actions = {}
         for key, (text, slot) in {"start": ("Start acquisition", self.start_acquisition),

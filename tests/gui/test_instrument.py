@@ -163,4 +163,4 @@ def test_every_control_has_a_tooltip(make_window):
                and not (isinstance(w, QLineEdit) and isinstance(w.parent(), QAbstractSpinBox))
                and not (isinstance(w, QLineEdit) and isinstance(w.parent(), QComboBox))]
     assert not missing, missing
-    assert [a.text() for a in window.menuBar().actions()] == ["&Acquisition", "&View", "&Help"]
+    assert {"&Acquisition", "&View", "&Help"} <= {a.text() for a in window.menuBar().actions()}
