@@ -202,8 +202,11 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         self.matte_panel.changed.connect(self.update_matte)
         self.matte_panel.light_button.clicked.connect(self.light_with_matte)
         self.wire_results()
-        self.refocus_job = LatestJob(self.tasks, self.model.refocused_sap, self._refocus_ready,
-                                     self.error, name="sac-refocus")
+        def refocus(depth, rows, cols):
+            return self.model.refocused_sap(depth, tilt_rows_deg=rows, tilt_cols_deg=cols)
+
+        self.refocus_job = LatestJob(self.tasks, refocus, self._refocus_ready, self.error,
+                                     name="sac-refocus")
         sp = self.session_panel
         sp.browse_button.clicked.connect(self._choose_session_root)
         sp.root.editingFinished.connect(self.refresh_sessions)
@@ -352,10 +355,11 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         """The slider moved: refocus the SAP on a worker (0.1-0.2 s; a drag is coalesced into
         the newest depth); the confocal image waits for a new run."""
         self.model.depth_mm = float(depth_mm)
+        self.model.tilt_deg = self.acquire_panel.tilt_deg()
         if self.live_confocal is not None:
             self.live_confocal.aim(depth_mm)   # re-aim the live patterns for the next window
         if self.model.can_refocus:
-            self.refocus_job.submit(float(depth_mm))
+            self.refocus_job.submit(float(depth_mm), *self.model.tilt_deg)
 
     def _refocus_ready(self, refocused) -> None:
         self._refocused = refocused

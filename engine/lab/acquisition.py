@@ -86,7 +86,7 @@ class LabAcquisition:
     """
 
     def __init__(self, folder, *, calibration: Calibration, patterns: PatternSequence,
-                 projector, camera, depth_mm: float = 0.0,
+                 projector, camera, depth_mm: float = 0.0, tilt_deg=(0.0, 0.0),
                  options: AcquisitionOptions = AcquisitionOptions(),
                  estimator: str = "normalized", products_interval_s: float = 0.25,
                  fsync: bool = True):
@@ -95,7 +95,10 @@ class LabAcquisition:
         self.calibration, self.patterns, self.estimator = calibration, patterns, estimator
         # The focal plane is the plan's, as in ``sac acquire``, so that ``sac reconstruct`` and
         # every other reader find it in one place.
-        plan = Plan.for_patterns(patterns, focal_plane=FocalPlane(self.depth_mm), floodlit=True)
+        focal_plane = FocalPlane(self.depth_mm, float(tilt_deg[0]), float(tilt_deg[1]))
+        calibration.at_depth(self.depth_mm, tilt_rows_deg=focal_plane.tilt_rows_deg,
+                             tilt_cols_deg=focal_plane.tilt_cols_deg)  # refuses a tilt too far
+        plan = Plan.for_patterns(patterns, focal_plane=focal_plane, floodlit=True)
         # One rectification thread: the camera thread and the writer already take a core, and
         # a second rectifier only competes with the GUI thread (bench_gui: no slower run).
         self.listener = ConfocalListener(calibration, patterns, focal_plane=plan.focal_plane, workers=1)

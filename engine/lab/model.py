@@ -119,6 +119,7 @@ class LabModel:
         self.calibration_path: Path | None = None
         self.settings = PatternSettings()
         self.depth_mm = 0.0
+        self.tilt_deg = (0.0, 0.0)  # (rows, cols) degrees of the focal plane (GUI tilt controls)
         self.estimator = "normalized"
         self.acquisition: LabAcquisition | None = None
         self.products: Products | None = None
@@ -314,7 +315,8 @@ class LabModel:
         self.settings = settings
         acq = LabAcquisition(folder, calibration=self._need_calibration(), patterns=patterns,
                              projector=self.projector(), camera=camera or rig.camera,
-                             depth_mm=depth, options=options, estimator=self.estimator,
+                             depth_mm=depth, tilt_deg=self.tilt_deg, options=options,
+                             estimator=self.estimator,
                              fsync=fsync)
         self.acquisition = acq
         acq.start()

@@ -38,6 +38,17 @@ class AcquirePanel(QWidget):
         self.depth_slider.valueChanged.connect(
             lambda v: self.depth_spin.setValue(v * DEPTH_STEP_MM))
         self.depth_spin.valueChanged.connect(self._spin_moved)
+        # The focal plane's tilt (engine.geometry.plane_induced.FocalPlane): refocuses the SAP
+        # at once, like the depth; the next confocal run is composed for it.
+        self.tilt_spins = []
+        for axis, what in (("rows", "down the rows (about the horizontal axis)"),
+                           ("cols", "along the columns (about the vertical axis)")):
+            spin = QDoubleSpinBox(decimals=1, singleStep=1.0, suffix=" deg", prefix=f"tilt {axis} ")
+            spin.setRange(-45.0, 45.0)
+            spin.setToolTip(f"Tilt of the focal plane: its depth grows {what} by the tangent of "
+                            "this angle")
+            spin.valueChanged.connect(lambda *_: self.depth_changed.emit(self.depth_mm()))
+            self.tilt_spins.append(spin)
         self.estimator = QComboBox()
         self.estimator.addItems(ESTIMATORS[:3])
         self.estimator.setToolTip("Estimator of the confocal + SAP product (docs/confocal-math.md)")
@@ -77,6 +88,10 @@ class AcquirePanel(QWidget):
         self.depth_row.addWidget(self.depth_slider, 1)
         self.depth_row.addWidget(self.depth_spin)
         form.addRow("Focal plane", self.depth_row)
+        tilt_row = QHBoxLayout()
+        for spin in self.tilt_spins:
+            tilt_row.addWidget(spin, 1)
+        form.addRow("Tilt", tilt_row)
         form.addRow("Estimator", self.estimator)
         self.form = form
         buttons = QGridLayout()
@@ -99,6 +114,10 @@ class AcquirePanel(QWidget):
 
     def depth_mm(self) -> float:
         return float(self.depth_spin.value())
+
+    def tilt_deg(self) -> tuple[float, float]:
+        """(rows, cols) tilt of the focal plane in degrees."""
+        return tuple(float(s.value()) for s in self.tilt_spins)
 
     def show_progress(self, progress) -> None:
         """Show a ``engine.lab.acquisition.LabProgress``."""

@@ -71,6 +71,16 @@ def test_acquire_refocus_matte_and_light(make_window, qtbot, demo_rig, tmp_path)
     assert not np.array_equal(shown(window.focus_view),
                               drawn(window.model.refocused_sap(0.0).image))
     np.testing.assert_array_equal(shown(window.result_view), before)
+    # The tilt controls refocus onto a tilted plane through the same mechanism.
+    window.acquire_panel.tilt_spins[0].setValue(10.0)
+    qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=10000)
+    assert window.model.tilt_deg == (10.0, 0.0)
+    np.testing.assert_array_equal(shown(window.focus_view), drawn(
+        window.model.refocused_sap(12.0, tilt_rows_deg=10.0).image))
+    assert not np.array_equal(shown(window.focus_view), drawn(window.model.refocused_sap(12.0).image))
+    window.acquire_panel.tilt_spins[0].setValue(0.0)
+    qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=10000)
+    np.testing.assert_array_equal(shown(window.result_view), before)
 
     # The matte preview is the engine's matte; lighting through it brightens the target.
     window.matte_panel.lo.setValue(0.3)
