@@ -2,8 +2,9 @@
 take the simulator's truth or a file), see the per-device errors, use it, save it.
 
 1. Source: measure (``engine.calib.procedure`` through ``engine.lab.calibration``; on the
-   simulated bench the screen and the checker board are moved for the operator), simulator
-   truth, or a calibration file (refused if it belongs to another rig).
+   simulated bench the screen and the checker board are moved for the operator, on real
+   devices a dialog asks the operator to place them at each station), simulator truth, or a
+   calibration file (refused if it belongs to another rig).
 2. Procedure (measuring only): runs on a worker; each step appears as the procedure announces
    it; Next is enabled once it has finished.
 3. Errors: per virtual device, the fit's mean and max reprojection error in reference pixels
@@ -14,8 +15,11 @@ take the simulator's truth or a file), see the per-device errors, use it, save i
 
 from __future__ import annotations
 
+import threading
+
 from PySide6.QtCore import Signal
 from PySide6.QtWidgets import (QFileDialog, QHBoxLayout, QLabel, QLineEdit, QListWidget,
+                               QMessageBox,
                                QPushButton, QRadioButton, QTableWidget, QTableWidgetItem,
                                QVBoxLayout, QWizard, QWizardPage)
 
@@ -70,6 +74,7 @@ class SourcePage(QWizardPage):
 
 class ProcedurePage(QWizardPage):
     step = Signal(str)  # emitted from the procedure's thread, delivered on the GUI thread
+    station = Signal(str)  # an operator prompt (real devices), answered on the GUI thread
 
     def __init__(self, wizard):
         super().__init__()
@@ -80,18 +85,34 @@ class ProcedurePage(QWizardPage):
         layout.addWidget(self.steps, 1)
         layout.addWidget(self.status)
         self.step.connect(self.steps.addItem)
+        self.station.connect(self._prompt)
         self.running = False
+        self._placed = threading.Event()
 
     def initializePage(self) -> None:
         wizard = self.wizard()
+        model = wizard.window.model
         self.steps.clear()
         self.running, wizard.result = True, None
-        self.status.setText(f"measuring rig {wizard.window.model.rig_name} ...")
-        rig_name, emit = wizard.window.model.rig_name, self.step.emit
-        wizard.window.tasks.run(
-            lambda: run_procedure(rig_name, on_step=emit, **wizard.procedure_options),
-            self._done, self._failed, name="sac-calibrate")
+        self.status.setText(f"measuring rig {model.rig_name} ...")
+        emit, options = self.step.emit, dict(wizard.procedure_options)
+        rig = model.bench_spec.rig_path if model.bench_spec is not None else model.rig_name
+        if model.truth() is None:  # real devices: the operator sets up each station
+            options.update(devices=(model.projector(), model.rig.camera), ask=self.ask)
+        wizard.window.tasks.run(lambda: run_procedure(rig, on_step=emit, **options),
+                                self._done, self._failed, name="sac-calibrate")
         self.completeChanged.emit()
+
+    def ask(self, surface: str, depth_mm: float, text: str) -> None:
+        """On the procedure's thread: show the prompt on the GUI thread, wait for OK."""
+        self._placed.clear()
+        self.station.emit(text)
+        self._placed.wait()
+
+    def _prompt(self, text: str) -> None:
+        self.steps.addItem(f"operator: {text}")
+        QMessageBox.information(self, "Calibration station", f"{text}, then press OK.")
+        self._placed.set()
 
     def _done(self, result) -> None:
         wizard = self.wizard()

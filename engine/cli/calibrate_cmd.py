@@ -16,25 +16,11 @@ from engine.errors import SacError
 
 def _hardware_stations(bench, layout):
     from engine.bench.devices import BenchFormats, bench_devices
+    from engine.bench.stations import operator_stations, terminal_ask
 
     projector, camera = bench_devices(bench, BenchFormats(layout.projector_format,
                                                           layout.camera_format, layout.frame_id))
-    projector.open()
-    camera.open()
-    where = {}
-
-    def devices_at(surface: str, depth_mm: float):
-        if where.get("at") != (surface, depth_mm):
-            what = "diffuse screen" if surface == "screen" else "checker board"
-            try:
-                input(f"Place the {what} {depth_mm:g} mm in front of the vergence point, then press Enter ")
-            except EOFError:
-                raise SacError(f"sac calibrate on hardware needs an operator to place the {what} "
-                               f"(stdin is closed)") from None
-            where["at"] = (surface, depth_mm)
-        return projector, camera
-
-    return devices_at
+    return operator_stations(projector, camera, terminal_ask)
 
 
 def _stages(args, layout, depths_mm, *, radiometry: bool):

@@ -6,6 +6,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from engine.calib.structure import Calibration
+from engine.errors import SacError
 
 
 @dataclass(frozen=True)
@@ -20,12 +21,16 @@ class ProcedureResult:
 
 
 def run_procedure(rig_name: str, *, seed: int = 0, depths_mm=(40.0, 80.0),
-                  radiometry: bool = True, on_step=None, procedure=None) -> ProcedureResult:
-    """Measure ``rig_name``'s calibration on the simulated bench (tens of seconds: run it on a
-    worker). ``on_step(message)`` is told of each step as it starts (any thread).
+                  radiometry: bool = True, on_step=None, procedure=None, devices=None,
+                  ask=None) -> ProcedureResult:
+    """Measure ``rig_name``'s calibration (tens of seconds: run it on a worker).
+    ``on_step(message)`` is told of each step as it starts (any thread).
 
-    ``procedure`` replaces ``engine.calib.procedure.calibrate`` (same signature), e.g. a
-    faster stand-in in GUI tests.
+    On the simulated bench by default; with ``devices`` = (projector, camera) of a real bench
+    the operator is asked through ``ask(surface, depth_mm, instruction)`` (blocking until the
+    screen or board is in place, ``engine.bench.stations``) and nothing is compared with a
+    truth. ``procedure`` replaces ``engine.calib.procedure.calibrate`` (same signature), e.g.
+    a faster stand-in in GUI tests.
     """
     from engine.calib import procedure as proc
     from engine.devices.sim_stations import simulated_stations
@@ -38,9 +43,21 @@ def run_procedure(rig_name: str, *, seed: int = 0, depths_mm=(40.0, 80.0),
         if on_step is not None:
             on_step(str(message))
 
-    stations = simulated_stations(rig_name, seed=seed)
     layout = proc.layout_of_rig(rig_name)
     calibrate = procedure or proc.calibrate
+    if devices is not None:
+        from engine.bench.stations import operator_stations
+
+        if ask is None:
+            raise SacError("measuring on real devices needs an operator (ask=...)")
+        stations = operator_stations(*devices, ask)
+        try:
+            calibration = calibrate(stations, layout, depths_mm=depths_mm, radiometry=radiometry,
+                                    progress=say)
+        finally:
+            stations.close()
+        return ProcedureResult(calibration, tuple(steps), None)
+    stations = simulated_stations(rig_name, seed=seed)
     calibration = calibrate(stations, layout, depths_mm=depths_mm, radiometry=radiometry,
                             progress=say)
     truth = calibration_from_truth(stations.geometry)

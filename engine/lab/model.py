@@ -167,7 +167,10 @@ class LabModel:
     def own_rig_name(self) -> str:
         """The rig name a calibration must carry to be used on this bench."""
         truth = self.truth()
-        return truth.rig_name if truth is not None else self._need_calibration().rig_name
+        if truth is not None:
+            return truth.rig_name
+        # real devices: the calibration in use, else the bench's rig (nothing measured yet)
+        return self.calibration.rig_name if self.calibration is not None else self.rig_name
 
     def projector_format(self) -> tuple[tuple[int, ...], np.dtype]:
         """The projector port's frame shape and dtype (what a projector window must take)."""
