@@ -277,6 +277,19 @@ def make_view(name: str, title: str = "", **kwargs) -> ImagePane:
     return ImagePane(name, title, **kwargs)
 
 
+def bar_over_views(widget, bar, *views) -> QVBoxLayout:
+    """``widget``'s layout: the tool ``bar`` above ``views`` side by side (they take the
+    height), no margins; returned so that a pane can add rows below."""
+    images = QHBoxLayout()
+    for view in views:
+        images.addWidget(view)
+    layout = QVBoxLayout(widget)
+    layout.setContentsMargins(0, 0, 0, 0)
+    layout.addLayout(bar)
+    layout.addLayout(images, 1)
+    return layout
+
+
 def show(view: ImagePane, image: np.ndarray) -> None:
     view.show_image(image)
 

@@ -14,6 +14,7 @@ import numpy as np
 
 from engine.errors import SacError
 from engine.storage.json_reader import read_json
+from engine.storage.limits import check_number
 
 
 def load_json(path: Path, *, what: str) -> dict:
@@ -49,16 +50,8 @@ class Fields:
         return self.data[key]
 
     def number(self, key: str, default=..., *, low=None, high=None, positive=False) -> float:
-        value = self.raw(key, default)
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise SacError(f"field '{self._name(key)}' must be a number, got {value!r}")
-        if not math.isfinite(value):
-            raise SacError(f"field '{self._name(key)}' must be a finite number, got {value!r}")
-        if positive and not value > 0:
-            raise SacError(f"field '{self._name(key)}' must be > 0, got {value!r}")
-        if (low is not None and value < low) or (high is not None and value > high):
-            raise SacError(f"field '{self._name(key)}' must be within [{low}, {high}], got {value!r}")
-        return float(value)
+        return float(check_number(self.raw(key, default), name=f"field '{self._name(key)}'",
+                                  low=low, high=high, positive=positive))
 
     def integer(self, key: str, default=..., *, low=None, high=None) -> int:
         value = self.raw(key, default)

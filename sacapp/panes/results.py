@@ -8,11 +8,11 @@ import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import Signal
 from PySide6.QtWidgets import (QCheckBox, QComboBox, QHBoxLayout, QLabel, QMenu, QSizePolicy,
-                               QToolButton, QVBoxLayout, QWidget)
+                               QToolButton, QWidget)
 
 from engine.errors import SacError
 from engine.lab.measure import line_profile, roi_stats
-from sacapp.imaging import make_view
+from sacapp.imaging import bar_over_views, make_view
 
 
 class ResultsTab(QWidget):
@@ -63,13 +63,7 @@ class ResultsTab(QWidget):
         bar.addWidget(self.compare_choice, 2)
         for w in (self.link, self.roi_box, self.line_box, self.export_format, self.export_menu):
             bar.addWidget(w)
-        images = QHBoxLayout()
-        images.addWidget(self.view)
-        images.addWidget(self.compare)
-        layout = QVBoxLayout(self)
-        layout.setContentsMargins(0, 0, 0, 0)
-        layout.addLayout(bar)
-        layout.addLayout(images, 1)
+        layout = bar_over_views(self, bar, self.view, self.compare)
         layout.addWidget(self.stats)
         layout.addWidget(self.profile)
         self.roi = pg.RectROI((20, 20), (40, 40), pen=pg.mkPen("y", width=2))

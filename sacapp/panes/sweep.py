@@ -4,10 +4,9 @@ map in mm with a colour bar."""
 from __future__ import annotations
 
 from PySide6.QtCore import Qt
-from PySide6.QtWidgets import (QHBoxLayout, QLabel, QPushButton, QSizePolicy, QSlider,
-                               QVBoxLayout, QWidget)
+from PySide6.QtWidgets import QHBoxLayout, QLabel, QPushButton, QSizePolicy, QSlider, QWidget
 
-from sacapp.imaging import make_view
+from sacapp.imaging import bar_over_views, make_view
 
 
 class SweepTab(QWidget):
@@ -27,13 +26,7 @@ class SweepTab(QWidget):
         bar.addWidget(self.open_button)
         bar.addWidget(self.depth, 2)
         bar.addWidget(self.depth_label, 1)
-        images = QHBoxLayout()
-        images.addWidget(self.section)
-        images.addWidget(self.depth_map)
-        layout = QVBoxLayout(self)
-        layout.setContentsMargins(0, 0, 0, 0)
-        layout.addLayout(bar)
-        layout.addLayout(images, 1)
+        bar_over_views(self, bar, self.section, self.depth_map)
         self.sweep = None
         self.depth.valueChanged.connect(self._show_section)
         self.section.view_box.setXLink(self.depth_map.view_box)

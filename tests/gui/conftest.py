@@ -38,3 +38,11 @@ def settle(qtbot, window, *, timeout_ms=10000):
     """Wait until pattern edits have been checked and every background task has reported."""
     qtbot.waitUntil(lambda: not window._pattern_timer.isActive() and window.tasks.busy == 0
                     and not window._pending, timeout=timeout_ms)
+
+
+def acquire_small(qtbot, window, *, trials: int = 4):
+    """A short acquisition started from the window; returns it once its products are shown."""
+    window.pattern_panel.trials.setValue(trials)
+    settle(qtbot, window)
+    window.start_acquisition()
+    return wait_done(qtbot, window)

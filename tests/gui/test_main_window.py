@@ -13,7 +13,7 @@ from engine.calib.io import save_calibration
 from engine.lab.results import result_images
 from engine.pipeline.products import make_products, view_matte
 from engine.sim.truth import ground_truth
-from gui.conftest import settle, wait_done
+from gui.conftest import acquire_small, settle, wait_done
 from lab.bench import StoppingCamera
 from sacapp import imaging
 
@@ -225,10 +225,7 @@ def test_settings_persist(make_window, qtbot):
 
 def test_confocal_at_a_new_depth_keeps_the_old_image_until_ready(make_window, qtbot):
     window = make_window()
-    window.pattern_panel.trials.setValue(4)
-    settle(qtbot, window)
-    window.start_acquisition()
-    first = wait_done(qtbot, window)
+    first = acquire_small(qtbot, window)
     old_products = window.model.products
     old_image = shown(window.result_view).copy()
     window.acquire_panel.depth_spin.setValue(12.0)
@@ -249,10 +246,7 @@ def test_confocal_at_a_new_depth_keeps_the_old_image_until_ready(make_window, qt
 
 def test_changing_the_estimator_recomputes_the_products(make_window, qtbot):
     window = make_window()
-    window.pattern_panel.trials.setValue(4)
-    settle(qtbot, window)
-    window.start_acquisition()
-    acq = wait_done(qtbot, window)
+    acq = acquire_small(qtbot, window)
     window.acquire_panel.estimator.setCurrentText("differential")
     qtbot.waitUntil(lambda: window.model.products.estimator == "differential", timeout=10000)
     wait_done(qtbot, window)
