@@ -413,7 +413,9 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
 
     def _state_changed(self, acq) -> None:
         if acq.state == "done":
-            self.info(f"{acq.folder.name}: {acq.message}")
+            from engine.acquisition.timing import session_timing
+
+            self.info(f"{acq.folder.name}: {acq.message}; {self.attempt(session_timing, acq.folder)}")
             self.refresh_sessions()
         elif acq.state in ("paused", "failed", "cancelled") and acq.message:
             (self.info if acq.state == "cancelled" or acq.message == "paused"

@@ -62,3 +62,16 @@ def describe(summary: dict) -> str:
     if "retaken" in summary:
         parts.append(f"{summary['retaken']} steps retaken")
     return "; ".join(parts) or "no timing recorded"
+
+
+def session_timing(folder) -> str:
+    """One line on a session's presentation intervals, latency and retaken steps, from its
+    journal (what ``sac acquire`` prints at the end and the lab shows after a run)."""
+    import json
+    from pathlib import Path
+
+    from engine.sessions.manifest import manifest_paths, read_manifest
+
+    _, journal = manifest_paths(Path(folder), read_manifest(Path(folder)))
+    entries = [json.loads(line) for line in journal.read_text().splitlines() if line.strip()]
+    return "timing: " + describe(journal_timing(entries))

@@ -200,20 +200,10 @@ def _acquire(args) -> int:
             writer.discard()
         raise
     print(f"wrote {outcome.written} steps to {out}", file=sys.stderr)
+    from engine.acquisition.timing import session_timing
+
     print(session_timing(out), file=sys.stderr)
     return 0
-
-
-def session_timing(folder) -> str:
-    """One line on the session's presentation intervals, latency and retaken steps."""
-    from engine.acquisition.timing import describe, journal_timing
-    from engine.sessions.journal import iter_lines, parse_line
-    from engine.sessions.manifest import manifest_paths, read_manifest
-
-    _, journal = manifest_paths(Path(folder), read_manifest(Path(folder)))
-    entries = [parse_line(raw, where=f"{journal.name} line {n}")
-               for n, raw, _ in iter_lines(journal) if raw.strip()]
-    return "timing: " + describe(journal_timing(entries))
 
 
 def register(subparsers) -> None:
