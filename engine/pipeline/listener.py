@@ -40,7 +40,11 @@ class ConfocalListener:
     patterns : the pattern sequence the trials were lit with.
     focal_plane : the plan's focal plane (depth, tilt), the one the trials were composed for.
     probe_camera : the camera whose coaxial share the plan's coaxial step measures.
-    workers : threads for rectification.
+    workers : threads for rectification. 1 by default: OpenCV already spreads each warp over
+        its own pool, and with two of our threads calling it some warps ran striped and others
+        serially (the pool busy), and ``warpPerspective``'s result depends on that partition
+        (1-2 pixels differed by ~1e-8 between two reconstructions of one session). One
+        worker gives the same bytes every time.
 
     Attributes
     ----------
@@ -50,7 +54,7 @@ class ConfocalListener:
     """
 
     def __init__(self, calibration: Calibration, patterns: PatternSequence, *,
-                 focal_plane: FocalPlane = FocalPlane(), workers: int = 2,
+                 focal_plane: FocalPlane = FocalPlane(), workers: int = 1,
                  probe_camera: int | None = None):
         self.calibration = calibration.at_plane(focal_plane)
         self.focal_plane = focal_plane

@@ -156,3 +156,13 @@ def test_cli_errors_are_one_line_with_exit_code_2(tmp_path, session, capsys, arg
     assert main(argv) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and message in err[0] and err[0].startswith("sac: error:")
+
+
+def test_reconstruction_is_deterministic(session):
+    """The same frames give the same bytes (issue 13: 1-2 pixels differed by ~1e-8 in 1 of
+    3 repeats while two rectification threads shared OpenCV's pool)."""
+    first = reconstruct(session)
+    for _ in range(2):
+        again = reconstruct(session)
+        assert all(np.array_equal(first[key], again[key]) for key in first)
+

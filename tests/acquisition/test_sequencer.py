@@ -215,41 +215,66 @@ def test_bad_projector_frame_and_options_are_clear_errors(tmp_path, calibration)
                  options=AcquisitionOptions(verify="frame-id"))
 
 
+MEMORY_PROBE = r"""
+import sys, tracemalloc
+from pathlib import Path
+sys.path.insert(0, sys.argv[1])
+from engine.base.plan import Plan
+from engine.acquisition.sequencer import AcquisitionOptions
+from acquisition.fakes import make_calibration, pattern_frames
+from acquisition.test_sequencer import SEED, journal, run_sync
+
+out = Path(sys.argv[2])
+calibration = make_calibration(proj_rc=(256, 384), cam_rc=(240, 320))
+inline = AcquisitionOptions(pipelined=False)
+
+
+def run(trials, name):
+    outcome, projector, _ = run_sync(out / name, Plan(trials, {"kind": "test"}), calibration,
+                                     record=False, options=inline,
+                                     frame_for_step=pattern_frames(SEED, shape_rc=(256, 384),
+                                                                   calibration=calibration))
+    assert outcome.state == "done" and projector.shows == trials + 1
+
+
+def peak(trials, name):
+    tracemalloc.start()
+    try:
+        run(trials, name)
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+        assert len(journal(out / name)) == trials + 1  # read untraced: it is N lines long
+
+
+run(1000, "warm")
+small = max(peak(10, f"small{k}") for k in range(3))
+print(small, peak(1000, "large"))
+"""
+
+
 def test_memory_is_constant_in_the_number_of_trials(tmp_path):
     # Frames of 100-150 kB: large enough that the interpreter's own jitter of a few tens of kB
     # is small against one frame, small enough that 1000 trials take a few seconds. A leak of
     # 300 bytes per step would already fail.
-    calibration = make_calibration(proj_rc=(256, 384), cam_rc=(240, 320))
+    #
+    # What is measured is growth with N and nothing else: in its own interpreter (tracemalloc
+    # counts every thread, and in a full suite other tests' threads allocated meanwhile, which
+    # failed this test under load), with the frames written inline (a writer thread's timing
+    # changes which frames happen to be alive at the peak, not how memory grows with N), after
+    # an untraced warm-up: CPython keeps freed tuples and floats on bounded free lists (2000
+    # per size) that fill during the first thousand steps; filled while traced they would look
+    # like growth with N although they are a fixed cache. The pipelined path adds at most
+    # one queued frame by construction (a one-slot queue), whatever N is.
+    import subprocess
+    import sys
+    from pathlib import Path
 
-    def peak(trials, name):
-        tracemalloc.start()
-        try:
-            outcome, projector, _ = run_sync(tmp_path / name, Plan(trials, {"kind": "test"}),
-                                             calibration, record=False,
-                                             frame_for_step=pattern_frames(SEED, shape_rc=(256, 384), calibration=calibration),
-                                             listeners=[slow_listener])
-            peak_b = tracemalloc.get_traced_memory()[1]
-        finally:
-            tracemalloc.stop()
-        assert outcome.state == "done" and projector.shows == trials + 1
-        return peak_b
-
-    # A listener slower than the loop keeps the write queue full in both runs, so the short
-    # run already reaches the pipeline's worst case (frames queued + written + captured) and
-    # the comparison measures growth with N, not the luck of thread timing.
-    def slow_listener(event):
-        time.sleep(0.001)
-
-    # A long untraced warm-up first: CPython keeps freed tuples and floats on bounded free
-    # lists (2000 per size) that fill during the first thousand steps; filled while traced they
-    # would look like growth with N although they are a fixed cache.
-    run_sync(tmp_path / "warm", Plan(1000, {"kind": "test"}), calibration, record=False,
-             frame_for_step=pattern_frames(SEED, shape_rc=(256, 384), calibration=calibration))
-    # The peak of a short run depends on whether thread timing lined up the worst moment in
-    # its few steps: take the highest of five short runs.
-    small = max(peak(10, f"small{k}") for k in range(5))
-    large = peak(1000, "large")
-    assert len(journal(tmp_path / "large")) == 1001
+    tests = str(Path(__file__).resolve().parent.parent)
+    proc = subprocess.run([sys.executable, "-c", MEMORY_PROBE, tests, str(tmp_path)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    small, large = (int(v) for v in proc.stdout.split())
     assert large <= 1.2 * small, f"peak {large} B for 1000 trials vs {small} B for 10"
 
 
