@@ -66,12 +66,14 @@ def main(seconds: float) -> None:
     window.live_confocal_tab.start_button.setChecked(False)
     image_ms = _image_ms(live)   # alone, once the worker threads have stopped
     print(f"CPU: {_cpu()}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    print(f"demo rig, 16 patterns, window {live.session.window} trials: recorded the patterns in "
+    print(f"demo rig, 16 patterns, {live.session.estimator} estimator, window "
+          f"{live.session.window} trials: recorded the patterns in "
           f"{recorded_s:.1f} s (simulator), then replayed")
     print(f"  drawn {len(drawn) / elapsed:.1f} images/s (goal >= 10), made {made / elapsed:.1f} "
           f"images/s; one image {image_ms:.0f} ms, one trial update {update_ms:.2f} ms")
-    print("  limits: each image rectifies the window's sums (3 warps x 16 views, under the lock the "
-          "trials share) and combines the views on its own thread; trials, images and the GUI "
+    print("  limits: each image rectifies the window's sums (2 warps x 16 views for the differential "
+          "estimator, +1 per coaxial view; under the lock the trials share) and combines the views "
+          "on its own thread; trials, images and the GUI "
           "thread drawing share the GIL and 2 cores (with the other processes on them)")
     window.close()
 

@@ -325,8 +325,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         if patterns is None:
             self.live_confocal_tab.start_button.setChecked(False)
             return
-        estimator = self.model.estimator if self.model.estimator in ("differential", "normalized") \
-            else "differential"
+        estimator = self.live_confocal_tab.estimator.currentText()
         self.live_confocal = self.attempt(
             LiveConfocal, self.model.rig, self.model.calibration, patterns,
             window=self.live_confocal_tab.window.value() * len(patterns),

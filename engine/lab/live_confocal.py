@@ -17,7 +17,7 @@ import time
 
 from engine.errors import SacError
 from engine.lab.live import LatestSlot
-from engine.live.images import images_from_rectified
+from engine.live.images import images_from_rectified, sa_views_needed
 from engine.live.session import LiveSession
 from engine.pipeline.products import filled
 from engine.patterns.sequence import PatternSequence
@@ -114,7 +114,8 @@ class LiveConfocal:
                     live = self.session.live
                     if self.state != "live" or not self.session.window_full:
                         continue
-                    r = live.rectified()
+                    r = live.rectified(sa_views=sa_views_needed(
+                        live, estimator=self.session.estimator, sap=False))
                     r = {**r, "n1": r["n1"].copy(), "n0": r["n0"].copy()}
                 images = images_from_rectified(r, live, estimator=self.session.estimator, sap=False)
                 shown = images.confocal if self.show == "confocal" else images.confocal_sap

@@ -276,12 +276,15 @@ def count_weights(plan: CameraSpacePlan, counts: dict) -> dict:
     return out
 
 
-def rectify_sums(plan: CameraSpacePlan, sums: dict, weights: dict, *, saturated_cam=None) -> dict:
+def rectify_sums(plan: CameraSpacePlan, sums: dict, weights: dict, *, saturated_cam=None,
+                 sa_views=None) -> dict:
     """Camera-space class sums -> reference-space class means, (V, rows, cols) float32.
 
     sums : ``{"S1", "S0", "Sa"}`` (count, rows, cols) float32 camera-space sums;
     weights : :func:`count_weights` of the reference counts.
     saturated_cam : optional (count, rows, cols) bool, camera pixels saturated in a trial.
+    sa_views : the views whose ``Sa`` is wanted (default all; the others are left 0): the
+        differential estimator needs it only for coaxial views.
 
     Returns ``E1, E0`` (the mean of the extracted, dark samples each pixel's bilinear footprint
     saw: normalised convolution), ``Sa`` (the all-trials sum), ``valid`` and ``saturated``.
@@ -294,6 +297,9 @@ def rectify_sums(plan: CameraSpacePlan, sums: dict, weights: dict, *, saturated_
         r0, c0, h, w = view.crop_rc
         i = view.physical_index
         for name, out in warped.items():
+            if name == "Sa" and sa_views is not None and k not in sa_views:
+                out[k] = 0
+                continue
             cv2.warpPerspective(sums[name][i, r0:r0 + h, c0:c0 + w], view.crop_from_ref,
                                 (cols, rows), dst=out[k], flags=_WARP,
                                 borderMode=cv2.BORDER_REPLICATE)

@@ -49,7 +49,16 @@ def live_images(live, *, estimator: str = "differential", camera: int | None = N
     sap : False skips the floodlit SAP (``sap`` is then None): a display that shows only the
     confocal image saves its passes.
     """
-    return images_from_rectified(live.rectified(), live, estimator=estimator, camera=camera, sap=sap)
+    r = live.rectified(sa_views=sa_views_needed(live, estimator=estimator, sap=sap))
+    return images_from_rectified(r, live, estimator=estimator, camera=camera, sap=sap)
+
+
+def sa_views_needed(live, *, estimator: str, sap: bool):
+    """The views whose all-trials sum an image needs: all for the normalised estimator or the
+    SAP, else only the coaxial views (the differential estimator's coaxial correction)."""
+    if estimator == "normalized" or sap:
+        return None
+    return set(np.flatnonzero(live._acc.coaxial).tolist())
 
 
 def images_from_rectified(r: dict, live, *, estimator: str = "differential",
@@ -63,7 +72,7 @@ def images_from_rectified(r: dict, live, *, estimator: str = "differential",
     f = acc.fill_fraction if acc._fill is not None else r["lit_sum"] / N
     ok = r["valid"] & ~r["saturated"]
     E1 = r["E1"]
-    F = r["Sa"] * np.float32(1.0 / (N * f))
+    F = r["Sa"] * np.float32(1.0 / (N * f))   # 0 in views whose Sa was not asked for
     s = np.where(acc.coaxial, np.float32(1.0 / acc.projector_count), np.float32(0))[:, None, None]
     if estimator == "differential":
         image = E1 - r["E0"]

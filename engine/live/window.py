@@ -237,17 +237,19 @@ class LiveAccumulator:
                 cv2.accumulate(a, S["S0"][i, rows, cols], mask=dark[i, rows, cols])
         return {**S, "n1": self._n1, "n0": self._n0, "N": self._count}
 
-    def rectified(self) -> dict:
+    def rectified(self, *, sa_views=None) -> dict:
         """The window rectified now: ``E1, E0`` class means and ``Sa`` sum (:func:`rectify_sums`,
         camera response applied), ``valid``, ``saturated`` (V, rows, cols), the counts ``n1, n0``,
-        ``N`` and ``lit_sum``. Costs three warps per view."""
+        ``N`` and ``lit_sum``. Costs three warps per view (two where ``sa_views``, the views
+        whose ``Sa`` is wanted, leaves it out)."""
         if self._count == 0:
             raise SacError("no trials in the live window yet: nothing to reconstruct")
         sat = self._sat > 0 if self._sat_trials else None
         counts = {"n1": self._n1, "n0": self._n0}
         if self._weights is None:
             self._weights = count_weights(self.plan, counts)
-        r = rectify_sums(self.plan, self.camera_sums(), self._weights, saturated_cam=sat)
+        r = rectify_sums(self.plan, self.camera_sums(), self._weights, saturated_cam=sat,
+                         sa_views=sa_views)
         if self.response is not None:
             offset, gain = (np.float32(v) for v in self.response)
             for name in ("E1", "E0"):

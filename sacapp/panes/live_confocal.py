@@ -22,6 +22,10 @@ class LiveConfocalTab(QWidget):
         self.window.setSuffix(" cycles of the patterns")
         self.window.setToolTip("Trials in the sliding window, in whole cycles of the plan "
                                "(so every window is as balanced as the plan)")
+        self.estimator = QComboBox()
+        self.estimator.addItems(["differential", "normalized"])
+        self.estimator.setToolTip("differential: E1 - E0, needs no floodlit (live mode has none); "
+                                  "normalized: E1 - f F with F synthesised from the window")
         self.image = QComboBox()
         self.image.addItems(["confocal + SAP", "confocal (reference camera)"])
         self.image.setToolTip("Every camera's confocal image combined, or the reference camera's")
@@ -29,7 +33,7 @@ class LiveConfocalTab(QWidget):
         self.start_button.toggled.connect(
             lambda on: self.start_button.setText("Stop live confocal" if on else "Start live confocal"))
         row = QHBoxLayout()
-        for widget in (self.start_button, self.window, self.image, self.status):
+        for widget in (self.start_button, self.window, self.estimator, self.image, self.status):
             row.addWidget(widget)
         row.addStretch(1)
         grid = QGridLayout(self)

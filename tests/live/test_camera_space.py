@@ -158,6 +158,10 @@ def test_live_images_are_the_accumulators_estimators(rig, estimator):
     np.testing.assert_allclose(mine.views.image, theirs.image, rtol=1e-4, atol=1e-2)
     combined = confocal_sap(theirs)
     np.testing.assert_allclose(mine.confocal_sap.image, combined.image, rtol=1e-4, atol=1e-2)
+    # without the SAP, the differential estimator warps no all-trials sums: the same image
+    lean = live_images(live, estimator=estimator, sap=False)
+    np.testing.assert_array_equal(lean.views.image, mine.views.image)
+    assert lean.sap is None
 
 
 def test_narrow_pattern_sums_of_a_12_bit_camera_are_exact_and_widen_when_needed(rig):
