@@ -187,8 +187,8 @@ def high_speed(rounds: int) -> None:
                         "window": lambda: live.add_trial(*feed.next(), keep=True),
                         "batch": lambda: batch.add_trial(*feed_b.next()), "today": today_trial,
                         "class": lambda: klass.add_trial(*feed_c.next(), keep=True),
-                        "display": lambda: live_images(live),
-                        "display_class": lambda: live_images(klass)}, rounds)
+                        "display": lambda: live_images(live, sap=False),
+                        "display_class": lambda: live_images(klass, sap=False)}, rounds)
     today.close()
     # sustained rate: many trials back to back, as a camera would deliver them
     n = 2000
@@ -210,7 +210,7 @@ def high_speed(rounds: int) -> None:
           f"({'uint16' if item == 2 else 'float32'} pattern sums) over "
           f"the {px / 1e6:.2f} M pixels the views own: {touched:.0f} MB per trial against 4 MB "
           f"for a frame copy ({t['window'] / t['copy']:.1f}x a frame copy in time)")
-    print(f"  display (pattern sums): form the estimator sums, rectify, estimator, confocal SAP "
+    print(f"  display (pattern sums): form the estimator sums, rectify, differential, confocal SAP "
           f"{t['display']:.1f} ms; latency from a trial's frame to the updated image "
           f"{t['window'] + t['display']:.1f} ms")
     print(f"  with class sums instead: update {t['class']:.3f} ms = {1e3 / t['class']:.0f} trials/s, "

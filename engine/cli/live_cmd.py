@@ -77,7 +77,7 @@ def _live(args) -> int:
         if not session.window_full or (session.trial - session.window) % args.every:
             continue
         start = time.perf_counter()
-        images = session.images()
+        images = session.images(sap=False)   # the video shows confocal + SAP
         picture = filled(images.confocal_sap)
         image_s += time.perf_counter() - start
         white = float(np.percentile(picture, 99.5)) if white is None else white
