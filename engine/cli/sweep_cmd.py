@@ -69,8 +69,8 @@ def _sweep(args) -> int:
                            "(--resume it, or choose another --out)")
         if args.calib:
             args.calib = str(Path(args.calib).resolve())
-        if args.bench:
-            args.bench = str(Path(args.bench).resolve())
+        if args.bench and Path(args.bench).exists():  # a file: recorded absolute; a
+            args.bench = str(Path(args.bench).resolve())  # shipped name stays a name
     parse_depths(args.depths)  # the syntax, before anything is loaded
     from engine.bench.devices import acquisition_options
     from engine.cli.bench_args import bench_of_args, rig_and_calibration
