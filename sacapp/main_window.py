@@ -187,6 +187,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         ap.depth_changed.connect(self.set_depth)
         self.live_confocal_tab.start_button.toggled.connect(self.toggle_live_confocal)
         self.live_confocal_tab.image.currentIndexChanged.connect(self._live_image_changed)
+        self.live_confocal_tab.save_button.clicked.connect(self.save_live_frames)
         ap.estimator.currentTextChanged.connect(self._estimator_changed)
         # Typing in a spin box changes it per keystroke: check once the operator pauses.
         self._pattern_timer = QTimer(self, singleShot=True, interval=150)
@@ -334,6 +335,16 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
             self.live_confocal_tab.start_button.setChecked(False)
         else:
             self._live_image_changed(self.live_confocal_tab.image.currentIndex())
+
+    def save_live_frames(self) -> None:
+        """Save the live window's camera frames (kept in memory) on request, on a worker."""
+        live = self.live_confocal
+        if live is None:
+            self.error("live confocal is not running: no frames to save")
+            return
+        folder = self.session_root() / time.strftime("live-frames-%Y%m%d-%H%M%S")
+        self.tasks.run(lambda: live.save_ring(folder), lambda path: self.info(f"saved {path.parent}"),
+                       self.error, name="sac-live-save")
 
     def _live_image_changed(self, index: int) -> None:
         if self.live_confocal is not None:

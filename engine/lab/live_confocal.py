@@ -53,7 +53,8 @@ class LiveConfocal:
         self._made_times: list[float] = []
         # an image every few trials: the estimator sums kept per trial are cheaper here
         self.session = LiveSession(calibration, patterns, self._replay, window=window,
-                                   depth_mm=depth_mm, estimator=estimator, sums="class")
+                                   depth_mm=depth_mm, estimator=estimator, sums="class",
+                                   ring=window)
         self._state_lock = threading.Lock()     # the session, between trials and images
         self._want_image = threading.Event()
         self._thread = threading.Thread(target=self._run, name="sac-live-trials", daemon=True)
@@ -129,6 +130,15 @@ class LiveConfocal:
     def _fail(self, exc: Exception) -> None:
         self.error = str(exc) if isinstance(exc, SacError) else f"live confocal stopped: {exc}"
         self.state = "failed"
+
+    def save_ring(self, folder) -> "Path":
+        """Write the last window's camera frames (the ring) and their description to ``folder``
+        (``LiveSession.save_ring``); safe while it runs."""
+        from copy import copy
+        with self._state_lock:
+            snapshot = copy(self.session)
+            snapshot.ring = type(self.session.ring)(self.session.ring)
+        return snapshot.save_ring(folder)
 
     def aim(self, depth_mm: float) -> None:
         """Re-aim the patterns at ``depth_mm`` (recorded and live again shortly)."""

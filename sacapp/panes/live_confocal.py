@@ -29,11 +29,15 @@ class LiveConfocalTab(QWidget):
         self.image = QComboBox()
         self.image.addItems(["confocal + SAP", "confocal (reference camera)"])
         self.image.setToolTip("Every camera's confocal image combined, or the reference camera's")
+        self.save_button = QPushButton("Save frames")
+        self.save_button.setToolTip("Write the window's camera frames and live.json into the "
+                                    "sessions folder (live-frames-<time>)")
         self.status = QLabel("stopped")
         self.start_button.toggled.connect(
             lambda on: self.start_button.setText("Stop live confocal" if on else "Start live confocal"))
         row = QHBoxLayout()
-        for widget in (self.start_button, self.window, self.estimator, self.image, self.status):
+        for widget in (self.start_button, self.window, self.estimator, self.image,
+                       self.save_button, self.status):
             row.addWidget(widget)
         row.addStretch(1)
         grid = QGridLayout(self)

@@ -1,5 +1,7 @@
 """The Live confocal tab: video of the window's confocal + SAP, re-aimed by the depth slider."""
 
+import json
+
 import numpy as np
 from PySide6.QtCore import Qt
 
@@ -26,6 +28,11 @@ def test_live_confocal_video_follows_the_window_and_the_slider(make_window, qtbo
     truth = ground_truth(demo_rig.bench)
     assert ncc(image, truth.target_image, image > 0) > 0.3
     assert "live" in tab.status.text() and "images/s" in tab.status.text()
+    # the window's frames are saved on request
+    qtbot.mouseClick(tab.save_button, Qt.MouseButton.LeftButton)
+    qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=30000)
+    saved = sorted((window.session_root()).glob("live-frames-*/live.json"))
+    assert saved and len(json.loads(saved[0].read_text())["frames"]) == 16
     # an acquisition cannot start on the same bench meanwhile
     assert window.start_acquisition() is False
     window.set_depth(6.0)   # what the depth slider calls
