@@ -98,7 +98,9 @@ class ProcedurePage(QWizardPage):
         emit, options = self.step.emit, dict(wizard.procedure_options)
         rig = model.bench_spec.rig_path if model.bench_spec is not None else model.rig_name
         if model.truth() is None:  # real devices: the operator sets up each station
-            options.update(devices=(model.projector(), model.rig.camera), ask=self.ask)
+            settle = model.bench_spec.timing.settle_s if model.bench_spec is not None else 0.0
+            options.update(devices=(model.projector(), model.rig.camera), ask=self.ask,
+                           settle_s=settle)
         wizard.window.tasks.run(lambda: run_procedure(rig, on_step=emit, **options),
                                 self._done, self._failed, name="sac-calibrate")
         self.completeChanged.emit()

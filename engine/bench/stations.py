@@ -9,6 +9,8 @@ terminal, the lab's wizard with a dialog). The devices are opened once, here.
 
 from __future__ import annotations
 
+import time
+
 from engine.errors import SacError
 
 
@@ -18,8 +20,32 @@ def prompt(surface: str, depth_mm: float) -> str:
     return f"Place the {what} {depth_mm:g} mm in front of the vergence point"
 
 
-def operator_stations(projector, camera, ask):
-    """``devices_at(surface, depth_mm)`` asking the operator at each new station."""
+class _Settled:
+    """A projector port that waits ``settle_s`` after each frame is presented: the procedure
+    captures right after ``show``, and a real projector shows the frame some tens of ms later
+    (``sac bench check`` measures how long)."""
+
+    def __init__(self, projector, settle_s: float):
+        self.inner, self.settle_s = projector, float(settle_s)
+        self.frame_shape, self.frame_dtype = projector.frame_shape, projector.frame_dtype
+
+    def open(self) -> None:
+        self.inner.open()
+
+    def show(self, frame, *, frame_id):
+        presented = self.inner.show(frame, frame_id=frame_id)
+        time.sleep(self.settle_s)
+        return presented
+
+    def close(self) -> None:
+        self.inner.close()
+
+
+def operator_stations(projector, camera, ask, *, settle_s: float = 0.0):
+    """``devices_at(surface, depth_mm)`` asking the operator at each new station; every frame
+    is given ``settle_s`` (the bench's ``timing.settle_s``) before its capture."""
+    if settle_s > 0:
+        projector = _Settled(projector, settle_s)
     projector.open()
     camera.open()
     where = {}

@@ -20,7 +20,7 @@ def _hardware_stations(bench, layout):
 
     projector, camera = bench_devices(bench, BenchFormats(layout.projector_format,
                                                           layout.camera_format, layout.frame_id))
-    return operator_stations(projector, camera, terminal_ask)
+    return operator_stations(projector, camera, terminal_ask, settle_s=bench.timing.settle_s)
 
 
 def _stages(args, layout, depths_mm, *, radiometry: bool):

@@ -22,14 +22,14 @@ class ProcedureResult:
 
 def run_procedure(rig_name: str, *, seed: int = 0, depths_mm=(40.0, 80.0),
                   radiometry: bool = True, on_step=None, procedure=None, devices=None,
-                  ask=None) -> ProcedureResult:
+                  ask=None, settle_s: float = 0.0) -> ProcedureResult:
     """Measure ``rig_name``'s calibration (tens of seconds: run it on a worker).
     ``on_step(message)`` is told of each step as it starts (any thread).
 
     On the simulated bench by default; with ``devices`` = (projector, camera) of a real bench
     the operator is asked through ``ask(surface, depth_mm, instruction)`` (blocking until the
-    screen or board is in place, ``engine.bench.stations``) and nothing is compared with a
-    truth. ``procedure`` replaces ``engine.calib.procedure.calibrate`` (same signature), e.g.
+    screen or board is in place, ``engine.bench.stations``), each frame gets ``settle_s``
+    before its capture, and nothing is compared with a truth. ``procedure`` replaces ``engine.calib.procedure.calibrate`` (same signature), e.g.
     a faster stand-in in GUI tests.
     """
     from engine.calib import procedure as proc
@@ -50,7 +50,7 @@ def run_procedure(rig_name: str, *, seed: int = 0, depths_mm=(40.0, 80.0),
 
         if ask is None:
             raise SacError("measuring on real devices needs an operator (ask=...)")
-        stations = operator_stations(*devices, ask)
+        stations = operator_stations(*devices, ask, settle_s=settle_s)
         try:
             calibration = calibrate(stations, layout, depths_mm=depths_mm, radiometry=radiometry,
                                     progress=say)

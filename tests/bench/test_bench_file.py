@@ -113,3 +113,44 @@ def test_check_counts_late_frames_and_recommends_the_settle_that_avoids_them():
     assert report.latencies_s == pytest.approx([0.05] * 5)
     assert report.recommended_settle_s == pytest.approx(0.050)  # 40 ms needed, +25 %
     assert report.bit_depth == 12
+
+
+def test_calibration_stations_give_each_frame_the_bench_settle_time():
+    from engine.bench.stations import operator_stations
+
+    clock = _Clock()
+    asked = []
+
+    class Projector:
+        frame_shape, frame_dtype = (1, 4, 4), np.uint8
+
+        def open(self):
+            pass
+
+        def show(self, frame, *, frame_id):
+            return Presented(frame_id, clock.t)
+
+        def close(self):
+            pass
+
+    class Camera:
+        def open(self):
+            pass
+
+        def close(self):
+            pass
+
+    import engine.bench.stations as stations
+
+    slept = []
+    real_sleep = stations.time.sleep
+    stations.time.sleep = slept.append
+    try:
+        devices_at = operator_stations(Projector(), Camera(), lambda *a: asked.append(a[:2]),
+                                       settle_s=0.04)
+        for surface, depth in (("screen", 0.0), ("screen", 0.0), ("board", 40.0)):
+            projector, _ = devices_at(surface, depth)
+            projector.show(np.zeros((1, 4, 4), np.uint8), frame_id=1)
+    finally:
+        stations.time.sleep = real_sleep
+    assert asked == [("screen", 0.0), ("board", 40.0)] and slept == [0.04] * 3
