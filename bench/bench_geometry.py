@@ -7,7 +7,12 @@ the device's true pinhole, and mapped back through the calibration's homography.
 the largest distance in reference pixels over devices and grid points. "translation" is the
 plane + parallax model with every centre on one aperture plane (heights dropped).
 
-    PYTHONPATH=. python bench/bench_geometry.py [--rigs curved,demo] [--tilt 0,5]
+With ``--measured`` the calibration is also measured from images (``sac calibrate``'s
+procedure on the simulated bench: per-device heights from the scale of each view of the board
+at the further depths) and compared the same way; its error at depth 0 is that of the measured
+reference homographies themselves.
+
+    PYTHONPATH=. python bench/bench_geometry.py [--rigs curved,demo] [--tilt 0,5] [--measured]
 """
 
 from __future__ import annotations
@@ -77,6 +82,7 @@ def main() -> None:
     ap.add_argument("--rigs", default="curved,demo")
     ap.add_argument("--depths", default="-80,-40,0,40,80")
     ap.add_argument("--tilt", default="0,0", help="tilt_rows_deg,tilt_cols_deg")
+    ap.add_argument("--measured", action="store_true", help="also a calibration measured from images")
     args = ap.parse_args()
     tilt_r, tilt_c = (float(v) for v in args.tilt.split(","))
     print(f"CPU: {cpu_model()}")
@@ -86,11 +92,24 @@ def main() -> None:
         cal = calibration_from_truth(rig)
         heights = np.array([cal.center_px(d)[2] * cal.ref_px_mm for d in cal.projectors])
         print(f"{name}: device heights {heights.min():.1f}..{heights.max():.1f} mm")
+        measured = None
+        if args.measured:
+            from engine.calib.procedure import calibrate, layout_of_rig
+            from engine.devices.sim_stations import simulated_stations
+
+            measured = calibrate(simulated_stations(name), layout_of_rig(name), radiometry=False)
+            mh = np.array([measured.center_px(d)[2] * measured.ref_px_mm for d in measured.cameras])
+            th = np.array([cal.center_px(d)[2] * cal.ref_px_mm for d in cal.cameras])
+            print(f"  measured heights: error {np.abs(mh - th).max():.2f} mm at most")
         for depth in (float(v) for v in args.depths.split(",")):
             kw = dict(depth_mm=depth, tilt_rows_deg=tilt_r, tilt_cols_deg=tilt_c)
             exact = max_error_ref_px(rig, cal, **kw)
             trans = max_error_ref_px(rig, flattened(cal), **kw)
-            print(f"  depth {depth:+6.1f} mm: translation-only {trans:8.4f}   exact {exact:8.5f}")
+            line = f"  depth {depth:+6.1f} mm: truth translation-only {trans:8.4f}   truth exact {exact:8.5f}"
+            if measured is not None:
+                line += (f"   measured exact {max_error_ref_px(rig, measured, **kw):7.4f}"
+                         f"   measured translation-only {max_error_ref_px(rig, flattened(measured), **kw):7.4f}")
+            print(line)
 
 
 if __name__ == "__main__":

@@ -43,7 +43,7 @@ class AcquirePanel(QWidget):
         self.tilt_spins = []
         for axis, what in (("rows", "down the rows (about the horizontal axis)"),
                            ("cols", "along the columns (about the vertical axis)")):
-            spin = QDoubleSpinBox(decimals=1, singleStep=1.0, suffix=" deg", prefix=f"tilt {axis} ")
+            spin = QDoubleSpinBox(decimals=1, singleStep=1.0, suffix="°", prefix=f"{axis} ")
             spin.setRange(-45.0, 45.0)
             spin.setToolTip(f"Tilt of the focal plane: its depth grows {what} by the tangent of "
                             "this angle")
