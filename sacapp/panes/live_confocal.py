@@ -4,8 +4,8 @@ The depth slider of the Acquisition dock re-aims the patterns while it runs."""
 
 from __future__ import annotations
 
-from PySide6.QtWidgets import (QComboBox, QGridLayout, QHBoxLayout, QLabel, QPushButton, QSpinBox,
-                               QWidget)
+from PySide6.QtWidgets import (QComboBox, QGridLayout, QLabel, QPushButton,
+                               QSizePolicy, QSpinBox, QWidget)
 
 from sacapp.imaging import make_view
 
@@ -19,7 +19,7 @@ class LiveConfocalTab(QWidget):
                                      "image of the last trials as video (the depth slider re-aims)")
         self.window = QSpinBox(minimum=1, maximum=4096, value=2)
         self.window.setPrefix("window: ")
-        self.window.setSuffix(" cycles of the patterns")
+        self.window.setSuffix(" cycles")
         self.window.setToolTip("Trials in the sliding window, in whole cycles of the plan "
                                "(so every window is as balanced as the plan)")
         self.estimator = QComboBox()
@@ -33,13 +33,17 @@ class LiveConfocalTab(QWidget):
         self.save_button.setToolTip("Write the window's camera frames and live.json into the "
                                     "sessions folder (live-frames-<time>)")
         self.status = QLabel("stopped")
+        # Its text changes per frame: it must neither widen the window nor re-lay it out.
+        self.status.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Fixed)
         self.start_button.toggled.connect(
             lambda on: self.start_button.setText("Stop live confocal" if on else "Start live confocal"))
-        row = QHBoxLayout()
-        for widget in (self.start_button, self.window, self.estimator, self.image,
-                       self.save_button, self.status):
-            row.addWidget(widget)
-        row.addStretch(1)
+        # Two rows of controls: in one they set the window's minimum width (1344 px, wider
+        # than a 1280 screen; tests/gui/test_layout.py).
+        row = QGridLayout()
+        for i, widget in enumerate((self.start_button, self.window, self.estimator, self.image,
+                                    self.save_button)):
+            row.addWidget(widget, i // 3, i % 3)
+        row.addWidget(self.status, 1, 2)
         grid = QGridLayout(self)
         grid.setContentsMargins(0, 0, 0, 0)
         grid.addLayout(row, 0, 0)
