@@ -16,7 +16,10 @@ not depend on the number of trials. Every estimator can be asked for at any mome
 The normalised estimator uses the fraction realised at each pixel instead: the mean lit
 fraction of the trials in which that pixel was extracted, ``f(x) = sum m_t f_t / n1`` (one more
 (rows, cols) sum), so a design whose trials light a little more or less than nominal (random
-tiles: 0.5025 for 0.5) leaves no off-plane bias.
+tiles: 0.5025 for 0.5) leaves no off-plane bias. ``f_t`` leaves out the pixel's own tile
+(``own_area_px``), which is lit whenever the pixel is extracted while the off-plane light comes
+from the rest: for an S-matrix (Hadamard) design that is exactly 1/2 instead of (N+1)/(2N),
+the overlap of its columns (the bias -F/(2N) otherwise).
 """
 
 from __future__ import annotations
@@ -67,13 +70,16 @@ class ConfocalAccumulator:
     projector_count : M, the number of virtual projectors (for the coaxial share s = 1/M).
     coaxial : (V,) bool, which cameras share a centre with a projector (default none).
     camera_valid : optional (V, rows, cols) bool, pixels each camera sees (``RectifyPlan.valid``).
-    fill_fraction : the lit fraction f; default the mean of the lit masks seen so far.
+    fill_fraction : the lit fraction f; default the mean of the lit masks seen so far (and
+        the per-pixel realised fraction in the normalised estimator).
+    own_area_px : pixels lit together with an extracted pixel by construction (its tile,
+        ``tile_px ** 2``), left out of each trial's lit fraction for the realised fill.
     dtype : float32 (default, fast) or float64 for the sums.
     """
 
     def __init__(self, views_shape: Sequence[int], *, projector_count: int,
                  coaxial: Sequence[bool] | None = None, camera_valid: np.ndarray | None = None,
-                 fill_fraction: float | None = None, dtype=np.float32):
+                 fill_fraction: float | None = None, dtype=np.float32, own_area_px: float = 0.0):
         shape = tuple(int(v) for v in views_shape)
         if len(shape) != 3 or min(shape) < 1:
             raise SacError(f"views_shape must be (V, rows, cols) with positive sizes, got {shape}")
@@ -97,6 +103,9 @@ class ConfocalAccumulator:
         self._n1 = np.zeros(shape[1:], np.int32)
         self._n0 = np.zeros(shape[1:], np.int32)
         self._fx_sum = np.zeros(shape[1:], np.float64)  # sum_t m_t f_t
+        if not 0.0 <= float(own_area_px) < shape[1] * shape[2]:
+            raise SacError(f"own_area_px={own_area_px} must be in [0, the reference grid's area)")
+        self._own_area = float(own_area_px)
         self._sat_trials = np.zeros(shape, bool)
         self._trials = 0
         self._lit_sum = 0.0
@@ -109,12 +118,14 @@ class ConfocalAccumulator:
 
     @classmethod
     def for_calibration(cls, calibration: Calibration, *, camera_valid: np.ndarray | None = None,
-                        fill_fraction: float | None = None, dtype=np.float32) -> "ConfocalAccumulator":
+                        fill_fraction: float | None = None, dtype=np.float32,
+                        own_area_px: float = 0.0) -> "ConfocalAccumulator":
         """An accumulator for every camera of ``calibration`` (coaxial flags from the cameras)."""
         coaxial = [cam.coaxial_with is not None for cam in calibration.cameras]
         return cls((len(calibration.cameras), *calibration.ref_shape_rc),
                    projector_count=len(calibration.projectors), coaxial=coaxial,
-                   camera_valid=camera_valid, fill_fraction=fill_fraction, dtype=dtype)
+                   camera_valid=camera_valid, fill_fraction=fill_fraction, dtype=dtype,
+                   own_area_px=own_area_px)
 
     # input ------------------------------------------------------------------------------
     def _check_views(self, views, what: str) -> np.ndarray:
@@ -187,9 +198,10 @@ class ConfocalAccumulator:
         self._n0 += ~masks.lit
         if saturated is not None:
             self._sat_trials |= saturated
-        lit_fraction = float(np.count_nonzero(masks.lit)) / masks.lit.size
-        self._fx_sum += lit_fraction * masks.extract
-        self._lit_sum += lit_fraction
+        count = float(np.count_nonzero(masks.lit))
+        others = max(count - self._own_area, 0.0) / (masks.lit.size - self._own_area)
+        self._fx_sum += others * masks.extract
+        self._lit_sum += count / masks.lit.size
         self._trials += 1
 
     def load_sums(self, *, S1: np.ndarray, S0: np.ndarray, Sa: np.ndarray, n1: np.ndarray,

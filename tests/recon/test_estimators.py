@@ -204,3 +204,21 @@ def test_normalized_uses_the_lit_fraction_realised_at_each_pixel():
     assert abs(bias_realised) < 0.1 * abs(bias_nominal)
     f_x = realised.realised_fill()
     assert f_x.min() < patterns.mean() < f_x.max()  # per pixel, not one number
+
+
+def test_hadamard_design_leaves_no_off_plane_bias_once_its_overlap_is_counted():
+    """S-matrix rows: any other tile is lit in exactly half of the trials that light the
+    pixel's own tile, not (N+1)/(2N) of them: leaving the own tile out of each trial's lit
+    fraction removes the -W/(2N) bias."""
+    from engine.patterns.designs import s_matrix_row
+    order = 31
+    patterns = np.array([s_matrix_row(t, order=order, n_tiles=order) for t in range(order)])
+    bench = make_bench(patterns, M=M, shape_rc=(100, 200))
+    size = bench.lit[0].size
+    plain = accumulate(bench, _acc(bench))
+    counted = accumulate(bench, _acc(bench, own_area_px=size / order))
+    off = ~bench.on_plane & plain.normalized().valid[0]
+    bias_plain = plain.normalized().image[0][off].mean() / M
+    bias_counted = counted.normalized().image[0][off].mean() / M
+    assert bias_plain == pytest.approx(-1.0 / (2 * order), rel=0.15)
+    assert abs(bias_counted) < 0.15 * abs(bias_plain)
