@@ -266,7 +266,7 @@ class Sequencer:
         self._t0, self._done0 = time.monotonic(), self.writer.next_index
         state, message = "done", ""
         try:
-            for step in plan.steps(self.writer.next_index):
+            for step in self.writer.missing_steps():
                 if not self._wait_if_paused():
                     state = "cancelled"
                     break

@@ -161,7 +161,8 @@ def _acquire(args) -> int:
         options = AcquisitionOptions(**recorded.get("options", {}))
         calibration, plan = writer.calibration, writer.plan
         frame_for_step = frames_for_plan(plan, calibration)
-        print(f"resuming {out} at step {writer.next_index} of {len(plan)}", file=sys.stderr)
+        kept = f" ({writer.kept_count} intact later steps kept)" if writer.kept_count else ""
+        print(f"resuming {out} at step {writer.next_index} of {len(plan)}{kept}", file=sys.stderr)
     else:
         from engine.bench.devices import acquisition_options
         from engine.cli.bench_args import bench_of_args, rig_and_calibration

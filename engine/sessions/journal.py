@@ -33,8 +33,12 @@ class Journal:
         self._fh = open(path, "ab")
 
     def append(self, entry: dict) -> None:
-        line = json.dumps(entry, separators=(",", ":"), allow_nan=False) + "\n"
-        self._fh.write(line.encode("utf-8"))
+        self.append_raw((json.dumps(entry, separators=(",", ":"), allow_nan=False) + "\n")
+                        .encode("utf-8"))
+
+    def append_raw(self, line: bytes) -> None:
+        """Append one complete line (a kept entry of an earlier run, see ``whole_prefix``)."""
+        self._fh.write(line)
         self._fh.flush()
         if self.fsync:
             os.fsync(self._fh.fileno())
@@ -96,27 +100,37 @@ def parse_line(raw: bytes, *, where: str):
     return parse_json(raw, source=where)
 
 
-def whole_prefix(path: Path, plan: Plan, root: Path) -> tuple[int, int, set[str]]:
+def whole_prefix(path: Path, plan: Plan, root: Path
+                 ) -> tuple[int, int, set[str], dict[int, bytes]]:
     """How much of a journal can be kept on resume.
 
     Returns (number of good entries, byte length of the good prefix, relative file names the
-    good entries own). Stops at a partial last line or the first entry whose files are not
-    whole: the acquisition continues from that step. Raises ``SacError`` for a complete line
-    that is malformed, out of order or names a path outside ``root``.
+    kept entries own, kept later entries). The prefix stops at a partial last line or the
+    first entry whose files are not whole: the acquisition re-takes that step. Entries after
+    it whose files are whole are kept too (step -> journal line with its newline), so one
+    damaged frame does not cost the intact ones after it. Raises ``SacError`` for a complete
+    line that is malformed, out of order or names a path outside ``root``.
     """
-    good, good_bytes, owned = 0, 0, set()
+    good, good_bytes, owned, kept = 0, 0, set(), {}
     if not path.exists():
-        return good, good_bytes, owned
+        return good, good_bytes, owned, kept
+    index, hole = 0, False
     for number, raw, end in iter_lines(path):
         if end < 0:
             break
         # A crash can only leave a partial last line or an incomplete file; a complete line
         # that is malformed, out of order or points outside was not written by sac: refuse.
         entry = parse_line(raw, where=f"journal line {number}")
-        paths = check_entry(entry, plan, good, root, where=f"journal line {number}")
-        if not all(file_is_whole(p, int(s), int(c))
-                   for p, s, c in zip(paths, entry["bytes"], entry["crc32"])):
-            break
-        owned.update(entry["files"])
-        good, good_bytes = good + 1, end
-    return good, good_bytes, owned
+        paths = check_entry(entry, plan, index, root, where=f"journal line {number}")
+        index += 1
+        whole = all(file_is_whole(p, int(s), int(c))
+                    for p, s, c in zip(paths, entry["bytes"], entry["crc32"]))
+        if whole:
+            owned.update(entry["files"])
+            if hole:
+                kept[entry["step"]] = raw + b"\n"
+            else:
+                good, good_bytes = good + 1, end
+        else:
+            hole = True
+    return good, good_bytes, owned, kept

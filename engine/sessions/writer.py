@@ -59,6 +59,13 @@ def session_bytes(plan: Plan, calibration: Calibration) -> int:
     return frame * len(plan) + 1024 * len(plan)  # + a journal line per step
 
 
+def _truncate(path: Path, size: int) -> None:
+    with open(path, "r+b") as fh:
+        fh.truncate(size)
+        fh.flush()
+        os.fsync(fh.fileno())
+
+
 def make_parents(folder: Path, *, what: str) -> Path | None:
     """Create ``folder`` and its missing parents; return the topmost one created (to remove
     on failure), or None when it existed."""
@@ -99,6 +106,9 @@ class SessionWriter:
         self._bit_depth = int(fmt.white_level).bit_length() if fmt.white_level else \
             8 * np.dtype(fmt.dtype).itemsize
         self._journal = Journal(journal_path, fsync=fsync)
+        # intact steps after a re-taken one (resume): journaled again once the gap is filled
+        self._kept: dict[int, bytes] = {}
+        self._cut_at: int | None = None
 
     # Opening ---------------------------------------------------------------------------
     @classmethod
@@ -182,7 +192,7 @@ class SessionWriter:
             raise SacError(f"{str(folder)!r} is a plan folder, not an acquisition session")
         plan = mf.manifest_plan(manifest)
         frames_dir, journal_path = mf.manifest_paths(folder, manifest)
-        good, good_bytes, owned = whole_prefix(journal_path, plan, folder)
+        good, good_bytes, owned, kept = whole_prefix(journal_path, plan, folder)
         stale = []
         if frames_dir.is_dir():
             for path in sorted(frames_dir.iterdir()):
@@ -198,13 +208,21 @@ class SessionWriter:
         frames_dir.mkdir(exist_ok=True)
         for path in stale:
             path.unlink()
+        writer = cls(folder, manifest, good, fsync=fsync, lock=lock)
         if journal_path.exists() and journal_path.stat().st_size != good_bytes:
-            with open(journal_path, "r+b") as fh:
-                fh.truncate(good_bytes)
-                fh.flush()
-        return cls(folder, manifest, good, fsync=fsync, lock=lock)
+            if kept:  # cut only when the gap is filled: a resume closed unused keeps them
+                writer._cut_at = good_bytes
+            else:
+                _truncate(journal_path, good_bytes)
+        writer._kept = kept
+        return writer
 
     # Writing ---------------------------------------------------------------------------
+    @property
+    def kept_count(self) -> int:
+        """Intact frames after the first missing step, kept by a resume."""
+        return len(self._kept)
+
     @property
     def complete(self) -> bool:
         return self.next_index >= len(self.plan)
@@ -231,9 +249,23 @@ class SessionWriter:
                      timestamp_s=float(captured.timestamp_s),
                      exposure_s=float(captured.exposure_s), gain=float(captured.gain),
                      written_utc=mf.utc_now(), meta=_json_ready(dict(captured.meta)))
+        if self._cut_at is not None:  # drop the damaged step's line and the kept ones after it
+            self._journal.close()
+            _truncate(self._journal.path, self._cut_at)
+            self._journal = Journal(self._journal.path, fsync=self.fsync)
+            self._cut_at = None
         self._journal.append(entry)
         self.next_index += 1
+        while self.next_index in self._kept:  # the gap is filled: the kept steps follow it
+            self._journal.append_raw(self._kept.pop(self.next_index))
+            self.next_index += 1
         return entry
+
+    def missing_steps(self):
+        """Iterator over the steps still to acquire, in order (the kept ones of a resume
+        skipped); lazy, so a long plan costs no memory per step."""
+        skip = frozenset(self._kept)
+        return (s for s in self.plan.steps(self.next_index) if s.index not in skip)
 
     def finish(self) -> None:
         """Record the completion time in the manifest once every step is written."""

@@ -114,3 +114,33 @@ def test_plan_folder_frames_that_lie_block_or_point_outside_are_refused(tmp_path
     target.symlink_to(outside)  # accepted before, while the journal path refused the same
     with pytest.raises(SacError, match="frame of step 2: path .* points outside"):
         open_session(folder)
+
+
+def test_resume_keeps_the_intact_frames_after_a_damaged_one(session, calibration):
+    """Issue 13, item 10: one truncated frame cost every frame after it (deleted and taken
+    again without a word); now only the damaged step is taken again."""
+    import numpy as np
+
+    from acquisition.fakes import truth_frames
+    from acquisition.test_sequencer import SEED, run_sync
+    from engine.sessions.writer import SessionWriter
+
+    frames = session / "frames"
+    damaged = frames / "000003_trial_0002.tiff"
+    damaged.write_bytes(damaged.read_bytes()[:100])
+    later = {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in frames.iterdir()
+             if p.name > damaged.name}
+    assert len(later) == 3
+    writer = SessionWriter.resume(session, fsync=False)
+    assert (writer.next_index, writer.kept_count) == (3, 3)
+    assert [s.index for s in writer.missing_steps()] == [3]
+    writer.close()  # a resume closed unused loses nothing
+    writer = SessionWriter.resume(session, fsync=False)
+    assert (writer.next_index, writer.kept_count) == (3, 3)
+    writer.close()
+    outcome, projector, _ = run_sync(session, PLAN, calibration, resume=True)
+    assert outcome.state == "done" and projector.shows == 1  # only step 3 was shown again
+    assert {p.name: (p.stat().st_ino, p.stat().st_mtime_ns) for p in frames.iterdir()
+            if p.name > damaged.name} == later  # the intact ones untouched
+    truth = truth_frames(PLAN, calibration, seed=SEED)
+    assert all(np.array_equal(f, t) for (_, f), t in zip(read_all(session), truth))
