@@ -270,3 +270,29 @@ def decode_gray_threshold(captures, *, threshold: float, name: str = "camera") -
     """
     stack = _as_stack(captures, name)
     return gray_to_binary(plane > threshold for plane in stack)
+
+
+def decode_gray_per_pixel(captures, *, min_contrast: float = 10.0, name: str = "camera"
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    """Decode Gray codes captured without inverse patterns against each pixel's own threshold.
+
+    The threshold is the pixel's (min + max) / 2 over the bit planes (one axis' planes hold
+    both values wherever the code is not 0), so a dim surface decodes as well as a bright one;
+    a fixed level (:func:`decode_gray_threshold`) reads every bit of a surface darker than it
+    as 0. With inverse patterns, :func:`decode_gray_code` is the better choice.
+
+    Parameters
+    ----------
+    captures : (bits, rows, cols) grey captures, most significant bit first.
+    min_contrast : least max - min for a pixel to be decoded (shadows, the unlit background).
+
+    Returns
+    -------
+    ((rows, cols) int32 codes, (rows, cols) bool valid).
+    """
+    stack = _as_stack(captures, name)
+    lo, hi = stack.min(axis=0), stack.max(axis=0)
+    # (lo + hi) / 2 without overflow: compare 2 * plane with lo + hi in a wide type
+    twice = lo.astype(np.int32) + hi
+    codes = gray_to_binary(2 * plane.astype(np.int32) > twice for plane in stack)
+    return codes, (hi.astype(np.int32) - lo) >= min_contrast
