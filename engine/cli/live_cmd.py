@@ -78,7 +78,8 @@ def _live(args) -> int:
             continue
         start = time.perf_counter()
         images = session.images(sap=False)   # the video shows confocal + SAP
-        picture = filled(images.confocal_sap)
+        video = images.confocal if args.show == "confocal" else images.confocal_sap
+        picture = filled(video)
         image_s += time.perf_counter() - start
         white = float(np.percentile(picture, 99.5)) if white is None else white
         u8 = to_display_u8(np.clip(picture, 0, None), white=white)
@@ -92,8 +93,7 @@ def _live(args) -> int:
         truth = source.bench.truth_at((session.trial - 1) / session.rate_hz,
                                       depth_mm=session.depth_mm)
         if truth.target_image.any():   # the unoccluded target where it is at this trial
-            entry["ncc_with_target_now"] = ncc(images.confocal_sap.image, truth.target_image,
-                                               images.confocal_sap.valid)
+            entry["ncc_with_target_now"] = ncc(video.image, truth.target_image, video.valid)
         shown.append(entry)
     progress.close()
     if writer is not None:
@@ -149,6 +149,9 @@ def register(subparsers) -> None:
                         "estimator sums (three passes a trial, none per image)")
     p.add_argument("--estimator", default="differential", choices=ESTIMATORS,
                    help="confocal estimator (the floodlit is synthesised from the window)")
+    p.add_argument("--show", default="confocal-sap", choices=("confocal-sap", "confocal"),
+                   help="the video: every camera's confocal image combined, or the reference "
+                        "camera's confocal image")
     p.add_argument("--dlp", default=None, choices=("dlpc350", "dlpc900", "rgb"),
                    help="record the DLP bit-plane each trial would be played as (order)")
     p.add_argument("--ring", type=integer(low=0, high=100000), default=0,

@@ -31,6 +31,15 @@ def test_sac_live_writes_video_report_and_ring(tmp_path):
     assert all((ring / f["file"]).is_file() for f in saved["frames"])
 
 
+def test_sac_live_shows_the_reference_cameras_confocal_image_on_request(tmp_path):
+    out = tmp_path / "one"
+    result = sac("live", "--scene", "soldier", "--trials", "4", "--window", "4", "--frames", "4",
+                 "--show", "confocal", "--quiet", "--out", str(out))
+    assert result.returncode == 0, result.stderr
+    report = json.loads((out / "live.json").read_text())
+    assert report["images"][0]["ncc_with_target_now"] > 0.3
+
+
 def test_sac_live_refuses_an_unbalanced_window_in_one_line(tmp_path):
     result = sac("live", "--trials", "16", "--window", "20", "--frames", "4", "--out", str(tmp_path / "x"))
     assert result.returncode == 2
