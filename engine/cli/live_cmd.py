@@ -38,6 +38,46 @@ def _aims(values) -> dict[int, float]:
 
 
 def _live(args) -> int:
+    from engine.live.schedule import check_window
+    from engine.live.simulated import SimulatedLiveSource
+
+    aims = _aims(args.aim)
+    check_window(args.window, args.trials)   # before the bench is built
+    out = Path(args.out)
+    if out.exists() and (not out.is_dir() or any(out.iterdir())):
+        raise SacError(f"output folder {str(out)!r} already exists and is not empty")
+    devices = None
+    if args.projector or args.camera:
+        source, cal, devices = _open_devices(args)
+    else:
+        source = SimulatedLiveSource(args.rig, args.scene, seed=args.seed)
+        cal = source.calibration
+    try:
+        return _run(args, source, cal, aims, out)
+    finally:
+        for device in devices or ():
+            device.close()
+
+
+def _open_devices(args):
+    """(capture, calibration, devices) for --projector/--camera (real devices)."""
+    from engine.cli.acquire_cmd import SIM, load_rig_and_calibration, open_devices
+    from engine.live.session import port_capture
+
+    if not args.calib:
+        raise SacError("real devices need --calib (a measured calibration of the rig)")
+    if not (args.projector and args.camera) or SIM in (args.projector, args.camera):
+        raise SacError("give both --projector and --camera for real devices (neither: the "
+                       "simulated bench)")
+    _, cal = load_rig_and_calibration(args.rig, args.calib)
+    projector, camera = open_devices({"projector": args.projector, "camera": args.camera,
+                                      "rig": args.rig, "scene": args.scene, "seed": args.seed}, cal)
+    projector.open()
+    camera.open()
+    return port_capture(projector, camera, cal.camera_format), cal, (projector, camera)
+
+
+def _run(args, source, cal, aims, out) -> int:
     import cv2
     import numpy as np
 
@@ -45,20 +85,11 @@ def _live(args) -> int:
     from engine.demo.figures import ncc
     from engine.imageio import to_display_u8, write_png
     from engine.live.session import LiveSession
-    from engine.live.simulated import SimulatedLiveSource
     from engine.patterns.sequence import generate
     from engine.pipeline.products import filled
     from engine.storage.atomic import write_json
 
-    from engine.live.schedule import check_window
-
-    aims = _aims(args.aim)
-    check_window(args.window, args.trials)   # before the bench is built
-    out = Path(args.out)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise SacError(f"output folder {str(out)!r} already exists and is not empty")
-    source = SimulatedLiveSource(args.rig, args.scene, seed=args.seed)
-    cal = source.calibration
+    bench = getattr(source, "bench", None)   # the simulated bench knows the truth
     patterns = generate(args.pattern, shape_rc=cal.ref_shape_rc, trials=args.trials,
                         tile_px=args.tile_px, margin_px=args.margin_px, fill=args.fill, seed=args.seed)
     session = LiveSession(cal, patterns, source, window=args.window, depth_mm=args.depth_mm,
@@ -90,9 +121,9 @@ def _live(args) -> int:
         writer.write(u8)
         entry = {"trial": session.trial - 1, "depth_mm": session.depth_mm,
                  "file": f"video/frame_{session.trial:06d}.png"}
-        truth = source.bench.truth_at((session.trial - 1) / session.rate_hz,
-                                      depth_mm=session.depth_mm)
-        if truth.target_image.any():   # the unoccluded target where it is at this trial
+        truth = None if bench is None else bench.truth_at((session.trial - 1) / session.rate_hz,
+                                                          depth_mm=session.depth_mm)
+        if truth is not None and truth.target_image.any():   # the target where it is now
             entry["ncc_with_target_now"] = ncc(video.image, truth.target_image, video.valid)
         shown.append(entry)
     progress.close()
@@ -100,9 +131,11 @@ def _live(args) -> int:
         writer.release()
     n_images = max(1, len(shown))
     report = {"schema": "sac-live-report", "rig": args.rig, "scene": args.scene,
-              "moving": source.bench.moving, "trials": session.trial, "window": session.window,
-              "pattern": patterns.params, "rate_hz": args.rate_hz, "dlp": session.dlp,
-              "benches_built": source.bench.benches_built,
+              "moving": bench is not None and bench.moving, "trials": session.trial,
+              "window": session.window, "pattern": patterns.params, "rate_hz": args.rate_hz,
+              "dlp": session.dlp, "devices": {"projector": args.projector or "sim",
+                                              "camera": args.camera or "sim"},
+              "benches_built": None if bench is None else bench.benches_built,
               "update_ms_per_trial": 1e3 * session.update_s / max(1, session.trial),
               "image_ms": 1e3 * image_s / n_images,
               "images": shown}
@@ -124,6 +157,10 @@ def register(subparsers) -> None:
                              "sac live --scene soldier --aim 12@64 --frames 128 --save-ring out/ring "
                              "--ring 32 --out out/live2"])
     p.add_argument("--rig", default="demo", help="a shipped rig name or a rig JSON file")
+    p.add_argument("--projector", default=None,
+                   help="projector spec for real devices (docs/devices.md), with --camera and --calib")
+    p.add_argument("--camera", default=None, help="camera spec for real devices (docs/devices.md)")
+    p.add_argument("--calib", default=None, help="calibration JSON of the rig (real devices)")
     p.add_argument("--scene", default="soldier-walking", help="a shipped scene (moving or not)")
     p.add_argument("--pattern", default="permuted", metavar="FAMILY",
                    help=f"pattern family: {', '.join(FAMILIES)}")

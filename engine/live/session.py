@@ -49,6 +49,18 @@ class RingFrame:
 Capture = Callable[..., np.ndarray]
 
 
+def port_capture(projector, camera, camera_format) -> Capture:
+    """A :data:`Capture` through the two device ports: show the frame (its frame id is the
+    trial's), capture, check the frame against the calibration's camera format."""
+    from engine.sessions.frames import as_stack
+
+    def capture(projector_frame, *, trial: int, time_s: float) -> np.ndarray:
+        projector.show(projector_frame, frame_id=trial % (2 ** 10))
+        return as_stack(camera.capture().image, camera_format, what=f"trial {trial}")
+
+    return capture
+
+
 class LiveSession:
     """Runs trials one at a time and makes the live images on demand.
 
