@@ -4,9 +4,9 @@ in several runs, alone and with a second process keeping one core busy.
 
     QT_QPA_PLATFORM=offscreen python bench/bench_gui.py [--frames 60] [--trials 64] [--runs 3]
 
-Live view: frames go through ``engine.lab.live.display_frame`` (strided to <= 2048 px a side)
-into an image pane with auto levels per frame and are repainted synchronously; the baseline
-is the same frames drawn at full size.
+Live view: frames go through ``engine.lab.live.live_frame`` (strided to <= 1024 px a side,
+drawn at the frame's size) into an image pane with auto levels per frame and are repainted
+synchronously; the baseline is the same frames drawn at full size.
 
 Stall: a 2 ms timer on the GUI thread records every gap between its ticks while the
 acquisition runs (live view, rectified grid, products, progress all updating). Each gap is
@@ -61,7 +61,7 @@ def sched() -> tuple[float, float]:
 
 
 def live_rate(app, frames, *, reduce: bool) -> float:
-    from engine.lab.live import display_frame
+    from engine.lab.live import live_frame
     from sacapp import imaging
 
     view = imaging.make_view("bench", "bench")
@@ -70,7 +70,7 @@ def live_rate(app, frames, *, reduce: bool) -> float:
     app.processEvents()
     t0 = time.perf_counter()
     for frame in frames:
-        imaging.show(view, display_frame(frame) if reduce else frame[0])
+        imaging.show(view, live_frame(frame) if reduce else frame[0])
         view.repaint()
         app.processEvents()
     rate = len(frames) / (time.perf_counter() - t0)

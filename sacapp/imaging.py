@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import numpy as np
 import pyqtgraph as pg
-from PySide6.QtCore import Qt, Signal
+from PySide6.QtCore import QRectF, Qt, Signal
 from PySide6.QtWidgets import (QDoubleSpinBox, QFormLayout, QHBoxLayout, QLabel, QMenu,
                                QSizePolicy, QToolButton, QVBoxLayout, QWidget, QWidgetAction)
 
 from engine.lab.levels import auto_levels
+from engine.lab.live import Strided
 from engine.lab.measure import readout, scale_bar_mm
 
 pg.setConfigOptions(imageAxisOrder="row-major", antialias=False)
@@ -59,6 +60,7 @@ class ImagePane(QWidget):
         self.setObjectName(name)
         self.image: np.ndarray | None = None
         self.data: np.ndarray | None = None
+        self.step = 1  # image pixels are every step-th pixel of the original
         self.px_mm: float | None = None
         self.locked = False
         self._levels: tuple[float, float] | None = None
@@ -159,8 +161,13 @@ class ImagePane(QWidget):
     def has_image(self) -> bool:
         return self.image is not None
 
-    def show_image(self, image: np.ndarray) -> None:
-        """Draw ``image`` (rows, cols); auto levels unless locked; fitted when its shape is new."""
+    def show_image(self, image) -> None:
+        """Draw ``image`` (rows, cols), or an ``engine.lab.live.Strided`` one at its original
+        size; auto levels unless locked; fitted when its shape is new."""
+        step = 1
+        if isinstance(image, Strided):
+            image, step = image.image, int(image.step)
+        self.step = step
         self.data = levels_from = image = np.asarray(image)
         if image.dtype.kind == "f" and not np.isfinite(image).all():
             # NaN marks invalid pixels; drawn as 0, left out of the levels.
@@ -169,8 +176,10 @@ class ImagePane(QWidget):
             self._levels = auto_levels(levels_from)
         self.image = image
         self.imageItem.setImage(image, levels=self._levels, autoLevels=False)
-        if image.shape != self._shape:
-            self._shape = image.shape
+        if step != 1 or (self._shape is not None and self._shape[1] != 1):
+            self.imageItem.setRect(QRectF(0, 0, image.shape[1] * step, image.shape[0] * step))
+        if (image.shape, step) != self._shape:
+            self._shape = (image.shape, step)
             self.imageItem.show()
             self.view_box.autoRange(padding=0)
             self._place_scale_bar()
@@ -250,14 +259,15 @@ class ImagePane(QWidget):
             self._scale_bar = None
         if self.px_mm is None or self.image is None:
             return
-        length_mm = scale_bar_mm(self.image.shape[1], self.px_mm)
+        length_mm = scale_bar_mm(self.image.shape[1] * self.step, self.px_mm)
         bar = pg.ScaleBar(size=length_mm / self.px_mm, suffix="", offset=(-12, -12))
         bar.text.setText(f"{length_mm:g} mm")
         bar.setParentItem(self.view_box)  # anchors it at the bottom right
         self._scale_bar = bar
 
     def value_text(self, row: float, col: float) -> str | None:
-        return None if self.data is None else readout(self.data, row, col, px_mm=self.px_mm)
+        return None if self.data is None else readout(self.data, row, col, px_mm=self.px_mm,
+                                                      step=self.step)
 
     def _mouse_moved(self, pos) -> None:
         if self.image is None:

@@ -17,7 +17,7 @@ from PySide6.QtGui import QAction, QCursor, QKeySequence
 from PySide6.QtWidgets import (QApplication, QLabel, QMainWindow, QSizePolicy,
                                QTabWidget)
 
-from engine.lab.live import GapMeter, display_frame
+from engine.lab.live import GapMeter, live_frame
 from engine.lab.model import LabModel, new_session_folder
 from sacapp import imaging
 from sacapp.help import add_help_menu
@@ -388,7 +388,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         if acq is not None:
             item = acq.frames.take()
             if item is not None:
-                self._pending[self.live_view] = lambda f=item[1]: display_frame(f)
+                self._pending[self.live_view] = lambda f=item[1]: live_frame(f)
             views = acq.views.take()  # already a mosaic (made on the acquisition's thread)
             if views is not None:
                 self._pending[self.views_view] = lambda v=views: v
@@ -443,7 +443,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
             imaging.show(view, image)
 
     def _show_live(self, frame) -> None:
-        imaging.show(self.live_view, display_frame(frame))
+        imaging.show(self.live_view, live_frame(frame))
 
     def closeEvent(self, event) -> None:
         from PySide6.QtCore import QCoreApplication

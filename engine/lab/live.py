@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import threading
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -92,6 +93,23 @@ def mosaic(views: np.ndarray, *, grid_cols: int | None = None, gap_px: int = 2,
     return out
 
 
+def _grey(frame: np.ndarray) -> np.ndarray:
+    """The first device of a stack, green channel of a colour frame: (rows, cols)."""
+    image = np.asarray(frame)
+    if image.ndim == 4 or (image.ndim == 3 and image.shape[-1] not in (3, 4)):
+        image = image[0]
+    if image.ndim == 3:
+        image = image[..., 1]  # green: the sensor's luminance-like channel
+    if image.ndim != 2:
+        raise SacError(f"camera frame must be 2-D or a stack of them, got shape {np.shape(frame)}")
+    return image
+
+
+def _stride(shape, max_side_px: int) -> int:
+    """The smallest integer s making both sides of ``shape`` / s at most ``max_side_px``."""
+    return max(1, -(-max(shape) // int(max_side_px)))
+
+
 def display_frame(frame: np.ndarray, *, max_side_px: int = 2048) -> np.ndarray:
     """A camera frame reduced for the screen: first device of a stack, grey, strided.
 
@@ -100,15 +118,30 @@ def display_frame(frame: np.ndarray, *, max_side_px: int = 2048) -> np.ndarray:
     integer making both sides <= ``max_side_px`` (no copy, no resampling: the display
     thread's cost stays proportional to the pixels actually drawn).
     """
-    image = np.asarray(frame)
-    if image.ndim == 4 or (image.ndim == 3 and image.shape[-1] not in (3, 4)):
-        image = image[0]
-    if image.ndim == 3:
-        image = image[..., 1]  # green: the sensor's luminance-like channel
-    if image.ndim != 2:
-        raise SacError(f"camera frame must be 2-D or a stack of them, got shape {frame.shape}")
-    step = max(1, -(-max(image.shape) // int(max_side_px)))
+    image = _grey(frame)
+    step = _stride(image.shape, max_side_px)
     return image[::step, ::step]
+
+
+@dataclass(frozen=True)
+class Strided:
+    """An image shown at every ``step``-th pixel of a larger one: ``image[r, c]`` is pixel
+    ``(r * step, c * step)`` of the original (the view draws it at the original size and
+    reads out original coordinates)."""
+
+    image: np.ndarray
+    step: int
+
+
+def live_frame(frame: np.ndarray, *, max_side_px: int = 1024) -> Strided:
+    """A camera frame as the live view draws it: ``display_frame`` with its stride.
+
+    1024 px a side is about twice the camera pane on a 1600x1000 screen, so a 2x zoom stays
+    sharp while the GUI thread draws a fraction of a 6-megapixel frame.
+    """
+    image = _grey(frame)
+    step = _stride(image.shape, max_side_px)
+    return Strided(image[::step, ::step], step)
 
 
 class GapMeter:

@@ -13,12 +13,18 @@ import numpy as np
 from engine.errors import SacError
 
 
-def readout(image: np.ndarray, row: float, col: float, *, px_mm: float | None = None) -> str | None:
-    """``"row 12, col 40 (2.40, 8.00 mm): 0.213"`` under the cursor, None outside the image."""
-    r, c = int(np.floor(row)), int(np.floor(col))
+def readout(image: np.ndarray, row: float, col: float, *, px_mm: float | None = None,
+            step: int = 1) -> str | None:
+    """``"row 12, col 40 (2.40, 8.00 mm): 0.213"`` under the cursor, None outside the image.
+
+    row, col : the cursor in original pixels; ``image`` holds every ``step``-th of them, and
+    the pixel read out (and named) is the sampled one the cursor is over.
+    """
+    r, c = int(np.floor(row / step)), int(np.floor(col / step))
     if not (0 <= r < image.shape[0] and 0 <= c < image.shape[1]):
         return None
     value = image[r, c]
+    r, c = r * step, c * step
     if np.ndim(value):
         text = ", ".join(f"{v:.4g}" for v in np.ravel(value))
     else:

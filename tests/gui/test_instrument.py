@@ -38,7 +38,7 @@ def test_levels_follow_each_new_frame_unless_locked(acquired):
     window, acq, dark_levels = acquired
     frame = imaging.shown_image(window.live_view)
     step, last = acq.frames.peek()
-    np.testing.assert_array_equal(frame, last[0])
+    np.testing.assert_array_equal(frame, last[0][::2, ::2])  # every 2nd pixel of 1152
     lo, hi = window.live_view.levels()
     # The dark snap's levels would have drawn most of the lit frame saturated white...
     assert clipped_fraction(frame, *dark_levels)[1] > 0.2
@@ -47,7 +47,7 @@ def test_levels_follow_each_new_frame_unless_locked(acquired):
     assert above <= 0.01 and below <= 0.02 and hi <= frame.max()
     # Locked levels stay for new images; Auto unlocks and re-levels.
     window.live_view.set_levels(0.0, 10.0)
-    window.live_view.show_image(last[0])
+    window.live_view.show_image(last[0][::2, ::2])
     assert window.live_view.levels() == [0.0, 10.0] and window.live_view.locked
     window.live_view.auto_levels()
     assert window.live_view.levels() == [lo, hi] and not window.live_view.locked

@@ -58,7 +58,9 @@ def test_acquire_refocus_matte_and_light(make_window, qtbot, demo_rig, tmp_path)
     np.testing.assert_array_equal(shown(window.result_view), drawn(expected["direct"]))
     # The live view holds the last camera frame, the grid the last rectified views.
     step, frame = acq.frames.peek()
-    np.testing.assert_array_equal(shown(window.live_view), frame[0])
+    # Drawn at every 2nd pixel (1152 px > 1024), at the frame's size.
+    np.testing.assert_array_equal(shown(window.live_view), frame[0][::2, ::2])
+    assert window.live_view.imageItem.mapRectToParent(window.live_view.imageItem.boundingRect()).width() == 1152
     assert shown(window.views_view).shape == (4 * 256 + 6, 4 * 256 + 6)
 
     # Moving the slider refocuses the SAP at once; the confocal image stays.
@@ -144,7 +146,8 @@ def test_shortcuts_start_stop_and_snap(make_window, qtbot, demo_rig):
     qtbot.waitUntil(lambda: window.tasks.busy == 0 and shown(window.live_view) is not None,
                     timeout=10000)
     demo_rig.camera.open()
-    np.testing.assert_array_equal(shown(window.live_view), demo_rig.camera.capture().image[0])
+    np.testing.assert_array_equal(shown(window.live_view),
+                                  demo_rig.camera.capture().image[0][::2, ::2])
     demo_rig.camera.close()
 
 

@@ -149,3 +149,13 @@ def test_pattern_settings_round_trip_and_stale_values():
     assert stale == PatternSettings(seed=3)
     summary = pattern_summary(s.build((64, 64)))
     assert summary["trials"] == 12 and summary["fill_mean"] == pytest.approx(0.25, abs=0.05)
+
+
+def test_live_frame_strides_to_1024_and_keeps_its_step():
+    from engine.lab.live import live_frame
+
+    frame = np.arange(2 * 2048 * 3072, dtype=np.uint16).reshape(2, 2048, 3072)
+    shown = live_frame(frame)
+    assert shown.step == 3 and shown.image.shape == (683, 1024)
+    assert shown.image[5, 7] == frame[0, 15, 21] and np.shares_memory(shown.image, frame)
+    assert live_frame(frame[:, :512, :512]).step == 1

@@ -37,6 +37,8 @@ def test_readout_roi_and_profile():
     image = np.arange(12.0).reshape(3, 4)
     assert readout(image, 1.7, 2.2, px_mm=0.5) == "row 1, col 2 (0.50, 1.00 mm): 6"
     assert readout(image, -0.1, 0) is None and readout(image, 0, 4.0) is None
+    # A strided image: the cursor in original pixels, the sampled pixel named and read.
+    assert readout(image, 5.0, 7.9, step=2) == "row 4, col 6: 11"
     image = np.random.default_rng(2).random((50, 60))
     image[10, 10] = np.nan
     stats = roi_stats(image, (5, 20), (8, 30))
