@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import pyqtgraph as pg
-from PySide6.QtWidgets import (QComboBox, QDoubleSpinBox, QFormLayout, QHBoxLayout, QLabel,
-                               QPushButton, QVBoxLayout, QWidget)
+from PySide6.QtWidgets import (QComboBox, QDoubleSpinBox, QFormLayout, QLabel, QPushButton,
+                               QVBoxLayout, QWidget)
 
 from engine.lab.framing import FRAMES
 from sacapp.imaging import ImagePane
@@ -31,17 +31,14 @@ class LiveModePanel(QWidget):
         self.status.setWordWrap(True)
         self.image = ImagePane("live-mode", "Live camera frame (clipped pixels red)")
         self.focus_plot = pg.PlotWidget(title="focus per mirror region")
-        self.focus_plot.setMinimumHeight(120)
+        self.focus_plot.setMinimumHeight(60)
         self.focus_plot.setLabel("bottom", "camera region")
         self.bars = pg.BarGraphItem(x=[], height=[], width=0.8, brush="c")
         self.focus_plot.addItem(self.bars)
-        form = QFormLayout()
-        form.addRow("Projector shows", self.frame)
-        row = QHBoxLayout()
-        row.addWidget(self.exposure)
-        row.addWidget(QLabel("gain"))
-        row.addWidget(self.gain)
-        form.addRow("Exposure", row)
+        form = QFormLayout()  # one control a row: the dock stays as narrow as its neighbours
+        form.addRow("Shows", self.frame)
+        form.addRow("Exposure", self.exposure)
+        form.addRow("Gain", self.gain)
         layout = QVBoxLayout(self)
         layout.addLayout(form)
         layout.addWidget(self.start_button)
