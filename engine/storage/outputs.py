@@ -8,6 +8,7 @@ from __future__ import annotations
 import contextlib
 import os
 import shutil
+import tempfile
 from pathlib import Path
 from typing import Iterator
 
@@ -29,10 +30,20 @@ def check_output_folder(out, *, what: str = "output folder") -> Path:
         probe = probe.parent
     if not probe.is_dir():
         raise SacError(f"{what} {str(out)!r} cannot be made: {str(probe)!r} is a file")
-    if not os.access(probe, os.W_OK | os.X_OK):
+    if not os.access(probe, os.W_OK | os.X_OK) or not _can_make_folder_in(probe):
         raise SacError(f"{what} {str(out)!r} cannot be written: {str(probe)!r} is not writable "
                        "(pick a folder you can write to)")
     return out
+
+
+def _can_make_folder_in(parent: Path) -> bool:
+    """Try it: os.access says yes to root everywhere, and pseudo file systems (/proc) refuse
+    a mkdir that their permission bits allow."""
+    try:
+        os.rmdir(tempfile.mkdtemp(prefix=".sac-probe-", dir=parent))
+    except OSError:
+        return False
+    return True
 
 
 def only_lock_inside(folder: Path) -> bool:
