@@ -36,25 +36,32 @@ class LabProgress:
     """Where a run is, by step kind: what the counter and the progress bar show.
 
     done, total : steps written of the plan's steps (the floodlit step counts as one).
-    floodlit_done : whether the floodlit step is written.
-    trials_done, trials_total : coded (probe) trials written of the plan's trials.
+    head : ``((kind, written), ...)`` for the steps before the trials ("dark", "floodlit",
+        "coaxial": the coaxial probe), in plan order.
+    trials_done, trials_total : coded (pattern) trials written of the plan's trials.
     eta_s : seconds left from this run's rate (None before the rate is known).
     state : the sequencer's state ("idle", "running", "paused", "done", ...).
     """
 
     done: int
     total: int
-    floodlit_done: bool
+    head: tuple[tuple[str, bool], ...]
     trials_done: int
     trials_total: int
     eta_s: float | None
     state: str
 
+    @property
+    def floodlit_done(self) -> bool:
+        return any(kind == "floodlit" and written for kind, written in self.head)
+
     def text(self) -> str:
         """``"running: floodlit done, trial 5 of 16 (6 of 17 steps), ETA 3.2 s"``."""
-        flood = "floodlit done" if self.floodlit_done else "floodlit pending"
+        names = {"dark": "dark frame", "floodlit": "floodlit", "coaxial": "coaxial probe"}
+        head = "".join(f"{names.get(kind, kind)} {'done' if written else 'pending'}, "
+                       for kind, written in self.head)
         eta = "" if self.eta_s is None or self.state != "running" else f", ETA {self.eta_s:.1f} s"
-        return (f"{self.state}: {flood}, trial {self.trials_done} of {self.trials_total} "
+        return (f"{self.state}: {head}trial {self.trials_done} of {self.trials_total} "
                 f"({self.done} of {self.total} steps){eta}")
 
 
@@ -148,9 +155,8 @@ class LabAcquisition:
         plan, progress = self.writer.plan, self.progress
         done = progress.done if progress is not None else self.steps_done
         head = len(plan) - plan.trials
-        floodlit_at = next((i for i in range(head) if plan.step(i).kind == "floodlit"), None)
         return LabProgress(done=done, total=len(plan),
-                           floodlit_done=floodlit_at is not None and done > floodlit_at,
+                           head=tuple((plan.step(i).kind, done > i) for i in range(head)),
                            trials_done=max(0, done - head), trials_total=plan.trials,
                            eta_s=progress.eta_s if progress is not None else None,
                            state=self.state)

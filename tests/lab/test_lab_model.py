@@ -207,3 +207,13 @@ def test_model_api_for_the_gui(acquired, demo_rig):
         model.set_estimator("normalized")
         model.recompute_products()
         model.take_products()
+
+
+def test_progress_text_names_every_step_before_the_trials():
+    from engine.lab.acquisition import LabProgress
+
+    progress = LabProgress(done=2, total=19, head=(("dark", True), ("floodlit", True),
+                                                   ("coaxial", False)),
+                           trials_done=0, trials_total=16, eta_s=4.0, state="running")
+    assert progress.text() == ("running: dark frame done, floodlit done, coaxial probe pending, "
+                               "trial 0 of 16 (2 of 19 steps), ETA 4.0 s")
