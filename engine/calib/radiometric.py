@@ -183,8 +183,10 @@ def linearise(frames: np.ndarray, response: Response) -> np.ndarray:
     if frames.dtype not in (np.uint8, np.uint16):
         raise SacError(f"linearise: frames must be uint8 or uint16 codes, got {frames.dtype}")
     if np.iinfo(frames.dtype).max != response.max_code:
-        raise SacError(f"linearise: {frames.dtype} frames but the response is for codes up to "
-                       f"{response.max_code}")
+        raise SacError(f"camera frames are {frames.dtype} (codes up to "
+                       f"{np.iinfo(frames.dtype).max}) but the calibration's response (field "
+                       f"'radiometry.camera') is for codes up to {response.max_code}; calibrate "
+                       f"the radiometry with this camera format or drop it")
     C = response.channels
     if C == 3 and (frames.ndim < 1 or frames.shape[-1] != 3):
         raise SacError(f"linearise: a colour response needs (..., 3) frames, got {frames.shape}")
