@@ -3,7 +3,7 @@ and pylon's camera emulation).
 
     PYTHONPATH=. python scripts/screenshots_bench.py [--out docs/images]
 
-Writes ``sacapp-live-mode.png`` (the Live mode dock streaming the focus target on the demo
+Writes ``sacapp-live-mode.png`` (the Live mode page streaming the focus target on the demo
 rig's soldier scene, clipped pixels red, a focus bar per mirror) and ``sacapp-devices.png``
 (the devices dialog after testing an emulated Basler camera with a null projector).
 """
@@ -43,7 +43,10 @@ def main() -> None:
                             fsync=False)
         window.resize(1600, 1000)
         window.show()
-        dock = window.docks["Live mode"]
+        from sacapp.layout import show_page
+
+        show_page(window, "Live mode")
+        dock = window.pages["Live mode"][0]  # a page of the Output dock, floated for the shot
         dock.setFloating(True)
         dock.resize(620, 900)
         panel = window.live_mode_panel
