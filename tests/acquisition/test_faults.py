@@ -192,3 +192,34 @@ def test_a_failed_reconstruction_leaves_no_output_folder(tmp_path, capsys):
                  str(tmp_path / "a" / "b")]) == 2
     assert "is not a session" in one_line_error(capsys)
     assert os.listdir(tmp_path) == ["notasession"]
+
+
+def test_resume_works_from_another_folder_with_a_relative_rig_path(tmp_path, capsys,
+                                                                   monkeypatch):
+    """Issue 13, item 10: a relative --rig broke --resume from another directory."""
+    import json
+
+    from engine.resources import resource_path
+    from engine.sessions import frames
+
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    rig = json.loads(resource_path("rigs", "demo").read_text())
+    (tmp_path / "a" / "myrig.json").write_text(json.dumps({**rig, "name": "myrig"}))
+    real, calls = frames.write_bytes, []
+
+    def full_after_one(path, data, **kw):
+        calls.append(path)
+        if len(calls) > 1:
+            raise atomic.write_error(path, OSError(errno.ENOSPC, "No space left on device"))
+        return real(path, data, **kw)
+
+    monkeypatch.setattr(frames, "write_bytes", full_after_one)
+    monkeypatch.chdir(tmp_path / "a")
+    args = [a if a != "demo" else "myrig.json" for a in ARGS]
+    assert main(["acquire", *args, "--out", "../s"]) == 2
+    capsys.readouterr()
+    monkeypatch.setattr(frames, "write_bytes", real)
+    monkeypatch.chdir(tmp_path / "b")
+    assert main(["acquire", "--resume", "--quiet", "--out", "../s"]) == 0, capsys.readouterr().err
+    assert len((tmp_path / "s" / "journal.jsonl").read_text().splitlines()) == 3
