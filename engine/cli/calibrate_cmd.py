@@ -63,8 +63,15 @@ def _calibrate(args) -> int:
 
     from pathlib import Path
 
-    if not Path(args.out).resolve().parent.is_dir():  # before minutes of captures, not after
-        raise SacError(f"--out {args.out}: folder {Path(args.out).resolve().parent} does not exist")
+    import os
+
+    folder = Path(args.out).resolve().parent
+    if not folder.is_dir():  # before minutes of captures, not after
+        raise SacError(f"--out {args.out}: folder {folder} does not exist")
+    if Path(args.out).is_dir():
+        raise SacError(f"--out {args.out} is a folder; give the calibration file's name")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        raise SacError(f"--out {args.out}: folder {folder} is not writable; pick another --out")
     try:
         depths = [float(v) for v in str(args.depths).split(",") if v.strip()]
     except ValueError:
