@@ -204,6 +204,9 @@ class SessionWriter:
                     raise SacError(f"session {str(folder)!r}: unexpected {rel!r} in the frames "
                                    "folder; move it away before resuming")
                 stale.append(path)
+        remaining = len(plan) - good - len(kept)
+        check_disk(folder, session_bytes(plan, mf.manifest_calibration(manifest)) * remaining
+                   / max(len(plan), 1), what=f"resuming ({remaining} steps left)")
         # Everything checked: now change the folder.
         frames_dir.mkdir(exist_ok=True)
         for path in stale:

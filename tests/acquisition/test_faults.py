@@ -71,6 +71,18 @@ def test_disk_space_for_every_frame_is_checked_before_the_folder(tmp_path, monke
     assert os.listdir(tmp_path) == []
 
 
+def test_resume_checks_the_disk_for_the_remaining_steps(tmp_path, monkeypatch):
+    import shutil
+    from collections import namedtuple
+
+    SessionWriter.create(tmp_path / "s", PLAN, make_calibration(), fsync=False).close()
+    usage = namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda p: usage(10**9, 10**9 - 2**20, 2**20))
+    with pytest.raises(SacError, match=r"resuming \(5 steps left\) needs about .* on disk"):
+        SessionWriter.resume(tmp_path / "s")
+    assert sorted(os.listdir(tmp_path / "s")) == ["frames", "journal.jsonl", "manifest.json"]
+
+
 def test_out_naming_a_file_is_one_line(tmp_path, capsys):
     (tmp_path / "file").write_text("mine")
     assert main(["acquire", *ARGS, "--out", str(tmp_path / "file")]) == 2
