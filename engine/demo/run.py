@@ -30,8 +30,20 @@ RECIPES = {
     "screen": dict(family="sinuous", trials=16, tile_px=16, margin_px=2),
     "target": dict(family="sinuous", trials=16, tile_px=16, margin_px=2),
 }
-# Nipkow-style scan: spots spaced wider than the spread of an off-plane point's rays.
-SCAN = dict(family="multispot", trials=None, tile_px=16, margin_px=2, spacing_tiles=6)
+# Nipkow-style scan: spots spaced wider than the spread of an off-plane point's rays over the
+# scene's depth range (``scan_recipe``).
+SCAN = dict(family="multispot", trials=None, tile_px=16, margin_px=2)
+
+
+def scan_recipe(calibration, camera: int, truth) -> dict:
+    """The multispot scan with the smallest spacing that keeps its spots apart for ``camera``
+    over the depths the scene's surfaces span (``engine.recon.depth_of_field``)."""
+    from engine.recon.depth_of_field import multispot_spacing_tiles
+
+    depths = np.concatenate([[-1.0, 1.0], truth.depth_mm[np.isfinite(truth.depth_mm)]])
+    spacing = multispot_spacing_tiles(calibration, tile_px=SCAN["tile_px"], cameras=[camera],
+                                      depth_range_mm=(float(depths.min()), float(depths.max())))
+    return {**SCAN, "spacing_tiles": spacing}
 MATTE_LO, MATTE_HI = 0.1, 0.3
 RELIEF_DEPTHS_MM = (0.0, 8.0, 16.0)
 
@@ -93,7 +105,7 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
     if name == "blocks":
         edge = hot_spot_edge_mm(calib, cam, tile_px=recipe["tile_px"], margin_px=recipe["margin_px"])
         figures["contrast"] = {"off_min_mm": edge, **contrast_figures(products, truth_cam, off_min_mm=edge)}
-        scan = make_products(acquire("scanned", **SCAN), estimators=("scanned",),
+        scan = make_products(acquire("scanned", **scan_recipe(calib, cam, truth_ref)), estimators=("scanned",),
                              estimator="scanned")
         scan_edge = hot_spot_edge_mm(calib, cam, tile_px=SCAN["tile_px"], margin_px=SCAN["margin_px"])
         figures["scanned"] = {"off_min_mm": scan_edge, **scanned_figures(scan, truth_cam, off_min_mm=scan_edge)}
@@ -137,7 +149,7 @@ def _murky(bench_rig, calib, products, truth, seed, acquire):
     corner = int(np.argmax([np.hypot(*(np.asarray(p.aperture_ref_px) - calib.reference_aperture_px))
                             for p in calib.projectors]))
     side = views_under(bench_rig, calib, single_projector_frame(calib, corner))[cam]
-    scan = make_products(acquire("scanned", **SCAN), estimators=("scanned",),
+    scan = make_products(acquire("scanned", **scan_recipe(calib, cam, truth)), estimators=("scanned",),
                          estimator="scanned")
     card = erode(truth.target_image > 0, 4)
     valid = card & products.confocal_sap.valid & single_view(products.floodlit, cam).valid

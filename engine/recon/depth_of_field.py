@@ -91,6 +91,29 @@ def _exact_offsets(calibration: Calibration, cam, projectors, depths, focal_mm: 
     return out
 
 
+def multispot_spacing_tiles(calibration: Calibration, *, tile_px: float, depth_range_mm,
+                            focal_depth_mm: float = 0.0, cameras=None, samples: int = 41) -> int:
+    """The smallest multispot lattice pitch s (tiles) that keeps spots apart over the rig and
+    the depth range: a point anywhere in ``depth_range_mm`` (lo, hi) from the focal plane, seen
+    by any of ``cameras`` (indices; default all), is lit by every projector through its own
+    spot's row and column neighbours only, never through another lit spot
+    (``|D_ij| < (s - 1) tile_px`` on both axes).
+    """
+    lo, hi = (float(v) for v in depth_range_mm)
+    if not hi > lo:
+        raise SacError(f"depth_range_mm {depth_range_mm}: expected (lo, hi) with lo < hi")
+    depths = np.linspace(lo, hi, int(samples))
+    depths = depths[depths != 0.0]
+    reach = 0.0
+    chosen = range(len(calibration.cameras)) if cameras is None else cameras
+    for k in chosen:
+        cam = calibration.cameras[int(k)]
+        projectors = [p for j, p in enumerate(calibration.projectors) if j != cam.coaxial_with]
+        delta = _exact_offsets(calibration, cam, projectors, depths, float(focal_depth_mm))
+        reach = max(reach, float(np.abs(delta).max()))
+    return int(np.floor(reach / float(tile_px))) + 2
+
+
 def _half_crossing(calibration, *, tile_px, camera, sign, step_mm) -> float:
     """Depth on one side (sign +1 towards the devices, -1 behind) where q falls to 1/2."""
     limit = calibration.focal_distance_mm

@@ -64,3 +64,23 @@ def test_estimators_fall_off_with_depth_as_predicted(coaxial):
         differential = acc.differential().image.mean() / 16
         assert normalized == pytest.approx(q, abs=0.02)
         assert differential == pytest.approx(q, abs=0.02)
+
+
+def test_multispot_spacing_keeps_spots_apart_and_is_the_smallest():
+    """The rays of a point anywhere in the depth range stay within (s - 1) tiles of its spot
+    for the chosen s, not for s - 1; blocks (0..55 mm) needs 7 on the demo rig's central
+    camera, where spacing 4 read on/off 7.7 and 7 reads 13.5 of M = 16 (sac demo)."""
+    from engine.recon.depth_of_field import _exact_offsets, multispot_spacing_tiles
+    from engine.rigs.build import build_rig
+    from engine.rigs.schema import load_rig
+    from engine.sim.truth import calibration_from_truth
+
+    cal = calibration_from_truth(build_rig(load_rig("demo")))
+    cam = cal.central_camera()
+    s = multispot_spacing_tiles(cal, tile_px=16, depth_range_mm=(0.0, 55.0), cameras=[cam])
+    assert s == 7
+    projectors = [p for j, p in enumerate(cal.projectors) if j != cal.cameras[cam].coaxial_with]
+    reach = np.abs(_exact_offsets(cal, cal.cameras[cam], projectors, np.linspace(0.5, 55, 60), 0.0)).max()
+    assert (s - 2) * 16 <= reach < (s - 1) * 16
+    # every camera, a wider range: wider spacing
+    assert multispot_spacing_tiles(cal, tile_px=16, depth_range_mm=(-55.0, 55.0)) > s
