@@ -37,6 +37,26 @@ def measure(app, window, label):
                       "overlaps": tab_overlaps(window)}), flush=True)
 
 
+def shortcut_from_a_spin_box(app, window):
+    """F6 (Snap) typed into a spin box on the X server: the shortcut fires there too."""
+    from PySide6.QtCore import Qt
+    from PySide6.QtTest import QTest
+
+    window.tabs.setCurrentIndex(0)
+    window.activateWindow()
+    window.raise_()
+    spin = window.pattern_panel.trials
+    spin.setFocus()
+    pump(app, 0.5)
+    before = window.live_view.data
+    QTest.keyClick(spin, Qt.Key.Key_F6)
+    pump(app, until=lambda: window.tasks.busy == 0 and window.live_view.data is not before,
+         timeout_s=20)
+    print(json.dumps({"when": "shortcut", "active": app.activeWindow() is window,
+                      "focus": type(app.focusWidget()).__name__,
+                      "snapped": window.live_view.data is not before}), flush=True)
+
+
 def main():
     job = json.loads(sys.argv[1])
     from PySide6.QtCore import QSettings
@@ -61,6 +81,7 @@ def main():
     window.light_with_matte()
     pump(app, until=lambda: window._lit is not None)
     measure(app, window, "first start")
+    shortcut_from_a_spin_box(app, window)
     window.close()
     again = MainWindow(settings=QSettings(str(work / "sacapp.ini"), QSettings.Format.IniFormat),
                        rig=demo_rig(), session_root=work / "sessions", fsync=False)

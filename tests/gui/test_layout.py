@@ -1,7 +1,7 @@
 """Under Xvfb at 1600x1000 and 1280x800: the lab window at its first-start size fits the
 screen, every image pane's image gets at least 60% of its pane, and no dock tab bar lies
-over another widget (also once the saved layout is restored). Runs in a subprocess on Qt's
-xcb platform."""
+over another widget (also once the saved layout is restored); a shortcut typed into a spin
+box fires. Runs in a subprocess on Qt's xcb platform."""
 
 import json
 import os
@@ -38,3 +38,6 @@ def test_images_get_most_of_their_panes_and_no_tab_overlaps(tmp_path, width, hei
     assert first["window"][0] <= first["screen"][0] and first["window"][1] <= first["screen"][1]
     assert first["window"][0] >= 0.9 * width * 0.9  # fills most of the screen
     assert restored["window"] == first["window"]
+    # On the X server too, F6 typed into a spin box snaps a frame.
+    shortcut = next(r for r in records if r.get("when") == "shortcut")
+    assert shortcut["snapped"], shortcut
