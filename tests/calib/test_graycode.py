@@ -143,15 +143,11 @@ def test_mannequin_decoding_coverage_and_consistency(shared_data):
         assert np.mean(np.abs(code - med)[interior] <= 2) > 0.9
 
 
-def test_per_pixel_threshold_keeps_the_dim_regions_a_fixed_one_loses(shared_data):
+def test_per_pixel_threshold_keeps_the_dim_regions_a_fixed_one_loses(shared_data, bench_module):
     """kylemcdonald's mannequins, no inverse patterns: each pixel's own (min + max) / 2 decodes
     the dim surfaces (max below the demo's fixed 100) that the fixed threshold reads as 0, and
     more pixels consistently overall (bench/bench_graycode_threshold.py)."""
-    import importlib.util
-    path = Path(__file__).resolve().parents[2] / "bench" / "bench_graycode_threshold.py"
-    spec = importlib.util.spec_from_file_location("bench_graycode_threshold", path)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    bench = bench_module("bench_graycode_threshold")
     folder = shared_data / "structured-light-kylemcdonald" / "graycode_mannequin"
     images = np.stack([cv2.imread(str(folder / f"{k}.jpg"), cv2.IMREAD_GRAYSCALE) for k in range(1, 19)])
     f = bench.figures(images)

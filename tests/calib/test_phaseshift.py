@@ -1,21 +1,10 @@
 """N-step phase shifting: sub-pixel projector coordinates (bench/bench_phaseshift.py)."""
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 from engine.calib.phaseshift import decode_phase_shift, phase_shift_patterns, unwrap_with_coarse
 from engine.errors import SacError
-
-
-def _bench():
-    path = Path(__file__).resolve().parents[2] / "bench" / "bench_phaseshift.py"
-    spec = importlib.util.spec_from_file_location("bench_phaseshift", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def test_patterns_decode_to_their_own_columns():
@@ -29,14 +18,14 @@ def test_patterns_decode_to_their_own_columns():
 
 
 @pytest.mark.parametrize("steps", [3, 8])
-def test_sub_pixel_accuracy_on_a_noisy_warp(steps):
-    rms, p99 = _bench().synthetic(steps, shape=(200, 300))
+def test_sub_pixel_accuracy_on_a_noisy_warp(steps, bench_module):
+    rms, p99 = bench_module("bench_phaseshift").synthetic(steps, shape=(200, 300))
     # ten times finer than the Gray codes' own quantisation (rms 0.29 px)
     assert rms < 0.035 and p99 < 0.1
 
 
-def test_real_three_phase_captures_decode_smoothly(shared_data):
-    bench = _bench()
+def test_real_three_phase_captures_decode_smoothly(shared_data, bench_module):
+    bench = bench_module("bench_phaseshift")
     bench.DATA = shared_data / "structured-light-kylemcdonald" / "threephase_zhang"
     fraction, noise = bench.real()
     assert fraction > 0.5 and noise < 0.06  # measured 67.8 %, 0.035 rad

@@ -1,22 +1,11 @@
 """A tilted focal plane: a screen tilted in the simulator is on-plane over its whole area when
 the patterns and rectification are focused with its tilt, and off-plane with no tilt."""
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 
 
-def _bench():
-    path = Path(__file__).resolve().parents[2] / "bench" / "bench_tilt.py"
-    spec = importlib.util.spec_from_file_location("bench_tilt", path)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-def test_tilted_screen_is_on_plane_at_the_right_tilt_only():
-    bench = _bench()
+def test_tilted_screen_is_on_plane_at_the_right_tilt_only(bench_module):
+    bench = bench_module("bench_tilt")
     base, base_mask = bench.response(0.0, 0.0, trials=12)
     on_plane = float(np.median(base[base_mask]))
     right, mask = bench.response(25.0, 25.0, trials=12)
@@ -44,13 +33,10 @@ def test_sweep_and_acquire_refuse_a_tilt_the_rig_cannot_focus(tmp_path):
         assert not out.exists() or not any(out.iterdir())
 
 
-def test_curved_rig_cross_section_off_the_reference_plane_is_sharper_with_exact_refocus():
+def test_curved_rig_cross_section_off_the_reference_plane_is_sharper_with_exact_refocus(bench_module):
     """relief moved 40 mm towards the curved rig and focused there: the exact homographies give
     the predicted band (within 25%), translation-only a wider, lower one."""
-    path = Path(__file__).resolve().parents[2] / "bench" / "bench_curved.py"
-    spec = importlib.util.spec_from_file_location("bench_curved", path)
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    bench = bench_module("bench_curved")
     from engine.devices.simulated import SimulatedRig
     from engine.sim.load import make_bench
     from engine.sim.scene import load_scene_document

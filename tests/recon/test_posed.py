@@ -5,7 +5,6 @@ of the focal plane with each view's own pose, per pixel; ``sac refocus`` must ag
 and be as sharp (one resampling).
 """
 
-import importlib.util
 import json
 import subprocess
 import sys
@@ -21,15 +20,7 @@ from engine.geometry.homography import apply_homography
 from engine.sweep.stack import read_stack
 from engine.tiffio import read_tiff_info
 
-ROOT = Path(__file__).resolve().parents[2]
 FOV = 50.815436217896945
-
-
-def _bench():
-    spec = importlib.util.spec_from_file_location("bench_aos_refocus", ROOT / "bench" / "bench_aos_refocus.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
 
 
 def _sac(*args):
@@ -37,8 +28,8 @@ def _sac(*args):
                           capture_output=True, text=True)
 
 
-def test_sac_refocus_matches_an_exact_per_depth_warp_on_the_forest(shared_data, tmp_path):
-    bench = _bench()
+def test_sac_refocus_matches_an_exact_per_depth_warp_on_the_forest(shared_data, tmp_path, bench_module):
+    bench = bench_module("bench_aos_refocus")
     bench.DATA = forest = shared_data / "aos-f0-forest"
     done = _sac("refocus", "--poses", forest / "poses" / "poses_first30.json", "--images",
                 forest / "images_ldr", "--fov-deg", FOV, "--depths", "0:12000:12000",

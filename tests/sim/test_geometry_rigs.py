@@ -71,16 +71,11 @@ def _foot_on_focal_plane(rig, origin, world):
     return coords
 
 
-def test_curved_rig_refocuses_exactly_where_translation_is_wrong():
+def test_curved_rig_refocuses_exactly_where_translation_is_wrong(bench_module):
     """Devices on a sphere about the focal point: the exact plane-induced homographies of
     ``Calibration.at_depth`` match the true projection of the (tilted) focal plane to well under
     0.1 reference px; dropping the heights (translation only) is pixels off."""
-    import importlib.util
-    from pathlib import Path
-    spec = importlib.util.spec_from_file_location(
-        "bench_geometry", Path(__file__).parents[2] / "bench" / "bench_geometry.py")
-    bench = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(bench)
+    bench = bench_module("bench_geometry")
     rig = build_rig(load_rig("curved"))
     cal = calibration_from_truth(rig)
     heights = [cal.center_px(d)[2] * cal.ref_px_mm for d in cal.projectors]
