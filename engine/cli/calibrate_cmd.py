@@ -20,7 +20,8 @@ def _hardware_stations(bench, layout):
 
     projector, camera = bench_devices(bench, BenchFormats(layout.projector_format,
                                                           layout.camera_format, layout.frame_id))
-    return operator_stations(projector, camera, terminal_ask, settle_s=bench.timing.settle_s)
+    return operator_stations(projector, camera, terminal_ask, settle_s=bench.timing.settle_s,
+                             frame_id=layout.frame_id)
 
 
 def _stages(args, layout, depths_mm, *, radiometry: bool):
@@ -90,6 +91,9 @@ def _calibrate(args) -> int:
         calibration = calibrate(stations, layout, depths_mm=depths, board_square_mm=args.square_mm,
                                 radiometry=not args.no_radiometry, progress=stage)
         finish()
+    retaken = getattr(stations, "retaken", None) if not args.from_dir else None
+    if retaken is not None and retaken():
+        print(f"{retaken()} calibration captures showed another frame and were taken again")
     save_calibration(args.out, calibration)
     # per-point residuals of each device's fit (Gray-code centroids: integer codes scatter by
     # ~0.3 px); projectors add the coaxial map's. The homographies themselves are far tighter.

@@ -50,7 +50,7 @@ def run_procedure(rig_name: str, *, seed: int = 0, depths_mm=(40.0, 80.0),
 
         if ask is None:
             raise SacError("measuring on real devices needs an operator (ask=...)")
-        stations = operator_stations(*devices, ask, settle_s=settle_s)
+        stations = operator_stations(*devices, ask, settle_s=settle_s, frame_id=layout.frame_id)
         try:
             calibration = calibrate(stations, layout, depths_mm=depths_mm, radiometry=radiometry,
                                     progress=say)

@@ -154,3 +154,31 @@ def test_calibration_stations_give_each_frame_the_bench_settle_time():
     finally:
         stations.time.sleep = real_sleep
     assert asked == [("screen", 0.0), ("board", 40.0)] and slept == [0.04] * 3
+
+
+def test_calibration_frames_on_real_devices_are_checked_and_late_ones_taken_again():
+    """The lagging bench with no settle time: the procedure's flat frames get the id on the
+    card, captures still showing the previous frame are retaken; the card's own Gray code is
+    left unstamped."""
+    from engine.bench.stations import operator_stations
+    from engine.calib.procedure import flat_frame, shoot
+
+    frame_id = {"projector_rc": [48, 8, 12, 80], "camera_rc": [46, 4, 12, 72], "bits": 10}
+    fmt_p, fmt_c = FrameFormat(1, (64, 96), "uint8"), FrameFormat(1, (60, 80), "uint16", 1, 4095)
+    clock = _Clock()
+    bench = _LaggingBench(fmt_p, fmt_c, FrameIdSpec.from_dict(frame_id), clock, lag_s=0.035,
+                          period_s=0.010)
+    bench.open = bench.close = lambda: None
+    devices_at = operator_stations(bench, bench, lambda *a: None, frame_id=frame_id)
+    projector, camera = devices_at("screen", 0.0)
+    ids = iter(range(7, 100))
+    caps = shoot(projector, camera, np.concatenate([flat_frame(fmt_p, 0), flat_frame(fmt_p, 200)]), ids)
+    spec = FrameIdSpec.from_dict(frame_id)
+    from engine.acquisition.frame_id import decode_frame_id
+
+    assert [decode_frame_id(c[0], spec) for c in caps] == [7, 8]
+    assert projector.retaken == 4 + 4  # 4 captures of each frame came too early (35 ms lag)
+    card = np.zeros(fmt_p.array_shape, np.uint8)
+    card[0, 48:60, 8:88] = np.arange(80, dtype=np.uint8)  # a pattern on the card: not stamped
+    projector.show(card, frame_id=9)
+    assert projector.expected is None and (bench.shown[-1][1] == card).all()

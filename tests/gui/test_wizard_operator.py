@@ -17,7 +17,7 @@ def test_wizard_prompts_the_operator_at_each_station(qtbot, tmp_path, monkeypatc
     from sacapp.main_window import MainWindow
 
     frame = np.zeros((1152, 1152), np.uint16)
-    for i in range(8):
+    for i in range(30):  # a dark camera: each frame's card unreadable, so taken 6 times
         cv2.imwrite(str(tmp_path / f"cam{i:04d}.png"), frame)
     (tmp_path / "bench.json").write_text(json.dumps({
         "schema": "sac-bench", "schema_version": 1, "name": "replay", "rig": "demo",

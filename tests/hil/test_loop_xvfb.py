@@ -72,7 +72,7 @@ def work(tmp_path_factory):
 def calibrated(work):
     proc = run_loop(work, [["bench", "check", "loop.json", "--cards", "4", "--json", "check.json"],
                            ["calibrate", "--bench", "loop.json", "--out", "calib.json",
-                            "--depths", "40", "--no-radiometry"]], scene="screen")
+                            "--depths", "40", "--no-radiometry"]], scene="screen", late_at=60)
     return work, proc
 
 
@@ -94,6 +94,11 @@ def test_calibration_through_the_loop_matches_the_simulators_truth(calibrated):
 
     work, proc = calibrated
     assert proc.stderr.count("[operator]") == 4  # every station was set up when asked
+    records = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+    # capture 60 (P0's Gray code) showed the frame before: caught by the id on the card
+    # (the bench check before it took fewer captures), taken again
+    assert records[1]["late_injected"] == 1
+    assert "1 calibration captures showed another frame and were taken again" in proc.stdout
     measured = load_calibration(work / "calib.json", rig_name="demo")
     cmp = compare_with_truth(measured, calibration_from_truth(build_rig(load_rig("demo"))))
     print(f"loop calibration vs truth: mean {cmp['mean_ref_px']:.3f} ref px, max "
