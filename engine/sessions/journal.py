@@ -24,6 +24,11 @@ ENTRY_FIELDS = {"step", "kind", "trial", "frame_id", "files", "bytes", "crc32", 
 REQUIRED_FIELDS = ("step", "kind", "trial", "frame_id", "files", "bytes", "crc32", "shape", "dtype")
 
 
+def entry_line(entry: dict) -> bytes:
+    """The journal's encoding of one entry: compact JSON and a newline."""
+    return (json.dumps(entry, separators=(",", ":"), allow_nan=False) + "\n").encode("utf-8")
+
+
 class Journal:
     """Appends entries to ``path`` durably (flush + fsync per line)."""
 
@@ -33,8 +38,7 @@ class Journal:
         self._fh = open(path, "ab")
 
     def append(self, entry: dict) -> None:
-        self.append_raw((json.dumps(entry, separators=(",", ":"), allow_nan=False) + "\n")
-                        .encode("utf-8"))
+        self.append_raw(entry_line(entry))
 
     def append_raw(self, line: bytes) -> None:
         """Append one complete line (a kept entry of an earlier run, see ``whole_prefix``)."""

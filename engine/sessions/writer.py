@@ -20,7 +20,7 @@ from engine.base.ports import CapturedFrame
 from engine.errors import SacError
 from engine.sessions import manifest as mf
 from engine.sessions.frames import as_stack, write_frame
-from engine.sessions.journal import Journal, whole_prefix
+from engine.sessions.journal import Journal, entry_line, whole_prefix
 from engine.storage import atomic
 from engine.storage.limits import check_disk
 from engine.storage.lock import LOCK_NAME, FolderLock
@@ -252,17 +252,29 @@ class SessionWriter:
                      timestamp_s=float(captured.timestamp_s),
                      exposure_s=float(captured.exposure_s), gain=float(captured.gain),
                      written_utc=mf.utc_now(), meta=_json_ready(dict(captured.meta)))
-        if self._cut_at is not None:  # drop the damaged step's line and the kept ones after it
-            self._journal.close()
-            _truncate(self._journal.path, self._cut_at)
-            self._journal = Journal(self._journal.path, fsync=self.fsync)
-            self._cut_at = None
-        self._journal.append(entry)
+        lines = [entry_line(entry)]
         self.next_index += 1
         while self.next_index in self._kept:  # the gap is filled: the kept steps follow it
-            self._journal.append_raw(self._kept.pop(self.next_index))
+            lines.append(self._kept.pop(self.next_index))
             self.next_index += 1
+        if self._cut_at is None:
+            for line in lines:
+                self._journal.append_raw(line)
+        else:
+            self._replace_journal_after_cut(lines)
         return entry
+
+    def _replace_journal_after_cut(self, lines: list[bytes]) -> None:
+        """Drop the damaged step's line and put the re-taken and kept lines after the good
+        prefix in one atomic replace: a crash leaves the old journal (whose kept lines a next
+        resume keeps again) or the new one, never a journal cut short of the kept frames."""
+        path = self._journal.path
+        self._journal.close()
+        with open(path, "rb") as fh:
+            prefix = fh.read(self._cut_at)
+        atomic.write_bytes(path, prefix + b"".join(lines), fsync=self.fsync, what="journal")
+        self._journal = Journal(path, fsync=self.fsync)
+        self._cut_at = None
 
     def missing_steps(self):
         """Iterator over the steps still to acquire, in order (the kept ones of a resume

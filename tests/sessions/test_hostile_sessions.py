@@ -144,3 +144,45 @@ def test_resume_keeps_the_intact_frames_after_a_damaged_one(session, calibration
             if p.name > damaged.name} == later  # the intact ones untouched
     truth = truth_frames(PLAN, calibration, seed=SEED)
     assert all(np.array_equal(f, t) for (_, f), t in zip(read_all(session), truth))
+
+
+def test_a_crash_while_the_retaken_step_is_journalled_keeps_the_later_frames(session, calibration,
+                                                                            monkeypatch):
+    """The journal is cut and the kept lines put back in one atomic replace: a crash during it
+    leaves the old journal, so the next resume still keeps the intact frames after the gap."""
+    import numpy as np
+
+    from acquisition.fakes import truth_frames
+    from acquisition.test_sequencer import SEED, run_sync
+    from engine.base.ports import CapturedFrame
+    from engine.sessions import writer as writer_module
+    from engine.sessions.writer import SessionWriter
+
+    frames = session / "frames"
+    damaged = frames / "000003_trial_0002.tiff"
+    damaged.write_bytes(damaged.read_bytes()[:100])
+    journal_before = (session / "journal.jsonl").read_bytes()
+
+    class Killed(Exception):
+        pass
+
+    def killed(*args, **kwargs):
+        raise Killed
+
+    writer = SessionWriter.resume(session, fsync=False)
+    step = next(writer.missing_steps())
+    image = truth_frames(PLAN, calibration, seed=SEED)[step.index] + 1  # a new exposure's noise
+    monkeypatch.setattr(writer_module.atomic, "write_bytes", killed)
+    with pytest.raises(Killed):
+        writer.write(step, CapturedFrame(image=image, timestamp_s=0.0, exposure_s=0.01,
+                                         gain=1.0))
+    monkeypatch.undo()
+    writer.close()
+    assert (session / "journal.jsonl").read_bytes() == journal_before
+    writer = SessionWriter.resume(session, fsync=False)
+    assert (writer.next_index, writer.kept_count) == (3, 3)
+    writer.close()
+    outcome, projector, _ = run_sync(session, PLAN, calibration, resume=True)
+    assert outcome.state == "done" and projector.shows == 1
+    truth = truth_frames(PLAN, calibration, seed=SEED)
+    assert all(np.array_equal(f, t) for (_, f), t in zip(read_all(session), truth))
