@@ -31,7 +31,7 @@ class BenchFileMixin:
 
     def open_devices_dialog(self):
         """The devices dialog (non-modal), filled with what this machine has."""
-        from engine.bench.check import available_devices
+        from engine.lab.bench import available_devices
         from sacapp.devices_dialog import DevicesDialog
 
         dialog = DevicesDialog(self, available_devices())
@@ -41,7 +41,7 @@ class BenchFileMixin:
 
     def open_bench_file(self, path) -> None:
         """Build the bench of ``path`` off the GUI thread, then use it."""
-        from engine.bench.devices import open_bench_file
+        from engine.lab.bench import open_bench_file
 
         if self.model.running:
             self.error("cannot change the bench while an acquisition is running (stop it first)")

@@ -23,7 +23,7 @@ from PySide6.QtWidgets import (QFileDialog, QHBoxLayout, QLabel, QLineEdit, QLis
                                QPushButton, QRadioButton, QTableWidget, QTableWidgetItem,
                                QVBoxLayout, QWizard, QWizardPage)
 
-from engine.calib.io import save_calibration
+from engine.lab.calibration import save_calibration
 from engine.lab.calibration import device_errors, figure_lines, run_procedure
 from sacapp.tasks import error_text
 

@@ -10,9 +10,9 @@ from PySide6.QtWidgets import (QComboBox, QDialog, QDialogButtonBox, QDoubleSpin
                                QFileDialog, QFormLayout, QGroupBox, QLineEdit, QPlainTextEdit,
                                QPushButton, QVBoxLayout)
 
-from engine.bench.schema import PROJECTOR_ADAPTERS, BenchSpec, DeviceEntry, Timing
+from engine.lab.bench import PROJECTOR_ADAPTERS, BenchSpec, DeviceEntry, Timing
 from engine.errors import SacError
-from engine.resources import resource_names
+from engine.lab.bench import resource_names
 
 TRIGGERS = ("software", "free", "line1", "line2", "line3")
 FORMATS = ("", "Mono8", "Mono10", "Mono12", "Mono16", "BayerRG8", "BayerRG12", "BayerGB8",
@@ -123,7 +123,7 @@ class DevicesDialog(QDialog):
                          Timing(settle_s=self.settle.value()), base=Path.cwd())
 
     def test(self) -> None:
-        from engine.bench.check import check_bench_file
+        from engine.lab.bench import check_bench_file
 
         try:
             spec = self.spec()
@@ -147,7 +147,7 @@ class DevicesDialog(QDialog):
         self.output.setPlainText(text)
 
     def save(self) -> None:
-        from engine.bench.schema import save_bench
+        from engine.lab.bench import save_bench
 
         path, _ = QFileDialog.getSaveFileName(self, "Save bench file", "bench.json", "Bench (*.json)")
         if not path:

@@ -38,7 +38,7 @@ def main(argv: list[str] | None = None) -> int:
     words = sys.argv[1:] if argv is None else list(argv)
     args, qt_args = build_parser().parse_known_args(words)  # exits for --help / --version
     if args.bench:
-        from engine.bench.schema import load_bench
+        from engine.lab.bench import load_bench
         from engine.errors import SacError
 
         try:
@@ -48,7 +48,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
     prefer_x11()
     if "-platform" not in qt_args:
-        from engine.devices.display import display_problem
+        from engine.lab.bench import display_problem
 
         problem = display_problem(command="sacapp")
         if problem:

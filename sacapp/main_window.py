@@ -423,7 +423,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
 
     def _state_changed(self, acq) -> None:
         if acq.state == "done":
-            from engine.acquisition.timing import session_timing
+            from engine.lab.acquisition import session_timing
 
             self.info(f"{acq.folder.name}: {acq.message}; {self.attempt(session_timing, acq.folder)}")
             self.refresh_sessions()

@@ -8,7 +8,7 @@ it is presented, with the presentation time.
 
 from __future__ import annotations
 
-from engine.devices.fullscreen import FullscreenProjector, available_screens
+from engine.lab.bench import FullscreenProjector, available_screens
 from engine.lab.devices import screen_check
 from sacapp.tasks import error_text
 

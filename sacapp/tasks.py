@@ -11,7 +11,7 @@ import threading
 
 from PySide6.QtCore import QObject, Qt, Signal, Slot
 
-from engine.base.ports import DeviceError
+from engine.lab.bench import DeviceError
 from engine.errors import SacError
 
 

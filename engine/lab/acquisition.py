@@ -29,6 +29,7 @@ from engine.pipeline.frames import PlanFrames
 from engine.pipeline.listener import ConfocalListener
 from engine.pipeline.products import make_products
 from engine.sessions.writer import SessionWriter
+from engine.acquisition.timing import session_timing  # noqa: F401  (the GUI reports it)
 
 
 @dataclass(frozen=True)

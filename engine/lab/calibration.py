@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 from engine.calib.structure import Calibration
 from engine.errors import SacError
+from engine.calib.io import save_calibration  # noqa: F401  (the wizard saves through the lab)
 
 
 @dataclass(frozen=True)

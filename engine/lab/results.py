@@ -10,7 +10,7 @@ import numpy as np
 from engine.errors import SacError
 from engine.lab.export import export_image
 from engine.lab.levels import auto_levels
-from engine.pipeline.products import filled, Products, single_view
+from engine.pipeline.products import ESTIMATORS, Products, filled, single_view  # noqa: F401
 
 
 def result_images(products: Products, *, refocused_sap=None) -> dict[str, np.ndarray]:

@@ -10,7 +10,7 @@ from PySide6.QtWidgets import (QComboBox, QDoubleSpinBox, QFormLayout, QGridLayo
                                QLabel, QProgressBar, QPushButton, QSizePolicy, QSlider,
                                QVBoxLayout, QWidget)
 
-from engine.pipeline.products import ESTIMATORS
+from engine.lab.results import ESTIMATORS
 
 DEPTH_RANGE_MM = (-100.0, 200.0)
 DEPTH_STEP_MM = 0.5

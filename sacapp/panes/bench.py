@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from PySide6.QtWidgets import QComboBox, QFormLayout, QHBoxLayout, QLabel, QPushButton, QWidget
 
-from engine.resources import resource_names
+from engine.lab.bench import resource_names
 
 
 class BenchPanel(QWidget):
