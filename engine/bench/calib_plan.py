@@ -18,6 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
+from engine.bench.camera_passthrough import CameraPassThrough
 from engine.errors import SacError
 
 SCHEMA, VERSION = "sac-calibration-plan", 1
@@ -37,7 +38,7 @@ def _crc(frame: np.ndarray) -> int:
     return zlib.crc32(np.ascontiguousarray(frame).tobytes())
 
 
-class _Recording:
+class _Recording(CameraPassThrough):
     """Ports that pass through to a station's ports and note every frame and exposure."""
 
     def __init__(self, projector, camera, group: dict, out: Path, counter: list, base_s: float):
@@ -59,15 +60,6 @@ class _Recording:
     # camera side
     def capture(self, *, timeout_s: float = 5.0):
         return self.camera.capture(timeout_s=timeout_s)
-
-    def __getattr__(self, name):
-        return getattr(self.camera, name)
-
-    def __setattr__(self, name, value):
-        if name == "exposure_s":
-            self.camera.exposure_s = value
-        else:
-            object.__setattr__(self, name, value)
 
 
 def write_calibration_plan(out, rig="demo", *, depths_mm=(40.0, 80.0), board_square_mm=5.0,

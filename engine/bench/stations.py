@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import time
 
+from engine.bench.camera_passthrough import CameraPassThrough
 from engine.errors import SacError
 
 
@@ -41,7 +42,7 @@ class _Settled:
         self.inner.close()
 
 
-class _Verified:
+class _Verified(CameraPassThrough):
     """The station's ports with the frame-id check of acquisition: every frame whose card area
     is uniform (flat frames, Gray codes on the mirror regions; not the Gray code *on* the card,
     which the coaxial map needs) gets its id stamped on the card, and a capture showing
@@ -95,15 +96,6 @@ class _Verified:
         raise SacError(f"calibration frame {self.expected}: the camera still showed frame {seen} "
                        f"after {self.retakes + 1} captures; raise the bench's timing.settle_s "
                        "(sac bench check recommends one)")
-
-    def __getattr__(self, name):  # exposure_s, gain ... of the camera
-        return getattr(self.camera, name)
-
-    def __setattr__(self, name, value):
-        if name == "exposure_s":
-            self.camera.exposure_s = value
-        else:
-            object.__setattr__(self, name, value)
 
 
 def operator_stations(projector, camera, ask, *, settle_s: float = 0.0, frame_id: dict | None = None):
