@@ -137,9 +137,14 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
     return report
 
 
-def _ratio_inside(image: np.ndarray, inside: np.ndarray, valid: np.ndarray) -> float:
-    """Mean of ``image`` inside the mask over its mean elsewhere (both within ``valid``)."""
-    return float(np.mean(image[inside & valid]) / max(np.mean(image[valid & ~inside]), 1e-12))
+def _ratio_inside(image: np.ndarray, inside: np.ndarray, valid: np.ndarray) -> float | None:
+    """Mean of ``image`` inside the mask over its mean elsewhere (both within ``valid``);
+    None where the scene leaves one side empty (the screen fills the whole view), so the
+    report says the figure does not apply instead of printing a mean of nothing."""
+    here, elsewhere = image[inside & valid], image[valid & ~inside]
+    if here.size == 0 or elsewhere.size == 0:
+        return None
+    return float(np.mean(here) / max(np.mean(elsewhere), 1e-12))
 
 
 def _murky(bench_rig, calib, products, truth, seed, acquire):

@@ -4,6 +4,7 @@ import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
 from engine.demo.run import run_demo
@@ -68,3 +69,21 @@ def test_sac_demo_writes_the_contact_sheet_and_report(tmp_path):
     for name in ("contact-sheet.png", "floodlit-one-view.png", "SAP.png", "confocal-normalized.tif",
                  "confocal-plus-SAP.png", "holdout-matte.png", "lit-by-holdout.png", "direct.png"):
         assert (tmp_path / name).is_file(), name
+
+
+def test_a_ratio_with_nothing_elsewhere_is_not_a_number_of_nothing():
+    """The screen scene fills the view: 'on target over elsewhere' has no elsewhere, so the
+    report says null (it printed numpy's 'Mean of empty slice' and NaN before)."""
+    import warnings
+
+    from engine.demo.run import _ratio_inside
+
+    image = np.arange(16, dtype=float).reshape(4, 4) + 1
+    valid = np.ones((4, 4), bool)
+    inside = np.zeros((4, 4), bool)
+    inside[:2] = True
+    assert _ratio_inside(image, inside, valid) == np.mean(image[:2]) / np.mean(image[2:])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert _ratio_inside(image, valid, valid) is None
+        assert _ratio_inside(image, ~valid, valid) is None
