@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import subprocess
 import sys
 import tempfile
@@ -25,9 +26,9 @@ import cv2
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data" / "aos-f0-forest"
-if not DATA.is_dir():
-    DATA = Path("/work/shared/data/aos-f0-forest")
+# the real data beside the checkout, or where SAC_SHARED_DATA says (a checkout elsewhere)
+SHARED_DATA = Path(os.environ.get("SAC_SHARED_DATA", ROOT.parent / "shared" / "data"))
+DATA = SHARED_DATA / "aos-f0-forest"
 FOV_DEG = 50.815436217896945
 
 

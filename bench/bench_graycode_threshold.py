@@ -10,6 +10,7 @@ dim ones (max below 100 of 255, which the fixed threshold of the repository's de
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import cv2
@@ -18,9 +19,9 @@ import numpy as np
 from engine.calib.graycode import decode_gray_per_pixel, decode_gray_threshold
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data" / "structured-light-kylemcdonald" / "graycode_mannequin"
-if not DATA.is_dir():
-    DATA = Path("/work/shared/data/structured-light-kylemcdonald/graycode_mannequin")
+# the real data beside the checkout, or where SAC_SHARED_DATA says (a checkout elsewhere)
+SHARED_DATA = Path(os.environ.get("SAC_SHARED_DATA", ROOT.parent / "shared" / "data"))
+DATA = SHARED_DATA / "structured-light-kylemcdonald" / "graycode_mannequin"
 MIN_CONTRAST = 20
 
 

@@ -13,6 +13,7 @@ second difference of the unwrapped-locally phase across the fringes (rad; the no
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import cv2
@@ -21,9 +22,9 @@ import numpy as np
 from engine.calib.phaseshift import decode_phase_shift, unwrap_with_coarse
 
 ROOT = Path(__file__).resolve().parents[1]
-DATA = ROOT.parent / "shared" / "data" / "structured-light-kylemcdonald" / "threephase_zhang"
-if not DATA.is_dir():
-    DATA = Path("/work/shared/data/structured-light-kylemcdonald/threephase_zhang")
+# the real data beside the checkout, or where SAC_SHARED_DATA says (a checkout elsewhere)
+SHARED_DATA = Path(os.environ.get("SAC_SHARED_DATA", ROOT.parent / "shared" / "data"))
+DATA = SHARED_DATA / "structured-light-kylemcdonald" / "threephase_zhang"
 PERIOD = 16.0
 
 
