@@ -53,9 +53,9 @@ def build_manifest(plan: Plan, calibration: Calibration, *, rig: dict | None = N
             "frames_dir": FRAMES_DIR, "journal": JOURNAL_NAME}
 
 
-def write_json_atomic(path: Path, data: dict) -> None:
-    """Write ``data`` as JSON to a temporary file beside ``path``, fsync, then ``os.replace``."""
-    atomic.write_json(path, data, what=path.stem)
+def write_manifest(folder: Path, manifest: dict) -> None:
+    """Write ``folder``'s manifest atomically (temporary file, fsync, ``os.replace``)."""
+    atomic.write_json(Path(folder) / MANIFEST_NAME, manifest, what="manifest")
 
 
 def inside(root: Path, relative: str, *, what: str) -> Path:

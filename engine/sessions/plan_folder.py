@@ -52,5 +52,5 @@ def write_plan_folder(out, plan: Plan, calibration: Calibration,
                 image = cv2.cvtColor(image, cv2.COLOR_RGB2BGR)
             if not cv2.imwrite(str(out / mf.PROJECTOR_DIR / name), image):
                 raise SacError(f"could not write {out / mf.PROJECTOR_DIR / name}")
-    mf.write_json_atomic(out / mf.MANIFEST_NAME, manifest)
+    mf.write_manifest(out, manifest)
     return out

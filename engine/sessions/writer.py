@@ -286,7 +286,7 @@ class SessionWriter:
         """Record the completion time in the manifest once every step is written."""
         if self.complete and not self.manifest.get("completed_utc"):
             self.manifest = {**self.manifest, "completed_utc": mf.utc_now()}
-            mf.write_json_atomic(self.folder / mf.MANIFEST_NAME, self.manifest)
+            mf.write_manifest(self.folder, self.manifest)
 
     def discard(self) -> None:
         """Remove a session this writer created when not one step was written (a device that

@@ -8,7 +8,7 @@ import struct
 import pytest
 
 from engine.errors import SacError
-from engine.sessions.manifest import build_manifest, write_json_atomic
+from engine.sessions.manifest import build_manifest, write_manifest
 from engine.sessions.reader import open_session
 
 from sessions.test_sessions import (PLAN, calibration, edit_journal, read_all,  # noqa: F401
@@ -74,7 +74,7 @@ def test_manifest_calibration_with_non_finite_numbers_built_in_memory_is_refused
 def _plan_folder(tmp_path, calibration):
     folder = tmp_path / "byo"
     (folder / "frames").mkdir(parents=True)
-    write_json_atomic(folder / "manifest.json", build_manifest(PLAN, calibration, kind="plan"))
+    write_manifest(folder, build_manifest(PLAN, calibration, kind="plan"))
     return folder
 
 

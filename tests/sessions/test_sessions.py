@@ -13,7 +13,7 @@ import pytest
 from engine.base.plan import Plan
 from engine.base.ports import CapturedFrame
 from engine.errors import SacError
-from engine.sessions.manifest import build_manifest, write_json_atomic
+from engine.sessions.manifest import build_manifest, write_manifest
 from engine.sessions.reader import iter_frames, open_session, read_session
 from engine.sessions.writer import SessionWriter
 
@@ -213,7 +213,7 @@ def test_frames_from_other_software_are_read_by_name(tmp_path, calibration):
     """A plan folder whose frames/ was filled by another tool (16-bit PNG here), no journal."""
     folder = tmp_path / "byo"
     (folder / "frames").mkdir(parents=True)
-    write_json_atomic(folder / "manifest.json", build_manifest(PLAN, calibration, kind="plan"))
+    write_manifest(folder, build_manifest(PLAN, calibration, kind="plan"))
     rng = np.random.default_rng(3)
     frames = [rng.integers(0, 65535, (60, 80), dtype=np.uint16) for _ in range(len(PLAN))]
     for step, frame in zip(PLAN.steps(), frames):
