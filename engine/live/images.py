@@ -45,7 +45,7 @@ def live_images(live, *, estimator: str = "differential", camera: int | None = N
     """Rectify the live window's sums now and make the shown images.
 
     live : a :class:`~engine.live.window.LiveAccumulator`; estimator : "differential"
-    (``E1 - E0``) or "normalized" (``E1 - f F``), coaxial views corrected with ``s = 1/M``.
+    (``E1 - E0``) or "normalized" (``E1 - f F``, f realised per pixel), coaxial views corrected with ``s = 1/M``.
     sap : False skips the floodlit SAP (``sap`` is then None): a display that shows only the
     confocal image saves its passes.
     """
@@ -80,6 +80,8 @@ def images_from_rectified(r: dict, live, *, estimator: str = "differential",
             image = (image - s * F) / (1 - s)
         valid = ok & (n1 > 0) & (n0 > 0)
     else:
+        if acc._fill is None:   # the lit fraction realised at each pixel, as the accumulator's
+            f = np.where(n1 > 0, r["fx_sum"] / np.maximum(n1, 1), f).astype(np.float32)
         image = (E1 - (s + np.float32(f) * (1 - s)) * F) / (1 - s)
         valid = ok & (n1 > 0)
     image = np.where(valid, image, np.float32(0)).astype(np.float32, copy=False)

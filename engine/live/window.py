@@ -29,7 +29,7 @@ import numpy as np
 from engine.errors import SacError
 from engine.live.camera_space import (CameraSpacePlan, bin_frames, count_weights, rectify_sums,
                                       saturated_tiles)
-from engine.recon.accumulator import ConfocalAccumulator
+from engine.recon.accumulator import ConfocalAccumulator, others_lit_fraction
 from engine.recon.rectify import Linearize
 
 #: The pattern sums live in memory: a bound against plans too large for live mode.
@@ -96,7 +96,12 @@ class LiveAccumulator:
         self._diff: np.ndarray | None = None
         self._weights: dict | None = None   # count_weights of the current counts
         self._acc = ConfocalAccumulator.for_calibration(plan.calibration, camera_valid=plan.ref_valid,
-                                                        fill_fraction=fill_fraction)
+                                                        fill_fraction=fill_fraction,
+                                                        own_area_px=plan.own_area_px)
+        size = int(np.prod(plan.ref_shape_rc))
+        # each pattern's f_t as the realised fill counts it (``ConfocalAccumulator``)
+        self._others = np.array([others_lit_fraction(f * size, size, plan.own_area_px)
+                                 for f in plan.lit_fraction])
 
     @property
     def trial_count(self) -> int:
@@ -257,7 +262,14 @@ class LiveAccumulator:
                 r[name] += offset
             r["Sa"] *= gain
             r["Sa"] += offset * np.float32(self._count)
-        return {**r, **counts, "N": self._count, "lit_sum": self._lit_sum}
+        return {**r, **counts, "N": self._count, "lit_sum": self._lit_sum, "fx_sum": self.fx_sum()}
+
+    def fx_sum(self) -> np.ndarray:
+        """(rows, cols) float64 ``sum_t m_t f_t`` over the trials in the sums (the realised
+        fill's numerator), formed from the per-pattern trial counts: exact in a sliding window."""
+        return np.tensordot(self._per_pattern * self._others,
+                            self.plan.ref_extract.reshape(self.plan.pattern_count, -1),
+                            axes=1).reshape(self.plan.ref_shape_rc)
 
     def accumulator(self) -> ConfocalAccumulator:
         """A :class:`ConfocalAccumulator` holding the window's sums rectified now (every
@@ -267,7 +279,7 @@ class LiveAccumulator:
         acc.camera_valid = r["valid"]
         acc.load_sums(S1=r["E1"] * self._n1, S0=r["E0"] * self._n0, Sa=r["Sa"], n1=self._n1,
                       n0=self._n0, trials=self._count, lit_sum=self._lit_sum,
-                      saturated=r["saturated"])
+                      saturated=r["saturated"], fx_sum=r["fx_sum"])
         return acc
 
 def affine_response(calibration) -> tuple[float, float] | None:

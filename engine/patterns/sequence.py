@@ -50,6 +50,12 @@ class PatternSequence:
     def __len__(self) -> int:
         return self._trials
 
+    @property
+    def own_area_px(self) -> float:
+        """Pixels lit together with an extracted pixel by construction: its tile (tiled
+        families), else none; what the realised fill leaves out of each trial's lit fraction."""
+        return float(self.grid.tile_px) ** 2 if self.grid is not None else 0.0
+
     def _check(self, t: int) -> int:
         if not 0 <= t < self._trials:
             raise SacError(f"trial {t} is out of range for a sequence of {self._trials} trials")

@@ -64,7 +64,7 @@ class ConfocalListener:
             # f from the masks as lit, per pixel (the nominal fill is only the design's aim),
             # leaving out each pixel's own tile
             self.calibration, camera_valid=self.plan.valid,
-            own_area_px=float(patterns.params.get("tile_px", 0)) ** 2 if patterns.grid is not None else 0.0)
+            own_area_px=patterns.own_area_px)
         self.stream = TrialStream(self.plan, self.accumulator, linearize=camera_linearizer(calibration),
                                   workers=workers)
         self.floodlit_views: np.ndarray | None = None

@@ -37,6 +37,13 @@ from engine.recon.estimate import Estimate, make_estimate
 _FLOODLIT_SOURCES = ("auto", "measured", "synthesized")
 
 
+def others_lit_fraction(lit_count: float, size: int, own_area_px: float) -> float:
+    """The lit fraction ``f_t`` of a trial as an extracted pixel's off-plane light sees it: the
+    trial's lit pixels less the pixel's own tile (``own_area_px``, lit whenever the pixel is
+    extracted), over the grid less that tile."""
+    return max(float(lit_count) - own_area_px, 0.0) / (size - own_area_px)
+
+
 def _as_mask(mask, shape_rc, what: str) -> np.ndarray:
     mask = np.asarray(mask)
     if mask.shape != tuple(shape_rc):
@@ -199,8 +206,7 @@ class ConfocalAccumulator:
         if saturated is not None:
             self._sat_trials |= saturated
         count = float(np.count_nonzero(masks.lit))
-        others = max(count - self._own_area, 0.0) / (masks.lit.size - self._own_area)
-        self._fx_sum += others * masks.extract
+        self._fx_sum += others_lit_fraction(count, masks.lit.size, self._own_area) * masks.extract
         self._lit_sum += count / masks.lit.size
         self._trials += 1
 
@@ -281,6 +287,10 @@ class ConfocalAccumulator:
             return self._fill
         self._require_trials("the fill fraction")
         return self._lit_sum / self._trials
+
+    @property
+    def own_area_px(self) -> float:
+        return self._own_area
 
     @property
     def has_floodlit(self) -> bool:

@@ -192,3 +192,34 @@ def test_narrow_pattern_sums_of_a_12_bit_camera_are_exact_and_widen_when_needed(
     batch.add_trial(hot, 0)
     for name in ("Sa", "S1", "S0"):
         np.testing.assert_array_equal(window.camera_sums()[name], batch.camera_sums()[name])
+
+
+def test_live_uses_the_lit_fraction_realised_at_each_pixel_as_offline_does(rig):
+    """Pseudo-random trials light unequal fractions: live and offline reconstructions of the
+    same frames use the same per-pixel fill, so their normalised images agree inside tiles."""
+    from engine.live.images import live_images
+
+    cal, _ = rig
+    patterns = generate("pseudo-random", shape_rc=cal.ref_shape_rc, trials=12, tile_px=12,
+                        margin_px=2, seed=3, grid_offsets="fixed")
+    masks = [patterns.trial(p) for p in range(len(patterns))]
+    assert np.ptp([lit.mean() for lit, _ in masks]) > 0.1    # the fill varies from trial to trial
+    plan = plan_rectification(cal)
+    offline = TrialStream(plan, ConfocalAccumulator.for_calibration(
+        cal, camera_valid=plan.valid, own_area_px=patterns.own_area_px), workers=1)
+    live = LiveAccumulator(plan_camera_space(cal, patterns), window=12)
+    for p, frame in enumerate(smooth_frames(cal, 12, noise=30)):
+        offline.add_trial(frame, lit=masks[p][0], extract=masks[p][1])
+        live.add_trial(frame, p)
+    acc, ref = live.accumulator(), offline.accumulator
+    fill = ref.realised_fill()
+    np.testing.assert_allclose(acc.realised_fill(), fill, rtol=1e-12)
+    seen = ref.n1 > 0
+    assert np.abs(fill[seen] - ref.fill_fraction).max() > 0.03   # not the mean lit fraction
+    mine, theirs = acc.normalized(floodlit="synthesized"), ref.normalized(floodlit="synthesized")
+    inside = interior(masks)[None] & mine.valid & theirs.valid
+    level = theirs.image[inside].std()
+    np.testing.assert_allclose(mine.image[inside], theirs.image[inside], rtol=0, atol=1e-3 * level + 1)
+    shown = live_images(live, estimator="normalized")
+    np.testing.assert_allclose(shown.views.image, mine.image, rtol=1e-4, atol=1e-2)
+    offline.close()
