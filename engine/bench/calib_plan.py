@@ -6,7 +6,8 @@ shows: each frame (``projector/<name>.png``), its frame id, the station it is sh
 screen or the board at a depth, which the operator sets up before the group) and the camera
 exposure (as a factor of the base exposure). Because no frame depends on a capture, the same
 frames serve any bench built to that design. The operator, or any capture software, shows
-the frames in order and saves each capture as ``frames/<name>.tiff`` (or PNG);
+the frames in order and saves each capture as ``frames/<name>.tiff`` (or PNG, or the camera's
+RAW file, decoded linearly as the folder camera does);
 ``plan_stations`` then replays the folder to the unchanged procedure, which checks that each
 frame it shows is the plan's next one. See docs/calibration.md.
 """
@@ -23,6 +24,7 @@ from engine.errors import SacError
 
 SCHEMA, VERSION = "sac-calibration-plan", 1
 PROJECTOR_DIR, FRAMES_DIR, MANIFEST = "projector", "frames", "manifest.json"
+# TIFF/PNG as stored; camera RAW (engine.devices.raw_linear.RAW_SUFFIXES) is accepted too
 CAPTURE_SUFFIXES = (".tiff", ".tif", ".png")
 
 
@@ -102,7 +104,9 @@ def write_calibration_plan(out, rig="demo", *, depths_mm=(40.0, 80.0), board_squ
                 "camera": {"base_exposure_s": state["base_s"],
                            "format": list(layout.camera_format.array_shape),
                            "dtype": layout.camera_format.dtype},
-                "save_captures_as": "frames/<name>.tiff (16-bit TIFF or PNG, unscaled sensor codes)",
+                "save_captures_as": ("frames/<name>.tiff (16-bit TIFF or PNG, unscaled sensor codes), "
+                                     "or the camera RAW file (e.g. <name>.CR2; its half-size "
+                                     "green image must be the rig camera's frame)"),
                 "frames": counter[0], "groups": groups}
     write_json(out / MANIFEST, manifest, what="calibration plan")
     return manifest, calibration
@@ -116,12 +120,15 @@ def read_calibration_plan(folder) -> dict:
 
 
 def capture_path(folder, name: str) -> Path | None:
-    """The capture saved for frame ``name`` (any accepted suffix), or None."""
+    """The capture saved for frame ``name`` (TIFF/PNG first, else camera RAW), or None."""
+    from engine.devices.raw_linear import is_raw_path
+
     for suffix in CAPTURE_SUFFIXES:
         path = Path(folder) / FRAMES_DIR / f"{name}{suffix}"
         if path.is_file():
             return path
-    return None
+    raws = sorted(p for p in (Path(folder) / FRAMES_DIR).glob(f"{name}.*") if is_raw_path(p))
+    return raws[0] if raws else None
 
 
 class _Replay:
@@ -151,7 +158,6 @@ class _Replay:
 
     def capture(self, *, timeout_s: float = 5.0):
         from engine.base.ports import CapturedFrame
-        from engine.devices.folder_camera import read_image_file
 
         name = self.current["name"]
         want = self.current["exposure_factor"] * self.base_s
@@ -162,12 +168,25 @@ class _Replay:
         if path is None:
             raise SacError(f"capture of frame {name} missing: save it as "
                            f"{self.folder / FRAMES_DIR / name}.tiff")
-        image = read_image_file(path)
+        image = read_capture(path, self.fmt)
         if image.shape != tuple(self.fmt.shape_rc) or image.dtype != np.dtype(self.fmt.dtype):
             raise SacError(f"{path.name}: {image.shape[1]}x{image.shape[0]} {image.dtype}, the "
                            f"rig's camera gives {self.fmt.shape_rc[1]}x{self.fmt.shape_rc[0]} "
                            f"{self.fmt.dtype}")
         return CapturedFrame(image[None], 0.0, self.exposure_s, source_path=str(path))
+
+
+def read_capture(path, fmt) -> np.ndarray:
+    """A saved capture in the camera format ``fmt``'s codes: TIFF/PNG as stored, camera RAW
+    decoded linearly by the folder camera's decoder (half-size green) and scaled to the
+    format's white level (``engine.devices.raw_linear.codes_from_linear``)."""
+    from engine.devices.folder_camera import decode_capture_file
+    from engine.devices.raw_linear import codes_from_linear
+
+    image, meta = decode_capture_file(path, mode="green")
+    if meta["decoded"] == "raw-linear":
+        image = codes_from_linear(image, white_level=fmt.saturation_level, dtype=fmt.dtype)
+    return image
 
 
 def plan_stations(folder):

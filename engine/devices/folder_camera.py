@@ -28,7 +28,7 @@ from engine.devices.raw_linear import (MODES, decode_raw_linear, decode_raw_line
 from engine.errors import SacError
 from engine.imageio import read_image
 
-__all__ = ["FolderCamera", "decode_raw_linear", "read_image_file"]
+__all__ = ["FolderCamera", "decode_capture_file", "decode_raw_linear", "read_image_file"]
 
 JPEG_SUFFIXES = frozenset({".jpg", ".jpeg"})
 IMAGE_SUFFIXES = frozenset({".tif", ".tiff", ".png"}) | JPEG_SUFFIXES
@@ -184,16 +184,29 @@ class FolderCamera(OpenedInWith):
             time.sleep(min(self.poll_s, max(deadline - now, 0.0) + 1e-3))
 
     def _decode(self, path: Path) -> tuple[np.ndarray, dict]:
-        meta = {"file_name": path.name, "file_size": os.path.getsize(path), "mode": self.mode}
-        if is_raw_path(path):
-            image, levels = decode_raw_linear_with_levels(path, mode=self.mode)
-            meta.update(levels, decoded="raw-linear")
-        else:
-            image = read_image_file(path, colour=self.mode == "demosaic")
-            meta.update(decoded="as-stored")
-            if path.suffix.lower() in JPEG_SUFFIXES:
-                meta.update(linear=False)
-                if not self._warned_jpeg and self.warn is not None:
-                    self.warn(JPEG_WARNING.format(name=path.name))
-                self._warned_jpeg = True
+        image, meta = decode_capture_file(path, mode=self.mode)
+        if meta.get("linear") is False:
+            if not self._warned_jpeg and self.warn is not None:
+                self.warn(JPEG_WARNING.format(name=path.name))
+            self._warned_jpeg = True
         return image, meta
+
+
+def decode_capture_file(path, *, mode: str = "green") -> tuple[np.ndarray, dict]:
+    """One captured file as the folder camera delivers it, and its metadata.
+
+    Camera RAW is decoded linearly (``mode`` as in :class:`FolderCamera`: float32, black 0,
+    white 1); TIFF/PNG/JPEG as stored (grey for "green", RGB for "demosaic"), JPEG with
+    ``meta["linear"] = False``. Raises ``SacError`` naming the file when it cannot be read.
+    """
+    path = Path(path)
+    meta = {"file_name": path.name, "file_size": os.path.getsize(path), "mode": mode}
+    if is_raw_path(path):
+        image, levels = decode_raw_linear_with_levels(path, mode=mode)
+        meta.update(levels, decoded="raw-linear")
+    else:
+        image = read_image_file(path, colour=mode == "demosaic")
+        meta.update(decoded="as-stored")
+        if path.suffix.lower() in JPEG_SUFFIXES:
+            meta.update(linear=False)
+    return image, meta

@@ -144,3 +144,12 @@ def _demosaic(raw) -> np.ndarray:
                           # LibRaw otherwise lowers the white level to the data maximum.
                           adjust_maximum_thr=0.0)
     return rgb.astype(np.float32) / np.float32(65535.0)
+
+
+def codes_from_linear(image: np.ndarray, *, white_level: int, dtype: str = "uint16") -> np.ndarray:
+    """A linear RAW image (black 0, white 1) as the sensor codes of a camera format: black at
+    0 and white at ``white_level``, rounded and clipped to [0, white_level]. Offline calibration
+    reads RAW captures this way, so that its thresholds (Gray-code contrast, saturation, the
+    black level it measures) are in the same codes as for a TIFF of the same exposure."""
+    codes = np.rint(np.asarray(image, np.float64) * float(white_level))
+    return np.clip(codes, 0, float(white_level)).astype(dtype)

@@ -87,3 +87,44 @@ def test_a_missing_capture_is_one_line_naming_it(filled, tmp_path):
     assert result.returncode == 2 and result.stderr.count("\n") == 1
     assert f"1 of {manifest['frames']} captures missing" in result.stderr and name in result.stderr
     assert not (tmp_path / "c.json").exists()
+
+
+def test_a_raw_capture_is_read_as_the_raw_folder_camera_decodes_it(shared_data, tmp_path):
+    """A RAW capture becomes the folder camera's linear frame in the rig camera's codes."""
+    import shutil
+
+    from engine.base.frames import FrameFormat
+    from engine.bench.calib_plan import read_capture
+    from engine.devices.folder_camera import FolderCamera
+
+    raw = tmp_path / "000007.KDC"
+    shutil.copy(shared_data / "raw-kodak-dc50/RAW_KODAK_DC50.KDC", raw)
+    with FolderCamera(tmp_path, include_existing=True, stable_s=0.0) as camera:
+        linear = camera.capture(timeout_s=5).image[0]
+    fmt = FrameFormat(1, linear.shape, "uint16", white_level=4095)
+    codes = read_capture(raw, fmt)
+    assert codes.dtype == np.uint16 and codes.shape == linear.shape
+    # the same frame: codes / white is the folder camera's linear image, to rounding
+    inside = (linear >= 0) & (linear <= 1)
+    assert inside.mean() > 0.99
+    err = np.abs(codes[inside] / 4095.0 - linear[inside])
+    assert err.max() <= 0.5 / 4095 + 1e-7, err.max()
+    assert codes.max() > 1000  # the picture's light, not a black frame
+
+
+def test_a_corrupt_raw_capture_is_one_line_naming_it(filled, tmp_path):
+    import shutil
+
+    folder, manifest, _ = filled
+    copy = tmp_path / "copy"
+    (copy / FRAMES_DIR).mkdir(parents=True)
+    shutil.copy(folder / "manifest.json", copy / "manifest.json")
+    first = manifest["groups"][0]["frames"][0]["name"]
+    for path in (folder / FRAMES_DIR).iterdir():  # links: 224 frames need not be copied
+        if path.stem != first:
+            (copy / FRAMES_DIR / path.name).symlink_to(path)
+    (copy / FRAMES_DIR / f"{first}.NEF").write_bytes(b"\x00not a raw file" * 64)
+    result = sac("calibrate", "--from", copy, "--out", tmp_path / "c.json", "--quiet")
+    assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr
+    assert f"{first}.NEF" in result.stderr and "could not be read" in result.stderr
+    assert not (tmp_path / "c.json").exists()
