@@ -7,8 +7,9 @@ comes from a callable ``frame_for_step(step) -> (count, rows, cols)`` that the c
 (the pattern engine's compose function), so the plan stays JSON-ready.
 
 Order: the optional ``dark`` step (every projector off), the optional ``floodlit`` step (every
-projector fully on), the optional ``coaxial`` step (only the projector coaxial with the camera
-on, for the measured coaxial share), then ``trials`` coded trials.
+projector fully on), the optional ``coaxial`` probe (only the projector coaxial with the central
+camera on, for its measured coaxial share) or one probe per listed virtual projector (each
+camera coaxial with it then has its own measured share), then ``trials`` coded trials.
 
 The focal plane (depth, tilt) is the plan's own field, ``Plan.focal_plane``: every writer builds
 it with :meth:`Plan.for_patterns` and every reader (the sequencer's frames, the live listener,
@@ -40,6 +41,16 @@ def _focal_values(plane: FocalPlane) -> tuple:
     return tuple(getattr(plane, k) for k in FOCAL_FIELDS)
 
 
+def _coaxial_field(value):
+    """The plan's ``coaxial`` as read from JSON: a bool, or a list of projector indices."""
+    if isinstance(value, list):
+        return tuple(value)
+    if not isinstance(value, bool):
+        raise SacError(f"plan: 'coaxial' must be true/false or a list of virtual projector "
+                       f"indices, got {value!r}")
+    return value
+
+
 @dataclass(frozen=True)
 class Step:
     """One show-and-capture step.
@@ -50,22 +61,30 @@ class Step:
     kind : "dark" | "floodlit" | "coaxial" | "trial".
     trial : the trial number for ``kind == "trial"``, else None.
     frame_id : the id stamped into the projector frame (``index mod 2 ** id_bits``).
+    projector : the virtual projector a per-projector coaxial probe lights, else None.
     """
 
     index: int
     kind: str
     trial: int | None
     frame_id: int
+    projector: int | None = None
 
     @property
     def name(self) -> str:
-        """File stem of the step's frames: ``000003_trial_0001``, ``000000_floodlit``."""
+        """File stem of the step's frames: ``000003_trial_0001``, ``000000_floodlit``,
+        ``000002_coaxial_proj05`` (the probe of virtual projector 5)."""
         stem = f"{self.index:06d}_{self.kind}"
+        if self.projector is not None:
+            return f"{stem}_proj{self.projector:02d}"
         return stem if self.trial is None else f"{stem}_{self.trial:04d}"
 
     def to_dict(self) -> dict:
-        return {"index": self.index, "kind": self.kind, "trial": self.trial,
+        data = {"index": self.index, "kind": self.kind, "trial": self.trial,
                 "frame_id": self.frame_id}
+        if self.projector is not None:
+            data["projector"] = self.projector
+        return data
 
 
 @dataclass(frozen=True)
@@ -76,7 +95,9 @@ class Plan:
     ----------
     trials : number of coded trials.
     pattern : JSON-ready pattern parameters (kind, tile_px, margin_px, seed ...).
-    dark, floodlit, coaxial : whether those steps come before the trials.
+    dark, floodlit : whether those steps come before the trials.
+    coaxial : False (no probe), True (one probe: the projector coaxial with the central
+        camera) or a tuple of virtual projector indices, one probe step each, in that order.
     id_bits : bits of the frame-id code (ids wrap modulo ``2 ** id_bits``).
     dlp : None (one projector frame per step), or ``{"order": NAME}`` when a DLP in
         pattern-sequence mode plays the steps as bit-planes, 24 per packed frame: step i is
@@ -89,14 +110,14 @@ class Plan:
     pattern: dict = field(default_factory=dict)
     dark: bool = False
     floodlit: bool = True
-    coaxial: bool = False
+    coaxial: bool | tuple[int, ...] = False
     id_bits: int = 10
     dlp: dict | None = None
     focal_plane: FocalPlane = FocalPlane()
 
     @staticmethod
     def for_patterns(patterns, *, focal_plane: FocalPlane = FocalPlane(), dark: bool = False,
-                     floodlit: bool = True, coaxial: bool = False, id_bits: int = 10,
+                     floodlit: bool = True, coaxial: bool | tuple[int, ...] = False, id_bits: int = 10,
                      dlp: dict | None = None) -> "Plan":
         """The plan of a pattern sequence (one trial per pattern, its ``params`` recorded)
         composed for ``focal_plane``."""
@@ -118,6 +139,13 @@ class Plan:
                                      or self.dlp["order"] not in DLP_ORDERS):
             raise SacError(f"plan: 'dlp' must be {{\"order\": one of {', '.join(DLP_ORDERS)}}}, "
                            f"got {self.dlp!r}")
+        coaxial = self.coaxial
+        if not isinstance(coaxial, bool) and not (
+                isinstance(coaxial, tuple) and coaxial and len(set(coaxial)) == len(coaxial)
+                and all(isinstance(j, int) and not isinstance(j, bool) and 0 <= j < 4096
+                        for j in coaxial)):
+            raise SacError(f"plan: 'coaxial' must be true/false or a list of distinct virtual "
+                           f"projector indices, got {coaxial!r}")
         if set(OLD_FOCAL_PARAMS) & set(self.pattern):
             raise SacError("the focal plane is the plan's focal_plane, not a pattern parameter")
         plane = self.focal_plane
@@ -127,9 +155,17 @@ class Plan:
                            f"grid centre), got {plane!r}")
 
     @property
-    def _head(self) -> tuple[str, ...]:
-        return tuple(k for k, on in (("dark", self.dark), ("floodlit", self.floodlit),
-                                     ("coaxial", self.coaxial)) if on)
+    def _head(self) -> tuple[tuple[str, int | None], ...]:
+        """(kind, projector) of the steps before the trials."""
+        probes = (((("coaxial", None),) if self.coaxial else ())
+                  if isinstance(self.coaxial, bool) else tuple(("coaxial", j) for j in self.coaxial))
+        return ((("dark", None),) if self.dark else ()) + \
+            ((("floodlit", None),) if self.floodlit else ()) + probes
+
+    @property
+    def head_count(self) -> int:
+        """Steps before the trials."""
+        return len(self._head)
 
     def __len__(self) -> int:
         return len(self._head) + self.trials
@@ -141,7 +177,8 @@ class Plan:
         head = self._head
         fid = index % (2 ** self.id_bits)
         if index < len(head):
-            return Step(index, head[index], None, fid)
+            kind, projector = head[index]
+            return Step(index, kind, None, fid, projector)
         return Step(index, "trial", index - len(head), fid)
 
     def steps(self, start: int = 0) -> Iterator[Step]:
@@ -151,13 +188,17 @@ class Plan:
 
     def summary(self) -> dict:
         """Counts per kind, as written in a session manifest."""
-        counts = {k: 1 for k in self._head}
+        counts = {}
+        for kind, _ in self._head:
+            counts[kind] = counts.get(kind, 0) + 1
         counts["trial"] = self.trials
         return {"steps": len(self), "counts": counts}
 
     def to_dict(self) -> dict:
         data = {"schema": PLAN_SCHEMA, "trials": self.trials, "dark": self.dark,
-                "floodlit": self.floodlit, "coaxial": self.coaxial, "id_bits": self.id_bits,
+                "floodlit": self.floodlit,
+                "coaxial": self.coaxial if isinstance(self.coaxial, bool) else list(self.coaxial),
+                "id_bits": self.id_bits,
                 "pattern": self.pattern,
                 "focal_plane": dict(zip(FOCAL_FIELDS, _focal_values(self.focal_plane))),
                 **self.summary()}
@@ -187,7 +228,7 @@ class Plan:
                 plane = FocalPlane(depth_mm, rows_deg, cols_deg)
             plan = Plan(int(data["trials"]), pattern,
                         bool(data.get("dark", False)), bool(data.get("floodlit", True)),
-                        bool(data.get("coaxial", False)), int(data.get("id_bits", 10)),
+                        _coaxial_field(data.get("coaxial", False)), int(data.get("id_bits", 10)),
                         data.get("dlp"), plane)
         except KeyError as exc:
             raise SacError(f"plan is missing field {exc.args[0]!r}") from None

@@ -44,8 +44,11 @@ def add_pattern_arguments(p) -> None:
     p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="pattern (and simulated noise) seed")
     p.add_argument("--dark", action="store_true", help="add a dark step before the trials")
     p.add_argument("--no-floodlit", action="store_true", help="omit the floodlit step")
-    p.add_argument("--coaxial", action="store_true",
-                   help="add the coaxial-projector probe step (measured coaxial share)")
+    p.add_argument("--coaxial", nargs="?", const="central", default=None, choices=("central", "all"),
+                   help="add coaxial probe steps (only one virtual projector lit: the measured "
+                        "coaxial share): of the central camera's projector (plain --coaxial), or "
+                        "one per virtual projector with a coaxial camera (--coaxial all), so "
+                        "every coaxial camera uses its own share")
 
 
 def add_device_options(p) -> None:
@@ -84,6 +87,19 @@ def _grid_offsets(args) -> dict:
     return {"grid_offsets": choice} if choice is not None and args.pattern in TILED else {}
 
 
+def coaxial_steps(choice, calibration):
+    """The plan's ``coaxial`` for ``--coaxial``: None/False none, "central" (or True, as older
+    sweeps recorded it) the central camera's probe, "all" one probe per coaxial projector."""
+    if choice == "all":
+        from engine.pipeline.frames import probe_projectors
+
+        projectors = probe_projectors(calibration)
+        if not projectors:
+            raise SacError("--coaxial all: no camera of the calibration is coaxial with a projector")
+        return projectors
+    return choice in ("central", True)
+
+
 def plan_from_args(args, calibration):
     """(Plan, PatternSequence, frame_for_step) for the pattern options on ``calibration``."""
     from engine.base.plan import Plan
@@ -95,7 +111,8 @@ def plan_from_args(args, calibration):
                         seed=args.seed, **_grid_offsets(args))
     focal_plane = FocalPlane(float(args.depth_mm), *parse_tilt(getattr(args, "tilt", None)))
     plan = Plan.for_patterns(patterns, focal_plane=focal_plane, dark=args.dark,
-                             floodlit=not args.no_floodlit, coaxial=args.coaxial,
+                             floodlit=not args.no_floodlit,
+                             coaxial=coaxial_steps(args.coaxial, calibration),
                              id_bits=int(calibration.frame_id.get("bits", 10)))
     return plan, patterns, frames_for_plan(plan, calibration, patterns)
 

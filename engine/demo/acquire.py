@@ -8,7 +8,7 @@ from engine.base.plan import Plan
 from engine.devices.simulated import SimulatedRig
 from engine.geometry.plane_induced import FocalPlane
 from engine.patterns import generate
-from engine.pipeline.frames import PlanFrames
+from engine.pipeline.frames import PlanFrames, probe_projectors
 from engine.pipeline.listener import ConfocalListener, camera_linearizer
 from engine.pipeline.run import run_in_memory
 from engine.recon.rectify import plan_rectification, rectify
@@ -16,15 +16,18 @@ from engine.recon.rectify import plan_rectification, rectify
 
 def confocal_run(rig: SimulatedRig, calibration, *, family: str, trials: int | None, tile_px: int,
                  margin_px: int, seed: int = 0, depth_mm: float = 0.0, fill: float = 0.5,
-                 coaxial_probe: bool = False, tilt_deg=(0.0, 0.0), progress=None,
+                 coaxial_probe: bool | str = False, tilt_deg=(0.0, 0.0), progress=None,
                  **options) -> ConfocalListener:
-    """Floodlit step (and optionally the coaxial probe of the central camera) plus ``trials``
+    """Floodlit step (and optionally the coaxial probe of the central camera, or with
+    ``coaxial_probe="all"`` one per coaxial virtual projector) plus ``trials``
     coded trials, fed to a fresh ``ConfocalListener``, focused on the plane ``depth_mm`` tilted
     by ``tilt_deg`` (rows, cols degrees); ``progress(done, total)`` after each step."""
     patterns = generate(family, shape_rc=calibration.ref_shape_rc, trials=trials, tile_px=tile_px,
                         margin_px=margin_px, fill=fill, seed=seed, **options)
     plan = Plan.for_patterns(patterns, focal_plane=FocalPlane(float(depth_mm), *map(float, tilt_deg)),
-                             floodlit=True, coaxial=coaxial_probe)
+                             floodlit=True,
+                             coaxial=probe_projectors(calibration) if coaxial_probe == "all"
+                             else bool(coaxial_probe))
     listener = ConfocalListener(calibration, patterns, focal_plane=plan.focal_plane)
     rig.camera.open()
     done = [0]

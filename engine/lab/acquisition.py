@@ -42,6 +42,8 @@ class LabProgress:
     trials_done, trials_total : coded (pattern) trials written of the plan's trials.
     eta_s : seconds left from this run's rate (None before the rate is known).
     state : the sequencer's state ("idle", "running", "paused", "done", ...).
+    probes : the virtual projector of each per-projector coaxial probe in ``head``, in order
+        (empty for none or the single probe of the central camera).
     """
 
     done: int
@@ -51,16 +53,23 @@ class LabProgress:
     trials_total: int
     eta_s: float | None
     state: str
+    probes: tuple[int, ...] = ()
 
     @property
     def floodlit_done(self) -> bool:
         return any(kind == "floodlit" and written for kind, written in self.head)
 
     def text(self) -> str:
-        """``"running: floodlit done, trial 5 of 16 (6 of 17 steps), ETA 3.2 s"``."""
+        """``"running: floodlit done, trial 5 of 16 (6 of 17 steps), ETA 3.2 s"``; per-projector
+        probes as ``"coaxial probes 3 of 16 (next: projector 3)"``."""
         names = {"dark": "dark frame", "floodlit": "floodlit", "coaxial": "coaxial probe"}
         head = "".join(f"{names.get(kind, kind)} {'done' if written else 'pending'}, "
-                       for kind, written in self.head)
+                       for kind, written in self.head if not (kind == "coaxial" and self.probes))
+        if self.probes:
+            done = [written for kind, written in self.head if kind == "coaxial"]
+            pending = [j for j, written in zip(self.probes, done) if not written]
+            head += (f"coaxial probes {sum(done)} of {len(done)}"
+                     f"{f' (next: projector {pending[0]})' if pending else ''}, ")
         eta = "" if self.eta_s is None or self.state != "running" else f", ETA {self.eta_s:.1f} s"
         return (f"{self.state}: {head}trial {self.trials_done} of {self.trials_total} "
                 f"({self.done} of {self.total} steps){eta}")
@@ -79,6 +88,7 @@ class LabAcquisition:
     options : sequencer options.
     estimator : the estimator of the confocal + SAP product.
     products_interval_s : least time between two live product updates.
+    coaxial : the plan's coaxial probes (``Plan.coaxial``: False, True or projector indices).
 
     Attributes
     ----------
@@ -97,7 +107,7 @@ class LabAcquisition:
                  projector, camera, depth_mm: float = 0.0, tilt_deg=(0.0, 0.0),
                  options: AcquisitionOptions = AcquisitionOptions(),
                  estimator: str = "normalized", products_interval_s: float = 0.25,
-                 fsync: bool = True):
+                 fsync: bool = True, coaxial=False):
         self.depth_mm = float(depth_mm)
         calibration.relative_depth(self.depth_mm)  # refuses a plane at or behind the cameras
         self.calibration, self.patterns, self.estimator = calibration, patterns, estimator
@@ -106,7 +116,7 @@ class LabAcquisition:
         focal_plane = FocalPlane(self.depth_mm, float(tilt_deg[0]), float(tilt_deg[1]))
         calibration.at_depth(self.depth_mm, tilt_rows_deg=focal_plane.tilt_rows_deg,
                              tilt_cols_deg=focal_plane.tilt_cols_deg)  # refuses a tilt too far
-        plan = Plan.for_patterns(patterns, focal_plane=focal_plane, floodlit=True)
+        plan = Plan.for_patterns(patterns, focal_plane=focal_plane, floodlit=True, coaxial=coaxial)
         # One rectification thread: the camera thread and the writer already take a core, and
         # a second rectifier only competes with the GUI thread (bench_gui: no slower run).
         self.listener = ConfocalListener(calibration, patterns, focal_plane=plan.focal_plane, workers=1)
@@ -155,12 +165,14 @@ class LabAcquisition:
         """The run's progress by step kind (any thread)."""
         plan, progress = self.writer.plan, self.progress
         done = progress.done if progress is not None else self.steps_done
-        head = len(plan) - plan.trials
+        head = plan.head_count
+        steps = [plan.step(i) for i in range(head)]
         return LabProgress(done=done, total=len(plan),
-                           head=tuple((plan.step(i).kind, done > i) for i in range(head)),
+                           head=tuple((step.kind, done > i) for i, step in enumerate(steps)),
                            trials_done=max(0, done - head), trials_total=plan.trials,
                            eta_s=progress.eta_s if progress is not None else None,
-                           state=self.state)
+                           state=self.state,
+                           probes=tuple(s.projector for s in steps if s.projector is not None))
 
     def convergence_points(self) -> np.ndarray:
         """(n, 2) float64 rows ``(trials, change)``, one per coded trial so far: ``change`` is

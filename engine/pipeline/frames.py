@@ -14,11 +14,29 @@ from engine.pipeline.products import linear_light_codes
 from engine.projection.compose import compose_projector_frame, warp_to_region
 
 
+def probe_projectors(calibration: Calibration) -> tuple[int, ...]:
+    """The virtual projectors some camera is coaxial with (one probe step each measures every
+    coaxial camera's own share), in projector order."""
+    return tuple(sorted({c.coaxial_with for c in calibration.cameras if c.coaxial_with is not None}))
+
+
+def probed_cameras(calibration: Calibration, projector: int) -> list[int]:
+    """The cameras coaxial with virtual projector ``projector`` (what its probe measures)."""
+    if not 0 <= projector < len(calibration.projectors):
+        raise SacError(f"coaxial probe of projector {projector}: the calibration has "
+                       f"{len(calibration.projectors)} virtual projectors")
+    cameras = [k for k, c in enumerate(calibration.cameras) if c.coaxial_with == projector]
+    if not cameras:
+        raise SacError(f"coaxial probe of projector {projector}: no camera is coaxial with it")
+    return cameras
+
+
 class PlanFrames:
     """``frame_for_step(step)``: the physical projector frame of a plan step.
 
     dark: all off; floodlit: every virtual projector fully on (inside its region); coaxial: only
-    the projector coaxial with ``probe_camera`` on (default: the central camera); trial t:
+    the step's projector on (a per-projector probe), or else the projector coaxial with
+    ``probe_camera`` (default: the central camera); trial t:
     pattern t's lit image. Everything is
     composed for the plan's ``focal_plane`` (``Calibration.at_plane``) and stamped with the step's
     frame-id code when the rig has a frame-id patch, checked or not, so the recorded frames do
@@ -46,9 +64,12 @@ class PlanFrames:
             frame = np.zeros_like(self._buffer)
         elif step.kind == "coaxial":
             frame = np.zeros_like(self._buffer)
-            coaxial = self.calibration.cameras[self.probe_camera].coaxial_with
+            coaxial = step.projector
             if coaxial is None:
-                raise SacError(f"camera {self.probe_camera} has no coaxial projector to probe")
+                coaxial = self.calibration.cameras[self.probe_camera].coaxial_with
+                if coaxial is None:
+                    raise SacError(f"camera {self.probe_camera} has no coaxial projector to probe")
+            probed_cameras(self.calibration, coaxial)  # refuses a projector without one
             device = self.calibration.projectors[coaxial]
             row0, col0, rows, cols = device.region_rc
             frame[device.physical_index, row0:row0 + rows, col0:col0 + cols] = \

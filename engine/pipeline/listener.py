@@ -10,6 +10,7 @@ from engine.calib.structure import Calibration
 from engine.errors import SacError
 from engine.geometry.plane_induced import FocalPlane
 from engine.patterns.sequence import PatternSequence
+from engine.pipeline.frames import probed_cameras
 from engine.recon.accumulator import ConfocalAccumulator
 from engine.recon.rectify import plan_rectification, rectify
 from engine.recon.stream import TrialStream
@@ -92,7 +93,9 @@ class ConfocalListener:
         elif step.kind == "floodlit":
             self.floodlit_views = self.stream.add_floodlit(frames).copy()
         elif step.kind == "coaxial":
-            self.stream.add_coaxial_probe(frames, views=[self.probe_camera])
+            views = ([self.probe_camera] if step.projector is None
+                     else probed_cameras(self.calibration, step.projector))
+            self.stream.add_coaxial_probe(frames, views=views)
         elif step.kind == "dark":
             self.dark_views = self._rectify_only(frames)
         else:

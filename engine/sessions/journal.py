@@ -20,7 +20,7 @@ from engine.storage.json_reader import parse_json
 
 ENTRY_FIELDS = {"step", "kind", "trial", "frame_id", "files", "bytes", "crc32", "format",
                 "shape", "dtype", "raw_mode", "seen_id", "attempts", "timestamp_s",
-                "exposure_s", "gain", "written_utc", "meta"}
+                "exposure_s", "gain", "written_utc", "meta", "projector"}
 REQUIRED_FIELDS = ("step", "kind", "trial", "frame_id", "files", "bytes", "crc32", "shape", "dtype")
 
 
@@ -68,10 +68,12 @@ def check_entry(entry, plan: Plan, index: int, root: Path, *, where: str) -> lis
     if entry["step"] != index:
         raise SacError(f"{where}: names step {entry['step']!r}, expected step {index} "
                        "(steps must be in order without gaps)")
-    if (entry["kind"], entry["trial"], entry["frame_id"]) != (step.kind, step.trial, step.frame_id):
+    if ((entry["kind"], entry["trial"], entry["frame_id"], entry.get("projector"))
+            != (step.kind, step.trial, step.frame_id, step.projector)):
+        probe = "" if step.projector is None else f" of projector {step.projector}"
         raise SacError(f"{where}: step {index} is {entry['kind']!r} trial {entry['trial']!r} id "
-                       f"{entry['frame_id']!r}, the plan says {step.kind!r} trial {step.trial!r} "
-                       f"id {step.frame_id}")
+                       f"{entry['frame_id']!r} projector {entry.get('projector')!r}, the plan says "
+                       f"{step.kind!r}{probe} trial {step.trial!r} id {step.frame_id}")
     files, sizes, crcs = entry["files"], entry["bytes"], entry["crc32"]
     if not (isinstance(files, list) and isinstance(sizes, list) and isinstance(crcs, list)
             and 1 <= len(files) == len(sizes) == len(crcs) <= 256):

@@ -49,3 +49,20 @@ def test_bad_parameters():
         Plan(3, {"f": object()})
     with pytest.raises(SacError, match="outside"):
         Plan(3).step(4)
+
+
+def test_one_coaxial_probe_per_virtual_projector_is_named_and_round_trips():
+    plan = Plan(2, {"kind": "sinuous"}, floodlit=True, coaxial=(0, 3, 5))
+    steps = list(plan.steps())
+    assert [(s.kind, s.projector) for s in steps] == [("floodlit", None), ("coaxial", 0),
+                                                      ("coaxial", 3), ("coaxial", 5),
+                                                      ("trial", None), ("trial", None)]
+    assert steps[2].name == "000002_coaxial_proj03" and steps[2].to_dict()["projector"] == 3
+    assert plan.head_count == 4 and plan.summary()["counts"]["coaxial"] == 3
+    again = Plan.from_dict(json.loads(json.dumps(plan.to_dict())))
+    assert again == plan and list(again.steps()) == steps
+    for bad in ((), (1, 1), (-1,), ("a",), (True,)):
+        with pytest.raises(SacError, match="coaxial"):
+            Plan(2, coaxial=bad)
+    with pytest.raises(SacError, match="coaxial"):
+        Plan.from_dict({"schema": "sac-plan", "trials": 2, "coaxial": "all"})

@@ -217,3 +217,9 @@ def test_progress_text_names_every_step_before_the_trials():
                            trials_done=0, trials_total=16, eta_s=4.0, state="running")
     assert progress.text() == ("running: dark frame done, floodlit done, coaxial probe pending, "
                                "trial 0 of 16 (2 of 19 steps), ETA 4.0 s")
+    probes = LabProgress(done=3, total=20, head=(("floodlit", True), ("coaxial", True),
+                                                 ("coaxial", True), ("coaxial", False)),
+                         trials_done=0, trials_total=16, eta_s=None, state="running",
+                         probes=(0, 4, 7))
+    assert probes.text() == ("running: floodlit done, coaxial probes 2 of 3 (next: projector 7), "
+                             "trial 0 of 16 (3 of 20 steps)")

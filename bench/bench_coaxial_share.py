@@ -1,0 +1,100 @@
+"""Off-plane residual of the normalised estimator on ``blocks``, per coaxial camera, with the
+coaxial share s = 1/M, measured for the central camera only, and measured for every camera
+(one probe step per virtual projector, ``coaxial_probe="all"``), realised fill throughout.
+
+    PYTHONPATH=. python bench/bench_coaxial_share.py [--grid-offsets fixed] [--no-blur | --idealised]
+        [--kappa-sigma 1.3 2.0]
+
+Residual = mean C over off-plane pixels / mean C over on-plane pixels of that camera (as in
+``sac demo --scene blocks``'s contrast figure). ``--no-blur`` turns the simulator's projector
+and camera blur off, ``--idealised`` also noise, crosstalk and vignetting: what is left is the
+part of the residual that blur does not explain. ``--kappa-sigma`` prints the residual when the
+coaxial term is modelled as the pattern blurred by a Gaussian of that sigma (reference px), the
+part of the coaxial light an extracted pixel really receives (the design note assumes all).
+"""
+
+from __future__ import annotations
+
+import argparse
+import copy
+import dataclasses
+import platform
+import sys
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from engine.demo.acquire import confocal_run  # noqa: E402
+from engine.demo.figures import on_off_masks  # noqa: E402
+from engine.demo.run import RECIPES, hot_spot_edge_mm  # noqa: E402
+from engine.devices.simulated import SimulatedRig  # noqa: E402
+from engine.sim.bench import SimOptions  # noqa: E402
+from engine.sim.truth import ground_truth  # noqa: E402
+
+
+def residuals(rig, calib, recipe, C, acc) -> list[float]:
+    F, out = acc.floodlit(), []
+    for k in range(len(calib.cameras)):
+        truth = ground_truth(rig.bench, camera=k)
+        edge = hot_spot_edge_mm(calib, k, tile_px=recipe["tile_px"], margin_px=recipe["margin_px"])
+        valid = F.valid[k] & C.valid[k] & (F.image[k] > 0.05 * np.percentile(F.image[k][F.valid[k]], 99))
+        on, off = on_off_masks(truth, valid, off_min_mm=edge)
+        out.append(float(C.image[k][off].mean() / C.image[k][on].mean()))
+    return out
+
+
+def row(label: str, values) -> None:
+    v = 100 * np.asarray(values)
+    print(f"{label:34s} " + " ".join(f"{x:+5.2f}" for x in v)
+          + f"   range {v.min():+.2f}..{v.max():+.2f}%")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--grid-offsets", default="random", choices=("random", "fixed"))
+    ap.add_argument("--no-blur", action="store_true")
+    ap.add_argument("--idealised", action="store_true")
+    ap.add_argument("--kappa-sigma", type=float, nargs="*", default=())
+    args = ap.parse_args()
+    options = SimOptions.idealised() if args.idealised else SimOptions()
+    if args.no_blur:
+        options = dataclasses.replace(options, projector_blur=False, camera_blur=False)
+    started = time.perf_counter()
+    rig = SimulatedRig("demo", "blocks", seed=0, options=options)
+    calib = rig.calibration_truth()
+    recipe = {**RECIPES["blocks"], "grid_offsets": args.grid_offsets}
+    listener = confocal_run(rig, calib, seed=0, coaxial_probe="all", **recipe)
+    acc = listener.accumulator
+    central = calib.central_camera()
+    print(f"blocks, {recipe['family']} {recipe['trials']} trials, grid {args.grid_offsets}, "
+          f"{'idealised' if args.idealised else 'no blur' if args.no_blur else 'full'} simulator; "
+          f"residual % of the on-plane signal, cameras 0..{len(calib.cameras) - 1} "
+          f"(central {central})")
+    nominal = copy.deepcopy(acc)
+    nominal._probe_count[:] = 0
+    row("s = 1/M", residuals(rig, calib, recipe, nominal.normalized(), acc))
+    one = copy.deepcopy(acc)
+    one._probe_count[np.arange(len(calib.cameras)) != central] = 0
+    row("s measured, central camera only", residuals(rig, calib, recipe, one.normalized(), acc))
+    row("s measured per camera", residuals(rig, calib, recipe, acc.normalized(), acc))
+    s, _ = acc.coaxial_share()
+    print(f"{'measured share, median':34s} " + " ".join(f"{np.median(x):.4f}"[1:] for x in s)
+          + f"   (1/M = {1 / len(calib.projectors):.4f})")
+    if args.kappa_sigma:
+        E1, F, fx = acc.extracted_mean(), acc.floodlit(), acc.realised_fill()
+        masks = [listener.patterns.trial(t) for t in range(acc.trial_count)]
+        base = acc.normalized()
+        for sigma in args.kappa_sigma:
+            kappa = sum(cv2.GaussianBlur(lit.astype(np.float32), (0, 0), sigma) * ext
+                        for lit, ext in masks) / np.maximum(acc.n1, 1)
+            image = (E1 - (s * kappa + fx * (1 - s)) * F.image) / (1 - s)
+            C = dataclasses.replace(base, image=image)
+            row(f"per camera, coaxial blur {sigma:g} px", residuals(rig, calib, recipe, C, acc))
+    print(f"{time.perf_counter() - started:.0f} s on {platform.processor() or platform.machine()}")
+
+
+if __name__ == "__main__":
+    main()
