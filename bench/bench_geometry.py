@@ -8,9 +8,10 @@ the largest distance in reference pixels over devices and grid points. "translat
 plane + parallax model with every centre on one aperture plane (heights dropped).
 
 With ``--measured`` the calibration is also measured from images (``sac calibrate``'s
-procedure on the simulated bench: per-device heights from the scale of each view of the board
-at the further depths) and compared the same way; its error at depth 0 is that of the measured
-reference homographies themselves.
+procedure on the simulated bench: per-device centres and heights fitted to the homologies
+between projector 0's Gray code seen by every camera at the further depths,
+``engine.calib.heights``) and compared the same way, beside the translation-only fit of the same images; its
+error at depth 0 is that of the measured reference homographies themselves.
 
     PYTHONPATH=. python bench/bench_geometry.py [--rigs curved,demo] [--tilt 0,5] [--measured]
 """
@@ -52,6 +53,15 @@ def flattened(calibration):
     """The same calibration with every height dropped: translation-only plane + parallax."""
     return replace(calibration, projectors=tuple(replace(d, height_mm=None) for d in calibration.projectors),
                    cameras=tuple(replace(d, height_mm=None) for d in calibration.cameras))
+
+
+def translation_only(measured):
+    """The measured calibration as plane + parallax alone would have left it: the
+    translation-only fit's aperture positions, no heights (``calibrate(fit_heights=False)``)."""
+    apertures = np.asarray(measured.errors["parallax"]["translation_aperture_ref_px"], float)
+    move = lambda devices: tuple(replace(d, aperture_ref_px=apertures[k], height_mm=None)
+                                 for k, d in enumerate(devices))
+    return replace(measured, projectors=move(measured.projectors), cameras=move(measured.cameras))
 
 
 def max_error_ref_px(rig, calibration, *, depth_mm, tilt_rows_deg=0.0, tilt_cols_deg=0.0, step=16):
@@ -98,9 +108,14 @@ def main() -> None:
             from engine.devices.sim_stations import simulated_stations
 
             measured = calibrate(simulated_stations(name), layout_of_rig(name), radiometry=False)
+            # the translation-only fit of the same images (every centre on one aperture plane)
+            measured_flat = translation_only(measured)
             mh = np.array([measured.center_px(d)[2] * measured.ref_px_mm for d in measured.cameras])
             th = np.array([cal.center_px(d)[2] * cal.ref_px_mm for d in cal.cameras])
-            print(f"  measured heights: error {np.abs(mh - th).max():.2f} mm at most")
+            fit = measured.errors["parallax"].get("heights", {})
+            print(f"  measured heights: error {np.abs(mh - th).max():.2f} mm at most, relative "
+                  f"{np.abs((mh - mh.mean()) - (th - th.mean())).max():.2f} mm; spread kept "
+                  f"{fit.get('shrink', 0.0):.3f} (0: one aperture plane)")
         for depth in (float(v) for v in args.depths.split(",")):
             kw = dict(depth_mm=depth, tilt_rows_deg=tilt_r, tilt_cols_deg=tilt_c)
             exact = max_error_ref_px(rig, cal, **kw)
@@ -108,7 +123,7 @@ def main() -> None:
             line = f"  depth {depth:+6.1f} mm: truth translation-only {trans:8.4f}   truth exact {exact:8.5f}"
             if measured is not None:
                 line += (f"   measured exact {max_error_ref_px(rig, measured, **kw):7.4f}"
-                         f"   measured translation-only {max_error_ref_px(rig, flattened(measured), **kw):7.4f}")
+                         f"   measured translation-only {max_error_ref_px(rig, measured_flat, **kw):7.4f}")
             print(line)
 
 

@@ -42,6 +42,7 @@ from engine.calib.board import board_from_views, board_symmetries, corner_views,
 from engine.calib.coaxial import coaxial_map, patch_frames, projector_regions
 from engine.calib.geometric import projector_from_camera
 from engine.calib.graycode import decode_gray_code, gray_code_patterns
+from engine.calib.heights import fit_centres, views_for_centres
 from engine.calib.homography_fit import fit_homography, reprojection_errors
 from engine.calib.parallax import fit_plane_parallax
 from engine.calib.radiometric import (camera_response_from_brackets, linearise,
@@ -53,6 +54,8 @@ from engine.errors import SacError
 from engine.geometry.homography import apply_homography, translation
 
 SURFACES = ("screen", "board")
+# the scatter of fitted heights on a flat rig (the demo bench: std 7 mm), see engine.calib.heights
+HEIGHT_NOISE_MM = 10.0
 
 
 @dataclass(frozen=True)
@@ -232,7 +235,7 @@ def stage_count(layout: Layout, *, depths_mm, radiometry: bool = True) -> int:
 def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_square_mm: float = 5.0,
               min_contrast: int = 8, ransac_px: float = 2.0, exposure_stops=(-3, -2, -1, 0, 1, 2, 3),
               ramp_levels: int = 17, radiometry: bool = True, code_regions=None,
-              progress=None) -> Calibration:
+              fit_heights: bool = True, progress=None) -> Calibration:
     """Measure a rig's calibration from captures (paper section 4, see the module docstring).
 
     Parameters
@@ -250,6 +253,9 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
         plan written ahead of the captures (``sac plan --calibration``) uses the design's
         (``layout.projector_regions``), so that every frame is known before anything is seen;
         the regions and homographies are measured from the captures all the same.
+    fit_heights : fit every device's height from the homologies between the views at the
+        further depths (``engine.calib.heights``); kept when their spread stands out of the
+        measurement's scatter, else every centre stays on one aperture plane.
     progress : optional ``callable(str)`` told of each step.
 
     Returns
@@ -316,7 +322,7 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
     errors["reference"] = {"board": board_fig, "vergence_prov_cr": vergence.tolist()}
 
     # 5. plane + parallax --------------------------------------------------------------------
-    Hd = []
+    Hd, cam_at = [], []
     for d in depths:
         say(f"screen at {d:g} mm: Gray code on P0")
         projector, camera = devices_at("screen", d)
@@ -330,13 +336,27 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
                                       name=f"at {d:g} mm")  # board mm from P0's frame at d
         prov_d = _target_at_depth(board_d, cam_d[0], np.linalg.inv(cam_H[0]), layout)
         Hd.append([H @ prov_d for H in cam_d])
+        cam_at.append(cam_d)
     pts = apply_homography(np.linalg.inv(Hd[0][0]), np.array(
         [[cam_regions[0][1] + f * cam_regions[0][3], cam_regions[0][0] + g * cam_regions[0][2]]
          for f in (0.25, 0.5, 0.75) for g in (0.25, 0.5, 0.75)]))
     pfit = fit_plane_parallax(np.array(cam_H), np.array(Hd), depths, points_cr=pts, target_on_ref_grid=True)
     errors["parallax"] = {"focal_distance_mm": pfit.focal_distance_mm, "residual_px": pfit.residual_px,
-                          "rank1_ratio": pfit.rank1_ratio, "depths_mm": depths}
+                          "rank1_ratio": pfit.rank1_ratio, "depths_mm": depths,
+                          "translation_aperture_ref_px": pfit.aperture_ref_px.tolist()}
     apertures = pfit.aperture_ref_px  # coaxial: projector k shares camera k's centre
+    heights = [None] * V
+    if fit_heights:
+        px = layout.ref_px_mm
+        cfit = fit_centres(*views_for_centres(cam_H, cam_at, ref_from_prov, [d / px for d in depths],
+                                              ref_shape_rc=layout.ref_shape_rc),
+                           init_cr=pfit.offsets_px + centre, height_px=pfit.focal_distance_mm / px,
+                           centre_cr=centre, height_noise_px=HEIGHT_NOISE_MM / px)
+        errors["parallax"]["heights"] = {"rms_ref_px": cfit.rms_px, "shrink": cfit.shrink,
+                                         "raw_heights_mm": (cfit.raw_heights_px * px).tolist()}
+        if not cfit.flat:
+            apertures = cfit.centres_px[:, :2]
+            heights = [float(h * px) for h in cfit.centres_px[:, 2]]
 
     # 6. radiometry ---------------------------------------------------------------------------
     radio = {}
@@ -344,10 +364,10 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
         radio, errors["radiometry"] = measure_radiometry(devices_at, layout, cam_regions, black, ids,
                                                          exposure_stops=exposure_stops,
                                                          ramp_levels=ramp_levels, say=say)
-    projectors = tuple(VirtualDevice(f"P{j}", 0, tuple(proj_regions[j]), proj_H[j], apertures[j])
-                       for j in range(V))
-    cameras = tuple(VirtualDevice(f"C{k}", 0, tuple(cam_regions[k]), cam_H[k], apertures[k], k)
-                    for k in range(V))
+    projectors = tuple(VirtualDevice(f"P{j}", 0, tuple(proj_regions[j]), proj_H[j], apertures[j],
+                                     height_mm=heights[j]) for j in range(V))
+    cameras = tuple(VirtualDevice(f"C{k}", 0, tuple(cam_regions[k]), cam_H[k], apertures[k], k,
+                                  height_mm=heights[k]) for k in range(V))
     return Calibration(rig_name=layout.rig_name, ref_shape_rc=tuple(layout.ref_shape_rc),
                        ref_px_mm=layout.ref_px_mm, focal_distance_mm=pfit.focal_distance_mm,
                        projectors=projectors, cameras=cameras, projector_format=pf, camera_format=cf,

@@ -44,6 +44,9 @@ def test_geometry_from_images_agrees_with_truth(measured):
     assert cmp["min_iou"] >= 0.99
     assert cmp["parallax_rel_err"] <= 0.02
     assert calibration.source == "measured"
+    # every height is 1200 mm: the fitted heights' scatter is not read as shape
+    assert calibration.errors["parallax"]["heights"]["shrink"] == 0.0
+    assert all(d.height_mm is None for d in calibration.projectors + calibration.cameras)
     # the self-reported camera errors are the Gray-code fits' (integer codes: ~0.3 px rms)
     assert all(calibration.errors[f"C{k}"]["mean_ref_px"] < 0.5 for k in range(16))
 
