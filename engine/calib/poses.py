@@ -1,6 +1,7 @@
 """Camera arrays and drones: a ``Calibration`` from posed photographs.
 
-Two pose formats are read:
+Pose formats read (the others in ``engine.calib.pose_formats``: COLMAP's binary model and
+instant-ngp / nerfstudio ``transforms.json``):
 
 - the AOS JSON (``{"images": [{"imagefile": ..., "M3x4": [[r11, r12, r13, t1], ...]}]}``, some
   numbers as strings), world -> camera extrinsics in OpenCV's convention (x right, y down,
@@ -38,7 +39,8 @@ class CameraPose:
     """One posed view: ``x ~ K (R X + t)`` for world points X.
 
     ``K`` (3, 3), ``R`` (3, 3) world -> camera rotation, ``t`` (3,), ``size_rc`` (rows, cols)
-    or None when the pose file does not say (then the image does).
+    or None when the pose file does not say (then the image does); ``fov_x_deg`` the
+    horizontal field when the file gives only that (``K`` None until the image's size is known).
     """
 
     name: str
@@ -46,6 +48,7 @@ class CameraPose:
     R: np.ndarray
     t: np.ndarray
     size_rc: tuple[int, int] | None = None
+    fov_x_deg: float | None = None
 
     @property
     def center(self) -> np.ndarray:
@@ -80,24 +83,30 @@ def _check_rotation(R: np.ndarray, what: str) -> np.ndarray:
     return R
 
 
-def read_aos_poses(path) -> list[CameraPose]:
-    """Poses of an AOS JSON file (intrinsics unknown: ``K`` None)."""
+def json_views(path, *, key: str, name_key: str, matrix_key: str, rows: int, item: str):
+    """``(data, [(entry, name, M (rows, 4), what), ...])`` of a JSON pose file holding a list
+    ``key`` of views, each with a name and a ``rows`` x 4 matrix of finite numbers."""
     path = Path(path)
     data = read_json(path, what="pose")  # the hardened reader: size, depth, NaN, one line
-    images = data.get("images")
-    if not isinstance(images, list) or not images:
-        raise SacError(f"pose file {path}: expected {{'images': [{{'imagefile', 'M3x4'}}, ...]}}")
-    poses = []
-    for i, entry in enumerate(images):
-        if not isinstance(entry, dict) or "imagefile" not in entry or "M3x4" not in entry:
-            raise SacError(f"pose file {path}: view {i} needs 'imagefile' and 'M3x4'")
-        what = f"pose file {path.name}, view {i} ({entry.get('imagefile')})"
-        M = entry["M3x4"]
-        if not isinstance(M, list) or len(M) != 3 or not all(isinstance(r, list) and len(r) == 4 for r in M):
-            raise SacError(f"{what}: M3x4 must be 3 rows of 4 numbers")
-        M = np.array([_finite(row, what) for row in M])
-        poses.append(CameraPose(str(entry["imagefile"]), None, _check_rotation(M[:, :3], what), M[:, 3]))
-    return poses
+    views = data.get(key)
+    if not isinstance(views, list) or not views:
+        raise SacError(f"pose file {path}: expected {{'{key}': [{{'{name_key}', '{matrix_key}'}}, ...]}}")
+    out = []
+    for i, entry in enumerate(views):
+        if not isinstance(entry, dict) or name_key not in entry or matrix_key not in entry:
+            raise SacError(f"pose file {path}: {item} {i} needs '{name_key}' and '{matrix_key}'")
+        what = f"pose file {path.name}, {item} {i} ({entry.get(name_key)})"
+        M = entry[matrix_key]
+        if not isinstance(M, list) or len(M) != rows or not all(isinstance(r, list) and len(r) == 4 for r in M):
+            raise SacError(f"{what}: {matrix_key} must be {rows} rows of 4 numbers")
+        out.append((entry, str(entry[name_key]), np.array([_finite(row, what) for row in M]), what))
+    return data, out
+
+
+def read_aos_poses(path) -> list[CameraPose]:
+    """Poses of an AOS JSON file (intrinsics unknown: ``K`` None)."""
+    _, views = json_views(path, key="images", name_key="imagefile", matrix_key="M3x4", rows=3, item="view")
+    return [CameraPose(name, None, _check_rotation(M[:, :3], what), M[:, 3]) for _, name, M, what in views]
 
 
 def _rotation_from_quaternion(q) -> np.ndarray:
@@ -121,6 +130,21 @@ def _colmap_lines(path: Path):
     return [(n + 1, line.strip()) for n, line in enumerate(text.splitlines())]
 
 
+def colmap_camera(model: str, values, what: str) -> tuple[np.ndarray, tuple[int, int]]:
+    """``(K, (rows, cols))`` of a COLMAP camera: ``model`` and ``WIDTH HEIGHT PARAMS...``."""
+    n_k, n_dist = _COLMAP_MODELS[model]
+    values = _finite(values, what)
+    if len(values) != 2 + n_k + n_dist:
+        raise SacError(f"{what}: {model} takes {n_k + n_dist} parameters, got {len(values) - 2}")
+    if np.any(values[2 + n_k:] != 0):
+        raise SacError(f"{what}: lens distortion is not modelled; undistort the images first "
+                       "(colmap image_undistorter) and use its PINHOLE model")
+    cols, rows = int(values[0]), int(values[1])
+    k = values[2:2 + n_k]
+    fx, fy, cx, cy = (k[0], k[0], k[1], k[2]) if n_k == 3 else tuple(k)
+    return np.array([[fx, 0, cx], [0, fy, cy], [0, 0, 1.0]]), (rows, cols)
+
+
 def read_colmap_poses(path) -> list[CameraPose]:
     """Poses and intrinsics of a COLMAP text model (folder or its ``images.txt``)."""
     path = Path(path)
@@ -134,17 +158,7 @@ def read_colmap_poses(path) -> list[CameraPose]:
         if len(parts) < 4 or parts[1] not in _COLMAP_MODELS:
             raise SacError(f"{what}: camera model must be one of {', '.join(_COLMAP_MODELS)} "
                            f"(got {parts[1] if len(parts) > 1 else line!r})")
-        n_k, n_dist = _COLMAP_MODELS[parts[1]]
-        values = _finite(parts[2:], what)
-        if len(values) != 2 + n_k + n_dist:
-            raise SacError(f"{what}: {parts[1]} takes {n_k + n_dist} parameters, got {len(values) - 2}")
-        if np.any(values[2 + n_k:] != 0):
-            raise SacError(f"{what}: lens distortion is not modelled; undistort the images first "
-                           "(colmap image_undistorter) and use its PINHOLE model")
-        cols, rows = int(values[0]), int(values[1])
-        k = values[2:2 + n_k]
-        fx, fy, cx, cy = (k[0], k[0], k[1], k[2]) if n_k == 3 else tuple(k)
-        cameras[parts[0]] = (np.array([[fx, 0, cx], [0, fy, cy], [0, 0, 1.0]]), (rows, cols))
+        cameras[parts[0]] = colmap_camera(parts[1], parts[2:], what)
     poses = []
     lines = [(n, line) for n, line in _colmap_lines(folder / "images.txt") if not line.startswith("#")]
     # each image is one pose line followed by one (possibly empty) line of 2-D points
@@ -166,16 +180,24 @@ def read_colmap_poses(path) -> list[CameraPose]:
 
 
 def read_poses(path) -> tuple[list[CameraPose], str]:
-    """(poses, format) from an AOS JSON file or a COLMAP text model."""
+    """(poses, format) from an AOS JSON file, a ``transforms.json`` (instant-ngp / nerfstudio)
+    or a COLMAP model (text or binary; binary first when a folder holds both, as in COLMAP)."""
+    from engine.calib.pose_formats import read_colmap_binary, read_transforms_json
+
     path = Path(path)
     if not path.exists():
         raise SacError(f"pose file not found: {path}")
+    folder = path if path.is_dir() else path.parent
+    if path.name in ("images.bin", "cameras.bin") or (path.is_dir() and (folder / "images.bin").is_file()):
+        return read_colmap_binary(folder), "colmap"
     if path.is_dir() or path.name in ("images.txt", "cameras.txt"):
         return read_colmap_poses(path), "colmap"
     if path.suffix.lower() == ".json":
+        if "frames" in read_json(path, what="pose"):
+            return read_transforms_json(path), "transforms"
         return read_aos_poses(path), "aos"
-    raise SacError(f"{path}: poses must be an AOS .json file or a COLMAP text model "
-                   "(folder with cameras.txt and images.txt)")
+    raise SacError(f"{path}: poses must be an AOS or transforms.json file or a COLMAP model "
+                   "(folder with cameras.txt/images.txt or cameras.bin/images.bin)")
 
 
 @dataclass(frozen=True)

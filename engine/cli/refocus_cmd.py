@@ -1,6 +1,7 @@
 """``sac refocus``: synthetic aperture photography from posed photographs (camera arrays, drones).
 
-Reads the poses (AOS JSON or a COLMAP text model) and the images they name, registers every view
+Reads the poses (AOS JSON, instant-ngp / nerfstudio transforms.json, or a COLMAP text or binary
+model) and the images they name, registers every view
 to the reference plane exactly, and writes the SAP image of each focal plane: ``stack-sap.tif``
 (K float32 pages, NaN where no view sees the plane), a PNG per depth and ``refocus.json``.
 """
@@ -97,10 +98,11 @@ def register(subparsers) -> None:
                              "--method median --out out/refocus"],
                     details="Every view is sampled once, from its image through the exact "
                             "homography of each focal plane; depths are mm in front of the "
-                            "reference plane (AOS: the ground z = 0; COLMAP: perpendicular to "
-                            "the mean viewing direction).")
+                            "reference plane (AOS: the ground z = 0; COLMAP and transforms.json: "
+                            "perpendicular to the mean viewing direction).")
     p.add_argument("--poses", required=True,
-                   help="AOS JSON pose file, or a COLMAP text model (folder with cameras.txt, images.txt)")
+                   help="AOS JSON or transforms.json pose file, or a COLMAP model (folder with "
+                        "cameras.txt/images.txt or cameras.bin/images.bin)")
     p.add_argument("--images", required=True, help="folder holding the images the poses name")
     p.add_argument("--depths", required=True,
                    help="D or A:B:STEP in mm in front of the reference plane (write --depths=-200:200:50 "
@@ -111,12 +113,14 @@ def register(subparsers) -> None:
     p.add_argument("--method", default="mean", choices=("mean", "median", "trimmed"),
                    help="how the views are combined per pixel")
     p.add_argument("--fov-deg", type=number(low=1.0, high=170.0, unit="deg"), default=None,
-                   help="horizontal field of view in degrees, for poses without intrinsics (AOS)")
+                   help="horizontal field of view in degrees, for poses without intrinsics (AOS; "
+                        "overrides a file's own)")
     p.add_argument("--units-mm", type=number(positive=True, high=1e9, unit="mm"), default=1000.0,
                    help="mm per world unit of the poses (1000: metres)")
     p.add_argument("--plane-distance", type=number(positive=True, high=1e12), default=None,
-                   help="COLMAP: reference plane distance along the mean viewing direction, world "
-                        "units (default: the median depth of points3D.txt)")
+                   help="COLMAP, transforms.json: reference plane distance along the mean viewing "
+                        "direction, world units (default: the median depth of COLMAP's points3D; "
+                        "required for transforms.json)")
     p.add_argument("--ref-px-mm", type=number(positive=True, high=1e6, unit="mm"), default=None,
                    help="reference pixel size, mm (default: the median ground resolution)")
     p.add_argument("--ref-shape", default=None,

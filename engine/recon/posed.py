@@ -14,6 +14,7 @@ from typing import Callable
 import cv2
 import numpy as np
 
+from engine.calib.pose_formats import read_colmap_points
 from engine.calib.poses import (calibration_from_poses, intrinsics_from_fov, read_poses,
                                 reference_plane)
 from engine.calib.structure import Calibration
@@ -46,24 +47,27 @@ def _grey(image: np.ndarray) -> np.ndarray:
 
 
 def _points_depth(path: Path, poses) -> float | None:
-    """Median depth of COLMAP's points3D.txt along the mean viewing direction, from the mean
-    centre; None without the file."""
-    folder = path if path.is_dir() else path.parent
-    points = folder / "points3D.txt"
-    if not points.is_file():
-        return None
-    xyz = []
-    for line in points.read_text(encoding="utf-8").splitlines():
-        if line and not line.startswith("#"):
-            parts = line.split()
-            if len(parts) >= 4:
-                xyz.append([float(v) for v in parts[1:4]])
-    if not xyz:
+    """Median depth of COLMAP's points (points3D.bin or .txt) along the mean viewing direction,
+    from the mean centre; None without them."""
+    xyz = read_colmap_points(path if path.is_dir() else path.parent)
+    if xyz is None or not len(xyz):
         return None
     axis = np.mean([p.R[2] for p in poses], axis=0)
     axis /= np.linalg.norm(axis)
     centre = np.mean([p.center for p in poses], axis=0)
-    return float(np.median((np.asarray(xyz) - centre) @ axis))
+    return float(np.median((xyz - centre) @ axis))
+
+
+def _with_intrinsics(pose, size_rc, fov_deg):
+    """The pose with intrinsics: ``--fov-deg`` first, else the file's own, else its field."""
+    if fov_deg is not None:
+        return pose.with_intrinsics(intrinsics_from_fov(size_rc, fov_deg), size_rc)
+    if pose.K is not None:
+        return pose
+    if pose.fov_x_deg is not None:
+        return pose.with_intrinsics(intrinsics_from_fov(size_rc, pose.fov_x_deg), size_rc)
+    raise SacError(f"view {pose.name}: the pose file gives no intrinsics (fl_x/fl_y/cx/cy or "
+                   "camera_angle_x); give --fov-deg")
 
 
 def posed_calibration(poses_path, images_dir, *, fov_deg: float | None = None,
@@ -75,7 +79,8 @@ def posed_calibration(poses_path, images_dir, *, fov_deg: float | None = None,
 
     Parameters
     ----------
-    poses_path : AOS JSON file or COLMAP text model (folder or ``images.txt``).
+    poses_path : AOS JSON file, ``transforms.json``, or COLMAP model (folder, ``images.txt``
+        or ``images.bin``).
     images_dir : folder holding the images the poses name.
     fov_deg : horizontal field of view, for poses without intrinsics (AOS); required there.
     units_mm : millimetres per world unit (default: poses in metres).
@@ -121,12 +126,12 @@ def posed_calibration(poses_path, images_dir, *, fov_deg: float | None = None,
         poses = [p.with_intrinsics(K, size_rc) for p in poses]
         point, normal = np.zeros(3), np.array([0.0, 0.0, 1.0])
     else:
-        if fov_deg is not None:
-            poses = [p.with_intrinsics(intrinsics_from_fov(size_rc, fov_deg), size_rc) for p in poses]
-        distance = plane_distance if plane_distance is not None else _points_depth(poses_path, poses)
+        poses = [_with_intrinsics(p, size_rc, fov_deg) for p in poses]
+        distance = plane_distance if plane_distance is not None else (
+            _points_depth(poses_path, poses) if fmt == "colmap" else None)
         if distance is None or not distance > 0:
-            raise SacError("COLMAP model without points3D.txt: give --plane-distance (world units "
-                           "along the mean viewing direction)")
+            raise SacError(f"{'COLMAP model without points3D' if fmt == 'colmap' else 'transforms.json'}: "
+                           "give --plane-distance (world units along the mean viewing direction)")
         axis = np.mean([p.R[2] for p in poses], axis=0)
         axis /= np.linalg.norm(axis)
         point, normal = np.mean([p.center for p in poses], axis=0) + distance * axis, axis
