@@ -6,7 +6,11 @@ take the simulator's truth or a file), see the per-device errors, use it, save i
    devices a dialog asks the operator to place them at each station), simulator truth, or a
    calibration file (refused if it belongs to another rig).
 2. Procedure (measuring only): runs on a worker; each step appears as the procedure announces
-   it; Next is enabled once it has finished.
+   it; Next is enabled once it has finished. On real devices, after each station's captures
+   the page shows the capture with what was detected (mirror regions, the Gray code's decoded
+   fraction per region, the checker corners; ``engine.lab.calibration.detection_overlay``)
+   and its summary lines, with Accept and Retake (the station is captured again and the new
+   captures replace the old).
 3. Errors: per virtual device, the fit's mean and max reprojection error in reference pixels
    and (simulated bench) the mean distance to the truth; the other recorded figures below.
    Finishing the wizard makes this the calibration in use.
@@ -18,13 +22,14 @@ from __future__ import annotations
 import threading
 
 from PySide6.QtCore import Signal
+from PySide6.QtGui import QImage, QPixmap
 from PySide6.QtWidgets import (QFileDialog, QHBoxLayout, QLabel, QLineEdit, QListWidget,
                                QMessageBox,
                                QPushButton, QRadioButton, QTableWidget, QTableWidgetItem,
-                               QVBoxLayout, QWizard, QWizardPage)
+                               QVBoxLayout, QWidget, QWizard, QWizardPage)
 
 from engine.lab.calibration import save_calibration
-from engine.lab.calibration import device_errors, figure_lines, run_procedure
+from engine.lab.calibration import detection_overlay, device_errors, figure_lines, run_procedure
 from sacapp.tasks import error_text
 
 
@@ -72,22 +77,68 @@ class SourcePage(QWizardPage):
         return 1 if self.measure.isChecked() else 2
 
 
+class StationReview(QWidget):
+    """A station's capture with what was detected, its summary, and Accept / Retake."""
+
+    def __init__(self):
+        super().__init__()
+        self.picture = QLabel()
+        self.summary = QLabel()
+        self.summary.setWordWrap(True)
+        self.accept_button, self.retake_button = QPushButton("Accept"), QPushButton("Retake")
+        buttons = QHBoxLayout()
+        buttons.addStretch(1)
+        buttons.addWidget(self.retake_button)
+        buttons.addWidget(self.accept_button)
+        layout = QVBoxLayout(self)
+        layout.setContentsMargins(0, 0, 0, 0)
+        layout.addWidget(self.picture, 1)
+        layout.addWidget(self.summary)
+        layout.addLayout(buttons)
+        self.set_pending(False)
+
+    def show_detections(self, detections) -> None:
+        rgb = detection_overlay(detections, max_side_px=420)
+        self.shown = rgb
+        image = QImage(rgb.data, rgb.shape[1], rgb.shape[0], 3 * rgb.shape[1], QImage.Format.Format_RGB888)
+        self.picture.setPixmap(QPixmap.fromImage(image.copy()))
+        problems = bool(detections.problems)
+        self.summary.setStyleSheet("color: #c0392b" if problems else "")
+        self.summary.setText("\n".join(detections.lines()))
+        self.set_pending(True)
+
+    def set_pending(self, pending: bool) -> None:
+        self.accept_button.setEnabled(pending)
+        self.retake_button.setEnabled(pending)
+
+
 class ProcedurePage(QWizardPage):
     step = Signal(str)  # emitted from the procedure's thread, delivered on the GUI thread
     station = Signal(str)  # an operator prompt (real devices), answered on the GUI thread
+    detected = Signal(object)  # a station's detections (real devices), reviewed on the GUI thread
 
     def __init__(self, wizard):
         super().__init__()
         self.setTitle("2. Calibration procedure")
         self.steps = QListWidget()
         self.status = QLabel()
+        self.review_box = StationReview()
+        top = QHBoxLayout()
+        top.addWidget(self.steps, 1)
+        top.addWidget(self.review_box, 1)
         layout = QVBoxLayout(self)
-        layout.addWidget(self.steps, 1)
+        layout.addLayout(top, 1)
         layout.addWidget(self.status)
         self.step.connect(self.steps.addItem)
         self.station.connect(self._prompt)
+        self.detected.connect(self.review_box.show_detections)
+        self.review_box.accept_button.clicked.connect(lambda: self._answer(True))
+        self.review_box.retake_button.clicked.connect(lambda: self._answer(False))
         self.running = False
         self._placed = threading.Event()
+        self._reviewed = threading.Event()
+        self._accepted = True
+        self.reviews = 0  # stations shown for review in this run
 
     def initializePage(self) -> None:
         wizard = self.wizard()
@@ -100,7 +151,8 @@ class ProcedurePage(QWizardPage):
         if model.truth() is None:  # real devices: the operator sets up each station
             settle = model.bench_spec.timing.settle_s if model.bench_spec is not None else 0.0
             options.update(devices=(model.projector(), model.rig.camera), ask=self.ask,
-                           settle_s=settle)
+                           settle_s=settle, review=self.review)
+        self.reviews = 0
         wizard.window.tasks.run(lambda: run_procedure(rig, on_step=emit, **options),
                                 self._done, self._failed, name="sac-calibrate")
         self.completeChanged.emit()
@@ -110,6 +162,20 @@ class ProcedurePage(QWizardPage):
         self._placed.clear()
         self.station.emit(text)
         self._placed.wait()
+
+    def review(self, detections) -> bool:
+        """On the procedure's thread: show a station's detections, wait for Accept or Retake."""
+        self._reviewed.clear()
+        self.detected.emit(detections)
+        self._reviewed.wait()
+        return self._accepted
+
+    def _answer(self, accepted: bool) -> None:
+        self.reviews += 1
+        self.steps.addItem(f"operator: {'accepted' if accepted else 'retake'}")
+        self.review_box.set_pending(False)
+        self._accepted = accepted
+        self._reviewed.set()
 
     def _prompt(self, text: str) -> None:
         self.steps.addItem(f"operator: {text}")

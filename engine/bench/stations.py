@@ -98,10 +98,13 @@ class _Verified(CameraPassThrough):
                        "(sac bench check recommends one)")
 
 
-def operator_stations(projector, camera, ask, *, settle_s: float = 0.0, frame_id: dict | None = None):
+def operator_stations(projector, camera, ask, *, settle_s: float = 0.0, frame_id: dict | None = None,
+                      review=None):
     """``devices_at(surface, depth_mm)`` asking the operator at each new station; every frame
     is given ``settle_s`` (the bench's ``timing.settle_s``) before its capture, and with the
-    rig's ``frame_id`` card every frame is checked to be the one shown (see ``_Verified``)."""
+    rig's ``frame_id`` card every frame is checked to be the one shown (see ``_Verified``).
+    ``review(detections) -> bool`` is shown what each station's captures showed and accepts
+    them or has the station taken again (``engine.calib.detections``; e.g. :func:`terminal_review`)."""
     if settle_s > 0:
         projector = _Settled(projector, settle_s)
     projector.open()
@@ -124,6 +127,8 @@ def operator_stations(projector, camera, ask, *, settle_s: float = 0.0, frame_id
             device.close()
 
     devices_at.close = close
+    if review is not None:
+        devices_at.review = review
     devices_at.retaken = lambda: getattr(projector, "retaken", 0)  # late frames taken again
     return devices_at
 
@@ -136,3 +141,28 @@ def terminal_ask(surface: str, depth_mm: float, text: str) -> None:
         what = "diffuse screen" if surface == "screen" else "checker board"
         raise SacError(f"sac calibrate on hardware needs an operator to place the {what} "
                        "(stdin is closed)") from None
+
+
+REVIEW_CHOICES = "[Enter] accept, r retake, q quit"
+
+
+def terminal_review(detections) -> bool:
+    """``sac calibrate``'s review of a station: print what was detected, then accept (Enter),
+    retake (r) or quit (q: one line, nothing written)."""
+    print("\n".join(detections.lines()), flush=True)
+    while True:
+        try:
+            answer = input(f"{REVIEW_CHOICES} ").strip().lower()
+        except EOFError:
+            raise SacError(f"sac calibrate: the {detections.station} needs the operator's review "
+                           "(stdin is closed)") from None
+        if answer in ("", "a"):
+            return True
+        if answer == "r":
+            print(f"retaking the {detections.station}", flush=True)
+            return False
+        if answer == "q":
+            raise SacError(f"calibration stopped by the operator at the {detections.station}; "
+                           "nothing was written")
+        print(f"{answer!r}: answer {REVIEW_CHOICES}", flush=True)
+

@@ -43,7 +43,7 @@ def board_symmetries() -> list[np.ndarray]:
 
 
 def board_lattice(view: np.ndarray, region_rc, *, square_mm: float, min_corners: int = 36,
-                  name: str = "camera") -> tuple[np.ndarray, dict]:
+                  name: str = "camera", seen: list | None = None) -> tuple[np.ndarray, dict]:
     """``board_from_frame``: camera frame pixels -> board mm, from a checker seen in a region.
 
     The board may be larger than the view: ``cv2.findChessboardCornersSB`` finds a square
@@ -52,7 +52,8 @@ def board_lattice(view: np.ndarray, region_rc, *, square_mm: float, min_corners:
 
     Returns
     -------
-    (3, 3) homography, and the fit's figures (``mean_px`` etc., in board mm).
+    (3, 3) homography, and the fit's figures (``mean_px`` etc., in board mm). The corners
+    found (N, 2) in frame pixels (col, row) are appended to ``seen`` when given.
     """
     r0, c0, h, w = region_rc
     crop = np.asarray(view, np.float32)[r0:r0 + h, c0:c0 + w]
@@ -66,12 +67,14 @@ def board_lattice(view: np.ndarray, region_rc, *, square_mm: float, min_corners:
         if found:
             break
     n = 0 if corners is None or not found else len(corners)
+    cam = np.asarray(corners, float).reshape(-1, 2) + [c0, r0] if n else np.empty((0, 2))
+    if seen is not None:  # the corners for the operator's view, found or not
+        seen.append(cam)
     if n < min_corners:
         raise SacError(f"{name}: checker board not found in region {tuple(region_rc)} "
                        f"({n} corners found, need {min_corners}); check the board and exposure")
-    cam = np.asarray(corners, float).reshape(-1, 2)
-    labels = _lattice_labels(cam, name=name)
-    fit = fit_homography(cam + [c0, r0], labels * float(square_mm), ransac_px=0.2 * square_mm,
+    labels = _lattice_labels(cam - [c0, r0], name=name)
+    fit = fit_homography(cam, labels * float(square_mm), ransac_px=0.2 * square_mm,
                          name=f"{name} board")
     return fit.H, {**fit.summary(), "corners": int(n)}
 
@@ -134,14 +137,26 @@ def corner_views(n: int) -> list[int]:
     return sorted({0, side - 1, n - side, n - 1})
 
 
-def board_from_views(view, camera_regions, cam_from_prov, *, square_mm: float, name: str = ""):
+def board_from_views(view, camera_regions, cam_from_prov, *, square_mm: float, name: str = "",
+                     seen: dict | None = None):
     """``board_from_prov`` from the checker seen in every camera region, fitted jointly.
 
     Each camera labels its corners on its own (a lattice translation and symmetry apart);
     camera 0's fit predicts every other camera's labels, which are moved onto it (the
     prediction is good to far better than a square) before one fit over all corners.
+    ``seen``, when given, is filled with ``{view index: (N, 2) corners found}`` for every
+    view searched (for the operator's summary, ``engine.calib.detections``).
     """
-    H0, fig0 = board_lattice(view, camera_regions[0], square_mm=square_mm, name=f"C0 {name}".strip())
+    def lattice(k):
+        corners = []
+        try:
+            return board_lattice(view, camera_regions[k], square_mm=square_mm,
+                                 name=f"C{k} {name}".strip(), seen=corners)
+        finally:
+            if seen is not None:
+                seen[k] = corners[0] if corners else np.empty((0, 2))
+
+    H0, fig0 = lattice(0)
     first = H0 @ cam_from_prov[0]
     src, dst = [], []
     n = len(camera_regions)
@@ -150,7 +165,7 @@ def board_from_views(view, camera_regions, cam_from_prov, *, square_mm: float, n
     for k in views:  # the corners and the middle of the array span the field (detection is slow)
         region = camera_regions[k]
         try:
-            Hk, _ = board_lattice(view, region, square_mm=square_mm, name=f"C{k} {name}".strip())
+            Hk, _ = lattice(k)
         except SacError:
             if k == 0:
                 raise

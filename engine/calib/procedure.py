@@ -35,11 +35,16 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
+from functools import partial
 
 import numpy as np
 
-from engine.calib.board import board_from_views, board_symmetries, corner_views, jacobian_at, scale_at
+from engine.calib.board import board_symmetries, corner_views, jacobian_at, scale_at
 from engine.calib.coaxial import coaxial_map, patch_frames, projector_regions
+from engine.calib.compare import compare_with_truth  # noqa: F401  (its home before the split)
+from engine.calib.detections import (StationDetections, at_station, board_station, decoded_in,
+                                     regions_anyway)
+from engine.calib.shots import flat_frame, in_frame, shoot
 from engine.calib.geometric import projector_from_camera
 from engine.calib.graycode import decode_gray_code, gray_code_patterns
 from engine.calib.heights import fit_centres, views_for_centres
@@ -102,29 +107,6 @@ def layout_of_rig(rig) -> Layout:
                   tuple(tuple(int(v) for v in p.region_rc) for p in design.projectors))
 
 
-def shoot(projector, camera, frames, ids) -> np.ndarray:
-    """Show each frame and capture it: (n, *frame_shape) -> (n, count, rows, cols) captures."""
-    out = []
-    for frame in frames:
-        projector.show(np.ascontiguousarray(frame), frame_id=next(ids))
-        image = np.asarray(camera.capture().image)
-        out.append(image if image.ndim == 3 else image[None])
-    return np.stack(out)
-
-
-def _in_frame(patterns: np.ndarray, region_rc, fmt: FrameFormat, index: int = 0) -> np.ndarray:
-    """Region-sized patterns (n, h, w) placed in full projector frames (n, *array_shape)."""
-    r0, c0, h, w = region_rc
-    frames = np.zeros((len(patterns), *fmt.array_shape), fmt.dtype)
-    frames[:, index, r0:r0 + h, c0:c0 + w] = patterns
-    return frames
-
-
-def flat_frame(fmt: FrameFormat, level) -> np.ndarray:
-    """One frame (1, *array_shape) of ``fmt`` with every pixel at ``level``."""
-    return np.full((1, *fmt.array_shape), level, fmt.dtype)
-
-
 def _region_centre(region_rc) -> np.ndarray:
     r0, c0, h, w = region_rc
     return np.array([c0 + (w - 1) / 2.0, r0 + (h - 1) / 2.0])
@@ -141,10 +123,11 @@ def _fit_cameras(code, camera_regions, proj_region_rc, *, names, ransac_px):
 
 
 def _code_captures(projector, camera, region_rc, fmt, ids, *, min_contrast, name):
-    """Gray code on one projector region, decoded over the whole (first) camera frame."""
+    """Gray code on one projector region, decoded over the whole (first) camera frame; and
+    the capture of its white frame (what the operator is shown)."""
     h, w = region_rc[2:]
-    caps = shoot(projector, camera, _in_frame(gray_code_patterns((h, w), dtype=fmt.dtype), region_rc, fmt), ids)
-    return decode_gray_code(caps[:, 0], proj_shape_rc=(h, w), min_contrast=min_contrast, name=name)
+    caps = shoot(projector, camera, in_frame(gray_code_patterns((h, w), dtype=fmt.dtype), region_rc, fmt), ids)
+    return decode_gray_code(caps[:, 0], proj_shape_rc=(h, w), min_contrast=min_contrast, name=name), caps[-2, 0]
 
 
 def _coaxial_points(code, proj_region_rc, cam_region_rc):
@@ -204,8 +187,8 @@ def _coaxial_fit(projector, camera, layout, card_caps, code0, proj_regions, cam_
             code = code0
         else:
             say(f"Gray code on projector P{j}, decoded in its coaxial camera")
-            code = _code_captures(projector, camera, proj_regions[j], pf, ids, min_contrast=min_contrast,
-                                  name=f"P{j} code")
+            code, _ = _code_captures(projector, camera, proj_regions[j], pf, ids, min_contrast=min_contrast,
+                                     name=f"P{j} code")
         p, c = _coaxial_points(code, proj_regions[j], cam_regions[j])
         proj.append(p)
         cam.append(c)
@@ -275,22 +258,34 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
     card_p, card_c = layout.frame_id["projector_rc"], layout.frame_id["camera_rc"]
     errors: dict = {}
 
-    # 1-2. regions: dark / flood, then the coaxial map on the card -----------------------
-    say("screen at the vergence point: dark and flood captures, camera regions")
-    projector, camera = devices_at("screen", 0.0)
-    black, flood = shoot(projector, camera, np.concatenate([flat_frame(pf, 0), flat_frame(pf, pf.max_value)]), ids)[:, 0]
-    cam_regions = find_regions(flood, black, expected=V, exclude_rc=[card_c], name="camera")
-    say("Gray code on the frame-id card: coaxial map, projector regions")
-    card_caps = shoot(projector, camera, patch_frames(card_p, frame_shape_rc=pf.shape_rc, dtype=pf.dtype)[:, None], ids)[:, 0]
-    H_sim, card_fig = coaxial_map(card_caps, patch_rc=card_p, camera_rc=card_c, min_contrast=min_contrast,
-                                  name="frame-id card")
-    proj_regions = projector_regions(cam_regions, H_sim, proj_shape_rc=pf.shape_rc)
+    # 1-3. regions: dark / flood, the coaxial map on the card, every camera from P0's code --
+    def screen_at_vergence(projector, camera):
+        say("screen at the vergence point: dark and flood captures, camera regions")
+        black, flood = shoot(projector, camera, np.concatenate([flat_frame(pf, 0), flat_frame(pf, pf.max_value)]), ids)[:, 0]
+        seen = partial(StationDetections, "screen", 0.0, flood, V)
+        try:
+            regions = find_regions(flood, black, expected=V, exclude_rc=[card_c], name="camera")
+        except SacError as exc:
+            return None, seen(regions_anyway(flood, black, card_c), error=str(exc))
+        try:
+            say("Gray code on the frame-id card: coaxial map, projector regions")
+            card_caps = shoot(projector, camera, patch_frames(card_p, frame_shape_rc=pf.shape_rc, dtype=pf.dtype)[:, None], ids)[:, 0]
+            H_sim, card_fig = coaxial_map(card_caps, patch_rc=card_p, camera_rc=card_c,
+                                          min_contrast=min_contrast, name="frame-id card")
+            proj_regions = projector_regions(regions, H_sim, proj_shape_rc=pf.shape_rc)
+            say("Gray code on projector P0, decoded in every camera")
+            coded = proj_regions if code_regions is None else [tuple(r) for r in code_regions]
+            code0, _ = _code_captures(projector, camera, coded[0], pf, ids, min_contrast=min_contrast,
+                                      name="P0 code")
+        except SacError as exc:
+            return None, seen(tuple(regions), error=str(exc))
+        return ((black, regions, card_caps, card_fig, proj_regions, coded, code0),
+                seen(tuple(regions), **decoded_in(code0.valid, regions)))
 
-    # 3. every camera from a Gray code on projector 0; projectors through the coaxial map --
-    say("Gray code on projector P0, decoded in every camera")
-    coded = proj_regions if code_regions is None else [tuple(r) for r in code_regions]
+    black, cam_regions, card_caps, card_fig, proj_regions, coded, code0 = at_station(
+        devices_at, "screen", 0.0, screen_at_vergence)
+    projector, camera = devices_at("screen", 0.0)
     p0 = coded[0]
-    code0 = _code_captures(projector, camera, p0, pf, ids, min_contrast=min_contrast, name="P0 code")
     cams = _fit_cameras(code0, cam_regions, p0, names=[f"C{k} (P0 code)" for k in range(V)], ransac_px=ransac_px)
     cam_from_prov = [H for H, _ in cams]  # provisional reference: projector 0's full frame
     coax, coax_err = _coaxial_fit(projector, camera, layout, card_caps, code0, coded, cam_regions, ids,
@@ -299,10 +294,9 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
 
     # 4. the reference frame: the board at the vergence point ------------------------------
     say("checker board at the vergence point: the reference grid")
-    projector, camera = devices_at("board", 0.0)
-    board_view = shoot(projector, camera, flat_frame(pf, pf.max_value), ids)[0, 0]
-    board_from_prov, board_fig = board_from_views(board_view, cam_regions, cam_from_prov,
-                                                  square_mm=board_square_mm)
+    board_from_prov, board_fig = at_station(devices_at, "board", 0.0, partial(
+        board_station, pf=pf, ids=ids, depth_mm=0.0, regions=cam_regions,
+        cam_from_prov=cam_from_prov, square_mm=board_square_mm, name=""))
     # by the mirrors' design every projector region's centre lands on the vergence point;
     # projector 0's frame is the provisional reference, so its centre is measured directly
     vergence = _region_centre(proj_regions[0])
@@ -324,16 +318,23 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
     # 5. plane + parallax --------------------------------------------------------------------
     Hd, cam_at = [], []
     for d in depths:
-        say(f"screen at {d:g} mm: Gray code on P0")
-        projector, camera = devices_at("screen", d)
-        code = _code_captures(projector, camera, p0, pf, ids, min_contrast=min_contrast, name=f"P0 code at {d:g} mm")
-        cam_d = [H for H, _ in _fit_cameras(code, cam_regions, p0, ransac_px=ransac_px,
-                                            names=[f"C{k} at {d:g} mm" for k in range(V)])]
+        def screen_at_depth(projector, camera, d=d):
+            say(f"screen at {d:g} mm: Gray code on P0")
+            code, white = _code_captures(projector, camera, p0, pf, ids, min_contrast=min_contrast,
+                                         name=f"P0 code at {d:g} mm")
+            seen = partial(StationDetections, "screen", d, white, V, tuple(cam_regions),
+                           **decoded_in(code.valid, cam_regions))
+            try:
+                return [H for H, _ in _fit_cameras(code, cam_regions, p0, ransac_px=ransac_px,
+                                                   names=[f"C{k} at {d:g} mm" for k in range(V)])], seen()
+            except SacError as exc:
+                return None, seen(error=str(exc))
+
+        cam_d = at_station(devices_at, "screen", d, screen_at_depth)
         say(f"checker board at {d:g} mm")
-        projector, camera = devices_at("board", d)
-        view = shoot(projector, camera, flat_frame(pf, pf.max_value), ids)[0, 0]
-        board_d, _ = board_from_views(view, cam_regions, cam_d, square_mm=board_square_mm,
-                                      name=f"at {d:g} mm")  # board mm from P0's frame at d
+        board_d, _ = at_station(devices_at, "board", d, partial(  # board mm from P0's frame at d
+            board_station, pf=pf, ids=ids, depth_mm=d, regions=cam_regions, cam_from_prov=cam_d,
+            square_mm=board_square_mm, name=f"at {d:g} mm"))
         prov_d = _target_at_depth(board_d, cam_d[0], np.linalg.inv(cam_H[0]), layout)
         Hd.append([H @ prov_d for H in cam_d])
         cam_at.append(cam_d)
@@ -418,31 +419,3 @@ def measure_radiometry(devices_at, layout: Layout, camera_regions, black, ids, *
                "projector_half_level_light": float(np.interp(0.5 * np.iinfo(pf.dtype).max,
                                                              proj.codes, proj.linear[:, 0]))}
     return {"camera": response.to_json(), "projector": proj.to_json()}, figures
-
-
-def compare_with_truth(measured: Calibration, truth: Calibration, *, depth_mm: float = 50.0) -> dict:
-    """Figures of a measured calibration against another (the simulator's truth).
-
-    Returns ``{"devices": {name: {"mean_ref_px", "max_ref_px", "iou"}}, "mean_ref_px",
-    "max_ref_px", "min_iou", "parallax_rel_err", "focal_distance_mm"}``: the parallax error is
-    the largest |shift_meas - shift_true| over the devices at ``depth_mm`` relative to the
-    largest true shift.
-    """
-    from engine.calib.geometric import compare_homographies
-    from engine.calib.regions import region_iou
-
-    devices = {}
-    for m, t in zip(measured.projectors + measured.cameras, truth.projectors + truth.cameras):
-        cmp = compare_homographies(m.frame_from_ref, t.frame_from_ref, ref_shape_rc=truth.ref_shape_rc)
-        devices[t.name] = {"mean_ref_px": cmp["mean_ref_px"], "max_ref_px": cmp["max_ref_px"],
-                           "orientation_agrees": cmp["orientation_agrees"],
-                           "iou": region_iou(m.region_rc, t.region_rc)}
-    shift_m = np.array([measured.parallax_shift_px(d, depth_mm) for d in measured.projectors])
-    shift_t = np.array([truth.parallax_shift_px(d, depth_mm) for d in truth.projectors])
-    rel = float(np.linalg.norm(shift_m - shift_t, axis=1).max() / np.linalg.norm(shift_t, axis=1).max())
-    return {"devices": devices,
-            "mean_ref_px": float(np.mean([d["mean_ref_px"] for d in devices.values()])),
-            "max_ref_px": float(np.max([d["max_ref_px"] for d in devices.values()])),
-            "min_iou": float(np.min([d["iou"] for d in devices.values()])),
-            "parallax_rel_err": rel, "parallax_depth_mm": depth_mm,
-            "focal_distance_mm": [measured.focal_distance_mm, truth.focal_distance_mm]}

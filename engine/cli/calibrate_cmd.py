@@ -2,7 +2,9 @@
 
 On the simulated bench by default (the screen and the checker board are moved by building a
 new bench per station); with ``--projector``/``--camera`` specs on hardware, where the operator
-is asked to place the screen or the board at each depth.
+is asked to place the screen or the board at each depth, is shown what each station's captures
+detected (regions, decoded fraction, checker corners; ``engine.calib.detections``) and accepts
+or retakes it (``--review`` does the same on the simulated bench).
 """
 
 from __future__ import annotations
@@ -16,12 +18,12 @@ from engine.errors import SacError
 
 def _hardware_stations(bench, layout):
     from engine.bench.devices import BenchFormats, bench_devices
-    from engine.bench.stations import operator_stations, terminal_ask
+    from engine.bench.stations import operator_stations, terminal_ask, terminal_review
 
     projector, camera = bench_devices(bench, BenchFormats(layout.projector_format,
                                                           layout.camera_format, layout.frame_id))
     return operator_stations(projector, camera, terminal_ask, settle_s=bench.timing.settle_s,
-                             frame_id=layout.frame_id)
+                             frame_id=layout.frame_id, review=terminal_review)
 
 
 def _stages(args, layout, depths_mm, *, radiometry: bool):
@@ -32,8 +34,8 @@ def _stages(args, layout, depths_mm, *, radiometry: bool):
                         label="calibrate", unit="stages", min_interval_s=0, enabled=not args.quiet)
     started = []
 
-    def stage(message: str) -> None:  # a stage's message comes as it starts
-        line.update(len(started), note=message)
+    def stage(message: str) -> None:  # a stage's message comes as it starts (again on a retake)
+        line.update(min(len(started), line.total - 1), note=message)
         started.append(message)
 
     return stage, lambda: line.update(line.total, note="fits done")
@@ -85,8 +87,14 @@ def _calibrate(args) -> int:
     else:
         bench = bench_of_args(args)
         layout = layout_of_rig(bench.rig_path)
-        stations = (simulated_stations(bench.rig_path, seed=bench.simulation["seed"])
-                    if bench.simulated else _hardware_stations(bench, layout))
+        if bench.simulated:
+            stations = simulated_stations(bench.rig_path, seed=bench.simulation["seed"])
+            if args.review:
+                from engine.bench.stations import terminal_review
+
+                stations.review = terminal_review
+        else:
+            stations = _hardware_stations(bench, layout)
         stage, finish = _stages(args, layout, depths, radiometry=not args.no_radiometry)
         calibration = calibrate(stations, layout, depths_mm=depths, board_square_mm=args.square_mm,
                                 radiometry=not args.no_radiometry, progress=stage)
@@ -128,6 +136,9 @@ def register(subparsers) -> None:
     p.add_argument("--depths", default="40,80", help="further screen/board depths in mm, comma-separated")
     p.add_argument("--square-mm", type=number(positive=True, high=1000.0, unit="mm"), default=5.0, help="the checker board's square size, mm")
     p.add_argument("--no-radiometry", action="store_true", help="skip the response curves")
+    p.add_argument("--review", action="store_true",
+                   help="show what each station's captures detected and ask to accept or retake "
+                        "(always on with real devices)")
     p.add_argument("--projector", default=None, help="hardware projector spec (e.g. fullscreen:HDMI-1)")
     p.add_argument("--camera", default=None, help="hardware camera spec (e.g. opencv:0)")
     add_bench_argument(p)

@@ -8,6 +8,7 @@ from dataclasses import dataclass
 from engine.calib.structure import Calibration
 from engine.errors import SacError
 from engine.calib.io import save_calibration  # noqa: F401  (the wizard saves through the lab)
+from engine.calib.detections import overlay as detection_overlay  # noqa: F401  (the wizard's picture)
 
 
 @dataclass(frozen=True)
@@ -23,15 +24,18 @@ class ProcedureResult:
 
 def run_procedure(rig_name: str, *, seed: int = 0, depths_mm=(40.0, 80.0),
                   radiometry: bool = True, on_step=None, procedure=None, devices=None,
-                  ask=None, settle_s: float = 0.0) -> ProcedureResult:
+                  ask=None, settle_s: float = 0.0, review=None) -> ProcedureResult:
     """Measure ``rig_name``'s calibration (tens of seconds: run it on a worker).
     ``on_step(message)`` is told of each step as it starts (any thread).
 
     On the simulated bench by default; with ``devices`` = (projector, camera) of a real bench
     the operator is asked through ``ask(surface, depth_mm, instruction)`` (blocking until the
     screen or board is in place, ``engine.bench.stations``), each frame gets ``settle_s``
-    before its capture, and nothing is compared with a truth. ``procedure`` replaces ``engine.calib.procedure.calibrate`` (same signature), e.g.
-    a faster stand-in in GUI tests.
+    before its capture, and nothing is compared with a truth. ``review(detections) -> bool``
+    (any thread; ``engine.calib.detections.StationDetections``) is shown what each station's
+    captures detected and accepts them (True) or has the station taken again (False).
+    ``procedure`` replaces ``engine.calib.procedure.calibrate`` (same signature), e.g. a
+    faster stand-in in GUI tests.
     """
     from engine.calib import procedure as proc
     from engine.devices.sim_stations import simulated_stations
@@ -51,7 +55,8 @@ def run_procedure(rig_name: str, *, seed: int = 0, depths_mm=(40.0, 80.0),
 
         if ask is None:
             raise SacError("measuring on real devices needs an operator (ask=...)")
-        stations = operator_stations(*devices, ask, settle_s=settle_s, frame_id=layout.frame_id)
+        stations = operator_stations(*devices, ask, settle_s=settle_s, frame_id=layout.frame_id,
+                                     review=review)
         try:
             calibration = calibrate(stations, layout, depths_mm=depths_mm, radiometry=radiometry,
                                     progress=say)
@@ -59,6 +64,8 @@ def run_procedure(rig_name: str, *, seed: int = 0, depths_mm=(40.0, 80.0),
             stations.close()
         return ProcedureResult(calibration, tuple(steps), None)
     stations = simulated_stations(rig_name, seed=seed)
+    if review is not None:
+        stations.review = review
     calibration = calibrate(stations, layout, depths_mm=depths_mm, radiometry=radiometry,
                             progress=say)
     truth = calibration_from_truth(stations.geometry)

@@ -21,11 +21,43 @@ from engine.errors import SacError
 from engine.sim.truth import calibration_from_truth
 
 
+PRINTED = []  # what the terminal review printed while ``measured`` was taken
+
+
 @pytest.fixture(scope="module")
 def measured():
+    """The demo bench measured with an operator at the terminal who retakes the first station
+    (what ``sac calibrate --review`` and real devices do)."""
+    import contextlib
+    import io
+    from unittest import mock
+
+    from engine.bench.stations import terminal_review
+
     stations = simulated_stations("demo")
-    calibration = calibrate(stations, layout_of_rig("demo"))
+    stations.review = terminal_review
+    answers = iter(["r"] + [""] * 20)
+    out = io.StringIO()
+    with mock.patch("builtins.input", lambda prompt="": next(answers)), contextlib.redirect_stdout(out):
+        calibration = calibrate(stations, layout_of_rig("demo"))
+    PRINTED.append(out.getvalue())
     return calibration, calibration_from_truth(stations.geometry)
+
+
+def test_each_station_is_summarised_and_a_retake_taken_again(measured):
+    printed = PRINTED[-1]
+    lines = printed.splitlines()
+    screen = "diffuse screen at 0 mm: 16 of 16 mirror regions found"
+    # screen at 0 taken twice, then the board at 0 and the screen and board at 40 and 80 mm
+    assert lines.count(screen) == 2 and "retaking the diffuse screen at 0 mm" in lines
+    for station in ("checker board at 0 mm", "diffuse screen at 40 mm", "checker board at 40 mm",
+                    "diffuse screen at 80 mm", "checker board at 80 mm"):
+        assert lines.count(f"{station}: 16 of 16 mirror regions found") == 1, station
+    decoded = [line for line in lines if line.startswith("Gray code decoded per region: ")]
+    corners = [line for line in lines if line.startswith("checker corners per searched view: ")]
+    assert len(decoded) == 4 and len(corners) == 3
+    assert not [line for line in lines if line.startswith("PROBLEM")], printed
+    print("\n".join(decoded[-1:] + corners[-1:]))
 
 
 @pytest.fixture(scope="module")
@@ -157,3 +189,13 @@ def test_bracket_all_over_or_under_exposed_is_refused(level, word):
     black = np.full(layout.camera_format.shape_rc, 64, np.uint16)
     with pytest.raises(SacError, match=f"camera bracket: all 7 brackets are {word}"):
         measure_radiometry(lambda surface, depth: (device, device), layout, regions, black, iter(range(100)))
+
+
+def test_cli_review_retakes_on_r_and_quits_on_q_with_one_line(tmp_path):
+    result = subprocess.run([sys.executable, "-m", "engine.cli.main", "calibrate", "--rig", "demo",
+                             "--review", "--quiet", "--out", tmp_path / "c.json"],
+                            input="r\nq\n", capture_output=True, text=True)
+    assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr
+    assert "stopped by the operator at the diffuse screen at 0 mm" in result.stderr
+    assert result.stdout.count("diffuse screen at 0 mm: 16 of 16 mirror regions found") == 2
+    assert "[Enter] accept, r retake, q quit" in result.stdout and not (tmp_path / "c.json").exists()

@@ -9,23 +9,12 @@ import numpy as np
 
 
 def test_wizard_prompts_the_operator_at_each_station(qtbot, tmp_path, monkeypatch):
-    from PySide6.QtCore import QSettings
-
     from engine.rigs.build import build_rig
     from engine.rigs.schema import load_rig
     from engine.sim.truth import calibration_from_truth
-    from sacapp.main_window import MainWindow
 
-    frame = np.zeros((1152, 1152), np.uint16)
-    for i in range(30):  # a dark camera: each frame's card unreadable, so taken 6 times
-        cv2.imwrite(str(tmp_path / f"cam{i:04d}.png"), frame)
-    (tmp_path / "bench.json").write_text(json.dumps({
-        "schema": "sac-bench", "schema_version": 1, "name": "replay", "rig": "demo",
-        "calibration": None, "projector": {"adapter": "null"},
-        "camera": {"adapter": "opencv", "source": "cam%04d.png"}}))
-    prompts = []
-    monkeypatch.setattr("sacapp.calibration_wizard.QMessageBox.information",
-                        lambda parent, title, text: prompts.append(text))
+    # a dark camera: each frame's card unreadable, so taken 6 times
+    window, prompts = _replay_window(qtbot, tmp_path, monkeypatch, [np.zeros((1152, 1152), np.uint16)] * 30)
     truth = calibration_from_truth(build_rig(load_rig("demo")))
     seen = []
 
@@ -36,11 +25,6 @@ def test_wizard_prompts_the_operator_at_each_station(qtbot, tmp_path, monkeypatc
             seen.append(camera.capture().image.shape)
         return dataclasses.replace(truth, source="measured")
 
-    settings = QSettings(str(tmp_path / "s.ini"), QSettings.Format.IniFormat)
-    window = MainWindow(settings=settings, session_root=tmp_path / "sessions", fsync=False,
-                        bench_file=tmp_path / "bench.json")
-    qtbot.addWidget(window)
-    qtbot.waitUntil(lambda: window.model.bench_spec is not None, timeout=30000)
     assert window.model.calibration is None  # real devices, nothing measured yet
     wizard = window.open_wizard(procedure=stand_in, depths_mm=(40.0,), radiometry=False)
     wizard.next()
@@ -53,3 +37,97 @@ def test_wizard_prompts_the_operator_at_each_station(qtbot, tmp_path, monkeypatc
     wizard.next()
     assert wizard.errors.validatePage(), window.messages[-3:]
     assert window.model.calibration.source == "measured"
+
+
+def test_wizard_shows_each_stations_detections_and_a_retake_replaces_the_capture(qtbot, tmp_path,
+                                                                                 monkeypatch):
+    """Real devices: after a station's capture the wizard shows it with the regions and checker
+    corners found and the summary (a PROBLEM line for a dark view); Retake captures again and
+    the procedure goes on with the new capture."""
+    from engine.calib.board import board_from_views
+    from engine.calib.detections import StationDetections, at_station
+    from engine.devices.sim_stations import simulated_stations
+    from engine.errors import SacError
+    from engine.rigs.build import build_rig
+    from engine.rigs.schema import load_rig
+    from engine.sim.truth import calibration_from_truth
+
+    stations = simulated_stations("demo")
+    projector, camera = stations("board", 0.0)
+    projector.show(np.full(projector.frame_shape, 255, np.uint8), frame_id=1)
+    board = camera.capture().image[0]
+    # the board not in view yet, then in view
+    window, prompts = _replay_window(qtbot, tmp_path, monkeypatch, [np.zeros_like(board), board])
+    truth = calibration_from_truth(build_rig(load_rig("demo")))
+    regions = [c.region_rc for c in truth.cameras]
+    card_r0, card_c0 = truth.frame_id["projector_rc"][:2]
+    used = []
+
+    def take(projector, camera):
+        frame = np.zeros(projector.frame_shape, np.uint8)
+        frame[0, card_r0, card_c0] = 255  # a card that is not flat: no id stamp, one capture
+        projector.show(frame, frame_id=1)
+        view = camera.capture().image[0]
+        corners, error = {}, None
+        try:
+            board_from_views(view, regions, [c.frame_from_ref for c in truth.cameras],
+                             square_mm=5.0, seen=corners)
+        except SacError as exc:
+            error = str(exc)
+        return view, StationDetections("board", 0.0, view, 16, tuple(regions), corners=corners,
+                                       error=error)
+
+    def stand_in(devices_at, layout, *, depths_mm, radiometry, progress):
+        used.append(at_station(devices_at, "board", 0.0, take))
+        return dataclasses.replace(truth, source="measured")
+
+    wizard = window.open_wizard(procedure=stand_in, depths_mm=(40.0,), radiometry=False)
+    wizard.next()
+    page = wizard.procedure
+    box = page.review_box
+    qtbot.waitUntil(lambda: box.accept_button.isEnabled(), timeout=30000)
+    first = box.summary.text()
+    assert "checker board at 0 mm: 16 of 16 mirror regions found" in first
+    assert "PROBLEM: C0: 0 checker corners (< 36)" in first, first
+    assert not box.picture.pixmap().isNull() and box.shown.shape == (420, 420, 3)
+    box.retake_button.click()
+    qtbot.waitUntil(lambda: box.accept_button.isEnabled() and box.summary.text() != first,
+                    timeout=30000)
+    second = box.summary.text()
+    counts = {int(k[1:]): int(n) for k, n in (part.split() for part in
+              second.split("checker corners per searched view: ")[1].split("\n")[0].split(", "))}
+    assert "PROBLEM" not in second and min(counts.values()) >= 36 and 0 in counts, second
+    # the corners are drawn: yellow dots inside C0's outline
+    r0, c0, h, w = (int(v * 420 / 1152) for v in regions[0])
+    dots = np.all(box.shown[r0:r0 + h, c0:c0 + w] == (255, 200, 0), axis=-1)
+    assert dots.sum() >= counts[0]
+    box.accept_button.click()
+    qtbot.waitUntil(lambda: page.isComplete(), timeout=30000)
+    assert prompts == ["Place the checker board 0 mm in front of the vergence point, then press OK."]
+    np.testing.assert_array_equal(used[0], board)  # the retake's capture, not the dark one
+    assert page.reviews == 2 and [page.steps.item(i).text() for i in range(page.steps.count())][-2:] == [
+        "operator: retake", "operator: accepted"]
+
+
+def _replay_window(qtbot, tmp_path, monkeypatch, frames):
+    """A window on a real-devices bench (null projector, a camera replaying ``frames``), and
+    the list the operator prompts go to (answered at once)."""
+    from PySide6.QtCore import QSettings
+
+    from sacapp.main_window import MainWindow
+
+    for i, frame in enumerate(frames):
+        cv2.imwrite(str(tmp_path / f"cam{i:04d}.png"), frame)
+    (tmp_path / "bench.json").write_text(json.dumps({
+        "schema": "sac-bench", "schema_version": 1, "name": "replay", "rig": "demo",
+        "calibration": None, "projector": {"adapter": "null"},
+        "camera": {"adapter": "opencv", "source": "cam%04d.png"}}))
+    prompts = []
+    monkeypatch.setattr("sacapp.calibration_wizard.QMessageBox.information",
+                        lambda parent, title, text: prompts.append(text))
+    settings = QSettings(str(tmp_path / "s.ini"), QSettings.Format.IniFormat)
+    window = MainWindow(settings=settings, session_root=tmp_path / "sessions", fsync=False,
+                        bench_file=tmp_path / "bench.json")
+    qtbot.addWidget(window)
+    qtbot.waitUntil(lambda: window.model.bench_spec is not None, timeout=30000)
+    return window, prompts
