@@ -7,4 +7,4 @@ from functools import lru_cache
 def rig():
     from engine.lab.model import open_bench
 
-    return open_bench("demo", "soldier")
+    return open_bench("demo", "soldier", render_process=True)

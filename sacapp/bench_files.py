@@ -48,7 +48,7 @@ class BenchFileMixin:
             return
         path = str(Path(path))
         self.info(f"opening bench file {path} ...")
-        self.tasks.run(lambda: (open_bench_file(path), path), self._bench_file_ready,
+        self.tasks.run(lambda: (open_bench_file(path, render_process=True), path), self._bench_file_ready,
                        self._bench_failed, name="sac-open-bench-file")
 
     def _bench_file_ready(self, result) -> None:
@@ -74,7 +74,7 @@ class BenchFileMixin:
     def choose_bench_file(self) -> None:
         path, _ = QFileDialog.getOpenFileName(self, "Bench file", "", "Bench (*.json)")
         if path:
-            self.open_bench_file(path)
+            self.open_bench_file(path, render_process=True)
 
     def last_bench_file(self) -> str | None:
         """The bench file used last, if it still exists (a simulated bench chosen in the bench

@@ -82,6 +82,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         self._pending: dict = {}  # view -> callable giving its newest image (drawn one a tick)
         self._deferring = False
         self._convergence_shown = -1
+        self._progress_shown = None
         self._build()
         self.projector_control = ProjectorControl(self)
         self._default_state = self.saveState()
@@ -357,9 +358,10 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         item = live.images.take()
         if item is not None:   # (LiveImages, the confocal + SAP with margins filled)
             self._pending[self.live_confocal_tab.video] = lambda picture=item[1]: picture
-        self.live_confocal_tab.status.setText(
-            f"{live.state}: {live.images_per_s:.0f} images/s, window {live.session.window} "
-            f"trials at {live.session.depth_mm:g} mm" if not live.error else live.error)
+        text = (f"{live.state}: {live.images_per_s:.0f} images/s, window {live.session.window} "
+                f"trials at {live.session.depth_mm:g} mm" if not live.error else live.error)
+        if text != self.live_confocal_tab.status.text():
+            self.live_confocal_tab.status.setText(text)
 
     def set_depth(self, depth_mm: float) -> None:
         """The slider moved: refocus the SAP on a worker (0.1-0.2 s; a drag is coalesced into
@@ -393,10 +395,10 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
             if views is not None:
                 self._pending[self.views_view] = lambda v=views: v
         if self._pending:
-            # One large image per tick: each event-loop turn stays short, and at 30 Hz every
-            # view still shows its newest image within a few ticks.
-            view = next(iter(self._pending))
-            imaging.show(view, self._pending.pop(view)())
+            # One large image (or the convergence plot) per tick: each event-loop turn stays
+            # short, and at 30 Hz every view still shows its newest image within a few ticks.
+            target = next(iter(self._pending))
+            self._draw_now(target, self._pending.pop(target)())
         if acq is None:
             return
         had_floodlit = self.model.can_refocus
@@ -410,12 +412,17 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
             finally:
                 self._deferring = False
         progress = self.model.progress()
-        self.acquire_panel.show_progress(progress)
-        self.state_label.setText(progress.text())
+        text = progress.text()
+        if text != self._progress_shown:
+            # Every Qt call lets the acquisition's threads take the GIL, and taking it back
+            # waits up to a switch interval: touch the widgets only when the text changed.
+            self._progress_shown = text
+            self.acquire_panel.show_progress(progress)
+            self.state_label.setText(text)
         points = acq.convergence_points()
         if len(points) != self._convergence_shown:
             self._convergence_shown = len(points)
-            self.acquire_panel.show_convergence(points)
+            self._pending[self.acquire_panel.convergence] = lambda p=points: p
         state = (acq, acq.state)
         if state != self._last_state:
             self._last_state = state
@@ -435,12 +442,19 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
             self.error(acq.error)
 
     def _draw(self, view, image) -> None:
-        """Draw now (the operator's own action) or on a coming tick (new products)."""
-        if self._deferring:
+        """Draw now (the operator's own action) or on a coming tick (new products, or any
+        image while an acquisition runs: one large paint per event-loop turn)."""
+        if self._deferring or self.model.running:
             self._pending[view] = lambda: image
         else:
             self._pending.pop(view, None)
             imaging.show(view, image)
+
+    def _draw_now(self, target, image) -> None:
+        if target is self.acquire_panel.convergence:
+            self.acquire_panel.show_convergence(image)
+        else:
+            imaging.show(target, image)
 
     def _show_live(self, frame) -> None:
         imaging.show(self.live_view, live_frame(frame))

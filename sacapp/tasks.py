@@ -7,6 +7,7 @@ anything else as ``"<Type>: <message>"`` — never a traceback in the window.
 from __future__ import annotations
 
 import os
+import queue
 import threading
 
 from PySide6.QtCore import QObject, Qt, Signal, Slot
@@ -37,22 +38,65 @@ def error_text(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {exc}"
 
 
+class WorkerPool:
+    """Daemon threads that stay alive between jobs, at a lower priority than the GUI thread.
+
+    Starting a thread waits until the new thread has run (``Thread.start`` blocks on it), and
+    while an acquisition's threads hold the GIL that wait fell on the GUI thread at every
+    result, matte and preview job (bench/bench_gui.py); handing a job to an idle worker is a
+    queue put. A new worker starts only when all are busy (a calibration waiting for the
+    operator keeps one), so a long job never delays a short one. Daemon threads: a device
+    call that never returns cannot keep the application from quitting.
+    """
+
+    def __init__(self, *, name: str = "sac-worker"):
+        self.name = name
+        self._jobs: queue.SimpleQueue = queue.SimpleQueue()
+        self._lock = threading.Lock()
+        self._idle = 0
+        self.workers = 0
+
+    def submit(self, job) -> None:
+        """Run ``job()`` on a worker thread (exceptions are the job's to handle)."""
+        with self._lock:
+            start = self._idle == 0
+            if start:
+                self.workers += 1
+            else:
+                self._idle -= 1
+        self._jobs.put(job)
+        if start:
+            threading.Thread(target=self._work, name=f"{self.name}-{self.workers}",
+                             daemon=True).start()
+
+    def _work(self) -> None:
+        lower_this_thread()
+        while True:
+            job = self._jobs.get()
+            try:
+                job()
+            finally:
+                with self._lock:
+                    self._idle += 1
+
+
 class Tasks(QObject):
-    """Runs callables on daemon threads; ``busy`` counts the ones not yet delivered."""
+    """Runs callables on pooled worker threads; ``busy`` counts the ones not yet delivered."""
 
     _delivered = Signal(object, object, object)  # callback, result, error text
 
     def __init__(self, parent=None):
         super().__init__(parent)
         self.busy = 0
+        self.pool = WorkerPool()
         self._delivered.connect(self._deliver, Qt.ConnectionType.QueuedConnection)
 
     def run(self, fn, on_done, on_error, *, name: str = "sac-task") -> None:
-        """``fn()`` on a thread; then ``on_done(result)`` or ``on_error(text)`` on the GUI thread."""
+        """``fn()`` on a worker; then ``on_done(result)`` or ``on_error(text)`` on the GUI thread."""
         self.busy += 1
 
         def work():
-            lower_this_thread()
+            threading.current_thread().name = name
             try:
                 result = fn()
             except BaseException as exc:  # reported in the window, never lost on a thread
@@ -64,7 +108,7 @@ class Tasks(QObject):
             except RuntimeError:  # the window closed meanwhile: nobody to tell
                 pass
 
-        threading.Thread(target=work, name=name, daemon=True).start()
+        self.pool.submit(work)
 
     @Slot(object, object, object)
     def _deliver(self, callback, result, error) -> None:

@@ -23,8 +23,8 @@ class BenchMixin:
         self.settings.remove("bench_file")  # the simulated bench chosen: reopen it next time
         self.bench_panel.open_button.setEnabled(False)
         self.info(f"opening the simulated bench {rig} / {scene} ...")
-        self.tasks.run(lambda: (open_bench(rig, scene), rig, scene), self._bench_ready,
-                       self._bench_failed, name="sac-open-bench")
+        self.tasks.run(lambda: (open_bench(rig, scene, render_process=True), rig, scene),
+                       self._bench_ready, self._bench_failed, name="sac-open-bench")
 
     def _bench_failed(self, text: str) -> None:
         self.bench_panel.open_button.setEnabled(True)

@@ -163,10 +163,11 @@ class OpenedBench:
     spec: BenchSpec
 
 
-def open_bench_file(path=None) -> OpenedBench:
+def open_bench_file(path=None, *, render_process: bool = False) -> OpenedBench:
     """Build the bench of a bench file (None: the shipped simulated bench), not opened yet.
 
     Slow on the simulated bench (seconds: the scene is loaded); run it off the GUI thread.
+    ``render_process``: the simulated camera renders in a child process (see ``SimulatedRig``).
     """
     from engine.bench.schema import load_bench
     from engine.rigs.schema import load_rig
@@ -178,7 +179,8 @@ def open_bench_file(path=None) -> OpenedBench:
     if spec.simulated:
         from engine.devices.simulated import SimulatedRig
 
-        sim = SimulatedRig(spec.rig_path, spec.simulation["scene"], seed=spec.simulation["seed"])
+        sim = SimulatedRig(spec.rig_path, spec.simulation["scene"], seed=spec.simulation["seed"],
+                           render_process=render_process)
         controls = {k: spec.camera.settings.get(k) for k in ("exposure_s", "gain", "pixel_format",
                                                              "trigger")}
         apply_controls(sim.camera, {k: v for k, v in controls.items() if v is not None})

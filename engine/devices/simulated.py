@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import threading
 import time
+import weakref
 
 import numpy as np
 
@@ -97,8 +98,8 @@ class SimulatedCamera:
                 time.sleep(wait)
         with self._rig.lock:
             frame, frame_id = self._rig.current_frame, self._rig.current_id
-        image = self._rig.bench.render(frame, exposure_s=self.exposure_s,
-                                       noise_key=frame_id if frame_id >= 0 else None)
+        image = self._rig.render(frame, exposure_s=self.exposure_s,
+                                 noise_key=frame_id if frame_id >= 0 else None)
         self._last_capture = time.monotonic()
         return CapturedFrame(image, self._last_capture, self.exposure_s, self.gain,
                              meta={"simulated": True, "lit_by_frame_id": frame_id})
@@ -115,18 +116,51 @@ class SimulatedRig:
     rig, scene : names (or paths) of a shipped rig and scene, or a ready ``SimulatedBench``
         passed as ``bench``.
     seed : noise seed; the noise of a frame depends only on (seed, frame id shown).
+    render_process : render camera frames in a child process
+        (``engine.devices.sim_render_process``: the lab application, whose GUI thread must not
+        wait behind the rendering); the frames are the same. ``close`` ends it (it also ends
+        when the rig is garbage-collected or the program exits).
     """
 
     def __init__(self, rig: str = "demo", scene: str = "soldier", *, seed: int = 0,
                  options: SimOptions = SimOptions(), camera_fps: float | None = None,
-                 bench: SimulatedBench | None = None):
+                 bench: SimulatedBench | None = None, render_process: bool = False):
         self.bench = bench or make_bench(rig, scene, seed=seed, options=options)
+        self._renderer = None
+        if render_process:
+            from engine.devices.sim_render_process import RenderProcess
+
+            self._renderer = RenderProcess(self.bench)
+            weakref.finalize(self, self._renderer.close)
         self.lock = threading.Lock()
         fmt = self.bench.rig.projector_format
         self.current_frame = np.zeros(fmt.array_shape, fmt.dtype)
         self.current_id = -1
         self.projector = SimulatedProjector(self)
         self.camera = SimulatedCamera(self, fps=camera_fps)
+
+    def render(self, frame: np.ndarray, *, exposure_s: float | None = None,
+               noise_key: int | None = None) -> np.ndarray:
+        """The camera frame for a projector frame (``SimulatedBench.render``), in the child
+        process when there is one."""
+        renderer = self._renderer
+        if renderer is not None:
+            try:
+                return renderer.render(frame, exposure_s=exposure_s, noise_key=noise_key)
+            except DeviceError:
+                if renderer.alive:
+                    raise
+                # Reported once (the sequencer pauses or retakes the step); the frames do
+                # not depend on where they are rendered, so go on in this process.
+                self._renderer = None
+                raise
+        return self.bench.render(frame, exposure_s=exposure_s, noise_key=noise_key)
+
+    def close(self) -> None:
+        """End the render process, if any (the rig renders in this process afterwards)."""
+        renderer, self._renderer = self._renderer, None
+        if renderer is not None:
+            renderer.close()
 
     def calibration_truth(self):
         """The simulator's true geometry in the engine's calibration structure."""

@@ -38,9 +38,11 @@ from engine.recon.sap import combine_views
 from engine.sessions.reader import Session, open_session
 
 
-def open_bench(rig: str = "demo", scene: str = "soldier", *, seed: int = 0) -> SimulatedRig:
-    """The simulated bench (slow: seconds; run it off the GUI thread)."""
-    return SimulatedRig(rig, scene, seed=seed)
+def open_bench(rig: str = "demo", scene: str = "soldier", *, seed: int = 0,
+               render_process: bool = False) -> SimulatedRig:
+    """The simulated bench (slow: seconds; run it off the GUI thread); ``render_process``
+    renders its camera frames in a child process (the GUI: see ``SimulatedRig``)."""
+    return SimulatedRig(rig, scene, seed=seed, render_process=render_process)
 
 
 @dataclass(frozen=True)

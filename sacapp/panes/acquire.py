@@ -81,8 +81,11 @@ class AcquirePanel(QWidget):
         self.convergence.getAxis("left").setStyle(maxTextLevel=0)
         self.convergence_points = np.zeros((0, 2))
         self.convergence.setMinimumHeight(80)
-        self.convergence_curve = self.convergence.plot([], [], pen=pg.mkPen("y", width=2),
-                                                       symbol="o", symbolSize=5)
+        # A thin line without symbols on a fixed trial axis: it redraws once a trial, and with
+        # symbols, a wide pen and an x axis re-ranged per point it took 5-9 ms a paint.
+        self.convergence_curve = self.convergence.plot([], [], pen=pg.mkPen("y", width=1))
+        self.convergence.enableAutoRange(x=False)
+        self._trials_axis = None
         form = QFormLayout()
         self.depth_row = QHBoxLayout()
         self.depth_row.addWidget(self.depth_slider, 1)
@@ -121,6 +124,9 @@ class AcquirePanel(QWidget):
 
     def show_progress(self, progress) -> None:
         """Show a ``engine.lab.acquisition.LabProgress``."""
+        if progress.trials_total != self._trials_axis:
+            self._trials_axis = progress.trials_total
+            self.convergence.setXRange(0, max(progress.trials_total, 1), padding=0.02)
         self.progress.setRange(0, max(progress.total, 1))
         self.progress.setValue(progress.done)
         self.progress_label.setText(progress.text())
