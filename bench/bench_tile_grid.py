@@ -7,7 +7,10 @@ spectral power at the tile frequency and its first harmonic over the power of th
 frequencies (row and column spectra averaged; 1 = no grid). Also the fraction of pixels never
 extracted.
 
-    PYTHONPATH=. python bench/bench_tile_grid.py [--measured]
+    PYTHONPATH=. python bench/bench_tile_grid.py [--measured] [--family permuted]
+
+``--family`` replaces the blocks recipe's pseudo-random tiles (same trials, tiles, margins;
+run in this process through ``run_demo(family=)``, which `sac demo` does not expose).
 """
 
 from __future__ import annotations
@@ -44,16 +47,25 @@ def grid_peak_ratio(image: np.ndarray, *, tile_px: int = TILE_PX) -> dict:
     return out
 
 
-def run_demo(out: Path, *, grid: str, calib: Path | None) -> np.ndarray:
+def run_demo(out: Path, *, grid: str, calib: Path | None, family: str | None = None) -> np.ndarray:
+    import cv2
+
     from engine.tiffio import read_tiff
 
+    if family is not None:
+        from engine.calib.io import load_calibration
+        from engine.demo.run import run_demo as run
+
+        run("blocks", out=out, grid_offsets=grid, family=family,
+            calibration=None if calib is None else load_calibration(calib, rig_name="demo"))
+        shown = cv2.imread(str(out / "confocal-normalized.png"), cv2.IMREAD_UNCHANGED).astype(np.float64)
+        return read_tiff(out / "confocal-normalized.tif"), shown
     cmd = [sys.executable, "-m", "engine.cli.main", "demo", "--scene", "blocks", "--out", str(out),
            "--grid-offsets", grid, "--quiet"]
     if calib is not None:
         cmd += ["--calib", str(calib)]
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     subprocess.run(cmd, check=True, cwd=ROOT, env=env, stdout=subprocess.DEVNULL)
-    import cv2
 
     shown = cv2.imread(str(out / "confocal-normalized.png"), cv2.IMREAD_UNCHANGED).astype(np.float64)
     return read_tiff(out / "confocal-normalized.tif"), shown
@@ -62,6 +74,7 @@ def run_demo(out: Path, *, grid: str, calib: Path | None) -> np.ndarray:
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--measured", action="store_true", help="also on a measured calibration (slow)")
+    ap.add_argument("--family", default=None, help="pattern family instead of the recipe's pseudo-random")
     args = ap.parse_args()
     sys.path.insert(0, str(ROOT))
     with tempfile.TemporaryDirectory() as tmp:
@@ -74,10 +87,12 @@ def main() -> None:
                            env={**os.environ, "PYTHONPATH": str(ROOT)}, stdout=subprocess.DEVNULL,
                            stderr=subprocess.DEVNULL)
             calibs["measured"] = calib
-        print("grid power over neighbouring frequencies (1 = no grid); h1 = tile frequency, h2 = harmonic")
+        print(f"{args.family or 'pseudo-random'} tiles; grid power over neighbouring frequencies "
+              "(1 = no grid); h1 = tile frequency, h2 = harmonic")
         for label, calib in calibs.items():
             for grid in ("fixed", "random"):
-                image, shown = run_demo(tmp / f"{label}-{grid}", grid=grid, calib=calib)
+                image, shown = run_demo(tmp / f"{label}-{grid}", grid=grid, calib=calib,
+                                        family=args.family)
                 never = float(np.mean(~np.isfinite(image)))
                 for what, img in (("tif", image), ("png shown", shown)):
                     text = "  ".join(f"{k} {v:6.2f}" for k, v in grid_peak_ratio(img).items())

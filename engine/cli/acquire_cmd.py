@@ -11,7 +11,7 @@ from __future__ import annotations
 import sys
 from pathlib import Path
 
-from engine.cli.pattern_options import add_tile_arguments
+from engine.cli.pattern_options import add_grid_offsets_argument, add_tile_arguments, grid_offsets_option
 from engine.cli.numbers import integer, number
 from engine.storage.limits import MAX_LENGTH_MM, MAX_SETTLE_S, MAX_TIMEOUT_S, MAX_TRIALS, check_duration
 from engine.cli.explain import add_command, add_quiet_argument
@@ -33,9 +33,7 @@ def add_pattern_arguments(p) -> None:
                    help=f"pattern family: {', '.join(FAMILIES)} (see sac patterns)")
     p.add_argument("--trials", type=integer(low=1, high=MAX_TRIALS), default=32, help="number of pattern trials N")
     add_tile_arguments(p, tile_px=16, margin_px=2)
-    p.add_argument("--grid-offsets", default=None, choices=("random", "fixed"),
-                   help="tiled families: shift the tile grid per trial so every pixel is extracted "
-                        "(random) or keep it fixed (default: the family's, random for pseudo-random)")
+    add_grid_offsets_argument(p)
     p.add_argument("--depth-mm", type=number(low=-MAX_LENGTH_MM, high=MAX_LENGTH_MM, unit="mm"), default=0.0,
                    help="focal plane of the patterns, mm in front of the reference plane")
     p.add_argument("--tilt", default="0,0", metavar="ROWS,COLS",
@@ -80,13 +78,6 @@ def load_rig_and_calibration(rig: str, calib: str | None):
     return load_rig_document(rig), calibration_from_truth(build_rig(spec))
 
 
-def _grid_offsets(args) -> dict:
-    from engine.patterns.sequence import TILED
-
-    choice = getattr(args, "grid_offsets", None)
-    return {"grid_offsets": choice} if choice is not None and args.pattern in TILED else {}
-
-
 def coaxial_steps(choice, calibration):
     """The plan's ``coaxial`` for ``--coaxial``: None/False none, "central" (or True, as older
     sweeps recorded it) the central camera's probe, "all" one probe per coaxial projector."""
@@ -108,7 +99,7 @@ def plan_from_args(args, calibration):
 
     patterns = generate(args.pattern, shape_rc=calibration.ref_shape_rc, trials=args.trials,
                         tile_px=args.tile_px, margin_px=args.margin_px, fill=args.fill,
-                        seed=args.seed, **_grid_offsets(args))
+                        seed=args.seed, **grid_offsets_option(args))
     focal_plane = FocalPlane(float(args.depth_mm), *parse_tilt(getattr(args, "tilt", None)))
     plan = Plan.for_patterns(patterns, focal_plane=focal_plane, dark=args.dark,
                              floodlit=not args.no_floodlit,

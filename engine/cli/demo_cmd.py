@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 from engine.cli.numbers import integer
+from engine.cli.pattern_options import add_grid_offsets_argument
 from engine.storage.limits import MAX_TRIALS
 from engine.cli.explain import add_command, add_quiet_argument, record_outputs
 from engine.cli.progress import ProgressLine
@@ -52,8 +53,6 @@ def register(subparsers) -> None:
                    help="number of pattern trials (default: the scene's recipe)")
     p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="pattern and sensor noise seed")
     p.add_argument("--out", default="out/demo", help="output folder")
-    p.add_argument("--grid-offsets", default=None, choices=("random", "fixed"),
-                   help="tiled patterns: shift the tile grid per trial (random) or keep it fixed "
-                        "(default: the family's, random for pseudo-random)")
+    add_grid_offsets_argument(p)
     add_quiet_argument(p)
     p.set_defaults(func=_demo)

@@ -14,3 +14,21 @@ def add_tile_arguments(p, *, tile_px: int, margin_px: int) -> None:
                    help="lit margin around each extracted tile, reference-grid px")
     p.add_argument("--fill", type=number(low=0.0, high=1.0), default=0.5,
                    help="fraction of tiles lit per trial")
+
+
+def add_grid_offsets_argument(p) -> None:
+    """``--grid-offsets random|fixed`` (default: the family's own)."""
+    p.add_argument("--grid-offsets", default=None, choices=("random", "fixed"),
+                   help="tiled families: shift the tile grid per trial (pseudo-random) or per "
+                        "balanced set of trials (permuted) so every pixel is extracted (random), "
+                        "or keep it fixed (default: random for pseudo-random and permuted, "
+                        "fixed for scan, multispot, hadamard)")
+
+
+def grid_offsets_option(args) -> dict:
+    """``{"grid_offsets": ...}`` for ``generate`` when given and the family is tiled."""
+    from engine.patterns.sequence import TILED
+
+    family = getattr(args, "pattern", None) or getattr(args, "family", None)
+    choice = getattr(args, "grid_offsets", None)
+    return {"grid_offsets": choice} if choice is not None and family in TILED else {}

@@ -14,7 +14,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from engine.cli.pattern_options import add_tile_arguments
+from engine.cli.pattern_options import add_grid_offsets_argument, add_tile_arguments, grid_offsets_option
 from engine.cli.numbers import integer, number
 from engine.storage.limits import MAX_TRIALS, check_image_shape
 from engine.cli.explain import add_command
@@ -63,7 +63,7 @@ def run(args) -> int:
                if getattr(args, _option_dest(o)) is not None}
     seq = generate(args.family, shape_rc=parse_shape(args.shape), trials=args.trials,
                    tile_px=args.tile_px, margin_px=args.margin_px, fill=args.fill,
-                   seed=args.seed, **options)
+                   seed=args.seed, **options, **grid_offsets_option(args))
     summary = {"family": seq.family, "fill": seq.fill, **metrics(seq).summary(below_k=args.below)}
     if args.json:
         print(json.dumps(summary, indent=1))
@@ -92,6 +92,7 @@ def register(subparsers) -> None:
     add_tile_arguments(p, tile_px=8, margin_px=0)
     p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="pattern seed")
     p.add_argument("--shape", default="256x256", help="reference grid ROWSxCOLS, px")
+    add_grid_offsets_argument(p)
     for _, option in cli_options():  # each family's own parameters, from the families table
         kind = {"int": lambda o: integer(low=o.low, high=o.high),
                 "float": lambda o: number(low=o.low, high=o.high, positive=o.positive,

@@ -95,6 +95,12 @@ def check_s_matrix_order(trials: int, n_tiles: int) -> None:
                        f"grid has {n_tiles}: raise tile_px or trials")
 
 
+def fill_denominator(fill: float, *, trials: int, n_tiles: int) -> int:
+    """n of the fill m/n a permuted design of this size uses: trials per set that lights
+    every tile m times (``permuted_design(in_sets=True)``)."""
+    return Fraction(float(fill)).limit_denominator(max(trials, n_tiles)).denominator
+
+
 def fill_fraction(fill: float, *, trials: int, n_tiles: int) -> Fraction:
     """The fill as ``m/n`` with ``n`` dividing both ``trials`` and ``n_tiles``, else ``SacError``."""
     frac = Fraction(float(fill)).limit_denominator(max(trials, n_tiles))
@@ -123,9 +129,14 @@ def block_design(trials: int, n_tiles: int, frac: Fraction) -> np.ndarray:
     return (b[None, :] - a[:, None]) % n < m
 
 
-def _pick_swap(M: np.ndarray, rng: np.random.Generator):
-    """Random (i1, i2, j1, j2) with M[i1,j1] = M[i2,j2] = 1 and M[i1,j2] = M[i2,j1] = 0."""
-    i1, i2 = rng.choice(M.shape[0], 2, replace=False)
+def _pick_swap(M: np.ndarray, rng: np.random.Generator, sets: int = 1):
+    """Random (i1, i2, j1, j2) with M[i1,j1] = M[i2,j2] = 1 and M[i1,j2] = M[i2,j1] = 0; with
+    ``sets`` > 1 both rows of one set (rows equal modulo ``sets``)."""
+    if sets > 1:
+        i = rng.integers(sets)
+        i1, i2 = i + sets * rng.choice(M.shape[0] // sets, 2, replace=False)
+    else:
+        i1, i2 = rng.choice(M.shape[0], 2, replace=False)
     only1 = np.flatnonzero(M[i1] > M[i2])
     if only1.size == 0:  # equal rows (equal row sums make "only in i2" empty too)
         return None
@@ -133,17 +144,21 @@ def _pick_swap(M: np.ndarray, rng: np.random.Generator):
     return i1, i2, only1[rng.integers(only1.size)], only2[rng.integers(only2.size)]
 
 
-def _mix(M: np.ndarray, rounds: int, rng: np.random.Generator) -> None:
+def _mix(M: np.ndarray, rounds: int, rng: np.random.Generator, sets: int = 1) -> None:
     """Shuffle ``M`` in place by balance-keeping swaps, a row pair at a time.
 
     For rows a, b the columns where they differ hold one 1 each; dealing those 1s between a
     and b at random (a keeps as many as it had) is a product of the paper's 4-entry swaps, so
-    every row and column sum is kept. Each round pairs all rows at random.
+    every row and column sum is kept. Each round pairs all rows at random (within each set of
+    rows equal modulo ``sets``, which keeps every set's column sums too).
     """
     N = M.shape[0]
     for _ in range(rounds):
-        order = rng.permutation(N)
-        for a, b in zip(order[0::2], order[1::2]):
+        order = np.concatenate([i + sets * rng.permutation(N // sets) for i in range(sets)])
+        pairs = [(a, b) for i in range(sets) for a, b in
+                 zip(order[i * (N // sets):(i + 1) * (N // sets)][0::2],
+                     order[i * (N // sets):(i + 1) * (N // sets)][1::2])]
+        for a, b in pairs:
             cols = np.flatnonzero(M[a] != M[b])
             if cols.size:
                 dealt = rng.permutation(M[a, cols])
@@ -152,8 +167,18 @@ def _mix(M: np.ndarray, rounds: int, rng: np.random.Generator) -> None:
 
 
 def permuted_design(trials: int, n_tiles: int, fill: float, *, seed: int,
-                    mix_rounds: int | None = None, greedy_swaps: int | None = None) -> np.ndarray:
+                    mix_rounds: int | None = None, greedy_swaps: int | None = None,
+                    set_trials: int | None = None) -> np.ndarray:
     """Randomly permuted tiling: balanced block design, then balance-keeping 4-entry swaps.
+
+    ``set_trials``: for a grid shifted per set of trials, a multiple k n of the fill's
+    denominator dividing N. Trials equal modulo ``S = N / set_trials`` form a set (k of each
+    block row of the block design, fill m/n), in which every tile is lit exactly k m times;
+    swaps stay inside a set, so that stays true, and a pixel whose set shares one grid offset
+    is extracted k m times per set wherever the offset puts its margins.
+    The tile count need not be a multiple of n: the design is made for the next multiple and
+    cut, so every tile keeps its N m/n trials and a trial lights ``T m/n`` tiles to within the
+    columns cut (fewer than n).
 
     A swap inverts ``M[i1,j1] = M[i2,j2] = 1, M[i1,j2] = M[i2,j1] = 0``, which keeps every row
     and column sum. ``mix_rounds`` rounds (default 8) of random swaps between randomly paired
@@ -166,17 +191,27 @@ def permuted_design(trials: int, n_tiles: int, fill: float, *, seed: int,
     -------
     bool (trials, n_tiles)
     """
+    kept = n_tiles
+    if set_trials:   # pad to a multiple of the fill's denominator, cut below
+        n = fill_denominator(fill, trials=trials, n_tiles=n_tiles)
+        n_tiles = -(-n_tiles // n) * n
     frac = fill_fraction(fill, trials=trials, n_tiles=n_tiles)
     M = block_design(trials, n_tiles, frac)
-    if trials < 2 or frac in (0, 1):
-        return M
+    sets = 1
+    if set_trials:
+        if set_trials % frac.denominator or trials % set_trials:
+            raise SacError(f"set_trials={set_trials} must be a multiple of {frac.denominator} "
+                           f"dividing trials={trials}")
+        sets = trials // set_trials
+    if trials < 2 or frac in (0, 1) or trials == sets:
+        return M[:, :kept]
     rng = np.random.default_rng([int(seed), 7])
-    _mix(M, 8 if mix_rounds is None else mix_rounds, rng)
+    _mix(M, 8 if mix_rounds is None else mix_rounds, rng, sets)
     n_greedy = min(4 * n_tiles, 20000) if greedy_swaps is None else greedy_swaps
     Mf = M.astype(np.float32)
     target = np.float32(trials * float(frac) ** 2)
     for _ in range(n_greedy):
-        pick = _pick_swap(M, rng)
+        pick = _pick_swap(M, rng, sets)
         if pick is None:
             continue
         i1, i2, j1, j2 = pick
@@ -192,4 +227,4 @@ def permuted_design(trials: int, n_tiles: int, fill: float, *, seed: int,
             for a, b, value in ((i1, j1, False), (i2, j2, False), (i1, j2, True), (i2, j1, True)):
                 M[a, b] = value
                 Mf[a, b] = value
-    return M
+    return M[:, :kept]

@@ -25,7 +25,7 @@ import numpy as np
 from engine.errors import SacError
 from engine.storage.limits import check_memory, check_number
 from engine.patterns import designs, freeform
-from engine.patterns.grid import TileGrid, check_positive_int
+from engine.patterns.grid import TileGrid, check_positive_int, lattice_shifts
 
 RANDOM_DEFAULT_TRIALS = 16  # the random families' N when none is asked for
 
@@ -201,14 +201,28 @@ def _pseudo_random(b: Build):
                                   fill=b.fill), fill=b.fill))
 
 
+def permuted_set_trials(trials: int, n_tiles: int, fill: float, tile_px: int) -> int:
+    """Trials per set of a shifted permuted design: the fill's denominator n (the most sets,
+    the finest stratification of the offsets)."""
+    return designs.fill_denominator(fill, trials=trials, n_tiles=n_tiles)
+
+
 def _permuted(b: Build):
     n = _any_trials(b, RANDOM_DEFAULT_TRIALS)
     swaps = {o.name: o.value(b.options) for o in (MIX_ROUNDS, GREEDY_SWAPS)}
     b.params.update({k: v for k, v in swaps.items() if v is not None})
     check_memory(4.0 * n * b.grid.n_tiles, what=f"a permuted design of {n} trials x {b.grid.n_tiles} tiles")
-    matrix = designs.permuted_design(n, b.grid.n_tiles, b.fill, seed=b.seed, **swaps)
+    set_trials = permuted_set_trials(n, b.grid.n_tiles, b.fill, b.grid.tile_px) if b.grid.shifted else None
+    matrix = designs.permuted_design(n, b.grid.n_tiles, b.fill, seed=b.seed, set_trials=set_trials,
+                                     **swaps)
     matrix.setflags(write=False)
-    return n, dict(tile_row=matrix.__getitem__, fill=float(matrix[0].mean()))
+    seq = dict(tile_row=matrix.__getitem__, fill=float(matrix.mean()))
+    if set_trials:
+        # one grid offset per set of trials that lights every tile equally often
+        # (``permuted_design(set_trials=)``), the sets' offsets whole lattice cosets if they can be
+        sets = n // set_trials
+        seq["offsets_rc"] = lattice_shifts(b.seed, sets, b.grid.tile_px, b.margin_px)[np.arange(n) % sets]
+    return n, seq
 
 
 def _random_tiles(b: Build):

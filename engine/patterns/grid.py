@@ -169,3 +169,28 @@ def grid_shifts(seed: int, trials: int, tile_px: int) -> np.ndarray:
             pairs.extend((int(r), int((r + c) % tile_px)) for r in rows)
     chosen = np.array(pairs[:trials], np.int64)
     return chosen[rng.permutation(trials)]
+
+
+def lattice_shifts(seed: int, count: int, tile_px: int, margin_px: int) -> np.ndarray:
+    """(count, 2) int grid offsets for a few trials (or sets of trials) sharing each offset:
+    whole cosets of the lattice of pitch ``p = 2 margin_px`` (when it divides ``tile_px`` and
+    ``count`` is a multiple of ``(tile_px / p) ** 2``), else ``grid_shifts``.
+
+    A pixel is in the margin for the offsets that put it within ``margin_px`` of a tile edge:
+    a window of 2 margin_px x 2 margin_px offsets (cyclically); every such window holds exactly
+    one point of each coset, so every pixel is extracted for the same number of offsets and
+    sits at the same multiset of distances from the tile edges (by the tile's symmetry):
+    no pixel is favoured, even where ``grid_shifts``' lines need more offsets than there are.
+    """
+    p = 2 * int(margin_px)
+    if p == 0 or tile_px % p or count % (tile_px // p) ** 2:
+        return grid_shifts(seed, count, tile_px)
+    rng = np.random.default_rng([int(seed), 11])
+    side = tile_px // p
+    i, j = np.divmod(np.arange(side * side), side)
+    cosets = []
+    for _ in range(count // (side * side)):
+        a, b = rng.integers(p, size=2)
+        cosets.append(np.stack([(a + p * i) % tile_px, (b + p * j) % tile_px], axis=1))
+    chosen = np.concatenate(cosets).astype(np.int64)
+    return chosen[rng.permutation(count)]

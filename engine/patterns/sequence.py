@@ -109,9 +109,13 @@ class PatternSequence:
 
 
 #: Tiled families whose grid is shifted per trial unless ``grid_offsets="fixed"``: a random
-#: design keeps its statistics under any shift. Scan and multispot would leave pixels never
-#: extracted, Hadamard would lose its exact design, permuted its divisibility.
-SHIFTED_BY_DEFAULT = ("pseudo-random",)
+#: design keeps its statistics under any shift; the permuted design shifts per set of trials
+#: that lights every tile equally often (``designs.permuted_design(in_sets=True)``). Scan,
+#: multispot and Hadamard stay fixed: their N is the design's own (one tile, spot lattice or
+#: S-matrix per trial), and any shift within it leaves pixels extracted 0 or 2 times instead of
+#: once (scan, multispot) or breaks the exact column overlap (Hadamard); ``grid_offsets=
+#: "random"`` still shifts them on request.
+SHIFTED_BY_DEFAULT = ("pseudo-random", "permuted")
 GRID_OFFSETS = ("random", "fixed")
 
 
@@ -169,7 +173,9 @@ def generate(family: str, *, shape_rc, trials: int | None = None, tile_px: int =
     offsets = None
     if shifted:
         params["grid_offsets"] = "random"  # absent in older plans: their grids were fixed
-        offsets = grid_shifts(seed, n, grid.tile_px)
+        offsets = seq.pop("offsets_rc", None)   # the family's own (permuted: per set)
+        if offsets is None:
+            offsets = grid_shifts(seed, n, grid.tile_px)
     return PatternSequence(family, params, trials=n, grid=grid if row.tiled else None,
                            offsets_rc=offsets, **build.common, **seq)
 

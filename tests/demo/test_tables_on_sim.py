@@ -32,7 +32,9 @@ def _measure(rig_name, *, margin_px, trials=64):
     near = NEAR_MM[rig_name]
     rig = SimulatedRig(bench=make_bench(rig_name, step_scene(near), options=SimOptions.idealised()))
     calib = rig.calibration_truth()
-    listener = confocal_run(rig, calib, family="permuted", trials=trials, tile_px=16, margin_px=margin_px)
+    # the fixed grid: the figures are read in tile interiors, the same pixels in every trial
+    listener = confocal_run(rig, calib, family="permuted", trials=trials, tile_px=16, margin_px=margin_px,
+                            grid_offsets="fixed")
     acc = listener.accumulator
     cam = calib.central_camera()
     truth = ground_truth(rig.bench, camera=cam)

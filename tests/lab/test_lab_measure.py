@@ -73,7 +73,8 @@ def test_metric_rows_flag_what_is_out_of_range():
     settings = PatternSettings(family="permuted", trials=2, tile_px=16, margin_px=2)
     rows = {label: (value, bad, tip) for label, value, bad, tip in
             metric_rows(pattern_summary(settings.build((128, 128))), settings)}
-    # Two trials at fill 1/2: each pixel is extracted once, fewer than 4 times everywhere.
-    assert rows["least extractions per pixel"][:2] == ("1", False)
+    # Two trials at fill 1/2: one complementary set on one grid offset, so each pixel is
+    # extracted once, or never in the margins (flagged), fewer than 4 times everywhere.
+    assert rows["least extractions per pixel"][:2] == ("0", True)
     assert rows["pixels in fewer than 4 trials"][1] is True
     assert all(tip for _, _, tip in rows.values())

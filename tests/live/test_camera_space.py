@@ -20,7 +20,9 @@ from engine.recon.stream import TrialStream
 def rig():
     cal = grid_calibration(grid_rc=(2, 2), camera_region_rc=(150, 180), ref_shape_rc=(120, 144),
                            seed=1)
-    patterns = generate("permuted", shape_rc=cal.ref_shape_rc, trials=12, tile_px=12, margin_px=2)
+    # the fixed grid: tile interiors (a class constant in every trial) exist to compare on
+    patterns = generate("permuted", shape_rc=cal.ref_shape_rc, trials=12, tile_px=12, margin_px=2,
+                        grid_offsets="fixed")
     return cal, patterns
 
 

@@ -90,18 +90,31 @@ def test_permuted_tiling_is_exactly_balanced(tiles_r, tiles_c, blocks, frac, see
     tiles_c = tiles_c * n  # the tile count must be a multiple of n
     trials = blocks * n
     seq = generate("permuted", shape_rc=(tiles_r * 4, tiles_c * 4), tile_px=4,
-                   trials=trials, fill=float(frac), seed=seed)
+                   trials=trials, fill=float(frac), seed=seed, grid_offsets="fixed")
     M = seq.tile_matrix()
     assert M.shape == (trials, tiles_r * tiles_c)
     assert np.all(M.sum(axis=0) == trials * frac)           # every tile, N f trials
     assert np.all(M.sum(axis=1) == tiles_r * tiles_c * frac)  # every trial, T f tiles
     assert seq.fill == float(frac)
+    # shifted per set of n trials (the default): the grid has a row and column more, and
+    # any tile count; each set lights every tile m times and shares one grid offset
+    seq = generate("permuted", shape_rc=(tiles_r * 4, tiles_c * 4), tile_px=4,
+                   trials=trials, fill=float(frac), seed=seed)
+    M, sets = seq.tile_matrix(), trials // n
+    T = (tiles_r + 1) * (tiles_c + 1)
+    assert M.shape == (trials, T) and np.all(M.sum(axis=0) == trials * frac)
+    cut = -(-T // n) * n - T      # design columns left out beyond the grid's tiles (< n)
+    assert np.all(np.abs(M.sum(axis=1) - T * frac) <= cut)
+    for i in range(sets):
+        assert np.all(M[i::sets].sum(axis=0) == frac.numerator)
+        assert len({tuple(o) for o in seq.offsets_rc[i::sets]}) == 1
 
 
 def test_permuted_swaps_break_the_block_structure():
-    M = generate("permuted", shape_rc=(64, 64), tile_px=4, trials=16, seed=1).tile_matrix()
+    M = generate("permuted", shape_rc=(64, 64), tile_px=4, trials=16, seed=1,
+                 grid_offsets="fixed").tile_matrix()
     blocks = generate("permuted", shape_rc=(64, 64), tile_px=4, trials=16, seed=1,
-                      mix_rounds=0, greedy_swaps=0).tile_matrix()
+                      mix_rounds=0, greedy_swaps=0, grid_offsets="fixed").tile_matrix()
     # The block design has only 2 distinct columns; after the swaps nearly all are distinct.
     assert len({c.tobytes() for c in blocks.T}) == 2
     assert len({c.tobytes() for c in M.T}) > 0.9 * M.shape[1]
@@ -215,7 +228,7 @@ def test_sequences_are_lazy():
     ("pseudo-random", dict(seed=-1), "seed"),
     ("permuted", dict(trials=15), "trials"),
     ("permuted", dict(fill=0.3, trials=16), "fill"),
-    ("permuted", dict(shape_rc=(24, 24), tile_px=8, fill=0.5), "tile count"),
+    ("permuted", dict(shape_rc=(24, 24), tile_px=8, fill=0.5, grid_offsets="fixed"), "tile count"),
     ("scan", dict(trials=65), "trials"),
     ("multispot", dict(spacing_tiles=4, trials=17), "trials"),
     ("hadamard", dict(trials=64), "trials"),

@@ -3,6 +3,7 @@
 from math import comb
 
 import numpy as np
+import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
@@ -33,7 +34,7 @@ def test_metrics_equal_a_brute_force_count(family, tile, tiles_r, half_c, extra,
     shape = (tiles_r * tile, tiles_c * tile) if family in ("permuted", "hadamard") \
         else (tiles_r * tile + extra, tiles_c * tile + extra)
     kw = dict(spacing_tiles=2) if family == "multispot" else {}
-    if family == "pseudo-random":
+    if family in ("pseudo-random", "permuted"):
         kw["grid_offsets"] = "fixed"  # the tile checks below read the fixed grid's corners
     seq = generate(family, shape_rc=shape, tile_px=tile, margin_px=margin, seed=seed, **kw)
     m = metrics(seq)
@@ -93,7 +94,8 @@ def test_paper_binomial_claim_for_pseudo_random_tiling():
 def test_randomly_permuted_tiling_is_balanced_and_less_correlated_than_pseudo_random():
     permuted, pseudo = [], []
     for seed in range(3):
-        kw = dict(shape_rc=(250, 400), tile_px=10, trials=16, fill=0.5, seed=seed)
+        kw = dict(shape_rc=(250, 400), tile_px=10, trials=16, fill=0.5, seed=seed,
+                  grid_offsets="fixed")
         mp = metrics(generate("permuted", **kw))
         assert np.all(mp.tile_counts == 8)          # every tile exactly N f
         assert np.all(mp.fill_per_trial == 0.5)     # every trial exactly half the tiles
@@ -102,6 +104,23 @@ def test_randomly_permuted_tiling_is_balanced_and_less_correlated_than_pseudo_ra
         assert mr.tile_counts.min() < 8 < mr.tile_counts.max()
         pseudo.append(mr.tile_corr_mean)
     assert max(permuted) < min(pseudo)
+
+
+def test_shifted_permuted_tiling_extracts_every_pixel_almost_equally_often():
+    """Shifted per set of two complementary trials (fill 1/2): every pixel, margins included,
+    is extracted once per set where its offset leaves it inside the tile: 8-10 times in 32
+    trials of 8 px tiles with 1 px margins (9 = 16 x (6/8)^2 on average), where the fixed grid
+    gives 16 or 0 and shifted pseudo-random tiles 0-18."""
+    kw = dict(shape_rc=(128, 160), tile_px=8, margin_px=1, trials=32, fill=0.5, seed=4)
+    seq = generate("permuted", **kw)
+    assert seq.params["grid_offsets"] == "random"
+    m = metrics(seq)
+    assert np.all(m.tile_counts == 16)
+    assert 8 <= m.pixel_counts.min() and m.pixel_counts.max() <= 10
+    assert m.pixel_counts.mean() == pytest.approx(16 * (6 / 8) ** 2, rel=0.01)
+    assert metrics(generate("pseudo-random", **kw)).pixel_counts.std() > 2 * m.pixel_counts.std()
+    fixed = metrics(generate("permuted", **kw, grid_offsets="fixed")).pixel_counts
+    assert set(np.unique(fixed)) == {0, 16}
 
 
 def test_shifted_grid_extracts_every_pixel_and_keeps_tile_counts():

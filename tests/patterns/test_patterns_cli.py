@@ -14,7 +14,7 @@ def test_patterns_command_prints_metrics_and_writes_the_strip(tmp_path, capsys):
     out = tmp_path / "strip.png"
     args = ["patterns", "--family", "permuted", "--trials", "16", "--tile-px", "8",
             "--margin-px", "1", "--fill", "0.5", "--seed", "3", "--shape", "64x96",
-            "--out", str(out), "--json"]
+            "--grid-offsets", "fixed", "--out", str(out), "--json"]
     assert main(args) == 0
     text = capsys.readouterr().out
     summary = json.loads(text[:text.rindex("}") + 1])
@@ -23,7 +23,8 @@ def test_patterns_command_prints_metrics_and_writes_the_strip(tmp_path, capsys):
     assert summary["duty_factor"] == 0.5 * 36 / 64
     strip = cv2.imread(str(out), cv2.IMREAD_UNCHANGED)
     assert strip.shape == (64, 8 * (96 + SEPARATOR_PX) - SEPARATOR_PX)
-    seq = generate("permuted", shape_rc=(64, 96), tile_px=8, margin_px=1, trials=16, seed=3)
+    seq = generate("permuted", shape_rc=(64, 96), tile_px=8, margin_px=1, trials=16, seed=3,
+                   grid_offsets="fixed")
     lit, extract = seq.trial(2)
     panel = strip[:, 2 * (96 + SEPARATOR_PX):2 * (96 + SEPARATOR_PX) + 96]
     assert np.array_equal(panel == PREVIEW_LEVELS[2], extract)
