@@ -9,7 +9,9 @@ drawn at the frame's size) into an image pane with auto levels per frame and are
 synchronously; the baseline is the same frames drawn at full size.
 
 Stall: a 2 ms timer on the GUI thread records every gap between its ticks while the
-acquisition runs (live view, rectified grid, products, progress all updating). Each gap is
+acquisition runs (live view, rectified grid, products, progress all updating). The runs use
+the lab's simulated bench, whose camera renders in a child process; a last run per case
+renders on the acquisition's thread instead (the former path), as the baseline of the ratio. Each gap is
 split with the thread's scheduler statistics (``/proc/thread-self/schedstat``): the GUI
 thread's own CPU time (our drawing code), its time waiting on the run queue (other processes
 had the cores: machine load) and the rest, asleep (waiting for the GIL held by the
@@ -120,14 +122,20 @@ def describe(gaps: np.ndarray) -> str:
             f"asleep {asleep.sum() / 1e3:.1f} s")
 
 
-def acquisition_run(app, trials: int, tmp: str, k: int) -> tuple[np.ndarray, str]:
+def acquisition_run(app, trials: int, tmp: str, k: int, *,
+                    in_process: bool = False) -> tuple[np.ndarray, str]:
+    """One acquisition in a fresh window on the lab's bench (camera rendered in a child
+    process, as ``sacapp`` does), or with ``in_process`` on the same bench rendered on the
+    acquisition's thread (the former path: the baseline)."""
     from PySide6.QtCore import QSettings
 
+    from engine.devices.simulated import SimulatedRig
     from lab_rig import rig
     from sacapp.main_window import MainWindow
 
+    bench = SimulatedRig(bench=rig().bench) if in_process else rig()
     window = MainWindow(settings=QSettings(f"{tmp}/b{k}.ini", QSettings.Format.IniFormat),
-                        rig=rig(), session_root=f"{tmp}/s{k}", fsync=False)
+                        rig=bench, session_root=f"{tmp}/s{k}", fsync=False)
     window.resize(1600, 1000)
     window.show()
     window.pattern_panel.trials.setValue(trials)
@@ -176,11 +184,19 @@ def main() -> None:
             if loaded:  # a second process keeping one core busy
                 loader = subprocess.Popen([sys.executable, "-c", "while True: pass"])
             try:
-                for k in range(args.runs):
-                    gaps, what = acquisition_run(app, args.trials, tmp, k + 10 * loaded)
-                    print(f"{args.trials}-trial acquisition, run {k + 1}"
+                longest = []
+                for k in range(args.runs + 1):
+                    baseline = k == args.runs  # last: the same run rendering in-process
+                    gaps, what = acquisition_run(app, args.trials, tmp, k + 10 * loaded,
+                                                 in_process=baseline)
+                    longest.append(gaps[:, 0].max())
+                    name = "baseline, camera rendered in-process" if baseline else f"run {k + 1}"
+                    print(f"{args.trials}-trial acquisition, {name}"
                           f"{' with one core loaded' if loaded else ''} ({what}; load "
                           f"{os.getloadavg()[0]:.1f}): {describe(gaps)}", flush=True)
+                print(f"  longest stall, median of the runs / baseline: "
+                      f"{np.median(longest[:-1]) * 1e3:.1f} / {longest[-1] * 1e3:.1f} ms = "
+                      f"{np.median(longest[:-1]) / longest[-1]:.2f}x", flush=True)
             finally:
                 if loader is not None:
                     loader.kill()
