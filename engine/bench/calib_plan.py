@@ -41,11 +41,14 @@ def _crc(frame: np.ndarray) -> int:
 
 
 class _Recording(CameraPassThrough):
-    """Ports that pass through to a station's ports and note every frame and exposure."""
+    """Ports that pass through to a station's ports and note every frame and exposure (and,
+    with ``save_captures``, save each capture where the plan's operator would)."""
 
-    def __init__(self, projector, camera, group: dict, out: Path, counter: list, base_s: float):
+    def __init__(self, projector, camera, group: dict, out: Path, counter: list, base_s: float,
+                 save_captures: bool = False):
         self.projector, self.camera, self.group = projector, camera, group
         self.out, self.counter, self.base_s = out, counter, base_s
+        self.save_captures = save_captures
         self.frame_shape = projector.frame_shape
 
     # projector side
@@ -61,15 +64,28 @@ class _Recording(CameraPassThrough):
 
     # camera side
     def capture(self, *, timeout_s: float = 5.0):
-        return self.camera.capture(timeout_s=timeout_s)
+        captured = self.camera.capture(timeout_s=timeout_s)
+        if self.save_captures:
+            from engine.storage.atomic import write_bytes
+            from engine.tiffio import encode_tiff
+
+            name = self.group["frames"][-1]["name"]  # the frame just shown
+            write_bytes(self.out / FRAMES_DIR / f"{name}.tiff",
+                        encode_tiff(np.asarray(captured.image)[0], axes="YX"), fsync=False,
+                        what="calibration capture")
+        return captured
 
 
 def write_calibration_plan(out, rig="demo", *, depths_mm=(40.0, 80.0), board_square_mm=5.0,
-                           radiometry: bool = True, seed: int = 0, progress=None):
+                           radiometry: bool = True, seed: int = 0, save_captures: bool = False,
+                           progress=None):
     """Write the plan folder ``out`` for ``rig``; returns (manifest, Calibration of the dry run).
 
     The dry run's calibration is what the simulated design bench measures through these very
     frames: ``sac calibrate --from`` on captures of that bench gives the same numbers.
+    ``save_captures`` also fills ``frames/`` with the dry run's own captures: the folder as
+    capture software on that bench would leave it (a worked example, and the tests' fixture
+    without showing every frame a second time).
     """
     from engine.calib.procedure import calibrate, layout_of_rig
     from engine.devices.sim_stations import simulated_stations
@@ -91,7 +107,8 @@ def write_calibration_plan(out, rig="demo", *, depths_mm=(40.0, 80.0), board_squ
         if not groups or (groups[-1]["surface"], groups[-1]["depth_mm"]) != (surface, float(depth_mm)):
             groups.append({"surface": surface, "depth_mm": float(depth_mm),
                            "instruction": instruction(surface, float(depth_mm)), "frames": []})
-        rec = _Recording(projector, camera, groups[-1], out, counter, state["base_s"])
+        rec = _Recording(projector, camera, groups[-1], out, counter, state["base_s"],
+                         save_captures)
         return rec, rec
 
     calibration = calibrate(devices_at, layout, depths_mm=depths_mm, board_square_mm=board_square_mm,

@@ -44,14 +44,18 @@ def response_curve(spec: CameraSpec, normalised: np.ndarray, curve: np.ndarray |
 def electrons_to_dn(electrons: np.ndarray, spec: CameraSpec, rng: np.random.Generator,
                     *, options: SensorOptions = SensorOptions(), curve: np.ndarray | None = None) -> np.ndarray:
     """Digital numbers from expected electrons: uint16, or float32 when ``quantize`` is off."""
+    # Every frame of every simulated run passes here (a 1152x1152 frame is 1.3 Mpx): the
+    # arithmetic works in place on one float32 buffer, in the order a plain expression would.
     e = np.maximum(electrons.astype(np.float32, copy=False), 0.0)
     shot = options.shot_noise and spec.shot_noise
     read = spec.read_noise_e if options.read_noise else 0.0
     if shot or read > 0:
         # One Gaussian draw carries both noises where the shot noise is Gaussian enough.
         normal = rng.standard_normal(e.shape, dtype=np.float32)
-        variance = (e + read * read) if shot else np.full_like(e, read * read)
-        noisy = e + np.sqrt(variance) * normal
+        noisy = (e + np.float32(read * read)) if shot else np.full_like(e, read * read)
+        np.sqrt(noisy, out=noisy)
+        noisy *= normal
+        noisy += e
         if shot:
             small = (e > 0) & (e < GAUSSIAN_SHOT_NOISE_ABOVE_E)
             if small.any():
@@ -60,17 +64,22 @@ def electrons_to_dn(electrons: np.ndarray, spec: CameraSpec, rng: np.random.Gene
             noisy[zero] = read * normal[zero]
         e = noisy
     # A full well reads as the white level whatever the read noise did (ADC saturation).
-    e = np.minimum(e, spec.full_well_e)
+    np.minimum(e, spec.full_well_e, out=e)
     if spec.response == "linear" and curve is None:
         # Read noise may take a dark pixel below the black level; the offset keeps it.
-        signal = e / spec.full_well_e
+        e /= np.float32(spec.full_well_e)
+        signal = e
     else:
         signal = response_curve(spec, e / spec.full_well_e, curve)
     top = max_dn(spec)
-    dn = spec.black_level_dn + signal * (top - spec.black_level_dn)
+    dn = signal * np.float32(top - spec.black_level_dn) if signal.dtype == np.float32 else \
+        signal * (top - spec.black_level_dn)
+    dn += np.asarray(spec.black_level_dn, dn.dtype)
     if not options.quantize:
         return np.clip(dn, 0, top).astype(np.float32)  # an ideal, continuous ADC
-    return np.clip(np.rint(dn), 0, top).astype(np.uint16)
+    np.rint(dn, out=dn)
+    np.clip(dn, 0, top, out=dn)
+    return dn.astype(np.uint16)
 
 
 def dn_to_electrons(dn: np.ndarray, spec: CameraSpec) -> np.ndarray:

@@ -9,25 +9,28 @@ import sys
 import cv2
 import numpy as np
 import pytest
+import tifffile
 
 from engine.bench.calib_plan import FRAMES_DIR, PROJECTOR_DIR, write_calibration_plan
 
 
-def _fill(folder, manifest, *, seed=0):
-    """Show each planned frame on the simulated bench and save its capture, in order."""
+def _fill(folder, manifest, groups, *, seed=0):
+    """Show the planned frames of ``groups`` on the simulated bench as other software would
+    (the PNG read back, the manifest's exposure), in order; returns {name: capture}."""
     from engine.devices.sim_stations import simulated_stations
 
     stations = simulated_stations(manifest["rig"], seed=seed)
     base = manifest["camera"]["base_exposure_s"]
-    for group in manifest["groups"]:
+    captures = {}
+    for group in groups:
         projector, camera = stations(group["surface"], group["depth_mm"])
         for f in group["frames"]:
             frame = cv2.imread(str(folder / PROJECTOR_DIR / f"{f['name']}.png"), cv2.IMREAD_UNCHANGED)
             projector.show(frame[None], frame_id=f["frame_id"])
             camera.exposure_s = f["exposure_factor"] * base
-            image = camera.capture().image[0]
-            assert cv2.imwrite(str(folder / FRAMES_DIR / f"{f['name']}.tiff"), image)
+            captures[f["name"]] = camera.capture().image[0]
         camera.exposure_s = base
+    return captures
 
 
 def sac(*argv):
@@ -38,8 +41,9 @@ def sac(*argv):
 @pytest.fixture(scope="module")
 def filled(tmp_path_factory):
     folder = tmp_path_factory.mktemp("calib") / "plan"
-    manifest, live = write_calibration_plan(folder, "demo", depths_mm=(40.0,))
-    _fill(folder, manifest)
+    # the dry run saves its own captures: the same pixels the simulated bench gives when
+    # other software shows the frames (checked on two groups below), without a second pass
+    manifest, live = write_calibration_plan(folder, "demo", depths_mm=(40.0,), save_captures=True)
     return folder, manifest, live
 
 
@@ -54,6 +58,20 @@ def test_the_plan_says_what_to_do_before_each_group(filled):
     assert sorted({f["exposure_factor"] for f in groups[4]["frames"]}) == [2.0 ** s for s in range(-3, 4)]
     names = [f["name"] for g in groups for f in g["frames"]]
     assert len(names) == manifest["frames"] == len(list((folder / PROJECTOR_DIR).glob("*.png")))
+
+
+def test_showing_the_plans_files_as_other_software_would_gives_the_saved_captures(filled):
+    import zlib
+
+    folder, manifest, _ = filled
+    for f in (f for g in manifest["groups"] for f in g["frames"]):  # the files are the frames
+        png = cv2.imread(str(folder / PROJECTOR_DIR / f"{f['name']}.png"), cv2.IMREAD_UNCHANGED)
+        assert zlib.crc32(np.ascontiguousarray(png[None]).tobytes()) == f["crc32"], f["name"]
+    # the exposure bracket (exposure factors) and the 40 mm board (another station)
+    groups = [manifest["groups"][3], manifest["groups"][4]]
+    for name, image in _fill(folder, manifest, groups).items():
+        saved = tifffile.imread(folder / FRAMES_DIR / f"{name}.tiff")
+        np.testing.assert_array_equal(image, saved, err_msg=name)
 
 
 def test_offline_calibration_equals_the_live_one_through_the_same_frames(filled, tmp_path):

@@ -8,8 +8,9 @@ real camera driver: pixel format, trigger, grab engine, result buffers.
 The trick lives here, not in the adapter: the emulator serves the file named by
 ``ImageFilename`` (``TestImageSelector`` Off, ``ImageFileMode`` On), and that node is writable
 only while not grabbing, so each capture stops grabbing, points the node at the frame just
-rendered and starts again. A 16-bit PNG in Mono16 passes the simulated sensor's 12-bit codes
-unchanged (Mono12 would scale an 8-bit file by 16 and cut a 16-bit one).
+rendered and starts again. A 16-bit TIFF in Mono16 passes the simulated sensor's 12-bit codes
+unchanged (Mono12 would scale an 8-bit file by 16 and cut a 16-bit one); uncompressed, it
+is written and served in about 20 ms where a 16-bit PNG took 150-300 ms a capture.
 """
 
 from __future__ import annotations
@@ -81,8 +82,8 @@ class LoopCamera:
             (frame, key), self.injected = self._previous, self.injected + 1
         self._previous = (frame, key)
         image = self._bench().render(frame, exposure_s=self.exposure_s, noise_key=key)
-        path = self.folder / f"lit_{self.captures % 2}.png"  # never the file being served
-        assert cv2.imwrite(str(path), image[0], [cv2.IMWRITE_PNG_COMPRESSION, 1])
+        path = self.folder / f"lit_{self.captures % 2}.tiff"  # never the file being served
+        assert cv2.imwrite(str(path), image[0], [cv2.IMWRITE_TIFF_COMPRESSION, 1])
         if cam is not None and cam.IsOpen():
             self.pylon._while_stopped(lambda: setattr(cam.ImageFilename, "Value", str(path)))
         captured = self.camera.capture(timeout_s=timeout_s)
