@@ -66,7 +66,14 @@ def bench_formats(spec: BenchSpec) -> BenchFormats:
 
 
 def bench_calibration(spec: BenchSpec):
-    """The bench's ``Calibration``: its file, or on the simulated bench the simulator's truth."""
+    """The bench's ``Calibration``: its file, or on the simulated bench the simulator's truth,
+    with the projector response the bench file states, if it states one (it wins)."""
+    from engine.bench.response import with_bench_response
+
+    return with_bench_response(_calibration_of(spec), spec)
+
+
+def _calibration_of(spec: BenchSpec):
     from engine.rigs.schema import load_rig
 
     rig = load_rig(spec.rig_path)
@@ -174,7 +181,9 @@ def open_bench_file(path=None, *, render_process: bool = False) -> OpenedBench:
 
     spec = load_bench(path)
     rig_name = load_rig(spec.rig_path).name
-    calibration = bench_calibration(spec) if spec.calibration_path else None
+    # the simulator's truth is the lab's own default, unless the bench states a response
+    stated = spec.calibration_path or spec.projector.settings.get("response") is not None
+    calibration = bench_calibration(spec) if stated else None
     formats = bench_formats(spec)
     if spec.simulated:
         from engine.devices.simulated import SimulatedRig

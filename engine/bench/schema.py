@@ -4,13 +4,15 @@ configuration. A versioned JSON document::
     {"schema": "sac-bench", "schema_version": 1, "name": "lab bench 2",
      "rig": "demo",                      # shipped rig name or rig JSON (relative to the file)
      "calibration": "calib.json",        # measured calibration (relative); null on the simulator
-     "projector": {"adapter": "fullscreen", "screen": "HDMI-1", "backend": "auto"},
+     "projector": {"adapter": "fullscreen", "screen": "HDMI-1", "backend": "auto",
+                   "response": {"gamma": 2.2}},   # optional; see engine.bench.response
      "camera": {"adapter": "pylon", "device": "40012345", "pixel_format": "Mono12",
                 "exposure_s": 0.02, "gain": 0.0, "trigger": "software"},
      "timing": {"settle_s": 0.05, "capture_timeout_s": 5.0, "present_timeout_s": 5.0,
                 "max_retries": 3}}
 
-Adapters: projector ``simulated | null | fullscreen`` (``screen`` = ``QScreen.name()``);
+Adapters: projector ``simulated | null | fullscreen`` (``screen`` = ``QScreen.name()``; any
+of them takes a ``response``, which wins over the calibration's, see ``engine.bench.response``);
 camera ``simulated | opencv`` (``source``) ``| folder`` (``path``, ``raw_mode``) ``| pylon``
 (``device`` = serial or model, ``bayer_mode``). Camera controls (``exposure_s``, ``gain``,
 ``pixel_format``, ``trigger``; null: the camera's own) go through
@@ -127,12 +129,17 @@ class BenchSpec:
 
 def _device(fields: Fields, adapters, extra: dict[str, tuple[str, ...]], *, camera: bool):
     adapter = fields.string("adapter", choices=adapters)
-    allowed = {"adapter", *extra[adapter], *(_CONTROLS if camera else ())}
+    allowed = {"adapter", *extra[adapter], *(_CONTROLS if camera else ("response",))}
     Fields(fields.data, fields.prefix, known=allowed)  # unknown keys: one line naming them
     settings = {}
     for key in extra[adapter]:
         if fields.has(key):
             settings[key] = fields.string(key)
+    if not camera and fields.raw("response", None) is not None:
+        from engine.bench.response import check_response
+
+        settings["response"] = check_response(fields.raw("response"),
+                                              prefix=f"{fields.prefix}.response")
     if camera:
         for key in ("exposure_s", "gain"):
             if fields.raw(key, None) is not None:

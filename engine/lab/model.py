@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from engine.base.plan import Step
+from engine.bench.response import with_bench_response
 from engine.acquisition.sequencer import AcquisitionOptions
 from engine.calib.io import load_calibration
 from engine.calib.structure import Calibration
@@ -235,6 +236,7 @@ class LabModel:
         if calibration.rig_name != own:
             raise SacError(f"this calibration is for rig {calibration.rig_name!r}, not {own!r}")
         check_calibration_fits(calibration, rig.projector, rig.camera)
+        calibration = with_bench_response(calibration, self.bench_spec)  # the bench's wins
         self.calibration, self.calibration_path = calibration, path
         return calibration
 
@@ -243,7 +245,7 @@ class LabModel:
         truth = self.truth()
         if truth is None:
             raise SacError("this bench has no true calibration (it is not simulated)")
-        self.calibration, self.calibration_path = truth, None
+        self.calibration, self.calibration_path = with_bench_response(truth, self.bench_spec), None
         return self.calibration
 
     # Patterns ----------------------------------------------------------------------------

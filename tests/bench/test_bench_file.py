@@ -35,6 +35,10 @@ def test_the_shipped_simulated_bench_is_a_bench_file_and_round_trips(tmp_path):
     (lambda d: d["projector"].update(adapter="hdmi"), "field 'projector.adapter' must be one of"),
     (lambda d: d.update(schema_version=7), "schema_version 7 is newer"),
     (lambda d: d["camera"].update(adapter="pylon"), "the simulated bench provides both devices"),
+    (lambda d: d["projector"].update(response={"gamma": -2}), "field 'projector.response.gamma' must be"),
+    (lambda d: d["projector"].update(response="sRGB"), "field 'projector.response' must be \"linear\""),
+    (lambda d: d["projector"].update(response={"codes": [0, 255, 128], "linear": [0, 1, 0.5]}),
+     "field 'projector.response.codes' must be increasing"),
 ])
 def test_a_wrong_field_is_one_line_naming_it_exit_2(tmp_path, change, message):
     doc = load_bench("simulated").to_dict()
@@ -43,6 +47,50 @@ def test_a_wrong_field_is_one_line_naming_it_exit_2(tmp_path, change, message):
     result = sac("bench", "show", tmp_path / "bad.json")
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert message in result.stderr and result.stderr.count("\n") == 1, result.stderr
+
+
+def test_the_projector_response_of_the_bench_file_wins_and_is_recorded(tmp_path):
+    """A stated response round-trips, replaces the calibration's own where the response is
+    applied (grey levels pre-distorted to be linear in light), and the session records it."""
+    from dataclasses import replace
+
+    from engine.bench.devices import bench_calibration
+    from engine.calib.io import save_calibration
+    from engine.calib.radiometric import gamma_response, projector_response_of
+    from engine.cli.main import main
+    from engine.pipeline.products import linear_light_codes
+    from engine.sessions.reader import open_session
+
+    def light_codes(calibration):  # the codes that make light 0.25 of full white
+        return float(linear_light_codes(np.array([0.25, 1.0]), calibration)[0])
+
+    doc = load_bench("simulated").to_dict()
+    doc["projector"]["response"] = {"gamma": 2.0}
+    (tmp_path / "b.json").write_text(json.dumps(doc))
+    spec = load_bench(tmp_path / "b.json")
+    save_bench(tmp_path / "copy.json", spec)
+    assert load_bench(tmp_path / "copy.json").to_dict() == spec.to_dict() == {**doc}
+    assert light_codes(bench_calibration(spec)) == pytest.approx(0.5, abs=1e-4)  # 0.25 ** (1/2)
+    # a calibration that measured gamma 1.5: the bench's gamma 2 wins; without one, its own
+    measured = bench_calibration(load_bench("simulated"))
+    measured = replace(measured, radiometry={**measured.radiometry,
+                                             "projector": gamma_response(1.5).to_json()})
+    save_calibration(tmp_path / "calib.json", measured)
+    with_calib = replace(spec, calibration=str(tmp_path / "calib.json"))
+    assert light_codes(bench_calibration(with_calib)) == pytest.approx(0.5, abs=1e-4)
+    own = replace(with_calib, projector=replace(spec.projector, settings={}))
+    assert light_codes(bench_calibration(own)) == pytest.approx(0.25 ** (1 / 1.5), abs=1e-4)
+    linear = replace(with_calib, projector=replace(spec.projector, settings={"response": "linear"}))
+    assert projector_response_of(bench_calibration(linear)) is None
+    assert light_codes(bench_calibration(linear)) == pytest.approx(0.25)
+    # an acquisition on the bench records the stated response and uses it
+    out = tmp_path / "session"
+    assert main(["acquire", "--bench", str(tmp_path / "b.json"), "--pattern", "sinuous",
+                 "--trials", "1", "--out", str(out), "--quiet"]) == 0
+    session = open_session(out)
+    assert session.manifest["acquisition"]["devices"]["bench"]["projector"]["response"] == {"gamma": 2.0}
+    assert session.calibration.radiometry["projector_source"] == f"bench {spec.name!r}"
+    assert light_codes(session.calibration) == pytest.approx(0.5, abs=1e-4)
 
 
 def test_bench_new_then_show_a_real_bench_with_relative_calibration(tmp_path):
