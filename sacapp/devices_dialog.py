@@ -1,18 +1,20 @@
-"""The devices dialog: choose the projector and camera from what this machine has, edit the
-camera's controls, test the pair (frame-id cards shown and captured, latency printed), save it
-as a bench file and open it in the lab."""
+"""The devices dialog: choose the projector and camera from what this machine has (OpenCV
+cameras probed: only indices that open and give a frame are offered), edit the camera's
+controls, test the pair (frame-id cards shown and captured, the last captured frame shown,
+latency printed), save it as a bench file and open it in the lab."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
 from PySide6.QtWidgets import (QComboBox, QDialog, QDialogButtonBox, QDoubleSpinBox,
-                               QFileDialog, QFormLayout, QGroupBox, QLineEdit, QPlainTextEdit,
-                               QPushButton, QVBoxLayout)
+                               QFileDialog, QFormLayout, QGroupBox, QHBoxLayout, QLineEdit,
+                               QPlainTextEdit, QPushButton, QVBoxLayout)
 
-from engine.lab.bench import PROJECTOR_ADAPTERS, BenchSpec, DeviceEntry, Timing
+from engine.lab.bench import PROJECTOR_ADAPTERS, BenchSpec, DeviceEntry, Timing, probe_opencv_cameras
 from engine.errors import SacError
 from engine.lab.bench import resource_names
+from sacapp.imaging import ImagePane
 
 TRIGGERS = ("software", "free", "line1", "line2", "line3")
 FORMATS = ("", "Mono8", "Mono10", "Mono12", "Mono16", "BayerRG8", "BayerRG12", "BayerGB8",
@@ -47,6 +49,7 @@ class DevicesDialog(QDialog):
                                "folder: the tethering folder")
         self._pylon = [c["serial"] for c in devices["pylon"]]
         self._pylon_error = devices["pylon_error"]
+        self._opencv = None  # probe results, once probed (off the GUI thread: seconds)
         self.pixel_format = QComboBox(editable=True)
         self.pixel_format.addItems(FORMATS)
         self.trigger = QComboBox()
@@ -61,6 +64,9 @@ class DevicesDialog(QDialog):
         self.output = QPlainTextEdit(readOnly=True)
         self.output.setPlaceholderText("Test: shows frame-id cards, captures them, prints the "
                                        "latency, late frames and a settle time")
+        self.frame_pane = ImagePane("devices-frame", "Last captured frame")
+        self.frame_pane.setMinimumSize(220, 200)
+        self.frame_pane.setToolTip("the camera's last frame of the test, as it delivered it")
         self.camera.currentTextChanged.connect(self._camera_changed)
         self._camera_changed(self.camera.currentText())
         bench = QGroupBox("Bench")
@@ -84,9 +90,14 @@ class DevicesDialog(QDialog):
         self.save_button = buttons.addButton("Save and open...", QDialogButtonBox.ButtonRole.AcceptRole)
         self.save_button.clicked.connect(self.save)
         buttons.addButton(QDialogButtonBox.StandardButton.Close).clicked.connect(self.reject)
+        tested = QHBoxLayout()
+        tested.addWidget(self.output, 1)
+        tested.addWidget(self.frame_pane, 1)
         layout = QVBoxLayout(self)
-        for w in (bench, proj, cam, self.test_button, self.output, buttons):
+        for w in (bench, proj, cam, self.test_button):
             layout.addWidget(w)
+        layout.addLayout(tested, 1)
+        layout.addWidget(buttons)
 
     def _camera_changed(self, adapter: str) -> None:
         self.device.clear()
@@ -95,7 +106,27 @@ class DevicesDialog(QDialog):
             if not self._pylon:
                 self.output.setPlainText(self._pylon_error or "no pylon camera found")
         elif adapter == "opencv":
-            self.device.addItems(["0", "1", "2"])
+            if self._opencv is None:
+                self._opencv = []
+                self.output.setPlainText("probing OpenCV cameras ...")
+                self.window.tasks.run(probe_opencv_cameras, self._probed, self._probe_failed,
+                                      name="sac-opencv-probe")
+            self._fill_opencv()
+
+    def _probed(self, found: list) -> None:
+        self._opencv = found
+        if self.camera.currentText() == "opencv":
+            self._fill_opencv()
+            self.output.setPlainText("OpenCV cameras: " + ("; ".join(
+                f"{c['index']}: " + (f"{c['shape'][1]}x{c['shape'][0]}" if c["ok"] else c["problem"])
+                for c in found) or "none found (a file, URL or device node can be typed)"))
+
+    def _probe_failed(self, text: str) -> None:
+        self.output.setPlainText(f"probing OpenCV cameras failed: {text}")
+
+    def _fill_opencv(self) -> None:
+        self.device.clear()
+        self.device.addItems([str(c["index"]) for c in self._opencv if c["ok"]])
 
     def spec(self) -> BenchSpec:
         """The bench the dialog describes (``SacError`` naming what is missing)."""
@@ -139,6 +170,8 @@ class DevicesDialog(QDialog):
         report, notes = result
         self.test_button.setEnabled(True)
         self.output.setPlainText("\n".join(report.lines() + [f"note: {n}" for n in notes]))
+        if report.frame is not None:
+            self.frame_pane.show_image(report.frame)
         if report.recommended_settle_s > self.settle.value():
             self.settle.setValue(report.recommended_settle_s)
 

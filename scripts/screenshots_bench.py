@@ -5,7 +5,8 @@ and pylon's camera emulation).
 
 Writes ``sacapp-live-mode.png`` (the Live mode page streaming the focus target on the demo
 rig's soldier scene, clipped pixels red, a focus bar per mirror) and ``sacapp-devices.png``
-(the devices dialog after testing an emulated Basler camera with a null projector).
+(the devices dialog after testing an emulated Basler camera with a null projector: the
+figures printed beside the frame it captured).
 """
 
 from __future__ import annotations
@@ -63,7 +64,7 @@ def main() -> None:
         dialog.projector.setCurrentText("null")
         dialog.pixel_format.setCurrentText("Mono12")
         dialog.exposure.setValue(0.01)
-        dialog.resize(560, 760)
+        dialog.resize(900, 800)  # the printed figures beside the captured frame
         dialog.test()
         pump(app, until=lambda: dialog.test_button.isEnabled())
         pump(app, 0.3)

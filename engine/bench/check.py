@@ -43,6 +43,9 @@ class CheckReport:
     intervals: dict = field(default_factory=dict)
     problems: list = field(default_factory=list)
     camera: dict = field(default_factory=dict)
+    # the last frame the camera gave (rows, cols[, 3]) as delivered: what the devices dialog
+    # shows; not in to_dict (a report file stays small)
+    frame: np.ndarray | None = field(default=None, repr=False)
 
     @property
     def recommended_settle_s(self) -> float:
@@ -119,6 +122,7 @@ def check_bench(projector, camera, formats, *, cards: int = 10, burst: int = 30,
                                            f"expects {tuple(cf.array_shape)}")
                     return report
             report.max_code = max(report.max_code, int(stack.max()))
+            report.frame = stack[0]
             seen = decode_frame_id(stack[0], spec)
             if seen == frame_id:
                 report.seen += 1
@@ -170,7 +174,9 @@ def check_bench_file(spec, *, cards: int = 10) -> tuple[CheckReport, list[str]]:
 
 def available_devices() -> dict:
     """What this machine offers: ``{"screens": [(name, (w, h))], "pylon": [serials and
-    models] , "pylon_error": why none, or ""}`` (imports Qt for the screens)."""
+    models] , "pylon_error": why none, or ""}`` (imports Qt for the screens). OpenCV cameras
+    take seconds to probe: ``engine.devices.opencv_probe.probe_opencv_cameras``, off the GUI
+    thread."""
     out = {"screens": [], "screens_error": "", "pylon": [], "pylon_error": ""}
     try:
         from engine.devices.fullscreen import available_screens

@@ -47,6 +47,12 @@ def _available(spec) -> list[str]:
             lines.append("screens here: " + (", ".join(names) or "none"))
         except SacError as exc:
             lines.append(f"screens here: unknown ({exc})")
+    if spec.camera.adapter == "opencv":
+        from engine.devices.opencv_probe import probe_opencv_cameras
+
+        found = [f"{c['index']} ({c['shape'][1]}x{c['shape'][0]})"
+                 for c in probe_opencv_cameras() if c["ok"]]
+        lines.append("opencv cameras here: " + (", ".join(found) or "none"))
     if spec.camera.adapter == "pylon":
         try:
             from engine.devices.pylon_camera import available_cameras

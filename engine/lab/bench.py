@@ -12,8 +12,10 @@ from engine.bench.schema import (PROJECTOR_ADAPTERS, BenchSpec, DeviceEntry, Tim
                                  save_bench)
 from engine.devices.display import display_problem
 from engine.devices.fullscreen import FullscreenProjector, available_screens
+from engine.devices.opencv_probe import probe_opencv_cameras
 from engine.resources import resource_names
 
 __all__ = ["DeviceError", "available_devices", "check_bench_file", "open_bench_file",
            "PROJECTOR_ADAPTERS", "BenchSpec", "DeviceEntry", "Timing", "load_bench", "save_bench",
-           "display_problem", "FullscreenProjector", "available_screens", "resource_names"]
+           "display_problem", "FullscreenProjector", "available_screens", "probe_opencv_cameras",
+           "resource_names"]
