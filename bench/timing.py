@@ -29,3 +29,17 @@ def interleaved_ms(candidates: dict, rounds: int, *, number: int = 1) -> dict:
 def best_ms(fn, *, repeat: int = 7, number: int = 20) -> float:
     """Best of ``repeat`` mean times of ``number`` calls, in ms (robust to a busy machine)."""
     return interleaved_ms({"fn": fn}, repeat, number=number)["fn"]
+
+
+def cpu_model() -> str:
+    """The CPU model name (/proc/cpuinfo), printed beside every measured ratio."""
+    import platform
+    from pathlib import Path
+
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "unknown"

@@ -15,7 +15,10 @@ is written and served in about 20 ms where a 16-bit PNG took 150-300 ms a captur
 
 from __future__ import annotations
 
+import json
 import os
+import subprocess
+import sys
 import zlib
 from dataclasses import replace
 from pathlib import Path
@@ -101,3 +104,23 @@ class LoopCamera:
 def frame_key(frame: np.ndarray) -> int:
     """A noise key from a frame's content (the same frame lit twice has the same noise)."""
     return zlib.crc32(np.ascontiguousarray(frame).tobytes()) & 0x7FFFFFFF
+
+
+CHILD = Path(__file__).resolve().parent / "loop_child.py"
+
+
+def run_loop(work: Path, commands, *, scene: str, late_at=None, timeout_s: float = 900):
+    """Run ``sac`` commands in the loop child on a fresh Xvfb with a 576x576 projector screen
+    (beside a 640x480 desk screen); returns the finished child process (asserting rc 0)."""
+    sys.path.insert(0, str(CHILD.parent.parent / "devices"))
+    import xvfb_screens
+
+    with xvfb_screens.xvfb_monitors([("DESK", 640, 480), ("PROJ", 576, 576)]) as (display, rects):
+        env = dict(os.environ, DISPLAY=display, QT_QPA_PLATFORM="xcb")
+        env.pop("QT_SCALE_FACTOR", None)
+        job = {"display": display, "rect": rects["PROJ"], "scene": scene, "workdir": str(work),
+               "commands": commands, "late_at": late_at}
+        proc = subprocess.run([sys.executable, str(CHILD), json.dumps(job)], env=env, cwd=work,
+                              capture_output=True, text=True, timeout=timeout_s)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    return proc

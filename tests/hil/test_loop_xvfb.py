@@ -9,7 +9,6 @@ reconstruct``; the same plan on the simulated bench is the in-memory reference.
 """
 
 import json
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -17,12 +16,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from .loop import HAVE_PYLON
+from .loop import HAVE_PYLON, run_loop
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "devices"))
 import xvfb_screens  # noqa: E402
 
-CHILD = Path(__file__).parent / "loop_child.py"
 BENCH = {"schema": "sac-bench", "schema_version": 1, "name": "loop", "rig": "demo",
          "calibration": None,
          "projector": {"adapter": "fullscreen", "screen": "PROJ", "backend": "raster"},
@@ -35,19 +33,6 @@ pytestmark = [pytest.mark.xvfb,
               pytest.mark.skipif(not HAVE_PYLON, reason="pypylon not installed ('sac[pylon]')"),
               pytest.mark.skipif(xvfb_screens.XVFB is None or not xvfb_screens.HAVE_XLIBS,
                                  reason="needs Xvfb, libX11 and libXrandr")]
-
-
-def run_loop(work: Path, commands, *, scene: str, late_at=None):
-    """Run ``sac`` commands in the loop child on a fresh Xvfb with a 576x576 projector screen."""
-    with xvfb_screens.xvfb_monitors([("DESK", 640, 480), ("PROJ", 576, 576)]) as (display, rects):
-        env = dict(os.environ, DISPLAY=display, QT_QPA_PLATFORM="xcb")
-        env.pop("QT_SCALE_FACTOR", None)
-        job = {"display": display, "rect": rects["PROJ"], "scene": scene, "workdir": str(work),
-               "commands": commands, "late_at": late_at}
-        proc = subprocess.run([sys.executable, str(CHILD), json.dumps(job)], env=env, cwd=work,
-                              capture_output=True, text=True, timeout=900)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    return proc
 
 
 def sac(*argv, cwd):
