@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import sys
 import tempfile
 import time
@@ -99,10 +100,11 @@ def main() -> int:
              "timing": {"settle_s": 0.0, "capture_timeout_s": 10.0, "present_timeout_s": 10.0,
                         "max_retries": 3}}
     (work / "loop.json").write_text(json.dumps(bench))
-    started, cpu = time.perf_counter(), time.process_time()
+    started = time.perf_counter()
     proc = run_loop(work, [["calibrate", "--bench", "loop.json", "--out", "calib.json",
                             "--depths", args.depths]], scene="screen", timeout_s=3600)
     wall = time.perf_counter() - started
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)  # the loop child and Xvfb
     record = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")][-1]
     spec = load_rig(rig)
     measured = load_calibration(work / "calib.json", rig_name=spec.name)
@@ -112,7 +114,7 @@ def main() -> int:
     print(f"CPU: {cpu_model()}")
     print(f"sac calibrate --bench loop.json --depths {args.depths} (radiometry on), rig {spec.name}, "
           f"through Xvfb + pylon emulator: {record['captures']} captures in {wall:.0f} s wall "
-          f"({time.process_time() - cpu:.0f} s CPU in this process)")
+          f"({usage.ru_utime + usage.ru_stime:.0f} s CPU in the child processes)")
     print(f"geometry vs truth: mean {geo['mean_ref_px']:.3f} ref px (goal <= 0.3), max "
           f"{geo['max_ref_px']:.3f}, region IoU >= {geo['min_iou']:.3f}, parallax "
           f"{100 * geo['parallax_rel_err']:.2f} %")
