@@ -60,8 +60,7 @@ def electrons_to_dn(electrons: np.ndarray, spec: CameraSpec, rng: np.random.Gene
             small = (e > 0) & (e < GAUSSIAN_SHOT_NOISE_ABOVE_E)
             if small.any():
                 noisy[small] = rng.poisson(e[small]).astype(np.float32) + read * normal[small]
-            zero = e == 0
-            noisy[zero] = read * normal[zero]
+            np.multiply(normal, np.float32(read), out=noisy, where=e == 0)  # read noise only
         e = noisy
     # A full well reads as the white level whatever the read noise did (ADC saturation).
     np.minimum(e, spec.full_well_e, out=e)
