@@ -41,6 +41,10 @@ class DevicesDialog(QDialog):
         self.screen.addItems([f"{n}" for n, _ in devices["screens"]])
         self.screen.setToolTip("; ".join(f"{n} {w}x{h}" for n, (w, h) in devices["screens"])
                                or devices["screens_error"])
+        self.response = QLineEdit()
+        self.response.setPlaceholderText("the calibration's (or: linear, or a gamma such as 2.2)")
+        self.response.setToolTip("the projector's response as the bench file states it; when "
+                                 "given it wins over the calibration's measured one")
         self.camera = QComboBox()
         self.camera.addItems(["pylon", "opencv", "folder"])
         self.camera.setCurrentText("pylon" if devices["pylon"] else "opencv")
@@ -78,6 +82,7 @@ class DevicesDialog(QDialog):
         f = QFormLayout(proj)
         f.addRow("Adapter", self.projector)
         f.addRow("Screen", self.screen)
+        f.addRow("Response", self.response)
         cam = QGroupBox("Camera")
         f = QFormLayout(cam)
         for label, widget in (("Adapter", self.camera), ("Device", self.device),
@@ -145,6 +150,14 @@ class DevicesDialog(QDialog):
             settings["gain"] = self.gain.value()
         proj = self.projector.currentText()
         projector = DeviceEntry(proj, {"screen": self.screen.currentText()} if proj == "fullscreen" else {})
+        response = self.response.text().strip()
+        if response:
+            try:
+                projector.settings["response"] = "linear" if response == "linear" else \
+                    {"gamma": float(response)}
+            except ValueError:
+                raise SacError(f"projector response {response!r}: give linear or a gamma such "
+                               "as 2.2") from None
         if proj == "fullscreen" and not self.screen.currentText():
             raise SacError("no screen to put the projector window on")
         calibration = self.calibration.text().strip()

@@ -182,7 +182,8 @@ def open_bench_file(path=None, *, render_process: bool = False) -> OpenedBench:
     spec = load_bench(path)
     rig_name = load_rig(spec.rig_path).name
     # the simulator's truth is the lab's own default, unless the bench states a response
-    stated = spec.calibration_path or spec.projector.settings.get("response") is not None
+    stated = spec.calibration_path or (spec.simulated and
+                                       spec.projector.settings.get("response") is not None)
     calibration = bench_calibration(spec) if stated else None
     formats = bench_formats(spec)
     if spec.simulated:

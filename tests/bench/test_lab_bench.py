@@ -38,7 +38,7 @@ def test_real_ports_and_a_calibration_file_drive_the_lab_without_a_simulator(tmp
     for i, f in enumerate(frames):
         cv2.imwrite(str(tmp_path / f"cam{i:04d}.png"), f)
     bench = {"schema": "sac-bench", "schema_version": 1, "name": "replay", "rig": "demo",
-             "calibration": "calib.json", "projector": {"adapter": "null"},
+             "calibration": "calib.json", "projector": {"adapter": "null", "response": {"gamma": 2.0}},
              "camera": {"adapter": "opencv", "source": "cam%04d.png"}}
     (tmp_path / "bench.json").write_text(json.dumps(bench))
     opened = open_bench_file(tmp_path / "bench.json")
@@ -51,3 +51,12 @@ def test_real_ports_and_a_calibration_file_drive_the_lab_without_a_simulator(tmp
                                   truth.cameras[3].frame_from_ref)
     assert model.projector_format() == ((1, 576, 576), np.dtype(np.uint8))
     np.testing.assert_array_equal(model.snap().image[0], frames[0])  # the file, as captured
+    # the bench's projector response (the calibration has none: a linear projector) is used,
+    # also for a calibration used later (the wizard's)
+    from engine.calib.radiometric import projector_response_of
+
+    assert "projector" not in truth.radiometry
+    assert projector_response_of(model.calibration).kind == "gamma"
+    model.use_calibration(truth)
+    assert projector_response_of(model.calibration).kind == "gamma"
+    assert model.calibration.radiometry["projector_source"] == "bench 'replay'"

@@ -55,8 +55,10 @@ def test_devices_dialog_tests_and_saves_a_bench(qtbot, make_window, tmp_path, mo
     path = tmp_path / "lab.json"
     monkeypatch.setattr("sacapp.devices_dialog.QFileDialog.getSaveFileName",
                         lambda *a, **k: (str(path), ""))
+    dialog.response.setText("2.2")
     dialog.save()
     spec = load_bench(path)
     assert spec.camera.adapter == "pylon" and spec.camera.settings["pixel_format"] == "Mono12"
+    assert spec.projector.settings["response"] == {"gamma": 2.2}
     qtbot.waitUntil(lambda: window.model.bench_spec is not None, timeout=30000)
     assert window.model.bench_spec.camera.settings["exposure_s"] == 0.002
