@@ -76,6 +76,9 @@ def _show(args) -> int:
           + f" takes {formats.projector_format.array_shape} {formats.projector_format.dtype}")
     print("camera: " + json.dumps(spec.camera.to_dict())
           + f" gives {formats.camera_format.array_shape} {formats.camera_format.dtype}")
+    if spec.projector.settings.get("response") is not None:
+        print(f"projector response {json.dumps(spec.projector.settings['response'])} stated here: "
+              "it wins over the calibration's measured one")
     if spec.simulated:
         print(f"simulation: scene {spec.simulation['scene']}, seed {spec.simulation['seed']}")
     t = spec.timing
