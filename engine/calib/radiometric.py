@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from engine.calib.monotone import monotone_curve
 from engine.errors import SacError
 
 
@@ -156,9 +157,11 @@ def camera_response_from_brackets(images, exposure_s, *, method: str = "debevec"
         if seen.sum() < 2:
             raise SacError(f"{name}: the bracket constrains too few codes to recover a response")
         curve[:, c] = np.exp(np.interp(np.arange(256), np.flatnonzero(seen), np.log(curve[seen, c])))
+    counts = np.stack([np.bincount(np.concatenate([im[..., c].ravel() for im in imgs]),
+                                   minlength=256) for c in range(3)], axis=1).astype(np.float64)
     if grey:
-        curve = curve.mean(axis=1, keepdims=True)
-    curve = np.maximum.accumulate(np.maximum(curve, 0.0), axis=0)
+        curve, counts = curve.mean(axis=1, keepdims=True), counts[:, :1]
+    curve = _monotone_response(curve, counts, name)
     codes = np.arange(256, dtype=float) * (white / 255.0)
     if black_level is not None:
         at_black = np.array([np.interp(black_level, codes, curve[:, c]) for c in range(curve.shape[1])])
@@ -171,6 +174,23 @@ def camera_response_from_brackets(images, exposure_s, *, method: str = "debevec"
         codes = np.append(codes, float(max_code))
         curve = np.vstack([curve, curve[-1:]])
     return Response(method, codes, curve, max_code)
+
+
+def _monotone_response(curve: np.ndarray, counts: np.ndarray, name: str) -> np.ndarray:
+    """(256, C) strictly increasing smooth response from OpenCV's (256, C) positive curve:
+    ``engine.calib.monotone`` on log light, each code weighted by the square root of the
+    pixels that show it, plus one (so unseen codes follow their neighbours; the square root
+    because OpenCV's solve sees only its 70 samples, not every pixel: a code shown by many
+    pixels is better known, but not in proportion). On the memorial bracket this weighting
+    gave the best merged-HDR log r of n + 1, sqrt(n) + 1, n + 100 and uniform weights
+    (0.9891, 0.9854 for n + 1; bench/bench_crf.py)."""
+    out = np.empty_like(curve)
+    for c in range(curve.shape[1]):
+        fit = monotone_curve(np.log(curve[:, c]), np.sqrt(counts[:, c]) + 1.0)
+        if fit is None:
+            raise SacError(f"{name}: the recovered response is flat (no usable variation in the bracket)")
+        out[:, c] = np.exp(fit)
+    return out
 
 
 def linearise(frames: np.ndarray, response: Response) -> np.ndarray:

@@ -252,3 +252,30 @@ def test_responses_from_a_calibration():
     assert projector_response_of(two).kind == "gamma"
     with pytest.raises(SacError, match="no camera response for physical device 2"):
         camera_response_of(two, 2)
+
+
+def test_our_response_is_at_least_as_good_as_opencvs_raw_curve_on_both_sets(shared_data, bench_module):
+    """The product's curve (a smooth monotone fit of OpenCV's Debevec solve) against that
+    solve as it comes, from the same samples (bench/bench_crf.py prints every figure)."""
+    crf = bench_module("bench_crf")
+    memorial = crf.load_memorial(shared_data)
+    raw, ours = (crf.opencv_raw(memorial["images"], memorial["times"]),
+                 crf.product(memorial["images"], memorial["times"]))
+    assert np.all(np.diff(ours, axis=0) > 0)            # strictly increasing
+    assert np.all(np.diff(raw, axis=0).min(axis=0) < 0)  # OpenCV's is not, in every channel
+    # smooth: no larger kink in log light than OpenCV's curve has
+    kink = [np.abs(np.diff(np.log(c[8:248]), 2, axis=0)).max() for c in (ours, raw)]
+    assert kink[0] <= kink[1]
+    # measured: merged-HDR log r 0.9891 vs 0.9813; single-frame spread 0.413 vs 0.691 pooled,
+    # worst frame 1.489 vs 1.573
+    assert crf.merged_log_r(memorial, ours) >= crf.merged_log_r(memorial, raw)
+    (ours_pooled, ours_each), (raw_pooled, raw_each) = (crf.frame_spreads(memorial, c) for c in (ours, raw))
+    assert ours_pooled <= raw_pooled and ours_each.max() <= raw_each.max()
+    frobisher = crf.load_frobisher(shared_data)
+    raw, ours = (crf.opencv_raw(frobisher["images"], frobisher["times"]),
+                 crf.product(frobisher["images"], frobisher["times"]))
+    # measured: pair spread 0.0441 both; curve error vs colour-hdri 0.094 / 0.150 / 0.095 both
+    assert crf.pair_spreads(frobisher, ours)[0] <= crf.pair_spreads(frobisher, raw)[0]
+    # (where OpenCV's curve is already monotone ours equals it: 1e-16 of rounding)
+    assert all(a <= b + 1e-12 for a, b in zip(crf.reference_errors(frobisher, ours),
+                                              crf.reference_errors(frobisher, raw)))
