@@ -9,7 +9,9 @@ frames serve any bench built to that design. The operator, or any capture softwa
 the frames in order and saves each capture as ``frames/<name>.tiff`` (or PNG, or the camera's
 RAW file, decoded linearly as the folder camera does);
 ``plan_stations`` then replays the folder to the unchanged procedure, which checks that each
-frame it shows is the plan's next one. See docs/calibration.md.
+frame it shows is the plan's next one; every capture is checked to show its frame
+(``engine.bench.frame_check``: the plan's frames carry their ids), and a late one is one line
+naming its file. See docs/calibration.md.
 """
 
 from __future__ import annotations
@@ -107,11 +109,16 @@ def write_calibration_plan(out, rig="demo", *, depths_mm=(40.0, 80.0), board_squ
         if not groups or (groups[-1]["surface"], groups[-1]["depth_mm"]) != (surface, float(depth_mm)):
             groups.append({"surface": surface, "depth_mm": float(depth_mm),
                            "instruction": instruction(surface, float(depth_mm)), "frames": []})
-        rec = _Recording(projector, camera, groups[-1], out, counter, state["base_s"],
-                         save_captures)
-        return rec, rec
+        if state.get("rec") is None or state["rec"].group is not groups[-1]:  # one per group
+            state["rec"] = _Recording(projector, camera, groups[-1], out, counter, state["base_s"],
+                                      save_captures)
+        return state["rec"], state["rec"]
 
-    calibration = calibrate(devices_at, layout, depths_mm=depths_mm, board_square_mm=board_square_mm,
+    from engine.bench.frame_check import checked_stations
+
+    # outside the recording, so that the plan's frames carry their ids as the replay shows them
+    calibration = calibrate(checked_stations(devices_at, layout.frame_id), layout,
+                            depths_mm=depths_mm, board_square_mm=board_square_mm,
                             radiometry=radiometry, code_regions=layout.projector_regions,
                             progress=progress)
     manifest = {"schema": SCHEMA, "schema_version": VERSION, "rig": load_rig(rig).name,

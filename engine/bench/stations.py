@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import time
 
-from engine.bench.camera_passthrough import CameraPassThrough
 from engine.errors import SacError
 
 
@@ -42,67 +41,12 @@ class _Settled:
         self.inner.close()
 
 
-class _Verified(CameraPassThrough):
-    """The station's ports with the frame-id check of acquisition: every frame whose card area
-    is uniform (flat frames, Gray codes on the mirror regions; not the Gray code *on* the card,
-    which the coaxial map needs) gets its id stamped on the card, and a capture showing
-    another id (a late frame) or none (a mixed frame) is taken again, up to ``retakes`` times.
-    A card that stays unreadable (a very short exposure of the bracket) is accepted then:
-    nothing says it is late; one that keeps showing another id is an error."""
-
-    def __init__(self, projector, camera, spec, *, retakes: int = 5):
-        self.projector, self.camera, self.spec, self.retakes = projector, camera, spec, retakes
-        self.frame_shape, self.frame_dtype = projector.frame_shape, projector.frame_dtype
-        self.expected = None
-        self.retaken = 0
-
-    # the stations open and close the devices inside
-    def open(self) -> None:
-        pass
-
-    def close(self) -> None:
-        pass
-
-    def show(self, frame, *, frame_id):
-        import numpy as np
-
-        from engine.acquisition.frame_id import stamp_frame_id
-
-        r0, c0, h, w = self.spec.projector_rc
-        card = np.asarray(frame)[0, r0:r0 + h, c0:c0 + w]
-        self.expected = None
-        if card.min() == card.max():
-            frame = stamp_frame_id(np.array(frame, copy=True), frame_id, self.spec)
-            self.expected = int(frame_id) % self.spec.modulus
-        return self.projector.show(frame, frame_id=frame_id)
-
-    # camera side
-    def capture(self, *, timeout_s: float = 5.0):
-        import numpy as np
-
-        from engine.acquisition.frame_id import decode_frame_id
-
-        for _ in range(self.retakes + 1):
-            captured = self.camera.capture(timeout_s=timeout_s)
-            if self.expected is None:
-                return captured
-            image = np.asarray(captured.image)
-            seen = decode_frame_id(image[0] if image.ndim == 3 else image, self.spec)
-            if seen == self.expected:
-                return captured
-            self.retaken += 1
-        if seen is None:
-            return captured  # never readable (a very short exposure): nothing says it is late
-        raise SacError(f"calibration frame {self.expected}: the camera still showed frame {seen} "
-                       f"after {self.retakes + 1} captures; raise the bench's timing.settle_s "
-                       "(sac bench check recommends one)")
-
-
 def operator_stations(projector, camera, ask, *, settle_s: float = 0.0, frame_id: dict | None = None,
                       review=None):
     """``devices_at(surface, depth_mm)`` asking the operator at each new station; every frame
     is given ``settle_s`` (the bench's ``timing.settle_s``) before its capture, and with the
-    rig's ``frame_id`` card every frame is checked to be the one shown (see ``_Verified``).
+    rig's ``frame_id`` card every capture is checked to show the frame just shown, and taken
+    again if not (``engine.bench.frame_check``).
     ``review(detections) -> bool`` is shown what each station's captures showed and accepts
     them or has the station taken again (``engine.calib.detections``; e.g. :func:`terminal_review`)."""
     if settle_s > 0:
@@ -110,10 +54,6 @@ def operator_stations(projector, camera, ask, *, settle_s: float = 0.0, frame_id
     projector.open()
     camera.open()
     devices = (projector, camera)
-    if frame_id:
-        from engine.acquisition.frame_id import FrameIdSpec
-
-        projector = camera = _Verified(projector, camera, FrameIdSpec.from_dict(frame_id))
     where = {}
 
     def devices_at(surface: str, depth_mm: float):
@@ -129,7 +69,11 @@ def operator_stations(projector, camera, ask, *, settle_s: float = 0.0, frame_id
     devices_at.close = close
     if review is not None:
         devices_at.review = review
-    devices_at.retaken = lambda: getattr(projector, "retaken", 0)  # late frames taken again
+    if frame_id:
+        from engine.bench.frame_check import checked_stations
+
+        return checked_stations(devices_at, frame_id)
+    devices_at.retaken = lambda: 0
     return devices_at
 
 

@@ -48,7 +48,10 @@ def _offline(args):
 
     if args.projector or args.camera or args.bench:
         raise SacError("--from calibrates from saved captures: give it without devices")
+    from engine.bench.frame_check import checked_stations
+
     stations, layout, options = plan_stations(args.from_dir)
+    stations = checked_stations(stations, layout.frame_id, offline=True)
     stage, finish = _stages(args, layout, options["depths_mm"], radiometry=options["radiometry"])
     calibration = calibrate(stations, layout, depths_mm=options["depths_mm"],
                             board_square_mm=options["board_square_mm"],
@@ -88,7 +91,10 @@ def _calibrate(args) -> int:
         bench = bench_of_args(args)
         layout = layout_of_rig(bench.rig_path)
         if bench.simulated:
-            stations = simulated_stations(bench.rig_path, seed=bench.simulation["seed"])
+            from engine.bench.frame_check import checked_stations
+
+            stations = checked_stations(simulated_stations(bench.rig_path, seed=bench.simulation["seed"]),
+                                        layout.frame_id)
             if args.review:
                 from engine.bench.stations import terminal_review
 

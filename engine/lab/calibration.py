@@ -63,7 +63,9 @@ def run_procedure(rig_name: str, *, seed: int = 0, depths_mm=(40.0, 80.0),
         finally:
             stations.close()
         return ProcedureResult(calibration, tuple(steps), None)
-    stations = simulated_stations(rig_name, seed=seed)
+    from engine.bench.frame_check import checked_stations
+
+    stations = checked_stations(simulated_stations(rig_name, seed=seed), layout.frame_id)
     if review is not None:
         stations.review = review
     calibration = calibrate(stations, layout, depths_mm=depths_mm, radiometry=radiometry,

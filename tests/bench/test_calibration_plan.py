@@ -130,19 +130,53 @@ def test_a_raw_capture_is_read_as_the_raw_folder_camera_decodes_it(shared_data, 
     assert codes.max() > 1000  # the picture's light, not a black frame
 
 
-def test_a_corrupt_raw_capture_is_one_line_naming_it(filled, tmp_path):
+def _linked_copy(folder, tmp_path, replace):
+    """The plan folder as links (224 frames need not be copied), ``replace(copy_frames, path)``
+    deciding for each capture: True when it wrote its own file instead of the link."""
     import shutil
 
-    folder, manifest, _ = filled
     copy = tmp_path / "copy"
     (copy / FRAMES_DIR).mkdir(parents=True)
     shutil.copy(folder / "manifest.json", copy / "manifest.json")
-    first = manifest["groups"][0]["frames"][0]["name"]
-    for path in (folder / FRAMES_DIR).iterdir():  # links: 224 frames need not be copied
-        if path.stem != first:
+    for path in sorted((folder / FRAMES_DIR).iterdir()):
+        if not replace(copy / FRAMES_DIR, path):
             (copy / FRAMES_DIR / path.name).symlink_to(path)
-    (copy / FRAMES_DIR / f"{first}.NEF").write_bytes(b"\x00not a raw file" * 64)
+    return copy
+
+
+def _calibrate_fails_with_one_line(copy, tmp_path):
     result = sac("calibrate", "--from", copy, "--out", tmp_path / "c.json", "--quiet")
     assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr
-    assert f"{first}.NEF" in result.stderr and "could not be read" in result.stderr
     assert not (tmp_path / "c.json").exists()
+    return result.stderr
+
+
+def test_a_corrupt_raw_capture_is_one_line_naming_it(filled, tmp_path):
+    folder, manifest, _ = filled
+    first = manifest["groups"][0]["frames"][0]["name"]
+
+    def corrupt(frames, path):
+        if path.stem == first:
+            (frames / f"{first}.NEF").write_bytes(b"\x00not a raw file" * 64)
+        return path.stem == first
+
+    error = _calibrate_fails_with_one_line(_linked_copy(folder, tmp_path, corrupt), tmp_path)
+    assert f"{first}.NEF" in error and "could not be read" in error
+
+
+@pytest.mark.parametrize("index, says", [
+    (8, "the card's Gray code changed on"),  # among the card's own Gray code: no id fits there
+    (40, "the camera showed frame id")])  # P0's Gray code: the id on the card
+def test_a_late_capture_in_the_folder_is_one_line_naming_it(filled, tmp_path, index, says):
+    """A capture that repeats the one before it (what a late frame looks like) is named."""
+    folder, manifest, _ = filled
+    names = [f["name"] for f in manifest["groups"][0]["frames"]]
+
+    def late(frames, path):
+        if path.stem == names[index]:
+            (frames / path.name).symlink_to(path.with_name(f"{names[index - 1]}{path.suffix}"))
+        return path.stem == names[index]
+
+    error = _calibrate_fails_with_one_line(_linked_copy(folder, tmp_path, late), tmp_path)
+    assert f"{names[index]}.tiff: {says}" in error and "late capture" in error, error
+    print(error.strip())

@@ -24,38 +24,75 @@ from engine.sim.truth import calibration_from_truth
 PRINTED = []  # what the terminal review printed while ``measured`` was taken
 
 
+LATE_AT = (9, 27, 40)  # a card Gray-code pattern, the card's white frame, a P0 Gray-code frame
+
+
+def _late_captures(devices_at, numbers):
+    """Stations whose camera delivers, at the given capture numbers (1-based, over the run),
+    the previous capture again: exposed before the projector switched frames."""
+    from engine.bench.camera_passthrough import CameraPassThrough
+
+    state = {"count": 0, "last": None}
+
+    class Late(CameraPassThrough):
+        def __init__(self, camera):
+            self.camera = camera
+
+        def capture(self, **kwargs):
+            state["count"] += 1
+            if state["count"] in numbers and state["last"] is not None:
+                return state["last"]
+            state["last"] = self.camera.capture(**kwargs)
+            return state["last"]
+
+    def late(surface, depth_mm):
+        projector, camera = devices_at(surface, depth_mm)
+        return projector, Late(camera)
+
+    late.geometry = devices_at.geometry
+    return late
+
+
 @pytest.fixture(scope="module")
 def measured():
-    """The demo bench measured with an operator at the terminal who retakes the first station
-    (what ``sac calibrate --review`` and real devices do)."""
+    """The demo bench measured through the frame check, with late captures injected, and an
+    operator at the terminal who retakes the last station (what ``sac calibrate --review``
+    and real devices do)."""
     import contextlib
     import io
     from unittest import mock
 
+    from engine.bench.frame_check import checked_stations
     from engine.bench.stations import terminal_review
 
-    stations = simulated_stations("demo")
+    layout = layout_of_rig("demo")
+    stations = checked_stations(_late_captures(simulated_stations("demo"), LATE_AT), layout.frame_id)
     stations.review = terminal_review
-    answers = iter(["r"] + [""] * 20)
+    answers = iter([""] * 5 + ["r"] + [""] * 20)
     out = io.StringIO()
     with mock.patch("builtins.input", lambda prompt="": next(answers)), contextlib.redirect_stdout(out):
-        calibration = calibrate(stations, layout_of_rig("demo"))
-    PRINTED.append(out.getvalue())
+        calibration = calibrate(stations, layout)
+    PRINTED.append((out.getvalue(), stations.retaken()))
     return calibration, calibration_from_truth(stations.geometry)
 
 
+def test_late_captures_are_caught_and_taken_again(measured):
+    # one per injected late capture, among the card's own Gray code too (checked by change)
+    assert PRINTED[-1][1] == len(LATE_AT)
+
+
 def test_each_station_is_summarised_and_a_retake_taken_again(measured):
-    printed = PRINTED[-1]
+    printed = PRINTED[-1][0]
     lines = printed.splitlines()
-    screen = "diffuse screen at 0 mm: 16 of 16 mirror regions found"
-    # screen at 0 taken twice, then the board at 0 and the screen and board at 40 and 80 mm
-    assert lines.count(screen) == 2 and "retaking the diffuse screen at 0 mm" in lines
-    for station in ("checker board at 0 mm", "diffuse screen at 40 mm", "checker board at 40 mm",
-                    "diffuse screen at 80 mm", "checker board at 80 mm"):
+    # every station once, the board at 80 mm twice
+    assert lines.count("checker board at 80 mm: 16 of 16 mirror regions found") == 2
+    assert "retaking the checker board at 80 mm" in lines
+    for station in ("diffuse screen at 0 mm", "checker board at 0 mm", "diffuse screen at 40 mm",
+                    "checker board at 40 mm", "diffuse screen at 80 mm"):
         assert lines.count(f"{station}: 16 of 16 mirror regions found") == 1, station
     decoded = [line for line in lines if line.startswith("Gray code decoded per region: ")]
     corners = [line for line in lines if line.startswith("checker corners per searched view: ")]
-    assert len(decoded) == 4 and len(corners) == 3
+    assert len(decoded) == 3 and len(corners) == 4
     assert not [line for line in lines if line.startswith("PROBLEM")], printed
     print("\n".join(decoded[-1:] + corners[-1:]))
 
@@ -72,6 +109,8 @@ def test_geometry_from_images_agrees_with_truth(measured):
     # parallax shifts at 50 mm within 0.11 % of the largest
     assert all(d["mean_ref_px"] <= 0.3 for d in cmp["devices"].values()), cmp["devices"]
     assert cmp["max_ref_px"] < 0.6
+    print(f"vs truth (late captures retaken): mean {cmp['mean_ref_px']:.3f} ref px, max "
+          f"{cmp['max_ref_px']:.3f}, parallax {100 * cmp['parallax_rel_err']:.2f} %")
     assert all(d["orientation_agrees"] for d in cmp["devices"].values())
     assert cmp["min_iou"] >= 0.99
     assert cmp["parallax_rel_err"] <= 0.02

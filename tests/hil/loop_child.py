@@ -62,10 +62,13 @@ bench_devices_module.bench_devices = bench_devices
 
 
 def operator(prompt: str = "") -> str:
-    """Do what sac calibrate asks: move the simulated screen or board."""
+    """Do what sac calibrate asks: move the simulated screen or board (and accept each
+    station's detections)."""
     from engine.devices.sim_stations import simulated_stations
 
     m = re.search(r"Place the (diffuse screen|checker board) (-?[\d.]+) mm", prompt)
+    if m is None:  # the review of a station's detections: accept them
+        return ""
     surface, depth = ("screen" if m.group(1) == "diffuse screen" else "board"), float(m.group(2))
     stations = state.setdefault("stations", simulated_stations(state["rig"], seed=0))
     _, camera = stations(surface, depth)
