@@ -28,6 +28,7 @@ from PySide6.QtWidgets import (QFileDialog, QHBoxLayout, QLabel, QLineEdit, QLis
                                QPushButton, QRadioButton, QTableWidget, QTableWidgetItem,
                                QVBoxLayout, QWidget, QWizard, QWizardPage)
 
+from engine.errors import SacError
 from engine.lab.calibration import save_calibration
 from engine.lab.calibration import detection_overlay, device_errors, figure_lines, run_procedure
 from sacapp.tasks import error_text
@@ -138,6 +139,7 @@ class ProcedurePage(QWizardPage):
         self._placed = threading.Event()
         self._reviewed = threading.Event()
         self._accepted = True
+        self._cancelled = False
         self.reviews = 0  # stations shown for review in this run
 
     def initializePage(self) -> None:
@@ -152,7 +154,7 @@ class ProcedurePage(QWizardPage):
             settle = model.bench_spec.timing.settle_s if model.bench_spec is not None else 0.0
             options.update(devices=(model.projector(), model.rig.camera), ask=self.ask,
                            settle_s=settle, review=self.review)
-        self.reviews = 0
+        self.reviews, self._cancelled = 0, False
         wizard.window.tasks.run(lambda: run_procedure(rig, on_step=emit, **options),
                                 self._done, self._failed, name="sac-calibrate")
         self.completeChanged.emit()
@@ -162,13 +164,26 @@ class ProcedurePage(QWizardPage):
         self._placed.clear()
         self.station.emit(text)
         self._placed.wait()
+        self._stop_if_cancelled()
 
     def review(self, detections) -> bool:
         """On the procedure's thread: show a station's detections, wait for Accept or Retake."""
         self._reviewed.clear()
         self.detected.emit(detections)
         self._reviewed.wait()
+        self._stop_if_cancelled()
         return self._accepted
+
+    def cancel(self) -> None:
+        """The wizard was closed: a procedure waiting for the operator stops (one line)."""
+        self._cancelled = True
+        self.review_box.set_pending(False)
+        self._placed.set()
+        self._reviewed.set()
+
+    def _stop_if_cancelled(self) -> None:
+        if self._cancelled:
+            raise SacError("calibration cancelled by the operator; nothing was measured")
 
     def _answer(self, accepted: bool) -> None:
         self.reviews += 1
@@ -282,6 +297,7 @@ class CalibrationWizard(QWizard):
         for i, page in enumerate((self.source, self.procedure, self.errors, self.save)):
             self.setPage(i, page)
         self.setSideWidget(self.error_label)
+        self.rejected.connect(self.procedure.cancel)
 
     def refuse(self, text: str) -> bool:
         """Show why a step cannot go on (here and in the main window); the page stays."""

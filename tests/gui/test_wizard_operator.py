@@ -131,3 +131,28 @@ def _replay_window(qtbot, tmp_path, monkeypatch, frames):
     qtbot.addWidget(window)
     qtbot.waitUntil(lambda: window.model.bench_spec is not None, timeout=30000)
     return window, prompts
+
+
+def test_closing_the_wizard_while_a_station_waits_for_review_stops_the_procedure(qtbot, tmp_path,
+                                                                                  monkeypatch):
+    from engine.calib.detections import StationDetections, at_station
+
+    window, _ = _replay_window(qtbot, tmp_path, monkeypatch, [np.zeros((1152, 1152), np.uint16)] * 8)
+
+    def take(projector, camera):
+        projector.show(np.zeros(projector.frame_shape, np.uint8), frame_id=1)
+        view = camera.capture().image[0]
+        return view, StationDetections("screen", 0.0, view, 16)
+
+    def stand_in(devices_at, layout, *, depths_mm, radiometry, progress):
+        at_station(devices_at, "screen", 0.0, take)
+        raise AssertionError("the procedure went on after the wizard was closed")
+
+    wizard = window.open_wizard(procedure=stand_in, depths_mm=(40.0,), radiometry=False)
+    wizard.next()
+    box = wizard.procedure.review_box
+    qtbot.waitUntil(lambda: box.accept_button.isEnabled(), timeout=30000)
+    assert "PROBLEM: 0 of 16 mirror regions found" in box.summary.text()
+    wizard.reject()
+    qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=30000)
+    assert "calibration cancelled by the operator" in wizard.error_label.text()
