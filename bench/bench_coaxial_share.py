@@ -1,6 +1,8 @@
 """Off-plane residual of the normalised estimator on ``blocks``, per coaxial camera, with the
-coaxial share s = 1/M, measured for the central camera only, and measured for every camera
-(one probe step per virtual projector, ``coaxial_probe="all"``), realised fill throughout.
+coaxial share s = 1/M, measured for the central camera only, measured for every camera (one
+probe step per virtual projector), and with the blur of each camera's coaxial light measured
+too (``coaxial_probe="all"``: each projector's probe is followed by the projector lit with
+trial 0's pattern, ``engine.recon.coaxial_blur``), realised fill throughout.
 
     PYTHONPATH=. python bench/bench_coaxial_share.py [--grid-offsets fixed] [--no-blur | --idealised]
         [--kappa-sigma 1.3 2.0]
@@ -73,20 +75,26 @@ def main() -> None:
           f"{'idealised' if args.idealised else 'no blur' if args.no_blur else 'full'} simulator; "
           f"residual % of the on-plane signal, cameras 0..{len(calib.cameras) - 1} "
           f"(central {central})")
-    nominal = copy.deepcopy(acc)
+    blur = acc.coaxial_blur_px
+    sharp = copy.deepcopy(acc)
+    sharp._kappa_sum = sharp._beta_sum = None      # the shares alone: coaxial light taken sharp
+    nominal = copy.deepcopy(sharp)
     nominal._probe_count[:] = 0
     row("s = 1/M", residuals(rig, calib, recipe, nominal.normalized(), acc))
-    one = copy.deepcopy(acc)
+    one = copy.deepcopy(sharp)
     one._probe_count[np.arange(len(calib.cameras)) != central] = 0
     row("s measured, central camera only", residuals(rig, calib, recipe, one.normalized(), acc))
-    row("s measured per camera", residuals(rig, calib, recipe, acc.normalized(), acc))
+    row("s measured per camera", residuals(rig, calib, recipe, sharp.normalized(), acc))
+    row("s and coaxial blur per camera", residuals(rig, calib, recipe, acc.normalized(), acc))
+    row("  (differential estimator)", residuals(rig, calib, recipe, acc.differential(), acc))
     s, _ = acc.coaxial_share()
     print(f"{'measured share, median':34s} " + " ".join(f"{np.median(x):.4f}"[1:] for x in s)
           + f"   (1/M = {1 / len(calib.projectors):.4f})")
+    print(f"{'coaxial blur sigma cols,rows px':34s} " + " ".join(f"{b[0]:.1f},{b[1]:.1f}" for b in blur))
     if args.kappa_sigma:
-        E1, F, fx = acc.extracted_mean(), acc.floodlit(), acc.realised_fill()
+        E1, F, fx = sharp.extracted_mean(), sharp.floodlit(), sharp.realised_fill()
         masks = [listener.patterns.trial(t) for t in range(acc.trial_count)]
-        base = acc.normalized()
+        base = sharp.normalized()
         for sigma in args.kappa_sigma:
             kappa = sum(cv2.GaussianBlur(lit.astype(np.float32), (0, 0), sigma) * ext
                         for lit, ext in masks) / np.maximum(acc.n1, 1)

@@ -28,7 +28,7 @@ from typing import Iterator
 from engine.errors import SacError
 from engine.geometry.plane_induced import FocalPlane, pop_focal_plane
 
-KINDS = ("dark", "floodlit", "coaxial", "trial")
+KINDS = ("dark", "floodlit", "coaxial", "coaxial_pattern", "trial")
 PLAN_SCHEMA = "sac-plan"
 #: DLP bit-plane orders a plan may name (their tables: ``engine.projection.dlp.ORDERS``).
 DLP_ORDERS = ("dlpc350", "dlpc900", "rgb")
@@ -58,7 +58,7 @@ class Step:
     Attributes
     ----------
     index : position in the plan, from 0.
-    kind : "dark" | "floodlit" | "coaxial" | "trial".
+    kind : "dark" | "floodlit" | "coaxial" | "coaxial_pattern" | "trial".
     trial : the trial number for ``kind == "trial"``, else None.
     frame_id : the id stamped into the projector frame (``index mod 2 ** id_bits``).
     projector : the virtual projector a per-projector coaxial probe lights, else None.
@@ -98,6 +98,8 @@ class Plan:
     dark, floodlit : whether those steps come before the trials.
     coaxial : False (no probe), True (one probe: the projector coaxial with the central
         camera) or a tuple of virtual projector indices, one probe step each, in that order.
+    coaxial_blur : with projector indices, each probe is followed by a "coaxial_pattern" step:
+        that projector lit with trial 0's pattern.
     id_bits : bits of the frame-id code (ids wrap modulo ``2 ** id_bits``).
     dlp : None (one projector frame per step), or ``{"order": NAME}`` when a DLP in
         pattern-sequence mode plays the steps as bit-planes, 24 per packed frame: step i is
@@ -114,15 +116,16 @@ class Plan:
     id_bits: int = 10
     dlp: dict | None = None
     focal_plane: FocalPlane = FocalPlane()
+    coaxial_blur: bool = False
 
     @staticmethod
     def for_patterns(patterns, *, focal_plane: FocalPlane = FocalPlane(), dark: bool = False,
                      floodlit: bool = True, coaxial: bool | tuple[int, ...] = False, id_bits: int = 10,
-                     dlp: dict | None = None) -> "Plan":
+                     dlp: dict | None = None, coaxial_blur: bool = False) -> "Plan":
         """The plan of a pattern sequence (one trial per pattern, its ``params`` recorded)
         composed for ``focal_plane``."""
         return Plan(len(patterns), dict(patterns.params), dark, floodlit, coaxial, id_bits, dlp,
-                    focal_plane)
+                    focal_plane, coaxial_blur)
 
     def __post_init__(self):
         if not isinstance(self.trials, int) or self.trials < 0:
@@ -146,6 +149,9 @@ class Plan:
                         for j in coaxial)):
             raise SacError(f"plan: 'coaxial' must be true/false or a list of distinct virtual "
                            f"projector indices, got {coaxial!r}")
+        if not isinstance(self.coaxial_blur, bool) or (self.coaxial_blur and isinstance(coaxial, bool)):
+            raise SacError("plan: 'coaxial_blur' (a patterned probe after each projector's probe) "
+                           "needs 'coaxial' to list the virtual projectors")
         if set(OLD_FOCAL_PARAMS) & set(self.pattern):
             raise SacError("the focal plane is the plan's focal_plane, not a pattern parameter")
         plane = self.focal_plane
@@ -158,7 +164,9 @@ class Plan:
     def _head(self) -> tuple[tuple[str, int | None], ...]:
         """(kind, projector) of the steps before the trials."""
         probes = (((("coaxial", None),) if self.coaxial else ())
-                  if isinstance(self.coaxial, bool) else tuple(("coaxial", j) for j in self.coaxial))
+                  if isinstance(self.coaxial, bool) else
+                tuple(step for j in self.coaxial for step in
+                      (("coaxial", j),) + ((("coaxial_pattern", j),) if self.coaxial_blur else ())))
         return ((("dark", None),) if self.dark else ()) + \
             ((("floodlit", None),) if self.floodlit else ()) + probes
 
@@ -204,6 +212,8 @@ class Plan:
                 **self.summary()}
         if self.dlp is not None:
             data["dlp"] = dict(self.dlp)
+        if self.coaxial_blur:
+            data["coaxial_blur"] = True
         return data
 
     @staticmethod
@@ -211,7 +221,7 @@ class Plan:
         if not isinstance(data, dict) or data.get("schema") != PLAN_SCHEMA:
             raise SacError(f"plan: field 'schema' must be {PLAN_SCHEMA!r}")
         known = {"schema", "trials", "dark", "floodlit", "coaxial", "id_bits", "pattern",
-                 "steps", "counts", "dlp", "focal_plane"}
+                 "steps", "counts", "dlp", "focal_plane", "coaxial_blur"}
         unknown = sorted(set(data) - known)
         if unknown:
             raise SacError(f"plan has unknown field(s) {', '.join(map(repr, unknown))}")
@@ -229,7 +239,7 @@ class Plan:
             plan = Plan(int(data["trials"]), pattern,
                         bool(data.get("dark", False)), bool(data.get("floodlit", True)),
                         _coaxial_field(data.get("coaxial", False)), int(data.get("id_bits", 10)),
-                        data.get("dlp"), plane)
+                        data.get("dlp"), plane, data.get("coaxial_blur", False))
         except KeyError as exc:
             raise SacError(f"plan is missing field {exc.args[0]!r}") from None
         except (TypeError, ValueError) as exc:

@@ -46,7 +46,8 @@ def add_pattern_arguments(p) -> None:
                    help="add coaxial probe steps (only one virtual projector lit: the measured "
                         "coaxial share): of the central camera's projector (plain --coaxial), or "
                         "one per virtual projector with a coaxial camera (--coaxial all), so "
-                        "every coaxial camera uses its own share")
+                        "every coaxial camera uses its own share, each followed by the projector "
+                        "lit with trial 0's pattern (the blur of its coaxial light)")
 
 
 def add_device_options(p) -> None:
@@ -104,6 +105,7 @@ def plan_from_args(args, calibration):
     plan = Plan.for_patterns(patterns, focal_plane=focal_plane, dark=args.dark,
                              floodlit=not args.no_floodlit,
                              coaxial=coaxial_steps(args.coaxial, calibration),
+                             coaxial_blur=getattr(args, "coaxial", None) == "all",
                              id_bits=int(calibration.frame_id.get("bits", 10)))
     return plan, patterns, frames_for_plan(plan, calibration, patterns)
 

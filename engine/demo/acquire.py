@@ -19,7 +19,8 @@ def confocal_run(rig: SimulatedRig, calibration, *, family: str, trials: int | N
                  coaxial_probe: bool | str = False, tilt_deg=(0.0, 0.0), progress=None,
                  **options) -> ConfocalListener:
     """Floodlit step (and optionally the coaxial probe of the central camera, or with
-    ``coaxial_probe="all"`` one per coaxial virtual projector) plus ``trials``
+    ``coaxial_probe="all"`` one per coaxial virtual projector, each with its pattern probe)
+    plus ``trials``
     coded trials, fed to a fresh ``ConfocalListener``, focused on the plane ``depth_mm`` tilted
     by ``tilt_deg`` (rows, cols degrees); ``progress(done, total)`` after each step."""
     patterns = generate(family, shape_rc=calibration.ref_shape_rc, trials=trials, tile_px=tile_px,
@@ -27,7 +28,7 @@ def confocal_run(rig: SimulatedRig, calibration, *, family: str, trials: int | N
     plan = Plan.for_patterns(patterns, focal_plane=FocalPlane(float(depth_mm), *map(float, tilt_deg)),
                              floodlit=True,
                              coaxial=probe_projectors(calibration) if coaxial_probe == "all"
-                             else bool(coaxial_probe))
+                             else bool(coaxial_probe), coaxial_blur=coaxial_probe == "all")
     listener = ConfocalListener(calibration, patterns, focal_plane=plan.focal_plane)
     rig.camera.open()
     done = [0]

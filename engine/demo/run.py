@@ -58,10 +58,12 @@ def hot_spot_edge_mm(calibration, camera: int, *, tile_px: int, margin_px: int) 
 
 def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = None, seed: int = 0,
              calibration=None, trials: int | None = None, progress=None,
-             grid_offsets: str | None = None, family: str | None = None) -> dict:
+             grid_offsets: str | None = None, family: str | None = None,
+             coaxial_probe: bool | str | None = None) -> dict:
     """Run the whole loop on ``scene`` and return the report (written to ``out`` if given).
 
-    ``family`` replaces the recipe's pattern family (its trials, tiles and margins stay).
+    ``family`` replaces the recipe's pattern family (its trials, tiles and margins stay);
+    ``coaxial_probe`` the recipe's coaxial probes ("all": share and blur per camera).
 
     ``progress(label, done, total)`` is told of every captured step of each acquisition
     (the long part), ``label`` naming the acquisition.
@@ -79,6 +81,8 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
         recipe["trials"] = int(trials)
     if family is not None:
         recipe["family"] = family
+    if coaxial_probe is not None:
+        recipe["coaxial_probe"] = coaxial_probe
     if grid_offsets is not None and recipe["family"] in TILED:
         recipe["grid_offsets"] = grid_offsets
     def acquire(label, **kwargs):

@@ -62,11 +62,13 @@ class LabProgress:
     def text(self) -> str:
         """``"running: floodlit done, trial 5 of 16 (6 of 17 steps), ETA 3.2 s"``; per-projector
         probes as ``"coaxial probes 3 of 16 (next: projector 3)"``."""
-        names = {"dark": "dark frame", "floodlit": "floodlit", "coaxial": "coaxial probe"}
+        names = {"dark": "dark frame", "floodlit": "floodlit", "coaxial": "coaxial probe",
+                 "coaxial_pattern": "coaxial pattern probe"}
+        probe = ("coaxial", "coaxial_pattern")
         head = "".join(f"{names.get(kind, kind)} {'done' if written else 'pending'}, "
-                       for kind, written in self.head if not (kind == "coaxial" and self.probes))
+                       for kind, written in self.head if not (kind in probe and self.probes))
         if self.probes:
-            done = [written for kind, written in self.head if kind == "coaxial"]
+            done = [written for kind, written in self.head if kind in probe]
             pending = [j for j, written in zip(self.probes, done) if not written]
             head += (f"coaxial probes {sum(done)} of {len(done)}"
                      f"{f' (next: projector {pending[0]})' if pending else ''}, ")

@@ -20,6 +20,12 @@ def probe_projectors(calibration: Calibration) -> tuple[int, ...]:
     return tuple(sorted({c.coaxial_with for c in calibration.cameras if c.coaxial_with is not None}))
 
 
+def coaxial_probe_pattern(patterns: PatternSequence) -> np.ndarray:
+    """(rows, cols) bool, what a coaxial pattern probe lights: trial 0's lit mask (tiles of the
+    acquisition's own size, so the blur is measured on the edges that matter)."""
+    return patterns.trial(0)[0]
+
+
 def probed_cameras(calibration: Calibration, projector: int) -> list[int]:
     """The cameras coaxial with virtual projector ``projector`` (what its probe measures)."""
     if not 0 <= projector < len(calibration.projectors):
@@ -54,15 +60,18 @@ class PlanFrames:
         self._buffer = np.zeros(calibration.projector_format.array_shape, calibration.projector_format.dtype)
 
     def lit_image(self, step: Step) -> np.ndarray:
-        """What the step lights on the focal plane: the pattern (a matte keeps its values)."""
+        """What the step lights on the focal plane: the pattern (a matte keeps its values);
+        a coaxial pattern probe, trial 0's lit mask."""
         if step.kind == "trial":
             return self.patterns.image(step.trial)
+        if step.kind == "coaxial_pattern":
+            return coaxial_probe_pattern(self.patterns).astype(np.float32)
         return self._ones
 
     def __call__(self, step: Step) -> np.ndarray:
         if step.kind == "dark":
             frame = np.zeros_like(self._buffer)
-        elif step.kind == "coaxial":
+        elif step.kind in ("coaxial", "coaxial_pattern"):
             frame = np.zeros_like(self._buffer)
             coaxial = step.projector
             if coaxial is None:
@@ -73,7 +82,7 @@ class PlanFrames:
             device = self.calibration.projectors[coaxial]
             row0, col0, rows, cols = device.region_rc
             frame[device.physical_index, row0:row0 + rows, col0:col0 + cols] = \
-                warp_to_region(self._ones, self.calibration, device)
+                warp_to_region(self.lit_image(step), self.calibration, device)
         else:
             frame = compose_projector_frame(linear_light_codes(self.lit_image(step), self.calibration),
                                             self.calibration)

@@ -10,7 +10,7 @@ from engine.calib.structure import Calibration
 from engine.errors import SacError
 from engine.geometry.plane_induced import FocalPlane
 from engine.patterns.sequence import PatternSequence
-from engine.pipeline.frames import probed_cameras
+from engine.pipeline.frames import coaxial_probe_pattern, probed_cameras
 from engine.recon.accumulator import ConfocalAccumulator
 from engine.recon.rectify import plan_rectification, rectify
 from engine.recon.stream import TrialStream
@@ -96,6 +96,10 @@ class ConfocalListener:
             views = ([self.probe_camera] if step.projector is None
                      else probed_cameras(self.calibration, step.projector))
             self.stream.add_coaxial_probe(frames, views=views)
+        elif step.kind == "coaxial_pattern":
+            self.stream.add_coaxial_pattern_probe(
+                frames, coaxial_probe_pattern(self.patterns),
+                views=probed_cameras(self.calibration, step.projector))
         elif step.kind == "dark":
             self.dark_views = self._rectify_only(frames)
         else:

@@ -32,6 +32,7 @@ import numpy as np
 
 from engine.calib.structure import Calibration
 from engine.errors import SacError
+from engine.recon.coaxial_blur import blurred, fit_blur_px
 from engine.recon.estimate import Estimate, make_estimate
 
 _FLOODLIT_SOURCES = ("auto", "measured", "synthesized")
@@ -122,6 +123,11 @@ class ConfocalAccumulator:
         self._probe_count = np.zeros(shape[0], np.int32)
         self._sat_F = np.zeros(shape, bool)
         self._sat_probe = np.zeros(shape, bool)
+        # the coaxial light's blur per view (``engine.recon.coaxial_blur``): None, or
+        # (sigma cols, sigma rows) px, and the running sums of m_t (K * L_t), (1 - L_t)(K * L_t)
+        self._blur: list[tuple[float, float] | None] = [None] * shape[0]
+        self._kappa_sum: np.ndarray | None = None
+        self._beta_sum: np.ndarray | None = None
 
     @classmethod
     def for_calibration(cls, calibration: Calibration, *, camera_valid: np.ndarray | None = None,
@@ -207,6 +213,14 @@ class ConfocalAccumulator:
             self._sat_trials |= saturated
         count = float(np.count_nonzero(masks.lit))
         self._fx_sum += others_lit_fraction(count, masks.lit.size, self._own_area) * masks.extract
+        if self._kappa_sum is not None:
+            done: dict = {}
+            for k, blur in enumerate(self._blur):
+                if blur is not None:
+                    if blur not in done:
+                        done[blur] = blurred(masks.lit, blur)
+                    self._kappa_sum[k] += done[blur] * masks.extract
+                    self._beta_sum[k] += done[blur] * ~masks.lit
         self._lit_sum += count / masks.lit.size
         self._trials += 1
 
@@ -264,6 +278,47 @@ class ConfocalAccumulator:
         self._probe_count[idx] += 1
         if sat is not None:
             self._sat_probe[idx] |= sat[idx]
+
+    def add_coaxial_pattern_probe(self, rectified: np.ndarray, pattern: np.ndarray, *,
+                                  views: Sequence[int]) -> None:
+        """Add the coaxial projector of ``views`` lit with ``pattern`` (rows, cols) alone, after
+        its flood probe and before any trial: fits each view's coaxial blur
+        (``engine.recon.coaxial_blur``), used by the estimators from the next trial on."""
+        what = "coaxial pattern probe"
+        data = self._check_views(rectified, what)
+        if self._trials:
+            raise SacError(f"{what}: it must come before the coded trials ({self._trials} added)")
+        idx = np.asarray(views, int)
+        if idx.size == 0 or np.any(self._probe_count[idx] == 0):
+            raise SacError(f"{what}: views {list(idx)} need their flood probe first")
+        pattern = np.asarray(pattern, np.float32)
+        for k in idx:
+            flood = self._probe_sum[k] / self._probe_count[k]
+            ok = (self.camera_valid[k] & ~self._sat_probe[k]
+                  & (flood > 0.2 * np.percentile(flood[self.camera_valid[k]], 99)))
+            with np.errstate(divide="ignore", invalid="ignore"):
+                ratio = np.where(ok, data[k] / flood, 0.0)
+            self._blur[k] = fit_blur_px(ratio, pattern, ok)
+        if self._kappa_sum is None:
+            self._kappa_sum = np.zeros(self.shape, np.float64)
+            self._beta_sum = np.zeros(self.shape, np.float64)
+
+    @property
+    def coaxial_blur_px(self) -> list[tuple[float, float] | None]:
+        """Per view, the fitted blur of its coaxial light (sigma cols, rows px), or None."""
+        return list(self._blur)
+
+    def coaxial_parts(self) -> tuple[np.ndarray, np.ndarray]:
+        """(kappa, beta), (V, rows, cols) float64: the part of the coaxial share an extracted
+        and a dark pixel receive on average (1 and 0 without a pattern probe)."""
+        kappa = np.ones(self.shape)
+        beta = np.zeros(self.shape)
+        if self._kappa_sum is not None:
+            for k, blur in enumerate(self._blur):
+                if blur is not None:
+                    kappa[k] = np.where(self._n1 > 0, self._kappa_sum[k] / np.maximum(self._n1, 1), 1.0)
+                    beta[k] = np.where(self._n0 > 0, self._beta_sum[k] / np.maximum(self._n0, 1), 0.0)
+        return kappa, beta
 
     # state ------------------------------------------------------------------------------
     @property
@@ -416,8 +471,9 @@ class ConfocalAccumulator:
     def normalized(self, *, floodlit: str = "auto") -> Estimate:
         """Normalised coded aperture (estimator 1).
 
-        Non-coaxial views: ``C = E1 - f F``; coaxial: ``C = (E1 - (s + f (1 - s)) F) / (1 - s)``
-        with s measured per pixel where a probe exists, else 1/M. On-plane ``(1 - f) W``,
+        Non-coaxial views: ``C = E1 - f F``; coaxial: ``C = (E1 - (s kappa + f (1 - s)) F) / (1 - s)``
+        with s measured per pixel where a probe exists, else 1/M, and kappa the part of it an
+        extracted pixel receives (``coaxial_parts``: 1 without a pattern probe). On-plane ``(1 - f) W``,
         off-plane 0. F is measured or synthesized per ``floodlit``; f is the lit fraction
         realised at each pixel (``realised_fill``) unless the accumulator was given one.
         """
@@ -425,12 +481,15 @@ class ConfocalAccumulator:
         F = self.floodlit(floodlit)
         f = self.realised_fill() if self._fill is None else self._fill
         s, s_valid = self.coaxial_share(floodlit=floodlit)
-        image = (E1 - (s + f * (1.0 - s)) * F.image) / (1.0 - s)
+        kappa, _ = self.coaxial_parts()
+        image = (E1 - (s * kappa + f * (1.0 - s)) * F.image) / (1.0 - s)
         return make_estimate(image, self.extracted_valid() & F.valid & s_valid,
                              self._sat_trials | F.saturated | self._sat_probe)
 
     def differential(self, *, floodlit: str = "auto") -> Estimate:
-        """Differential estimator (estimator 2): ``D = E1 - E0``; coaxial ``(D - s F) / (1 - s)``.
+        """Differential estimator (estimator 2): ``D = E1 - E0``; coaxial
+        ``(D - s (kappa - beta) F) / (1 - s)`` (``coaxial_parts``; ``(D - s F) / (1 - s)`` without
+        a pattern probe).
 
         Non-coaxial views need no floodlit trial. On-plane W, off-plane 0.
         """
@@ -441,7 +500,8 @@ class ConfocalAccumulator:
             F = self.floodlit(floodlit)
             s, s_valid = self.coaxial_share(floodlit=floodlit)
             coax = self.coaxial[:, None, None]
-            D = np.where(coax, (D - s * F.image) / (1.0 - s), D)
+            kappa, beta = self.coaxial_parts()
+            D = np.where(coax, (D - s * (kappa - beta) * F.image) / (1.0 - s), D)
             valid &= ~coax | (F.valid & s_valid)
             saturated |= coax & (F.saturated | self._sat_probe)
         return make_estimate(D, valid, saturated)

@@ -162,3 +162,11 @@ class TrialStream:
         self.accumulator.add_coaxial_probe(self.views, views=views,
                                            saturated=None if sat is None else sat.copy())
         return self.views
+
+    def add_coaxial_pattern_probe(self, frames: np.ndarray, pattern: np.ndarray, *,
+                                  views: Sequence[int]) -> np.ndarray:
+        """Rectify and add a coaxial pattern probe (the coaxial projector lit with ``pattern``)."""
+        raw, frames = self._frames(frames, "coaxial pattern probe")
+        self._run(raw, frames, None, "coaxial pattern probe")
+        self.accumulator.add_coaxial_pattern_probe(self.views, pattern, views=views)
+        return self.views

@@ -66,3 +66,14 @@ def test_one_coaxial_probe_per_virtual_projector_is_named_and_round_trips():
             Plan(2, coaxial=bad)
     with pytest.raises(SacError, match="coaxial"):
         Plan.from_dict({"schema": "sac-plan", "trials": 2, "coaxial": "all"})
+
+
+def test_pattern_probes_follow_each_projectors_probe_with_coaxial_blur():
+    plan = Plan(1, {"kind": "sinuous"}, coaxial=(2, 7), coaxial_blur=True)
+    assert [(s.kind, s.projector) for s in plan.steps()] == [
+        ("floodlit", None), ("coaxial", 2), ("coaxial_pattern", 2), ("coaxial", 7),
+        ("coaxial_pattern", 7), ("trial", None)]
+    assert plan.step(2).name == "000002_coaxial_pattern_proj02"
+    assert Plan.from_dict(json.loads(json.dumps(plan.to_dict()))) == plan
+    with pytest.raises(SacError, match="coaxial_blur"):
+        Plan(1, coaxial=True, coaxial_blur=True)

@@ -1,33 +1,22 @@
-"""``sac acquire --coaxial all``: one probe per virtual projector, named in the journal, and
-every coaxial camera's reconstruction uses the share its own projector's probe measured."""
-
-import json
+"""Coaxial probes per virtual projector (``--coaxial all``, in memory: the plan's steps and
+their journal names are tests/acquisition/test_plan.py's): every coaxial camera reconstructs
+with the share and the blur its own projector's probes measured."""
 
 import numpy as np
 
-from engine.cli.main import main
-from engine.demo.acquire import single_projector_frame, views_under
+from engine.demo.acquire import confocal_run, single_projector_frame, views_under
 from engine.devices.simulated import SimulatedRig
-from engine.pipeline.replay import replay_session
 
 
-def test_every_coaxial_camera_gets_the_share_of_its_own_projector(tmp_path):
-    session = tmp_path / "session"
-    assert main(["acquire", "--rig", "demo", "--scene", "blocks", "--pattern", "pseudo-random",
-                 "--trials", "2", "--tile-px", "8", "--coaxial", "all", "--seed", "1",
-                 "--out", str(session), "--quiet"]) == 0
-    entries = [json.loads(line) for line in (session / "journal.jsonl").read_text().splitlines()]
-    probes = [e for e in entries if e["kind"] == "coaxial"]
-    assert [e["projector"] for e in probes] == list(range(16))
-    assert all(f"_coaxial_proj{e['projector']:02d}" in e["files"][0] for e in probes)
-
-    listener = replay_session(session)
-    acc = listener.accumulator
-    share, valid = acc.coaxial_share()
+def test_every_coaxial_camera_gets_the_share_and_blur_of_its_own_projector():
     rig = SimulatedRig("demo", "blocks", seed=1)
     calib = rig.calibration_truth()
+    listener = confocal_run(rig, calib, family="pseudo-random", trials=1, tile_px=8, margin_px=1,
+                            seed=1, coaxial_probe="all")
+    acc = listener.accumulator
+    share, valid = acc.coaxial_share()
     F = acc.floodlit().image
-    for k in (0, 6, 9, 15):   # corners and centre (16 more renders cost 3 s)
+    for k in (0, 10):   # a corner and the central camera (each check costs two renders)
         cam = calib.cameras[k]
         # the scene lit by camera k's own projector alone, over the floodlit scene
         own = views_under(rig, calib, single_projector_frame(calib, cam.coaxial_with))[k]
@@ -36,3 +25,8 @@ def test_every_coaxial_camera_gets_the_share_of_its_own_projector(tmp_path):
         # shot noise of two frames; another projector's share differs by its shadows
         assert np.median(np.abs(share[k][bright] - ratio)) < 0.1 * np.median(ratio), k
         assert abs(np.median(share[k][bright]) - 1 / 16) > 0.004, k   # not the nominal 1/M
+    # the coaxial light's blur, fitted per camera: the optics' 0.5 projector px (0.9 reference
+    # px) and 0.6 camera px, sampling, foreshortened more in some views (1.9-4.0 px measured)
+    assert all(0.8 < sigma < 5.0 for blur in acc.coaxial_blur_px for sigma in blur)
+    kappa, beta = acc.coaxial_parts()
+    assert 0.7 < kappa[:, acc.n1 > 0].mean() < 0.98 and 0.02 < beta[:, acc.n0 > 0].mean() < 0.3
