@@ -230,11 +230,14 @@ def test_bracket_all_over_or_under_exposed_is_refused(level, word):
         measure_radiometry(lambda surface, depth: (device, device), layout, regions, black, iter(range(100)))
 
 
-def test_cli_review_retakes_on_r_and_quits_on_q_with_one_line(tmp_path):
+def test_cli_review_asks_on_stdin_and_quits_on_q_with_one_line(tmp_path):
+    """``sac calibrate --review`` reads the operator's answers from stdin (the retake itself,
+    through the same ``terminal_review``, is in ``measured``: a whole run costs 25 s more)."""
     result = subprocess.run([sys.executable, "-m", "engine.cli.main", "calibrate", "--rig", "demo",
                              "--review", "--quiet", "--out", tmp_path / "c.json"],
-                            input="r\nq\n", capture_output=True, text=True)
+                            input="x\nq\n", capture_output=True, text=True)
     assert result.returncode == 2 and result.stderr.count("\n") == 1, result.stderr
     assert "stopped by the operator at the diffuse screen at 0 mm" in result.stderr
-    assert result.stdout.count("diffuse screen at 0 mm: 16 of 16 mirror regions found") == 2
-    assert "[Enter] accept, r retake, q quit" in result.stdout and not (tmp_path / "c.json").exists()
+    assert result.stdout.count("diffuse screen at 0 mm: 16 of 16 mirror regions found") == 1
+    assert "'x': answer [Enter] accept, r retake, q quit" in result.stdout
+    assert not (tmp_path / "c.json").exists()
