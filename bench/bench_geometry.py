@@ -13,7 +13,7 @@ between projector 0's Gray code seen by every camera at the further depths,
 ``engine.calib.heights``) and compared the same way, beside the translation-only fit of the same images; its
 error at depth 0 is that of the measured reference homographies themselves.
 
-    PYTHONPATH=. python bench/bench_geometry.py [--rigs curved,demo] [--tilt 0,5] [--measured]
+    PYTHONPATH=. python bench/bench_geometry.py [--rigs curved,demo] [--tilt 0,5] [--measured [--phase-steps 4]]
 """
 
 from __future__ import annotations
@@ -93,6 +93,8 @@ def main() -> None:
     ap.add_argument("--depths", default="-80,-40,0,40,80")
     ap.add_argument("--tilt", default="0,0", help="tilt_rows_deg,tilt_cols_deg")
     ap.add_argument("--measured", action="store_true", help="also a calibration measured from images")
+    ap.add_argument("--phase-steps", type=int, default=0,
+                    help="the measured calibration's phase-shift steps (0: Gray codes alone)")
     args = ap.parse_args()
     tilt_r, tilt_c = (float(v) for v in args.tilt.split(","))
     print(f"CPU: {cpu_model()}")
@@ -107,7 +109,8 @@ def main() -> None:
             from engine.calib.procedure import calibrate, layout_of_rig
             from engine.devices.sim_stations import simulated_stations
 
-            measured = calibrate(simulated_stations(name), layout_of_rig(name), radiometry=False)
+            measured = calibrate(simulated_stations(name), layout_of_rig(name), radiometry=False,
+                                 phase_steps=args.phase_steps)
             # the translation-only fit of the same images (every centre on one aperture plane)
             measured_flat = translation_only(measured)
             mh = np.array([measured.center_px(d)[2] * measured.ref_px_mm for d in measured.cameras])
@@ -115,7 +118,8 @@ def main() -> None:
             fit = measured.errors["parallax"].get("heights", {})
             print(f"  measured heights: error {np.abs(mh - th).max():.2f} mm at most, relative "
                   f"{np.abs((mh - mh.mean()) - (th - th.mean())).max():.2f} mm; spread kept "
-                  f"{fit.get('shrink', 0.0):.3f} (0: one aperture plane)")
+                  f"{fit.get('shrink', 0.0):.3f} (0: one aperture plane) of the fitted std "
+                  f"{np.std(fit.get('raw_heights_mm', [0.0])):.1f} mm (true {np.std(th):.1f})")
         for depth in (float(v) for v in args.depths.split(",")):
             kw = dict(depth_mm=depth, tilt_rows_deg=tilt_r, tilt_cols_deg=tilt_c)
             exact = max_error_ref_px(rig, cal, **kw)

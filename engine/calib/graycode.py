@@ -177,8 +177,8 @@ def _decode_axis(stack: np.ndarray, first: int, bits: int, min_contrast: int
 
 
 def decode_gray_code(captures, *, proj_shape_rc: tuple[int, int], min_contrast: int = 5,
-                     white=None, black=None, min_lit: int = 40, name: str = "camera"
-                     ) -> GrayCodeMap:
+                     white=None, black=None, min_lit: int = 40, name: str = "camera",
+                     drop_bits: int = 0) -> GrayCodeMap:
     """Decode a whole captured Gray-code stack at once.
 
     Parameters
@@ -192,6 +192,9 @@ def decode_gray_code(captures, *, proj_shape_rc: tuple[int, int], min_contrast: 
     white, black : optional (rows, cols) captures of the white and black frames; pixels with
         ``white - black < min_lit`` (OpenCV's ``blackThreshold``) are shadowed and invalid.
     name : the device, for error messages.
+    drop_bits : leave out the finest bits (the first to wash out when the projector is
+        defocused): the coordinates are then the centres of blocks of ``2**drop_bits`` px,
+        all a phase-shift refinement needs (``engine.calib.phaseshift``).
 
     Returns
     -------
@@ -207,8 +210,14 @@ def decode_gray_code(captures, *, proj_shape_rc: tuple[int, int], min_contrast: 
                        f"Gray-code captures (+2 white/black), got {stack.shape[0]}")
     if min_contrast < 1:
         raise SacError(f"min_contrast={min_contrast}: expected at least 1")
-    cols, good_c = _decode_axis(stack, 0, n_col, min_contrast)
-    rows, good_r = _decode_axis(stack, 2 * n_col, n_row, min_contrast)
+    drop = int(drop_bits)
+    if not 0 <= drop < min(n_col, n_row):
+        raise SacError(f"drop_bits={drop_bits}: expected 0..{min(n_col, n_row) - 1}")
+    cols, good_c = _decode_axis(stack, 0, n_col - drop, min_contrast)
+    rows, good_r = _decode_axis(stack, 2 * n_col, n_row - drop, min_contrast)
+    if drop:  # the most significant Gray bits are the binary value's: the block, at its centre
+        cols = (cols << drop) + (1 << (drop - 1))
+        rows = (rows << drop) + (1 << (drop - 1))
     valid = good_c & good_r & (cols < proj_shape_rc[1]) & (rows < proj_shape_rc[0])
     if white is not None or black is not None:
         if white is None or black is None:

@@ -48,6 +48,7 @@ from engine.calib.shots import flat_frame, in_frame, shoot
 from engine.calib.geometric import projector_from_camera
 from engine.calib.graycode import decode_gray_code, gray_code_patterns
 from engine.calib.heights import fit_centres, views_for_centres
+from engine.calib.phaseshift import check_steps, decode_gray_and_phase, phase_calibration_patterns
 from engine.calib.homography_fit import fit_homography, reprojection_errors
 from engine.calib.parallax import fit_plane_parallax
 from engine.calib.radiometric import (camera_response_from_brackets, linearise,
@@ -122,12 +123,18 @@ def _fit_cameras(code, camera_regions, proj_region_rc, *, names, ransac_px):
     return out
 
 
-def _code_captures(projector, camera, region_rc, fmt, ids, *, min_contrast, name):
+def _code_captures(projector, camera, region_rc, fmt, ids, *, min_contrast, name, phase_steps=0):
     """Gray code on one projector region, decoded over the whole (first) camera frame; and
-    the capture of its white frame (what the operator is shown)."""
+    the capture of its white frame (what the operator is shown). With ``phase_steps``
+    fringes too, for sub-pixel coordinates (``engine.calib.phaseshift``)."""
     h, w = region_rc[2:]
     caps = shoot(projector, camera, in_frame(gray_code_patterns((h, w), dtype=fmt.dtype), region_rc, fmt), ids)
-    return decode_gray_code(caps[:, 0], proj_shape_rc=(h, w), min_contrast=min_contrast, name=name), caps[-2, 0]
+    if not phase_steps:
+        return decode_gray_code(caps[:, 0], proj_shape_rc=(h, w), min_contrast=min_contrast, name=name), caps[-2, 0]
+    fringes = shoot(projector, camera, in_frame(phase_calibration_patterns((h, w), steps=phase_steps,
+                                                                           dtype=fmt.dtype), region_rc, fmt), ids)
+    return decode_gray_and_phase(caps[:, 0], fringes[:, 0], proj_shape_rc=(h, w), steps=phase_steps,
+                                 min_contrast=min_contrast, name=name), caps[-2, 0]
 
 
 def _coaxial_points(code, proj_region_rc, cam_region_rc):
@@ -218,7 +225,7 @@ def stage_count(layout: Layout, *, depths_mm, radiometry: bool = True) -> int:
 def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_square_mm: float = 5.0,
               min_contrast: int = 8, ransac_px: float = 2.0, exposure_stops=(-3, -2, -1, 0, 1, 2, 3),
               ramp_levels: int = 17, radiometry: bool = True, code_regions=None,
-              fit_heights: bool = True, progress=None) -> Calibration:
+              fit_heights: bool = True, phase_steps: int = 0, progress=None) -> Calibration:
     """Measure a rig's calibration from captures (paper section 4, see the module docstring).
 
     Parameters
@@ -239,6 +246,14 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
     fit_heights : fit every device's height from the homologies between the views at the
         further depths (``engine.calib.heights``); kept when their spread stands out of the
         measurement's scatter, else every centre stays on one aperture plane.
+    phase_steps : 0, or N >= 3: the Gray code on projector 0 at every further depth is followed
+        by N-step fringes along its columns and rows, and the homographies of the parallax
+        step are fitted to the sub-pixel phase coordinates (the coarse Gray bits pick the
+        period: ``engine.calib.phaseshift.decode_gray_and_phase``). Measured
+        (``bench/bench_phase_calibration.py``, demo): at 80 mm rms 0.134 -> 0.028 projector
+        px (the Gray-code centroids carry a scale bias there), at the reference plane the
+        centroids are better (0.013 vs 0.023), so the reference homographies keep them. Off
+        by default: a plan written ahead (``sac plan --calibration``) records no fringes.
     progress : optional ``callable(str)`` told of each step.
 
     Returns
@@ -247,6 +262,8 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
     plus ``coaxial``, ``reference``, ``parallax`` and ``radiometry`` figures.
     """
     say = progress or (lambda message: None)
+    if phase_steps:
+        check_steps(phase_steps)  # before any capture
     depths = [float(d) for d in np.atleast_1d(depths_mm)]
     if not depths or any(not d > 0 for d in depths):
         raise SacError(f"depths_mm={list(depths_mm)}: plane + parallax needs one or more depths > 0 mm")
@@ -321,7 +338,7 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
         def screen_at_depth(projector, camera, d=d):
             say(f"screen at {d:g} mm: Gray code on P0")
             code, white = _code_captures(projector, camera, p0, pf, ids, min_contrast=min_contrast,
-                                         name=f"P0 code at {d:g} mm")
+                                         name=f"P0 code at {d:g} mm", phase_steps=phase_steps)
             seen = partial(StationDetections, "screen", d, white, V, tuple(cam_regions),
                            **decoded_in(code.valid, cam_regions))
             try:

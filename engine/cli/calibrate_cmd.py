@@ -48,6 +48,9 @@ def _offline(args):
 
     if args.projector or args.camera or args.bench:
         raise SacError("--from calibrates from saved captures: give it without devices")
+    if args.phase_steps:
+        raise SacError("--phase-steps: a plan folder holds the Gray codes it planned, no fringes; "
+                       "calibrate from it without --phase-steps")
     from engine.bench.frame_check import checked_stations
 
     stations, layout, options = plan_stations(args.from_dir)
@@ -103,7 +106,8 @@ def _calibrate(args) -> int:
             stations = _hardware_stations(bench, layout)
         stage, finish = _stages(args, layout, depths, radiometry=not args.no_radiometry)
         calibration = calibrate(stations, layout, depths_mm=depths, board_square_mm=args.square_mm,
-                                radiometry=not args.no_radiometry, progress=stage)
+                                radiometry=not args.no_radiometry, phase_steps=args.phase_steps,
+                                progress=stage)
         finish()
     retaken = getattr(stations, "retaken", None) if not args.from_dir else None
     if retaken is not None and retaken():
@@ -145,6 +149,9 @@ def register(subparsers) -> None:
     p.add_argument("--review", action="store_true",
                    help="show what each station's captures detected and ask to accept or retake "
                         "(always on with real devices)")
+    p.add_argument("--phase-steps", type=int, default=0,
+                   help="N >= 3: N-step phase-shift fringes after the Gray code at each further "
+                        "depth, for sub-pixel parallax homographies (0: Gray codes alone)")
     p.add_argument("--projector", default=None, help="hardware projector spec (e.g. fullscreen:HDMI-1)")
     p.add_argument("--camera", default=None, help="hardware camera spec (e.g. opencv:0)")
     add_bench_argument(p)

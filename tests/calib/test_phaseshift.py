@@ -40,3 +40,28 @@ def test_too_few_steps_is_one_clear_error():
         decode_phase_shift(np.zeros((4, 4), np.uint8))
     with pytest.raises(SacError, match="non-finite"):
         decode_phase_shift(np.full((3, 2, 2), np.nan))
+
+
+def test_phase_shift_calibration_beats_gray_codes_at_depth(bench_module):
+    """The calibration's homographies camera -> projector 0 of every camera of the simulated
+    demo bench, with the screen at 80 mm, against the simulator's truth: the Gray-code
+    centroids carry a scale bias there (the finest stripes seen obliquely and defocused), the
+    fringes with the coarse Gray bits do not. Measured (bench/bench_phase_calibration.py):
+    rms 0.134 -> 0.028 projector px, largest 0.84 -> 0.19."""
+    bench = bench_module("bench_phase_calibration")
+    res = bench.homography_errors("demo", 80.0, [4], cameras=(3, 12, 15))  # the far corners
+    gray, phase = res["gray"], res[4]
+    assert phase[0] < 0.4 * gray[0], res
+    assert phase[1] < 0.4 * gray[1], res
+
+
+def test_calibration_with_too_few_phase_steps_is_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    done = subprocess.run([sys.executable, "-m", "engine.cli.main", "calibrate", "--phase-steps", "2",
+                           "--out", str(tmp_path / "c.json")], capture_output=True, text=True)
+    assert done.returncode == 2
+    assert "at least 3 steps" in done.stderr and "Traceback" not in done.stderr
+    assert len(done.stderr.strip().splitlines()) == 1, done.stderr
+    assert not (tmp_path / "c.json").exists()
