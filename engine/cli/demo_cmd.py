@@ -31,7 +31,8 @@ def _demo(args) -> int:
     with output_folder(args.out):
         report = run_demo(args.scene, rig=args.rig, out=Path(args.out), seed=args.seed,
                           calibration=calibration, trials=args.trials, progress=progress,
-                          grid_offsets=args.grid_offsets)
+                          grid_offsets=args.grid_offsets,
+                          coaxial_probe={None: None, "central": True, "all": "all"}[args.coaxial])
         record_outputs(args, args.out)
     print(json.dumps(report["figures"], indent=1, default=str)[:4000])
     print(f"wrote {args.out}/ (contact-sheet.png, report.json, made-by.json) in {report['seconds']} s")
@@ -54,5 +55,9 @@ def register(subparsers) -> None:
     p.add_argument("--seed", type=integer(low=0, high=2**32 - 1), default=0, help="pattern and sensor noise seed")
     p.add_argument("--out", default="out/demo", help="output folder")
     add_grid_offsets_argument(p)
+    p.add_argument("--coaxial", nargs="?", const="central", default=None, choices=("central", "all"),
+                   help="coaxial probes before the trials: the central camera's share (plain "
+                        "--coaxial) or every coaxial camera's share and blur (--coaxial all); "
+                        "default: the scene's recipe")
     add_quiet_argument(p)
     p.set_defaults(func=_demo)
