@@ -94,10 +94,15 @@ def test_convergence_plot_has_one_point_per_trial(acquired):
 def test_pattern_dock_shows_the_pattern_and_flags_figures(make_window, qtbot):
     window = make_window()
     panel = window.pattern_panel
-    panel.trials.setValue(2)  # every pixel extracted once: fewer than 4 times everywhere
+    panel.trials.setValue(2)  # every pixel extracted at most twice: fewer than 4 times
     settle(qtbot, window)
-    assert "pixels in fewer than 4 trials" in panel.out_of_range()
-    assert "least extractions per pixel" not in panel.out_of_range()
+    flagged = panel.out_of_range()
+    assert "pixels in fewer than 4 trials" in flagged
+    # A hole is flagged exactly when there is one: with the grid shifted per set of trials,
+    # 2 trials leave some pixels never extracted (the fixed grid extracted each once).
+    summary = window.model.check_settings(panel.settings())
+    assert summary["pixel_count_max"] <= 2
+    assert ("least extractions per pixel" in flagged) == (summary["pixel_count_min"] < 1)
     tips = [panel.table.item(i, 0).toolTip() for i in range(panel.table.rowCount())]
     assert all(tips)
     panel.trial.setValue(1)
