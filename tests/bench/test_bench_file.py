@@ -66,6 +66,7 @@ def test_the_projector_response_of_the_bench_file_wins_and_is_recorded(tmp_path)
 
     doc = load_bench("simulated").to_dict()
     doc["projector"]["response"] = {"gamma": 2.0}
+    doc["simulation"]["scene"] = "screen"  # loads in a second (the soldier takes five)
     (tmp_path / "b.json").write_text(json.dumps(doc))
     spec = load_bench(tmp_path / "b.json")
     save_bench(tmp_path / "copy.json", spec)
