@@ -126,7 +126,10 @@ def fit_centres(device, depth_px, x0, xk, *, init_cr, height_px: float, centre_c
     height_px : starting (and prior mean) height, the translation-only focal distance.
     centre_cr : the reference grid's centre (the perspective terms' origin).
     height_noise_px : sigma of the heights' shrinkage.
-    height_prior_px : sigma of the prior on the mean height (default: 1 % of ``height_px``).
+    height_prior_px : sigma of the prior on the mean height (default: 5 % of ``height_px``, a
+        loose hold: the board's scale, which ``height_px`` comes from, is good to ~1e-3, i.e.
+        2-3 % of the height at 40 mm; the shifts' growth with depth fixes it better on the
+        curved rig, 12 mm instead of 24 mm off).
     """
     init = np.asarray(init_cr, float)
     K = len(init)
@@ -135,7 +138,7 @@ def fit_centres(device, depth_px, x0, xk, *, init_cr, height_px: float, centre_c
     x0, xk = np.asarray(x0, float), np.asarray(xk, float)
     if len(np.unique(depth_px)) < 1 or not np.all(np.isfinite(x0)) or not np.all(np.isfinite(xk)):
         raise SacError("device heights: the views at the further depths are not finite")
-    sigma_h = height_prior_px or 0.01 * height_px
+    sigma_h = height_prior_px or 0.05 * height_px
     mean_c = init.mean(axis=0)
 
     def unpack(th, heights=None):
