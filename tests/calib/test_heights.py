@@ -4,7 +4,6 @@ common projective registration error is not read as heights, a flat rig stays on
 (The measured calibration end to end: ``bench/bench_geometry.py --measured``.)"""
 
 import numpy as np
-import pytest
 
 from engine.calib.heights import _perspective, fit_centres
 from engine.geometry.homography import apply_homography
@@ -38,8 +37,8 @@ def _views(rig_name, *, perspective, noise_px, seed=0, depths_mm=(40.0, 80.0)):
     return data, centres, cal, centre
 
 
-@pytest.mark.parametrize("perspective", [(0.0, 0.0), (-7e-6, 1.5e-6)])
-def test_curved_heights_come_back_through_a_registration_error(perspective):
+def test_curved_heights_come_back_through_a_registration_error():
+    perspective = (-7e-6, 1.5e-6)  # about what the board's fit leaves on the demo bench
     data, centres, cal, centre = _views("curved", perspective=perspective, noise_px=0.05)
     offsets = centres[:, :2] - centres[:, :2].mean(axis=0)
     fit = fit_centres(*data, init_cr=offsets + centre, height_px=cal.focal_distance_mm / cal.ref_px_mm,

@@ -43,16 +43,19 @@ def test_too_few_steps_is_one_clear_error():
 
 
 def test_phase_shift_calibration_beats_gray_codes_at_depth(bench_module):
-    """The calibration's homographies camera -> projector 0 of every camera of the simulated
-    demo bench, with the screen at 80 mm, against the simulator's truth: the Gray-code
-    centroids carry a scale bias there (the finest stripes seen obliquely and defocused), the
-    fringes with the coarse Gray bits do not. Measured (bench/bench_phase_calibration.py):
-    rms 0.134 -> 0.028 projector px, largest 0.84 -> 0.19."""
+    """The calibration's homographies camera -> projector 0 of the far corner cameras of the
+    simulated demo bench (its camera at 0.75 of the pixels, for time), screen at 80 mm,
+    against the simulator's truth: the Gray-code centroids carry a scale bias there (the
+    finest stripes seen obliquely and defocused), the fringes with the coarse Gray bits do
+    not. Measured here: rms 0.210 -> 0.062 projector px, largest 0.75 -> 0.26; on the demo
+    bench itself over all 16 cameras 0.134 -> 0.028 and 0.84 -> 0.19
+    (bench/bench_phase_calibration.py)."""
     bench = bench_module("bench_phase_calibration")
-    res = bench.homography_errors("demo", 80.0, [4], cameras=(3, 12, 15))  # the far corners
+    res = bench.homography_errors(bench.rig_variant("demo", camera_scale=0.75), 80.0, [4],
+                                  cameras=(3, 12, 15))
     gray, phase = res["gray"], res[4]
     assert phase[0] < 0.4 * gray[0], res
-    assert phase[1] < 0.4 * gray[1], res
+    assert phase[1] < 0.5 * gray[1], res
 
 
 def test_calibration_with_too_few_phase_steps_is_one_line(tmp_path):

@@ -18,7 +18,7 @@ import pytest
 from engine.calib.poses import intrinsics_from_fov, read_aos_poses, read_colmap_poses, reference_plane
 from engine.calib.pose_formats import read_colmap_points
 from engine.calib.poses import CameraPose, calibration_from_poses, read_poses
-from engine.recon.posed import _with_intrinsics
+from engine.recon.posed import _with_intrinsics, posed_calibration, refocus_stack
 from engine.geometry.homography import apply_homography
 from engine.sweep.stack import read_stack
 from engine.tiffio import read_tiff_info
@@ -206,9 +206,7 @@ def _tiny_aos(folder: Path, *, count=3, size=(40, 40), bad=None, fmt="aos"):
     ("aos", "nan", "non-finite number"),
     ("aos", "size", "every view must have the same size"),
     ("aos", "tilt", "tilt"),
-    ("transforms", "missing", "1 of the 3 posed views have no image"),
     ("transforms", "nan", "non-finite number"),
-    ("transforms", "size", "every view must have the same size"),
     ("transforms", "distance", "give --plane-distance"),
     ("colmap-bin", "truncated", "truncated"),
 ])
@@ -228,15 +226,14 @@ def test_bad_pose_input_is_one_line(tmp_path, fmt, bad, message):
 
 def test_transforms_json_refocuses_like_the_aos_poses(tmp_path):
     """The same three views as transforms.json (field from camera_angle_x) and as AOS JSON give
-    the same SAP image."""
+    the same SAP image (missing images and mismatched sizes take the same path as the AOS
+    poses' above)."""
     outs = []
     for fmt in ("aos", "transforms"):
         poses, images = _tiny_aos(tmp_path / fmt, fmt=fmt)
-        fov = ["--fov-deg", float(np.degrees(0.7))] if fmt == "aos" else ["--plane-distance", 20]
-        done = _sac("refocus", "--poses", poses, "--images", images, "--depths", 0, *fov,
-                    "--out", tmp_path / fmt / "out", "--quiet")
-        assert done.returncode == 0, done.stderr
-        outs.append(read_stack(tmp_path / fmt / "out" / "stack-sap.tif"))
+        cal, frames = posed_calibration(poses, images, plane_distance=20.0,
+                                        fov_deg=float(np.degrees(0.7)) if fmt == "aos" else None)
+        outs.append(refocus_stack(frames, cal, [0.0]))
     np.testing.assert_allclose(outs[1], outs[0], atol=1e-4, equal_nan=True)
 
 
