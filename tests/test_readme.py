@@ -4,7 +4,10 @@ README says it makes; each has a --help with an example.
 The commands run through bash exactly as the README spells them (``.venv/bin/sac`` is a shim
 for this checkout's ``python -m engine.cli.main``). A few are shortened so the test stays quick:
 each shortening below is an exact text replacement that must match, so a README edit cannot
-silently lengthen the test.
+silently lengthen the test. Two commands run at a time (the machine's two cores), each after
+every earlier command whose output it names (``out/session`` before ``--resume`` and
+``reconstruct out/session``, ``out/calib.json`` before ``--calib out/calib.json``) and after the
+first one that made ``out/``: the order the README implies, about half the wall time.
 """
 
 import os
@@ -12,6 +15,7 @@ import re
 import shlex
 import subprocess
 import sys
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import pytest
@@ -85,9 +89,52 @@ def test_the_readme_lists_the_command_line():
     assert all(c.split()[1] for c in COMMANDS)
 
 
+def _out_paths(command: str) -> tuple[str | None, set[str]]:
+    """(the --out path, every out/... path the command names)."""
+    words = shlex.split(command.split("  #")[0].replace("\\\n", " "))
+    named = {w for w in words if w.startswith("out/")}
+    out = words[words.index("--out") + 1] if "--out" in words else None
+    return out, named
+
+
+def dependencies(commands: list[str]) -> list[set[int]]:
+    """For each command, the earlier ones it must wait for: those whose --out it names (or
+    whose --out holds a path it names), and the first command that wrote into out/."""
+    outs = [_out_paths(c) for c in commands]
+    first = next((i for i, (out, _) in enumerate(outs) if out), None)
+    deps = []
+    for i, (_, named) in enumerate(outs):
+        wait = {j for j in range(i) if outs[j][0] and any(
+            n == outs[j][0] or n.startswith(outs[j][0] + "/") for n in named)}
+        if first is not None and i > first:
+            wait.add(first)
+        deps.append(wait)
+    return deps
+
+
+def test_readme_commands_wait_for_what_they_read():
+    deps = dependencies(COMMANDS)
+
+    def at(text):
+        return next(i for i, c in enumerate(COMMANDS) if text in c)
+
+    acquire, resume = at(PREFIX + "acquire --rig"), at("--resume")
+    assert acquire in deps[resume] and {acquire, resume} <= deps[at("reconstruct out/session")]
+    assert at(PREFIX + "calibrate") in deps[at("--calib out/calib.json")]
+    assert deps[0] == set() and at(PREFIX + "simulate") in deps[at(PREFIX + "live")]
+
+
 def test_every_readme_command_runs_as_written_and_makes_what_it_says(bench_folder):
-    for command in COMMANDS:  # in order: later commands read what earlier ones wrote
-        result = run(command, bench_folder)
+    deps = dependencies(COMMANDS)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        # submitted in README order, so every command a task waits for has already started
+        futures = []
+        for i, command in enumerate(COMMANDS):
+            wait = [futures[j] for j in sorted(deps[i])]
+            futures.append(pool.submit(lambda c=command, w=wait: [f.result() for f in w] and None
+                                       or run(c, bench_folder)))
+        results = [f.result() for f in futures]
+    for command, result in zip(COMMANDS, results):
         assert result.returncode == 0, f"{command}\n{result.stderr[-2000:]}"
         words = command[len(PREFIX):]
         for key, files in MAKES.items():
