@@ -59,6 +59,11 @@ def board_lattice(view: np.ndarray, region_rc, *, square_mm: float, min_corners:
     crop = np.asarray(view, np.float32)[r0:r0 + h, c0:c0 + w]
     grey = cv2.normalize(crop, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
     found, corners = False, None
+    # findChessboardCornersSB draws from OpenCV's thread RNG, so the corners it finds would
+    # depend on what ran before (the demo board at 40 mm, view C0: 119 corners in a fresh
+    # process, 88 after one other detection); seed 0 is OpenCV's initial state, so each view's
+    # corners are a function of its image, and an offline replay finds what the live run did
+    cv2.setRNGSeed(0)
     # CALIB_CB_LARGER finds most of a board larger than the view, quickly when it succeeds
     # (OpenCV 5 may return every other row: the labelling copes); a sub-board otherwise
     A, E, L = cv2.CALIB_CB_ACCURACY, cv2.CALIB_CB_EXHAUSTIVE, cv2.CALIB_CB_LARGER

@@ -12,7 +12,9 @@ Gray code is shown on projector P0 only, whose light covers part of each view, l
 screen moves off the focal plane: on the simulated demo bench the regions decode 52-97 % at
 the focal plane, 34-98 % at 40 mm and down to 13 % at 80 mm, and the fits are good to 0.3
 reference px all the same; a screen out of place or unlit decodes next to nothing. Every
-searched view shows 64 corners or more.
+searched view shows well over ``MIN_CORNERS`` corners. The radiometry stations (the exposure
+bracket of the board, the projector ramp on the screen) are summarised by each region's median
+level and clipped share.
 """
 
 from __future__ import annotations
@@ -31,6 +33,8 @@ from engine.errors import SacError
 
 MIN_DECODED = 0.05  # fraction of a camera region where P0's Gray code must decode
 MIN_CORNERS = 36  # checker corners a searched view needs (engine.calib.board.board_lattice)
+MAX_CLIPPED = 0.01  # fraction of a region's pixels at the white level (radiometry stations)
+MIN_LEVEL = 0.02  # a region's median code, as a share of the white level, below which it is dark
 
 
 @dataclass(frozen=True)
@@ -45,6 +49,8 @@ class StationDetections:
     regions : camera regions ``(row0, col0, rows, cols)`` found (or known from the first station).
     decoded : fraction of each region where the Gray code decoded (screen stations), or None.
     decoded_mask : (rows, cols) bool, where it decoded (shown tinted), or None.
+    levels : ``(median share of white, clipped fraction)`` per region (the radiometry
+        stations: the bracket's middle exposure, the ramp's top level), or None.
     corners : ``{region index: (N, 2) corner points (col, row)}`` for the views the board was
         searched in (board stations), or None.
     error : the step that failed at this station (the procedure cannot go on), or None.
@@ -59,6 +65,7 @@ class StationDetections:
     corners: dict | None = None
     error: str | None = None
     decoded_mask: np.ndarray | None = None
+    levels: tuple | None = None
     problems: tuple = field(init=False)
 
     def __post_init__(self):
@@ -72,6 +79,12 @@ class StationDetections:
         for k, points in sorted((self.corners or {}).items()):
             if len(points) < MIN_CORNERS:
                 problems.append(f"C{k}: {len(points)} checker corners (< {MIN_CORNERS})")
+        for k, (share, clipped) in enumerate(self.levels or ()):
+            if clipped > MAX_CLIPPED:
+                problems.append(f"C{k}: {100 * clipped:.0f} % of the pixels at the white level "
+                                "(lower the exposure)")
+            elif share < MIN_LEVEL:
+                problems.append(f"C{k}: dark, median {100 * share:.1f} % of white")
         if self.error and self.error not in problems:
             problems.append(self.error)
         object.__setattr__(self, "problems", tuple(problems))
@@ -90,6 +103,9 @@ class StationDetections:
         if self.corners is not None:
             out.append("checker corners per searched view: " + ", ".join(
                 f"C{k} {len(p)}" for k, p in sorted(self.corners.items())))
+        if self.levels is not None:
+            out.append("median level per region (of white): " + ", ".join(
+                f"C{k} {100 * share:.0f}%" for k, (share, _) in enumerate(self.levels)))
         return out + [f"PROBLEM: {p}" for p in self.problems]
 
 
@@ -99,6 +115,15 @@ def decoded_in(valid: np.ndarray, regions) -> dict:
     valid = np.asarray(valid, bool)
     return {"decoded": tuple(float(valid[r0:r0 + h, c0:c0 + w].mean()) for r0, c0, h, w in regions),
             "decoded_mask": valid}
+
+
+def levels_in(image: np.ndarray, regions, *, white_level: int) -> dict:
+    """``levels`` of :class:`StationDetections`: each region's median code as a share of
+    ``white_level`` and the fraction of its pixels at or above it."""
+    image = np.asarray(image)
+    crops = [image[r0:r0 + h, c0:c0 + w] for r0, c0, h, w in regions]
+    return {"levels": tuple((float(np.median(c)) / white_level, float(np.mean(c >= white_level)))
+                            for c in crops)}
 
 
 def overlay(detections: StationDetections, *, max_side_px: int = 720) -> np.ndarray:

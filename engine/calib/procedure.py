@@ -51,8 +51,7 @@ from engine.calib.heights import fit_centres, views_for_centres
 from engine.calib.phaseshift import check_steps, decode_gray_and_phase, phase_calibration_patterns
 from engine.calib.homography_fit import fit_homography, reprojection_errors
 from engine.calib.parallax import fit_plane_parallax
-from engine.calib.radiometric import (camera_response_from_brackets, linearise,
-                                      projector_ramp_levels, projector_response_from_ramp)
+from engine.calib.radiometry_stations import measure_radiometry
 from engine.calib.regions import find_regions
 from engine.base.frames import FrameFormat
 from engine.calib.structure import Calibration, VirtualDevice
@@ -390,49 +389,3 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
                        ref_px_mm=layout.ref_px_mm, focal_distance_mm=pfit.focal_distance_mm,
                        projectors=projectors, cameras=cameras, projector_format=pf, camera_format=cf,
                        source="measured", errors=errors, radiometry=radio, frame_id=dict(layout.frame_id))
-
-
-def measure_radiometry(devices_at, layout: Layout, camera_regions, black, ids, *,
-                       exposure_stops=(-3, -2, -1, 0, 1, 2, 3), ramp_levels: int = 17, say=None):
-    """Camera response from an exposure bracket of the floodlit board, projector response
-    from a ramp of levels on the screen seen through the linearised camera.
-
-    ``black`` is the camera's dark frame (rows, cols): its median inside the regions is the
-    sensor's black level. Returns (``Calibration.radiometry`` dict, figures).
-    """
-    say = say or (lambda message: None)
-    pf, cf = layout.projector_format, layout.camera_format
-    inside = np.zeros(cf.shape_rc, bool)
-    for r0, c0, h, w in camera_regions:
-        inside[r0:r0 + h, c0:c0 + w] = True
-    black_level = float(np.median(np.asarray(black)[inside]))
-    say("checker board at the vergence point: exposure bracket")
-    projector, camera = devices_at("board", 0.0)
-    base = float(camera.exposure_s)
-    times = [base * 2.0 ** s for s in exposure_stops]
-    images = []
-    try:
-        for t in times:
-            camera.exposure_s = t
-            images.append(shoot(projector, camera, flat_frame(pf, pf.max_value), ids)[0, 0])
-    finally:
-        camera.exposure_s = base
-    # the mirrors' views only: the dark surround would outweigh the mid-tones
-    r0, c0 = (min(r[i] for r in camera_regions) for i in (0, 1))
-    r1 = max(r[0] + r[2] for r in camera_regions)
-    c1 = max(r[1] + r[3] for r in camera_regions)
-    response = camera_response_from_brackets([im[r0:r1, c0:c1] for im in images], times,
-                                             white_level=cf.white_level, black_level=black_level,
-                                             name="camera bracket")
-    say("screen at the vergence point: projector ramp")
-    projector, camera = devices_at("screen", 0.0)
-    levels = projector_ramp_levels(ramp_levels, dtype=pf.dtype)
-    caps = shoot(projector, camera, np.stack([flat_frame(pf, v)[0] for v in levels]), ids)[:, 0]
-    light = np.array([linearise(c, response)[inside].mean() for c in caps])
-    proj = projector_response_from_ramp(levels, light, name="projector ramp")
-    figures = {"black_level": black_level, "exposure_s": times,
-               "camera_mid_code_light": float(np.interp(0.5 * (cf.saturation_level + black_level),
-                                                        response.codes, response.linear[:, 0])),
-               "projector_half_level_light": float(np.interp(0.5 * np.iinfo(pf.dtype).max,
-                                                             proj.codes, proj.linear[:, 0]))}
-    return {"camera": response.to_json(), "projector": proj.to_json()}, figures

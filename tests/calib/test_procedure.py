@@ -84,17 +84,19 @@ def test_late_captures_are_caught_and_taken_again(measured):
 def test_each_station_is_summarised_and_a_retake_taken_again(measured):
     printed = PRINTED[-1][0]
     lines = printed.splitlines()
-    # every station once, the board at 80 mm twice
+    # every station once, the board at 80 mm twice; the radiometry's board and screen at 0 mm
     assert lines.count("checker board at 80 mm: 16 of 16 mirror regions found") == 2
     assert "retaking the checker board at 80 mm" in lines
-    for station in ("diffuse screen at 0 mm", "checker board at 0 mm", "diffuse screen at 40 mm",
-                    "checker board at 40 mm", "diffuse screen at 80 mm"):
+    for station in ("diffuse screen at 40 mm", "checker board at 40 mm", "diffuse screen at 80 mm"):
         assert lines.count(f"{station}: 16 of 16 mirror regions found") == 1, station
+    for station in ("diffuse screen at 0 mm", "checker board at 0 mm"):
+        assert lines.count(f"{station}: 16 of 16 mirror regions found") == 2, station
     decoded = [line for line in lines if line.startswith("Gray code decoded per region: ")]
     corners = [line for line in lines if line.startswith("checker corners per searched view: ")]
-    assert len(decoded) == 3 and len(corners) == 4
+    levels = [line for line in lines if line.startswith("median level per region (of white): ")]
+    assert len(decoded) == 3 and len(corners) == 4 and len(levels) == 2
     assert not [line for line in lines if line.startswith("PROBLEM")], printed
-    print("\n".join(decoded[-1:] + corners[-1:]))
+    print("\n".join(decoded[-1:] + corners[-1:] + levels))
 
 
 @pytest.fixture(scope="module")
