@@ -149,7 +149,7 @@ def register(subparsers) -> None:
     p.add_argument("--review", action="store_true",
                    help="show what each station's captures detected and ask to accept or retake "
                         "(always on with real devices)")
-    p.add_argument("--phase-steps", type=int, default=0,
+    p.add_argument("--phase-steps", type=integer(low=0, high=64), default=0,
                    help="N >= 3: N-step phase-shift fringes after the Gray code at each further "
                         "depth, for sub-pixel parallax homographies (0: Gray codes alone)")
     p.add_argument("--projector", default=None, help="hardware projector spec (e.g. fullscreen:HDMI-1)")
