@@ -3,7 +3,8 @@ take the simulator's truth or a file), see the per-device errors, use it, save i
 
 1. Source: measure (``engine.calib.procedure`` through ``engine.lab.calibration``; on the
    simulated bench the screen and the checker board are moved for the operator, on real
-   devices a dialog asks the operator to place them at each station), simulator truth, or a
+   devices a dialog asks the operator to place them at each station while the page streams
+   the camera, so the operator sees what is placed), simulator truth, or a
    calibration file (refused if it belongs to another rig).
 2. Procedure (measuring only): runs on a worker; each step appears as the procedure announces
    it; Next is enabled once it has finished. On real devices, after each station's captures
@@ -30,8 +31,13 @@ from PySide6.QtWidgets import (QFileDialog, QHBoxLayout, QLabel, QLineEdit, QLis
 
 from engine.errors import SacError
 from engine.lab.calibration import save_calibration
-from engine.lab.calibration import detection_overlay, device_errors, figure_lines, run_procedure
+from engine.lab.calibration import (detection_overlay, device_errors, figure_lines, run_procedure,
+                                    station_live_picture)
 from sacapp.tasks import error_text
+
+# While the operator places the screen or board, the page streams the camera at about this
+# interval (None: no stream; tests whose camera replays a fixed sequence of frames).
+LIVE_INTERVAL_S = 0.1
 
 
 class SourcePage(QWizardPage):
@@ -96,13 +102,25 @@ class StationReview(QWidget):
         layout.addWidget(self.picture, 1)
         layout.addWidget(self.summary)
         layout.addLayout(buttons)
+        self.live_frames = 0  # live pictures shown (while the operator placed something)
         self.set_pending(False)
 
-    def show_detections(self, detections) -> None:
-        rgb = detection_overlay(detections, max_side_px=420)
+    def show_picture(self, rgb) -> None:
+        """Draw an (rows, cols, 3) uint8 picture (a live frame or the detections)."""
         self.shown = rgb
         image = QImage(rgb.data, rgb.shape[1], rgb.shape[0], 3 * rgb.shape[1], QImage.Format.Format_RGB888)
         self.picture.setPixmap(QPixmap.fromImage(image.copy()))
+
+    def show_live(self, rgb, text: str) -> None:
+        """A live camera frame while the operator places the screen or board."""
+        if rgb is not None:
+            self.live_frames += 1
+            self.show_picture(rgb)
+        self.summary.setStyleSheet("")
+        self.summary.setText(text)
+
+    def show_detections(self, detections) -> None:
+        self.show_picture(detection_overlay(detections, max_side_px=420))
         problems = bool(detections.problems)
         self.summary.setStyleSheet("color: #c0392b" if problems else "")
         self.summary.setText("\n".join(detections.lines()))
@@ -117,6 +135,7 @@ class ProcedurePage(QWizardPage):
     step = Signal(str)  # emitted from the procedure's thread, delivered on the GUI thread
     station = Signal(str)  # an operator prompt (real devices), answered on the GUI thread
     detected = Signal(object)  # a station's detections (real devices), reviewed on the GUI thread
+    live = Signal(object, str)  # a live camera picture while the operator places (real devices)
 
     def __init__(self, wizard):
         super().__init__()
@@ -133,6 +152,7 @@ class ProcedurePage(QWizardPage):
         self.step.connect(self.steps.addItem)
         self.station.connect(self._prompt)
         self.detected.connect(self.review_box.show_detections)
+        self.live.connect(self.review_box.show_live)
         self.review_box.accept_button.clicked.connect(lambda: self._answer(True))
         self.review_box.retake_button.clicked.connect(lambda: self._answer(False))
         self.running = False
@@ -141,6 +161,7 @@ class ProcedurePage(QWizardPage):
         self._accepted = True
         self._cancelled = False
         self.reviews = 0  # stations shown for review in this run
+        self._live_camera, self._white = None, 65535
 
     def initializePage(self) -> None:
         wizard = self.wizard()
@@ -150,20 +171,32 @@ class ProcedurePage(QWizardPage):
         self.status.setText(f"measuring rig {model.rig_name} ...")
         emit, options = self.step.emit, dict(wizard.procedure_options)
         rig = model.bench_spec.rig_path if model.bench_spec is not None else model.rig_name
+        self._live_camera = None
         if model.truth() is None:  # real devices: the operator sets up each station
             settle = model.bench_spec.timing.settle_s if model.bench_spec is not None else 0.0
             options.update(devices=(model.projector(), model.rig.camera), ask=self.ask,
                            settle_s=settle, review=self.review)
+            self._live_camera, self._white = model.rig.camera, wizard.window._white_level()
         self.reviews, self._cancelled = 0, False
         wizard.window.tasks.run(lambda: run_procedure(rig, on_step=emit, **options),
                                 self._done, self._failed, name="sac-calibrate")
         self.completeChanged.emit()
 
     def ask(self, surface: str, depth_mm: float, text: str) -> None:
-        """On the procedure's thread: show the prompt on the GUI thread, wait for OK."""
+        """On the procedure's thread: show the prompt on the GUI thread and, until OK, stream
+        the camera into the page so the operator sees the screen or board as it is placed."""
         self._placed.clear()
         self.station.emit(text)
-        self._placed.wait()
+        interval = LIVE_INTERVAL_S if self._live_camera is not None else None
+        while not self._placed.wait(interval):
+            try:
+                frame = self._live_camera.capture(timeout_s=2.0).image
+            except Exception as exc:  # a live view is a help: the station's captures decide
+                self.live.emit(None, f"live view stopped: {error_text(exc)}")
+                interval = None
+                continue
+            self.live.emit(station_live_picture(frame, white_level=self._white),
+                           f"live: {text} (clipped pixels red)")
         self._stop_if_cancelled()
 
     def review(self, detections) -> bool:

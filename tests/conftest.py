@@ -32,3 +32,19 @@ def bench_module():
         return module
 
     return load
+
+
+@pytest.fixture(scope="session")
+def demo_reports(tmp_path_factory):
+    """``demo_reports(scene)``: ``run_demo(scene)``'s report on the simulator's truth, run once
+    per session (the demo tests and the calibration tests compare with the same runs)."""
+    from engine.demo.run import run_demo
+
+    cache = {}
+
+    def get(scene: str) -> dict:
+        if scene not in cache:
+            cache[scene] = run_demo(scene, out=tmp_path_factory.mktemp(f"demo-{scene}"))
+        return cache[scene]
+
+    return get

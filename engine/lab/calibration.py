@@ -5,10 +5,32 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
+import numpy as np
+
 from engine.calib.structure import Calibration
 from engine.errors import SacError
 from engine.calib.io import save_calibration  # noqa: F401  (the wizard saves through the lab)
 from engine.calib.detections import overlay as detection_overlay  # noqa: F401  (the wizard's picture)
+
+
+def station_live_picture(frame: np.ndarray, *, white_level: int,
+                         max_side_px: int = 420) -> np.ndarray:
+    """(rows, cols, 3) uint8 RGB: a camera frame as the wizard streams it while the operator
+    places the screen or board: grey from 0 to the camera's ``white_level`` (fixed levels, so
+    that exposure reads true), clipped pixels red, the longer side at most ``max_side_px``.
+
+    frame : (rows, cols) or (count, rows, cols) camera codes (the first device is shown).
+    """
+    from engine.lab.framing import clipped_overlay
+    from engine.lab.live import display_frame
+
+    grey = display_frame(frame, max_side_px=4 * max_side_px)  # a strided view: cheap
+    scale = min(1.0, max_side_px / max(grey.shape))
+    if scale < 1.0:
+        grey = cv2.resize(np.ascontiguousarray(grey), None, fx=scale, fy=scale,
+                          interpolation=cv2.INTER_AREA)
+    return np.ascontiguousarray(clipped_overlay(grey, white_level=white_level))
 
 
 @dataclass(frozen=True)

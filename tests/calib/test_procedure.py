@@ -100,8 +100,8 @@ def test_each_station_is_summarised_and_a_retake_taken_again(measured):
 
 
 @pytest.fixture(scope="module")
-def blocks_truth():
-    return run_demo("blocks")["figures"]
+def blocks_truth(demo_reports):
+    return demo_reports("blocks")["figures"]
 
 
 def test_geometry_from_images_agrees_with_truth(measured):
@@ -151,9 +151,9 @@ def test_demo_figures_hold_on_the_measured_calibration(measured, blocks_truth):
     assert b["normalized_on"] == pytest.approx(a["normalized_on"], rel=0.1)
 
 
-def test_plant_matte_holds_on_the_measured_calibration(measured):
+def test_plant_matte_holds_on_the_measured_calibration(measured, demo_reports):
     calibration, _ = measured
-    truth_figures = run_demo("plant")["figures"]
+    truth_figures = demo_reports("plant")["figures"]
     figures = run_demo("plant", calibration=calibration)["figures"]
     for f in (truth_figures, figures):  # the thresholds of tests/demo/test_scenes.py
         assert f["plant_matte_iou"] >= 0.95

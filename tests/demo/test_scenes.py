@@ -7,19 +7,11 @@ import sys
 import numpy as np
 import pytest
 
-from engine.demo.run import run_demo
 
 
-@pytest.fixture(scope="module")
-def reports(tmp_path_factory):
-    cache = {}
-
-    def get(scene):
-        if scene not in cache:
-            cache[scene] = run_demo(scene, out=tmp_path_factory.mktemp(scene))
-        return cache[scene]
-
-    return get
+@pytest.fixture
+def reports(demo_reports):
+    return demo_reports
 
 
 def test_blocks_residual_differential_and_scanned_contrast(reports):

@@ -125,6 +125,8 @@ def _replay_window(qtbot, tmp_path, monkeypatch, frames):
     prompts = []
     monkeypatch.setattr("sacapp.calibration_wizard.QMessageBox.information",
                         lambda parent, title, text: prompts.append(text))
+    # the camera replays a fixed sequence: no live stream may take frames from it
+    monkeypatch.setattr("sacapp.calibration_wizard.LIVE_INTERVAL_S", None)
     settings = QSettings(str(tmp_path / "s.ini"), QSettings.Format.IniFormat)
     window = MainWindow(settings=settings, session_root=tmp_path / "sessions", fsync=False,
                         bench_file=tmp_path / "bench.json")
@@ -156,3 +158,59 @@ def test_closing_the_wizard_while_a_station_waits_for_review_stops_the_procedure
     wizard.reject()
     qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=30000)
     assert "calibration cancelled by the operator" in wizard.error_label.text()
+
+
+def test_the_station_prompt_streams_the_camera_until_the_operator_says_it_is_placed(
+        qtbot, tmp_path, monkeypatch):
+    """While the operator places the board, the page shows the camera live (fixed levels, the
+    camera's white level; clipped pixels red); OK ends the stream and the station's capture is
+    the frame after the streamed ones."""
+    from engine.calib.detections import StationDetections, at_station
+    from engine.lab.calibration import station_live_picture
+
+    frames = [np.full((1152, 1152), 4000 * (k + 1), np.uint16) for k in range(12)]
+    frames[1][:10, :10] = 65535  # clipped: drawn red
+    window, _ = _replay_window(qtbot, tmp_path, monkeypatch, frames)
+    monkeypatch.setattr("sacapp.calibration_wizard.LIVE_INTERVAL_S", 0.05)
+    taken = []
+
+    def take(projector, camera):
+        projector.show(np.zeros(projector.frame_shape, np.uint8), frame_id=1)
+        view = camera.capture().image[0]
+        taken.append(view)
+        return view, StationDetections("board", 0.0, view, 16)
+
+    def stand_in(devices_at, layout, *, depths_mm, radiometry, progress):
+        at_station(devices_at, "board", 0.0, take)
+        raise RuntimeError("stop after the station")
+
+    wizard = window.open_wizard(procedure=stand_in, depths_mm=(40.0,), radiometry=False)
+    page, box = wizard.procedure, wizard.procedure.review_box
+    shown = []
+
+    def placing(parent, title, text):  # the operator watches two live frames, then OK
+        qtbot.waitUntil(lambda: box.live_frames >= 2, timeout=30000)
+        shown.append((box.shown.copy(), box.summary.text(), box.live_frames))
+
+    monkeypatch.setattr("sacapp.calibration_wizard.QMessageBox.information", placing)
+    wizard.next()
+    qtbot.waitUntil(lambda: bool(taken), timeout=30000)
+    qtbot.wait(200)  # the pictures emitted before the capture are all delivered
+    picture, text, seen = shown[0]
+    streamed = box.live_frames
+    assert streamed >= 2 and picture.shape == (420, 420, 3)
+    assert text.startswith("live: Place the checker board")
+    # the stream shows the camera's frames in order, at its white level (16-bit PNG files)
+    white = window._white_level()
+    assert white == 65535
+    k = int(np.flatnonzero([np.array_equal(picture, station_live_picture(f, white_level=white))
+                            for f in frames])[0])
+    assert k == seen - 1, (k, seen)  # the newest live frame when the operator said OK
+    clipped = station_live_picture(frames[1], white_level=white)
+    assert np.all(clipped[:3, :3] == (255, 0, 0))  # frame 1's clipped corner, red
+    assert 0 < clipped[200, 200, 0] == clipped[200, 200, 1] < 255  # grey, not clipped
+    # OK stopped the stream: the station's capture comes after the streamed frames, and no
+    # live frame follows it
+    assert int(taken[0][0, 0]) // 4000 - 1 >= streamed
+    qtbot.wait(300)
+    assert box.live_frames == streamed
