@@ -8,7 +8,7 @@ rate against the camera's own.
    Goal >= 30.
 3. Acquisition: the sequencer with a null projector and the pylon camera on software trigger,
    frames written by the session writer (fsync on), steps per second as a fraction of the
-   triggered rate of 1. Goal >= 95 %.
+   triggered rate of 1 measured just before, in several rounds (median). Goal >= 95 %.
 
 Ratios and rates come from one run on this machine; its CPU model is printed.
 
@@ -120,6 +120,7 @@ def acquisition_rate(frames: int, *, fsync: bool = True) -> float:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--frames", type=int, default=200)
+    ap.add_argument("--rounds", type=int, default=3)
     args = ap.parse_args()
     print(f"CPU: {cpu_model()}, {os.cpu_count()} cores; pylon emulation")
     free, triggered = raw_rates(args.frames)
@@ -129,12 +130,20 @@ def main() -> None:
     print(f"2. live view {shape[2]}x{shape[1]} displayed at {live:.1f} frames/s "
           f"({live / free:.0%} of free-running; goal >= 30 frames/s; {clipped} clipped px "
           f"in the last frame)")
-    acq = acquisition_rate(args.frames)
-    print(f"3. acquisition {acq:.1f} steps/s = {acq / triggered:.0%} of the triggered rate "
-          f"(goal >= 95 %), frames fsync'd")
+    # The emulator's own rate drifts by a few per cent between seconds: each round measures
+    # it right before the acquisition it is the baseline of, and the median ratio is reported.
+    ratios = []
+    for k in range(args.rounds):
+        if k:
+            triggered = raw_rates(args.frames)[1]
+        acq = acquisition_rate(args.frames)
+        ratios.append(acq / triggered)
+        print(f"3. round {k + 1}: acquisition {acq:.1f} steps/s, triggered {triggered:.1f} "
+              f"frames/s just before: {acq / triggered:.1%}")
+    print(f"3. acquisition at {np.median(ratios):.1%} of the triggered rate, median of "
+          f"{len(ratios)} rounds (goal >= 95 %), frames fsync'd")
     acq = acquisition_rate(args.frames, fsync=False)
-    print(f"   without fsync {acq:.1f} steps/s = {acq / triggered:.0%} of the triggered rate")
-
+    print(f"   without fsync {acq:.1f} steps/s = {acq / triggered:.0%} of the last triggered rate")
 
 if __name__ == "__main__":
     main()
