@@ -12,6 +12,7 @@ and decoded linearly again when read.
 from __future__ import annotations
 
 import zlib
+from functools import lru_cache
 from pathlib import Path
 
 import cv2
@@ -85,11 +86,37 @@ def write_frame(frames_dir: Path, stem: str, stack: np.ndarray, *, source_path: 
             "shape": list(stack.shape), "dtype": stack.dtype.name}
 
 
+@lru_cache(maxsize=16)
+def _grey_header(shape: tuple[int, int], dtype: str, bit_depth: int | None) -> bytes | None:
+    """The bytes tifffile writes before the pixels of an uncompressed ImageJ TIFF of one grey
+    frame of ``shape`` and ``dtype``, or None if they depend on the pixel values.
+
+    For one uncompressed page they do not (the pixels are the file's last bytes), so frames
+    are the header and their raw bytes: a tenth of tifffile's time per frame, which at the
+    camera's rate was CPU taken from the camera (bench_pylon: 2 % of an emulated camera's
+    rate). Checked here on two frames (zeros, a ramp); otherwise frames go through tifffile.
+    """
+    ramp = np.arange(int(np.prod(shape)), dtype=np.float64).reshape(shape)
+    frames = (np.zeros(shape, dtype), (ramp % 251 + 3).astype(dtype))  # byte order shows too
+    encoded = [encode_tiff(f, axes="YX", bit_depth=bit_depth) for f in frames]
+    size = frames[0].nbytes
+    head = encoded[0][:-size]
+    if any(e[:-size] != head or e[-size:] != f.tobytes() for e, f in zip(encoded, frames)):
+        return None
+    return head
+
+
 def _encode(image: np.ndarray, *, bit_depth: int | None, stem: str) -> bytes:
-    """Uncompressed TIFF bytes: grey frames as ImageJ TIFF with the bit depth; colour frames
-    through OpenCV, whose reader gives back the same BGR channel order."""
+    """Uncompressed TIFF bytes: grey frames as ImageJ TIFF with the bit depth (the same bytes
+    as ``engine.tiffio.encode_tiff``); colour frames through OpenCV, whose reader gives back the
+    same BGR channel order."""
     if image.ndim == 2:
-        return encode_tiff(image, axes="YX", bit_depth=bit_depth if image.dtype.kind == "u" else None)
+        depth = bit_depth if image.dtype.kind == "u" else None
+        head = (_grey_header(image.shape, image.dtype.name, depth)
+                if image.dtype.name in STORED_DTYPES else None)
+        if head is None:
+            return encode_tiff(image, axes="YX", bit_depth=depth)
+        return head + np.ascontiguousarray(image).tobytes()
     ok, buf = cv2.imencode(".tiff", np.ascontiguousarray(image), [cv2.IMWRITE_TIFF_COMPRESSION, 1])
     if not ok:
         raise SacError(f"frame {stem}: OpenCV could not encode a TIFF of {image.dtype}")

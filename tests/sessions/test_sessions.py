@@ -2,6 +2,7 @@
 crash artefacts, read frames written by other software, keep RAW files as delivered."""
 
 import hashlib
+import io
 import json
 import shutil
 from pathlib import Path
@@ -247,3 +248,24 @@ def test_raw_frames_are_kept_as_delivered_and_decoded_linearly(tmp_path, shared_
     assert stored.read_bytes() == raw.read_bytes()
     ((step, frame),) = read_session(tmp_path / "raw")
     assert frame.dtype == np.float32 and np.array_equal(frame[0], image)
+
+
+def test_a_grey_frame_file_is_the_bytes_tifffile_writes():
+    """Frames are written as a cached ImageJ header and the raw pixels (a tenth of tifffile's
+    time): the files are byte for byte what engine.tiffio.encode_tiff writes, and read back."""
+    import tifffile
+
+    from engine.sessions.frames import _encode
+    from engine.tiffio import encode_tiff
+
+    rng = np.random.default_rng(5)
+    cases = [(rng.integers(0, 256, (37, 53)).astype(np.uint8), None),
+             (rng.integers(0, 4096, (40, 24)).astype(np.uint16), 12),
+             (rng.integers(0, 65536, (40, 24)).astype(np.uint16), 16),
+             (rng.random((19, 31)).astype(np.float32), None)]
+    for image, bits in cases:
+        for _ in range(2):  # the second frame of a shape uses the cached header
+            data = _encode(image, bit_depth=bits, stem="t")
+            assert data == encode_tiff(image, axes="YX", bit_depth=bits), (image.dtype, bits)
+        with tifffile.TiffFile(io.BytesIO(data)) as tif:
+            np.testing.assert_array_equal(tif.asarray(), image)
