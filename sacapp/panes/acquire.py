@@ -136,4 +136,16 @@ class AcquirePanel(QWidget):
         points = np.asarray(points, float).reshape(-1, 2)
         self.convergence_points = points
         keep = np.isfinite(points[:, 1]) & (points[:, 1] > 0)  # a log axis
-        self.convergence_curve.setData(points[keep, 0], 100 * points[keep, 1])
+        percent = 100 * points[keep, 1]
+        self.convergence_curve.setData(points[keep, 0], percent)
+        if percent.size:
+            self.convergence.getAxis("left").setTicks(log_ticks(percent.min(), percent.max()))
+
+
+def log_ticks(lo: float, hi: float) -> list[list[tuple[float, str]]]:
+    """Ticks of a log axis from ``lo`` to ``hi`` (> 0): 1-2-5 steps of every decade, labelled
+    as plain numbers, in the axis's log10 coordinates (pyqtgraph's own log ticks labelled every
+    minor tick of a short range, one over the other)."""
+    first, last = int(np.floor(np.log10(lo))), int(np.ceil(np.log10(hi)))
+    values = [m * 10.0 ** k for k in range(first, last + 1) for m in (1, 2, 5)]
+    return [[(float(np.log10(v)), f"{v:g}") for v in values if lo / 2 <= v <= hi * 2], []]

@@ -169,3 +169,15 @@ def test_every_control_has_a_tooltip(make_window):
                and not (isinstance(w, QLineEdit) and isinstance(w.parent(), QComboBox))]
     assert not missing, missing
     assert {"&Acquisition", "&View", "&Help"} <= {a.text() for a in window.menuBar().actions()}
+
+
+def test_the_convergence_axis_has_one_label_per_1_2_5_step():
+    """Log ticks as plain 1-2-5 numbers around the data (pyqtgraph's own labelled every minor
+    tick of a short range, one over the other)."""
+    from sacapp.panes.acquire import log_ticks
+
+    major, minor = log_ticks(3.1, 95.0)
+    assert [label for _, label in major] == ["2", "5", "10", "20", "50", "100"] and minor == []
+    values = [v for v, _ in major]
+    assert values == sorted(values) and values[0] <= np.log10(3.1) and values[-1] >= np.log10(95.0)
+    assert [label for _, label in log_ticks(0.004, 0.03)[0]] == ["0.002", "0.005", "0.01", "0.02", "0.05"]
