@@ -18,7 +18,8 @@ from PySide6.QtWidgets import (QApplication, QLabel, QMainWindow, QSizePolicy,
                                QTabWidget)
 
 from engine.lab.live import GapMeter, live_frame
-from engine.lab.model import LabModel, new_session_folder
+from engine.lab.model import LabModel
+from engine.lab.sessions import new_session_folder
 from sacapp import imaging
 from sacapp.help import add_help_menu
 from sacapp.imaging import ImagePane

@@ -14,7 +14,7 @@ import numpy as np
 from PySide6.QtWidgets import QFileDialog
 
 from engine.lab.export import export_image
-from engine.lab.model import list_sessions, reprocess_session
+from engine.lab.sessions import list_sessions, reprocess_session
 from engine.lab.results import contact_sheet, export_results, result_images
 from engine.lab.sweep_view import open_sweep
 from sacapp import imaging

@@ -2,7 +2,7 @@
 refocusing, mattes, relighting through a matte, and reprocessing saved sessions.
 
 The GUI holds a ``LabModel`` and calls it; slow calls (``open_bench``, ``light_with_matte``,
-``reprocess_session``) are plain functions the GUI runs on a worker thread.
+``engine.lab.sessions.reprocess_session``) are plain functions the GUI runs on a worker thread.
 """
 
 from __future__ import annotations
@@ -28,15 +28,14 @@ from engine.lab.devices import MirroredProjector
 from engine.lab.live import LatestSlot
 from engine.lab.patterns import PatternSettings, pattern_summary
 from engine.lab.refocus import FloodlitFrame
+from engine.lab.sessions import Reprocessed
 from engine.patterns import PatternSequence
 from engine.pipeline.frames import PlanFrames
-from engine.pipeline.listener import ConfocalListener, camera_linearizer
-from engine.pipeline.products import Products, make_products, matte_frame, view_matte
-from engine.pipeline.replay import replay
+from engine.pipeline.listener import camera_linearizer
+from engine.pipeline.products import Products, matte_frame, view_matte
 from engine.recon.estimate import Estimate
 from engine.recon.rectify import plan_rectification, rectify
 from engine.recon.sap import combine_views
-from engine.sessions.reader import Session, open_session
 
 
 def open_bench(rig: str = "demo", scene: str = "soldier", *, seed: int = 0,
@@ -60,32 +59,6 @@ class LitResult:
     captured: np.ndarray
     views: np.ndarray
     sap: Estimate
-
-
-@dataclass(frozen=True)
-class Reprocessed:
-    """A saved session reconstructed again: its ``Session``, listener and products, and its
-    floodlit frame (for refocusing)."""
-
-    session: Session
-    listener: ConfocalListener
-    products: Products
-    depth_mm: float
-    floodlit: FloodlitFrame | None = None
-
-
-def reprocess_session(folder, *, estimator: str = "normalized") -> Reprocessed:
-    """Open a saved session read-only and reconstruct it through a fresh ``ConfocalListener``."""
-    session = open_session(folder)
-    floodlit = []
-
-    def keep_floodlit(step, frame):
-        if step.kind == "floodlit":
-            floodlit.append(FloodlitFrame(session.calibration, np.array(frame, copy=True)))
-
-    listener = replay(session, on_step=keep_floodlit)
-    products = make_products(listener, estimator=estimator)
-    return Reprocessed(session, listener, products, listener.depth_mm, floodlit[-1] if floodlit else None)
 
 
 def check_calibration_fits(calibration: Calibration, projector, camera) -> None:
@@ -480,22 +453,3 @@ class LabModel:
                 raise SacError(f"snap failed: {exc}") from None
             finally:
                 camera.close()
-
-
-def list_sessions(root) -> list[Path]:
-    """Session folders directly under ``root`` (those with a manifest), newest name first."""
-    root = Path(root)
-    if not root.is_dir():
-        return []
-    return sorted((p for p in root.iterdir() if (p / "manifest.json").is_file()),
-                  key=lambda p: p.name, reverse=True)
-
-
-def new_session_folder(root, *, stamp: str) -> Path:
-    """A fresh folder name ``root/session-<stamp>[-k]`` that does not exist yet."""
-    root = Path(root)
-    folder, k = root / f"session-{stamp}", 1
-    while folder.exists():
-        k += 1
-        folder = root / f"session-{stamp}-{k}"
-    return folder

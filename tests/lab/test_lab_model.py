@@ -12,7 +12,8 @@ import pytest
 from engine.acquisition.sequencer import AcquisitionOptions
 from engine.calib.io import save_calibration
 from engine.errors import SacError
-from engine.lab.model import LabModel, reprocess_session
+from engine.lab.model import LabModel
+from engine.lab.sessions import reprocess_session
 from engine.lab.patterns import PatternSettings
 from engine.pipeline.products import make_products
 from engine.sim.truth import ground_truth
