@@ -32,7 +32,7 @@ import numpy as np
 
 from engine.calib.structure import Calibration
 from engine.errors import SacError
-from engine.recon.coaxial_blur import blurred, fit_blur_px
+from engine.recon.coaxial_blur import blurred, coaxial_parts, fit_view_blur_px
 from engine.recon.estimate import Estimate, make_estimate
 
 _FLOODLIT_SOURCES = ("auto", "measured", "synthesized")
@@ -293,12 +293,8 @@ class ConfocalAccumulator:
             raise SacError(f"{what}: views {list(idx)} need their flood probe first")
         pattern = np.asarray(pattern, np.float32)
         for k in idx:
-            flood = self._probe_sum[k] / self._probe_count[k]
-            ok = (self.camera_valid[k] & ~self._sat_probe[k]
-                  & (flood > 0.2 * np.percentile(flood[self.camera_valid[k]], 99)))
-            with np.errstate(divide="ignore", invalid="ignore"):
-                ratio = np.where(ok, data[k] / flood, 0.0)
-            self._blur[k] = fit_blur_px(ratio, pattern, ok)
+            self._blur[k] = fit_view_blur_px(data[k], self._probe_sum[k] / self._probe_count[k],
+                                             pattern, self.camera_valid[k], self._sat_probe[k])
         if self._kappa_sum is None:
             self._kappa_sum = np.zeros(self.shape, np.float64)
             self._beta_sum = np.zeros(self.shape, np.float64)
@@ -311,14 +307,8 @@ class ConfocalAccumulator:
     def coaxial_parts(self) -> tuple[np.ndarray, np.ndarray]:
         """(kappa, beta), (V, rows, cols) float64: the part of the coaxial share an extracted
         and a dark pixel receive on average (1 and 0 without a pattern probe)."""
-        kappa = np.ones(self.shape)
-        beta = np.zeros(self.shape)
-        if self._kappa_sum is not None:
-            for k, blur in enumerate(self._blur):
-                if blur is not None:
-                    kappa[k] = np.where(self._n1 > 0, self._kappa_sum[k] / np.maximum(self._n1, 1), 1.0)
-                    beta[k] = np.where(self._n0 > 0, self._beta_sum[k] / np.maximum(self._n0, 1), 0.0)
-        return kappa, beta
+        return coaxial_parts(self.shape, self._blur, self._kappa_sum, self._beta_sum,
+                             self._n1, self._n0)
 
     # state ------------------------------------------------------------------------------
     @property

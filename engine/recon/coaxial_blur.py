@@ -62,3 +62,30 @@ def fit_blur_px(ratio: np.ndarray, pattern: np.ndarray, valid: np.ndarray) -> tu
                     fd = error(axis, d)
             blur[axis] = (a + b) / 2.0
     return blur[0], blur[1]
+
+
+def fit_view_blur_px(pattern_probe: np.ndarray, flood_probe: np.ndarray, pattern: np.ndarray,
+                     seen: np.ndarray, saturated: np.ndarray) -> tuple[float, float] | None:
+    """The blur of one view's coaxial light from its pattern probe over its flood probe
+    ((rows, cols) each), fitted where the view sees (``seen``), the flood probe is not
+    ``saturated`` and is above a fifth of its 99th percentile over the seen pixels (dim pixels
+    give noisy ratios); all masks (rows, cols) bool."""
+    ok = seen & ~saturated & (flood_probe > 0.2 * np.percentile(flood_probe[seen], 99))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ratio = np.where(ok, pattern_probe / flood_probe, 0.0)
+    return fit_blur_px(ratio, pattern, ok)
+
+
+def coaxial_parts(shape, blurs, kappa_sum, beta_sum, n1: np.ndarray,
+                  n0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(kappa, beta), (V, rows, cols) float64: per view with a fitted blur, the mean over its
+    extracted (``n1``) and dark (``n0``) trials of the blurred coaxial light's sums; 1 and 0
+    elsewhere (no pattern probe: an extracted pixel gets its whole share, a dark one none)."""
+    kappa, beta = np.ones(shape), np.zeros(shape)
+    if kappa_sum is not None:
+        for k, blur in enumerate(blurs):
+            if blur is not None:
+                kappa[k] = np.where(n1 > 0, kappa_sum[k] / np.maximum(n1, 1), 1.0)
+                beta[k] = np.where(n0 > 0, beta_sum[k] / np.maximum(n0, 1), 0.0)
+    return kappa, beta
+
