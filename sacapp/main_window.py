@@ -412,6 +412,9 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
                 self.update_matte()
             finally:
                 self._deferring = False
+        # The state is read before the progress, so a final state recorded below never goes
+        # with a progress text from before it.
+        state = (acq, acq.state)
         progress = self.model.progress()
         text = progress.text()
         if text != self._progress_shown:
@@ -424,7 +427,6 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         if len(points) != self._convergence_shown:
             self._convergence_shown = len(points)
             self._pending[self.acquire_panel.convergence] = lambda p=points: p
-        state = (acq, acq.state)
         if state != self._last_state:
             self._last_state = state
             self._state_changed(acq)

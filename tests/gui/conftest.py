@@ -28,9 +28,10 @@ def wait_done(qtbot, window, *, timeout_ms=60000):
     acq = window.model.acquisition
     # The last frame, views and products are taken, then drawn over the next refresh ticks.
     # Result images and the matte are computed on workers, then drawn.
+    # ... and a refresh has shown the final state (the label, the log line).
     qtbot.waitUntil(lambda: not (acq.frames.fresh or acq.views.fresh or acq.products.fresh
-                                 or window._pending) and window.tasks.busy == 0,
-                    timeout=timeout_ms)
+                                 or window._pending) and window.tasks.busy == 0
+                    and window._last_state == (acq, acq.state), timeout=timeout_ms)
     return window.model.acquisition
 
 
