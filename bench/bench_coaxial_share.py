@@ -5,7 +5,7 @@ too (``coaxial_probe="all"``: each projector's probe is followed by the projecto
 trial 0's pattern, ``engine.recon.coaxial_blur``), realised fill throughout.
 
     PYTHONPATH=. python bench/bench_coaxial_share.py [--grid-offsets fixed] [--no-blur | --idealised]
-        [--kappa-sigma 1.3 2.0]
+        [--kappa-sigma 1.3 2.0] [--trials N] [--seeds 0 1 2]
 
 Residual = mean C over off-plane pixels / mean C over on-plane pixels of that camera (as in
 ``sac demo --scene blocks``'s contrast figure). ``--no-blur`` turns the simulator's projector
@@ -13,6 +13,8 @@ and camera blur off, ``--idealised`` also noise, crosstalk and vignetting: what 
 part of the residual that blur does not explain. ``--kappa-sigma`` prints the residual when the
 coaxial term is modelled as the pattern blurred by a Gaussian of that sigma (reference px), the
 part of the coaxial light an extracted pixel really receives (the design note assumes all).
+``--trials`` and ``--seeds`` tell a bias from the off-plane mottle, whose share of one run's
+residual falls as 1/sqrt(trials): with several seeds, the mean per camera is printed last.
 """
 
 from __future__ import annotations
@@ -60,18 +62,36 @@ def main() -> None:
     ap.add_argument("--no-blur", action="store_true")
     ap.add_argument("--idealised", action="store_true")
     ap.add_argument("--kappa-sigma", type=float, nargs="*", default=())
+    ap.add_argument("--trials", type=int, default=RECIPES["blocks"]["trials"])
+    ap.add_argument("--seeds", type=int, nargs="+", default=[0])
     args = ap.parse_args()
     options = SimOptions.idealised() if args.idealised else SimOptions()
     if args.no_blur:
         options = dataclasses.replace(options, projector_blur=False, camera_blur=False)
     started = time.perf_counter()
-    rig = SimulatedRig("demo", "blocks", seed=0, options=options)
+    per_seed = [one_seed(args, options, seed) for seed in args.seeds]
+    if len(per_seed) > 1:
+        print(f"means over seeds {' '.join(map(str, args.seeds))}, then the standard error of a "
+              f"camera's mean and of the mean over cameras:")
+        for label in per_seed[0]:
+            values = 100 * np.array([r[label] for r in per_seed])  # (seeds, cameras)
+            row(label, values.mean(axis=0) / 100)
+            camera_se = values.std(axis=0, ddof=1).mean() / np.sqrt(len(values))
+            overall = values.mean(axis=1)
+            print(f"{'':34s} se {camera_se:.2f}% a camera; all cameras {overall.mean():+.2f} "
+                  f"+- {overall.std(ddof=1) / np.sqrt(len(overall)):.2f}%")
+    print(f"{time.perf_counter() - started:.0f} s on {platform.processor() or platform.machine()}")
+
+
+def one_seed(args, options, seed: int) -> dict[str, list[float]]:
+    """Print one run's residuals per camera (scene, patterns and noise from ``seed``)."""
+    rig = SimulatedRig("demo", "blocks", seed=seed, options=options)
     calib = rig.calibration_truth()
-    recipe = {**RECIPES["blocks"], "grid_offsets": args.grid_offsets}
-    listener = confocal_run(rig, calib, seed=0, coaxial_probe="all", **recipe)
+    recipe = {**RECIPES["blocks"], "grid_offsets": args.grid_offsets, "trials": args.trials}
+    listener = confocal_run(rig, calib, seed=seed, coaxial_probe="all", **recipe)
     acc = listener.accumulator
     central = calib.central_camera()
-    print(f"blocks, {recipe['family']} {recipe['trials']} trials, grid {args.grid_offsets}, "
+    print(f"blocks, seed {seed}, {recipe['family']} {recipe['trials']} trials, grid {args.grid_offsets}, "
           f"{'idealised' if args.idealised else 'no blur' if args.no_blur else 'full'} simulator; "
           f"residual % of the on-plane signal, cameras 0..{len(calib.cameras) - 1} "
           f"(central {central})")
@@ -80,13 +100,15 @@ def main() -> None:
     sharp._kappa_sum = sharp._beta_sum = None      # the shares alone: coaxial light taken sharp
     nominal = copy.deepcopy(sharp)
     nominal._probe_count[:] = 0
-    row("s = 1/M", residuals(rig, calib, recipe, nominal.normalized(), acc))
     one = copy.deepcopy(sharp)
     one._probe_count[np.arange(len(calib.cameras)) != central] = 0
-    row("s measured, central camera only", residuals(rig, calib, recipe, one.normalized(), acc))
-    row("s measured per camera", residuals(rig, calib, recipe, sharp.normalized(), acc))
-    row("s and coaxial blur per camera", residuals(rig, calib, recipe, acc.normalized(), acc))
-    row("  (differential estimator)", residuals(rig, calib, recipe, acc.differential(), acc))
+    found = {"s = 1/M": nominal.normalized(), "s measured, central camera only": one.normalized(),
+             "s measured per camera": sharp.normalized(),
+             "s and coaxial blur per camera": acc.normalized(),
+             "  (differential estimator)": acc.differential()}
+    found = {label: residuals(rig, calib, recipe, C, acc) for label, C in found.items()}
+    for label, values in found.items():
+        row(label, values)
     s, _ = acc.coaxial_share()
     print(f"{'measured share, median':34s} " + " ".join(f"{np.median(x):.4f}"[1:] for x in s)
           + f"   (1/M = {1 / len(calib.projectors):.4f})")
@@ -101,7 +123,7 @@ def main() -> None:
             image = (E1 - (s * kappa + fx * (1 - s)) * F.image) / (1 - s)
             C = dataclasses.replace(base, image=image)
             row(f"per camera, coaxial blur {sigma:g} px", residuals(rig, calib, recipe, C, acc))
-    print(f"{time.perf_counter() - started:.0f} s on {platform.processor() or platform.machine()}")
+    return found
 
 
 if __name__ == "__main__":
