@@ -32,28 +32,21 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from engine.demo.acquire import confocal_run  # noqa: E402
-from engine.demo.figures import on_off_masks  # noqa: E402
-from engine.demo.run import RECIPES, hot_spot_edge_mm  # noqa: E402
+from engine.demo.figures import off_plane_residuals  # noqa: E402
+from engine.demo.run import RECIPES  # noqa: E402
 from engine.devices.simulated import SimulatedRig  # noqa: E402
 from engine.sim.bench import SimOptions  # noqa: E402
-from engine.sim.truth import ground_truth  # noqa: E402
-
-
-def residuals(rig, calib, recipe, C, acc) -> list[float]:
-    F, out = acc.floodlit(), []
-    for k in range(len(calib.cameras)):
-        truth = ground_truth(rig.bench, camera=k)
-        edge = hot_spot_edge_mm(calib, k, tile_px=recipe["tile_px"], margin_px=recipe["margin_px"])
-        valid = F.valid[k] & C.valid[k] & (F.image[k] > 0.05 * np.percentile(F.image[k][F.valid[k]], 99))
-        on, off = on_off_masks(truth, valid, off_min_mm=edge)
-        out.append(float(C.image[k][off].mean() / C.image[k][on].mean()))
-    return out
 
 
 def row(label: str, values) -> None:
     v = 100 * np.asarray(values)
     print(f"{label:34s} " + " ".join(f"{x:+5.2f}" for x in v)
           + f"   range {v.min():+.2f}..{v.max():+.2f}%")
+
+
+def residuals(rig, calib, recipe, C, acc) -> list[float]:
+    return list(off_plane_residuals(rig.bench, calib, C, acc.floodlit(), tile_px=recipe["tile_px"],
+                                    margin_px=recipe["margin_px"]))
 
 
 def main() -> None:

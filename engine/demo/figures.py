@@ -5,7 +5,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from engine.demo.hotspot import full_width_half_max, tile_fraction
+from engine.demo.hotspot import full_width_half_max, hot_spot_edge_mm, tile_fraction
 from engine.pipeline.products import single_view
 from engine.recon.estimate import Estimate
 
@@ -34,6 +34,32 @@ def on_off_masks(truth, valid: np.ndarray, *, off_min_mm: float, border_px: int 
     return on, off
 
 
+def contrast_masks(floodlit: np.ndarray, valid: np.ndarray, truth, *, off_min_mm: float):
+    """(on, off) boolean masks of one view for the contrast figures: ``on_off_masks`` over the
+    valid pixels the floodlit view lights at >= 5% of its 99th percentile (the dark ones would
+    divide noise by nothing)."""
+    valid = valid & (floodlit > 0.05 * np.percentile(floodlit[valid], 99))
+    return on_off_masks(truth, valid, off_min_mm=off_min_mm)
+
+
+def off_plane_residuals(bench, calibration, confocal: Estimate, floodlit: Estimate, *,
+                        tile_px: int, margin_px: int) -> np.ndarray:
+    """(cameras,) float64: each coaxial camera's mean confocal value over its off-plane pixels
+    (beyond the hot spot's edge) over its mean on the focal plane, as ``off_plane_residual`` in
+    ``report.json`` is for the reference camera. ``confocal`` and ``floodlit`` hold every camera's
+    view (an accumulator's ``normalized()`` / ``differential()`` and ``floodlit()``); ``bench`` is
+    the ``SimulatedBench`` whose ground truth says which pixels are on the plane."""
+    from engine.sim.truth import ground_truth
+
+    out = []
+    for k in range(len(calibration.cameras)):
+        edge_mm = hot_spot_edge_mm(calibration, k, tile_px=tile_px, margin_px=margin_px)
+        on, off = contrast_masks(floodlit.image[k], floodlit.valid[k] & confocal.valid[k],
+                                 ground_truth(bench, camera=k), off_min_mm=edge_mm)
+        out.append(confocal.image[k][off].mean() / confocal.image[k][on].mean())
+    return np.array(out, np.float64)
+
+
 def contrast_figures(products, truth, *, off_min_mm: float) -> dict:
     """Off-plane residual of the normalised estimator and the differential estimator's gain
     in on-plane mean over off-plane mottle, for the reference camera, in albedo-free units
@@ -42,9 +68,9 @@ def contrast_figures(products, truth, *, off_min_mm: float) -> dict:
     F = single_view(products.floodlit, cam)
     C = single_view(products.confocal["normalized"], cam)
     D = single_view(products.confocal["differential"], cam)
-    valid = F.valid & C.valid & D.valid & (F.image > 0.05 * np.percentile(F.image[F.valid], 99))
-    on, off = on_off_masks(truth, valid, off_min_mm=off_min_mm)
-    c, d = C.image / np.where(valid, F.image, 1), D.image / np.where(valid, F.image, 1)
+    on, off = contrast_masks(F.image, F.valid & C.valid & D.valid, truth, off_min_mm=off_min_mm)
+    used = on | off
+    c, d = C.image / np.where(used, F.image, 1), D.image / np.where(used, F.image, 1)
     snr_c = c[on].mean() / c[off].std()
     snr_d = d[on].mean() / d[off].std()
     return {"camera": cam, "on_pixels": int(on.sum()), "off_pixels": int(off.sum()),

@@ -10,7 +10,7 @@ import numpy as np
 from engine.demo.acquire import confocal_run, single_projector_frame, views_under
 from engine.demo.figures import (band_figures, contrast_figures, correlation_figures, erode,
                                  matte_iou, ncc, scanned_figures)
-from engine.demo.hotspot import tile_fraction
+from engine.demo.hotspot import hot_spot_edge_mm, tile_fraction
 from engine.demo.outputs import product_images, write_outputs
 from engine.devices.simulated import SimulatedRig
 from engine.errors import SacError
@@ -46,14 +46,6 @@ def scan_recipe(calibration, camera: int, truth) -> dict:
     return {**SCAN, "spacing_tiles": spacing}
 MATTE_LO, MATTE_HI = 0.1, 0.3
 RELIEF_DEPTHS_MM = (0.0, 8.0, 16.0)
-
-
-def hot_spot_edge_mm(calibration, camera: int, *, tile_px: int, margin_px: int) -> float:
-    """The smallest depth offset at which fewer than 2% of the rays still land in the tile."""
-    deltas = np.linspace(0.5, 100.0, 200)
-    q = tile_fraction(calibration, camera, deltas, tile_px=tile_px, margin_px=margin_px)
-    below = np.nonzero(q < 0.02)[0]
-    return float(deltas[below[0]]) if below.size else 100.0
 
 
 def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = None, seed: int = 0,

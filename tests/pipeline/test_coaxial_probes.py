@@ -5,6 +5,8 @@ with the share and the blur its own projector's probes measured."""
 import numpy as np
 
 from engine.demo.acquire import confocal_run, single_projector_frame, views_under
+from engine.demo.figures import off_plane_residuals
+from engine.demo.run import RECIPES
 from engine.devices.simulated import SimulatedRig
 
 
@@ -30,3 +32,24 @@ def test_every_coaxial_camera_gets_the_share_and_blur_of_its_own_projector():
     assert all(0.8 < sigma < 5.0 for blur in acc.coaxial_blur_px for sigma in blur)
     kappa, beta = acc.coaxial_parts()
     assert 0.7 < kappa[:, acc.n1 > 0].mean() < 0.98 and 0.02 < beta[:, acc.n0 > 0].mean() < 0.3
+
+
+def test_measured_shares_and_blur_leave_blocks_off_plane_dark_in_every_camera():
+    # The design note's bias figure: each coaxial camera's off-plane mean over its on-plane mean.
+    # With s = 1/M it is -0.4..-4.4% on blocks, with the shares alone -1.3..-3.7%
+    # (bench/bench_coaxial_share.py, 8 seeds).
+    rig = SimulatedRig("demo", "blocks", seed=0)
+    calib = rig.calibration_truth()
+    recipe = RECIPES["blocks"]
+    acc = confocal_run(rig, calib, seed=0, coaxial_probe="all", **recipe).accumulator
+    sizes = {"tile_px": recipe["tile_px"], "margin_px": recipe["margin_px"]}
+    normalized = off_plane_residuals(rig.bench, calib, acc.normalized(), acc.floodlit(), **sizes)
+    differential = off_plane_residuals(rig.bench, calib, acc.differential(), acc.floodlit(), **sizes)
+    assert normalized.shape == differential.shape == (16,)
+    # The differential estimator subtracts the off-plane light trial by trial: +-0.2% per run
+    # (8 seeds: -0.12..+0.08% per camera, standard error 0.05%).
+    assert np.all(np.abs(differential) < 0.002), differential
+    # One run of the normalised estimator carries an offset from the pattern draw, common to all
+    # cameras (+-0.3% over seeds, in the noise-free simulator too); over 8 seeds every camera's
+    # mean is -0.05..+0.06% (standard error 0.12%), so one run is held to +-0.5%.
+    assert np.all(np.abs(normalized) < 0.005), normalized
