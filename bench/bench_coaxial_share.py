@@ -22,7 +22,6 @@ from __future__ import annotations
 import argparse
 import copy
 import dataclasses
-import platform
 import sys
 import time
 from pathlib import Path
@@ -36,6 +35,7 @@ from engine.demo.figures import off_plane_residuals  # noqa: E402
 from engine.demo.run import RECIPES  # noqa: E402
 from engine.devices.simulated import SimulatedRig  # noqa: E402
 from engine.sim.bench import SimOptions  # noqa: E402
+from timing import cpu_model  # noqa: E402  (bench/timing.py)
 
 
 def row(label: str, values) -> None:
@@ -73,7 +73,7 @@ def main() -> None:
             overall = values.mean(axis=1)
             print(f"{'':34s} se {camera_se:.2f}% a camera; all cameras {overall.mean():+.2f} "
                   f"+- {overall.std(ddof=1) / np.sqrt(len(overall)):.2f}%")
-    print(f"{time.perf_counter() - started:.0f} s on {platform.processor() or platform.machine()}")
+    print(f"{time.perf_counter() - started:.0f} s on {cpu_model()}")
 
 
 def one_seed(args, options, seed: int) -> dict[str, list[float]]:
