@@ -19,8 +19,9 @@ error at depth 0 is that of the measured reference homographies themselves.
 from __future__ import annotations
 
 import argparse
-import platform
+import sys
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
@@ -28,6 +29,9 @@ from engine.geometry.homography import apply_homography
 from engine.rigs.build import build_rig
 from engine.rigs.schema import load_rig
 from engine.sim.truth import calibration_from_truth
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from timing import cpu_model  # noqa: E402  (bench/timing.py)
 
 
 def true_frame_points(rig, truth, ref_cr, *, depth_mm, tilt_rows_deg=0.0, tilt_cols_deg=0.0):
@@ -77,14 +81,6 @@ def max_error_ref_px(rig, calibration, *, depth_mm, tilt_rows_deg=0.0, tilt_cols
         back = apply_homography(np.linalg.inv(dev.frame_from_ref), seen)
         worst = max(worst, float(np.abs(np.linalg.norm(back - pts, axis=-1)).max()))
     return worst
-
-
-def cpu_model() -> str:
-    try:
-        with open("/proc/cpuinfo") as f:
-            return next(line.split(":", 1)[1].strip() for line in f if line.startswith("model name"))
-    except (OSError, StopIteration):
-        return platform.processor() or platform.machine()
 
 
 def main() -> None:

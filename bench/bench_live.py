@@ -21,14 +21,13 @@ Run: python bench/bench_live.py [rounds]
 
 from __future__ import annotations
 
-import platform
 import sys
 import time
 
 import cv2
 import numpy as np
 
-from timing import interleaved_ms  # noqa: E402  (bench/timing.py)
+from timing import cpu_model, interleaved_ms  # noqa: E402  (bench/timing.py)
 
 from engine.live.camera_space import plan_camera_space
 from engine.live.images import live_images
@@ -40,16 +39,6 @@ from engine.recon.rectify import plan_rectification
 from engine.recon.stream import TrialStream
 
 from bench_recon import interleaved_ms  # the same interleaved best-of timing
-
-
-def cpu_model() -> str:
-    try:
-        for line in open("/proc/cpuinfo"):
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip()
-    except OSError:
-        pass
-    return platform.processor() or "unknown CPU"
 
 
 def scene_frames(cal, count: int, rng) -> list[np.ndarray]:

@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_geometry import cpu_model  # noqa: E402
+from timing import cpu_model  # noqa: E402  (bench/timing.py)
 
 from engine.calib.geometric import projector_from_camera  # noqa: E402
 from engine.calib.graycode import decode_gray_code, gray_code_patterns  # noqa: E402
