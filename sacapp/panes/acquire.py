@@ -86,6 +86,11 @@ class AcquirePanel(QWidget):
         self.convergence_curve = self.convergence.plot([], [], pen=pg.mkPen("y", width=1))
         self.convergence.enableAutoRange(x=False)
         self._trials_axis = None
+        # Before the first trial: 1-100 % with the same 1-2-5 labels (pyqtgraph's own stacked
+        # every minor tick of its default range at the top of the empty plot).
+        self.convergence.getAxis("left").setTicks(log_ticks(1.0, 100.0))
+        self.convergence.getViewBox().setRange(yRange=(0.0, 2.0), padding=0.02,  # log10 of %
+                                               disableAutoRange=False)  # the data's range wins
         form = QFormLayout()
         self.depth_row = QHBoxLayout()
         self.depth_row.addWidget(self.depth_slider, 1)

@@ -181,3 +181,20 @@ def test_the_convergence_axis_has_one_label_per_1_2_5_step():
     values = [v for v, _ in major]
     assert values == sorted(values) and values[0] <= np.log10(3.1) and values[-1] >= np.log10(95.0)
     assert [label for _, label in log_ticks(0.004, 0.03)[0]] == ["0.002", "0.005", "0.01", "0.02", "0.05"]
+
+
+def test_the_empty_convergence_plot_shows_1_to_100_percent_and_then_the_data(qtbot):
+    from sacapp.panes.acquire import AcquirePanel
+
+    panel = AcquirePanel()
+    qtbot.addWidget(panel)
+    panel.show()
+    view = panel.convergence.getViewBox()
+    lo, hi = view.viewRange()[1]
+    assert lo < 0 < 2 < hi < 2.1   # log10 of 1 % and 100 %
+    labels = [label for _, label in panel.convergence.getAxis("left")._tickLevels[0]]
+    assert labels[:7] == ["1", "2", "5", "10", "20", "50", "100"]
+    panel.show_convergence(np.array([[1, 0.9], [2, 0.05], [3, 0.004]]))
+    # the data's range, not the first one (pyqtgraph re-ranges on the next event-loop turn)
+    qtbot.waitUntil(lambda: view.viewRange()[1][0] < np.log10(0.4) < np.log10(90.0)
+                    < view.viewRange()[1][1], timeout=5000)
