@@ -171,52 +171,43 @@ def grid_shifts(seed: int, trials: int, tile_px: int) -> np.ndarray:
     return chosen[rng.permutation(trials)]
 
 
-def covering_shifts(seed: int, count: int, tile_px: int, margin_px: int) -> np.ndarray:
-    """(count, 2) int grid offsets that put every pixel inside a tile's interior for some
-    offset once ``count >= k * k``, ``k = ceil(tile_px / (tile_px - 2 margin_px))``.
-
-    Each whole group of ``k * k`` offsets is the product grid ``(a + i tile_px / k,
-    b + j tile_px / k)`` (rounded; random a, b): along each axis its offsets are at most
-    ``tile_px - 2 margin_px`` apart, so none of a pixel's positions falls in the margin for all
-    of them. The ``count mod k * k`` left over come from ``grid_shifts``. (``grid_shifts`` alone
-    may cluster a few offsets: 4 for 8 trials of the permuted family left up to 1 pixel in 16
-    in the margin in every trial.)
-    """
-    inner = int(tile_px) - 2 * int(margin_px)
-    k = -(-int(tile_px) // inner)
-    groups = count // (k * k) if k > 1 else 0
-    if groups == 0:
-        return grid_shifts(seed, count, tile_px)
-    rng = np.random.default_rng([int(seed), 13])
-    steps = np.rint(np.arange(k) * tile_px / k).astype(np.int64)
-    i, j = np.divmod(np.arange(k * k), k)
-    chosen = [np.stack([(a + steps[i]) % tile_px, (b + steps[j]) % tile_px], axis=1)
-              for a, b in rng.integers(tile_px, size=(groups, 2))]
-    chosen.append(grid_shifts(seed, count - groups * k * k, tile_px).reshape(-1, 2))
-    chosen = np.concatenate(chosen).astype(np.int64)
-    return chosen[rng.permutation(count)]
-
-
 def lattice_shifts(seed: int, count: int, tile_px: int, margin_px: int) -> np.ndarray:
-    """(count, 2) int grid offsets for a few trials (or sets of trials) sharing each offset:
-    whole cosets of the lattice of pitch ``p = 2 margin_px`` (when it divides ``tile_px`` and
-    ``count`` is a multiple of ``(tile_px / p) ** 2``), else ``covering_shifts``.
+    """(count, 2) int grid offsets for a few trials (or sets of trials) sharing each offset,
+    from the lattice of pitch ``p = 2 margin_px`` when it divides ``tile_px`` (``s = tile_px /
+    p`` points along each axis), else ``grid_shifts``: as many whole cosets ``(a + p i,
+    b + p j)`` (s * s points, random a, b) as fit, then as many transversals ``(a + p i,
+    b + p sigma(i))`` (s points, sigma a random permutation), the rest from ``grid_shifts``.
 
     A pixel is in the margin for the offsets that put it within ``margin_px`` of a tile edge:
-    a window of 2 margin_px x 2 margin_px offsets (cyclically); every such window holds exactly
-    one point of each coset, so every pixel is extracted for the same number of offsets and
-    sits at the same multiset of distances from the tile edges (by the tile's symmetry):
-    no pixel is favoured, even where ``grid_shifts``' lines need more offsets than there are.
+    a window of p x p offsets (cyclically), which holds exactly one point of each coset, so
+    every pixel is extracted for the same number of offsets and sits at the same multiset of
+    distances from the tile edges (by the tile's symmetry): no pixel is favoured, even where
+    ``grid_shifts``' lines need more offsets than there are. The window's rows meet one point
+    of a transversal and its columns one, so every pixel is inside the tile for s - 1 or s - 2
+    of its points: with fewer offsets than a coset (the lab's first design, 8 trials of 16 px
+    tiles with 2 px margins: 4 sets) no pixel is left out, the counts are 2 or 3, and nothing
+    repeats at a fraction of the tile (``grid_shifts`` drew 4 offsets there that left up to 1
+    pixel in 16 in the margin every time; a 2 x 2 grid of offsets half a tile apart covers too,
+    but its counts 1, 2, 4 drew a half-tile grid on the confocal image).
     """
     p = 2 * int(margin_px)
-    if p == 0 or tile_px % p or count % (tile_px // p) ** 2:
-        return covering_shifts(seed, count, tile_px, margin_px)
+    if p == 0 or tile_px % p:
+        return grid_shifts(seed, count, tile_px)
     rng = np.random.default_rng([int(seed), 11])
     side = tile_px // p
     i, j = np.divmod(np.arange(side * side), side)
-    cosets = []
+    chosen = []
     for _ in range(count // (side * side)):
         a, b = rng.integers(p, size=2)
-        cosets.append(np.stack([(a + p * i) % tile_px, (b + p * j) % tile_px], axis=1))
-    chosen = np.concatenate(cosets).astype(np.int64)
+        chosen.append(np.stack([(a + p * i) % tile_px, (b + p * j) % tile_px], axis=1))
+    left = count % (side * side)
+    if side > 1:
+        for _ in range(left // side):
+            a, b = rng.integers(p, size=2)
+            rows = np.arange(side)
+            chosen.append(np.stack([(a + p * rows) % tile_px,
+                                    (b + p * rng.permutation(side)) % tile_px], axis=1))
+        left %= side
+    chosen.append(grid_shifts(seed, left, tile_px).reshape(-1, 2))
+    chosen = np.concatenate(chosen).astype(np.int64)
     return chosen[rng.permutation(count)]

@@ -125,19 +125,26 @@ def test_shifted_permuted_tiling_extracts_every_pixel_almost_equally_often():
 
 def test_the_labs_default_permuted_design_leaves_no_pixel_unextracted():
     """8 trials of 16 px tiles, 2 px margins (the lab's first-start design): 4 sets of two
-    complementary trials, so 4 grid offsets. As a 2 x 2 grid of offsets 8 px apart, every pixel
-    is inside its tile for 1, 2 or 4 of them (2.25 = 4 x (12/16)^2 on average); 4 offsets drawn
-    like a long design's left up to 1 pixel in 16 (seed 0) in the margin every time."""
+    complementary trials, so 4 grid offsets, a transversal of the pitch-4 lattice (one offset
+    in each row class and each column class): every pixel's margin window meets one offset's
+    row and one's column, so it is inside its tile for 2 or 3 of them (2.25 = 4 x (12/16)^2 on
+    average). The 4 offsets drawn as for a long design left up to 1 pixel in 16 in the margin
+    every time; a 2 x 2 grid half a tile apart gave counts 1, 2, 4 and a half-tile grid on the
+    confocal image."""
     seq = generate("permuted", shape_rc=(256, 256), tile_px=16, margin_px=2, trials=8, seed=0)
     m = metrics(seq)
     assert np.all(m.tile_counts == 4)
-    assert set(np.unique(m.pixel_counts)) == {1, 2, 4}
+    assert set(np.unique(m.pixel_counts)) == {2, 3}
     assert m.pixel_counts.mean() == pytest.approx(4 * (12 / 16) ** 2, rel=0.01)
     offsets = np.unique(seq.offsets_rc, axis=0)
-    assert len(offsets) == 4 and {tuple(np.ptp(offsets, axis=0))} == {(8, 8)}
-    # fewer sets than the 4 a covering needs (6 trials: 3 offsets) cannot reach every pixel
-    assert metrics(generate("permuted", shape_rc=(256, 256), tile_px=16, margin_px=2,
-                            trials=6, seed=0)).pixel_counts.min() == 0
+    for axis in (0, 1):
+        values = np.sort(offsets[:, axis])
+        assert (values - values[0]).tolist() == [0, 4, 8, 12]
+    # 16 trials: two transversals, 4-6 times; 6 trials (3 offsets) cannot reach every pixel
+    kw = dict(shape_rc=(256, 256), tile_px=16, margin_px=2, seed=0)
+    counts = metrics(generate("permuted", trials=16, **kw)).pixel_counts
+    assert counts.min() == 4 and counts.max() == 6
+    assert metrics(generate("permuted", trials=6, **kw)).pixel_counts.min() == 0
 
 
 def test_shifted_grid_extracts_every_pixel_and_keeps_tile_counts():
