@@ -219,7 +219,8 @@ def _permuted(b: Build):
     seq = dict(tile_row=matrix.__getitem__, fill=float(matrix.mean()))
     if set_trials:
         # one grid offset per set of trials that lights every tile equally often
-        # (``permuted_design(set_trials=)``), the sets' offsets whole lattice cosets if they can be
+        # (``permuted_design(set_trials=)``); the sets' offsets are lattice cosets, then
+        # transversals, so that few sets still reach every pixel (``lattice_shifts``)
         sets = n // set_trials
         seq["offsets_rc"] = lattice_shifts(b.seed, sets, b.grid.tile_px, b.margin_px)[np.arange(n) % sets]
     return n, seq
