@@ -183,13 +183,27 @@ def test_progress_names_the_floodlit_step_and_the_trials(acquired):
     assert progress.text() == "done: floodlit done, trial 8 of 8 (9 of 9 steps)"
 
 
-def test_convergence_has_one_point_per_trial_and_falls(acquired):
+def test_convergence_has_one_point_per_trial(acquired):
     model, acq = acquired
     points = acq.convergence_points()
     np.testing.assert_array_equal(points[:, 0], np.arange(1, 9))
-    # Once every pixel has been extracted (permuted, fill 1/2: after two trials) each trial
-    # moves the mean by ~1/n1 of its spread: the change falls.
-    assert points[-1, 1] < points[2, 1]
+    # The first trial makes the estimate (change 1); later ones move it by a few % (each
+    # pixel's mean of 1-3 extractions here: 8 trials in 4 grid offsets, 2.25 on average).
+    assert points[0, 1] == 1.0 and np.all(points[1:, 1] < 0.1)
+
+
+def test_convergence_falls_as_the_extractions_per_pixel_grow(demo_rig, tmp_path):
+    # 16 trials in 8 grid offsets: by trial 8 a pixel has 2.25 extractions on average, by trial
+    # 16 4.5 (one per offset that leaves it inside its tile). A running mean moves by ~1/n1 of
+    # its spread per extraction (tests/lab/test_convergence.py): the change about halves.
+    model = LabModel()
+    model.set_bench(demo_rig, "demo", "soldier")
+    model.set_settings(PatternSettings(family="permuted", trials=16, tile_px=16, margin_px=2))
+    acq = model.start_acquisition(tmp_path / "s", fsync=False)
+    assert acq.wait(60).state == "done"
+    points = acq.convergence_points()
+    np.testing.assert_array_equal(points[:, 0], np.arange(1, 17))
+    assert points[-1, 1] < 0.7 * points[7, 1], points[:, 1]   # measured 0.025 / 0.046
 
 
 def test_model_api_for_the_gui(acquired, demo_rig):
