@@ -9,17 +9,12 @@ import numpy as np
 
 from engine.errors import SacError
 from engine.storage.atomic import write_bytes
+# Reading goes through the guarded reader (header size checked before decoding, files cut
+# short refused): the one door for images from outside.
+from engine.storage.images import read_image
 
 
-def read_image(path: Path, *, what: str = "image") -> np.ndarray:
-    """Read an image file unchanged (bit depth kept); a missing or corrupt file is a SacError."""
-    path = Path(path)
-    if not path.is_file():
-        raise SacError(f"{what} file not found: {path}")
-    image = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-    if image is None:
-        raise SacError(f"{what} file {path} could not be decoded (corrupt or unsupported format)")
-    return image
+__all__ = ["read_image", "to_display_u8", "write_png", "write_preview_png"]
 
 
 def _atomic_write(path: Path, encoded: np.ndarray) -> None:

@@ -26,6 +26,7 @@ import numpy as np
 
 from engine.errors import SacError
 from engine.storage.atomic import write_bytes
+from engine.storage.limits import check_memory
 
 IMAGEJ_DTYPES = ("uint8", "uint16", "float32")
 
@@ -108,7 +109,14 @@ def read_tiff(path: Path, *, what: str = "TIFF") -> np.ndarray:
     import tifffile
 
     try:
-        return tifffile.imread(str(path))
+        with tifffile.TiffFile(str(path)) as tif:
+            series = tif.series[0]
+            # the header's size against the free memory before the pages are read
+            check_memory(2 * int(np.prod(series.shape)) * series.dtype.itemsize,
+                         what=f"reading {what} file {path}")
+            return series.asarray()
+    except SacError:
+        raise
     except FileNotFoundError:
         raise SacError(f"{what} file not found: {path}") from None
     except Exception as exc:  # tifffile raises many kinds for damaged files

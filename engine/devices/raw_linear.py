@@ -18,6 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from engine.errors import SacError
+from engine.storage.images import open_raw
 
 RAW_SUFFIXES = frozenset({
     ".3fr", ".arw", ".cr2", ".cr3", ".crw", ".dcr", ".dng", ".erf", ".iiq", ".kdc", ".mef",
@@ -61,18 +62,12 @@ def decode_raw_linear_with_levels(path, *, mode: str = "green",
     SacError when the file is missing, unreadable, not a flat Bayer mosaic, or its data exceed
     its white level.
     """
-    import rawpy  # deferred: only RAW users pay for LibRaw
-
     if mode not in MODES:
         raise SacError(f"mode={mode!r} must be one of {', '.join(MODES)}")
     path = Path(path)
     if not path.is_file():
         raise SacError(f"RAW file {path} does not exist")
-    try:
-        raw = rawpy.imread(str(path))
-    except (rawpy.LibRawError, OSError, ValueError) as exc:
-        raise SacError(f"RAW file {path.name} could not be read by LibRaw: {exc}") from exc
-    with raw:
+    with open_raw(path) as raw:
         mosaic, colours, desc = _flat_mosaic(raw, path.name)
         white = float(raw.white_level)
         black = np.asarray(raw.black_level_per_channel, np.float32)

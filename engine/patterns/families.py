@@ -19,10 +19,10 @@ from functools import partial
 from pathlib import Path
 from typing import Callable
 
-import cv2
 import numpy as np
 
 from engine.errors import SacError
+from engine.storage.images import read_image, read_npy
 from engine.storage.limits import check_memory, check_number
 from engine.patterns import designs, freeform
 from engine.patterns.grid import TileGrid, check_positive_int, lattice_shifts
@@ -141,9 +141,7 @@ def load_matte(mask=None, mask_path=None, *, shape_rc) -> np.ndarray:
         path = Path(mask_path)
         if not path.is_file():
             raise SacError(f"mask_path {str(path)!r} does not exist")
-        mask = np.load(path) if path.suffix == ".npy" else cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-        if mask is None:
-            raise SacError(f"mask_path {str(path)!r} is not a readable image")
+        mask = read_npy(path, what="mask") if path.suffix == ".npy" else read_image(path, what="mask")
         if mask.ndim == 3:
             mask = mask[..., :3].mean(axis=2).astype(mask.dtype)
     mask = np.asarray(mask)

@@ -24,12 +24,11 @@ from engine.errors import SacError
 from engine.storage.atomic import write_bytes
 from engine.tiffio import encode_tiff
 from engine.storage.json_reader import read_bytes
-from engine.storage.limits import MAX_IMAGE_PX
+# A stored frame of the largest image sac accepts (3 channels of float32), with room to spare.
+from engine.storage.images import MAX_IMAGE_FILE_BYTES as MAX_FRAME_FILE_BYTES, decode_image
 
 STORED_DTYPES = ("uint8", "uint16", "float32")
 IMAGE_SUFFIXES = (".tiff", ".tif", ".png")
-# A stored frame of the largest image sac accepts (3 channels of float32), with room to spare.
-MAX_FRAME_FILE_BYTES = MAX_IMAGE_PX * 12 + 2**20
 
 
 def as_stack(image: np.ndarray, fmt: FrameFormat, *, what: str) -> np.ndarray:
@@ -145,13 +144,7 @@ def decode_file(path: Path, data: bytes, *, raw_mode: str = "green") -> np.ndarr
         from engine.devices.raw_linear import decode_raw_linear
 
         return decode_raw_linear(path, mode=raw_mode)
-    try:
-        image = cv2.imdecode(np.frombuffer(data, np.uint8), cv2.IMREAD_UNCHANGED)
-    except (cv2.error, MemoryError):  # e.g. a header claiming 200000 x 200000 pixels
-        image = None
-    if image is None:
-        raise SacError(f"frame file {path.name} could not be decoded (expected TIFF or PNG)")
-    return image
+    return decode_image(data, label=f"frame file {path.name}")
 
 
 def read_stack(paths: list[Path], fmt: FrameFormat, *, checks=None, raw_mode: str = "green",

@@ -100,7 +100,7 @@ def test_plan_folder_frames_that_lie_block_or_point_outside_are_refused(tmp_path
     target = folder / "frames" / "000002_trial_0001.tiff"
 
     target.write_bytes(_tiff_header(200000, 200000))  # OpenCV raised cv2.error here
-    with pytest.raises(SacError, match="000002_trial_0001.tiff could not be decoded"):
+    with pytest.raises(SacError, match="000002_trial_0001.tiff: the size its header claims, 200000x200000 px"):
         read_all(folder)
 
     target.unlink()
