@@ -1,10 +1,10 @@
 """The images live mode shows, straight from a window's rectified sums, in float32.
 
-The estimators are the accumulator's (``engine.recon.accumulator``, design note estimators 1
-and 2) with the floodlit synthesised from the window's own trials (``Sa / (N f)``, so it moves
-with the scene) and the coaxial share ``s = 1/M`` (live mode has no probe trial); they are
-computed here in float32 on exactly what is shown, which makes an image several times cheaper
-than through ``ConfocalAccumulator`` (tests/live check that both agree).
+The estimators are ``engine.recon.estimators`` (design note estimators 1 and 2, the ones the
+accumulator uses) with the floodlit synthesised from the window's own trials (``Sa / (N f)``,
+so it moves with the scene) and the coaxial share ``s = 1/M`` (live mode has no probe trial);
+they run in float32 on exactly what is shown, which makes an image several times cheaper than
+through ``ConfocalAccumulator`` (tests/live check that both agree).
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from engine.errors import SacError
+from engine.recon import estimators
 from engine.recon.estimate import Estimate
 
 ESTIMATORS = ("differential", "normalized")
@@ -58,7 +59,7 @@ def sa_views_needed(live, *, estimator: str, sap: bool):
     SAP, else only the coaxial views (the differential estimator's coaxial correction)."""
     if estimator == "normalized" or sap:
         return None
-    return set(np.flatnonzero(live._acc.coaxial).tolist())
+    return set(np.flatnonzero(live.coaxial).tolist())
 
 
 def images_from_rectified(r: dict, live, *, estimator: str = "differential",
@@ -67,27 +68,19 @@ def images_from_rectified(r: dict, live, *, estimator: str = "differential",
     counts copied): the part that reads no live state, so it may run beside new trials."""
     if estimator not in ESTIMATORS:
         raise SacError(f"live estimator {estimator!r} must be one of {', '.join(ESTIMATORS)}")
-    acc = live._acc
-    n1, n0, N = r["n1"], r["n0"], r["N"]
-    f = acc.fill_fraction if acc._fill is not None else r["lit_sum"] / N
+    sums = live.estimator_sums(r)
     ok = r["valid"] & ~r["saturated"]
-    E1 = r["E1"]
-    F = r["Sa"] * np.float32(1.0 / (N * f))   # 0 in views whose Sa was not asked for
-    s = np.where(acc.coaxial, np.float32(1.0 / acc.projector_count), np.float32(0))[:, None, None]
+    F = estimators.synthesized_floodlit(sums)   # 0 in views whose Sa was not asked for
+    s = estimators.nominal_share(sums, dtype=np.float32)
     if estimator == "differential":
-        image = E1 - r["E0"]
-        if acc.coaxial.any():
-            image = (image - s * F) / (1 - s)
-        valid = ok & (n1 > 0) & (n0 > 0)
+        image = estimators.differential(sums, floodlit=F, share=s)
     else:
-        if acc._fill is None:   # the lit fraction realised at each pixel, as the accumulator's
-            f = np.where(n1 > 0, r["fx_sum"] / np.maximum(n1, 1), f).astype(np.float32)
-        image = (E1 - (s + np.float32(f) * (1 - s)) * F) / (1 - s)
-        valid = ok & (n1 > 0)
+        image = estimators.normalized(sums, F, share=s, dtype=np.float32)
+    valid = estimators.valid_pixels(sums, estimator, seen=ok)
     image = np.where(valid, image, np.float32(0)).astype(np.float32, copy=False)
     views = Estimate(image, valid, r["saturated"])
     camera = live.plan.calibration.central_camera() if camera is None else camera
     one = Estimate(image[camera], valid[camera], r["saturated"][camera])
     combined = _mean_over_views(image, valid)
     combined = Estimate(combined.image, combined.valid, r["saturated"].any(axis=0))
-    return LiveImages(one, combined, _mean_over_views(F, ok) if sap else None, views, N)
+    return LiveImages(one, combined, _mean_over_views(F, ok) if sap else None, views, sums.trials)

@@ -29,7 +29,8 @@ import numpy as np
 from engine.errors import SacError
 from engine.live.camera_space import (CameraSpacePlan, bin_frames, count_weights, rectify_sums,
                                       saturated_tiles)
-from engine.recon.accumulator import ConfocalAccumulator, others_lit_fraction
+from engine.recon.accumulator import ConfocalAccumulator
+from engine.recon.estimators import ConfocalSums, others_lit_fraction
 from engine.recon.rectify import Linearize
 
 #: The pattern sums live in memory: a bound against plans too large for live mode.
@@ -95,6 +96,7 @@ class LiveAccumulator:
         self._ring_ours = np.zeros(self.window or 0, bool)   # ring buffers we may reuse
         self._diff: np.ndarray | None = None
         self._weights: dict | None = None   # count_weights of the current counts
+        self._fill = None if fill_fraction is None else float(fill_fraction)
         self._acc = ConfocalAccumulator.for_calibration(plan.calibration, camera_valid=plan.ref_valid,
                                                         fill_fraction=fill_fraction,
                                                         own_area_px=plan.own_area_px)
@@ -263,6 +265,22 @@ class LiveAccumulator:
             r["Sa"] *= gain
             r["Sa"] += offset * np.float32(self._count)
         return {**r, **counts, "N": self._count, "lit_sum": self._lit_sum, "fx_sum": self.fx_sum()}
+
+    @property
+    def coaxial(self) -> np.ndarray:
+        """(V,) bool: the views that share a centre with a projector."""
+        return self._acc.coaxial
+
+    def estimator_sums(self, r: dict) -> ConfocalSums:
+        """The estimators' record of a rectified window ``r`` (:meth:`rectified`), float32."""
+        return ConfocalSums(r["E1"], r["E0"], r["n1"], r["n0"], r["N"], r["lit_sum"], r["fx_sum"],
+                            self._acc.coaxial, self._acc.projector_count, self.fill_fraction,
+                            r["Sa"])
+
+    @property
+    def fill_fraction(self) -> float | None:
+        """The lit fraction given to the estimators, or None (measured from the trials)."""
+        return self._fill
 
     def fx_sum(self) -> np.ndarray:
         """(rows, cols) float64 ``sum_t m_t f_t`` over the trials in the sums (the realised

@@ -13,13 +13,13 @@ floodlit view F and, optionally, a coaxial probe (only the coaxial projector lit
 not depend on the number of trials. Every estimator can be asked for at any moment.
 
 ``f`` is the *lit* fraction of the patterns (mean of L_t), measured from the masks unless given.
-The normalised estimator uses the fraction realised at each pixel instead: the mean lit
-fraction of the trials in which that pixel was extracted, ``f(x) = sum m_t f_t / n1`` (one more
-(rows, cols) sum), so a design whose trials light a little more or less than nominal (random
-tiles: 0.5025 for 0.5) leaves no off-plane bias. ``f_t`` leaves out the pixel's own tile
-(``own_area_px``), which is lit whenever the pixel is extracted while the off-plane light comes
-from the rest: for an S-matrix (Hadamard) design that is exactly 1/2 instead of (N+1)/(2N),
-the overlap of its columns (the bias -F/(2N) otherwise).
+The accumulator also keeps ``sum_t m_t f_t`` (one more (rows, cols) sum) for the lit fraction
+realised at each pixel, ``f_t`` leaving out the pixel's own tile (``own_area_px``): a design
+whose trials light a little more or less than nominal (random tiles: 0.5025 for 0.5) leaves no
+off-plane bias, nor does the exact column overlap of an S-matrix (Hadamard) design.
+
+The formulas are ``engine.recon.estimators``'; :meth:`ConfocalAccumulator.sums` hands them the
+record of the sums.
 """
 
 from __future__ import annotations
@@ -32,17 +32,12 @@ import numpy as np
 
 from engine.calib.structure import Calibration
 from engine.errors import SacError
+from engine.recon import estimators
 from engine.recon.coaxial_blur import blurred, coaxial_parts, fit_view_blur_px
 from engine.recon.estimate import Estimate, make_estimate
+from engine.recon.estimators import ConfocalSums, others_lit_fraction
 
 _FLOODLIT_SOURCES = ("auto", "measured", "synthesized")
-
-
-def others_lit_fraction(lit_count: float, size: int, own_area_px: float) -> float:
-    """The lit fraction ``f_t`` of a trial as an extracted pixel's off-plane light sees it: the
-    trial's lit pixels less the pixel's own tile (``own_area_px``, lit whenever the pixel is
-    extracted), over the grid less that tile."""
-    return max(float(lit_count) - own_area_px, 0.0) / (size - own_area_px)
 
 
 def _as_mask(mask, shape_rc, what: str) -> np.ndarray:
@@ -353,7 +348,7 @@ class ConfocalAccumulator:
         """(rows, cols) float64: the mean lit fraction of the trials in which each pixel was
         extracted (``fill_fraction`` where it never was)."""
         self._require_trials("the realised fill")
-        return np.where(self._n1 > 0, self._fx_sum / np.maximum(self._n1, 1), self.fill_fraction)
+        return estimators.realised_fill(self.sums(all_trials=False))
 
     def _require_trials(self, what: str) -> None:
         if self._trials == 0:
@@ -388,6 +383,14 @@ class ConfocalAccumulator:
         self._require_trials("the dark mean E0")
         return self._S0 / np.maximum(self._n0, 1)
 
+    def sums(self, *, all_trials: bool = True) -> ConfocalSums:
+        """The estimators' record of the sums so far (float64 means; ``Sa`` unless
+        ``all_trials`` is False)."""
+        return ConfocalSums(self.extracted_mean(), self.dark_mean(), self._n1, self._n0,
+                            self._trials, self._lit_sum, self._fx_sum, self.coaxial,
+                            self.projector_count, self._fill,
+                            self.all_trials_sum() if all_trials else None)
+
     def measured_floodlit(self) -> Estimate:
         """The floodlit trial F as measured."""
         if not self.has_floodlit:
@@ -398,7 +401,7 @@ class ConfocalAccumulator:
     def synthesized_floodlit(self) -> Estimate:
         """F estimated from the trials alone: Sa / (N f)."""
         self._require_trials("the synthesized floodlit")
-        image = self.all_trials_sum() / (self._trials * self.fill_fraction)
+        image = estimators.synthesized_floodlit(self.sums())
         return make_estimate(image, self.camera_valid.copy(), self._sat_trials)
 
     def floodlit(self, source: str = "auto") -> Estimate:
@@ -467,14 +470,14 @@ class ConfocalAccumulator:
         off-plane 0. F is measured or synthesized per ``floodlit``; f is the lit fraction
         realised at each pixel (``realised_fill``) unless the accumulator was given one.
         """
-        E1 = self.extracted_mean()
+        sums = self.sums(all_trials=False)
         F = self.floodlit(floodlit)
-        f = self.realised_fill() if self._fill is None else self._fill
         s, s_valid = self.coaxial_share(floodlit=floodlit)
         kappa, _ = self.coaxial_parts()
-        image = (E1 - (s * kappa + f * (1.0 - s)) * F.image) / (1.0 - s)
-        return make_estimate(image, self.extracted_valid() & F.valid & s_valid,
-                             self._sat_trials | F.saturated | self._sat_probe)
+        image = estimators.normalized(sums, F.image, share=s, kappa=kappa)
+        valid = estimators.valid_pixels(sums, "normalized", seen=self.camera_valid,
+                                        floodlit_ok=F.valid & s_valid)
+        return make_estimate(image, valid, self._sat_trials | F.saturated | self._sat_probe)
 
     def differential(self, *, floodlit: str = "auto") -> Estimate:
         """Differential estimator (estimator 2): ``D = E1 - E0``; coaxial
@@ -483,15 +486,17 @@ class ConfocalAccumulator:
 
         Non-coaxial views need no floodlit trial. On-plane W, off-plane 0.
         """
-        D = self.extracted_mean() - self.dark_mean()
-        valid = self.extracted_valid() & self.dark_valid()
+        sums = self.sums(all_trials=False)
         saturated = self._sat_trials.copy()
+        F = s = kappa = beta = None
+        floodlit_ok = True
         if self.coaxial.any():
-            F = self.floodlit(floodlit)
+            flood = self.floodlit(floodlit)
             s, s_valid = self.coaxial_share(floodlit=floodlit)
-            coax = self.coaxial[:, None, None]
             kappa, beta = self.coaxial_parts()
-            D = np.where(coax, (D - s * (kappa - beta) * F.image) / (1.0 - s), D)
-            valid &= ~coax | (F.valid & s_valid)
-            saturated |= coax & (F.saturated | self._sat_probe)
-        return make_estimate(D, valid, saturated)
+            F, floodlit_ok = flood.image, flood.valid & s_valid
+            saturated |= self.coaxial[:, None, None] & (flood.saturated | self._sat_probe)
+        image = estimators.differential(sums, floodlit=F, share=s, kappa=kappa, beta=beta)
+        valid = estimators.valid_pixels(sums, "differential", seen=self.camera_valid,
+                                        floodlit_ok=floodlit_ok)
+        return make_estimate(image, valid, saturated)

@@ -1,0 +1,142 @@
+"""The design note's coded-aperture estimators, written once, as functions over a sums record.
+
+``../shared/design/confocal-math.md`` is the specification. Whoever accumulates the trials
+(``engine.recon.accumulator`` in reference space, ``engine.live`` in camera space over a
+sliding window) hands over a :class:`ConfocalSums` and calls the functions here; nothing else
+in the engine writes an estimator's formula. Each function computes in the dtype of the
+record's means (float64 offline, float32 live), with the fill and the shares cast to
+``dtype`` so that nothing is promoted behind the caller's back.
+
+The lit fraction ``f`` of the normalised estimator is, unless given, the one *realised* at
+each pixel: ``f(x) = sum_t m_t(x) f_t / n1(x)`` with ``f_t`` the trial's lit fraction outside
+the pixel's own tile (:func:`others_lit_fraction`; the tile is lit whenever the pixel is
+extracted, the off-plane light comes from the rest).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+ESTIMATORS = ("normalized", "differential")
+
+
+def others_lit_fraction(lit_count: float, size: int, own_area_px: float) -> float:
+    """The lit fraction ``f_t`` of a trial as an extracted pixel's off-plane light sees it: the
+    trial's lit pixels less the pixel's own tile (``own_area_px``, lit whenever the pixel is
+    extracted), over the grid less that tile."""
+    return max(float(lit_count) - own_area_px, 0.0) / (size - own_area_px)
+
+
+@dataclass(frozen=True)
+class ConfocalSums:
+    """The per-pixel sums of the note, as the estimators read them.
+
+    Attributes
+    ----------
+    E1, E0 : (V, rows, cols) extracted and dark means (``S1 / n1``, ``S0 / n0``; 0 where the
+        count is 0), float64 or float32: the estimators compute in this dtype.
+    n1, n0 : (rows, cols) int, trials in which each reference pixel was extracted, dark.
+    trials : N.
+    lit_sum : sum over the trials of their lit fraction (``mean_fill = lit_sum / N``).
+    fx_sum : (rows, cols) float64, ``sum_t m_t f_t`` (``f_t`` from :func:`others_lit_fraction`).
+    coaxial : (V,) bool, the views that share a centre with a projector.
+    projector_count : M.
+    fill_fraction : the lit fraction given by the caller, or None (measured from the trials).
+    Sa : optional (V, rows, cols) all-trials sum (for the synthesised floodlit).
+    """
+
+    E1: np.ndarray
+    E0: np.ndarray
+    n1: np.ndarray
+    n0: np.ndarray
+    trials: int
+    lit_sum: float
+    fx_sum: np.ndarray
+    coaxial: np.ndarray
+    projector_count: int
+    fill_fraction: float | None = None
+    Sa: np.ndarray | None = None
+
+
+def mean_fill(sums: ConfocalSums) -> float:
+    """f: the given lit fraction, else the mean lit fraction of the trials."""
+    if sums.fill_fraction is not None:
+        return float(sums.fill_fraction)
+    return sums.lit_sum / sums.trials
+
+
+def realised_fill(sums: ConfocalSums, *, dtype=np.float64) -> np.ndarray:
+    """(rows, cols): the mean ``f_t`` of the trials in which each pixel was extracted
+    (``mean_fill`` where it never was), computed in float64 and returned as ``dtype``."""
+    f = np.where(sums.n1 > 0, sums.fx_sum / np.maximum(sums.n1, 1), mean_fill(sums))
+    return f.astype(dtype, copy=False)
+
+
+def estimator_fill(sums: ConfocalSums, *, dtype=np.float64):
+    """The ``f`` the normalised estimator subtracts: the given fill (a ``dtype`` scalar), else
+    the fill realised at each pixel (:func:`realised_fill`)."""
+    if sums.fill_fraction is not None:
+        return np.dtype(dtype).type(sums.fill_fraction)
+    return realised_fill(sums, dtype=dtype)
+
+
+def synthesized_floodlit(sums: ConfocalSums) -> np.ndarray:
+    """Estimator 3: ``F = Sa / (N f)``, (V, rows, cols) in ``Sa``'s dtype."""
+    return sums.Sa / (sums.trials * mean_fill(sums))
+
+
+def nominal_share(sums: ConfocalSums, *, dtype=np.float64) -> np.ndarray:
+    """(V, 1, 1): the coaxial share ``s = 1/M`` of the coaxial views, 0 for the others."""
+    s = np.where(sums.coaxial, 1.0 / sums.projector_count, 0.0).astype(dtype)
+    return s[:, None, None]
+
+
+def normalized(sums: ConfocalSums, floodlit: np.ndarray, *, share: np.ndarray,
+               kappa: np.ndarray | None = None, dtype=np.float64) -> np.ndarray:
+    """Estimator 1, normalised coded aperture: ``C = (E1 - (s kappa + f (1 - s)) F) / (1 - s)``.
+
+    Non-coaxial views (``s = 0``) give ``E1 - f F``. On the plane ``(1 - f) W``, off it 0.
+
+    floodlit : (V, rows, cols) F (measured or :func:`synthesized_floodlit`).
+    share : s, (V, rows, cols) or (V, 1, 1) (:func:`nominal_share`, or measured per pixel).
+    kappa : optional (V, rows, cols), the part of ``s W`` an extracted pixel receives
+        (``engine.recon.coaxial_blur``); None means all of it (1).
+    dtype : of the fill (float64 offline, float32 live).
+    """
+    f = estimator_fill(sums, dtype=dtype)
+    own = share if kappa is None else share * kappa
+    return (sums.E1 - (own + f * (1 - share)) * floodlit) / (1 - share)
+
+
+def differential(sums: ConfocalSums, *, floodlit: np.ndarray | None = None,
+                 share: np.ndarray | None = None, kappa: np.ndarray | None = None,
+                 beta: np.ndarray | None = None) -> np.ndarray:
+    """Estimator 2, differential: ``D = E1 - E0``; coaxial views ``(D - s (kappa - beta) F) /
+    (1 - s)`` (``(D - s F) / (1 - s)`` without ``kappa``, ``beta``: the parts of ``s W`` an
+    extracted and a dark pixel receive). On the plane W, off it 0.
+
+    floodlit and share (as in :func:`normalized`) are needed only when a view is coaxial;
+    only the coaxial views of ``floodlit`` are read.
+    """
+    D = sums.E1 - sums.E0
+    for k in np.flatnonzero(sums.coaxial):
+        coaxial_part = share[k] if kappa is None else share[k] * (kappa[k] - beta[k])
+        D[k] = (D[k] - coaxial_part * floodlit[k]) / (1 - share[k])
+    return D
+
+
+def valid_pixels(sums: ConfocalSums, estimator: str, *, seen: np.ndarray,
+                 floodlit_ok: np.ndarray | bool = True) -> np.ndarray:
+    """(V, rows, cols) bool: where ``estimator`` means something. ``seen``: the camera sees the
+    pixel (and nothing there saturated); ``floodlit_ok``: F and the share are good there
+    (every view for the normalised estimator, the coaxial views for the differential one).
+    Both need the pixel extracted at least once, the differential also dark once."""
+    valid = seen & (sums.n1 > 0)
+    if estimator == "normalized":
+        return valid & floodlit_ok
+    valid = valid & (sums.n0 > 0)
+    if sums.coaxial.any():
+        valid &= ~sums.coaxial[:, None, None] | floodlit_ok
+    return valid
