@@ -24,6 +24,7 @@ from engine.lab.measure import readout, scale_bar_mm
 pg.setConfigOptions(imageAxisOrder="row-major", antialias=False)
 
 CLIP_LOW_RGB, CLIP_HIGH_RGB = (40, 90, 255), (255, 40, 40)
+GREY = pg.ColorMap(pos=[0.0, 1.0], color=[(0, 0, 0), (255, 255, 255)])
 
 
 def grey_lut(*, mark_clipped: bool) -> np.ndarray:
@@ -40,12 +41,15 @@ class ImagePane(QWidget):
     ----------
     name : object name (settings keys, tests).
     title : shown above the image.
-    colormap : a pyqtgraph colour map name (e.g. "viridis") for a colour bar; None: grey.
-    units : the colour bar's label (e.g. "depth (mm)").
+    colormap : a pyqtgraph colour map name (e.g. "viridis"); None: grey.
+    units : the colour bar's label (e.g. "depth (mm)"); given, the pane has a colour bar
+        (grey or ``colormap``).
+    invalid : what a NaN pixel means (e.g. "no depth"): NaN is then drawn transparent, over
+        the view's black, and the colour bar says "black: <invalid>"; None: NaN drawn as 0.
 
     Attributes
     ----------
-    image : the array drawn (NaN drawn as 0), or None.
+    image : the array drawn (NaN drawn as 0, or kept where ``invalid`` is given), or None.
     data : the array as given (NaN kept): what the readout and measurements use.
     px_mm : mm per image pixel on the reference plane (readout in mm, scale bar), or None.
     locked : levels kept for new images.
@@ -55,7 +59,7 @@ class ImagePane(QWidget):
     image_shown = Signal()
 
     def __init__(self, name: str, title: str = "", *, colormap: str | None = None,
-                 units: str = "", parent=None):
+                 units: str = "", invalid: str | None = None, parent=None):
         super().__init__(parent)
         self.setObjectName(name)
         self.image: np.ndarray | None = None
@@ -97,10 +101,14 @@ class ImagePane(QWidget):
         self.imageItem.hide()
         self.view_box.addItem(self.imageItem)
         self.colormap = pg.colormap.get(colormap) if colormap else None
+        self.invalid = invalid
         self.color_bar = None
-        if self.colormap is not None:
-            self.color_bar = pg.ColorBarItem(values=(0, 1), colorMap=self.colormap,
-                                             label=units, interactive=False, width=12)
+        if units:
+            # Black is not a colour of the map (viridis starts dark purple), so "no value"
+            # drawn black cannot be read as a value.
+            label = units if invalid is None else f"{units}; black: {invalid}"
+            self.color_bar = pg.ColorBarItem(values=(0, 1), colorMap=self.colormap or GREY,
+                                             label=label, interactive=False, width=12)
             self.graphics.addItem(self.color_bar)
         self._apply_lut()
         self.readout = QLabel(" ")
@@ -170,8 +178,10 @@ class ImagePane(QWidget):
         self.step = step
         self.data = levels_from = image = np.asarray(image)
         if image.dtype.kind == "f" and not np.isfinite(image).all():
-            # NaN marks invalid pixels; drawn as 0, left out of the levels.
-            image = np.nan_to_num(image, nan=0.0, posinf=0.0, neginf=0.0)
+            # NaN marks invalid pixels, left out of the levels: drawn transparent (pyqtgraph's
+            # NaN) where the pane says what they mean, else as 0.
+            image = (np.where(np.isinf(image), np.nan, image) if self.invalid is not None
+                     else np.nan_to_num(image, nan=0.0, posinf=0.0, neginf=0.0))
         if not self.locked or self._levels is None:
             self._levels = auto_levels(levels_from)
         self.image = image

@@ -19,9 +19,13 @@ class SweepTab(QWidget):
         self.depth.setToolTip("Cross-section shown: the swept focal plane")
         self.depth_label = QLabel("no sweep open")
         self.depth_label.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Fixed)
-        self.section = make_view("sweep-section", "Cross-section (confocal / floodlit)")
-        self.depth_map = make_view("sweep-depth", "Depth map", colormap="viridis",
-                                   units="depth (mm)")
+        # Both panes have a colour bar, so their views are the same size and the linked zoom
+        # shows the same part of both (with the bar on one side only, the narrower depth map
+        # lost about 20 % of its width to the wider cross-section's range).
+        self.section = make_view("sweep-section", "Cross-section (confocal / floodlit)",
+                                 units="confocal / floodlit")
+        self.depth_map = make_view("sweep-depth", "Depth map (black: no depth)",
+                                   colormap="viridis", units="depth (mm)", invalid="no depth")
         bar = QHBoxLayout()
         bar.addWidget(self.open_button)
         bar.addWidget(self.depth, 2)

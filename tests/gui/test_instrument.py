@@ -152,6 +152,20 @@ def test_sweep_tab_browses_cross_sections_and_the_depth_map(make_window, qtbot, 
     lo, hi = tab.depth_map.levels()
     assert 0 <= lo < 0.2 and 9.8 < hi <= 10  # mm, NaN left out
     assert tab.depth_map.color_bar.levels() == (lo, hi)
+    # "No depth" is not drawn as a depth: NaN stays transparent over the view's black (0 mm
+    # would be drawn in the map's colour of 0 mm) and the bar says what black means.
+    qtbot.waitUntil(lambda: tab.depth_map.imageItem.qimage is not None, timeout=5000)
+    drawn = tab.depth_map.imageItem.qimage
+    assert drawn.pixelColor(0, 0).alpha() == 0 and drawn.pixelColor(1, 0).alpha() == 255
+    assert "black: no depth" in tab.depth_map.color_bar.getAxis("left").labelText
+    # The linked zoom shows the whole map in both panes (a colour bar on one side only gave
+    # the depth map a narrower view, whose linked range hid ~17 % of the map's columns).
+    qtbot.waitUntil(lambda: tab.depth_map.view_box.width() > 50, timeout=5000)
+    for pane in (tab.section, tab.depth_map):
+        pane.view_box.autoRange(padding=0)
+        (x0, x1), (y0, y1) = pane.view_box.viewRange()
+        assert x0 <= 0.01 and x1 >= 48 - 0.01 and y0 <= 0.01 and y1 >= 32 - 0.01, \
+            (pane.objectName(), pane.view_box.viewRange())
     window.open_sweep(tmp_path / "missing")
     qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=10000)
     assert window.messages[-1][0] == "error" and "not a sweep folder" in window.messages[-1][1]
