@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-SOURCES = ("engine", "sacapp", "resources", "setup.py", "pyproject.toml", "README.md")
+SOURCES = ("engine", "sacapp", "resources", "docs", "setup.py", "pyproject.toml", "README.md")
 
 
 @pytest.fixture(scope="module")
@@ -38,6 +38,8 @@ def test_wheel_lists_every_shipped_resource(wheel):
     for f in shipped:
         assert f"engine/shipped/{f.parent.name}/{f.name}" in names, f"{f} is not in the wheel"
     assert not any(n.startswith(("tests/", "resources/")) for n in names)
+    for page in sorted((ROOT / "docs").glob("*.md")):  # what the GUI's Help shows
+        assert f"sacapp/docs/{page.name}" in names, f"{page} is not in the wheel"
 
 
 def test_unpacked_wheel_finds_its_resources_from_another_folder(wheel, tmp_path):
@@ -60,6 +62,43 @@ def test_unpacked_wheel_finds_its_resources_from_another_folder(wheel, tmp_path)
     where = subprocess.run([sys.executable, "-c", "import engine.resources as r; print(r.resources_dir())"],
                            cwd=cwd, env=env, capture_output=True, text=True)
     assert Path(where.stdout.strip()) == site / "engine" / "shipped"
+
+
+HELP_CHECK = """
+import sys
+from PySide6.QtWidgets import QApplication, QMainWindow
+from sacapp import help
+
+app = QApplication([])
+window = QMainWindow()
+window.error = lambda text: sys.exit(text)
+help.add_help_menu(window, {})
+for action in window.help_menu.actions()[:len(help.TOPICS)]:
+    action.trigger()
+    print(window.help_browser.page, window.help_browser.browser.toPlainText().splitlines()[0])
+"""
+
+
+def test_unpacked_wheel_opens_its_help_pages_from_another_folder(wheel, tmp_path):
+    """Help > each topic renders the page the wheel carries (it said "not installed beside the
+    program" for anyone who installed with pip)."""
+    from sacapp.help import TOPICS
+
+    site = tmp_path / "site"
+    zipfile.ZipFile(wheel).extractall(site)
+    cwd = tmp_path / "elsewhere"
+    cwd.mkdir()
+    shown = subprocess.run([sys.executable, "-c", HELP_CHECK], cwd=cwd, capture_output=True,
+                           text=True, env={"PATH": "/usr/bin:/bin", "PYTHONPATH": str(site),
+                                           "QT_QPA_PLATFORM": "offscreen"})
+    assert shown.returncode == 0, shown.stderr[-2000:]
+    lines = shown.stdout.splitlines()
+    assert len(lines) == len(TOPICS)
+    for line, (_, name) in zip(lines, TOPICS):
+        path, heading = line.split(" ", 1)
+        assert Path(path) == site / "sacapp" / "docs" / name
+        title = (ROOT / "docs" / name).read_text().splitlines()[0].lstrip("# ").replace("`", "")
+        assert heading == title  # rendered: the heading without its Markdown marks
 
 
 def test_an_installation_without_resources_is_an_error(wheel, tmp_path):

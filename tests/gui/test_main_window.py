@@ -257,3 +257,17 @@ def test_changing_the_estimator_recomputes_the_products(make_window, qtbot):
     assert window.result_choice.currentText() == name
     expected = result_images(make_products(acq.listener, estimator="differential"))[name]
     np.testing.assert_array_equal(shown(window.result_view), drawn(expected))
+
+
+def test_help_shows_each_page_in_the_window(make_window, qtbot):
+    """Help > each topic renders its docs page in the help window (no desktop viewer)."""
+    from sacapp.help import TOPICS, docs_dir
+
+    window = make_window()
+    for action, (_, name) in zip(window.help_menu.actions(), TOPICS):
+        action.trigger()
+        browser = window.help_browser
+        assert browser.isVisible() and browser.page == docs_dir() / name
+        heading = (docs_dir() / name).read_text().splitlines()[0].lstrip("# ").replace("`", "")
+        assert browser.browser.toPlainText().splitlines()[0] == heading
+    assert not [m for m in window.messages if m[0] == "error"]
