@@ -73,7 +73,7 @@ def images_from_rectified(r: dict, live, *, estimator: str = "differential",
     F = estimators.synthesized_floodlit(sums)   # 0 in views whose Sa was not asked for
     s = estimators.nominal_share(sums, dtype=np.float32)
     if estimator == "differential":
-        image = estimators.differential(sums, floodlit=F, share=s)
+        image = estimators.differential(sums, floodlit=F, share=s, dtype=np.float32)
     else:
         image = estimators.normalized(sums, F, share=s, dtype=np.float32)
     valid = estimators.valid_pixels(sums, estimator, seen=ok)

@@ -30,7 +30,7 @@ from engine.errors import SacError
 from engine.live.camera_space import (CameraSpacePlan, bin_frames, count_weights, rectify_sums,
                                       saturated_tiles)
 from engine.recon.accumulator import ConfocalAccumulator
-from engine.recon.estimators import ConfocalSums, others_lit_fraction
+from engine.recon.estimators import ConfocalSums, dark_others_lit_fraction, others_lit_fraction
 from engine.recon.rectify import Linearize
 
 #: The pattern sums live in memory: a bound against plans too large for live mode.
@@ -104,6 +104,8 @@ class LiveAccumulator:
         # each pattern's f_t as the realised fill counts it (``ConfocalAccumulator``)
         self._others = np.array([others_lit_fraction(f * size, size, plan.own_area_px)
                                  for f in plan.lit_fraction])
+        self._dark_others = np.array([dark_others_lit_fraction(f * size, size, plan.own_area_px)
+                                      for f in plan.lit_fraction])
 
     @property
     def trial_count(self) -> int:
@@ -264,7 +266,8 @@ class LiveAccumulator:
                 r[name] += offset
             r["Sa"] *= gain
             r["Sa"] += offset * np.float32(self._count)
-        return {**r, **counts, "N": self._count, "lit_sum": self._lit_sum, "fx_sum": self.fx_sum()}
+        return {**r, **counts, "N": self._count, "lit_sum": self._lit_sum, "fx_sum": self.fx_sum(),
+                "gx_sum": self.gx_sum()}
 
     @property
     def coaxial(self) -> np.ndarray:
@@ -275,7 +278,7 @@ class LiveAccumulator:
         """The estimators' record of a rectified window ``r`` (:meth:`rectified`), float32."""
         return ConfocalSums(r["E1"], r["E0"], r["n1"], r["n0"], r["N"], r["lit_sum"], r["fx_sum"],
                             self._acc.coaxial, self._acc.projector_count, self.fill_fraction,
-                            r["Sa"])
+                            r["Sa"], r["gx_sum"])
 
     @property
     def fill_fraction(self) -> float | None:
@@ -289,6 +292,13 @@ class LiveAccumulator:
                             self.plan.ref_extract.reshape(self.plan.pattern_count, -1),
                             axes=1).reshape(self.plan.ref_shape_rc)
 
+    def gx_sum(self) -> np.ndarray:
+        """(rows, cols) float64 ``sum_t (1 - L_t) g_t``, the dark trials' realised fill's
+        numerator, as :meth:`fx_sum`."""
+        return np.tensordot(self._per_pattern * self._dark_others,
+                            self.plan.ref_dark.reshape(self.plan.pattern_count, -1),
+                            axes=1).reshape(self.plan.ref_shape_rc)
+
     def accumulator(self) -> ConfocalAccumulator:
         """A :class:`ConfocalAccumulator` holding the window's sums rectified now (every
         estimator of the engine applies)."""
@@ -297,7 +307,7 @@ class LiveAccumulator:
         acc.camera_valid = r["valid"]
         acc.load_sums(S1=r["E1"] * self._n1, S0=r["E0"] * self._n0, Sa=r["Sa"], n1=self._n1,
                       n0=self._n0, trials=self._count, lit_sum=self._lit_sum,
-                      saturated=r["saturated"], fx_sum=r["fx_sum"])
+                      saturated=r["saturated"], fx_sum=r["fx_sum"], gx_sum=r["gx_sum"])
         return acc
 
 def affine_response(calibration) -> tuple[float, float] | None:

@@ -35,7 +35,7 @@ from engine.errors import SacError
 from engine.recon import estimators
 from engine.recon.coaxial_blur import blurred, coaxial_parts, fit_view_blur_px
 from engine.recon.estimate import Estimate, make_estimate
-from engine.recon.estimators import ConfocalSums, others_lit_fraction
+from engine.recon.estimators import ConfocalSums, dark_others_lit_fraction, others_lit_fraction
 
 _FLOODLIT_SOURCES = ("auto", "measured", "synthesized")
 
@@ -106,6 +106,7 @@ class ConfocalAccumulator:
         self._n1 = np.zeros(shape[1:], np.int32)
         self._n0 = np.zeros(shape[1:], np.int32)
         self._fx_sum = np.zeros(shape[1:], np.float64)  # sum_t m_t f_t
+        self._gx_sum = np.zeros(shape[1:], np.float64)  # sum_t (1 - L_t) g_t
         if not 0.0 <= float(own_area_px) < shape[1] * shape[2]:
             raise SacError(f"own_area_px={own_area_px} must be in [0, the reference grid's area)")
         self._own_area = float(own_area_px)
@@ -208,6 +209,7 @@ class ConfocalAccumulator:
             self._sat_trials |= saturated
         count = float(np.count_nonzero(masks.lit))
         self._fx_sum += others_lit_fraction(count, masks.lit.size, self._own_area) * masks.extract
+        self._gx_sum += dark_others_lit_fraction(count, masks.lit.size, self._own_area) * ~masks.lit
         if self._kappa_sum is not None:
             done: dict = {}
             for k, blur in enumerate(self._blur):
@@ -221,13 +223,15 @@ class ConfocalAccumulator:
 
     def load_sums(self, *, S1: np.ndarray, S0: np.ndarray, Sa: np.ndarray, n1: np.ndarray,
                   n0: np.ndarray, trials: int, lit_sum: float,
-                  saturated: np.ndarray | None = None, fx_sum: np.ndarray | None = None) -> None:
+                  saturated: np.ndarray | None = None, fx_sum: np.ndarray | None = None,
+                  gx_sum: np.ndarray | None = None) -> None:
         """Replace the coded-trial state by sums accumulated elsewhere (engine.live keeps them
         in camera space and rectifies them only when an image is wanted).
 
         S1, S0, Sa : (V, rows, cols) extracted, dark and all-trials sums; n1, n0 : (rows, cols)
-        counts; trials : N; lit_sum : sum over the trials of their lit fraction; fx_sum :
-        optional (rows, cols) sum of m_t f_t (default: every pixel at the mean lit fraction).
+        counts; trials : N; lit_sum : sum over the trials of their lit fraction; fx_sum, gx_sum :
+        optional (rows, cols) sums of m_t f_t and (1 - L_t) g_t (``engine.recon.estimators``;
+        default: every pixel at the mean lit fraction).
         """
         for name, arr in (("S1", S1), ("S0", S0), ("Sa", Sa)):
             if np.shape(arr) != self.shape:
@@ -241,6 +245,8 @@ class ConfocalAccumulator:
         self._lit_sum = float(lit_sum)
         self._fx_sum[...] = (np.asarray(n1, np.float64) * (float(lit_sum) / max(int(trials), 1))
                              if fx_sum is None else fx_sum)
+        self._gx_sum[...] = (np.asarray(n0, np.float64) * (float(lit_sum) / max(int(trials), 1))
+                             if gx_sum is None else gx_sum)
         self._sat_trials[...] = False if saturated is None else saturated
 
     def add_floodlit(self, rectified: np.ndarray, *, saturated: np.ndarray | None = None) -> None:
@@ -340,7 +346,7 @@ class ConfocalAccumulator:
     def arrays(self) -> dict[str, np.ndarray]:
         """The accumulator's state arrays (their sizes never depend on the trial count)."""
         return {"S1": self._S1, "S0": self._S0, "Sm": self._Sm, "n1": self._n1, "n0": self._n0,
-                "fx_sum": self._fx_sum,
+                "fx_sum": self._fx_sum, "gx_sum": self._gx_sum,
                 "sat_trials": self._sat_trials, "F_sum": self._F_sum, "probe_sum": self._probe_sum,
                 "sat_F": self._sat_F, "sat_probe": self._sat_probe}
 
@@ -389,7 +395,7 @@ class ConfocalAccumulator:
         return ConfocalSums(self.extracted_mean(), self.dark_mean(), self._n1, self._n0,
                             self._trials, self._lit_sum, self._fx_sum, self.coaxial,
                             self.projector_count, self._fill,
-                            self.all_trials_sum() if all_trials else None)
+                            self.all_trials_sum() if all_trials else None, self._gx_sum)
 
     def measured_floodlit(self) -> Estimate:
         """The floodlit trial F as measured."""
@@ -480,9 +486,10 @@ class ConfocalAccumulator:
         return make_estimate(image, valid, self._sat_trials | F.saturated | self._sat_probe)
 
     def differential(self, *, floodlit: str = "auto") -> Estimate:
-        """Differential estimator (estimator 2): ``D = E1 - E0``; coaxial
-        ``(D - s (kappa - beta) F) / (1 - s)`` (``coaxial_parts``; ``(D - s F) / (1 - s)`` without
-        a pattern probe).
+        """Differential estimator (estimator 2): ``D = E1 - r E0``; coaxial
+        ``(D - s (kappa - r beta) F) / (1 - s)`` (``coaxial_parts``; ``(D - s F) / (1 - s)``
+        without a pattern probe), ``r`` the ratio of the fills realised in each pixel's
+        extracted and dark trials (``engine.recon.estimators.dark_weight``; 1 with a given fill).
 
         Non-coaxial views need no floodlit trial. On-plane W, off-plane 0.
         """

@@ -29,6 +29,12 @@ def others_lit_fraction(lit_count: float, size: int, own_area_px: float) -> floa
     return max(float(lit_count) - own_area_px, 0.0) / (size - own_area_px)
 
 
+def dark_others_lit_fraction(lit_count: float, size: int, own_area_px: float) -> float:
+    """The lit fraction ``g_t`` of a trial as a *dark* pixel's off-plane light sees it: its own
+    tile is dark, so every lit pixel lies among the others (``docs/estimators.md``)."""
+    return min(float(lit_count) / (size - own_area_px), 1.0)
+
+
 @dataclass(frozen=True)
 class ConfocalSums:
     """The per-pixel sums of the note, as the estimators read them.
@@ -45,6 +51,9 @@ class ConfocalSums:
     projector_count : M.
     fill_fraction : the lit fraction given by the caller, or None (measured from the trials).
     Sa : optional (V, rows, cols) all-trials sum (for the synthesised floodlit).
+    gx_sum : optional (rows, cols) float64, ``sum_t (1 - L_t) g_t``
+        (:func:`dark_others_lit_fraction`): the dark trials' realised fill, for the
+        differential estimator (None: the differential is ``E1 - E0``).
     """
 
     E1: np.ndarray
@@ -58,6 +67,7 @@ class ConfocalSums:
     projector_count: int
     fill_fraction: float | None = None
     Sa: np.ndarray | None = None
+    gx_sum: np.ndarray | None = None
 
 
 def mean_fill(sums: ConfocalSums) -> float:
@@ -72,6 +82,23 @@ def realised_fill(sums: ConfocalSums, *, dtype=np.float64) -> np.ndarray:
     (``mean_fill`` where it never was), computed in float64 and returned as ``dtype``."""
     f = np.where(sums.n1 > 0, sums.fx_sum / np.maximum(sums.n1, 1), mean_fill(sums))
     return f.astype(dtype, copy=False)
+
+
+def dark_fill(sums: ConfocalSums) -> np.ndarray:
+    """(rows, cols) float64: the mean ``g_t`` of the trials in which each pixel was dark
+    (``mean_fill`` where it never was)."""
+    return np.where(sums.n0 > 0, sums.gx_sum / np.maximum(sums.n0, 1), mean_fill(sums))
+
+
+def dark_weight(sums: ConfocalSums, *, dtype=np.float64) -> np.ndarray | None:
+    """(rows, cols) ``r = f / g``, the realised fills of the extracted and the dark trials:
+    the weight of ``E0`` that leaves an off-plane point at exactly 0 (``docs/estimators.md``);
+    None when the record has no dark fill or the caller gave the fill (then ``r = 1``)."""
+    if sums.gx_sum is None or sums.fill_fraction is not None:
+        return None
+    g = dark_fill(sums)
+    r = np.divide(realised_fill(sums), g, out=np.ones_like(g), where=g > 0)
+    return r.astype(dtype, copy=False)
 
 
 def estimator_fill(sums: ConfocalSums, *, dtype=np.float64):
@@ -112,17 +139,25 @@ def normalized(sums: ConfocalSums, floodlit: np.ndarray, *, share: np.ndarray,
 
 def differential(sums: ConfocalSums, *, floodlit: np.ndarray | None = None,
                  share: np.ndarray | None = None, kappa: np.ndarray | None = None,
-                 beta: np.ndarray | None = None) -> np.ndarray:
-    """Estimator 2, differential: ``D = E1 - E0``; coaxial views ``(D - s (kappa - beta) F) /
-    (1 - s)`` (``(D - s F) / (1 - s)`` without ``kappa``, ``beta``: the parts of ``s W`` an
+                 beta: np.ndarray | None = None, dtype=np.float64) -> np.ndarray:
+    """Estimator 2, differential: ``D = E1 - r E0``; coaxial views ``(D - s (kappa - r beta) F)
+    / (1 - s)`` (``(D - s F) / (1 - s)`` without ``kappa``, ``beta``: the parts of ``s W`` an
     extracted and a dark pixel receive). On the plane W, off it 0.
 
+    ``r = f / g`` (:func:`dark_weight`) is the ratio of the fills realised in the pixel's
+    extracted and dark trials: 1 for an idealised random design, ``(K - 1) / K`` for a design
+    lighting exactly K of T tiles per trial, 0 for a scan, whose off-plane bias ``-(1-s) W /
+    (T - 1)`` it removes; 1 when the record has no dark fill.
     floodlit and share (as in :func:`normalized`) are needed only when a view is coaxial;
     only the coaxial views of ``floodlit`` are read.
     """
-    D = sums.E1 - sums.E0
+    r = dark_weight(sums, dtype=dtype)
+    D = sums.E1 - sums.E0 if r is None else sums.E1 - r * sums.E0
     for k in np.flatnonzero(sums.coaxial):
-        coaxial_part = share[k] if kappa is None else share[k] * (kappa[k] - beta[k])
+        if kappa is None:
+            coaxial_part = share[k]
+        else:
+            coaxial_part = share[k] * (kappa[k] - (beta[k] if r is None else r * beta[k]))
         D[k] = (D[k] - coaxial_part * floodlit[k]) / (1 - share[k])
     return D
 

@@ -58,20 +58,28 @@ def scan_patterns(T: int) -> np.ndarray:
 
 def make_bench(patterns: np.ndarray, *, M: int, shape_rc=(100, 200), weights=None,
                on_fraction: float = 0.5, albedo_range=(1.0, 1.0), global_tiles: int = 0,
-               global_weight: float = 0.0, margin_fraction: float = 0.0, seed: int = 1) -> Bench:
+               global_weight: float = 0.0, margin_fraction: float = 0.0, seed: int = 1,
+               equal_tiles: bool = False) -> Bench:
     """Render the idealised bench for ``patterns`` (N, T).
 
     weights : (M,) projector shares w_j (default all 1, so W = M).
     margin_fraction : fraction of each tile's points in its margin (lit, never extracted).
     global_tiles, global_weight : every point also receives ``global_weight`` from each of
         ``global_tiles`` random tiles (light scattered from elsewhere in the scene).
+    equal_tiles : every tile holds the same number of points (rows * cols a multiple of T), as
+        a real tile grid does; else each point's tile is drawn independently.
     """
     rng = np.random.default_rng(seed)
     N, T = patterns.shape
     rows, cols = shape_rc
     w = np.ones(M) if weights is None else np.asarray(weights, float)
     W0 = w.sum()
-    tau = rng.integers(0, T, shape_rc)
+    if equal_tiles:
+        if (rows * cols) % T:
+            raise ValueError(f"equal_tiles: {rows} x {cols} points do not split into {T} tiles")
+        tau = rng.permutation(np.arange(rows * cols) % T).reshape(shape_rc)
+    else:
+        tau = rng.integers(0, T, shape_rc)
     on_plane = rng.random(shape_rc) < on_fraction
     in_margin = rng.random(shape_rc) < margin_fraction
     albedo = rng.uniform(*albedo_range, size=(2, rows, cols))

@@ -222,3 +222,79 @@ def test_hadamard_design_leaves_no_off_plane_bias_once_its_overlap_is_counted():
     bias_counted = counted.normalized().image[0][off].mean() / M
     assert bias_plain == pytest.approx(-1.0 / (2 * order), rel=0.15)
     assert abs(bias_counted) < 0.15 * abs(bias_plain)
+
+
+def _exact_count_design(name):
+    """(patterns (N, T), bench shape) of the three exact-count designs of docs/estimators.md."""
+    from engine.patterns.designs import permuted_design, s_matrix_row
+    if name == "permuted":
+        return permuted_design(32, 300, 0.5, seed=1), (100, 210)
+    if name == "hadamard":
+        return np.array([s_matrix_row(t, order=31, n_tiles=31) for t in range(31)]), (62, 200)
+    return scan_patterns(64), (64, 100)
+
+
+def _off_over_on(image, valid, bench):
+    on, off = bench.on_plane & valid, ~bench.on_plane & valid
+    return image[off].mean() / image[on].mean()
+
+
+@pytest.mark.parametrize("design", ["permuted", "hadamard", "scan"])
+def test_differential_is_exact_on_exact_count_designs(design):
+    """docs/estimators.md: lighting exactly K of T equal tiles per trial leaves E1 - E0 at
+    -(1-s) W / (T-1) off the plane; weighting E0 by r = f/g (the fills realised in the pixel's
+    extracted and dark trials) leaves 0, and the on-plane value W."""
+    patterns, shape = _exact_count_design(design)
+    T = patterns.shape[1]
+    bench = make_bench(patterns, M=M, shape_rc=shape, equal_tiles=True)
+    own = bench.lit[0].size / T
+    plain = accumulate(bench, _acc(bench, fill_fraction=float(patterns.mean())))  # r = 1: E1 - E0
+    exact = accumulate(bench, _acc(bench, own_area_px=own))
+    for view in (0, 1):
+        before = plain.differential()
+        assert _off_over_on(before.image[view], before.valid[view], bench) == pytest.approx(
+            -1 / (T - 1), rel=0.15)
+        D = exact.differential()
+        on = bench.on_plane & D.valid[view]
+        assert D.image[view][on].mean() == pytest.approx(M, rel=1e-5)      # W, no idealised noise
+        off = ~bench.on_plane & D.valid[view]
+        if design == "permuted":
+            # exact on average over the b_j: the mean of ~10 000 points keeps their mottle,
+            # at most 0.068 % over 6 seeds (0.2 of the old bias): 1.5x margin
+            assert abs(_off_over_on(D.image[view], D.valid[view], bench)) < 0.3 / (T - 1)
+        else:
+            # S-matrix (pairwise balanced columns) and scan: exact at every pixel
+            assert np.abs(D.image[view][off]).max() < 1e-5 * M
+
+
+def test_estimators_equal_the_formulas_of_the_docs():
+    """Normalised and differential images against docs/estimators.md written out with plain
+    numpy from the idealised renderer's own masks and views (unequal trial fills, margins,
+    albedo, a coaxial view): E1, E0, f(x), g(x) and the coaxial forms, to float rounding."""
+    rng = np.random.default_rng(21)
+    patterns = np.zeros((N, T), bool)
+    for t, f in enumerate(rng.uniform(0.3, 0.7, N)):
+        patterns[t, rng.permutation(T)[:round(f * T)]] = True
+    bench = make_bench(patterns, M=M, shape_rc=(60, 100), margin_fraction=0.2,
+                       albedo_range=(0.5, 1.5), equal_tiles=True)
+    own = bench.lit[0].size / T
+    acc = accumulate(bench, _acc(bench, own_area_px=own))
+    I = bench.trials.astype(np.float64)                       # (N, V, rows, cols)
+    m, dark = bench.extract.astype(float), (~bench.lit).astype(float)
+    n1, n0 = m.sum(0), dark.sum(0)
+    l_t = bench.lit.reshape(N, -1).sum(1)
+    A = bench.lit[0].size
+    f = ((l_t - own) / (A - own))[:, None, None] * m
+    g = (l_t / (A - own))[:, None, None] * dark
+    with np.errstate(invalid="ignore", divide="ignore"):     # margins: never extracted
+        E1 = (I * m[:, None]).sum(0) / n1
+        E0 = (I * dark[:, None]).sum(0) / n0
+        f, g = f.sum(0) / n1, g.sum(0) / n0
+    F = bench.floodlit.astype(np.float64)
+    s = np.array([0.0, 1.0 / M])[:, None, None]
+    C = (E1 - (s + f * (1 - s)) * F) / (1 - s)
+    D = (E1 - f / g * E0 - s * F) / (1 - s)
+    for got, want in ((acc.normalized(), C), (acc.differential(), D)):
+        ok = got.valid
+        assert ok[:, ~bench.in_margin].all()
+        np.testing.assert_allclose(got.image[ok], want[ok], rtol=1e-5, atol=1e-5 * M)
