@@ -38,8 +38,11 @@ def independent_stack(depths_mm, plane) -> tuple[np.ndarray, np.ndarray]:
     Ms = [np.array([[float(v) for v in row] for row in p["M3x4"]]) for p in poses]
     images = [cv2.imread(str(DATA / "images_ldr" / p["imagefile"].replace(".tiff", ".png")),
                          cv2.IMREAD_GRAYSCALE).astype(np.float32) for p in poses]
+    # the AOS renderer (LFR/src/AOS.cpp): glm::perspective(fovy) over the 512 rows, a symmetric
+    # frustum onto a texture with texel centres at (i + 0.5) / 512: the optical axis meets the
+    # image between pixels 255 and 256, array coordinate 255.5
     f = 256 / np.tan(np.deg2rad(FOV_DEG) / 2)
-    K = np.array([[f, 0, 256], [0, f, 256], [0, 0, 1.0]])
+    K = np.array([[f, 0, 255.5], [0, f, 255.5], [0, 0, 1.0]])
     centres = np.array([-M[:, :3].T @ M[:, 3] for M in Ms])
     c_ref = centres.mean(axis=0)
     rows, cols = plane.shape_rc
@@ -102,7 +105,8 @@ def main() -> None:
     ap.add_argument("--depths", default="0:20000:5000")
     args = ap.parse_args()
     sys.path.insert(0, str(ROOT))
-    from engine.calib.poses import intrinsics_from_fov, read_aos_poses, reference_plane
+    from engine.calib.pose_core import fov_intrinsics
+    from engine.calib.poses import read_aos_poses, reference_plane
     from engine.recon.posed import posed_calibration
     from engine.sweep.stack import read_stack
 
@@ -115,7 +119,7 @@ def main() -> None:
         sac = read_stack(Path(out) / "stack-sap.tif")
     depths = report["depths_mm"]
     poses = read_aos_poses(DATA / "poses" / "poses_first30.json")
-    K = intrinsics_from_fov((512, 512), FOV_DEG)
+    K = fov_intrinsics((512, 512), FOV_DEG, axis="rows")
     poses = [p.with_intrinsics(K, (512, 512)) for p in poses]
     plane = reference_plane(poses, point=np.zeros(3), normal=np.array([0.0, 0.0, 1.0]))
     exact, counts = independent_stack(depths, plane)

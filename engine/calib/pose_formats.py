@@ -15,7 +15,12 @@ COLMAP binary (https://colmap.github.io/format.html, little endian; the layout o
 ``transforms.json``: ``frames`` of ``{"file_path", "transform_matrix"}`` (4x4 camera -> world
 in OpenGL's convention: x right, y up, looking along -z), intrinsics ``fl_x fl_y cx cy w h``
 at the top or per frame, or only ``camera_angle_x`` (the horizontal field in radians, as the
-NeRF synthetic scenes give it; the image supplies the size).
+NeRF synthetic scenes give it; the image supplies the size). Its pixel coordinates count from
+the image corner: nerfstudio's ``Cameras.get_image_coords(pixel_offset=0.5)`` puts pixel ``i``
+at ``i + 0.5`` ("Defaults to center of pixel (0.5)"), instant-ngp's principal point defaults
+to ``0.5`` of the resolution; without ``cx`` the principal point is the image centre ``w / 2``
+(nerfstudio), as with ``camera_angle_x`` (``focal = 0.5 w / tan(0.5 camera_angle_x)``). So
+``cx, cy`` convert by -0.5, as COLMAP's do (``engine.calib.pose_core.array_intrinsics``).
 """
 
 from __future__ import annotations
@@ -26,9 +31,14 @@ from pathlib import Path
 
 import numpy as np
 
-from engine.calib.poses import (CameraPose, _check_rotation, _finite, _rotation_from_quaternion,
-                                colmap_camera, json_views)
+from engine.calib.pose_core import (MAX_VIEWS, POSE_JSON_MAX_BYTES, CameraPose, array_intrinsics,
+                                    check_rotation, colmap_camera, finite, image_size,
+                                    rotation_from_quaternion, view_fields, view_matrix, view_name)
 from engine.errors import SacError
+from engine.storage.json_reader import read_bytes, read_json
+
+# A COLMAP model of MAX_VIEWS images with their 2-D points stays well under this.
+COLMAP_MAX_BYTES = 512 * 2**20
 
 # COLMAP's model ids and their parameter counts (only the pinhole-compatible ones are read;
 # colmap_camera refuses non-zero distortion)
@@ -41,10 +51,7 @@ class _Reader:
 
     def __init__(self, path: Path):
         self.path = path
-        try:
-            self.data = path.read_bytes()
-        except OSError as exc:
-            raise SacError(f"COLMAP model: cannot read {path} ({exc.strerror or exc})") from None
+        self.data = read_bytes(path, what="COLMAP model", max_bytes=COLMAP_MAX_BYTES)
         self.at = 0
 
     def take(self, fmt: str):
@@ -54,6 +61,15 @@ class _Reader:
         values = struct.unpack_from("<" + fmt, self.data, self.at)
         self.at += size
         return values
+
+    def count(self, what: str, *, high: int | None = None) -> int:
+        """A uint64 count that fits in what is left of the file (and under ``high``)."""
+        (n,) = self.take("Q")
+        if high is not None and n > high:
+            raise SacError(f"{self.path}: {n} {what}; at most {high} are read")
+        if n > len(self.data) - self.at:  # every item takes at least one byte
+            raise SacError(f"{self.path}: {n} {what} cannot fit in the file (truncated?)")
+        return n
 
     def skip(self, count: int, item_bytes: int, what: str):
         if count < 0 or self.at + count * item_bytes > len(self.data):
@@ -74,8 +90,7 @@ def read_colmap_binary(folder) -> list[CameraPose]:
     folder = Path(folder)
     cams = _Reader(folder / "cameras.bin")
     cameras = {}
-    (count,) = cams.take("Q")
-    for i in range(count):
+    for i in range(cams.count("cameras", high=MAX_VIEWS)):
         cam_id, model, width, height = cams.take("iiQQ")
         what = f"{cams.path} camera {cam_id}"
         if model not in _MODEL_IDS:
@@ -85,18 +100,17 @@ def read_colmap_binary(folder) -> list[CameraPose]:
         cameras[cam_id] = colmap_camera(name, [width, height, *cams.take("d" * n)], what)
     imgs = _Reader(folder / "images.bin")
     poses = []
-    (count,) = imgs.take("Q")
-    for i in range(count):
+    for i in range(imgs.count("images", high=MAX_VIEWS)):
         image_id, *qt, cam_id = imgs.take("idddddddi")
         name = imgs.name()
         (points,) = imgs.take("Q")
         imgs.skip(points, 24, f"image {image_id}'s 2-D points")
-        what = f"{imgs.path} image {image_id} ({name})"
-        q, t = _finite(qt[:4], what), _finite(qt[4:], what)
+        what = f"{imgs.path} image {image_id} ({name[:80]})"
+        q, t = finite(qt[:4], what), finite(qt[4:], what)
         if cam_id not in cameras:
             raise SacError(f"{what}: camera {cam_id} is not in cameras.bin")
         K, size = cameras[cam_id]
-        poses.append(CameraPose(name, K, _rotation_from_quaternion(q), t, size))
+        poses.append(CameraPose(name, K, rotation_from_quaternion(q, what), t, size))
     if not poses:
         raise SacError(f"COLMAP model {folder}: images.bin holds no image")
     return poses
@@ -109,16 +123,16 @@ def read_colmap_points(folder) -> np.ndarray | None:
     xyz = []
     if (folder / "points3D.bin").is_file():
         pts = _Reader(folder / "points3D.bin")
-        (count,) = pts.take("Q")
-        for _ in range(count):
+        for _ in range(pts.count("points")):
             _, x, y, z, _, _, _, _, track = pts.take("QdddBBBdQ")
             pts.skip(track, 8, "a point's track")
             xyz.append((x, y, z))
     elif (folder / "points3D.txt").is_file():
-        for line in (folder / "points3D.txt").read_text(encoding="utf-8").splitlines():
+        text = read_bytes(folder / "points3D.txt", what="COLMAP model", max_bytes=COLMAP_MAX_BYTES)
+        for n, line in enumerate(text.decode("utf-8", errors="replace").splitlines()):
             parts = line.split()
             if parts and not line.startswith("#") and len(parts) >= 4:
-                xyz.append(_finite(parts[1:4], f"{folder / 'points3D.txt'}"))
+                xyz.append(finite(parts[1:4], f"{folder / 'points3D.txt'} line {n + 1}"))
     if not xyz:
         return None
     xyz = np.asarray(xyz, float)
@@ -129,41 +143,51 @@ def read_colmap_points(folder) -> np.ndarray | None:
 _GL_TO_CV = np.diag([1.0, -1.0, -1.0])
 
 
-def _intrinsics(entry: dict, top: dict, what: str):
+def _intrinsics(view, top, what: str):
     """(K or None, size_rc or None, fov_x_deg or None) of a frame (its own keys first)."""
-    get = lambda key: entry.get(key, top.get(key))
+    def get(key):
+        return view.raw(key) if view.has(key) else top.get(key)
+
     for key in ("k1", "k2", "k3", "k4", "p1", "p2"):
         if get(key) not in (None, 0, 0.0):
             raise SacError(f"{what}: lens distortion ({key}) is not modelled; undistort the "
                            "images first")
     size = None
     if get("w") is not None or get("h") is not None:
-        w, h = _finite([get("w"), get("h")], f"{what} (w, h)")
-        size = (int(h), int(w))
+        size = image_size(get("w"), get("h"), what)
     if get("fl_x") is not None:
-        fx = _finite([get("fl_x")], what)[0]
-        fy = _finite([get("fl_y") if get("fl_y") is not None else fx], what)[0]
+        fx = get("fl_x")
+        fy = get("fl_y") if get("fl_y") is not None else fx
         if size is None and (get("cx") is None or get("cy") is None):
             raise SacError(f"{what}: fl_x without w/h or cx/cy: the principal point is unknown")
-        cx = _finite([get("cx") if get("cx") is not None else size[1] / 2.0], what)[0]
-        cy = _finite([get("cy") if get("cy") is not None else size[0] / 2.0], what)[0]
-        return np.array([[fx, 0.0, cx], [0.0, fy, cy], [0.0, 0.0, 1.0]]), size, None
+        # nerfstudio's default principal point is the image centre, w / 2 from the corner
+        cx = get("cx") if get("cx") is not None else size[1] / 2.0
+        cy = get("cy") if get("cy") is not None else size[0] / 2.0
+        K = array_intrinsics(fx, fy, cx, cy, size_rc=size, what=what,
+                             names=("fl_x", "fl_y", "cx", "cy"))
+        return K, size, None
     if get("camera_angle_x") is not None:
-        angle = _finite([get("camera_angle_x")], what)[0]
+        angle = finite([get("camera_angle_x")], f"{what} camera_angle_x")[0]
+        if not 0.0 < angle < math.pi:
+            raise SacError(f"{what} camera_angle_x={angle:g} rad must lie within (0, pi)")
         return None, size, math.degrees(angle)
     return None, size, None
 
 
 def read_transforms_json(path) -> list[CameraPose]:
     """Poses of an instant-ngp / nerfstudio ``transforms.json`` (see the module docstring)."""
-    data, views = json_views(path, key="frames", name_key="file_path", matrix_key="transform_matrix",
-                             rows=4, item="frame")
+    path = Path(path)
+    data = read_json(path, what="pose", max_bytes=POSE_JSON_MAX_BYTES)
     poses = []
-    for entry, name, M, what in views:
+    for i, view in enumerate(view_fields(data, path, key="frames", name_key="file_path",
+                                         matrix_key="transform_matrix", item="frame")):
+        what = f"pose file {path.name}, frame {i}"
+        name = view_name(view, "file_path", what)
+        M = view_matrix(view, "transform_matrix", 4, f"{what} ({name[:80]})")
         if not np.allclose(M[3], [0.0, 0.0, 0.0, 1.0]):
             raise SacError(f"{what}: transform_matrix's last row must be 0 0 0 1")
-        cam_to_world = _check_rotation(M[:3, :3], what) @ _GL_TO_CV
+        cam_to_world = check_rotation(M[:3, :3], what) @ _GL_TO_CV
         R = cam_to_world.T
-        K, size, fov = _intrinsics(entry, data, what)  # none at all: --fov-deg must give them
+        K, size, fov = _intrinsics(view, data, what)  # none at all: --fov-deg must give them
         poses.append(CameraPose(name, K, R, -R @ M[:3, 3], size, fov))
     return poses

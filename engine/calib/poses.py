@@ -5,15 +5,24 @@ instant-ngp / nerfstudio ``transforms.json``):
 
 - the AOS JSON (``{"images": [{"imagefile": ..., "M3x4": [[r11, r12, r13, t1], ...]}]}``, some
   numbers as strings), world -> camera extrinsics in OpenCV's convention (x right, y down,
-  looking along +z); the intrinsics come from a field of view (square pixels, centred);
+  looking along +z); the intrinsics come from a field of view: the AOS renderer projects each
+  view through ``glm::perspective(glm::radians(fovDegree), ...)`` (LFR/src/AOS.cpp), a
+  symmetric frustum whose angle is the vertical field, onto a texture whose texel centres sit
+  at ``(i + 0.5) / size``: square pixels, principal point on the image centre, array
+  ``((cols - 1) / 2, (rows - 1) / 2)``;
 - COLMAP's text model: a folder (or its ``images.txt``) with ``cameras.txt`` (PINHOLE,
   SIMPLE_PINHOLE, or a distortion model whose coefficients are all zero) and ``images.txt``
-  (``IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME`` then a line of 2-D points).
+  (``IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME`` then a line of 2-D points); its principal
+  point counts from the image corner (``engine.calib.pose_core.colmap_camera``).
+
+Every reader converts its format's pixel convention once, into sac's (array pixel centres at
+integers, ``docs/conventions.md``), in ``engine.calib.pose_core``.
 
 Every view becomes one virtual camera (and, so that the reference viewpoint is the mean of the
 views, one virtual projector) of its own physical camera. The reference plane is a world plane
-(AOS: the ground ``z = 0`` its renderer focuses on; COLMAP: perpendicular to the mean viewing
-direction, through the median depth of ``points3D.txt``), its grid axes follow the cameras' mean
+perpendicular to the mean viewing direction at ``--plane-distance`` from the mean centre, or
+without it: AOS the ground ``z = 0`` its renderer focuses on, COLMAP the median depth of its
+points), its grid axes follow the cameras' mean
 image axes, its pixel is the median ground resolution, its centre the mean of where the optical
 axes meet it. Each view's homography of that plane is exact (``K [r1 r2 r3 z + t]``) and its
 centre's height above the plane is kept (``VirtualDevice.height_mm``), so ``at_depth`` refocuses
@@ -22,145 +31,84 @@ views that do not share an aperture plane exactly.
 
 from __future__ import annotations
 
-import math
+import re
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
 from engine.base.frames import FrameFormat
+from engine.calib.pose_core import (COLMAP_MODELS, MAX_VIEWS, POSE_JSON_MAX_BYTES, CameraPose,
+                                    check_rotation, colmap_camera, finite, fov_intrinsics,
+                                    rotation_from_quaternion, view_fields, view_matrix, view_name)
+from engine.calib.pose_formats import COLMAP_MAX_BYTES, read_colmap_binary, read_transforms_json
 from engine.calib.structure import Calibration, VirtualDevice
 from engine.errors import SacError
-from engine.storage.json_reader import read_json
+from engine.storage.json_reader import read_bytes, read_json
 
-
-@dataclass(frozen=True)
-class CameraPose:
-    """One posed view: ``x ~ K (R X + t)`` for world points X.
-
-    ``K`` (3, 3), ``R`` (3, 3) world -> camera rotation, ``t`` (3,), ``size_rc`` (rows, cols)
-    or None when the pose file does not say (then the image does); ``fov_x_deg`` the
-    horizontal field when the file gives only that (``K`` None until the image's size is known).
-    """
-
-    name: str
-    K: np.ndarray | None
-    R: np.ndarray
-    t: np.ndarray
-    size_rc: tuple[int, int] | None = None
-    fov_x_deg: float | None = None
-
-    @property
-    def center(self) -> np.ndarray:
-        return -self.R.T @ self.t
-
-    def with_intrinsics(self, K: np.ndarray, size_rc) -> "CameraPose":
-        return CameraPose(self.name, np.asarray(K, float), self.R, self.t, tuple(size_rc))
-
-
-def intrinsics_from_fov(size_rc, fov_deg: float) -> np.ndarray:
-    """K of a centred pinhole with square pixels whose horizontal field is ``fov_deg``."""
-    if not (isinstance(fov_deg, (int, float)) and 1.0 <= fov_deg <= 170.0):
-        raise SacError(f"--fov-deg {fov_deg}: a field of view must lie within 1..170 degrees")
-    rows, cols = size_rc
-    f = (cols / 2.0) / math.tan(math.radians(fov_deg) / 2.0)
-    return np.array([[f, 0.0, cols / 2.0], [0.0, f, rows / 2.0], [0.0, 0.0, 1.0]])
-
-
-def _finite(values, what: str) -> np.ndarray:
-    try:
-        arr = np.array([float(v) for v in values], float)
-    except (TypeError, ValueError):
-        raise SacError(f"{what}: not a number in {list(values)!r}") from None
-    if not np.all(np.isfinite(arr)):
-        raise SacError(f"{what}: non-finite number in {list(values)!r}")
-    return arr
-
-
-def _check_rotation(R: np.ndarray, what: str) -> np.ndarray:
-    if not np.allclose(R @ R.T, np.eye(3), atol=1e-4) or not np.linalg.det(R) > 0:
-        raise SacError(f"{what}: the rotation is not orthonormal with determinant +1")
-    return R
-
-
-def json_views(path, *, key: str, name_key: str, matrix_key: str, rows: int, item: str):
-    """``(data, [(entry, name, M (rows, 4), what), ...])`` of a JSON pose file holding a list
-    ``key`` of views, each with a name and a ``rows`` x 4 matrix of finite numbers."""
-    path = Path(path)
-    data = read_json(path, what="pose")  # the hardened reader: size, depth, NaN, one line
-    views = data.get(key)
-    if not isinstance(views, list) or not views:
-        raise SacError(f"pose file {path}: expected {{'{key}': [{{'{name_key}', '{matrix_key}'}}, ...]}}")
-    out = []
-    for i, entry in enumerate(views):
-        if not isinstance(entry, dict) or name_key not in entry or matrix_key not in entry:
-            raise SacError(f"pose file {path}: {item} {i} needs '{name_key}' and '{matrix_key}'")
-        what = f"pose file {path.name}, {item} {i} ({entry.get(name_key)})"
-        M = entry[matrix_key]
-        if not isinstance(M, list) or len(M) != rows or not all(isinstance(r, list) and len(r) == 4 for r in M):
-            raise SacError(f"{what}: {matrix_key} must be {rows} rows of 4 numbers")
-        out.append((entry, str(entry[name_key]), np.array([_finite(row, what) for row in M]), what))
-    return data, out
+__all__ = ["CameraPose", "fov_intrinsics", "read_aos_poses", "read_colmap_poses", "read_poses",
+           "reference_plane", "calibration_from_poses"]
 
 
 def read_aos_poses(path) -> list[CameraPose]:
-    """Poses of an AOS JSON file (intrinsics unknown: ``K`` None)."""
-    _, views = json_views(path, key="images", name_key="imagefile", matrix_key="M3x4", rows=3, item="view")
-    return [CameraPose(name, None, _check_rotation(M[:, :3], what), M[:, 3]) for _, name, M, what in views]
+    """Poses of an AOS JSON file (intrinsics unknown: ``K`` None until ``--fov-deg``)."""
+    path = Path(path)
+    # the hardened reader: size (before parsing), depth, NaN, one line
+    data = read_json(path, what="pose", max_bytes=POSE_JSON_MAX_BYTES)
+    poses = []
+    for i, view in enumerate(view_fields(data, path, key="images", name_key="imagefile",
+                                         matrix_key="M3x4", item="view")):
+        what = f"pose file {path.name}, view {i}"
+        name = view_name(view, "imagefile", what)
+        M = view_matrix(view, "M3x4", 3, f"{what} ({name})")
+        poses.append(CameraPose(name, None, check_rotation(M[:, :3], what), M[:, 3]))
+    return poses
 
 
-def _rotation_from_quaternion(q) -> np.ndarray:
-    w, x, y, z = np.asarray(q, float) / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
-
-
-# COLMAP camera models: the parameters that are focal lengths and principal point, and the
-# distortion coefficients that must be zero for a pinhole.
-_COLMAP_MODELS = {"SIMPLE_PINHOLE": (3, 0), "PINHOLE": (4, 0), "SIMPLE_RADIAL": (3, 1),
-                  "RADIAL": (3, 2), "OPENCV": (4, 4), "FULL_OPENCV": (4, 8)}
-
-
-def _colmap_lines(path: Path):
+def _colmap_lines(path: Path) -> list[tuple[int, str]]:
+    text = read_bytes(path, what="COLMAP model", max_bytes=COLMAP_MAX_BYTES)
     try:
-        text = path.read_text(encoding="utf-8")
-    except OSError as exc:
-        raise SacError(f"COLMAP model: cannot read {path} ({exc.strerror or exc})") from None
-    return [(n + 1, line.strip()) for n, line in enumerate(text.splitlines())]
+        decoded = text.decode("utf-8")
+    except UnicodeDecodeError:
+        raise SacError(f"COLMAP model {path}: not UTF-8 text (a binary model is cameras.bin/images.bin)") from None
+    return [(n + 1, line.strip()) for n, line in enumerate(decoded.splitlines())]
 
 
-def colmap_camera(model: str, values, what: str) -> tuple[np.ndarray, tuple[int, int]]:
-    """``(K, (rows, cols))`` of a COLMAP camera: ``model`` and ``WIDTH HEIGHT PARAMS...``."""
-    n_k, n_dist = _COLMAP_MODELS[model]
-    values = _finite(values, what)
-    if len(values) != 2 + n_k + n_dist:
-        raise SacError(f"{what}: {model} takes {n_k + n_dist} parameters, got {len(values) - 2}")
-    if np.any(values[2 + n_k:] != 0):
-        raise SacError(f"{what}: lens distortion is not modelled; undistort the images first "
-                       "(colmap image_undistorter) and use its PINHOLE model")
-    cols, rows = int(values[0]), int(values[1])
-    k = values[2:2 + n_k]
-    fx, fy, cx, cy = (k[0], k[0], k[1], k[2]) if n_k == 3 else tuple(k)
-    return np.array([[fx, 0, cx], [0, fy, cy], [0, 0, 1.0]]), (rows, cols)
+def _declared_count(lines, label: str) -> int | None:
+    """The ``# Number of <label>: N`` COLMAP writes in its header, or None."""
+    for _, line in lines:
+        match = re.match(rf"#\s*Number of {label}\s*:\s*(\d+)", line)
+        if match:
+            return int(match.group(1))
+    return None
 
 
 def read_colmap_poses(path) -> list[CameraPose]:
-    """Poses and intrinsics of a COLMAP text model (folder or its ``images.txt``)."""
+    """Poses and intrinsics of a COLMAP text model (folder or its ``images.txt``).
+
+    A model shorter than its header's ``# Number of images`` (a truncated copy) is refused,
+    not refocused with the views that survived.
+    """
     path = Path(path)
     folder = path if path.is_dir() else path.parent
     cameras = {}
-    for n, line in _colmap_lines(folder / "cameras.txt"):
+    camera_lines = _colmap_lines(folder / "cameras.txt")
+    for n, line in camera_lines:
         if not line or line.startswith("#"):
             continue
         parts = line.split()
         what = f"{folder / 'cameras.txt'} line {n}"
-        if len(parts) < 4 or parts[1] not in _COLMAP_MODELS:
-            raise SacError(f"{what}: camera model must be one of {', '.join(_COLMAP_MODELS)} "
+        if len(parts) < 4 or parts[1] not in COLMAP_MODELS:
+            raise SacError(f"{what}: camera model must be one of {', '.join(COLMAP_MODELS)} "
                            f"(got {parts[1] if len(parts) > 1 else line!r})")
         cameras[parts[0]] = colmap_camera(parts[1], parts[2:], what)
+    declared = _declared_count(camera_lines, "cameras")
+    if declared is not None and declared != len(cameras):
+        raise SacError(f"{folder / 'cameras.txt'}: its header says {declared} cameras, it holds "
+                       f"{len(cameras)} (truncated?)")
     poses = []
-    lines = [(n, line) for n, line in _colmap_lines(folder / "images.txt") if not line.startswith("#")]
+    image_lines = _colmap_lines(folder / "images.txt")
+    lines = [(n, line) for n, line in image_lines if not line.startswith("#")]
     # each image is one pose line followed by one (possibly empty) line of 2-D points
     for (n, line) in lines[0::2]:
         if not line:
@@ -169,21 +117,25 @@ def read_colmap_poses(path) -> list[CameraPose]:
         what = f"{folder / 'images.txt'} line {n}"
         if len(parts) < 10:
             raise SacError(f"{what}: expected IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME")
-        q, t = _finite(parts[1:5], what), _finite(parts[5:8], what)
+        q, t = finite(parts[1:5], what), finite(parts[5:8], what)
         if parts[8] not in cameras:
             raise SacError(f"{what}: camera {parts[8]} is not in cameras.txt")
         K, size = cameras[parts[8]]
-        poses.append(CameraPose(" ".join(parts[9:]), K, _rotation_from_quaternion(q), t, size))
+        poses.append(CameraPose(" ".join(parts[9:]), K, rotation_from_quaternion(q, what), t, size))
+        if len(poses) > MAX_VIEWS:
+            raise SacError(f"{folder / 'images.txt'}: more than {MAX_VIEWS} images; refocus a subset")
     if not poses:
         raise SacError(f"COLMAP model {folder}: images.txt holds no image")
+    declared = _declared_count(image_lines, "images")
+    if declared is not None and declared != len(poses):
+        raise SacError(f"{folder / 'images.txt'}: its header says {declared} images, it holds "
+                       f"{len(poses)} (truncated?)")
     return poses
 
 
 def read_poses(path) -> tuple[list[CameraPose], str]:
     """(poses, format) from an AOS JSON file, a ``transforms.json`` (instant-ngp / nerfstudio)
     or a COLMAP model (text or binary; binary first when a folder holds both, as in COLMAP)."""
-    from engine.calib.pose_formats import read_colmap_binary, read_transforms_json
-
     path = Path(path)
     if not path.exists():
         raise SacError(f"pose file not found: {path}")
@@ -193,7 +145,7 @@ def read_poses(path) -> tuple[list[CameraPose], str]:
     if path.is_dir() or path.name in ("images.txt", "cameras.txt"):
         return read_colmap_poses(path), "colmap"
     if path.suffix.lower() == ".json":
-        if "frames" in read_json(path, what="pose"):
+        if "frames" in read_json(path, what="pose", max_bytes=POSE_JSON_MAX_BYTES):
             return read_transforms_json(path), "transforms"
         return read_aos_poses(path), "aos"
     raise SacError(f"{path}: poses must be an AOS or transforms.json file or a COLMAP model "

@@ -17,6 +17,9 @@ from engine.cli.explain import add_command, add_quiet_argument, record_outputs
 from engine.cli.progress import ProgressLine
 from engine.errors import SacError
 from engine.geometry.plane_induced import parse_tilt
+from engine.storage.limits import check_image_shape
+
+MAX_TILT_DEG = 80.0  # FocalPlane's own bound: steeper planes graze the views
 
 
 def parse_refocus_depths(text: str):
@@ -39,6 +42,9 @@ def _refocus(args) -> int:
 
     depths = parse_refocus_depths(args.depths)
     tilt_r, tilt_c = parse_tilt(args.tilt)
+    if max(abs(tilt_r), abs(tilt_c)) >= MAX_TILT_DEG:
+        raise SacError(f"--tilt {args.tilt}: a focal plane's tilt must lie within "
+                       f"+-{MAX_TILT_DEG:g} degrees")
     out = check_output_folder(args.out)
     loading = ProgressLine(1, label="refocus: reading views", unit="views", enabled=not args.quiet)
     ref_shape = None
@@ -47,16 +53,21 @@ def _refocus(args) -> int:
             ref_shape = tuple(int(v) for v in args.ref_shape.split(","))
         except ValueError:
             ref_shape = ()
-        if len(ref_shape) != 2 or min(ref_shape) < 2 or max(ref_shape) > 16384:
+        if len(ref_shape) != 2 or min(ref_shape) < 2:
             raise SacError(f"--ref-shape must be ROWS,COLS (2..16384), got {args.ref_shape!r}")
+        check_image_shape(ref_shape, name="--ref-shape")
     calibration, frames = posed_calibration(
         args.poses, args.images, fov_deg=args.fov_deg, units_mm=args.units_mm,
         plane_distance=args.plane_distance, ref_px_mm=args.ref_px_mm, ref_shape_rc=ref_shape,
+        depth_count=len(depths), method=args.method,
         progress=lambda done, total: loading.update(done, total=total))
     loading.close()
     # every plane is checked before the long part (and before anything is written)
     for depth in depths:
-        calibration.at_depth(float(depth), tilt_rows_deg=tilt_r, tilt_cols_deg=tilt_c)
+        try:
+            calibration.at_depth(float(depth), tilt_rows_deg=tilt_r, tilt_cols_deg=tilt_c)
+        except SacError as exc:
+            raise SacError(f"--depths {depth:g} / --tilt {tilt_r:g},{tilt_c:g}: {exc}") from None
     line = ProgressLine(len(depths), label="refocus", unit="depths", enabled=not args.quiet)
     pages = refocus_stack(frames, calibration, depths, tilt_rows_deg=tilt_r, tilt_cols_deg=tilt_c,
                           method=args.method, progress=lambda done, total: line.update(
@@ -98,8 +109,8 @@ def register(subparsers) -> None:
                              "--method median --out out/refocus"],
                     details="Every view is sampled once, from its image through the exact "
                             "homography of each focal plane; depths are mm in front of the "
-                            "reference plane (AOS: the ground z = 0; COLMAP and transforms.json: "
-                            "perpendicular to the mean viewing direction).")
+                            "reference plane (perpendicular to the mean viewing direction at "
+                            "--plane-distance; AOS without it: the ground z = 0).")
     p.add_argument("--poses", required=True,
                    help="AOS JSON or transforms.json pose file, or a COLMAP model (folder with "
                         "cameras.txt/images.txt or cameras.bin/images.bin)")
@@ -113,14 +124,15 @@ def register(subparsers) -> None:
     p.add_argument("--method", default="mean", choices=("mean", "median", "trimmed"),
                    help="how the views are combined per pixel")
     p.add_argument("--fov-deg", type=number(low=1.0, high=170.0, unit="deg"), default=None,
-                   help="horizontal field of view in degrees, for poses without intrinsics (AOS; "
-                        "overrides a file's own)")
-    p.add_argument("--units-mm", type=number(positive=True, high=1e9, unit="mm"), default=1000.0,
+                   help="field of view in degrees, for poses without intrinsics (overrides a "
+                        "file's own): AOS the vertical field its renderer takes, otherwise the "
+                        "horizontal one")
+    p.add_argument("--units-mm", type=number(low=1e-6, high=1e9, unit="mm"), default=1000.0,
                    help="mm per world unit of the poses (1000: metres)")
-    p.add_argument("--plane-distance", type=number(positive=True, high=1e12), default=None,
-                   help="COLMAP, transforms.json: reference plane distance along the mean viewing "
-                        "direction, world units (default: the median depth of COLMAP's points3D; "
-                        "required for transforms.json)")
+    p.add_argument("--plane-distance", type=number(positive=True, high=1e9), default=None,
+                   help="reference plane distance along the mean viewing direction from the "
+                        "mean camera centre, world units (default: the median depth of COLMAP's "
+                        "points3D, the ground z = 0 for AOS; required for transforms.json)")
     p.add_argument("--ref-px-mm", type=number(positive=True, high=1e6, unit="mm"), default=None,
                    help="reference pixel size, mm (default: the median ground resolution)")
     p.add_argument("--ref-shape", default=None,

@@ -41,7 +41,8 @@ class RectifyPlan:
     physical_index : (V,) int, which physical frame each virtual camera lives in.
     regions_rc : V tuples (row0, col0, rows, cols).
     region_from_ref : (V, 3, 3) float64, reference pixels -> region-local pixels.
-    valid : (V, rows, cols) bool, reference pixels whose sample lies inside the camera's region.
+    valid : (V, rows, cols) bool, reference pixels whose sample lies inside the camera's region
+        (None from ``plan_rectification(..., validity=False)``).
     saturation_level : raw value at or above which a camera pixel counts as saturated.
     names : V camera names (for error messages).
     """
@@ -64,6 +65,55 @@ class RectifyPlan:
         return (self.view_count, *self.ref_shape_rc)
 
 
+def valid_spans(region_from_ref: np.ndarray, region_rc, ref_shape_rc) -> tuple[np.ndarray, np.ndarray]:
+    """Per reference row, the columns ``first..last`` (inclusive) that a camera's region sees.
+
+    A projective map keeps lines straight, and on one reference row each condition (sample
+    column within ``0..cols-1``, sample row within ``0..rows-1``, in front of the device) is a
+    linear inequality in the column once multiplied by the positive homogeneous coordinate: the
+    valid columns of a row are one interval, found from the homography's entries per row
+    (O(rows)), not by mapping every grid cell.
+
+    Returns
+    -------
+    (first, last) : (rows,) int64 each; a row with ``first > last`` sees nothing.
+    """
+    rows, cols = (int(v) for v in ref_shape_rc)
+    H = np.asarray(region_from_ref, float)
+    # the overall sign of a homography is arbitrary: "in front" is the sign at the centre
+    H = H * (np.sign(H[2, 0] * (cols - 1) / 2 + H[2, 1] * (rows - 1) / 2 + H[2, 2]) or 1.0)
+    r = np.arange(rows, dtype=float)
+    xs_c, xs_0 = H[0, 0], H[0, 1] * r + H[0, 2]  # x' = xs_c c + xs_0, the same for y', w
+    ys_c, ys_0 = H[1, 0], H[1, 1] * r + H[1, 2]
+    ws_c, ws_0 = H[2, 0], H[2, 1] * r + H[2, 2]
+    x_max, y_max = float(region_rc[3] - 1), float(region_rc[2] - 1)
+    lo = np.full(rows, -np.inf)
+    hi = np.full(rows, np.inf)
+    # each condition p c + q >= 0 (w > 0 strictly: its bound is nudged inwards)
+    conditions = ((ws_c, ws_0, 1e-12), (xs_c, xs_0, 0.0), (x_max * ws_c - xs_c, x_max * ws_0 - xs_0, 0.0),
+                  (ys_c, ys_0, 0.0), (y_max * ws_c - ys_c, y_max * ws_0 - ys_0, 0.0))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        for p, q, strict in conditions:
+            q = np.broadcast_to(q, (rows,)).astype(float)
+            if p > 0:
+                lo = np.maximum(lo, -q / p + strict)
+            elif p < 0:
+                hi = np.minimum(hi, -q / p - strict)
+            else:
+                lo = np.where((q <= 0) if strict else (q < 0), np.inf, lo)
+    # a sample within 1e-9 px of the region's edge is inside (the bilinear taps are)
+    first = np.ceil(np.clip(lo, -1.0, cols) - 1e-9)
+    last = np.floor(np.clip(hi, -1.0, cols) + 1e-9)
+    return np.maximum(first, 0).astype(np.int64), np.minimum(last, cols - 1).astype(np.int64)
+
+
+def spans_mask(first: np.ndarray, last: np.ndarray, cols: int) -> np.ndarray:
+    """(rows, cols) bool of per-row inclusive column spans."""
+    # int16 holds every column (MAX_SIDE_PX 16384) and halves the memory traffic of int64
+    c = np.arange(cols, dtype=np.int16)
+    return (c >= first.astype(np.int16)[:, None]) & (c <= last.astype(np.int16)[:, None])
+
+
 def region_validity(region_from_ref: np.ndarray, region_rc, ref_shape_rc) -> np.ndarray:
     """Reference pixels that a camera's region actually sees.
 
@@ -76,22 +126,18 @@ def region_validity(region_from_ref: np.ndarray, region_rc, ref_shape_rc) -> np.
     Returns
     -------
     (rows, cols) bool: True where the sample point lies inside the region (bilinear support
-    included) and in front of the device (positive homogeneous coordinate).
+    included) and in front of the device (positive homogeneous coordinate); built from the
+    per-row spans of :func:`valid_spans`.
     """
-    rows, cols = ref_shape_rc
-    region_rows, region_cols = region_rc[2], region_rc[3]
-    cc, rr = np.meshgrid(np.arange(cols, dtype=float), np.arange(rows, dtype=float))
-    H = np.asarray(region_from_ref, float)
-    w = H[2, 0] * cc + H[2, 1] * rr + H[2, 2]
-    # the overall sign of a homography is arbitrary: "in front" is the sign at the centre
-    w *= np.sign(H[2, 0] * (cols - 1) / 2 + H[2, 1] * (rows - 1) / 2 + H[2, 2]) or 1.0
-    pts = apply_homography(H, np.stack([cc, rr], axis=-1))
-    return ((w > 0) & (pts[..., 0] >= 0) & (pts[..., 0] <= region_cols - 1)
-            & (pts[..., 1] >= 0) & (pts[..., 1] <= region_rows - 1))
+    first, last = valid_spans(region_from_ref, region_rc, ref_shape_rc)
+    return spans_mask(first, last, int(ref_shape_rc[1]))
 
 
-def plan_rectification(calibration: Calibration) -> RectifyPlan:
+def plan_rectification(calibration: Calibration, *, validity: bool = True) -> RectifyPlan:
     """Precompute the per-camera warps of ``calibration``.
+
+    ``validity=False`` leaves ``valid`` None, for a caller that takes each view's validity
+    from its homography as it goes (``valid_spans``) instead of holding V masks.
 
     Raises
     ------
@@ -118,10 +164,11 @@ def plan_rectification(calibration: Calibration) -> RectifyPlan:
         mats.append(H)
         regions.append((row0, col0, rows, cols))
         indices.append(cam.physical_index)
-        masks.append(region_validity(H, (row0, col0, rows, cols), calibration.ref_shape_rc))
+        if validity:
+            masks.append(region_validity(H, (row0, col0, rows, cols), calibration.ref_shape_rc))
     return RectifyPlan(ref_shape_rc=tuple(calibration.ref_shape_rc), frame_shape=frame_shape,
                        physical_index=np.array(indices, int), regions_rc=tuple(regions),
-                       region_from_ref=np.array(mats), valid=np.array(masks),
+                       region_from_ref=np.array(mats), valid=np.array(masks) if validity else None,
                        # the sensor's white level when the format knows it (12-bit in uint16)
                        saturation_level=float(getattr(fmt, "saturation_level", fmt.max_value)),
                        names=tuple(c.name for c in calibration.cameras))

@@ -19,7 +19,8 @@ import numpy as np
 from engine.calib.structure import Calibration
 from engine.errors import SacError
 from engine.recon.estimate import Estimate
-from engine.recon.rectify import plan_rectification, rectify, refocus
+from engine.recon.rectify import (check_frames, plan_rectification, rectify, rectify_view, refocus,
+                                  spans_mask, valid_spans)
 
 METHODS = ("mean", "median", "trimmed")
 _BLOCK_ELEMENTS = 1 << 15  # pixels per block: V planes of this size stay in L2 cache
@@ -213,9 +214,35 @@ def sap_at_plane(frames: np.ndarray, calibration: Calibration, depth_mm: float, 
     linearize : optional ``frames -> linear light`` (``engine.pipeline.listener.camera_linearizer``).
     """
     at = calibration.at_depth(depth_mm, tilt_rows_deg=tilt_rows_deg, tilt_cols_deg=tilt_cols_deg)
+    if method == "mean":
+        return _streamed_mean(frames, plan_rectification(at, validity=False), linearize=linearize)
     plan = plan_rectification(at)
     views = rectify(frames, plan, linearize=linearize, what="SAP frame")
     return combine_views(views, valid=plan.valid, method=method, trim_fraction=trim_fraction)
+
+
+def _streamed_mean(frames: np.ndarray, plan, *, linearize=None) -> Estimate:
+    """The mean over the valid views, one view at a time: each view's validity from its
+    homography (per-row spans, ``valid_spans``), no (V, rows, cols) array, and each warped
+    view added while it is in cache."""
+    frames = check_frames(frames, plan, "SAP frame")
+    if linearize is not None:
+        frames = np.asarray(linearize(frames))
+    rows, cols = plan.ref_shape_rc
+    total = np.zeros((rows, cols), np.float32)
+    count = np.zeros((rows, cols), np.uint16 if plan.view_count < 65535 else np.uint32)
+    view = np.empty((rows, cols), np.float32)
+    for k in range(plan.view_count):
+        first, last = valid_spans(plan.region_from_ref[k], plan.regions_rc[k], plan.ref_shape_rc)
+        if not np.any(first <= last):
+            continue  # this view does not see the plane inside the grid
+        mask = spans_mask(first, last, cols)
+        rectify_view(frames, plan, k, out=view)
+        np.add(total, view, out=total, where=mask)
+        count += mask
+    ok = count > 0
+    image = np.divide(total, count, out=np.zeros_like(total), where=ok)
+    return Estimate(image, ok, np.zeros((rows, cols), bool))
 
 
 def confocal_sap(confocal: Estimate, *, shifts_cr: np.ndarray | None = None,

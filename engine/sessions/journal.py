@@ -15,7 +15,8 @@ from typing import Iterator
 from engine.base.plan import Plan
 from engine.errors import SacError
 from engine.sessions.frames import MAX_FRAME_FILE_BYTES, file_is_whole
-from engine.sessions.manifest import inside, regular_file
+from engine.sessions.manifest import regular_file
+from engine.storage.paths import inside
 from engine.storage.json_reader import parse_json
 
 ENTRY_FIELDS = {"step", "kind", "trial", "frame_id", "files", "bytes", "crc32", "format",

@@ -17,6 +17,7 @@ from engine.calib.structure import Calibration
 from engine.errors import SacError
 from engine.storage import atomic
 from engine.storage.json_reader import read_json
+from engine.storage.paths import inside
 
 SESSION_SCHEMA = "sac-session"
 SESSION_VERSION = 1
@@ -56,22 +57,6 @@ def build_manifest(plan: Plan, calibration: Calibration, *, rig: dict | None = N
 def write_manifest(folder: Path, manifest: dict) -> None:
     """Write ``folder``'s manifest atomically (temporary file, fsync, ``os.replace``)."""
     atomic.write_json(Path(folder) / MANIFEST_NAME, manifest, what="manifest")
-
-
-def inside(root: Path, relative: str, *, what: str) -> Path:
-    """``root / relative``, refusing absolute paths and paths that leave ``root``.
-
-    Symbolic links are resolved before the check, so a link pointing out is refused too.
-    """
-    if not isinstance(relative, str) or not relative:
-        raise SacError(f"{what}: path must be a non-empty string, got {relative!r}")
-    rel = Path(relative)
-    if rel.is_absolute() or ".." in rel.parts or relative.startswith(("/", "\\")):
-        raise SacError(f"{what}: path {relative!r} points outside the session folder")
-    full = (root / rel)
-    if not full.resolve().is_relative_to(root.resolve()):
-        raise SacError(f"{what}: path {relative!r} points outside the session folder")
-    return full
 
 
 def regular_file(path: Path, *, what: str) -> Path:

@@ -15,9 +15,9 @@ import cv2
 import numpy as np
 import pytest
 
-from engine.calib.poses import intrinsics_from_fov, read_aos_poses, read_colmap_poses, reference_plane
+from engine.calib.pose_core import CameraPose, fov_intrinsics as intrinsics_from_fov
 from engine.calib.pose_formats import read_colmap_points
-from engine.calib.poses import CameraPose, calibration_from_poses, read_poses
+from engine.calib.poses import calibration_from_poses, read_aos_poses, read_colmap_poses, read_poses, reference_plane
 from engine.recon.posed import _with_intrinsics, posed_calibration, refocus_stack
 from engine.geometry.homography import apply_homography
 from engine.sweep.stack import read_stack
@@ -67,7 +67,8 @@ def _write_colmap(folder: Path, poses, size_rc):
     rows, cols = size_rc
     K = poses[0].K
     (folder / "cameras.txt").write_text(
-        f"# Camera list\n1 PINHOLE {cols} {rows} {float(K[0, 0])!r} {float(K[1, 1])!r} {float(K[0, 2])!r} {float(K[1, 2])!r}\n")
+        # COLMAP counts from the image corner: the first pixel's centre is 0.5
+        f"# Camera list\n1 PINHOLE {cols} {rows} {float(K[0, 0])!r} {float(K[1, 1])!r} {float(K[0, 2] + 0.5)!r} {float(K[1, 2] + 0.5)!r}\n")
     lines = ["# Image list"]
     for i, p in enumerate(poses):
         q = _quaternion(p.R)
@@ -123,7 +124,7 @@ def _write_colmap_binary(folder: Path, poses, size_rc, *, points=()):
     rows, cols = size_rc
     K = poses[0].K
     (folder / "cameras.bin").write_bytes(struct.pack("<QiiQQdddd", 1, 1, 1, cols, rows, K[0, 0], K[1, 1],
-                                                     K[0, 2], K[1, 2]))
+                                                     K[0, 2] + 0.5, K[1, 2] + 0.5))
     data = struct.pack("<Q", len(poses))
     for i, p in enumerate(poses):
         data += struct.pack("<idddddddi", i + 1, *_quaternion(p.R), *p.t, 1) + p.name.encode() + b"\0"
@@ -156,7 +157,7 @@ def _write_transforms(path: Path, poses, size_rc, *, angle_only=False):
         M[:3, 3] = p.center
         frames.append({"file_path": f"images/{Path(p.name).stem}", "transform_matrix": M.tolist()})
     top = ({"camera_angle_x": 2 * np.arctan(cols / 2 / K[0, 0])} if angle_only else
-           {"fl_x": K[0, 0], "fl_y": K[1, 1], "cx": K[0, 2], "cy": K[1, 2], "w": cols, "h": rows})
+           {"fl_x": K[0, 0], "fl_y": K[1, 1], "cx": K[0, 2] + 0.5, "cy": K[1, 2] + 0.5, "w": cols, "h": rows})
     path.write_text(json.dumps({**top, "frames": frames}))
 
 
@@ -166,7 +167,7 @@ def test_transforms_json_gives_each_view_the_exact_homography(shared_data, tmp_p
     _write_transforms(tmp_path / "transforms.json", poses, (512, 512), angle_only=angle_only)
     back, fmt = read_poses(tmp_path / "transforms.json")
     assert fmt == "transforms"
-    back = [_with_intrinsics(p, (512, 512), None) for p in back]  # the field needs the image size
+    back = [_with_intrinsics(p, (512, 512), None, fmt="transforms") for p in back]  # the field needs the image size
     _assert_same_views(back, poses)
 
 
