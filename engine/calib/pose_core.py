@@ -23,6 +23,7 @@ import numpy as np
 from engine.errors import SacError
 from engine.geometry.pinhole import intrinsics_from_fov
 from engine.storage.fields import Fields
+from engine.storage.json_reader import read_json
 from engine.storage.limits import MAX_SIDE_PX, check_number
 
 # The formats' pixel centres sit half a pixel from their integer coordinates.
@@ -168,6 +169,20 @@ def fov_intrinsics(size_rc, fov_deg: float, *, axis: str = "cols", what: str = "
     lo, hi = 1.0, FOV_RANGE_DEG[1]
     check_number(fov_deg, name=what, low=lo, high=hi, unit="deg")
     return intrinsics_from_fov(size_rc=tuple(size_rc), fov_deg=float(fov_deg), axis=axis)
+
+
+def json_views(path, *, key: str, name_key: str, matrix_key: str, rows: int, item: str):
+    """``(data, [(view Fields, name, M (rows, 4), what), ...])`` of a JSON pose file holding a
+    list ``key`` of views, each with a name and a ``rows`` x 4 matrix of finite numbers, read
+    through the hardened reader (size before parsing, depth, NaN) and ``Fields``."""
+    data = read_json(path, what="pose", max_bytes=POSE_JSON_MAX_BYTES)
+    out = []
+    for i, view in enumerate(view_fields(data, path, key=key, name_key=name_key,
+                                         matrix_key=matrix_key, item=item)):
+        what = f"pose file {path.name}, {item} {i}"
+        name = view_name(view, name_key, what)
+        out.append((view, name, view_matrix(view, matrix_key, rows, f"{what} ({name[:80]})"), what))
+    return data, out
 
 
 def view_fields(data: dict, path, *, key: str, name_key: str, matrix_key: str, item: str) -> list[Fields]:

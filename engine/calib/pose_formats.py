@@ -31,11 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
-from engine.calib.pose_core import (MAX_VIEWS, POSE_JSON_MAX_BYTES, CameraPose, array_intrinsics,
-                                    check_rotation, colmap_camera, finite, image_size,
-                                    rotation_from_quaternion, view_fields, view_matrix, view_name)
+from engine.calib.pose_core import (MAX_VIEWS, CameraPose, array_intrinsics,
+                                    check_rotation, colmap_camera, finite, image_size, json_views,
+                                    rotation_from_quaternion)
 from engine.errors import SacError
-from engine.storage.json_reader import read_bytes, read_json
+from engine.storage.json_reader import read_bytes
 
 # A COLMAP model of MAX_VIEWS images with their 2-D points stays well under this.
 COLMAP_MAX_BYTES = 512 * 2**20
@@ -176,14 +176,10 @@ def _intrinsics(view, top, what: str):
 
 def read_transforms_json(path) -> list[CameraPose]:
     """Poses of an instant-ngp / nerfstudio ``transforms.json`` (see the module docstring)."""
-    path = Path(path)
-    data = read_json(path, what="pose", max_bytes=POSE_JSON_MAX_BYTES)
+    data, views = json_views(Path(path), key="frames", name_key="file_path",
+                             matrix_key="transform_matrix", rows=4, item="frame")
     poses = []
-    for i, view in enumerate(view_fields(data, path, key="frames", name_key="file_path",
-                                         matrix_key="transform_matrix", item="frame")):
-        what = f"pose file {path.name}, frame {i}"
-        name = view_name(view, "file_path", what)
-        M = view_matrix(view, "transform_matrix", 4, f"{what} ({name[:80]})")
+    for view, name, M, what in views:
         if not np.allclose(M[3], [0.0, 0.0, 0.0, 1.0]):
             raise SacError(f"{what}: transform_matrix's last row must be 0 0 0 1")
         cam_to_world = check_rotation(M[:3, :3], what) @ _GL_TO_CV

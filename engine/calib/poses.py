@@ -40,7 +40,7 @@ import numpy as np
 from engine.base.frames import FrameFormat
 from engine.calib.pose_core import (COLMAP_MODELS, MAX_VIEWS, POSE_JSON_MAX_BYTES, CameraPose,
                                     check_rotation, colmap_camera, finite, fov_intrinsics,
-                                    rotation_from_quaternion, view_fields, view_matrix, view_name)
+                                    json_views, rotation_from_quaternion)
 from engine.calib.pose_formats import COLMAP_MAX_BYTES, read_colmap_binary, read_transforms_json
 from engine.calib.structure import Calibration, VirtualDevice
 from engine.errors import SacError
@@ -52,17 +52,9 @@ __all__ = ["CameraPose", "fov_intrinsics", "read_aos_poses", "read_colmap_poses"
 
 def read_aos_poses(path) -> list[CameraPose]:
     """Poses of an AOS JSON file (intrinsics unknown: ``K`` None until ``--fov-deg``)."""
-    path = Path(path)
-    # the hardened reader: size (before parsing), depth, NaN, one line
-    data = read_json(path, what="pose", max_bytes=POSE_JSON_MAX_BYTES)
-    poses = []
-    for i, view in enumerate(view_fields(data, path, key="images", name_key="imagefile",
-                                         matrix_key="M3x4", item="view")):
-        what = f"pose file {path.name}, view {i}"
-        name = view_name(view, "imagefile", what)
-        M = view_matrix(view, "M3x4", 3, f"{what} ({name})")
-        poses.append(CameraPose(name, None, check_rotation(M[:, :3], what), M[:, 3]))
-    return poses
+    _, views = json_views(Path(path), key="images", name_key="imagefile", matrix_key="M3x4",
+                          rows=3, item="view")
+    return [CameraPose(name, None, check_rotation(M[:, :3], what), M[:, 3]) for _, name, M, what in views]
 
 
 def _colmap_lines(path: Path) -> list[tuple[int, str]]:

@@ -21,10 +21,10 @@ from engine.calib.pose_formats import read_colmap_points
 from engine.calib.poses import calibration_from_poses, read_poses, reference_plane
 from engine.calib.structure import Calibration
 from engine.errors import SacError
-from engine.imageio import read_image
 from engine.recon.sap import METHODS, sap_at_plane
 from engine.storage.json_reader import human_bytes
 from engine.storage.limits import MAX_LENGTH_MM, check_image_shape, check_memory
+from engine.storage.images import read_image
 from engine.storage.paths import inside
 
 _IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp", ".pgm")
@@ -55,7 +55,7 @@ def _grey(image: np.ndarray) -> np.ndarray:
 
 
 def _read_view(path: Path, pose, first: np.ndarray | None) -> np.ndarray:
-    # TODO(hardening): the guarded image reader (header size checked before decoding)
+    # the guarded reader: the header's size checked against the limits before decoding
     image = _grey(read_image(path, what=f"view {pose.name}"))
     if image.dtype not in (np.uint8, np.uint16):
         raise SacError(f"view {path.name}: {image.dtype} images are not supported (8 or 16 bit)")
