@@ -3,7 +3,10 @@
 
 from __future__ import annotations
 
+import argparse
+
 from engine.cli.numbers import integer, number
+from engine.storage.limits import MAX_LENGTH_MM
 
 
 def add_tile_arguments(p, *, tile_px: int, margin_px: int) -> None:
@@ -32,3 +35,16 @@ def grid_offsets_option(args) -> dict:
     family = getattr(args, "pattern", None) or getattr(args, "family", None)
     choice = getattr(args, "grid_offsets", None)
     return {"grid_offsets": choice} if choice is not None and family in TILED else {}
+
+
+def depth_range(text: str) -> tuple[float, float]:
+    """A ``type=`` for ``LO:HI`` in mm (each finite and within the length limit, LO < HI);
+    write ``--depth-range=-40:40`` so that argparse does not take -40 for an option."""
+    parts = str(text).split(":")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"must be LO:HI in mm (e.g. -40:40), got {text!r}")
+    one = number(low=-MAX_LENGTH_MM, high=MAX_LENGTH_MM, unit="mm")
+    lo, hi = (one(v) for v in parts)
+    if not lo < hi:
+        raise argparse.ArgumentTypeError(f"LO must be less than HI, got {text!r}")
+    return lo, hi

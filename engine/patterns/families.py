@@ -24,7 +24,7 @@ import numpy as np
 from engine.errors import SacError
 from engine.storage.images import read_image, read_npy
 from engine.storage.limits import check_memory, check_number
-from engine.patterns import designs, freeform
+from engine.patterns import codes, designs, freeform
 from engine.patterns.grid import TileGrid, check_positive_int, lattice_shifts
 
 RANDOM_DEFAULT_TRIALS = 16  # the random families' N when none is asked for
@@ -224,6 +224,51 @@ def _permuted(b: Build):
     return n, seq
 
 
+COLOURS = Option("colours", "int", "designed: colours of the lattice colouring (<= code_order - 1)",
+                 low=1, high=codes.MAX_ORDER - 1)
+CODE_ORDER = Option("code_order", "int", "designed: Hadamard order of one set of trials",
+                    low=4, high=codes.MAX_ORDER)
+COLOUR_STEP = Option("colour_step", "pair", "designed: tile (r, c) has colour (a r + b c) mod colours")
+DESIGN = Option("design", "record", "designed: what it was designed for (rig, depth range, "
+                                    "prediction), recorded for the session")
+
+
+def _designed(b: Build):
+    if b.fill != 0.5:
+        raise SacError(f"the designed family lights half the tiles (Hadamard columns); "
+                       f"fill={b.fill} must be 0.5")
+    colours = COLOURS.value(b.options)
+    if colours is None:
+        raise SacError("the designed family needs its colouring: colours and colour_step "
+                       "(engine.patterns.designer.design_for_rig gives them for a rig)")
+    step = b.options.get("colour_step")
+    try:
+        step = [int(v) for v in step]
+        if len(step) != 2 or min(step) < 0:
+            raise ValueError
+    except (TypeError, ValueError):
+        raise SacError(f"colour_step must be two integers >= 0, got {step!r}") from None
+    order = CODE_ORDER.value(b.options)
+    n = _any_trials(b, codes.smallest_order(int(colours)) or 0)
+    check_memory(float(n) * int(colours), what=f"a designed code of {n} trials x {colours} colours")
+    row, order, sets = codes.designed_rows(b.seed, grid_rc=b.grid.grid_rc, trials=n,
+                                           colours=int(colours), step_rc=step,
+                                           order=None if order is None else int(order))
+    b.params.update(colours=int(colours), colour_step=step, code_order=order)
+    if isinstance(b.options.get("design"), dict):
+        b.params["design"] = b.options["design"]
+    # one grid offset per set: within a set every pixel stays in one tile, so the overlaps
+    # of the code hold set by set. One set cannot move: its margins are extracted where the
+    # tile across the edge is lit too (the lit mask eroded by the margin), else they would
+    # never be; the overlaps are then exact in the tile interiors only.
+    seq = dict(tile_row=row, fill=0.5, erode_extract=sets == 1 and b.margin_px > 0)
+    if b.grid.shifted:
+        offsets = (lattice_shifts(b.seed, sets, b.grid.tile_px, b.margin_px) if sets > 1
+                   else np.zeros((1, 2), np.int64))
+        seq["offsets_rc"] = np.repeat(offsets, order, axis=0)
+    return n, seq
+
+
 def _random_tiles(b: Build):
     return (_any_trials(b, RANDOM_DEFAULT_TRIALS),
             dict(masks=partial(freeform.random_tiles_masks, b.seed, tile_px=b.grid.tile_px,
@@ -271,6 +316,10 @@ _TABLE = (
     Family("permuted", "randomly permuted tiling: balanced block design plus swaps",
            "multiple of n for fill m/n; T a multiple of n too", "balanced block design + swaps",
            "m/n exactly", _permuted, tiled=True, uses_fill=True, options=(MIX_ROUNDS, GREEDY_SWAPS)),
+    Family("designed", "for the rig: colliding tiles get orthogonal Hadamard columns",
+           "sets x a Hadamard order > colours (4, 8, 12, 16, 20, 24, 32, ...)",
+           "lattice colouring of the tiles, a Hadamard column per colour (sac patterns --design rig)",
+           "1/2 exactly", _designed, tiled=True, options=(COLOURS, COLOUR_STEP, CODE_ORDER, DESIGN)),
     Family("random-tiles", "tiles at random positions until the fill is reached",
            "any", "tiles at random positions until the fill is reached / union of shrunk tiles",
            "`fill` (overshoot < one tile)", _random_tiles, uses_fill=True),

@@ -39,12 +39,16 @@ class PatternSequence:
     def __init__(self, family: str, params: dict, *, shape_rc, trials: int, fill: float,
                  grid: TileGrid | None = None, tile_row: Callable | None = None,
                  masks: Callable | None = None, matte: np.ndarray | None = None,
-                 margin_px: int = 0, offsets_rc: np.ndarray | None = None):
+                 margin_px: int = 0, offsets_rc: np.ndarray | None = None,
+                 erode_extract: bool = False):
         self.family, self.params, self.shape_rc = family, params, tuple(shape_rc)
         self.fill, self.grid = float(fill), grid
         self.offsets_rc = offsets_rc  # (trials, 2) per-trial grid shifts, or None (fixed grid)
         self._trials, self._tile_row, self._masks, self._matte = trials, tile_row, masks, matte
         self._margin_px = margin_px
+        # tiled: extract the lit mask eroded by the margin (a margin pixel is extracted when
+        # the tile across the edge is lit too) instead of the tile interiors
+        self._erode_extract = bool(erode_extract)
         self.is_binary = matte is None or bool(np.all((matte == 0) | (matte == 1)))
 
     def __len__(self) -> int:
@@ -82,7 +86,8 @@ class PatternSequence:
         t = self._check(t)
         if self._tile_row is not None:
             offset = (0, 0) if self.offsets_rc is None else self.offsets_rc[t]
-            return self.grid.render(self._tile_row(t), offset_rc=offset)
+            lit, extract = self.grid.render(self._tile_row(t), offset_rc=offset)
+            return (lit, freeform.erode(lit, self._margin_px)) if self._erode_extract else (lit, extract)
         if self._masks is not None:
             return self._masks(t)
         lit = self._matte >= 0.5
@@ -115,7 +120,7 @@ class PatternSequence:
 #: S-matrix per trial), and any shift within it leaves pixels extracted 0 or 2 times instead of
 #: once (scan, multispot) or breaks the exact column overlap (Hadamard); ``grid_offsets=
 #: "random"`` still shifts them on request.
-SHIFTED_BY_DEFAULT = ("pseudo-random", "permuted")
+SHIFTED_BY_DEFAULT = ("pseudo-random", "permuted", "designed")
 GRID_OFFSETS = ("random", "fixed")
 
 

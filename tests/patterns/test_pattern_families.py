@@ -41,7 +41,7 @@ def _all_trials(seq):
 
 
 @FAST
-@given(layout=layouts(), family=st.sampled_from([f for f in FAMILIES if f not in ("mask", "hadamard")]))
+@given(layout=layouts(), family=st.sampled_from([f for f in FAMILIES if f not in ("mask", "hadamard", "designed")]))
 def test_extraction_lies_within_lit_and_same_seed_gives_same_patterns(layout, family):
     seq = generate(family, **_kwargs(family, layout))
     again = from_params(json.loads(json.dumps(seq.params)))  # the JSON params alone rebuild it
@@ -257,7 +257,8 @@ def test_the_families_table_drives_generate_the_cli_the_gui_and_the_docs():
     assert set(FAMILIES) == set(REGISTRY)
     assert set(ACQUISITION_FAMILIES) == {n for n, f in REGISTRY.items() if f.acquisition}
     for name, row in REGISTRY.items():  # generate builds what the row describes
-        kw = {"spacing_tiles": 2} if name == "multispot" else {"mask": np.ones((32, 32))} if name == "mask" else {}
+        kw = {"spacing_tiles": 2} if name == "multispot" else {"mask": np.ones((32, 32))} if name == "mask" else \
+            {"colours": 3, "colour_step": [1, 1]} if name == "designed" else {}
         seq = generate(name, shape_rc=(32, 32), tile_px=8, **kw)
         assert seq.family == name and (seq.grid is not None) == row.tiled
         assert ("fill" in seq.params) == row.uses_fill

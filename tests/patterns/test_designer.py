@@ -1,0 +1,100 @@
+"""The designed family (engine.patterns.codes, engine.patterns.designer): its overlaps, its
+prediction, its bad input. Thresholds come from the code's algebra (exact integers) and the
+binomial spread of pseudo-random overlaps (docs/patterns.md, "Designed for the rig")."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from engine.errors import SacError
+from engine.patterns import from_params, generate
+from engine.patterns.codes import hadamard_matrix, hadamard_orders, tile_colours
+from engine.patterns.designer import (collision_weights, design_for_rig, fewest_colours,
+                                      predicted_residual)
+from engine.recon.handmade import grid_calibration
+
+
+@pytest.fixture(scope="module")
+def calib():
+    # 3 x 3 coaxial devices 400 reference px apart on a 96 x 96 grid, 1 m away: a point 10 mm
+    # off the plane sees its rays 4 px (one tile) apart per pitch, 30 mm 12 px
+    return grid_calibration(grid_rc=(3, 3), camera_region_rc=(96, 96), projector_region_rc=(64, 64),
+                            ref_shape_rc=(96, 96), ref_px_mm=0.5, focal_distance_mm=1000.0,
+                            aperture_pitch_px=400.0, coaxial=True)
+
+
+def test_hadamard_orders_are_orthogonal_and_normalised():
+    for n in hadamard_orders()[:12]:
+        H = hadamard_matrix(n).astype(int)
+        assert np.array_equal(H.T @ H, n * np.eye(n, dtype=int)), n
+        assert (H[0] == 1).all() and (H[:, 0] == 1).all()
+
+
+def test_designed_tiles_overlap_exactly_by_colour():
+    # per set: every tile lit N/2 times, two colours together N/4, one colour N/2 (f = 1/2)
+    seq = generate("designed", shape_rc=(64, 64), trials=24, tile_px=8, margin_px=1, seed=3,
+                   colours=11, colour_step=[1, 3], code_order=12)
+    M = seq.tile_matrix().astype(int)
+    colour = tile_colours(seq.grid.grid_rc, colours=11, step_rc=(1, 3))
+    for s in range(2):
+        G = M[12 * s:12 * (s + 1)].T @ M[12 * s:12 * (s + 1)]
+        same = colour[:, None] == colour[None, :]
+        assert (np.diag(G) == 6).all()
+        assert (G[same] == 6).all() and (G[~same] == 3).all()
+    assert len(np.unique(seq.offsets_rc, axis=0)) == 2  # one grid offset per set
+    again = from_params(seq.params)
+    assert all(np.array_equal(again.trial(t)[1], seq.trial(t)[1]) for t in range(24))
+
+
+def test_exact_design_leaves_no_predicted_residual_beyond_the_hot_spot(calib):
+    lo_hi = (10.0, 30.0)
+    deltas, weights = collision_weights(calib, depth_range_mm=lo_hi, tile_px=4)
+    need = fewest_colours(deltas, weights)
+    design = design_for_rig(calib, depth_range_mm=lo_hi, trials=40, tile_px=4, exact=True)
+    assert design.same_colour_share == 0.0 and design.colours >= need
+    seq = generate("designed", shape_rc=(96, 96), trials=40, tile_px=4, seed=1, **design.options)
+    rival = generate("pseudo-random", shape_rc=(96, 96), trials=40, tile_px=4, seed=1)
+    for depth in (14.0, 26.0):
+        r = predicted_residual(seq, calib, depth, camera=4)
+        q = predicted_residual(rival, calib, depth, camera=4)
+        inner = np.isfinite(r) & np.isfinite(q)
+        inner[:16], inner[-16:], inner[:, :16], inner[:, -16:] = False, False, False, False
+        # rays of 8 projectors, each 4 + tiles away: the code's overlaps are exact (0 to
+        # rounding); pseudo-random overlaps spread binomially, sd sqrt(2 / (N M')) = 0.079
+        assert np.abs(r[inner]).max() < 1e-6
+        assert np.std(q[inner]) > 0.079 / 1.5
+
+
+def test_bad_input_says_what_is_possible(calib):
+    with pytest.raises(SacError, match="reaches depths below"):
+        design_for_rig(calib, depth_range_mm=(-40.0, 2000.0), trials=12, tile_px=4)
+    with pytest.raises(SacError, match="multiple of a Hadamard order"):
+        design_for_rig(calib, depth_range_mm=(10.0, 30.0), trials=10, tile_px=4)
+    with pytest.raises(SacError, match=r"needs trials >= \d+"):
+        design_for_rig(calib, depth_range_mm=(-60.0, 60.0), trials=4, tile_px=4, exact=True)
+    one = grid_calibration(grid_rc=(1, 1), camera_region_rc=(96, 96), projector_region_rc=(64, 64),
+                           ref_shape_rc=(96, 96), aperture_pitch_px=40.0)
+    with pytest.raises(SacError, match="1 projector"):
+        design_for_rig(one, depth_range_mm=(10.0, 30.0), trials=12, tile_px=4)
+    with pytest.raises(SacError, match="fill"):
+        generate("designed", shape_rc=(64, 64), trials=12, tile_px=8, fill=0.3, colours=3,
+                 colour_step=[1, 1])
+
+
+def test_cli_design_prints_the_prediction_and_refuses_in_one_line(capsys):
+    from engine.cli.main import main
+
+    design = ["patterns", "--design", "rig", "--rig", "demo", "--camera", "9", "--tile-px", "16",
+              "--margin-px", "2"]
+    assert main(design + ["--depth-range=-40:40", "--trials", "12"]) == 0
+    out = capsys.readouterr().out
+    assert "predicted same-colour share" in out and "family: designed" in out
+    for args in (["--depth-range=-40:4000", "--trials", "12"], ["--depth-range=-40:40", "--trials", "10"],
+                 ["--depth-range=40:-40", "--trials", "12"]):
+        try:
+            code = main(design + args)
+        except SystemExit as exc:  # argparse refuses the range itself
+            code = exc.code
+        err = capsys.readouterr().err
+        assert code == 2 and len(err.strip().splitlines()) == 1, err
