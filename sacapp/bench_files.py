@@ -68,13 +68,14 @@ class BenchFileMixin:
             self.bench_panel.calibration_label.setText(
                 "calibration: none yet (calibrate with the wizard, or load a file)")
         self.projector_control.refresh_screens()
+        self.show_verify()
         self.info(f"bench {name} ready: projector {opened.spec.projector.adapter}, camera "
                   f"{opened.spec.camera.adapter}")
 
     def choose_bench_file(self) -> None:
         path, _ = QFileDialog.getOpenFileName(self, "Bench file", "", "Bench (*.json)")
         if path:
-            self.open_bench_file(path, render_process=True)
+            self.open_bench_file(path)
 
     def last_bench_file(self) -> str | None:
         """The bench file used last, if it still exists (a simulated bench chosen in the bench

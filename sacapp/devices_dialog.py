@@ -14,6 +14,8 @@ from PySide6.QtWidgets import (QComboBox, QDialog, QDialogButtonBox, QDoubleSpin
 from engine.lab.bench import PROJECTOR_ADAPTERS, BenchSpec, DeviceEntry, Timing, probe_opencv_cameras
 from engine.errors import SacError
 from engine.lab.bench import resource_names
+from engine.lab.model import VERIFY_MODES
+from sacapp.panes.acquire import VERIFY_TIPS
 from sacapp.imaging import ImagePane
 
 TRIGGERS = ("software", "free", "line1", "line2", "line3")
@@ -65,6 +67,10 @@ class DevicesDialog(QDialog):
                                    specialValueText="camera's own", value=-1.0)
         self.settle = QDoubleSpinBox(decimals=3, minimum=0.0, maximum=10.0, singleStep=0.01)
         self.settle.setSuffix(" s")
+        self.verify = QComboBox()
+        self.verify.addItems(VERIFY_MODES)
+        self.verify.setToolTip("How acquisitions on this bench check each capture:\n"
+                               + "\n".join(VERIFY_TIPS[m] for m in VERIFY_MODES))
         self.output = QPlainTextEdit(readOnly=True)
         self.output.setPlaceholderText("Test: shows frame-id cards, captures them, prints the "
                                        "latency, late frames and a settle time")
@@ -78,6 +84,7 @@ class DevicesDialog(QDialog):
         f.addRow("Rig", self.rig)
         f.addRow("Calibration", self.calibration)
         f.addRow("Settle", self.settle)
+        f.addRow("Check captures", self.verify)
         proj = QGroupBox("Projector")
         f = QFormLayout(proj)
         f.addRow("Adapter", self.projector)
@@ -133,17 +140,18 @@ class DevicesDialog(QDialog):
         self.device.clear()
         self.device.addItems([str(c["index"]) for c in self._opencv if c["ok"]])
 
-    def spec(self) -> BenchSpec:
-        """The bench the dialog describes (``SacError`` naming what is missing)."""
+    def spec(self, *, name: str = "bench") -> BenchSpec:
+        """The bench the dialog describes, named ``name`` (``SacError`` naming what is
+        missing)."""
         adapter = self.camera.currentText()
         key = {"pylon": "device", "opencv": "source", "folder": "path"}[adapter]
         settings = {key: self.device.currentText().strip()}
         if adapter != "pylon" and not settings[key]:
             raise SacError(f"camera {adapter}: give the {key}")
-        for name, value in (("pixel_format", self.pixel_format.currentText()),
-                            ("trigger", self.trigger.currentText())):
+        for control, value in (("pixel_format", self.pixel_format.currentText()),
+                               ("trigger", self.trigger.currentText())):
             if value:
-                settings[name] = value
+                settings[control] = value
         if self.exposure.value() > 0:
             settings["exposure_s"] = self.exposure.value()
         if self.gain.value() >= 0:
@@ -162,9 +170,10 @@ class DevicesDialog(QDialog):
             raise SacError("no screen to put the projector window on")
         calibration = self.calibration.text().strip()
         calibration = str(Path(calibration).resolve()) if calibration else None
-        return BenchSpec("bench", self.rig.currentText(), calibration,
+        return BenchSpec(name, self.rig.currentText(), calibration,
                          projector, DeviceEntry(adapter, settings),
-                         Timing(settle_s=self.settle.value()), base=Path.cwd())
+                         Timing(settle_s=self.settle.value()), base=Path.cwd(),
+                         verify=self.verify.currentText())
 
     def test(self) -> None:
         from engine.lab.bench import check_bench_file
@@ -199,7 +208,7 @@ class DevicesDialog(QDialog):
         if not path:
             return
         try:
-            save_bench(path, self.spec())
+            save_bench(path, self.spec(name=Path(path).stem))  # as `sac bench new` names it
         except SacError as exc:
             self.output.setPlainText(str(exc))
             return

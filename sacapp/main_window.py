@@ -191,6 +191,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         self.live_confocal_tab.image.currentIndexChanged.connect(self._live_image_changed)
         self.live_confocal_tab.save_button.clicked.connect(self.save_live_frames)
         ap.estimator.currentTextChanged.connect(self._estimator_changed)
+        ap.verify.currentTextChanged.connect(lambda mode: self.attempt(self.model.set_verify, mode))
         # Typing in a spin box changes it per keystroke: check once the operator pauses.
         self._pattern_timer = QTimer(self, singleShot=True, interval=150)
         self._pattern_timer.timeout.connect(

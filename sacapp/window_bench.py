@@ -41,8 +41,16 @@ class BenchMixin:
         self._show_calibration()
         self.set_pattern_settings(self.pattern_panel.settings())
         self.projector_control.refresh_screens()
+        self.show_verify()
         self.bench_label.setText(f"bench {rig_name} / {scene_name}")
         self.info(f"bench {rig_name} / {scene_name} ready")
+
+    def show_verify(self) -> None:
+        """The capture check of the bench just opened (its file's, else auto)."""
+        combo = self.acquire_panel.verify
+        combo.blockSignals(True)
+        combo.setCurrentText(self.model.verify)
+        combo.blockSignals(False)
 
     def _show_calibration(self) -> None:
         cal = self.model.calibration

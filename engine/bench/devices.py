@@ -136,12 +136,13 @@ def bench_devices(spec: BenchSpec, formats: BenchFormats | None = None):
 
 
 def acquisition_options(spec: BenchSpec, **overrides):
-    """``AcquisitionOptions`` from the bench's timing; ``overrides`` that are not None win."""
+    """``AcquisitionOptions`` from the bench's timing and capture check; ``overrides`` that
+    are not None win."""
     from engine.acquisition.sequencer import AcquisitionOptions
 
     t = spec.timing
     values = {"settle_s": t.settle_s, "capture_timeout_s": t.capture_timeout_s,
-              "max_retries": t.max_retries}
+              "max_retries": t.max_retries, "verify": spec.verify}
     values.update({k: v for k, v in overrides.items() if v is not None})
     return AcquisitionOptions(**values)
 

@@ -9,7 +9,8 @@ configuration. A versioned JSON document::
      "camera": {"adapter": "pylon", "device": "40012345", "pixel_format": "Mono12",
                 "exposure_s": 0.02, "gain": 0.0, "trigger": "software"},
      "timing": {"settle_s": 0.05, "capture_timeout_s": 5.0, "present_timeout_s": 5.0,
-                "max_retries": 3}}
+                "max_retries": 3},
+     "verify": "auto"}                   # how captures are checked (optional, default auto)
 
 Adapters: projector ``simulated | null | fullscreen`` (``screen`` = ``QScreen.name()``; any
 of them takes a ``response``, which wins over the calibration's, see ``engine.bench.response``);
@@ -18,7 +19,9 @@ camera ``simulated | opencv`` (``source``) ``| folder`` (``path``, ``raw_mode``)
 ``pixel_format``, ``trigger``; null: the camera's own) go through
 ``engine.devices.controls`` for every adapter alike. The simulated bench (both adapters
 ``simulated``, plus ``"simulation": {"scene", "seed"}``) is one such file, shipped as
-``resources/benches/simulated.json`` (``sac bench show simulated``).
+``resources/benches/simulated.json`` (``sac bench show simulated``). ``verify`` is how an
+acquisition checks each capture (``engine.acquisition.verify``: ``auto``, ``frame-id``,
+``brightness`` for a camera that does not see the frame-id card, ``none``).
 
 A wrong field is one line naming it (``SacError``); nothing is opened while reading.
 """
@@ -28,6 +31,7 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
+from engine.acquisition.verify import MODES as VERIFY_MODES
 from engine.errors import SacError
 from engine.storage.fields import Fields
 from engine.storage.json_reader import check_version, read_json
@@ -80,6 +84,7 @@ class BenchSpec:
     timing: Timing = Timing()
     simulation: dict = field(default_factory=dict)
     base: Path = Path(".")
+    verify: str = "auto"  # how captures are checked (engine.acquisition.verify.MODES)
 
     @property
     def simulated(self) -> bool:
@@ -115,6 +120,8 @@ class BenchSpec:
                "camera": self.camera.to_dict(), "timing": asdict(self.timing)}
         if self.simulation:
             doc["simulation"] = dict(self.simulation)
+        if self.verify != "auto":
+            doc["verify"] = self.verify
         return doc
 
     def absolute(self) -> "BenchSpec":
@@ -158,7 +165,8 @@ def bench_from_dict(data: dict, *, base: Path = Path("."), where: str = "bench")
     data = check_version(data, schema=SCHEMA, version=VERSION, source=where)
     try:
         top = Fields(data, "", known={"schema", "schema_version", "name", "rig", "calibration",
-                                      "projector", "camera", "timing", "simulation"})
+                                      "projector", "camera", "timing", "simulation",
+                                      "verify"})
         projector = _device(top.sub("projector"), PROJECTOR_ADAPTERS, _PROJECTOR_FIELDS, camera=False)
         camera = _device(top.sub("camera"), CAMERA_ADAPTERS, _CAMERA_FIELDS, camera=True)
         t = top.sub("timing", known=set(Timing.__dataclass_fields__), default={})
@@ -174,7 +182,8 @@ def bench_from_dict(data: dict, *, base: Path = Path("."), where: str = "bench")
         if sim.data:
             simulation = {"scene": sim.string("scene", "soldier"), "seed": sim.integer("seed", 0)}
         spec = BenchSpec(top.string("name", "bench"), top.string("rig"), calibration,
-                         projector, camera, timing, simulation, Path(base))
+                         projector, camera, timing, simulation, Path(base),
+                         verify=top.string("verify", "auto", choices=VERIFY_MODES))
     except SacError as exc:
         raise SacError(f"{where}: {exc}") from None
     if (projector.adapter == "simulated") != (camera.adapter == "simulated"):

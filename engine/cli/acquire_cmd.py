@@ -59,8 +59,9 @@ def add_device_options(p) -> None:
                    default=None, help="capture time-out, s (default: the bench's, 5)")
     p.add_argument("--retries", type=integer(low=0, high=100), default=None,
                    help="failed captures allowed per step (default: the bench's, 3)")
-    p.add_argument("--verify", default="auto", choices=("auto", "frame-id", "brightness", "none"),
-                   help="how each capture is checked to show the frame it should")
+    p.add_argument("--verify", default=None, choices=("auto", "frame-id", "brightness", "none"),
+                   help="how each capture is checked to show the frame it should (default: the "
+                        "bench's 'verify', auto)")
 
 
 def load_rig_and_calibration(rig: str, calib: str | None):

@@ -17,6 +17,8 @@ import numpy as np
 from engine.base.plan import Step
 from engine.bench.response import with_bench_response
 from engine.acquisition.sequencer import AcquisitionOptions
+from engine.acquisition.verify import MODES as VERIFY_MODES
+from engine.bench.devices import acquisition_options
 from engine.calib.io import load_calibration
 from engine.calib.structure import Calibration
 from engine.base.ports import DeviceError
@@ -83,6 +85,8 @@ class LabModel:
     settings : ``PatternSettings``.
     depth_mm : the focal plane for the next acquisition and for refocusing.
     estimator : the estimator of the confocal + SAP product.
+    verify : how acquisitions check each capture (``VERIFY_MODES``; the bench file's, until
+        the operator chooses another).
     acquisition : the current or last ``LabAcquisition``.
     products : the newest products (live acquisition or reprocessed session).
     products_depth_mm : the focal plane those products were acquired at.
@@ -97,6 +101,7 @@ class LabModel:
         self.depth_mm = 0.0
         self.tilt_deg = (0.0, 0.0)  # (rows, cols) degrees of the focal plane (GUI tilt controls)
         self.estimator = "normalized"
+        self.verify = "auto"
         self.acquisition: LabAcquisition | None = None
         self.products: Products | None = None
         self.products_depth_mm = 0.0
@@ -117,6 +122,7 @@ class LabModel:
         one is loaded or measured)."""
         self._idle("change the bench")
         self.rig, self.rig_name, self.scene_name = rig, rig_name, scene_name
+        self.bench_spec, self.verify = None, "auto"  # a bench file's: set_bench_file
         if calibration is not None:
             check_calibration_fits(calibration, rig.projector, rig.camera)
         self.calibration = calibration if calibration is not None else self.truth()
@@ -128,7 +134,14 @@ class LabModel:
         self.set_bench(opened.bench, opened.rig_name, opened.scene_name,
                        calibration=opened.calibration,
                        calibration_path=opened.spec.calibration_path)
-        self.bench_spec = opened.spec
+        self.bench_spec, self.verify = opened.spec, opened.spec.verify
+
+    def set_verify(self, mode: str) -> None:
+        """Check the next acquisitions' captures by ``mode`` (``VERIFY_MODES``): "brightness"
+        or "none" for a camera that does not see the frame-id card."""
+        if mode not in VERIFY_MODES:
+            raise SacError(f"verify must be one of {', '.join(VERIFY_MODES)}, got {mode!r}")
+        self.verify = mode
 
     @property
     def bench_open(self) -> bool:
@@ -265,7 +278,9 @@ class LabModel:
 
     def _need_calibration(self) -> Calibration:
         if self.calibration is None:
-            raise SacError("no calibration yet: open the bench first")
+            self._need_bench()
+            raise SacError("no calibration yet for this bench: measure one with the calibration "
+                           "wizard or load a calibration file (Setup > Bench)")
         return self.calibration
 
     # Acquisition -------------------------------------------------------------------------
@@ -275,15 +290,18 @@ class LabModel:
 
     def start_acquisition(self, folder, *, depth_mm: float | None = None,
                           settings: PatternSettings | None = None,
-                          options: AcquisitionOptions = AcquisitionOptions(), camera=None,
+                          options: AcquisitionOptions | None = None, camera=None,
                           fsync: bool = True) -> LabAcquisition:
         """Create the session ``folder`` and start acquiring on a worker thread.
 
         ``settings`` (default: ``self.settings``) are adopted once they have built, before the
         session folder is created, so refused settings leave no folder behind. Building the
         patterns and the listener takes a fraction of a second: the GUI calls this off its
-        thread.
+        thread. ``options`` default: the bench file's timing with the model's ``verify``.
         """
+        if options is None:
+            options = (AcquisitionOptions(verify=self.verify) if self.bench_spec is None
+                       else acquisition_options(self.bench_spec, verify=self.verify))
         with self._using_devices("start another acquisition"):
             return self._start(folder, depth_mm, settings, options, camera, fsync)
 

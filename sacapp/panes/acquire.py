@@ -10,10 +10,17 @@ from PySide6.QtWidgets import (QComboBox, QDoubleSpinBox, QFormLayout, QGridLayo
                                QLabel, QProgressBar, QPushButton, QSizePolicy, QSlider,
                                QVBoxLayout, QWidget)
 
+from engine.lab.model import VERIFY_MODES
 from engine.lab.results import ESTIMATORS
 
 DEPTH_RANGE_MM = (-100.0, 200.0)
 DEPTH_STEP_MM = 0.5
+VERIFY_TIPS = {"auto": "auto: the frame-id card where the rig has one, else brightness",
+               "frame-id": "frame-id: decode the card in every frame; a stale or mixed frame is "
+                           "captured again",
+               "brightness": "brightness: the floodlit frame must be brighter than the dark one; "
+                             "for a camera that does not see the frame-id card (pylon's emulator)",
+               "none": "none: accept every frame of the right size"}
 
 
 class AcquirePanel(QWidget):
@@ -52,6 +59,13 @@ class AcquirePanel(QWidget):
         self.estimator = QComboBox()
         self.estimator.addItems(ESTIMATORS[:3])
         self.estimator.setToolTip("Estimator of the confocal + SAP product (docs/confocal-math.md)")
+        self.verify = QComboBox()
+        self.verify.addItems(VERIFY_MODES)
+        for i, mode in enumerate(VERIFY_MODES):
+            self.verify.setItemData(i, VERIFY_TIPS[mode], Qt.ItemDataRole.ToolTipRole)
+        self.verify.setToolTip("How each capture is checked before it is kept (the bench "
+                               "file's choice until changed here):\n"
+                               + "\n".join(VERIFY_TIPS[m] for m in VERIFY_MODES))
         self.start_button = QPushButton("Start")
         self.start_button.setToolTip("Acquire the floodlit step and the pattern's trials into a "
                                      "new session (F5)")
@@ -101,6 +115,7 @@ class AcquirePanel(QWidget):
             tilt_row.addWidget(spin, 1)
         form.addRow("Tilt", tilt_row)
         form.addRow("Estimator", self.estimator)
+        form.addRow("Check captures", self.verify)
         self.form = form
         buttons = QGridLayout()
         for i, button in enumerate((self.start_button, self.pause_button, self.stop_button)):

@@ -29,6 +29,23 @@ def test_the_shipped_simulated_bench_is_a_bench_file_and_round_trips(tmp_path):
     assert again.to_dict() == spec.to_dict()
 
 
+def test_the_capture_check_of_a_bench_file_reaches_the_acquisition_options(tmp_path):
+    """ "verify" (how captures are checked; default auto) round-trips and becomes the
+    sequencer's option, which an explicit choice overrides."""
+    from dataclasses import replace
+
+    from engine.bench.devices import acquisition_options
+
+    assert load_bench("simulated").verify == "auto"
+    assert acquisition_options(load_bench("simulated")).verify == "auto"
+    spec = replace(load_bench("simulated"), verify="brightness")
+    save_bench(tmp_path / "b.json", spec)
+    again = load_bench(tmp_path / "b.json")
+    assert again.verify == "brightness" and again.to_dict()["verify"] == "brightness"
+    assert acquisition_options(again).verify == "brightness"
+    assert acquisition_options(again, verify="none").verify == "none"
+
+
 @pytest.mark.parametrize("change,message", [
     (lambda d: d["camera"].update(exposure=0.1), "field 'camera.exposure' is not known"),
     (lambda d: d["timing"].update(settle_s="fast"), "field 'timing.settle_s' must be a number"),
@@ -39,6 +56,8 @@ def test_the_shipped_simulated_bench_is_a_bench_file_and_round_trips(tmp_path):
     (lambda d: d["projector"].update(response="sRGB"), "field 'projector.response' must be \"linear\""),
     (lambda d: d["projector"].update(response={"codes": [0, 255, 128], "linear": [0, 1, 0.5]}),
      "field 'projector.response.codes' must be increasing"),
+
+    (lambda d: d.update(verify="card"), "field 'verify' must be one of auto, frame-id"),
 ])
 def test_a_wrong_field_is_one_line_naming_it_exit_2(tmp_path, change, message):
     doc = load_bench("simulated").to_dict()

@@ -56,9 +56,13 @@ def test_devices_dialog_tests_and_saves_a_bench(qtbot, make_window, tmp_path, mo
     monkeypatch.setattr("sacapp.devices_dialog.QFileDialog.getSaveFileName",
                         lambda *a, **k: (str(path), ""))
     dialog.response.setText("2.2")
+    dialog.verify.setCurrentText("brightness")  # the emulator never shows the card
     dialog.save()
     spec = load_bench(path)
     assert spec.camera.adapter == "pylon" and spec.camera.settings["pixel_format"] == "Mono12"
     assert spec.projector.settings["response"] == {"gamma": 2.2}
+    # named by its file, as `sac bench new lab.json` names it (it was "bench" whatever the file)
+    assert spec.name == "lab" and spec.verify == "brightness"
     qtbot.waitUntil(lambda: window.model.bench_spec is not None, timeout=30000)
     assert window.model.bench_spec.camera.settings["exposure_s"] == 0.002
+    assert window.acquire_panel.verify.currentText() == "brightness" == window.model.verify
