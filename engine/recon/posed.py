@@ -130,7 +130,7 @@ def _reference_point(fmt, poses, poses_path, plane_distance):
     axis /= norm
     centre = np.mean([p.center for p in poses], axis=0)
     if plane_distance is None and fmt == "aos":
-        return np.zeros(3), np.array([0.0, 0.0, 1.0]), "the AOS ground z = 0 (or give --plane-distance)"
+        return np.zeros(3), np.array([0.0, 0.0, 1.0]), "the AOS ground z = 0; --plane-distance places it"
     distance = plane_distance if plane_distance is not None else (
         _points_depth(poses_path, poses) if fmt == "colmap" else None)
     if distance is None:
@@ -198,8 +198,11 @@ def posed_calibration(poses_path, images_dir, *, fov_deg: float | None = None,
         ref_px = ref_px_mm / units_mm
     if ref_shape_rc is not None:
         check_image_shape(ref_shape_rc, name="--ref-shape")
-    plane = reference_plane(poses, point=point, normal=normal,
-                            ref_px=None if ref_px_mm is None else ref_px, ref_shape_rc=ref_shape_rc)
+    try:
+        plane = reference_plane(poses, point=point, normal=normal,
+                                ref_px=None if ref_px_mm is None else ref_px, ref_shape_rc=ref_shape_rc)
+    except SacError as exc:
+        raise SacError(f"{exc} (reference plane: {plane_what})") from None
     _check_plane_faces_views(poses, plane, plane_what)
     grid_mm = plane.px * units_mm
     lo, hi = REF_PX_RANGE_MM
