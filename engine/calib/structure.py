@@ -38,6 +38,21 @@ _DEVICE_FIELDS = {"name", "physical_index", "region_rc", "frame_from_ref", "aper
                   "coaxial_with", "height_mm"}
 _DEPTH_CACHE_SIZE = 8  # depths kept per calibration (a sweep revisits few at a time)
 _DEPTH_CACHE_LOCK = threading.Lock()  # guards the eviction, not the (per-calibration) caches
+# On a symmetric rig devices tie for "nearest" or "farthest" (the demo rig's 4 x 4 mirrors put
+# cameras 9 and 10 both 525.3359 px from the aperture centre); their distances differ only in
+# the last bits, which depend on the BLAS kernel that did the calibration's arithmetic (OpenBLAS
+# Haswell on AMD EPYC picked 9, SkylakeX on AVX-512 Xeons 10). Ties this close go to the first.
+TIE_PX = 1e-6
+
+
+def first_extreme(values, *, largest: bool = False, tie: float = TIE_PX) -> int:
+    """Index of the smallest (or ``largest``) of ``values``; values within ``tie`` of it count
+    as equal and the lowest index among them wins, so the choice does not depend on rounding."""
+    values = np.asarray(values, float)
+    if values.ndim != 1 or values.size == 0:
+        raise SacError(f"first_extreme needs a non-empty list of values, got shape {values.shape}")
+    best = values.max() if largest else values.min()
+    return int(np.flatnonzero(np.abs(values - best) <= tie)[0])
 
 
 @dataclass(frozen=True)
@@ -117,9 +132,11 @@ class Calibration:
         return np.mean([p.aperture_ref_px for p in self.projectors], axis=0)
 
     def central_camera(self) -> int:
-        """Index of the camera nearest the aperture centre (the single view of figures)."""
+        """Index of the camera nearest the aperture centre (the single view of figures); of
+        cameras equally near (within ``TIE_PX``), the first."""
         centre = self.reference_aperture_px
-        return int(np.argmin([np.hypot(*(np.asarray(c.aperture_ref_px, float) - centre)) for c in self.cameras]))
+        return first_extreme([np.hypot(*(np.asarray(c.aperture_ref_px, float) - centre))
+                              for c in self.cameras])
 
     def center_px(self, device: VirtualDevice) -> np.ndarray:
         """(3,) the device's centre (col, row, height) in reference pixels."""

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from engine.calib.structure import first_extreme
 from engine.demo.acquire import confocal_run, single_projector_frame, views_under
 from engine.demo.figures import (band_figures, contrast_figures, correlation_figures, erode,
                                  matte_iou, ncc, scanned_figures)
@@ -151,8 +152,8 @@ def _murky(bench_rig, calib, products, truth, seed, acquire):
     """Legibility of the card, paper figure 11: (a) side-lit, (b) SAI, (c) scanned, (d) coded,
     (e) coded + SAP."""
     cam = products.camera
-    corner = int(np.argmax([np.hypot(*(np.asarray(p.aperture_ref_px) - calib.reference_aperture_px))
-                            for p in calib.projectors]))
+    corner = first_extreme([np.hypot(*(np.asarray(p.aperture_ref_px) - calib.reference_aperture_px))
+                            for p in calib.projectors], largest=True)
     side = views_under(bench_rig, calib, single_projector_frame(calib, corner))[cam]
     scan = make_products(acquire("scanned", **scan_recipe(calib, cam, truth)), estimators=("scanned",),
                          estimator="scanned")

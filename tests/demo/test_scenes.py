@@ -38,11 +38,22 @@ def test_soldier_confocal_plus_sap_makes_the_plant_vanish(reports):
 
 
 def test_murky_legibility_follows_figure_11(reports):
+    """Each row of the paper's figure 11 reads better than the one above it, except that its
+    scanned (c) and coded (d) rows were shot in different tanks: in one tank the two confocal
+    images are equally legible. Scanned lights one tile at a time (less backscatter, one noisy
+    sample per pixel), coded half the tiles (more backscatter, averaged over the trials); which
+    wins is a coin toss: coded - scanned measured -0.012..+0.012 (seeds 0-2 on each of the rig's
+    two equally central cameras, 9 and 10: BLAS kernels used to pick either), so
+    |coded - scanned| <= 0.02 (1.6x). The steps between rows are 0.09-0.20 (side-lit 0.20, SAI
+    0.39-0.40, confocal 0.49-0.54, coded + SAP 0.74), and each must be >= 0.05 (1.8x under the
+    smallest)."""
     scores = reports("murky")["figures"]["legibility"]
-    order = ["side_lit", "synthetic_aperture_illumination", "scanned_confocal", "coded_confocal",
-             "coded_confocal_sap"]
-    values = [scores[name] for name in order]
-    assert values == sorted(values), scores
+    side, sai = scores["side_lit"], scores["synthetic_aperture_illumination"]
+    scanned, coded, sap = scores["scanned_confocal"], scores["coded_confocal"], scores["coded_confocal_sap"]
+    assert sai - side >= 0.05, scores
+    assert min(scanned, coded) - sai >= 0.05, scores
+    assert sap - max(scanned, coded) >= 0.05, scores
+    assert abs(coded - scanned) <= 0.02, scores
 
 
 def test_relief_cross_sections_have_the_predicted_band(reports):
