@@ -106,7 +106,7 @@ def main() -> None:
     sys.path.insert(0, str(ROOT))
     sys.path.insert(0, str(ROOT / "bench"))
     import bench_pixel_convention as bench
-    from bench.timing import cpu_model
+    from timing import cpu_model  # bench/timing.py, a sibling
 
     with tempfile.TemporaryDirectory() as tmp:
         f = run(Path(tmp), bench)

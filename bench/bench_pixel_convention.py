@@ -229,7 +229,7 @@ def main() -> None:
     import tempfile
 
     views, images = forest_views()
-    from bench.timing import cpu_model  # noqa: E402  (the bench's CPU line)
+    from timing import cpu_model  # bench/timing.py (a sibling: python bench/x.py puts bench/ on the path)
 
     print(f"pose formats vs independent warps from their docs: {len(views)} AOS F0 views cropped "
           f"to {SIZE_RC[0]}x{SIZE_RC[1]}, principal point ({CX}, {CY}), depths {DEPTHS_MM} mm; "

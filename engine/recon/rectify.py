@@ -72,7 +72,8 @@ def valid_spans(region_from_ref: np.ndarray, region_rc, ref_shape_rc) -> tuple[n
     column within ``0..cols-1``, sample row within ``0..rows-1``, in front of the device) is a
     linear inequality in the column once multiplied by the positive homogeneous coordinate: the
     valid columns of a row are one interval, found from the homography's entries per row
-    (O(rows)), not by mapping every grid cell.
+    (O(rows)), not by mapping every grid cell. ``region_from_ref`` may be a (V, 3, 3) stack
+    with ``region_rc`` (V, 4): then ``first, last`` are (V, rows).
 
     Returns
     -------
@@ -80,31 +81,29 @@ def valid_spans(region_from_ref: np.ndarray, region_rc, ref_shape_rc) -> tuple[n
     """
     rows, cols = (int(v) for v in ref_shape_rc)
     H = np.asarray(region_from_ref, float)
+    single = H.ndim == 2
+    H = H.reshape(-1, 3, 3)
+    regions = np.asarray(region_rc, float).reshape(-1, 4)
     # the overall sign of a homography is arbitrary: "in front" is the sign at the centre
-    H = H * (np.sign(H[2, 0] * (cols - 1) / 2 + H[2, 1] * (rows - 1) / 2 + H[2, 2]) or 1.0)
-    r = np.arange(rows, dtype=float)
-    xs_c, xs_0 = H[0, 0], H[0, 1] * r + H[0, 2]  # x' = xs_c c + xs_0, the same for y', w
-    ys_c, ys_0 = H[1, 0], H[1, 1] * r + H[1, 2]
-    ws_c, ws_0 = H[2, 0], H[2, 1] * r + H[2, 2]
-    x_max, y_max = float(region_rc[3] - 1), float(region_rc[2] - 1)
-    lo = np.full(rows, -np.inf)
-    hi = np.full(rows, np.inf)
-    # each condition p c + q >= 0 (w > 0 strictly: its bound is nudged inwards)
-    conditions = ((ws_c, ws_0, 1e-12), (xs_c, xs_0, 0.0), (x_max * ws_c - xs_c, x_max * ws_0 - xs_0, 0.0),
-                  (ys_c, ys_0, 0.0), (y_max * ws_c - ys_c, y_max * ws_0 - ys_0, 0.0))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for p, q, strict in conditions:
-            q = np.broadcast_to(q, (rows,)).astype(float)
-            if p > 0:
-                lo = np.maximum(lo, -q / p + strict)
-            elif p < 0:
-                hi = np.minimum(hi, -q / p - strict)
-            else:
-                lo = np.where((q <= 0) if strict else (q < 0), np.inf, lo)
+    sign = np.sign(H[:, 2, 0] * (cols - 1) / 2 + H[:, 2, 1] * (rows - 1) / 2 + H[:, 2, 2])
+    H = H * np.where(sign == 0, 1.0, sign)[:, None, None]
+    x_max, y_max = (regions[:, 3] - 1)[:, None], (regions[:, 2] - 1)[:, None]
+    # x' = H00 c + (H01 r + H02), the same for y' and w; each condition is p c + q(r) >= 0:
+    # w > 0, x' >= 0, x_max w - x' >= 0, y' >= 0, y_max w - y' >= 0   -> A (V, 5, 3)
+    A = np.stack([H[:, 2], H[:, 0], x_max * H[:, 2] - H[:, 0], H[:, 1], y_max * H[:, 2] - H[:, 1]], axis=1)
+    p = A[:, :, 0:1]
+    q = A[:, :, 1:2] * np.arange(rows, dtype=float) + A[:, :, 2:3]  # (V, 5, rows)
+    bound = -q / np.where(p == 0, 1.0, p)
+    bound[:, 0] += np.where(p[:, 0] > 0, 1e-12, -1e-12)  # w > 0 strictly
+    lo = np.max(np.where(p > 0, bound, -np.inf), axis=1)
+    hi = np.min(np.where(p < 0, bound, np.inf), axis=1)
+    # a condition that does not depend on the column holds on the whole row or nowhere
+    fails = np.concatenate([q[:, :1] <= 0, q[:, 1:] < 0], axis=1)
+    lo = np.where(np.any((p == 0) & fails, axis=1), np.inf, lo)
     # a sample within 1e-9 px of the region's edge is inside (the bilinear taps are)
-    first = np.ceil(np.clip(lo, -1.0, cols) - 1e-9)
-    last = np.floor(np.clip(hi, -1.0, cols) + 1e-9)
-    return np.maximum(first, 0).astype(np.int64), np.minimum(last, cols - 1).astype(np.int64)
+    first = np.maximum(np.ceil(np.clip(lo, -1.0, cols) - 1e-9), 0).astype(np.int64)
+    last = np.minimum(np.floor(np.clip(hi, -1.0, cols) + 1e-9), cols - 1).astype(np.int64)
+    return (first[0], last[0]) if single else (first, last)
 
 
 def spans_mask(first: np.ndarray, last: np.ndarray, cols: int) -> np.ndarray:
@@ -217,13 +216,17 @@ def rectify(frames: np.ndarray, plan: RectifyPlan, *, linearize: Linearize | Non
 
 
 def rectify_view(frames: np.ndarray, plan: RectifyPlan, k: int, *, out: np.ndarray,
-                 native: np.ndarray | None = None) -> np.ndarray:
+                 native: np.ndarray | None = None, outside_zero: bool = False) -> np.ndarray:
     """Warp camera ``k``'s region of already checked ``frames`` into reference coordinates.
 
     Writes ``out`` (rows, cols) float32 and returns it. If ``native`` (rows, cols) uint16 is
     given and the frames are uint16, the warp goes there instead and ``native`` is returned
     (``out`` untouched): sums can be accumulated from it without a float32 copy.
+    ``outside_zero``: pixels outside the region hold 0 instead of the nearest border sample
+    (OpenCV fills them without interpolating: a warp of a view that sees a small part of the
+    grid costs about half); the valid pixels are the same either way.
     """
+    border = cv2.BORDER_CONSTANT if outside_zero else cv2.BORDER_REPLICATE
     row0, col0, rows, cols = plan.regions_rc[k]
     crop = frames[plan.physical_index[k], row0:row0 + rows, col0:col0 + cols]
     dsize = (plan.ref_shape_rc[1], plan.ref_shape_rc[0])
@@ -233,14 +236,14 @@ def rectify_view(frames: np.ndarray, plan: RectifyPlan, k: int, *, out: np.ndarr
         crop = crop.astype(np.float32)
     if crop.dtype == np.float32:
         cv2.warpPerspective(crop, plan.region_from_ref[k], dsize, dst=out, flags=_WARP_FLAGS,
-                            borderMode=cv2.BORDER_REPLICATE)
+                            borderMode=border)
         return out
     if native is not None:
         cv2.warpPerspective(crop, plan.region_from_ref[k], dsize, dst=native, flags=_WARP_FLAGS,
-                            borderMode=cv2.BORDER_REPLICATE)
+                            borderMode=border)
         return native
     np.copyto(out, cv2.warpPerspective(crop, plan.region_from_ref[k], dsize, flags=_WARP_FLAGS,
-                                       borderMode=cv2.BORDER_REPLICATE))
+                                       borderMode=border))
     return out
 
 

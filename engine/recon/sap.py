@@ -223,23 +223,40 @@ def sap_at_plane(frames: np.ndarray, calibration: Calibration, depth_mm: float, 
 
 def _streamed_mean(frames: np.ndarray, plan, *, linearize=None) -> Estimate:
     """The mean over the valid views, one view at a time: each view's validity from its
-    homography (per-row spans, ``valid_spans``), no (V, rows, cols) array, and each warped
-    view added while it is in cache."""
+    homography (per-row spans, ``valid_spans``), no (V, rows, cols) array, each warped view
+    added while it is in cache.
+
+    The rows a view sees whole are added plainly; only the rows it sees in part go through a
+    mask. The count is a per-row difference array of the spans, summed once at the end.
+    """
     frames = check_frames(frames, plan, "SAP frame")
     if linearize is not None:
         frames = np.asarray(linearize(frames))
     rows, cols = plan.ref_shape_rc
     total = np.zeros((rows, cols), np.float32)
-    count = np.zeros((rows, cols), np.uint16 if plan.view_count < 65535 else np.uint32)
+    steps = np.zeros((rows, cols + 1), np.int32)  # +1 where a span starts, -1 after it ends
     view = np.empty((rows, cols), np.float32)
+    row_index = np.arange(rows)
+    firsts, lasts = valid_spans(plan.region_from_ref, plan.regions_rc, plan.ref_shape_rc)
     for k in range(plan.view_count):
-        first, last = valid_spans(plan.region_from_ref[k], plan.regions_rc[k], plan.ref_shape_rc)
-        if not np.any(first <= last):
+        first, last = firsts[k], lasts[k]
+        seen = np.flatnonzero(first <= last)
+        if not seen.size:
             continue  # this view does not see the plane inside the grid
-        mask = spans_mask(first, last, cols)
-        rectify_view(frames, plan, k, out=view)
-        np.add(total, view, out=total, where=mask)
-        count += mask
+        rectify_view(frames, plan, k, out=view, outside_zero=True)
+        top, bottom = int(seen[0]), int(seen[-1]) + 1
+        whole = np.flatnonzero((first == 0) & (last == cols - 1))
+        a, b = (int(whole[0]), int(whole[-1]) + 1) if whole.size else (top, top)
+        if b - a != whole.size:  # not one run of whole rows: mask every seen row
+            a = b = top
+        total[a:b] += view[a:b]
+        for r0, r1 in ((top, a), (b, bottom)):
+            if r1 > r0:
+                mask = spans_mask(first[r0:r1], last[r0:r1], cols)
+                np.add(total[r0:r1], view[r0:r1], out=total[r0:r1], where=mask)
+        steps[row_index[seen], first[seen]] += 1
+        steps[row_index[seen], last[seen] + 1] -= 1
+    count = np.cumsum(steps[:, :cols], axis=1, dtype=np.int32)
     ok = count > 0
     image = np.divide(total, count, out=np.zeros_like(total), where=ok)
     return Estimate(image, ok, np.zeros((rows, cols), bool))

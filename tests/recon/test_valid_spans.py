@@ -35,3 +35,24 @@ def test_spans_equal_the_per_cell_map_for_random_homographies():
         horizon_inside += bool((w > 0).any() and (w < 0).any())
         np.testing.assert_array_equal(region_validity(H, region, ref), _per_cell(H, region, ref))
     assert horizon_inside > 10  # the cases include views whose horizon crosses the grid
+
+
+def test_streamed_mean_equals_rectify_then_combine(shared_data):
+    """The refocus mean (validity from spans, views streamed, outside filled with 0) equals
+    rectifying every view and combining over the per-cell validity, on real tilted views."""
+    from engine.recon.posed import posed_calibration
+    from engine.recon.rectify import plan_rectification, rectify
+    from engine.recon.sap import combine_views, sap_at_plane
+
+    forest = shared_data / "aos-f0-forest"
+    calibration, frames = posed_calibration(forest / "poses" / "poses_first30.json", forest / "images_ldr",
+                                            fov_deg=50.8, ref_shape_rc=(420, 760))
+    frames = frames.astype(np.float32)
+    for depth, tilt in ((0.0, 0.0), (9000.0, 20.0)):
+        streamed = sap_at_plane(frames, calibration, depth, tilt_rows_deg=tilt)
+        plan = plan_rectification(calibration.at_depth(depth, tilt_rows_deg=tilt))
+        combined = combine_views(rectify(frames, plan), valid=plan.valid)
+        np.testing.assert_array_equal(streamed.valid, combined.valid)
+        assert 0.2 < plan.valid.mean() < 0.95  # views see the grid in part: the masked rows count
+        # float32 sums in another order: within 2e-5 relative of grey levels up to 255
+        np.testing.assert_allclose(streamed.image, combined.image, rtol=0, atol=5e-3)
