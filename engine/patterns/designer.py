@@ -239,7 +239,7 @@ def design_for_rig(calibration, *, depth_range_mm, trials: int, tile_px: int,
     check_code(trials, colours=K, order=order)
     hot = float(weights[np.all(deltas == 0, axis=1)].sum())
     lo, hi = (float(v) for v in depth_range_mm)
-    options = {"colours": K, "colour_step": list(step), "code_order": order,
+    options = {"colours": K, "colour_step": list(step), "code_order": order,  # replayable
                "design": {"rig": calibration.rig_name, "depth_range_mm": [lo, hi],
                           "focal_depth_mm": float(focal_depth_mm),
                           "same_colour_share": share}}

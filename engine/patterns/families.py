@@ -34,7 +34,8 @@ RANDOM_DEFAULT_TRIALS = 16  # the random families' N when none is asked for
 class Option:
     """A family-specific parameter.
 
-    ``kind`` is "int", "float" or "matte"; ``low``/``high`` (and ``positive``: > 0) the limits
+    ``kind`` is "int", "float", "matte", "pair" (two ints), "flag" (a bool) or "record" (JSON
+    kept in the params, not read by the builder); ``low``/``high`` (and ``positive``: > 0) the limits
     ``generate`` and ``sac patterns`` enforce; ``cli`` its flag there (None: not on the command
     line); ``help`` one line.
     """
@@ -229,6 +230,8 @@ COLOURS = Option("colours", "int", "designed: colours of the lattice colouring (
 CODE_ORDER = Option("code_order", "int", "designed: Hadamard order of one set of trials",
                     low=4, high=codes.MAX_ORDER)
 COLOUR_STEP = Option("colour_step", "pair", "designed: tile (r, c) has colour (a r + b c) mod colours")
+EXTRACT_MARGINS = Option("extract_margins", "flag", "designed, one set: extract margin pixels "
+                                                   "where the neighbouring tile is lit too")
 DESIGN = Option("design", "record", "designed: what it was designed for (rig, depth range, "
                                     "prediction), recorded for the session")
 
@@ -258,10 +261,14 @@ def _designed(b: Build):
     if isinstance(b.options.get("design"), dict):
         b.params["design"] = b.options["design"]
     # one grid offset per set: within a set every pixel stays in one tile, so the overlaps
-    # of the code hold set by set. One set cannot move: its margins are extracted where the
-    # tile across the edge is lit too (the lit mask eroded by the margin), else they would
-    # never be; the overlaps are then exact in the tile interiors only.
-    seq = dict(tile_row=row, fill=0.5, erode_extract=sets == 1 and b.margin_px > 0)
+    # of the code hold set by set. One set cannot move, so its margins are never extracted
+    # (the overlaps exact everywhere else), unless ``extract_margins`` extracts them where
+    # the tile across the edge is lit too (the lit mask eroded by the margin: every pixel but
+    # a few corners, the overlaps there triple products, not exact).
+    eroded = bool(b.options.get("extract_margins", False))
+    if eroded:
+        b.params["extract_margins"] = True
+    seq = dict(tile_row=row, fill=0.5, erode_extract=eroded and sets == 1 and b.margin_px > 0)
     if b.grid.shifted:
         offsets = (lattice_shifts(b.seed, sets, b.grid.tile_px, b.margin_px) if sets > 1
                    else np.zeros((1, 2), np.int64))
@@ -319,7 +326,7 @@ _TABLE = (
     Family("designed", "for the rig: colliding tiles get orthogonal Hadamard columns",
            "sets x a Hadamard order > colours (4, 8, 12, 16, 20, 24, 32, ...)",
            "lattice colouring of the tiles, a Hadamard column per colour (sac patterns --design rig)",
-           "1/2 exactly", _designed, tiled=True, options=(COLOURS, COLOUR_STEP, CODE_ORDER, DESIGN)),
+           "1/2 exactly", _designed, tiled=True, options=(COLOURS, COLOUR_STEP, CODE_ORDER, EXTRACT_MARGINS, DESIGN)),
     Family("random-tiles", "tiles at random positions until the fill is reached",
            "any", "tiles at random positions until the fill is reached / union of shrunk tiles",
            "`fill` (overshoot < one tile)", _random_tiles, uses_fill=True),

@@ -45,6 +45,14 @@ def test_designed_tiles_overlap_exactly_by_colour():
     assert len(np.unique(seq.offsets_rc, axis=0)) == 2  # one grid offset per set
     again = from_params(seq.params)
     assert all(np.array_equal(again.trial(t)[1], seq.trial(t)[1]) for t in range(24))
+    # one set cannot move: tile interiors 6 of 12 trials, margins never, unless extracted
+    # where the neighbouring tile is lit too (an edge: 3 of 12, both tiles' columns overlap)
+    one = dict(shape_rc=(64, 64), trials=12, tile_px=8, margin_px=1, colours=11, colour_step=[1, 3])
+    n1 = sum(generate("designed", **one).trial(t)[1].astype(int) for t in range(12))
+    inner = (np.arange(64) % 8 >= 1) & (np.arange(64) % 8 < 7)
+    assert (n1[np.ix_(inner, inner)] == 6).all() and (n1[~inner] == 0).all()
+    n1 = sum(generate("designed", **one, extract_margins=True).trial(t)[1].astype(int) for t in range(12))
+    assert (n1[3, 8:64:8][:-1] == 3).all() and (n1[np.ix_(inner, inner)] == 6).all()
 
 
 def test_exact_design_leaves_no_predicted_residual_beyond_the_hot_spot(calib):
