@@ -10,7 +10,7 @@ from PySide6.QtWidgets import QFileDialog
 
 from engine.errors import SacError
 from engine.lab.model import open_bench
-from engine.lab.patterns import PatternSettings, metric_rows
+from engine.lab.patterns import PatternSettings, design_settings, metric_rows
 
 
 class BenchMixin:
@@ -99,15 +99,19 @@ class BenchMixin:
         them with their figures, unless the operator has changed them again meanwhile."""
         self._pattern_request = settings
         self.pattern_panel.status.setText("computing the pattern figures ...")
-        self.tasks.run(lambda: self.model.check_settings(settings),
-                       lambda summary: self._pattern_checked(settings, summary),
+        def check():  # the designed family is designed for the calibration first
+            designed = design_settings(settings, self.model.calibration)
+            return designed, self.model.check_settings(designed)
+
+        self.tasks.run(check, lambda done: self._pattern_checked(settings, *done),
                        lambda text: self._pattern_refused(settings, text), name="sac-patterns")
 
-    def _pattern_checked(self, settings: PatternSettings, summary: dict) -> None:
+    def _pattern_checked(self, settings: PatternSettings, designed: PatternSettings,
+                         summary: dict) -> None:
         if settings != self._pattern_request:
             return
-        self.model.adopt_settings(settings)
-        self.pattern_panel.show_metrics(metric_rows(summary, settings),
+        self.model.adopt_settings(designed)
+        self.pattern_panel.show_metrics(metric_rows(summary, designed),
                                         trials=int(summary.get("trials", 1)))
         self.update_pattern_preview()
 

@@ -2,8 +2,11 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import asdict, dataclass, replace
 from functools import lru_cache
+
+import numpy as np
 
 from engine.errors import SacError
 from engine.patterns import PatternSequence, generate, metrics
@@ -22,6 +25,9 @@ class PatternSettings:
     tile_px, margin_px : tile side and the margin removed on each side for extraction.
     fill : lit fraction per trial (random families).
     seed : pattern seed.
+    design_lo_mm, design_hi_mm : the depth range the designed family is designed for, mm
+        off the focal plane.
+    design : the designed family's options (JSON, from ``design_settings``), "" until designed.
     """
 
     family: str = "permuted"
@@ -30,6 +36,9 @@ class PatternSettings:
     margin_px: int = 2
     fill: float = 0.5
     seed: int = 0
+    design_lo_mm: float = -40.0
+    design_hi_mm: float = 40.0
+    design: str = ""
 
     def build(self, shape_rc: tuple[int, int]) -> PatternSequence:
         """The sequence on a reference grid of ``shape_rc`` (``SacError`` for bad settings).
@@ -43,8 +52,14 @@ class PatternSettings:
         if self.family not in ACQUISITION_FAMILIES:
             raise SacError(f"pattern family {self.family!r} cannot drive an acquisition "
                            f"(expected one of {', '.join(ACQUISITION_FAMILIES)})")
+        options = {}
+        if self.family == "designed":
+            if not self.design:
+                raise SacError("the designed family is made for the rig's calibration: it is "
+                               "designed when the bench is open (design_settings)")
+            options = json.loads(self.design)
         return generate(self.family, shape_rc=shape_rc, trials=self.trials, tile_px=self.tile_px,
-                        margin_px=self.margin_px, fill=self.fill, seed=self.seed)
+                        margin_px=self.margin_px, fill=self.fill, seed=self.seed, **options)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -61,9 +76,9 @@ class PatternSettings:
                 continue
             value = data[name]
             try:
-                if name == "family":
+                if name in ("family", "design"):
                     value = str(value)
-                elif name == "fill":
+                elif name in ("fill", "design_lo_mm", "design_hi_mm"):
                     value = float(value)
                 elif name == "trials" and value is None:
                     pass
@@ -80,13 +95,62 @@ def _build(settings: PatternSettings, shape_rc: tuple[int, int]) -> PatternSeque
     return settings._generate(shape_rc)
 
 
+def design_settings(settings: PatternSettings, calibration, *, camera: int | None = None
+                    ) -> PatternSettings:
+    """``settings`` of the designed family with their design for ``calibration`` over
+    ``design_lo_mm..design_hi_mm`` (``engine.patterns.designer``), its prediction recorded
+    with it: the predicted residual's mean and sd at the range's ends and middle for the
+    central camera (``camera``), beside pseudo-random's with the same trials. A second or so:
+    a worker."""
+    from engine.patterns.designer import design_for_rig, predicted_residual
+
+    if settings.family != "designed":
+        return settings
+    if calibration is None:
+        raise SacError("no calibration yet: open the bench first (the design is the rig's)")
+    if not settings.trials:
+        raise SacError("the designed family needs a trial budget")
+    design = design_for_rig(calibration, depth_range_mm=(settings.design_lo_mm, settings.design_hi_mm),
+                            trials=int(settings.trials), tile_px=settings.tile_px)
+    options = dict(design.options)
+    seq = generate("designed", shape_rc=calibration.ref_shape_rc, trials=settings.trials,
+                   tile_px=settings.tile_px, margin_px=settings.margin_px, seed=settings.seed, **options)
+    rival = generate("pseudo-random", shape_rc=calibration.ref_shape_rc, trials=settings.trials,
+                     tile_px=settings.tile_px, margin_px=settings.margin_px, seed=settings.seed)
+    cam = calibration.central_camera() if camera is None else int(camera)
+    lo, hi = design.depth_range_mm
+    sds = [[float(np.nanstd(predicted_residual(s, calibration, d, camera=cam))) for d in (lo, hi)]
+           for s in (seq, rival)]
+    options["design"] = {**options["design"], "exact_trials": design.exact_trials,
+                         "camera": cam, "predicted_sd": max(sds[0]), "pseudo_random_sd": max(sds[1])}
+    return replace(settings, design=json.dumps(options))
+
+
 def pattern_summary(sequence: PatternSequence, *, below_k: int = 4) -> dict:
-    """The quality figures of ``sequence`` (``engine.patterns.metrics``), JSON-ready."""
-    return metrics(sequence).summary(below_k=below_k)
+    """The quality figures of ``sequence`` (``engine.patterns.metrics``), JSON-ready; a
+    designed sequence's prediction first."""
+    design = sequence.params.get("design") if sequence.family == "designed" else None
+    predicted = {} if not isinstance(design, dict) else {
+        "design_share": design.get("same_colour_share"),
+        "design_sd": design.get("predicted_sd"), "design_rival_sd": design.get("pseudo_random_sd"),
+        "design_exact_trials": design.get("exact_trials")}
+    return {**{k: v for k, v in predicted.items() if v is not None},
+            **metrics(sequence).summary(below_k=below_k)}
 
 
 # name -> (label, what it measures and why it matters, out-of-range test on (value, settings))
 METRICS = {
+    "design_share": ("predicted same-colour share", "designed: share of the off-plane rays over "
+                     "the depth range that land on a tile of the extracted tile's colour; each "
+                     "adds to the residual (0: none from the pattern; docs/patterns.md).",
+                     lambda v, s: v > 0.1),
+    "design_sd": ("predicted off-plane residual sd", "designed: sd of C / ((1 - f) F) an "
+                  "unoccluded plane at the range's ends leaves (the larger), central camera.",
+                  None),
+    "design_rival_sd": ("same, pseudo-random", "the same prediction for pseudo-random tiles "
+                        "with the same trials.", None),
+    "design_exact_trials": ("trials for zero residual", "designed: the fewest trials whose "
+                            "colouring leaves no same-colour collision over the range.", None),
     "trials": ("trials", "N, coded trials in the sequence (the floodlit step comes on top).",
                None),
     "pixel_count_min": ("least extractions per pixel",

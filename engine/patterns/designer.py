@@ -71,6 +71,9 @@ def check_depth_range(calibration, depth_range_mm, *, focal_depth_mm: float = 0.
     return lo, hi
 
 
+_CACHE: list = []  # [(calibration, key, result)]: the GUI re-designs on every edit
+
+
 def collision_weights(calibration, *, depth_range_mm, tile_px: int, focal_depth_mm: float = 0.0,
                       cameras=None) -> tuple[np.ndarray, np.ndarray]:
     """The tile differences the rig produces over the depth range, and how often.
@@ -87,6 +90,16 @@ def collision_weights(calibration, *, depth_range_mm, tile_px: int, focal_depth_
     weights : float (K,), summing to 1: each difference's share of the ray incidences.
     """
     lo, hi = check_depth_range(calibration, depth_range_mm, focal_depth_mm=focal_depth_mm)
+    key = (lo, hi, int(tile_px), float(focal_depth_mm), None if cameras is None else tuple(cameras))
+    for held, k, result in _CACHE:
+        if held is calibration and k == key:
+            return result
+    result = _collision_weights(calibration, lo, hi, tile_px, focal_depth_mm, cameras)
+    _CACHE[:] = _CACHE[-3:] + [(calibration, key, result)]
+    return result
+
+
+def _collision_weights(calibration, lo, hi, tile_px, focal_depth_mm, cameras):
     if len(calibration.projectors) < 2:
         raise SacError(f"the rig {calibration.rig_name!r} has {len(calibration.projectors)} "
                        f"projector: designs for a synthetic aperture need >= 2 (one projector "
@@ -120,7 +133,10 @@ def collision_weights(calibration, *, depth_range_mm, tile_px: int, focal_depth_
     keep = weights > 1e-9
     uniq, inverse = np.unique(deltas[keep], axis=0, return_inverse=True)
     summed = np.bincount(inverse.ravel(), weights=weights[keep], minlength=len(uniq))
-    return uniq, summed / summed.sum()
+    share = summed / summed.sum()
+    uniq.setflags(write=False)
+    share.setflags(write=False)
+    return uniq, share
 
 
 def _candidates(K: int) -> np.ndarray:
@@ -212,16 +228,15 @@ def design_for_rig(calibration, *, depth_range_mm, trials: int, tile_px: int,
     wins, ties going to more sets (more grid offsets: every pixel extracted). ``exact``:
     refuse (``SacError`` naming the fewest trials) a budget that leaves a same-colour share.
     """
+    orders = [n for n in hadamard_orders() if trials % n == 0]
+    if not orders:
+        raise SacError(f"trials={trials}: the designed family takes a multiple of a Hadamard "
+                       f"order ({', '.join(map(str, hadamard_orders()[:8]))}, ...)")
     deltas, weights = collision_weights(calibration, depth_range_mm=depth_range_mm,
                                         tile_px=tile_px, focal_depth_mm=focal_depth_mm,
                                         cameras=cameras)
     need = fewest_colours(deltas, weights)
     exact_trials = smallest_order(need) if need is not None else None
-    orders = [n for n in hadamard_orders() if trials % n == 0]
-    if not orders:
-        raise SacError(f"trials={trials}: the designed family takes a multiple of a Hadamard "
-                       f"order ({', '.join(map(str, hadamard_orders()[:8]))}, ...); the smallest "
-                       f"with zero predicted residual here is {exact_trials or f'> {MAX_ORDER}'}")
     if exact and (exact_trials is None or trials < exact_trials or
                   not any(n >= exact_trials for n in orders)):
         raise SacError(f"trials={trials} leaves same-colour collisions over "

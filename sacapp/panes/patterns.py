@@ -21,7 +21,11 @@ TIPS = {"family": "Pattern family (docs/patterns.md): how tiles are lit over the
         "margin_px": "Margin removed on each side of a tile before extraction (px): "
                      "guards against blur and calibration error",
         "fill": "Lit fraction per trial (random families); the paper uses 1/2",
-        "seed": "Pattern seed: the same seed gives the same trials"}
+        "seed": "Pattern seed: the same seed gives the same trials",
+        "design_lo_mm": "Designed family: nearest depth behind the focal plane to design for (mm, "
+                        "negative behind it)",
+        "design_hi_mm": "Designed family: farthest depth in front of the focal plane to design "
+                        "for (mm)"}
 
 
 class PatternPanel(QWidget):
@@ -41,6 +45,8 @@ class PatternPanel(QWidget):
         self.margin_px = QSpinBox(minimum=0, maximum=256)
         self.fill = QDoubleSpinBox(decimals=3, minimum=0.001, maximum=0.999, singleStep=0.05)
         self.seed = QSpinBox(minimum=0, maximum=2 ** 31 - 1)
+        self.design_lo_mm = QDoubleSpinBox(decimals=1, minimum=-1000.0, maximum=1000.0, singleStep=5.0)
+        self.design_hi_mm = QDoubleSpinBox(decimals=1, minimum=-1000.0, maximum=1000.0, singleStep=5.0)
         self.status = QLabel()
         self.status.setWordWrap(True)
         self.status.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
@@ -66,7 +72,9 @@ class PatternPanel(QWidget):
                                                   ("Tile px", "tile_px", self.tile_px),
                                                   ("Margin px", "margin_px", self.margin_px),
                                                   ("Fill", "fill", self.fill),
-                                                  ("Seed", "seed", self.seed))):
+                                                  ("Seed", "seed", self.seed),
+                                                  ("Design from mm", "design_lo_mm", self.design_lo_mm),
+                                                  ("Design to mm", "design_hi_mm", self.design_hi_mm))):
             widget.setToolTip(TIPS[key])
             form.addWidget(QLabel(label), i // 2, 2 * (i % 2))
             form.addWidget(widget, i // 2, 2 * (i % 2) + 1)
@@ -86,17 +94,23 @@ class PatternPanel(QWidget):
         layout.addLayout(previews, 2)
         self.set_settings(PatternSettings())
         self.family.currentTextChanged.connect(self._emit)
-        for spin in (self.trials, self.tile_px, self.margin_px, self.fill, self.seed):
+        for spin in (self.trials, self.tile_px, self.margin_px, self.fill, self.seed,
+                     self.design_lo_mm, self.design_hi_mm):
             spin.valueChanged.connect(self._emit)
+        self.family.currentTextChanged.connect(self._show_design_range)
+        self._show_design_range(self.family.currentText())
         self.trial.valueChanged.connect(self._trial_moved)
 
     def settings(self) -> PatternSettings:
         return PatternSettings(family=self.family.currentText(), trials=self.trials.value(),
                                tile_px=self.tile_px.value(), margin_px=self.margin_px.value(),
-                               fill=round(self.fill.value(), 3), seed=self.seed.value())
+                               fill=round(self.fill.value(), 3), seed=self.seed.value(),
+                               design_lo_mm=self.design_lo_mm.value(),
+                               design_hi_mm=self.design_hi_mm.value())
 
     def set_settings(self, s: PatternSettings) -> None:
-        widgets = (self.family, self.trials, self.tile_px, self.margin_px, self.fill, self.seed)
+        widgets = (self.family, self.trials, self.tile_px, self.margin_px, self.fill, self.seed,
+                   self.design_lo_mm, self.design_hi_mm)
         for w in widgets:
             w.blockSignals(True)
         if s.family in ACQUISITION_FAMILIES:
@@ -106,8 +120,11 @@ class PatternPanel(QWidget):
         self.margin_px.setValue(s.margin_px)
         self.fill.setValue(s.fill)
         self.seed.setValue(s.seed)
+        self.design_lo_mm.setValue(s.design_lo_mm)
+        self.design_hi_mm.setValue(s.design_hi_mm)
         for w in widgets:
             w.blockSignals(False)
+        self._show_design_range(self.family.currentText())
 
     def show_metrics(self, rows, *, trials: int) -> None:
         """Rows ``(label, value, out_of_range, tooltip)`` (``engine.lab.patterns.metric_rows``)."""
@@ -137,6 +154,11 @@ class PatternPanel(QWidget):
     def out_of_range(self) -> list[str]:
         return [self.table.item(i, 0).text() for i in range(self.table.rowCount())
                 if self.table.item(i, 0).background().color() == OUT_OF_RANGE]
+
+    def _show_design_range(self, family: str) -> None:
+        """The depth range only means something to the designed family."""
+        for w in (self.design_lo_mm, self.design_hi_mm):
+            w.setEnabled(family == "designed")
 
     def _trial_moved(self, value: int) -> None:
         self.trial_label.setText(f"trial {value + 1}")

@@ -78,7 +78,7 @@ def test_bad_input_says_what_is_possible(calib):
     with pytest.raises(SacError, match="reaches depths below"):
         design_for_rig(calib, depth_range_mm=(-40.0, 2000.0), trials=12, tile_px=4)
     with pytest.raises(SacError, match="multiple of a Hadamard order"):
-        design_for_rig(calib, depth_range_mm=(10.0, 30.0), trials=10, tile_px=4)
+        design_for_rig(calib, depth_range_mm=(10.0, 30.0), trials=10, tile_px=4)  # before any work
     with pytest.raises(SacError, match=r"needs trials >= \d+"):
         design_for_rig(calib, depth_range_mm=(-60.0, 60.0), trials=4, tile_px=4, exact=True)
     one = grid_calibration(grid_rc=(1, 1), camera_region_rc=(96, 96), projector_region_rc=(64, 64),
