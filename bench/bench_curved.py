@@ -24,6 +24,7 @@ from engine.demo.acquire import confocal_run
 from engine.demo.figures import band_figures
 from engine.demo.run import RECIPES
 from engine.devices.simulated import SimulatedRig
+from engine.geometry.plane_induced import FocalPlane
 from engine.pipeline.products import make_products
 from engine.sim.truth import ground_truth
 
@@ -37,7 +38,7 @@ def band(rig, calibration, truth, depth_mm: float, *, prediction_calibration, tr
     recipe = dict(RECIPES["relief"])
     if trials:
         recipe["trials"] = trials
-    listener = confocal_run(rig, calibration, depth_mm=depth_mm, **recipe)
+    listener = confocal_run(rig, calibration, focal_plane=FocalPlane(depth_mm), **recipe)
     products = make_products(listener, estimators=("normalized",))
     listener.close()
     figures = band_figures(products, truth, prediction_calibration, focal_depth_mm=depth_mm,

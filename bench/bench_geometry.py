@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from engine.geometry.homography import apply_homography
+from engine.geometry.plane_induced import FocalPlane
 from engine.rigs.build import build_rig
 from engine.rigs.schema import load_rig
 from engine.sim.truth import calibration_from_truth
@@ -72,7 +73,7 @@ def max_error_ref_px(rig, calibration, *, depth_mm, tilt_rows_deg=0.0, tilt_cols
     rows, cols = rig.reference.shape_rc
     cc, rr = np.meshgrid(np.arange(0, cols, step, float), np.arange(0, rows, step, float))
     pts = np.stack([cc.ravel(), rr.ravel()], axis=-1)
-    at = calibration.at_depth(depth_mm, tilt_rows_deg=tilt_rows_deg, tilt_cols_deg=tilt_cols_deg)
+    at = calibration.at_plane(FocalPlane(depth_mm, tilt_rows_deg, tilt_cols_deg))
     worst = 0.0
     truths = rig.projectors + rig.cameras
     for truth, dev in zip(truths, at.projectors + at.cameras):

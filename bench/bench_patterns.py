@@ -56,7 +56,7 @@ def compose_section(name: str, cal) -> None:
              bare_warps(src_u8, cal, flags=cv2.INTER_NEAREST)),
             ("binary, nearest, out=", lambda: compose_projector_frame(lit, cal, out=out),
              bare_warps(src_u8, cal, flags=cv2.INTER_NEAREST)),
-            ("binary, refocused 20 mm", lambda: compose_projector_frame(lit, cal, depth_mm=20.0),
+            ("binary, refocused 20 mm", lambda: compose_projector_frame(lit, cal.at_depth(20.0)),
              bare_warps(src_u8, cal, flags=cv2.INTER_NEAREST, depth_mm=20.0)),
             ("matte, linear", lambda: compose_projector_frame(matte, cal),
              bare_warps(matte_u8, cal, flags=cv2.INTER_LINEAR))]

@@ -17,6 +17,7 @@ import numpy as np
 
 from engine.demo.acquire import confocal_run
 from engine.devices.simulated import SimulatedRig
+from engine.geometry.plane_induced import FocalPlane
 from engine.pipeline.products import make_products
 from engine.sim.bench import SimOptions
 from engine.sim.load import make_bench
@@ -40,7 +41,7 @@ def response(pitch_deg: float, focus_tilt_rows_deg: float, *, trials: int, seed:
     rig = SimulatedRig(bench=bench)
     calibration = rig.calibration_truth()
     listener = confocal_run(rig, calibration, family="pseudo-random", trials=trials, tile_px=8,
-                            margin_px=2, seed=seed, tilt_deg=(focus_tilt_rows_deg, 0.0))
+                            margin_px=2, seed=seed, focal_plane=FocalPlane(0.0, focus_tilt_rows_deg))
     products = make_products(listener, estimators=("normalized",))
     listener.close()
     single, _ = cross_sections(products)

@@ -185,8 +185,8 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         ap.stop_button.clicked.connect(self.stop_acquisition)
         ap.pause_button.toggled.connect(self.pause_acquisition)
         ap.snap_button.clicked.connect(self.snap)
-        ap.reacquire_button.clicked.connect(lambda: self.start_acquisition(ap.depth_mm()))
-        ap.depth_changed.connect(self.set_depth)
+        ap.reacquire_button.clicked.connect(lambda: self.start_acquisition(ap.focal_plane()))
+        ap.focal_plane_changed.connect(self.set_focal_plane)
         self.live_confocal_tab.start_button.toggled.connect(self.toggle_live_confocal)
         self.live_confocal_tab.image.currentIndexChanged.connect(self._live_image_changed)
         self.live_confocal_tab.save_button.clicked.connect(self.save_live_frames)
@@ -206,11 +206,8 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         self.matte_panel.changed.connect(self.update_matte)
         self.matte_panel.light_button.clicked.connect(self.light_with_matte)
         self.wire_results()
-        def refocus(depth, rows, cols):
-            return self.model.refocused_sap(depth, tilt_rows_deg=rows, tilt_cols_deg=cols)
-
-        self.refocus_job = LatestJob(self.tasks, refocus, self._refocus_ready, self.error,
-                                     name="sac-refocus")
+        self.refocus_job = LatestJob(self.tasks, lambda plane: self.model.refocused_sap(plane),
+                                     self._refocus_ready, self.error, name="sac-refocus")
         sp = self.session_panel
         sp.browse_button.clicked.connect(self._choose_session_root)
         sp.root.editingFinished.connect(self.refresh_sessions)
@@ -259,14 +256,14 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
     def session_root(self) -> Path:
         return Path(self.session_panel.root.text()).expanduser()
 
-    def start_acquisition(self, depth_mm: float | None = None) -> bool:
+    def start_acquisition(self, focal_plane=None) -> bool:
         """Start acquiring the panel's patterns into a new session folder.
 
         The acquisition is built on a worker (patterns, listener, session folder) and then
         runs on the sequencer's thread; returns whether the request was accepted (refusals
         and build errors appear as messages).
         """
-        depth = self.acquire_panel.depth_mm() if depth_mm is None else float(depth_mm)
+        plane = self.acquire_panel.focal_plane() if focal_plane is None else focal_plane
         if self._starting or self.model.running:
             self.error("an acquisition is already running (stop it first)")
             return False
@@ -282,7 +279,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         folder = new_session_folder(root, stamp=time.strftime("%Y%m%d-%H%M%S"))
         settings, fsync = self.pattern_panel.settings(), self.fsync
         self._starting = True
-        self.tasks.run(lambda: self.model.start_acquisition(folder, depth_mm=depth,
+        self.tasks.run(lambda: self.model.start_acquisition(folder, focal_plane=plane,
                                                             settings=settings, fsync=fsync),
                        self._started, self._start_failed, name="sac-start")
         return True
@@ -290,7 +287,8 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
     def _started(self, acq) -> None:
         self._starting = False
         self.acquire_panel.pause_button.setChecked(False)
-        self.info(f"acquiring {acq.total} steps at {acq.depth_mm:g} mm into {acq.folder.name}")
+        self.info(f"acquiring {acq.total} steps at {acq.focal_plane.describe()} into "
+                  f"{acq.folder.name}")
 
     def _start_failed(self, text: str) -> None:
         self._starting = False
@@ -333,7 +331,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         self.live_confocal = self.attempt(
             LiveConfocal, self.model.rig, self.model.calibration, patterns,
             window=self.live_confocal_tab.window.value() * len(patterns),
-            depth_mm=self.acquire_panel.depth_mm(), estimator=estimator)
+            focal_plane=self.acquire_panel.focal_plane(), estimator=estimator)
         if self.live_confocal is None:
             self.live_confocal_tab.start_button.setChecked(False)
         else:
@@ -361,19 +359,20 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         if item is not None:   # (LiveImages, the confocal + SAP with margins filled)
             self._pending[self.live_confocal_tab.video] = lambda picture=item[1]: picture
         text = (f"{live.state}: {live.images_per_s:.0f} images/s, window {live.session.window} "
-                f"trials at {live.session.depth_mm:g} mm" if not live.error else live.error)
+                f"trials at {live.session.focal_plane.describe()}" if not live.error else live.error)
         if text != self.live_confocal_tab.status.text():
             self.live_confocal_tab.status.setText(text)
 
-    def set_depth(self, depth_mm: float) -> None:
-        """The slider moved: refocus the SAP on a worker (0.1-0.2 s; a drag is coalesced into
-        the newest depth); the confocal image waits for a new run."""
-        self.model.depth_mm = float(depth_mm)
-        self.model.tilt_deg = self.acquire_panel.tilt_deg()
+    def set_focal_plane(self, focal_plane) -> None:
+        """The depth slider or a tilt control moved (a ``FocalPlane``): refocus the SAP on a
+        worker (0.1-0.2 s; a drag is coalesced into the newest plane) and recompose the
+        pattern preview; the confocal image waits for a new run."""
+        self.model.focal_plane = focal_plane
         if self.live_confocal is not None:
-            self.live_confocal.aim(depth_mm)   # re-aim the live patterns for the next window
+            self.live_confocal.aim(focal_plane)   # re-aim the live patterns for the next window
         if self.model.can_refocus:
-            self.refocus_job.submit(float(depth_mm), *self.model.tilt_deg)
+            self.refocus_job.submit(focal_plane)
+        self.update_pattern_preview()
 
     def _refocus_ready(self, refocused) -> None:
         self._refocused = refocused
@@ -408,7 +407,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
             self._deferring = True  # new products redraw several views: spread over ticks
             try:
                 if not had_floodlit or self._refocused is None:
-                    self.set_depth(self.acquire_panel.depth_mm())
+                    self.set_focal_plane(self.acquire_panel.focal_plane())
                 self._update_results()
                 self.update_matte()
             finally:

@@ -31,8 +31,8 @@ class ResultsMixin:
             lo=lo, hi=hi, inverse=inv), lambda alpha: self._draw(self.matte_panel.preview, alpha),
             self.error, name="sac-matte")
         self.pattern_job = LatestJob(
-            self.tasks, lambda trial, settings, depth: self.model.pattern_preview(
-                trial, settings=settings, depth_mm=depth),
+            self.tasks, lambda trial, settings, plane: self.model.pattern_preview(
+                trial, settings=settings, focal_plane=plane),
             self._pattern_ready, lambda text: None, name="sac-pattern-preview")
         rt = self.results_tab
         rt.choice.currentTextChanged.connect(lambda *_: self._draw_result())
@@ -131,7 +131,7 @@ class ResultsMixin:
     def update_pattern_preview(self) -> None:
         if self.model.bench_open and self.model.calibration is not None:
             self.pattern_job.submit(self.pattern_panel.trial.value(), self.pattern_panel.settings(),
-                                    self.acquire_panel.depth_mm())
+                                    self.acquire_panel.focal_plane())
 
     def _pattern_ready(self, result) -> None:
         pattern, frame = result
@@ -217,8 +217,8 @@ class ResultsMixin:
     def _session_ready(self, reprocessed) -> None:
         self.model.adopt(reprocessed)
         self._refocused = None
-        self.set_depth(self.acquire_panel.depth_mm())
+        self.set_focal_plane(self.acquire_panel.focal_plane())
         self._update_results()
         self.update_matte()
         self.info(f"{reprocessed.session.folder.name}: reprocessed "
-                  f"{len(reprocessed.session.plan)} steps at {reprocessed.depth_mm:g} mm")
+                  f"{len(reprocessed.session.plan)} steps at {reprocessed.focal_plane.describe()}")

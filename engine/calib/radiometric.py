@@ -317,3 +317,21 @@ def projector_response_of(calibration, index: int = 0) -> Response | None:
     """Physical projector ``index``'s response, or None if it is linear (nothing to undo)."""
     entry = _entry(calibration.radiometry, "projector", index)
     return None if entry is None else Response.from_json(entry)
+
+
+def camera_linearizer(calibration):
+    """``frames -> linear light`` from the calibration's camera response (the first physical
+    camera's when it stores one per camera), or None if it has none (frames are used as they
+    are: the camera is linear)."""
+    entry = calibration.radiometry.get("camera")
+    if entry is None:
+        return None
+    response = Response.from_json(entry[0] if isinstance(entry, list) else entry)
+    codes, light = response.codes, response.linear[:, 0].astype(np.float32)
+
+    def linearize(frames: np.ndarray) -> np.ndarray:
+        if frames.dtype.kind == "f":  # an ideal (unquantised) sensor: same curve, continuous codes
+            return np.interp(frames, codes, light).astype(np.float32)
+        return linearise(frames, response)
+
+    return linearize

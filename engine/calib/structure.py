@@ -122,7 +122,7 @@ class Calibration:
     errors: dict = field(default_factory=dict)
     radiometry: dict = field(default_factory=dict)
     frame_id: dict = field(default_factory=dict)
-    # at_depth results by depth, owned by this (immutable) calibration: a copy made by
+    # at_plane results by FocalPlane, owned by this (immutable) calibration: a copy made by
     # ``replace`` starts empty, and nothing keyed by id() can outlive it.
     _depth_cache: dict = field(default_factory=dict, init=False, repr=False, compare=False)
 
@@ -158,10 +158,16 @@ class Calibration:
         mu = self.relative_depth(depth_mm)
         return -mu * (np.asarray(device.aperture_ref_px, float) - self.reference_aperture_px)
 
-    def at_depth(self, depth_mm: float, *, tilt_rows_deg: float = 0.0,
-                 tilt_cols_deg: float = 0.0) -> "Calibration":
-        """The calibration of the focal plane ``depth_mm`` in front of the reference plane,
-        optionally tilted (``engine.geometry.plane_induced.FocalPlane``).
+    def at_depth(self, depth_mm: float) -> "Calibration":
+        """``at_plane`` of the untilted plane ``depth_mm`` in front of the reference plane."""
+        from engine.geometry.plane_induced import FocalPlane
+
+        return self.at_plane(FocalPlane(depth_mm))
+
+    def at_plane(self, plane) -> "Calibration":
+        """The calibration of the focal plane ``plane`` (an
+        ``engine.geometry.plane_induced.FocalPlane``: depth in front of the reference plane,
+        tilt, pivot), the one way a focal plane becomes the devices' homographies.
 
         Device k sees that plane's reference pixel x (where the reference viewpoint sees it)
         where it sees the reference plane's pixel ``H_k x``, the exact plane-induced map of
@@ -171,29 +177,26 @@ class Calibration:
         work on the result unchanged. The result is kept on this calibration (a few planes),
         so callers that refocus every frame get the same object back.
         """
-        if not depth_mm and not tilt_rows_deg and not tilt_cols_deg:
+        from engine.geometry.plane_induced import FocalPlane
+
+        if not isinstance(plane, FocalPlane):  # a bare depth would drop the tilt silently
+            raise TypeError(f"at_plane takes a FocalPlane, got {type(plane).__name__}")
+        if not plane.depth_mm and not plane.tilted:
             return self
-        key = (float(depth_mm), float(tilt_rows_deg), float(tilt_cols_deg))
-        hit = self._depth_cache.get(key)
+        hit = self._depth_cache.get(plane)
         if hit is None:
-            hit = self._moved_to(*key)
+            hit = self._moved_to(plane)
             with _DEPTH_CACHE_LOCK:  # the GUI's workers refocus the same calibration at once
                 if len(self._depth_cache) >= _DEPTH_CACHE_SIZE:
                     self._depth_cache.pop(next(iter(self._depth_cache)), None)
-                self._depth_cache[key] = hit
+                self._depth_cache[plane] = hit
         return hit
 
-    def at_plane(self, plane) -> "Calibration":
-        """``at_depth`` of a ``FocalPlane`` (a plan's ``focal_plane``)."""
-        return self.at_depth(plane.depth_mm, tilt_rows_deg=plane.tilt_rows_deg,
-                             tilt_cols_deg=plane.tilt_cols_deg)
+    def _moved_to(self, plane) -> "Calibration":
+        from engine.geometry.plane_induced import check_plane_in_front, ref_from_plane_view
 
-    def _moved_to(self, depth_mm: float, tilt_rows_deg: float, tilt_cols_deg: float) -> "Calibration":
-        from engine.geometry.plane_induced import FocalPlane, check_plane_in_front, ref_from_plane_view
-
-        plane = FocalPlane(depth_mm, tilt_rows_deg, tilt_cols_deg)
         if not plane.tilted:
-            self.relative_depth(depth_mm)  # the plain message for a plane at or behind the devices
+            self.relative_depth(plane.depth_mm)  # the plain message for a plane at or behind the devices
         n, e = plane.plane_px(ref_px_mm=self.ref_px_mm, ref_shape_rc=self.ref_shape_rc)
         c_ref = np.mean([self.center_px(p) for p in self.projectors], axis=0)
         devices = self.projectors + self.cameras

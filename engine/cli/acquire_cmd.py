@@ -96,13 +96,13 @@ def coaxial_steps(choice, calibration):
 def plan_from_args(args, calibration):
     """(Plan, PatternSequence, frame_for_step) for the pattern options on ``calibration``."""
     from engine.base.plan import Plan
-    from engine.geometry.plane_induced import FocalPlane, parse_tilt
+    from engine.geometry.plane_induced import focal_plane_option
     from engine.patterns import generate
 
     patterns = generate(args.pattern, shape_rc=calibration.ref_shape_rc, trials=args.trials,
                         tile_px=args.tile_px, margin_px=args.margin_px, fill=args.fill,
                         seed=args.seed, **grid_offsets_option(args))
-    focal_plane = FocalPlane(float(args.depth_mm), *parse_tilt(getattr(args, "tilt", None)))
+    focal_plane = focal_plane_option(args.depth_mm, getattr(args, "tilt", None))
     plan = Plan.for_patterns(patterns, focal_plane=focal_plane, dark=args.dark,
                              floodlit=not args.no_floodlit,
                              coaxial=coaxial_steps(args.coaxial, calibration),
@@ -112,13 +112,11 @@ def plan_from_args(args, calibration):
 
 
 def frames_for_plan(plan, calibration, patterns=None):
-    """``frame_for_step`` of a plan: its patterns (rebuilt from the recorded parameters for
-    --resume) composed for its focal plane."""
-    from engine.patterns.sequence import from_params
-    from engine.pipeline.frames import PlanFrames
+    """``frame_for_step`` of a plan (``engine.pipeline.run.build_run``): its patterns (rebuilt
+    from the recorded parameters for --resume) composed for its focal plane."""
+    from engine.pipeline.run import build_run
 
-    patterns = from_params(plan.pattern) if patterns is None else patterns
-    return PlanFrames(calibration, patterns, focal_plane=plan.focal_plane)
+    return build_run(plan, calibration, patterns=patterns, listen=False).frames
 
 
 def devices_record(spec) -> dict:

@@ -84,6 +84,7 @@ def _run(args, source, cal, aims, out) -> int:
     from engine.cli.progress import ProgressLine
     from engine.demo.figures import ncc
     from engine.imageio import to_display_u8, write_png
+    from engine.geometry.plane_induced import FocalPlane
     from engine.live.session import LiveSession
     from engine.patterns.sequence import generate
     from engine.pipeline.products import filled
@@ -92,7 +93,8 @@ def _run(args, source, cal, aims, out) -> int:
     bench = getattr(source, "bench", None)   # the simulated bench knows the truth
     patterns = generate(args.pattern, shape_rc=cal.ref_shape_rc, trials=args.trials,
                         tile_px=args.tile_px, margin_px=args.margin_px, fill=args.fill, seed=args.seed)
-    session = LiveSession(cal, patterns, source, window=args.window, depth_mm=args.depth_mm,
+    session = LiveSession(cal, patterns, source, window=args.window,
+                          focal_plane=FocalPlane(args.depth_mm),
                           rate_hz=args.rate_hz, bin_factor=args.bin, ring=args.ring,
                           estimator=args.estimator, dlp=args.dlp, sums=args.sums)
     (out / "video").mkdir(parents=True, exist_ok=True)
@@ -101,8 +103,9 @@ def _run(args, source, cal, aims, out) -> int:
     image_s = 0.0
     for _ in range(args.frames):
         if session.trial in aims:
-            session.aim(aims[session.trial])
-            progress.say(f"trial {session.trial}: re-aimed at {session.depth_mm:g} mm; the window restarts")
+            session.aim(session.focal_plane.at_depth(aims[session.trial]))
+            progress.say(f"trial {session.trial}: re-aimed at {session.focal_plane.describe()}; "
+                         "the window restarts")
         session.step()
         progress.advance()
         if not session.window_full or (session.trial - session.window) % args.every:
@@ -119,10 +122,10 @@ def _run(args, source, cal, aims, out) -> int:
             writer = cv2.VideoWriter(str(out / "video.avi"), cv2.VideoWriter_fourcc(*"MJPG"),
                                      max(1.0, args.rate_hz / args.every), u8.shape[::-1], False)
         writer.write(u8)
-        entry = {"trial": session.trial - 1, "depth_mm": session.depth_mm,
+        entry = {"trial": session.trial - 1, "depth_mm": session.focal_plane.depth_mm,
                  "file": f"video/frame_{session.trial:06d}.png"}
         truth = None if bench is None else bench.truth_at((session.trial - 1) / session.rate_hz,
-                                                          depth_mm=session.depth_mm)
+                                                          depth_mm=session.focal_plane.depth_mm)
         if truth is not None and truth.target_image.any():   # the target where it is now
             entry["ncc_with_target_now"] = ncc(video.image, truth.target_image, video.valid)
         shown.append(entry)

@@ -30,8 +30,8 @@ def _reconstruct(args) -> int:
     mattes = {"holdout matte": view_matte(products, lo=args.matte_lo, hi=args.matte_hi),
               "inverse matte": view_matte(products, lo=args.matte_lo, hi=args.matte_hi, inverse=True)}
     report = {"session": str(folder), "trials": listener.accumulator.trial_count,
-              "pattern": listener.patterns.params, "depth_mm": listener.depth_mm,
-              "tilt_deg": list(listener.tilt_deg),
+              "pattern": listener.patterns.params, "depth_mm": listener.focal_plane.depth_mm,
+              "tilt_deg": [listener.focal_plane.tilt_rows_deg, listener.focal_plane.tilt_cols_deg],
               "camera": products.camera, "estimator": products.estimator,
               "calibration": listener.calibration.source}
     with output_folder(out):

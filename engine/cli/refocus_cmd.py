@@ -16,10 +16,8 @@ from engine.cli.numbers import number
 from engine.cli.explain import add_command, add_quiet_argument, record_outputs
 from engine.cli.progress import ProgressLine
 from engine.errors import SacError
-from engine.geometry.plane_induced import parse_tilt
+from engine.geometry.plane_induced import FocalPlane, parse_tilt
 from engine.storage.limits import check_image_shape
-
-MAX_TILT_DEG = 80.0  # FocalPlane's own bound: steeper planes graze the views
 
 
 def parse_refocus_depths(text: str):
@@ -41,10 +39,7 @@ def _refocus(args) -> int:
     from engine.sweep.stack import write_stack
 
     depths = parse_refocus_depths(args.depths)
-    tilt_r, tilt_c = parse_tilt(args.tilt)
-    if max(abs(tilt_r), abs(tilt_c)) >= MAX_TILT_DEG:
-        raise SacError(f"--tilt {args.tilt}: a focal plane's tilt must lie within "
-                       f"+-{MAX_TILT_DEG:g} degrees")
+    tilted = FocalPlane(0.0, *parse_tilt(args.tilt))  # refuses a tilt of 80 degrees or more
     out = check_output_folder(args.out)
     loading = ProgressLine(1, label="refocus: reading views", unit="views", enabled=not args.quiet)
     ref_shape = None
@@ -65,11 +60,12 @@ def _refocus(args) -> int:
     # every plane is checked before the long part (and before anything is written)
     for depth in depths:
         try:
-            calibration.at_depth(float(depth), tilt_rows_deg=tilt_r, tilt_cols_deg=tilt_c)
+            calibration.at_plane(tilted.at_depth(float(depth)))
         except SacError as exc:
-            raise SacError(f"--depths {depth:g} / --tilt {tilt_r:g},{tilt_c:g}: {exc}") from None
+            raise SacError(f"--depths {depth:g} / --tilt {tilted.tilt_rows_deg:g},"
+                           f"{tilted.tilt_cols_deg:g}: {exc}") from None
     line = ProgressLine(len(depths), label="refocus", unit="depths", enabled=not args.quiet)
-    pages = refocus_stack(frames, calibration, depths, tilt_rows_deg=tilt_r, tilt_cols_deg=tilt_c,
+    pages = refocus_stack(frames, calibration, depths, focal_plane=tilted,
                           method=args.method, progress=lambda done, total: line.update(
                               done, note=f"{depths[done - 1]:g} mm"))
     line.close()
@@ -86,8 +82,8 @@ def _refocus(args) -> int:
             previews.append(name)
         report = {"schema": "sac-refocus", "schema_version": 1, "poses": str(args.poses),
                   "images": str(args.images), "views": len(calibration.cameras),
-                  "depths_mm": [float(d) for d in depths], "tilt_rows_deg": tilt_r,
-                  "tilt_cols_deg": tilt_c, "method": args.method,
+                  "depths_mm": [float(d) for d in depths], "tilt_rows_deg": tilted.tilt_rows_deg,
+                  "tilt_cols_deg": tilted.tilt_cols_deg, "method": args.method,
                   "ref_shape_rc": list(calibration.ref_shape_rc), "ref_px_mm": calibration.ref_px_mm,
                   "focal_distance_mm": calibration.focal_distance_mm,
                   "view_heights_mm": [round(float(d.height_mm), 3) for d in calibration.cameras],

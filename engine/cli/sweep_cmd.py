@@ -25,7 +25,7 @@ from engine.cli.explain import add_command, add_quiet_argument, record_outputs
 from engine.errors import SacError
 from engine.storage.lock import FolderLock
 from engine.storage.outputs import check_output_folder, only_lock_inside, output_folder
-from engine.geometry.plane_induced import parse_tilt
+from engine.geometry.plane_induced import focal_plane_option
 
 # The options a sweep records in sweep.json and takes back on --resume.
 RECORDED = ("rig", "calib", "scene", "projector", "camera", "depths", "pattern", "trials",
@@ -93,9 +93,9 @@ def _sweep(args) -> int:
 
     # bad pattern options fail before the folder is made
     steps_per_depth = len(plan_for_depth(float(depths[0]))[0])
-    tilt_r, tilt_c = parse_tilt(args.tilt)
+    tilted = focal_plane_option(0.0, args.tilt)
     for depth in depths:  # and a plane (depth and tilt) the rig cannot focus
-        calibration.at_depth(float(depth), tilt_rows_deg=tilt_r, tilt_cols_deg=tilt_c)
+        calibration.at_plane(tilted.at_depth(float(depth)))
     parameters = {k: getattr(args, k, None) for k in RECORDED + OPTIONAL}
     projector, camera = open_devices(devices, calibration)  # a bad device before the folder
     if not args.resume:

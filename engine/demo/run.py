@@ -15,6 +15,7 @@ from engine.demo.hotspot import hot_spot_edge_mm, tile_fraction
 from engine.demo.outputs import product_images, write_outputs
 from engine.devices.simulated import SimulatedRig
 from engine.errors import SacError
+from engine.geometry.plane_induced import FocalPlane
 from engine.patterns.sequence import TILED
 from engine.pipeline.products import filled, make_products, matte_frame, single_view, view_matte
 from engine.recon.estimate import Estimate
@@ -89,8 +90,9 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
     truth_ref = ground_truth(bench_rig.bench)
     holdout = view_matte(products, lo=MATTE_LO, hi=MATTE_HI)
     inverse = view_matte(products, lo=MATTE_LO, hi=MATTE_HI, inverse=True)
-    lit_holdout = views_under(bench_rig, calib, matte_frame(holdout, calib))[cam]
-    lit_inverse = views_under(bench_rig, calib, matte_frame(inverse, calib))[cam]
+    plane = products.focal_plane
+    lit_holdout, lit_inverse = (views_under(bench_rig, calib, matte_frame(m, calib, focal_plane=plane),
+                                            focal_plane=plane)[cam] for m in (holdout, inverse))
 
     report = {"scene": scene, "rig": rig, "seed": seed, "calibration": calib.source,
               "pattern": listener.patterns.params, "trials": listener.accumulator.trial_count,
@@ -127,7 +129,7 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
         bands = []
         for depth in RELIEF_DEPTHS_MM:
             run = products if depth == 0 else make_products(
-                acquire(f"cross-section {depth:g} mm", depth_mm=depth, **recipe))
+                acquire(f"cross-section {depth:g} mm", focal_plane=FocalPlane(depth), **recipe))
             bands.append(band_figures(run, truth_cam, calib, focal_depth_mm=depth, tile_px=recipe["tile_px"],
                                       margin_px=recipe["margin_px"]))
             images.append((f"cross-section {depth:g} mm", single_view(run.confocal["normalized"], cam)))

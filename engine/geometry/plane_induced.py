@@ -18,21 +18,31 @@ plane) with its own scale; a tilted plane adds a perspective part.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
 from engine.errors import SacError
 
 
+#: A focal plane's tilt must stay inside +-MAX_TILT_DEG (at 90 degrees it would contain the
+#: viewing direction; well before that no rig focuses it over its reference grid).
+MAX_TILT_DEG = 80.0
+
+
 @dataclass(frozen=True)
 class FocalPlane:
     """A focal plane ``depth_mm`` in front of the reference plane at ``pivot_cr``, tilted.
 
+    The one carrier of a focal plane: the GUI's controls, the plan (``Plan.focal_plane``), the
+    products, sessions, live mode and the sweep pass this, and ``Calibration.at_plane`` turns it
+    into the devices' homographies.
+
     ``tilt_rows_deg`` turns it about the reference grid's horizontal axis (its depth grows down
     the rows by ``tan(tilt_rows_deg)`` mm per mm), ``tilt_cols_deg`` about the vertical axis (its
     depth grows along the columns). ``pivot_cr`` (col, row) is where the tilt leaves the depth
-    unchanged; None means the centre of the reference grid.
+    unchanged; None means the centre of the reference grid. A non-finite value or a tilt
+    outside +-``MAX_TILT_DEG`` is refused when the plane is made (``SacError`` naming the field).
     """
 
     depth_mm: float = 0.0
@@ -40,24 +50,54 @@ class FocalPlane:
     tilt_cols_deg: float = 0.0
     pivot_cr: tuple[float, float] | None = None
 
+    def __post_init__(self):
+        check_focal_values(self.depth_mm, self.tilt_rows_deg, self.tilt_cols_deg)
+        for name in ("depth_mm", "tilt_rows_deg", "tilt_cols_deg"):
+            object.__setattr__(self, name, float(getattr(self, name)))
+
     @property
     def tilted(self) -> bool:
         return bool(self.tilt_rows_deg or self.tilt_cols_deg)
 
+    def at_depth(self, depth_mm: float) -> "FocalPlane":
+        """The same tilt (and pivot) at another depth (a sweep's planes)."""
+        return replace(self, depth_mm=depth_mm)
+
+    def to_dict(self) -> dict:
+        """``{"depth_mm", "tilt_rows_deg", "tilt_cols_deg"}`` (JSON; the pivot is the grid's)."""
+        return {"depth_mm": self.depth_mm, "tilt_rows_deg": self.tilt_rows_deg,
+                "tilt_cols_deg": self.tilt_cols_deg}
+
+    def describe(self) -> str:
+        """``"12 mm"`` or ``"12 mm tilted 8,0 deg"``: what status lines show."""
+        tilt = f" tilted {self.tilt_rows_deg:g},{self.tilt_cols_deg:g} deg" if self.tilted else ""
+        return f"{self.depth_mm:g} mm{tilt}"
+
     def plane_px(self, *, ref_px_mm: float, ref_shape_rc) -> tuple[np.ndarray, float]:
         """``(n, e)``: the plane is ``n . X = e`` for X = (col, row, height) in reference px."""
-        for name, value in (("tilt_rows_deg", self.tilt_rows_deg), ("tilt_cols_deg", self.tilt_cols_deg)):
-            if not np.isfinite(value) or abs(value) >= 80.0:
-                raise SacError(f"{name}={value}: a focal plane's tilt must be finite and within "
-                               "+-80 degrees")
-        if not np.isfinite(self.depth_mm):
-            raise SacError(f"depth_mm={self.depth_mm} must be a finite number")
         rows, cols = ref_shape_rc
         pc, pr = ((cols - 1) / 2.0, (rows - 1) / 2.0) if self.pivot_cr is None else self.pivot_cr
         tc, tr = np.tan(np.deg2rad(self.tilt_cols_deg)), np.tan(np.deg2rad(self.tilt_rows_deg))
         # height = d + tc (col - pc) + tr (row - pr)
         n = np.array([-tc, -tr, 1.0])
         return n, float(self.depth_mm / ref_px_mm - tc * pc - tr * pr)
+
+
+def check_focal_values(depth_mm, tilt_rows_deg, tilt_cols_deg, *, names=None) -> None:
+    """``SacError`` naming the field (or ``names``: the options a user typed) unless the depth
+    and the tilts are finite numbers and each tilt lies within +-``MAX_TILT_DEG``."""
+    names = names or ("depth_mm", "tilt_rows_deg", "tilt_cols_deg")
+    for name, value in zip(names, (depth_mm, tilt_rows_deg, tilt_cols_deg)):
+        try:
+            value = float(value)
+        except (TypeError, ValueError):
+            raise SacError(f"{name}={value!r} must be a number") from None
+        if not math.isfinite(value):
+            raise SacError(f"{name}={value} must be a finite number")
+    for name, value in zip(names[1:], (tilt_rows_deg, tilt_cols_deg)):
+        if abs(float(value)) >= MAX_TILT_DEG:
+            raise SacError(f"{name}={float(value):g}: a focal plane's tilt must lie within "
+                           f"+-{MAX_TILT_DEG:g} degrees")
 
 
 def ref_from_plane_view(center_k, center_ref, plane_n, plane_e) -> np.ndarray:
@@ -130,7 +170,7 @@ def pop_focal_plane(params: dict, *, what: str = "plan") -> tuple[float, tuple[f
 
 
 def parse_tilt(text: str | None) -> tuple[float, float]:
-    """``"ROWS,COLS"`` degrees -> (tilt_rows_deg, tilt_cols_deg)."""
+    """``"ROWS,COLS"`` degrees -> (tilt_rows_deg, tilt_cols_deg), each within +-MAX_TILT_DEG."""
     if not text:
         return 0.0, 0.0
     parts = str(text).split(",")
@@ -140,4 +180,14 @@ def parse_tilt(text: str | None) -> tuple[float, float]:
         values = ()
     if len(values) != 2 or not all(math.isfinite(v) for v in values):
         raise SacError(f"--tilt must be ROWS,COLS in degrees (e.g. --tilt 5,0), got {text!r}")
+    if max(abs(v) for v in values) >= MAX_TILT_DEG:
+        raise SacError(f"--tilt {text}: each tilt must lie within +-{MAX_TILT_DEG:g} degrees")
     return values
+
+
+def focal_plane_option(depth_mm, tilt_text: str | None, *, depth_option: str = "--depth-mm") -> FocalPlane:
+    """The ``FocalPlane`` of a command's depth option and its ``--tilt ROWS,COLS`` (errors name
+    the option)."""
+    rows, cols = parse_tilt(tilt_text)
+    check_focal_values(depth_mm, rows, cols, names=(depth_option, "--tilt", "--tilt"))
+    return FocalPlane(float(depth_mm), rows, cols)

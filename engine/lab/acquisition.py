@@ -25,8 +25,7 @@ from engine.lab.convergence import ConvergenceTracker
 from engine.lab.live import LatestSlot, mosaic
 from engine.lab.refocus import FloodlitFrame
 from engine.patterns import PatternSequence
-from engine.pipeline.frames import PlanFrames
-from engine.pipeline.listener import ConfocalListener
+from engine.pipeline.run import build_run
 from engine.pipeline.products import make_products
 from engine.sessions.writer import SessionWriter
 from engine.acquisition.timing import session_timing  # noqa: F401  (the GUI reports it)
@@ -78,7 +77,7 @@ class LabProgress:
 
 
 class LabAcquisition:
-    """An acquisition of ``patterns`` at ``depth_mm`` into a new session ``folder``.
+    """An acquisition of ``patterns`` on ``focal_plane`` into a new session ``folder``.
 
     Parameters
     ----------
@@ -86,7 +85,7 @@ class LabAcquisition:
     calibration : the rig's calibration (reference plane).
     patterns : the trials' pattern sequence.
     projector, camera : the ports.
-    depth_mm : focal plane the trials are composed for.
+    focal_plane : the plane (depth, tilt) the trials are composed for (``FocalPlane``).
     options : sequencer options.
     estimator : the estimator of the confocal + SAP product.
     products_interval_s : least time between two live product updates.
@@ -94,6 +93,7 @@ class LabAcquisition:
 
     Attributes
     ----------
+    focal_plane : the run's plane (its plan's).
     listener : the ``ConfocalListener`` fed with every written frame.
     frames : ``LatestSlot`` of ``(step, frame (count, rows, cols))``, the newest camera frame.
     views : ``LatestSlot`` of the newest step's rectified views tiled into one image
@@ -106,22 +106,21 @@ class LabAcquisition:
     """
 
     def __init__(self, folder, *, calibration: Calibration, patterns: PatternSequence,
-                 projector, camera, depth_mm: float = 0.0, tilt_deg=(0.0, 0.0),
+                 projector, camera, focal_plane: FocalPlane = FocalPlane(),
                  options: AcquisitionOptions = AcquisitionOptions(),
                  estimator: str = "normalized", products_interval_s: float = 0.25,
                  fsync: bool = True, coaxial=False):
-        self.depth_mm = float(depth_mm)
-        calibration.relative_depth(self.depth_mm)  # refuses a plane at or behind the cameras
         self.calibration, self.patterns, self.estimator = calibration, patterns, estimator
         # The focal plane is the plan's, as in ``sac acquire``, so that ``sac reconstruct`` and
         # every other reader find it in one place.
-        focal_plane = FocalPlane(self.depth_mm, float(tilt_deg[0]), float(tilt_deg[1]))
-        calibration.at_depth(self.depth_mm, tilt_rows_deg=focal_plane.tilt_rows_deg,
-                             tilt_cols_deg=focal_plane.tilt_cols_deg)  # refuses a tilt too far
         plan = Plan.for_patterns(patterns, focal_plane=focal_plane, floodlit=True, coaxial=coaxial)
-        # One rectification thread: the camera thread and the writer already take a core, and
-        # a second rectifier only competes with the GUI thread (bench_gui: no slower run).
-        self.listener = ConfocalListener(calibration, patterns, focal_plane=plan.focal_plane, workers=1)
+        # Refuses a plane the rig cannot focus (at or behind the devices, tilted too far)
+        # before the folder exists. One rectification thread: the camera thread and the
+        # writer already take a core, and a second rectifier only competes with the GUI
+        # thread (bench_gui: no slower run).
+        run = build_run(plan, calibration, patterns=patterns, workers=1)
+        self.focal_plane = plan.focal_plane
+        self.listener = run.listener
         self.frames, self.views, self.products = LatestSlot(), LatestSlot(), LatestSlot()
         self.floodlit_frame: np.ndarray | None = None
         self.floodlit: FloodlitFrame | None = None  # for refocusing
@@ -141,7 +140,7 @@ class LabAcquisition:
             fsync=fsync)
         self.sequencer = Sequencer(
             self.writer, projector=projector, camera=camera,
-            frame_for_step=PlanFrames(calibration, patterns, focal_plane=plan.focal_plane),
+            frame_for_step=run.frames,
             options=options, listeners=[self._on_frame], on_progress=self._on_progress,
             on_state=self._on_state)
 

@@ -1,11 +1,11 @@
 """Live confocal mode of the lab: confocal video on a worker thread, newest image in a slot.
 
 The simulated bench renders a frame in a few hundred milliseconds, far slower than a camera,
-so live mode records one cycle of the plan's patterns (one frame per pattern, at the aimed
-depth) and then replays those frames continuously through the live window
-(``engine.live.session.LiveSession``), as a real bench would deliver them. ``aim(depth_mm)``
-(the depth slider) records the patterns of the new plane and restarts the window. The GUI
-takes the newest ``(LiveImages, picture)`` from ``images`` (a one-slot queue; ``picture`` is the
+so live mode records one cycle of the plan's patterns (one frame per pattern, on the aimed
+plane) and then replays those frames continuously through the live window
+(``engine.live.session.LiveSession``), as a real bench would deliver them.
+``aim(focal_plane)`` (the depth slider and tilt controls) records the patterns of the new
+plane and restarts the window. The GUI takes the newest ``(LiveImages, picture)`` from ``images`` (a one-slot queue; ``picture`` is the
 confocal + SAP with the never-extracted margins filled, made here so the GUI thread only draws)
 at its redraw rate; ``images_per_s`` is the rate at which they are made.
 """
@@ -16,6 +16,7 @@ import threading
 import time
 
 from engine.errors import SacError
+from engine.geometry.plane_induced import FocalPlane
 from engine.lab.live import LatestSlot
 from engine.live.images import images_from_rectified, sa_views_needed
 from engine.live.session import LiveSession
@@ -30,7 +31,7 @@ class LiveConfocal:
     Parameters
     ----------
     calibration, patterns : as for an acquisition. window : W, a multiple of len(patterns).
-    depth_mm : the first plane. estimator : "differential" or "normalized".
+    focal_plane : the first plane (``FocalPlane``). estimator : "differential" or "normalized".
 
     Attributes
     ----------
@@ -39,21 +40,21 @@ class LiveConfocal:
     """
 
     def __init__(self, rig, calibration, patterns: PatternSequence, *, window: int,
-                 depth_mm: float = 0.0, estimator: str = "differential"):
+                 focal_plane: FocalPlane = FocalPlane(), estimator: str = "differential"):
         self.rig, self.calibration, self.patterns = rig, calibration, patterns
         self.images = LatestSlot()
         self.show = "confocal_sap"
         self.error: str | None = None
         self.state = "recording"
         self._recorded: list = []
-        self._depth_request: float | None = float(depth_mm)
+        self._plane_request: FocalPlane | None = focal_plane
         self._stop = threading.Event()
         self._lock = threading.Lock()
         self.images_made = 0
         self._made_times: list[float] = []
         # an image every few trials: the estimator sums kept per trial are cheaper here
         self.session = LiveSession(calibration, patterns, self._replay, window=window,
-                                   depth_mm=depth_mm, estimator=estimator, sums="class",
+                                   focal_plane=focal_plane, estimator=estimator, sums="class",
                                    ring=window)
         self._state_lock = threading.Lock()     # the session, between trials and images
         self._want_image = threading.Event()
@@ -66,7 +67,7 @@ class LiveConfocal:
         return self._recorded[trial % len(self._recorded)]
 
     def _record(self) -> None:
-        """Capture one frame per pattern at the aimed depth (the slow part)."""
+        """Capture one frame per pattern on the aimed plane (the slow part)."""
         recorded = []
         for p in range(len(self.patterns)):
             if self._stop.is_set():
@@ -84,11 +85,11 @@ class LiveConfocal:
             self.rig.camera.open()
             while not self._stop.is_set():
                 with self._lock:
-                    depth, self._depth_request = self._depth_request, None
-                if depth is not None:
+                    plane, self._plane_request = self._plane_request, None
+                if plane is not None:
                     with self._state_lock:        # the image thread sees no half-aimed session
                         self.state = "recording"
-                        self.session.aim(depth)
+                        self.session.aim(plane)
                     self._record()
                     continue
                 if self._want_image.is_set():
@@ -140,10 +141,10 @@ class LiveConfocal:
             snapshot.ring = type(self.session.ring)(self.session.ring)
         return snapshot.save_ring(folder)
 
-    def aim(self, depth_mm: float) -> None:
-        """Re-aim the patterns at ``depth_mm`` (recorded and live again shortly)."""
+    def aim(self, focal_plane: FocalPlane) -> None:
+        """Re-aim the patterns at ``focal_plane`` (recorded and live again shortly)."""
         with self._lock:
-            self._depth_request = float(depth_mm)
+            self._plane_request = focal_plane
 
     @property
     def images_per_s(self) -> float:

@@ -33,11 +33,11 @@ from engine.lab.refocus import FloodlitFrame
 from engine.lab.sessions import Reprocessed
 from engine.patterns import PatternSequence
 from engine.pipeline.frames import PlanFrames
-from engine.pipeline.listener import camera_linearizer
+from engine.calib.radiometric import camera_linearizer
 from engine.pipeline.products import Products, matte_frame, view_matte
 from engine.recon.estimate import Estimate
-from engine.recon.rectify import plan_rectification, rectify
-from engine.recon.sap import combine_views
+from engine.recon.sap import combine_views, views_at_plane
+from engine.sessions.frames import as_stack
 
 
 def open_bench(rig: str = "demo", scene: str = "soldier", *, seed: int = 0,
@@ -53,7 +53,7 @@ class LitResult:
 
     frame : (count, rows, cols) the projector frame shown.
     captured : (count, rows, cols) the camera frame.
-    views : (V, rows, cols) float32, the capture rectified at the matte's depth.
+    views : (V, rows, cols) float32, the capture sampled on the products' focal plane.
     sap : (rows, cols) float32, the views combined (what the operator judges).
     """
 
@@ -83,13 +83,14 @@ class LabModel:
     calibration : the calibration in use (the simulator's truth until a file is loaded).
     calibration_path : the loaded file, or None.
     settings : ``PatternSettings``.
-    depth_mm : the focal plane for the next acquisition and for refocusing.
+    focal_plane : the ``FocalPlane`` (depth and tilt) of the next acquisition, the pattern
+        preview and refocusing: what the GUI's focal-plane controls set.
     estimator : the estimator of the confocal + SAP product.
     verify : how acquisitions check each capture (``VERIFY_MODES``; the bench file's, until
         the operator chooses another).
     acquisition : the current or last ``LabAcquisition``.
-    products : the newest products (live acquisition or reprocessed session).
-    products_depth_mm : the focal plane those products were acquired at.
+    products : the newest products (live acquisition or reprocessed session); the plane they
+        were acquired at is ``products.focal_plane`` (the matte relights that one).
     """
 
     def __init__(self):
@@ -98,13 +99,11 @@ class LabModel:
         self.calibration: Calibration | None = None
         self.calibration_path: Path | None = None
         self.settings = PatternSettings()
-        self.depth_mm = 0.0
-        self.tilt_deg = (0.0, 0.0)  # (rows, cols) degrees of the focal plane (GUI tilt controls)
+        self.focal_plane = FocalPlane()
         self.estimator = "normalized"
         self.verify = "auto"
         self.acquisition: LabAcquisition | None = None
         self.products: Products | None = None
-        self.products_depth_mm = 0.0
         self.mirror = None  # the projector window's FullscreenProjector, when enabled
         self.shown = LatestSlot()  # newest (frame_id, frame) any projector port showed
         # Held while one action drives the devices (starting a run, lighting, snapping), so
@@ -255,12 +254,13 @@ class LabModel:
         return True
 
     def pattern_preview(self, trial: int, *, settings: PatternSettings | None = None,
-                        depth_mm: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+                        focal_plane: FocalPlane | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Trial ``trial`` of ``settings`` (default: the adopted ones) as the pattern dock shows it.
 
         Returns (pattern (rows, cols) float32 on the reference grid: 1 where extracted, 0.5
-        lit margin, 0 dark; frame (rows, cols) the first projector's composed frame for the
-        focal plane ``depth_mm``, default the model's). Composing takes tens of ms: a worker.
+        lit margin, 0 dark; frame (rows, cols) the first projector's frame as the acquisition
+        composes it for ``focal_plane``, default the model's). Composing takes tens of ms: a
+        worker.
         """
         settings = self.settings if settings is None else settings
         calibration = self._need_calibration()
@@ -268,8 +268,8 @@ class LabModel:
         trial = int(np.clip(trial, 0, len(patterns) - 1))
         lit, extract = patterns.trial(trial)
         pattern = np.where(extract, 1.0, np.where(lit, 0.5, 0.0)).astype(np.float32)
-        depth = self.depth_mm if depth_mm is None else float(depth_mm)
-        frames = PlanFrames(calibration, patterns, focal_plane=FocalPlane(depth))
+        plane = self.focal_plane if focal_plane is None else focal_plane
+        frames = PlanFrames(calibration, patterns, focal_plane=plane)
         frame = frames(Step(trial, "trial", trial, 0))
         return pattern, np.asarray(frame)[0]
 
@@ -288,11 +288,12 @@ class LabModel:
         """The port acquisitions use: the rig's projector, mirrored to the projector window."""
         return MirroredProjector(self._need_bench().projector, self.mirror, shown=self.shown)
 
-    def start_acquisition(self, folder, *, depth_mm: float | None = None,
+    def start_acquisition(self, folder, *, focal_plane: FocalPlane | None = None,
                           settings: PatternSettings | None = None,
                           options: AcquisitionOptions | None = None, camera=None,
                           fsync: bool = True) -> LabAcquisition:
-        """Create the session ``folder`` and start acquiring on a worker thread.
+        """Create the session ``folder`` and start acquiring on a worker thread, on
+        ``focal_plane`` (default: the model's).
 
         ``settings`` (default: ``self.settings``) are adopted once they have built, before the
         session folder is created, so refused settings leave no folder behind. Building the
@@ -303,18 +304,17 @@ class LabModel:
             options = (AcquisitionOptions(verify=self.verify) if self.bench_spec is None
                        else acquisition_options(self.bench_spec, verify=self.verify))
         with self._using_devices("start another acquisition"):
-            return self._start(folder, depth_mm, settings, options, camera, fsync)
+            return self._start(folder, focal_plane, settings, options, camera, fsync)
 
-    def _start(self, folder, depth_mm, settings, options, camera, fsync) -> LabAcquisition:
+    def _start(self, folder, focal_plane, settings, options, camera, fsync) -> LabAcquisition:
         rig = self._need_bench()
-        depth = self.depth_mm if depth_mm is None else float(depth_mm)
+        plane = self.focal_plane if focal_plane is None else focal_plane
         settings = self.settings if settings is None else settings
         patterns = settings.build(self._need_calibration().ref_shape_rc)
         self.settings = settings
         acq = LabAcquisition(folder, calibration=self._need_calibration(), patterns=patterns,
                              projector=self.projector(), camera=camera or rig.camera,
-                             depth_mm=depth, tilt_deg=self.tilt_deg, options=options,
-                             estimator=self.estimator,
+                             focal_plane=plane, options=options, estimator=self.estimator,
                              fsync=fsync)
         self.acquisition = acq
         acq.start()
@@ -353,26 +353,24 @@ class LabModel:
         if item is None:
             return None
         acq = self.acquisition
-        self.products, self.products_depth_mm = item[1], acq.depth_mm
+        self.products = item[1]
         if acq.floodlit is not None:
             self.floodlit_source = acq.floodlit
         return self.products
 
     def adopt(self, reprocessed: Reprocessed) -> Products:
-        self.products, self.products_depth_mm = reprocessed.products, reprocessed.depth_mm
+        self.products = reprocessed.products
         if reprocessed.floodlit is not None:
             self.floodlit_source = reprocessed.floodlit
         return self.products
 
     # Refocusing, mattes, relighting --------------------------------------------------------
-    def refocused_sap(self, depth_mm: float, *, tilt_rows_deg: float = 0.0,
-                      tilt_cols_deg: float = 0.0) -> Estimate:
-        """SAP of the floodlit frame refocused to the plane ``depth_mm`` (tilted): the depth
-        slider and tilt controls. Each view is sampled once from the frame (0.1-0.2 s)."""
+    def refocused_sap(self, focal_plane: FocalPlane | None = None) -> Estimate:
+        """SAP of the floodlit frame refocused to ``focal_plane`` (default: the model's): the
+        depth slider and tilt controls. Each view is sampled once from the frame (0.1-0.2 s)."""
         if self.floodlit_source is None:
             raise SacError("no floodlit frame yet: run an acquisition or open a session")
-        return self.floodlit_source.sap_at(depth_mm, tilt_rows_deg=tilt_rows_deg,
-                                           tilt_cols_deg=tilt_cols_deg)
+        return self.floodlit_source.sap_at(self.focal_plane if focal_plane is None else focal_plane)
 
     def matte(self, *, lo: float, hi: float | None = None, inverse: bool = False) -> np.ndarray:
         """Holdout matte (or its inverse) of the current products, float32 (rows, cols)."""
@@ -385,13 +383,14 @@ class LabModel:
     def light_with_matte(self, alpha: np.ndarray, *, camera=None) -> LitResult:
         """Show the matte's projector frame, capture the scene it lights, rectify it.
 
-        The frame is composed for the plane the products were acquired at (paper figure 10).
+        The frame is composed for the plane the products were acquired at, tilt included
+        (``products.focal_plane``; paper figure 10), and the capture is sampled on that plane.
         Runs the devices directly, so it is refused while an acquisition runs.
         """
         rig = self._need_bench()
         calibration = self._need_calibration()
-        depth = self.products_depth_mm
-        frame = matte_frame(alpha, calibration, depth_mm=depth)
+        plane = self.products.focal_plane if self.products is not None else FocalPlane()
+        frame = matte_frame(alpha, calibration, focal_plane=plane)
         projector, camera = self.projector(), camera or rig.camera
         with self._using_devices("light the scene"):
             projector.open()
@@ -404,12 +403,10 @@ class LabModel:
             finally:
                 camera.close()
                 projector.close()
-        at_depth = calibration.at_depth(depth)
-        plan = plan_rectification(at_depth)
-        stack = np.asarray(captured.image)
-        stack = stack if stack.ndim == len(calibration.camera_format.array_shape) else stack[None]
-        views = rectify(stack, plan, linearize=camera_linearizer(calibration))
-        return LitResult(frame, stack, views, combine_views(views, valid=plan.valid))
+        stack = as_stack(captured.image, calibration.camera_format, what="the matte's capture")
+        views, valid = views_at_plane(stack, calibration, plane,
+                                      linearize=camera_linearizer(calibration))
+        return LitResult(frame, stack, views, combine_views(views, valid=valid))
 
     # Live mode ---------------------------------------------------------------------------
     live = None  # the running LiveStream

@@ -7,7 +7,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from engine.calib.structure import Calibration
-from engine.pipeline.listener import camera_linearizer
+from engine.geometry.plane_induced import FocalPlane
+from engine.calib.radiometric import camera_linearizer
 from engine.recon.estimate import Estimate
 from engine.recon.sap import sap_at_plane
 
@@ -25,8 +26,7 @@ class FloodlitFrame:
     calibration: Calibration
     frame: np.ndarray
 
-    def sap_at(self, depth_mm: float, *, tilt_rows_deg: float = 0.0, tilt_cols_deg: float = 0.0,
-               method: str = "mean") -> Estimate:
-        return sap_at_plane(self.frame, self.calibration, float(depth_mm),
-                            tilt_rows_deg=tilt_rows_deg, tilt_cols_deg=tilt_cols_deg, method=method,
+    def sap_at(self, focal_plane: FocalPlane, *, method: str = "mean") -> Estimate:
+        """The SAP image of ``focal_plane`` (depth and tilt)."""
+        return sap_at_plane(self.frame, self.calibration, focal_plane, method=method,
                             linearize=camera_linearizer(self.calibration))

@@ -17,14 +17,18 @@ from engine.sessions.reader import Session, open_session
 
 @dataclass(frozen=True)
 class Reprocessed:
-    """A saved session reconstructed again: its ``Session``, listener and products, and its
-    floodlit frame (for refocusing)."""
+    """A saved session reconstructed again: its ``Session``, listener and products (at the
+    plan's focal plane, ``products.focal_plane``), and its floodlit frame (for refocusing)."""
 
     session: Session
     listener: ConfocalListener
     products: Products
-    depth_mm: float
     floodlit: FloodlitFrame | None = None
+
+    @property
+    def focal_plane(self):
+        """The plane the session was acquired at (its plan's ``FocalPlane``)."""
+        return self.products.focal_plane
 
 
 def reprocess_session(folder, *, estimator: str = "normalized") -> Reprocessed:
@@ -38,7 +42,7 @@ def reprocess_session(folder, *, estimator: str = "normalized") -> Reprocessed:
 
     listener = replay(session, on_step=keep_floodlit)
     products = make_products(listener, estimator=estimator)
-    return Reprocessed(session, listener, products, listener.depth_mm, floodlit[-1] if floodlit else None)
+    return Reprocessed(session, listener, products, floodlit[-1] if floodlit else None)
 
 
 def list_sessions(root) -> list[Path]:

@@ -2,8 +2,9 @@
 
 Trial ``t`` shows pattern ``t mod P`` of the plan (balanced blocks, ``engine.live.schedule``),
 composed for the focal plane the session is aimed at; its camera frame goes into a
-:class:`~engine.live.window.LiveAccumulator` over the last W trials. ``aim(depth_mm)``
-re-aims the patterns and the camera-space plan at another plane: the window starts again
+:class:`~engine.live.window.LiveAccumulator` over the last W trials. ``aim(focal_plane)``
+re-aims the patterns and the camera-space plan at another plane (a ``FocalPlane``, tilt
+included): the window starts again
 there (the trials of the old plane are not of the new one). The last ``ring`` raw frames are
 kept in memory and written to disk only on request (:meth:`LiveSession.save_ring`).
 """
@@ -29,18 +30,19 @@ from engine.live.schedule import check_window, pattern_of_trial
 from engine.live.window import LiveAccumulator, affine_response
 from engine.patterns.sequence import PatternSequence
 from engine.pipeline.frames import PlanFrames
-from engine.pipeline.listener import camera_linearizer
+from engine.calib.radiometric import camera_linearizer
 from engine.projection.dlp import step_bitplane
 
 
 @dataclass(frozen=True)
 class RingFrame:
-    """A raw camera frame kept by the ring: trial, pattern, time and (DLP) bit-plane."""
+    """A raw camera frame kept by the ring: trial, pattern, time, focal plane and (DLP)
+    bit-plane."""
 
     trial: int
     pattern: int
     time_s: float
-    depth_mm: float
+    focal_plane: FocalPlane
     bitplane: str | None
     frames: np.ndarray
 
@@ -76,7 +78,7 @@ class LiveSession:
     """
 
     def __init__(self, calibration: Calibration, patterns: PatternSequence, capture: Capture, *,
-                 window: int, depth_mm: float = 0.0, rate_hz: float = 100.0, bin_factor: int = 1,
+                 window: int, focal_plane: FocalPlane = FocalPlane(), rate_hz: float = 100.0, bin_factor: int = 1,
                  ring: int = 0, estimator: str = "differential", dlp: str | None = None,
                  sums: str = "pattern"):
         if not rate_hz > 0:
@@ -93,16 +95,16 @@ class LiveSession:
         self.update_s = 0.0   # time spent updating the sums (capture excluded)
         self.response = affine_response(calibration)
         self._linearize = None if self.response is not None else camera_linearizer(calibration)
-        self.aim(depth_mm)
+        self.aim(focal_plane)
 
-    def aim(self, depth_mm: float) -> None:
-        """Aim the patterns and the reconstruction at the plane ``depth_mm``; the window
-        starts again from the next trial."""
-        self.depth_mm = float(depth_mm)
-        frames = PlanFrames(self.calibration, self.patterns, focal_plane=FocalPlane(self.depth_mm))
+    def aim(self, focal_plane: FocalPlane) -> None:
+        """Aim the patterns and the reconstruction at ``focal_plane`` (depth and tilt); the
+        window starts again from the next trial."""
+        self.focal_plane = focal_plane
+        frames = PlanFrames(self.calibration, self.patterns, focal_plane=focal_plane)
         self._id_spec = frames.id_spec
         self._frames = [frames(Step(p, "trial", p, 0)) for p in range(len(self.patterns))]
-        self.plan = plan_camera_space(self.calibration.at_depth(self.depth_mm), self.patterns,
+        self.plan = plan_camera_space(frames.calibration, self.patterns,
                                       bin_factor=self.bin_factor)
         self.live = LiveAccumulator(self.plan, window=self.window, linearize=self._linearize,
                                     fill_fraction=self.patterns.fill, response=self.response,
@@ -132,7 +134,7 @@ class LiveSession:
         self.live.add_trial(frames, p, keep=True)
         self.update_s += time.perf_counter() - start
         if self.ring.maxlen:
-            self.ring.append(RingFrame(t, p, time_s, self.depth_mm, self.bitplane(t), frames.copy()))
+            self.ring.append(RingFrame(t, p, time_s, self.focal_plane, self.bitplane(t), frames.copy()))
         self.trial += 1
         return frames
 
@@ -159,7 +161,7 @@ class LiveSession:
                        else item.frames, axes="YX" if item.frames.shape[0] == 1 else "ZYX",
                        what="live ring frame")
             entries.append({"trial": item.trial, "pattern": item.pattern, "time_s": item.time_s,
-                            "depth_mm": item.depth_mm, "bitplane": item.bitplane,
+                            **item.focal_plane.to_dict(), "bitplane": item.bitplane,
                             "file": f"frames/{name}"})
         return write_json(out / "live.json", {
             "schema": "sac-live-ring", "schema_version": 1, "window": self.window,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from engine.base.plan import Step
-from engine.calib.radiometric import Response, linearise
+from engine.calib.radiometric import camera_linearizer
 from engine.calib.structure import Calibration
 from engine.errors import SacError
 from engine.geometry.plane_induced import FocalPlane
@@ -14,22 +14,6 @@ from engine.pipeline.frames import coaxial_probe_pattern, probed_cameras
 from engine.recon.accumulator import ConfocalAccumulator
 from engine.recon.rectify import plan_rectification, rectify
 from engine.recon.stream import TrialStream
-
-
-def camera_linearizer(calibration: Calibration):
-    """``frames -> linear light`` from the calibration's camera response, or None if it has none."""
-    entry = calibration.radiometry.get("camera")
-    if entry is None:
-        return None
-    response = Response.from_json(entry[0] if isinstance(entry, list) else entry)
-    codes, light = response.codes, response.linear[:, 0].astype(np.float32)
-
-    def linearize(frames: np.ndarray) -> np.ndarray:
-        if frames.dtype.kind == "f":  # an ideal (unquantised) sensor: same curve, continuous codes
-            return np.interp(frames, codes, light).astype(np.float32)
-        return linearise(frames, response)
-
-    return linearize
 
 
 class ConfocalListener:
@@ -72,14 +56,6 @@ class ConfocalListener:
         self.dark_views: np.ndarray | None = None
         self.steps_seen = 0
         self.probe_camera = calibration.central_camera() if probe_camera is None else probe_camera
-
-    @property
-    def depth_mm(self) -> float:
-        return float(self.focal_plane.depth_mm)
-
-    @property
-    def tilt_deg(self) -> tuple[float, float]:
-        return float(self.focal_plane.tilt_rows_deg), float(self.focal_plane.tilt_cols_deg)
 
     @property
     def last_views(self) -> np.ndarray:

@@ -9,6 +9,7 @@ import numpy as np
 
 from engine.calib.structure import Calibration
 from engine.errors import SacError
+from engine.geometry.plane_induced import FocalPlane
 from engine.projection.compose import compose_projector_frame
 from engine.recon.estimate import Estimate
 from engine.recon.matte import holdout_matte, inverse_matte
@@ -46,6 +47,8 @@ class Products:
     confocal_sap : (rows, cols) per-camera confocal images combined (the chosen estimator).
     direct, global_ : (V, rows, cols) direct/global separation.
     camera : index of the reference camera used for single-view images.
+    estimator : the estimator of ``confocal_sap``.
+    focal_plane : the plane the trials were composed for and every image shows (the plan's).
     """
 
     floodlit: Estimate
@@ -56,6 +59,7 @@ class Products:
     global_: Estimate
     camera: int
     estimator: str
+    focal_plane: FocalPlane = FocalPlane()
 
 
 def make_products(listener, *, estimator: str = "normalized", sap_method: str = "mean",
@@ -73,7 +77,7 @@ def make_products(listener, *, estimator: str = "normalized", sap_method: str = 
     combined = confocal_sap(confocal[estimator], method=sap_method)
     separation = separate_direct_global(acc)
     return Products(floodlit, sap, confocal, combined, separation.direct, separation.global_,
-                    calibration.central_camera(), estimator)
+                    calibration.central_camera(), estimator, listener.focal_plane)
 
 
 def filled(estimate: Estimate, *, radius_px: float = 2.0) -> np.ndarray:
@@ -129,8 +133,10 @@ def linear_light_codes(image: np.ndarray, calibration: Calibration) -> np.ndarra
     return predistort(image, response, dtype="uint16").astype(np.float32) / 65535.0
 
 
-def matte_frame(alpha: np.ndarray, calibration: Calibration, *, depth_mm: float = 0.0) -> np.ndarray:
-    """The projector frame that lights the scene through a matte (paper figure 10), linear in
-    light when the projector's response is calibrated."""
-    return compose_projector_frame(linear_light_codes(alpha, calibration), calibration,
-                                   depth_mm=depth_mm, sampling="linear")
+def matte_frame(alpha: np.ndarray, calibration: Calibration, *,
+                focal_plane: FocalPlane = FocalPlane()) -> np.ndarray:
+    """The projector frame that lights the scene through a matte (paper figure 10) on the
+    focal plane ``focal_plane`` (the products' own: ``Products.focal_plane``), linear in light
+    when the projector's response is calibrated."""
+    return compose_projector_frame(linear_light_codes(alpha, calibration),
+                                   calibration.at_plane(focal_plane), sampling="linear")

@@ -5,6 +5,7 @@ from __future__ import annotations
 from engine.errors import SacError
 from engine.patterns.sequence import from_params
 from engine.pipeline.listener import ConfocalListener
+from engine.pipeline.run import build_run
 from engine.sessions.reader import Session, iter_frames, open_session
 
 
@@ -22,8 +23,7 @@ def replay(session: Session, *, on_step=None) -> ConfocalListener:
 
     ``on_step(step, frame)`` is called after each step (progress, floodlit capture).
     """
-    listener = ConfocalListener(session.calibration, patterns_of(session),
-                                focal_plane=session.plan.focal_plane)
+    listener = build_run(session.plan, session.calibration, patterns=patterns_of(session)).listener
     try:
         for step, frame in iter_frames(session):
             listener.on_frame(step, frame)

@@ -7,9 +7,11 @@ warped straight into a view of the output frame (a region-sized ``cv2.warpPerspe
 ``dst=`` that view and a black border), so composing costs little more than the bare warps;
 what no region covers stays black.
 
-Refocusing: a focal plane ``depth_mm`` in front of the reference plane is composed with the
-devices of ``calibration.at_depth(depth_mm)``, the one depth mechanism (plane + parallax, design
-note), so that every projector's copy of the pattern converges on the new plane.
+Composition takes homographies, never a depth: the calibration given holds the devices'
+homographies of the focal plane to light. For a plane other than the reference plane the
+caller passes ``calibration.at_plane(focal_plane)`` (``engine.pipeline.frames.PlanFrames``
+does), the one mechanism that moves the devices to a plane (design note), so that every
+projector's copy of the pattern converges on it.
 """
 
 from __future__ import annotations
@@ -103,11 +105,10 @@ def _sampling(binary: bool, sampling: str | None) -> str:
     return sampling
 
 
-def _plan(calibration: Calibration, depth_mm: float) -> list:
-    """Checked devices of the focal plane ``depth_mm`` (``Calibration.at_depth``, cached on
-    the calibration) with their frame slices and region homographies."""
+def _plan(calibration: Calibration) -> list:
+    """Checked devices of the calibration with their frame slices and region homographies."""
     plan = []
-    for device in calibration.at_depth(depth_mm).projectors:
+    for device in calibration.projectors:
         _check_device(device, calibration)
         row0, col0, rows, cols = device.region_rc
         plan.append((device.physical_index, slice(row0, row0 + rows), slice(col0, col0 + cols),
@@ -115,18 +116,8 @@ def _plan(calibration: Calibration, depth_mm: float) -> list:
     return plan
 
 
-def _at_depth(calibration: Calibration, device: VirtualDevice, depth_mm: float) -> VirtualDevice:
-    """``device`` (one of ``calibration.projectors``) as ``calibration.at_depth`` moves it."""
-    if not depth_mm:
-        return device
-    for own, moved in zip(calibration.projectors, calibration.at_depth(depth_mm).projectors):
-        if own is device:
-            return moved
-    raise SacError(f"projector {device.name!r} is not one of the calibration's projectors")
-
-
 def compose_projector_frame(ref_image: np.ndarray, calibration: Calibration, *,
-                            depth_mm: float = 0.0, sampling: str | None = None,
+                            sampling: str | None = None,
                             out: np.ndarray | None = None) -> np.ndarray:
     """The physical projector frame(s) that light ``ref_image`` on the focal plane.
 
@@ -134,8 +125,9 @@ def compose_projector_frame(ref_image: np.ndarray, calibration: Calibration, *,
     ----------
     ref_image : bool or float (rows, cols) on the reference grid, values in [0, 1] (a
         pattern's lit mask, a matte, flood = all ones).
-    calibration : the rig's calibration (homographies, regions, projector format).
-    depth_mm : focal plane this far in front of the reference plane (plane + parallax).
+    calibration : the devices' homographies of the plane to light (the rig's calibration for
+        the reference plane, ``calibration.at_plane(focal_plane)`` for another), regions and
+        projector format.
     sampling : "nearest" (default for binary images: the frame stays binary), "linear"
         (default for mattes) or "area" (box-averages reference pixels when a projector pixel
         covers several).
@@ -149,7 +141,7 @@ def compose_projector_frame(ref_image: np.ndarray, calibration: Calibration, *,
     img = _check_image(ref_image, calibration)
     fmt = calibration.projector_format
     dtype = np.dtype(fmt.dtype)
-    plan = _plan(calibration, depth_mm)
+    plan = _plan(calibration)
     src, binary = _source(img, dtype, fmt.max_value)
     sampling = _sampling(binary, sampling)
     if fmt.channels > 1:
@@ -170,21 +162,21 @@ def compose_projector_frame(ref_image: np.ndarray, calibration: Calibration, *,
 
 
 def warp_to_region(ref_image: np.ndarray, calibration: Calibration, device: VirtualDevice, *,
-                   depth_mm: float = 0.0, sampling: str | None = None) -> np.ndarray:
+                   sampling: str | None = None) -> np.ndarray:
     """One virtual projector's copy of ``ref_image``: (rows, cols) of its region, in the
-    projector dtype (the same pixels ``compose_projector_frame`` writes there)."""
+    projector dtype (the same pixels ``compose_projector_frame`` writes there); ``device`` is
+    one of ``calibration.projectors`` (its homography is the plane's)."""
     img = _check_image(ref_image, calibration)
     _check_device(device, calibration)
     dtype = np.dtype(calibration.projector_format.dtype)
     src, binary = _source(img, dtype, calibration.projector_format.max_value)
     region = np.zeros(device.region_rc[2:], dtype)
-    return _warp(src, _at_depth(calibration, device, depth_mm).region_from_ref(),
-                 device.region_rc, _sampling(binary, sampling), region)
+    return _warp(src, device.region_from_ref(), device.region_rc, _sampling(binary, sampling), region)
 
 
-def region_masks(calibration: Calibration, *, depth_mm: float = 0.0) -> list[np.ndarray]:
+def region_masks(calibration: Calibration) -> list[np.ndarray]:
     """bool (rows, cols) per virtual projector: the pixels of its region that reach the
-    reference grid (its footprint), in projector order."""
+    reference grid (its footprint) through the calibration's homographies, in projector order."""
     flood = np.ones(calibration.ref_shape_rc, bool)
-    return [warp_to_region(flood, calibration, d, depth_mm=depth_mm) > 0
+    return [warp_to_region(flood, calibration, d) > 0
             for d in calibration.projectors]

@@ -21,6 +21,7 @@ from engine.calib.pose_formats import read_colmap_points
 from engine.calib.poses import calibration_from_poses, read_poses, reference_plane
 from engine.calib.structure import Calibration
 from engine.errors import SacError
+from engine.geometry.plane_induced import FocalPlane
 from engine.recon.sap import METHODS, sap_at_plane
 from engine.storage.json_reader import human_bytes
 from engine.storage.limits import MAX_LENGTH_MM, check_image_shape, check_memory
@@ -233,10 +234,11 @@ def posed_calibration(poses_path, images_dir, *, fov_deg: float | None = None,
 
 
 def refocus_stack(frames: np.ndarray, calibration: Calibration, depths_mm, *,
-                  tilt_rows_deg: float = 0.0, tilt_cols_deg: float = 0.0, method: str = "mean",
+                  focal_plane: FocalPlane = FocalPlane(), method: str = "mean",
                   progress: Callable[[int, int], None] | None = None) -> np.ndarray:
-    """(K, rows, cols) float32 SAP images at ``depths_mm`` (:func:`sap_at_plane`), NaN where no
-    view sees the plane; a plane no view sees at all is refused (an empty page is no answer).
+    """(K, rows, cols) float32 SAP images of ``focal_plane`` (its tilt) at each of ``depths_mm``
+    (:func:`sap_at_plane`), NaN where no view sees the plane; a plane no view sees at all is
+    refused (an empty page is no answer).
 
     The frames are converted to float32 once for every depth (a uint8 warp would round).
     """
@@ -244,8 +246,7 @@ def refocus_stack(frames: np.ndarray, calibration: Calibration, depths_mm, *,
     samples = np.asarray(frames).astype(np.float32)
     pages = np.empty((len(depths), *calibration.ref_shape_rc), np.float32)
     for j, depth in enumerate(depths):
-        sap = sap_at_plane(samples, calibration, float(depth), tilt_rows_deg=tilt_rows_deg,
-                           tilt_cols_deg=tilt_cols_deg, method=method)
+        sap = sap_at_plane(samples, calibration, focal_plane.at_depth(float(depth)), method=method)
         if not sap.valid.any():
             raise SacError(f"--depths {depth:g} mm: no view sees the focal plane inside the "
                            "reference grid")

@@ -18,6 +18,7 @@ import numpy as np
 
 from engine.calib.structure import Calibration
 from engine.errors import SacError
+from engine.geometry.plane_induced import FocalPlane
 from engine.recon.estimate import Estimate
 from engine.recon.rectify import (check_frames, plan_rectification, rectify, rectify_view, refocus,
                                   spans_mask, valid_spans)
@@ -199,26 +200,37 @@ def synthetic_aperture(views: np.ndarray, *, valid: np.ndarray | None = None,
     return combine_views(views, valid=valid, method=method, trim_fraction=trim_fraction)
 
 
-def sap_at_plane(frames: np.ndarray, calibration: Calibration, depth_mm: float, *,
-                 tilt_rows_deg: float = 0.0, tilt_cols_deg: float = 0.0, method: str = "mean",
-                 linearize=None, trim_fraction: float = 0.25) -> Estimate:
-    """SAP image of the focal plane ``depth_mm`` (optionally tilted) from camera frames.
+def views_at_plane(frames: np.ndarray, calibration: Calibration, focal_plane: FocalPlane, *,
+                   linearize=None, what: str = "camera frame") -> tuple[np.ndarray, np.ndarray]:
+    """``(views, valid)``: (V, rows, cols) float32 views of the focal plane ``focal_plane`` from
+    camera frames, and (V, rows, cols) bool where each view sees the plane.
 
     Each view is sampled once, from its camera frame through the homography of that plane
-    (``calibration.at_depth``): not rectified on the reference plane and then shifted, which
+    (``calibration.at_plane``): not rectified on the reference plane and then shifted, which
     would resample twice and be exact only for devices on one aperture plane.
 
     Parameters
     ----------
     frames : (count, rows, cols) raw camera frames (the calibration's camera format).
-    linearize : optional ``frames -> linear light`` (``engine.pipeline.listener.camera_linearizer``).
+    focal_plane : the plane (depth, tilt): ``engine.geometry.plane_induced.FocalPlane``.
+    linearize : optional ``frames -> linear light`` (``engine.calib.radiometric.camera_linearizer``).
     """
-    at = calibration.at_depth(depth_mm, tilt_rows_deg=tilt_rows_deg, tilt_cols_deg=tilt_cols_deg)
+    plan = plan_rectification(calibration.at_plane(focal_plane))
+    views = rectify(frames, plan, linearize=linearize, what=what)
+    return views, plan.valid
+
+
+def sap_at_plane(frames: np.ndarray, calibration: Calibration, focal_plane: FocalPlane, *,
+                 method: str = "mean", linearize=None, trim_fraction: float = 0.25) -> Estimate:
+    """SAP image of the focal plane ``focal_plane`` from camera frames: the
+    :func:`views_at_plane` combined (:func:`combine_views`); the mean streams one view at a
+    time (:func:`_streamed_mean`, no (V, rows, cols) array)."""
+    at = calibration.at_plane(focal_plane)
     if method == "mean":
         return _streamed_mean(frames, plan_rectification(at, validity=False), linearize=linearize)
-    plan = plan_rectification(at)
-    views = rectify(frames, plan, linearize=linearize, what="SAP frame")
-    return combine_views(views, valid=plan.valid, method=method, trim_fraction=trim_fraction)
+    views, valid = views_at_plane(frames, calibration, focal_plane, linearize=linearize,
+                                  what="SAP frame")
+    return combine_views(views, valid=valid, method=method, trim_fraction=trim_fraction)
 
 
 def _streamed_mean(frames: np.ndarray, plan, *, linearize=None) -> Estimate:

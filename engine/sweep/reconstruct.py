@@ -33,9 +33,10 @@ def session_cross_sections(folder) -> tuple[np.ndarray, np.ndarray, dict]:
     listener = replay_session(folder)
     products = make_products(listener, estimators=("normalized",))
     single, combined = cross_sections(products)
-    return single, combined, {**listener.patterns.params, "depth_mm": listener.depth_mm,
-                              "tilt_deg": list(listener.tilt_deg), "fill": listener.patterns.fill,
-                              "camera": products.camera}
+    plane = products.focal_plane
+    return single, combined, {**listener.patterns.params, "depth_mm": plane.depth_mm,
+                              "tilt_deg": [plane.tilt_rows_deg, plane.tilt_cols_deg],
+                              "fill": listener.patterns.fill, "camera": products.camera}
 
 
 def _finite(value):

@@ -11,6 +11,7 @@ from PySide6.QtWidgets import (QComboBox, QDoubleSpinBox, QFormLayout, QGridLayo
                                QVBoxLayout, QWidget)
 
 from engine.lab.model import VERIFY_MODES
+from engine.lab.plane import FocalPlane
 from engine.lab.results import ESTIMATORS
 
 DEPTH_RANGE_MM = (-100.0, 200.0)
@@ -27,10 +28,11 @@ class AcquirePanel(QWidget):
     """Focal-plane depth (slider + spin box), run controls, progress, convergence.
 
     ``depth_row`` is the form row layout beside the depth slider, where more focal-plane
-    controls (e.g. tilt) go.
+    controls (e.g. tilt) go. ``focal_plane_changed`` carries the ``FocalPlane`` (depth and
+    tilt) the controls show whenever one of them moves.
     """
 
-    depth_changed = Signal(float)
+    focal_plane_changed = Signal(object)
 
     def __init__(self, parent=None):
         super().__init__(parent)
@@ -51,10 +53,10 @@ class AcquirePanel(QWidget):
         for axis, what in (("rows", "down the rows (about the horizontal axis)"),
                            ("cols", "along the columns (about the vertical axis)")):
             spin = QDoubleSpinBox(decimals=1, singleStep=1.0, suffix="°", prefix=f"{axis} ")
-            spin.setRange(-45.0, 45.0)
+            spin.setRange(-45.0, 45.0)  # well inside the engine's +-MAX_TILT_DEG
             spin.setToolTip(f"Tilt of the focal plane: its depth grows {what} by the tangent of "
                             "this angle")
-            spin.valueChanged.connect(lambda *_: self.depth_changed.emit(self.depth_mm()))
+            spin.valueChanged.connect(lambda *_: self.focal_plane_changed.emit(self.focal_plane()))
             self.tilt_spins.append(spin)
         self.estimator = QComboBox()
         self.estimator.addItems(ESTIMATORS[:3])
@@ -133,14 +135,15 @@ class AcquirePanel(QWidget):
         self.depth_slider.blockSignals(True)
         self.depth_slider.setValue(round(value / DEPTH_STEP_MM))
         self.depth_slider.blockSignals(False)
-        self.depth_changed.emit(float(value))
+        self.focal_plane_changed.emit(self.focal_plane())
 
     def depth_mm(self) -> float:
         return float(self.depth_spin.value())
 
-    def tilt_deg(self) -> tuple[float, float]:
-        """(rows, cols) tilt of the focal plane in degrees."""
-        return tuple(float(s.value()) for s in self.tilt_spins)
+    def focal_plane(self) -> FocalPlane:
+        """The plane the controls show: depth and (rows, cols) tilt in degrees."""
+        rows, cols = (float(s.value()) for s in self.tilt_spins)
+        return FocalPlane(self.depth_mm(), rows, cols)
 
     def show_progress(self, progress) -> None:
         """Show a ``engine.lab.acquisition.LabProgress``."""

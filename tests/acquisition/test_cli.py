@@ -65,7 +65,7 @@ def test_acquired_session_reconstructs_like_the_in_memory_path(session):
 
     rig = SimulatedRig(RIG, SCENE, seed=SEED)
     listener = confocal_run(rig, rig.calibration_truth(), family="sinuous", trials=TRIALS,
-                            tile_px=16, margin_px=2, seed=SEED, depth_mm=0.0)
+                            tile_px=16, margin_px=2, seed=SEED)
     try:
         memory = {k: np.array(v) for k, v in listener.accumulator.arrays.items()}
         # the camera frames of the in-memory loop, for a bit-exact comparison

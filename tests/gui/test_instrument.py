@@ -108,7 +108,7 @@ def test_pattern_dock_shows_the_pattern_and_flags_figures(make_window, qtbot):
     panel.trial.setValue(1)
     settle(qtbot, window)
     pattern, frame = window.model.pattern_preview(1, settings=panel.settings(),
-                                                  depth_mm=window.acquire_panel.depth_mm())
+                                                  focal_plane=window.acquire_panel.focal_plane())
     np.testing.assert_array_equal(imaging.shown_image(panel.pattern_view), pattern)
     np.testing.assert_array_equal(imaging.shown_image(panel.frame_view), frame)
     lit, extract = panel.settings().build(window.model.calibration.ref_shape_rc).trial(1)

@@ -6,6 +6,7 @@ import numpy as np
 from PySide6.QtCore import Qt
 
 from engine.demo.figures import ncc
+from engine.geometry.plane_induced import FocalPlane
 from engine.pipeline.products import filled
 from engine.sim.truth import ground_truth
 from gui.conftest import settle
@@ -35,8 +36,9 @@ def test_live_confocal_video_follows_the_window_and_the_slider(make_window, qtbo
     assert saved and len(json.loads(saved[0].read_text())["frames"]) == 16
     # an acquisition cannot start on the same bench meanwhile
     assert window.start_acquisition() is False
-    window.set_depth(6.0)   # what the depth slider calls
-    qtbot.waitUntil(lambda: live.session.depth_mm == 6.0 and live.state == "live", timeout=90000)
+    window.set_focal_plane(FocalPlane(6.0))   # what the depth slider calls
+    qtbot.waitUntil(lambda: live.session.focal_plane == FocalPlane(6.0) and live.state == "live",
+                    timeout=90000)
     made = live.images_made
     qtbot.waitUntil(lambda: live.images_made > made, timeout=30000)
     # the reference camera's confocal image instead, when chosen

@@ -10,6 +10,7 @@ from PySide6.QtCore import Qt
 from PySide6.QtWidgets import QApplication
 
 from engine.calib.io import save_calibration
+from engine.geometry.plane_induced import FocalPlane
 from engine.lab.results import result_images
 from engine.pipeline.products import make_products, view_matte
 from engine.sim.truth import ground_truth
@@ -69,17 +70,18 @@ def test_acquire_refocus_matte_and_light(make_window, qtbot, demo_rig, tmp_path)
     assert window.acquire_panel.depth_mm() == 12.0
     qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=10000)  # refocused on a worker
     np.testing.assert_array_equal(shown(window.focus_view),
-                                  drawn(window.model.refocused_sap(12.0).image))
+                                  drawn(window.model.refocused_sap(FocalPlane(12.0)).image))
     assert not np.array_equal(shown(window.focus_view),
-                              drawn(window.model.refocused_sap(0.0).image))
+                              drawn(window.model.refocused_sap(FocalPlane(0.0)).image))
     np.testing.assert_array_equal(shown(window.result_view), before)
     # The tilt controls refocus onto a tilted plane through the same mechanism.
     window.acquire_panel.tilt_spins[0].setValue(10.0)
     qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=10000)
-    assert window.model.tilt_deg == (10.0, 0.0)
+    assert window.model.focal_plane == FocalPlane(12.0, 10.0, 0.0)
     np.testing.assert_array_equal(shown(window.focus_view), drawn(
-        window.model.refocused_sap(12.0, tilt_rows_deg=10.0).image))
-    assert not np.array_equal(shown(window.focus_view), drawn(window.model.refocused_sap(12.0).image))
+        window.model.refocused_sap(FocalPlane(12.0, 10.0)).image))
+    assert not np.array_equal(shown(window.focus_view),
+                              drawn(window.model.refocused_sap(FocalPlane(12.0)).image))
     window.acquire_panel.tilt_spins[0].setValue(0.0)
     qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=10000)
     np.testing.assert_array_equal(shown(window.result_view), before)
@@ -235,13 +237,13 @@ def test_confocal_at_a_new_depth_keeps_the_old_image_until_ready(make_window, qt
     qtbot.mouseClick(window.acquire_panel.reacquire_button, Qt.MouseButton.LeftButton)
     qtbot.waitUntil(lambda: window.model.acquisition is not first, timeout=10000)
     second = window.model.acquisition
-    assert second.depth_mm == 12.0
+    assert second.focal_plane == FocalPlane(12.0)
     # Until the new run's first products, the old image and products stay.
     if second.trial_count == 0:
         assert window.model.products is old_products
         np.testing.assert_array_equal(shown(window.result_view), old_image)
     wait_done(qtbot, window)
-    assert window.model.products is not old_products and window.model.products_depth_mm == 12.0
+    assert window.model.products is not old_products and window.model.products.focal_plane == FocalPlane(12.0)
     fresh = result_images(make_products(second.listener))["confocal + SAP (normalized)"]
     np.testing.assert_array_equal(shown(window.result_view), drawn(fresh))
     assert not np.array_equal(shown(window.result_view), old_image)

@@ -12,6 +12,7 @@ import pytest
 from engine.acquisition.sequencer import AcquisitionOptions
 from engine.calib.io import save_calibration
 from engine.errors import SacError
+from engine.geometry.plane_induced import FocalPlane
 from engine.lab.model import LabModel
 from engine.lab.sessions import reprocess_session
 from engine.lab.patterns import PatternSettings
@@ -69,7 +70,7 @@ def test_refocused_sap_is_sharpest_at_each_objects_depth(acquired, demo_rig):
     seen = ground_truth(demo_rig.bench).visible_object
     names = [o.name for o in demo_rig.bench.scene.objects]
     soldier, leaves = seen == names.index("soldier"), seen == names.index("leaves-back")
-    at0, at12, at40 = (model.refocused_sap(d).image for d in (0.0, 12.0, 40.0))
+    at0, at12, at40 = (model.refocused_sap(FocalPlane(d)).image for d in (0.0, 12.0, 40.0))
     # Soldier's chest on the reference plane, back leaves 40 mm in front of it (at 40 mm the
     # soldier's pixels pick up the sharp leaves in front of them, so compare with 12 mm).
     assert gradient_energy(at0, soldier) > 1.2 * gradient_energy(at12, soldier)

@@ -142,7 +142,7 @@ def test_values_map_zero_one_to_the_dtype_range(rig):
 def test_depth_moves_each_copy_by_its_parallax_shift(rig):
     depth = 120.0
     centre = np.array([73.5, 63.5])
-    frame = compose_projector_frame(tile_image(60, 70), rig, depth_mm=depth)
+    frame = compose_projector_frame(tile_image(60, 70), rig.at_depth(depth))
     mu = depth / (rig.focal_distance_mm - depth)
     c_ref = np.mean([d.aperture_ref_px for d in rig.projectors], axis=0)
     predicted = np.array([apply_homography(d.frame_from_ref, centre - mu * (d.aperture_ref_px - c_ref))
@@ -155,11 +155,12 @@ def test_depth_moves_each_copy_by_its_parallax_shift(rig):
 
 def test_warp_to_region_and_masks_match_the_frame(rig):
     lit, _ = generate("sinuous", shape_rc=REF, tile_px=8, seed=1).trial(0)
-    frame = compose_projector_frame(lit, rig, depth_mm=30.0)
+    at30 = rig.at_depth(30.0)
+    frame = compose_projector_frame(lit, at30)
     flood = compose_projector_frame(np.ones(REF, bool), rig)
-    for d, mask in zip(rig.projectors, region_masks(rig)):
+    for d, moved, mask in zip(rig.projectors, at30.projectors, region_masks(rig)):
         r0, c0, h, w = d.region_rc
-        assert np.array_equal(warp_to_region(lit, rig, d, depth_mm=30.0),
+        assert np.array_equal(warp_to_region(lit, at30, moved),
                               frame[d.physical_index, r0:r0 + h, c0:c0 + w])
         assert np.array_equal(mask, flood[d.physical_index, r0:r0 + h, c0:c0 + w] > 0)
 
@@ -216,7 +217,7 @@ def test_projector_array_and_refocus_converge_on_the_new_plane():
     # spots spaced like the devices, scaled by depth / Z (similar triangles).
     spacing = np.linalg.norm(split[1] - split[0])
     assert abs(spacing - 300.0 * depth / Z) < 0.5
-    refocused = hits(compose_projector_frame(tile, cal, depth_mm=depth), near)
+    refocused = hits(compose_projector_frame(tile, cal.at_depth(depth)), near)
     assert np.ptp(refocused, axis=0).max() < 0.5  # the copies converge at the new depth
     # ... on the point the reference viewpoint sees at the tile's reference location.
     c_ref = np.mean([ref.plane_coords(p.center_mm)[0] for p in pins], axis=0) * ref.px_mm
@@ -243,8 +244,10 @@ def test_bad_input_raises_sac_error(rig, change, word):
                     physical_index=change.get("physical", d.physical_index))
         cal = replace(cal, projectors=(d,) + cal.projectors[1:])
     with pytest.raises(SacError, match=word):
+        # composition takes the plane's homographies: a depth is refused where it becomes them
+        cal = cal.at_depth(change["depth_mm"]) if "depth_mm" in change else cal
         compose_projector_frame(change.get("image", np.zeros(REF, bool)), cal,
-                                sampling=change.get("sampling"), depth_mm=change.get("depth_mm", 0.0))
+                                sampling=change.get("sampling"))
 
 
 def test_refocus_is_the_calibrations_parallax_rule(rig):
@@ -252,9 +255,6 @@ def test_refocus_is_the_calibrations_parallax_rule(rig):
     for d, moved in zip(rig.projectors, rig.at_depth(75.0).projectors):
         shifted = d.region_from_ref() @ translation(*rig.parallax_shift_px(d, 75.0))
         assert np.allclose(shifted, moved.region_from_ref())
-    lit, _ = generate("sinuous", shape_rc=REF, tile_px=8, seed=7).trial(0)
-    assert np.array_equal(compose_projector_frame(lit, rig, depth_mm=75.0),
-                          compose_projector_frame(lit, rig.at_depth(75.0)))
 
 
 def test_a_matte_loads_with_its_values_where_the_homographies_say(rig):

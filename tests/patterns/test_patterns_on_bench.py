@@ -39,7 +39,7 @@ class Viewer:
         self.flood, _ = self.views(np.ones(self.cal.ref_shape_rc, bool), raw=True)
 
     def views(self, ref_image, *, depth_mm=0.0, raw=False):
-        frame = compose_projector_frame(ref_image, self.cal, depth_mm=depth_mm)
+        frame = compose_projector_frame(ref_image, self.cal.at_depth(depth_mm))
         views = rectify(self.bench.render(frame), self.plan)
         # Cameras look at the screen where it is: realign their views to its depth.
         views, valid = refocus(views, camera_shifts_px(self.cal, self.depth_mm), valid=self.plan.valid)

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+from engine.geometry.plane_induced import FocalPlane
 from engine.geometry.homography import apply_homography, orientation_sign
 from engine.rigs.build import build_rig
 from engine.rigs.schema import load_rig
@@ -100,6 +101,6 @@ def test_a_tilt_beyond_what_the_rig_can_focus_is_refused():
     from engine.errors import SacError
     cal = calibration_from_truth(build_rig(load_rig("demo")))
     with pytest.raises(SacError, match="tilt"):
-        cal.at_depth(0.0, tilt_rows_deg=85.0)
+        cal.at_plane(FocalPlane(0.0, 85.0))
     with pytest.raises(SacError, match="reaches the devices|behind"):
-        cal.at_depth(0.0, tilt_rows_deg=79.0)
+        cal.at_plane(FocalPlane(0.0, 79.0))
