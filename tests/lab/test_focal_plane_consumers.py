@@ -93,7 +93,11 @@ def test_the_reprocessed_session_is_on_the_tilted_plane(tilted_run):
     assert again.focal_plane == TILTED
     for mine, run in zip(again.listener.plan.region_from_ref, acq.listener.plan.region_from_ref):
         np.testing.assert_array_equal(mine, run)
-    np.testing.assert_array_equal(again.products.floodlit.image, model.products.floodlit.image)
+    # equal up to float32 rounding: OpenCV's warps split rows over its own pool differently run
+    # to run (1e-8 on a few pixels, ConfocalListener's docstring); 1e-5 relative is ~100 ulps
+    np.testing.assert_allclose(again.products.floodlit.image, model.products.floodlit.image,
+                               rtol=1e-5, atol=1e-6)
+    np.testing.assert_array_equal(again.products.floodlit.valid, model.products.floodlit.valid)
     # the same frames reprocessed on the flat plane would differ: the tilt is not decoration
     flat_run = build_run(dataclasses.replace(again.session.plan, focal_plane=FLAT),
                          again.session.calibration)

@@ -225,3 +225,39 @@ def test_live_uses_the_lit_fraction_realised_at_each_pixel_as_offline_does(rig):
     shown = live_images(live, estimator="normalized")
     np.testing.assert_allclose(shown.views.image, mine.image, rtol=1e-4, atol=1e-2)
     offline.close()
+
+
+def test_an_8_degree_tilt_changes_the_live_image_as_it_changes_the_acquisitions(rig):
+    """A LiveSession aimed at a tilted FocalPlane shows the acquisition's projector frames for
+    that plane and accumulates what the acquisition's listener accumulates from the same camera
+    frames (inside tiles, where camera space and the warp-first path agree to a grey level, as
+    above); the untilted listener's means differ there by far more."""
+    from engine.base.plan import Plan
+    from engine.geometry.plane_induced import FocalPlane
+    from engine.live.session import LiveSession
+    from engine.pipeline.run import build_run
+
+    cal, patterns = rig
+    tilted = FocalPlane(2.0, 8.0, 0.0)
+    frames = smooth_frames(cal, len(patterns))
+    session = LiveSession(cal, patterns, lambda _frame, *, trial, time_s: frames[trial],
+                          window=len(patterns), focal_plane=tilted)
+    run = build_run(Plan.for_patterns(patterns, focal_plane=tilted, floodlit=False), cal,
+                    patterns=patterns)
+    flat = build_run(Plan.for_patterns(patterns, floodlit=False), cal, patterns=patterns).listener
+    for p in range(len(patterns)):
+        step = run.plan.step(p)
+        np.testing.assert_array_equal(session.projector_frame(p), run.frames(step))
+        session.step()
+        run.listener.on_frame(step, frames[p])
+        flat.on_frame(step, frames[p])
+    masks = [patterns.trial(p) for p in range(len(patterns))]
+    mine, theirs = session.live.accumulator(), run.listener.accumulator
+    inside = interior(masks)[None] & run.listener.plan.valid & theirs.extracted_valid()
+    assert inside.sum() > 0.08 * theirs.extracted_valid().sum()
+    np.testing.assert_allclose(mine.extracted_mean()[inside], theirs.extracted_mean()[inside],
+                               rtol=0, atol=0.5 + 1e-3)   # the uint16 rounding, as above
+    untilted = np.abs(flat.accumulator.extracted_mean() - theirs.extracted_mean())[inside]
+    assert np.median(untilted) > 10 * 0.5   # the tilt moves what each pixel sees
+    for listener in (run.listener, flat):
+        listener.close()
