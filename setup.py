@@ -1,4 +1,4 @@
-"""Which packages the sac distribution installs (all other metadata is in pyproject.toml).
+"""Which packages the sac-confocal distribution installs (all other metadata is in pyproject.toml).
 
 The shipped rigs and scenes stay in the top-level ``resources/`` folder of the source tree;
 the wheel and the sdist carry them as the package data of ``engine.shipped``, where an

@@ -83,7 +83,7 @@ def main() -> int:
     parser.add_argument("--gamma", type=float, default=1.0)
     args = parser.parse_args()
     if not HAVE_PYLON:
-        print("pypylon is not installed ('sac[pylon]')")
+        print("pypylon is not installed ('sac-confocal[pylon]')")
         return 1
     from engine.calib.io import load_calibration
     from engine.calib.procedure import compare_with_truth

@@ -28,7 +28,7 @@ def resources_dir() -> Path:
     if (_SOURCE_TREE / "pyproject.toml").is_file() and (_SOURCE_TREE / "resources" / "rigs").is_dir():
         return _SOURCE_TREE / "resources"
     raise SacError(f"this sac installation has no shipped rigs and scenes (package {PACKAGE} "
-                   "is missing); reinstall it (pip install sac-*.whl, or pip install . in the source tree)")
+                   "is missing); reinstall it (pip install sac_confocal-*.whl, or pip install . in the source tree)")
 
 
 def resource_names(kind: str) -> list[str]:

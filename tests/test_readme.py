@@ -89,6 +89,19 @@ def test_the_readme_lists_the_command_line():
     assert all(c.split()[1] for c in COMMANDS)
 
 
+def test_ci_runs_exactly_the_readmes_test_command_and_fails_when_pytest_fails():
+    block = TEXT.split("Install and run the tests", 1)[1].split("```bash\n", 1)[1].split("```", 1)[0]
+    (command,) = [line for line in block.splitlines() if line.strip()]
+    ci = (ROOT / ".ci" / "run").read_text().splitlines()
+    assert command in ci, ".ci/run must run the README's test command verbatim"
+    assert "set -euo pipefail" in ci[:ci.index(command)]  # pytest's exit code is CI's
+    assert "-c constraints.txt" in command and (ROOT / "constraints.txt").is_file()
+    pins = [line for line in (ROOT / "constraints.txt").read_text().splitlines()
+            if line and not line.startswith("#")]
+    assert all(re.fullmatch(r"[A-Za-z0-9_.-]+==[\w.+!-]+", pin) for pin in pins), pins
+    assert {"numpy", "opencv-contrib-python-headless", "pytest-xdist"} <= {p.split("==")[0] for p in pins}
+
+
 def _out_paths(command: str) -> tuple[str | None, set[str]]:
     """(the --out path, every out/... path the command names)."""
     words = shlex.split(command.split("  #")[0].replace("\\\n", " "))

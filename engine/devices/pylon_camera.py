@@ -1,4 +1,4 @@
-"""A Basler camera through the pylon SDK (``pypylon``, the optional extra ``sac[pylon]``).
+"""A Basler camera through the pylon SDK (``pypylon``, the optional extra ``sac-confocal[pylon]``).
 
 Opened by serial number or model name; exposure, gain, pixel format and trigger are the
 camera-controls protocol (``engine.devices.controls``). Triggers: ``"software"`` fires one
@@ -28,7 +28,7 @@ from engine.base.ports import CaptureTimeout, CapturedFrame, DeviceError, Opened
 from engine.devices.raw_linear import green_half
 from engine.errors import SacError
 
-EXTRA_HINT = "pip install 'sac[pylon]' (or: pip install pypylon)"
+EXTRA_HINT = "pip install 'sac-confocal[pylon]' (or: pip install pypylon)"
 BAYER_MODES = ("green", "demosaic")
 # pylon's Bayer names give the colours of the first row; OpenCV's aliases name the 2x2 cell.
 _BAYER_CELLS = {"BayerRG": "RGGB", "BayerGR": "GRBG", "BayerGB": "GBRG", "BayerBG": "BGGR"}

@@ -4,7 +4,7 @@ Projectors: ``null`` (bring your own frames), ``fullscreen:SCREEN_NAME`` (``QScr
 see ``sac``'s screen listing / ``engine.devices.fullscreen.available_screens``).
 Cameras: ``opencv:SOURCE`` (device index, video file, ``frames/%04d.png`` or URL),
 ``folder:PATH`` (files written by tethering software), ``pylon:SERIAL_OR_MODEL`` (a Basler
-camera; ``pylon:`` alone takes the only one; needs the ``sac[pylon]`` extra).
+camera; ``pylon:`` alone takes the only one; needs the ``sac-confocal[pylon]`` extra).
 The simulated bench's devices come from ``engine.devices.simulated`` and are not built here.
 """
 

@@ -27,7 +27,7 @@ def wheel(tmp_path_factory) -> Path:
     dist = tmp_path_factory.mktemp("dist")
     subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps",
                     "-w", str(dist), str(src)], check=True, capture_output=True)
-    (whl,) = dist.glob("sac-*.whl")
+    (whl,) = dist.glob("sac_confocal-*.whl")
     return whl
 
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 os.environ.setdefault("PYLON_CAMEMU", "2")  # before pypylon is first imported
-pytest.importorskip("pypylon", reason="pypylon not installed (pip install 'sac[pylon]')")
+pytest.importorskip("pypylon", reason="pypylon not installed (pip install 'sac-confocal[pylon]')")
 
 from engine.devices.controls import CameraControls, apply_controls  # noqa: E402
 from engine.base.ports import Camera, DeviceError  # noqa: E402
@@ -97,5 +97,5 @@ def test_a_closed_camera_is_a_device_error_not_a_hang():
 
 def test_without_pypylon_the_message_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "pypylon", None)
-    with pytest.raises(SacError, match=r"pip install 'sac\[pylon\]'"):
+    with pytest.raises(SacError, match=r"pip install 'sac-confocal\[pylon\]'"):
         PylonCamera().open()

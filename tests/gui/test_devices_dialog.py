@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 os.environ.setdefault("PYLON_CAMEMU", "2")
-pytest.importorskip("pypylon", reason="pypylon not installed ('sac[pylon]')")
+pytest.importorskip("pypylon", reason="pypylon not installed ('sac-confocal[pylon]')")
 
 
 def test_devices_dialog_tests_and_saves_a_bench(qtbot, make_window, tmp_path, monkeypatch):

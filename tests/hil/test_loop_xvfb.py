@@ -30,7 +30,7 @@ BENCH = {"schema": "sac-bench", "schema_version": 1, "name": "loop", "rig": "dem
 ACQUIRE = ["--pattern", "sinuous", "--trials", "16", "--seed", "3", "--scene", "blocks"]
 
 pytestmark = [pytest.mark.xvfb,
-              pytest.mark.skipif(not HAVE_PYLON, reason="pypylon not installed ('sac[pylon]')"),
+              pytest.mark.skipif(not HAVE_PYLON, reason="pypylon not installed ('sac-confocal[pylon]')"),
               pytest.mark.skipif(xvfb_screens.XVFB is None or not xvfb_screens.HAVE_XLIBS,
                                  reason="needs Xvfb, libX11 and libXrandr")]
 

@@ -9,7 +9,7 @@ import pytest
 
 from .loop import HAVE_PYLON, LoopCamera
 
-pytestmark = pytest.mark.skipif(not HAVE_PYLON, reason="pypylon not installed ('sac[pylon]')")
+pytestmark = pytest.mark.skipif(not HAVE_PYLON, reason="pypylon not installed ('sac-confocal[pylon]')")
 
 TRIALS = 5
 
