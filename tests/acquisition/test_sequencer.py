@@ -131,8 +131,8 @@ def wait_for(predicate, timeout_s=10.0):
 def test_threaded_pause_and_resume(tmp_path, calibration):
     plan = Plan(40, {"kind": "test"})
     states = []
-    seq, _, _ = make_run(tmp_path / "s", plan, calibration, period_s=0.004,
-                         on_state=lambda s, m: states.append(s))
+    seq, _, camera = make_run(tmp_path / "s", plan, calibration, period_s=0.004,
+                              on_state=lambda s, m: states.append(s))
     caller = threading.get_ident()
     threads = []
     seq.listeners.append(lambda e: threads.append(threading.get_ident()))
@@ -140,9 +140,10 @@ def test_threaded_pause_and_resume(tmp_path, calibration):
     wait_for(lambda: seq.writer.next_index >= 5)
     seq.pause()
     wait_for(lambda: seq.state == "paused")
-    time.sleep(0.05)  # the frame in flight lands
+    # paused between steps: every frame captured so far is written, then nothing moves
+    wait_for(lambda: seq.writer.next_index == camera.captures)
     held = seq.writer.next_index
-    time.sleep(0.2)
+    time.sleep(0.2)  # a window for a broken pause to show itself in, not a wait for an event
     assert seq.writer.next_index == held < len(plan)
     seq.resume()
     outcome = seq.wait(20)
@@ -176,7 +177,8 @@ def test_fault_pause_in_a_thread_waits_for_resume(tmp_path, calibration):
     seq.start()
     wait_for(lambda: seq.state == "paused")
     assert "step 5" in seq.message and "dropped" in seq.message
-    time.sleep(0.05)
+    # steps 0-4 were captured before step 5 failed: the writer finishes them, and only them
+    wait_for(lambda: seq.writer.next_index >= 5)
     assert seq.writer.next_index == 5
     seq.resume()
     outcome = seq.wait(10)

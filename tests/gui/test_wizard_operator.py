@@ -165,6 +165,8 @@ def test_the_station_prompt_streams_the_camera_until_the_operator_says_it_is_pla
     """While the operator places the board, the page shows the camera live (fixed levels, the
     camera's white level; clipped pixels red); OK ends the stream and the station's capture is
     the frame after the streamed ones."""
+    from PySide6.QtCore import QCoreApplication
+
     from engine.calib.detections import StationDetections, at_station
     from engine.lab.calibration import station_live_picture
 
@@ -195,7 +197,8 @@ def test_the_station_prompt_streams_the_camera_until_the_operator_says_it_is_pla
     monkeypatch.setattr("sacapp.calibration_wizard.QMessageBox.information", placing)
     wizard.next()
     qtbot.waitUntil(lambda: bool(taken), timeout=30000)
-    qtbot.wait(200)  # the pictures emitted before the capture are all delivered
+    # every live picture was posted to this thread before the capture: deliver them all
+    QCoreApplication.sendPostedEvents()
     picture, text, seen = shown[0]
     streamed = box.live_frames
     assert streamed >= 2 and picture.shape == (420, 420, 3)
@@ -212,5 +215,8 @@ def test_the_station_prompt_streams_the_camera_until_the_operator_says_it_is_pla
     # OK stopped the stream: the station's capture comes after the streamed frames, and no
     # live frame follows it
     assert int(taken[0][0, 0]) // 4000 - 1 >= streamed
-    qtbot.wait(300)
+    # the procedure has gone on to the station's review (it waits there for Accept): whatever
+    # its thread posted before is delivered, and none of it is a live frame
+    qtbot.waitUntil(lambda: box.accept_button.isEnabled(), timeout=30000)
+    QCoreApplication.sendPostedEvents()
     assert box.live_frames == streamed
