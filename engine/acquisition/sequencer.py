@@ -30,7 +30,7 @@ import numpy as np
 
 from engine.base.plan import Step
 from engine.acquisition.verify import make_check
-from engine.base.frames import check_frame
+from engine.base.frames import as_stack, check_frame
 from engine.base.ports import CapturedFrame, DeviceError
 from engine.errors import SacError
 from engine.sessions.writer import SessionWriter
@@ -322,8 +322,9 @@ class Sequencer:
                     reshow = False
                 captured = self.camera.capture(timeout_s=self.options.capture_timeout_s)
                 try:
-                    stack = self.writer.check_image(captured.image,
-                                                    what=f"camera frame of step {step.index}")
+                    # the one conversion of the port's frame: the writer and listeners take it
+                    stack = as_stack(captured.image, self.writer.calibration.camera_format,
+                                     what=f"camera frame of step {step.index}")
                 except SacError as exc:
                     raise _Fault(f"wrong-size frame: {exc}", reshow=True) from None
                 verdict = self.check.check(step, stack)
@@ -362,7 +363,7 @@ class Sequencer:
             del item  # do not hold the written frame while waiting for the next one
 
     def _write(self, step: Step, captured: CapturedFrame, stack, attempts: int, seen_id) -> None:
-        entry = self.writer.write(step, captured, attempts=attempts, seen_id=seen_id)
+        entry = self.writer.write(step, captured, stack=stack, attempts=attempts, seen_id=seen_id)
         event = FrameEvent(step, stack, captured, entry)
         for listener in self.listeners:
             try:

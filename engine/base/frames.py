@@ -51,3 +51,28 @@ def check_frame(frame: np.ndarray, *, shape: tuple[int, ...], dtype, what: str =
         raise SacError(f"{what} has shape {tuple(frame.shape)}, expected {tuple(shape)}")
     if frame.dtype != np.dtype(dtype):
         raise SacError(f"{what} has dtype {frame.dtype}, expected {np.dtype(dtype)}")
+
+
+#: The dtypes a camera frame may have (and a session stores): the cameras' integer codes, or
+#: linear float32 from adapters that deliver linear images.
+STORED_DTYPES = ("uint8", "uint16", "float32")
+
+
+def as_stack(image: np.ndarray, fmt: FrameFormat, *, what: str) -> np.ndarray:
+    """``image`` as (count, rows, cols[, channels]), checked against the camera format.
+
+    The one conversion of a camera port's frame: done once where a frame enters (the
+    sequencer, live mode's port capture, the lab's matte relight, a session's frames read
+    back), and everything downstream takes the stack. A single camera may deliver
+    (rows, cols[, channels]); that gains the leading axis.
+    """
+    image = np.asarray(image)
+    expected = fmt.array_shape
+    if fmt.count == 1 and image.shape == expected[1:]:
+        image = image[None]
+    if image.shape != expected:
+        raise SacError(f"{what} has shape {tuple(image.shape)}, expected {expected} "
+                       f"(camera format {fmt.count} x {fmt.shape_rc[0]}x{fmt.shape_rc[1]})")
+    if image.dtype.name not in STORED_DTYPES:
+        raise SacError(f"{what} has dtype {image.dtype}, expected one of {', '.join(STORED_DTYPES)}")
+    return image

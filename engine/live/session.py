@@ -20,6 +20,7 @@ from typing import Callable
 import numpy as np
 
 from engine.acquisition.frame_id import stamp_frame_id
+from engine.base.frames import as_stack
 from engine.base.plan import Step
 from engine.calib.structure import Calibration
 from engine.errors import SacError
@@ -54,8 +55,6 @@ Capture = Callable[..., np.ndarray]
 def port_capture(projector, camera, camera_format) -> Capture:
     """A :data:`Capture` through the two device ports: show the frame (its frame id is the
     trial's), capture, check the frame against the calibration's camera format."""
-    from engine.sessions.frames import as_stack
-
     def capture(projector_frame, *, trial: int, time_s: float) -> np.ndarray:
         projector.show(projector_frame, frame_id=trial % (2 ** 10))
         return as_stack(camera.capture().image, camera_format, what=f"trial {trial}")

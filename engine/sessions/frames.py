@@ -18,7 +18,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from engine.base.frames import FrameFormat
+from engine.base.frames import STORED_DTYPES, FrameFormat, as_stack
 from engine.devices.raw_linear import is_raw_path
 from engine.errors import SacError
 from engine.storage.atomic import write_bytes
@@ -27,25 +27,7 @@ from engine.storage.json_reader import read_bytes
 # A stored frame of the largest image sac accepts (3 channels of float32), with room to spare.
 from engine.storage.images import MAX_IMAGE_FILE_BYTES as MAX_FRAME_FILE_BYTES, decode_image
 
-STORED_DTYPES = ("uint8", "uint16", "float32")
 IMAGE_SUFFIXES = (".tiff", ".tif", ".png")
-
-
-def as_stack(image: np.ndarray, fmt: FrameFormat, *, what: str) -> np.ndarray:
-    """``image`` as (count, rows, cols[, channels]), checked against the camera format.
-
-    A single camera may deliver (rows, cols[, channels]); that gains the leading axis.
-    """
-    image = np.asarray(image)
-    expected = fmt.array_shape
-    if fmt.count == 1 and image.shape == expected[1:]:
-        image = image[None]
-    if image.shape != expected:
-        raise SacError(f"{what} has shape {tuple(image.shape)}, expected {expected} "
-                       f"(camera format {fmt.count} x {fmt.shape_rc[0]}x{fmt.shape_rc[1]})")
-    if image.dtype.name not in STORED_DTYPES:
-        raise SacError(f"{what} has dtype {image.dtype}, expected one of {', '.join(STORED_DTYPES)}")
-    return image
 
 
 def write_frame(frames_dir: Path, stem: str, stack: np.ndarray, *, source_path: str | None = None,

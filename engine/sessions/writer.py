@@ -19,7 +19,8 @@ from engine.calib.structure import Calibration
 from engine.base.ports import CapturedFrame
 from engine.errors import SacError
 from engine.sessions import manifest as mf
-from engine.sessions.frames import as_stack, write_frame
+from engine.base.frames import as_stack
+from engine.sessions.frames import write_frame
 from engine.sessions.journal import Journal, entry_line, whole_prefix
 from engine.storage import atomic
 from engine.storage.limits import check_disk
@@ -230,17 +231,18 @@ class SessionWriter:
     def complete(self) -> bool:
         return self.next_index >= len(self.plan)
 
-    def check_image(self, image: np.ndarray, *, what: str = "camera frame") -> np.ndarray:
-        """The image as a (count, rows, cols[, ch]) stack; ``SacError`` if it has the wrong size."""
-        return as_stack(image, self.calibration.camera_format, what=what)
+    def write(self, step: Step, captured: CapturedFrame, *, stack: np.ndarray | None = None,
+              attempts: int = 1, seen_id: int | None = None) -> dict:
+        """Write ``captured`` as ``step``'s frame, then journal it. Returns the journal entry.
 
-    def write(self, step: Step, captured: CapturedFrame, *, attempts: int = 1,
-              seen_id: int | None = None) -> dict:
-        """Write ``captured`` as ``step``'s frame, then journal it. Returns the journal entry."""
+        ``stack`` is the frame already converted at the port (``engine.base.frames.as_stack``,
+        the sequencer's); without it the captured image is converted here."""
         if step.index != self.next_index:
             raise SacError(f"session writer: step {step.index} arrived, expected step "
                            f"{self.next_index} (frames are written in plan order)")
-        stack = self.check_image(captured.image, what=f"camera frame of step {step.index}")
+        if stack is None:
+            stack = as_stack(captured.image, self.calibration.camera_format,
+                             what=f"camera frame of step {step.index}")
         entry = {**step.to_dict()}
         entry["step"] = entry.pop("index")
         entry.update(write_frame(self.frames_dir, step.name, stack,
