@@ -38,16 +38,6 @@ def add_dock(window: QMainWindow, name: str, pages: list[tuple[str, QWidget]], a
     return dock
 
 
-def add_page(window: QMainWindow, dock_name: str, title: str, widget: QWidget) -> None:
-    """One more page in dock ``dock_name`` (a tab; the dock must have been made with tabs)."""
-    dock = window.docks[dock_name]
-    tabs = dock.widget()
-    if not isinstance(tabs, QTabWidget):
-        raise TypeError(f"dock {dock_name!r} has no tabs; make it with several pages")
-    tabs.addTab(widget, title)
-    window.pages[title] = (dock, tabs, widget)
-
-
 def show_page(window: QMainWindow, title: str) -> None:
     """Show page ``title``: its dock visible and raised, its tab current."""
     dock, tabs, widget = window.pages[title]

@@ -53,7 +53,7 @@ class LiveModeMixin:
     def _live_frame_changed(self, kind: str) -> None:
         if self.model.live is not None:
             try:
-                self.model.live.show(self.model.live_frame(kind))
+                self.model.live.show(self.model.live_mode_frame(kind))
             except SacError as exc:
                 self.error(str(exc))
 

@@ -17,7 +17,7 @@ from PySide6.QtGui import QAction, QCursor, QKeySequence
 from PySide6.QtWidgets import (QApplication, QLabel, QMainWindow, QSizePolicy,
                                QTabWidget)
 
-from engine.lab.live import GapMeter, live_frame
+from engine.lab.live import GapMeter, strided_camera_view
 from engine.lab.model import LabModel
 from engine.lab.sessions import new_session_folder
 from sacapp import imaging
@@ -391,7 +391,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         if acq is not None:
             item = acq.frames.take()
             if item is not None:
-                self._pending[self.live_view] = lambda f=item[1]: live_frame(f)
+                self._pending[self.live_view] = lambda f=item[1]: strided_camera_view(f)
             views = acq.views.take()  # already a mosaic (made on the acquisition's thread)
             if views is not None:
                 self._pending[self.views_view] = lambda v=views: v
@@ -460,7 +460,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
             imaging.show(target, image)
 
     def _show_live(self, frame) -> None:
-        imaging.show(self.live_view, live_frame(frame))
+        imaging.show(self.live_view, strided_camera_view(frame))
 
     def closeEvent(self, event) -> None:
         from PySide6.QtCore import QCoreApplication

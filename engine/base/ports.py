@@ -3,7 +3,8 @@
 Adapters (``engine.devices``: simulated bench, OpenCV capture, RAW folder, null projector,
 fullscreen window) implement these protocols; the sequencer and the GUI see nothing else. They
 sit in the bottom layer so that the simulator, the sessions and the devices share them without
-importing each other.
+importing each other. A port raises ``engine.errors.DeviceError`` (named here too, as the
+ports' own vocabulary: ``from engine.base.ports import DeviceError`` keeps working).
 """
 
 from __future__ import annotations
@@ -13,9 +14,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-
-class DeviceError(Exception):
-    """A device failed (time-out, disconnected, wrong frame). Carries a one-line message."""
+from engine.errors import DeviceError  # noqa: F401  (the ports' error, named with them)
 
 
 class CaptureTimeout(DeviceError):

@@ -107,13 +107,3 @@ def apply_controls(camera, settings: dict) -> list[str]:
         if setter(value) is False:
             notes.append(f"{name}={value} recorded but not applied by the camera")
     return notes
-
-
-def read_controls(camera) -> dict:
-    """The controls a camera reports now (JSON-ready; missing ones left out)."""
-    out = {}
-    for name in ("exposure_s", "gain", "pixel_format", "trigger"):
-        value = getattr(camera, name, None)
-        if value is not None:
-            out[name] = value
-    return out

@@ -6,8 +6,8 @@ Laplacian over the squared mean, so it does not change with exposure or gain and
 sharpness raises it), the clipped pixels, the brightest code. ``LiveStream`` captures on its
 own thread into a one-slot ``LatestSlot`` (a slow display drops frames, never the camera) and
 counts frames per second; ``show`` changes what the projector shows between captures.
-``live_frame`` builds the projector frames: flood, black, the frame-id card, a focus target
-(a fine checker in every region).
+``live_mode_frame`` builds the projector frames: flood, black, the frame-id card, a focus
+target (a fine checker in every region).
 """
 
 from __future__ import annotations
@@ -75,7 +75,7 @@ def clipped_overlay(image: np.ndarray, *, white_level: int) -> np.ndarray:
     return rgb
 
 
-def live_frame(kind: str, fmt, *, frame_id: dict | None = None, regions_rc=(),
+def live_mode_frame(kind: str, fmt, *, frame_id: dict | None = None, regions_rc=(),
                square_px: int = 4) -> np.ndarray:
     """A projector frame (count, rows, cols) of ``fmt`` for live mode.
 

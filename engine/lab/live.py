@@ -133,7 +133,7 @@ class Strided:
     step: int
 
 
-def live_frame(frame: np.ndarray, *, max_side_px: int = 1024) -> Strided:
+def strided_camera_view(frame: np.ndarray, *, max_side_px: int = 1024) -> Strided:
     """A camera frame as the live view draws it: ``display_frame`` with its stride.
 
     1024 px a side is about twice the camera pane on a 1600x1000 screen, so a 2x zoom stays

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from engine.base.frames import as_stack
 from engine.base.plan import Step
 from engine.bench.response import with_bench_response
 from engine.acquisition.sequencer import AcquisitionOptions
@@ -37,7 +38,6 @@ from engine.calib.radiometric import camera_linearizer
 from engine.pipeline.products import Products, matte_frame, view_matte
 from engine.recon.estimate import Estimate
 from engine.recon.sap import combine_views, views_at_plane
-from engine.sessions.frames import as_stack
 
 
 def open_bench(rig: str = "demo", scene: str = "soldier", *, seed: int = 0,
@@ -421,16 +421,16 @@ class LabModel:
         rig = self.bench_spec.rig_path if self.bench_spec is not None else self.rig_name
         return [tuple(c.region_rc) for c in build_rig(load_rig(rig)).cameras]
 
-    def live_frame(self, kind: str) -> np.ndarray:
+    def live_mode_frame(self, kind: str) -> np.ndarray:
         """The projector frame of live mode ``kind`` (flood, black, card, focus-target)."""
-        from engine.lab.framing import live_frame
+        from engine.lab.framing import live_mode_frame
 
         shape, dtype = self.projector_format()
         from engine.base.frames import FrameFormat
 
         fmt = FrameFormat(shape[0], tuple(shape[1:3]), str(dtype))
         cal = self.calibration
-        return live_frame(kind, fmt, frame_id=cal.frame_id if cal is not None else None,
+        return live_mode_frame(kind, fmt, frame_id=cal.frame_id if cal is not None else None,
                           regions_rc=[tuple(p.region_rc) for p in cal.projectors] if cal else ())
 
     def start_live(self, kind: str = "flood"):
@@ -443,7 +443,7 @@ class LabModel:
         if not self._devices.acquire(blocking=False):
             raise SacError("cannot start live mode: the camera and projector are busy")
         try:
-            stream = LiveStream(self.projector(), rig.camera, self.live_frame(kind))
+            stream = LiveStream(self.projector(), rig.camera, self.live_mode_frame(kind))
             stream.start()
         except BaseException:
             self._devices.release()

@@ -48,9 +48,3 @@ def parse_depths(text: str, *, focal_distance_mm: float | None = None, min_count
         raise SacError(f"--depths reaches {depths[-1]:g} mm, at or beyond the focal distance "
                        f"{focal_distance_mm:.1f} mm (depths must be less)")
     return depths
-
-
-def depths_text(depths_mm: np.ndarray) -> str:
-    """The ``A:B:STEP`` spelling of an evenly spaced series (for reports)."""
-    step = float(depths_mm[1] - depths_mm[0])
-    return f"{float(depths_mm[0]):g}:{float(depths_mm[-1]):g}:{step:g}"

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from engine.lab.framing import (LiveStream, clipped_overlay, focus_measure, framing_stats,
-                                live_frame)
+                                live_mode_frame)
 
 REGIONS = [(0, 0, 64, 64), (0, 64, 64, 64), (64, 0, 64, 64), (64, 64, 64, 64)]
 
@@ -39,11 +39,11 @@ def test_the_defocused_mirror_region_is_the_one_with_the_lowest_focus_and_clippi
 
 def test_live_stream_follows_the_projector_frame(demo_rig):
     fmt = demo_rig.bench.rig.projector_format
-    stream = LiveStream(demo_rig.projector, demo_rig.camera, live_frame("flood", fmt))
+    stream = LiveStream(demo_rig.projector, demo_rig.camera, live_mode_frame("flood", fmt))
     stream.start()
     try:
         first = _next(stream)
-        stream.show(live_frame("black", fmt))
+        stream.show(live_mode_frame("black", fmt))
         while (frame := _next(stream)).meta["lit_by_frame_id"] != 2:
             pass
     finally:
@@ -67,10 +67,10 @@ def test_live_frames_light_what_they_say():
     from engine.base.frames import FrameFormat
 
     fmt = FrameFormat(1, (32, 48), "uint8")
-    assert live_frame("flood", fmt).min() == 255 and live_frame("black", fmt).max() == 0
-    card = live_frame("card", fmt, frame_id={"projector_rc": [0, 8, 4, 16], "bits": 4})
+    assert live_mode_frame("flood", fmt).min() == 255 and live_mode_frame("black", fmt).max() == 0
+    card = live_mode_frame("card", fmt, frame_id={"projector_rc": [0, 8, 4, 16], "bits": 4})
     assert card.sum() == 255 * 4 * 16
-    target = live_frame("focus-target", fmt, regions_rc=[(8, 8, 16, 16)], square_px=4)
+    target = live_mode_frame("focus-target", fmt, regions_rc=[(8, 8, 16, 16)], square_px=4)
     assert target[0, 8:24, 8:24].mean() == pytest.approx(127.5) and target[0, :8].max() == 0
 
 
@@ -86,7 +86,7 @@ def test_the_lab_holds_the_devices_in_live_mode_and_changes_exposure_between_fra
         with pytest.raises(SacError, match="busy"):
             model.snap()
         dark = _next(stream)
-        stream.show(model.live_frame("flood"))
+        stream.show(model.live_mode_frame("flood"))
         while (bright := _next(stream)).meta["lit_by_frame_id"] != 2:
             pass
         stream.set_controls(exposure_s=base / 4)

@@ -152,10 +152,10 @@ def test_pattern_settings_round_trip_and_stale_values():
 
 
 def test_live_frame_strides_to_1024_and_keeps_its_step():
-    from engine.lab.live import live_frame
+    from engine.lab.live import strided_camera_view
 
     frame = np.arange(2 * 2048 * 3072, dtype=np.uint16).reshape(2, 2048, 3072)
-    shown = live_frame(frame)
+    shown = strided_camera_view(frame)
     assert shown.step == 3 and shown.image.shape == (683, 1024)
     assert shown.image[5, 7] == frame[0, 15, 21] and np.shares_memory(shown.image, frame)
-    assert live_frame(frame[:, :512, :512]).step == 1
+    assert strided_camera_view(frame[:, :512, :512]).step == 1
