@@ -70,9 +70,26 @@ def independent_stack(depths_mm, plane) -> tuple[np.ndarray, np.ndarray]:
 
 
 def before_stack(calibration, frames, depths_mm) -> np.ndarray:
-    """The former two-resampling, translation-only path."""
-    from engine.recon.rectify import camera_shifts_px, plan_rectification, rectify, refocus
+    """The former two-resampling, translation-only path (removed from the engine; written out
+    here for the comparison): views rectified on the reference plane, then each shifted by its
+    plane + parallax shift, validity shifted with the bilinear support."""
+    from engine.recon.rectify import plan_rectification, rectify
     from engine.recon.sap import combine_views
+
+    def refocus(views, shifts, valid):
+        out, kept = np.empty_like(views), np.empty_like(valid)
+        for k, (d_col, d_row) in enumerate(shifts):
+            M = np.array([[1.0, 0.0, d_col], [0.0, 1.0, d_row]])
+            size = views.shape[2], views.shape[1]
+            cv2.warpAffine(views[k], M, size, dst=out[k],
+                           flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                           borderMode=cv2.BORDER_REPLICATE)
+            # valid where every bilinear neighbour was (a 0 anywhere in the support spreads)
+            moved = cv2.warpAffine(valid[k].astype(np.float32), M, size,
+                                   flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                   borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+            kept[k] = moved > 1 - 1e-6
+        return out, kept
 
     flat = replace(calibration, cameras=tuple(replace(c, height_mm=None) for c in calibration.cameras),
                    projectors=tuple(replace(c, height_mm=None) for c in calibration.projectors))
@@ -81,7 +98,7 @@ def before_stack(calibration, frames, depths_mm) -> np.ndarray:
     pages = []
     for depth in depths_mm:
         moved, valid = (views, plan.valid) if depth == 0 else \
-            refocus(views, camera_shifts_px(flat, depth), valid=plan.valid)
+            refocus(views, [flat.parallax_shift_px(c, depth) for c in flat.cameras], plan.valid)
         sap = combine_views(moved, valid=valid)
         pages.append(np.where(sap.valid, sap.image, np.nan))
     return np.array(pages, np.float32)

@@ -4,7 +4,8 @@
    3072x2048 uint16 frame, 512x512 reference grid): rectify + update every estimator's sums
    (``TrialStream.add_trial``), against the 16 bare warpPerspective calls of the same views
    (goal <= 1.5x) and against copying the frame.
-2. SAP refocus of 16 rectified 512x512 views against 16 bare warpPerspective (goal <= 1.0x).
+2. Mean combine of 16 512x512 views against 16 bare warpPerspective (refocusing is
+   rectification through the plane's homographies: item 1's rectify figure).
 3. Median SAP against np.median(axis=0) (goal >= 5x faster).
 
 Timing: the candidates of each comparison run interleaved, one call each per round, and each
@@ -24,7 +25,7 @@ from timing import interleaved_ms  # noqa: E402  (bench/timing.py)
 
 from engine.recon.accumulator import ConfocalAccumulator
 from engine.recon.handmade import grid_calibration
-from engine.recon.rectify import camera_shifts_px, plan_rectification, rectify, refocus, saturation_mask
+from engine.recon.rectify import plan_rectification, rectify, saturation_mask
 from engine.recon.sap import combine_views
 from engine.recon.stream import TrialStream
 
@@ -99,8 +100,6 @@ def main(rounds: int = 40) -> None:
     plan = plan_rectification(cal)
     dsize = (cal.ref_shape_rc[1], cal.ref_shape_rc[0])
 
-    shifts = camera_shifts_px(cal, 40.0)
-    out = np.empty_like(views)
 
     def bare_ref_warps():
         for k in range(views.shape[0]):
@@ -109,17 +108,15 @@ def main(rounds: int = 40) -> None:
     partial = plan.valid.copy()
     partial[3, :, :64] = False
     t = interleaved_ms({
-        "refocus": lambda: refocus(views, shifts, valid=plan.valid, out=out),
         "bare": bare_ref_warps,
-        "mean": lambda: combine_views(out, method="mean"),
+        "mean": lambda: combine_views(views, method="mean"),
         "median": lambda: combine_views(views, method="median"),
         "np_median": lambda: np.median(views, axis=0),
         "median_partial": lambda: combine_views(views, valid=partial, method="median"),
         "nanmedian": lambda: np.nanmedian(np.where(partial, views, np.nan), axis=0)},
         max(3, rounds // 4))
-    print(f"SAP refocus of 16 views at 512x512: {t['refocus']:.2f} ms vs 16 bare "
-          f"warpPerspective {t['bare']:.2f} ms = {t['refocus'] / t['bare']:.2f}x (goal <= 1.0x); "
-          f"mean combine {t['mean']:.2f} ms")
+    print(f"mean combine of 16 views at 512x512: {t['mean']:.2f} ms vs 16 bare warpPerspective "
+          f"{t['bare']:.2f} ms = {t['mean'] / t['bare']:.2f}x")
     print(f"median SAP {t['median']:.2f} ms vs np.median {t['np_median']:.2f} ms = "
           f"{t['np_median'] / t['median']:.1f}x faster (goal >= 5x)")
     print(f"median SAP, one view 1/8 invalid {t['median_partial']:.2f} ms vs np.nanmedian "

@@ -8,9 +8,9 @@ time, and mirrored devices (negative determinant) need nothing special.
 Everything that does not depend on the frame (matrices, regions, validity masks) is computed
 once in a :class:`RectifyPlan`, so a trial costs only the warps.
 
-Refocusing of already rectified views (plane + parallax) is a sub-pixel translation per view:
-a feature at relative depth ``mu`` sits at ``x_ref + shift_k`` in view ``k`` (``shift_k`` from
-``Calibration.parallax_shift_px``), so the refocused view is ``R_k(x + shift_k)``.
+Another focal plane is rectified the same way, from the camera frame, through the plane's
+homographies (``plan_rectification(calibration.at_plane(focal_plane))``): every view is sampled
+once, never shifted after rectification.
 """
 
 from __future__ import annotations
@@ -286,77 +286,3 @@ def saturation_mask(frames: np.ndarray, plan: RectifyPlan, *, level: float | Non
                 result = np.zeros(plan.views_shape, bool)
             result[k] = hot
     return result
-
-
-def camera_shifts_px(calibration: Calibration, depth_mm: float) -> np.ndarray:
-    """(V, 2) plane + parallax shifts (d_col, d_row) of every camera for a plane at ``depth_mm``."""
-    return np.array([calibration.parallax_shift_px(cam, depth_mm) for cam in calibration.cameras],
-                    float).reshape(len(calibration.cameras), 2)
-
-
-def _shift_mask_int(mask: np.ndarray, d_col: int, d_row: int) -> np.ndarray:
-    """out[r, c] = mask[r + d_row, c + d_col], False outside."""
-    rows, cols = mask.shape
-    out = np.zeros_like(mask)
-    r0, r1 = max(0, -d_row), min(rows, rows - d_row)
-    c0, c1 = max(0, -d_col), min(cols, cols - d_col)
-    if r0 < r1 and c0 < c1:
-        out[r0:r1, c0:c1] = mask[r0 + d_row:r1 + d_row, c0 + d_col:c1 + d_col]
-    return out
-
-
-def shift_mask(mask: np.ndarray, shift_cr) -> np.ndarray:
-    """Validity of ``R(x + shift)``: True only where every bilinear neighbour is valid.
-
-    mask : (rows, cols) bool; shift_cr : (d_col, d_row) in pixels, sub-pixel allowed.
-    """
-    d_col, d_row = float(shift_cr[0]), float(shift_cr[1])
-    fc, fr = int(np.floor(d_col)), int(np.floor(d_row))
-    out = _shift_mask_int(mask, fc, fr)
-    if d_col - fc > 1e-6:
-        out &= _shift_mask_int(mask, fc + 1, fr)
-    if d_row - fr > 1e-6:
-        out &= _shift_mask_int(mask, fc, fr + 1)
-        if d_col - fc > 1e-6:
-            out &= _shift_mask_int(mask, fc + 1, fr + 1)
-    return out
-
-
-def refocus(views: np.ndarray, shifts_cr: np.ndarray, *, valid: np.ndarray | None = None,
-            out: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """Shift rectified views so that a plane at another depth lines up: ``R_k(x + shift_k)``.
-
-    Parameters
-    ----------
-    views : (V, rows, cols) float32, rectified to the reference plane.
-    shifts_cr : (V, 2) (d_col, d_row) reference pixels, e.g. :func:`camera_shifts_px`.
-    valid : optional (V, rows, cols) bool validity of ``views`` (default all valid).
-    out : optional (V, rows, cols) float32 output array.
-
-    Returns
-    -------
-    (refocused (V, rows, cols) float32, valid (V, rows, cols) bool).
-    """
-    views = np.asarray(views)
-    if views.ndim != 3:
-        raise SacError(f"views must be (V, rows, cols), got shape {views.shape}")
-    shifts = np.asarray(shifts_cr, float)
-    if shifts.shape != (views.shape[0], 2):
-        raise SacError(f"shifts_cr has shape {shifts.shape}, expected ({views.shape[0]}, 2)")
-    if valid is None:
-        valid = np.ones(views.shape, bool)
-    elif valid.shape != views.shape:
-        raise SacError(f"valid has shape {valid.shape}, expected {views.shape}")
-    if views.dtype != np.float32:
-        views = views.astype(np.float32)
-    if out is None:
-        out = np.empty(views.shape, np.float32)
-    dsize = (views.shape[2], views.shape[1])
-    valid_out = np.empty(views.shape, bool)
-    for k in range(views.shape[0]):
-        d_col, d_row = shifts[k]
-        M = np.array([[1.0, 0.0, d_col], [0.0, 1.0, d_row]])
-        cv2.warpAffine(views[k], M, dsize, dst=out[k], flags=_WARP_FLAGS,
-                       borderMode=cv2.BORDER_REPLICATE)
-        valid_out[k] = shift_mask(valid[k], (d_col, d_row))
-    return out, valid_out

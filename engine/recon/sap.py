@@ -1,7 +1,9 @@
-"""Synthetic aperture photography: combine rectified views, at the focal plane or refocused.
+"""Synthetic aperture photography: combine rectified views; the SAP image of any focal plane.
 
 Views are (V, rows, cols) float32 in reference coordinates with a (V, rows, cols) validity
 mask. Combining is per reference pixel over the valid views: mean, median or trimmed mean.
+Another focal plane is refocused from the camera frames through its homographies
+(``sap_at_plane``, ``views_at_plane``): each view is sampled once.
 
 The median and trimmed mean use a sorting network of ``np.minimum`` / ``np.maximum`` over the
 V planes (Batcher's odd-even merge sort, pruned to the ranks needed), run on blocks of rows so
@@ -20,7 +22,7 @@ from engine.calib.structure import Calibration
 from engine.errors import SacError
 from engine.geometry.plane_induced import FocalPlane
 from engine.recon.estimate import Estimate
-from engine.recon.rectify import (check_frames, plan_rectification, rectify, rectify_view, refocus,
+from engine.recon.rectify import (check_frames, plan_rectification, rectify, rectify_view,
                                   spans_mask, valid_spans)
 
 METHODS = ("mean", "median", "trimmed")
@@ -187,19 +189,6 @@ def _ranked_with_invalid(views, valid, k, method, trim_fraction) -> np.ndarray:
     return np.where(k > 0, image, 0.0).astype(np.float32)
 
 
-def synthetic_aperture(views: np.ndarray, *, valid: np.ndarray | None = None,
-                       shifts_cr: np.ndarray | None = None, method: str = "mean",
-                       trim_fraction: float = 0.25) -> Estimate:
-    """SAP image: views refocused by ``shifts_cr`` (V, 2) (None = the reference plane), combined.
-
-    Returns an Estimate (rows, cols); see :func:`combine_views` and
-    :func:`engine.recon.rectify.refocus`.
-    """
-    if shifts_cr is not None:
-        views, valid = refocus(views, shifts_cr, valid=valid)
-    return combine_views(views, valid=valid, method=method, trim_fraction=trim_fraction)
-
-
 def views_at_plane(frames: np.ndarray, calibration: Calibration, focal_plane: FocalPlane, *,
                    linearize=None, what: str = "camera frame") -> tuple[np.ndarray, np.ndarray]:
     """``(views, valid)``: (V, rows, cols) float32 views of the focal plane ``focal_plane`` from
@@ -274,13 +263,13 @@ def _streamed_mean(frames: np.ndarray, plan, *, linearize=None) -> Estimate:
     return Estimate(image, ok, np.zeros((rows, cols), bool))
 
 
-def confocal_sap(confocal: Estimate, *, shifts_cr: np.ndarray | None = None,
-                 method: str = "mean", trim_fraction: float = 0.25) -> Estimate:
+def confocal_sap(confocal: Estimate, *, method: str = "mean",
+                 trim_fraction: float = 0.25) -> Estimate:
     """Confocal + SAP: per-camera confocal images (V, rows, cols) combined over the cameras.
 
     The per-view validity (extracted, in view, unsaturated) is respected; the combined
     image is flagged saturated where any view was.
     """
-    combined = synthetic_aperture(confocal.image, valid=confocal.valid, shifts_cr=shifts_cr,
-                                  method=method, trim_fraction=trim_fraction)
+    combined = combine_views(confocal.image, valid=confocal.valid, method=method,
+                             trim_fraction=trim_fraction)
     return Estimate(combined.image, combined.valid, confocal.saturated.any(axis=0))

@@ -12,7 +12,7 @@ import pytest
 
 from engine.patterns import generate
 from engine.projection import compose_projector_frame
-from engine.recon.rectify import camera_shifts_px, plan_rectification, rectify, refocus
+from engine.recon.rectify import plan_rectification, rectify
 from engine.sim.bench import SimOptions
 from engine.sim.load import make_bench
 from engine.sim.truth import calibration_from_truth
@@ -33,16 +33,15 @@ class Viewer:
     def __init__(self, depth_mm):
         self.bench = make_bench("paper", screen_at(depth_mm), options=SimOptions(frame_id=False))
         self.cal = calibration_from_truth(self.bench.rig)
-        self.plan = plan_rectification(self.cal)
+        # Cameras look at the screen where it is: their views are sampled on its plane.
+        self.plan = plan_rectification(self.cal.at_depth(depth_mm))
         self.depth_mm = depth_mm
         self.dark, _ = self.views(np.zeros(self.cal.ref_shape_rc, bool), raw=True)
         self.flood, _ = self.views(np.ones(self.cal.ref_shape_rc, bool), raw=True)
 
     def views(self, ref_image, *, depth_mm=0.0, raw=False):
         frame = compose_projector_frame(ref_image, self.cal.at_depth(depth_mm))
-        views = rectify(self.bench.render(frame), self.plan)
-        # Cameras look at the screen where it is: realign their views to its depth.
-        views, valid = refocus(views, camera_shifts_px(self.cal, self.depth_mm), valid=self.plan.valid)
+        views, valid = rectify(self.bench.render(frame), self.plan), self.plan.valid
         if raw:
             return views, valid
         return (views - self.dark) / np.maximum(self.flood - self.dark, 1e-6), valid

@@ -14,7 +14,7 @@ import pytest
 
 from engine.base.frames import FrameFormat
 from engine.calib.structure import Calibration, VirtualDevice
-from engine.recon.rectify import camera_shifts_px, plan_rectification, rectify, refocus
+from engine.recon.rectify import plan_rectification, rectify
 from engine.recon.sap import combine_views
 
 FOV_DEG = 50.815436217896945  # the AOS sample code's value for this set (see SOURCE.txt)
@@ -62,8 +62,8 @@ def test_forest_refocusing_is_consistent_at_the_ground_and_the_canopy(shared_dat
     singles = np.mean([np.corrcoef(views[k][m], views[k + 9][m])[0, 1] for k in range(9)])
     ncc = {}
     for depth_mm in (-3000.0, 0.0, 5000.0):
-        shifted, valid = refocus(views, camera_shifts_px(cal, depth_mm), valid=plan.valid)
-        ncc[depth_mm] = _halves_ncc(shifted, valid)
+        at = plan_rectification(cal.at_depth(depth_mm))   # every view sampled once at the plane
+        ncc[depth_mm] = _halves_ncc(rectify(frames, at), at.valid)
     # integrating through the foliage: two disjoint halves agree far better than single views
     assert ncc[0.0] > 1.5 * singles
     # nothing lies 3 m below the ground; the canopy lies above it. A wrong parallax sign

@@ -1,4 +1,4 @@
-"""Synthetic aperture photography: combining rules, refocusing, seeing through an occluder."""
+"""Synthetic aperture photography: combining rules, seeing through an occluder and onto it."""
 
 import numpy as np
 import pytest
@@ -6,9 +6,7 @@ import pytest
 from engine.errors import SacError
 from engine.recon.estimate import Estimate
 from engine.recon.handmade import grid_calibration
-from engine.recon.rectify import camera_shifts_px, refocus, shift_mask
-from engine.recon.sap import (combine_views, confocal_sap, selection_network, synthetic_aperture,
-                              sorting_network)
+from engine.recon.sap import combine_views, confocal_sap, selection_network, sorting_network
 
 
 def _reference(views, valid, method, trim):
@@ -64,36 +62,6 @@ def test_median_network_is_pruned():
     assert len(selection_network(16, (7, 8))) < len(sorting_network(16))
 
 
-def test_refocus_undoes_the_parallax_of_a_plane():
-    """View k sees a plane's texture P displaced by shift_k; refocusing aligns every view."""
-    cal = grid_calibration(grid_rc=(3, 3), ref_shape_rc=(90, 110), camera_region_rc=(100, 130))
-    shifts = camera_shifts_px(cal, 60.0)
-    assert np.abs(shifts).max() > 5  # a real parallax
-    cc, rr = np.meshgrid(np.arange(110.0), np.arange(90.0))
-
-    def texture(c, r):
-        return np.sin(c / 4.0) * np.cos(r / 5.0) + 0.01 * c
-
-    views = np.stack([texture(cc - s[0], rr - s[1]) for s in shifts]).astype(np.float32)
-    aligned, valid = refocus(views, shifts)
-    for k in range(9):
-        err = np.abs(aligned[k] - texture(cc, rr))[valid[k]]
-        assert err.max() < 0.02
-        # the border the shift uncovers is invalid, the rest valid
-        assert valid[k].sum() == pytest.approx((110 - np.ceil(abs(shifts[k, 0])))
-                                               * (90 - np.ceil(abs(shifts[k, 1]))), abs=1)
-
-
-def test_shift_mask_bilinear_support():
-    mask = np.ones((10, 12), bool)
-    mask[5, 4] = False
-    out = shift_mask(mask, (3.5, -2.25))   # out(r, c) reads rows r-3, r-2 and cols c+3, c+4
-    expected = np.zeros_like(mask)
-    expected[3:, :8] = True
-    expected[7:9, 0:2] = False             # the outputs that read mask[5, 4]
-    np.testing.assert_array_equal(out, expected)
-
-
 PAD = 40
 
 
@@ -106,7 +74,7 @@ def _occluded_scene(cal, depth_mm, *, seed=0):
     leaves = np.zeros((rows + 2 * PAD, cols + 2 * PAD), bool)
     for r0, c0 in zip(rng.integers(0, rows + 2 * PAD, 450), rng.integers(0, cols + 2 * PAD, 450)):
         leaves[r0:r0 + 5, c0:c0 + 5] = True   # about 30% of the occluder plane covered
-    shifts = camera_shifts_px(cal, depth_mm)
+    shifts = np.array([cal.parallax_shift_px(c, depth_mm) for c in cal.cameras])
     views = []
     for s in shifts:
         # the occluder's plane point y is seen at y + shift in view k
@@ -133,9 +101,20 @@ def test_sap_sees_through_an_occluder_and_refocuses_onto_it():
     few = occluded < 8
     assert few.mean() > 0.85
     np.testing.assert_allclose(images["median"][few], background[few], atol=1e-6)
-    # refocused to the occluder's depth the leaves line up: sharp and dark where they are
-    at_leaves = synthetic_aperture(views, shifts_cr=shifts, method="median")
-    seen = at_leaves.valid
+    # refocused to the occluder's depth the leaves line up: sharp and dark where they are (the
+    # views here are synthetic reference-plane images, so the refocus is the plane + parallax
+    # shift of each, written out; the engine refocuses camera frames through the plane's
+    # homographies, sap_at_plane)
+    import cv2
+
+    rows, cols = background.shape
+    aligned = np.stack([cv2.warpAffine(v, np.array([[1.0, 0, s[0]], [0, 1.0, s[1]]]), (cols, rows),
+                                       flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                                       borderMode=cv2.BORDER_REPLICATE) for v, s in zip(views, shifts)])
+    at_leaves = combine_views(aligned, method="median")
+    reach = int(np.ceil(np.abs(shifts).max())) + 1   # no view samples its replicated border here
+    seen = np.zeros_like(leaves)
+    seen[reach:-reach, reach:-reach] = True
     assert at_leaves.image[leaves & seen].mean() < 0.1
     focal = combine_views(views, method="median").image
     assert focal[leaves].mean() > 0.3  # at the reference plane the leaves are gone
@@ -157,7 +136,5 @@ def test_bad_sap_input():
         combine_views(np.zeros((2, 3, 3)), method="mode")
     with pytest.raises(SacError, match="valid has shape"):
         combine_views(np.zeros((2, 3, 3)), valid=np.ones((2, 3, 4), bool))
-    with pytest.raises(SacError, match="shifts_cr has shape"):
-        refocus(np.zeros((2, 3, 3), np.float32), np.zeros((3, 2)))
     with pytest.raises(SacError, match="trim_fraction"):
         combine_views(np.zeros((2, 3, 3)), method="trimmed", trim_fraction=0.5)
