@@ -45,16 +45,23 @@ def bench_module():
 @pytest.fixture(scope="session")
 def demo_reports(tmp_path_factory):
     """``demo_reports(scene)``: ``run_demo(scene)``'s report on the simulator's truth, run once
-    per session (the demo tests and the calibration tests compare with the same runs)."""
+    per session (the demo tests and the calibration tests compare with the same runs);
+    ``demo_reports.folder(scene)``: the folder that run wrote (what ``sac demo --out`` writes)."""
     from engine.demo.run import run_demo
 
-    cache = {}
+    cache, folders = {}, {}
 
     def get(scene: str) -> dict:
         if scene not in cache:
-            cache[scene] = run_demo(scene, out=tmp_path_factory.mktemp(f"demo-{scene}"))
+            folders[scene] = tmp_path_factory.mktemp(f"demo-{scene}")
+            cache[scene] = run_demo(scene, out=folders[scene])
         return cache[scene]
 
+    def folder(scene: str) -> Path:
+        get(scene)
+        return folders[scene]
+
+    get.folder = folder
     return get
 
 

@@ -1,8 +1,6 @@
 """The reconstruction issue's figures, measured by ``sac demo`` against ground truth."""
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -63,15 +61,15 @@ def test_relief_cross_sections_have_the_predicted_band(reports):
         assert band["measured_fwhm_mm"] == pytest.approx(band["predicted_fwhm_mm"], rel=0.25), band
 
 
-def test_sac_demo_writes_the_contact_sheet_and_report(tmp_path):
-    result = subprocess.run([sys.executable, "-m", "engine.cli.main", "demo", "--scene", "blocks",
-                             "--out", str(tmp_path)], capture_output=True, text=True)
-    assert result.returncode == 0, result.stderr
-    report = json.loads((tmp_path / "report.json").read_text())
+def test_demo_writes_the_contact_sheet_and_report(reports):
+    # the blocks run the other tests read (``sac demo --out`` calls the same run_demo; the
+    # README test runs the command itself, exit code and files)
+    folder = reports.folder("blocks")
+    report = json.loads((folder / "report.json").read_text())
     assert report["scene"] == "blocks" and "contrast" in report["figures"]
     for name in ("contact-sheet.png", "floodlit-one-view.png", "SAP.png", "confocal-normalized.tif",
                  "confocal-plus-SAP.png", "holdout-matte.png", "lit-by-holdout.png", "direct.png"):
-        assert (tmp_path / name).is_file(), name
+        assert (folder / name).is_file(), name
 
 
 def test_a_ratio_with_nothing_elsewhere_is_not_a_number_of_nothing():
