@@ -93,8 +93,9 @@ def coaxial_steps(choice, calibration):
     return choice in ("central", True)
 
 
-def plan_from_args(args, calibration):
-    """(Plan, PatternSequence, frame_for_step) for the pattern options on ``calibration``."""
+def plan_from_args(args, calibration, *, focal_plane=None):
+    """(Plan, PatternSequence, frame_for_step) for the pattern options on ``calibration``, on
+    ``focal_plane`` (a ``FocalPlane``; default: the one of --depth-mm and --tilt)."""
     from engine.base.plan import Plan
     from engine.geometry.plane_induced import focal_plane_option
     from engine.patterns import generate
@@ -102,7 +103,8 @@ def plan_from_args(args, calibration):
     patterns = generate(args.pattern, shape_rc=calibration.ref_shape_rc, trials=args.trials,
                         tile_px=args.tile_px, margin_px=args.margin_px, fill=args.fill,
                         seed=args.seed, **grid_offsets_option(args))
-    focal_plane = focal_plane_option(args.depth_mm, getattr(args, "tilt", None))
+    if focal_plane is None:
+        focal_plane = focal_plane_option(args.depth_mm, getattr(args, "tilt", None))
     plan = Plan.for_patterns(patterns, focal_plane=focal_plane, dark=args.dark,
                              floodlit=not args.no_floodlit,
                              coaxial=coaxial_steps(args.coaxial, calibration),

@@ -84,16 +84,16 @@ def _sweep(args) -> int:
     rig_doc, calibration = rig_and_calibration(bench, args.calib)
     depths = parse_depths(args.depths, focal_distance_mm=calibration.focal_distance_mm)
 
+    tilted = focal_plane_option(0.0, args.tilt)   # every depth's plane: this tilt at that depth
+
     def plan_for_depth(depth_mm: float):
         plan, _, frame_for_step = plan_from_args(argparse.Namespace(**{**vars(args),
-                                                                       "depth_mm": depth_mm,
                                                                        "no_floodlit": False}),
-                                                 calibration)
+                                                 calibration, focal_plane=tilted.at_depth(depth_mm))
         return plan, frame_for_step
 
     # bad pattern options fail before the folder is made
     steps_per_depth = len(plan_for_depth(float(depths[0]))[0])
-    tilted = focal_plane_option(0.0, args.tilt)
     for depth in depths:  # and a plane (depth and tilt) the rig cannot focus
         calibration.at_plane(tilted.at_depth(float(depth)))
     parameters = {k: getattr(args, k, None) for k in RECORDED + OPTIONAL}
