@@ -16,9 +16,6 @@ ROOT = Path(__file__).resolve().parents[1]
 #: (file, expression) reads left to other items of issue 24 (or reads of the standard
 #: library's argparse internals, which has no public way to list its actions).
 KNOWN = {
-    ("engine/patterns/metrics.py", "grid._inner_px"),
-    ("engine/lab/patterns.py", "settings._generate"),
-    ("engine/sim/textures.py", "f._name"),
     ("engine/cli/explain.py", "argparse._StoreTrueAction"),
     ("engine/cli/explain.py", "argparse._HelpAction"),
     ("engine/cli/explain.py", "argparse._VersionAction"),

@@ -48,19 +48,6 @@ class PatternSettings:
         """
         return _build(self, tuple(int(n) for n in shape_rc))
 
-    def _generate(self, shape_rc: tuple[int, int]) -> PatternSequence:
-        if self.family not in ACQUISITION_FAMILIES:
-            raise SacError(f"pattern family {self.family!r} cannot drive an acquisition "
-                           f"(expected one of {', '.join(ACQUISITION_FAMILIES)})")
-        options = {}
-        if self.family == "designed":
-            if not self.design:
-                raise SacError("the designed family is made for the rig's calibration: it is "
-                               "designed when the bench is open (design_settings)")
-            options = json.loads(self.design)
-        return generate(self.family, shape_rc=shape_rc, trials=self.trials, tile_px=self.tile_px,
-                        margin_px=self.margin_px, fill=self.fill, seed=self.seed, **options)
-
     def to_dict(self) -> dict:
         return asdict(self)
 
@@ -92,7 +79,21 @@ class PatternSettings:
 
 @lru_cache(maxsize=4)
 def _build(settings: PatternSettings, shape_rc: tuple[int, int]) -> PatternSequence:
-    return settings._generate(shape_rc)
+    return _generate(settings, shape_rc)
+
+
+def _generate(settings: PatternSettings, shape_rc: tuple[int, int]) -> PatternSequence:
+    if settings.family not in ACQUISITION_FAMILIES:
+        raise SacError(f"pattern family {settings.family!r} cannot drive an acquisition "
+                       f"(expected one of {', '.join(ACQUISITION_FAMILIES)})")
+    options = {}
+    if settings.family == "designed":
+        if not settings.design:
+            raise SacError("the designed family is made for the rig's calibration: it is "
+                           "designed when the bench is open (design_settings)")
+        options = json.loads(settings.design)
+    return generate(settings.family, shape_rc=shape_rc, trials=settings.trials, tile_px=settings.tile_px,
+                    margin_px=settings.margin_px, fill=settings.fill, seed=settings.seed, **options)
 
 
 def design_settings(settings: PatternSettings, calibration, *, camera: int | None = None

@@ -79,7 +79,7 @@ class TileGrid:
         return self.grid_rc[0] * self.grid_rc[1]
 
     @cached_property
-    def _inner_px(self) -> np.ndarray:
+    def inner_px(self) -> np.ndarray:
         """bool (rows, cols): pixels at least ``margin_px`` inside their own tile."""
         def axis(n: int) -> np.ndarray:
             pos = np.arange(n) % self.tile_px
@@ -123,7 +123,7 @@ class TileGrid:
         d_row, d_col = (int(v) for v in offset_rc)
         if not (d_row or d_col):
             lit = self.upsample(np.asarray(tiles_on, bool))
-            return lit, lit & self._inner_px if self.margin_px else lit.copy()
+            return lit, lit & self.inner_px if self.margin_px else lit.copy()
         if not self.shifted or not (0 <= d_row < self.tile_px and 0 <= d_col < self.tile_px):
             raise SacError(f"offset_rc {tuple(offset_rc)} needs a shifted grid and offsets in "
                            f"[0, {self.tile_px})")

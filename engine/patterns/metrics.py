@@ -115,7 +115,7 @@ def metrics(seq: PatternSequence) -> PatternMetrics:
         grid: TileGrid = seq.grid
         matrix = seq.tile_matrix()
         area = np.bincount(grid.tile_index.ravel(), minlength=grid.n_tiles)
-        inner = grid._inner_px if grid.margin_px else np.ones(seq.shape_rc, bool)
+        inner = grid.inner_px if grid.margin_px else np.ones(seq.shape_rc, bool)
         inner_area = np.bincount(grid.tile_index.ravel(), weights=inner.ravel(),
                                  minlength=grid.n_tiles)
         tile_counts = matrix.sum(axis=0)

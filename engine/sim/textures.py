@@ -172,7 +172,7 @@ def _option(f: Fields, key: str):
         return f.string(key, choices=("body", "arms"))
     text = f.string(key)
     if not 1 <= len(text) <= 64 or len(text.split("\n")) > 8:
-        raise SacError(f"field '{f._name(key)}' must be 1 to 64 characters on at most 8 lines")
+        raise SacError(f"field '{f.name_of(key)}' must be 1 to 64 characters on at most 8 lines")
     return text
 
 

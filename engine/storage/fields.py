@@ -33,10 +33,11 @@ class Fields:
         if known is not None:
             unknown = sorted(set(data) - known)
             if unknown:
-                raise SacError(f"field '{self._name(unknown[0])}' is not known "
+                raise SacError(f"field '{self.name_of(unknown[0])}' is not known "
                                f"(expected one of: {', '.join(sorted(known))})")
 
-    def _name(self, key: str) -> str:
+    def name_of(self, key: str) -> str:
+        """The field's full name as messages print it (``prefix.key``)."""
         return f"{self.prefix}.{key}" if self.prefix else key
 
     def has(self, key: str) -> bool:
@@ -45,34 +46,34 @@ class Fields:
     def raw(self, key: str, default=...):
         if key not in self.data:
             if default is ...:
-                raise SacError(f"field '{self._name(key)}' is missing")
+                raise SacError(f"field '{self.name_of(key)}' is missing")
             return default
         return self.data[key]
 
     def number(self, key: str, default=..., *, low=None, high=None, positive=False) -> float:
-        return float(check_number(self.raw(key, default), name=f"field '{self._name(key)}'",
+        return float(check_number(self.raw(key, default), name=f"field '{self.name_of(key)}'",
                                   low=low, high=high, positive=positive))
 
     def integer(self, key: str, default=..., *, low=None, high=None) -> int:
         value = self.raw(key, default)
         if isinstance(value, bool) or not isinstance(value, int):
-            raise SacError(f"field '{self._name(key)}' must be an integer, got {value!r}")
+            raise SacError(f"field '{self.name_of(key)}' must be an integer, got {value!r}")
         if (low is not None and value < low) or (high is not None and value > high):
-            raise SacError(f"field '{self._name(key)}' must be within [{low}, {high}], got {value!r}")
+            raise SacError(f"field '{self.name_of(key)}' must be within [{low}, {high}], got {value!r}")
         return int(value)
 
     def string(self, key: str, default=..., *, choices=None) -> str:
         value = self.raw(key, default)
         if not isinstance(value, str):
-            raise SacError(f"field '{self._name(key)}' must be a string, got {value!r}")
+            raise SacError(f"field '{self.name_of(key)}' must be a string, got {value!r}")
         if choices is not None and value not in choices:
-            raise SacError(f"field '{self._name(key)}' must be one of {', '.join(choices)}, got {value!r}")
+            raise SacError(f"field '{self.name_of(key)}' must be one of {', '.join(choices)}, got {value!r}")
         return value
 
     def boolean(self, key: str, default=...) -> bool:
         value = self.raw(key, default)
         if not isinstance(value, bool):
-            raise SacError(f"field '{self._name(key)}' must be true or false, got {value!r}")
+            raise SacError(f"field '{self.name_of(key)}' must be true or false, got {value!r}")
         return value
 
     def vector(self, key: str, length: int, default=..., *, integer=False, positive=False,
@@ -82,13 +83,13 @@ class Fields:
         if (not isinstance(value, (list, tuple)) or len(value) != length
                 or any(isinstance(v, bool) or not isinstance(v, (int, float)) for v in value)
                 or (integer and any(not isinstance(v, int) for v in value))):
-            raise SacError(f"field '{self._name(key)}' must be a list of {length} {kind}, got {value!r}")
+            raise SacError(f"field '{self.name_of(key)}' must be a list of {length} {kind}, got {value!r}")
         if not all(math.isfinite(v) for v in value):
-            raise SacError(f"field '{self._name(key)}' must hold finite numbers, got {value!r}")
+            raise SacError(f"field '{self.name_of(key)}' must hold finite numbers, got {value!r}")
         if positive and any(v <= 0 for v in value):
-            raise SacError(f"field '{self._name(key)}' must hold values > 0, got {value!r}")
+            raise SacError(f"field '{self.name_of(key)}' must hold values > 0, got {value!r}")
         if (low is not None and min(value) < low) or (high is not None and max(value) > high):
-            raise SacError(f"field '{self._name(key)}' must hold values within [{low}, {high}], "
+            raise SacError(f"field '{self.name_of(key)}' must hold values within [{low}, {high}], "
                            f"got {value!r}")
         return tuple(int(v) if integer else float(v) for v in value)
 
@@ -100,7 +101,7 @@ class Fields:
                 or any(not isinstance(r, list) or len(r) != cols for r in value)
                 or any(isinstance(v, bool) or not isinstance(v, (int, float))
                        or not math.isfinite(v) for r in value for v in r)):
-            raise SacError(f"field '{self._name(key)}' must be a {rows}x{cols} matrix of "
+            raise SacError(f"field '{self.name_of(key)}' must be a {rows}x{cols} matrix of "
                            f"finite numbers")
         return np.array(value, float)
 
@@ -112,14 +113,14 @@ class Fields:
 
     def sub(self, key: str, *, known: set[str] | None = None, default=...) -> "Fields":
         value = self.raw(key, default)
-        return Fields(value, self._name(key), known=known)
+        return Fields(value, self.name_of(key), known=known)
 
     def items(self, key: str, *, known: set[str] | None = None, low: int = 0,
               high: int | None = None) -> list["Fields"]:
         value = self.raw(key)
         if not isinstance(value, list):
-            raise SacError(f"field '{self._name(key)}' must be a list")
+            raise SacError(f"field '{self.name_of(key)}' must be a list")
         if len(value) < low or (high is not None and len(value) > high):
-            raise SacError(f"field '{self._name(key)}' must hold {low} to {high} items, "
+            raise SacError(f"field '{self.name_of(key)}' must hold {low} to {high} items, "
                            f"got {len(value)}")
-        return [Fields(v, f"{self._name(key)}[{i}]", known=known) for i, v in enumerate(value)]
+        return [Fields(v, f"{self.name_of(key)}[{i}]", known=known) for i, v in enumerate(value)]
