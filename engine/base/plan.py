@@ -21,7 +21,6 @@ once, here.
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass, field
 from typing import Iterator
 
@@ -35,10 +34,6 @@ DLP_ORDERS = ("dlpc350", "dlpc900", "rgb")
 FOCAL_FIELDS = ("depth_mm", "tilt_rows_deg", "tilt_cols_deg")  # as the plan records its focal plane
 # pattern parameters that held the focal plane before it was the plan's field
 OLD_FOCAL_PARAMS = ("depth_mm", "tilt_deg")
-
-
-def _focal_values(plane: FocalPlane) -> tuple:
-    return tuple(getattr(plane, k) for k in FOCAL_FIELDS)
 
 
 def _coaxial_field(value):
@@ -155,10 +150,10 @@ class Plan:
         if set(OLD_FOCAL_PARAMS) & set(self.pattern):
             raise SacError("the focal plane is the plan's focal_plane, not a pattern parameter")
         plane = self.focal_plane
-        if not isinstance(plane, FocalPlane) or plane.pivot_cr is not None or not all(
-                isinstance(v, (int, float)) and math.isfinite(v) for v in _focal_values(plane)):
-            raise SacError(f"focal_plane must be a FocalPlane of finite depth and tilts (about the "
-                           f"grid centre), got {plane!r}")
+        # a FocalPlane checks its own depth and tilts when it is made
+        if not isinstance(plane, FocalPlane) or plane.pivot_cr is not None:
+            raise SacError(f"focal_plane must be a FocalPlane (tilted about the grid centre), "
+                           f"got {plane!r}")
 
     @property
     def _head(self) -> tuple[tuple[str, int | None], ...]:
@@ -208,7 +203,7 @@ class Plan:
                 "coaxial": self.coaxial if isinstance(self.coaxial, bool) else list(self.coaxial),
                 "id_bits": self.id_bits,
                 "pattern": self.pattern,
-                "focal_plane": dict(zip(FOCAL_FIELDS, _focal_values(self.focal_plane))),
+                "focal_plane": self.focal_plane.to_dict(),
                 **self.summary()}
         if self.dlp is not None:
             data["dlp"] = dict(self.dlp)
@@ -232,10 +227,12 @@ class Plan:
                 if not isinstance(focal, dict) or not set(focal) <= set(FOCAL_FIELDS):
                     raise SacError(f"plan: focal_plane must hold {', '.join(FOCAL_FIELDS)}, "
                                    f"got {focal!r}")
-                plane = FocalPlane(*(float(focal.get(k, 0.0)) for k in FOCAL_FIELDS))
+                try:
+                    plane = FocalPlane(*(float(focal.get(k, 0.0)) for k in FOCAL_FIELDS))
+                except (SacError, TypeError, ValueError) as exc:
+                    raise SacError(f"plan: focal_plane: {exc}") from None
             else:  # written before the plan had a focal plane: it was in the pattern parameters
-                depth_mm, (rows_deg, cols_deg) = pop_focal_plane(pattern)
-                plane = FocalPlane(depth_mm, rows_deg, cols_deg)
+                plane = pop_focal_plane(pattern)
             plan = Plan(int(data["trials"]), pattern,
                         bool(data.get("dark", False)), bool(data.get("floodlit", True)),
                         _coaxial_field(data.get("coaxial", False)), int(data.get("id_bits", 10)),

@@ -16,7 +16,7 @@ from engine.cli.numbers import number
 from engine.cli.explain import add_command, add_quiet_argument, record_outputs
 from engine.cli.progress import ProgressLine
 from engine.errors import SacError
-from engine.geometry.plane_induced import FocalPlane, parse_tilt
+from engine.geometry.plane_induced import focal_plane_option
 from engine.storage.limits import check_image_shape
 
 
@@ -39,7 +39,7 @@ def _refocus(args) -> int:
     from engine.sweep.stack import write_stack
 
     depths = parse_refocus_depths(args.depths)
-    tilted = FocalPlane(0.0, *parse_tilt(args.tilt))  # refuses a tilt of 80 degrees or more
+    tilted = focal_plane_option(0.0, args.tilt)  # refuses a tilt of 80 degrees or more
     out = check_output_folder(args.out)
     loading = ProgressLine(1, label="refocus: reading views", unit="views", enabled=not args.quiet)
     ref_shape = None

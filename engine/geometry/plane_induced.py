@@ -153,9 +153,9 @@ def check_plane_in_front(centers_px: np.ndarray, center_ref, plane_n, plane_e, *
 TILT_KEY = "tilt_deg"
 
 
-def pop_focal_plane(params: dict, *, what: str = "plan") -> tuple[float, tuple[float, float]]:
-    """Remove and return ``(depth_mm, (tilt_rows_deg, tilt_cols_deg))`` from the pattern
-    parameters of an older plan (``Plan.from_dict`` reads those)."""
+def pop_focal_plane(params: dict, *, what: str = "plan") -> FocalPlane:
+    """Remove the focal plane from the pattern parameters of an older plan (``Plan.from_dict``
+    reads those: ``depth_mm`` and ``tilt_deg`` [rows, cols]) and return it."""
     depth = params.pop("depth_mm", 0.0)
     tilt = params.pop(TILT_KEY, (0.0, 0.0))
     try:
@@ -166,7 +166,7 @@ def pop_focal_plane(params: dict, *, what: str = "plan") -> tuple[float, tuple[f
                        "two numbers (degrees)") from None
     if not all(np.isfinite(v) for v in (depth, rows, cols)):
         raise SacError(f"{what}: the focal plane's depth and tilt must be finite")
-    return depth, (rows, cols)
+    return FocalPlane(depth, rows, cols)
 
 
 def parse_tilt(text: str | None) -> tuple[float, float]:

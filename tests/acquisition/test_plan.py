@@ -34,6 +34,12 @@ def test_round_trip_through_json():
     ({"schema": "other", "trials": 3}, "schema"),
     ({"schema": "sac-plan"}, "missing field 'trials'"),
     ({"schema": "sac-plan", "trials": 3, "steps": 9}, "says 9 steps"),
+    # a tilt of 90 degrees or more (FocalPlane's bound is 80) names the field
+    ({"schema": "sac-plan", "trials": 3, "focal_plane": {"tilt_rows_deg": 90}},
+     r"plan: focal_plane: tilt_rows_deg=90: .* within \+-80"),
+    ({"schema": "sac-plan", "trials": 3, "focal_plane": {"depth_mm": "deep"}},
+     "plan: focal_plane"),
+    ({"schema": "sac-plan", "trials": 3, "pattern": {"tilt_deg": [0, 95]}}, "tilt_cols_deg=95"),
 ])
 def test_bad_plan_documents(data, message):
     with pytest.raises(SacError, match=message):
