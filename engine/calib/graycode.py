@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from engine.calib.gray_noise import MIN_READ_VAR, CaptureNoise, capture_noise, pair_confidence
 from engine.errors import SacError
 
 
@@ -72,12 +73,18 @@ class GrayCodeMap:
     valid : (rows, cols) bool, every bit had enough contrast, the code lies inside the
         projector and (if a white/black pair was given) the pixel is lit.
     proj_shape_rc : (rows, cols) of the projector the code covers.
+    confidence : (rows, cols) float32, the weakest decoded bit's pattern - inverse difference
+        in standard deviations of a capture difference at the pixel's mid level
+        (``engine.calib.gray_noise``): above ~3 a misread bit is a rare event.
+    noise : the captures' noise the confidence is measured against.
     """
 
     col_map: np.ndarray
     row_map: np.ndarray
     valid: np.ndarray
     proj_shape_rc: tuple[int, int]
+    confidence: np.ndarray | None = None
+    noise: CaptureNoise | None = None
 
     @property
     def valid_fraction(self) -> float:
@@ -159,26 +166,43 @@ def gray_to_binary(bits) -> np.ndarray:
 
 
 def _decode_axis(stack: np.ndarray, first: int, bits: int, min_contrast: int
-                 ) -> tuple[np.ndarray, np.ndarray]:
-    """Binary value and contrast validity of ``bits`` pattern/inverse pairs from ``first``."""
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Binary value, contrast validity (every |pos - neg| >= ``min_contrast``) and the
+    weakest bit's |pos - neg| of ``bits`` pattern/inverse pairs from ``first``."""
     good = np.ones(stack.shape[1:], bool)
+    weakest = np.full(stack.shape[1:], np.iinfo(stack.dtype).max, stack.dtype)
 
     def planes():
         nonlocal good
         for k in range(bits):
             pos = stack[first + 2 * k]
             neg = stack[first + 2 * k + 1]
-            # |pos - neg| >= min_contrast without widening the frame to a signed type
-            good &= (np.maximum(pos, neg) - np.minimum(pos, neg)) >= min_contrast
+            # |pos - neg| without widening the frame to a signed type
+            diff = np.maximum(pos, neg) - np.minimum(pos, neg)
+            good &= diff >= min_contrast
+            np.minimum(weakest, diff, out=weakest)
             yield pos > neg
 
     value = gray_to_binary(planes())
-    return value, good
+    return value, good, weakest
+
+
+def _stack_noise(stack: np.ndarray, n_col: int, white, black) -> CaptureNoise:
+    """The captures' noise from the coarsest column and row patterns (independent stripes),
+    each pixel's off and on levels from the black and white frames (else the patterns')."""
+    pos = stack[0:2 * n_col:2] if white is None else None
+    lo = np.asarray(black) if black is not None else np.minimum(pos.min(axis=0), stack[1])
+    hi = np.asarray(white) if white is not None else np.maximum(pos.max(axis=0), stack[1])
+    try:
+        return capture_noise(stack[0], stack[2 * n_col], lo=lo, hi=hi)
+    except SacError:  # too few lit pixels to measure: quantisation noise, the least there is
+        return CaptureNoise(MIN_READ_VAR, 0.0)
 
 
 def decode_gray_code(captures, *, proj_shape_rc: tuple[int, int], min_contrast: int = 5,
                      white=None, black=None, min_lit: int = 40, name: str = "camera",
-                     drop_bits: int = 0) -> GrayCodeMap:
+                     drop_bits: int = 0, noise: CaptureNoise | None = None,
+                     min_confidence: float | None = None) -> GrayCodeMap:
     """Decode a whole captured Gray-code stack at once.
 
     Parameters
@@ -195,10 +219,14 @@ def decode_gray_code(captures, *, proj_shape_rc: tuple[int, int], min_contrast: 
     drop_bits : leave out the finest bits (the first to wash out when the projector is
         defocused): the coordinates are then the centres of blocks of ``2**drop_bits`` px,
         all a phase-shift refinement needs (``engine.calib.phaseshift``).
+    noise : the captures' noise (default: measured on them, ``engine.calib.gray_noise``).
+    min_confidence : when given, the noise-aware rule replaces the fixed ones: every bit's
+        |pattern - inverse| and the white - black difference must stand this many standard
+        deviations of a capture difference above zero.
 
     Returns
     -------
-    GrayCodeMap
+    GrayCodeMap, with each pixel's confidence (its weakest bit, in noise standard deviations).
     """
     stack = _as_stack(captures, name)
     n_col, n_row = bit_counts(proj_shape_rc)
@@ -213,8 +241,17 @@ def decode_gray_code(captures, *, proj_shape_rc: tuple[int, int], min_contrast: 
     drop = int(drop_bits)
     if not 0 <= drop < min(n_col, n_row):
         raise SacError(f"drop_bits={drop_bits}: expected 0..{min(n_col, n_row) - 1}")
-    cols, good_c = _decode_axis(stack, 0, n_col - drop, min_contrast)
-    rows, good_r = _decode_axis(stack, 2 * n_col, n_row - drop, min_contrast)
+    if noise is None:
+        noise = _stack_noise(stack, n_col, white, black)
+    cols, good_c, weak_c = _decode_axis(stack, 0, n_col - drop, min_contrast)
+    rows, good_r, weak_r = _decode_axis(stack, 2 * n_col, n_row - drop, min_contrast)
+    # complementary patterns sum to the pixel's white + black: the noise of each pair's
+    # difference is the noise at that mid level (one sigma per pixel, not per bit)
+    mid = (stack[0].astype(np.float32) + stack[1]) / 2 if white is None else \
+        (np.asarray(white, np.float32) + np.asarray(black, np.float32)) / 2
+    confidence = np.minimum(weak_c, weak_r).astype(np.float32) / noise.pair_sigma(mid)
+    if min_confidence is not None:  # the noise-aware rule replaces the fixed contrast
+        good_c = good_r = confidence >= min_confidence
     if drop:  # the most significant Gray bits are the binary value's: the block, at its centre
         cols = (cols << drop) + (1 << (drop - 1))
         rows = (rows << drop) + (1 << (drop - 1))
@@ -227,10 +264,14 @@ def decode_gray_code(captures, *, proj_shape_rc: tuple[int, int], min_contrast: 
         if white.shape != stack.shape[1:] or black.shape != stack.shape[1:]:
             raise SacError(f"{name}: white/black captures must be {stack.shape[1:]}, got "
                            f"{white.shape} and {black.shape}")
-        valid &= white.astype(np.int32) - black.astype(np.int32) >= min_lit
+        if min_confidence is None:
+            valid &= white.astype(np.int32) - black.astype(np.int32) >= min_lit
+        else:
+            valid &= (white > black) & (pair_confidence(white, black, noise) >= min_confidence)
     cols[~valid] = -1
     rows[~valid] = -1
-    return GrayCodeMap(cols, rows, valid, (int(proj_shape_rc[0]), int(proj_shape_rc[1])))
+    return GrayCodeMap(cols, rows, valid, (int(proj_shape_rc[0]), int(proj_shape_rc[1])),
+                       confidence, noise)
 
 
 def opencv_proj_pixels(captures, pixels_rc: np.ndarray, *, proj_shape_rc: tuple[int, int],
@@ -281,27 +322,59 @@ def decode_gray_threshold(captures, *, threshold: float, name: str = "camera") -
     return gray_to_binary(plane > threshold for plane in stack)
 
 
-def decode_gray_per_pixel(captures, *, min_contrast: float = 10.0, name: str = "camera"
-                          ) -> tuple[np.ndarray, np.ndarray]:
+def decode_gray_per_pixel(captures, *, noise: CaptureNoise, min_confidence: float = 2.0,
+                          lo=None, hi=None, name: str = "camera"
+                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Decode Gray codes captured without inverse patterns against each pixel's own threshold.
 
-    The threshold is the pixel's (min + max) / 2 over the bit planes (one axis' planes hold
-    both values wherever the code is not 0), so a dim surface decodes as well as a bright one;
-    a fixed level (:func:`decode_gray_threshold`) reads every bit of a surface darker than it
-    as 0. With inverse patterns, :func:`decode_gray_code` is the better choice.
+    The threshold is the pixel's mid level ``(lo + hi) / 2`` (its off and on levels: by
+    default its min and max over these planes), so a dim surface decodes as well as a bright
+    one. Without an inverse, the inverse a bit would have shown is ``lo + hi - value``: the
+    bit's confidence is ``|2 value - (lo + hi)| / sigma_pair`` (``engine.calib.gray_noise``),
+    and a pixel is valid where its weakest bit reaches ``min_confidence`` (a pixel whose on
+    and off levels lie within the noise has no bit that does). With inverse patterns,
+    :func:`decode_gray_code` is the better choice.
 
     Parameters
     ----------
     captures : (bits, rows, cols) grey captures, most significant bit first.
-    min_contrast : least max - min for a pixel to be decoded (shadows, the unlit background).
+    noise : the captures' noise (:func:`decode_gray_positive` measures it).
+    min_confidence : least confidence of every bit, noise standard deviations.
+    lo, hi : optional (rows, cols) off and on levels (e.g. over both axes' planes).
 
     Returns
     -------
-    ((rows, cols) int32 codes, (rows, cols) bool valid).
+    ((rows, cols) int32 codes, (rows, cols) bool valid, (rows, cols) float32 confidence).
     """
     stack = _as_stack(captures, name)
-    lo, hi = stack.min(axis=0), stack.max(axis=0)
-    # (lo + hi) / 2 without overflow: compare 2 * plane with lo + hi in a wide type
-    twice = lo.astype(np.int32) + hi
-    codes = gray_to_binary(2 * plane.astype(np.int32) > twice for plane in stack)
-    return codes, (hi.astype(np.int32) - lo) >= min_contrast
+    lo = stack.min(axis=0) if lo is None else np.asarray(lo)
+    hi = stack.max(axis=0) if hi is None else np.asarray(hi)
+    twice = lo.astype(np.float32) + hi  # 2 x the mid level, in a type that holds the sum
+    sigma = noise.pair_sigma(twice / 2)
+    confidence = np.full(stack.shape[1:], np.inf, np.float32)
+    for plane in stack:
+        np.minimum(confidence, np.abs(2 * plane.astype(np.float32) - twice) / sigma, out=confidence)
+    codes = gray_to_binary(2 * plane.astype(np.float32) > twice for plane in stack)
+    return codes, confidence >= min_confidence, confidence
+
+
+def decode_gray_positive(col_planes, row_planes, *, min_confidence: float = 2.0, name: str = "camera"):
+    """Both axes of a Gray code captured without inverses, with the noise measured on them.
+
+    Each pixel's off and on levels are its min and max over both axes' planes; the noise comes
+    from the two coarsest planes (independent stripes, ``capture_noise``).
+
+    Returns
+    -------
+    dict with ``cols`` and ``rows`` (codes, valid, confidence) and ``noise``.
+    """
+    cols = _as_stack(col_planes, name)
+    rows = _as_stack(row_planes, name)
+    if cols.shape[1:] != rows.shape[1:]:
+        raise SacError(f"{name}: column and row planes differ in size ({cols.shape[1:]} vs {rows.shape[1:]})")
+    lo = np.minimum(cols.min(axis=0), rows.min(axis=0))
+    hi = np.maximum(cols.max(axis=0), rows.max(axis=0))
+    noise = capture_noise(cols[0], rows[0], lo=lo, hi=hi)
+    return {"noise": noise,
+            "cols": decode_gray_per_pixel(cols, noise=noise, min_confidence=min_confidence, lo=lo, hi=hi, name=name),
+            "rows": decode_gray_per_pixel(rows, noise=noise, min_confidence=min_confidence, lo=lo, hi=hi, name=name)}

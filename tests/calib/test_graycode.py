@@ -143,16 +143,46 @@ def test_mannequin_decoding_coverage_and_consistency(shared_data):
         assert np.mean(np.abs(code - med)[interior] <= 2) > 0.9
 
 
-def test_per_pixel_threshold_keeps_the_dim_regions_a_fixed_one_loses(shared_data, bench_module):
-    """kylemcdonald's mannequins, no inverse patterns: each pixel's own (min + max) / 2 decodes
-    the dim surfaces (max below the demo's fixed 100) that the fixed threshold reads as 0, and
-    more pixels consistently overall (bench/bench_graycode_threshold.py)."""
-    bench = bench_module("bench_graycode_threshold")
-    folder = shared_data / "structured-light-kylemcdonald" / "graycode_mannequin"
-    images = np.stack([cv2.imread(str(folder / f"{k}.jpg"), cv2.IMREAD_GRAYSCALE) for k in range(1, 19)])
-    f = bench.figures(images)
-    for axis in ("rows", "cols"):
-        fixed, own = f[(axis, "fixed 100")], f[(axis, "per-pixel")]
-        assert fixed["consistent_of_dim"] == 0.0 and own["consistent_of_dim"] > 0.4
-        assert own["consistent"] > 1.15 * fixed["consistent"]
-        assert own["consistent_of_contrast"] > fixed["consistent_of_contrast"] + 0.1
+def test_noise_aware_validity_on_procam_captures_without_their_inverses(shared_data, bench_module):
+    """kamino410's captures, positive frames only, checked by decoding with the inverse
+    patterns (bench/bench_graycode_validity.py): every bit 2 noise sigmas clear of the pixel's
+    mid level. Measured: 99.51-99.55 % of the checkable accepted pixels right (old rule
+    96.3-97.2 %), the dim quartile kept right 91.7-93.1 %, the accepted pixels the inverse
+    decoding rejects 20.8-22.7 % (old 34-35 %)."""
+    f = bench_module("bench_graycode_validity").procam(shared_data)
+    for axis in ("cols", "rows"):
+        new, old = f[(axis, "new")], f[(axis, "old")]
+        assert new["right_of_checkable"] >= 0.99  # the issue's bound (errors <= 0.49 % seen)
+        assert new["dim_kept"] >= 0.87  # 1.5x the 8.3 % loss seen (the issue asks 90 %)
+        assert new["inverse_rejects"] <= 0.8 * old["inverse_rejects"]
+        # the confidence tells the misread pixels: a sigma or so, the right ones over ten
+        conf = f[(axis, "confidence")]
+        assert conf["wrong"] < 2.0 < 5.0 < conf["right"]
+
+
+def test_noise_aware_validity_on_the_mannequins_keeps_dim_surfaces_a_fixed_threshold_loses(shared_data, bench_module):
+    """kylemcdonald's mannequins (no inverse patterns): right = within 2 of the accepted 5x5
+    median. Measured: 97.2-97.7 % right (old per-pixel rule 84-89 %), dim quartile kept right
+    32-47 % where the demo's fixed threshold keeps 7.5-33 %."""
+    f = bench_module("bench_graycode_validity").mannequins(shared_data)
+    for axis in ("cols", "rows"):
+        new, old, fixed = f[(axis, "new")], f[(axis, "old")], f[(axis, "fixed 100")]
+        assert new["right_of_accepted"] >= 0.96  # 1.5x the 2.8 % error seen
+        assert new["right_of_accepted"] > old["right_of_accepted"] + 0.05
+        assert new["dim_kept"] > fixed["dim_kept"] + 0.08
+
+
+def test_decoder_reports_each_pixels_confidence(shared_data):
+    """decode_gray_code's confidence is the weakest bit's |pattern - inverse| in noise sigmas:
+    the noise-aware validity (min_confidence) is exactly the pixels whose confidence reaches it
+    (among those lit and inside the projector), and its pixels decode as the default rule's."""
+    folder = shared_data / KAMINO / "capture_0"
+    stack = np.stack([cv2.imread(str(folder / f"graycode_{k:02d}.png"), cv2.IMREAD_GRAYSCALE) for k in range(42)])
+    default = decode_gray_code(stack, proj_shape_rc=(768, 1024))
+    aware = decode_gray_code(stack, proj_shape_rc=(768, 1024), min_confidence=3.0)
+    assert default.confidence.shape == stack.shape[1:] and default.noise == aware.noise
+    assert 0.1 < aware.noise.read_var < 10 and 0 <= aware.noise.gain < 1  # DN^2, 8-bit camera
+    assert np.all(aware.confidence[aware.valid] >= 3.0)
+    both = default.valid & aware.valid
+    assert both.mean() > 0.4
+    np.testing.assert_array_equal(default.col_map[both], aware.col_map[both])
