@@ -47,6 +47,28 @@ def grid_peak_ratio(image: np.ndarray, *, tile_px: int = TILE_PX) -> dict:
     return out
 
 
+def grid_peak_over_spectrum(image: np.ndarray, *, tile_px: int, valid: np.ndarray | None = None) -> dict:
+    """Issue 20's statistic: for the mean row and the mean column power spectra (invalid
+    pixels at the image mean), the power at the tile frequency k = n / tile_px over the 95th
+    percentile of the power at every other frequency, the tile frequency's harmonics (and the
+    bins next to each) excluded; 1 = the tile frequency stands no higher than the image's own
+    spectrum."""
+    img = np.asarray(image, np.float64)
+    ok = np.isfinite(img) if valid is None else (valid & np.isfinite(img))
+    img = np.where(ok, img, img[ok].mean())
+    img = img - img.mean()
+    out = {}
+    for name, axis in (("cols", 1), ("rows", 0)):
+        n = img.shape[axis]
+        power = (np.abs(np.fft.rfft(img, axis=axis)) ** 2).mean(axis=1 - axis)
+        k = n / tile_px
+        freq = np.arange(power.size)
+        near_harmonic = np.abs(freq / k - np.round(freq / k)) * k <= 1.0
+        others = power[(freq >= 1) & ~(near_harmonic & (np.round(freq / k) >= 1))]
+        out[name] = float(power[int(round(k))] / np.percentile(others, 95))
+    return out
+
+
 def run_demo(out: Path, *, grid: str, calib: Path | None, family: str | None = None) -> np.ndarray:
     import cv2
 

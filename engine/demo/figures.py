@@ -87,8 +87,11 @@ def scanned_figures(scan_products, truth, *, off_min_mm: float) -> dict:
     F = single_view(scan_products.floodlit, cam).image
     ratio_on = S.image[on] / np.maximum(F[on], 1e-9)
     ratio_off = S.image[off] / np.maximum(F[off], 1e-9)
+    seen = single_view(scan_products.floodlit, cam).valid
     return {"scanned_on_over_off": float(ratio_on.mean() / max(ratio_off.mean(), 1e-9)),
-            "scanned_on_fraction_of_floodlit": float(ratio_on.mean())}
+            "scanned_on_fraction_of_floodlit": float(ratio_on.mean()),
+            # pixels the camera sees that the scan never extracted (its margins, in one pass)
+            "scanned_without_value": float(np.mean(~S.valid[seen]))}
 
 
 def matte_iou(alpha: np.ndarray, truth_mask: np.ndarray, valid: np.ndarray) -> float:

@@ -33,8 +33,10 @@ RECIPES = {
     "target": dict(family="sinuous", trials=16, tile_px=16, margin_px=2),
 }
 # Nipkow-style scan: spots spaced wider than the spread of an off-plane point's rays over the
-# scene's depth range (``scan_recipe``).
-SCAN = dict(family="multispot", trials=None, tile_px=16, margin_px=2)
+# scene's depth range (``scan_recipe``), in three passes of its grid so that every pixel,
+# margins included, is extracted (bench/bench_scanned.py, seed 0: 43.75 % of the pixels without
+# a value and tile-grid peaks 11.4 / 8.4 in one pass; 0 % and 0.30 / 0.32 in three).
+SCAN = dict(family="multispot", trials=None, tile_px=16, margin_px=2, passes=3)
 
 
 def scan_recipe(calibration, camera: int, truth) -> dict:
@@ -157,8 +159,10 @@ def _murky(bench_rig, calib, products, truth, seed, acquire):
     corner = first_extreme([np.hypot(*(np.asarray(p.aperture_ref_px) - calib.reference_aperture_px))
                             for p in calib.projectors], largest=True)
     side = views_under(bench_rig, calib, single_projector_frame(calib, corner))[cam]
-    scan = make_products(acquire("scanned", **scan_recipe(calib, cam, truth)), estimators=("scanned",),
-                         estimator="scanned")
+    # one pass, as the paper's scan: figure 11 compares the designs at comparable trial
+    # counts (49 scanned, 32 coded), not a scan given three times the trials
+    scan = make_products(acquire("scanned", **{**scan_recipe(calib, cam, truth), "passes": 1}),
+                         estimators=("scanned",), estimator="scanned")
     card = erode(truth.target_image > 0, 4)
     valid = card & products.confocal_sap.valid & single_view(products.floodlit, cam).valid
     candidates = {"side_lit": side, "synthetic_aperture_illumination": single_view(products.floodlit, cam),

@@ -28,6 +28,7 @@ import numpy as np
 
 from engine.calib.structure import Calibration
 from engine.errors import SacError
+from engine.patterns.fill_model import FillModel
 from engine.patterns.sequence import PatternSequence
 from engine.recon.rectify import plan_rectification
 
@@ -71,7 +72,7 @@ class CameraSpacePlan:
     tiles : per view, ``(physical_index, rows slice, cols slice)`` of the binned pixels it owns
         (disjoint): the only pixels a trial touches, so the frame's border, gaps between
         mirrors and the frame-id card cost nothing.
-    own_area_px : the patterns' ``own_area_px`` (for the lit fraction realised per pixel).
+    fill_model : the patterns' ``fill_model`` (for the lit fractions realised per pixel).
     """
 
     calibration: Calibration
@@ -87,7 +88,7 @@ class CameraSpacePlan:
     lit_fraction: np.ndarray
     saturation_level: float
     tiles: tuple = ()
-    own_area_px: float = 0.0
+    fill_model: FillModel = FillModel()
 
     @property
     def ref_shape_rc(self) -> tuple[int, int]:
@@ -180,7 +181,7 @@ def plan_camera_space(calibration: Calibration, patterns: PatternSequence, *,
                       slice(c0 + cols_owned[0], c0 + cols_owned[-1] + 1)))
     return CameraSpacePlan(calibration, b, rect.frame_shape, binned, views, rect.valid,
                            extract_u8, dark_u8, ref_extract, ref_dark, lit_fraction,
-                           rect.saturation_level, merge_tiles(tiles), patterns.own_area_px)
+                           rect.saturation_level, merge_tiles(tiles), patterns.fill_model)
 
 
 def merge_tiles(tiles) -> tuple:

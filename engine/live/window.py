@@ -30,7 +30,7 @@ from engine.errors import SacError
 from engine.live.camera_space import (CameraSpacePlan, bin_frames, count_weights, rectify_sums,
                                       saturated_tiles)
 from engine.recon.accumulator import ConfocalAccumulator
-from engine.recon.estimators import ConfocalSums, dark_others_lit_fraction, others_lit_fraction
+from engine.recon.estimators import ConfocalSums, trial_fills
 from engine.recon.rectify import Linearize
 
 #: The pattern sums live in memory: a bound against plans too large for live mode.
@@ -99,13 +99,11 @@ class LiveAccumulator:
         self._fill = None if fill_fraction is None else float(fill_fraction)
         self._acc = ConfocalAccumulator.for_calibration(plan.calibration, camera_valid=plan.ref_valid,
                                                         fill_fraction=fill_fraction,
-                                                        own_area_px=plan.own_area_px)
+                                                        fill_model=plan.fill_model)
         size = int(np.prod(plan.ref_shape_rc))
         # each pattern's f_t as the realised fill counts it (``ConfocalAccumulator``)
-        self._others = np.array([others_lit_fraction(f * size, size, plan.own_area_px)
-                                 for f in plan.lit_fraction])
-        self._dark_others = np.array([dark_others_lit_fraction(f * size, size, plan.own_area_px)
-                                      for f in plan.lit_fraction])
+        self._others, self._dark_others = np.array(
+            [trial_fills(plan.fill_model, f * size, size) for f in plan.lit_fraction]).T.reshape(2, -1)
 
     @property
     def trial_count(self) -> int:

@@ -25,6 +25,7 @@ from engine.errors import SacError
 from engine.storage.images import read_image, read_npy
 from engine.storage.limits import check_memory, check_number
 from engine.patterns import codes, designs, freeform
+from engine.patterns.fill_model import FillModel
 from engine.patterns.grid import TileGrid, check_positive_int, lattice_shifts
 
 RANDOM_DEFAULT_TRIALS = 16  # the random families' N when none is asked for
@@ -165,14 +166,39 @@ MIX_ROUNDS = Option("mix_rounds", "int", "permuted: rounds of balance-keeping ra
                     low=0, high=10**6)
 GREEDY_SWAPS = Option("greedy_swaps", "int", "permuted: greedy 4-entry swaps kept when they lower "
                                              "the tile correlations", low=0, high=10**6)
+PASSES = Option("passes", "int", "scan, multispot: the scan repeated with its tile grid shifted "
+                "along the diagonal by tile/passes; 3 extract every pixel, margins included, "
+                "when 6 margins fit in a tile", low=1, high=16, cli="--passes")
 BLUR_PX = Option("blur_px", "float", "sinuous: Gaussian sigma, px", high=1000.0, positive=True,
                  cli="--blur-px", unit="px")
 
 
+def scan_passes(options: dict) -> int:
+    """The checked ``passes`` option of the scanning families (1 when not given)."""
+    passes = PASSES.value(options)
+    return 1 if passes is None else int(passes)
+
+
+def _passes(b: Build, family: str, natural: int, what: str, row: Callable) -> tuple[int, dict]:
+    """A scan of ``natural`` trials repeated over ``passes`` positions of its grid: pass ``i``
+    shifted by ``round(i tile / passes)`` along both axes. Each pass extracts a pixel unless it
+    falls in a margin band (2 margin_px wide about a tile edge); the bands of the passes are
+    disjoint when ``2 margin_px passes <= tile_px``, so with 3 passes a pixel missed by one pass
+    along its rows and by another along its columns is extracted by the third."""
+    passes = scan_passes(b.options)
+    n = _exact_trials(b, family, natural * passes, f"{what}, times passes={passes}")
+    seq = dict(tile_row=lambda t: row(t % natural))
+    if passes > 1:
+        b.params["passes"] = passes
+        shift = np.round(np.arange(passes) * b.grid.tile_px / passes).astype(int)
+        seq["offsets_rc"] = np.repeat(np.stack([shift, shift], axis=1), natural, axis=0)
+    return n, seq
+
+
 def _scan(b: Build):
     T = b.grid.n_tiles
-    return (_exact_trials(b, "scan", T, "one per tile"),
-            dict(tile_row=partial(designs.scan_row, n_tiles=T), fill=1.0 / T))
+    n, seq = _passes(b, "scan", T, "one per tile", partial(designs.scan_row, n_tiles=T))
+    return n, dict(seq, fill=1.0 / T)
 
 
 def _multispot(b: Build):
@@ -181,9 +207,13 @@ def _multispot(b: Build):
         raise SacError(f"spacing_tiles={s} exceeds the tile grid {b.grid.grid_rc[0]}x"
                        f"{b.grid.grid_rc[1]}")
     b.params["spacing_tiles"] = s
-    return (_exact_trials(b, "multispot", s * s, "spacing_tiles squared"),
-            dict(tile_row=partial(designs.multispot_row, grid_rc=b.grid.grid_rc, spacing_tiles=s),
-                 fill=1.0 / (s * s)))
+    n, seq = _passes(b, "multispot", s * s, "spacing_tiles squared",
+                     partial(designs.multispot_row, grid_rc=b.grid.grid_rc, spacing_tiles=s))
+    # every s x s window of tiles holds one lit tile in every trial; at its own spacing an
+    # off-plane point's rays stay in its window (docs/estimators.md)
+    tile_area = float(b.grid.tile_px) ** 2
+    return n, dict(seq, fill=1.0 / (s * s),
+                   fill_model=FillModel(tile_area, s * s * tile_area, tile_area))
 
 
 def _hadamard(b: Build):
@@ -279,7 +309,9 @@ def _designed(b: Build):
 def _random_tiles(b: Build):
     return (_any_trials(b, RANDOM_DEFAULT_TRIALS),
             dict(masks=partial(freeform.random_tiles_masks, b.seed, tile_px=b.grid.tile_px,
-                               fill=b.fill, **b.common), fill=b.fill))
+                               fill=b.fill, **b.common), fill=b.fill,
+                 # a tile through a pixel reaches at most a tile away
+                 correlation_radius_px=b.grid.tile_px))
 
 
 def _sinuous(b: Build):
@@ -289,9 +321,19 @@ def _sinuous(b: Build):
         b.params["blur_px"] = blur
     rows, cols = b.shape_rc
     count = round(b.fill * rows * cols)
+    sigma = b.grid.tile_px / 2.0 if blur is None else blur
     return (_any_trials(b, RANDOM_DEFAULT_TRIALS),
             dict(masks=partial(freeform.sinuous_masks, b.seed, tile_px=b.grid.tile_px,
-                               fill=b.fill, blur_px=blur, **b.common), fill=count / (rows * cols)))
+                               fill=b.fill, blur_px=blur, **b.common), fill=count / (rows * cols),
+                 # the field at a pixel mixes the tile values within a tile and 4 sigma of it
+                 correlation_radius_px=sinuous_radius_px(b.grid.tile_px, sigma)))
+
+
+def sinuous_radius_px(tile_px: int, blur_px: float) -> int:
+    """How far a sinuous pattern's lit state depends on a pixel's (tile + 4 sigma): beyond,
+    its conditional lit probability is flat (docs/estimators.md: +0.19 over the fill one tile
+    away, +0.016 at two, within +-0.003 from three, for 8 px tiles and sigma 4)."""
+    return int(np.ceil(tile_px + 4.0 * blur_px))
 
 
 def _constant(value: float, b: Build):
@@ -312,11 +354,13 @@ def _mask(b: Build):
 # The table ---------------------------------------------------------------------------------
 _TABLE = (
     Family("scan", "algorithm 1: one tile per trial, row-major",
-           "T (one tile per trial, row-major)", "tile / tile shrunk by margin", "1/T",
-           _scan, tiled=True),
+           "T × `passes` (one tile per trial, row-major; pass i shifted by i·tile/passes)",
+           "tile / tile shrunk by margin", "1/T",
+           _scan, tiled=True, options=(PASSES,)),
     Family("multispot", "Nipkow-disk scan: a lattice of tiles lit together",
-           "s² (`spacing_tiles` s); tile (i,j) lit in trial (i%s)s + j%s", "same", "1/s²",
-           _multispot, tiled=True, options=(SPACING_TILES,)),
+           "s² × `passes` (`spacing_tiles` s); tile (i,j) lit in trial (i%s)s + j%s of each pass",
+           "same", "1/s²",
+           _multispot, tiled=True, options=(SPACING_TILES, PASSES)),
     Family("pseudo-random", "a coin of probability fill per tile and trial",
            "any (default 16)", "coin of probability `fill` per tile and trial", "`fill`",
            _pseudo_random, tiled=True, uses_fill=True),
@@ -365,5 +409,11 @@ def family(name: str) -> Family:
 
 
 def cli_options() -> list[tuple[Family, Option]]:
-    """The family options ``sac patterns`` offers, in table order."""
-    return [(f, o) for f in _TABLE for o in f.options if o.cli]
+    """The family options ``sac patterns`` offers, in table order, each once (with the first
+    family that has it: ``passes`` is the scan's and the multispot's)."""
+    seen: dict[str, tuple[Family, Option]] = {}
+    for f in _TABLE:
+        for o in f.options:
+            if o.cli and o.name not in seen:
+                seen[o.name] = (f, o)
+    return list(seen.values())

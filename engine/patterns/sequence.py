@@ -16,10 +16,16 @@ import numpy as np
 from engine.errors import SacError
 from engine.storage.limits import check_number
 from engine.patterns import freeform
+from engine.patterns.fill_model import FillModel, measured_fill_model
 from engine.patterns.families import (FAMILIES, TILED, Build, check_fill, family as family_row,  # noqa: F401
-                                      load_matte)
+                                      load_matte, scan_passes)
 from engine.patterns.grid import TileGrid, check_positive_int, check_shape_rc, grid_shifts
 
+
+
+#: Trials a correlated family's fill model is measured on (its statistics are the same in
+#: every trial; 16 give its own area to about 1 %).
+FILL_MODEL_TRIALS = 16
 
 
 class PatternSequence:
@@ -40,7 +46,8 @@ class PatternSequence:
                  grid: TileGrid | None = None, tile_row: Callable | None = None,
                  masks: Callable | None = None, matte: np.ndarray | None = None,
                  margin_px: int = 0, offsets_rc: np.ndarray | None = None,
-                 erode_extract: bool = False):
+                 erode_extract: bool = False, fill_model: FillModel | None = None,
+                 correlation_radius_px: int | None = None):
         self.family, self.params, self.shape_rc = family, params, tuple(shape_rc)
         self.fill, self.grid = float(fill), grid
         self.offsets_rc = offsets_rc  # (trials, 2) per-trial grid shifts, or None (fixed grid)
@@ -49,6 +56,8 @@ class PatternSequence:
         # tiled: extract the lit mask eroded by the margin (a margin pixel is extracted when
         # the tile across the edge is lit too) instead of the tile interiors
         self._erode_extract = bool(erode_extract)
+        self._fill_model = fill_model
+        self._correlation_radius_px = correlation_radius_px
         self.is_binary = matte is None or bool(np.all((matte == 0) | (matte == 1)))
 
     def __len__(self) -> int:
@@ -58,7 +67,27 @@ class PatternSequence:
     def own_area_px(self) -> float:
         """Pixels lit together with an extracted pixel by construction: its tile (tiled
         families), else none; what the realised fill leaves out of each trial's lit fraction."""
-        return float(self.grid.tile_px) ** 2 if self.grid is not None else 0.0
+        return self.fill_model.own_area_px
+
+    @property
+    def correlation_radius_px(self) -> int | None:
+        """How far (Chebyshev, px) a correlated family's lit state depends on a pixel's (None
+        for the others: a tile's own extent, or nothing): its hot spot reaches that far."""
+        return self._correlation_radius_px
+
+    @property
+    def fill_model(self) -> FillModel:
+        """What an off-plane point's rays see of each trial (``engine.patterns.fill_model``):
+        the family's own model; for a correlated family (sinuous, random tiles) its own areas
+        measured from its first trials (at most ``FILL_MODEL_TRIALS``, once); else the
+        pixel's tile (tiled families) or nothing."""
+        if self._fill_model is None and self._correlation_radius_px is not None:
+            count = min(self._trials, FILL_MODEL_TRIALS)
+            self._fill_model = measured_fill_model((self.trial(t) for t in range(count)),
+                                                   radius_px=self._correlation_radius_px)
+        if self._fill_model is not None:
+            return self._fill_model
+        return FillModel(float(self.grid.tile_px) ** 2 if self.grid is not None else 0.0)
 
     def _check(self, t: int) -> int:
         if not 0 <= t < self._trials:
@@ -165,7 +194,10 @@ def generate(family: str, *, shape_rc, trials: int | None = None, tile_px: int =
     if grid_offsets == "random" and not row.tiled:
         raise SacError(f"grid_offsets='random' applies to the tiled families ({', '.join(TILED)})")
     shifted = grid_offsets == "random"
-    grid = TileGrid(shape_rc, check_positive_int(tile_px, "tile_px"), margin_px, shifted=shifted)
+    # a scan over several passes shifts its grid per pass (``families._passes``)
+    passes = scan_passes(options) if "passes" in known else 1
+    grid = TileGrid(shape_rc, check_positive_int(tile_px, "tile_px"), margin_px,
+                    shifted=shifted or passes > 1)
     if row.uses_fill:
         fill = check_fill(fill)
     params = {"family": family, "shape_rc": list(shape_rc), "tile_px": grid.tile_px,
@@ -175,10 +207,9 @@ def generate(family: str, *, shape_rc, trials: int | None = None, tile_px: int =
     build = Build(shape_rc, grid, trials, fill, seed, int(margin_px), options, params)
     n, seq = row.build(build)
     params["trials"] = n
-    offsets = None
+    offsets = seq.pop("offsets_rc", None)   # the family's own (permuted: per set; scan passes)
     if shifted:
         params["grid_offsets"] = "random"  # absent in older plans: their grids were fixed
-        offsets = seq.pop("offsets_rc", None)   # the family's own (permuted: per set)
         if offsets is None:
             offsets = grid_shifts(seed, n, grid.tile_px)
     return PatternSequence(family, params, trials=n, grid=grid if row.tiled else None,

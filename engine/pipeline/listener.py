@@ -49,7 +49,7 @@ class ConfocalListener:
             # f from the masks as lit, per pixel (the nominal fill is only the design's aim),
             # leaving out each pixel's own tile
             self.calibration, camera_valid=self.plan.valid,
-            own_area_px=patterns.own_area_px)
+            fill_model=patterns.fill_model)
         self.stream = TrialStream(self.plan, self.accumulator, linearize=camera_linearizer(calibration),
                                   workers=workers)
         self.floodlit_views: np.ndarray | None = None

@@ -35,7 +35,8 @@ from engine.errors import SacError
 from engine.recon import estimators
 from engine.recon.coaxial_blur import blurred, coaxial_parts, fit_view_blur_px
 from engine.recon.estimate import Estimate, make_estimate
-from engine.recon.estimators import ConfocalSums, dark_others_lit_fraction, others_lit_fraction
+from engine.patterns.fill_model import FillModel
+from engine.recon.estimators import ConfocalSums, trial_fills
 
 _FLOODLIT_SOURCES = ("auto", "measured", "synthesized")
 
@@ -77,12 +78,15 @@ class ConfocalAccumulator:
         the per-pixel realised fraction in the normalised estimator).
     own_area_px : pixels lit together with an extracted pixel by construction (its tile,
         ``tile_px ** 2``), left out of each trial's lit fraction for the realised fill.
+    fill_model : the design's whole :class:`~engine.patterns.fill_model.FillModel`
+        (``PatternSequence.fill_model``), instead of ``own_area_px``.
     dtype : float32 (default, fast) or float64 for the sums.
     """
 
     def __init__(self, views_shape: Sequence[int], *, projector_count: int,
                  coaxial: Sequence[bool] | None = None, camera_valid: np.ndarray | None = None,
-                 fill_fraction: float | None = None, dtype=np.float32, own_area_px: float = 0.0):
+                 fill_fraction: float | None = None, dtype=np.float32, own_area_px: float = 0.0,
+                 fill_model: FillModel | None = None):
         shape = tuple(int(v) for v in views_shape)
         if len(shape) != 3 or min(shape) < 1:
             raise SacError(f"views_shape must be (V, rows, cols) with positive sizes, got {shape}")
@@ -107,9 +111,13 @@ class ConfocalAccumulator:
         self._n0 = np.zeros(shape[1:], np.int32)
         self._fx_sum = np.zeros(shape[1:], np.float64)  # sum_t m_t f_t
         self._gx_sum = np.zeros(shape[1:], np.float64)  # sum_t (1 - L_t) g_t
-        if not 0.0 <= float(own_area_px) < shape[1] * shape[2]:
-            raise SacError(f"own_area_px={own_area_px} must be in [0, the reference grid's area)")
-        self._own_area = float(own_area_px)
+        if fill_model is not None and own_area_px:
+            raise SacError("give own_area_px or fill_model, not both")
+        model = FillModel(float(own_area_px)) if fill_model is None else fill_model
+        if not 0.0 <= model.own_area_px < min(shape[1] * shape[2], model.region_px or np.inf):
+            raise SacError(f"own_area_px={model.own_area_px} must be in [0, the area its light is "
+                           "drawn from)")
+        self._fill_model = model
         self._sat_trials = np.zeros(shape, bool)
         self._trials = 0
         self._lit_sum = 0.0
@@ -128,13 +136,14 @@ class ConfocalAccumulator:
     @classmethod
     def for_calibration(cls, calibration: Calibration, *, camera_valid: np.ndarray | None = None,
                         fill_fraction: float | None = None, dtype=np.float32,
-                        own_area_px: float = 0.0) -> "ConfocalAccumulator":
+                        own_area_px: float = 0.0,
+                        fill_model: FillModel | None = None) -> "ConfocalAccumulator":
         """An accumulator for every camera of ``calibration`` (coaxial flags from the cameras)."""
         coaxial = [cam.coaxial_with is not None for cam in calibration.cameras]
         return cls((len(calibration.cameras), *calibration.ref_shape_rc),
                    projector_count=len(calibration.projectors), coaxial=coaxial,
                    camera_valid=camera_valid, fill_fraction=fill_fraction, dtype=dtype,
-                   own_area_px=own_area_px)
+                   own_area_px=own_area_px, fill_model=fill_model)
 
     # input ------------------------------------------------------------------------------
     def _check_views(self, views, what: str) -> np.ndarray:
@@ -208,8 +217,9 @@ class ConfocalAccumulator:
         if saturated is not None:
             self._sat_trials |= saturated
         count = float(np.count_nonzero(masks.lit))
-        self._fx_sum += others_lit_fraction(count, masks.lit.size, self._own_area) * masks.extract
-        self._gx_sum += dark_others_lit_fraction(count, masks.lit.size, self._own_area) * ~masks.lit
+        f_t, g_t = trial_fills(self._fill_model, count, masks.lit.size)
+        self._fx_sum += f_t * masks.extract
+        self._gx_sum += g_t * ~masks.lit
         if self._kappa_sum is not None:
             done: dict = {}
             for k, blur in enumerate(self._blur):
@@ -336,7 +346,11 @@ class ConfocalAccumulator:
 
     @property
     def own_area_px(self) -> float:
-        return self._own_area
+        return self._fill_model.own_area_px
+
+    @property
+    def fill_model(self) -> FillModel:
+        return self._fill_model
 
     @property
     def has_floodlit(self) -> bool:

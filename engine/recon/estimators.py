@@ -9,8 +9,8 @@ record's means (float64 offline, float32 live), with the fill and the shares cas
 
 The lit fraction ``f`` of the normalised estimator is, unless given, the one *realised* at
 each pixel: ``f(x) = sum_t m_t(x) f_t / n1(x)`` with ``f_t`` the trial's lit fraction outside
-the pixel's own tile (:func:`others_lit_fraction`; the tile is lit whenever the pixel is
-extracted, the off-plane light comes from the rest).
+the pixel's own tile (:func:`trial_fills`; the tile is lit whenever the pixel is extracted, the
+off-plane light comes from the rest).
 """
 
 from __future__ import annotations
@@ -19,20 +19,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from engine.patterns.fill_model import FillModel
+
 ESTIMATORS = ("normalized", "differential")
 
 
-def others_lit_fraction(lit_count: float, size: int, own_area_px: float) -> float:
-    """The lit fraction ``f_t`` of a trial as an extracted pixel's off-plane light sees it: the
-    trial's lit pixels less the pixel's own tile (``own_area_px``, lit whenever the pixel is
-    extracted), over the grid less that tile."""
-    return max(float(lit_count) - own_area_px, 0.0) / (size - own_area_px)
-
-
-def dark_others_lit_fraction(lit_count: float, size: int, own_area_px: float) -> float:
-    """The lit fraction ``g_t`` of a trial as a *dark* pixel's off-plane light sees it: its own
-    tile is dark, so every lit pixel lies among the others (``docs/estimators.md``)."""
-    return min(float(lit_count) / (size - own_area_px), 1.0)
+def trial_fills(model: FillModel, lit_count: float, size: int) -> tuple[float, float]:
+    """``(f_t, g_t)``: the lit fraction of a trial as the off-plane rays of an extracted and of
+    a dark pixel see it (``docs/estimators.md``). The rays sample the design's region around
+    the pixel (``model.region_px``, default the grid) outside the pixel's own area ``a``; the
+    region holds ``model.region_lit_px`` lit pixels (default its share of the trial's
+    ``lit_count``). Extracted: the own area is lit, ``f_t = (l - a) / (R - a)``; dark: the
+    dark area ``a0`` is not, so every lit pixel lies among the others, ``g_t = l / (R - a0)``
+    (``a0 = a`` for a tile)."""
+    region = float(size) if model.region_px is None else min(float(model.region_px), float(size))
+    lit = float(lit_count) * region / size if model.region_lit_px is None else float(model.region_lit_px)
+    f_t = max(lit - model.own_area_px, 0.0) / (region - model.own_area_px)
+    return f_t, min(lit / (region - model.dark_area), 1.0)
 
 
 @dataclass(frozen=True)
@@ -46,13 +49,13 @@ class ConfocalSums:
     n1, n0 : (rows, cols) int, trials in which each reference pixel was extracted, dark.
     trials : N.
     lit_sum : sum over the trials of their lit fraction (``mean_fill = lit_sum / N``).
-    fx_sum : (rows, cols) float64, ``sum_t m_t f_t`` (``f_t`` from :func:`others_lit_fraction`).
+    fx_sum : (rows, cols) float64, ``sum_t m_t f_t`` (``f_t`` from :func:`trial_fills`).
     coaxial : (V,) bool, the views that share a centre with a projector.
     projector_count : M.
     fill_fraction : the lit fraction given by the caller, or None (measured from the trials).
     Sa : optional (V, rows, cols) all-trials sum (for the synthesised floodlit).
     gx_sum : optional (rows, cols) float64, ``sum_t (1 - L_t) g_t``
-        (:func:`dark_others_lit_fraction`): the dark trials' realised fill, for the
+        (:func:`trial_fills`): the dark trials' realised fill, for the
         differential estimator (None: the differential is ``E1 - E0``).
     """
 

@@ -19,6 +19,9 @@ def test_blocks_residual_differential_and_scanned_contrast(reports):
     assert abs(contrast["off_plane_residual"]) <= 0.10
     assert contrast["differential_gain"] >= 1.25
     assert scanned["scanned_on_over_off"] >= scanned["projectors"] / 2
+    # three passes extract every pixel the camera sees, margins included (one pass: 43.75 %,
+    # the 2 px margins of 16 px tiles); issue 20 asks for <= 1 %
+    assert scanned["scanned_without_value"] <= 0.01
 
 
 def test_plant_holdout_matte_matches_the_visible_screen(reports):

@@ -269,3 +269,25 @@ def test_the_families_table_drives_generate_the_cli_the_gui_and_the_docs():
     # every family option sac patterns offers is a flag there
     args = build_parser().parse_args(["patterns", "--family", "scan"])
     assert cli_options() and all(hasattr(args, o.cli.lstrip("-").replace("-", "_")) for _, o in cli_options())
+
+
+@pytest.mark.parametrize("family,tile,margin,options", [("multispot", 16, 2, {"spacing_tiles": 3}),
+                                                        ("multispot", 8, 1, {"spacing_tiles": 2}),
+                                                        ("scan", 8, 1, {})])
+def test_three_passes_of_a_scan_extract_every_pixel_margins_included(family, tile, margin, options):
+    """One pass never extracts the margins (1 - (1 - 2m/tile)^2 of the plane: 44 % for 16 px
+    tiles with 2 px margins); three passes shifted by tile/3 along the diagonal extract every
+    pixel, each tile still lit once per pass, and the pass's multispot lattice keeps its spots
+    s tiles apart (docs/patterns.md)."""
+    shape = (48, 64)
+    one = generate(family, shape_rc=shape, tile_px=tile, margin_px=margin, **options)
+    three = generate(family, shape_rc=shape, tile_px=tile, margin_px=margin, passes=3, **options)
+    # a shifted grid has one more row and column of tiles for the scan to visit
+    assert len(three) == 3 * (len(one) if family == "multispot" else three.grid.n_tiles)
+    n1_one = sum(ext.astype(int) for _, ext in one)
+    n1 = sum(ext.astype(int) for _, ext in three)
+    assert (n1_one == 0).mean() == pytest.approx(1 - (1 - 2 * margin / tile) ** 2, abs=0.02)
+    assert n1.min() >= 1 and n1.max() <= 3
+    lit = sum(lit.astype(int) for lit, _ in three)
+    assert np.all(lit == 3)                                  # every pixel lit once per pass
+    assert from_params(three.params).trial(len(three) - 1)[1].tobytes() == three.trial(len(three) - 1)[1].tobytes()

@@ -59,7 +59,7 @@ def scan_patterns(T: int) -> np.ndarray:
 def make_bench(patterns: np.ndarray, *, M: int, shape_rc=(100, 200), weights=None,
                on_fraction: float = 0.5, albedo_range=(1.0, 1.0), global_tiles: int = 0,
                global_weight: float = 0.0, margin_fraction: float = 0.0, seed: int = 1,
-               equal_tiles: bool = False) -> Bench:
+               equal_tiles: bool = False, grid_rc=None, reach_tiles: int | None = None) -> Bench:
     """Render the idealised bench for ``patterns`` (N, T).
 
     weights : (M,) projector shares w_j (default all 1, so W = M).
@@ -68,6 +68,10 @@ def make_bench(patterns: np.ndarray, *, M: int, shape_rc=(100, 200), weights=Non
         ``global_tiles`` random tiles (light scattered from elsewhere in the scene).
     equal_tiles : every tile holds the same number of points (rows * cols a multiple of T), as
         a real tile grid does; else each point's tile is drawn independently.
+    grid_rc, reach_tiles : the T tiles as a (rows, cols) grid (row-major, wrapping round at
+        its edges), an off-plane point's rays landing within ``reach_tiles - 1`` tiles of its
+        own along rows and columns (a point whose depth keeps its rays near, as a multispot
+        spacing assumes); default: anywhere.
     """
     rng = np.random.default_rng(seed)
     N, T = patterns.shape
@@ -90,7 +94,16 @@ def make_bench(patterns: np.ndarray, *, M: int, shape_rc=(100, 200), weights=Non
     probe = np.zeros((2, rows, cols))
     for v, coaxial in enumerate((False, True)):
         # tiles b_j != tau for every projector, independent of tau
-        b = (tau[None] + rng.integers(1, T, (M, rows, cols))) % T
+        if reach_tiles is None:
+            b = (tau[None] + rng.integers(1, T, (M, rows, cols))) % T
+        else:
+            gr, gc = grid_rc
+            span = 2 * reach_tiles - 1                      # offsets -(reach-1)..reach-1
+            step = rng.integers(1, span * span, (M, rows, cols))   # never (0, 0)
+            centre = span * span // 2
+            step = np.where(step <= centre, step - 1, step)  # skip the centre: own tile
+            di, dj = step // span - (reach_tiles - 1), step % span - (reach_tiles - 1)
+            b = ((tau // gc + di) % gr)[...] * gc + (tau % gc + dj) % gc
         if coaxial:
             b[0] = tau
         off = np.zeros((N, rows, cols))
@@ -127,3 +140,33 @@ def accumulate(bench: Bench, acc, *, floodlit: bool = True, probe: bool = False)
     if probe:
         acc.add_coaxial_probe(bench.probe)
     return acc
+
+
+def make_pattern_bench(masks, *, M: int, far_px: int, on_fraction: float = 0.5, seed: int = 1) -> Bench:
+    """The idealised bench for per-pixel patterns (any family's ``(lit, extract)`` masks, N of
+    them): an on-plane point at x receives ``M L_t(x)``; an off-plane point receives
+    ``sum_j L_t(x + d_j)``, its M rays displaced by ``d_j`` uniformly over the displacements
+    more than ``far_px`` away along rows or columns (Chebyshev) that stay on the grid. View 0
+    only (non-coaxial)."""
+    rng = np.random.default_rng(seed)
+    lit = np.stack([np.asarray(m[0], bool) for m in masks])
+    extract = np.stack([np.asarray(m[1], bool) for m in masks])
+    N, rows, cols = lit.shape
+    on_plane = rng.random((rows, cols)) < on_fraction
+    rr, cc = np.mgrid[0:rows, 0:cols]
+    off = np.zeros((N, rows, cols))
+    for _ in range(M):
+        while True:   # redraw the rays that stay within far_px or leave the grid
+            tr, tc = rng.integers(0, rows, (rows, cols)), rng.integers(0, cols, (rows, cols))
+            far = np.maximum(np.abs(tr - rr), np.abs(tc - cc)) > far_px
+            if far.mean() > 0.5:
+                break
+        # pixels whose draw was near: take the mirror point, which is then far enough
+        tr = np.where(far, tr, (rr + rows // 2) % rows)
+        tc = np.where(far, tc, (cc + cols // 2) % cols)
+        off += lit[:, tr, tc]
+    trials = np.where(on_plane, M * lit, off)[:, None].astype(np.float32)
+    W = np.full((1, rows, cols), M, np.float32)
+    zeros = np.zeros((1, rows, cols), np.float32)
+    return Bench(trials, lit, extract, W.copy(), zeros, on_plane, W, 0.0, float(lit.mean()),
+                 zeros, zeros, ~extract.any(axis=0))

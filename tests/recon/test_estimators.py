@@ -298,3 +298,71 @@ def test_estimators_equal_the_formulas_of_the_docs():
         ok = got.valid
         assert ok[:, ~bench.in_margin].all()
         np.testing.assert_allclose(got.image[ok], want[ok], rtol=1e-5, atol=1e-5 * M)
+
+
+def test_multispot_at_its_own_spacing_leaves_nothing_off_the_plane():
+    """docs/estimators.md: spots spaced beyond an off-plane point's reach never light its rays
+    in the trials that extract it (f = 0) and light each of them in exactly one of its s^2 - 1
+    dark trials (g = 1/(s^2 - 1)): with the lattice cell as the region the rays sample, both
+    estimators are exactly 0 at every off-plane pixel and equal the scanned aperture (W) on the
+    plane; the grid's others' lit fraction (the tile alone) subtracts light that never comes."""
+    from engine.patterns.designs import multispot_row
+    from engine.patterns.fill_model import FillModel
+
+    s, grid = 5, (10, 15)
+    patterns = np.array([multispot_row(t, grid_rc=grid, spacing_tiles=s) for t in range(s * s)])
+    bench = make_bench(patterns, M=M, shape_rc=(60, 100), equal_tiles=True, grid_rc=grid,
+                       reach_tiles=s - 1)
+    a = bench.lit[0].size / patterns.shape[1]
+    tile_only = accumulate(bench, _acc(bench, own_area_px=a))
+    cell = accumulate(bench, _acc(bench, fill_model=FillModel(a, s * s * a, a)))
+    scanned = cell.scanned_aperture()
+    for est in (cell.normalized(), cell.differential()):
+        np.testing.assert_array_equal(est.valid, scanned.valid)
+        off = ~bench.on_plane
+        assert np.abs(est.image[:, off]).max() < 1e-5 * M
+        np.testing.assert_allclose(est.image[:, bench.on_plane], M, rtol=1e-5)
+    # the grid-wide fill: (K - 1)/(T - 1) subtracted, off/on -3.47 % on this bench
+    old = tile_only.differential()
+    assert _off_over_on(old.image[0], old.valid[0], bench) < -0.03
+
+
+def test_measured_fill_model_of_a_tiled_pattern_is_its_tile():
+    """The correlation measure of engine.patterns.fill_model applied to a tiled pattern gives
+    the tile's area back (both own areas: 63.7 of 64 here, the windows' random content and
+    their clipping at the grid's edge; asserted within 2 %)."""
+    from engine.patterns.fill_model import measured_fill_model
+    from engine.patterns.sequence import generate
+
+    seq = generate("pseudo-random", shape_rc=(240, 320), trials=16, tile_px=8, margin_px=1,
+                   grid_offsets="fixed", seed=0)
+    model = measured_fill_model(iter(seq), radius_px=8)
+    assert model.own_area_px == pytest.approx(64, rel=0.02)
+    assert model.dark_area == pytest.approx(64, rel=0.02)
+
+
+@pytest.mark.parametrize("fill,tile", [(0.5, 8), (0.25, 6)])
+def test_sinuous_far_field_is_unbiased_with_its_measured_correlation_area(fill, tile):
+    """docs/estimators.md: a sinuous pattern lights a pixel's neighbourhood with it (its
+    correlation area, ~3 tiles at sigma = tile/2), so rays landing beyond it see less than the
+    fill: the grid formula with no own area leaves -1.43 % (0.5, 8 px) and -1.06 % (0.25, 6 px)
+    of the on-plane signal on the per-pixel idealised renderer; with the measured areas
+    +0.33/+0.11 % and -0.11/-0.02 % (normalised / differential, this seed): at most 0.23 of
+    the bias, asserted at 0.35 (1.5x)."""
+    from engine.patterns.fill_model import FillModel
+    from engine.patterns.sequence import generate
+
+    from .idealised import make_pattern_bench
+
+    seq = generate("sinuous", shape_rc=(96, 128), trials=16, tile_px=tile, margin_px=1, fill=fill, seed=2)
+    bench = make_pattern_bench(list(seq), M=M, far_px=seq.correlation_radius_px, seed=3)
+    for name in ("normalized", "differential"):
+        found = []
+        for model in (FillModel(), seq.fill_model):
+            acc = accumulate(bench, ConfocalAccumulator(bench.trials.shape[1:], projector_count=M,
+                                                        fill_model=model))
+            est = getattr(acc, name)()
+            found.append(_off_over_on(est.image[0], est.valid[0], bench))
+        none, measured = found
+        assert none < -0.008
+        assert abs(measured) < 0.35 * abs(none)
