@@ -59,14 +59,14 @@ def independent(poses_path: Path, depths_mm, bench) -> np.ndarray:
 
     from engine.calib.pose_core import fov_intrinsics
     from engine.calib.poses import read_aos_poses
-    from engine.recon.posed import _reference_point
+    from engine.recon.posed import reference_point
     from engine.calib.poses import reference_plane
 
     bench.SIZE_RC = (512, 512)
     bench.AOS_FOV_DEG = FOV_DEG
     poses = [p.with_intrinsics(fov_intrinsics((512, 512), FOV_DEG, axis="rows"), (512, 512))
              for p in read_aos_poses(poses_path)]
-    point, normal, _ = _reference_point("aos", poses, poses_path, PLANE_DISTANCE_M)
+    point, normal, _ = reference_point("aos", poses, poses_path, PLANE_DISTANCE_M)
     plane = reference_plane(poses, point=point, normal=normal)
     views = [(p.name, p.R, p.center) for p in poses]
     images = {p.name: cv2.imread(str(DATA / "images_ldr" / (Path(p.name).stem + ".png")), cv2.IMREAD_GRAYSCALE)

@@ -202,10 +202,10 @@ def measure(fmt: str, folder: Path, views, images) -> dict:
     sac = refocus_stack(frames, calibration, DEPTHS_MM)
     # sac's own reference grid (a grid is no format's convention); the rest is the docs'
     from engine.calib.poses import read_poses
-    from engine.recon.posed import _reference_point, _with_intrinsics
+    from engine.recon.posed import reference_point, view_with_intrinsics
     poses, _ = read_poses(poses_path)
-    poses = [_with_intrinsics(p, SIZE_RC, kwargs.get("fov_deg"), fmt="aos" if fmt == "aos" else "x") for p in poses]
-    point, normal, _ = _reference_point("aos" if fmt == "aos" else "transforms", poses, poses_path,
+    poses = [view_with_intrinsics(p, SIZE_RC, kwargs.get("fov_deg"), fmt="aos" if fmt == "aos" else "x") for p in poses]
+    point, normal, _ = reference_point("aos" if fmt == "aos" else "transforms", poses, poses_path,
                                         kwargs.get("plane_distance"))
     plane = reference_plane(poses, point=point, normal=normal)
     figures = {"position_px": 0.0, "offset_px": [], "old_offset_px": []}

@@ -23,7 +23,6 @@ from engine.calib.structure import Calibration
 from engine.errors import SacError
 from engine.geometry.plane_induced import FocalPlane
 from engine.recon.sap import METHODS, sap_at_plane
-from engine.storage.json_reader import human_bytes
 from engine.storage.limits import MAX_LENGTH_MM, check_image_shape, check_memory
 from engine.storage.images import read_image
 from engine.storage.paths import inside
@@ -31,6 +30,10 @@ from engine.storage.paths import inside
 _IMAGE_SUFFIXES = (".png", ".tif", ".tiff", ".jpg", ".jpeg", ".bmp", ".pgm")
 # The reference pixel, mm: from a micrometre (a microscope's array) to 100 m.
 REF_PX_RANGE_MM = (1e-3, 1e5)
+# Reference pixels warped and added per second, a quarter of what bench/bench_refocus_speed.py
+# measures on a shared 2-core AMD EPYC (30 x 512^2 px per depth in ~100 ms: ~80 Mpx/s).
+REFOCUS_PX_PER_S = 20e6
+MAX_REFOCUS_S = 24 * 3600.0  # a refocus planned to run longer than a day is a typo
 
 
 def _image_path(images_dir: Path, name: str, what: str) -> Path | None:
@@ -83,7 +86,7 @@ def _points_depth(path: Path, poses) -> float | None:
     return float(np.median((xyz - centre) @ axis))
 
 
-def _with_intrinsics(pose, size_rc, fov_deg, *, fmt: str):
+def view_with_intrinsics(pose, size_rc, fov_deg, *, fmt: str):
     """The pose with intrinsics: ``--fov-deg`` first, else the file's own, else its field.
 
     AOS renders with ``glm::perspective(fovy, ...)``: its angle is the vertical field; the
@@ -119,7 +122,7 @@ def refocus_bytes(view_count: int, image_shape_rc, itemsize: int, ref_shape_rc, 
     return frames + stack + per_depth
 
 
-def _reference_point(fmt, poses, poses_path, plane_distance):
+def reference_point(fmt, poses, poses_path, plane_distance):
     """(point, normal) of the reference plane: ``--plane-distance`` along the mean viewing
     direction from the mean centre; else COLMAP's points (their median depth) or AOS's ground
     ``z = 0``."""
@@ -193,8 +196,8 @@ def posed_calibration(poses_path, images_dir, *, fov_deg: float | None = None,
                        f"{images_dir} (first: {missing[0][:80]})")
     first = _read_view(paths[0], poses[0], None)
     size_rc = first.shape
-    poses = [_with_intrinsics(p, size_rc, fov_deg, fmt=fmt) for p in poses]
-    point, normal, plane_what = _reference_point(fmt, poses, poses_path, plane_distance)
+    poses = [view_with_intrinsics(p, size_rc, fov_deg, fmt=fmt) for p in poses]
+    point, normal, plane_what = reference_point(fmt, poses, poses_path, plane_distance)
     if ref_px_mm is not None:
         ref_px = ref_px_mm / units_mm
     if ref_shape_rc is not None:
@@ -219,7 +222,12 @@ def posed_calibration(poses_path, images_dir, *, fov_deg: float | None = None,
                          depth_count=depth_count, method=method)
     check_memory(need, what=f"refocusing {len(poses)} views of {size_rc[0]}x{size_rc[1]} px onto "
                             f"a {plane.shape_rc[0]}x{plane.shape_rc[1]} grid at {depth_count} "
-                            f"depth(s) ({method}, {human_bytes(need)})")
+                            f"depth(s) ({method})")
+    seconds = len(poses) * depth_count * plane.shape_rc[0] * plane.shape_rc[1] / REFOCUS_PX_PER_S
+    if seconds > MAX_REFOCUS_S:
+        raise SacError(f"refocusing {len(poses)} views at {depth_count} depths onto a "
+                       f"{plane.shape_rc[0]}x{plane.shape_rc[1]} grid would take about "
+                       f"{seconds / 3600:.0f} h; use fewer --depths or views, or a smaller --ref-shape")
     frames = np.empty((len(poses), *size_rc), first.dtype)
     frames[0] = first
     if progress is not None:

@@ -18,7 +18,7 @@ import pytest
 from engine.calib.pose_core import CameraPose, fov_intrinsics as intrinsics_from_fov
 from engine.calib.pose_formats import read_colmap_points
 from engine.calib.poses import calibration_from_poses, read_aos_poses, read_colmap_poses, read_poses, reference_plane
-from engine.recon.posed import _with_intrinsics, posed_calibration, refocus_stack
+from engine.recon.posed import view_with_intrinsics, posed_calibration, refocus_stack
 from engine.geometry.homography import apply_homography
 from engine.sweep.stack import read_stack
 from engine.tiffio import read_tiff_info
@@ -167,7 +167,7 @@ def test_transforms_json_gives_each_view_the_exact_homography(shared_data, tmp_p
     _write_transforms(tmp_path / "transforms.json", poses, (512, 512), angle_only=angle_only)
     back, fmt = read_poses(tmp_path / "transforms.json")
     assert fmt == "transforms"
-    back = [_with_intrinsics(p, (512, 512), None, fmt="transforms") for p in back]  # the field needs the image size
+    back = [view_with_intrinsics(p, (512, 512), None, fmt="transforms") for p in back]  # the field needs the image size
     _assert_same_views(back, poses)
 
 

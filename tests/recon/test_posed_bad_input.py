@@ -84,6 +84,9 @@ CASES = {
     "4097 frames": (lambda f: _transforms(f, count=4097), "must hold 1 to 4096 items, got 4097"),
     "10000 COLMAP views": (lambda f: _colmap(f, count=10_000), "more than 4096 images"),
     "reference grid 16384 x 16384": (lambda f: _aos(f) + ["--ref-shape", "16384,16384"], "--ref-shape"),
+    # 3 views x 1000 depths x 100 Mpx: the stack alone is 373 GiB, refused before a view loads
+    "a refocus beyond memory": (lambda f: _aos(f) + ["--ref-shape", "10000,10000", "--depths", "0:999:1"],
+                                "GiB of memory, but only"),
     "absolute image name": (lambda f: _aos(f, name=lambda i: "/etc/passwd"), "points outside --images"),
     "image name climbing out": (lambda f: _aos(f, name=lambda i: f"../images/v{i}.png"), "points outside --images"),
 }
@@ -130,3 +133,23 @@ def test_refocus_memory_is_planned_before_the_images_are_read(monkeypatch, tmp_p
     with pytest.raises(SacError, match=r"refocusing 3 views of 40x40 px .* needs about .* KiB of memory"):
         posed.posed_calibration(tmp_path / "poses.json", tmp_path / "images", fov_deg=40.0, depth_count=5)
     assert len(decoded) == 1  # the first view's header gives the size; the rest never load
+
+
+def test_a_refocus_of_days_is_refused_before_it_starts(capsys, monkeypatch, tmp_path):
+    """512 views (one image named 512 times) x 1000 depths x 4 Mpx: about 28 h of warping
+    at the planned 20 Mpx/s, refused in one line however much memory there is."""
+    from engine.storage import limits
+
+    monkeypatch.setattr(limits, "available_memory_bytes", lambda: 2**40)
+    folder = tmp_path / "in"
+    _views(folder, count=1)
+    views = [{"imagefile": "v0.png", "M3x4": [[1, 0, 0, 0.001 * i], [0, 1, 0, 0], [0, 0, 1, 20.0]]}
+             for i in range(512)]
+    (folder / "poses.json").write_text(json.dumps({"images": views}))
+    args = ["--poses", folder / "poses.json", "--images", folder / "images", "--fov-deg", 40,
+            "--ref-shape", "2000,2000"]
+    out = tmp_path / "out"
+    rc = main(["refocus", *map(str, args), "--depths", "0:999:1", "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and len(err.splitlines()) == 1 and "would take about 28 h" in err, err
+    assert not out.exists()
