@@ -13,7 +13,9 @@ multispot at its own spacing (the demo's scan, 16 px tiles, 2 px margins, s from
 depths for every camera, one pass); scan and Hadamard on 24 px tiles (121 tiles: 121 and 127 trials; 8 px tiles
 would need 1024 and 2047). The floodlit and the 32 probe steps are captured once per seed.
 
-    PYTHONPATH=. python bench/bench_off_plane.py [--seeds 0 1 ...] [--families ...] [--json out.json]
+    PYTHONPATH=. python bench/bench_off_plane.py [--seeds 0 1 ...] [--families ...] [--q-max 0]
+        [--json runs.jsonl]
+    PYTHONPATH=. python bench/bench_off_plane.py --from-json a.jsonl b.jsonl   (their summary)
 """
 
 from __future__ import annotations
@@ -59,7 +61,7 @@ def design(family: str, rig, calib) -> dict:
     return dict(family=family, **BLOCKS)
 
 
-def one_seed(seed: int, families) -> dict:
+def one_seed(seed: int, families, q_max: float = 0.02) -> dict:
     """Every family's residuals on one seed's scene. The floodlit and the coaxial probes (share
     and blur per camera) are captured once and given to every family's listener before its
     trials: they do not depend on the patterns (the blur probe's pattern goes with its frames)."""
@@ -95,7 +97,8 @@ def one_seed(seed: int, families) -> dict:
         F = acc.floodlit()
         r = {"trials": len(patterns), "own_area_px": patterns.fill_model.own_area_px}
         for name in ("normalized", "differential"):
-            r[name] = off_plane_residuals(rig.bench, calib, getattr(acc, name)(), F, **reach).tolist()
+            r[name] = off_plane_residuals(rig.bench, calib, getattr(acc, name)(), F, q_max=q_max,
+                                          **reach).tolist()
         listener.close()
         out[family] = r
         print(f"seed {seed} {family:13s} ({r['trials']} trials): off/on normalised "
@@ -104,21 +107,9 @@ def one_seed(seed: int, families) -> dict:
     return out
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--seeds", type=int, nargs="+", default=list(range(8)))
-    ap.add_argument("--families", nargs="+", default=list(FAMILIES))
-    ap.add_argument("--json", type=Path, default=None, help="append each run's figures here")
-    args = ap.parse_args()
-    started = time.perf_counter()
-    found: dict = {}
-    for seed in args.seeds:
-        for family, r in one_seed(seed, args.families).items():
-            found.setdefault(family, []).append(r)
-            if args.json:
-                with open(args.json, "a") as fh:
-                    fh.write(json.dumps({"seed": seed, "family": family, **r}) + "\n")
-    print(f"\nmean over seeds {' '.join(map(str, args.seeds))} of the mean over cameras, +- its "
+def summary(found: dict, seeds) -> None:
+    """Each family's mean over seeds of the mean over cameras, with its standard error."""
+    print(f"\nmean over seeds {' '.join(map(str, seeds))} of the mean over cameras, +- its "
           "standard error, % of the on-plane signal:")
     for family, runs in found.items():
         text = []
@@ -127,6 +118,37 @@ def main() -> None:
             se = per_seed.std(ddof=1) / np.sqrt(len(per_seed)) if len(per_seed) > 1 else np.nan
             text.append(f"{name} {per_seed.mean():+.3f} +- {se:.3f}")
         print(f"{family:13s} {'   '.join(text)}   ({len(runs)} seeds)")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--seeds", type=int, nargs="+", default=list(range(8)))
+    ap.add_argument("--families", nargs="+", default=list(FAMILIES))
+    ap.add_argument("--json", type=Path, default=None, help="append each run's figures here")
+    ap.add_argument("--q-max", type=float, default=0.02,
+                    help="off-plane pixels lie where at most this share of the rays still hits the "
+                         "tile (0: none; default the demo's 2 %%)")
+    ap.add_argument("--from-json", type=Path, nargs="+", default=None,
+                    help="print the summary of runs appended by --json (several processes)")
+    args = ap.parse_args()
+    if args.from_json:
+        found, seeds = {}, set()
+        for path in args.from_json:
+            for line in path.read_text().splitlines():
+                r = json.loads(line)
+                found.setdefault(r["family"], []).append(r)
+                seeds.add(r["seed"])
+        summary(found, sorted(seeds))
+        return
+    started = time.perf_counter()
+    found: dict = {}
+    for seed in args.seeds:
+        for family, r in one_seed(seed, args.families, args.q_max).items():
+            found.setdefault(family, []).append(r)
+            if args.json:
+                with open(args.json, "a") as fh:
+                    fh.write(json.dumps({"seed": seed, "family": family, **r}) + "\n")
+    summary(found, args.seeds)
     print(f"{time.perf_counter() - started:.0f} s on {cpu_model()}")
 
 

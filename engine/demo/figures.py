@@ -43,17 +43,18 @@ def contrast_masks(floodlit: np.ndarray, valid: np.ndarray, truth, *, off_min_mm
 
 
 def off_plane_residuals(bench, calibration, confocal: Estimate, floodlit: Estimate, *,
-                        tile_px: int, margin_px: int) -> np.ndarray:
+                        tile_px: int, margin_px: int, q_max: float = 0.02) -> np.ndarray:
     """(cameras,) float64: each coaxial camera's mean confocal value over its off-plane pixels
     (beyond the hot spot's edge) over its mean on the focal plane, as ``off_plane_residual`` in
     ``report.json`` is for the reference camera. ``confocal`` and ``floodlit`` hold every camera's
     view (an accumulator's ``normalized()`` / ``differential()`` and ``floodlit()``); ``bench`` is
-    the ``SimulatedBench`` whose ground truth says which pixels are on the plane."""
+    the ``SimulatedBench`` whose ground truth says which pixels are on the plane; ``q_max``:
+    the hot spot's edge (``hot_spot_edge_mm``)."""
     from engine.sim.truth import ground_truth
 
     out = []
     for k in range(len(calibration.cameras)):
-        edge_mm = hot_spot_edge_mm(calibration, k, tile_px=tile_px, margin_px=margin_px)
+        edge_mm = hot_spot_edge_mm(calibration, k, tile_px=tile_px, margin_px=margin_px, q_max=q_max)
         on, off = contrast_masks(floodlit.image[k], floodlit.valid[k] & confocal.valid[k],
                                  ground_truth(bench, camera=k), off_min_mm=edge_mm)
         out.append(confocal.image[k][off].mean() / confocal.image[k][on].mean())

@@ -40,9 +40,12 @@ def full_width_half_max(x: np.ndarray, y: np.ndarray) -> float:
     return float(crossing(range(peak + 1, len(x))) - crossing(range(peak - 1, -1, -1)))
 
 
-def hot_spot_edge_mm(calibration, camera: int, *, tile_px: int, margin_px: int) -> float:
-    """The smallest depth offset at which fewer than 2% of the rays still land in the tile."""
+def hot_spot_edge_mm(calibration, camera: int, *, tile_px: int, margin_px: int,
+                     q_max: float = 0.02) -> float:
+    """The smallest depth offset at which fewer than ``q_max`` of the rays still land in the
+    tile (0: none; a pixel just beyond the default edge still sees up to 2 % of its on-plane
+    response, the design's depth response, which a residual figure then counts)."""
     deltas = np.linspace(0.5, 100.0, 200)
     q = tile_fraction(calibration, camera, deltas, tile_px=tile_px, margin_px=margin_px)
-    below = np.nonzero(q < 0.02)[0]
+    below = np.nonzero(q <= q_max)[0] if q_max == 0 else np.nonzero(q < q_max)[0]
     return float(deltas[below[0]]) if below.size else 100.0
