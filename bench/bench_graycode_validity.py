@@ -4,10 +4,11 @@ their inverse patterns, checked against decoding with them.
 procam-graycode-kamino410 (1280x960 camera, 1024x768 projector, every pattern with its
 inverse): the positive frames alone are decoded (``decode_gray_positive``: each pixel's mid
 level, every bit 2 noise standard deviations clear of it, the noise measured on the captures);
-the check is the inverse-pattern decoding (``decode_gray_code``, OpenCV's rules: |pattern -
-inverse| >= 5, white - black >= 40). Per axis: of the accepted pixels the inverse decoding can
-check, the fraction decoded right; the accepted pixels it rejects; and of its dim quartile
-(lowest white - black quarter of the pixels it accepts), the fraction accepted and right.
+the check is the inverse-pattern decoding of the same axis (``decode_gray_code``'s rules, OpenCV's:
+every |pattern - inverse| >= 5, white - black >= 40; per axis, since a pixel whose rows fail
+may still decode its column). Per axis: of the accepted pixels the inverse decoding can check,
+the fraction decoded right; the accepted pixels it rejects; and of its dim quartile (lowest
+white - black quarter of the pixels it accepts), the fraction accepted and right.
 "old": the former rule (max - min >= 10 over the positive frames).
 
 structured-light-kylemcdonald (mannequins, no inverse patterns exist): right means agreeing
@@ -25,12 +26,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from engine.calib.graycode import (bit_counts, decode_gray_code, decode_gray_positive, decode_gray_threshold,
-                                   gray_to_binary)
+from engine.calib.graycode import (POSITIVE_MIN_CONFIDENCE, bit_counts, decode_gray_positive,
+                                   decode_gray_threshold, gray_to_binary)
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED_DATA = Path(os.environ.get("SAC_SHARED_DATA", ROOT.parent / "shared" / "data"))
-MIN_CONFIDENCE = 2.0
+MIN_CONFIDENCE = POSITIVE_MIN_CONFIDENCE
+TRADE_OFF = (1.5, 1.75, 2.0, 2.5)
 
 
 def _old_rule(planes):
@@ -39,29 +41,33 @@ def _old_rule(planes):
     return code, (hi.astype(np.int32) - lo) >= 10
 
 
-def procam(data: Path = None) -> dict:
+def procam(data: Path = None, min_confidence: float = None) -> dict:
     folder = (data or SHARED_DATA) / "procam-graycode-kamino410" / "capture_0"
     stack = np.stack([cv2.imread(str(folder / f"graycode_{k:02d}.png"), cv2.IMREAD_GRAYSCALE) for k in range(42)])
     proj = (768, 1024)
     n_col, n_row = bit_counts(proj)
-    truth = decode_gray_code(stack, proj_shape_rc=proj)
     cols, rows = stack[0:2 * n_col:2], stack[2 * n_col:2 * (n_col + n_row):2]
-    new = decode_gray_positive(cols, rows, min_confidence=MIN_CONFIDENCE)
+    new = decode_gray_positive(cols, rows, min_confidence=min_confidence or MIN_CONFIDENCE)
     amp = stack[40].astype(np.int32) - stack[41]
-    dim = truth.valid & (amp <= np.quantile(amp[truth.valid], 0.25))
     out = {"noise": new["noise"]}
-    for axis, planes, tcode in (("cols", cols, truth.col_map), ("rows", rows, truth.row_map)):
+    for axis, first, bits in (("cols", 0, n_col), ("rows", 2 * n_col, n_row)):
+        planes = stack[first:first + 2 * bits:2]
+        inverse = stack[first + 1:first + 2 * bits:2]
+        diff = np.abs(planes.astype(np.int32) - inverse)
+        truth_valid = (diff >= 5).all(axis=0) & (amp >= 40)  # decode_gray_code's default rules
+        tcode = gray_to_binary(p > q for p, q in zip(planes, inverse))
+        dim = truth_valid & (amp <= np.quantile(amp[truth_valid], 0.25))
         old = _old_rule(planes)
         code, _, confidence = new[axis]
-        wrong = old[1] & truth.valid & (code != tcode)  # misread by the mid-level decoding
+        wrong = old[1] & truth_valid & (code != tcode)  # misread by the mid-level decoding
         out[(axis, "confidence")] = {"wrong": float(np.median(confidence[wrong])),
-                                     "right": float(np.median(confidence[old[1] & truth.valid & (code == tcode)]))}
+                                     "right": float(np.median(confidence[old[1] & truth_valid & (code == tcode)]))}
         for rule, (code, valid) in (("new", new[axis][:2]), ("old", old)):
-            checkable = valid & truth.valid
+            checkable = valid & truth_valid
             right = checkable & (code == tcode)
             out[(axis, rule)] = {"accepted": float(valid.mean()),
                                  "right_of_checkable": float(right.sum() / max(checkable.sum(), 1)),
-                                 "inverse_rejects": float((valid & ~truth.valid).sum() / max(valid.sum(), 1)),
+                                 "inverse_rejects": float((valid & ~truth_valid).sum() / max(valid.sum(), 1)),
                                  "dim_kept": float((right & dim).sum() / dim.sum())}
     return out
 
@@ -112,6 +118,11 @@ def main() -> None:
         c = p[(axis, "confidence")]
         print(f"  {axis}: median confidence of the misread pixels {c['wrong']:.2f} sigma, of the right ones "
               f"{c['right']:.2f} sigma")
+    print("  trade-off (every bit >= z sigma): z: right of the checkable / dim quartile kept, cols and rows")
+    for z in TRADE_OFF:
+        t = procam(min_confidence=z)
+        print(f"    {z:4.2f}: " + "   ".join(f"{t[(a, 'new')]['right_of_checkable']:.2%} / {t[(a, 'new')]['dim_kept']:.1%}"
+                                         for a in ("cols", "rows")))
     m = mannequins()
     n = m["noise"]
     print(f"structured-light-kylemcdonald mannequins (no inverses), right = within 2 of the accepted 5x5 "

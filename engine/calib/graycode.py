@@ -322,7 +322,14 @@ def decode_gray_threshold(captures, *, threshold: float, name: str = "camera") -
     return gray_to_binary(plane > threshold for plane in stack)
 
 
-def decode_gray_per_pixel(captures, *, noise: CaptureNoise, min_confidence: float = 2.0,
+# Without inverses every bit must stand this many sigmas of a capture difference clear of the
+# pixel's mid level: on kamino410's procam captures (bench/bench_graycode_validity.py prints the
+# trade-off) 1.5 / 1.75 / 2 / 2.5 give 99.0 / 99.2 / 99.3 / 99.5 % of the checkable pixels right
+# and keep 91 / 90 / 89 / 86 % of the dim quartile.
+POSITIVE_MIN_CONFIDENCE = 1.75
+
+
+def decode_gray_per_pixel(captures, *, noise: CaptureNoise, min_confidence: float = POSITIVE_MIN_CONFIDENCE,
                           lo=None, hi=None, name: str = "camera"
                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Decode Gray codes captured without inverse patterns against each pixel's own threshold.
@@ -358,7 +365,8 @@ def decode_gray_per_pixel(captures, *, noise: CaptureNoise, min_confidence: floa
     return codes, confidence >= min_confidence, confidence
 
 
-def decode_gray_positive(col_planes, row_planes, *, min_confidence: float = 2.0, name: str = "camera"):
+def decode_gray_positive(col_planes, row_planes, *, min_confidence: float = POSITIVE_MIN_CONFIDENCE,
+                         name: str = "camera"):
     """Both axes of a Gray code captured without inverses, with the noise measured on them.
 
     Each pixel's off and on levels are its min and max over both axes' planes; the noise comes

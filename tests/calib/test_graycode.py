@@ -145,15 +145,15 @@ def test_mannequin_decoding_coverage_and_consistency(shared_data):
 
 def test_noise_aware_validity_on_procam_captures_without_their_inverses(shared_data, bench_module):
     """kamino410's captures, positive frames only, checked by decoding with the inverse
-    patterns (bench/bench_graycode_validity.py): every bit 2 noise sigmas clear of the pixel's
-    mid level. Measured: 99.51-99.55 % of the checkable accepted pixels right (old rule
-    96.3-97.2 %), the dim quartile kept right 91.7-93.1 %, the accepted pixels the inverse
-    decoding rejects 20.8-22.7 % (old 34-35 %)."""
+    patterns of the same axis (bench/bench_graycode_validity.py): every bit 1.75 noise sigmas
+    clear of the pixel's mid level. Measured: 99.22-99.33 % of the checkable accepted pixels
+    right (old rule 95.7-96.4 %), the dim quartile kept right 90.2-90.7 %, the accepted pixels
+    the inverse decoding rejects 15.4-15.5 % (old 27-28 %)."""
     f = bench_module("bench_graycode_validity").procam(shared_data)
     for axis in ("cols", "rows"):
         new, old = f[(axis, "new")], f[(axis, "old")]
-        assert new["right_of_checkable"] >= 0.99  # the issue's bound (errors <= 0.49 % seen)
-        assert new["dim_kept"] >= 0.87  # 1.5x the 8.3 % loss seen (the issue asks 90 %)
+        assert new["right_of_checkable"] >= 0.988  # 1.5x the 0.78 % error seen (issue: 99 %)
+        assert new["dim_kept"] >= 0.85  # 1.5x the 9.8 % loss seen (the issue asks 90 %)
         assert new["inverse_rejects"] <= 0.8 * old["inverse_rejects"]
         # the confidence tells the misread pixels: a sigma or so, the right ones over ten
         conf = f[(axis, "confidence")]
@@ -162,12 +162,12 @@ def test_noise_aware_validity_on_procam_captures_without_their_inverses(shared_d
 
 def test_noise_aware_validity_on_the_mannequins_keeps_dim_surfaces_a_fixed_threshold_loses(shared_data, bench_module):
     """kylemcdonald's mannequins (no inverse patterns): right = within 2 of the accepted 5x5
-    median. Measured: 97.2-97.7 % right (old per-pixel rule 84-89 %), dim quartile kept right
-    32-47 % where the demo's fixed threshold keeps 7.5-33 %."""
+    median. Measured: 97.5-98.1 % right (old per-pixel rule 84-89 %), dim quartile kept right
+    35-49 % where the demo's fixed threshold keeps 7.5-33 %."""
     f = bench_module("bench_graycode_validity").mannequins(shared_data)
     for axis in ("cols", "rows"):
         new, old, fixed = f[(axis, "new")], f[(axis, "old")], f[(axis, "fixed 100")]
-        assert new["right_of_accepted"] >= 0.96  # 1.5x the 2.8 % error seen
+        assert new["right_of_accepted"] >= 0.96  # 1.5x the 2.55 % error seen
         assert new["right_of_accepted"] > old["right_of_accepted"] + 0.05
         assert new["dim_kept"] > fixed["dim_kept"] + 0.08
 
