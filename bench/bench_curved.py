@@ -41,7 +41,7 @@ def band(rig, calibration, truth, depth_mm: float, *, prediction_calibration, tr
     listener = confocal_run(rig, calibration, focal_plane=FocalPlane(depth_mm), **recipe)
     products = make_products(listener, estimators=("normalized",))
     listener.close()
-    figures = band_figures(products, truth, prediction_calibration, focal_depth_mm=depth_mm,
+    figures = band_figures(products, truth, prediction_calibration,
                            tile_px=recipe["tile_px"], margin_px=recipe["margin_px"])
     figures["peak"] = float(np.nanmax(figures["profile_response"]))
     return figures

@@ -6,6 +6,7 @@ import cv2
 import numpy as np
 
 from engine.demo.hotspot import full_width_half_max, hot_spot_edge_mm, tile_fraction
+from engine.errors import SacError
 from engine.pipeline.products import single_view
 from engine.recon.estimate import Estimate
 
@@ -108,9 +109,15 @@ def correlation_figures(images: dict, truth, valid: np.ndarray) -> dict:
             for name, img in images.items()}
 
 
-def band_figures(products, truth, calibration, *, focal_depth_mm: float, tile_px: int,
-                 margin_px: int, bin_mm: float = 2.0, span_mm: float = 40.0) -> dict:
-    """The cross-section band: measured response vs true depth, and the predicted q(d)."""
+def band_figures(products, truth, calibration, *, tile_px: int, margin_px: int,
+                 bin_mm: float = 2.0, span_mm: float = 40.0) -> dict:
+    """The cross-section band: measured response vs true depth, and the predicted q(d), around
+    the products' own focal plane (``products.focal_plane``; untilted: the offsets are depths
+    from one plane parallel to the reference plane)."""
+    plane = products.focal_plane
+    if plane.tilted:
+        raise SacError(f"band figures are for an untilted focal plane, got {plane.describe()}")
+    focal_depth_mm = plane.depth_mm
     cam = products.camera
     F = single_view(products.floodlit, cam)
     C = single_view(products.confocal["normalized"], cam)

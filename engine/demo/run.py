@@ -132,7 +132,7 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
         for depth in RELIEF_DEPTHS_MM:
             run = products if depth == 0 else make_products(
                 acquire(f"cross-section {depth:g} mm", focal_plane=FocalPlane(depth), **recipe))
-            bands.append(band_figures(run, truth_cam, calib, focal_depth_mm=depth, tile_px=recipe["tile_px"],
+            bands.append(band_figures(run, truth_cam, calib, tile_px=recipe["tile_px"],
                                       margin_px=recipe["margin_px"]))
             images.append((f"cross-section {depth:g} mm", single_view(run.confocal["normalized"], cam)))
         figures["cross_sections"] = bands
