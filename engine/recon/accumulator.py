@@ -409,7 +409,7 @@ class ConfocalAccumulator:
         return ConfocalSums(self.extracted_mean(), self.dark_mean(), self._n1, self._n0,
                             self._trials, self._lit_sum, self._fx_sum, self.coaxial,
                             self.projector_count, self._fill,
-                            self.all_trials_sum() if all_trials else None, self._gx_sum)
+                            self.all_trials_sum() if all_trials else None, self._gx_sum, self._S1)
 
     def measured_floodlit(self) -> Estimate:
         """The floodlit trial F as measured."""
@@ -457,22 +457,19 @@ class ConfocalAccumulator:
         """Algorithm 1: each pixel's extracted value (averaged if extracted more than once)."""
         return make_estimate(self.extracted_mean(), self.extracted_valid(), self._sat_trials.copy())
 
-    def _paper_trials(self) -> tuple[np.ndarray, Estimate]:
+    def _paper(self, equation) -> Estimate:
         self._require_trials("the paper's equations")
-        return self._S1 / self._trials, self.measured_floodlit()
+        F = self.measured_floodlit()
+        return make_estimate(equation(self.sums(all_trials=False), F.image),
+                             self.extracted_valid() & F.valid, self._sat_trials | F.saturated)
 
     def paper_eq1(self) -> Estimate:
         """The paper's eq. (1) literally: I_trials - F/4, with I_trials = masked sum / N."""
-        trials, F = self._paper_trials()
-        return make_estimate(trials - F.image / 4.0, self.extracted_valid() & F.valid,
-                             self._sat_trials | F.saturated)
+        return self._paper(estimators.paper_eq1)
 
     def paper_eq2(self) -> Estimate:
         """The paper's eq. (2) literally: (M+1)/(M-1) (M/(M+1) I_trials - F/4)."""
-        trials, F = self._paper_trials()
-        M = self.projector_count
-        image = (M + 1) / (M - 1) * (M / (M + 1) * trials - F.image / 4.0)
-        return make_estimate(image, self.extracted_valid() & F.valid, self._sat_trials | F.saturated)
+        return self._paper(estimators.paper_eq2)
 
     def paper_coded(self) -> Estimate:
         """Eq. (1) for non-coaxial views, eq. (2) for coaxial ones, as the paper prescribes."""

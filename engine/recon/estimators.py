@@ -54,6 +54,7 @@ class ConfocalSums:
     projector_count : M.
     fill_fraction : the lit fraction given by the caller, or None (measured from the trials).
     Sa : optional (V, rows, cols) all-trials sum (for the synthesised floodlit).
+    S1 : optional (V, rows, cols) extracted sum (the paper's equations read ``S1 / N``).
     gx_sum : optional (rows, cols) float64, ``sum_t (1 - L_t) g_t``
         (:func:`trial_fills`): the dark trials' realised fill, for the
         differential estimator (None: the differential is ``E1 - E0``).
@@ -71,6 +72,7 @@ class ConfocalSums:
     fill_fraction: float | None = None
     Sa: np.ndarray | None = None
     gx_sum: np.ndarray | None = None
+    S1: np.ndarray | None = None
 
 
 def mean_fill(sums: ConfocalSums) -> float:
@@ -163,6 +165,18 @@ def differential(sums: ConfocalSums, *, floodlit: np.ndarray | None = None,
             coaxial_part = share[k] * (kappa[k] - (beta[k] if r is None else r * beta[k]))
         D[k] = (D[k] - coaxial_part * floodlit[k]) / (1 - share[k])
     return D
+
+
+def paper_eq1(sums: ConfocalSums, floodlit: np.ndarray) -> np.ndarray:
+    """The paper's eq. (1) literally: ``I_trials - F/4`` with ``I_trials = S1 / N`` (on the
+    plane ``W/4`` at f = 1/2, the factor the note describes)."""
+    return sums.S1 / sums.trials - floodlit / 4.0
+
+
+def paper_eq2(sums: ConfocalSums, floodlit: np.ndarray) -> np.ndarray:
+    """The paper's eq. (2) literally: ``(M+1)/(M-1) (M/(M+1) I_trials - F/4)``."""
+    M = sums.projector_count
+    return (M + 1) / (M - 1) * (M / (M + 1) * (sums.S1 / sums.trials) - floodlit / 4.0)
 
 
 def valid_pixels(sums: ConfocalSums, estimator: str, *, seen: np.ndarray,
