@@ -74,7 +74,8 @@ class DevicesDialog(QDialog):
         self.output = QPlainTextEdit(readOnly=True)
         self.output.setPlaceholderText("Test: shows frame-id cards, captures them, prints the "
                                        "latency, late frames and a settle time")
-        self.frame_pane = ImagePane("devices-frame", "Last captured frame")
+        self.frame_pane = ImagePane("devices-frame", "Last captured frame",
+                                    hint="Test shows the camera's last frame here")
         self.frame_pane.setMinimumSize(220, 200)
         self.frame_pane.setToolTip("the camera's last frame of the test, as it delivered it")
         self.camera.currentTextChanged.connect(self._camera_changed)

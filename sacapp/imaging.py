@@ -14,7 +14,8 @@ from __future__ import annotations
 import numpy as np
 import pyqtgraph as pg
 from PySide6.QtCore import QRectF, Qt, Signal
-from PySide6.QtWidgets import (QDoubleSpinBox, QFormLayout, QHBoxLayout, QLabel, QMenu,
+from PySide6.QtGui import QFontMetrics
+from PySide6.QtWidgets import (QDoubleSpinBox, QFormLayout, QGridLayout, QHBoxLayout, QLabel, QMenu,
                                QSizePolicy, QToolButton, QVBoxLayout, QWidget, QWidgetAction)
 
 from engine.lab.levels import auto_levels
@@ -24,6 +25,7 @@ from engine.lab.measure import readout, scale_bar_mm
 pg.setConfigOptions(imageAxisOrder="row-major", antialias=False)
 
 CLIP_LOW_RGB, CLIP_HIGH_RGB = (40, 90, 255), (255, 40, 40)
+SCALE_BAR_RGB = (255, 255, 255)
 GREY = pg.ColorMap(pos=[0.0, 1.0], color=[(0, 0, 0), (255, 255, 255)])
 
 
@@ -32,6 +34,27 @@ def grey_lut(*, mark_clipped: bool) -> np.ndarray:
     if mark_clipped:
         lut[0], lut[-1] = CLIP_LOW_RGB, CLIP_HIGH_RGB
     return lut
+
+
+class TitleLabel(QLabel):
+    """A pane's title: bold, word-wrapped, at least as wide as its longest word. In a narrow
+    pane it takes more lines instead of being cut ("SAP at the foca", "Matt" at 1280x800),
+    and only its longest word sets the pane's minimum width."""
+
+    def __init__(self, text: str = ""):
+        super().__init__()
+        self.setStyleSheet("font-weight: bold")
+        self.setWordWrap(True)
+        self.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Minimum)
+        self.setText(text)
+
+    def setText(self, text: str) -> None:
+        super().setText(text)
+        self.setToolTip(text)
+        bold = self.font()
+        bold.setBold(True)
+        metrics = QFontMetrics(bold)
+        self.setMinimumWidth(max([metrics.horizontalAdvance(w) for w in text.split()] + [30]) + 2)
 
 
 class ImagePane(QWidget):
@@ -46,6 +69,8 @@ class ImagePane(QWidget):
         (grey or ``colormap``).
     invalid : what a NaN pixel means (e.g. "no depth"): NaN is then drawn transparent, over
         the view's black, and the colour bar says "black: <invalid>"; None: NaN drawn as 0.
+    hint : what will appear here and what makes it appear, shown over the empty view until
+        the first image (a first start was a window of black panes).
 
     Attributes
     ----------
@@ -59,7 +84,7 @@ class ImagePane(QWidget):
     image_shown = Signal()
 
     def __init__(self, name: str, title: str = "", *, colormap: str | None = None,
-                 units: str = "", invalid: str | None = None, parent=None):
+                 units: str = "", invalid: str | None = None, hint: str = "", parent=None):
         super().__init__(parent)
         self.setObjectName(name)
         self.image: np.ndarray | None = None
@@ -70,13 +95,7 @@ class ImagePane(QWidget):
         self._levels: tuple[float, float] | None = None
         self._shape = None
         self._scale_bar = None
-        self.title = QLabel(title)
-        self.title.setStyleSheet("font-weight: bold")
-        self.title.setToolTip(title)
-        # The title gives way (clipped) before the image does: the header never sets the
-        # pane's minimum width.
-        self.title.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Preferred)
-        self.title.setMinimumWidth(30)
+        self.title = TitleLabel(title)
         self.auto_button = self._tool("Auto", "Auto levels: 0.5th to 99.5th percentile of "
                                       "this image (A with the pointer over it)")
         self.auto_button.clicked.connect(self.auto_levels)
@@ -119,7 +138,18 @@ class ImagePane(QWidget):
         layout.setContentsMargins(2, 2, 2, 2)
         layout.setSpacing(1)
         layout.addLayout(header)
-        layout.addWidget(self.graphics, 1)
+        # The hint lies over the view (one grid cell holds both) and lets the mouse through.
+        self.hint = QLabel(hint)
+        self.hint.setWordWrap(True)
+        self.hint.setAlignment(Qt.AlignmentFlag.AlignCenter)
+        self.hint.setStyleSheet("color: #9a9a9a; background: transparent; padding: 6px")
+        self.hint.setAttribute(Qt.WidgetAttribute.WA_TransparentForMouseEvents)
+        self.hint.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Ignored)
+        self.hint.setVisible(bool(hint))
+        view = QGridLayout()
+        view.addWidget(self.graphics, 0, 0)
+        view.addWidget(self.hint, 0, 0)
+        layout.addLayout(view, 1)
         footer = QHBoxLayout()
         footer.setContentsMargins(0, 0, 0, 0)
         footer.addWidget(self.readout, 1)
@@ -193,6 +223,7 @@ class ImagePane(QWidget):
             self.imageItem.show()
             self.view_box.autoRange(padding=0)
             self._place_scale_bar()
+        self.hint.hide()
         self._levels_shown()
         self.image_shown.emit()
 
@@ -200,6 +231,7 @@ class ImagePane(QWidget):
         self.image, self.data, self._shape = None, None, None
         self.imageItem.clear()
         self.imageItem.hide()
+        self.hint.setVisible(bool(self.hint.text()))
 
     def shown_image(self) -> np.ndarray | None:
         return None if self.image is None else np.asarray(self.image)
@@ -270,8 +302,17 @@ class ImagePane(QWidget):
         if self.px_mm is None or self.image is None:
             return
         length_mm = scale_bar_mm(self.image.shape[1] * self.step, self.px_mm)
-        bar = pg.ScaleBar(size=length_mm / self.px_mm, suffix="", offset=(-12, -12))
-        bar.text.setText(f"{length_mm:g} mm")
+        # White on a dark box, the bar outlined in black: readable on any image (pyqtgraph's
+        # grey bar and light text vanished on the white tiles of a pattern).
+        # The label is centred on the bar: half its width from the view's right edge (the
+        # label of a short bar stuck out of small panes, "10 mn").
+        label = f"{length_mm:g} mm"
+        inset_px = max(12, QFontMetrics(self.font()).horizontalAdvance(label) // 2 + 8)
+        bar = pg.ScaleBar(size=length_mm / self.px_mm, suffix="", offset=(-inset_px, -12),
+                          brush=SCALE_BAR_RGB, pen=pg.mkPen((0, 0, 0), width=1))
+        bar.text.setText(label)
+        bar.text.setColor(SCALE_BAR_RGB)
+        bar.text.fill = pg.mkBrush(0, 0, 0, 190)
         bar.setParentItem(self.view_box)  # anchors it at the bottom right
         self._scale_bar = bar
 

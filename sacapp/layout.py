@@ -108,3 +108,83 @@ def tab_overlaps(window: QMainWindow) -> list[str]:
                 problems.append(f"tab bar {[bar.tabText(i) for i in range(bar.count())]} "
                                 f"over {content.objectName() or type(content).__name__}")
     return problems
+
+
+def text_cut(label) -> bool:
+    """Whether a ``QLabel``'s text needs more room than the label has (word-wrapped labels
+    may take several lines; a single word wider than the label is cut either way)."""
+    from PySide6.QtCore import QRect
+    from PySide6.QtGui import QFontMetrics
+
+    text, width, height = label.text(), label.contentsRect().width(), label.contentsRect().height()
+    if not text.strip():
+        return False
+    metrics = QFontMetrics(label.font())
+    if label.wordWrap():
+        needed = metrics.boundingRect(QRect(0, 0, width, 100000),
+                                      int(Qt.TextFlag.TextWordWrap), text)
+    else:
+        needed = metrics.boundingRect(text)
+        needed.setWidth(metrics.horizontalAdvance(text))
+    return needed.width() > width + 1 or needed.height() > height + 1
+
+
+def cut_titles(window: QMainWindow) -> list[str]:
+    """Titles of the visible image panes and plots that are cut: one line each."""
+    import pyqtgraph as pg
+    from PySide6.QtGui import QFontMetricsF
+
+    from sacapp.imaging import ImagePane
+
+    problems = [f"title {pane.title.text()!r} of {pane.objectName()} cut at "
+                f"{pane.title.width()}x{pane.title.height()} px"
+                for pane in window.findChildren(ImagePane)
+                if pane.isVisible() and text_cut(pane.title)]
+    for plot in window.findChildren(pg.PlotWidget):
+        title = plot.getPlotItem().titleLabel
+        if plot.isVisible() and title.isVisible() and title.text:
+            item = title.item
+            needed = QFontMetricsF(item.font()).horizontalAdvance(item.toPlainText())
+            if needed > plot.getPlotItem().width() + 1:
+                problems.append(f"plot title {item.toPlainText()!r} cut: {needed:.0f} px "
+                                f"in {plot.getPlotItem().width():.0f}")
+    return problems
+
+
+def tick_label_overlaps(window: QMainWindow) -> list[str]:
+    """Tick labels of the visible plots drawn over each other, and axis titles longer than
+    their axis: one line each. The label boxes are the text's full height (``QFontMetrics``)
+    about the place pyqtgraph draws it."""
+    import pyqtgraph as pg
+    from PySide6.QtCore import QRectF
+    from PySide6.QtGui import QFontMetricsF, QImage, QPainter
+
+    problems = []
+    for plot in window.findChildren(pg.PlotWidget):
+        if not plot.isVisible():
+            continue
+        for side, entry in plot.getPlotItem().axes.items():
+            axis = entry["item"]
+            if not axis.isVisible() or not axis.style["showValues"]:
+                continue
+            image = QImage(8, 8, QImage.Format.Format_ARGB32)
+            painter = QPainter(image)
+            if axis.style["tickFont"]:
+                painter.setFont(axis.style["tickFont"])
+            height = QFontMetricsF(painter.font()).height()
+            specs = axis.generateDrawSpecs(painter)
+            painter.end()
+            boxes = [(QRectF(r.x(), r.center().y() - height / 2, r.width(), height), text)
+                     for r, _, text in (specs[2] if specs else [])]
+            for i, (a, ta) in enumerate(boxes):
+                for b, tb in boxes[i + 1:]:
+                    if a.intersected(b).width() > 0 and a.intersected(b).height() > 0:
+                        problems.append(f"{plot.objectName() or 'plot'} {side} axis: labels "
+                                        f"{ta!r} and {tb!r} overlap")
+            if axis.label.isVisible() and axis.labelText:
+                length = axis.height() if side in ("left", "right") else axis.width()
+                needed = axis.label.boundingRect().width()
+                if needed > length + 1:
+                    problems.append(f"{plot.objectName() or 'plot'} {side} axis title "
+                                    f"{axis.labelText!r} cut: {needed:.0f} px on {length:.0f}")
+    return problems

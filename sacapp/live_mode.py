@@ -18,8 +18,22 @@ class LiveModeMixin:
         panel.exposure.valueChanged.connect(lambda v: self._live_controls(exposure_s=v))
         panel.gain.valueChanged.connect(lambda v: self._live_controls(gain=v))
 
+    def show_camera_controls(self) -> None:
+        """The camera's exposure and gain in the fields (they showed the fields' minimum,
+        0.0001 s, until streaming started)."""
+        controls = self.attempt(self.model.camera_controls)
+        if controls is None:
+            return
+        panel = self.live_mode_panel
+        for box, value in zip((panel.exposure, panel.gain), controls):
+            if value is not None:
+                box.blockSignals(True)
+                box.setValue(float(value))
+                box.blockSignals(False)
+
     def _live_toggled(self, on: bool) -> None:
         panel = self.live_mode_panel
+        panel.start_button.setText("Stop live" if on else "Start live")
         if not on:
             self.model.stop_live()
             panel.status.setText("not streaming")
@@ -30,11 +44,7 @@ class LiveModeMixin:
             panel.start_button.setChecked(False)
             self.error(str(exc))
             return
-        camera = self.model.rig.camera
-        for box, value in ((panel.exposure, camera.exposure_s), (panel.gain, camera.gain)):
-            box.blockSignals(True)
-            box.setValue(float(value))
-            box.blockSignals(False)
+        self.show_camera_controls()
         self._live_regions = self.model.live_regions()
         self._live_white = self._white_level()
         self.info(f"live mode: {panel.frame.currentText()} on the projector")
@@ -43,8 +53,7 @@ class LiveModeMixin:
     def _white_level(self) -> int:
         """The camera's white level: from its pixel format (Mono12: 4095), else the
         calibration's camera format."""
-        digits = "".join(ch for ch in str(getattr(self.model.rig.camera, "pixel_format", ""))
-                         if ch.isdigit())
+        digits = "".join(ch for ch in str(self.model.camera_pixel_format()) if ch.isdigit())
         if digits:
             return 2 ** int(digits) - 1
         cal = self.model.calibration

@@ -122,6 +122,10 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         # message does not re-lay-out (and so repaint) the image views.
         self.message_label = QLabel()
         self.message_label.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Fixed)
+        # Two lines, always (the height never follows the text either): the session's timing
+        # line and the sequencer's errors run to ~220 characters and were cut on one line.
+        self.message_label.setWordWrap(True)
+        self.message_label.setFixedHeight(2 * self.message_label.fontMetrics().lineSpacing() + 2)
         self.message_label.setTextInteractionFlags(Qt.TextInteractionFlag.TextSelectableByMouse)
         self.bench_label = QLabel("no bench")
         self.state_label = QLabel("idle")
@@ -313,6 +317,8 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         """Start or stop live confocal video (not while an acquisition runs)."""
         from engine.lab.live_confocal import LiveConfocal
 
+        self.live_confocal_tab.start_button.setText("Stop live confocal" if on
+                                                    else "Start live confocal")
         if not on:
             if self.live_confocal is not None:
                 self.live_confocal.stop()
@@ -422,7 +428,8 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
             # waits up to a switch interval: touch the widgets only when the text changed.
             self._progress_shown = text
             self.acquire_panel.show_progress(progress)
-            self.state_label.setText(text)
+            # Short: the dock's progress line says the rest, the messages need the width.
+            self.state_label.setText(f"{progress.state} {progress.done}/{progress.total}")
         points = acq.convergence_points()
         if len(points) != self._convergence_shown:
             self._convergence_shown = len(points)

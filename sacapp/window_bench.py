@@ -42,6 +42,7 @@ class BenchMixin:
         self.set_pattern_settings(self.pattern_panel.settings())
         self.projector_control.refresh_screens()
         self.show_verify()
+        self.show_camera_controls()
         self.bench_label.setText(f"bench {rig_name} / {scene_name}")
         self.info(f"bench {rig_name} / {scene_name} ready")
 
@@ -55,7 +56,7 @@ class BenchMixin:
     def _show_calibration(self) -> None:
         cal = self.model.calibration
         # Reference-plane images: readout in mm and a scale bar.
-        for pane in (self.focus_view, self.result_view, self.compare_view,
+        for pane in (self.focus_view, self.result_view, self.compare_view, self.live_tab.confocal,
                      self.matte_panel.preview, self.matte_panel.lit,
                      self.pattern_panel.pattern_view):
             pane.set_px_mm(cal.ref_px_mm)

@@ -73,8 +73,10 @@ class ResultsMixin:
 
     def _draw_result(self) -> None:
         images, rt = self._results, self.results_tab
-        for combo, view in ((rt.choice, rt.view), (rt.compare_choice, rt.compare)):
-            name = combo.currentText()
+        live = next((name for name in images if "+ SAP" in name), None)  # the Live tab's
+        for name, view in ((rt.choice.currentText(), rt.view),
+                           (rt.compare_choice.currentText(), rt.compare),
+                           (live, self.live_tab.confocal)):
             if name in images:
                 view.title.setText(name)
                 self._draw(view, images[name])

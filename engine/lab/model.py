@@ -421,6 +421,15 @@ class LabModel:
         rig = self.bench_spec.rig_path if self.bench_spec is not None else self.rig_name
         return [tuple(c.region_rc) for c in build_rig(load_rig(rig)).cameras]
 
+    def camera_controls(self) -> tuple[float | None, float | None]:
+        """The camera's (exposure_s, gain) as it stands (None where it does not say)."""
+        camera = self._need_bench().camera
+        return getattr(camera, "exposure_s", None), getattr(camera, "gain", None)
+
+    def camera_pixel_format(self) -> str:
+        """The camera's pixel format name (e.g. "Mono12"), "" where it has none."""
+        return str(getattr(self._need_bench().camera, "pixel_format", "") or "")
+
     def live_mode_frame(self, kind: str) -> np.ndarray:
         """The projector frame of live mode ``kind`` (flood, black, card, focus-target)."""
         from engine.lab.framing import live_mode_frame

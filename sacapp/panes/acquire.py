@@ -13,6 +13,7 @@ from PySide6.QtWidgets import (QComboBox, QDoubleSpinBox, QFormLayout, QGridLayo
 from engine.lab.model import VERIFY_MODES
 from engine.lab.plane import FocalPlane
 from engine.lab.results import ESTIMATORS
+from sacapp.plots import sparse_plot
 
 DEPTH_RANGE_MM = (-100.0, 200.0)
 DEPTH_STEP_MM = 0.5
@@ -86,17 +87,19 @@ class AcquirePanel(QWidget):
         self.progress_label = QLabel("idle")
         self.progress_label.setSizePolicy(QSizePolicy.Policy.Ignored,
                                           QSizePolicy.Policy.Fixed)  # text changes, layout not
-        self.convergence = pg.PlotWidget()
+        # The title says what is drawn; axis titles would not fit (the dock leaves the plot
+        # ~85 px at 1280x800: a vertical "change %" needs 71 px of axis).
+        self.convergence = sparse_plot(title="change per trial, % (log) over trials")
+        self.convergence.setObjectName("convergence")
         self.convergence.setToolTip(
-            "Change of the confocal estimate made by each trial, relative RMS in %: about "
-            "1/n once every pixel is extracted; when it flattens, more trials stop paying")
-        self.convergence.setLabel("bottom", "trials")
-        self.convergence.setLabel("left", "change / trial (%)")
-        # Log scale: the change falls as ~1/n; decade labels only (no crowded minor ticks).
+            "Change of the confocal estimate made by each trial, relative RMS in % (log "
+            "axis): about 1/n once every pixel is extracted; when it flattens, more trials "
+            "stop paying")
+        # Log scale: the change falls as ~1/n. Decades first, then 2 and 5 where they fit.
         self.convergence.setLogMode(x=False, y=True)
-        self.convergence.getAxis("left").setStyle(maxTextLevel=0)
+        self.convergence.getAxis("left").setStyle(maxTextLevel=1)
         self.convergence_points = np.zeros((0, 2))
-        self.convergence.setMinimumHeight(80)
+        self.convergence.setMinimumHeight(100)
         # A thin line without symbols on a fixed trial axis: it redraws once a trial, and with
         # symbols, a wide pen and an x axis re-ranged per point it took 5-9 ms a paint.
         self.convergence_curve = self.convergence.plot([], [], pen=pg.mkPen("y", width=1))
@@ -116,8 +119,12 @@ class AcquirePanel(QWidget):
         for spin in self.tilt_spins:
             tilt_row.addWidget(spin, 1)
         form.addRow("Tilt", tilt_row)
-        form.addRow("Estimator", self.estimator)
-        form.addRow("Check captures", self.verify)
+        # One row for both choices: at 1280x800 a row more left the convergence plot 20 px.
+        choices = QHBoxLayout()
+        choices.addWidget(self.estimator, 1)
+        choices.addWidget(QLabel("Check"))
+        choices.addWidget(self.verify, 1)
+        form.addRow("Estimator", choices)
         self.form = form
         buttons = QGridLayout()
         for i, button in enumerate((self.start_button, self.pause_button, self.stop_button)):
@@ -166,9 +173,12 @@ class AcquirePanel(QWidget):
 
 
 def log_ticks(lo: float, hi: float) -> list[list[tuple[float, str]]]:
-    """Ticks of a log axis from ``lo`` to ``hi`` (> 0): 1-2-5 steps of every decade, labelled
-    as plain numbers, in the axis's log10 coordinates (pyqtgraph's own log ticks labelled every
-    minor tick of a short range, one over the other)."""
+    """Ticks of a log axis from ``lo`` to ``hi`` (> 0) as two levels, decades then their 2 and
+    5, labelled as plain numbers, in the axis's log10 coordinates (pyqtgraph's own log ticks
+    labelled every minor tick of a short range, one over the other; ``SparseAxis`` keeps the
+    labels of the second level only where they fit)."""
     first, last = int(np.floor(np.log10(lo))), int(np.ceil(np.log10(hi)))
-    values = [m * 10.0 ** k for k in range(first, last + 1) for m in (1, 2, 5)]
-    return [[(float(np.log10(v)), f"{v:g}") for v in values if lo / 2 <= v <= hi * 2], []]
+    def level(mantissas):
+        values = [m * 10.0 ** k for k in range(first, last + 1) for m in mantissas]
+        return [(float(np.log10(v)), f"{v:g}") for v in values if lo / 2 <= v <= hi * 2]
+    return [level((1,)), level((2, 5))]

@@ -1,5 +1,5 @@
-"""The Live tab: the newest camera frame (large), the rectified views and the SAP at the
-focal plane."""
+"""The Live tab: the newest camera frame, the rectified views, the SAP at the focal plane and
+the confocal + SAP image as the trials arrive (before, it showed only on the Results tab)."""
 
 from __future__ import annotations
 
@@ -11,16 +11,24 @@ from sacapp.imaging import make_view
 class LiveTab(QWidget):
     def __init__(self, parent=None):
         super().__init__(parent)
-        self.camera = make_view("live", "Camera (newest frame)")
-        self.views = make_view("views", "Rectified views")
-        self.focus = make_view("focus", "SAP at the focal plane")
+        self.camera = make_view("live", "Camera (newest frame)",
+                                hint="Start (F5) acquires: the camera's newest frame appears "
+                                     "here; Snap (F6) takes one frame")
+        self.views = make_view("views", "Rectified views",
+                               hint="each step's views, rectified onto the reference plane, "
+                                    "during an acquisition")
+        self.focus = make_view("focus", "SAP at the focal plane",
+                               hint="the floodlit views combined at the focal plane, after the "
+                                    "first step; the depth slider refocuses them")
+        self.confocal = make_view("live-result", "Confocal + SAP",
+                                  hint="the confocal + SAP image, built up trial by trial "
+                                       "during an acquisition")
         grid = QGridLayout(self)
         grid.setContentsMargins(0, 0, 0, 0)
-        grid.addWidget(self.camera, 0, 0, 2, 1)
+        grid.addWidget(self.camera, 0, 0)
         grid.addWidget(self.views, 0, 1)
-        grid.addWidget(self.focus, 1, 1)
-        grid.setColumnStretch(0, 3)
-        grid.setColumnStretch(1, 2)
+        grid.addWidget(self.focus, 1, 0)
+        grid.addWidget(self.confocal, 1, 1)
 
     def panes(self):
-        return (self.camera, self.views, self.focus)
+        return (self.camera, self.views, self.focus, self.confocal)

@@ -13,7 +13,9 @@ from sacapp.imaging import make_view
 class LiveConfocalTab(QWidget):
     def __init__(self, parent=None):
         super().__init__(parent)
-        self.video = make_view("live-confocal", "Confocal image of the last trials (live)")
+        self.video = make_view("live-confocal", "Confocal image of the last trials (live)",
+                               hint="Start live confocal: the confocal + SAP image of the "
+                                    "last trials as video")
         self.start_button = QPushButton("Start live confocal", checkable=True)
         self.start_button.setToolTip("Project the patterns continuously and show the confocal "
                                      "image of the last trials as video (the depth slider re-aims)")

@@ -8,6 +8,7 @@ from PySide6.QtWidgets import (QComboBox, QDoubleSpinBox, QFormLayout, QLabel, Q
 
 from engine.lab.framing import FRAMES
 from sacapp.imaging import ImagePane
+from sacapp.plots import sparse_plot
 
 
 class LiveModePanel(QWidget):
@@ -29,8 +30,11 @@ class LiveModePanel(QWidget):
         self.gain.setToolTip("Camera gain in the camera's units, applied between two frames")
         self.status = QLabel("not streaming")
         self.status.setWordWrap(True)
-        self.image = ImagePane("live-mode", "Live camera frame (clipped pixels red)")
-        self.focus_plot = pg.PlotWidget(title="focus per mirror region")
+        self.image = ImagePane("live-mode", "Live camera frame (clipped pixels red)",
+                               hint="Start live streams the camera here while the projector "
+                                    "shows the frame chosen above")
+        self.focus_plot = sparse_plot(title="focus per mirror region")
+        self.focus_plot.setObjectName("focus-bars")
         self.focus_plot.setMinimumHeight(60)
         self.focus_plot.setLabel("bottom", "camera region")
         self.bars = pg.BarGraphItem(x=[], height=[], width=0.8, brush="c")

@@ -25,8 +25,13 @@ class MattePanel(QWidget):
         self.light_button = QPushButton("Light through the matte")
         self.light_button.setToolTip("Show the matte's projector frame and capture the scene it "
                                      "lights (paper figure 10)")
-        self.preview = make_view("matte", "Matte")
-        self.lit = make_view("lit", "Lit (SAP)")
+        self.preview = make_view("matte", "Matte", hint="the matte of the confocal image, "
+                                 "after an acquisition")
+        # "Lit", not "Lit (SAP)": at 1280x800 the pane is 144 px wide and a second title line
+        # took the image below 60 % of it; the tooltip says the rest.
+        self.lit = make_view("lit", "Lit", hint="Light through the matte shows the lit scene")
+        self.lit.setToolTip("The scene lit through the matte: the capture's views combined "
+                            "(SAP) at the products' focal plane")
         form = QFormLayout()
         form.addRow("lo (confocal / floodlit)", self.lo)
         form.addRow("hi", self.hi)

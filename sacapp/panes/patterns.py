@@ -61,9 +61,11 @@ class PatternPanel(QWidget):
         self.trial = QSlider(Qt.Orientation.Horizontal, minimum=0, maximum=0)
         self.trial.setToolTip("Trial shown in the previews below")
         self.trial_label = QLabel("trial 1")
-        self.pattern_view = make_view("pattern", "Pattern")
+        self.pattern_view = make_view("pattern", "Pattern", hint="the trial's pattern on the reference grid, once "
+                                  "the bench is open")
         self.pattern_view.setToolTip("white: extracted, grey: lit margin, black: dark")
-        self.frame_view = make_view("pattern-frame", "Frame")
+        self.frame_view = make_view("pattern-frame", "Frame", hint="the trial composed for the focal "
+                                "plane, as the projector will show it")
         self.frame_view.setToolTip("The trial composed for the focal plane, as the projector "
                                    "shows it")
         form = QGridLayout()  # two fields a row: the dock stays short

@@ -23,7 +23,9 @@ class ProjectorPanel(QWidget):
                                     "is at the projector's native size")
         self.close_button = QPushButton("Close window")
         self.close_button.setToolTip("Close the projector window (not while acquiring)")
-        self.preview = make_view("projector", "Projector frame shown")
+        self.preview = make_view("projector", "Projector frame shown",
+                                 hint="every frame sent to the projector appears here "
+                                      "(Start, Snap, live mode)")
         row = QHBoxLayout()
         row.addWidget(self.screen, 1)
         row.addWidget(self.refresh_button)

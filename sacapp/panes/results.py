@@ -13,6 +13,7 @@ from PySide6.QtWidgets import (QCheckBox, QComboBox, QHBoxLayout, QLabel, QMenu,
 from engine.errors import SacError
 from engine.lab.measure import line_profile, roi_stats
 from sacapp.imaging import bar_over_views, make_view
+from sacapp.plots import sparse_plot
 
 
 class ResultsTab(QWidget):
@@ -47,12 +48,15 @@ class ResultsTab(QWidget):
         self.sheet_button = menu.addAction("Contact sheet of every result (PNG)...")
         menu.setToolTipsVisible(True)
         self.export_menu.setMenu(menu)
-        self.view = make_view("result", "Result")
-        self.compare = make_view("compare", "Compare")
+        self.view = make_view("result", "Result", hint="the results of an acquisition (Start, F5) "
+                              "or of a session reopened in Output > Sessions")
+        self.compare = make_view("compare", "Compare", hint="a second result to compare, with "
+                                 "linked zoom")
         self.stats = QLabel(" ")
         self.stats.setSizePolicy(QSizePolicy.Policy.Ignored, QSizePolicy.Policy.Fixed)
         self.stats.setTextInteractionFlags(self.stats.textInteractionFlags().TextSelectableByMouse)
-        self.profile = pg.PlotWidget()
+        self.profile = sparse_plot()
+        self.profile.setObjectName("profile")
         self.profile.setLabel("bottom", "distance (px)")
         self.profile.setFixedHeight(150)
         self.profile.setToolTip("Values along the line on the left image")

@@ -23,9 +23,12 @@ class SweepTab(QWidget):
         # shows the same part of both (with the bar on one side only, the narrower depth map
         # lost about 20 % of its width to the wider cross-section's range).
         self.section = make_view("sweep-section", "Cross-section (confocal / floodlit)",
-                                 units="confocal / floodlit")
+                                 units="confocal / floodlit",
+                                 hint="Open sweep... shows a folder written by sac sweep, "
+                                      "one cross-section per depth")
         self.depth_map = make_view("sweep-depth", "Depth map (black: no depth)",
-                                   colormap="viridis", units="depth (mm)", invalid="no depth")
+                                   colormap="viridis", units="depth (mm)", invalid="no depth",
+                                   hint="the depth of each pixel's peak response")
         bar = QHBoxLayout()
         bar.addWidget(self.open_button)
         bar.addWidget(self.depth, 2)

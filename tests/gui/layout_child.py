@@ -32,6 +32,26 @@ def measure(app, window, label):
                 print(json.dumps({"when": label, "tab": window.tabs.tabText(index),
                                   "pane": pane.objectName(), "size": pane.size().toTuple(),
                                   "occupancy": round(image_occupancy(pane), 3)}), flush=True)
+    from sacapp.layout import cut_titles, show_page, text_cut, tick_label_overlaps
+
+    # Every page of every dock and every tab: what is cut or overlaps where it is seen.
+    readable = {"titles": [], "ticks": []}
+    for index in range(window.tabs.count()):
+        window.tabs.setCurrentIndex(index)
+        for page in window.pages:
+            show_page(window, page)
+            pump(app, 0.2)
+            for key, problems in (("titles", cut_titles(window)),
+                                  ("ticks", tick_label_overlaps(window))):
+                readable[key] += [p for p in problems if p not in readable[key]]
+    window.tabs.setCurrentIndex(0)
+    show_page(window, "Projector")
+    pump(app, 0.2)
+    message = window.message_label
+    print(json.dumps({"when": label, **readable, "message": message.text(),
+                      "message_cut": text_cut(message),
+                      "convergence": window.acquire_panel.convergence.size().toTuple()}),
+          flush=True)
     print(json.dumps({"when": label, "window": window.size().toTuple(),
                       "screen": window.screen().availableGeometry().size().toTuple(),
                       "overlaps": tab_overlaps(window)}), flush=True)
@@ -80,7 +100,13 @@ def main():
     window.acquire_panel.depth_spin.setValue(12.0)
     window.light_with_matte()
     pump(app, until=lambda: window._lit is not None)
+    # Live mode streams, so the focus bars have their 16 regions.
+    window.live_mode_panel.start_button.setChecked(True)
+    pump(app, until=lambda: len(window.live_mode_panel.bars.opts["height"]) > 0, timeout_s=30)
+    # The longest line the run wrote (the session's timing), shown again where it is read.
+    window.info(max((text for _, text in window.messages), key=len))
     measure(app, window, "first start")
+    window.live_mode_panel.start_button.setChecked(False)
     shortcut_from_a_spin_box(app, window)
     window.close()
     again = MainWindow(settings=QSettings(str(work / "sacapp.ini"), QSettings.Format.IniFormat),

@@ -190,11 +190,16 @@ def test_the_convergence_axis_has_one_label_per_1_2_5_step():
     tick of a short range, one over the other)."""
     from sacapp.panes.acquire import log_ticks
 
+    def labels(levels):  # both levels in value order
+        return [label for _, label in sorted(levels[0] + levels[1])]
+
     major, minor = log_ticks(3.1, 95.0)
-    assert [label for _, label in major] == ["2", "5", "10", "20", "50", "100"] and minor == []
-    values = [v for v, _ in major]
-    assert values == sorted(values) and values[0] <= np.log10(3.1) and values[-1] >= np.log10(95.0)
-    assert [label for _, label in log_ticks(0.004, 0.03)[0]] == ["0.002", "0.005", "0.01", "0.02", "0.05"]
+    # decades first (kept where labels would overlap: sacapp.plots.SparseAxis), then 2 and 5
+    assert [label for _, label in major] == ["10", "100"]
+    assert labels((major, minor)) == ["2", "5", "10", "20", "50", "100"]
+    values = sorted(v for v, _ in major + minor)
+    assert values[0] <= np.log10(3.1) and values[-1] >= np.log10(95.0)
+    assert labels(log_ticks(0.004, 0.03)) == ["0.002", "0.005", "0.01", "0.02", "0.05"]
 
 
 def test_the_empty_convergence_plot_shows_1_to_100_percent_and_then_the_data(qtbot):
@@ -206,7 +211,8 @@ def test_the_empty_convergence_plot_shows_1_to_100_percent_and_then_the_data(qtb
     view = panel.convergence.getViewBox()
     lo, hi = view.viewRange()[1]
     assert lo < 0 < 2 < hi < 2.1   # log10 of 1 % and 100 %
-    labels = [label for _, label in panel.convergence.getAxis("left")._tickLevels[0]]
+    levels = panel.convergence.getAxis("left")._tickLevels
+    labels = [label for _, label in sorted(levels[0] + levels[1])]
     assert labels[:7] == ["1", "2", "5", "10", "20", "50", "100"]
     panel.show_convergence(np.array([[1, 0.9], [2, 0.05], [3, 0.004]]))
     # the data's range, not the first one (pyqtgraph re-ranges on the next event-loop turn)

@@ -1,7 +1,10 @@
 """Under Xvfb at 1600x1000 and 1280x800: the lab window at its first-start size fits the
-screen, every image pane's image gets at least 60% of its pane, and no dock tab bar lies
-over another widget (also once the saved layout is restored); a shortcut typed into a spin
-box fires. Runs in a subprocess on Qt's xcb platform."""
+screen, every image pane's image gets at least 60% of its pane, no dock tab bar lies over
+another widget (also once the saved layout is restored), and on every tab and dock page no
+title is cut, no tick labels overlap, no axis title is longer than its axis and the longest
+status message is shown whole (all measured from the widgets' geometry and fonts,
+``sacapp.layout``); a shortcut typed into a spin box fires. Runs in a subprocess on Qt's xcb
+platform."""
 
 import json
 import os
@@ -33,6 +36,11 @@ def test_images_get_most_of_their_panes_and_no_tab_overlaps(tmp_path, width, hei
     assert {r["tab"] for r in panes} >= {"Live", "Results"} and len(panes) >= 9, panes
     small = [r for r in panes if r["occupancy"] < 0.6]
     assert not small, small
+    (readable,) = (r for r in records if "titles" in r)
+    # Seen on main 7d73f65: "SAP at the foca", "Matt", "Lit (S", the convergence plot's 1-2-5
+    # labels stacked, the focus bars' region numbers run together, the timing line cut.
+    assert readable["titles"] == [] and readable["ticks"] == [], readable
+    assert len(readable["message"]) > 150 and not readable["message_cut"], readable
     first, restored = (r for r in records if "overlaps" in r)
     assert first["overlaps"] == [] and restored["overlaps"] == [], (first, restored)
     assert first["window"][0] <= first["screen"][0] and first["window"][1] <= first["screen"][1]
