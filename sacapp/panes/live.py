@@ -11,18 +11,17 @@ from sacapp.imaging import make_view
 class LiveTab(QWidget):
     def __init__(self, parent=None):
         super().__init__(parent)
-        self.camera = make_view("live", "Camera (newest frame)",
-                                hint="Start (F5) acquires: the camera's newest frame appears "
-                                     "here; Snap (F6) takes one frame")
-        self.views = make_view("views", "Rectified views",
-                               hint="each step's views, rectified onto the reference plane, "
-                                    "during an acquisition")
-        self.focus = make_view("focus", "SAP at the focal plane",
-                               hint="the floodlit views combined at the focal plane, after the "
-                                    "first step; the depth slider refocuses them")
-        self.confocal = make_view("live-result", "Confocal + SAP",
-                                  hint="the confocal + SAP image, built up trial by trial "
-                                       "during an acquisition")
+        # (attribute, object name, title, what will appear and what makes it appear)
+        panes = (("camera", "live", "Camera (newest frame)", "Start (F5) acquires: the "
+                  "camera's newest frame appears here; Snap (F6) takes one frame"),
+                 ("views", "views", "Rectified views", "each step's views, rectified onto "
+                  "the reference plane, during an acquisition"),
+                 ("focus", "focus", "SAP at the focal plane", "the floodlit views combined at "
+                  "the focal plane, after the first step; the depth slider refocuses them"),
+                 ("confocal", "live-result", "Confocal + SAP", "the confocal + SAP image, "
+                  "built up trial by trial during an acquisition"))
+        for attribute, name, title, hint in panes:
+            setattr(self, attribute, make_view(name, title, hint=hint))
         grid = QGridLayout(self)
         grid.setContentsMargins(0, 0, 0, 0)
         grid.addWidget(self.camera, 0, 0)
