@@ -160,7 +160,11 @@ class ImagePane(QWidget):
     # Construction helpers ----------------------------------------------------------------
     def _tool(self, text: str, tip: str, *, checkable: bool = False) -> QToolButton:
         button = QToolButton(text=text, checkable=checkable, autoRaise=True)
-        button.setStyleSheet("QToolButton { padding: 0px 1px; }")
+        # As wide as the text (and no menu arrow on "Levels"): Qt's own margins took ~12 px a
+        # button, which the titles need in the Matte dock's two panes at 1280x800.
+        button.setStyleSheet("QToolButton { padding: 0px 1px; } "
+                             "QToolButton::menu-indicator { image: none; width: 0px; }")
+        button.setFixedWidth(button.fontMetrics().horizontalAdvance(text) + 8)
         button.setToolTip(tip)
         button.setFocusPolicy(Qt.FocusPolicy.NoFocus)
         return button
