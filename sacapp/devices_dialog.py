@@ -192,6 +192,11 @@ class DevicesDialog(QDialog):
     def _tested(self, result) -> None:
         report, notes = result
         self.test_button.setEnabled(True)
+        if report.cards and report.seen == 0 and self.verify.currentText() in ("auto", "frame-id"):
+            # Checked by the card, every acquisition on this bench would pause at step 0.
+            self.verify.setCurrentText("brightness")
+            notes = [*notes, "no frame-id card seen: Check captures set to brightness (the "
+                             "camera does not see the projector's card)"]
         self.output.setPlainText("\n".join(report.lines() + [f"note: {n}" for n in notes]))
         if report.frame is not None:
             self.frame_pane.show_image(report.frame)

@@ -56,7 +56,8 @@ def test_devices_dialog_tests_and_saves_a_bench(qtbot, make_window, tmp_path, mo
     monkeypatch.setattr("sacapp.devices_dialog.QFileDialog.getSaveFileName",
                         lambda *a, **k: (str(path), ""))
     dialog.response.setText("2.2")
-    dialog.verify.setCurrentText("brightness")  # the emulator never shows the card
+    # the emulator never shows the card: checked by it, every run would pause at step 0
+    assert dialog.verify.currentText() == "brightness" and "Check captures set to" in text
     dialog.save()
     spec = load_bench(path)
     assert spec.camera.adapter == "pylon" and spec.camera.settings["pixel_format"] == "Mono12"
