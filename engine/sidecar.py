@@ -27,7 +27,9 @@ def describe_files(folder: Path) -> dict:
     """{file name: {"bytes", and for TIFFs the ``TiffInfo`` fields}} of ``folder``'s own files."""
     files = {}
     for path in sorted(Path(folder).iterdir()):
-        if not path.is_file() or path.name == SIDECAR_NAME or path.name.endswith(".tmp"):
+        # hidden files (the folder lock, gone when the command ends) and leftovers are not outputs
+        if (not path.is_file() or path.name == SIDECAR_NAME or path.name.startswith(".")
+                or path.name.endswith(".tmp")):
             continue
         entry = {"bytes": path.stat().st_size}
         if path.suffix.lower() in TIFF_SUFFIXES:

@@ -115,3 +115,16 @@ def pytest_configure(config):
 @pytest.hookimpl(optionalhook=True)
 def pytest_configure_node(node):
     node.workerinput["sac_loadgroup"] = node.config.option.dist == "loadgroup"
+
+
+@pytest.fixture(scope="session")
+def demo_calibration_file(tmp_path_factory):
+    """The demo rig's true calibration as a file (real devices need --calib)."""
+    from engine.calib.io import save_calibration
+    from engine.rigs.build import build_rig
+    from engine.rigs.schema import load_rig_document, rig_from_dict
+    from engine.sim.truth import calibration_from_truth
+
+    path = tmp_path_factory.mktemp("calib") / "demo.json"
+    save_calibration(path, calibration_from_truth(build_rig(rig_from_dict(load_rig_document("demo")))))
+    return path

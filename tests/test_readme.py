@@ -33,7 +33,7 @@ SHORTER = {
         "sac calibrate --rig demo --out out/calib.json --depths 40 --no-radiometry",
     "--calib out/calib.json --out out/demo-measured": "--calib out/calib.json --out out/demo-measured --trials 8",
     "--depths=-30:30:3 --pattern pseudo-random \\\n    --trials 12": "--depths=-6:6:6 --pattern pseudo-random \\\n    --trials 4",
-    "--window 32 --frames 96 --out out/live": "--trials 8 --window 8 --frames 12 --out out/live",
+    "--window 32 --frames 96 --every 2 --out out/live": "--trials 8 --window 8 --frames 12 --out out/live",
 }
 # What the README says each command makes, checked after it ran.
 MAKES = {

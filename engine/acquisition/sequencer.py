@@ -33,6 +33,7 @@ from engine.acquisition.verify import make_check
 from engine.base.frames import as_stack, check_frame
 from engine.base.ports import CapturedFrame, DeviceError
 from engine.errors import SacError
+from engine.storage.limits import MAX_RETRIES, MAX_SETTLE_S, MAX_TIMEOUT_S, check_number
 from engine.sessions.writer import SessionWriter
 
 
@@ -54,10 +55,15 @@ class AcquisitionOptions:
     pipelined: bool = True
 
     def __post_init__(self):
-        if not self.settle_s >= 0 or not self.capture_timeout_s > 0:
-            raise SacError("settle_s must be >= 0 and capture_timeout_s > 0")
-        if not isinstance(self.max_retries, int) or self.max_retries < 0:
-            raise SacError(f"max_retries must be a non-negative integer, got {self.max_retries!r}")
+        # the carrier of the timing: the command line, a bench file and a resumed manifest all
+        # build one, so the bounds hold for every surface (a bench's max_retries 1e9 retried
+        # for ever, its settle_s 1e9 hung sac sweep)
+        check_number(self.settle_s, name="settle_s", unit="s", low=0.0, high=MAX_SETTLE_S)
+        check_number(self.capture_timeout_s, name="capture_timeout_s", unit="s", positive=True,
+                     high=MAX_TIMEOUT_S)
+        check_number(self.max_retries, name="max_retries", low=0, high=MAX_RETRIES, integer=True)
+        if not isinstance(self.max_retries, int):
+            raise SacError(f"max_retries must be an integer, got {self.max_retries!r}")
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -48,7 +48,9 @@ class FrameIdCheck:
     def check(self, step: Step, stack: np.ndarray) -> Verdict:
         seen = decode_frame_id(stack[0], self.spec, min_contrast=self.min_contrast)
         if seen is None:
-            return Verdict(False, None, "frame-id code unreadable (mixed or dark frame)")
+            return Verdict(False, None, "frame-id code unreadable (mixed or dark frame; a camera "
+                                        "that does not see the frame-id card needs captures "
+                                        "checked by brightness: --verify brightness)")
         if seen != step.frame_id % self.spec.modulus:
             return Verdict(False, seen, f"stale frame (shows id {seen}, expected {step.frame_id})")
         return Verdict(True, seen)

@@ -24,10 +24,9 @@ import numpy as np
 from engine.bench.camera_passthrough import CameraPassThrough
 from engine.errors import SacError
 
-SCHEMA, VERSION = "sac-calibration-plan", 1
-PROJECTOR_DIR, FRAMES_DIR, MANIFEST = "projector", "frames", "manifest.json"
-# TIFF/PNG as stored; camera RAW (engine.devices.raw_linear.RAW_SUFFIXES) is accepted too
-CAPTURE_SUFFIXES = (".tiff", ".tif", ".png")
+from engine.bench.plan_manifest import (CAPTURE_SUFFIXES, FRAMES_DIR, MANIFEST,  # noqa: F401
+                                        PROJECTOR_DIR, SCHEMA, VERSION, capture_path,
+                                        read_calibration_plan)
 
 
 def instruction(surface: str, depth_mm: float) -> str:
@@ -78,9 +77,12 @@ class _Recording(CameraPassThrough):
         return captured
 
 
+DEFAULT_WAIT_S = 0.1  # after a frame is shown, before the exposure: a projector's latency
+
+
 def write_calibration_plan(out, rig="demo", *, depths_mm=(40.0, 80.0), board_square_mm=5.0,
                            radiometry: bool = True, seed: int = 0, save_captures: bool = False,
-                           progress=None):
+                           wait_after_frame_s: float = DEFAULT_WAIT_S, progress=None):
     """Write the plan folder ``out`` for ``rig``; returns (manifest, Calibration of the dry run).
 
     The dry run's calibration is what the simulated design bench measures through these very
@@ -88,71 +90,89 @@ def write_calibration_plan(out, rig="demo", *, depths_mm=(40.0, 80.0), board_squ
     ``save_captures`` also fills ``frames/`` with the dry run's own captures: the folder as
     capture software on that bench would leave it (a worked example, and the tests' fixture
     without showing every frame a second time).
+
+    Every option is checked before anything is written (depths finite, > 0, distinct, at most
+    ``engine.storage.limits.MAX_CALIBRATION_DEPTHS`` and short of the rig's focal distance); the folder is built under a hidden
+    name and renamed into place when whole, so a refusal or Ctrl-C leaves nothing behind.
+    Beside ``manifest.json`` go ``board.svg`` (the checker board to print at scale) and
+    ``checklist.txt`` (what to do, in order).
     """
-    from engine.calib.procedure import calibrate, layout_of_rig
+    from engine.bench.plan_sheets import BOARD_FILE, CHECKLIST_FILE, board_svg, checklist_text
+    from engine.calib.procedure import calibrate, check_depths, layout_of_rig
     from engine.devices.sim_stations import simulated_stations
     from engine.rigs.schema import load_rig, load_rig_document
-    from engine.storage.atomic import write_json
+    from engine.sim.scene import load_scene_document
+    from engine.sim.truth import calibration_from_truth
+    from engine.storage.atomic import write_json, write_text
+    from engine.storage.limits import MAX_SETTLE_S, check_number
+    from engine.storage.outputs import check_output_folder, only_lock_inside, staged_folder
 
-    out = Path(out)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise SacError(f"plan folder {str(out)!r} already exists and is not empty")
+    out = check_output_folder(out, what="plan folder")
+    if out.exists() and not only_lock_inside(out):  # before the minute of the dry run
+        raise SacError(f"plan folder {str(out)!r} already exists and is not empty; choose "
+                       "another --out or remove it")
+    check_number(board_square_mm, name="board_square_mm", unit="mm", positive=True, high=1000.0)
+    check_number(wait_after_frame_s, name="wait_after_frame_s", unit="s", low=0.0,
+                 high=MAX_SETTLE_S)
     layout = layout_of_rig(rig)
-    (out / PROJECTOR_DIR).mkdir(parents=True)
-    (out / FRAMES_DIR).mkdir()
     stations = simulated_stations(rig, seed=seed, board_square_mm=board_square_mm)
+    depths_mm = check_depths(depths_mm, name="--depths", focal_distance_mm=calibration_from_truth(
+        stations.geometry).focal_distance_mm)
+    board_mm = load_scene_document("target")["objects"][0]["size_mm"]  # the simulated board's
+    squares_rc = tuple(int(round(v / board_square_mm)) for v in board_mm[::-1])
+    if min(squares_rc) < 4 or max(squares_rc) > 400:
+        raise SacError(f"board_square_mm {board_square_mm:g} gives a board of {squares_rc[0]} x "
+                       f"{squares_rc[1]} squares ({board_mm[0]:g} mm wide); choose 0.5 to 30 mm")
     groups, counter, state = [], [0], {}
+    with staged_folder(out, what="plan folder") as stage:
+        (stage / PROJECTOR_DIR).mkdir()
+        (stage / FRAMES_DIR).mkdir()
 
-    def devices_at(surface, depth_mm):
-        projector, camera = stations(surface, depth_mm)
-        state.setdefault("base_s", float(camera.exposure_s))
-        if not groups or (groups[-1]["surface"], groups[-1]["depth_mm"]) != (surface, float(depth_mm)):
-            groups.append({"surface": surface, "depth_mm": float(depth_mm),
-                           "instruction": instruction(surface, float(depth_mm)), "frames": []})
-        if state.get("rec") is None or state["rec"].group is not groups[-1]:  # one per group
-            state["rec"] = _Recording(projector, camera, groups[-1], out, counter, state["base_s"],
-                                      save_captures)
-        return state["rec"], state["rec"]
+        def devices_at(surface, depth_mm):
+            projector, camera = stations(surface, depth_mm)
+            state.setdefault("base_s", float(camera.exposure_s))
+            if not groups or (groups[-1]["surface"], groups[-1]["depth_mm"]) != (surface, float(depth_mm)):
+                groups.append({"surface": surface, "depth_mm": float(depth_mm),
+                               "instruction": instruction(surface, float(depth_mm)), "frames": []})
+            if state.get("rec") is None or state["rec"].group is not groups[-1]:  # one per group
+                state["rec"] = _Recording(projector, camera, groups[-1], stage, counter,
+                                          state["base_s"], save_captures)
+            return state["rec"], state["rec"]
 
-    from engine.bench.frame_check import checked_stations
+        from engine.bench.frame_check import checked_stations
 
-    # outside the recording, so that the plan's frames carry their ids as the replay shows them
-    calibration = calibrate(checked_stations(devices_at, layout.frame_id), layout,
-                            depths_mm=depths_mm, board_square_mm=board_square_mm,
-                            radiometry=radiometry, code_regions=layout.projector_regions,
-                            progress=progress)
-    manifest = {"schema": SCHEMA, "schema_version": VERSION, "rig": load_rig(rig).name,
-                "rig_document": load_rig_document(rig),
-                "options": {"depths_mm": [float(d) for d in depths_mm],
-                            "board_square_mm": float(board_square_mm), "radiometry": bool(radiometry)},
-                "camera": {"base_exposure_s": state["base_s"],
-                           "format": list(layout.camera_format.array_shape),
-                           "dtype": layout.camera_format.dtype},
-                "save_captures_as": ("frames/<name>.tiff (16-bit TIFF or PNG, unscaled sensor codes), "
-                                     "or the camera RAW file (e.g. <name>.CR2; its half-size "
-                                     "green image must be the rig camera's frame)"),
-                "frames": counter[0], "groups": groups}
-    write_json(out / MANIFEST, manifest, what="calibration plan")
+        # outside the recording, so that the plan's frames carry their ids as the replay shows them
+        calibration = calibrate(checked_stations(devices_at, layout.frame_id), layout,
+                                depths_mm=depths_mm, board_square_mm=board_square_mm,
+                                radiometry=radiometry, code_regions=layout.projector_regions,
+                                progress=progress)
+        manifest = {"schema": SCHEMA, "schema_version": VERSION, "rig": load_rig(rig).name,
+                    "rig_document": load_rig_document(rig),
+                    "options": {"depths_mm": [float(d) for d in depths_mm],
+                                "board_square_mm": float(board_square_mm),
+                                "radiometry": bool(radiometry)},
+                    "camera": {"base_exposure_s": state["base_s"],
+                               "format": list(layout.camera_format.array_shape),
+                               "dtype": layout.camera_format.dtype},
+                    "projector": {"shape_rc": list(layout.projector_format.shape_rc),
+                                  "show": "each projector/<name>.png fullscreen, unscaled: one "
+                                          "image pixel per projector pixel (no scaling, keystone "
+                                          "or colour management)",
+                                  "wait_after_frame_s": float(wait_after_frame_s)},
+                    "board": {"squares_rc": list(squares_rc), "square_mm": float(board_square_mm),
+                              "file": BOARD_FILE,
+                              "print": "at 100 % (no fit to page); one square must measure "
+                                       f"{board_square_mm:g} mm"},
+                    "checklist": CHECKLIST_FILE,
+                    "save_captures_as": ("frames/<name>.tiff (16-bit TIFF or PNG, unscaled sensor "
+                                         "codes), or the camera RAW file (e.g. <name>.CR2; its "
+                                         "half-size green image must be the rig camera's frame)"),
+                    "frames": counter[0], "groups": groups}
+        write_text(stage / BOARD_FILE, board_svg(squares_rc, board_square_mm), what="board")
+        write_text(stage / CHECKLIST_FILE, checklist_text(manifest, folder_name=str(out)),
+                   what="checklist")
+        write_json(stage / MANIFEST, manifest, what="calibration plan")
     return manifest, calibration
-
-
-def read_calibration_plan(folder) -> dict:
-    from engine.storage.json_reader import read_versioned
-
-    return read_versioned(Path(folder) / MANIFEST, what="calibration plan", schema=SCHEMA,
-                          version=VERSION)
-
-
-def capture_path(folder, name: str) -> Path | None:
-    """The capture saved for frame ``name`` (TIFF/PNG first, else camera RAW), or None."""
-    from engine.devices.raw_linear import is_raw_path
-
-    for suffix in CAPTURE_SUFFIXES:
-        path = Path(folder) / FRAMES_DIR / f"{name}{suffix}"
-        if path.is_file():
-            return path
-    raws = sorted(p for p in (Path(folder) / FRAMES_DIR).glob(f"{name}.*") if is_raw_path(p))
-    return raws[0] if raws else None
 
 
 class _Replay:
@@ -229,7 +249,8 @@ def plan_stations(folder):
     if missing:
         raise SacError(f"{len(missing)} of {manifest['frames']} captures missing in "
                        f"{folder / FRAMES_DIR}, first {missing[0]}.tiff")
-    layout = layout_of_rig(rig_from_dict(manifest["rig_document"]))
+    layout = layout_of_rig(rig_from_dict(manifest["rig_document"],
+                                         origin=f"{folder / MANIFEST} (rig_document)"))
     base_s = float(manifest["camera"]["base_exposure_s"])
     groups = iter(manifest["groups"])
     state = {}

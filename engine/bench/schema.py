@@ -35,6 +35,7 @@ from engine.acquisition.verify import MODES as VERIFY_MODES
 from engine.errors import SacError
 from engine.storage.fields import Fields
 from engine.storage.json_reader import check_version, read_json
+from engine.storage.limits import MAX_RETRIES, MAX_SETTLE_S, MAX_TIMEOUT_S
 
 SCHEMA, VERSION = "sac-bench", 1
 PROJECTOR_ADAPTERS = ("simulated", "null", "fullscreen")
@@ -46,6 +47,9 @@ def _shipped(name: str) -> Path:
     from engine.resources import resources_dir
 
     return resources_dir() / "benches" / f"{name}.json"
+
+MAX_EXPOSURE_S = 3600.0  # as a rig's camera.exposure_s
+MAX_GAIN = 1000.0        # dB or a factor, by adapter; beyond any camera
 
 _CONTROLS = ("exposure_s", "gain", "pixel_format", "trigger")
 _CAMERA_FIELDS = {"simulated": (), "opencv": ("source",), "folder": ("path", "raw_mode"),
@@ -150,7 +154,8 @@ def _device(fields: Fields, adapters, extra: dict[str, tuple[str, ...]], *, came
     if camera:
         for key in ("exposure_s", "gain"):
             if fields.raw(key, None) is not None:
-                settings[key] = fields.number(key, positive=key == "exposure_s")
+                settings[key] = (fields.number(key, positive=True, high=MAX_EXPOSURE_S)
+                                 if key == "exposure_s" else fields.number(key, low=0.0, high=MAX_GAIN))
         for key in ("pixel_format", "trigger"):
             if fields.raw(key, None) is not None:
                 settings[key] = fields.string(key)
@@ -170,17 +175,20 @@ def bench_from_dict(data: dict, *, base: Path = Path("."), where: str = "bench")
         projector = _device(top.sub("projector"), PROJECTOR_ADAPTERS, _PROJECTOR_FIELDS, camera=False)
         camera = _device(top.sub("camera"), CAMERA_ADAPTERS, _CAMERA_FIELDS, camera=True)
         t = top.sub("timing", known=set(Timing.__dataclass_fields__), default={})
-        timing = Timing(t.number("settle_s", 0.0, low=0.0),
-                        t.number("capture_timeout_s", 5.0, positive=True),
-                        t.number("present_timeout_s", 5.0, positive=True),
-                        t.integer("max_retries", 3, low=0))
+        # the command line's bounds (engine.storage.limits), so a bench file cannot make a
+        # run wait or retry for ever where the same option on the command line is refused
+        timing = Timing(t.number("settle_s", 0.0, low=0.0, high=MAX_SETTLE_S),
+                        t.number("capture_timeout_s", 5.0, positive=True, high=MAX_TIMEOUT_S),
+                        t.number("present_timeout_s", 5.0, positive=True, high=MAX_TIMEOUT_S),
+                        t.integer("max_retries", 3, low=0, high=MAX_RETRIES))
         calibration = top.raw("calibration", None)
         if calibration is not None:
             calibration = top.string("calibration")
         sim = top.sub("simulation", known={"scene", "seed"}, default={})
         simulation = {}
         if sim.data:
-            simulation = {"scene": sim.string("scene", "soldier"), "seed": sim.integer("seed", 0)}
+            simulation = {"scene": sim.string("scene", "soldier"),
+                          "seed": sim.integer("seed", 0, low=0, high=2**32 - 1)}
         spec = BenchSpec(top.string("name", "bench"), top.string("rig"), calibration,
                          projector, camera, timing, simulation, Path(base),
                          verify=top.string("verify", "auto", choices=VERIFY_MODES))

@@ -215,6 +215,21 @@ def _target_at_depth(board_from_prov_d, cam0_from_prov_d, ref_from_cam0, layout)
     return out
 
 
+def check_depths(depths_mm, *, name: str = "depths_mm",
+                 focal_distance_mm: float | None = None) -> list[float]:
+    """The further station depths (mm in front of the vergence point): 1..16 distinct
+    finite numbers > 0 and, given the rig's focal distance, short of it (a board at or behind
+    the devices cannot be seen); else one ``SacError`` naming ``name``."""
+    from engine.storage.limits import MAX_CALIBRATION_DEPTHS, MAX_LENGTH_MM, check_numbers
+
+    depths = check_numbers(np.atleast_1d(depths_mm).tolist(), name=name, unit="mm", positive=True,
+                           high=MAX_LENGTH_MM, max_count=MAX_CALIBRATION_DEPTHS, distinct=True)
+    if focal_distance_mm is not None and max(depths) >= 0.9 * focal_distance_mm:
+        raise SacError(f"{name}: {max(depths):g} mm is at or beyond 90 % of the rig's focal "
+                       f"distance {focal_distance_mm:.0f} mm (the board would touch the devices)")
+    return depths
+
+
 def stage_count(layout: Layout, *, depths_mm, radiometry: bool = True) -> int:
     """How many stages :func:`calibrate` announces through ``progress`` (for counts and ETA)."""
     corners = len(corner_views(layout.views))
@@ -263,9 +278,7 @@ def calibrate(devices_at, layout: Layout, *, depths_mm=(40.0, 80.0), board_squar
     say = progress or (lambda message: None)
     if phase_steps:
         check_steps(phase_steps)  # before any capture
-    depths = [float(d) for d in np.atleast_1d(depths_mm)]
-    if not depths or any(not d > 0 for d in depths):
-        raise SacError(f"depths_mm={list(depths_mm)}: plane + parallax needs one or more depths > 0 mm")
+    depths = check_depths(depths_mm)
     pf, cf = layout.projector_format, layout.camera_format
     if pf.count != 1 or cf.count != 1:
         raise SacError("the procedure drives one physical projector and one camera (a mirror array)")

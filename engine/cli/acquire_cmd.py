@@ -13,7 +13,7 @@ from pathlib import Path
 
 from engine.cli.pattern_options import add_grid_offsets_argument, add_tile_arguments, grid_offsets_option
 from engine.cli.numbers import integer, number
-from engine.storage.limits import MAX_LENGTH_MM, MAX_SETTLE_S, MAX_TIMEOUT_S, MAX_TRIALS, check_duration
+from engine.storage.limits import MAX_LENGTH_MM, MAX_RETRIES, MAX_SETTLE_S, MAX_TIMEOUT_S, MAX_TRIALS, check_duration
 from engine.cli.explain import add_command, add_quiet_argument
 from engine.cli.progress import ProgressLine, sequencer_progress
 from engine.cli.bench_args import add_bench_argument
@@ -23,10 +23,12 @@ from engine.patterns import FAMILIES
 SIM = "sim"
 
 
-def add_pattern_arguments(p) -> None:
-    """The rig, calibration and pattern options shared by ``sac acquire`` and ``sac plan``."""
+def add_pattern_arguments(p, *, bench: bool = True) -> None:
+    """The rig, calibration and pattern options shared by ``sac acquire``, ``sweep`` and
+    ``plan`` (``bench``: the command takes ``--bench``, whose rig is the default)."""
     p.add_argument("--rig", default=None,
-                   help="a shipped rig name or a rig JSON file (default: demo, or the bench's)")
+                   help="a shipped rig name or a rig JSON file (default: demo"
+                        f"{', or the bench' + chr(39) + 's' if bench else ''})")
     p.add_argument("--calib", default=None,
                    help="calibration JSON (default on the simulated bench: its true geometry)")
     p.add_argument("--pattern", default="sinuous", metavar="FAMILY",
@@ -57,7 +59,7 @@ def add_device_options(p) -> None:
                         "default: the bench's, 0)")
     p.add_argument("--timeout-s", type=number(positive=True, high=MAX_TIMEOUT_S, unit="s"),
                    default=None, help="capture time-out, s (default: the bench's, 5)")
-    p.add_argument("--retries", type=integer(low=0, high=100), default=None,
+    p.add_argument("--retries", type=integer(low=0, high=MAX_RETRIES), default=None,
                    help="failed captures allowed per step (default: the bench's, 3)")
     p.add_argument("--verify", default=None, choices=("auto", "frame-id", "brightness", "none"),
                    help="how each capture is checked to show the frame it should (default: the "
@@ -202,15 +204,13 @@ def _acquire(args) -> int:
         except BaseException:
             writer.close()
             raise
-    try:
-        outcome = run_to_end(writer, projector=projector, camera=camera,
-                             frame_for_step=frame_for_step, options=options,
-                             on_progress=None if args.quiet else progress_printer(),
-                             resume_command=f"sac acquire --resume --out {out}")
-    except BaseException:
-        if not args.resume:  # a projector refused on open (no display): no folder left behind
-            writer.discard()
-        raise
+    # a fresh session that stops before its first frame (a projector refused on open, no
+    # display, Ctrl-C) is removed: no folder left behind, and the advice says so
+    outcome = run_to_end(writer, projector=projector, camera=camera,
+                         frame_for_step=frame_for_step, options=options,
+                         on_progress=None if args.quiet else progress_printer(),
+                         resume_command=f"sac acquire --resume --out {out}",
+                         discard_if_empty=not args.resume)
     print(f"wrote {outcome.written} steps to {out}", file=sys.stderr)
     from engine.acquisition.timing import session_timing
 

@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 
 from engine.cli.numbers import integer, number
-from engine.storage.limits import MAX_SETTLE_S, MAX_TIMEOUT_S
+from engine.storage.limits import MAX_RETRIES, MAX_SETTLE_S, MAX_TIMEOUT_S
 from engine.cli.explain import add_command
 from engine.errors import SacError
 from engine.storage.atomic import write_json
@@ -134,7 +134,7 @@ def register(subparsers) -> None:
     new.add_argument("--trigger", default=None, help="software, free or line1...")
     new.add_argument("--settle-s", type=number(low=0.0, high=MAX_SETTLE_S, unit="s"), default=0.0, help="wait after each frame in s")
     new.add_argument("--timeout-s", type=number(positive=True, high=MAX_TIMEOUT_S, unit="s"), default=5.0, help="capture/present time-out in s")
-    new.add_argument("--retries", type=integer(low=0, high=100), default=3, help="failed captures allowed per step")
+    new.add_argument("--retries", type=integer(low=0, high=MAX_RETRIES), default=3, help="failed captures allowed per step")
     new.add_argument("--name", default=None, help="the bench's name (default: the file's stem)")
     new.add_argument("--force", action="store_true", help="replace an existing file")
     new.set_defaults(func=_new)

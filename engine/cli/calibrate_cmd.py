@@ -9,7 +9,13 @@ or retakes it (``--review`` does the same on the simulated bench).
 
 from __future__ import annotations
 
-from engine.cli.numbers import integer, number
+from engine.cli.numbers import integer, number, number_list
+from engine.storage.limits import MAX_CALIBRATION_DEPTHS, MAX_LENGTH_MM
+
+# further screen/board stations, mm in front of the vergence point (the rig's focal distance
+# is checked once the rig is loaded: engine.calib.procedure.check_depths)
+DEPTHS_TYPE = number_list(positive=True, high=MAX_LENGTH_MM, unit="mm",
+                          max_count=MAX_CALIBRATION_DEPTHS, distinct=True)
 from engine.cli.explain import add_command, add_quiet_argument
 from engine.cli.progress import ProgressLine
 from engine.cli.bench_args import add_bench_argument
@@ -26,12 +32,12 @@ def _hardware_stations(bench, layout):
                              frame_id=layout.frame_id, review=terminal_review)
 
 
-def _stages(args, layout, depths_mm, *, radiometry: bool):
+def calibration_stages(args, layout, depths_mm, *, radiometry: bool, label: str = "calibrate"):
     """(stage callback for ``calibrate(progress=...)``, finish): stages counted, with an ETA."""
     from engine.calib.procedure import stage_count
 
     line = ProgressLine(stage_count(layout, depths_mm=depths_mm, radiometry=radiometry),
-                        label="calibrate", unit="stages", min_interval_s=0, enabled=not args.quiet)
+                        label=label, unit="stages", min_interval_s=0, enabled=not args.quiet)
     started = []
 
     def stage(message: str) -> None:  # a stage's message comes as it starts (again on a retake)
@@ -55,7 +61,7 @@ def _offline(args):
 
     stations, layout, options = plan_stations(args.from_dir)
     stations = checked_stations(stations, layout.frame_id, offline=True)
-    stage, finish = _stages(args, layout, options["depths_mm"], radiometry=options["radiometry"])
+    stage, finish = calibration_stages(args, layout, options["depths_mm"], radiometry=options["radiometry"])
     calibration = calibrate(stations, layout, depths_mm=options["depths_mm"],
                             board_square_mm=options["board_square_mm"],
                             radiometry=options["radiometry"], code_regions=layout.projector_regions,
@@ -81,10 +87,7 @@ def _calibrate(args) -> int:
         raise SacError(f"--out {args.out} is a folder; give the calibration file's name")
     if not os.access(folder, os.W_OK | os.X_OK):
         raise SacError(f"--out {args.out}: folder {folder} is not writable; pick another --out")
-    try:
-        depths = [float(v) for v in str(args.depths).split(",") if v.strip()]
-    except ValueError:
-        raise SacError(f"--depths {args.depths!r}: expected depths in mm separated by commas, e.g. 40,80") from None
+    depths = args.depths
     from engine.cli.bench_args import bench_of_args
 
     if args.from_dir:
@@ -104,7 +107,7 @@ def _calibrate(args) -> int:
                 stations.review = terminal_review
         else:
             stations = _hardware_stations(bench, layout)
-        stage, finish = _stages(args, layout, depths, radiometry=not args.no_radiometry)
+        stage, finish = calibration_stages(args, layout, depths, radiometry=not args.no_radiometry)
         calibration = calibrate(stations, layout, depths_mm=depths, board_square_mm=args.square_mm,
                                 radiometry=not args.no_radiometry, phase_steps=args.phase_steps,
                                 progress=stage)
@@ -143,7 +146,8 @@ def register(subparsers) -> None:
     p.add_argument("--rig", default=None,
                    help="a shipped rig name (sac rigs) or a rig JSON file (default: demo, or the bench's)")
     p.add_argument("--out", required=True, help="the calibration JSON to write")
-    p.add_argument("--depths", default="40,80", help="further screen/board depths in mm, comma-separated")
+    p.add_argument("--depths", type=DEPTHS_TYPE, default=[40.0, 80.0],
+                   help="further screen/board depths in mm, comma-separated (default: 40,80)")
     p.add_argument("--square-mm", type=number(positive=True, high=1000.0, unit="mm"), default=5.0, help="the checker board's square size, mm")
     p.add_argument("--no-radiometry", action="store_true", help="skip the response curves")
     p.add_argument("--review", action="store_true",

@@ -46,7 +46,9 @@ def register(subparsers) -> None:
                     details="Acquire, reconstruct, make mattes and relight one scene; write the "
                             "images, a contact sheet and report.json measured against the "
                             "simulator's ground truth.")
-    p.add_argument("--scene", default="soldier", choices=sorted(RECIPES), help="the scene and its recipe")
+    p.add_argument("--scene", default="soldier",
+                   help=f"a still shipped scene (sac resources; recipes for {', '.join(sorted(RECIPES))}) "
+                        "or a scene JSON file (the soldier's recipe unless its name is one of those)")
     p.add_argument("--rig", default="demo", help="a shipped rig name (sac rigs) or a rig JSON file")
     p.add_argument("--calib", default=None,
                    help="a calibration file to use instead of the simulator's truth")

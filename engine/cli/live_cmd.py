@@ -2,7 +2,10 @@
 
 Trial t shows pattern ``t mod N`` of the plan; the confocal + SAP image of the last
 ``--window`` trials is made every ``--every`` trials and written as a video frame
-(``video/frame_NNNNNN.png`` and ``video.avi``). ``--aim DEPTH@TRIAL`` re-aims the patterns at
+(``video/frame_NNNNNN.png``, NNNNNN the trial of the window's last frame as in ``live.json``,
+and ``video.avi``, readable after every frame). Everything is checked before the first trial
+(aims, the ring, memory); a run stopped by an error, Ctrl-C or a kill keeps its frames and
+``sac live --resume --out DIR`` finishes it (``engine.live.record``). ``--aim DEPTH@TRIAL`` re-aims the patterns at
 another plane from that trial on (the depth slider of the GUI). The last ``--ring`` camera
 frames stay in memory and are written only with ``--save-ring``. ``live.json`` reports the
 processing rate (the simulator's rendering excluded: it is far slower than a real bench) and,
@@ -17,6 +20,7 @@ from pathlib import Path
 from engine.cli.explain import add_command, add_quiet_argument, record_outputs
 from engine.cli.pattern_options import add_tile_arguments
 from engine.cli.numbers import integer, number
+from engine.base.ports import DeviceError
 from engine.errors import SacError
 from engine.patterns import FAMILIES
 from engine.storage.limits import MAX_LENGTH_MM
@@ -24,7 +28,7 @@ from engine.storage.limits import MAX_LENGTH_MM
 ESTIMATORS = ("differential", "normalized")
 
 
-def _aims(values) -> dict[int, float]:
+def _aims(values, *, frames: int) -> dict[int, float]:
     aims = {}
     for text in values or []:
         depth, sep, trial = text.partition("@")
@@ -32,31 +36,144 @@ def _aims(values) -> dict[int, float]:
             aims[int(trial)] = float(depth)
         except ValueError:
             raise SacError(f"--aim {text!r}: expected DEPTH_MM@TRIAL, e.g. 12@64") from None
-        if not sep or int(trial) < 0 or abs(float(depth)) > MAX_LENGTH_MM:
-            raise SacError(f"--aim {text!r}: expected DEPTH_MM@TRIAL with TRIAL >= 0")
+        if not sep or int(trial) < 0 or not abs(float(depth)) <= MAX_LENGTH_MM:
+            raise SacError(f"--aim {text!r}: expected DEPTH_MM@TRIAL with TRIAL >= 0 and a "
+                           f"finite depth within +-{MAX_LENGTH_MM:g} mm")
+        if int(trial) >= frames:
+            raise SacError(f"--aim {text!r}: trial {int(trial)} is never reached (--frames "
+                           f"{frames} runs trials 0-{frames - 1})")
     return aims
 
 
-def _live(args) -> int:
-    from engine.live.schedule import check_window
-    from engine.live.simulated import SimulatedLiveSource
+def _check_save_ring(args) -> None:
+    """--save-ring needs a ring, and a folder it can fill: checked before the run, not after."""
+    if args.save_ring is None:
+        return
+    if not args.ring:
+        raise SacError("--save-ring writes the ring's frames: give --ring N (frames kept) too")
+    from engine.storage.outputs import check_output_folder, only_lock_inside
 
-    aims = _aims(args.aim)
-    check_window(args.window, args.trials)   # before the bench is built
-    out = Path(args.out)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise SacError(f"output folder {str(out)!r} already exists and is not empty")
+    ring_out = check_output_folder(args.save_ring, what="--save-ring folder")
+    if ring_out.exists() and not only_lock_inside(ring_out):
+        raise SacError(f"--save-ring folder {str(ring_out)!r} already exists and is not empty; "
+                       "choose another")
+    if Path(args.save_ring).absolute() == Path(args.out).absolute():
+        raise SacError("--save-ring must be another folder than --out")
+
+
+def _live(args) -> int:
+    from engine.live.record import LiveRecord
+
+    if args.resume:
+        record = LiveRecord.resume(Path(args.out))
+        try:
+            recorded = _recorded_args(record.report["argv"], args)
+        except BaseException:
+            record.close()
+            raise
+        return _start(recorded, record)
+    preflight(args)
+    record = LiveRecord.create(Path(args.out), argv=_words(args), fps=_video_fps(args))
+    return _start(args, record)
+
+
+def preflight(args) -> dict[int, float]:
+    """Every check of the options that needs no bench, before anything is built or written
+    (``--aim`` failed at its trial, ``--save-ring`` after the run); returns the aims."""
+    from engine.live.schedule import check_window
+
+    aims = _aims(args.aim, frames=args.frames)
+    check_window(args.window, args.trials)
+    if args.frames < args.window:
+        raise SacError(f"--frames {args.frames} is less than --window {args.window}: the first "
+                       "video frame comes once the window is full")
+    _check_save_ring(args)
+    return aims
+
+
+def _words(args) -> list[str]:
+    """The command line's words after ``sac live`` (recorded for --resume)."""
+    import shlex
+
+    return shlex.split(getattr(args, "command_line", "sac live"))[2:]
+
+
+def _recorded_args(argv: list[str], given):
+    """The options of the run being resumed, re-parsed (and so re-checked) from its words."""
+    from engine.cli.main import build_parser
+
+    import contextlib
+    import io
+
+    with contextlib.redirect_stderr(io.StringIO()):
+        try:
+            args = build_parser().parse_args(["live", *argv])
+        except SystemExit:
+            raise SacError(f"live report of {given.out}: its recorded options do not parse "
+                           f"({' '.join(argv)[:200]})") from None
+    if Path(args.out).absolute() != Path(given.out).absolute():
+        args.out = given.out  # the folder was moved: it is the one given now
+    args.resume, args.quiet = True, given.quiet
+    args.command_line = getattr(given, "command_line", "sac live --resume")
+    return args
+
+
+def _video_fps(args) -> float:
+    """Playback rate: ``--video-fps``, or the trials' own rate capped at 10 frames a second so
+    that a short run plays long enough to follow (17 frames at 25 fps were 0.68 s)."""
+    return args.video_fps or min(10.0, max(1.0, args.rate_hz / args.every))
+
+
+def _start(args, record) -> int:
+    """Open the bench and run; a failure before the first frame removes the folder, a later
+    one keeps the frames and says how to continue (built from what is on disk)."""
     devices = None
-    if args.projector or args.camera:
-        source, cal, devices = _open_devices(args)
-    else:
-        source = SimulatedLiveSource(args.rig, args.scene, seed=args.seed)
-        cal = source.calibration
     try:
-        return _run(args, source, cal, aims, out)
+        aims = preflight(args) if args.resume else _aims(args.aim, frames=args.frames)
+        _check_plan(args, aims)  # before the bench (seconds to build) or a device is opened
+        if args.projector or args.camera:
+            source, cal, devices = _open_devices(args)
+        else:
+            from engine.live.simulated import SimulatedLiveSource
+
+            source = SimulatedLiveSource(args.rig, args.scene, seed=args.seed)
+            cal = source.calibration
+        result = _run(args, source, cal, aims, record)
+    except KeyboardInterrupt as exc:
+        reason = exc.args[0] if exc.args else "interrupted"
+        raise KeyboardInterrupt(f"{reason}; {record.stop()}") from None
+    except (SacError, DeviceError) as exc:  # a camera that delivers nothing: CaptureTimeout
+        raise SacError(f"{exc}; {record.stop()}") from None
+    except BaseException:
+        record.stop()
+        raise
     finally:
+        record.close()
         for device in devices or ():
             device.close()
+    return result
+
+
+def _check_plan(args, aims) -> None:
+    """The checks that need the rig's calibration but no bench: every plane the run will aim
+    at (``--aim 5000@20`` failed at trial 20) and the memory of the plan, the window and the
+    ring (``engine.live.memory``), from the measured calibration or the design's truth."""
+    from engine.live.memory import check_live_memory
+
+    if args.calib:
+        from engine.cli.acquire_cmd import load_rig_and_calibration
+
+        cal = load_rig_and_calibration(args.rig, args.calib)[1]
+    else:
+        from engine.rigs.build import build_rig
+        from engine.rigs.schema import load_rig
+        from engine.sim.truth import calibration_from_truth
+
+        cal = calibration_from_truth(build_rig(load_rig(args.rig)))
+    check_live_memory(cal, patterns=args.trials, window=args.window, ring=args.ring,
+                      bin_factor=args.bin, sums=args.sums)
+    for depth in {args.depth_mm, *aims.values()}:
+        cal.at_depth(float(depth))
 
 
 def _open_devices(args):
@@ -77,38 +194,57 @@ def _open_devices(args):
     return port_capture(projector, camera, cal.camera_format), cal, (projector, camera)
 
 
-def _run(args, source, cal, aims, out) -> int:
-    import cv2
+def _start_trial(args, record, aims) -> tuple[int, float]:
+    """(first trial to run, its focal depth): 0 for a new run; on --resume the window before
+    the first missing video frame is run again (no aim can fall inside it: the last frame
+    written had a full window on one plane)."""
+    first = 0 if record.last_trial is None else max(0, record.last_trial + 1 - args.window)
+    depth = args.depth_mm
+    for trial in sorted(aims):
+        if trial <= first:
+            depth = aims[trial]
+    return first, depth
+
+
+def _run(args, source, cal, aims, record) -> int:
     import numpy as np
 
     from engine.cli.progress import ProgressLine
     from engine.demo.figures import ncc
-    from engine.imageio import to_display_u8, write_png
+    from engine.imageio import to_display_u8
     from engine.geometry.plane_induced import FocalPlane
+    from engine.live.record import frame_name
     from engine.live.session import LiveSession
     from engine.patterns.sequence import generate
     from engine.pipeline.products import filled
-    from engine.storage.atomic import write_json
 
     bench = getattr(source, "bench", None)   # the simulated bench knows the truth
     patterns = generate(args.pattern, shape_rc=cal.ref_shape_rc, trials=args.trials,
                         tile_px=args.tile_px, margin_px=args.margin_px, fill=args.fill, seed=args.seed)
+    first, depth = _start_trial(args, record, aims)
     session = LiveSession(cal, patterns, source, window=args.window,
-                          focal_plane=FocalPlane(args.depth_mm),
+                          focal_plane=FocalPlane(depth),
                           rate_hz=args.rate_hz, bin_factor=args.bin, ring=args.ring,
                           estimator=args.estimator, dlp=args.dlp, sums=args.sums)
-    (out / "video").mkdir(parents=True, exist_ok=True)
+    session.trial = first
     progress = ProgressLine(args.frames, label="sac live", unit="trials", enabled=not args.quiet)
-    writer, shown, white = None, [], None
+    if first:
+        progress.say(f"resuming after trial {record.last_trial} ({record.frames} video frames "
+                     f"kept): the window's {record.last_trial + 1 - first} trials run again first")
+    else:
+        progress.say(f"filling the window ({args.window} trials) before the first video frame")
+    white = record.report["white"]
     image_s = 0.0
-    for _ in range(args.frames):
-        if session.trial in aims:
+    while session.trial < args.frames:
+        if session.trial in aims and session.trial > first:
             session.aim(session.focal_plane.at_depth(aims[session.trial]))
             progress.say(f"trial {session.trial}: re-aimed at {session.focal_plane.describe()}; "
                          "the window restarts")
         session.step()
-        progress.advance()
-        if not session.window_full or (session.trial - session.window) % args.every:
+        progress.update(session.trial)
+        trial = session.trial - 1   # the window's last trial: the frame's name and entry
+        if (not session.window_full or (session.trial - session.window) % args.every
+                or (record.last_trial is not None and trial <= record.last_trial)):
             continue
         start = time.perf_counter()
         images = session.images(sap=False)   # the video shows confocal + SAP
@@ -116,39 +252,34 @@ def _run(args, source, cal, aims, out) -> int:
         picture = filled(video)
         image_s += time.perf_counter() - start
         white = float(np.percentile(picture, 99.5)) if white is None else white
+        white = white if white > 0 else 1.0
         u8 = to_display_u8(np.clip(picture, 0, None), white=white)
-        write_png(out / "video" / f"frame_{session.trial:06d}.png", u8)
-        if writer is None:
-            writer = cv2.VideoWriter(str(out / "video.avi"), cv2.VideoWriter_fourcc(*"MJPG"),
-                                     max(1.0, args.rate_hz / args.every), u8.shape[::-1], False)
-        writer.write(u8)
-        entry = {"trial": session.trial - 1, "depth_mm": session.focal_plane.depth_mm,
-                 "file": f"video/frame_{session.trial:06d}.png"}
-        truth = None if bench is None else bench.truth_at((session.trial - 1) / session.rate_hz,
+        entry = {"trial": trial, "depth_mm": session.focal_plane.depth_mm,
+                 "file": frame_name(trial)}
+        truth = None if bench is None else bench.truth_at(trial / session.rate_hz,
                                                           depth_mm=session.focal_plane.depth_mm)
         if truth is not None and truth.target_image.any():   # the target where it is now
             entry["ncc_with_target_now"] = ncc(video.image, truth.target_image, video.valid)
-        shown.append(entry)
+        record.add_frame(u8, entry, white=white)
     progress.close()
-    if writer is not None:
-        writer.release()
-    n_images = max(1, len(shown))
-    report = {"schema": "sac-live-report", "rig": args.rig, "scene": args.scene,
-              "moving": bench is not None and bench.moving, "trials": session.trial,
-              "window": session.window, "pattern": patterns.params, "rate_hz": args.rate_hz,
-              "dlp": session.dlp, "devices": {"projector": args.projector or "sim",
-                                              "camera": args.camera or "sim"},
-              "benches_built": None if bench is None else bench.benches_built,
-              "update_ms_per_trial": 1e3 * session.update_s / max(1, session.trial),
-              "image_ms": 1e3 * image_s / n_images,
-              "images": shown}
-    write_json(out / "live.json", report, what="live report")
-    record_outputs(args, out)
+    ran = max(1, session.trial - first)
+    summary = {"rig": args.rig, "scene": args.scene,
+               "moving": bench is not None and bench.moving, "trials": session.trial,
+               "window": session.window, "pattern": patterns.params, "rate_hz": args.rate_hz,
+               "dlp": session.dlp, "devices": {"projector": args.projector or "sim",
+                                               "camera": args.camera or "sim"},
+               "benches_built": None if bench is None else bench.benches_built,
+               "update_ms_per_trial": 1e3 * session.update_s / ran,
+               "image_ms": 1e3 * image_s / max(1, record.frames)}
+    record.finish(summary)
+    record_outputs(args, record.out)
     if args.save_ring:
         session.save_ring(Path(args.save_ring))
     if not args.quiet:
-        print(f"sac live: {session.trial} trials, {len(shown)} video frames in {out}; update "
-              f"{report['update_ms_per_trial']:.2f} ms/trial, image {report['image_ms']:.1f} ms "
+        print(f"sac live: {session.trial} trials, {record.frames} video frames "
+              f"({record.frames / record.report['video_fps']:.1f} s at "
+              f"{record.report['video_fps']:g} fps) in {record.out}; update "
+              f"{summary['update_ms_per_trial']:.2f} ms/trial, image {summary['image_ms']:.1f} ms "
               f"(rendering excluded)")
     return 0
 
@@ -198,6 +329,11 @@ def register(subparsers) -> None:
                    help="camera frames kept in memory (0: none)")
     p.add_argument("--save-ring", default=None, metavar="DIR",
                    help="write the ring's frames and live.json to DIR at the end")
+    p.add_argument("--video-fps", type=number(positive=True, high=1000.0), default=None,
+                   help="playback rate of video.avi (default: the trials' rate over --every, at "
+                        "most 10, so a short run plays long enough to follow)")
     p.add_argument("--out", required=True, help="output folder (video frames, video.avi, live.json)")
+    p.add_argument("--resume", action="store_true",
+                   help="finish a stopped run in --out with its recorded options")
     add_quiet_argument(p)
     p.set_defaults(func=_live)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import shlex
 import sys
 
@@ -35,6 +36,13 @@ COMMANDS = [
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # A value that starts like a negative number is a value, not an option: Python 3.11's
+        # matcher takes only plain numbers, so "--depths -30:30:3" failed with "expected one
+        # argument" (sac has no option that looks like a number; Python 3.13 matches this way)
+        self._negative_number_matcher = re.compile(r"^-\.?\d")
+
     def error(self, message):  # argparse's own errors: one line (no usage dump), exit 2
         print(f"sac: error: {message} (see {self.prog} --help)", file=sys.stderr)
         raise SystemExit(2)
@@ -76,6 +84,7 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     from engine.cli.progress import close_open_lines
 
+    previous = _terminate_like_interrupt()
     try:
         return int(args.func(args) or 0)
     except SacError as exc:
@@ -92,6 +101,29 @@ def main(argv: list[str] | None = None) -> int:
         # run_to_end puts how to continue into the interrupt's message
         print(f"sac: {exc.args[0] if exc.args else 'interrupted'}", file=sys.stderr)
         return 130
+    finally:
+        if previous is not None:
+            import signal
+
+            signal.signal(signal.SIGTERM, previous)
+
+
+def _terminate_like_interrupt():
+    """SIGTERM (``kill``, a closed terminal's session manager, a batch system's time limit)
+    unwinds like Ctrl-C, so every command's cleanup runs (a folder made before the first frame
+    removed, advice on how to continue) instead of the process vanishing mid-write."""
+    import signal
+    import threading
+
+    def interrupt(signum, frame):
+        raise KeyboardInterrupt("terminated")
+
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    try:
+        return signal.signal(signal.SIGTERM, interrupt)  # the previous handler, put back after
+    except (ValueError, OSError):
+        return None
 
 
 if __name__ == "__main__":

@@ -44,3 +44,27 @@ def integer(*, low: int | None = None, high: int | None = None):
             raise argparse.ArgumentTypeError(str(exc).removeprefix("value ")) from None
     parse.__name__ = "integer"
     return parse
+
+
+def number_list(*, low: float | None = None, high: float | None = None, positive: bool = False,
+                unit: str = "", min_count: int = 1, max_count: int = 1000, distinct: bool = False):
+    """A ``type=`` for a comma-separated list of finite numbers (``40,80``), each checked as
+    :func:`number` and the count bounded, so a list is refused before any work."""
+    from engine.storage.limits import check_numbers
+
+    def parse(text: str) -> list[float]:
+        parts = [p.strip() for p in str(text).split(",")]
+        try:
+            values = [float(p) for p in parts if p] if any(parts) else []
+        except ValueError:
+            raise argparse.ArgumentTypeError(
+                f"must be numbers{' in ' + unit if unit else ''} separated by commas "
+                f"(e.g. 40,80), got {text!r}") from None
+        try:
+            return check_numbers(values, name="value", unit=unit, low=low, high=high,
+                                 positive=positive, min_count=min_count, max_count=max_count,
+                                 distinct=distinct)
+        except SacError as exc:
+            raise argparse.ArgumentTypeError(str(exc).removeprefix("value ")) from None
+    parse.__name__ = "number_list"
+    return parse

@@ -9,29 +9,35 @@ from __future__ import annotations
 
 import sys
 
+from engine.bench.calib_plan import DEFAULT_WAIT_S
+from engine.cli.calibrate_cmd import DEPTHS_TYPE, calibration_stages
 from engine.cli.numbers import number
+from engine.storage.limits import MAX_SETTLE_S
 from engine.errors import SacError
 
-from engine.cli.explain import add_command
+from engine.cli.explain import add_command, add_quiet_argument
 from engine.cli.acquire_cmd import add_pattern_arguments, load_rig_and_calibration, plan_from_args
 
 
 def _calibration_plan(args) -> int:
     from engine.bench.calib_plan import write_calibration_plan
+    from engine.calib.procedure import layout_of_rig
 
-    try:
-        depths = [float(v) for v in str(args.depths).split(",") if v.strip()]
-    except ValueError:
-        raise SacError(f"--depths {args.depths!r}: expected depths in mm separated by commas") from None
-    print("recording the calibration frames (a dry run on the design's simulated bench)",
-          file=sys.stderr)
-    manifest, _ = write_calibration_plan(args.out, args.rig or "demo", depths_mm=depths,
+    rig = args.rig or "demo"
+    print("recording the calibration frames (a dry run on the design's simulated bench, about "
+          "a minute)", file=sys.stderr)
+    stage, finish = calibration_stages(args, layout_of_rig(rig), args.depths,
+                                       radiometry=not args.no_radiometry, label="plan")
+    manifest, _ = write_calibration_plan(args.out, rig, depths_mm=args.depths,
                                          board_square_mm=args.square_mm,
-                                         radiometry=not args.no_radiometry)
+                                         radiometry=not args.no_radiometry,
+                                         wait_after_frame_s=args.settle_s, progress=stage)
+    finish()
     print(f"wrote {manifest['frames']} projector frames in {len(manifest['groups'])} groups to "
-          f"{args.out}/projector; before each group do what manifest.json says, save each "
-          f"capture as {args.out}/frames/<same name>.tiff, then: sac calibrate --from "
-          f"{args.out} --out calib.json", file=sys.stderr)
+          f"{args.out}/projector, the board to print ({args.out}/board.svg) and a checklist "
+          f"({args.out}/checklist.txt); before each group do what it says, save each capture "
+          f"as {args.out}/frames/<same name>.tiff, then: sac calibrate --from {args.out} "
+          f"--out calib.json", file=sys.stderr)
     for k, group in enumerate(manifest["groups"]):
         first, last = group["frames"][0]["name"], group["frames"][-1]["name"]
         factors = sorted({f["exposure_factor"] for f in group["frames"]})
@@ -63,12 +69,19 @@ def register(subparsers) -> None:
                              "sac plan --calibration --rig demo --out out/calib-plan"],
                     details="Show projector/<step>.png in order, save each capture as "
                             "frames/<step>.tiff, then run sac reconstruct PLAN.")
-    add_pattern_arguments(p)
+    add_pattern_arguments(p, bench=False)  # plan has no --bench
     p.add_argument("--calibration", action="store_true",
                    help="write the calibration frames instead (then sac calibrate --from DIR); "
                         "the pattern options are not used")
-    p.add_argument("--depths", default="40,80",
-                   help="with --calibration: further screen/board depths in mm, comma-separated")
+    p.add_argument("--depths", type=DEPTHS_TYPE, default=[40.0, 80.0],
+                   help="with --calibration: further screen/board depths in mm, comma-separated "
+                        "(default: 40,80)")
+    p.add_argument("--settle-s", type=number(low=0.0, high=MAX_SETTLE_S, unit="s"),
+                   default=DEFAULT_WAIT_S,
+                   help="with --calibration: the wait after the projector shows a frame before "
+                        "the exposure, recorded in the plan for the capture software (default: "
+                        f"{DEFAULT_WAIT_S:g})")
+    add_quiet_argument(p)
     p.add_argument("--square-mm", type=number(positive=True, high=1000.0, unit="mm"), default=5.0,
                    help="with --calibration: the checker board's square size, mm")
     p.add_argument("--no-radiometry", action="store_true",

@@ -23,6 +23,7 @@ from engine.cli.bench_args import add_bench_argument
 from engine.cli.progress import ProgressLine, format_duration
 from engine.cli.explain import add_command, add_quiet_argument, record_outputs
 from engine.errors import SacError
+from engine.storage.limits import check_duration
 from engine.storage.lock import FolderLock
 from engine.storage.outputs import check_output_folder, only_lock_inside, output_folder
 from engine.geometry.plane_induced import focal_plane_option
@@ -94,6 +95,9 @@ def _sweep(args) -> int:
 
     # bad pattern options fail before the folder is made
     steps_per_depth = len(plan_for_depth(float(depths[0]))[0])
+    check_duration(options.settle_s * steps_per_depth * len(depths),
+                   what=f"{len(depths)} depths of {steps_per_depth} steps with settle "
+                        f"{options.settle_s:g} s")
     for depth in depths:  # and a plane (depth and tilt) the rig cannot focus
         calibration.at_plane(tilted.at_depth(float(depth)))
     parameters = {k: getattr(args, k, None) for k in RECORDED + OPTIONAL}

@@ -32,6 +32,8 @@ RECIPES = {
     "screen": dict(family="sinuous", trials=16, tile_px=16, margin_px=2),
     "target": dict(family="sinuous", trials=16, tile_px=16, margin_px=2),
 }
+# Any other still scene (a scene file of the user's): the soldier's recipe.
+DEFAULT_RECIPE = RECIPES["soldier"]
 # Nipkow-style scan: spots spaced wider than the spread of an off-plane point's rays over the
 # scene's depth range (``scan_recipe``), in three passes of its grid so that every pixel,
 # margins included, is extracted (bench/bench_scanned.py, seed 0: 43.75 % of the pixels without
@@ -52,6 +54,21 @@ MATTE_LO, MATTE_HI = 0.1, 0.3
 RELIEF_DEPTHS_MM = (0.0, 8.0, 16.0)
 
 
+def check_still_scene(scene) -> None:
+    """Refuse a moving scene (an object with a velocity) in one line: the demo measures one
+    acquisition against one ground truth, a moving scene has a truth per trial (sac live)."""
+    from engine.sim.scene import load_scene_document
+
+    doc = load_scene_document(scene)
+    objects = doc.get("objects") if isinstance(doc.get("objects"), list) else []
+    moving = [o.get("name", "?") for o in objects if isinstance(o, dict)
+              and any(v for v in (o.get("velocity_mm_s") or []) if isinstance(v, (int, float)))]
+    if moving:
+        raise SacError(f"scene {scene!r} moves ({', '.join(map(str, moving))} has a velocity): "
+                       f"sac demo measures a still scene; for its confocal video run "
+                       f"sac live --scene {scene}")
+
+
 def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = None, seed: int = 0,
              calibration=None, trials: int | None = None, progress=None,
              grid_offsets: str | None = None, family: str | None = None,
@@ -64,15 +81,14 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
     ``progress(label, done, total)`` is told of every captured step of each acquisition
     (the long part), ``label`` naming the acquisition.
     """
-    name = Path(scene).stem  # a shipped scene name, or a scene file of the same name
-    if name not in RECIPES:
-        raise SacError(f"sac demo knows the scenes {', '.join(RECIPES)}; got {scene!r}")
+    name = Path(scene).stem  # a shipped scene name, or a scene file (its stem picks a recipe)
+    check_still_scene(scene)
     started = time.perf_counter()
     bench_rig = SimulatedRig(rig, scene, seed=seed)
     calib = calibration or bench_rig.calibration_truth()
     if calib.rig_name != bench_rig.bench.rig.spec.name:
         raise SacError(f"calibration is for rig {calib.rig_name!r}, not {rig!r}")
-    recipe = dict(RECIPES[name])
+    recipe = dict(RECIPES.get(name, DEFAULT_RECIPE))
     if trials is not None:
         recipe["trials"] = int(trials)
     if family is not None:

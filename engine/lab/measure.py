@@ -10,6 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from engine.colour_bar import scale_bar_mm  # noqa: F401 (the lab's figures use it)
 from engine.errors import SacError
 
 
@@ -100,13 +101,3 @@ def line_profile(image: np.ndarray, start_rc, end_rc, *, samples: int | None = N
     return t * length, values
 
 
-def scale_bar_mm(width_px: int, px_mm: float, *, share: float = 0.2) -> float:
-    """A round length (1, 2 or 5 x 10^k mm) near ``share`` of an image ``width_px`` wide."""
-    target = width_px * px_mm * share
-    if not target > 0:
-        raise SacError(f"no scale bar for {width_px} px of {px_mm} mm")
-    k = np.floor(np.log10(target))
-    for m in (5.0, 2.0, 1.0):
-        if m * 10 ** k <= target:
-            return float(m * 10 ** k)
-    return float(10 ** k)

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import cv2
 import numpy as np
+
+from engine import colour_bar
 
 from engine.errors import SacError
 from engine.lab.export import export_image
@@ -60,31 +61,20 @@ def export_results(images: dict[str, np.ndarray], folder, *, suffix: str = ".tif
 
 
 def contact_sheet(images: dict[str, np.ndarray], *, columns: int | None = None,
-                  tile_px: int = 320, levels: dict | None = None) -> np.ndarray:
-    """Every image side by side with its name: (rows, cols) uint8, one tile per image.
+                  tile_px: int = 320, levels: dict | None = None,
+                  ref_px_mm: float | None = None) -> np.ndarray:
+    """Every image side by side with its name and the levels it is shown with: (rows, cols)
+    uint8 (``engine.colour_bar.contact_sheet``; a scale bar with ``ref_px_mm``).
 
-    Each image is scaled to fit ``tile_px`` (aspect kept) and shown from its ``levels[name]``
-    ``(lo, hi)`` (default: ``auto_levels``); NaN is black. ``columns`` defaults to
-    ceil(sqrt(n)).
+    Each image is shown from its ``levels[name]`` ``(lo, hi)`` (default: ``auto_levels``);
+    NaN is black. ``columns`` defaults to ceil(sqrt(n)).
     """
     if not images:
         raise SacError("nothing to put on a contact sheet yet: run an acquisition or open a session")
-    names = list(images)
-    columns = int(np.ceil(np.sqrt(len(names)))) if columns is None else int(columns)
-    label_px = 22
-    grid_rows = -(-len(names) // columns)
-    sheet = np.zeros((grid_rows * (tile_px + label_px), columns * tile_px), np.uint8)
-    for k, name in enumerate(names):
-        image = np.asarray(images[name], np.float32)
+    panels = []
+    for name, image in images.items():
+        image = np.asarray(image, np.float32)
         lo, hi = (levels or {}).get(name) or auto_levels(image)
         scaled = np.clip((np.nan_to_num(image, nan=lo) - lo) / (hi - lo), 0, 1) * 255
-        zoom = tile_px / max(image.shape)
-        size = (max(1, round(image.shape[1] * zoom)), max(1, round(image.shape[0] * zoom)))
-        tile = cv2.resize(scaled.astype(np.uint8), size, interpolation=cv2.INTER_AREA
-                          if zoom < 1 else cv2.INTER_NEAREST)
-        r, c = divmod(k, columns)
-        top, left = r * (tile_px + label_px), c * tile_px
-        sheet[top + label_px:top + label_px + tile.shape[0], left:left + tile.shape[1]] = tile
-        cv2.putText(sheet, name, (left + 4, top + label_px - 6), cv2.FONT_HERSHEY_SIMPLEX,
-                    0.5, 255, 1, cv2.LINE_AA)
-    return sheet
+        panels.append((name, scaled.astype(np.uint8), lo, hi))
+    return colour_bar.contact_sheet(panels, columns=columns, tile_px=tile_px, px_mm=ref_px_mm)

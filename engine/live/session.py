@@ -27,6 +27,7 @@ from engine.errors import SacError
 from engine.geometry.plane_induced import FocalPlane
 from engine.live.camera_space import plan_camera_space
 from engine.live.images import LiveImages, live_images
+from engine.live.memory import check_live_memory
 from engine.live.schedule import check_window, pattern_of_trial
 from engine.live.window import LiveAccumulator, affine_response
 from engine.patterns.sequence import PatternSequence
@@ -86,6 +87,8 @@ class LiveSession:
             raise SacError(f"ring={ring} must be >= 0 frames")
         self.calibration, self.patterns, self.capture = calibration, patterns, capture
         self.window = check_window(window, len(patterns))
+        check_live_memory(calibration, patterns=len(patterns), window=self.window, ring=int(ring),
+                          bin_factor=int(bin_factor), sums=sums)  # before any array exists
         self.rate_hz, self.bin_factor, self.estimator = float(rate_hz), int(bin_factor), estimator
         self.sums = sums
         self.dlp = None if dlp is None else {"order": dlp}

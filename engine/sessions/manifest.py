@@ -8,16 +8,15 @@ See ``docs/session-format.md``.
 
 from __future__ import annotations
 
-import stat
 from datetime import datetime, timezone
 from pathlib import Path
 
 from engine.base.plan import Plan
 from engine.calib.structure import Calibration
 from engine.errors import SacError
+from engine.storage.paths import inside, regular_file  # noqa: F401 (re-exported)
 from engine.storage import atomic
 from engine.storage.json_reader import read_json
-from engine.storage.paths import inside
 
 SESSION_SCHEMA = "sac-session"
 SESSION_VERSION = 1
@@ -57,19 +56,6 @@ def build_manifest(plan: Plan, calibration: Calibration, *, rig: dict | None = N
 def write_manifest(folder: Path, manifest: dict) -> None:
     """Write ``folder``'s manifest atomically (temporary file, fsync, ``os.replace``)."""
     atomic.write_json(Path(folder) / MANIFEST_NAME, manifest, what="manifest")
-
-
-def regular_file(path: Path, *, what: str) -> Path:
-    """``path`` if it is a regular file (a symlink to one counts); a folder, FIFO or device in
-    its place is a ``SacError`` (opening a FIFO would block)."""
-    try:
-        mode = path.stat().st_mode
-    except OSError as exc:
-        raise SacError(f"{what} {str(path)!r}: {exc.strerror}") from None
-    if not stat.S_ISREG(mode):
-        kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file"
-        raise SacError(f"{what} {str(path)!r} is {kind}")
-    return path
 
 
 def check_manifest(data) -> dict:

@@ -17,7 +17,6 @@ import numpy as np
 from engine.base.plan import Plan, Step
 from engine.calib.structure import Calibration
 from engine.base.frames import check_frame
-from engine.errors import SacError
 from engine.sessions import manifest as mf
 
 
@@ -33,24 +32,27 @@ def write_plan_folder(out, plan: Plan, calibration: Calibration,
     """Write ``out/manifest.json`` (kind "plan"), ``out/projector/*.png`` and an empty
     ``out/frames/``; frames are written one at a time (memory constant in the plan's length).
 
-    PNG keeps 8- and 16-bit projector frames exactly. ``out`` must not exist or be empty.
+    PNG keeps 8- and 16-bit projector frames exactly. ``out`` must not exist or be empty; it
+    is built under a hidden name and renamed when whole (``staged_folder``), so a refusal or
+    Ctrl-C halfway leaves nothing.
     """
+    from engine.imageio import write_png
+    from engine.storage.outputs import staged_folder
+
     out = Path(out)
-    if out.exists() and (not out.is_dir() or any(out.iterdir())):
-        raise SacError(f"plan folder {str(out)!r} already exists and is not empty")
     fmt = calibration.projector_format
     manifest = mf.build_manifest(plan, calibration, rig=rig, kind="plan")
     manifest["projector_dir"] = mf.PROJECTOR_DIR
-    (out / mf.PROJECTOR_DIR).mkdir(parents=True)
-    (out / mf.FRAMES_DIR).mkdir()
-    for step in plan.steps():
-        frame = np.asarray(frame_for_step(step))
-        check_frame(frame, shape=fmt.array_shape, dtype=fmt.dtype,
-                    what=f"projector frame of step {step.index}")
-        for name, image in zip(projector_file_names(step, fmt.count), frame):
-            if image.ndim == 3:  # colour projector: OpenCV writes BGR
-                image = cv2.cvtColor(image, cv2.COLOR_RGB2BGR)
-            if not cv2.imwrite(str(out / mf.PROJECTOR_DIR / name), image):
-                raise SacError(f"could not write {out / mf.PROJECTOR_DIR / name}")
-    mf.write_manifest(out, manifest)
+    with staged_folder(out, what="plan folder") as stage:
+        (stage / mf.PROJECTOR_DIR).mkdir()
+        (stage / mf.FRAMES_DIR).mkdir()
+        for step in plan.steps():
+            frame = np.asarray(frame_for_step(step))
+            check_frame(frame, shape=fmt.array_shape, dtype=fmt.dtype,
+                        what=f"projector frame of step {step.index}")
+            for name, image in zip(projector_file_names(step, fmt.count), frame):
+                if image.ndim == 3:  # colour projector: OpenCV writes BGR
+                    image = cv2.cvtColor(image, cv2.COLOR_RGB2BGR)
+                write_png(stage / mf.PROJECTOR_DIR / name, image)
+        mf.write_manifest(stage, manifest)
     return out

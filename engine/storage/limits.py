@@ -21,8 +21,10 @@ MAX_IMAGE_PX = 120_000_000   # pixels of one image (a 100 Mpx sensor fits)
 MAX_TRIALS = 65536
 MAX_SETTLE_S = 60.0
 MAX_TIMEOUT_S = 3600.0
+MAX_RETRIES = 100            # retakes of one frame, each waiting up to its timeout
 MAX_RUN_S = 7 * 24 * 3600.0  # an acquisition that would wait longer than a week is a typo
 MAX_LENGTH_MM = 1.0e5        # 100 m: any distance or size in a rig or scene
+MAX_CALIBRATION_DEPTHS = 16  # further screen/board stations; the default has 2, each ~60 frames
 
 
 def check_number(value, *, name: str, unit: str = "", low: float | None = None,
@@ -47,9 +49,9 @@ def check_number(value, *, name: str, unit: str = "", low: float | None = None,
     if positive and not value > 0:
         raise SacError(f"{name} must be > 0{unit_s}, got {value!r}")
     if (low is not None and value < low) or (high is not None and value > high):
-        lo = "-inf" if low is None else f"{low:g}"
+        lo = ("(0" if positive else "[-inf") if low is None else f"[{low:g}"
         hi = "inf" if high is None else f"{high:g}"
-        raise SacError(f"{name} must be within [{lo}, {hi}]{unit_s}, got {value!r}")
+        raise SacError(f"{name} must be within {lo}, {hi}]{unit_s}, got {value!r}")
     return int(value) if integer else value
 
 
@@ -112,3 +114,19 @@ def check_duration(seconds: float, *, what: str) -> None:
     if seconds > MAX_RUN_S:
         raise SacError(f"{what} would take at least {seconds / 86400:.1f} days; "
                        f"lower the trials or the waits")
+
+
+def check_numbers(values, *, name: str, unit: str = "", low: float | None = None,
+                  high: float | None = None, positive: bool = False, min_count: int = 1,
+                  max_count: int = 1000, distinct: bool = False) -> list[float]:
+    """A list of finite numbers within bounds, ``min_count..max_count`` long (``distinct``: no
+    value twice), else one ``SacError`` naming ``name`` (the option or field)."""
+    values = list(values)
+    if not min_count <= len(values) <= max_count:
+        raise SacError(f"{name} needs {min_count} to {max_count} values, got {len(values)}")
+    out = [float(check_number(v, name=name, unit=unit, low=low, high=high, positive=positive))
+           for v in values]
+    if distinct and len(set(out)) != len(out):
+        twice = next(v for v in out if out.count(v) > 1)
+        raise SacError(f"{name} lists {twice:g}{unit and ' ' + unit} twice")
+    return out

@@ -77,3 +77,45 @@ def output_folder(out, *, what: str = "output folder") -> Iterator[Path]:
             shutil.rmtree(created, ignore_errors=True)
         raise
     lock.release()
+
+
+@contextlib.contextmanager
+def staged_folder(out, *, what: str = "folder") -> Iterator[Path]:
+    """Build a new folder whole or not at all: yield a locked hidden ``.NAME.creating`` beside
+    ``out`` to write into; when the block ends it is renamed to ``out``; when the block raises
+    (a refusal, a full disk, Ctrl-C) it is removed with the parents this call made, so a rerun
+    finds nothing in its way. ``out`` may exist only empty (or holding a stale lock).
+    """
+    out = check_output_folder(out, what=what)
+    if out.exists() and not only_lock_inside(out):
+        raise SacError(f"{what} {str(out)!r} already exists and is not empty; choose another --out "
+                       "or remove it")
+    stage = out.with_name(f".{out.name}.creating")
+    created = None
+    probe = out.absolute().parent
+    while not probe.exists():
+        created, probe = probe, probe.parent
+    lock = None
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        if stage.exists():  # a build that was killed; refused while it still runs
+            with FolderLock(stage, what=f"{what} being created"):
+                pass
+            shutil.rmtree(stage)
+        stage.mkdir()
+        lock = FolderLock(stage, what=what).acquire()
+        yield stage
+        lock.release()
+        lock = None
+        if out.exists():
+            shutil.rmtree(out)  # empty or a stale lock, checked above
+        os.rename(stage, out)
+    except BaseException as exc:
+        if lock is not None:
+            lock.release()
+        shutil.rmtree(stage, ignore_errors=True)
+        if created is not None:
+            shutil.rmtree(created, ignore_errors=True)
+        if isinstance(exc, OSError):
+            raise write_error(out, exc, what=what) from exc
+        raise

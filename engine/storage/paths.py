@@ -19,7 +19,7 @@ def inside(root: Path, relative: str, *, what: str, folder: str = "the session f
     Symbolic links are resolved before the check, so a link pointing out is refused too.
     ``folder`` names ``root`` in the message.
     """
-    if not isinstance(relative, str) or not relative:
+    if not isinstance(relative, str) or not relative or "\x00" in relative:
         raise SacError(f"{what}: path must be a non-empty string, got {relative!r}")
     rel = Path(relative)
     if rel.is_absolute() or ".." in rel.parts or relative.startswith(("/", "\\")):
@@ -28,3 +28,18 @@ def inside(root: Path, relative: str, *, what: str, folder: str = "the session f
     if not full.resolve().is_relative_to(Path(root).resolve()):
         raise SacError(f"{what}: path {relative!r} points outside {folder}")
     return full
+
+
+def regular_file(path: Path, *, what: str) -> Path:
+    """``path`` if it is a regular file (a symlink to one counts); a folder, FIFO or device in
+    its place is a ``SacError`` (opening a FIFO would block)."""
+    import stat
+
+    try:
+        mode = Path(path).stat().st_mode
+    except OSError as exc:
+        raise SacError(f"{what} {str(path)!r}: {exc.strerror}") from None
+    if not stat.S_ISREG(mode):
+        kind = "a folder" if stat.S_ISDIR(mode) else "not a regular file"
+        raise SacError(f"{what} {str(path)!r} is {kind}")
+    return Path(path)

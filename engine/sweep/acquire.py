@@ -68,5 +68,5 @@ def acquire_sweep(out, depths_mm: np.ndarray, *, calibration, plan_for_depth: Ca
             on_depth(index, float(depth), folder, writer.next_index)
         run_to_end(writer, projector=projector, camera=camera, frame_for_step=frame_for_step,
                    options=options, on_progress=on_progress, context=f"depth {float(depth):g} mm",
-                   resume_command=f"sac sweep --resume --out {out}")
+                   resume_command=f"sac sweep --resume --out {out}", resume_folder=out)
     return folders

@@ -58,6 +58,17 @@ def test_the_plan_says_what_to_do_before_each_group(filled):
     assert sorted({f["exposure_factor"] for f in groups[4]["frames"]}) == [2.0 ** s for s in range(-3, 4)]
     names = [f["name"] for g in groups for f in g["frames"]]
     assert len(names) == manifest["frames"] == len(list((folder / PROJECTOR_DIR).glob("*.png")))
+    # what a person with other software needs (issue 23): the board to print at its size (the
+    # simulated board: 130 mm of 5 mm squares), how to show the frames, the wait, a checklist
+    assert manifest["board"]["squares_rc"] == [26, 26] and manifest["board"]["square_mm"] == 5.0
+    svg = (folder / "board.svg").read_text()
+    assert 'width="130mm"' in svg and svg.count("<rect ") == 1 + 26 * 26 // 2
+    assert "unscaled" in manifest["projector"]["show"]
+    assert manifest["projector"]["wait_after_frame_s"] == 0.1
+    checklist = (folder / "checklist.txt").read_text()
+    assert checklist.count("\n[ ] ") == 6 + len(groups) + 1 and "26 x 26 squares of 5 mm" in checklist
+    assert sorted(p.name for p in folder.iterdir()) == ["board.svg", "checklist.txt", "frames",
+                                                       "manifest.json", "projector"]
 
 
 def test_showing_the_plans_files_as_other_software_would_gives_the_saved_captures(filled):
@@ -134,8 +145,11 @@ def test_a_raw_capture_is_read_as_the_raw_folder_camera_decodes_it(shared_data, 
 
 
 def _linked_copy(folder, tmp_path, replace):
-    """The plan folder as links (224 frames need not be copied), ``replace(copy_frames, path)``
-    deciding for each capture: True when it wrote its own file instead of the link."""
+    """The plan folder as hard links (the frames need not be copied; a symbolic link out of
+    the folder is refused like a session's), ``replace(copy_frames, path)`` deciding for each
+    capture: True when it wrote its own file instead of the link."""
+    import os
+
     import shutil
 
     copy = tmp_path / "copy"
@@ -143,7 +157,7 @@ def _linked_copy(folder, tmp_path, replace):
     shutil.copy(folder / "manifest.json", copy / "manifest.json")
     for path in sorted((folder / FRAMES_DIR).iterdir()):
         if not replace(copy / FRAMES_DIR, path):
-            (copy / FRAMES_DIR / path.name).symlink_to(path)
+            os.link(path, copy / FRAMES_DIR / path.name)
     return copy
 
 
@@ -177,7 +191,8 @@ def test_a_late_capture_in_the_folder_is_one_line_naming_it(filled, tmp_path, in
 
     def late(frames, path):
         if path.stem == names[index]:
-            (frames / path.name).symlink_to(path.with_name(f"{names[index - 1]}{path.suffix}"))
+            # a link to the capture before it, inside the plan folder (links out are refused)
+            (frames / path.name).symlink_to(f"{names[index - 1]}{path.suffix}")
         return path.stem == names[index]
 
     error = _calibrate_fails_with_one_line(_linked_copy(folder, tmp_path, late), tmp_path)

@@ -205,7 +205,7 @@ def test_cli_bad_depth_is_one_line_exit_2(tmp_path):
     result = subprocess.run([sys.executable, "-m", "engine.cli.main", "calibrate", "--rig", "demo",
                              "--out", str(tmp_path / "c.json"), "--depths=-5"], capture_output=True, text=True)
     assert result.returncode == 2
-    assert result.stderr.strip().count("\n") == 0 and "depths_mm" in result.stderr
+    assert result.stderr.strip().count("\n") == 0 and "--depths" in result.stderr
     assert not (tmp_path / "c.json").exists()
 
 

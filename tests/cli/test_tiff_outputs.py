@@ -108,6 +108,9 @@ def test_each_output_folder_has_a_sidecar_of_what_made_it(runs, folder, ref_px_m
     files = doc["files"]
     tiffs = {p.name for p in (runs / folder).glob("*.tif")}
     assert tiffs and tiffs <= set(files)
+    # only what stays: '.sac-lock' was listed, a file gone when the command ends (issue 23)
+    assert set(files) == {p.name for p in (runs / folder).iterdir()
+                          if p.is_file() and p.name != "made-by.json"}
     for name in tiffs:
         if folder != "sim":
             assert files[name]["pixel_mm"] == pytest.approx(ref_px_mm, rel=1e-6)

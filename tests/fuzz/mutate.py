@@ -43,29 +43,32 @@ def _get(doc, path):
 def mutated(draw, document, *, max_mutations: int = 3):
     """A deep copy of ``document`` with 1..max_mutations damages."""
     doc = copy.deepcopy(document)
+    # a hostile value is copied in: HOSTILE_VALUES' own [] and {} must not be mutated by a
+    # later "add" (hypothesis then sees another document for the same choices and stops)
+    fresh = lambda: copy.deepcopy(draw(hostile))  # noqa: E731
     for _ in range(draw(st.integers(1, max_mutations))):
         paths = list(_paths(doc))
         path = draw(st.sampled_from(paths[1:] if len(paths) > 1 else paths))
         op = draw(st.sampled_from(["replace", "replace", "scale", "delete", "add", "nest"]))
         if not path:
             if isinstance(doc, dict) and op == "add":
-                doc["zz_unknown"] = draw(hostile)
+                doc["zz_unknown"] = fresh()
             continue
         parent, key = _get(doc, path[:-1]), path[-1]
         node = parent[key]
         if op == "replace":
-            parent[key] = draw(hostile)
+            parent[key] = fresh()
         elif op == "scale" and isinstance(node, (int, float)) and not isinstance(node, bool):
             factor = draw(st.sampled_from([-1, 0, 10, 1000, 1e6, 1e300, 0.001]))
             parent[key] = node * factor
         elif op == "delete":
             del parent[key]
         elif op == "add" and isinstance(node, dict):
-            node["zz_unknown"] = draw(hostile)
+            node["zz_unknown"] = fresh()
         elif op == "nest":
             parent[key] = draw(st.sampled_from([[node], {"value": node}]))
         else:
-            parent[key] = draw(hostile)
+            parent[key] = fresh()
     return doc
 
 

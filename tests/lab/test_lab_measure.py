@@ -62,9 +62,10 @@ def test_contact_sheet_tiles_every_image_with_its_levels():
     images = {"a": np.zeros((10, 20), np.float32), "b": np.full((20, 10), 5.0, np.float32),
               "c": np.ones((8, 8), np.float32)}
     sheet = contact_sheet(images, tile_px=40, levels={"a": (0, 1), "b": (0, 10), "c": (0, 1)})
-    assert sheet.shape == (2 * (40 + 22), 2 * 40) and sheet.dtype == np.uint8
-    assert sheet[22 + 30, 40 + 10] == 128 or sheet[22 + 30, 40 + 10] == 127  # b at mid level
-    assert sheet[62 + 22 + 20, 20] == 255  # c at its white level
+    label = 36  # the name, then the levels it is shown with (issue 23: the range was unprinted)
+    assert sheet.shape == (2 * (40 + label), 2 * 40) and sheet.dtype == np.uint8
+    assert sheet[label + 30, 40 + 10] == 128 or sheet[label + 30, 40 + 10] == 127  # b at mid level
+    assert sheet[40 + 2 * label + 20, 20] == 255  # c at its white level
     with pytest.raises(SacError):
         contact_sheet({})
 
