@@ -27,8 +27,10 @@ def test_frobisher_curve_matches_colour_hdri_reference(shared_data):
     for c in range(3):
         err, corr = _log_curve_error(resp.linear[:, c], np.maximum(ref[:, c], 1e-6),
                                      codes=slice(24, 193))
-        # measured: max log error 0.08 (B), 0.15 (G), 0.09 (R) over codes 24-192, r >= 0.998
-        assert err < 0.2 and corr > 0.995, (c, err, corr)
+        # measured: max log error 0.083 (B), 0.148 (G), 0.093 (R) over codes 24-192, r >= 0.998,
+        # the same to 4 digits with OpenCV's AVX2 or numpy's X86_V3 kernels off
+        # (scripts/run-kernels); limits 1.5x that: 0.23 and 1 - r <= 0.005
+        assert err < 0.23 and corr > 0.995, (c, err, corr)
 
 
 @pytest.fixture(scope="module")
@@ -58,14 +60,15 @@ def test_memorial_curve_matches_the_published_radiance_map(memorial):
         ref = np.array([np.median(sorted_log[edges[k]:edges[k + 1]]) if edges[k + 1] > edges[k]
                         else np.nan for k in range(256)])
         err, corr = _log_curve_error(resp.linear[:, c], np.exp(ref))
-        # measured: 0.21 (blue), 0.15, 0.13 over codes 32-192; correlation 0.993-0.998
-        assert err < 0.3 and corr > 0.99, (c, err, corr)
+        # measured: 0.212 (blue), 0.149, 0.126 over codes 32-192; correlation 0.998-0.999, the
+        # same with OpenCV's AVX2 or numpy's X86_V3 kernels off; limits 1.5x: 0.32, 1 - r <= 0.01
+        assert err < 0.32 and corr > 0.99, (c, err, corr)
     # merged with this response, the bracket reproduces Debevec's radiance map
     merged = cv2.createMergeDebevec().process(images, times.astype(np.float32),
                                               resp.linear.reshape(256, 1, 3).astype(np.float32))
     ok = ~border & (radiance.min(axis=-1) > 0)
     r = np.corrcoef(np.log(merged[ok].ravel() + 1e-9), np.log(radiance[ok].ravel()))[0, 1]
-    assert r > 0.975  # measured 0.980
+    assert r > 0.975  # measured 0.989 (1 - r = 0.011, limit 0.025), the same on every kernel set
 
 
 def test_robertson_also_runs_and_fills_unseen_codes(memorial):
