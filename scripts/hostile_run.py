@@ -41,6 +41,20 @@ class Case:
         self.keep, self.says = set(keep), says
 
 
+def signal_sac(proc, sig, *, after_s: float) -> None:
+    """Send ``sig`` to the sac process under /usr/bin/time (time itself would take it)."""
+    time.sleep(after_s)
+    try:
+        children = Path(f"/proc/{proc.pid}/task/{proc.pid}/children").read_text().split()
+    except OSError:
+        children = []
+    for pid in children:
+        try:
+            os.kill(int(pid), sig)
+        except OSError:
+            pass
+
+
 def tree(folder: Path) -> set[str]:
     return {str(p.relative_to(folder)) for p in folder.rglob("*")}
 
@@ -210,6 +224,13 @@ def build_cases(cache: Path) -> list[Case]:
                             setup=lambda f, d=doc: (f / "b.json").write_text(json.dumps(d)),
                             keep={"b.json"}, says=re.escape(key)))
 
+    for timing in ({"settle_s": 0.5, "max_retries": 5}, {"capture_timeout_s": 30, "present_timeout_s": 2},
+                   {"max_retries": 100, "settle_s": 60}):
+        doc = {**json.loads(json.dumps(base)), "timing": timing}
+        out.append(Case("5 bench timing", f"bench show {timing} (accepted)", ["bench", "show", "b.json"],
+                        setup=lambda f, d=doc: (f / "b.json").write_text(json.dumps(d)), keep={"b.json"},
+                        expect="accept"))
+
     # 6. plan --calibration depths validated before any write
     for depths in ["nan", "0", "", "inf", "1e12", "-inf", "-5", "40,40", "40,abc", "40;80",
                    "0x10", "1e-400", ",".join(str(d) for d in range(1, 201)),
@@ -224,7 +245,7 @@ def build_cases(cache: Path) -> list[Case]:
                     keep={"p", "p/mine"}, says="not empty"))
     out.append(Case("6 plan depths", "SIGINT during the dry run",
                     ["plan", "--calibration", "--out", "p", "--quiet"],
-                    during=lambda f, proc: (time.sleep(8), proc.send_signal(signal.SIGINT)),
+                    during=lambda f, proc: signal_sac(proc, signal.SIGINT, after_s=8),
                     says="interrupted"))
 
     # 7. truncated / damaged camera RAW
@@ -233,10 +254,16 @@ def build_cases(cache: Path) -> list[Case]:
     dng = (SHARED_DATA / "raw-blackmagic-dng/Blackmagic.dng").read_bytes()
     kdc = (SHARED_DATA / "raw-kodak-dc50/RAW_KODAK_DC50.KDC").read_bytes()
     stem = first.split(".")[0]
+    raws = []
     for label, data, suffix in (("DNG cut to 100 B", dng[:100], ".dng"), ("DNG cut in half", dng[:len(dng) // 2], ".dng"),
                                 ("DNG cut to 10 kB", dng[:10000], ".dng"), ("KDC cut in half", kdc[:len(kdc) // 2], ".KDC"),
                                 ("KDC cut to 1 kB", kdc[:1000], ".KDC"), ("NEF of text", b"not a raw file" * 50, ".NEF"),
                                 ("empty CR2", b"", ".CR2"), ("DNG, zeros", b"\0" * 5000, ".dng")):
+        raws.append((label, data, suffix))
+    for fraction in (0.05, 0.1, 0.25, 0.4, 0.6, 0.75, 0.9, 0.99):
+        raws.append((f"DNG cut at {fraction:.0%}", dng[:int(len(dng) * fraction)], ".dng"))
+        raws.append((f"KDC cut at {fraction:.0%}", kdc[:int(len(kdc) * fraction)], ".KDC"))
+    for label, data, suffix in raws:
         out.append(Case("7 RAW files", f"calibrate capture: {label}", CAL,
                         setup=lambda f, d=data, s=suffix: (linked_plan(plan, f), (f / "plan/frames" / first).unlink(),
                                                            (f / "plan/frames" / f"{stem}{s}").write_bytes(d))))
@@ -255,12 +282,40 @@ def build_cases(cache: Path) -> list[Case]:
                     ["live", "--projector", "null", "--camera", "folder:empty", "--calib", "c.json",
                      "--trials", "4", "--window", "4", "--frames", "8", "--quiet", "--out", "o"],
                     setup=calib_file, keep={"c.json", "empty"}, says="no new file"))
-    out.append(Case("8 live output", "SIGINT before the first frame",
-                    ["live", "--scene", "soldier", "--trials", "4", "--window", "4", "--frames", "8", "--out", "o"],
-                    during=lambda f, proc: (time.sleep(2), proc.send_signal(signal.SIGINT)), says="no folder is left"))
-    out.append(Case("8 live output", "SIGTERM before the first frame",
-                    ["live", "--scene", "soldier", "--trials", "4", "--window", "4", "--frames", "8", "--out", "o"],
-                    during=lambda f, proc: (time.sleep(2), proc.send_signal(signal.SIGTERM)), says="no folder is left"))
+    # a window of 32 trials: the first video frame comes long after the signal at 6 s
+    SLOW_LIVE = ["live", "--scene", "soldier", "--trials", "8", "--window", "32", "--frames", "40",
+                 "--out", "o"]
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        out.append(Case("8 live output", f"{sig.name} before the first frame", SLOW_LIVE,
+                        during=lambda f, proc, s=sig: signal_sac(proc, s, after_s=6),
+                        says="no folder is left"))
+    for extra, says in ((["--window", "20", "--trials", "16"], "not a multiple"), (["--every", "0"], "--every"),
+                        (["--rate-hz", "inf"], "--rate-hz"), (["--video-fps", "0"], "--video-fps"),
+                        (["--bin", "3"], "--bin"), (["--aim", "x@1"], "--aim"), (["--aim", "5@-1"], "--aim"),
+                        (["--ring", "-1"], "--ring"), (["--frames", "0"], "--frames"),
+                        (["--trials", "nan"], "--trials"), (["--depth-mm", "1e9"], "--depth-mm"),
+                        (["--scene", "nosuch"], "nosuch"), (["--rig", "nosuch"], "nosuch")):
+        out.append(Case("8 live output", " ".join(extra), [*LIVE, *extra], says=says))
+    out.append(Case("8 live output", "--out names a file", ["live", "--out", "o"],
+                    setup=lambda f: (f / "o").write_text("x"), keep={"o"}, says="is a file"))
+    out.append(Case("8 live output", "--resume of a damaged live.json", ["live", "--resume", "--out", "o"],
+                    setup=lambda f: ((f / "o").mkdir(), (f / "o" / "live.json").write_text('{"schema": 1')),
+                    keep={"o", "o/live.json"}, says="live report"))
+
+    def live_valid(f):
+        from engine.live.video import count_readable_frames
+
+        report = json.loads((f / "o" / "live.json").read_text())
+        names = [Path(e["file"]).name for e in report["images"]]
+        if names != sorted(p.name for p in (f / "o" / "video").iterdir()):
+            return f"files {names} do not match live.json"
+        if count_readable_frames(f / "o" / "video.avi") != len(names) or report["state"] != "done":
+            return "video or state wrong"
+        return ""
+
+    out.append(Case("8 live output", "a small run (accepted)",
+                    ["live", "--scene", "soldier", "--trials", "4", "--window", "4", "--frames", "8",
+                     "--every", "2", "--quiet", "--out", "o"], expect="accept", check=live_valid))
     out.append(Case("8 live output", "--out a non-empty folder",
                     ["live", "--out", "o"], setup=lambda f: ((f / "o").mkdir(), (f / "o" / "x").write_text("x")),
                     keep={"o", "o/x"}, says="not empty"))
@@ -319,10 +374,13 @@ def build_cases(cache: Path) -> list[Case]:
                     [*LIVE, "--ring", "2", "--save-ring", "r", "--frames", "40"],
                     setup=lambda f: ((f / "r").mkdir(), (f / "r" / "x").write_text("x")), keep={"r", "r/x"},
                     says="not empty"))
-    ACQ = ["acquire", "--rig", "demo", "--scene", "soldier", "--trials", "4", "--out", "s"]
-    out.append(Case("11 advice", "acquire: SIGINT before the first frame", ACQ,
-                    during=lambda f, proc: (time.sleep(2.5), proc.send_signal(signal.SIGINT)),
-                    says="(nothing was written|interrupted)(?!.*continue with)"))
+    # --settle-s 30: the first frame waits 30 s after it is shown; the signal comes at 6 s
+    ACQ = ["acquire", "--rig", "demo", "--scene", "soldier", "--trials", "4", "--settle-s", "30",
+           "--out", "s"]
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        out.append(Case("11 advice", f"acquire: {sig.name} before the first frame", ACQ,
+                        during=lambda f, proc, s=sig: signal_sac(proc, s, after_s=6),
+                        says="nothing was written \\(no folder is left\\)"))
     out.append(Case("11 advice", "acquire: empty folder camera (capture fails at step 0)",
                     ["acquire", "--projector", "null", "--camera", "folder:empty", "--calib", "c.json",
                      "--timeout-s", "0.5", "--retries", "1", "--trials", "2", "--out", "s", "--quiet"],

@@ -342,8 +342,9 @@ class Sequencer:
                     continue
                 # Every earlier step was captured; the writer thread may still be finishing
                 # the last one, so count steps, not the files already written.
-                reason = (f"step {step.index} ({step.name}) failed {attempts} times, last: "
-                          f"{exc}; the {step.index} frames before it are safe on disk")
+                safe = (f"; the {step.index} frames before it are safe on disk"
+                        if step.index else "")  # at step 0 the advice says what is left
+                reason = f"step {step.index} ({step.name}) failed {attempts} times, last: {exc}{safe}"
                 if stop_on_fault:
                     return reason
                 self.pause()

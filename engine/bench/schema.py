@@ -101,14 +101,16 @@ class BenchSpec:
         path = Path(relative)
         if path.suffix != ".json" and not (self.base / path).exists():
             return relative  # a shipped rig name such as "demo"
-        return str(path if path.is_absolute() else (self.base / path))
+        # absolute against the working folder too: a bench from --camera folder:DIR has base
+        # "." and its manifest record is reopened with base "/" (DIR became /DIR)
+        return str(path if path.is_absolute() else (self.base / path).absolute())
 
     def beside(self, source: str) -> str:
         """A camera file or folder named in the bench, relative to the file; device indices,
         URLs and device nodes stay as they are."""
         if source.strip().isdigit() or "://" in source or source.startswith("/dev/"):
             return source
-        return str(Path(source) if Path(source).is_absolute() else self.base / source)
+        return str(Path(source) if Path(source).is_absolute() else (self.base / source).absolute())
 
     @property
     def rig_path(self) -> str:

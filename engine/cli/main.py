@@ -72,7 +72,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
+    try:  # the command modules load numpy, OpenCV...: Ctrl-C there is no traceback either
+        parser = build_parser()
+    except KeyboardInterrupt:
+        print("sac: interrupted", file=sys.stderr)
+        return 130
     words = sys.argv[1:] if argv is None else list(argv)
     try:
         args = parser.parse_args(words)
