@@ -40,6 +40,7 @@ def test_spans_equal_the_per_cell_map_for_random_homographies():
 def test_streamed_mean_equals_rectify_then_combine(shared_data):
     """The refocus mean (validity from spans, views streamed, outside filled with 0) equals
     rectifying every view and combining over the per-cell validity, on real tilted views."""
+    from engine.geometry.plane_induced import FocalPlane
     from engine.recon.posed import posed_calibration
     from engine.recon.rectify import plan_rectification, rectify
     from engine.recon.sap import combine_views, sap_at_plane
@@ -49,8 +50,9 @@ def test_streamed_mean_equals_rectify_then_combine(shared_data):
                                             fov_deg=50.8, ref_shape_rc=(420, 760))
     frames = frames.astype(np.float32)
     for depth, tilt in ((0.0, 0.0), (9000.0, 20.0)):
-        streamed = sap_at_plane(frames, calibration, depth, tilt_rows_deg=tilt)
-        plan = plan_rectification(calibration.at_depth(depth, tilt_rows_deg=tilt))
+        plane = FocalPlane(depth, tilt, 0.0)
+        streamed = sap_at_plane(frames, calibration, plane)
+        plan = plan_rectification(calibration.at_plane(plane))
         combined = combine_views(rectify(frames, plan), valid=plan.valid)
         np.testing.assert_array_equal(streamed.valid, combined.valid)
         assert 0.2 < plan.valid.mean() < 0.95  # views see the grid in part: the masked rows count
