@@ -92,9 +92,12 @@ def run_once(rig, calibration, *, family, trials, tile_px, margin_px, seed, opti
 def figures(C, F, truth, *, edge_mm):
     from engine.demo.figures import contrast_masks, erode, ncc
 
-    valid = erode(C.valid & F.valid, 3)
+    # borders eroded on the floodlit's validity, then the pixels the family extracted (a
+    # one-set design leaves its margins out: eroding those holes would leave nothing)
+    valid = erode(F.valid, 3) & C.valid
     score = ncc(C.image, truth.target_image, valid)
-    on, off = contrast_masks(F.image, C.valid & F.valid, truth, off_min_mm=edge_mm)
+    on, off = contrast_masks(F.image, F.valid, truth, off_min_mm=edge_mm)
+    on, off = on & C.valid, off & C.valid
     c = C.image / np.where(on | off, F.image, 1.0)
     spread = float(c[off].std() / c[on].mean()) if off.any() and on.any() else float("nan")
     return score, spread
@@ -178,7 +181,7 @@ def check_prediction(trials: int, seeds, folder: Path, *, depths=(-20.0, 15.0, 3
                                      options=design.options if family == "designed" else {})
                 pred = predicted_residual(seq, calibration, depth, camera=cam)
                 meas = C.image / ((1.0 - seq.fill) * np.where(F.valid, F.image, np.nan))
-                use = erode(C.valid & F.valid & np.isfinite(pred) & np.isfinite(meas), 8)
+                use = erode(F.valid, 8) & C.valid & np.isfinite(pred) & np.isfinite(meas)
                 p, m = pred[use].astype(float), meas[use].astype(float)
                 corr = float(np.corrcoef(p, m)[0, 1]) if p.std() > 0 else float("nan")
                 rows.append((p.mean(), m.mean(), p.std(), m.std(), corr))
