@@ -188,17 +188,23 @@ def high_speed(rounds: int) -> None:
     print(f"1-megapixel high-speed frame (1024x1024 uint16, 16 views of 256x256): frame copy "
           f"{t['copy']:.3f} ms")
     print(f"  windowed update (W=32): {t['window']:.3f} ms = {1e3 / t['window']:.0f} trials/s best, "
-          f"{sustained:.0f} trials/s sustained over {n} trials (goal >= 1000); all-trials update "
+          f"{sustained:.0f} trials/s sustained over {n} trials (goal >= 4225, a DLPC350's 1-bit "
+          f"rate); all-trials update "
           f"{t['batch']:.3f} ms; today's path {t['today']:.2f} ms = {1e3 / t['today']:.0f} trials/s")
     px = sum((r.stop - r.start) * (c.stop - c.start) for _, r, c in plan.tiles)
-    # saturation max (2) + add the new frame to its pattern's sum and subtract the old one
-    # (frame 2 + sum read and written, twice)
+    # W = P (one period of the cyclic schedule): each pattern's sum is its one frame in the
+    # window, held by reference, so a trial reads the frame once (the saturation check); a
+    # window of several periods adds the new frame to its pattern's sum and subtracts the old
+    # one (frame 2 + sum read and written, twice)
     item = live._A.itemsize
-    touched = px * (2 + 2 * (2 + 2 * item)) / 2**20
-    print(f"  bound: memory traffic of the saturation check, one addition and one subtraction "
-          f"({'uint16' if item == 2 else 'float32'} pattern sums) over "
-          f"the {px / 1e6:.2f} M pixels the views own: {touched:.0f} MB per trial against 4 MB "
-          f"for a frame copy ({t['window'] / t['copy']:.1f}x a frame copy in time)")
+    aliased = bool(live._alias)
+    touched = px * (2 if aliased else 2 + 2 * (2 + 2 * item)) / 2**20
+    what = ("the saturation check alone (W = P: the pattern sums are the window's frames)" if aliased
+            else f"the saturation check, one addition and one subtraction "
+                 f"({'uint16' if item == 2 else 'float32'} pattern sums)")
+    print(f"  bound: memory traffic of {what} over the {px / 1e6:.2f} M pixels the views own: "
+          f"{touched:.0f} MB per trial against 4 MB for a frame copy "
+          f"({t['window'] / t['copy']:.1f}x a frame copy in time)")
     print(f"  display (pattern sums): form the estimator sums, rectify, differential, confocal SAP "
           f"{t['display']:.1f} ms; latency from a trial's frame to the updated image "
           f"{t['window'] + t['display']:.1f} ms")

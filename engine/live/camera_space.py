@@ -299,13 +299,17 @@ def rectify_sums(plan: CameraSpacePlan, sums: dict, weights: dict, *, saturated_
     for k, view in enumerate(plan.views):
         r0, c0, h, w = view.crop_rc
         i = view.physical_index
-        for name, out in warped.items():
-            if name == "Sa" and sa_views is not None and k not in sa_views:
-                out[k] = 0
-                continue
-            cv2.warpPerspective(sums[name][i, r0:r0 + h, c0:c0 + w], view.crop_from_ref,
-                                (cols, rows), dst=out[k], flags=_WARP,
-                                borderMode=cv2.BORDER_REPLICATE)
+        # the three class sums warped as the channels of one image: one set of interpolation
+        # weights for all (1.5x faster than three warps, equal to float rounding; always three,
+        # so an image is the same whichever all-trials sums are wanted; OpenCV's two-channel
+        # float path interpolates more coarsely, 0.7% off)
+        stack = cv2.merge([sums[n][i, r0:r0 + h, c0:c0 + w] for n in ("S1", "S0", "Sa")])
+        three = cv2.warpPerspective(stack, view.crop_from_ref, (cols, rows), flags=_WARP,
+                                    borderMode=cv2.BORDER_REPLICATE)
+        for c, name in enumerate(("S1", "S0", "Sa")):
+            warped[name][k] = three[..., c]
+        if sa_views is not None and k not in sa_views:
+            warped["Sa"][k] = 0
         if saturated_cam is not None:
             hot = saturated_cam[i, r0:r0 + h, c0:c0 + w].astype(np.uint8) * 255
             saturated[k] = cv2.warpPerspective(hot, view.crop_from_ref, (cols, rows), flags=_WARP,

@@ -80,6 +80,7 @@ class LiveAccumulator:
         self._A = (np.zeros((P, *shape), np.uint16 if narrow else np.float32)
                    if sums == "pattern" else None)
         self._A_max_count = per_pattern_max if narrow else None
+        self._alias: dict[int, np.ndarray] = {}   # pattern -> the one frame its sum equals
         self._S = {name: np.zeros(shape, np.float32) for name in ("Sa", "S1", "S0")}
         self._n1 = np.zeros(plan.ref_shape_rc, np.int32)
         self._n0 = np.zeros(plan.ref_shape_rc, np.int32)
@@ -96,6 +97,7 @@ class LiveAccumulator:
         self._ring_ours = np.zeros(self.window or 0, bool)   # ring buffers we may reuse
         self._diff: np.ndarray | None = None
         self._weights: dict | None = None   # count_weights of the current counts
+        self._pattern_sums: dict = {}         # fx_sum, gx_sum of the current counts
         self._fill = None if fill_fraction is None else float(fill_fraction)
         self._acc = ConfocalAccumulator.for_calibration(plan.calibration, camera_valid=plan.ref_valid,
                                                         fill_fraction=fill_fraction,
@@ -149,6 +151,7 @@ class LiveAccumulator:
         """Add (sign +1) or subtract (-1) ``frames`` to pattern ``p``'s sum; ``counts`` False
         when a trial of the same pattern leaves as this one arrives (counts unchanged)."""
         if self._A is not None:
+            self._materialised(p)
             if (self._A_max_count is not None and sign > 0 and counts
                     and self._per_pattern[p] + 1 > self._A_max_count) or frames.dtype.kind == "f":
                 self._widen()   # more trials of one pattern than a cyclic window holds
@@ -194,6 +197,12 @@ class LiveAccumulator:
             same = old is not None and p_old == p   # a cyclic schedule whose period divides W
             if same and self._A is None:
                 self._class_difference(new, old, p)
+            elif same and self._per_pattern[p] == 1 and new.dtype.kind in "ui":
+                # the pattern's sum is its one frame in the window (one period of a cyclic
+                # schedule), which leaves as this one arrives: the sum is the arriving frame,
+                # exactly, so it is held by reference (the ring holds the frame) and nothing
+                # is added, subtracted or copied
+                self._alias[p] = new
             else:
                 self._apply(new, p, +1, counts=not same)
                 if old is not None:
@@ -214,6 +223,13 @@ class LiveAccumulator:
             self._sat += hot
             self._sat_trials += 1
         self.trials_seen += 1
+
+    def _materialised(self, p: int) -> None:
+        """Pattern ``p``'s sum written out, where it was an alias of its one frame."""
+        frame = self._alias.pop(p, None)
+        if frame is not None:
+            for i, rows, cols in self.plan.tiles:
+                self._A[p][i, rows, cols] = frame[i, rows, cols]
 
     def _class_difference(self, new: np.ndarray, old: np.ndarray, p: int) -> None:
         """Class sums, same pattern in and out: one difference image, three masked passes."""
@@ -236,7 +252,7 @@ class LiveAccumulator:
         for arr in S.values():
             arr.fill(0)
         for p in np.flatnonzero(self._per_pattern):
-            A, ext, dark = self._A[p], self.plan.extract_u8[p], self.plan.dark_u8[p]
+            A, ext, dark = self._alias.get(p, self._A[p]), self.plan.extract_u8[p], self.plan.dark_u8[p]
             for i, rows, cols in self.plan.tiles:
                 a = A[i, rows, cols]
                 cv2.accumulate(a, S["Sa"][i, rows, cols])
@@ -285,17 +301,25 @@ class LiveAccumulator:
 
     def fx_sum(self) -> np.ndarray:
         """(rows, cols) float64 ``sum_t m_t f_t`` over the trials in the sums (the realised
-        fill's numerator), formed from the per-pattern trial counts: exact in a sliding window."""
-        return np.tensordot(self._per_pattern * self._others,
-                            self.plan.ref_extract.reshape(self.plan.pattern_count, -1),
-                            axes=1).reshape(self.plan.ref_shape_rc)
+        fill's numerator), formed from the per-pattern trial counts: exact in a sliding window.
+        Kept until the counts change (never, in a full window of a cyclic schedule)."""
+        return self._per_pattern_sum("fx", self._others, self.plan.ref_extract)
 
     def gx_sum(self) -> np.ndarray:
         """(rows, cols) float64 ``sum_t (1 - L_t) g_t``, the dark trials' realised fill's
         numerator, as :meth:`fx_sum`."""
-        return np.tensordot(self._per_pattern * self._dark_others,
-                            self.plan.ref_dark.reshape(self.plan.pattern_count, -1),
-                            axes=1).reshape(self.plan.ref_shape_rc)
+        return self._per_pattern_sum("gx", self._dark_others, self.plan.ref_dark)
+
+    def _per_pattern_sum(self, name: str, per_trial: np.ndarray, masks: np.ndarray) -> np.ndarray:
+        key = (name, self._per_pattern.tobytes())
+        held = self._pattern_sums.get(name)
+        if held is None or held[0] != key:
+            total = np.zeros(self.plan.ref_shape_rc, np.float64)
+            for p in np.flatnonzero(self._per_pattern):
+                total += (self._per_pattern[p] * per_trial[p]) * masks[p]
+            total.setflags(write=False)
+            held = self._pattern_sums[name] = (key, total)
+        return held[1]
 
     def accumulator(self) -> ConfocalAccumulator:
         """A :class:`ConfocalAccumulator` holding the window's sums rectified now (every

@@ -78,7 +78,7 @@ def test_equals_todays_path_inside_tiles_and_stays_close_at_borders(rig):
 
 
 @pytest.mark.parametrize("sums", ["pattern", "class"])
-@pytest.mark.parametrize("period", [12, 8])   # 8 does not divide 24: add-and-subtract path
+@pytest.mark.parametrize("period", [24, 12, 8])   # 24: one frame per pattern sum, replaced; 8 does not divide 24: add-and-subtract path
 def test_window_equals_the_batch_of_its_trials_exactly(rig, period, sums):
     cal, _ = rig
     patterns = generate("permuted", shape_rc=cal.ref_shape_rc, trials=period, tile_px=12,
