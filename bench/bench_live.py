@@ -8,7 +8,8 @@
 2. High-speed 1-megapixel frame (1024x1024, 12-bit, 16 views of 256x256): trials per second of the
    windowed update, and the latency from a trial's frame to the updated displayed image
    (update + rectify the sums + estimator + confocal SAP).
-3. Sliding-window cost per trial at W = 16, 64, 256 (it must not grow with W).
+3. Sliding-window cost per trial at W = 16, 64, 256 (it must not grow with W; W = 16, one period
+   of the 16-pattern plan, keeps each pattern's sum as a reference to its one frame).
 
 Frames are handed over to the window (``keep=True``, as a camera that allocates each frame; a
 driver that reuses its buffers costs one frame copy more at bin 1).
@@ -235,9 +236,9 @@ def window_cost(cal, patterns, frames, rounds: int) -> None:
             best[W] = min(best[W], (time.perf_counter() - start) / block * 1e3)
     print("  sliding window cost per trial: " + ", ".join(
         f"W={W} {best[W]:.3f} ms ({lives[W].ring_bytes / 2**20:.0f} MB ring)" for W in lives)
-        + f"; W=256 / W=16 = {best[256] / best[16]:.2f}x (same operations on "
+        + f"; W=256 / W=64 = {best[256] / best[64]:.2f}x (same operations on "
           f"{', '.join(sorted({str(live._A.dtype) for live in lives.values()}))} pattern sums; the "
-          "ring's memory is what grows)")
+          "ring's memory is what grows; W=16, one period, holds the frames by reference)")
 
 
 def main(rounds: int = 60) -> None:
