@@ -113,7 +113,6 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         self.tabs.addTab(self.sweep_tab, "Sweep")
         self.live_confocal_tab = LiveConfocalTab()
         self.tabs.addTab(self.live_confocal_tab, "Live confocal")
-        self.live_confocal = None   # engine.lab.live_confocal.LiveConfocal while it runs
         self.tabs.setToolTip("Live: camera and refocusing; Results: the products to measure "
                              "and compare; Sweep: a focal sweep by depth")
         self.tabs.setObjectName("central")
@@ -313,32 +312,25 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         self.tasks.run(self.model.snap, lambda c: self._show_live(c.image), self.error,
                        name="sac-snap")
 
-    def toggle_live_confocal(self, on: bool) -> None:
-        """Start or stop live confocal video (not while an acquisition runs)."""
-        from engine.lab.live_confocal import LiveConfocal
+    @property
+    def live_confocal(self):
+        """The running ``engine.lab.live_confocal.LiveConfocal`` (the model's), or None."""
+        return self.model.live_confocal
 
+    def toggle_live_confocal(self, on: bool) -> None:
+        """Start or stop live confocal video (on the model's device lease: refused while an
+        acquisition or live mode holds the devices)."""
         self.live_confocal_tab.start_button.setText("Stop live confocal" if on
                                                     else "Start live confocal")
         if not on:
-            if self.live_confocal is not None:
-                self.live_confocal.stop()
-                self.live_confocal = None
+            self.model.stop_live_confocal()
             self.live_confocal_tab.status.setText("stopped")
             return
-        if self.model.running or not self.model.bench_open:
-            self.error("live confocal needs an open bench and no acquisition running")
-            self.live_confocal_tab.start_button.setChecked(False)
-            return
-        patterns = self.attempt(self.model.patterns)
-        if patterns is None:
-            self.live_confocal_tab.start_button.setChecked(False)
-            return
-        estimator = self.live_confocal_tab.estimator.currentText()
-        self.live_confocal = self.attempt(
-            LiveConfocal, self.model.rig, self.model.calibration, patterns,
-            window=self.live_confocal_tab.window.value() * len(patterns),
-            focal_plane=self.acquire_panel.focal_plane(), estimator=estimator)
-        if self.live_confocal is None:
+        tab = self.live_confocal_tab
+        live = self.attempt(self.model.start_live_confocal, window_cycles=tab.window.value(),
+                            estimator=tab.estimator.currentText(),
+                            focal_plane=self.acquire_panel.focal_plane())
+        if live is None:
             self.live_confocal_tab.start_button.setChecked(False)
         else:
             self._live_image_changed(self.live_confocal_tab.image.currentIndex())
@@ -473,8 +465,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         from PySide6.QtCore import QCoreApplication
         self.save_settings()
         self.model.stop_live()
-        if self.live_confocal is not None:
-            self.live_confocal.stop()
+        self.model.stop_live_confocal()
         if self.model.running:
             # Let the worker reach its end: it may need this thread to present a last frame.
             self.model.acquisition.cancel()

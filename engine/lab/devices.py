@@ -1,12 +1,80 @@
-"""Device plumbing of the lab: a projector whose frames also go to a window, screen checks."""
+"""Device plumbing of the lab: the one owner of the open devices and the leases jobs take
+from it, a projector whose frames also go to a window, screen checks."""
 
 from __future__ import annotations
+
+import threading
 
 import numpy as np
 
 from engine.base.ports import Presented
 from engine.errors import SacError
 from engine.lab.live import LatestSlot
+
+
+class DeviceLease:
+    """The bench's ports held by one job (an acquisition, live mode, live confocal, a snap,
+    lighting through a matte) until :meth:`release` (or the end of a ``with`` block).
+
+    projector : the port to show frames on (mirrored to the projector window, if one is open).
+    camera : the camera port.
+    what : the job holding them, named in the refusal of the next one.
+    """
+
+    def __init__(self, owner: "DeviceOwner", what: str, projector, camera, until=None):
+        self.owner, self.what, self.projector, self.camera = owner, what, projector, camera
+        self._until = until  # a job with a ``finished`` flag: the lease ends with it
+        self.released = False
+
+    @property
+    def active(self) -> bool:
+        return not (self.released or (self._until is not None and self._until.finished))
+
+    def hold_until(self, job) -> None:
+        """Keep the lease until ``job.finished`` (an acquisition running on its own threads)."""
+        self._until = job
+
+    def release(self) -> None:
+        self.owner._release(self)
+
+    def __enter__(self) -> "DeviceLease":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self._until is None:
+            self.release()
+
+
+class DeviceOwner:
+    """The one owner of the bench's devices: every job takes a :class:`DeviceLease` from it,
+    and a second job is refused (never queued) while one holds them, so two threads never
+    drive the camera and projector at once."""
+
+    def __init__(self):
+        self._lock = threading.Lock()
+        self._lease: DeviceLease | None = None
+
+    def take(self, what: str, projector, camera, *, job: str = "another action") -> DeviceLease:
+        """A lease on these ports for ``what``, held by ``job`` (named when the next one is
+        refused); ``SacError`` naming the holder while one holds them."""
+        with self._lock:
+            if self._lease is not None and self._lease.active:
+                raise SacError(f"cannot {what}: the camera and projector are busy with another "
+                               f"action ({self._lease.what})")
+            self._lease = DeviceLease(self, job, projector, camera)
+            return self._lease
+
+    def _release(self, lease: DeviceLease) -> None:
+        with self._lock:
+            lease.released = True
+            if self._lease is lease:
+                self._lease = None
+
+    @property
+    def holder(self) -> str | None:
+        """The job holding the devices, or None."""
+        lease = self._lease
+        return lease.what if lease is not None and lease.active else None
 
 
 class MirroredProjector:

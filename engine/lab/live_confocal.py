@@ -25,11 +25,13 @@ from engine.patterns.sequence import PatternSequence
 
 
 class LiveConfocal:
-    """Runs live confocal imaging on ``rig`` (a SimulatedRig or anything with ``projector`` and
-    ``camera`` ports) until :meth:`stop`.
+    """Runs live confocal imaging on ``devices`` until :meth:`stop`.
 
     Parameters
     ----------
+    devices : anything with ``projector`` and ``camera`` ports: in the lab, the model's
+        device lease (``LabModel.start_live_confocal``), whose projector is mirrored to the
+        projector window; in tests, a ``SimulatedRig``.
     calibration, patterns : as for an acquisition. window : W, a multiple of len(patterns).
     focal_plane : the first plane (``FocalPlane``). estimator : "differential" or "normalized".
 
@@ -39,9 +41,10 @@ class LiveConfocal:
         (the reference camera's); may be changed while it runs.
     """
 
-    def __init__(self, rig, calibration, patterns: PatternSequence, *, window: int,
+    def __init__(self, devices, calibration, patterns: PatternSequence, *, window: int,
                  focal_plane: FocalPlane = FocalPlane(), estimator: str = "differential"):
-        self.rig, self.calibration, self.patterns = rig, calibration, patterns
+        self.projector, self.camera = devices.projector, devices.camera
+        self.calibration, self.patterns = calibration, patterns
         self.images = LatestSlot()
         self.show = "confocal_sap"
         self.error: str | None = None
@@ -72,8 +75,8 @@ class LiveConfocal:
         for p in range(len(self.patterns)):
             if self._stop.is_set():
                 return
-            self.rig.projector.show(self.session.projector_frame(p), frame_id=p)
-            recorded.append(self.rig.camera.capture().image)
+            self.projector.show(self.session.projector_frame(p), frame_id=p)
+            recorded.append(self.camera.capture().image)
         with self._state_lock:
             self._recorded = recorded
             self.session.trial = 0
@@ -81,8 +84,11 @@ class LiveConfocal:
 
     def _run(self) -> None:
         """Trials: record when (re-)aimed, else replay one trial after another."""
+        opened = []
         try:
-            self.rig.camera.open()
+            for port in (self.projector, self.camera):
+                port.open()
+                opened.append(port)
             while not self._stop.is_set():
                 with self._lock:
                     plane, self._plane_request = self._plane_request, None
@@ -101,6 +107,12 @@ class LiveConfocal:
             self._fail(exc)
         finally:
             self._stop.set()
+            for port in reversed(opened):
+                try:
+                    port.close()
+                except Exception as exc:  # closing must not hide the run's own error
+                    if self.error is None:
+                        self._fail(exc)
 
     def _draw(self) -> None:
         """Images, on their own thread: the window is rectified under the lock (the warps

@@ -1,5 +1,7 @@
 """The lab's state and actions, without Qt: bench, calibration, patterns, acquisitions,
-refocusing, mattes, relighting through a matte, and reprocessing saved sessions.
+products and refocusing; its other jobs are parts of it in their own files: the devices and
+their leases (``model_devices``), mattes and relighting (``model_relight``), live mode and
+live confocal (``model_live``).
 
 The GUI holds a ``LabModel`` and calls it; slow calls (``open_bench``, ``light_with_matte``,
 ``engine.lab.sessions.reprocess_session``) are plain functions the GUI runs on a worker thread.
@@ -7,14 +9,10 @@ The GUI holds a ``LabModel`` and calls it; slow calls (``open_bench``, ``light_w
 
 from __future__ import annotations
 
-import threading
-from contextlib import contextmanager
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from engine.base.frames import as_stack
 from engine.base.plan import Step
 from engine.bench.response import with_bench_response
 from engine.acquisition.sequencer import AcquisitionOptions
@@ -22,22 +20,22 @@ from engine.acquisition.verify import MODES as VERIFY_MODES
 from engine.bench.devices import acquisition_options
 from engine.calib.io import load_calibration
 from engine.calib.structure import Calibration
-from engine.base.ports import DeviceError
 from engine.devices.simulated import SimulatedRig
 from engine.errors import SacError
 from engine.geometry.plane_induced import FocalPlane
 from engine.lab.acquisition import LabAcquisition
-from engine.lab.devices import MirroredProjector
+from engine.lab.devices import DeviceOwner
 from engine.lab.live import LatestSlot
+from engine.lab.model_devices import DeviceJobs
+from engine.lab.model_live import LiveJobs
+from engine.lab.model_relight import LitResult, RelightJobs  # noqa: F401  (LitResult: its API)
 from engine.lab.patterns import PatternSettings, pattern_summary
 from engine.lab.refocus import FloodlitFrame
 from engine.lab.sessions import Reprocessed
 from engine.patterns import PatternSequence
 from engine.pipeline.frames import PlanFrames
-from engine.calib.radiometric import camera_linearizer
-from engine.pipeline.products import Products, matte_frame, view_matte
+from engine.pipeline.products import Products
 from engine.recon.estimate import Estimate
-from engine.recon.sap import combine_views, views_at_plane
 
 
 def open_bench(rig: str = "demo", scene: str = "soldier", *, seed: int = 0,
@@ -45,22 +43,6 @@ def open_bench(rig: str = "demo", scene: str = "soldier", *, seed: int = 0,
     """The simulated bench (slow: seconds; run it off the GUI thread); ``render_process``
     renders its camera frames in a child process (the GUI: see ``SimulatedRig``)."""
     return SimulatedRig(rig, scene, seed=seed, render_process=render_process)
-
-
-@dataclass(frozen=True)
-class LitResult:
-    """The scene lit through a matte.
-
-    frame : (count, rows, cols) the projector frame shown.
-    captured : (count, rows, cols) the camera frame.
-    views : (V, rows, cols) float32, the capture sampled on the products' focal plane.
-    sap : (rows, cols) float32, the views combined (what the operator judges).
-    """
-
-    frame: np.ndarray
-    captured: np.ndarray
-    views: np.ndarray
-    sap: Estimate
 
 
 def check_calibration_fits(calibration: Calibration, projector, camera) -> None:
@@ -72,7 +54,7 @@ def check_calibration_fits(calibration: Calibration, projector, camera) -> None:
                            f"{what} gives {tuple(device.frame_shape)}")
 
 
-class LabModel:
+class LabModel(DeviceJobs, RelightJobs, LiveJobs):
     """What the operator has chosen and what has been measured.
 
     Attributes
@@ -106,9 +88,10 @@ class LabModel:
         self.products: Products | None = None
         self.mirror = None  # the projector window's FullscreenProjector, when enabled
         self.shown = LatestSlot()  # newest (frame_id, frame) any projector port showed
-        # Held while one action drives the devices (starting a run, lighting, snapping), so
+        # The one owner of the open devices: every job takes its ports as a lease from it
+        # (an acquisition until it finishes, live mode and live confocal until stopped), so
         # two worker threads never capture at once.
-        self._devices = threading.Lock()
+        self.devices = DeviceOwner()
         # the floodlit frame behind the products: what the depth slider refocuses
         self.floodlit_source: FloodlitFrame | None = None
 
@@ -160,38 +143,12 @@ class LabModel:
         # real devices: the calibration in use, else the bench's rig (nothing measured yet)
         return self.calibration.rig_name if self.calibration is not None else self.rig_name
 
-    def projector_format(self) -> tuple[tuple[int, ...], np.dtype]:
-        """The projector port's frame shape and dtype (what a projector window must take)."""
-        projector = self._need_bench().projector
-        return tuple(projector.frame_shape), np.dtype(projector.frame_dtype)
-
-    def set_mirror(self, projector) -> None:
-        """Mirror every projector frame to ``projector`` (the projector window), or stop
-        mirroring with None; refused while an acquisition runs."""
-        self._idle("change the projector window")
-        self.mirror = projector
-
-    def take_shown(self):
-        """The newest ``(frame_id, frame)`` any projector port showed, if not taken yet."""
-        return self.shown.take()
-
     bench_spec = None  # the bench file's spec when the bench came from one
 
     def _need_bench(self):
         if self.rig is None:
             raise SacError("the bench is not open yet")
         return self.rig
-
-    @contextmanager
-    def _using_devices(self, what: str):
-        self._idle(what)
-        if not self._devices.acquire(blocking=False):
-            raise SacError(f"cannot {what}: the camera and projector are busy with another action")
-        try:
-            self._idle(what)
-            yield
-        finally:
-            self._devices.release()
 
     def _idle(self, what: str) -> None:
         if self.running:
@@ -284,10 +241,6 @@ class LabModel:
         return self.calibration
 
     # Acquisition -------------------------------------------------------------------------
-    def projector(self) -> MirroredProjector:
-        """The port acquisitions use: the rig's projector, mirrored to the projector window."""
-        return MirroredProjector(self._need_bench().projector, self.mirror, shown=self.shown)
-
     def start_acquisition(self, folder, *, focal_plane: FocalPlane | None = None,
                           settings: PatternSettings | None = None,
                           options: AcquisitionOptions | None = None, camera=None,
@@ -303,17 +256,22 @@ class LabModel:
         if options is None:
             options = (AcquisitionOptions(verify=self.verify) if self.bench_spec is None
                        else acquisition_options(self.bench_spec, verify=self.verify))
-        with self._using_devices("start another acquisition"):
-            return self._start(folder, focal_plane, settings, options, camera, fsync)
+        lease = self.lease("start another acquisition", job="an acquisition", camera=camera)
+        try:
+            acq = self._start(folder, focal_plane, settings, options, lease, fsync)
+        except BaseException:
+            lease.release()
+            raise
+        lease.hold_until(acq)  # the run's own threads drive the devices until it finishes
+        return acq
 
-    def _start(self, folder, focal_plane, settings, options, camera, fsync) -> LabAcquisition:
-        rig = self._need_bench()
+    def _start(self, folder, focal_plane, settings, options, lease, fsync) -> LabAcquisition:
         plane = self.focal_plane if focal_plane is None else focal_plane
         settings = self.settings if settings is None else settings
         patterns = settings.build(self._need_calibration().ref_shape_rc)
         self.settings = settings
         acq = LabAcquisition(folder, calibration=self._need_calibration(), patterns=patterns,
-                             projector=self.projector(), camera=camera or rig.camera,
+                             projector=lease.projector, camera=lease.camera,
                              focal_plane=plane, options=options, estimator=self.estimator,
                              fsync=fsync)
         self.acquisition = acq
@@ -372,108 +330,3 @@ class LabModel:
             raise SacError("no floodlit frame yet: run an acquisition or open a session")
         return self.floodlit_source.sap_at(self.focal_plane if focal_plane is None else focal_plane)
 
-    def matte(self, *, lo: float, hi: float | None = None, inverse: bool = False) -> np.ndarray:
-        """Holdout matte (or its inverse) of the current products, float32 (rows, cols)."""
-        if self.products is None:
-            raise SacError("no confocal image yet: run an acquisition or open a session")
-        if hi is not None and not hi > lo:
-            raise SacError(f"matte hi={hi} must be greater than lo={lo}")
-        return view_matte(self.products, lo=lo, hi=hi, inverse=inverse)
-
-    def light_with_matte(self, alpha: np.ndarray, *, camera=None) -> LitResult:
-        """Show the matte's projector frame, capture the scene it lights, rectify it.
-
-        The frame is composed for the plane the products were acquired at, tilt included
-        (``products.focal_plane``; paper figure 10), and the capture is sampled on that plane.
-        Runs the devices directly, so it is refused while an acquisition runs.
-        """
-        rig = self._need_bench()
-        calibration = self._need_calibration()
-        plane = self.products.focal_plane if self.products is not None else FocalPlane()
-        frame = matte_frame(alpha, calibration, focal_plane=plane)
-        projector, camera = self.projector(), camera or rig.camera
-        with self._using_devices("light the scene"):
-            projector.open()
-            camera.open()
-            try:
-                projector.show(frame, frame_id=0)
-                captured = camera.capture()
-            except DeviceError as exc:
-                raise SacError(f"lighting through the matte failed: {exc}") from None
-            finally:
-                camera.close()
-                projector.close()
-        stack = as_stack(captured.image, calibration.camera_format, what="the matte's capture")
-        views, valid = views_at_plane(stack, calibration, plane,
-                                      linearize=camera_linearizer(calibration))
-        return LitResult(frame, stack, views, combine_views(views, valid=valid))
-
-    # Live mode ---------------------------------------------------------------------------
-    live = None  # the running LiveStream
-
-    def live_regions(self) -> list:
-        """The camera's mirror regions: the calibration's, else the rig design's."""
-        if self.calibration is not None:
-            return [tuple(c.region_rc) for c in self.calibration.cameras]
-        from engine.rigs.build import build_rig
-        from engine.rigs.schema import load_rig
-
-        rig = self.bench_spec.rig_path if self.bench_spec is not None else self.rig_name
-        return [tuple(c.region_rc) for c in build_rig(load_rig(rig)).cameras]
-
-    def camera_controls(self) -> tuple[float | None, float | None]:
-        """The camera's (exposure_s, gain) as it stands (None where it does not say)."""
-        camera = self._need_bench().camera
-        return getattr(camera, "exposure_s", None), getattr(camera, "gain", None)
-
-    def camera_pixel_format(self) -> str:
-        """The camera's pixel format name (e.g. "Mono12"), "" where it has none."""
-        return str(getattr(self._need_bench().camera, "pixel_format", "") or "")
-
-    def live_mode_frame(self, kind: str) -> np.ndarray:
-        """The projector frame of live mode ``kind`` (flood, black, card, focus-target)."""
-        from engine.lab.framing import live_mode_frame
-
-        shape, dtype = self.projector_format()
-        from engine.base.frames import FrameFormat
-
-        fmt = FrameFormat(shape[0], tuple(shape[1:3]), str(dtype))
-        cal = self.calibration
-        return live_mode_frame(kind, fmt, frame_id=cal.frame_id if cal is not None else None,
-                          regions_rc=[tuple(p.region_rc) for p in cal.projectors] if cal else ())
-
-    def start_live(self, kind: str = "flood"):
-        """Stream the camera while the projector shows ``kind``; holds the devices until
-        ``stop_live`` (an acquisition or a snap is refused meanwhile)."""
-        from engine.lab.framing import LiveStream
-
-        self._idle("start live mode")
-        rig = self._need_bench()
-        if not self._devices.acquire(blocking=False):
-            raise SacError("cannot start live mode: the camera and projector are busy")
-        try:
-            stream = LiveStream(self.projector(), rig.camera, self.live_mode_frame(kind))
-            stream.start()
-        except BaseException:
-            self._devices.release()
-            raise
-        self.live = stream
-        return stream
-
-    def stop_live(self) -> None:
-        stream, self.live = self.live, None
-        if stream is not None:
-            stream.stop()
-            self._devices.release()
-
-    def snap(self, *, camera=None):
-        """One camera frame under whatever the projector shows now (``CapturedFrame``)."""
-        camera = camera or self._need_bench().camera
-        with self._using_devices("snap a frame"):
-            camera.open()
-            try:
-                return camera.capture()
-            except DeviceError as exc:
-                raise SacError(f"snap failed: {exc}") from None
-            finally:
-                camera.close()

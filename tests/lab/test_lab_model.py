@@ -239,3 +239,30 @@ def test_progress_text_names_every_step_before_the_trials():
                          probes=(0, 4, 7))
     assert probes.text() == ("running: floodlit done, coaxial probes 2 of 3 (next: projector 7), "
                              "trial 0 of 16 (3 of 20 steps)")
+
+
+def test_live_confocal_drives_the_devices_through_the_models_lease(demo_rig, tmp_path):
+    """Live confocal takes the model's lease (it was built on the rig directly, past the
+    device lock and the projector-window mirror): while it runs, a snap and an acquisition
+    are refused naming it, and the frames it shows reach the mirrored port's preview slot."""
+    from engine.lab.patterns import PatternSettings
+
+    model = LabModel()
+    model.set_bench(demo_rig, "demo", "soldier")
+    model.settings = PatternSettings(trials=2)
+    model.take_shown()
+    live = model.start_live_confocal(window_cycles=1)
+    try:
+        assert model.devices.holder == "live confocal"
+        with pytest.raises(SacError, match=r"busy with another action \(live confocal\)"):
+            model.snap()
+        with pytest.raises(SacError, match="busy with another action"):
+            model.start_acquisition(tmp_path / "s", fsync=False)
+        deadline = time.monotonic() + 30
+        while (shown := model.take_shown()) is None and time.monotonic() < deadline:
+            time.sleep(0.01)
+        assert shown is not None and shown[0] == 0  # the first pattern, through the mirror
+    finally:
+        model.stop_live_confocal()
+    assert model.devices.holder is None and not live.running
+    assert not (tmp_path / "s").exists() and model.snap().image.shape == (1, 1152, 1152)
