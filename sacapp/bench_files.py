@@ -62,7 +62,7 @@ class BenchFileMixin:
         name = f"{opened.spec.name} ({Path(path).name})"
         self.bench_label.setText(f"bench {name}")
         if self.model.calibration is not None:
-            self._show_calibration()
+            self.show_calibration()
             self.set_pattern_settings(self.pattern_panel.settings())
         else:
             self.bench_panel.calibration_label.setText(

@@ -46,11 +46,11 @@ class LiveModeMixin:
             return
         self.show_camera_controls()
         self._live_regions = self.model.live_regions()
-        self._live_white = self._white_level()
+        self._live_white = self.white_level()
         self.info(f"live mode: {panel.frame.currentText()} on the projector")
         return stream
 
-    def _white_level(self) -> int:
+    def white_level(self) -> int:
         """The camera's white level: from its pixel format (Mono12: 4095), else the
         calibration's camera format."""
         digits = "".join(ch for ch in str(self.model.camera_pixel_format()) if ch.isdigit())

@@ -12,7 +12,7 @@ import sys
 import time
 from pathlib import Path
 
-from PySide6.QtCore import QSettings, Qt, QTimer
+from PySide6.QtCore import QSettings, Qt, QTimer, Signal
 from PySide6.QtGui import QAction, QCursor, QKeySequence
 from PySide6.QtWidgets import (QApplication, QLabel, QMainWindow, QSizePolicy,
                                QTabWidget)
@@ -60,7 +60,12 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
     session_root : where new sessions go and the browser looks (default: saved, else
         ``~/sac-sessions``).
     fsync : make session writes durable (off only for tests and benches).
+
+    ``idle_changed(bool)`` is emitted by the refresh tick when :meth:`is_idle` changes: what
+    tests and scripts wait for, instead of reading the window's private state.
     """
+
+    idle_changed = Signal(bool)
 
     def __init__(self, *, settings: QSettings | None = None, rig=None, session_root=None,
                  fsync: bool = True, bench_file=None):
@@ -84,6 +89,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         self._deferring = False
         self._convergence_shown = -1
         self._progress_shown = None
+        self._was_idle = False
         self._build()
         self.projector_control = ProjectorControl(self)
         self._default_state = self.saveState()
@@ -215,6 +221,22 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         sp.browse_button.clicked.connect(self._choose_session_root)
         sp.root.editingFinished.connect(self.refresh_sessions)
         sp.open_button.clicked.connect(self._open_selected_session)
+
+    def is_idle(self) -> bool:
+        """Nothing left to come: no worker task running, no pattern edit waiting to be checked,
+        no image waiting to be drawn, and no acquisition running or with a last frame, view,
+        products or state not shown yet."""
+        if self.tasks.busy or self._pattern_timer.isActive() or self._pending:
+            return False
+        acq = self.model.acquisition
+        return acq is None or (acq.finished and not (acq.frames.fresh or acq.views.fresh
+                                                     or acq.products.fresh)
+                               and self._last_state == (acq, acq.state))
+
+    @property
+    def lit(self):
+        """The last scene lit through the matte (``engine.lab.model.LitResult``), or None."""
+        return self._lit
 
     def image_panes(self) -> list:
         """Every image pane of the window (the layout test measures them)."""
@@ -380,6 +402,13 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
     # The 30 Hz refresh -------------------------------------------------------------------------
     def refresh(self) -> None:
         """Draw whatever is new; called by the timer on the GUI thread."""
+        self._tick()
+        idle = self.is_idle()
+        if idle != self._was_idle:
+            self._was_idle = idle
+            self.idle_changed.emit(idle)
+
+    def _tick(self) -> None:
         acq = self.model.acquisition
         self._refresh_live_confocal()
         self._refresh_live_mode()

@@ -38,7 +38,7 @@ class BenchMixin:
         except SacError as exc:
             self.error(str(exc))
             return
-        self._show_calibration()
+        self.show_calibration()
         self.set_pattern_settings(self.pattern_panel.settings())
         self.projector_control.refresh_screens()
         self.show_verify()
@@ -53,7 +53,7 @@ class BenchMixin:
         combo.setCurrentText(self.model.verify)
         combo.blockSignals(False)
 
-    def _show_calibration(self) -> None:
+    def show_calibration(self) -> None:
         cal = self.model.calibration
         # Reference-plane images: readout in mm and a scale bar.
         for pane in (self.focus_view, self.result_view, self.compare_view, self.live_tab.confocal,
@@ -69,13 +69,13 @@ class BenchMixin:
     def load_calibration(self, path) -> bool:
         if self.attempt(self.model.load_calibration, path) is None:
             return False
-        self._show_calibration()
+        self.show_calibration()
         self.info(f"calibration {Path(path).name} loaded")
         return True
 
     def use_truth(self) -> None:
         if self.attempt(self.model.use_truth) is not None:
-            self._show_calibration()
+            self.show_calibration()
 
     def _choose_calibration(self) -> None:
         path, _ = QFileDialog.getOpenFileName(self, "Calibration file", "", "JSON (*.json)")

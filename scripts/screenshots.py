@@ -69,7 +69,7 @@ def take(out: Path, trials: int, small: bool) -> None:
         window.matte_panel.lo.setValue(0.3)
         window.matte_panel.hi.setValue(0.6)
         window.light_with_matte()
-        pump(app, until=lambda: window._lit is not None)
+        pump(app, until=lambda: window.lit is not None)
         show_page(window, "Projector")
         window.tabs.setCurrentIndex(0)
         pump(app, 0.5)

@@ -23,8 +23,6 @@ KNOWN = {
     ("engine/calib/pose_formats.py", "from engine.calib.poses import _check_rotation"),
     ("engine/calib/pose_formats.py", "from engine.calib.poses import _finite"),
     ("engine/calib/pose_formats.py", "from engine.calib.poses import _rotation_from_quaternion"),
-    ("sacapp/calibration_wizard.py", "wizard.window._show_calibration"),
-    ("sacapp/calibration_wizard.py", "wizard.window._white_level"),
 }
 
 

@@ -21,24 +21,18 @@ def make_window(qtbot, demo_rig, tmp_path):  # noqa: F811
 
 
 def wait_done(qtbot, window, *, timeout_ms=60000):
-    """Wait until the window's acquisition has finished and its last products are shown."""
+    """Wait until the window's acquisition has finished and its last products are shown (the
+    window's public idle state: started or refused, finished, everything drawn)."""
     qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=timeout_ms)  # started (or refused)
     qtbot.waitUntil(lambda: window.model.acquisition is not None
                     and window.model.acquisition.finished, timeout=timeout_ms)
-    acq = window.model.acquisition
-    # The last frame, views and products are taken, then drawn over the next refresh ticks.
-    # Result images and the matte are computed on workers, then drawn.
-    # ... and a refresh has shown the final state (the label, the log line).
-    qtbot.waitUntil(lambda: not (acq.frames.fresh or acq.views.fresh or acq.products.fresh
-                                 or window._pending) and window.tasks.busy == 0
-                    and window._last_state == (acq, acq.state), timeout=timeout_ms)
+    qtbot.waitUntil(window.is_idle, timeout=timeout_ms)
     return window.model.acquisition
 
 
 def settle(qtbot, window, *, timeout_ms=10000):
     """Wait until pattern edits have been checked and every background task has reported."""
-    qtbot.waitUntil(lambda: not window._pattern_timer.isActive() and window.tasks.busy == 0
-                    and not window._pending, timeout=timeout_ms)
+    qtbot.waitUntil(window.is_idle, timeout=timeout_ms)
 
 
 def acquire_small(qtbot, window, *, trials: int = 4):

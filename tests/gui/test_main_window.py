@@ -92,15 +92,15 @@ def test_acquire_refocus_matte_and_light(make_window, qtbot, demo_rig, tmp_path)
     alpha = view_matte(window.model.products, lo=0.3, hi=0.6)
     np.testing.assert_array_equal(shown(window.matte_panel.preview), alpha)
     qtbot.mouseClick(window.matte_panel.light_button, Qt.MouseButton.LeftButton)
-    qtbot.waitUntil(lambda: window._lit is not None, timeout=30000)
+    qtbot.waitUntil(lambda: window.lit is not None, timeout=30000)
     on = ground_truth(demo_rig.bench).target_visible
-    lit = window._lit.sap.image
+    lit = window.lit.sap.image
     assert np.nanmean(lit[on]) > 3 * np.nanmean(lit[~on])
     np.testing.assert_array_equal(shown(window.matte_panel.lit), drawn(lit))
     # The projector dock shows the matte frame that was sent.
     qtbot.waitUntil(lambda: shown(window.projector_panel.preview) is not None
                     and np.array_equal(shown(window.projector_panel.preview),
-                                       window._lit.frame[0]), timeout=5000)
+                                       window.lit.frame[0]), timeout=5000)
 
     # Every result exports, TIFF keeping the values.
     out = tmp_path / "export"
