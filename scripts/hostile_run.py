@@ -55,6 +55,14 @@ def signal_sac(proc, sig, *, after_s: float) -> None:
             pass
 
 
+def signal_when(proc, sig, path: Path, *, after_s: float = 1.0, limit_s: float = 100.0) -> None:
+    """``signal_sac`` once ``path`` exists (the run got that far), or after ``limit_s``."""
+    start = time.monotonic()
+    while not path.exists() and proc.poll() is None and time.monotonic() - start < limit_s:
+        time.sleep(0.1)
+    signal_sac(proc, sig, after_s=after_s)
+
+
 def tree(folder: Path) -> set[str]:
     return {str(p.relative_to(folder)) for p in folder.rglob("*")}
 
@@ -245,7 +253,7 @@ def build_cases(cache: Path) -> list[Case]:
                     keep={"p", "p/mine"}, says="not empty"))
     out.append(Case("6 plan depths", "SIGINT during the dry run",
                     ["plan", "--calibration", "--out", "p", "--quiet"],
-                    during=lambda f, proc: signal_sac(proc, signal.SIGINT, after_s=8),
+                    during=lambda f, proc: signal_when(proc, signal.SIGINT, f / ".p.creating", after_s=3),
                     says="interrupted"))
 
     # 7. truncated / damaged camera RAW
@@ -287,7 +295,7 @@ def build_cases(cache: Path) -> list[Case]:
                  "--out", "o"]
     for sig in (signal.SIGINT, signal.SIGTERM):
         out.append(Case("8 live output", f"{sig.name} before the first frame", SLOW_LIVE,
-                        during=lambda f, proc, s=sig: signal_sac(proc, s, after_s=6),
+                        during=lambda f, proc, s=sig: signal_when(proc, s, f / ".o.creating"),
                         says="no folder is left"))
     for extra, says in ((["--window", "20", "--trials", "16"], "not a multiple"), (["--every", "0"], "--every"),
                         (["--rate-hz", "inf"], "--rate-hz"), (["--video-fps", "0"], "--video-fps"),
@@ -374,13 +382,14 @@ def build_cases(cache: Path) -> list[Case]:
                     [*LIVE, "--ring", "2", "--save-ring", "r", "--frames", "40"],
                     setup=lambda f: ((f / "r").mkdir(), (f / "r" / "x").write_text("x")), keep={"r", "r/x"},
                     says="not empty"))
-    # --settle-s 30: the first frame waits 30 s after it is shown; the signal comes at 6 s
+    # --settle-s 30: the first frame waits 30 s after it is shown; the signal comes before
     ACQ = ["acquire", "--rig", "demo", "--scene", "soldier", "--trials", "4", "--settle-s", "30",
            "--out", "s"]
     for sig in (signal.SIGINT, signal.SIGTERM):
         out.append(Case("11 advice", f"acquire: {sig.name} before the first frame", ACQ,
-                        during=lambda f, proc, s=sig: signal_sac(proc, s, after_s=6),
+                        during=lambda f, proc, s=sig: signal_when(proc, s, f / "s" / "manifest.json"),
                         says="nothing was written \\(no folder is left\\)"))
+
     out.append(Case("11 advice", "acquire: empty folder camera (capture fails at step 0)",
                     ["acquire", "--projector", "null", "--camera", "folder:empty", "--calib", "c.json",
                      "--timeout-s", "0.5", "--retries", "1", "--trials", "2", "--out", "s", "--quiet"],
