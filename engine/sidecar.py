@@ -27,6 +27,10 @@ def describe_files(folder: Path) -> dict:
     """{file name: {"bytes", and for TIFFs the ``TiffInfo`` fields}} of ``folder``'s own files."""
     files = {}
     for path in sorted(Path(folder).iterdir()):
+        if path.is_dir() and path.name.endswith(".ome.zarr"):  # a volume store: its total size
+            files[path.name] = {"bytes": sum(p.stat().st_size for p in path.rglob("*") if p.is_file()),
+                                "format": "OME-Zarr"}
+            continue
         # hidden files (the folder lock, gone when the command ends) and leftovers are not outputs
         if (not path.is_file() or path.name == SIDECAR_NAME or path.name.startswith(".")
                 or path.name.endswith(".tmp")):

@@ -32,7 +32,7 @@ SHORTER = {
     "sac calibrate --rig demo --out out/calib.json":
         "sac calibrate --rig demo --out out/calib.json --depths 40 --no-radiometry",
     "--calib out/calib.json --out out/demo-measured": "--calib out/calib.json --out out/demo-measured --trials 8",
-    "--depths=-30:30:3 --pattern pseudo-random \\\n    --trials 12": "--depths=-6:6:6 --pattern pseudo-random \\\n    --trials 4",
+    "--depths=-30:42:3 --pattern pseudo-random \\\n    --trials 12": "--depths=-6:6:6 --pattern pseudo-random \\\n    --trials 4",
     "--window 32 --frames 96 --every 2 --out out/live": "--trials 8 --window 8 --frames 12 --out out/live",
 }
 # What the README says each command makes, checked after it ran.
@@ -45,7 +45,8 @@ MAKES = {
     "plan": ["out/plan/manifest.json"],
     "calibrate": ["out/calib.json"],
     "demo --scene blocks": ["out/demo-measured/report.json"],
-    "sweep": ["out/sweep/stack.tif", "out/sweep/depth-map.tif", "out/sweep/depth-map.png"],
+    "sweep": ["out/sweep/stack.tif", "out/sweep/depth-map.tif", "out/sweep/depth-map.png",
+              "out/sweep/sweep.ome.zarr/zarr.json"],
     "live": ["out/live/live.json", "out/live/video.avi", "out/live/made-by.json"],
 }
 

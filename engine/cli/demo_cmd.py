@@ -8,7 +8,7 @@ from pathlib import Path
 from engine.cli.numbers import integer
 from engine.cli.pattern_options import add_grid_offsets_argument
 from engine.storage.limits import MAX_TRIALS
-from engine.cli.explain import add_command, add_quiet_argument, record_outputs
+from engine.cli.explain import add_command, add_format_argument, add_quiet_argument, record_outputs
 from engine.cli.progress import ProgressLine
 from engine.demo.run import RECIPES, run_demo
 
@@ -32,7 +32,8 @@ def _demo(args) -> int:
         report = run_demo(args.scene, rig=args.rig, out=Path(args.out), seed=args.seed,
                           calibration=calibration, trials=args.trials, progress=progress,
                           grid_offsets=args.grid_offsets,
-                          coaxial_probe={None: None, "central": True, "all": "all"}[args.coaxial])
+                          coaxial_probe={None: None, "central": True, "all": "all"}[args.coaxial],
+                          out_format=args.format)
         record_outputs(args, args.out)
     print(json.dumps(report["figures"], indent=1, default=str)[:4000])
     print(f"wrote {args.out}/ (contact-sheet.png, report.json, made-by.json) in {report['seconds']} s")
@@ -61,5 +62,6 @@ def register(subparsers) -> None:
                    help="coaxial probes before the trials: the central camera's share (plain "
                         "--coaxial) or every coaxial camera's share and blur (--coaxial all); "
                         "default: the scene's recipe")
+    add_format_argument(p)
     add_quiet_argument(p)
     p.set_defaults(func=_demo)

@@ -64,3 +64,10 @@ def record_outputs(args: argparse.Namespace, folder) -> None:
 def add_quiet_argument(parser: argparse.ArgumentParser) -> None:
     """The ``--quiet`` flag of every command that shows progress."""
     parser.add_argument("--quiet", action="store_true", help="no progress output on stderr")
+
+
+def add_format_argument(parser: argparse.ArgumentParser) -> None:
+    """``--format tiff|ome-zarr``: how a result's float images are written (docs/files.md)."""
+    parser.add_argument("--format", default="tiff", choices=("tiff", "ome-zarr"),
+                        help="float images as one TIFF each, or as one OME-Zarr store "
+                             "images.ome.zarr (y, x in mm); the PNGs are written either way")

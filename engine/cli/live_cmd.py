@@ -264,6 +264,7 @@ def _run(args, source, cal, aims, record) -> int:
     progress.close()
     ran = max(1, session.trial - first)
     summary = {"rig": args.rig, "scene": args.scene,
+               "ref_px_mm": session.calibration.ref_px_mm,  # the video's pixel (napari reader)
                "moving": bench is not None and bench.moving, "trials": session.trial,
                "window": session.window, "pattern": patterns.params, "rate_hz": args.rate_hz,
                "dlp": session.dlp, "devices": {"projector": args.projector or "sim",

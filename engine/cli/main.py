@@ -28,6 +28,7 @@ COMMANDS = [
     "engine.cli.plan_cmd",
     "engine.cli.reconstruct_cmd",
     "engine.cli.sweep_cmd",
+    "engine.cli.reprocess_cmd",
     "engine.cli.live_cmd",
     "engine.cli.refocus_cmd",
     "engine.cli.screens_cmd",

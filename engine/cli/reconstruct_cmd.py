@@ -6,7 +6,7 @@ import json
 from pathlib import Path
 
 from engine.cli.numbers import number
-from engine.cli.explain import add_command, add_quiet_argument, record_outputs
+from engine.cli.explain import add_command, add_format_argument, add_quiet_argument, record_outputs
 from engine.cli.progress import ProgressLine
 from engine.demo.outputs import product_images, write_outputs
 from engine.errors import SacError
@@ -36,10 +36,11 @@ def _reconstruct(args) -> int:
               "calibration": listener.calibration.source}
     with output_folder(out):
         write_outputs(out, product_images(products, mattes), report,
-                      ref_px_mm=listener.calibration.ref_px_mm)
+                      ref_px_mm=listener.calibration.ref_px_mm, format=args.format)
         record_outputs(args, out)
     print(json.dumps(report))
-    print(f"wrote {out}/ (contact-sheet.png, report.json, made-by.json, images as PNG and float32 TIFF)")
+    values = "float32 TIFF" if args.format == "tiff" else "one OME-Zarr store images.ome.zarr"
+    print(f"wrote {out}/ (contact-sheet.png, report.json, made-by.json, images as PNG and {values})")
     return 0
 
 
@@ -56,5 +57,6 @@ def register(subparsers) -> None:
                    help="confocal / floodlit ratio at and below which the holdout matte is 0")
     p.add_argument("--matte-hi", type=number(low=0.0, high=10.0), default=0.3,
                    help="confocal / floodlit ratio at and above which the holdout matte is 1")
+    add_format_argument(p)
     add_quiet_argument(p)
     p.set_defaults(func=_reconstruct)

@@ -20,7 +20,7 @@ from engine.cli.numbers import number
 from engine.cli.acquire_cmd import (add_device_options, add_pattern_arguments,
                                     devices_record, open_devices, plan_from_args)
 from engine.cli.bench_args import add_bench_argument
-from engine.cli.progress import ProgressLine, format_duration
+from engine.cli.progress import ProgressLine
 from engine.cli.explain import add_command, add_quiet_argument, record_outputs
 from engine.errors import SacError
 from engine.storage.limits import check_duration
@@ -101,6 +101,12 @@ def _sweep(args) -> int:
     for depth in depths:  # and a plane (depth and tilt) the rig cannot focus
         calibration.at_plane(tilted.at_depth(float(depth)))
     parameters = {k: getattr(args, k, None) for k in RECORDED + OPTIONAL}
+    from engine.sweep.sizes import plan_disk
+
+    # the bytes it will write, said and checked before any device or folder is touched
+    planned = plan_disk(out, calibration, depths=len(depths), steps_per_depth=steps_per_depth)
+    if not quiet:
+        print(planned, file=sys.stderr)
     projector, camera = open_devices(devices, calibration)  # a bad device before the folder
     if not args.resume:
         with output_folder(out, what="sweep folder"):  # removed again if this fails
@@ -109,8 +115,11 @@ def _sweep(args) -> int:
                                    "parameters": parameters})
     lock = FolderLock(out, what="sweep").acquire()  # one sweep writer at a time, --resume included
     try:
-        # One line for the whole sweep (steps of all depths, its ETA) counting the depth's own too.
-        line = ProgressLine(len(depths) * steps_per_depth, label="sweep", enabled=not quiet)
+        # One line for the whole sweep: every frame is captured, then read back by the
+        # reconstruction, so the ETA counts both (on the demo bench a read-back frame took
+        # 0.1 s against 0.08 s captured: one rate serves both halves).
+        frames = len(depths) * steps_per_depth
+        line = ProgressLine(2 * frames, label="sweep", unit="frames", enabled=not quiet)
         at = {"index": 0, "depth_mm": float(depths[0])}
 
         def on_depth(index, depth_mm, folder, next_step):
@@ -119,20 +128,26 @@ def _sweep(args) -> int:
                 line.say(f"depth {index + 1}/{len(depths)} ({depth_mm:g} mm): resuming "
                          f"{folder.name} at step {next_step}")
 
-        def on_progress(p):
-            eta = "" if p.eta_s is None or p.done >= p.total else f" ETA {format_duration(p.eta_s)}"
+        def on_progress(p):  # the line's ETA is the sweep's (frames captured and read back)
             line.update(at["index"] * steps_per_depth + p.done,
                         note=f"depth {at['index'] + 1}/{len(depths)} ({at['depth_mm']:g} mm) "
-                             f"{p.done}/{p.total}{eta}")
+                             f"{p.done}/{p.total}")
 
         folders = acquire_sweep(out, depths, calibration=calibration, plan_for_depth=plan_for_depth,
                                 projector=projector, camera=camera, rig_doc=rig_doc, devices=devices,
                                 options=options, on_depth=on_depth, on_progress=on_progress)
-        rebuilt = ProgressLine(len(folders), label="sweep: reconstruct", unit="depths",
-                               enabled=not quiet)
+        read_back = {"depth": 0}
+
+        def on_read(step, frame):
+            line.advance(note=f"reconstruct depth {read_back['depth'] + 1}/{len(depths)}")
+
+        def on_rebuilt(done, total):
+            read_back["depth"] = done
+
+        line.update(frames, note="reconstruct")
         report = reconstruct_sweep(out, folders, depths, calibration=calibration,
                                    parameters=parameters, min_confidence=args.min_confidence,
-                                   progress=lambda done, total: rebuilt.update(done, total=total))
+                                   progress=on_rebuilt, on_step=on_read)
         record_outputs(args, out)
         band = report["band"]
         print(f"wrote {len(depths)} cross-sections to {out / 'stack.tif'}; band FWHM "
@@ -151,11 +166,12 @@ def _mm(value) -> str:
 def register(subparsers) -> None:
     p = add_command(subparsers, "sweep", summary="focal sweep: confocal cross-sections at many "
                                                  "depths, a depth map and the band width",
-                    example=["sac sweep --rig demo --scene relief --depths=-30:30:3 --trials 12 "
+                    example=["sac sweep --rig demo --scene relief --depths=-30:42:3 --trials 12 "
                              "--out out/sweep",
                              "sac sweep --out out/sweep --resume"],
-                    details="Write a negative first depth as --depths=-30:30:3 (argparse reads "
-                            "-30:30:3 as an option).")
+                    details="Write a negative first depth as --depths=-30:42:3 (argparse reads "
+                            "-30:42:3 as an option). Says the bytes it will write before it "
+                            "starts and refuses a disk that cannot hold them.")
     add_pattern_arguments(p)
     for action in p._actions:  # the sweep's depths come from --depths; keep --depth-mm out of sight
         if action.dest == "depth_mm":

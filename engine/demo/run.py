@@ -72,7 +72,7 @@ def check_still_scene(scene) -> None:
 def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = None, seed: int = 0,
              calibration=None, trials: int | None = None, progress=None,
              grid_offsets: str | None = None, family: str | None = None,
-             coaxial_probe: bool | str | None = None) -> dict:
+             coaxial_probe: bool | str | None = None, out_format: str = "tiff") -> dict:
     """Run the whole loop on ``scene`` and return the report (written to ``out`` if given).
 
     ``family`` replaces the recipe's pattern family (its trials, tiles and margins stay);
@@ -154,7 +154,7 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
         figures["cross_sections"] = bands
     report["seconds"] = round(time.perf_counter() - started, 2)
     if out is not None:
-        write_outputs(Path(out), images, report, ref_px_mm=calib.ref_px_mm)
+        write_outputs(Path(out), images, report, ref_px_mm=calib.ref_px_mm, format=out_format)
     return report
 
 

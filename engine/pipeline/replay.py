@@ -17,16 +17,19 @@ def patterns_of(session: Session):
     return from_params(session.plan.pattern)
 
 
-def replay(session: Session, *, on_step=None) -> ConfocalListener:
+def replay(session: Session, *, on_step=None, trials: range | None = None) -> ConfocalListener:
     """A ``ConfocalListener`` fed with every frame of an opened session (read-only), for the
     plan's patterns and focal plane.
 
     ``on_step(step, frame)`` is called after each step (progress, floodlit capture).
+    ``trials`` : the trial indices to use (default all); the other trials' frames are still
+    read and checked (their CRC), but not accumulated.
     """
     listener = build_run(session.plan, session.calibration, patterns=patterns_of(session)).listener
     try:
         for step, frame in iter_frames(session):
-            listener.on_frame(step, frame)
+            if trials is None or step.kind != "trial" or step.trial in trials:
+                listener.on_frame(step, frame)
             if on_step is not None:
                 on_step(step, frame)
     finally:
@@ -34,6 +37,6 @@ def replay(session: Session, *, on_step=None) -> ConfocalListener:
     return listener
 
 
-def replay_session(folder, *, on_step=None) -> ConfocalListener:
+def replay_session(folder, *, on_step=None, trials: range | None = None) -> ConfocalListener:
     """``replay`` of the session folder ``folder`` (validated by ``open_session``)."""
-    return replay(open_session(folder), on_step=on_step)
+    return replay(open_session(folder), on_step=on_step, trials=trials)

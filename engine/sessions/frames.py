@@ -87,6 +87,16 @@ def _grey_header(shape: tuple[int, int], dtype: str, bit_depth: int | None) -> b
     return head
 
 
+def step_file_bytes(fmt) -> int:
+    """Bytes of one step's frame files (one uncompressed TIFF per physical camera of the
+    ``FrameFormat`` ``fmt``), for planning the disk before an acquisition."""
+    shape = (*fmt.shape_rc, fmt.channels) if fmt.channels > 1 else tuple(fmt.shape_rc)
+    pixels = int(np.prod(shape)) * np.dtype(fmt.dtype).itemsize
+    head = _grey_header(tuple(fmt.shape_rc), fmt.dtype, 12 if fmt.dtype == "uint16" else None) \
+        if fmt.channels == 1 and fmt.dtype in STORED_DTYPES else None
+    return int(fmt.count) * (pixels + (len(head) if head is not None else 4096))
+
+
 def _encode(image: np.ndarray, *, bit_depth: int | None, stem: str) -> bytes:
     """Uncompressed TIFF bytes: grey frames as ImageJ TIFF with the bit depth (the same bytes
     as ``engine.tiffio.encode_tiff``); colour frames through OpenCV, whose reader gives back the

@@ -16,6 +16,7 @@ from engine.pipeline.replay import replay_session
 from engine.sweep.band import measured_band, predicted_band
 from engine.sweep.depth_map import DepthMap, peak_depth
 from engine.sweep.stack import cross_sections, write_stack
+from engine.sweep.volume import STORE_NAME, sweep_writer, write_depth_images
 from engine.storage.atomic import write_json
 from engine.storage.json_reader import read_versioned
 from engine.tiffio import write_tiff
@@ -27,11 +28,15 @@ SWEEP_VERSION = 1
 MIN_CONFIDENCE = 0.3
 
 
-def session_cross_sections(folder) -> tuple[np.ndarray, np.ndarray, dict]:
+def session_cross_sections(folder, *, estimator: str = "normalized", trials=None,
+                           on_step=None) -> tuple[np.ndarray, np.ndarray, dict]:
     """(C / F of the central camera, confocal + SAP over SAP, pattern parameters) of one
-    session, read back from disk (read-only) by ``sac reconstruct``'s replay."""
-    listener = replay_session(folder)
-    products = make_products(listener, estimators=("normalized",))
+    session, read back from disk (read-only) by ``sac reconstruct``'s replay.
+
+    ``estimator`` : the confocal estimator (docs/estimators.md); ``trials`` : a ``range`` of
+    trial indices to use (default all); ``on_step(step, frame)`` after each step read."""
+    listener = replay_session(folder, trials=trials, on_step=on_step)
+    products = make_products(listener, estimators=(estimator,))
     single, combined = cross_sections(products)
     plane = products.focal_plane
     return single, combined, {**listener.patterns.params, "depth_mm": plane.depth_mm,
@@ -62,19 +67,21 @@ def depth_preview(depth_map: DepthMap, depths_mm: np.ndarray) -> np.ndarray:
 
 
 def reconstruct_sweep(out, folders, depths_mm: np.ndarray, *, calibration, parameters: dict,
-                      min_confidence: float = MIN_CONFIDENCE, progress=None) -> dict:
+                      min_confidence: float = MIN_CONFIDENCE, progress=None, on_step=None) -> dict:
     """Reconstruct every depth's session and write the sweep's outputs into ``out``.
 
     Writes ``stack.tif`` and ``stack-sap.tif`` (K float32 pages: C / F of the central camera,
     and confocal + SAP over SAP), ``depth-map.tif`` (float32 mm, NaN where no depth responds),
-    ``depth-map.png`` (preview), ``confidence.tif`` (float32) and ``sweep.json`` (returned).
-    ``progress(done, total)`` is told after each session is reconstructed.
+    ``depth-map.png`` (preview), ``confidence.tif`` (float32), the same as one OME-Zarr store
+    ``sweep.ome.zarr`` (``engine.sweep.volume``) and ``sweep.json`` (returned).
+    ``progress(done, total)`` is told after each session is reconstructed, ``on_step(step,
+    frame)`` after each frame read back.
     """
     out = Path(out)
     depths_mm = np.asarray(depths_mm, float)
     singles, combined, recorded = [], [], None
     for k, folder in enumerate(folders):
-        single, sap, params = session_cross_sections(folder)
+        single, sap, params = session_cross_sections(folder, on_step=on_step)
         if progress is not None:
             progress(k + 1, len(folders))
         singles.append(single)
@@ -90,6 +97,13 @@ def reconstruct_sweep(out, folders, depths_mm: np.ndarray, *, calibration, param
     write_tiff(out / "confidence.tif", depth_map.confidence, pixel_mm=px_mm,
                info={"values": "confidence, units of the on-plane response"})
     write_png(out / "depth-map.png", depth_preview(depth_map, depths_mm))
+    with sweep_writer(out / STORE_NAME, depths_mm, px_mm=px_mm, shape_rc=stack.shape[1:],
+                      attrs={"estimator": "normalized", "trials": None, "fill": fill,
+                             "camera": camera, "min_confidence": min_confidence}) as volume:
+        volume.write("", stack)
+        volume.write("sap", stack_sap)
+        write_depth_images(volume, depth_map)
+        volume.commit()
     tile_px, margin_px = int(recorded["tile_px"]), int(recorded.get("margin_px", 0))
     measured = measured_band(stack, depths_mm, depth_map, min_confidence=min_confidence)
     predicted = predicted_band(calibration, camera, tile_px=tile_px, margin_px=margin_px,
@@ -111,7 +125,7 @@ def reconstruct_sweep(out, folders, depths_mm: np.ndarray, *, calibration, param
                       else None},
         "outputs": {"stack": "stack.tif", "stack_sap": "stack-sap.tif",
                     "depth_map": "depth-map.tif", "depth_preview": "depth-map.png",
-                    "confidence": "confidence.tif"},
+                    "confidence": "confidence.tif", "volume": STORE_NAME},
     }
     write_sweep_json(out, report)
     return report

@@ -110,9 +110,12 @@ def test_each_output_folder_has_a_sidecar_of_what_made_it(runs, folder, ref_px_m
     assert tiffs and tiffs <= set(files)
     # only what stays: '.sac-lock' was listed, a file gone when the command ends (issue 23)
     assert set(files) == {p.name for p in (runs / folder).iterdir()
-                          if p.is_file() and p.name != "made-by.json"}
+                          if (p.is_file() or p.name.endswith(".ome.zarr")) and p.name != "made-by.json"}
     for name in tiffs:
         if folder != "sim":
             assert files[name]["pixel_mm"] == pytest.approx(ref_px_mm, rel=1e-6)
     if folder == "sweep":
         assert files["stack.tif"]["z_spacing_mm"] == 6.0 and doc["parameters"]["depths"] == "-6:6:6"
+        store = runs / folder / "sweep.ome.zarr"                  # a volume store: its total size
+        assert files["sweep.ome.zarr"] == {
+            "format": "OME-Zarr", "bytes": sum(p.stat().st_size for p in store.rglob("*") if p.is_file())}

@@ -191,3 +191,22 @@ def test_every_depth_is_a_session_with_the_patterns_refocused_there(sweep):
         assert session.plan.trials == TRIALS and session.plan.floodlit
         frames.append(session.manifest["plan"]["focal_plane"]["depth_mm"])
     assert frames == pytest.approx(DEPTHS.tolist())
+
+
+def test_the_sweep_store_holds_the_stack_depth_map_and_confidence_at_physical_scale(sweep):
+    """sweep.ome.zarr: the TIFFs' values bit for bit, z the focal depths, y and x the
+    reference pixel (0 at the grid centre)."""
+    from engine.omezarr.read import open_volume
+    from engine.tiffio import read_tiff
+
+    out, cal = sweep["out"], sweep["calibration"]
+    volume = open_volume(out / sweep["report"]["outputs"]["volume"])
+    assert volume.kind == "sweep" and volume.attrs["depths_mm"] == pytest.approx(DEPTHS.tolist())
+    for name, tiff in (("", "stack.tif"), ("sap", "stack-sap.tif"),
+                       ("depth-map", "depth-map.tif"), ("confidence", "confidence.tif")):
+        image = volume.images[name]
+        assert np.array_equal(image.read().view(np.uint32), read_tiff(out / tiff).view(np.uint32))
+        assert image.scale[-2:] == (cal.ref_px_mm, cal.ref_px_mm)
+        rows = cal.ref_shape_rc[0]
+        assert image.translation[-2] == pytest.approx(-(rows - 1) / 2 * cal.ref_px_mm)
+    assert volume.images[""].scale[0] == STEP and volume.images[""].translation[0] == LO

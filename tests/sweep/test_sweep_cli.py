@@ -115,3 +115,39 @@ def test_the_installed_command_exits_2_without_a_traceback(tmp_path):
                            "--out", str(tmp_path / "s")], capture_output=True, text=True, timeout=60)
     assert done.returncode == 2
     assert done.stderr.strip().count("\n") == 0 and "Traceback" not in done.stderr
+
+
+def test_the_planned_bytes_bound_what_the_sweep_wrote(straight):
+    """``sweep_bytes`` counts the frames exactly (the session writer's uncompressed TIFFs) and
+    bounds the outputs (the OME-Zarr store at its uncompressed size): it may overshoot by the
+    compression of the store and the manifest allowance: 0.4% on the README sweep (895.6 MB
+    planned, 891.6 MB written) and 1.6% here; 10% leaves a margin over both."""
+    from engine.calib.structure import Calibration
+    from engine.sweep.sizes import folder_bytes, sweep_bytes
+    from engine.storage.json_reader import read_json
+
+    sessions = json.loads((straight / "sweep.json").read_text())["sessions"]
+    manifest = read_json(straight / sessions[0] / "manifest.json", what="manifest")
+    calibration = Calibration.from_dict(manifest["calibration"])
+    steps = len(list((straight / sessions[0] / "frames").iterdir()))
+    planned = sweep_bytes(calibration, depths=len(sessions), steps_per_depth=steps)
+    frames = sum(p.stat().st_size for s in sessions for p in (straight / s / "frames").iterdir())
+    assert planned["frames"] == frames
+    written = folder_bytes(straight)
+    assert written <= planned["total"] <= 1.10 * written, (written, planned)
+
+
+def test_a_sweep_the_disk_cannot_hold_is_refused_before_anything_is_written(
+        tmp_path, scene, capsys, monkeypatch):
+    import collections
+    import shutil
+
+    usage = collections.namedtuple("usage", "total used free")
+    monkeypatch.setattr(shutil, "disk_usage", lambda path: usage(10**9, 10**9 - 20 * 2**20, 20 * 2**20))
+    out = tmp_path / "s"
+    assert main(["sweep", *[a for a in SMALL if a != "--quiet"], "--scene", scene,
+                 "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err[0].startswith("sac: error: the sweep (5 depths x 5 frames) needs about"), err
+    assert "has only 20.0 MiB free" in err[0] and len(err) == 1
+    assert not out.exists()
