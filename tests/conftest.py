@@ -14,6 +14,16 @@ _CONFIG_HOME = tempfile.mkdtemp(prefix="sac-tests-config-")
 atexit.register(shutil.rmtree, _CONFIG_HOME, ignore_errors=True)
 os.environ["XDG_CONFIG_HOME"] = _CONFIG_HOME
 
+# Property tests draw the same examples on every run and machine (a CI landing must not hang on
+# the draw: a latent sinuous fill-count mismatch was found by one run's draw, not by the next);
+# SAC_HYPOTHESIS_EXPLORE=1 draws afresh (pytest --hypothesis-seed=N replays a draw), as
+# SAC_FUZZ_SEED does for the fuzzer.
+from hypothesis import settings as _hypothesis_settings  # noqa: E402
+
+_hypothesis_settings.register_profile(
+    "sac", database=None, derandomize="SAC_HYPOTHESIS_EXPLORE" not in os.environ)
+_hypothesis_settings.load_profile("sac")
+
 PROJECT_ROOT = Path(__file__).resolve().parent.parent
 # SAC_SHARED_DATA points a checkout that does not sit beside shared/ (a worktree) at the data.
 SHARED_DATA = Path(os.environ.get("SAC_SHARED_DATA", PROJECT_ROOT.parent / "shared" / "data"))

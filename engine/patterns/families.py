@@ -320,7 +320,7 @@ def _sinuous(b: Build):
         blur = float(blur)
         b.params["blur_px"] = blur
     rows, cols = b.shape_rc
-    count = round(b.fill * rows * cols)
+    count = freeform.lit_count(b.fill, b.shape_rc)
     sigma = b.grid.tile_px / 2.0 if blur is None else blur
     return (_any_trials(b, RANDOM_DEFAULT_TRIALS),
             dict(masks=partial(freeform.sinuous_masks, b.seed, tile_px=b.grid.tile_px,

@@ -29,7 +29,7 @@ def random_tiles_masks(seed: int, t: int, *, shape_rc: tuple[int, int], tile_px:
     rng = trial_rng(seed, t, stream=1)
     lit = np.zeros(shape_rc, bool)
     extract = np.zeros(shape_rc, bool)
-    target = int(round(fill * rows * cols))
+    target = lit_count(fill, shape_rc)
     covered = 0
     inner = tile_px - margin_px
     while covered < target:
@@ -48,13 +48,24 @@ def random_tiles_masks(seed: int, t: int, *, shape_rc: tuple[int, int], tile_px:
     return lit, extract
 
 
+def lit_count(fill: float, shape_rc: tuple[int, int]) -> int:
+    """The number of pixels a fill of ``fill`` lights on a (rows, cols) grid: the fill times
+    the pixel count, rounded half to even.
+
+    One carrier for every family that fills to a pixel count: ``fill * rows * cols`` rounds
+    differently (0.7 * 15 * 11 = 115.5 -> 116, but 0.7 * 165 = 115.49999999999999 -> 115).
+    """
+    rows, cols = shape_rc
+    return int(round(fill * (rows * cols)))
+
+
 def sinuous_masks(seed: int, t: int, *, shape_rc: tuple[int, int], tile_px: int,
                   margin_px: int, fill: float, blur_px: float | None = None
                   ) -> tuple[np.ndarray, np.ndarray]:
     """Random tiles blurred with a large Gaussian and cut at the quantile giving ``fill``.
 
     Uniform random values on a tile grid at a random offset are blurred with a Gaussian of
-    standard deviation ``blur_px`` (default ``tile_px / 2``); the ``round(fill * rows * cols)``
+    standard deviation ``blur_px`` (default ``tile_px / 2``); the ``lit_count(fill, shape_rc)``
     highest pixels are lit, so the fill is exact (ties broken by position). The extraction
     mask is the lit mask eroded by ``margin_px`` (a square of side ``2 margin_px + 1``).
 
@@ -77,7 +88,7 @@ def sinuous_masks(seed: int, t: int, *, shape_rc: tuple[int, int], tile_px: int,
     smooth = cv2.resize(coarse, full_rc[::-1], interpolation=cv2.INTER_LINEAR)
     dr, dc = rng.integers(0, tile_px, size=2)
     smooth = smooth[dr:dr + rows, dc:dc + cols].ravel()
-    count = int(round(fill * rows * cols))
+    count = lit_count(fill, shape_rc)
     if count == 0:
         lit = np.zeros(rows * cols, bool)
     else:

@@ -6,7 +6,7 @@ from fractions import Fraction
 import cv2
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from engine.errors import SacError
@@ -64,6 +64,8 @@ def test_another_seed_gives_other_patterns(layout, family):
 
 @FAST
 @given(layout=layouts(), fill=st.sampled_from([0.2, 0.5, 0.7]))
+# 0.7 * 15 * 11 rounds to 116 and 0.7 * 165 to 115: the families once counted the first way
+@example(layout=dict(shape_rc=(15, 11), tile_px=4, margin_px=0, seed=0), fill=0.7)
 def test_fill_within_tolerance(layout, fill):
     rows, cols = layout["shape_rc"]
     size, tile = rows * cols, layout["tile_px"]
