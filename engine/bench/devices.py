@@ -105,33 +105,21 @@ def bench_devices(spec: BenchSpec, formats: BenchFormats | None = None):
 
         sim = SimulatedRig(spec.rig_path, spec.simulation["scene"], seed=spec.simulation["seed"])
         return sim.projector, ControlledCamera(sim.camera, controls)
+    from engine.devices.registry import build_camera, build_projector
+
     pf, cf = formats.projector_format, formats.camera_format
-    if p.adapter == "null":
-        from engine.devices.null_projector import NullProjector
-
-        projector = NullProjector(pf.array_shape, pf.dtype)
-    else:
-        from engine.devices.fullscreen import FullscreenProjector
-
-        projector = FullscreenProjector(p.settings["screen"], frame_shape=pf.array_shape,
-                                        frame_dtype=pf.dtype,
-                                        present_timeout_s=spec.timing.present_timeout_s,
-                                        backend=p.settings.get("backend", "auto"))
+    projector = build_projector(p.adapter, p.settings, frame_format=pf,
+                                present_timeout_s=spec.timing.present_timeout_s)
     if cf.count != 1:
         raise SacError(f"bench {spec.name!r}: one camera drives a rig of {cf.count} cameras")
-    if c.adapter == "pylon":
-        from engine.devices.pylon_camera import PylonCamera
-
-        camera = PylonCamera(c.settings.get("device", ""), frame_shape=cf.array_shape,
-                             bayer_mode=c.settings.get("bayer_mode", "green"),
-                             pixel_format=controls.pop("pixel_format"),
-                             trigger=controls.pop("trigger") or "software")
-    else:
-        from engine.devices.spec import camera_from_spec
-
-        argument = spec.beside(c.settings["source" if c.adapter == "opencv" else "path"])
-        camera = camera_from_spec(f"{c.adapter}:{argument}", frame_format=cf,
-                                  raw_mode=c.settings.get("raw_mode", "green"))
+    settings = dict(c.settings)
+    for key in ("source", "path"):  # files and folders named relative to the bench file
+        if key in settings:
+            settings[key] = spec.beside(settings[key])
+    if c.adapter == "pylon":  # set when the camera is built, not as controls after opening
+        settings.update(pixel_format=controls.pop("pixel_format"),
+                        trigger=controls.pop("trigger"))
+    camera = build_camera(c.adapter, settings, frame_format=cf)
     return projector, ControlledCamera(camera, controls)
 
 

@@ -32,14 +32,16 @@ from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 
 from engine.acquisition.verify import MODES as VERIFY_MODES
+from engine.devices.registry import adapters, parse_spec
 from engine.errors import SacError
 from engine.storage.fields import Fields
 from engine.storage.json_reader import check_version, read_json
 from engine.storage.limits import MAX_RETRIES, MAX_SETTLE_S, MAX_TIMEOUT_S
 
 SCHEMA, VERSION = "sac-bench", 1
-PROJECTOR_ADAPTERS = ("simulated", "null", "fullscreen")
-CAMERA_ADAPTERS = ("simulated", "opencv", "folder", "pylon")
+# The adapters and their settings are the device registry's (engine.devices.registry).
+PROJECTOR_ADAPTERS = tuple(a.name for a in adapters("projector"))
+CAMERA_ADAPTERS = tuple(a.name for a in adapters("camera"))
 DEFAULT_BENCH = "simulated"  # resources/benches/simulated.json
 
 
@@ -52,9 +54,8 @@ MAX_EXPOSURE_S = 3600.0  # as a rig's camera.exposure_s
 MAX_GAIN = 1000.0        # dB or a factor, by adapter; beyond any camera
 
 _CONTROLS = ("exposure_s", "gain", "pixel_format", "trigger")
-_CAMERA_FIELDS = {"simulated": (), "opencv": ("source",), "folder": ("path", "raw_mode"),
-                  "pylon": ("device", "bayer_mode")}
-_PROJECTOR_FIELDS = {"simulated": (), "null": (), "fullscreen": ("screen", "backend")}
+_CAMERA_FIELDS = {a.name: a.fields for a in adapters("camera")}
+_PROJECTOR_FIELDS = {a.name: a.fields for a in adapters("projector")}
 
 
 @dataclass(frozen=True)
@@ -241,16 +242,8 @@ def bench_from_specs(*, rig: str, calibration: str | None, projector: str | None
                        camera=DeviceEntry("simulated", settings), base=Path.cwd())
     if projector is None or camera is None:
         raise SacError("give both a projector and a camera, or neither for the simulated bench")
-    p_kind, _, p_arg = projector.partition(":")
-    c_kind, _, c_arg = camera.partition(":")
-    p_key = {"fullscreen": "screen"}.get(p_kind)
-    c_key = {"opencv": "source", "folder": "path", "pylon": "device"}.get(c_kind)
-    if p_kind not in PROJECTOR_ADAPTERS[1:]:
-        raise SacError(f"projector spec {projector!r}: expected null or fullscreen:SCREEN")
-    if c_key is None:
-        raise SacError(f"camera spec {camera!r}: expected opencv:SOURCE, folder:PATH or "
-                       "pylon:SERIAL")
-    settings = {c_key: c_arg, **{k: v for k, v in controls.items() if v is not None}}
-    return BenchSpec(name, rig, calibration,
-                     DeviceEntry(p_kind, {p_key: p_arg} if p_key else {}),
+    p_kind, p_settings = parse_spec(projector, "projector")
+    c_kind, c_settings = parse_spec(camera, "camera")
+    settings = {**c_settings, **{k: v for k, v in controls.items() if v is not None}}
+    return BenchSpec(name, rig, calibration, DeviceEntry(p_kind, p_settings),
                      DeviceEntry(c_kind, settings))

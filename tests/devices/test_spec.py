@@ -23,11 +23,11 @@ def test_specs_build_the_named_adapters_with_the_rig_formats(tmp_path):
 
 
 def test_bad_specs_name_the_kinds():
-    with pytest.raises(SacError, match="expected one of null, fullscreen:..."):
+    with pytest.raises(SacError, match="expected one of null, fullscreen:SCREEN_NAME"):
         projector_from_spec("hdmi", frame_format=PROJ)
     with pytest.raises(SacError, match="fullscreen:SCREEN_NAME"):
         projector_from_spec("fullscreen:", frame_format=PROJ)
-    with pytest.raises(SacError, match="opencv:..., folder:..."):
+    with pytest.raises(SacError, match="opencv:SOURCE, folder:PATH, pylon:SERIAL"):
         camera_from_spec("gphoto2:auto")
     with pytest.raises(SacError, match="2 physical cameras"):
         camera_from_spec("opencv:0", frame_format=FrameFormat(2, (4, 4), "uint8"))
