@@ -27,6 +27,7 @@ from sacapp.layout import LEFT, RIGHT, add_dock, size_docks
 from sacapp.panes.acquire import AcquirePanel
 from sacapp.panes.bench import BenchPanel
 from sacapp.panes.live import LiveTab
+from sacapp.controllers.live_confocal import LiveConfocalControl
 from sacapp.panes.live_confocal import LiveConfocalTab
 from sacapp.panes.matte import MattePanel
 from sacapp.panes.patterns import PatternPanel
@@ -196,9 +197,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         ap.snap_button.clicked.connect(self.snap)
         ap.reacquire_button.clicked.connect(lambda: self.start_acquisition(ap.focal_plane()))
         ap.focal_plane_changed.connect(self.set_focal_plane)
-        self.live_confocal_tab.start_button.toggled.connect(self.toggle_live_confocal)
-        self.live_confocal_tab.image.currentIndexChanged.connect(self._live_image_changed)
-        self.live_confocal_tab.save_button.clicked.connect(self.save_live_frames)
+        self.live_confocal_control = LiveConfocalControl(self, self.live_confocal_tab)
         ap.estimator.currentTextChanged.connect(self._estimator_changed)
         ap.verify.currentTextChanged.connect(lambda mode: self.attempt(self.model.set_verify, mode))
         # Typing in a spin box changes it per keystroke: check once the operator pauses.
@@ -339,50 +338,6 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         """The running ``engine.lab.live_confocal.LiveConfocal`` (the model's), or None."""
         return self.model.live_confocal
 
-    def toggle_live_confocal(self, on: bool) -> None:
-        """Start or stop live confocal video (on the model's device lease: refused while an
-        acquisition or live mode holds the devices)."""
-        self.live_confocal_tab.start_button.setText("Stop live confocal" if on
-                                                    else "Start live confocal")
-        if not on:
-            self.model.stop_live_confocal()
-            self.live_confocal_tab.status.setText("stopped")
-            return
-        tab = self.live_confocal_tab
-        live = self.attempt(self.model.start_live_confocal, window_cycles=tab.window.value(),
-                            estimator=tab.estimator.currentText(),
-                            focal_plane=self.acquire_panel.focal_plane())
-        if live is None:
-            self.live_confocal_tab.start_button.setChecked(False)
-        else:
-            self._live_image_changed(self.live_confocal_tab.image.currentIndex())
-
-    def save_live_frames(self) -> None:
-        """Save the live window's camera frames (kept in memory) on request, on a worker."""
-        live = self.live_confocal
-        if live is None:
-            self.error("live confocal is not running: no frames to save")
-            return
-        folder = self.session_root() / time.strftime("live-frames-%Y%m%d-%H%M%S")
-        self.tasks.run(lambda: live.save_ring(folder), lambda path: self.info(f"saved {path.parent}"),
-                       self.error, name="sac-live-save")
-
-    def _live_image_changed(self, index: int) -> None:
-        if self.live_confocal is not None:
-            self.live_confocal.show = "confocal" if index == 1 else "confocal_sap"
-
-    def _refresh_live_confocal(self) -> None:
-        live = self.live_confocal
-        if live is None:
-            return
-        item = live.images.take()
-        if item is not None:   # (LiveImages, the confocal + SAP with margins filled)
-            self._pending[self.live_confocal_tab.video] = lambda picture=item[1]: picture
-        text = (f"{live.state}: {live.images_per_s:.0f} images/s, window {live.session.window} "
-                f"trials at {live.session.focal_plane.describe()}" if not live.error else live.error)
-        if text != self.live_confocal_tab.status.text():
-            self.live_confocal_tab.status.setText(text)
-
     def set_focal_plane(self, focal_plane) -> None:
         """The depth slider or a tilt control moved (a ``FocalPlane``): refocus the SAP on a
         worker (0.1-0.2 s; a drag is coalesced into the newest plane) and recompose the
@@ -410,7 +365,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
 
     def _tick(self) -> None:
         acq = self.model.acquisition
-        self._refresh_live_confocal()
+        self.live_confocal_control.refresh()
         self._refresh_live_mode()
         frame = self.projector_control.take_frame()
         if frame is not None:
@@ -471,6 +426,10 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
             self.refresh_sessions()
         if acq.error:
             self.error(acq.error)
+
+    def queue_image(self, view, image) -> None:
+        """Draw ``image`` in ``view`` on a coming tick (one large image a tick)."""
+        self._pending[view] = lambda: image
 
     def _draw(self, view, image) -> None:
         """Draw now (the operator's own action) or on a coming tick (new products, or any
