@@ -69,7 +69,7 @@ class BenchFileMixin:
                 "calibration: none yet (calibrate with the wizard, or load a file)")
         self.projector_control.refresh_screens()
         self.show_verify()
-        self.show_camera_controls()
+        self.live_mode_control.show_camera_controls()
         self.info(f"bench {name} ready: projector {opened.spec.projector.adapter}, camera "
                   f"{opened.spec.camera.adapter}")
 

@@ -176,7 +176,7 @@ class ProcedurePage(QWizardPage):
             settle = model.bench_spec.timing.settle_s if model.bench_spec is not None else 0.0
             options.update(devices=(model.projector(), model.rig.camera), ask=self.ask,
                            settle_s=settle, review=self.review)
-            self._live_camera, self._white = model.rig.camera, wizard.window.white_level()
+            self._live_camera, self._white = model.rig.camera, model.camera_white_level()
         self.reviews, self._cancelled = 0, False
         wizard.window.tasks.run(lambda: run_procedure(rig, on_step=emit, **options),
                                 self._done, self._failed, name="sac-calibrate")

@@ -41,7 +41,7 @@ from sacapp.window_bench import BenchMixin
 from sacapp.window_results import ResultsMixin
 from sacapp.window_settings import SettingsMixin
 from sacapp.bench_files import BenchFileMixin
-from sacapp.live_mode import LiveModeMixin
+from sacapp.controllers.live_mode import LiveModeControl
 from sacapp.panes.live_mode import LiveModePanel
 
 REFRESH_HZ = 30.0
@@ -50,7 +50,7 @@ SHORTCUTS = {"start": ("F5", "start an acquisition"), "stop": ("Esc", "stop the 
              "auto": ("A", "auto levels of the image under the pointer")}
 
 
-class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, SettingsMixin,
+class MainWindow(BenchFileMixin, BenchMixin, ResultsMixin, SettingsMixin,
                  QMainWindow):
     """The lab application window.
 
@@ -189,7 +189,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
         self._wire()
 
     def _wire(self) -> None:
-        self._wire_live_mode()
+        self.live_mode_control = LiveModeControl(self, self.live_mode_panel)
         ap = self.acquire_panel
         ap.start_button.clicked.connect(lambda: self.start_acquisition())
         ap.stop_button.clicked.connect(self.stop_acquisition)
@@ -366,7 +366,7 @@ class MainWindow(LiveModeMixin, BenchFileMixin, BenchMixin, ResultsMixin, Settin
     def _tick(self) -> None:
         acq = self.model.acquisition
         self.live_confocal_control.refresh()
-        self._refresh_live_mode()
+        self.live_mode_control.refresh()
         frame = self.projector_control.take_frame()
         if frame is not None:
             self._pending[self.projector_panel.preview] = lambda f=frame[1][0]: f

@@ -42,7 +42,7 @@ class BenchMixin:
         self.set_pattern_settings(self.pattern_panel.settings())
         self.projector_control.refresh_screens()
         self.show_verify()
-        self.show_camera_controls()
+        self.live_mode_control.show_camera_controls()
         self.bench_label.setText(f"bench {rig_name} / {scene_name}")
         self.info(f"bench {rig_name} / {scene_name} ready")
 

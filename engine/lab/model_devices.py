@@ -61,6 +61,15 @@ class DeviceJobs:
         """The camera's pixel format name (e.g. "Mono12"), "" where it has none."""
         return str(getattr(self._need_bench().camera, "pixel_format", "") or "")
 
+    def camera_white_level(self) -> int:
+        """The camera's white level: from its pixel format (Mono12: 4095), else the
+        calibration's camera format."""
+        digits = "".join(ch for ch in self.camera_pixel_format() if ch.isdigit())
+        if digits:
+            return 2 ** int(digits) - 1
+        cal = self.calibration
+        return cal.camera_format.saturation_level if cal is not None else 65535
+
     def snap(self, *, camera=None):
         """One camera frame under whatever the projector shows now (``CapturedFrame``)."""
         with self.lease("snap a frame", job="a snap", camera=camera) as lease:

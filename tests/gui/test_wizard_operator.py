@@ -204,7 +204,7 @@ def test_the_station_prompt_streams_the_camera_until_the_operator_says_it_is_pla
     assert streamed >= 2 and picture.shape == (420, 420, 3)
     assert text.startswith("live: Place the checker board")
     # the stream shows the camera's frames in order, at its white level (16-bit PNG files)
-    white = window.white_level()
+    white = window.model.camera_white_level()
     assert white == 65535
     k = int(np.flatnonzero([np.array_equal(picture, station_live_picture(f, white_level=white))
                             for f in frames])[0])
