@@ -105,7 +105,9 @@ class ResultsMixin:
     def export_contact_sheet(self, path) -> Path | None:
         levels = {self.result_choice.currentText(): tuple(self.result_view.levels() or ())}
         levels = {k: v for k, v in levels.items() if v}
-        sheet = self.attempt(contact_sheet, self.current_results(), levels=levels)
+        # the results are reference-plane images: the scale bar's mm are the result pane's
+        sheet = self.attempt(contact_sheet, self.current_results(), levels=levels,
+                             ref_px_mm=self.result_view.px_mm)
         if sheet is None:
             return None
         written = self.attempt(export_image, path, sheet, black=0.0, white=255.0)

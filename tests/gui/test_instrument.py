@@ -7,6 +7,7 @@ import pytest
 from PySide6.QtWidgets import (QAbstractButton, QAbstractSpinBox, QComboBox, QLineEdit,
                                QListWidget, QSlider, QWidget)
 
+from engine import colour_bar
 from engine.lab.levels import clipped_fraction
 from engine.lab.results import result_images
 from engine.pipeline.products import make_products
@@ -127,7 +128,8 @@ def test_exports_of_the_view_and_a_contact_sheet(acquired, tmp_path):
                        cv2.IMREAD_UNCHANGED)
     n = len(window.current_results())
     cols = int(np.ceil(np.sqrt(n)))
-    assert sheet.shape == (-(-n // cols) * (320 + 22), cols * 320)
+    # each panel: its label rows (name and levels) above a 320 px tile
+    assert sheet.shape == (-(-n // cols) * (320 + colour_bar.LABEL_PX), cols * 320)
 
 
 def test_sweep_tab_browses_cross_sections_and_the_depth_map(make_window, qtbot, tmp_path):
