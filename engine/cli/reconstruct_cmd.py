@@ -11,7 +11,7 @@ from engine.cli.progress import ProgressLine
 from engine.demo.outputs import product_images, write_outputs
 from engine.errors import SacError
 from engine.storage.outputs import check_output_folder, output_folder
-from engine.pipeline.products import make_products, view_matte
+from engine.pipeline.products import MATTE_HI, MATTE_LO, make_products, result_mattes
 
 
 def _reconstruct(args) -> int:
@@ -27,8 +27,7 @@ def _reconstruct(args) -> int:
     line = ProgressLine(len(session.plan), label="reconstruct", enabled=not args.quiet)
     listener = replay(session, on_step=lambda step, frame: line.advance())
     products = make_products(listener, estimator=args.estimator)
-    mattes = {"holdout matte": view_matte(products, lo=args.matte_lo, hi=args.matte_hi),
-              "inverse matte": view_matte(products, lo=args.matte_lo, hi=args.matte_hi, inverse=True)}
+    mattes = result_mattes(products, lo=args.matte_lo, hi=args.matte_hi)
     report = {"session": str(folder), "trials": listener.accumulator.trial_count,
               "pattern": listener.patterns.params, "depth_mm": listener.focal_plane.depth_mm,
               "tilt_deg": [listener.focal_plane.tilt_rows_deg, listener.focal_plane.tilt_cols_deg],
@@ -53,9 +52,9 @@ def register(subparsers) -> None:
     p.add_argument("--out", default=None, help="output folder (default: SESSION-reconstruction beside it)")
     p.add_argument("--estimator", default="normalized", choices=("normalized", "differential", "paper_eq"),
                    help="confocal estimator (docs/estimators.md)")
-    p.add_argument("--matte-lo", type=number(low=0.0, high=10.0), default=0.1,
+    p.add_argument("--matte-lo", type=number(low=0.0, high=10.0), default=MATTE_LO,
                    help="confocal / floodlit ratio at and below which the holdout matte is 0")
-    p.add_argument("--matte-hi", type=number(low=0.0, high=10.0), default=0.3,
+    p.add_argument("--matte-hi", type=number(low=0.0, high=10.0), default=MATTE_HI,
                    help="confocal / floodlit ratio at and above which the holdout matte is 1")
     add_format_argument(p)
     add_quiet_argument(p)

@@ -117,6 +117,17 @@ def view_matte(products: Products, *, lo: float, hi: float | None = None, invers
     return inverse_matte(alpha) if inverse else alpha
 
 
+# The confocal / floodlit ratios at and below which the holdout matte is 0, at and above which
+# it is 1 (sac reconstruct's --matte-lo / --matte-hi defaults; sac reprocess uses them).
+MATTE_LO, MATTE_HI = 0.1, 0.3
+
+
+def result_mattes(products: Products, *, lo: float = MATTE_LO, hi: float = MATTE_HI) -> dict:
+    """The holdout matte and its inverse, labelled as a result folder names them."""
+    return {"holdout matte": view_matte(products, lo=lo, hi=hi),
+            "inverse matte": view_matte(products, lo=lo, hi=hi, inverse=True)}
+
+
 def linear_light_codes(image: np.ndarray, calibration: Calibration) -> np.ndarray:
     """Code fractions (0..1) that make the projector emit ``image`` as relative light.
 

@@ -108,3 +108,48 @@ def test_bad_trials_are_one_line(small_sweep, tmp_path, capsys, trials, message)
     _one_line_exit_2(["reprocess", str(small_sweep), "--trials", trials,
                       "--out", str(tmp_path / "r.ome.zarr")], capsys, message)
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_list_of_a_sweep_and_a_session_equals_their_serial_replays(small_sweep, tmp_path):
+    from distributed import LocalCluster
+
+    session = small_sweep / json.loads((small_sweep / "sweep.json").read_text())["sessions"][1]
+    outs = tmp_path / "outs"
+    # the in-process scheduler of the test above: one task at a time, a real address
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                      dashboard_address=None) as cluster:
+        assert main(["reprocess", str(small_sweep), str(session), "--estimator", "differential",
+                     "--scheduler", cluster.scheduler_address, "--out-dir", str(outs),
+                     "--quiet"]) == 0
+    assert sorted(p.name for p in outs.iterdir()) == [f"{session.name}-differential.ome.zarr",
+                                                      "sweep-differential.ome.zarr"]
+    _check_equal_to_serial(outs / "sweep-differential.ome.zarr", small_sweep, "differential", None)
+    # the session: every image equal to sac reconstruct --format ome-zarr's, bit for bit
+    assert main(["reconstruct", str(session), "--estimator", "differential", "--format",
+                 "ome-zarr", "--out", str(tmp_path / "serial"), "--quiet"]) == 0
+    serial = open_volume(tmp_path / "serial" / "images.ome.zarr").images
+    again = open_volume(outs / f"{session.name}-differential.ome.zarr").images
+    assert sorted(again) == sorted(serial) and len(serial) >= 9      # every labelled image
+    for name in serial:
+        assert np.array_equal(_bits(again[name].read()), _bits(serial[name].read())), name
+
+
+def test_a_bad_list_is_one_line_before_any_task(small_sweep, tmp_path, capsys):
+    session = small_sweep / json.loads((small_sweep / "sweep.json").read_text())["sessions"][0]
+    (tmp_path / "plain").mkdir()
+    (tmp_path / "other" / "sweep").mkdir(parents=True)   # named as the sweep: same output name
+    outs = ["--out-dir", str(tmp_path / "outs")]
+    cases = [([small_sweep, tmp_path / "gone"], "is not a folder"),
+             ([small_sweep, tmp_path / "plain"], "neither a sweep folder"),
+             ([small_sweep, session, small_sweep], "is listed twice"),
+             ([small_sweep, tmp_path / "other" / "sweep"], "would both be written to")]
+    for folders, message in cases:
+        _one_line_exit_2(["reprocess", *map(str, folders), *outs], capsys, message)
+    _one_line_exit_2(["reprocess", str(small_sweep), str(session), "--out",
+                      str(tmp_path / "one.ome.zarr")], capsys, "--out names one store")
+    # a store never goes inside a session folder (sessions are never modified)
+    _one_line_exit_2(["reprocess", str(session), "--out", str(session / "r.ome.zarr")],
+                     capsys, "must not lie inside the session folder")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["other", "plain"]  # nothing written
+    assert not any(p.name.endswith(".ome.zarr") and p.name != "sweep.ome.zarr"
+                   for p in small_sweep.iterdir())
