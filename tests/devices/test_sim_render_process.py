@@ -9,12 +9,12 @@ import pytest
 
 from engine.base.ports import DeviceError
 from engine.devices.simulated import SimulatedRig
-from lab.conftest import demo_rig  # noqa: F401  (the shared bench)
+from lab.conftest import demo_sim_rig  # noqa: F401  (the shared bench)
 
 
 def test_frames_rendered_in_the_child_equal_the_in_process_ones_then_a_dead_child_is_one_line(
-        demo_rig):  # noqa: F811
-    in_process = demo_rig
+        demo_sim_rig):  # noqa: F811
+    in_process = demo_sim_rig
     child = SimulatedRig(bench=in_process.bench, render_process=True)
     try:
         shape = in_process.projector.frame_shape

@@ -1,9 +1,10 @@
 import pytest
 
-from lab.bench import demo_rig as _demo_rig
+from lab.bench import demo_sim_rig as _demo_sim_rig
 
 
 @pytest.fixture(scope="session")
-def demo_rig():
-    """The demo rig with the soldier scene (built once for lab and GUI tests)."""
-    return _demo_rig()
+def demo_sim_rig():
+    """The simulated demo rig (a SimulatedRig: the soldier scene, its projector and camera),
+    built once for the lab, GUI and device tests."""
+    return _demo_sim_rig()

@@ -1,5 +1,5 @@
 """Coaxial probes per virtual projector (``--coaxial all``, in memory: the plan's steps and
-their journal names are tests/acquisition/test_plan.py's): every coaxial camera reconstructs
+their journal names are tests/base/test_plan.py's): every coaxial camera reconstructs
 with the share and the blur its own projector's probes measured."""
 
 import numpy as np

@@ -22,13 +22,14 @@ def screen(depth_mm=0.0, albedo=0.85, size=130):
 
 
 @pytest.fixture(scope="session")
-def demo_rig():
+def demo_rig_geometry():
+    """The demo rig's true geometry (``build_rig``'s RigGeometry; no scene, no devices)."""
     return build_rig(load_rig("demo"))
 
 
 @pytest.fixture(scope="session")
-def ideal_screen_bench(demo_rig):
-    return make_bench(demo_rig, scene_doc(screen()), options=SimOptions.idealised())
+def ideal_screen_bench(demo_rig_geometry):
+    return make_bench(demo_rig_geometry, scene_doc(screen()), options=SimOptions.idealised())
 
 
 def region_only_frame(rig, k, value=255):

@@ -40,15 +40,15 @@ def test_malformed_rig_names_the_field(changes, fragment):
         rig_from_dict(_rig(**changes))
 
 
-def test_malformed_scene_names_the_field(demo_rig):
+def test_malformed_scene_names_the_field(demo_rig_geometry):
     doc = load_scene_document("plant")
     doc["objects"][1]["size_mm"] = [10]
     with pytest.raises(SacError, match=r"objects\[1\]\.size_mm"):
-        build_scene(doc, demo_rig.reference, texel_mm=0.3)
+        build_scene(doc, demo_rig_geometry.reference, texel_mm=0.3)
     doc = load_scene_document("plant")
     doc["objects"][1]["texture"]["kind"] = "marble"
     with pytest.raises(SacError, match="marble"):
-        build_scene(doc, demo_rig.reference, texel_mm=0.3)
+        build_scene(doc, demo_rig_geometry.reference, texel_mm=0.3)
 
 
 def test_wrong_projector_frame_names_shape_and_dtype(ideal_screen_bench):

@@ -42,11 +42,11 @@ def _centre_pixel_prediction(bench, k, albedo):
 
 
 @pytest.mark.parametrize("depth_mm", [0.0, -150.0, 80.0])
-def test_inverse_square_falloff_and_cosine(demo_rig, depth_mm):
-    bench = make_bench(demo_rig, scene_doc(screen(depth_mm, albedo=0.5, size=170)), options=SimOptions.idealised())
+def test_inverse_square_falloff_and_cosine(demo_rig_geometry, depth_mm):
+    bench = make_bench(demo_rig_geometry, scene_doc(screen(depth_mm, albedo=0.5, size=170)), options=SimOptions.idealised())
     for k in (0, 5, 15):
         r, c, expected = _centre_pixel_prediction(bench, k, 0.5)
-        got = bench.expected_electrons(region_only_frame(demo_rig, k))[0, r, c]
+        got = bench.expected_electrons(region_only_frame(demo_rig_geometry, k))[0, r, c]
         assert got == pytest.approx(expected, rel=0.01)
 
 
@@ -71,16 +71,16 @@ def test_focal_point_lit_by_all_projectors_is_m_times_one(ideal_screen_bench):
     assert everything[0, row, col] / one.max() > 0.9 * len(one)
 
 
-def test_shadow_of_an_occluder_gets_nothing_from_that_projector(demo_rig):
+def test_shadow_of_an_occluder_gets_nothing_from_that_projector(demo_rig_geometry):
     occluder = {"type": "plane", "name": "card", "center_mm": [0, 0, 40], "size_mm": [12, 12],
                 "texture": {"kind": "constant", "albedo": 0.5}}
-    bench = make_bench(demo_rig, scene_doc(screen(), occluder), options=SimOptions.idealised())
+    bench = make_bench(demo_rig_geometry, scene_doc(screen(), occluder), options=SimOptions.idealised())
     screen_obj, card = bench.scene.objects
     k = 3
-    sources = bench.virtual_sources(bench.projector_light(region_only_frame(demo_rig, k)))
+    sources = bench.virtual_sources(bench.projector_light(region_only_frame(demo_rig_geometry, k)))
     irr = bench.irradiance(sources)[0]
     points = screen_obj.texels()[0][bench.texel_windows[0]]
-    proj = demo_rig.projectors[k].device.center_mm
+    proj = demo_rig_geometry.projectors[k].device.center_mm
     dirs = proj - points
     dist = np.linalg.norm(dirs, axis=-1)
     t, _ = card.intersect(points, dirs / dist[..., None])
@@ -92,7 +92,7 @@ def test_shadow_of_an_occluder_gets_nothing_from_that_projector(demo_rig):
     lit = exterior & (irr > 0)
     assert lit.sum() > 1000
     # Another projector lights the same patch from another angle.
-    other = bench.irradiance(bench.virtual_sources(bench.projector_light(region_only_frame(demo_rig, 12))))[0]
+    other = bench.irradiance(bench.virtual_sources(bench.projector_light(region_only_frame(demo_rig_geometry, 12))))[0]
     assert np.mean(other[interior] > 0) > 0.5
 
 
@@ -101,38 +101,38 @@ def _tank(sigma_s, sigma_a, ms=0.0):
             "depth_range_mm": [-20, 60], "half_width_mm": 70, "multiple_scattering": ms}
 
 
-def test_medium_attenuates_direct_signal_over_both_legs(demo_rig):
+def test_medium_attenuates_direct_signal_over_both_legs(demo_rig_geometry):
     sigma = 0.004
-    clear = make_bench(demo_rig, scene_doc(screen()), options=SimOptions.idealised())
-    murky = make_bench(demo_rig, scene_doc(screen(), medium=_tank(0.0, sigma)), options=SimOptions.idealised())
+    clear = make_bench(demo_rig_geometry, scene_doc(screen()), options=SimOptions.idealised())
+    murky = make_bench(demo_rig_geometry, scene_doc(screen(), medium=_tank(0.0, sigma)), options=SimOptions.idealised())
     k = 6
     r, c, _ = _centre_pixel_prediction(clear, k, 0.85)
-    frame = region_only_frame(demo_rig, k)
+    frame = region_only_frame(demo_rig_geometry, k)
     ratio = murky.expected_electrons(frame)[0, r, c] / clear.expected_electrons(frame)[0, r, c]
-    cam = demo_rig.cameras[k].device
+    cam = demo_rig_geometry.cameras[k].device
     ray = cam.rays(np.array([c, r], float))
     t, _ = clear.scene.objects[0].intersect(cam.center_mm[None], ray[None])
     point = cam.center_mm + t[0] * ray
-    legs = (path_in_tank(demo_rig.reference, murky.medium, point[None], demo_rig.projectors[k].device.center_mm)
-            + path_in_tank(demo_rig.reference, murky.medium, point[None], cam.center_mm))[0]
-    assert legs == pytest.approx(2 * 60 / abs(np.dot(ray, demo_rig.reference.normal)), rel=0.05)
+    legs = (path_in_tank(demo_rig_geometry.reference, murky.medium, point[None], demo_rig_geometry.projectors[k].device.center_mm)
+            + path_in_tank(demo_rig_geometry.reference, murky.medium, point[None], cam.center_mm))[0]
+    assert legs == pytest.approx(2 * 60 / abs(np.dot(ray, demo_rig_geometry.reference.normal)), rel=0.05)
     assert ratio == pytest.approx(np.exp(-sigma * legs), rel=0.01)
 
 
-def test_backscatter_grows_with_the_scattering_coefficient(demo_rig):
+def test_backscatter_grows_with_the_scattering_coefficient(demo_rig_geometry):
     black = screen(albedo=0.0)
     levels = []
     for sigma_s in (0.002, 0.004, 0.008):
-        bench = make_bench(demo_rig, scene_doc(black, medium=_tank(sigma_s, 0.0)),
+        bench = make_bench(demo_rig_geometry, scene_doc(black, medium=_tank(sigma_s, 0.0)),
                            options=SimOptions.idealised())
-        levels.append(float(bench.expected_electrons(flood(demo_rig))[0, 200:900, 200:900].mean()))
+        levels.append(float(bench.expected_electrons(flood(demo_rig_geometry))[0, 200:900, 200:900].mean()))
     assert 0 < levels[0] < levels[1] < levels[2]
     # Single scattering at low optical depth is nearly proportional to sigma_s.
     assert levels[1] / levels[0] == pytest.approx(2.0, rel=0.15)
 
 
-def test_shot_noise_variance_equals_mean_in_electrons(demo_rig):
-    spec = demo_rig.spec.camera
+def test_shot_noise_variance_equals_mean_in_electrons(demo_rig_geometry):
+    spec = demo_rig_geometry.spec.camera
     rng = np.random.default_rng(1)
     for mean_e in (5.0, 400.0, 9000.0):
         e = np.full((200, 200), mean_e, np.float32)
@@ -152,14 +152,14 @@ def test_saturation_clips_at_full_well_and_bit_depth(ideal_screen_bench):
     assert bright.max() == top
 
 
-def test_bayer_mosaic_recombines_to_the_colour_render(demo_rig):
+def test_bayer_mosaic_recombines_to_the_colour_render(demo_rig_geometry):
     soldier = {"type": "plane", "name": "soldier", "center_mm": [0, 0, 0], "size_mm": [75, 75],
                "texture": {"kind": "soldier", "part": "body"}}
     options = dataclasses.replace(SimOptions.idealised(), colour=True)
-    colour = make_bench(demo_rig, scene_doc(screen(-5, albedo=0.3), soldier), options=options)
-    frame = flood(demo_rig)
+    colour = make_bench(demo_rig_geometry, scene_doc(screen(-5, albedo=0.3), soldier), options=options)
+    frame = flood(demo_rig_geometry)
     rgb = colour.expected_electrons(frame)[0]
-    mosaic = dn_to_electrons(colour.render(frame)[0], demo_rig.spec.camera)
+    mosaic = dn_to_electrons(colour.render(frame)[0], demo_rig_geometry.spec.camera)
     assert np.allclose(mosaic[0::2, 0::2], rgb[0::2, 0::2, 0], atol=1.0)
     assert np.allclose(mosaic[0::2, 1::2], rgb[0::2, 1::2, 1], atol=1.0)
     assert np.allclose(mosaic[1::2, 0::2], rgb[1::2, 0::2, 1], atol=1.0)
