@@ -16,7 +16,7 @@ def main(sweep: str, png: str) -> int:
 
     viewer = napari.Viewer(show=True)           # a drawn canvas: screenshots need it
     viewer.window._qt_window.resize(1000, 800)
-    viewer.open(sweep, plugin="sac")
+    viewer.open(sweep, plugin="sac-confocal")
     for layer in viewer.layers:
         layer.visible = layer.name == "cross-sections"
     viewer.dims.ndisplay = 3

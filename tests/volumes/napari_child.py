@@ -27,18 +27,18 @@ def main() -> int:
     viewer.window._qt_window.resize(1000, 800)
     for kind, path in job["folders"].items():
         viewer.layers.clear()
-        viewer.open(path, plugin="sac")
+        viewer.open(path, plugin="sac-confocal")
         for layer in viewer.layers:
             print(json.dumps({"kind": kind, **describe(layer)}), flush=True)
     for sample in job.get("samples", []):
         viewer.layers.clear()
-        viewer.open_sample("sac", sample)
+        viewer.open_sample("sac-confocal", sample)
         for layer in viewer.layers:
             print(json.dumps({"kind": f"sample {sample}", **describe(layer)}), flush=True)
 
     # NaN transparent: a white sheet under the depth map shows through exactly where it is NaN
     viewer.layers.clear()
-    viewer.open(job["folders"]["sweep"], plugin="sac")
+    viewer.open(job["folders"]["sweep"], plugin="sac-confocal")
     depth = viewer.layers["depth map"]
     for layer in list(viewer.layers):
         layer.visible = layer is depth
