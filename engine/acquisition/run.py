@@ -37,11 +37,11 @@ def run_to_end(writer, *, projector, camera, frame_for_step, options, on_progres
     prefix = f"{context}: " if context else ""
     folder = writer.folder if resume_folder is None else resume_folder
 
-    def advice() -> str:
+    def advice(*, say_on_disk: bool = True) -> str:
         if discard_if_empty:
             writer.discard()
-        return continue_advice(folder, resume_command,
-                               on_disk=f"{writer.next_index} of {len(writer.plan)} steps are on disk")
+        on_disk = f"{writer.next_index} of {len(writer.plan)} steps are on disk" if say_on_disk else ""
+        return continue_advice(folder, resume_command, on_disk=on_disk)
 
     try:
         seq.setup()
@@ -60,7 +60,8 @@ def run_to_end(writer, *, projector, camera, frame_for_step, options, on_progres
         raise
     seq.teardown()
     if outcome.state == "paused":
-        told = advice()
+        # a fault's message already says which frames are safe on disk
+        told = advice(say_on_disk=False)
         told = told.replace("continue with:", "fix the device and run:") if "continue" in told else told
         raise SacError(f"{prefix}{outcome.message}; {told}")
     if outcome.state != "done":

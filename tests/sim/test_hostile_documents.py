@@ -61,7 +61,8 @@ RIG = build_rig(rig_from_dict(DEMO))
 @pytest.mark.parametrize("key,value,message", [
     ("center_mm", [float("nan"), 0, 0], r"field 'objects\[0\].center_mm' must hold finite numbers"),
     ("radius_mm", float("inf"), "radius_mm' must be a finite number"),
-    ("radius_mm", 1e6, r"radius_mm' must be within \[-inf, 5000\]"),
+    ("radius_mm", 1e6, r"radius_mm' must be within \(0, 5000\]"),
+    ("radius_mm", -1.0, r"radius_mm' must be > 0"),  # a radius is positive
     ("texture", {"kind": "constant", "albedo": "red"}, r"'objects\[0\].texture.albedo' must be a number"),
     ("texture", {"kind": ["leaves"]}, "texture kind .* is not known"),
 ])
