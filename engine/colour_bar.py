@@ -89,9 +89,11 @@ def contact_sheet(panels: list[tuple[str, np.ndarray, float, float]], *, columns
             length_mm = scale_bar_mm(image.shape[1], px_mm)
             bar_px = int(round(length_mm / px_mm * zoom))
             y, x0 = top + LABEL_PX + tile.shape[0] - 8, left + 6
-            cv2.rectangle(sheet, (x0 - 1, y - 3), (x0 + bar_px + 1, y + 3), 0, -1)
-            cv2.rectangle(sheet, (x0, y - 2), (x0 + bar_px, y + 2), 255, -1)
             text = f"{length_mm:g} mm"
-            cv2.putText(sheet, text, (x0, y - 6), font, 0.38, 0, 3, cv2.LINE_AA)
+            (text_w, text_h), _ = cv2.getTextSize(text, font, 0.38, 1)
+            # white bar and label on a black box: readable on a white panel (a matte) too
+            cv2.rectangle(sheet, (x0 - 3, y - 9 - text_h), (x0 + max(bar_px, text_w) + 3, y + 5),
+                          0, -1)
+            cv2.rectangle(sheet, (x0, y - 2), (x0 + bar_px, y + 2), 255, -1)
             cv2.putText(sheet, text, (x0, y - 6), font, 0.38, 255, 1, cv2.LINE_AA)
     return sheet

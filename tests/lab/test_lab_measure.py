@@ -79,3 +79,16 @@ def test_metric_rows_flag_what_is_out_of_range():
     assert rows["least extractions per pixel"][:2] == ("0", True)
     assert rows["pixels in fewer than 4 trials"][1] is True
     assert all(tip for _, _, tip in rows.values())
+
+
+def test_the_contact_sheets_scale_bar_reads_on_a_white_panel():
+    # A white panel (a matte, a lit screen) under a white bar and label hid them: the bar and
+    # its label sit on a black box. Measured on the 24 x 50 px corner under them: dark 0.65 of
+    # it with the box, 0.07 without (the old label's outline); white 0.29 (bar and text).
+    from engine.colour_bar import LABEL_PX
+
+    sheet = contact_sheet({"white": np.ones((100, 100), np.float32)}, tile_px=100,
+                          levels={"white": (0, 1)}, ref_px_mm=0.5)
+    corner = sheet[LABEL_PX + 100 - 24:LABEL_PX + 100, 0:50]
+    assert (corner < 64).mean() > 0.4  # the box (0.65; without it 0.07)
+    assert (corner > 200).mean() > 0.1  # the bar and its label on it (0.29)
