@@ -68,7 +68,7 @@ def decode_raw_linear_with_levels(path, *, mode: str = "green",
     if not path.is_file():
         raise SacError(f"RAW file {path} does not exist")
     with open_raw(path) as raw:
-        mosaic, colours, desc = _flat_mosaic(raw, path.name)
+        mosaic, colours, desc, pattern = _flat_mosaic(raw, path.name)
         white = float(raw.white_level)
         black = np.asarray(raw.black_level_per_channel, np.float32)
         if float(mosaic.max()) > white:
@@ -80,32 +80,37 @@ def decode_raw_linear_with_levels(path, *, mode: str = "green",
             image = _demosaic(raw)
         levels = {"black_level_per_channel": [int(b) for b in raw.black_level_per_channel],
                   "white_level": int(white), "color_desc": desc,
-                  "raw_pattern": np.asarray(raw.raw_pattern).tolist()}
+                  "raw_pattern": pattern.tolist()}
     if clip:
         np.clip(image, 0.0, 1.0, out=image)
     return image, levels
 
 
-def _flat_mosaic(raw, name: str) -> tuple[np.ndarray, np.ndarray, str]:
-    """The visible mosaic and colour indices, refusing anything but a 2x2 Bayer sensor."""
+def _flat_mosaic(raw, name: str) -> tuple[np.ndarray, np.ndarray, str, np.ndarray]:
+    """The visible mosaic, colour indices, colour names and 2x2 colour pattern, refusing
+    anything but a 2x2 Bayer sensor."""
     import rawpy
 
-    if raw.raw_type != rawpy.RawType.Flat or raw.raw_pattern is None:
+    try:
+        pattern = raw.raw_pattern
+    except NotImplementedError:  # rawpy has no 2-D pattern for this LibRaw 'filters' code
+        pattern = None  # (a damaged header gave 'filters: 97': a traceback before)
+    if raw.raw_type != rawpy.RawType.Flat or pattern is None:
         raise SacError(f"RAW file {name} is not a Bayer mosaic (raw type "
                        f"{raw.raw_type.name}, no colour pattern); scanner or stacked RAWs "
                        "are not supported, convert it to a 16-bit TIFF")
     try:
         mosaic = raw.raw_image_visible
         colours = raw.raw_colors_visible
-    except RuntimeError as exc:  # LibRaw: "RAW image is not flat"
+    except (RuntimeError, NotImplementedError) as exc:  # LibRaw: "RAW image is not flat"
         raise SacError(f"RAW file {name} is not a flat Bayer mosaic: {exc}") from exc
     desc = raw.color_desc.decode("ascii", "replace")
-    pattern = np.asarray(raw.raw_pattern)
+    pattern = np.asarray(pattern)
     greens = [desc[i] == "G" for i in pattern.ravel()] if pattern.shape == (2, 2) else []
     if sum(greens) != 2:
         raise SacError(f"RAW file {name} has colour pattern {pattern.tolist()} ({desc}); "
                        "expected a 2x2 Bayer cell with two green sites")
-    return mosaic, colours, desc
+    return mosaic, colours, desc, pattern
 
 
 def green_half(mosaic, colours, desc, black, white, name) -> np.ndarray:

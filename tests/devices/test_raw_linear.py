@@ -109,3 +109,22 @@ def test_bad_arguments(shared_data, tmp_path):
     junk.write_bytes(b"not a raw file" * 100)
     with pytest.raises(SacError, match="could not be read"):
         decode_raw_linear(junk)
+
+
+def test_a_filters_code_rawpy_cannot_express_is_one_line():
+    # A damaged KDC header made LibRaw report filters 97, for which rawpy's raw_pattern raises
+    # NotImplementedError (a traceback in CI's fuzzer; LibRaw's answer on that file varies
+    # between runs, so the case is stubbed here rather than replayed).
+    import rawpy
+
+    from engine.devices.raw_linear import _flat_mosaic
+
+    class FiltersNinetySeven:
+        raw_type = rawpy.RawType.Flat
+
+        @property
+        def raw_pattern(self):
+            raise NotImplementedError("filters: 97")
+
+    with pytest.raises(SacError, match="capture.kdc is not a Bayer mosaic"):
+        _flat_mosaic(FiltersNinetySeven(), "capture.kdc")
