@@ -141,7 +141,7 @@ def acquisition_run(app, trials: int, tmp: str, k: int, *,
     window.pattern_panel.trials.setValue(trials)
     stall_during(app, after(1.0))  # first layout and paint
     t0 = time.monotonic()
-    window.start_acquisition()
+    window.acquire_control.start()
     tail = []
 
     def finished() -> bool:  # then 0.5 s more, while the last products are drawn

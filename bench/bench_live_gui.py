@@ -46,7 +46,7 @@ def main(seconds: float) -> None:
     original = video.show_image
     video.show_image = lambda image: (drawn.append(time.perf_counter()), original(image))
     window.live_confocal_tab.start_button.setChecked(True)
-    live = window.live_confocal
+    live = window.model.live_confocal
     start = time.monotonic()
     while live.state != "live" and time.monotonic() - start < 120:
         app.processEvents()

@@ -171,15 +171,29 @@ class ProcedurePage(QWizardPage):
         self.status.setText(f"measuring rig {model.rig_name} ...")
         emit, options = self.step.emit, dict(wizard.procedure_options)
         rig = model.bench_spec.rig_path if model.bench_spec is not None else model.rig_name
-        self._live_camera = None
+        self._live_camera, lease = None, None
         if model.truth() is None:  # real devices: the operator sets up each station
+            # The procedure drives the bench's ports through the model's lease, as every
+            # job does: no acquisition, live mode or snap can take them meanwhile.
+            try:
+                lease = model.lease("calibrate", job="the calibration wizard")
+            except SacError as exc:
+                self._failed(str(exc))
+                return
             settle = model.bench_spec.timing.settle_s if model.bench_spec is not None else 0.0
-            options.update(devices=(model.projector(), model.rig.camera), ask=self.ask,
+            options.update(devices=(lease.projector, lease.camera), ask=self.ask,
                            settle_s=settle, review=self.review)
-            self._live_camera, self._white = model.rig.camera, model.camera_white_level()
+            self._live_camera, self._white = lease.camera, model.camera_white_level()
         self.reviews, self._cancelled = 0, False
-        wizard.window.tasks.run(lambda: run_procedure(rig, on_step=emit, **options),
-                                self._done, self._failed, name="sac-calibrate")
+
+        def measure():
+            try:
+                return run_procedure(rig, on_step=emit, **options)
+            finally:
+                if lease is not None:
+                    lease.release()
+
+        wizard.window.tasks.run(measure, self._done, self._failed, name="sac-calibrate")
         self.completeChanged.emit()
 
     def ask(self, surface: str, depth_mm: float, text: str) -> None:
@@ -285,7 +299,7 @@ class ErrorsPage(QWizardPage):
             wizard.window.model.use_calibration(wizard.result)
         except Exception as exc:
             return wizard.refuse(error_text(exc))
-        wizard.window.show_calibration()
+        wizard.bench.show_calibration()
         wizard.window.info(f"calibration in use: {wizard.result.source}")
         return True
 
@@ -312,12 +326,14 @@ class SavePage(QWizardPage):
 
 
 class CalibrationWizard(QWizard):
-    """The wizard over ``window`` (a ``MainWindow``); ``procedure_options`` go to
-    ``engine.lab.calibration.run_procedure`` (depths, radiometry, a stand-in procedure)."""
+    """The wizard over ``window`` (a ``MainWindow``: its model, tasks and messages) for
+    ``bench`` (its ``sacapp.controllers.bench.BenchControl``, which shows the calibration put
+    in use); ``procedure_options`` go to ``engine.lab.calibration.run_procedure`` (depths,
+    radiometry, a stand-in procedure)."""
 
-    def __init__(self, window, **procedure_options):
+    def __init__(self, window, bench, **procedure_options):
         super().__init__(window)
-        self.window = window
+        self.window, self.bench = window, bench
         self.procedure_options = procedure_options
         self.result = None
         self.versus_truth = None

@@ -218,5 +218,5 @@ class DevicesDialog(QDialog):
         except SacError as exc:
             self.output.setPlainText(str(exc))
             return
-        self.window.open_bench_file(path)
+        self.window.bench_control.open_bench_file(path)
         self.accept()

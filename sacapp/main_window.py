@@ -1,48 +1,48 @@
 """The operator's main window: live view, focal plane, trials, results, matte, projector.
 
-The window holds no science: every image and number comes from ``engine.lab`` (the
-``LabModel`` and the ``LabAcquisition`` it starts). The GUI thread only draws: acquisitions,
-bench loading, relighting and session reprocessing run on worker threads, and a 30 Hz timer
-takes the newest frame, views, products and progress from one-slot queues.
+The window builds the docks and tabs, gives each page its controller
+(``sacapp.controllers``: the pane, its jobs and the part of ``engine.lab.LabModel`` it
+drives), connects the controllers' signals, and runs the 30 Hz tick that lets each of them
+take the newest frame, views, products and progress from one-slot queues and draws at most
+one large image. It holds no science: every image and number comes from ``engine.lab``.
 """
 
 from __future__ import annotations
 
 import sys
-import time
-from pathlib import Path
 
 from PySide6.QtCore import QSettings, Qt, QTimer, Signal
 from PySide6.QtGui import QAction, QCursor, QKeySequence
 from PySide6.QtWidgets import (QApplication, QLabel, QMainWindow, QSizePolicy,
                                QTabWidget)
 
-from engine.lab.live import GapMeter, strided_camera_view
 from engine.lab.model import LabModel
-from engine.lab.sessions import new_session_folder
-from sacapp import imaging
+from sacapp.controllers.acquisition import AcquisitionControl
+from sacapp.controllers.bench import BenchControl
+from sacapp.controllers.draw import DrawQueue
+from sacapp.controllers.live_confocal import LiveConfocalControl
+from sacapp.controllers.live_mode import LiveModeControl
+from sacapp.controllers.matte import MatteControl
+from sacapp.controllers.patterns import PatternControl
+from sacapp.controllers.projector import ProjectorControl
+from sacapp.controllers.results import ResultsControl
+from sacapp.controllers.sessions import SessionControl
+from sacapp.controllers.sweep import SweepControl
 from sacapp.help import add_help_menu
 from sacapp.imaging import ImagePane
-from sacapp.layout import LEFT, RIGHT, add_dock, size_docks
+from sacapp.layout import LEFT, RIGHT, add_dock, first_start_size, size_docks
 from sacapp.panes.acquire import AcquirePanel
 from sacapp.panes.bench import BenchPanel
 from sacapp.panes.live import LiveTab
-from sacapp.controllers.live_confocal import LiveConfocalControl
 from sacapp.panes.live_confocal import LiveConfocalTab
+from sacapp.panes.live_mode import LiveModePanel
 from sacapp.panes.matte import MattePanel
 from sacapp.panes.patterns import PatternPanel
 from sacapp.panes.projector import ProjectorPanel
 from sacapp.panes.results import ResultsTab
 from sacapp.panes.sessions import SessionPanel
 from sacapp.panes.sweep import SweepTab
-from sacapp.projector_control import ProjectorControl
-from sacapp.tasks import LatestJob, Tasks, error_text
-from sacapp.window_bench import BenchMixin
-from sacapp.window_results import ResultsMixin
-from sacapp.window_settings import SettingsMixin
-from sacapp.bench_files import BenchFileMixin
-from sacapp.controllers.live_mode import LiveModeControl
-from sacapp.panes.live_mode import LiveModePanel
+from sacapp.tasks import Tasks, error_text
 
 REFRESH_HZ = 30.0
 SHORTCUTS = {"start": ("F5", "start an acquisition"), "stop": ("Esc", "stop the acquisition"),
@@ -50,8 +50,7 @@ SHORTCUTS = {"start": ("F5", "start an acquisition"), "stop": ("Esc", "stop the 
              "auto": ("A", "auto levels of the image under the pointer")}
 
 
-class MainWindow(BenchFileMixin, BenchMixin, ResultsMixin, SettingsMixin,
-                 QMainWindow):
+class MainWindow(QMainWindow):
     """The lab application window.
 
     Parameters
@@ -61,6 +60,12 @@ class MainWindow(BenchFileMixin, BenchMixin, ResultsMixin, SettingsMixin,
     session_root : where new sessions go and the browser looks (default: saved, else
         ``~/sac-sessions``).
     fsync : make session writes durable (off only for tests and benches).
+
+    Each dock page and tab has its controller: ``acquire_control`` (Acquisition dock and the
+    Live tab's camera and views), ``pattern_control`` and ``bench_control`` (Setup dock),
+    ``matte_control`` (Matte dock), ``projector_control``, ``session_control`` and
+    ``live_mode_control`` (Output dock), ``results_control`` (Results tab and the Live tab's
+    SAP and confocal panes), ``sweep_control`` and ``live_confocal_control``.
 
     ``idle_changed(bool)`` is emitted by the refresh tick when :meth:`is_idle` changes: what
     tests and scripts wait for, instead of reading the window's private state.
@@ -78,48 +83,37 @@ class MainWindow(BenchFileMixin, BenchMixin, ResultsMixin, SettingsMixin,
         self.settings = settings or QSettings("sac", "sacapp")
         self.model = LabModel()
         self.tasks = Tasks(self)
+        self.images = DrawQueue(busy=lambda: self.model.running)
         self.fsync = fsync
         self.messages: list[tuple[str, str]] = []  # (level, text), newest last
-        self.stall = GapMeter()
-        self._last_state: tuple[object, str] | None = None
-        self._refocused = None
-        self._lit = None
-        self._starting = False
-        self._pattern_request = None
-        self._pending: dict = {}  # view -> callable giving its newest image (drawn one a tick)
-        self._deferring = False
-        self._convergence_shown = -1
-        self._progress_shown = None
         self._was_idle = False
         self._build()
-        self.projector_control = ProjectorControl(self)
+        self._wire()
         self._default_state = self.saveState()
         self._restore(session_root)
         self.refresh_timer = QTimer(self, interval=round(1000 / REFRESH_HZ))
         self.refresh_timer.timeout.connect(self.refresh)
         self.refresh_timer.start()
+        bench = self.bench_control
         if rig is not None:
-            self._bench_ready((rig, self.bench_panel.rig.currentText(),
-                               self.bench_panel.scene.currentText()))
-        elif bench_file or self.last_bench_file():
-            self.open_bench_file(bench_file or self.last_bench_file())
+            bench.use_simulated((rig, self.bench_panel.rig.currentText(),
+                                 self.bench_panel.scene.currentText()))
+        elif bench_file or bench.last_bench_file():
+            bench.open_bench_file(bench_file or bench.last_bench_file())
         else:
-            self.open_bench()
+            bench.open_simulated()
 
     # Layout ------------------------------------------------------------------------------
     def _build(self) -> None:
         self.live_tab, self.results_tab, self.sweep_tab = LiveTab(), ResultsTab(), SweepTab()
         self.live_view, self.views_view = self.live_tab.camera, self.live_tab.views
         self.focus_view = self.live_tab.focus
-        rt = self.results_tab
-        self.result_view, self.compare_view, self.result_choice = rt.view, rt.compare, rt.choice
-        self.export_format, self.export_button = rt.export_format, rt.export_button
-        self.tabs = QTabWidget()
-        self.tabs.addTab(self.live_tab, "Live")
-        self.tabs.addTab(self.results_tab, "Results")
-        self.tabs.addTab(self.sweep_tab, "Sweep")
+        self.result_view, self.result_choice = self.results_tab.view, self.results_tab.choice
         self.live_confocal_tab = LiveConfocalTab()
-        self.tabs.addTab(self.live_confocal_tab, "Live confocal")
+        self.tabs = QTabWidget()
+        for tab, title in ((self.live_tab, "Live"), (self.results_tab, "Results"),
+                           (self.sweep_tab, "Sweep"), (self.live_confocal_tab, "Live confocal")):
+            self.tabs.addTab(tab, title)
         self.tabs.setToolTip("Live: camera and refocusing; Results: the products to measure "
                              "and compare; Sweep: a focal sweep by depth")
         self.tabs.setObjectName("central")
@@ -139,12 +133,10 @@ class MainWindow(BenchFileMixin, BenchMixin, ResultsMixin, SettingsMixin,
         for label in (self.bench_label, self.state_label):
             self.statusBar().addPermanentWidget(label)
 
-        self.acquire_panel = AcquirePanel()
-        self.pattern_panel = PatternPanel()
-        self.bench_panel = BenchPanel()
-        self.matte_panel = MattePanel()
-        self.projector_panel = ProjectorPanel()
-        self.session_panel = SessionPanel()
+        self.acquire_panel, self.pattern_panel = AcquirePanel(), PatternPanel()
+        self.bench_panel, self.matte_panel = BenchPanel(), MattePanel()
+        self.projector_panel, self.session_panel = ProjectorPanel(), SessionPanel()
+        self.live_mode_panel = LiveModePanel()
         # Docks are not tabified: Qt leaves stale dock tab bars drawn over the content after
         # a layout change (seen at 1280x800 and after restoreState); pages of one dock are
         # tabs of a QTabWidget inside it instead.
@@ -154,17 +146,61 @@ class MainWindow(BenchFileMixin, BenchMixin, ResultsMixin, SettingsMixin,
         add_dock(self, "Setup", [("Patterns", self.pattern_panel), ("Bench", self.bench_panel)],
                  LEFT)
         add_dock(self, "Matte", [("Matte", self.matte_panel)], RIGHT)
-        self.live_mode_panel = LiveModePanel()
         # A page, not a third dock on the right: a third dock left the projector preview
         # 83 px tall at 1600x1000 (tests/gui/test_layout.py).
         add_dock(self, "Output", [("Projector", self.projector_panel),
                                   ("Sessions", self.session_panel),
                                   ("Live mode", self.live_mode_panel)], RIGHT)
 
+    def _wire(self) -> None:
+        """Each page's controller, and the signals that connect them."""
+        ap = self.acquire_panel
+        self.session_control = sessions = SessionControl(self, self.session_panel)
+        self.pattern_control = patterns = PatternControl(self, self.pattern_panel,
+                                                         focal_plane=ap.focal_plane)
+        self.acquire_control = acquire = AcquisitionControl(
+            self, ap, camera=self.live_view, views=self.views_view, state=self.state_label,
+            session_root=sessions.root, settings=self.pattern_panel.settings)
+        self.results_control = results = ResultsControl(
+            self, self.results_tab, focus=self.focus_view, confocal=self.live_tab.confocal)
+        self.matte_control = matte = MatteControl(self, self.matte_panel,
+                                                  show_camera_frame=acquire.show_camera_frame)
+        self.sweep_control = SweepControl(
+            self, self.sweep_tab, session_root=sessions.root,
+            show_tab=lambda: self.tabs.setCurrentWidget(self.sweep_tab))
+        self.live_confocal_control = live = LiveConfocalControl(
+            self, self.live_confocal_tab, focal_plane=ap.focal_plane, session_root=sessions.root)
+        self.live_mode_control = LiveModeControl(self, self.live_mode_panel)
+        self.projector_control = ProjectorControl(self, self.projector_panel)
+        reference = [self.focus_view, self.result_view, self.results_tab.compare,
+                     self.live_tab.confocal, self.matte_panel.preview, self.matte_panel.lit,
+                     self.pattern_panel.pattern_view]  # reference-plane images: mm readout
+        self.bench_control = bench = BenchControl(self, self.bench_panel, label=self.bench_label,
+                                                  reference_panes=reference)
+
+        acquire.focal_plane_changed.connect(live.aim)
+        acquire.focal_plane_changed.connect(results.refocus)
+        acquire.focal_plane_changed.connect(patterns.update_preview)
+
+        def products_changed(new_floodlit: bool = True) -> None:
+            results.products_changed(new_floodlit, ap.focal_plane())
+            matte.update()
+
+        acquire.products_changed.connect(products_changed)
+        sessions.products_changed.connect(products_changed)
+        acquire.session_written.connect(sessions.refresh)
+        bench.bench_opened.connect(patterns.bench_opened)
+        bench.bench_opened.connect(self.projector_control.refresh_screens)
+        bench.bench_opened.connect(acquire.show_verify)
+        bench.bench_opened.connect(self.live_mode_control.show_camera_controls)
+        self._add_actions()
+
+    def _add_actions(self) -> None:
+        acquire = self.acquire_control
         self.actions = {}
-        for key, (text, slot) in {"start": ("Start acquisition", self.start_acquisition),
-                                  "stop": ("Stop acquisition", self.stop_acquisition),
-                                  "snap": ("Snap a camera frame", self.snap),
+        for key, (text, slot) in {"start": ("Start acquisition", acquire.start),
+                                  "stop": ("Stop acquisition", acquire.stop),
+                                  "snap": ("Snap a camera frame", acquire.snap),
                                   "auto": ("Auto levels (image under the pointer)",
                                            self.auto_levels_here)}.items():
             action = QAction(text, self, shortcut=QKeySequence(SHORTCUTS[key][0]))
@@ -174,7 +210,7 @@ class MainWindow(BenchFileMixin, BenchMixin, ResultsMixin, SettingsMixin,
             action.triggered.connect(lambda *_, s=slot: s())
             self.addAction(action)
             self.actions[key] = action
-        self.add_bench_menu()
+        self.bench_control.add_menu(self.menuBar())
         menu = self.menuBar().addMenu("&Acquisition")
         for key in ("start", "stop", "snap"):
             menu.addAction(self.actions[key])
@@ -186,56 +222,6 @@ class MainWindow(BenchFileMixin, BenchMixin, ResultsMixin, SettingsMixin,
         reset.triggered.connect(self.reset_layout)
         view_menu.addAction(reset)
         add_help_menu(self, SHORTCUTS)
-        self._wire()
-
-    def _wire(self) -> None:
-        self.live_mode_control = LiveModeControl(self, self.live_mode_panel)
-        ap = self.acquire_panel
-        ap.start_button.clicked.connect(lambda: self.start_acquisition())
-        ap.stop_button.clicked.connect(self.stop_acquisition)
-        ap.pause_button.toggled.connect(self.pause_acquisition)
-        ap.snap_button.clicked.connect(self.snap)
-        ap.reacquire_button.clicked.connect(lambda: self.start_acquisition(ap.focal_plane()))
-        ap.focal_plane_changed.connect(self.set_focal_plane)
-        self.live_confocal_control = LiveConfocalControl(self, self.live_confocal_tab)
-        ap.estimator.currentTextChanged.connect(self._estimator_changed)
-        ap.verify.currentTextChanged.connect(lambda mode: self.attempt(self.model.set_verify, mode))
-        # Typing in a spin box changes it per keystroke: check once the operator pauses.
-        self._pattern_timer = QTimer(self, singleShot=True, interval=150)
-        self._pattern_timer.timeout.connect(
-            lambda: self.set_pattern_settings(self.pattern_panel.settings()))
-        self.pattern_panel.changed.connect(lambda *_: self._pattern_timer.start())
-        self.pattern_panel.trial_changed.connect(lambda *_: self.update_pattern_preview())
-        bp = self.bench_panel
-        bp.open_button.clicked.connect(self.open_bench)
-        bp.load_button.clicked.connect(self._choose_calibration)
-        bp.truth_button.clicked.connect(self.use_truth)
-        bp.wizard_button.clicked.connect(lambda: self.open_wizard())
-        self.matte_panel.changed.connect(self.update_matte)
-        self.matte_panel.light_button.clicked.connect(self.light_with_matte)
-        self.wire_results()
-        self.refocus_job = LatestJob(self.tasks, lambda plane: self.model.refocused_sap(plane),
-                                     self._refocus_ready, self.error, name="sac-refocus")
-        sp = self.session_panel
-        sp.browse_button.clicked.connect(self._choose_session_root)
-        sp.root.editingFinished.connect(self.refresh_sessions)
-        sp.open_button.clicked.connect(self._open_selected_session)
-
-    def is_idle(self) -> bool:
-        """Nothing left to come: no worker task running, no pattern edit waiting to be checked,
-        no image waiting to be drawn, and no acquisition running or with a last frame, view,
-        products or state not shown yet."""
-        if self.tasks.busy or self._pattern_timer.isActive() or self._pending:
-            return False
-        acq = self.model.acquisition
-        return acq is None or (acq.finished and not (acq.frames.fresh or acq.views.fresh
-                                                     or acq.products.fresh)
-                               and self._last_state == (acq, acq.state))
-
-    @property
-    def lit(self):
-        """The last scene lit through the matte (``engine.lab.model.LitResult``), or None."""
-        return self._lit
 
     def image_panes(self) -> list:
         """Every image pane of the window (the layout test measures them)."""
@@ -257,14 +243,14 @@ class MainWindow(BenchFileMixin, BenchMixin, ResultsMixin, SettingsMixin,
 
     # Messages ----------------------------------------------------------------------------
     def info(self, text: str) -> None:
-        self.messages.append(("info", text))
-        self.message_label.setStyleSheet("")
-        self.message_label.setText(text)
-        self.message_label.setToolTip(text)
+        self._say("info", text, "")
 
     def error(self, text: str) -> None:
-        self.messages.append(("error", text))
-        self.message_label.setStyleSheet("color: #c0392b; font-weight: bold")
+        self._say("error", text, "color: #c0392b; font-weight: bold")
+
+    def _say(self, level: str, text: str, style: str) -> None:
+        self.messages.append((level, text))
+        self.message_label.setStyleSheet(style)
         self.message_label.setText(text)
         self.message_label.setToolTip(text)
 
@@ -276,191 +262,60 @@ class MainWindow(BenchFileMixin, BenchMixin, ResultsMixin, SettingsMixin,
             self.error(error_text(exc))
             return None
 
-    # Acquisition ---------------------------------------------------------------------------
-    def session_root(self) -> Path:
-        return Path(self.session_panel.root.text()).expanduser()
+    # The 30 Hz tick ----------------------------------------------------------------------
+    def is_idle(self) -> bool:
+        """Nothing left to come: no worker task running, no pattern edit waiting to be checked,
+        no image waiting to be drawn, and no acquisition running or with a last frame, view,
+        products or state not shown yet."""
+        return (not self.tasks.busy and self.pattern_control.idle and self.images.empty
+                and self.acquire_control.idle)
 
-    def start_acquisition(self, focal_plane=None) -> bool:
-        """Start acquiring the panel's patterns into a new session folder.
-
-        The acquisition is built on a worker (patterns, listener, session folder) and then
-        runs on the sequencer's thread; returns whether the request was accepted (refusals
-        and build errors appear as messages).
-        """
-        plane = self.acquire_panel.focal_plane() if focal_plane is None else focal_plane
-        if self._starting or self.model.running:
-            self.error("an acquisition is already running (stop it first)")
-            return False
-        if self.live_confocal is not None:
-            self.error("live confocal is running on the bench (stop it first)")
-            return False
-        root = self.session_root()
-        try:
-            root.mkdir(parents=True, exist_ok=True)
-        except OSError as exc:
-            self.error(f"session folder {str(root)!r} cannot be created: {exc.strerror}")
-            return False
-        folder = new_session_folder(root, stamp=time.strftime("%Y%m%d-%H%M%S"))
-        settings, fsync = self.pattern_panel.settings(), self.fsync
-        self._starting = True
-        self.tasks.run(lambda: self.model.start_acquisition(folder, focal_plane=plane,
-                                                            settings=settings, fsync=fsync),
-                       self._started, self._start_failed, name="sac-start")
-        return True
-
-    def _started(self, acq) -> None:
-        self._starting = False
-        self.acquire_panel.pause_button.setChecked(False)
-        self.info(f"acquiring {acq.total} steps at {acq.focal_plane.describe()} into "
-                  f"{acq.folder.name}")
-
-    def _start_failed(self, text: str) -> None:
-        self._starting = False
-        self.error(text)
-
-    def stop_acquisition(self) -> None:
-        # Never wait for the worker here: it may be waiting for this thread to present a frame.
-        if self.model.running:
-            self.model.acquisition.cancel()
-
-    def pause_acquisition(self, paused: bool) -> None:
-        acq = self.model.acquisition
-        if acq is None or not self.model.running:
-            return
-        acq.pause() if paused else acq.resume()
-
-    def snap(self) -> None:
-        self.tasks.run(self.model.snap, lambda c: self._show_live(c.image), self.error,
-                       name="sac-snap")
-
-    @property
-    def live_confocal(self):
-        """The running ``engine.lab.live_confocal.LiveConfocal`` (the model's), or None."""
-        return self.model.live_confocal
-
-    def set_focal_plane(self, focal_plane) -> None:
-        """The depth slider or a tilt control moved (a ``FocalPlane``): refocus the SAP on a
-        worker (0.1-0.2 s; a drag is coalesced into the newest plane) and recompose the
-        pattern preview; the confocal image waits for a new run."""
-        self.model.focal_plane = focal_plane
-        if self.live_confocal is not None:
-            self.live_confocal.aim(focal_plane)   # re-aim the live patterns for the next window
-        if self.model.can_refocus:
-            self.refocus_job.submit(focal_plane)
-        self.update_pattern_preview()
-
-    def _refocus_ready(self, refocused) -> None:
-        self._refocused = refocused
-        self._draw(self.focus_view, refocused.image)
-        self._update_results()
-
-    # The 30 Hz refresh -------------------------------------------------------------------------
     def refresh(self) -> None:
         """Draw whatever is new; called by the timer on the GUI thread."""
-        self._tick()
+        self.live_confocal_control.refresh()
+        self.live_mode_control.refresh()
+        self.projector_control.refresh()
+        self.acquire_control.queue_frames()
+        # One large image (or the convergence plot) per tick: each event-loop turn stays
+        # short, and at 30 Hz every view still shows its newest image within a few ticks.
+        self.images.draw_one()
+        self.acquire_control.refresh()
         idle = self.is_idle()
         if idle != self._was_idle:
             self._was_idle = idle
             self.idle_changed.emit(idle)
 
-    def _tick(self) -> None:
-        acq = self.model.acquisition
-        self.live_confocal_control.refresh()
-        self.live_mode_control.refresh()
-        frame = self.projector_control.take_frame()
-        if frame is not None:
-            self._pending[self.projector_panel.preview] = lambda f=frame[1][0]: f
-        if acq is not None:
-            item = acq.frames.take()
-            if item is not None:
-                self._pending[self.live_view] = lambda f=item[1]: strided_camera_view(f)
-            views = acq.views.take()  # already a mosaic (made on the acquisition's thread)
-            if views is not None:
-                self._pending[self.views_view] = lambda v=views: v
-        if self._pending:
-            # One large image (or the convergence plot) per tick: each event-loop turn stays
-            # short, and at 30 Hz every view still shows its newest image within a few ticks.
-            target = next(iter(self._pending))
-            self._draw_now(target, self._pending.pop(target)())
-        if acq is None:
-            return
-        had_floodlit = self.model.can_refocus
-        if self.model.take_products() is not None:
-            self._deferring = True  # new products redraw several views: spread over ticks
-            try:
-                if not had_floodlit or self._refocused is None:
-                    self.set_focal_plane(self.acquire_panel.focal_plane())
-                self._update_results()
-                self.update_matte()
-            finally:
-                self._deferring = False
-        # The state is read before the progress, so a final state recorded below never goes
-        # with a progress text from before it.
-        state = (acq, acq.state)
-        progress = self.model.progress()
-        text = progress.text()
-        if text != self._progress_shown:
-            # Every Qt call lets the acquisition's threads take the GIL, and taking it back
-            # waits up to a switch interval: touch the widgets only when the text changed.
-            self._progress_shown = text
-            self.acquire_panel.show_progress(progress)
-            # Short: the dock's progress line says the rest, the messages need the width.
-            self.state_label.setText(f"{progress.state} {progress.done}/{progress.total}")
-        points = acq.convergence_points()
-        if len(points) != self._convergence_shown:
-            self._convergence_shown = len(points)
-            self._pending[self.acquire_panel.convergence] = lambda p=points: p
-        if state != self._last_state:
-            self._last_state = state
-            self._state_changed(acq)
+    # Settings ----------------------------------------------------------------------------
+    def _persistent(self) -> tuple:
+        return (self.bench_control, self.pattern_control, self.acquire_control,
+                self.results_control, self.projector_control)
 
-    def _state_changed(self, acq) -> None:
-        if acq.state == "done":
-            from engine.lab.acquisition import session_timing
+    def _restore(self, session_root) -> None:
+        """What was kept between runs; the first start (nothing saved) fills most of the
+        screen."""
+        s = self.settings
+        for control in self._persistent():
+            control.restore(s)
+        self.session_control.restore(s, session_root)
+        if s.value("geometry") is None or not self.restoreGeometry(s.value("geometry")):
+            first_start_size(self)
+        if s.value("window_state") is not None:
+            self.restoreState(s.value("window_state"))
+        self.session_control.refresh()
 
-            self.info(f"{acq.folder.name}: {acq.message}; {self.attempt(session_timing, acq.folder)}")
-            self.refresh_sessions()
-        elif acq.state in ("paused", "failed", "cancelled") and acq.message:
-            (self.info if acq.state == "cancelled" or acq.message == "paused"
-             else self.error)(f"{acq.folder.name}: {acq.message}")
-            self.refresh_sessions()
-        if acq.error:
-            self.error(acq.error)
-
-    def queue_image(self, view, image) -> None:
-        """Draw ``image`` in ``view`` on a coming tick (one large image a tick)."""
-        self._pending[view] = lambda: image
-
-    def _draw(self, view, image) -> None:
-        """Draw now (the operator's own action) or on a coming tick (new products, or any
-        image while an acquisition runs: one large paint per event-loop turn)."""
-        if self._deferring or self.model.running:
-            self._pending[view] = lambda: image
-        else:
-            self._pending.pop(view, None)
-            imaging.show(view, image)
-
-    def _draw_now(self, target, image) -> None:
-        if target is self.acquire_panel.convergence:
-            self.acquire_panel.show_convergence(image)
-        else:
-            imaging.show(target, image)
-
-    def _show_live(self, frame) -> None:
-        imaging.show(self.live_view, strided_camera_view(frame))
+    def save_settings(self) -> None:
+        s = self.settings
+        s.setValue("geometry", self.saveGeometry())
+        s.setValue("window_state", self.saveState())
+        for control in self._persistent() + (self.session_control,):
+            control.save(s)
+        s.sync()
 
     def closeEvent(self, event) -> None:
-        from PySide6.QtCore import QCoreApplication
         self.save_settings()
         self.model.stop_live()
         self.model.stop_live_confocal()
-        if self.model.running:
-            # Let the worker reach its end: it may need this thread to present a last frame.
-            self.model.acquisition.cancel()
-            deadline = time.monotonic() + 10.0
-            while self.model.running and time.monotonic() < deadline:
-                QCoreApplication.processEvents()
-                time.sleep(0.005)
+        self.acquire_control.close()
         self.projector_control.close_window()
         self.refresh_timer.stop()
         super().closeEvent(event)

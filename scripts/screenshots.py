@@ -47,7 +47,7 @@ def take(out: Path, trials: int, small: bool) -> None:
         window.show()  # the first-start size: no saved geometry
         window.pattern_panel.trials.setValue(trials)
         pump(app, 0.5)
-        window.start_acquisition()
+        window.acquire_control.start()
         pump(app, until=lambda: window.model.acquisition is not None
              and window.model.acquisition.finished)
         pump(app, 0.5)
@@ -68,8 +68,8 @@ def take(out: Path, trials: int, small: bool) -> None:
         window.grab().save(str(out / "sacapp-results.png"))
         window.matte_panel.lo.setValue(0.3)
         window.matte_panel.hi.setValue(0.6)
-        window.light_with_matte()
-        pump(app, until=lambda: window.lit is not None)
+        window.matte_control.light()
+        pump(app, until=lambda: window.matte_control.lit is not None)
         show_page(window, "Projector")
         window.tabs.setCurrentIndex(0)
         pump(app, 0.5)

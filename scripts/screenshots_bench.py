@@ -60,7 +60,7 @@ def main() -> None:
         dock.grab().save(str(out / "sacapp-live-mode.png"))
         print(out / "sacapp-live-mode.png", panel.status.text())
         panel.start_button.setChecked(False)
-        dialog = window.open_devices_dialog()
+        dialog = window.bench_control.open_devices_dialog()
         dialog.projector.setCurrentText("null")
         dialog.pixel_format.setCurrentText("Mono12")
         dialog.exposure.setValue(0.01)

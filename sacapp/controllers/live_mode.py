@@ -8,11 +8,12 @@ from __future__ import annotations
 from engine.errors import SacError
 from engine.lab.framing import clipped_overlay, framing_stats
 from engine.lab.live import display_frame
+from sacapp.controllers.toggle import toggle_stream
 
 
 class LiveModeControl:
     """Drives ``panel`` (``sacapp.panes.live_mode.LiveModePanel``) for ``window``: uses its
-    model, messages and the one-image-a-tick queue."""
+    model, messages and draw queue."""
 
     def __init__(self, window, panel):
         self.window, self.panel, self.model = window, panel, window.model
@@ -35,23 +36,19 @@ class LiveModeControl:
                 box.setValue(float(value))
                 box.blockSignals(False)
 
-    def toggle(self, on: bool) -> None:
+    def toggle(self, on: bool):
         panel = self.panel
-        panel.start_button.setText("Stop live" if on else "Start live")
-        if not on:
-            self.model.stop_live()
-            panel.status.setText("not streaming")
-            return
-        try:
-            stream = self.model.start_live(panel.frame.currentText())
-        except SacError as exc:
-            panel.start_button.setChecked(False)
-            self.window.error(str(exc))
-            return
-        self.show_camera_controls()
-        self.regions = self.model.live_regions()
-        self.white = self.model.camera_white_level()
-        self.window.info(f"live mode: {panel.frame.currentText()} on the projector")
+        return toggle_stream(on, panel.start_button, panel.status,
+                             labels=("Start live", "Stop live"), start=self._start,
+                             stop=self.model.stop_live, stopped="not streaming")
+
+    def _start(self):
+        stream = self.window.attempt(self.model.start_live, self.panel.frame.currentText())
+        if stream is not None:
+            self.show_camera_controls()
+            self.regions = self.model.live_regions()
+            self.white = self.model.camera_white_level()
+            self.window.info(f"live mode: {self.panel.frame.currentText()} on the projector")
         return stream
 
     def frame_changed(self, kind: str) -> None:
@@ -81,7 +78,7 @@ class LiveModeControl:
             return
         stats = framing_stats(captured.image, self.regions, white_level=self.white)
         view = clipped_overlay(display_frame(captured.image), white_level=self.white)
-        self.window.queue_image(panel.image, view)
+        self.window.images.queue(panel.image, view)
         panel.show_focus(stats.focus)
         fps = stream.rate.fps
         panel.status.setText(f"{'--' if fps is None else f'{fps:.1f}'} frames/s, "

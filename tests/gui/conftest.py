@@ -39,5 +39,5 @@ def acquire_small(qtbot, window, *, trials: int = 4):
     """A short acquisition started from the window; returns it once its products are shown."""
     window.pattern_panel.trials.setValue(trials)
     settle(qtbot, window)
-    window.start_acquisition()
+    window.acquire_control.start()
     return wait_done(qtbot, window)

@@ -93,13 +93,13 @@ def main():
     window.show()
     window.pattern_panel.trials.setValue(job["trials"])
     pump(app, 0.5, until=window.is_idle)
-    window.start_acquisition()
+    window.acquire_control.start()
     pump(app, until=lambda: window.model.acquisition is not None
          and window.model.acquisition.finished)
     pump(app, until=window.is_idle)
     window.acquire_panel.depth_spin.setValue(12.0)
-    window.light_with_matte()
-    pump(app, until=lambda: window.lit is not None)
+    window.matte_control.light()
+    pump(app, until=lambda: window.matte_control.lit is not None)
     # Live mode streams, so the focus bars have their 16 regions.
     window.live_mode_panel.start_button.setChecked(True)
     pump(app, until=lambda: len(window.live_mode_panel.bars.opts["height"]) > 0, timeout_s=30)

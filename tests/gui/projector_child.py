@@ -67,7 +67,7 @@ def main():
          "fullscreen": bool(projector._window.windowStates().value & 4)})
     window.model.mirror = Grabbing(projector, job["display"], job["rects"][job["screens"][-1]])
     window.pattern_panel.trials.setValue(job["trials"])
-    assert window.start_acquisition()
+    assert window.acquire_control.start()
 
     def poll():
         acq = window.model.acquisition

@@ -71,17 +71,17 @@ def test_the_capture_check_comes_from_the_bench_file_and_the_acquisition_dock(qt
     window.pattern_panel.trials.setValue(2)
     qtbot.waitUntil(lambda: window.model.settings.trials == 2 and window.tasks.busy == 0,
                     timeout=10000)
-    window.start_acquisition()
+    window.acquire_control.start()
     acq = wait_done(qtbot, window)
     assert acq.state == "done" and acq.sequencer.options.verify == "brightness", acq.message
     window.acquire_panel.verify.setCurrentText("frame-id")
     assert window.model.verify == "frame-id"
-    window.start_acquisition()
+    window.acquire_control.start()
     qtbot.waitUntil(lambda: window.model.acquisition is not acq
                     and window.model.acquisition.state == "paused", timeout=30000)
     paused = window.model.acquisition
     assert paused.lab_progress().done == 0 and "frame-id" in paused.message, paused.message
-    window.stop_acquisition()
+    window.acquire_control.stop()
     qtbot.waitUntil(lambda: paused.finished, timeout=10000)
 
 
@@ -94,7 +94,7 @@ def test_start_before_a_calibration_says_what_is_missing(qtbot, tmp_path):
     bench.write_text(json.dumps(doc))
     window = open_window(qtbot, tmp_path, bench_file=bench)
     assert window.model.calibration is None
-    window.start_acquisition()
+    window.acquire_control.start()
     qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=10000)
     level, text = window.messages[-1]
     assert level == "error" and "open the bench" not in text

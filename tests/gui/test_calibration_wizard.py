@@ -31,7 +31,7 @@ def test_wizard_measures_shows_errors_uses_and_saves(make_window, qtbot, tmp_pat
     steps = ["screen at the vergence point: dark and flood captures, camera regions",
              "Gray code on projector P0, decoded in every camera",
              "checker board at the vergence point: the reference grid"]
-    wizard = window.open_wizard(procedure=stand_in(steps), depths_mm=(40.0,), radiometry=False)
+    wizard = window.bench_control.open_wizard(procedure=stand_in(steps), depths_mm=(40.0,), radiometry=False)
     assert wizard.source.measure.isChecked()
     wizard.next()
     qtbot.waitUntil(lambda: wizard.procedure.isComplete(), timeout=20000)
@@ -55,7 +55,7 @@ def test_wizard_measures_shows_errors_uses_and_saves(make_window, qtbot, tmp_pat
     assert wizard.save.validatePage()
     back = load_calibration(tmp_path / "measured.json", rig_name="demo")
     np.testing.assert_allclose(back.cameras[3].frame_from_ref, wizard.result.cameras[3].frame_from_ref)
-    window.use_truth()
+    window.bench_control.use_truth()
 
 
 def test_wizard_refuses_a_file_of_another_rig(make_window, qtbot, tmp_path):
@@ -63,7 +63,7 @@ def test_wizard_refuses_a_file_of_another_rig(make_window, qtbot, tmp_path):
     settle(qtbot, window)
     kept = window.model.calibration
     other = dataclasses.replace(kept, rig_name="paper")
-    wizard = window.open_wizard()
+    wizard = window.bench_control.open_wizard()
     wizard.source.path.setText(str(save_calibration(tmp_path / "paper.json", other)))
     assert wizard.source.file.isChecked() and not wizard.source.validatePage()
     assert "rig 'paper', not 'demo'" in wizard.error_label.text()

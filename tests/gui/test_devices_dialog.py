@@ -29,7 +29,7 @@ def test_devices_dialog_tests_and_saves_a_bench(qtbot, make_window, tmp_path, mo
               {"index": 1, "ok": False, "problem": "opens but gives no frame"}]
     monkeypatch.setattr("sacapp.devices_dialog.probe_opencv_cameras", lambda: probed)
     window = make_window()
-    dialog = window.open_devices_dialog()
+    dialog = window.bench_control.open_devices_dialog()
     dialog.camera.setCurrentText("opencv")  # only the index that gave a frame is offered
     qtbot.waitUntil(lambda: "OpenCV cameras:" in dialog.output.toPlainText(), timeout=10000)
     assert [dialog.device.itemText(i) for i in range(dialog.device.count())] == ["0"]

@@ -29,7 +29,7 @@ def test_empty_panes_say_what_comes_and_the_confocal_shows_on_the_live_tab(make_
     pane = window.live_tab.confocal
     name = pane.title.text()
     assert "+ SAP" in name and pane.hint.isHidden()
-    np.testing.assert_array_equal(pane.data, window.current_results()[name])
+    np.testing.assert_array_equal(pane.data, window.results_control.current()[name])
 
 
 def test_the_window_says_when_it_is_idle(make_window, qtbot):
@@ -38,6 +38,6 @@ def test_the_window_says_when_it_is_idle(make_window, qtbot):
     window = make_window()
     qtbot.waitUntil(window.is_idle, timeout=20000)
     with qtbot.waitSignal(window.idle_changed, check_params_cb=lambda idle: idle, timeout=20000):
-        window.snap()
+        window.acquire_control.snap()
         assert not window.is_idle()
     assert window.is_idle() and window.live_view.has_image

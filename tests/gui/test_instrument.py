@@ -26,10 +26,10 @@ def acquired(make_window, qtbot, demo_sim_rig):
     settle(qtbot, window)
     demo_sim_rig.projector.show(np.zeros(demo_sim_rig.projector.frame_shape, demo_sim_rig.projector.frame_dtype),
                             frame_id=0)
-    window.snap()
+    window.acquire_control.snap()
     qtbot.waitUntil(lambda: window.tasks.busy == 0 and window.live_view.has_image, timeout=10000)
     dark_levels = window.live_view.levels()
-    window.start_acquisition()
+    window.acquire_control.start()
     acq = wait_done(qtbot, window)
     assert acq.state == "done", acq.message
     return window, acq, dark_levels
@@ -119,14 +119,14 @@ def test_pattern_dock_shows_the_pattern_and_flags_figures(make_window, qtbot):
 def test_exports_of_the_view_and_a_contact_sheet(acquired, tmp_path):
     window, acq, _ = acquired
     lo, hi = window.result_view.levels()
-    view = window.export_view(tmp_path / "view.png")
+    view = window.results_control.export_view(tmp_path / "view.png")
     png = cv2.imread(str(view), cv2.IMREAD_UNCHANGED)
     data = window.result_view.data
     expected = np.clip((np.nan_to_num(data) - lo) / (hi - lo), 0, 1) * 255
     assert png.shape == data.shape and np.abs(png.astype(float) - expected).max() <= 1.0
-    sheet = cv2.imread(str(window.export_contact_sheet(tmp_path / "sheet.png")),
+    sheet = cv2.imread(str(window.results_control.export_contact_sheet(tmp_path / "sheet.png")),
                        cv2.IMREAD_UNCHANGED)
-    n = len(window.current_results())
+    n = len(window.results_control.current())
     cols = int(np.ceil(np.sqrt(n)))
     # each panel: its label rows (name and levels) above a 320 px tile
     assert sheet.shape == (-(-n // cols) * (320 + colour_bar.LABEL_PX), cols * 320)
@@ -145,7 +145,7 @@ def test_sweep_tab_browses_cross_sections_and_the_depth_map(make_window, qtbot, 
                                 "depths_mm": depths.tolist(),
                                 "outputs": {"stack": "stack.tif", "depth_map": "depth-map.tif",
                                             "confidence": "confidence.tif"}})
-    window.open_sweep(tmp_path)
+    window.sweep_control.open(tmp_path)
     qtbot.waitUntil(lambda: window.sweep_tab.sweep is not None, timeout=10000)
     tab = window.sweep_tab
     tab.depth.setValue(2)
@@ -168,7 +168,7 @@ def test_sweep_tab_browses_cross_sections_and_the_depth_map(make_window, qtbot, 
         (x0, x1), (y0, y1) = pane.view_box.viewRange()
         assert x0 <= 0.01 and x1 >= 48 - 0.01 and y0 <= 0.01 and y1 >= 32 - 0.01, \
             (pane.objectName(), pane.view_box.viewRange())
-    window.open_sweep(tmp_path / "missing")
+    window.sweep_control.open(tmp_path / "missing")
     qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=10000)
     assert window.messages[-1][0] == "error" and "not a sweep folder" in window.messages[-1][1]
 

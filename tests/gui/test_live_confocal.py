@@ -21,7 +21,7 @@ def test_live_confocal_video_follows_the_window_and_the_slider(make_window, qtbo
     tab = window.live_confocal_tab
     qtbot.mouseClick(tab.start_button, Qt.MouseButton.LeftButton)
     assert tab.start_button.text() == "Stop live confocal"
-    live = window.live_confocal
+    live = window.model.live_confocal
     assert live is not None and live.session.window == 16
     qtbot.waitUntil(lambda: live.images_made >= 3 and tab.video.has_image, timeout=90000)
     # what is drawn is the window's confocal + SAP (margins filled), and it shows the soldier
@@ -32,11 +32,11 @@ def test_live_confocal_video_follows_the_window_and_the_slider(make_window, qtbo
     # the window's frames are saved on request
     qtbot.mouseClick(tab.save_button, Qt.MouseButton.LeftButton)
     qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=30000)
-    saved = sorted((window.session_root()).glob("live-frames-*/live.json"))
+    saved = sorted((window.session_control.root()).glob("live-frames-*/live.json"))
     assert saved and len(json.loads(saved[0].read_text())["frames"]) == 16
     # an acquisition cannot start on the same bench meanwhile
-    assert window.start_acquisition() is False
-    window.set_focal_plane(FocalPlane(6.0))   # what the depth slider calls
+    assert window.acquire_control.start() is False
+    window.acquire_control.set_focal_plane(FocalPlane(6.0))   # what the depth slider calls
     qtbot.waitUntil(lambda: live.session.focal_plane == FocalPlane(6.0) and live.state == "live",
                     timeout=90000)
     made = live.images_made
@@ -47,6 +47,6 @@ def test_live_confocal_video_follows_the_window_and_the_slider(make_window, qtbo
     made = live.images_made
     qtbot.waitUntil(lambda: live.images_made > made + 1, timeout=30000)
     qtbot.mouseClick(tab.start_button, Qt.MouseButton.LeftButton)
-    assert window.live_confocal is None and not live.running
+    assert window.model.live_confocal is None and not live.running
     images, picture = live.images.peek()
     np.testing.assert_array_equal(picture, filled(images.confocal))

@@ -16,7 +16,7 @@ def test_live_mode_streams_measures_and_stops(qtbot, make_window):
     assert len(heights) == 16 and min(heights) > 0
     shown = panel.image.shown_image()
     assert shown.ndim == 3 and shown.shape[2] == 3  # grey with red clipped pixels
-    window.start_acquisition()  # refused while live: the devices are busy
+    window.acquire_control.start()  # refused while live: the devices are busy
     qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=30000)
     assert window.model.acquisition is None
     panel.start_button.setChecked(False)

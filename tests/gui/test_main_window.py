@@ -92,27 +92,27 @@ def test_acquire_refocus_matte_and_light(make_window, qtbot, demo_sim_rig, tmp_p
     alpha = view_matte(window.model.products, lo=0.3, hi=0.6)
     np.testing.assert_array_equal(shown(window.matte_panel.preview), alpha)
     qtbot.mouseClick(window.matte_panel.light_button, Qt.MouseButton.LeftButton)
-    qtbot.waitUntil(lambda: window.lit is not None, timeout=30000)
+    qtbot.waitUntil(lambda: window.matte_control.lit is not None, timeout=30000)
     on = ground_truth(demo_sim_rig.bench).target_visible
-    lit = window.lit.sap.image
+    lit = window.matte_control.lit.sap.image
     assert np.nanmean(lit[on]) > 3 * np.nanmean(lit[~on])
     np.testing.assert_array_equal(shown(window.matte_panel.lit), drawn(lit))
     # The projector dock shows the matte frame that was sent.
     qtbot.waitUntil(lambda: shown(window.projector_panel.preview) is not None
                     and np.array_equal(shown(window.projector_panel.preview),
-                                       window.lit.frame[0]), timeout=5000)
+                                       window.matte_control.lit.frame[0]), timeout=5000)
 
     # Every result exports, TIFF keeping the values.
     out = tmp_path / "export"
     out.mkdir()
-    written = window.export_all(out, ".tiff")
-    assert len(written) == len(window.current_results())
+    written = window.results_control.export_all(out, ".tiff")
+    assert len(written) == len(window.results_control.current())
     confocal = cv2.imread(str(out / "confocal_SAP_normalized.tiff"), cv2.IMREAD_UNCHANGED)
     np.testing.assert_array_equal(confocal, expected[name].astype(np.float32))
-    assert len(window.export_all(out, ".png")) == len(written)
+    assert len(window.results_control.export_all(out, ".png")) == len(written)
 
     # The saved session reprocesses to the same image from the browser.
-    window.refresh_sessions()
+    window.session_control.refresh()
     assert window.session_panel.list.count() == 1
     window.session_panel.list.setCurrentRow(0)
     window.model.products = None
@@ -159,7 +159,7 @@ def test_bad_input_gives_messages_and_leaves_the_app_usable(make_window, qtbot, 
     # A calibration from another rig: refused, the current one kept.
     kept = window.model.calibration
     other = dataclasses.replace(kept, rig_name="paper")
-    assert not window.load_calibration(save_calibration(tmp_path / "paper.json", other))
+    assert not window.bench_control.load_calibration(save_calibration(tmp_path / "paper.json", other))
     assert window.messages[-1][0] == "error" and "rig 'paper', not 'demo'" in window.messages[-1][1]
     assert window.model.calibration is kept
     assert "simulator truth" in window.bench_panel.calibration_label.text()
@@ -169,7 +169,7 @@ def test_bad_input_gives_messages_and_leaves_the_app_usable(make_window, qtbot, 
     (broken / "frames").mkdir(parents=True)
     (broken / "manifest.json").write_text(json.dumps({"schema": "sac-session"}))
     before = folder_state(broken)
-    window.open_session(broken)
+    window.session_control.open(broken)
     qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=10000)
     assert window.messages[-1][0] == "error" and window.messages[-1][1].startswith("session-broken:")
     assert folder_state(broken) == before
@@ -183,20 +183,20 @@ def test_bad_input_gives_messages_and_leaves_the_app_usable(make_window, qtbot, 
     # A camera that stops delivering: the run pauses with a message, frames stay on disk.
     window.pattern_panel.trials.setValue(4)
     monkeypatch.setattr(demo_sim_rig, "camera", StoppingCamera(demo_sim_rig.camera, good=3))
-    assert window.start_acquisition()
+    assert window.acquire_control.start()
     qtbot.waitUntil(lambda: window.model.acquisition is not None, timeout=10000)
     acq = window.model.acquisition
     qtbot.waitUntil(lambda: acq.state == "paused", timeout=30000)
     qtbot.wait(100)
     assert window.messages[-1][0] == "error" and "step 3" in window.messages[-1][1]
-    window.stop_acquisition()
+    window.acquire_control.stop()
     acq = wait_done(qtbot, window)
     assert acq.state == "cancelled"
     assert len((acq.folder / "journal.jsonl").read_text().splitlines()) == 3
     # Still usable once the camera is back.
     monkeypatch.undo()
     window.pattern_panel.trials.setValue(2)
-    window.start_acquisition()
+    window.acquire_control.start()
     assert wait_done(qtbot, window).state == "done"
 
 
@@ -205,14 +205,14 @@ def test_settings_persist(make_window, qtbot):
     window.pattern_panel.trials.setValue(5)  # odd: the permuted design refuses it
     settle(qtbot, window)
     assert "multiple of 2" in window.pattern_panel.metrics_text()
-    assert window.start_acquisition()
+    assert window.acquire_control.start()
     qtbot.waitUntil(lambda: window.tasks.busy == 0, timeout=10000)
     assert window.model.acquisition is None and "multiple of 2" in window.messages[-1][1]
-    assert not (window.session_root()).exists() or not any(window.session_root().iterdir())
+    assert not (window.session_control.root()).exists() or not any(window.session_control.root().iterdir())
     window.pattern_panel.trials.setValue(6)
     window.pattern_panel.seed.setValue(7)
     window.acquire_panel.depth_spin.setValue(6.5)
-    window.start_acquisition()
+    window.acquire_control.start()
     wait_done(qtbot, window)
     window.live_view.setLevels(100.0, 900.0)
     window.docks["Output"].hide()
@@ -223,7 +223,7 @@ def test_settings_persist(make_window, qtbot):
     assert again.model.settings.seed == 7, again.messages
     assert again.acquire_panel.depth_mm() == 6.5
     assert again.docks["Output"].isHidden() and not again.docks["Matte"].isHidden()
-    again.snap()
+    again.acquire_control.snap()
     qtbot.waitUntil(lambda: shown(again.live_view) is not None, timeout=10000)
     assert imaging.levels(again.live_view) == [100.0, 900.0]
 

@@ -26,7 +26,7 @@ def test_wizard_prompts_the_operator_at_each_station(qtbot, tmp_path, monkeypatc
         return dataclasses.replace(truth, source="measured")
 
     assert window.model.calibration is None  # real devices, nothing measured yet
-    wizard = window.open_wizard(procedure=stand_in, depths_mm=(40.0,), radiometry=False)
+    wizard = window.bench_control.open_wizard(procedure=stand_in, depths_mm=(40.0,), radiometry=False)
     wizard.next()
     qtbot.waitUntil(lambda: wizard.procedure.isComplete(), timeout=30000)
     assert prompts == [
@@ -81,7 +81,7 @@ def test_wizard_shows_each_stations_detections_and_a_retake_replaces_the_capture
         used.append(at_station(devices_at, "board", 0.0, take))
         return dataclasses.replace(truth, source="measured")
 
-    wizard = window.open_wizard(procedure=stand_in, depths_mm=(40.0,), radiometry=False)
+    wizard = window.bench_control.open_wizard(procedure=stand_in, depths_mm=(40.0,), radiometry=False)
     wizard.next()
     page = wizard.procedure
     box = page.review_box
@@ -150,7 +150,7 @@ def test_closing_the_wizard_while_a_station_waits_for_review_stops_the_procedure
         at_station(devices_at, "screen", 0.0, take)
         raise AssertionError("the procedure went on after the wizard was closed")
 
-    wizard = window.open_wizard(procedure=stand_in, depths_mm=(40.0,), radiometry=False)
+    wizard = window.bench_control.open_wizard(procedure=stand_in, depths_mm=(40.0,), radiometry=False)
     wizard.next()
     box = wizard.procedure.review_box
     qtbot.waitUntil(lambda: box.accept_button.isEnabled(), timeout=30000)
@@ -186,7 +186,7 @@ def test_the_station_prompt_streams_the_camera_until_the_operator_says_it_is_pla
         at_station(devices_at, "board", 0.0, take)
         raise RuntimeError("stop after the station")
 
-    wizard = window.open_wizard(procedure=stand_in, depths_mm=(40.0,), radiometry=False)
+    wizard = window.bench_control.open_wizard(procedure=stand_in, depths_mm=(40.0,), radiometry=False)
     page, box = wizard.procedure, wizard.procedure.review_box
     shown = []
 
@@ -220,3 +220,43 @@ def test_the_station_prompt_streams_the_camera_until_the_operator_says_it_is_pla
     qtbot.waitUntil(lambda: box.accept_button.isEnabled(), timeout=30000)
     QCoreApplication.sendPostedEvents()
     assert box.live_frames == streamed
+
+
+def test_the_wizard_drives_the_devices_on_the_models_lease(qtbot, tmp_path, monkeypatch):
+    """Real devices: the procedure and the live stream of the station prompt use the model's
+    device lease (``engine.lab.devices``), as every job does. While the operator places the
+    board, live mode and a snap are refused, naming the wizard (the wizard used to stream
+    ``model.rig.camera`` past the lease, and both started); the lease ends with the procedure."""
+    from engine.errors import SacError
+
+    frames = [np.full((1152, 1152), 4000 * (k + 1), np.uint16) for k in range(12)]
+    window, _ = _replay_window(qtbot, tmp_path, monkeypatch, frames)
+    monkeypatch.setattr("sacapp.calibration_wizard.LIVE_INTERVAL_S", 0.05)
+    refusals = []
+
+    def placing(parent, title, text):  # the operator tries other jobs while the stream runs
+        qtbot.waitUntil(lambda: wizard.procedure.review_box.live_frames >= 1, timeout=30000)
+        for job in (lambda: window.model.start_live("flood"), window.model.snap):
+            try:
+                job()
+                refusals.append(None)
+            except SacError as exc:
+                refusals.append(str(exc))
+        window.model.stop_live()  # had it started
+
+    def stand_in(devices_at, layout, *, depths_mm, radiometry, progress):
+        devices_at("board", 0.0)  # the prompt, streaming until the operator says OK
+        raise RuntimeError("stop after the station")
+
+    monkeypatch.setattr("sacapp.calibration_wizard.QMessageBox.information", placing)
+    wizard = window.bench_control.open_wizard(procedure=stand_in, depths_mm=(40.0,),
+                                              radiometry=False)
+    wizard.next()
+    qtbot.waitUntil(lambda: len(refusals) == 2 and window.tasks.busy == 0, timeout=30000)
+    assert refusals == [
+        "cannot start live mode: the camera and projector are busy with another action "
+        "(the calibration wizard)",
+        "cannot snap a frame: the camera and projector are busy with another action "
+        "(the calibration wizard)"], refusals
+    assert "stop after the station" in wizard.error_label.text()
+    assert window.model.devices.holder is None  # released when the procedure ended

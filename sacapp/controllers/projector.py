@@ -1,4 +1,4 @@
-"""The projector window driven from the GUI: screen picked by name, size checked against the
+"""The Projector page's controller: the projector window driven from the GUI, screen picked by name, size checked against the
 projector's native size, the fullscreen adapter opened on the GUI thread.
 
 The window then mirrors every frame the acquisition shows (``engine.lab.devices``): the
@@ -14,11 +14,12 @@ from sacapp.tasks import error_text
 
 
 class ProjectorControl:
-    """Wires the Projector panel of ``window`` to a ``FullscreenProjector``."""
+    """Wires ``panel`` (``sacapp.panes.projector.ProjectorPanel``) to a ``FullscreenProjector``
+    for ``window`` (its model, messages and draw queue); the preview shows the newest frame."""
 
-    def __init__(self, window):
+    def __init__(self, window, panel):
         self.window = window
-        self.panel = window.projector_panel
+        self.panel = panel
         self.preferred_screen = ""
         self.screens: list = []
         self.projector: FullscreenProjector | None = None
@@ -118,6 +119,14 @@ class ProjectorControl:
         self.panel.close_button.setEnabled(False)
         self._describe(self.panel.screen.currentText())
 
-    def take_frame(self):
-        """The newest ``(frame_id, frame)`` any projector port showed, if new."""
-        return self.window.model.take_shown()
+    def refresh(self) -> None:
+        """On the window's tick: queue the newest frame any projector port showed."""
+        shown = self.window.model.take_shown()
+        if shown is not None:
+            self.window.images.queue(self.panel.preview, shown[1][0])
+
+    def restore(self, settings) -> None:
+        self.preferred_screen = str(settings.value("screen", ""))
+
+    def save(self, settings) -> None:
+        settings.setValue("screen", self.preferred_screen)
