@@ -180,18 +180,12 @@ def high_speed(rounds: int) -> None:
                         "display": lambda: live_images(live, sap=False),
                         "display_class": lambda: live_images(klass, sap=False)}, rounds)
     today.close()
-    # sustained rate: many trials back to back, as a camera would deliver them
-    n = 2000
-    start = time.perf_counter()
-    for _ in range(n):
-        live.add_trial(*feed.next(), keep=True)
-    sustained = n / (time.perf_counter() - start)
     print(f"1-megapixel high-speed frame (1024x1024 uint16, 16 views of 256x256): frame copy "
           f"{t['copy']:.3f} ms")
-    print(f"  windowed update (W=32): {t['window']:.3f} ms = {1e3 / t['window']:.0f} trials/s best, "
-          f"{sustained:.0f} trials/s sustained over {n} trials (goal >= 4225, a DLPC350's 1-bit "
-          f"rate); all-trials update "
-          f"{t['batch']:.3f} ms; today's path {t['today']:.2f} ms = {1e3 / t['today']:.0f} trials/s")
+    print(f"  windowed update (W=32): {t['window']:.3f} ms = {1e3 / t['window']:.0f} trials/s best "
+          f"round; all-trials update {t['batch']:.3f} ms; today's path {t['today']:.2f} ms = "
+          f"{1e3 / t['today']:.0f} trials/s")
+    sustained(live, feed, frames)
     px = sum((r.stop - r.start) * (c.stop - c.start) for _, r, c in plan.tiles)
     # W = P (one period of the cyclic schedule): each pattern's sum is its one frame in the
     # window, held by reference, so a trial reads the frame once (the saturation check); a
@@ -216,6 +210,29 @@ def high_speed(rounds: int) -> None:
                               margin_px=2), frames, rounds)
 
 
+def sustained(live, feed, frames, n: int = 3000) -> None:
+    """Trials back to back, as a camera delivers them: the wall rate (the load's) and the CPU
+    rate (the code's: trials per CPU-second of the process, on the one thread that runs the
+    update), once on the 4 scene frames (they stay in the 32 MB L3 cache) and once on fresh
+    buffers, 24 frames = 48 MB (each frame comes from memory, as a camera's DMA buffer does)."""
+    import gc
+    from timing import cpu_timed, load_average
+
+    fresh = [frames[k % len(frames)].copy() for k in range(24)]
+    gc.collect()
+    for name, pool in (("cached frames", frames), ("fresh frames", fresh)):
+        feed.frames = pool   # the same schedule goes on: the window stays one period (aliased)
+        run = cpu_timed(lambda: live.add_trial(*feed.next(), keep=True), n)
+        threads = "1 thread" if run["process_s"] < 1.2 * run["thread_s"] else (
+            f"{run['process_s'] / run['thread_s']:.1f} threads' worth")
+        print(f"  sustained over {n} trials ({name}): wall {n / run['wall_s']:.0f} trials/s "
+              f"({load_average()}); CPU {1e3 * run['process_s'] / n:.4f} ms a trial = "
+              f"{n / run['process_s']:.0f} trials per CPU-second ({threads}, {run['gc']} GC "
+              f"runs): a quiet core sustains ~{n / run['process_s']:.0f} trials/s (goal >= 4225, "
+              "a DLPC350's 1-bit rate)")
+    feed.frames = frames
+
+
 def window_cost(cal, patterns, frames, rounds: int) -> None:
     """Per-trial cost at W = 16, 64, 256, each run for a block of trials in a row (its own
     steady state: the leaving frame is W trials old, as live), blocks of the three interleaved
@@ -227,15 +244,18 @@ def window_cost(cal, patterns, frames, rounds: int) -> None:
         for _ in range(W + 8):
             lives[W].add_trial(*feeds[W].next())
     best = {W: np.inf for W in lives}
-    block = 32
-    for _ in range(max(3, rounds // 5)):
+    cpu = {W: 0.0 for W in lives}
+    block, blocks = 32, max(3, rounds // 5)
+    for _ in range(blocks):
         for W, live in lives.items():
-            start = time.perf_counter()
+            start, start_cpu = time.perf_counter(), time.process_time()
             for _ in range(block):
                 live.add_trial(*feeds[W].next(), keep=True)
             best[W] = min(best[W], (time.perf_counter() - start) / block * 1e3)
-    print("  sliding window cost per trial: " + ", ".join(
-        f"W={W} {best[W]:.3f} ms ({lives[W].ring_bytes / 2**20:.0f} MB ring)" for W in lives)
+            cpu[W] += (time.process_time() - start_cpu) / (block * blocks) * 1e3
+    print("  sliding window cost per trial (best block, wall; mean CPU): " + ", ".join(
+        f"W={W} {best[W]:.3f} ms, CPU {cpu[W]:.3f} ms = {1e3 / cpu[W]:.0f} trials per "
+        f"CPU-second ({lives[W].ring_bytes / 2**20:.0f} MB ring)" for W in lives)
         + f"; W=256 / W=64 = {best[256] / best[64]:.2f}x (same operations on "
           f"{', '.join(sorted({str(live._A.dtype) for live in lives.values()}))} pattern sums; the "
           "ring's memory is what grows; W=16, one period, holds the frames by reference)")
@@ -243,8 +263,10 @@ def window_cost(cal, patterns, frames, rounds: int) -> None:
 
 def main(rounds: int = 60) -> None:
     import os
+    from timing import load_average
     print(f"CPU: {cpu_model()}, {os.cpu_count()} cores; OpenCV threads {cv2.getNumThreads()}; "
-          f"load average {os.getloadavg()[0]:.1f} (other processes share the cores)")
+          f"{load_average()} (other processes share the cores: wall times are theirs, CPU "
+          "times the code's)")
     paper_rig(rounds)
     high_speed(rounds)
 

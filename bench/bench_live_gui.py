@@ -8,15 +8,24 @@ The Live confocal tab records one frame per pattern on the simulated bench (its 
 window; the worker makes an image whenever the GUI took the last one, and the 30 Hz redraw
 draws at most one large image per tick (trials and images run on two worker threads). Printed: images drawn per second (the window's
 confocal + SAP, margins filled), images made per second by the worker, and the time to make
-one image (rectify the window's sums, estimator, combine) and one trial update.
+one image (rectify the window's sums, estimator, combine) and one trial update; and the CPU
+each thread used over the run (``/proc/self/task``): per trial on the trials thread, per
+image made on the images thread, per image drawn on the GUI thread, the rest (OpenCV's pool,
+Qt) per second. CPU time is the code's, wall time the load's: the quiet 2-core rate is
+predicted from the CPU (printed), for a quiet machine to check.
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import sys
 import tempfile
+import threading
 import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from timing import cpu_model, load_average, thread_cpu_s  # noqa: E402  (bench/timing.py)
 
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 
@@ -55,22 +64,44 @@ def main(seconds: float) -> None:
     while live.images_made < 2:
         app.processEvents()
     drawn.clear()
-    made0, t0 = live.images_made, time.perf_counter()
+    made0, t0, trials0 = live.images_made, time.perf_counter(), live.session.trial
+    cpu0, process0 = thread_cpu_s(), time.process_time()
     while time.perf_counter() - t0 < seconds:
         app.processEvents()
         time.sleep(0.002)
     elapsed = time.perf_counter() - t0
-    made = live.images_made - made0
+    cpu1, process1 = thread_cpu_s(), time.process_time()
+    made, ran = live.images_made - made0, live.session.trial - trials0
+    used = {tid: cpu1[tid] - cpu0.get(tid, 0.0) for tid in cpu1}
+    named = {"trials": live._thread.native_id, "images": live._drawer.native_id,
+             "gui": threading.main_thread().native_id}
+    per = {name: used.pop(tid, 0.0) for name, tid in named.items()}
+    per["other"] = sum(used.values())
     trials = live.session.trial
     update_ms = 1e3 * live.session.update_s / max(1, trials)
     window.live_confocal_tab.start_button.setChecked(False)
     image_ms = _image_ms(live)   # alone, once the worker threads have stopped
-    print(f"CPU: {_cpu()}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
+    print(f"CPU: {cpu_model()}; {load_average()}")
     print(f"demo rig, 16 patterns, {live.session.estimator} estimator, window "
           f"{live.session.window} trials: recorded the patterns in "
           f"{recorded_s:.1f} s (simulator), then replayed")
-    print(f"  drawn {len(drawn) / elapsed:.1f} images/s (goal >= 10), made {made / elapsed:.1f} "
+    print(f"  drawn {len(drawn) / elapsed:.1f} images/s (goal >= 30, issue 25), made {made / elapsed:.1f} "
           f"images/s; one image {image_ms:.0f} ms, one trial update {update_ms:.2f} ms")
+    gui_ms = 1e3 * per["gui"] / max(1, len(drawn))
+    image_cpu_ms = 1e3 * per["images"] / max(1, made)
+    print(f"  CPU over {elapsed:.1f} s: trials thread {1e3 * per['trials'] / max(1, ran):.2f} ms "
+          f"a trial ({ran} trials, {per['trials'] / elapsed:.2f} cores), images thread "
+          f"{image_cpu_ms:.1f} ms an image made, GUI thread {gui_ms:.1f} ms an image drawn, "
+          f"other threads (OpenCV's pool, Qt) {per['other'] / elapsed:.2f} cores; process "
+          f"{(process1 - process0) / elapsed:.2f} cores")
+    other_ms = 1e3 * per["other"] / max(1, made)   # OpenCV's pool works for the images' warps
+    # two quiet cores: the images thread and its warps (pool) take one core's worth per image,
+    # the GUI thread draws on the other (the trials thread, replaying without pause, takes
+    # what is left and yields while an image wants the lock)
+    predicted = 1e3 / max(image_cpu_ms + other_ms, gui_ms)
+    print(f"  predicted on 2 quiet cores: {min(predicted, 30.3):.0f} images/s drawn (the images "
+          f"thread + pool {image_cpu_ms + other_ms:.1f} ms an image; the GUI thread "
+          f"{gui_ms:.1f} ms; the 30 Hz tick draws at most 30.3 a second; goal >= 30)")
     print("  limits: each image rectifies the window's sums (2 warps x 16 views for the differential "
           "estimator, +1 per coaxial view; under the lock the trials share) and combines the views "
           "on its own thread; trials, images and the GUI "
@@ -84,13 +115,6 @@ def _image_ms(live) -> float:
     for _ in range(5):
         live_images(live.session.live, estimator=live.session.estimator)
     return (time.perf_counter() - start) / 5 * 1e3
-
-
-def _cpu() -> str:
-    for line in open("/proc/cpuinfo"):
-        if line.startswith("model name"):
-            return line.split(":", 1)[1].strip()
-    return "unknown"
 
 
 if __name__ == "__main__":

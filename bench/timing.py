@@ -43,3 +43,46 @@ def cpu_model() -> str:
     except OSError:
         pass
     return platform.processor() or "unknown"
+
+
+def load_average() -> str:
+    """``uptime``'s load averages (1, 5 and 15 minutes), printed beside every timing: on a
+    shared machine wall times say more about the others' load than about the code."""
+    import os
+
+    one, five, fifteen = os.getloadavg()
+    return f"load average {one:.2f}, {five:.2f}, {fifteen:.2f} on {os.cpu_count()} cores"
+
+
+def cpu_timed(fn, count: int) -> dict:
+    """Run ``fn`` ``count`` times back to back: ``wall_s``, ``process_s`` (CPU of every thread
+    of the process, OpenCV's pool included), ``thread_s`` (CPU of the calling thread) and
+    ``gc`` (garbage collections during the run). CPU time is what a quiet machine would
+    take (the load only adds waiting), so ``count / process_s`` predicts the quiet rate."""
+    import gc
+
+    collections = sum(s["collections"] for s in gc.get_stats())
+    wall, process, thread = time.perf_counter(), time.process_time(), time.thread_time()
+    for _ in range(count):
+        fn()
+    return {"wall_s": time.perf_counter() - wall, "process_s": time.process_time() - process,
+            "thread_s": time.thread_time() - thread,
+            "gc": sum(s["collections"] for s in gc.get_stats()) - collections}
+
+
+def thread_cpu_s() -> dict[int, float]:
+    """CPU seconds (user + system) used so far by each thread of this process, by native
+    thread id (``/proc/self/task``; empty where there is none): to split a multi-threaded
+    run's CPU between its threads (``threading.Thread.native_id``)."""
+    import os
+    from pathlib import Path
+
+    tick = os.sysconf("SC_CLK_TCK")
+    out = {}
+    for task in Path("/proc/self/task").glob("*"):
+        try:
+            fields = (task / "stat").read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue   # the thread ended meanwhile
+        out[int(task.name)] = (int(fields[11]) + int(fields[12])) / tick   # utime, stime
+    return out
