@@ -294,8 +294,10 @@ def rectify_sums(plan: CameraSpacePlan, sums: dict, weights: dict, *, saturated_
     """
     V = len(plan.views)
     rows, cols = plan.ref_shape_rc
-    warped = {name: np.empty((V, rows, cols), np.float32) for name in ("S1", "S0", "Sa")}
+    E1, E0, Sa = (np.empty((V, rows, cols), np.float32) for _ in range(3))
     saturated = np.zeros((V, rows, cols), bool)
+    three = np.empty((rows, cols, 3), np.float32)   # one view's warp, reused by the next
+    stacks: dict = {}                                 # crop shape -> its merge buffer
     for k, view in enumerate(plan.views):
         r0, c0, h, w = view.crop_rc
         i = view.physical_index
@@ -303,18 +305,19 @@ def rectify_sums(plan: CameraSpacePlan, sums: dict, weights: dict, *, saturated_
         # weights for all (1.5x faster than three warps, equal to float rounding; always three,
         # so an image is the same whichever all-trials sums are wanted; OpenCV's two-channel
         # float path interpolates more coarsely, 0.7% off)
-        stack = cv2.merge([sums[n][i, r0:r0 + h, c0:c0 + w] for n in ("S1", "S0", "Sa")])
-        three = cv2.warpPerspective(stack, view.crop_from_ref, (cols, rows), flags=_WARP,
-                                    borderMode=cv2.BORDER_REPLICATE)
-        for c, name in enumerate(("S1", "S0", "Sa")):
-            warped[name][k] = three[..., c]
-        if sa_views is not None and k not in sa_views:
-            warped["Sa"][k] = 0
+        stack = stacks.get((h, w))
+        if stack is None:
+            stack = stacks[(h, w)] = np.empty((h, w, 3), np.float32)
+        cv2.merge([sums[n][i, r0:r0 + h, c0:c0 + w] for n in ("S1", "S0", "Sa")], dst=stack)
+        cv2.warpPerspective(stack, view.crop_from_ref, (cols, rows), dst=three, flags=_WARP,
+                            borderMode=cv2.BORDER_REPLICATE)
+        # each class mean straight from its channel (no copy of the channel first)
+        np.multiply(three[..., 0], weights["inv_n1"][k], out=E1[k])
+        np.multiply(three[..., 1], weights["inv_n0"][k], out=E0[k])
+        Sa[k] = three[..., 2] if sa_views is None or k in sa_views else 0
         if saturated_cam is not None:
             hot = saturated_cam[i, r0:r0 + h, c0:c0 + w].astype(np.uint8) * 255
             saturated[k] = cv2.warpPerspective(hot, view.crop_from_ref, (cols, rows), flags=_WARP,
                                                borderMode=cv2.BORDER_REPLICATE) > 0
-    E1 = np.multiply(warped["S1"], weights["inv_n1"], out=warped["S1"])
-    E0 = np.multiply(warped["S0"], weights["inv_n0"], out=warped["S0"])
-    return {"E1": E1, "E0": E0, "Sa": warped["Sa"], "valid": weights["valid"],
+    return {"E1": E1, "E0": E0, "Sa": Sa, "valid": weights["valid"],
             "saturated": saturated}

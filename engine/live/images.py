@@ -35,8 +35,13 @@ class LiveImages:
 
 
 def _mean_over_views(image: np.ndarray, valid: np.ndarray) -> Estimate:
-    count = valid.sum(axis=0)
-    total = np.where(valid, image, np.float32(0)).sum(axis=0, dtype=np.float32)
+    """The views' mean of ``image`` (V, rows, cols), which is 0 wherever not ``valid``."""
+    # a bool is one byte: summed as uint8 (exact below 256 views), then the int64 count the
+    # division always had
+    small = valid.shape[0] < 256
+    count = (np.add.reduce(valid.view(np.uint8), axis=0, dtype=np.uint8).astype(np.int64)
+             if small else valid.sum(axis=0))
+    total = image.sum(axis=0, dtype=np.float32)
     combined = np.divide(total, count, out=np.zeros_like(total), where=count > 0)
     return Estimate(combined, count > 0, np.zeros(count.shape, bool))
 
@@ -77,10 +82,12 @@ def images_from_rectified(r: dict, live, *, estimator: str = "differential",
     else:
         image = estimators.normalized(sums, F, share=s, dtype=np.float32)
     valid = estimators.valid_pixels(sums, estimator, seen=ok)
-    image = np.where(valid, image, np.float32(0)).astype(np.float32, copy=False)
+    image = image.astype(np.float32, copy=False)   # the estimator's own new array
+    np.copyto(image, np.float32(0), where=~valid)
     views = Estimate(image, valid, r["saturated"])
     camera = live.plan.calibration.central_camera() if camera is None else camera
     one = Estimate(image[camera], valid[camera], r["saturated"][camera])
     combined = _mean_over_views(image, valid)
     combined = Estimate(combined.image, combined.valid, r["saturated"].any(axis=0))
-    return LiveImages(one, combined, _mean_over_views(F, ok) if sap else None, views, sums.trials)
+    sap_image = _mean_over_views(np.where(ok, F, np.float32(0)), ok) if sap else None
+    return LiveImages(one, combined, sap_image, views, sums.trials)

@@ -273,7 +273,7 @@ class LiveAccumulator:
             self._weights = count_weights(self.plan, counts)
         r = rectify_sums(self.plan, self.camera_sums(), self._weights, saturated_cam=sat,
                          sa_views=sa_views)
-        if self.response is not None:
+        if self.response is not None and self.response != (0.0, 1.0):   # (0, 1): light = code
             offset, gain = (np.float32(v) for v in self.response)
             for name in ("E1", "E0"):
                 r[name] *= gain

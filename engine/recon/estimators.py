@@ -185,10 +185,11 @@ def valid_pixels(sums: ConfocalSums, estimator: str, *, seen: np.ndarray,
     pixel (and nothing there saturated); ``floodlit_ok``: F and the share are good there
     (every view for the normalised estimator, the coaxial views for the differential one).
     Both need the pixel extracted at least once, the differential also dark once."""
-    valid = seen & (sums.n1 > 0)
+    counted = sums.n1 > 0
     if estimator == "normalized":
-        return valid & floodlit_ok
-    valid = valid & (sums.n0 > 0)
-    if sums.coaxial.any():
+        return seen & counted & floodlit_ok
+    counted &= sums.n0 > 0   # on the (rows, cols) counts: one pass over the views below
+    valid = seen & counted
+    if sums.coaxial.any() and floodlit_ok is not True:
         valid &= ~sums.coaxial[:, None, None] | floodlit_ok
     return valid
