@@ -12,9 +12,17 @@ Designs: the blocks recipe (8 px tiles, 1 px margins, 32 trials) for the random 
 multispot at its own spacing (the demo's scan, 16 px tiles, 2 px margins, s from the scene's
 depths for every camera, one pass); scan and Hadamard on 24 px tiles (121 tiles: 121 and 127 trials; 8 px tiles
 would need 1024 and 2047). The floodlit and the 32 probe steps are captured once per seed.
+``--trials`` sets the random families' trial count (default the recipe's 32).
+
+The normalised residual is split into its sources (``docs/estimators.md``, "Seed-to-seed
+spread"): with ``w0 = n0 / (n1 + n0)``, ``C = U + w0 D'`` exactly, ``U`` the all-trials mean
+``(n1 E1 + n0 E0)/(n1 + n0)`` less what the fill model expects of it (the realised duty of
+the tiles the off-plane rays land on, against the design's fill: a term common to every
+off-plane pixel of a seed) and ``D'`` a differential (``E1 - E0 - (f - g) F``, coaxial form);
+the bench prints ``U``'s residual as ``duty``.
 
     PYTHONPATH=. python bench/bench_off_plane.py [--seeds 0 1 ...] [--families ...] [--q-max 0]
-        [--json runs.jsonl]
+        [--trials 32] [--json runs.jsonl]
     PYTHONPATH=. python bench/bench_off_plane.py --from-json a.jsonl b.jsonl   (their summary)
 """
 
@@ -38,6 +46,7 @@ from engine.patterns.sequence import generate  # noqa: E402
 from engine.pipeline.frames import PlanFrames, coaxial_probe_pattern, probe_projectors, probed_cameras  # noqa: E402
 from engine.pipeline.listener import ConfocalListener  # noqa: E402
 from engine.pipeline.run import run_in_memory  # noqa: E402
+from engine.recon import estimators  # noqa: E402
 from engine.sim.truth import ground_truth  # noqa: E402
 from timing import cpu_model  # noqa: E402
 
@@ -46,7 +55,22 @@ BLOCKS = {k: RECIPES["blocks"][k] for k in ("trials", "tile_px", "margin_px")}
 BIG_TILE_PX = 24   # scan and Hadamard: 121 tiles, 121 and 127 trials (8 px: 1024 and 2047)
 
 
-def design(family: str, rig, calib) -> dict:
+def duty_term(acc) -> np.ndarray:
+    """(V, rows, cols) ``U``: the normalised estimate's term common to a seed's off-plane pixels,
+    the mean over the extracted and dark trials less what the fill model expects of it
+    (``C - U = w0 (E1 - E0 - s (kappa - beta) F - (1 - s)(f - g) F) / (1 - s)``)."""
+    sums = acc.sums(all_trials=False)
+    F = acc.floodlit().image
+    s, _ = acc.coaxial_share()
+    kappa, beta = acc.coaxial_parts()
+    f, g = estimators.realised_fill(sums), estimators.dark_fill(sums)
+    counted = np.maximum(sums.n1 + sums.n0, 1)
+    w1, w0 = sums.n1 / counted, sums.n0 / counted
+    expected = s * (w1 * kappa + w0 * beta) + (1 - s) * (w1 * f + w0 * g)
+    return (w1 * sums.E1 + w0 * sums.E0 - expected * F) / (1 - s)
+
+
+def design(family: str, rig, calib, trials: int = BLOCKS["trials"]) -> dict:
     if family == "multispot":
         # its own spacing for every camera (the demo's scan spaces for the reference camera
         # alone: the others' rays reach the next spot, +0.2..+1.4 % on seed 0); one pass: the
@@ -58,10 +82,10 @@ def design(family: str, rig, calib) -> dict:
         return {**SCAN, "spacing_tiles": spacing, "passes": 1}
     if family in ("scan", "hadamard"):
         return dict(family=family, trials=None, tile_px=BIG_TILE_PX, margin_px=1)
-    return dict(family=family, **BLOCKS)
+    return dict(family=family, **{**BLOCKS, "trials": trials})
 
 
-def one_seed(seed: int, families, q_max: float = 0.02) -> dict:
+def one_seed(seed: int, families, q_max: float = 0.02, trials: int = BLOCKS["trials"]) -> dict:
     """Every family's residuals on one seed's scene. The floodlit and the coaxial probes (share
     and blur per camera) are captured once and given to every family's listener before its
     trials: they do not depend on the patterns (the blur probe's pattern goes with its frames)."""
@@ -79,7 +103,7 @@ def one_seed(seed: int, families, q_max: float = 0.02) -> dict:
     probe_pattern = coaxial_probe_pattern(first)
     out = {}
     for family in families:
-        recipe = design(family, rig, calib)
+        recipe = design(family, rig, calib, trials)
         patterns = generate(shape_rc=calib.ref_shape_rc, seed=seed, **recipe)
         listener = ConfocalListener(calib, patterns)
         for step, image in probes:
@@ -99,11 +123,14 @@ def one_seed(seed: int, families, q_max: float = 0.02) -> dict:
         for name in ("normalized", "differential"):
             r[name] = off_plane_residuals(rig.bench, calib, getattr(acc, name)(), F, q_max=q_max,
                                           **reach).tolist()
+        r["duty"] = off_plane_residuals(rig.bench, calib, acc.normalized(), F, q_max=q_max,
+                                        part=duty_term(acc), **reach).tolist()
         listener.close()
         out[family] = r
         print(f"seed {seed} {family:13s} ({r['trials']} trials): off/on normalised "
               f"{100 * np.mean(r['normalized']):+.3f}%, differential "
-              f"{100 * np.mean(r['differential']):+.3f}% (mean of the cameras)", flush=True)
+              f"{100 * np.mean(r['differential']):+.3f}%, normalised's duty term "
+              f"{100 * np.mean(r['duty']):+.3f}% (mean of the cameras)", flush=True)
     return out
 
 
@@ -113,17 +140,28 @@ def summary(found: dict, seeds) -> None:
           "standard error, % of the on-plane signal:")
     for family, runs in found.items():
         text = []
-        for name in ("normalized", "differential"):
+        for name in ("normalized", "differential", "duty"):
+            if not all(name in r for r in runs):
+                continue
             per_seed = 100 * np.array([np.mean(r[name]) for r in runs])
-            se = per_seed.std(ddof=1) / np.sqrt(len(per_seed)) if len(per_seed) > 1 else np.nan
-            text.append(f"{name} {per_seed.mean():+.3f} +- {se:.3f}")
-        print(f"{family:13s} {'   '.join(text)}   ({len(runs)} seeds)")
+            sd = per_seed.std(ddof=1) if len(per_seed) > 1 else np.nan
+            text.append(f"{name} {per_seed.mean():+.3f} +- {sd / np.sqrt(len(per_seed)):.3f} "
+                        f"(sd {sd:.3f})")
+        if all("duty" in r for r in runs):   # what is left of the normalised without the duty
+            rest = 100 * np.array([np.mean(r["normalized"]) - np.mean(r["duty"]) for r in runs])
+            sd = rest.std(ddof=1) if len(rest) > 1 else np.nan
+            text.append(f"normalized - duty {rest.mean():+.3f} +- {sd / np.sqrt(len(rest)):.3f} (sd {sd:.3f})")
+        trials = sorted({r["trials"] for r in runs})
+        print(f"{family:13s} {'   '.join(text)}   ({len(runs)} seeds, {trials} trials)")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, nargs="+", default=list(range(8)))
     ap.add_argument("--families", nargs="+", default=list(FAMILIES))
+    ap.add_argument("--trials", type=int, default=BLOCKS["trials"],
+                    help="trials of the random families (pseudo-random, permuted, random tiles, "
+                         "sinuous; default the blocks recipe's)")
     ap.add_argument("--json", type=Path, default=None, help="append each run's figures here")
     ap.add_argument("--q-max", type=float, default=0.02,
                     help="off-plane pixels lie where at most this share of the rays still hits the "
@@ -143,7 +181,7 @@ def main() -> None:
     started = time.perf_counter()
     found: dict = {}
     for seed in args.seeds:
-        for family, r in one_seed(seed, args.families, args.q_max).items():
+        for family, r in one_seed(seed, args.families, args.q_max, args.trials).items():
             found.setdefault(family, []).append(r)
             if args.json:
                 with open(args.json, "a") as fh:

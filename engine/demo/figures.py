@@ -44,13 +44,16 @@ def contrast_masks(floodlit: np.ndarray, valid: np.ndarray, truth, *, off_min_mm
 
 
 def off_plane_residuals(bench, calibration, confocal: Estimate, floodlit: Estimate, *,
-                        tile_px: int, margin_px: int, q_max: float = 0.02) -> np.ndarray:
+                        tile_px: int, margin_px: int, q_max: float = 0.02,
+                        part: np.ndarray | None = None) -> np.ndarray:
     """(cameras,) float64: each coaxial camera's mean confocal value over its off-plane pixels
     (beyond the hot spot's edge) over its mean on the focal plane, as ``off_plane_residual`` in
     ``report.json`` is for the reference camera. ``confocal`` and ``floodlit`` hold every camera's
     view (an accumulator's ``normalized()`` / ``differential()`` and ``floodlit()``); ``bench`` is
     the ``SimulatedBench`` whose ground truth says which pixels are on the plane; ``q_max``:
-    the hot spot's edge (``hot_spot_edge_mm``)."""
+    the hot spot's edge (``hot_spot_edge_mm``). ``part``: optional (V, rows, cols), a term of
+    ``confocal.image`` whose off-plane mean is taken instead (over the confocal on-plane mean,
+    the same pixels), to split a residual into its sources."""
     from engine.sim.truth import ground_truth
 
     out = []
@@ -58,7 +61,8 @@ def off_plane_residuals(bench, calibration, confocal: Estimate, floodlit: Estima
         edge_mm = hot_spot_edge_mm(calibration, k, tile_px=tile_px, margin_px=margin_px, q_max=q_max)
         on, off = contrast_masks(floodlit.image[k], floodlit.valid[k] & confocal.valid[k],
                                  ground_truth(bench, camera=k), off_min_mm=edge_mm)
-        out.append(confocal.image[k][off].mean() / confocal.image[k][on].mean())
+        numerator = confocal.image[k] if part is None else part[k]
+        out.append(numerator[off].mean() / confocal.image[k][on].mean())
     return np.array(out, np.float64)
 
 
