@@ -1,19 +1,31 @@
 """Gray-code validity from the captures' noise (issue 20.7), on real captures without using
 their inverse patterns, checked against decoding with them.
 
+The rule has no parameter fitted to captures: each bit's misread probability follows from the
+noise measured on the captures (``engine.calib.gray_noise``: ``Phi(-|d| / sigma_d)``, the mid
+level's own noise from the order statistics of its extremes), the code's from its bits, and the
+accepted pixels are the most certain ones while their expected share of wrong codes stays
+within 1 % (``GRAY_ERROR_RATE``, the issue's figure). So every capture below validates it.
+
 procam-graycode-kamino410 (1280x960 camera, 1024x768 projector, every pattern with its
-inverse): the positive frames alone are decoded (``decode_gray_positive``: each pixel's mid
-level, every bit 2 noise standard deviations clear of it, the noise measured on the captures);
-the check is the inverse-pattern decoding of the same axis (``decode_gray_code``'s rules, OpenCV's:
-every |pattern - inverse| >= 5, white - black >= 40; per axis, since a pixel whose rows fail
-may still decode its column). Per axis: of the accepted pixels the inverse decoding can check,
-the fraction decoded right; the accepted pixels it rejects; and of its dim quartile (lowest
-white - black quarter of the pixels it accepts), the fraction accepted and right.
-"old": the former rule (max - min >= 10 over the positive frames).
+inverse; the only capture in ../shared/data with inverse patterns): the positive frames alone
+are decoded (``decode_gray_positive``); the check is the inverse-pattern decoding of the same
+axis (``decode_gray_code``'s rules, OpenCV's: every |pattern - inverse| >= 5, white - black >=
+40; per axis, since a pixel whose rows fail may still decode its column). Per axis: of the
+accepted pixels the inverse decoding can check, the fraction decoded right (and the share the
+model predicts wrong); the accepted pixels it rejects; and of its dim quartile (lowest white -
+black quarter of the pixels it accepts), the fraction accepted and right. "old": the former
+rule (max - min >= 10 over the positive frames); "z sigma": every bit z sigma clear (the
+previous rule, 1.75 chosen on these captures).
 
 structured-light-kylemcdonald (mannequins, no inverse patterns exist): right means agreeing
-within 2 with the median of the accepted 5x5 neighbours; the dim quartile is the lowest
-(max - min) quarter of the pixels with 20+ contrast.
+within 2 with the median of the accepted 5x5 neighbours. The pixels a reference decodes are
+those where the mid-level codes of both axes (no threshold) agree within 2 with their own 5x5
+median *and* grow along their image axis by 1..40 codes over 4 px (a projector coordinate
+changes across any surface the projector lights: the floor, lit only by light scattered from
+the screen, has one smooth code per half and fails; shadows give noise and fail); the dim
+quartile is the lowest (max - min) quarter of those with 20+ contrast; "right, decodable" also
+asks the accepted pixel to be one of them.
 
     PYTHONPATH=. python bench/bench_graycode_validity.py
 """
@@ -26,13 +38,14 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from engine.calib.graycode import (POSITIVE_MIN_CONFIDENCE, bit_counts, decode_gray_positive,
+from engine.calib.graycode import (GRAY_ERROR_RATE, bit_counts, decode_gray_positive,
                                    decode_gray_threshold, gray_to_binary)
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED_DATA = Path(os.environ.get("SAC_SHARED_DATA", ROOT.parent / "shared" / "data"))
-MIN_CONFIDENCE = POSITIVE_MIN_CONFIDENCE
-TRADE_OFF = (1.5, 1.75, 2.0, 2.5)
+TRADE_OFF = (1.5, 1.75, 2.0, 2.5)   # the previous rule's "every bit z sigma clear"
+RATES = (0.005, 0.01, 0.02)
+SCREEN_BOTTOM_ROW = 310   # mannequins: below it the floor (and the lower mannequin's legs)
 
 
 def _old_rule(planes):
@@ -41,13 +54,13 @@ def _old_rule(planes):
     return code, (hi.astype(np.int32) - lo) >= 10
 
 
-def procam(data: Path = None, min_confidence: float = None) -> dict:
+def procam(data: Path = None, min_confidence: float = None, error_rate: float = GRAY_ERROR_RATE) -> dict:
     folder = (data or SHARED_DATA) / "procam-graycode-kamino410" / "capture_0"
     stack = np.stack([cv2.imread(str(folder / f"graycode_{k:02d}.png"), cv2.IMREAD_GRAYSCALE) for k in range(42)])
     proj = (768, 1024)
     n_col, n_row = bit_counts(proj)
     cols, rows = stack[0:2 * n_col:2], stack[2 * n_col:2 * (n_col + n_row):2]
-    new = decode_gray_positive(cols, rows, min_confidence=min_confidence or MIN_CONFIDENCE)
+    new = decode_gray_positive(cols, rows, min_confidence=min_confidence, error_rate=error_rate)
     amp = stack[40].astype(np.int32) - stack[41]
     out = {"noise": new["noise"]}
     for axis, first, bits in (("cols", 0, n_col), ("rows", 2 * n_col, n_row)):
@@ -58,7 +71,7 @@ def procam(data: Path = None, min_confidence: float = None) -> dict:
         tcode = gray_to_binary(p > q for p, q in zip(planes, inverse))
         dim = truth_valid & (amp <= np.quantile(amp[truth_valid], 0.25))
         old = _old_rule(planes)
-        code, _, confidence = new[axis]
+        code, _, confidence, misread = new[axis]
         wrong = old[1] & truth_valid & (code != tcode)  # misread by the mid-level decoding
         out[(axis, "confidence")] = {"wrong": float(np.median(confidence[wrong])),
                                      "right": float(np.median(confidence[old[1] & truth_valid & (code == tcode)]))}
@@ -69,6 +82,9 @@ def procam(data: Path = None, min_confidence: float = None) -> dict:
                                  "right_of_checkable": float(right.sum() / max(checkable.sum(), 1)),
                                  "inverse_rejects": float((valid & ~truth_valid).sum() / max(valid.sum(), 1)),
                                  "dim_kept": float((right & dim).sum() / dim.sum())}
+        accepted = new[axis][1]
+        out[(axis, "new")]["predicted_wrong"] = float(misread[accepted & truth_valid].mean())
+        out[(axis, "new")]["predicted_wrong_accepted"] = float(misread[accepted].mean())
     return out
 
 
@@ -85,14 +101,28 @@ def _neighbour_median(code, valid, k=5):
     return med
 
 
+def decodable(code: np.ndarray, axis: str) -> np.ndarray:
+    """Pixels whose mid-level code (no threshold) agrees within 2 with its own 5x5 median and
+    grows along its image axis (columns for ``cols``) by 1..40 codes over 4 px."""
+    med = _neighbour_median(code, np.ones(code.shape, bool))
+    smooth = np.abs(code - med) <= 2
+    grows = np.zeros(code.shape, np.float32)
+    if axis == "cols":
+        grows[:, 2:-2] = med[:, 4:] - med[:, :-4]
+    else:
+        grows[2:-2] = med[4:] - med[:-4]
+    return smooth & (grows >= 1) & (grows <= 40)
+
+
 def mannequins(data: Path = None) -> dict:
     folder = (data or SHARED_DATA) / "structured-light-kylemcdonald" / "graycode_mannequin"
     images = np.stack([cv2.imread(str(folder / f"{k}.jpg"), cv2.IMREAD_GRAYSCALE) for k in range(1, 19)])
-    new = decode_gray_positive(images[1::2], images[0::2], min_confidence=MIN_CONFIDENCE)  # odd: columns
-    out = {"noise": new["noise"]}
+    new = decode_gray_positive(images[1::2], images[0::2])  # odd: columns
+    reference = decodable(new["rows"][0], "rows") & decodable(new["cols"][0], "cols")
+    out = {"noise": new["noise"], "decodable": float(reference.mean())}
     for axis, planes in (("rows", images[0::2]), ("cols", images[1::2])):
         amp = planes.max(axis=0).astype(np.int32) - planes.min(axis=0)
-        lit = amp >= 20
+        lit = reference & (amp >= 20)
         dim = lit & (amp <= np.quantile(amp[lit], 0.25))
         fixed = (decode_gray_threshold(planes, threshold=100), planes.max(axis=0) > 100)  # the repo's demo
         for rule, (code, valid) in (("new", new[axis][:2]), ("old", _old_rule(planes)), ("fixed 100", fixed)):
@@ -100,7 +130,17 @@ def mannequins(data: Path = None) -> dict:
             right = valid & np.isfinite(med) & (np.abs(code - np.nan_to_num(med)) <= 2)
             out[(axis, rule)] = {"accepted": float(valid.mean()),
                                  "right_of_accepted": float(right.sum() / max(valid.sum(), 1)),
+                                 "right_decodable": float((right & reference).sum() / max(valid.sum(), 1)),
                                  "dim_kept": float((right & dim).sum() / dim.sum())}
+        code, valid, confidence, misread = new[axis]
+        outside = valid & ~reference
+        lost = dim & ~valid
+        out[(axis, "new")].update(
+            predicted_wrong=float(misread[valid].mean()),
+            outside_reference=float(outside.sum() / valid.sum()),
+            outside_below_screen=float(np.mean(np.nonzero(outside)[0] >= SCREEN_BOTTOM_ROW)),
+            dim_rejected_misread=float(np.median(misread[lost])),
+            dim_rejected_confidence=float(np.median(confidence[lost])))
     return out
 
 
@@ -108,30 +148,41 @@ def main() -> None:
     p = procam()
     n = p["noise"]
     print(f"procam-graycode-kamino410, positive frames only, checked by the inverse patterns; noise "
-          f"variance {n.read_var:.2f} + {n.gain:.4f} x level DN^2, every bit >= {MIN_CONFIDENCE} sigma")
+          f"variance {n.read_var:.2f} + {n.gain:.4f} x level DN^2, expected wrong codes <= {GRAY_ERROR_RATE:.0%}")
     for axis in ("cols", "rows"):
         for rule in ("new", "old"):
             f = p[(axis, rule)]
             print(f"  {axis} {rule}: accepted {f['accepted']:.1%} of the frame; right {f['right_of_checkable']:.2%} "
                   f"of those the inverse decoding checks; {f['inverse_rejects']:.1%} of the accepted rejected by it; "
                   f"dim quartile kept right {f['dim_kept']:.1%}")
+        f = p[(axis, "new")]
+        print(f"  {axis} new: predicted wrong {f['predicted_wrong']:.2%} of the checkable, "
+              f"{f['predicted_wrong_accepted']:.2%} of all accepted")
         c = p[(axis, "confidence")]
         print(f"  {axis}: median confidence of the misread pixels {c['wrong']:.2f} sigma, of the right ones "
               f"{c['right']:.2f} sigma")
-    print("  trade-off (every bit >= z sigma): z: right of the checkable / dim quartile kept, cols and rows")
-    for z in TRADE_OFF:
-        t = procam(min_confidence=z)
-        print(f"    {z:4.2f}: " + "   ".join(f"{t[(a, 'new')]['right_of_checkable']:.2%} / {t[(a, 'new')]['dim_kept']:.1%}"
-                                         for a in ("cols", "rows")))
+    print("  other rules: right of the checkable / dim quartile kept, cols and rows")
+    for label, kw in ([(f"expected wrong <= {r:.1%}", dict(error_rate=r)) for r in RATES]
+                      + [(f"every bit >= {z:.2f} sigma", dict(min_confidence=z)) for z in TRADE_OFF]):
+        t = procam(**kw)
+        print(f"    {label:26s}: " + "   ".join(f"{t[(a, 'new')]['right_of_checkable']:.2%} / "
+                                                 f"{t[(a, 'new')]['dim_kept']:.1%}" for a in ("cols", "rows")))
     m = mannequins()
     n = m["noise"]
     print(f"structured-light-kylemcdonald mannequins (no inverses), right = within 2 of the accepted 5x5 "
-          f"median; noise variance {n.read_var:.2f} + {n.gain:.4f} x level DN^2")
+          f"median; noise variance {n.read_var:.2f} + {n.gain:.4f} x level DN^2; decodable by the "
+          f"reference {m['decodable']:.1%} of the frame")
     for axis in ("cols", "rows"):
         for rule in ("new", "old", "fixed 100"):
             f = m[(axis, rule)]
-            print(f"  {axis} {rule}: accepted {f['accepted']:.1%}; right {f['right_of_accepted']:.2%} of them; "
-                  f"dim quartile kept right {f['dim_kept']:.1%}")
+            print(f"  {axis} {rule}: accepted {f['accepted']:.1%}; right {f['right_of_accepted']:.2%} of them "
+                  f"(right and decodable {f['right_decodable']:.2%}); dim quartile of the decodable kept "
+                  f"right {f['dim_kept']:.1%}")
+        f = m[(axis, "new")]
+        print(f"  {axis} new: predicted wrong {f['predicted_wrong']:.2%} of the accepted; "
+              f"{f['outside_reference']:.1%} of the accepted outside the decodable, {f['outside_below_screen']:.0%} "
+              f"of those below the screen (row >= {SCREEN_BOTTOM_ROW}); the dim decodable it rejects: median "
+              f"misread probability {f['dim_rejected_misread']:.2f}, weakest bit {f['dim_rejected_confidence']:.2f} sigma")
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ of the two captures is noise alone.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -86,3 +87,85 @@ def pair_confidence(pos: np.ndarray, neg: np.ndarray, noise: CaptureNoise) -> np
     pos = np.asarray(pos, np.float32)
     neg = np.asarray(neg, np.float32)
     return np.abs(pos - neg) / noise.pair_sigma((pos + neg) / 2)
+
+
+# --- from the noise to the probability of a misread code ------------------------------------
+#
+# Without inverses a bit is read against the pixel's mid level m = (lo + hi) / 2, lo and hi the
+# least and greatest of its K off and K on samples (K ~ half the planes). The bit's evidence is
+# d = v - m: noise of variance sigma^2 (the capture's at the mid level) plus that of m, which is
+# the mean of two extremes of K samples: var m = v_K sigma^2 / 2, v_K the variance of the
+# greatest of K standard normal values (0.34 for K = 10). So sigma_d = sigma sqrt(1 + v_K / 2),
+# and in the confidence's units (|2 v - (lo + hi)| / sigma_pair, sigma_pair = sqrt 2 sigma),
+# d / sigma_d = confidence / (sqrt 2 sqrt(1 + v_K / 2)).
+#
+# A bit on its stripe's edge (the projector's and the lens's blur) can have any true level
+# between off and on: taking the true offset as unknown (a flat prior over it), the chance that
+# it lies on the other side of m given the observed d is Phi(-|d| / sigma_d). That is the
+# per-bit misread probability; it overstates the risk of a clean bit (whose true offset is
+# +-(hi - lo)/2), which only makes the rule stricter. A code is wrong when any bit is:
+# P_code = 1 - prod_b (1 - p_b).
+
+
+def extreme_variance(count: int) -> float:
+    """Variance of the greatest of ``count`` independent standard normal values (numerically,
+    from its density ``count phi(x) Phi(x)^(count - 1)``; 1 for one value, 0.344 for 10)."""
+    x = np.linspace(-8.0, 8.0, 4001)
+    cdf = 0.5 * (1.0 + np.array([math.erf(v / math.sqrt(2.0)) for v in x]))
+    pdf = count * np.exp(-x * x / 2) / math.sqrt(2 * math.pi) * cdf ** (count - 1)
+    dx = x[1] - x[0]
+    mean = float(np.sum(x * pdf) * dx)
+    return float(np.sum((x - mean) ** 2 * pdf) * dx)
+
+
+def confidence_scale(planes: int) -> float:
+    """``sigma_d`` in confidence units: a bit's confidence over this is ``|d| / sigma_d``, for a
+    mid level from the extremes of ``planes`` planes (about half of them on)."""
+    return math.sqrt(2.0) * math.sqrt(1.0 + extreme_variance(max(planes // 2, 1)) / 2.0)
+
+
+_STEPS_PER_SIGMA, _TABLE_END = 512, 8.0   # Phi(-z) tabulated (numpy has no erfc); Phi(-8) = 6e-16
+_TABLE_TAIL = np.array([0.5 * math.erfc(k / _STEPS_PER_SIGMA / math.sqrt(2.0))
+                        for k in range(int(_TABLE_END * _STEPS_PER_SIGMA) + 2)], np.float32)
+
+
+def normal_tail(z: np.ndarray) -> np.ndarray:
+    """``Phi(-z)`` for ``z >= 0``, float32, linear between table steps of 1/512 (within 1e-7;
+    0 from 8 on)."""
+    at = np.asarray(z, np.float32) * np.float32(_STEPS_PER_SIGMA)
+    tail = np.zeros(at.shape, np.float32)
+    weak = at < _TABLE_END * _STEPS_PER_SIGMA   # a clear bit (most of them) adds nothing
+    at = at[weak]
+    index = at.astype(np.int32)
+    low = _TABLE_TAIL[index]
+    tail[weak] = low + (at - index) * (_TABLE_TAIL[index + 1] - low)
+    return tail
+
+
+def code_misread_probability(bit_confidences, *, planes: int) -> np.ndarray:
+    """(rows, cols) float32 ``P_code = 1 - prod_b (1 - Phi(-c_b / scale))`` over an iterable of
+    (rows, cols) bit confidences ``c_b`` (``scale`` = :func:`confidence_scale` of ``planes``)."""
+    inverse_scale = np.float32(1.0 / confidence_scale(planes))
+    right = None
+    for c in bit_confidences:
+        term = 1.0 - normal_tail(np.asarray(c, np.float32) * inverse_scale)
+        right = term if right is None else np.multiply(right, term, out=right)
+    return 1.0 - right
+
+
+def accept_at_error_rate(misread: np.ndarray, rate: float) -> tuple[np.ndarray, float]:
+    """The pixels to accept so that the expected share of wrong codes among them is at most
+    ``rate``: the most certain first, as long as the mean ``P_code`` of those accepted stays
+    within it (the expected wrong share of a set is its mean misread probability).
+
+    Returns ((rows, cols) bool accepted, the greatest accepted ``P_code``, -1 if none)."""
+    if not 0 < rate < 1:
+        raise SacError(f"error_rate={rate}: expected a fraction in (0, 1)")
+    order = np.sort(misread, axis=None)
+    within = np.cumsum(order) <= rate * np.arange(1, order.size + 1)
+    # the running mean grows with each added pixel: `within` is a prefix
+    count = int(np.argmin(within)) if not within.all() else order.size
+    if count == 0:
+        return np.zeros(misread.shape, bool), -1.0
+    limit = float(order[count - 1])
+    return misread <= limit, limit

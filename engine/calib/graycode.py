@@ -15,7 +15,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from engine.calib.gray_noise import MIN_READ_VAR, CaptureNoise, capture_noise, pair_confidence
+from engine.calib.gray_noise import (MIN_READ_VAR, CaptureNoise, accept_at_error_rate, capture_noise,
+                                    code_misread_probability, pair_confidence)
 from engine.errors import SacError
 
 
@@ -322,51 +323,59 @@ def decode_gray_threshold(captures, *, threshold: float, name: str = "camera") -
     return gray_to_binary(plane > threshold for plane in stack)
 
 
-# Without inverses every bit must stand this many sigmas of a capture difference clear of the
-# pixel's mid level: on kamino410's procam captures (bench/bench_graycode_validity.py prints the
-# trade-off) 1.5 / 1.75 / 2 / 2.5 give 99.0 / 99.2 / 99.3 / 99.5 % of the checkable pixels right
-# and keep 91 / 90 / 89 / 86 % of the dim quartile.
-POSITIVE_MIN_CONFIDENCE = 1.75
+# Without inverses a pixel is accepted by the probability that its code is misread, derived from
+# the measured noise (engine.calib.gray_noise: per bit Phi(-|d| / sigma_d), over the code's
+# bits), not by a contrast fitted to some captures: the accepted pixels are the most certain
+# ones while their expected share of wrong codes stays within GRAY_ERROR_RATE (issue 20's 1 %).
+GRAY_ERROR_RATE = 0.01
 
 
-def decode_gray_per_pixel(captures, *, noise: CaptureNoise, min_confidence: float = POSITIVE_MIN_CONFIDENCE,
-                          lo=None, hi=None, name: str = "camera"
-                          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def decode_gray_per_pixel(captures, *, noise: CaptureNoise, error_rate: float = GRAY_ERROR_RATE,
+                          min_confidence: float | None = None, lo=None, hi=None, planes: int | None = None,
+                          name: str = "camera") -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Decode Gray codes captured without inverse patterns against each pixel's own threshold.
 
     The threshold is the pixel's mid level ``(lo + hi) / 2`` (its off and on levels: by
     default its min and max over these planes), so a dim surface decodes as well as a bright
     one. Without an inverse, the inverse a bit would have shown is ``lo + hi - value``: the
     bit's confidence is ``|2 value - (lo + hi)| / sigma_pair`` (``engine.calib.gray_noise``),
-    and a pixel is valid where its weakest bit reaches ``min_confidence`` (a pixel whose on
-    and off levels lie within the noise has no bit that does). With inverse patterns,
-    :func:`decode_gray_code` is the better choice.
+    its misread probability ``Phi(-confidence / scale)`` (``confidence_scale``: the mid level's
+    own noise included), the code's ``1 - prod (1 - p_b)`` over its bits. The valid pixels are
+    the most certain ones while the mean misread probability of those accepted stays within
+    ``error_rate`` (``accept_at_error_rate``). With inverse patterns, :func:`decode_gray_code`
+    is the better choice.
 
     Parameters
     ----------
     captures : (bits, rows, cols) grey captures, most significant bit first.
     noise : the captures' noise (:func:`decode_gray_positive` measures it).
-    min_confidence : least confidence of every bit, noise standard deviations.
+    error_rate : expected share of wrong codes among the valid pixels.
+    min_confidence : instead of ``error_rate``, accept the pixels whose weakest bit reaches this
+        many noise standard deviations (the former rule, for comparisons).
     lo, hi : optional (rows, cols) off and on levels (e.g. over both axes' planes).
+    planes : how many planes ``lo`` and ``hi`` were taken over (default ``bits``).
 
     Returns
     -------
-    ((rows, cols) int32 codes, (rows, cols) bool valid, (rows, cols) float32 confidence).
+    ((rows, cols) int32 codes, (rows, cols) bool valid, (rows, cols) float32 confidence of the
+    weakest bit, (rows, cols) float32 misread probability of the code).
     """
     stack = _as_stack(captures, name)
     lo = stack.min(axis=0) if lo is None else np.asarray(lo)
     hi = stack.max(axis=0) if hi is None else np.asarray(hi)
     twice = lo.astype(np.float32) + hi  # 2 x the mid level, in a type that holds the sum
     sigma = noise.pair_sigma(twice / 2)
-    confidence = np.full(stack.shape[1:], np.inf, np.float32)
-    for plane in stack:
-        np.minimum(confidence, np.abs(2 * plane.astype(np.float32) - twice) / sigma, out=confidence)
+    bit_confidence = [np.abs(2 * plane.astype(np.float32) - twice) / sigma for plane in stack]
+    confidence = np.minimum.reduce(bit_confidence)
+    misread = code_misread_probability(bit_confidence, planes=planes or stack.shape[0])
     codes = gray_to_binary(2 * plane.astype(np.float32) > twice for plane in stack)
-    return codes, confidence >= min_confidence, confidence
+    if min_confidence is not None:
+        return codes, confidence >= min_confidence, confidence, misread
+    return codes, accept_at_error_rate(misread, error_rate)[0], confidence, misread
 
 
-def decode_gray_positive(col_planes, row_planes, *, min_confidence: float = POSITIVE_MIN_CONFIDENCE,
-                         name: str = "camera"):
+def decode_gray_positive(col_planes, row_planes, *, error_rate: float = GRAY_ERROR_RATE,
+                         min_confidence: float | None = None, name: str = "camera"):
     """Both axes of a Gray code captured without inverses, with the noise measured on them.
 
     Each pixel's off and on levels are its min and max over both axes' planes; the noise comes
@@ -374,7 +383,8 @@ def decode_gray_positive(col_planes, row_planes, *, min_confidence: float = POSI
 
     Returns
     -------
-    dict with ``cols`` and ``rows`` (codes, valid, confidence) and ``noise``.
+    dict with ``cols`` and ``rows`` (codes, valid, confidence, misread probability:
+    :func:`decode_gray_per_pixel`, each axis at ``error_rate``) and ``noise``.
     """
     cols = _as_stack(col_planes, name)
     rows = _as_stack(row_planes, name)
@@ -383,6 +393,7 @@ def decode_gray_positive(col_planes, row_planes, *, min_confidence: float = POSI
     lo = np.minimum(cols.min(axis=0), rows.min(axis=0))
     hi = np.maximum(cols.max(axis=0), rows.max(axis=0))
     noise = capture_noise(cols[0], rows[0], lo=lo, hi=hi)
-    return {"noise": noise,
-            "cols": decode_gray_per_pixel(cols, noise=noise, min_confidence=min_confidence, lo=lo, hi=hi, name=name),
-            "rows": decode_gray_per_pixel(rows, noise=noise, min_confidence=min_confidence, lo=lo, hi=hi, name=name)}
+    rule = dict(noise=noise, error_rate=error_rate, min_confidence=min_confidence, lo=lo, hi=hi,
+                planes=len(cols) + len(rows), name=name)
+    return {"noise": noise, "cols": decode_gray_per_pixel(cols, **rule),
+            "rows": decode_gray_per_pixel(rows, **rule)}

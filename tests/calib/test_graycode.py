@@ -6,8 +6,11 @@ import cv2
 import numpy as np
 import pytest
 
-from engine.calib.graycode import (bit_counts, decode_gray_code, decode_gray_threshold,
-                                   gray_code_patterns, opencv_proj_pixels, pattern_count)
+from engine.calib.gray_noise import (CaptureNoise, accept_at_error_rate, code_misread_probability,
+                                    confidence_scale, extreme_variance)
+from engine.calib.graycode import (bit_counts, decode_gray_code, decode_gray_per_pixel,
+                                   decode_gray_threshold, gray_code_patterns, opencv_proj_pixels,
+                                   pattern_count)
 from engine.calib.homography_fit import fit_homography, reprojection_errors
 from engine.errors import SacError
 from engine.geometry.homography import apply_homography
@@ -145,31 +148,97 @@ def test_mannequin_decoding_coverage_and_consistency(shared_data):
 
 def test_noise_aware_validity_on_procam_captures_without_their_inverses(shared_data, bench_module):
     """kamino410's captures, positive frames only, checked by decoding with the inverse
-    patterns of the same axis (bench/bench_graycode_validity.py): every bit 1.75 noise sigmas
-    clear of the pixel's mid level. Measured: 99.22-99.33 % of the checkable accepted pixels
-    right (old rule 95.7-96.4 %), the dim quartile kept right 90.2-90.7 %, the accepted pixels
-    the inverse decoding rejects 15.4-15.5 % (old 27-28 %)."""
+    patterns of the same axis (bench/bench_graycode_validity.py): the pixels accepted while
+    their expected share of wrong codes, derived from the measured noise, stays within 1 %
+    (nothing fitted to these captures). Measured: 99.14 / 99.27 % (cols / rows) of the
+    checkable accepted pixels right (old rule 96.4 / 95.7 %), the dim quartile kept right
+    90.6 / 91.0 %, the accepted pixels the inverse decoding rejects 13.8 / 14.0 % (old 27-28 %)."""
     f = bench_module("bench_graycode_validity").procam(shared_data)
     for axis in ("cols", "rows"):
         new, old = f[(axis, "new")], f[(axis, "old")]
-        assert new["right_of_checkable"] >= 0.988  # 1.5x the 0.78 % error seen (issue: 99 %)
-        assert new["dim_kept"] >= 0.85  # 1.5x the 9.8 % loss seen (the issue asks 90 %)
-        assert new["inverse_rejects"] <= 0.8 * old["inverse_rejects"]
+        assert new["right_of_checkable"] >= 0.987  # 1.5x the 0.86 % error seen (issue: 99 %)
+        assert new["dim_kept"] >= 0.859  # 1.5x the 9.4 % loss seen (the issue asks 90 %)
+        assert new["inverse_rejects"] <= 0.77 * old["inverse_rejects"]  # 1.5x the ratio 0.51 seen
+        assert new["predicted_wrong_accepted"] <= 0.0101  # the rule's own promise (1 %)
         # the confidence tells the misread pixels: a sigma or so, the right ones over ten
         conf = f[(axis, "confidence")]
         assert conf["wrong"] < 2.0 < 5.0 < conf["right"]
 
 
-def test_noise_aware_validity_on_the_mannequins_keeps_dim_surfaces_a_fixed_threshold_loses(shared_data, bench_module):
+def test_noise_aware_validity_on_the_mannequins_keeps_the_dim_decodable_surfaces(shared_data, bench_module):
     """kylemcdonald's mannequins (no inverse patterns): right = within 2 of the accepted 5x5
-    median. Measured: 97.5-98.1 % right (old per-pixel rule 84-89 %), dim quartile kept right
-    35-49 % where the demo's fixed threshold keeps 7.5-33 %."""
+    median; the dim quartile is taken among the pixels a reference decodes (codes smooth and
+    growing along their axis: not the floor, lit only by light scattered from the screen, nor
+    the shadows). Measured: 97.67 / 98.42 % (rows / cols) right (old per-pixel rule 84 / 89 %),
+    right and decodable 88.2 / 89.9 % (old 56 / 62 %), the decodable dim quartile kept right
+    89.0 / 90.9 %."""
     f = bench_module("bench_graycode_validity").mannequins(shared_data)
     for axis in ("cols", "rows"):
-        new, old, fixed = f[(axis, "new")], f[(axis, "old")], f[(axis, "fixed 100")]
-        assert new["right_of_accepted"] >= 0.96  # 1.5x the 2.55 % error seen
+        new, old = f[(axis, "new")], f[(axis, "old")]
+        assert new["right_of_accepted"] >= 0.965  # 1.5x the 2.33 % error seen
         assert new["right_of_accepted"] > old["right_of_accepted"] + 0.05
-        assert new["dim_kept"] > fixed["dim_kept"] + 0.08
+        assert new["right_decodable"] > old["right_decodable"] + 0.17  # 1.5x below the 26 points seen
+        assert new["dim_kept"] >= 0.835  # 1.5x the 11.0 % loss seen
+
+
+def _synthetic_gray_capture(seed, *, noise, shape=(96, 240), up=8, scale=0.77, blur_px=0.5):
+    """A 256 x 64 projector's positive Gray planes as a camera sees them: 0.77 (0.385 in rows)
+    projector pixels per camera pixel with a sub-pixel offset, so stripe edges fall inside
+    camera pixels; stripes blurred by a Gaussian of ``blur_px`` projector pixels; amplitude
+    120 DN at the top falling to 6 DN at the bottom over a black level of 8 DN; noise of
+    variance ``read_var + gain * level``. Returns (col planes, row planes, true col, true row)."""
+    rng = np.random.default_rng(seed)
+    patterns = gray_code_patterns((64, 256)).astype(np.float32) / 255
+    r = np.arange(shape[0]) * scale * 0.5 + 0.37 * (seed + 1)
+    c = np.arange(shape[1]) * scale + 0.37 * (seed + 1) + 10
+    amp = np.geomspace(120, 6, shape[0])[:, None]
+
+    def capture(pattern):
+        fine = cv2.GaussianBlur(cv2.resize(pattern, None, fx=up, fy=up, interpolation=cv2.INTER_NEAREST),
+                                (0, 0), blur_px * up)
+        seen = fine[(r * up).astype(int)][:, (c * up).astype(int)]
+        level = 8.0 + amp * seen
+        noisy = level + rng.normal(size=level.shape) * np.sqrt(noise.read_var + noise.gain * level)
+        return np.clip(np.round(noisy), 0, 255).astype(np.uint8)
+
+    cols = np.stack([capture(patterns[2 * k]) for k in range(8)])
+    rows = np.stack([capture(patterns[2 * (8 + k)]) for k in range(6)])
+    return (cols, rows, np.broadcast_to(np.floor(c).astype(int), shape),
+            np.broadcast_to(np.floor(r).astype(int)[:, None], shape))
+
+
+def test_expected_error_rate_holds_where_the_truth_is_known():
+    """On synthetic captures with sub-pixel stripe edges, blur and the noise model's noise,
+    the pixels accepted at an expected 1 % of wrong codes are wrong 0.59-0.83 % of the time
+    (6 seeds, both axes; the model's flat prior on an edge bit's level makes it a little
+    cautious); every bit 0.5 sigma clear, a rule that ignores the noise's tails, is wrong
+    far more often, so the bound can fail."""
+    noise = CaptureNoise(0.6, 0.05)
+    for seed in (0, 3):
+        cols, rows, true_c, true_r = _synthetic_gray_capture(seed, noise=noise)
+        lo, hi = np.minimum(cols.min(0), rows.min(0)), np.maximum(cols.max(0), rows.max(0))
+        for planes, truth in ((cols, true_c), (rows, true_r)):
+            code, valid, _, misread = decode_gray_per_pixel(planes, noise=noise, lo=lo, hi=hi, planes=14)
+            assert 0.6 < valid.mean() < 0.85  # 72-74 % accepted
+            assert np.mean(code[valid] != truth[valid]) <= 0.0125  # 1.5x the 0.83 % seen
+            assert misread[valid].mean() <= 0.0101
+            code, lax, _, _ = decode_gray_per_pixel(planes, noise=noise, lo=lo, hi=hi, planes=14,
+                                                   min_confidence=0.5)
+            assert np.mean(code[lax] != truth[lax]) > 0.02
+
+
+def test_mid_level_noise_from_the_order_statistics():
+    """The variance of the greatest of K standard normal values (the mid level's noise) equals
+    a sample's: K = 10 gives 0.344 (sampled over 200k draws: within 0.01)."""
+    draws = np.random.default_rng(1).standard_normal((200_000, 10)).max(axis=1)
+    assert abs(extreme_variance(10) - draws.var()) < 0.01
+    assert abs(extreme_variance(1) - 1.0) < 1e-6
+    assert abs(confidence_scale(20) - np.sqrt(2) * np.sqrt(1 + extreme_variance(10) / 2)) < 1e-12
+    # the code's misread probability from its bits: one weak bit at confidence = scale is Phi(-1)
+    p = code_misread_probability([np.array([confidence_scale(20)]), np.array([40.0])], planes=20)
+    assert abs(p[0] - 0.158655) < 1e-5
+    accepted, limit = accept_at_error_rate(np.array([0.0, 0.0, 0.01, 0.02, 0.5]), 0.01)
+    assert accepted.tolist() == [True, True, True, True, False] and limit == 0.02  # mean 0.0075
 
 
 def test_decoder_reports_each_pixels_confidence(shared_data):
