@@ -293,6 +293,11 @@ class ImagePane(QWidget):
         self.imageItem.setLookupTable(lut)
 
     # Readout and scale bar ---------------------------------------------------------------
+    @property
+    def scale_bar(self):
+        """The scale bar drawn (a ``pyqtgraph.ScaleBar``; its label is ``.text``), or None."""
+        return self._scale_bar
+
     def set_px_mm(self, px_mm: float | None) -> None:
         """Pixels of this pane are ``px_mm`` on the reference plane (None: not on it)."""
         self.px_mm = None if px_mm is None else float(px_mm)

@@ -50,8 +50,10 @@ def take(out: Path, trials: int, small: bool) -> None:
         window.acquire_control.start()
         pump(app, until=lambda: window.model.acquisition is not None
              and window.model.acquisition.finished)
-        pump(app, 0.5)
+        pump(app, until=window.is_idle)  # the last products drawn
         window.acquire_panel.depth_slider.setValue(24)  # 12 mm: the soldier's arms
+        # refocused on a worker (0.1-0.2 s, seconds on a loaded machine): wait for it
+        pump(app, until=window.is_idle)
         pump(app, 0.3)
         if small:
             window.grab().save(str(out / "sacapp-1280x800.png"))

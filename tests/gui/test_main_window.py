@@ -39,14 +39,14 @@ def test_acquire_refocus_matte_and_light(make_window, qtbot, demo_sim_rig, tmp_p
     settle(qtbot, window)
     assert window.model.settings.seed == 3
     assert "trials: 8" in window.pattern_panel.metrics_text()
-    updates = []
-    window.refresh_timer.timeout.connect(
-        lambda: updates.append(window.model.products and id(window.model.products)))
+    updates = []  # the products adopted, as the acquisition controller announces them
+    window.acquire_control.products_changed.connect(
+        lambda *_: updates.append(id(window.model.products)))
     qtbot.mouseClick(window.acquire_panel.start_button, Qt.MouseButton.LeftButton)
     acq = wait_done(qtbot, window)
     assert acq.state == "done", acq.message
     # The confocal image was updated more than once as trials arrived.
-    assert len({u for u in updates if u}) >= 2
+    assert len(set(updates)) >= 2
     assert window.acquire_panel.progress.value() == window.acquire_panel.progress.maximum() == 9
     assert window.acquire_panel.progress_label.text() == "done: floodlit done, trial 8 of 8 (9 of 9 steps)"
 

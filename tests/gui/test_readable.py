@@ -15,8 +15,8 @@ def test_the_scale_bar_reads_on_a_white_image(qtbot):
     pane.set_levels(0.0, 1.0)  # drawn white (auto levels of a constant image draw it black)
     pane.set_px_mm(0.5)
     pane.show_image(np.ones((120, 160), np.float32))
-    qtbot.waitUntil(lambda: pane._scale_bar is not None and pane.graphics.width() > 100)
-    text = pane._scale_bar.text
+    qtbot.waitUntil(lambda: pane.scale_bar is not None and pane.graphics.width() > 100)
+    text = pane.scale_bar.text
     assert text.toPlainText() == "10 mm"
     picture = pane.graphics.grab().toImage()
     box = text.mapRectToScene(text.boundingRect()).toRect()
