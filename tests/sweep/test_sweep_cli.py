@@ -51,6 +51,8 @@ def test_kill_9_mid_sweep_then_resume_equals_an_uninterrupted_sweep(tmp_path, sc
         time.sleep(0.003)
     os.kill(proc.pid, signal.SIGKILL)
     proc.wait()
+    # not a threshold: a journal line per step (4 trials + the floodlit one), so < 5 lines means
+    # killed inside the depth by construction of this check
     assert journal.read_bytes().count(b"\n") < 5, "the kill must land inside the third depth"
     assert not (out / "stack.tif").exists()
     assert json.loads((out / "sweep.json").read_text())["state"] == "acquiring"
@@ -64,6 +66,7 @@ def test_kill_9_mid_sweep_then_resume_equals_an_uninterrupted_sweep(tmp_path, sc
                                     strict=True):
             assert sa == sb and np.array_equal(a, b), f"{name} step {sa.index} differs"
     for name in ("stack.tif", "stack-sap.tif"):
+        # the frames are equal byte for byte (above): the stacks agree to float32 rounding
         np.testing.assert_allclose(read_stack(out / name), read_stack(straight / name),
                                    rtol=1e-6, atol=1e-9, equal_nan=True)
     # resuming a finished sweep acquires nothing and writes the same outputs
@@ -134,6 +137,7 @@ def test_the_planned_bytes_bound_what_the_sweep_wrote(straight):
     frames = sum(p.stat().st_size for s in sessions for p in (straight / s / "frames").iterdir())
     assert planned["frames"] == frames
     written = folder_bytes(straight)
+    # measured overshoot 1.6 % here, 0.4 % on the README sweep: 10 % is 6x
     assert written <= planned["total"] <= 1.10 * written, (written, planned)
 
 
