@@ -53,23 +53,53 @@ def bench_module():
 
 
 @pytest.fixture(scope="session")
-def demo_reports(tmp_path_factory):
+def once_per_run(tmp_path_factory):
+    """``once_per_run(name, make)``: ``make(folder)``'s value (picklable), made once per test
+    run into a fresh ``folder`` and shared by every xdist worker; ``.folder(name)`` that folder
+    (read-only for the tests). The pattern pytest-xdist documents: the workers' temporary
+    folders share a parent, and a file lock there lets the first worker that asks make it while
+    another that asks too waits, then reads it back; a failed ``make`` leaves nothing, so the
+    next one to ask tries again (and fails the same way)."""
+    import fcntl
+    import pickle
+
+    base = tmp_path_factory.getbasetemp()
+    root = (base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base) / "once-per-run"
+    root.mkdir(exist_ok=True)
+    values = {}
+
+    def get(name: str, make):
+        if name not in values:
+            made, folder = root / f"{name}.pickle", root / name
+            with open(root / f"{name}.lock", "w") as lock:
+                fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+                if not made.exists():
+                    shutil.rmtree(folder, ignore_errors=True)
+                    folder.mkdir()
+                    value = make(folder)
+                    made.with_suffix(".part").write_bytes(pickle.dumps(value))
+                    made.with_suffix(".part").rename(made)
+                values[name] = pickle.loads(made.read_bytes())
+        return values[name]
+
+    get.folder = lambda name: root / name
+    return get
+
+
+@pytest.fixture(scope="session")
+def demo_reports(once_per_run):
     """``demo_reports(scene)``: ``run_demo(scene)``'s report on the simulator's truth, run once
-    per session (the demo tests and the calibration tests compare with the same runs);
-    ``demo_reports.folder(scene)``: the folder that run wrote (what ``sac demo --out`` writes)."""
+    per test run, by whichever xdist worker asks first (the demo tests and the calibration tests
+    compare with the same runs); ``demo_reports.folder(scene)``: the folder that run wrote (what
+    ``sac demo --out`` writes)."""
     from engine.demo.run import run_demo
 
-    cache, folders = {}, {}
-
     def get(scene: str) -> dict:
-        if scene not in cache:
-            folders[scene] = tmp_path_factory.mktemp(f"demo-{scene}")
-            cache[scene] = run_demo(scene, out=folders[scene])
-        return cache[scene]
+        return once_per_run(f"demo-{scene}", lambda folder: run_demo(scene, out=folder))
 
     def folder(scene: str) -> Path:
         get(scene)
-        return folders[scene]
+        return once_per_run.folder(f"demo-{scene}")
 
     get.folder = folder
     return get
@@ -77,12 +107,18 @@ def demo_reports(tmp_path_factory):
 
 # pytest-xdist (the README's test command runs ``-n 2``; ``pytest_configure`` below makes that
 # ``--dist loadgroup``): every test runs in the group of its file, so a module-scoped
-# fixture (a sweep, a measured calibration) is built by one worker, not by each; files that use
-# a shared session fixture's expensive runs share one group, so those runs happen once. The
-# heaviest groups are scheduled first, so the last group to start is not the longest one.
-SHARED_SESSION_FIXTURES = ("demo_reports",)
-HEAVY_FIRST = ("tests/test_readme.py", "demo_reports", "tests/sweep/test_sweep.py",
-               "tests/hil/test_loop_xvfb.py", "tests/sweep/test_sweep_cli.py")
+# fixture (a sweep, a measured calibration) is built by one worker, not by each; a session
+# fixture's expensive runs (demo_reports, the small sweep) go through ``once_per_run``, made
+# once for both workers. A worker takes the next group as it finishes one, so the heaviest
+# groups (test time at -n 2, main 84946c1) are scheduled first and the run ends on small files.
+HEAVY_FIRST = ("tests/calib/test_procedure.py", "tests/test_readme.py",
+               "tests/hil/test_loop_xvfb.py", "tests/demo/test_scenes.py",
+               "tests/volumes/test_napari.py", "tests/bench/test_calibration_plan.py",
+               "tests/gui/test_layout.py", "tests/sweep/test_sweep.py",
+               "tests/live/test_moving.py", "tests/recon/test_depth_of_field.py",
+               "tests/pipeline/test_coaxial_probes.py", "tests/sweep/test_sweep_cli.py",
+               "tests/projection/test_dlp.py", "tests/cli/test_tiff_outputs.py",
+               "tests/live/test_live_output.py")
 
 
 def _file_of(item) -> str:
@@ -93,13 +129,8 @@ def _file_of(item) -> str:
 
 
 def pytest_collection_modifyitems(config, items):
-    shared = {}
     for item in items:
-        shared.setdefault(_file_of(item), set()).update(
-            name for name in SHARED_SESSION_FIXTURES if name in item.fixturenames)
-    for item in items:
-        path = _file_of(item)
-        group = min(shared[path]) if shared[path] else path
+        group = _file_of(item)
         item.add_marker(pytest.mark.xdist_group(group))
         item.stash[_GROUP] = group
     rank = {group: i for i, group in enumerate(HEAVY_FIRST)}
