@@ -101,3 +101,11 @@ def line_profile(image: np.ndarray, start_rc, end_rc, *, samples: int | None = N
     return t * length, values
 
 
+def profile_in_units(distance_px: np.ndarray, values: np.ndarray, *,
+                     px_mm: float | None = None) -> tuple[np.ndarray, str, str]:
+    """A line profile (``line_profile``'s) as the Results tab shows it: the distances in mm on
+    the reference plane (``px_mm`` per pixel; px where None), the unit, and the summary line
+    ``"line 12.40 mm, mean 0.213"`` (NaN samples left out of the mean)."""
+    unit, scale = ("px", 1.0) if px_mm is None else ("mm", float(px_mm))
+    distance = np.asarray(distance_px, np.float64) * scale
+    return distance, unit, f"line {distance[-1]:.2f} {unit}, mean {np.nanmean(values):.4g}"

@@ -11,7 +11,7 @@ from PySide6.QtWidgets import (QCheckBox, QComboBox, QHBoxLayout, QLabel, QMenu,
                                QToolButton, QWidget)
 
 from engine.errors import SacError
-from engine.lab.measure import line_profile, roi_stats
+from engine.lab.measure import line_profile, profile_in_units, roi_stats
 from sacapp.imaging import bar_over_views, make_view
 from sacapp.plots import sparse_plot
 
@@ -122,13 +122,11 @@ class ResultsTab(QWidget):
                 texts.append(str(exc))
         if image is not None and self.line_box.isChecked():
             start, end = self.line_ends()
-            distance, values = line_profile(image, start, end)
-            unit = "px" if self.view.px_mm is None else "mm"
-            scale = 1.0 if self.view.px_mm is None else self.view.px_mm
+            distance_px, values = line_profile(image, start, end)
+            distance, unit, text = profile_in_units(distance_px, values, px_mm=self.view.px_mm)
             self.profile.setLabel("bottom", f"distance ({unit})")
-            self.profile_curve.setData(distance * scale, np.nan_to_num(values))
-            texts.append(f"line {distance[-1] * scale:.2f} {unit}, "
-                         f"mean {np.nanmean(values):.4g}")
+            self.profile_curve.setData(distance, np.nan_to_num(values))
+            texts.append(text)
         text = "; ".join(texts) or " "
         self.stats.setText(text)
         self.measured.emit(text)

@@ -5,7 +5,7 @@ import pytest
 
 from engine.errors import SacError
 from engine.lab.levels import auto_levels, clipped_fraction
-from engine.lab.measure import line_profile, readout, roi_stats, scale_bar_mm
+from engine.lab.measure import line_profile, profile_in_units, readout, roi_stats, scale_bar_mm
 from engine.lab.patterns import PatternSettings, metric_rows, pattern_summary
 from engine.lab.results import contact_sheet
 
@@ -55,6 +55,12 @@ def test_readout_roi_and_profile():
     np.testing.assert_allclose(v, 2 + np.arange(11.0) + 30)
     d, v = line_profile(ramp, (0, 0), (6, 8))  # length 10
     np.testing.assert_allclose(v, (0.6 + 8.0) * np.linspace(0, 10, 11))
+    # in mm on the reference plane (0.2 mm a pixel): 10 px long, mean 8.6 * 5 = 43
+    distance, unit, text = profile_in_units(d, v, px_mm=0.2)
+    np.testing.assert_allclose(distance, 0.2 * d)
+    assert unit == "mm" and text == "line 2.00 mm, mean 43"
+    v[0] = np.nan  # left out of the mean: (8.6 * 55 - 0) / 10
+    assert profile_in_units(d, v)[1:] == ("px", "line 10.00 px, mean 47.3")
     assert scale_bar_mm(256, 0.5) == 20.0 and scale_bar_mm(1000, 0.01) == 2.0
 
 
