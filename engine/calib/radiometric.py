@@ -213,11 +213,18 @@ def linearise(frames: np.ndarray, response: Response) -> np.ndarray:
     out = np.empty(frames.shape, np.float32)
     exact = frames.dtype == np.uint8 and len(response.codes) == 256 and \
         np.array_equal(response.codes, np.arange(256.0))
+    # A camera frame has far more pixels than there are codes (1.3 Mpx against 4096 or 65536):
+    # the curve is interpolated once at every code and the pixels look it up, the same float64
+    # interpolation of the same code, so the same values (10 ms a 1152 x 1152 frame -> 2 ms)
+    per_code = frames.size > response.max_code + 1
     for c in range(C):
         sel = (Ellipsis, c) if C == 3 else Ellipsis
         curve = response.linear[:, c]
         if exact:
             out[sel] = curve.astype(np.float32)[frames[sel]]
+        elif per_code:
+            every_code = np.arange(response.max_code + 1, dtype=np.float64)
+            out[sel] = np.interp(every_code, response.codes, curve).astype(np.float32)[frames[sel]]
         else:
             out[sel] = np.interp(frames[sel], response.codes, curve).astype(np.float32)
     return out

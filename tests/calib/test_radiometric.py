@@ -113,6 +113,12 @@ def test_linearise_lut_and_interpolation_agree():
                                atol=1e-6)
     with pytest.raises(SacError, match="codes up to 255"):
         linearise(frame16, g8)
+    # a frame with more pixels than codes looks each code up in the curve interpolated at
+    # every code: the same values as interpolating each pixel, to the last bit
+    every = np.random.default_rng(0).permutation(np.arange(2 * 65536) % 65536).astype(np.uint16)
+    for response in (g16, gamma_response(2.2, max_code=65535, knots=257)):
+        per_pixel = np.interp(every, response.codes, response.linear[:, 0]).astype(np.float32)
+        np.testing.assert_array_equal(linearise(every.reshape(2, 256, 256), response).ravel(), per_pixel)
 
 
 def test_all_under_or_over_exposed_brackets_refused():
