@@ -69,21 +69,12 @@ def check_still_scene(scene) -> None:
                        f"sac live --scene {scene}")
 
 
-def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = None, seed: int = 0,
-             calibration=None, trials: int | None = None, progress=None,
-             grid_offsets: str | None = None, family: str | None = None,
-             coaxial_probe: bool | str | None = None, out_format: str = "tiff") -> dict:
-    """Run the whole loop on ``scene`` and return the report (written to ``out`` if given).
-
-    ``family`` replaces the recipe's pattern family (its trials, tiles and margins stay);
-    ``coaxial_probe`` the recipe's coaxial probes ("all": share and blur per camera).
-
-    ``progress(label, done, total)`` is told of every captured step of each acquisition
-    (the long part), ``label`` naming the acquisition.
-    """
+def _coded_bench(scene, *, rig, seed, calibration, trials, family=None, coaxial_probe=None,
+                 grid_offsets=None, progress=None):
+    """The simulated bench, the calibration, the scene's recipe and its ``acquire(label,
+    **recipe)``: what every acquisition of ``run_demo`` (and ``blocks_contrast``) runs on."""
     name = Path(scene).stem  # a shipped scene name, or a scene file (its stem picks a recipe)
     check_still_scene(scene)
-    started = time.perf_counter()
     bench_rig = SimulatedRig(rig, scene, seed=seed)
     calib = calibration or bench_rig.calibration_truth()
     if calib.rig_name != bench_rig.bench.rig.spec.name:
@@ -97,10 +88,46 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
         recipe["coaxial_probe"] = coaxial_probe
     if grid_offsets is not None and recipe["family"] in TILED:
         recipe["grid_offsets"] = grid_offsets
+
     def acquire(label, **kwargs):
         told = (lambda done, total: progress(label, done, total)) if progress else None
         return confocal_run(bench_rig, calib, seed=seed, progress=told, **kwargs)
 
+    return name, bench_rig, calib, recipe, acquire
+
+
+def _contrast(calib, recipe, products, truth_cam) -> dict:
+    edge = hot_spot_edge_mm(calib, products.camera, tile_px=recipe["tile_px"], margin_px=recipe["margin_px"])
+    return {"off_min_mm": edge, **contrast_figures(products, truth_cam, off_min_mm=edge)}
+
+
+def blocks_contrast(*, rig: str = "demo", seed: int = 0, calibration=None,
+                    trials: int | None = None) -> dict:
+    """``run_demo("blocks", ...)["figures"]["contrast"]`` alone: the same coded acquisition
+    and figures, without the scanned acquisition, the mattes and the outputs (at 8 trials a
+    fifth of the frames) for a caller that reads only the off-plane contrast."""
+    _, bench_rig, calib, recipe, acquire = _coded_bench("blocks", rig=rig, seed=seed,
+                                                        calibration=calibration, trials=trials)
+    products = make_products(acquire(f"blocks {recipe['family']}", **recipe))
+    return _contrast(calib, recipe, products, ground_truth(bench_rig.bench, camera=products.camera))
+
+
+def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = None, seed: int = 0,
+             calibration=None, trials: int | None = None, progress=None,
+             grid_offsets: str | None = None, family: str | None = None,
+             coaxial_probe: bool | str | None = None, out_format: str = "tiff") -> dict:
+    """Run the whole loop on ``scene`` and return the report (written to ``out`` if given).
+
+    ``family`` replaces the recipe's pattern family (its trials, tiles and margins stay);
+    ``coaxial_probe`` the recipe's coaxial probes ("all": share and blur per camera).
+
+    ``progress(label, done, total)`` is told of every captured step of each acquisition
+    (the long part), ``label`` naming the acquisition.
+    """
+    started = time.perf_counter()
+    name, bench_rig, calib, recipe, acquire = _coded_bench(
+        scene, rig=rig, seed=seed, calibration=calibration, trials=trials, family=family,
+        coaxial_probe=coaxial_probe, grid_offsets=grid_offsets, progress=progress)
     listener = acquire(f"{name} {recipe['family']}", **recipe)
     products = make_products(listener)
     cam = products.camera
@@ -124,8 +151,7 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
                                        "lit by holdout": lit_holdout, "lit by inverse": lit_inverse})
 
     if name == "blocks":
-        edge = hot_spot_edge_mm(calib, cam, tile_px=recipe["tile_px"], margin_px=recipe["margin_px"])
-        figures["contrast"] = {"off_min_mm": edge, **contrast_figures(products, truth_cam, off_min_mm=edge)}
+        figures["contrast"] = _contrast(calib, recipe, products, truth_cam)
         scan = make_products(acquire("scanned", **scan_recipe(calib, cam, truth_ref)), estimators=("scanned",),
                              estimator="scanned")
         scan_edge = hot_spot_edge_mm(calib, cam, tile_px=SCAN["tile_px"], margin_px=SCAN["margin_px"])

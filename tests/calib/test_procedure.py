@@ -16,7 +16,7 @@ from engine.calib.procedure import (calibrate, compare_with_truth, layout_of_rig
                                     flat_frame, measure_radiometry, shoot)
 from engine.devices.sim_stations import simulated_stations
 from engine.calib.regions import find_regions
-from engine.demo.run import run_demo
+from engine.demo.run import blocks_contrast, run_demo
 from engine.errors import SacError
 from engine.sim.truth import calibration_from_truth
 
@@ -187,9 +187,10 @@ def test_gamma_devices_linear_again_after_radiometric_calibration(blocks_truth, 
     # the geometry is the demo's (tested above); only the responses differ here
     without, with_measured = replace(truth, radiometry={}), replace(truth, radiometry=radiometry)
     linear = blocks_truth["contrast"]["off_plane_residual"]
-    # 8 trials (not the recipe's 32): one run's residual scatters +-0.3%, far below the 2% asked
-    raw, fixed = (run_demo("blocks", rig=str(rig_path), calibration=calibration, trials=8)
-                  ["figures"]["contrast"]["off_plane_residual"] for calibration in (without, with_measured))
+    # 8 trials (not the recipe's 32): one run's residual scatters +-0.3%, far below the 2% asked;
+    # the coded run's contrast alone (run_demo's figures without its scanned run and mattes)
+    raw, fixed = (blocks_contrast(rig=str(rig_path), calibration=calibration, trials=8)
+                  ["off_plane_residual"] for calibration in (without, with_measured))
     # measured: linear rig -0.013, gamma devices uncorrected 0.43, with the measured responses -0.019
     assert abs(raw - linear) > 0.2, (raw, linear)
     assert abs(fixed - linear) < 0.02, (fixed, linear)
