@@ -1,7 +1,9 @@
 """Live confocal video in the GUI (printed, no asserts): images drawn per second on the demo
 rig from replayed frames, and what limits it.
 
-    QT_QPA_PLATFORM=offscreen python bench/bench_live_gui.py [--seconds 8]
+    QT_QPA_PLATFORM=offscreen python bench/bench_live_gui.py [--seconds 8] [--rate-hz 100]
+
+(``--rate-hz inf`` replays the trials without pause, as before the replay was paced.)
 
 The Live confocal tab records one frame per pattern on the simulated bench (its renderer takes
 ~0.3 s a frame, far slower than a camera), then replays them continuously through the live
@@ -30,7 +32,7 @@ from timing import cpu_model, load_average, thread_cpu_s  # noqa: E402  (bench/t
 os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 
 
-def main(seconds: float) -> None:
+def main(seconds: float, rate_hz: float = 100.0) -> None:
     from PySide6.QtCore import QSettings
     from PySide6.QtWidgets import QApplication
 
@@ -56,6 +58,7 @@ def main(seconds: float) -> None:
     video.show_image = lambda image: (drawn.append(time.perf_counter()), original(image))
     window.live_confocal_tab.start_button.setChecked(True)
     live = window.model.live_confocal
+    live.session.rate_hz = rate_hz   # the replay's pace (the trials thread reads it per trial)
     start = time.monotonic()
     while live.state != "live" and time.monotonic() - start < 120:
         app.processEvents()
@@ -85,6 +88,7 @@ def main(seconds: float) -> None:
     print(f"demo rig, 16 patterns, {live.session.estimator} estimator, window "
           f"{live.session.window} trials: recorded the patterns in "
           f"{recorded_s:.1f} s (simulator), then replayed")
+    print(f"  replayed {ran / elapsed:.0f} trials/s (paced at {rate_hz:g} Hz)")
     print(f"  drawn {len(drawn) / elapsed:.1f} images/s (goal >= 30, issue 25), made {made / elapsed:.1f} "
           f"images/s; one image {image_ms:.0f} ms, one trial update {update_ms:.2f} ms")
     gui_ms = 1e3 * per["gui"] / max(1, len(drawn))
@@ -99,9 +103,12 @@ def main(seconds: float) -> None:
     # the GUI thread draws on the other (the trials thread, replaying without pause, takes
     # what is left and yields while an image wants the lock)
     predicted = 1e3 / max(image_cpu_ms + other_ms, gui_ms)
+    trial_ms = 1e3 * per["trials"] / max(1, ran)
+    cores = (30 * (image_cpu_ms + other_ms + gui_ms) + min(rate_hz, 1e4) * trial_ms) / 1e3
     print(f"  predicted on 2 quiet cores: {min(predicted, 30.3):.0f} images/s drawn (the images "
           f"thread + pool {image_cpu_ms + other_ms:.1f} ms an image; the GUI thread "
-          f"{gui_ms:.1f} ms; the 30 Hz tick draws at most 30.3 a second; goal >= 30)")
+          f"{gui_ms:.1f} ms; the 30 Hz tick draws at most 30.3 a second; goal >= 30); 30 images/s "
+          f"and {rate_hz:g} trials/s need {cores:.2f} of the 2 cores' CPU")
     print("  limits: each image rectifies the window's sums (2 warps x 16 views for the differential "
           "estimator, +1 per coaxial view; under the lock the trials share) and combines the views "
           "on its own thread; trials, images and the GUI "
@@ -120,4 +127,6 @@ def _image_ms(live) -> float:
 if __name__ == "__main__":
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--seconds", type=float, default=8.0)
-    main(parser.parse_args().seconds)
+    parser.add_argument("--rate-hz", type=float, default=100.0)
+    args = parser.parse_args()
+    main(args.seconds, args.rate_hz)

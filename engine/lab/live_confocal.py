@@ -5,7 +5,9 @@ so live mode records one cycle of the plan's patterns (one frame per pattern, on
 plane) and then replays those frames continuously through the live window
 (``engine.live.session.LiveSession``), as a real bench would deliver them.
 ``aim(focal_plane)`` (the depth slider and tilt controls) records the patterns of the new
-plane and restarts the window. The GUI takes the newest ``(LiveImages, picture)`` from ``images`` (a one-slot queue; ``picture`` is the
+plane and restarts the window. The replay runs at the session's ``rate_hz``, trial t at
+t / rate_hz as its time stamp says (a camera's pace): faster, it would only add and subtract
+the same frames again and take the cores the images need. The GUI takes the newest ``(LiveImages, picture)`` from ``images`` (a one-slot queue; ``picture`` is the
 confocal + SAP with the never-extracted margins filled, made here so the GUI thread only draws)
 at its redraw rate; ``images_per_s`` is the rate at which they are made.
 """
@@ -34,6 +36,7 @@ class LiveConfocal:
         projector window; in tests, a ``SimulatedRig``.
     calibration, patterns : as for an acquisition. window : W, a multiple of len(patterns).
     focal_plane : the first plane (``FocalPlane``). estimator : "differential" or "normalized".
+    rate_hz : trials replayed per second (the live session's trial rate).
 
     Attributes
     ----------
@@ -42,7 +45,8 @@ class LiveConfocal:
     """
 
     def __init__(self, devices, calibration, patterns: PatternSequence, *, window: int,
-                 focal_plane: FocalPlane = FocalPlane(), estimator: str = "differential"):
+                 focal_plane: FocalPlane = FocalPlane(), estimator: str = "differential",
+                 rate_hz: float = 100.0):
         self.projector, self.camera = devices.projector, devices.camera
         self.calibration, self.patterns = calibration, patterns
         self.images = LatestSlot()
@@ -58,7 +62,7 @@ class LiveConfocal:
         # an image every few trials: the estimator sums kept per trial are cheaper here
         self.session = LiveSession(calibration, patterns, self._replay, window=window,
                                    focal_plane=focal_plane, estimator=estimator, sums="class",
-                                   ring=window)
+                                   ring=window, rate_hz=rate_hz)
         self._state_lock = threading.Lock()     # the session, between trials and images
         self._want_image = threading.Event()
         self._thread = threading.Thread(target=self._run, name="sac-live-trials", daemon=True)
@@ -89,6 +93,7 @@ class LiveConfocal:
             for port in (self.projector, self.camera):
                 port.open()
                 opened.append(port)
+            clock = None   # (time, trial) the replay's pace is counted from
             while not self._stop.is_set():
                 with self._lock:
                     plane, self._plane_request = self._plane_request, None
@@ -97,9 +102,17 @@ class LiveConfocal:
                         self.state = "recording"
                         self.session.aim(plane)
                     self._record()
+                    clock = None
                     continue
                 if self._want_image.is_set():
                     time.sleep(0.0005)            # let the image thread take the lock
+                    continue
+                now, trial = time.monotonic(), self.session.trial
+                if clock is None or now - (clock[0] + (trial - clock[1]) / self.session.rate_hz) > 0.1:
+                    clock = (now, trial)          # started, or fell behind: no burst to catch up
+                due = clock[0] + (trial - clock[1]) / self.session.rate_hz
+                if due > now:
+                    time.sleep(min(due - now, 0.005))
                     continue
                 with self._state_lock:
                     self.session.step()

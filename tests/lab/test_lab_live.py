@@ -11,7 +11,7 @@ def test_live_confocal_worker_makes_images_and_reaims():
     rig = SimulatedRig("demo", "soldier", seed=4)
     cal = rig.calibration_truth()
     patterns = generate("permuted", shape_rc=cal.ref_shape_rc, trials=8, tile_px=16, margin_px=2)
-    live = LiveConfocal(rig, cal, patterns, window=16)
+    live = LiveConfocal(rig, cal, patterns, window=16, rate_hz=40.0)
     try:
         import time
         deadline = time.monotonic() + 90
@@ -24,9 +24,12 @@ def test_live_confocal_worker_makes_images_and_reaims():
         truth = ground_truth(rig.bench)
         assert ncc(images.confocal_sap.image, truth.target_image, images.confocal_sap.valid) > 0.3
         # never more images than taken: an untaken image is not replaced
-        made = live.images_made
+        made, trial, start = live.images_made, live.session.trial, time.monotonic()
         time.sleep(0.3)
         assert live.images_made == made
+        # the replay keeps the session's pace (load only slows it): at most 40 trials a second
+        # and the one due at the start (unpaced, 4 ms of CPU a trial allow ~250 a second)
+        assert live.session.trial - trial <= 40 * (time.monotonic() - start) + 2
     finally:
         live.stop()
     assert not live.running and live.state == "stopped"
