@@ -27,7 +27,7 @@ def test_live_confocal_worker_makes_images_and_reaims():
         made, trial, start = live.images_made, live.session.trial, time.monotonic()
         time.sleep(0.3)
         assert live.images_made == made
-        # the replay keeps the session's pace (load only slows it): at most 40 trials a second
+        # the replay keeps the session's pace by construction (load only slows it): at most 40 a second
         # and the one due at the start (unpaced, 4 ms of CPU a trial allow ~250 a second)
         assert live.session.trial - trial <= 40 * (time.monotonic() - start) + 2
     finally:
