@@ -3,8 +3,10 @@
 For each case (rig, scene, tiles), family, trial count T and seed, a floodlit step plus T
 trials on the simulated bench, the reference camera's normalised confocal image and:
 
-- NCC with the simulator's unoccluded on-plane truth (the target's albedo, ``ground_truth``)
-  over the valid pixels (the demo's ``soldier_correlation`` figure);
+- NCC with the simulator's unoccluded on-plane truth (the target's albedo, ``ground_truth``),
+  the demo's ``soldier_correlation`` figure, and NCC with the seen truth (the albedo where the
+  camera sees the target on the plane, 0 where an occluder hides it: what a perfect confocal
+  image shows), both over the pixels every family of the case extracted;
 - the off-plane residual's spread: sd of C / F over the off-plane pixels beyond the hot spot
   over its mean on the plane (``contrast_masks``; albedo-free);
 
@@ -77,30 +79,61 @@ def design_options(calibration, depth_range, trials, tile_px, cameras):
                           cameras=cameras)
 
 
-def run_once(rig, calibration, *, family, trials, tile_px, margin_px, seed, options):
+def run_once(rig, calibration, *, family, trials, tile_px, margin_px, seed, options, probe=False):
+    """(C, F, patterns, blur): the reference camera's normalised confocal view and floodlit
+    view; ``probe``: after the floodlit, the reference camera's coaxial probe and pattern probe
+    (measured share and blur; ``blur`` its fitted (sigma cols, rows) px, else None)."""
     from engine.demo.acquire import confocal_run
     from engine.pipeline.products import make_products, single_view
 
+    cam = calibration.central_camera()
+    coaxial = (calibration.cameras[cam].coaxial_with,) if probe else False
     listener = confocal_run(rig, calibration, family=family, trials=trials, tile_px=tile_px,
-                            margin_px=margin_px, seed=seed, **options)
+                            margin_px=margin_px, seed=seed, coaxial_probe=coaxial, **options)
     products = make_products(listener)
-    cam = products.camera
+    blur = listener.accumulator.coaxial_blur_px[cam] if probe else None
     return (single_view(products.confocal["normalized"], cam), single_view(products.floodlit, cam),
-            listener.patterns)
+            listener.patterns, blur)
 
 
-def figures(C, F, truth, *, edge_mm):
-    from engine.demo.figures import contrast_masks, erode, ncc
+def figures(C, F, truth, *, edge_mm, pixels, tile_px):
+    """(NCC with the unoccluded truth, NCC with the seen truth, off-plane spread, on-plane tile
+    ripple) over ``pixels``, the pixels every family of the case extracted (``common_pixels``)."""
+    from engine.demo.figures import contrast_masks, ncc
 
-    # borders eroded on the floodlit's validity, then the pixels the family extracted (a
-    # one-set design leaves its margins out: eroding those holes would leave nothing)
-    valid = erode(F.valid, 3) & C.valid
-    score = ncc(C.image, truth.target_image, valid)
+    score = ncc(C.image, truth.target_image, pixels)
+    # what a perfect confocal image shows: the target where the camera sees it on the plane,
+    # nothing where an occluder hides it (the unoccluded truth there rewards off-plane glow)
+    seen = np.where(truth.on_plane(tolerance_mm=1.0) & truth.target_visible, truth.target_image, 0.0)
+    seen_score = ncc(C.image, seen, pixels)
     on, off = contrast_masks(F.image, F.valid, truth, off_min_mm=edge_mm)
-    on, off = on & C.valid, off & C.valid
+    on, off = on & pixels, off & pixels
     c = C.image / np.where(on | off, F.image, 1.0)
     spread = float(c[off].std() / c[on].mean()) if off.any() and on.any() else float("nan")
-    return score, spread
+    return score, seen_score, spread, tile_ripple(c, on, tile_px)
+
+
+def tile_ripple(ratio, on, tile_px: int) -> float:
+    """sd over the positions in a tile of the mean on-plane C / F there, over its mean: a
+    fixed grid under blur makes the on-plane gain periodic with the tiles (a pixel near a tile
+    edge loses light to the neighbour, dark in half its trials); shifted grids average it."""
+    r, c = np.nonzero(on)
+    pos = (r % tile_px) * tile_px + c % tile_px
+    count = np.bincount(pos, minlength=tile_px ** 2)
+    means = np.bincount(pos, ratio[r, c], minlength=tile_px ** 2)[count > 0] / count[count > 0]
+    return float(means.std() / means.mean())
+
+
+def common_pixels(runs) -> np.ndarray:
+    """The pixels every run extracted, borders eroded on the floodlit's validity (a one-set
+    design leaves its margins out: every family is measured over the same pixels)."""
+    from engine.demo.figures import erode
+
+    pixels = None
+    for C, F in runs:
+        here = erode(F.valid, 3) & C.valid
+        pixels = here if pixels is None else pixels & here
+    return pixels
 
 
 def mean_se(values):
@@ -125,37 +158,44 @@ def quality(case: str, trials_list, seeds, folder: Path, *, design_cameras: str,
     print(f"\n## {case}: rig {rig_name}, scene {scene}, tiles {tile_px} px, margin {margin_px} px, "
           f"camera {cam}, depths {depth_range[0]:.0f}:{depth_range[1]:.0f} mm, hot-spot edge "
           f"{edge:.1f} mm, seeds {','.join(map(str, seeds))}")
-    results = {}
+    runs = {}
     for family in FAMILIES:
         for T in trials_list:
             options = {}
             if family == "designed":
                 design = design_options(calibration, depth_range, T, tile_px, cameras)
                 options = design.options
-            scores, spreads = [], []
+                print(f"designed {T}: colours {design.colours}, share "
+                      f"{design.same_colour_share:.3f}, {design.sets} set(s), exact at "
+                      f"{design.exact_trials}", flush=True)
             for s in seeds:
-                C, F, _ = run_once(rigs[s], calibration, family=family, trials=T, tile_px=tile_px,
-                                   margin_px=margin_px, seed=s, options=options)
-                score, spread = figures(C, F, truth, edge_mm=edge)
-                scores.append(score)
-                spreads.append(spread)
+                C, F, _, _ = run_once(rigs[s], calibration, family=family, trials=T,
+                                      tile_px=tile_px, margin_px=margin_px, seed=s, options=options)
+                runs[family, T, s] = (C, F)
                 if T == 12 and s == seeds[0] and family in ("pseudo-random", "designed"):
                     sheet.append((f"{case} {family} 12", C))
-            results[family, T] = (mean_se(scores), mean_se(spreads))
-            extra = (f"  colours {design.colours}, share {design.same_colour_share:.3f}, "
-                     f"exact at {design.exact_trials}") if family == "designed" else ""
-            (n, n_se), (r, r_se) = results[family, T]
-            print(f"| {family:13s} | {T:3d} | {n:.4f} ± {n_se:.4f} | {r:.4f} ± {r_se:.4f} |{extra}",
-                  flush=True)
         if family == REFERENCE[0]:
             sheet.append((f"{case} truth", truth.target_image))
-    ref_ncc, ref_spread = results[REFERENCE][0][0], results[REFERENCE][1][0]
-    print(f"trials to match {REFERENCE[1]} pseudo-random (NCC {ref_ncc:.4f}, spread {ref_spread:.4f}):")
+    pixels = common_pixels(runs.values())
+    print(f"pixels measured (every family extracted them): {int(pixels.sum())} of {pixels.size}")
+    print("| family | T | NCC unoccluded truth | NCC seen truth | off-plane spread | on-plane tile ripple |")
+    results = {}
     for family in FAMILIES:
-        by_ncc = next((T for T in trials_list if results[family, T][0][0] >= ref_ncc), None)
-        by_spread = next((T for T in trials_list if results[family, T][1][0] <= ref_spread), None)
-        print(f"  {family:13s}: NCC {by_ncc or '> ' + str(trials_list[-1])}, "
-              f"spread {by_spread or '> ' + str(trials_list[-1])}")
+        for T in trials_list:
+            rows = np.array([figures(*runs[family, T, s], truth, edge_mm=edge, pixels=pixels,
+                                     tile_px=tile_px) for s in seeds])
+            results[family, T] = tuple(mean_se(rows[:, k]) for k in range(4))
+            cells = " | ".join(f"{m:.4f} ± {e:.4f}" for m, e in results[family, T])
+            print(f"| {family:13s} | {T:3d} | {cells} |", flush=True)
+    ref = [results[REFERENCE][k][0] for k in range(3)]
+    print(f"trials to match {REFERENCE[1]} pseudo-random (NCC {ref[0]:.4f}, NCC seen {ref[1]:.4f}, "
+          f"spread {ref[2]:.4f}):")
+    for family in FAMILIES:
+        def first(k, better):
+            T = next((T for T in trials_list if better(results[family, T][k][0], ref[k])), None)
+            return T or "> " + str(trials_list[-1])
+        print(f"  {family:13s}: NCC {first(0, float.__ge__)}, NCC seen {first(1, float.__ge__)}, "
+              f"spread {first(2, float.__le__)}")
 
 
 def check_prediction(trials: int, seeds, folder: Path, *, depths=(-20.0, 15.0, 35.0, 60.0, -70.0)):
@@ -170,26 +210,32 @@ def check_prediction(trials: int, seeds, folder: Path, *, depths=(-20.0, 15.0, 3
     print(f"\n## prediction: demo rig, camera {cam}, 16 px tiles, margin 2, {trials} trials, range "
           f"-40:40 mm ({design.colours} colours, share {design.same_colour_share:.3f}); uniform "
           f"plane at each depth; relative residual C / ((1 - f) F): mean and sd over the pixels")
-    print("| depth mm | in range | family | predicted mean | measured mean ± SE | predicted sd | measured sd ± SE | r(pred, meas) |")
+    print("measured with the reference camera's coaxial probe and pattern probe (its share and "
+          "blur); predicted sharp, and through the blur the pattern probe fitted on that plane")
+    print("| depth mm | in range | family | blur px | predicted mean sharp / blurred | measured mean ± SE "
+          "| predicted sd sharp / blurred | measured sd ± SE | r(pred blurred, meas) |")
     for depth in depths:
         rigs = {s: SimulatedRig("demo", plane_scene(depth, folder), seed=s) for s in seeds}
         for family in ("designed", "pseudo-random"):
             rows = []
             for s in seeds:
-                C, F, seq = run_once(rigs[s], calibration, family=family, trials=trials, tile_px=16,
-                                     margin_px=2, seed=s,
-                                     options=design.options if family == "designed" else {})
-                pred = predicted_residual(seq, calibration, depth, camera=cam)
+                C, F, seq, blur = run_once(rigs[s], calibration, family=family, trials=trials,
+                                           tile_px=16, margin_px=2, seed=s, probe=True,
+                                           options=design.options if family == "designed" else {})
+                sharp = predicted_residual(seq, calibration, depth, camera=cam)
+                pred = predicted_residual(seq, calibration, depth, camera=cam, blur_px=blur)
                 meas = C.image / ((1.0 - seq.fill) * np.where(F.valid, F.image, np.nan))
-                use = erode(F.valid, 8) & C.valid & np.isfinite(pred) & np.isfinite(meas)
-                p, m = pred[use].astype(float), meas[use].astype(float)
+                use = (erode(F.valid, 8) & C.valid & np.isfinite(pred) & np.isfinite(sharp)
+                       & np.isfinite(meas))
+                q, p, m = sharp[use].astype(float), pred[use].astype(float), meas[use].astype(float)
                 corr = float(np.corrcoef(p, m)[0, 1]) if p.std() > 0 else float("nan")
-                rows.append((p.mean(), m.mean(), p.std(), m.std(), corr))
+                rows.append((q.mean(), p.mean(), m.mean(), q.std(), p.std(), m.std(), corr, blur[0]))
             rows = np.array(rows)
-            pm, mm, ps, ms, cr = (mean_se(rows[:, k]) for k in range(5))
+            qm, pm, mm, qs, ps, ms, cr, bl = (mean_se(rows[:, k]) for k in range(8))
             inside = "yes" if -40 <= depth <= 40 else "no"
-            print(f"| {depth:+6.0f} | {inside:3s} | {family:13s} | {pm[0]:+.4f} | {mm[0]:+.4f} ± {mm[1]:.4f} | "
-                  f"{ps[0]:.4f} | {ms[0]:.4f} ± {ms[1]:.4f} | {cr[0]:.2f} |", flush=True)
+            print(f"| {depth:+6.0f} | {inside:3s} | {family:13s} | {bl[0]:.2f} | {qm[0]:+.4f} / {pm[0]:+.4f} | "
+                  f"{mm[0]:+.4f} ± {mm[1]:.4f} | {qs[0]:.4f} / {ps[0]:.4f} | {ms[0]:.4f} ± {ms[1]:.4f} | "
+                  f"{cr[0]:.2f} |", flush=True)
 
 
 def write_sheet(path: Path, sheet) -> None:
@@ -216,7 +262,6 @@ def main() -> int:
     seeds = [int(s) for s in args.seeds.split(",")]
     trials_list = [int(t) for t in args.trials.split(",")]
     print(f"CPU: {cpu_model()}; load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores")
-    print("| family | T | NCC with truth (mean ± SE) | off-plane spread (mean ± SE) |")
     sheet: list = []
     with tempfile.TemporaryDirectory() as tmp:
         if not args.no_quality:

@@ -17,17 +17,20 @@ from engine.recon.sap import views_at_plane
 
 def confocal_run(rig: SimulatedRig, calibration, *, family: str, trials: int | None, tile_px: int,
                  margin_px: int, seed: int = 0, focal_plane: FocalPlane = FocalPlane(),
-                 fill: float = 0.5, coaxial_probe: bool | str = False, progress=None,
+                 fill: float = 0.5, coaxial_probe: bool | str | tuple = False, progress=None,
                  **options) -> ConfocalListener:
     """Floodlit step (and optionally the coaxial probe of the central camera, or with
-    ``coaxial_probe="all"`` one per coaxial virtual projector, each with its pattern probe)
+    ``coaxial_probe="all"`` one per coaxial virtual projector, or a tuple of virtual projectors,
+    each with its pattern probe)
     plus ``trials`` coded trials, fed to a fresh ``ConfocalListener``, focused on
     ``focal_plane``; ``progress(done, total)`` after each step."""
     patterns = generate(family, shape_rc=calibration.ref_shape_rc, trials=trials, tile_px=tile_px,
                         margin_px=margin_px, fill=fill, seed=seed, **options)
+    listed = probe_projectors(calibration) if coaxial_probe == "all" else (
+        tuple(int(j) for j in coaxial_probe) if isinstance(coaxial_probe, tuple) else None)
     plan = Plan.for_patterns(patterns, focal_plane=focal_plane, floodlit=True,
-                             coaxial=probe_projectors(calibration) if coaxial_probe == "all"
-                             else bool(coaxial_probe), coaxial_blur=coaxial_probe == "all")
+                             coaxial=listed if listed is not None else bool(coaxial_probe),
+                             coaxial_blur=listed is not None)
     run = build_run(plan, calibration, patterns=patterns)
     rig.camera.open()
     done = [0]

@@ -263,29 +263,35 @@ def design_for_rig(calibration, *, depth_range_mm, trials: int, tile_px: int,
 
 
 def predicted_residual(seq, calibration, depth_mm: float, *, camera: int,
-                       focal_depth_mm: float = 0.0) -> np.ndarray:
+                       focal_depth_mm: float = 0.0, blur_px=None) -> np.ndarray:
     """float32 (rows, cols): the normalised estimator's relative residual ``C / ((1 - f) F)``
     that an unoccluded uniform plane ``depth_mm`` in front of the focal plane leaves at each
     pixel of ``camera``'s confocal image under ``seq`` (any family), with equal projector
-    shares, no blur and no noise: ``(mean_j S1_j / n1 - f) / (1 - f)``, ``S1_j(x) = sum_t
-    m_t(x) L_t(G_ij x)`` over the projectors whose ray lands on the pattern. NaN where x is
-    never extracted or no projector's ray lands.
+    shares and no noise: ``(mean_j S1_j / n1 - f) / (1 - f)``, ``S1_j(x) = sum_t m_t(x)
+    (K * L_t)(G_ij x)`` over the projectors whose ray lands on the pattern. ``blur_px``: the
+    (sigma cols, sigma rows) reference px of the Gaussian ``K`` the light arrives through (a
+    coaxial pattern probe's fit on that surface, ``ConfocalAccumulator.coaxial_blur_px``);
+    None: sharp. NaN where x is never extracted or no projector's ray lands.
     """
     rows, cols = seq.shape_rc
     maps = off_plane_maps(calibration, depth_mm, camera=camera, focal_depth_mm=focal_depth_mm)
-    flags = cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP
+    flags = (cv2.INTER_NEAREST if blur_px is None else cv2.INTER_LINEAR) | cv2.WARP_INVERSE_MAP
     ones = np.ones((rows, cols), np.uint8)
-    inside = [cv2.warpPerspective(ones, G, (cols, rows), flags=flags) > 0 for _, G in maps]
+    inside = [cv2.warpPerspective(ones, G, (cols, rows), flags=cv2.INTER_NEAREST | cv2.WARP_INVERSE_MAP) > 0
+              for _, G in maps]
     landed = np.sum(inside, axis=0).astype(np.float64)
     n1 = np.zeros((rows, cols), np.float64)
     s1 = np.zeros((rows, cols), np.float64)
     for t in range(len(seq)):
         lit, extract = seq.trial(t)
-        lit8 = lit.astype(np.uint8)
+        light = lit.astype(np.float32)
+        if blur_px is not None:
+            light = cv2.GaussianBlur(light, (0, 0), sigmaX=float(blur_px[0]), sigmaY=float(blur_px[1]),
+                                     borderType=cv2.BORDER_CONSTANT)
         n1 += extract
         hits = np.zeros((rows, cols), np.float64)
         for (_, G), ok in zip(maps, inside):
-            hits += (cv2.warpPerspective(lit8, G, (cols, rows), flags=flags) > 0) & ok
+            hits += cv2.warpPerspective(light, G, (cols, rows), flags=flags) * ok
         s1 += extract * hits
     f = float(seq.fill)
     with np.errstate(invalid="ignore", divide="ignore"):

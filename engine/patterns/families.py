@@ -298,7 +298,11 @@ def _designed(b: Build):
     eroded = bool(b.options.get("extract_margins", False))
     if eroded:
         b.params["extract_margins"] = True
-    seq = dict(tile_row=row, fill=0.5, erode_extract=eroded and sets == 1 and b.margin_px > 0)
+    # what an off-plane point's rays see: every tile of another colour lit in exactly half of a
+    # pixel's extracted trials and of its dark ones (the columns' orthogonality); the trial's
+    # lit count would add the pixel's own colour class, lit with it (a bias of about -F/(2K))
+    seq = dict(tile_row=row, fill=0.5, erode_extract=eroded and sets == 1 and b.margin_px > 0,
+               fill_model=FillModel(float(b.grid.tile_px) ** 2, rays_fill=0.5))
     if b.grid.shifted:
         offsets = (lattice_shifts(b.seed, sets, b.grid.tile_px, b.margin_px) if sets > 1
                    else np.zeros((1, 2), np.int64))

@@ -7,7 +7,10 @@ a pixel in it is extracted (``own_area_px``); a spot lattice spaced beyond the r
 every other tile the rays can land on dark (``region_px`` = a lattice cell of ``s**2`` tiles
 holding ``region_lit_px`` = one lit tile in every trial); a correlated (sinuous) pattern lights
 the neighbourhood of a lit pixel more often than the rest (its correlation area, measured from
-the trials).
+the trials). Orthogonal codes (the designed family) fix it outright: over a pixel's extracted
+trials, and over its dark ones, every tile of another colour is lit in exactly half
+(``rays_fill``), while the trial's lit count also holds the pixel's whole colour class, lit with
+it: the count would overstate it by about ``1 / (2 K)`` for ``K`` colours.
 """
 
 from __future__ import annotations
@@ -23,12 +26,15 @@ class FillModel:
     pattern's correlation area; 0: none). region_px : the area around a pixel that its
     off-plane rays sample (None: the whole grid). region_lit_px : lit pixels in that region in
     every trial, by construction (None: the trial's lit fraction of it). dark_area_px : the
-    area kept dark with a dark pixel (None: ``own_area_px``; a tile is both)."""
+    area kept dark with a dark pixel (None: ``own_area_px``; a tile is both). rays_fill : the
+    lit fraction the rays see, summed over a pixel's extracted trials and over its dark ones, by
+    the code's construction (None: from each trial's lit count, as above)."""
 
     own_area_px: float = 0.0
     region_px: float | None = None
     region_lit_px: float | None = None
     dark_area_px: float | None = None
+    rays_fill: float | None = None
 
     @property
     def dark_area(self) -> float:

@@ -31,7 +31,10 @@ def trial_fills(model: FillModel, lit_count: float, size: int) -> tuple[float, f
     region holds ``model.region_lit_px`` lit pixels (default its share of the trial's
     ``lit_count``). Extracted: the own area is lit, ``f_t = (l - a) / (R - a)``; dark: the
     dark area ``a0`` is not, so every lit pixel lies among the others, ``g_t = l / (R - a0)``
-    (``a0 = a`` for a tile)."""
+    (``a0 = a`` for a tile). A code that fixes what the rays see (``model.rays_fill``, the
+    designed family's 1/2) gives it for both, whatever the trial's count."""
+    if model.rays_fill is not None:
+        return float(model.rays_fill), float(model.rays_fill)
     region = float(size) if model.region_px is None else min(float(model.region_px), float(size))
     lit = float(lit_count) * region / size if model.region_lit_px is None else float(model.region_lit_px)
     f_t = max(lit - model.own_area_px, 0.0) / (region - model.own_area_px)

@@ -106,3 +106,27 @@ def test_cli_design_prints_the_prediction_and_refuses_in_one_line(capsys):
             code = exc.code
         err = capsys.readouterr().err
         assert code == 2 and len(err.strip().splitlines()) == 1, err
+
+
+def test_off_plane_ray_on_another_colour_leaves_no_residual():
+    # a view whose rays land one tile to the right (another colour: step b = 3 mod 11): over a
+    # pixel's extracted trials that tile is lit in exactly half (the columns' orthogonality),
+    # so the estimators must subtract exactly 1/2. Each trial's lit count also holds the
+    # pixel's own colour class, lit with it: counting it made f about (K+1)/(2K) and the residual
+    # -0.032..-0.040 F on this grid (docs/patterns.md, "Designed for the rig").
+    from engine.recon.accumulator import ConfocalAccumulator
+
+    seq = generate("designed", shape_rc=(64, 64), trials=12, tile_px=8, margin_px=1, seed=1,
+                   colours=11, colour_step=[1, 3], code_order=12, fill=0.5)
+    acc = ConfocalAccumulator((1, 64, 64), projector_count=4, coaxial=[False],
+                              fill_model=seq.fill_model, dtype=np.float64)
+    acc.add_floodlit(np.ones((1, 64, 64), np.float32))
+    for t in range(len(seq)):
+        lit, extract = seq.trial(t)
+        acc.add_trial(np.roll(lit, -8, axis=1)[None].astype(np.float32), lit=lit, extract=extract)
+    C = acc.normalized()
+    inner = C.valid[0].copy()
+    inner[:, 56:] = False                      # the last tile column's rays leave the grid
+    assert inner.sum() == 7 * 8 * 36
+    assert np.abs(C.image[0][inner]).max() < 1e-6   # exact integers over 6 trials each
+    assert np.abs(acc.differential().image[0][inner]).max() < 1e-6
