@@ -303,47 +303,62 @@ class SimulatedBench:
         for src in self._sources:
             r0, c0, r1, c1 = src.crop
             img = light[src.physical_index, r0:r1, c0:c1] * src.window
-            if src.blur_px > 0:
+            if src.blur_px > 0 and img.any():  # a dark source blurs to the same zeros
                 img = cv2.GaussianBlur(img, (0, 0), src.blur_px)
             out.append(np.ascontiguousarray(img, np.float32))
         return out
 
     def irradiance(self, sources: list[np.ndarray]) -> list[np.ndarray]:
         """Irradiance on every object's texel grid, inside ``texel_windows`` (what cameras see)."""
+        return [irr for irr, _ in self._irradiance(sources)]
+
+    def _irradiance(self, sources: list[np.ndarray]) -> list[tuple[np.ndarray, bool]]:
+        """``irradiance``, each with whether any light reached the object (else all zeros).
+
+        A calibration frame lights one projector's region or only the frame-id card: the dark
+        sources are skipped, which leaves every sum as it was (light and gains are >= 0 and
+        finite, so each skipped term was +0)."""
         out = []
         k = IRRADIANCE_STRIDE
+        lit = [bool(source.any()) for source in sources]
         for obj, window, lights in zip(self.scene.objects, self.texel_windows, self._lighting):
             rows, cols = obj.alpha[window].shape
+            lights = [light for light in lights if lit[light.projector]]
+            if not lights or not rows // k or not cols // k:
+                out.append((np.zeros((rows, cols), np.float32), False))
+                continue
             irr = np.zeros((rows // k, cols // k), np.float32)
             for light in lights:
                 cv2.accumulateProduct(_remap(sources[light.projector], light.map1, light.map2), light.gain, irr)
             # Block centres sit at texel (k i + (k - 1) / 2): exactly where cv2.resize puts them.
-            out.append(cv2.resize(irr, (cols, rows), interpolation=cv2.INTER_LINEAR) if irr.size else
-                       np.zeros((rows, cols), np.float32))
+            out.append((cv2.resize(irr, (cols, rows), interpolation=cv2.INTER_LINEAR), True))
         return out
 
-    def radiance_views(self, frame: np.ndarray) -> list[np.ndarray]:
+    def radiance_views(self, frame: np.ndarray, *, light: np.ndarray | None = None) -> list[np.ndarray]:
         """Per virtual camera, the expected signal (rows_i, cols_i[, 3]) before the sensor,
-        in units of irradiance x albedo."""
-        sources = self.virtual_sources(self.projector_light(frame))
-        irr = self.irradiance(sources)
+        in units of irradiance x albedo (``light``: the frame's ``projector_light``, if known)."""
+        sources = self.virtual_sources(self.projector_light(frame) if light is None else light)
+        irr, lit = zip(*self._irradiance(sources)) if self.scene.objects else ((), ())
         albedo = [obj.albedo[w] for obj, w in zip(self.scene.objects, self.texel_windows)]
         if self.colour:
-            radiance = [np.ascontiguousarray(e[..., None] * a, np.float32) for e, a in zip(irr, albedo)]
+            radiance = [np.ascontiguousarray(e[..., None] * a, np.float32) if on else None
+                        for e, a, on in zip(irr, albedo, lit)]
         else:
-            radiance = [np.ascontiguousarray(e * a[..., 1], np.float32) for e, a in zip(irr, albedo)]
+            radiance = [np.ascontiguousarray(e * a[..., 1], np.float32) if on else None
+                        for e, a, on in zip(irr, albedo, lit)]
         scatter = self._volume.views(sources) if self._volume is not None else None
         views = []
         for i, layers in enumerate(self._views):
             rows, cols = self.rig.cameras[i].region_rc[2:]
             view = np.zeros((rows, cols, 3) if self.colour else (rows, cols), np.float32)
+            layers = [layer for layer in layers if lit[layer.obj]]  # the others add +0
             for layer in layers:
                 sampled = _remap(radiance[layer.obj], layer.map1, layer.map2)
                 weight = layer.weight[..., None] if self.colour else layer.weight
                 view += sampled * weight
             if scatter is not None:
                 view += scatter[i][..., None] if self.colour else scatter[i]
-            if self.options.camera_blur and self.rig.spec.camera.blur_px > 0:
+            if self.options.camera_blur and self.rig.spec.camera.blur_px > 0 and (layers or scatter is not None):
                 view = cv2.GaussianBlur(view, (0, 0), self.rig.spec.camera.blur_px)
             views.append(view)
         return views
@@ -355,15 +370,15 @@ class SimulatedBench:
         shape = fmt.array_shape + ((3,) if self.colour else ())
         out = np.zeros(shape, np.float32)
         scale = c.electrons_per_s * (c.exposure_s if exposure_s is None else exposure_s)
-        for truth, view in zip(self.rig.cameras, self.radiance_views(frame)):
+        light = self.projector_light(frame)
+        for truth, view in zip(self.rig.cameras, self.radiance_views(frame, light=light)):
             row0, col0, rows, cols = truth.region_rc
             out[truth.physical_index, row0:row0 + rows, col0:col0 + cols] += view * scale
         if self.options.frame_id and self.rig.frame_id:
-            self._frame_id_card(frame, out, scale)
+            self._frame_id_card(light[0], out, scale)
         return out
 
-    def _frame_id_card(self, frame: np.ndarray, out: np.ndarray, scale: float) -> None:
-        light = self.projector_light(frame)[0]
+    def _frame_id_card(self, light: np.ndarray, out: np.ndarray, scale: float) -> None:
         fid = self.rig.frame_id
         K_p = self.rig.projectors[0].device.K
         K_c = self.rig.cameras[0].device.K

@@ -71,14 +71,17 @@ def electrons_to_dn(electrons: np.ndarray, spec: CameraSpec, rng: np.random.Gene
     else:
         signal = response_curve(spec, e / spec.full_well_e, curve)
     top = max_dn(spec)
-    dn = signal * np.float32(top - spec.black_level_dn) if signal.dtype == np.float32 else \
-        signal * (top - spec.black_level_dn)
+    if signal.dtype == np.float32:  # this function's own buffer: scaled in place
+        dn = np.multiply(signal, np.float32(top - spec.black_level_dn), out=signal)
+    else:
+        dn = signal * (top - spec.black_level_dn)
     dn += np.asarray(spec.black_level_dn, dn.dtype)
     if not options.quantize:
         return np.clip(dn, 0, top).astype(np.float32)  # an ideal, continuous ADC
-    np.rint(dn, out=dn)
+    # clipping to the integers 0 and top before rounding gives what rounding first did; the
+    # rounding writes the uint16 codes directly (one pass less over the frame)
     np.clip(dn, 0, top, out=dn)
-    return dn.astype(np.uint16)
+    return np.rint(dn, out=np.empty(dn.shape, np.uint16), casting="unsafe")
 
 
 def dn_to_electrons(dn: np.ndarray, spec: CameraSpec) -> np.ndarray:
