@@ -53,6 +53,7 @@ def assert_same_reconstruction(a: dict, b: dict) -> None:
     assert a.keys() == b.keys()
     for key in a:
         if key == "S0":
+            # float32 rounding (the docstring's reason); exact otherwise, by construction
             np.testing.assert_allclose(a[key], b[key], rtol=1e-6, atol=1e-9)
         else:
             assert np.array_equal(a[key], b[key]), key

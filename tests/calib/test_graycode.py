@@ -45,6 +45,7 @@ def test_uint16_patterns_and_warped_capture_decode_through_homography():
     cam, proj = code.correspondences()
     expected = apply_homography(np.linalg.inv(cam_from_proj), cam)
     # nearest-neighbour sampling: the decoded projector pixel is the nearest one
+    # integer codes: the quantisation is at most half a pixel by construction (+ float rounding)
     assert np.abs(proj - expected).max() <= 0.5 + 1e-6
 
 
@@ -96,9 +97,12 @@ def test_real_board_plane_homography(kamino, shared_data):
     cam, proj = code.correspondences(step=2, mask=board.astype(bool))
     fit = fit_homography(cam, proj, ransac_px=2.0, name="kamino projector")
     # integer stripe codes: residual is the quantisation of two uniform +-0.5 px errors,
-    # rms sqrt(2/12) = 0.41 px, plus whatever lens distortion leaves
+    # rms sqrt(2/12) = 0.41 px (physics), plus whatever lens distortion leaves. Measured 0.4113
+    # px on these frames (no draw; the same to 1e-11 under OPENCV_CPU_DISABLE=AVX2,FMA3;
+    # scripts/threshold-figures):
+    # the band is 1.5x either side of it (was 0.35-0.6: 1.18x below, 1.46x above)
     assert fit.inlier_fraction > 0.99
-    assert 0.35 < fit.rms_error_px < 0.6
+    assert 0.27 < fit.rms_error_px < 0.62
     assert fit.orientation == 1
     # the repository's own method: a local homography around each corner (kamino410's
     # calibrate.py) gives projector corners that our single board homography reproduces
@@ -231,11 +235,16 @@ def test_mid_level_noise_from_the_order_statistics():
     """The variance of the greatest of K standard normal values (the mid level's noise) equals
     a sample's: K = 10 gives 0.344 (sampled over 200k draws: within 0.01)."""
     draws = np.random.default_rng(1).standard_normal((200_000, 10)).max(axis=1)
+    # Monte Carlo, 200 000 draws: the variance's standard error is ~0.0011 (v_10 = 0.344 x
+    # sqrt(2 / n)), 0.01 is 9 of them
     assert abs(extreme_variance(10) - draws.var()) < 0.01
+    # by definition: one sample's extreme is the sample (unit variance); float rounding only
     assert abs(extreme_variance(1) - 1.0) < 1e-6
+    # an identity: float64 rounding only
     assert abs(confidence_scale(20) - np.sqrt(2) * np.sqrt(1 + extreme_variance(10) / 2)) < 1e-12
     # the code's misread probability from its bits: one weak bit at confidence = scale is Phi(-1)
     p = code_misread_probability([np.array([confidence_scale(20)]), np.array([40.0])], planes=20)
+    # Phi(-1) = 0.158655 (the normal distribution, to its 6 printed digits)
     assert abs(p[0] - 0.158655) < 1e-5
     accepted, limit = accept_at_error_rate(np.array([0.0, 0.0, 0.01, 0.02, 0.5]), 0.01)
     assert accepted.tolist() == [True, True, True, True, False] and limit == 0.02  # mean 0.0075

@@ -55,6 +55,7 @@ def test_two_depths_recover_apertures_and_focal_distance():
     scale = np.linalg.norm(offsets, axis=1).max()
     assert np.abs(fit.offsets_px - offsets).max() < 0.01 * scale
     assert np.abs(fit.aperture_ref_px - feet).max() < 0.01 * scale
+    # noise-free synthetic views: exact up to float64 rounding (by construction)
     assert fit.residual_px < 1e-6 and fit.rank1_ratio < 1e-6
     # refocusing through the calibration structure predicts a third depth's parallax
     fmt = FrameFormat(1, (240, 320), "uint8")
@@ -92,10 +93,12 @@ def test_single_depth_needs_the_focal_distance():
     with pytest.raises(SacError, match="single target depth"):
         parallax_from_displacements(disp, [50.0])
     fit = parallax_from_displacements(disp, [50.0], focal_distance_mm=Z_MM)
+    # noise-free: exact up to float64 rounding (by construction)
     np.testing.assert_allclose(fit.offsets_px, offsets, atol=1e-9)
     # a wrong Z scales every offset by the wrong mu: refocusing would be off accordingly
     wrong = parallax_from_displacements(disp, [50.0], focal_distance_mm=2 * Z_MM)
     ratio = (50.0 / (Z_MM - 50.0)) / (50.0 / (2 * Z_MM - 50.0))
+    # noise-free: exact up to float64 rounding (by construction)
     np.testing.assert_allclose(wrong.offsets_px, offsets * ratio, rtol=1e-9)
 
 
@@ -105,6 +108,7 @@ def test_single_depth_on_the_reference_grid_gives_focal_distance():
     Hd = _homographies(devices, REF.shifted(60.0))[None]
     fit = fit_plane_parallax(H0, Hd, [60.0], points_cr=POINTS)
     feet, offsets = _truth(devices, list(range(6)))
+    # noise-free: exact up to float64 rounding (by construction)
     assert fit.focal_distance_mm == pytest.approx(Z_MM, rel=1e-6)
     np.testing.assert_allclose(fit.aperture_ref_px, feet, atol=1e-6)
 

@@ -104,11 +104,13 @@ def test_gamma_camera_is_linearised(dtype):
 def test_linearise_lut_and_interpolation_agree():
     frame8 = np.arange(256, dtype=np.uint8).reshape(16, 16)
     g8 = gamma_response(2.2)
+    # a LUT entry per 8-bit code: exact at the codes up to float rounding (by construction)
     np.testing.assert_allclose(linearise(frame8, g8), (np.arange(256) / 255.0).reshape(16, 16) ** 2.2,
                                atol=1e-6)
     frame16 = (np.arange(0, 65536, 97, dtype=np.uint32)).astype(np.uint16)
     g16 = gamma_response(2.2, max_code=65535, knots=1024)
     np.testing.assert_allclose(linearise(frame16, g16), (frame16 / 65535.0) ** 2.2, atol=2e-4)
+    # the linear response is the identity: float rounding only (by construction)
     np.testing.assert_allclose(linearise(frame16, linear_response(max_code=65535)), frame16 / 65535.0,
                                atol=1e-6)
     with pytest.raises(SacError, match="codes up to 255"):

@@ -64,6 +64,7 @@ def test_result_images_carry_pixel_size_on_the_reference_plane(runs, ref_px_mm, 
         with tif:
             assert tif.series[0].axes == "YX" and tif.series[0].dtype == np.float32
             assert meta["unit"] == "mm"
+            # the pixel size through the TIFF's resolution tag: float32 rounding only, by construction
             assert pixel_mm(tif) == pytest.approx(ref_px_mm, rel=1e-6)
 
 
@@ -74,10 +75,12 @@ def test_sweep_stack_has_z_spacing_origin_and_pixel_size(runs, ref_px_mm):
             assert tif.series[0].axes == "ZYX" and tif.series[0].shape[0] == 3
             assert meta["unit"] == "mm" and meta["spacing"] == pytest.approx(6.0)
             assert -meta["zorigin"] * meta["spacing"] == pytest.approx(-6.0)  # first slice depth
+            # float32 rounding of the resolution tag, as above
             assert pixel_mm(tif) == pytest.approx(ref_px_mm, rel=1e-6)
     for name in ("depth-map.tif", "confidence.tif"):
         tif, meta = ij(runs / "sweep" / name)
         with tif:
+            # float32 rounding of the resolution tag, as above
             assert tif.series[0].axes == "YX" and pixel_mm(tif) == pytest.approx(ref_px_mm, rel=1e-6)
     depth = tifffile.imread(str(runs / "sweep" / "depth-map.tif"))
     have = np.isfinite(depth)

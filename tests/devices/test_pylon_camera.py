@@ -34,6 +34,7 @@ def test_emulated_cameras_are_listed_by_serial_and_an_unknown_serial_names_them(
 def test_exposure_and_gain_are_set_and_read_back_and_out_of_range_names_the_range():
     with PylonCamera(exposure_s=0.0025, gain=6.0) as cam:
         assert isinstance(cam, Camera) and isinstance(cam, CameraControls)
+        # the device holds whole microseconds: read back exact to 1 us by construction
         assert cam.exposure_s == pytest.approx(0.0025, abs=1e-6)
         assert cam._exposure_node().Value == pytest.approx(2500.0, abs=1.0)  # the device's µs
         assert cam.gain == pytest.approx(6.0, abs=1e-3)
@@ -44,6 +45,7 @@ def test_exposure_and_gain_are_set_and_read_back_and_out_of_range_names_the_rang
             cam.set_exposure_s(20.0)
         with pytest.raises(SacError, match=r"gain=99 is outside the camera's range 0\.\.48"):
             apply_controls(cam, {"gain": 99})
+        # whole microseconds, as above
         assert cam.exposure_s == pytest.approx(0.0025, abs=1e-6)  # nothing changed
 
 
@@ -79,6 +81,7 @@ def test_bayer_frames_go_through_the_linear_green_sites(tmp_path):
         rgb = cam.capture(timeout_s=5).image
     # RGGB: the green sites are (0, 1) and (1, 0) of each cell
     green = (mosaic[0::2, 1::2].astype(float) + mosaic[1::2, 0::2]) / 2
+    # integer camera codes: the emulator's rounding, at most half a code by construction
     assert got.shape == (1, 60, 80) and np.abs(got[0] - green).max() <= 0.5 + 1e-9
     # OpenCV's demosaic keeps the red sites' own values (its one-pixel border aside)
     np.testing.assert_array_equal(rgb[0, 2:-2:2, 2:-2:2, 0], mosaic[2:-2:2, 2:-2:2])

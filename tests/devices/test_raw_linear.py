@@ -35,6 +35,7 @@ def test_green_image_is_the_normalised_mean_of_the_two_green_sites(shared_data, 
     for r, c in sites:
         b = black[pattern[r, c]]
         expected += (mosaic[2 * rows + r, 2 * cols + c] - b) / (white - b) / 2
+    # the same arithmetic in float32: rounding only, by construction
     np.testing.assert_allclose(green[rows, cols], expected, atol=1e-6)
     # Levels: the darkest green site sits near the black level -> ~0, nothing exceeds white.
     assert green.max() <= 1.0 and abs(float(green.min())) < 0.02
@@ -51,6 +52,7 @@ def test_black_maps_to_zero_and_white_to_one(shared_data):
     saturated = mosaic == white
     assert saturated.sum() > 0
     rr, cc = np.nonzero(saturated)
+    # saturated sites decode to 1 exactly up to float32 rounding (by construction)
     np.testing.assert_allclose(rgb[rr, cc, channel[rr, cc]], 1.0, atol=2e-5)
     # Colour chart DNG: pedestal of 2056; sites at or below it decode to 0 (postprocess clips).
     path = shared_data / "raw-tinydng-colorchart/colorchart.dng"
@@ -59,6 +61,7 @@ def test_black_maps_to_zero_and_white_to_one(shared_data):
     cell = np.asarray(mosaic[: green.shape[0] * 2, : green.shape[1] * 2])
     at_black = (cell[0::2, 1::2] == black[1]) & (cell[1::2, 0::2] == black[3])
     if at_black.any():
+        # at the black level: 0 up to float32 rounding (by construction)
         np.testing.assert_allclose(green[at_black], 0.0, atol=1e-7)
     assert np.all(decode_raw_linear(path, mode="green", clip=True) >= 0.0)
 
@@ -77,6 +80,7 @@ def test_demosaic_agrees_with_green_sites_and_rawpy_linear_output(shared_data, n
     g = np.isin(colour, [i for i, ch in enumerate(desc) if ch == "G"])
     b = np.asarray(black, float)[colour]
     site = np.clip((mosaic - b) / (white - b), 0, 1)
+    # the demosaic keeps its sites' own values: float32 rounding only (by construction)
     np.testing.assert_allclose(rgb[..., 1][g], site[g], atol=2e-5)
     # Half-size green vs the demosaiced green averaged over the same green sites.
     green = decode_raw_linear(path, mode="green", clip=True)

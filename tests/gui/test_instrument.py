@@ -74,6 +74,7 @@ def test_roi_and_profile_are_numpy_on_the_product(acquired, qtbot):
     x, y = tab.profile_curve.getData()
     assert len(x) == int(np.ceil(np.hypot(ends[1][0] - ends[0][0], ends[1][1] - ends[0][1]))) + 1
     r, c = (int(round(v)) for v in ends[0])
+    # the profile's first sample is that pixel: float rounding only, by construction
     assert y[0] == pytest.approx(np.nan_to_num(product[r, c]), abs=1e-6)
     # Readout: row, col, mm on the reference plane, value.
     assert window.result_view.value_text(10.5, 20.2) == \

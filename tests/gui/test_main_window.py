@@ -119,6 +119,7 @@ def test_acquire_refocus_matte_and_light(make_window, qtbot, demo_sim_rig, tmp_p
     qtbot.mouseClick(window.session_panel.open_button, Qt.MouseButton.LeftButton)
     qtbot.waitUntil(lambda: window.model.products is not None, timeout=30000)
     window.result_choice.setCurrentText(name)
+    # the view shows the product's own pixels: float rounding only, by construction
     np.testing.assert_allclose(shown(window.result_view), drawn(expected[name]), atol=1e-6)
 
 

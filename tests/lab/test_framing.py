@@ -22,6 +22,7 @@ def test_focus_falls_with_blur_and_ignores_gain():
     t = texture()
     measures = [focus_measure(cv2.GaussianBlur(t, (0, 0), s) if s else t) for s in (0, 0.7, 1.5, 3)]
     assert all(a > b for a, b in zip(measures, measures[1:]))
+    # scale-free by definition (normalised by the mean): float rounding only
     assert focus_measure(3.0 * t) == pytest.approx(focus_measure(t), rel=1e-5)  # exposure/gain
     assert focus_measure(np.zeros((8, 8))) == 0.0
 

@@ -56,6 +56,7 @@ def test_saved_session_reprocesses_to_the_same_images(acquired):
     before = folder_state(acq.folder)
     again = reprocess_session(acq.folder)
     assert folder_state(acq.folder) == before
+    # the same frames reprocessed: float32 rounding only, by construction
     np.testing.assert_allclose(again.products.confocal_sap.image, model.products.confocal_sap.image,
                                atol=1e-6, equal_nan=True)
 

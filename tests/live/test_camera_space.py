@@ -215,6 +215,7 @@ def test_live_uses_the_lit_fraction_realised_at_each_pixel_as_offline_does(rig):
         live.add_trial(frame, p)
     acc, ref = live.accumulator(), offline.accumulator
     fill = ref.realised_fill()
+    # the same counts in the same order: float64 rounding only, by construction
     np.testing.assert_allclose(acc.realised_fill(), fill, rtol=1e-12)
     seen = ref.n1 > 0
     assert np.abs(fill[seen] - ref.fill_fraction).max() > 0.03   # not the mean lit fraction

@@ -63,6 +63,7 @@ def test_levels_halve_with_a_nan_aware_mean_and_keep_the_pixel_centres(store):
     level1 = root.read(1)
     assert level1.shape == (len(DEPTHS), 65, 70)
     block = stack[2, 40:42, 50:52]
+    # level 1 is the 2 x 2 block mean: float32 rounding only, by construction
     assert level1[2, 20, 25] == pytest.approx(block.mean(), rel=1e-6)
     assert np.all(np.isnan(level1[:, :5]))                    # all four NaN -> NaN
     partly = np.array([[np.nan, 1.0], [3.0, np.nan]], np.float32)

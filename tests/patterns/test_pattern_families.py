@@ -203,6 +203,7 @@ def test_flood_dark_and_matte(tmp_path):
     png = tmp_path / "matte.png"
     cv2.imwrite(str(png), np.rint(matte * 255).astype(np.uint8))
     loaded = generate("mask", shape_rc=(20, 30), mask_path=str(png))
+    # an 8-bit PNG: half a code (0.5 / 255) by construction, plus float rounding
     assert np.abs(loaded.image(0) - matte).max() <= 0.5 / 255 + 1e-6
     assert from_params(loaded.params).params["mask_path"] == str(png)
 

@@ -36,6 +36,7 @@ def test_reconstruction_equals_the_in_memory_path(reconstructed):
         disk = cv2.imread(str(out / f"{name}.tif"), cv2.IMREAD_UNCHANGED)
         memory = np.where(estimate.valid, estimate.image, np.nan)
         assert np.array_equal(np.isnan(disk), np.isnan(memory)), name
+        # the float32 TIFF round trip: rounding only, by construction
         np.testing.assert_allclose(disk[~np.isnan(disk)], memory[~np.isnan(memory)], rtol=1e-5, atol=1e-7,
                                    err_msg=name)
         assert np.nanstd(disk) > 0

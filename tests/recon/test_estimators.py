@@ -137,6 +137,7 @@ def test_measured_coaxial_share_handles_unequal_projector_brightness():
     W, f, s, s0 = weights.sum(), assumed.fill_fraction, bench.share, 1.0 / M
     off = ~bench.on_plane
     share, valid = measured.coaxial_share()
+    # noise-free idealised bench (confocal-math.md): exact up to float32 rounding
     np.testing.assert_allclose(share[1][valid[1]], s, rtol=1e-5)
     # assuming s = 1/M leaves an off-plane residual (s - s0)(1 - f) W / (1 - s0) per unit albedo
     ratio_assumed = assumed.normalized().image[1] / bench.W[1] * W
@@ -158,6 +159,7 @@ def test_scanned_aperture_contrast_at_least_M():
     img = acc.scanned_aperture()
     assert img.valid.all()
     on, off = _means(img.image, bench)
+    # noise-free scanned aperture: exact up to float32 rounding (the design note: on M, off 0)
     assert on == pytest.approx([M, M], rel=1e-6)
     assert off[0] == pytest.approx(0.0, abs=1e-6)            # non-coaxial: dark
     assert on[1] / off[1] == pytest.approx(M, rel=1e-6)       # coaxial: exactly M = 1/s
@@ -297,6 +299,7 @@ def test_estimators_equal_the_formulas_of_the_docs():
     for got, want in ((acc.normalized(), C), (acc.differential(), D)):
         ok = got.valid
         assert ok[:, ~bench.in_margin].all()
+        # the docs' formulas in float64 against the float32 accumulator: rounding only, by construction
         np.testing.assert_allclose(got.image[ok], want[ok], rtol=1e-5, atol=1e-5 * M)
 
 
@@ -320,6 +323,7 @@ def test_multispot_at_its_own_spacing_leaves_nothing_off_the_plane():
     for est in (cell.normalized(), cell.differential()):
         np.testing.assert_array_equal(est.valid, scanned.valid)
         off = ~bench.on_plane
+        # exact at every pixel by construction (docstring): float32 rounding only
         assert np.abs(est.image[:, off]).max() < 1e-5 * M
         np.testing.assert_allclose(est.image[:, bench.on_plane], M, rtol=1e-5)
     # the grid-wide fill: (K - 1)/(T - 1) subtracted, off/on -3.47 % on this bench

@@ -107,8 +107,10 @@ def _assert_same_views(back, poses):
     world = plane.origin + pts[:, :1] * plane.px * plane.col_axis + pts[:, 1:] * plane.px * plane.row_axis
     for dev, read, pose in zip(cal.cameras, back, poses):
         seen = (world @ pose.R.T + pose.t) @ pose.K.T
+        # exact by construction: the homography is the pose's projection of the plane (float64 rounding)
         np.testing.assert_allclose(apply_homography(dev.frame_from_ref, pts), seen[:, :2] / seen[:, 2:],
                                    atol=1e-6)
+        # exact by construction: float64 rounding only
         assert abs(dev.height_mm - 1000.0 * (read.center @ plane.normal)) < 1e-6
 
 

@@ -141,6 +141,7 @@ def test_stream_matches_rectify_then_add_trial_and_flags_saturation(rig):
         np.testing.assert_allclose(streams[1].views, rectify(frames, plan))
     for stream in streams:
         for name in ("S1", "S0", "Sm", "n1", "n0", "sat_trials"):
+            # the same sums accumulated in chunks: float rounding only, by construction
             np.testing.assert_allclose(stream.accumulator.arrays[name], reference.arrays[name],
                                        rtol=1e-6)
         assert stream.accumulator.saturated_trials[0].any()

@@ -49,11 +49,13 @@ def test_combining_rules_match_their_definition(method, V):
     for mask in (None, valid):
         got = combine_views(views, valid=mask, method=method, trim_fraction=0.2)
         ref = _reference(views, np.ones(views.shape, bool) if mask is None else mask, method, 0.2)
+        # the same order statistics written out with numpy: float32 rounding only, by construction
         np.testing.assert_allclose(got.image, ref, atol=1e-5)
     assert not got.valid[0, 0]
     np.testing.assert_array_equal(got.valid, valid.any(axis=0))
     # all valid: the median equals numpy's
     if method == "median":
+        # numpy's median of the same views: float32 rounding only, by construction
         np.testing.assert_allclose(combine_views(views, method="median").image,
                                    np.median(views, axis=0), atol=1e-6)
 

@@ -36,6 +36,7 @@ def test_virtual_devices_lie_on_a_plane_parallel_to_the_focal_plane():
     rig = build_rig(load_rig("paper"))
     centres = np.array([p.device.center_mm for p in rig.projectors])
     _, distance = rig.reference.plane_coords(centres)
+    # exact by construction (the rig builder puts them there): float64 rounding only
     assert np.allclose(distance, rig.focal_distance_mm, atol=1e-6)
     # Each mirror is the perpendicular bisector of the real projector and its virtual image.
     for (point, normal), centre in zip(rig.mirrors, centres):
@@ -61,6 +62,7 @@ def test_parallax_shift_matches_projection_at_another_depth():
     for truth, dev in zip(rig.projectors, calib.projectors):
         seen = _foot_on_focal_plane(rig, truth.device.center_mm, world)
         predicted = ref_view + calib.parallax_shift_px(dev, depth)
+        # plane + parallax is exact for devices on a plane parallel to the focal plane (the design note): float64 rounding only
         assert np.allclose(seen, predicted, atol=1e-6)
 
 
@@ -92,6 +94,7 @@ def test_flat_rig_at_depth_is_the_plane_parallax_translation():
     cal = calibration_from_truth(build_rig(load_rig("demo")))
     for dev, moved in zip(cal.cameras, cal.at_depth(60.0).cameras):
         H = np.linalg.inv(dev.frame_from_ref) @ moved.frame_from_ref
+        # exact by construction (a pure translation for these rigs): float64 rounding only
         np.testing.assert_allclose(H[:2, 2], cal.parallax_shift_px(dev, 60.0), atol=1e-6)
         np.testing.assert_allclose(H[:2, :2], np.eye(2), atol=1e-9)
         np.testing.assert_allclose(H[2], [0, 0, 1], atol=1e-12)

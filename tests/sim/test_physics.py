@@ -66,6 +66,7 @@ def test_focal_point_lit_by_all_projectors_is_m_times_one(ideal_screen_bench):
     col, row = int(round(centre[0] / centre[2])), int(round(centre[1] / centre[2]))
     one = np.array([s[0, row, col] for s in singles])
     assert everything[0, row, col] == pytest.approx(one.sum(), rel=1e-4)
+    # an identity (sum = count x mean): float rounding only
     assert everything[0, row, col] == pytest.approx(len(one) * one.mean(), rel=1e-6)
     assert one.std() / one.mean() < 0.1  # equal shares within the falloff across the aperture
     assert everything[0, row, col] / one.max() > 0.9 * len(one)
