@@ -280,7 +280,8 @@ def count_weights(plan: CameraSpacePlan, counts: dict) -> dict:
 
 
 def rectify_sums(plan: CameraSpacePlan, sums: dict, weights: dict, *, saturated_cam=None,
-                 sa_views=None) -> dict:
+                 sa_views=None, response: tuple[float, float] | None = None,
+                 trials: int = 0) -> dict:
     """Camera-space class sums -> reference-space class means, (V, rows, cols) float32.
 
     sums : ``{"S1", "S0", "Sa"}`` (count, rows, cols) float32 camera-space sums;
@@ -288,6 +289,9 @@ def rectify_sums(plan: CameraSpacePlan, sums: dict, weights: dict, *, saturated_
     saturated_cam : optional (count, rows, cols) bool, camera pixels saturated in a trial.
     sa_views : the views whose ``Sa`` is wanted (default all; the others are left 0): the
         differential estimator needs it only for coaxial views.
+    response, trials : an affine camera response ``(offset, gain)`` applied to the means
+        (``gain E + offset``) and to ``Sa`` (``gain Sa + trials offset``), float32, each view
+        while it is in the cache.
 
     Returns ``E1, E0`` (the mean of the extracted, dark samples each pixel's bilinear footprint
     saw: normalised convolution), ``Sa`` (the all-trials sum), ``valid`` and ``saturated``.
@@ -296,6 +300,9 @@ def rectify_sums(plan: CameraSpacePlan, sums: dict, weights: dict, *, saturated_
     rows, cols = plan.ref_shape_rc
     E1, E0, Sa = (np.empty((V, rows, cols), np.float32) for _ in range(3))
     saturated = np.zeros((V, rows, cols), bool)
+    if response is not None:
+        offset, gain = (np.float32(v) for v in response)
+        sa_offset = offset * np.float32(trials)
     three = np.empty((rows, cols, 3), np.float32)   # one view's warp, reused by the next
     stacks: dict = {}                                 # crop shape -> its merge buffer
     for k, view in enumerate(plan.views):
@@ -315,6 +322,12 @@ def rectify_sums(plan: CameraSpacePlan, sums: dict, weights: dict, *, saturated_
         np.multiply(three[..., 0], weights["inv_n1"][k], out=E1[k])
         np.multiply(three[..., 1], weights["inv_n0"][k], out=E0[k])
         Sa[k] = three[..., 2] if sa_views is None or k in sa_views else 0
+        if response is not None:
+            for plane in (E1[k], E0[k]):
+                plane *= gain
+                plane += offset
+            Sa[k] *= gain
+            Sa[k] += sa_offset
         if saturated_cam is not None:
             hot = saturated_cam[i, r0:r0 + h, c0:c0 + w].astype(np.uint8) * 255
             saturated[k] = cv2.warpPerspective(hot, view.crop_from_ref, (cols, rows), flags=_WARP,

@@ -271,15 +271,10 @@ class LiveAccumulator:
         counts = {"n1": self._n1, "n0": self._n0}
         if self._weights is None:
             self._weights = count_weights(self.plan, counts)
+        identity = self.response is None or self.response == (0.0, 1.0)   # light = code
         r = rectify_sums(self.plan, self.camera_sums(), self._weights, saturated_cam=sat,
-                         sa_views=sa_views)
-        if self.response is not None and self.response != (0.0, 1.0):   # (0, 1): light = code
-            offset, gain = (np.float32(v) for v in self.response)
-            for name in ("E1", "E0"):
-                r[name] *= gain
-                r[name] += offset
-            r["Sa"] *= gain
-            r["Sa"] += offset * np.float32(self._count)
+                         sa_views=sa_views, response=None if identity else self.response,
+                         trials=self._count)
         return {**r, **counts, "N": self._count, "lit_sum": self._lit_sum, "fx_sum": self.fx_sum(),
                 "gx_sum": self.gx_sum()}
 
