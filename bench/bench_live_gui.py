@@ -33,6 +33,7 @@ os.environ.setdefault("QT_QPA_PLATFORM", "offscreen")
 
 
 def main(seconds: float, rate_hz: float = 100.0) -> None:
+    import numpy as np
     from PySide6.QtCore import QSettings
     from PySide6.QtWidgets import QApplication
 
@@ -88,7 +89,10 @@ def main(seconds: float, rate_hz: float = 100.0) -> None:
     print(f"demo rig, 16 patterns, {live.session.estimator} estimator, window "
           f"{live.session.window} trials: recorded the patterns in "
           f"{recorded_s:.1f} s (simulator), then replayed")
-    print(f"  replayed {ran / elapsed:.0f} trials/s (paced at {rate_hz:g} Hz)")
+    gaps = np.diff(drawn) * 1e3 if len(drawn) > 1 else np.array([np.nan])
+    print(f"  replayed {ran / elapsed:.0f} trials/s (paced at {rate_hz:g} Hz); between drawn "
+          f"images median {np.median(gaps):.1f} ms, 90th percentile {np.percentile(gaps, 90):.1f} ms "
+          "(the tick: 33 ms)")
     print(f"  drawn {len(drawn) / elapsed:.1f} images/s (goal >= 30, issue 25), made {made / elapsed:.1f} "
           f"images/s; one image {image_ms:.0f} ms, one trial update {update_ms:.2f} ms")
     gui_ms = 1e3 * per["gui"] / max(1, len(drawn))

@@ -91,7 +91,10 @@ class MainWindow(QMainWindow):
         self._wire()
         self._default_state = self.saveState()
         self._restore(session_root)
-        self.refresh_timer = QTimer(self, interval=round(1000 / REFRESH_HZ))
+        # precise: a coarse timer fires up to 5 % late (~29 Hz), and the live confocal video
+        # draws one image a tick (issue 25: >= 30 images/s)
+        self.refresh_timer = QTimer(self, interval=round(1000 / REFRESH_HZ),
+                                    timerType=Qt.TimerType.PreciseTimer)
         self.refresh_timer.timeout.connect(self.refresh)
         self.refresh_timer.start()
         bench = self.bench_control
