@@ -103,10 +103,12 @@ def main():
     # Live mode streams, so the focus bars have their 16 regions.
     window.live_mode_panel.start_button.setChecked(True)
     pump(app, until=lambda: len(window.live_mode_panel.bars.opts["height"]) > 0, timeout_s=30)
+    # Stopped before measuring: the bars and the last frame stay drawn, and the pumps below
+    # wait for the layout instead of rendering frames nobody measures.
+    window.live_mode_panel.start_button.setChecked(False)
     # The longest line the run wrote (the session's timing), shown again where it is read.
     window.info(max((text for _, text in window.messages), key=len))
     measure(app, window, "first start")
-    window.live_mode_panel.start_button.setChecked(False)
     shortcut_from_a_spin_box(app, window)
     window.close()
     again = MainWindow(settings=QSettings(str(work / "sacapp.ini"), QSettings.Format.IniFormat),

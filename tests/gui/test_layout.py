@@ -6,6 +6,7 @@ status message is shown whole (all measured from the widgets' geometry and fonts
 ``sacapp.layout``); a shortcut typed into a spin box fires. Runs in a subprocess on Qt's xcb
 platform."""
 
+import contextlib
 import json
 import os
 import subprocess
@@ -18,19 +19,36 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent / "devices"))
 import xvfb_screens  # noqa: E402
 
 CHILD = Path(__file__).parent / "layout_child.py"
+SCREENS = [(1600, 1000), (1280, 800)]
+
+
+@pytest.fixture(scope="module")
+def children(tmp_path_factory):
+    """Both screens' children, started at once, each on its own Xvfb server: a child spends
+    about half its 15 s waiting for the layout on each of 4 tabs x 7 dock pages, so the two
+    wait at the same time (what each measures is unchanged)."""
+    with contextlib.ExitStack() as stack:
+        running = {}
+        for width, height in SCREENS:
+            display, _ = stack.enter_context(
+                xvfb_screens.xvfb_monitors([("DESK", width, height)], split=False))
+            env = dict(os.environ, DISPLAY=display, QT_QPA_PLATFORM="xcb", QT_SCALE_FACTOR="1")
+            job = {"workdir": str(tmp_path_factory.mktemp(f"layout-{width}x{height}")), "trials": 4}
+            running[width, height] = subprocess.Popen(
+                [sys.executable, str(CHILD), json.dumps(job)], env=env, text=True,
+                stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+            stack.callback(running[width, height].kill)
+        yield running
 
 
 @pytest.mark.xvfb
 @pytest.mark.skipif(xvfb_screens.XVFB is None, reason="needs Xvfb")
-@pytest.mark.parametrize("width, height", [(1600, 1000), (1280, 800)])
-def test_images_get_most_of_their_panes_and_no_tab_overlaps(tmp_path, width, height):
-    with xvfb_screens.xvfb_monitors([("DESK", width, height)], split=False) as (display, _):
-        env = dict(os.environ, DISPLAY=display, QT_QPA_PLATFORM="xcb", QT_SCALE_FACTOR="1")
-        job = {"workdir": str(tmp_path), "trials": 4}
-        proc = subprocess.run([sys.executable, str(CHILD), json.dumps(job)], env=env,
-                              capture_output=True, text=True, timeout=240)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    records = [json.loads(line) for line in proc.stdout.splitlines() if line.startswith("{")]
+@pytest.mark.parametrize("width, height", SCREENS)
+def test_images_get_most_of_their_panes_and_no_tab_overlaps(children, width, height):
+    proc = children[width, height]
+    stdout, stderr = proc.communicate(timeout=240)
+    assert proc.returncode == 0, stderr[-3000:]
+    records = [json.loads(line) for line in stdout.splitlines() if line.startswith("{")]
     panes = [r for r in records if "occupancy" in r]
     # Every tab's panes were measured: live (3), results (2), and the docks' previews.
     assert {r["tab"] for r in panes} >= {"Live", "Results"} and len(panes) >= 9, panes
