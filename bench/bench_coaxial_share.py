@@ -33,8 +33,8 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from engine.demo.acquire import confocal_run  # noqa: E402
 from engine.demo.figures import off_plane_residuals  # noqa: E402
 from engine.demo.run import RECIPES  # noqa: E402
-from engine.devices.simulated import SimulatedRig  # noqa: E402
-from engine.sim.bench import SimOptions  # noqa: E402
+from engine.devices.simulated import SimulatedBench  # noqa: E402
+from engine.sim.renderer import SimOptions  # noqa: E402
 from timing import cpu_model  # noqa: E402  (bench/timing.py)
 
 
@@ -45,7 +45,7 @@ def row(label: str, values) -> None:
 
 
 def residuals(rig, calib, recipe, C, acc) -> list[float]:
-    return list(off_plane_residuals(rig.bench, calib, C, acc.floodlit(), tile_px=recipe["tile_px"],
+    return list(off_plane_residuals(rig.renderer, calib, C, acc.floodlit(), tile_px=recipe["tile_px"],
                                     margin_px=recipe["margin_px"]))
 
 
@@ -78,7 +78,7 @@ def main() -> None:
 
 def one_seed(args, options, seed: int) -> dict[str, list[float]]:
     """Print one run's residuals per camera (scene, patterns and noise from ``seed``)."""
-    rig = SimulatedRig("demo", "blocks", seed=seed, options=options)
+    rig = SimulatedBench("demo", "blocks", seed=seed, options=options)
     calib = rig.calibration_truth()
     recipe = {**RECIPES["blocks"], "grid_offsets": args.grid_offsets, "trials": args.trials}
     listener = confocal_run(rig, calib, seed=seed, coaxial_probe="all", **recipe)

@@ -23,7 +23,7 @@ import numpy as np
 from engine.demo.acquire import confocal_run
 from engine.demo.figures import band_figures
 from engine.demo.run import RECIPES
-from engine.devices.simulated import SimulatedRig
+from engine.devices.simulated import SimulatedBench
 from engine.geometry.plane_induced import FocalPlane
 from engine.pipeline.products import make_products
 from engine.sim.truth import ground_truth
@@ -52,16 +52,16 @@ def main() -> None:
     ap.add_argument("--depth", type=float, default=40.0)
     ap.add_argument("--trials", type=int, default=None)
     args = ap.parse_args()
-    from engine.sim.load import make_bench
+    from engine.sim.load import make_renderer
     from engine.sim.scene import load_scene_document
 
     scene = load_scene_document("relief")
     for obj in scene["objects"]:
         obj["center_mm"] = [*obj["center_mm"][:2], obj["center_mm"][2] + args.depth]
-    rig = SimulatedRig(bench=make_bench("curved", scene, seed=0))
+    rig = SimulatedBench(renderer=make_renderer("curved", scene, seed=0))
     exact = rig.calibration_truth()
     # what the central camera's view rectified at the focal plane shows at each pixel
-    truth = ground_truth(rig.bench, camera=exact.central_camera(), focal_depth_mm=args.depth)
+    truth = ground_truth(rig.renderer, camera=exact.central_camera(), focal_depth_mm=args.depth)
     heights = [exact.center_px(d)[2] * exact.ref_px_mm for d in exact.projectors]
     print(f"curved rig: device heights {min(heights):.0f}..{max(heights):.0f} mm; relief focused at "
           f"{args.depth:+g} mm")

@@ -129,13 +129,13 @@ def acquisition_run(app, trials: int, tmp: str, k: int, *,
     acquisition's thread (the former path: the baseline)."""
     from PySide6.QtCore import QSettings
 
-    from engine.devices.simulated import SimulatedRig
-    from lab_rig import rig
+    from engine.devices.simulated import SimulatedBench
+    from lab_bench import demo_bench
     from sacapp.main_window import MainWindow
 
-    bench = SimulatedRig(bench=rig().bench) if in_process else rig()
+    bench = SimulatedBench(renderer=demo_bench().renderer) if in_process else demo_bench()
     window = MainWindow(settings=QSettings(f"{tmp}/b{k}.ini", QSettings.Format.IniFormat),
-                        rig=bench, session_root=f"{tmp}/s{k}", fsync=False)
+                        bench=bench, session_root=f"{tmp}/s{k}", fsync=False)
     window.resize(1600, 1000)
     window.show()
     window.pattern_panel.trials.setValue(trials)

@@ -37,14 +37,14 @@ def main(seconds: float, rate_hz: float = 100.0) -> None:
     from PySide6.QtCore import QSettings
     from PySide6.QtWidgets import QApplication
 
-    from engine.devices.simulated import SimulatedRig
+    from engine.devices.simulated import SimulatedBench
     from sacapp.main_window import MainWindow
 
     app = QApplication.instance() or QApplication([])
-    rig = SimulatedRig("demo", "soldier")
+    rig = SimulatedBench("demo", "soldier")
     tmp = tempfile.mkdtemp()
     window = MainWindow(settings=QSettings(os.path.join(tmp, "s.ini"), QSettings.Format.IniFormat),
-                        rig=rig, session_root=os.path.join(tmp, "sessions"), fsync=False)
+                        bench=rig, session_root=os.path.join(tmp, "sessions"), fsync=False)
     window.resize(1400, 900)
     window.show()
     window.pattern_panel.family.setCurrentText("permuted")

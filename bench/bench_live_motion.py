@@ -25,9 +25,9 @@ def live_ncc(scene: str, *, window: int = 32) -> tuple[float, float]:
         session.step()
     images = session.images()
     now = (session.trial - 1) / session.rate_hz
-    truth = source.bench.truth_at(now)
-    moved_px = max((abs(v[0]) + abs(v[1])) * now / source.bench.rig.reference.px_mm
-                   for v in source.bench.velocities.values()) if source.bench.moving else 0.0
+    truth = source.renderer.truth_at(now)
+    moved_px = max((abs(v[0]) + abs(v[1])) * now / source.renderer.rig.reference.px_mm
+                   for v in source.renderer.velocities.values()) if source.renderer.moving else 0.0
     return ncc(images.confocal_sap.image, truth.target_image, images.confocal_sap.valid), moved_px
 
 

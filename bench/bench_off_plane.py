@@ -41,7 +41,7 @@ from engine.base.plan import Plan  # noqa: E402
 from engine.demo.figures import off_plane_residuals  # noqa: E402
 from engine.demo.run import RECIPES, SCAN  # noqa: E402
 from engine.recon.depth_of_field import multispot_spacing_tiles  # noqa: E402
-from engine.devices.simulated import SimulatedRig  # noqa: E402
+from engine.devices.simulated import SimulatedBench  # noqa: E402
 from engine.patterns.sequence import generate  # noqa: E402
 from engine.pipeline.frames import PlanFrames, coaxial_probe_pattern, probe_projectors, probed_cameras  # noqa: E402
 from engine.pipeline.listener import ConfocalListener  # noqa: E402
@@ -75,7 +75,7 @@ def design(family: str, rig, calib, trials: int = BLOCKS["trials"]) -> dict:
         # its own spacing for every camera (the demo's scan spaces for the reference camera
         # alone: the others' rays reach the next spot, +0.2..+1.4 % on seed 0); one pass: the
         # residual is the estimators', per trial
-        depths = ground_truth(rig.bench).depth_mm
+        depths = ground_truth(rig.renderer).depth_mm
         depths = np.concatenate([[-1.0, 1.0], depths[np.isfinite(depths)]])
         spacing = multispot_spacing_tiles(calib, tile_px=SCAN["tile_px"],
                                           depth_range_mm=(float(depths.min()), float(depths.max())))
@@ -89,7 +89,7 @@ def one_seed(seed: int, families, q_max: float = 0.02, trials: int = BLOCKS["tri
     """Every family's residuals on one seed's scene. The floodlit and the coaxial probes (share
     and blur per camera) are captured once and given to every family's listener before its
     trials: they do not depend on the patterns (the blur probe's pattern goes with its frames)."""
-    rig = SimulatedRig("demo", "blocks", seed=seed)
+    rig = SimulatedBench("demo", "blocks", seed=seed)
     calib = rig.calibration_truth()
     rig.camera.open()
     first = generate(**{**dict(family="pseudo-random", **BLOCKS), "shape_rc": calib.ref_shape_rc, "seed": seed})
@@ -121,9 +121,9 @@ def one_seed(seed: int, families, q_max: float = 0.02, trials: int = BLOCKS["tri
         F = acc.floodlit()
         r = {"trials": len(patterns), "own_area_px": patterns.fill_model.own_area_px}
         for name in ("normalized", "differential"):
-            r[name] = off_plane_residuals(rig.bench, calib, getattr(acc, name)(), F, q_max=q_max,
+            r[name] = off_plane_residuals(rig.renderer, calib, getattr(acc, name)(), F, q_max=q_max,
                                           **reach).tolist()
-        r["duty"] = off_plane_residuals(rig.bench, calib, acc.normalized(), F, q_max=q_max,
+        r["duty"] = off_plane_residuals(rig.renderer, calib, acc.normalized(), F, q_max=q_max,
                                         part=duty_term(acc), **reach).tolist()
         listener.close()
         out[family] = r

@@ -143,14 +143,14 @@ def mean_se(values):
 
 def quality(case: str, trials_list, seeds, folder: Path, *, design_cameras: str, sheet: list):
     from engine.demo.hotspot import hot_spot_edge_mm
-    from engine.devices.simulated import SimulatedRig
+    from engine.devices.simulated import SimulatedBench
     from engine.sim.truth import ground_truth
 
     rig_name, scene, tile_px, margin_px = CASES[case]
-    rigs = {s: SimulatedRig(rig_name, scene_file(scene, folder), seed=s) for s in seeds}
+    rigs = {s: SimulatedBench(rig_name, scene_file(scene, folder), seed=s) for s in seeds}
     calibration = rigs[seeds[0]].calibration_truth()
     cam = calibration.central_camera()
-    truth = ground_truth(rigs[seeds[0]].bench, camera=cam)
+    truth = ground_truth(rigs[seeds[0]].renderer, camera=cam)
     depths = truth.depth_mm[np.isfinite(truth.depth_mm)]
     depth_range = (min(-1.0, float(depths.min())), max(1.0, float(depths.max())))
     edge = hot_spot_edge_mm(calibration, cam, tile_px=tile_px, margin_px=margin_px)
@@ -201,10 +201,10 @@ def quality(case: str, trials_list, seeds, folder: Path, *, design_cameras: str,
 def check_prediction(trials: int, seeds, folder: Path, *, depths=(-20.0, 15.0, 35.0, 60.0, -70.0)):
     """Predicted vs measured relative residual on uniform planes (demo rig, range -40:40)."""
     from engine.demo.figures import erode
-    from engine.devices.simulated import SimulatedRig
+    from engine.devices.simulated import SimulatedBench
     from engine.patterns.designer import predicted_residual
 
-    calibration = SimulatedRig("demo", "screen").calibration_truth()
+    calibration = SimulatedBench("demo", "screen").calibration_truth()
     cam = calibration.central_camera()
     design = design_options(calibration, (-40.0, 40.0), trials, 16, [cam])
     print(f"\n## prediction: demo rig, camera {cam}, 16 px tiles, margin 2, {trials} trials, range "
@@ -215,7 +215,7 @@ def check_prediction(trials: int, seeds, folder: Path, *, depths=(-20.0, 15.0, 3
     print("| depth mm | in range | family | blur px | predicted mean sharp / blurred | measured mean ± SE "
           "| predicted sd sharp / blurred | measured sd ± SE | r(pred blurred, meas) |")
     for depth in depths:
-        rigs = {s: SimulatedRig("demo", plane_scene(depth, folder), seed=s) for s in seeds}
+        rigs = {s: SimulatedBench("demo", plane_scene(depth, folder), seed=s) for s in seeds}
         for family in ("designed", "pseudo-random"):
             rows = []
             for s in seeds:

@@ -21,7 +21,7 @@ from engine.calib.graycode import gray_code_patterns
 from engine.calib.procedure import layout_of_rig
 from engine.calib.shots import in_frame
 from engine.devices.sim_stations import simulated_stations
-from engine.sim.load import make_bench
+from engine.sim.load import make_renderer
 
 
 def main():
@@ -36,7 +36,7 @@ def main():
     rng = np.random.default_rng(1)
     coded = [(rng.random(pf.array_shape) < 0.5).astype(pf.dtype) * pf.max_value for _ in range(n)]
     screen = simulated_stations("demo")("screen", 0.0)[1]
-    blocks = make_bench("demo", "blocks", seed=0)
+    blocks = make_renderer("demo", "blocks", seed=0)
     digest = hashlib.sha1()
     print(f"{cpu_model()}; {load_average()}")
     for name, render, frames in (

@@ -23,7 +23,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from bench_tile_grid import grid_peak_over_spectrum  # noqa: E402
 from engine.demo.acquire import confocal_run  # noqa: E402
 from engine.demo.run import SCAN, scan_recipe  # noqa: E402
-from engine.devices.simulated import SimulatedRig  # noqa: E402
+from engine.devices.simulated import SimulatedBench  # noqa: E402
 from engine.pipeline.products import make_products, single_view  # noqa: E402
 from engine.sim.truth import ground_truth  # noqa: E402
 from timing import cpu_model  # noqa: E402
@@ -36,10 +36,10 @@ def main() -> None:
     args = ap.parse_args()
     started = time.perf_counter()
     for seed in args.seeds:
-        rig = SimulatedRig("demo", "blocks", seed=seed)
+        rig = SimulatedBench("demo", "blocks", seed=seed)
         calib = rig.calibration_truth()
         cam = calib.central_camera()
-        recipe = scan_recipe(calib, cam, ground_truth(rig.bench))
+        recipe = scan_recipe(calib, cam, ground_truth(rig.renderer))
         for passes in args.passes:
             listener = confocal_run(rig, calib, seed=seed, **{**recipe, "passes": passes})
             products = make_products(listener, estimators=("scanned",), estimator="scanned")

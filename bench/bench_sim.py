@@ -11,7 +11,7 @@ import time
 import numpy as np
 
 from engine.resources import resource_names
-from engine.sim.load import make_bench
+from engine.sim.load import make_renderer
 
 
 def main():
@@ -23,7 +23,7 @@ def main():
     for rig in args.rigs.split(","):
         for scene in args.scenes.split(","):
             t0 = time.perf_counter()
-            bench = make_bench(rig, scene)
+            bench = make_renderer(rig, scene)
             precompute = time.perf_counter() - t0
             fmt = bench.rig.projector_format
             rng = np.random.default_rng(0)

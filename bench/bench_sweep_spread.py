@@ -29,13 +29,13 @@ from timing import cpu_model  # noqa: E402
 
 from engine.calib.structure import Calibration  # noqa: E402
 from engine.cli.main import main as sac  # noqa: E402
-from engine.sim.load import make_bench  # noqa: E402
+from engine.sim.load import make_renderer  # noqa: E402
 from engine.sim.truth import ground_truth  # noqa: E402
 from engine.sweep.stack import read_stack  # noqa: E402
 
 
 def figures(out: Path, scene: Path, seed: int) -> dict:
-    bench = make_bench("demo", str(scene), seed=seed)
+    bench = make_renderer("demo", str(scene), seed=seed)
     truth = ground_truth(bench).depth_mm
     report = json.loads((out / "sweep.json").read_text())
     depth = cv2.imread(str(out / "depth-map.tif"), cv2.IMREAD_UNCHANGED)

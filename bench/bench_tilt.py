@@ -16,11 +16,11 @@ import argparse
 import numpy as np
 
 from engine.demo.acquire import confocal_run
-from engine.devices.simulated import SimulatedRig
+from engine.devices.simulated import SimulatedBench
 from engine.geometry.plane_induced import FocalPlane
 from engine.pipeline.products import make_products
-from engine.sim.bench import SimOptions
-from engine.sim.load import make_bench
+from engine.sim.renderer import SimOptions
+from engine.sim.load import make_renderer
 from engine.sim.truth import ground_truth
 from engine.sweep.stack import cross_sections
 
@@ -37,8 +37,8 @@ def tilted_screen(pitch_deg: float) -> dict:
 def response(pitch_deg: float, focus_tilt_rows_deg: float, *, trials: int, seed: int = 0):
     """(C / F over the screen, the screen mask) for a screen pitched ``pitch_deg``, focused at
     depth 0 with ``focus_tilt_rows_deg``."""
-    bench = make_bench("demo", tilted_screen(pitch_deg), seed=seed, options=SimOptions())
-    rig = SimulatedRig(bench=bench)
+    bench = make_renderer("demo", tilted_screen(pitch_deg), seed=seed, options=SimOptions())
+    rig = SimulatedBench(renderer=bench)
     calibration = rig.calibration_truth()
     listener = confocal_run(rig, calibration, family="pseudo-random", trials=trials, tile_px=8,
                             margin_px=2, seed=seed, focal_plane=FocalPlane(0.0, focus_tilt_rows_deg))

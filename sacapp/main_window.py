@@ -56,10 +56,11 @@ class MainWindow(QMainWindow):
     Parameters
     ----------
     settings : where layout and choices persist (default: the user's ``sac/sacapp``).
-    rig : a ready ``SimulatedRig`` (tests, benches); None opens the saved rig/scene on a thread.
+    bench : a ready ``SimulatedBench`` (tests, benchmarks); None opens the saved rig/scene on a
+        thread.
     session_root : where new sessions go and the browser looks (default: saved, else
         ``~/sac-sessions``).
-    fsync : make session writes durable (off only for tests and benches).
+    fsync : make session writes durable (off only for tests and benchmarks).
 
     Each dock page and tab has its controller: ``acquire_control`` (Acquisition dock and the
     Live tab's camera and views), ``pattern_control`` and ``bench_control`` (Setup dock),
@@ -73,7 +74,7 @@ class MainWindow(QMainWindow):
 
     idle_changed = Signal(bool)
 
-    def __init__(self, *, settings: QSettings | None = None, rig=None, session_root=None,
+    def __init__(self, *, settings: QSettings | None = None, bench=None, session_root=None,
                  fsync: bool = True, bench_file=None):
         super().__init__()
         # The acquisition's threads (capture, writing, rectification) hold the GIL between
@@ -97,14 +98,14 @@ class MainWindow(QMainWindow):
                                     timerType=Qt.TimerType.PreciseTimer)
         self.refresh_timer.timeout.connect(self.refresh)
         self.refresh_timer.start()
-        bench = self.bench_control
-        if rig is not None:
-            bench.use_simulated((rig, self.bench_panel.rig.currentText(),
-                                 self.bench_panel.scene.currentText()))
-        elif bench_file or bench.last_bench_file():
-            bench.open_bench_file(bench_file or bench.last_bench_file())
+        control = self.bench_control
+        if bench is not None:
+            control.use_simulated((bench, self.bench_panel.rig.currentText(),
+                                   self.bench_panel.scene.currentText()))
+        elif bench_file or control.last_bench_file():
+            control.open_bench_file(bench_file or control.last_bench_file())
         else:
-            bench.open_simulated()
+            control.open_simulated()
 
     # Layout ------------------------------------------------------------------------------
     def _build(self) -> None:

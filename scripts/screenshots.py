@@ -42,7 +42,7 @@ def take(out: Path, trials: int, small: bool) -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         window = MainWindow(settings=QSettings(f"{tmp}/s.ini", QSettings.Format.IniFormat),
-                            rig=open_bench("demo", "soldier"), session_root=f"{tmp}/sessions",
+                            bench=open_bench("demo", "soldier"), session_root=f"{tmp}/sessions",
                             fsync=False)
         window.show()  # the first-start size: no saved geometry
         window.pattern_panel.trials.setValue(trials)

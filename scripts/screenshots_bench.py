@@ -40,7 +40,7 @@ def main() -> None:
 
     with tempfile.TemporaryDirectory() as tmp:
         window = MainWindow(settings=QSettings(f"{tmp}/s.ini", QSettings.Format.IniFormat),
-                            rig=open_bench("demo", "soldier"), session_root=f"{tmp}/sessions",
+                            bench=open_bench("demo", "soldier"), session_root=f"{tmp}/sessions",
                             fsync=False)
         window.resize(1600, 1000)
         window.show()

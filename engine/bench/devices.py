@@ -95,15 +95,15 @@ def bench_devices(spec: BenchSpec, formats: BenchFormats | None = None):
     """(projector, camera) ports of the bench, not opened yet.
 
     ``formats`` (default :func:`bench_formats`) fixes the frame shapes the adapters take and
-    deliver. On the simulated bench the camera is the ``SimulatedRig``'s, so both see one scene.
+    deliver. On the simulated bench the camera is the ``SimulatedBench``'s, so both see one scene.
     """
     formats = formats or bench_formats(spec)
     p, c = spec.projector, spec.camera
     controls = {k: c.settings.get(k) for k in ("exposure_s", "gain", "pixel_format", "trigger")}
     if spec.simulated:
-        from engine.devices.simulated import SimulatedRig
+        from engine.devices.simulated import SimulatedBench
 
-        sim = SimulatedRig(spec.rig_path, spec.simulation["scene"], seed=spec.simulation["seed"])
+        sim = SimulatedBench(spec.rig_path, spec.simulation["scene"], seed=spec.simulation["seed"])
         return sim.projector, ControlledCamera(sim.camera, controls)
     from engine.devices.registry import build_camera, build_projector
 
@@ -148,7 +148,7 @@ class DeviceBench:
 
 @dataclass(frozen=True)
 class OpenedBench:
-    """What the lab needs of a bench file: the bench object (a ``SimulatedRig`` or a
+    """What the lab needs of a bench file: the bench object (a ``SimulatedBench`` or a
     ``DeviceBench``), its rig and scene names, and the calibration to start with (None: the
     simulator's truth, or none yet on real devices)."""
 
@@ -163,7 +163,7 @@ def open_bench_file(path=None, *, render_process: bool = False) -> OpenedBench:
     """Build the bench of a bench file (None: the shipped simulated bench), not opened yet.
 
     Slow on the simulated bench (seconds: the scene is loaded); run it off the GUI thread.
-    ``render_process``: the simulated camera renders in a child process (see ``SimulatedRig``).
+    ``render_process``: the simulated camera renders in a child process (see ``SimulatedBench``).
     """
     from engine.bench.schema import load_bench
     from engine.rigs.schema import load_rig
@@ -176,9 +176,9 @@ def open_bench_file(path=None, *, render_process: bool = False) -> OpenedBench:
     calibration = bench_calibration(spec) if stated else None
     formats = bench_formats(spec)
     if spec.simulated:
-        from engine.devices.simulated import SimulatedRig
+        from engine.devices.simulated import SimulatedBench
 
-        sim = SimulatedRig(spec.rig_path, spec.simulation["scene"], seed=spec.simulation["seed"],
+        sim = SimulatedBench(spec.rig_path, spec.simulation["scene"], seed=spec.simulation["seed"],
                            render_process=render_process)
         controls = {k: spec.camera.settings.get(k) for k in ("exposure_s", "gain", "pixel_format",
                                                              "trigger")}

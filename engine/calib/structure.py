@@ -1,7 +1,7 @@
 """The calibration structure: what acquisition and reconstruction know about a rig.
 
 Everything downstream of calibration (projector-frame composition, rectification, refocusing,
-linearisation) reads only this structure. For a simulated rig it can be filled from the
+linearisation) reads only this structure. On the simulated bench it can be filled from the
 simulator's true geometry (``engine.sim.truth.calibration_from_truth``) or measured from
 images (``engine.calib``); both go through the same type, so nothing takes a shortcut.
 

@@ -143,10 +143,10 @@ def open_devices(devices: dict, calibration):
         if devices["projector"] != devices["camera"]:
             raise SacError("the simulated bench provides both devices: give neither --projector "
                            "nor --camera, or both")
-        from engine.devices.simulated import SimulatedRig
+        from engine.devices.simulated import SimulatedBench
 
-        rig = SimulatedRig(devices["rig"], devices["scene"], seed=int(devices["seed"]))
-        return rig.projector, rig.camera
+        bench = SimulatedBench(devices["rig"], devices["scene"], seed=int(devices["seed"]))
+        return bench.projector, bench.camera
     from engine.devices.spec import camera_from_spec, projector_from_spec
 
     return (projector_from_spec(devices["projector"], frame_format=calibration.projector_format),

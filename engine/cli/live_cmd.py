@@ -218,7 +218,7 @@ def _run(args, source, cal, aims, record) -> int:
     from engine.patterns.sequence import generate
     from engine.pipeline.products import filled
 
-    bench = getattr(source, "bench", None)   # the simulated bench knows the truth
+    renderer = getattr(source, "renderer", None)   # the simulated bench knows the truth
     patterns = generate(args.pattern, shape_rc=cal.ref_shape_rc, trials=args.trials,
                         tile_px=args.tile_px, margin_px=args.margin_px, fill=args.fill, seed=args.seed)
     first, depth = _start_trial(args, record, aims)
@@ -256,7 +256,7 @@ def _run(args, source, cal, aims, record) -> int:
         u8 = to_display_u8(np.clip(picture, 0, None), white=white)
         entry = {"trial": trial, "depth_mm": session.focal_plane.depth_mm,
                  "file": frame_name(trial)}
-        truth = None if bench is None else bench.truth_at(trial / session.rate_hz,
+        truth = None if renderer is None else renderer.truth_at(trial / session.rate_hz,
                                                           depth_mm=session.focal_plane.depth_mm)
         if truth is not None and truth.target_image.any():   # the target where it is now
             entry["ncc_with_target_now"] = ncc(video.image, truth.target_image, video.valid)
@@ -265,11 +265,11 @@ def _run(args, source, cal, aims, record) -> int:
     ran = max(1, session.trial - first)
     summary = {"rig": args.rig, "scene": args.scene,
                "ref_px_mm": session.calibration.ref_px_mm,  # the video's pixel (napari reader)
-               "moving": bench is not None and bench.moving, "trials": session.trial,
+               "moving": renderer is not None and renderer.moving, "trials": session.trial,
                "window": session.window, "pattern": patterns.params, "rate_hz": args.rate_hz,
                "dlp": session.dlp, "devices": {"projector": args.projector or "sim",
                                                "camera": args.camera or "sim"},
-               "benches_built": None if bench is None else bench.benches_built,
+               "benches_built": None if renderer is None else renderer.renderers_built,
                "update_ms_per_trial": 1e3 * session.update_s / ran,
                "image_ms": 1e3 * image_s / max(1, record.frames)}
     record.finish(summary)

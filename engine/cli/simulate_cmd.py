@@ -13,7 +13,7 @@ from engine.errors import SacError
 from engine.storage.outputs import check_output_folder, output_folder
 from engine.imageio import read_image, write_preview_png
 from engine.tiffio import write_tiff
-from engine.sim.load import make_bench
+from engine.sim.load import make_renderer
 
 
 def projector_frame_from_arg(value: str, fmt) -> np.ndarray:
@@ -35,7 +35,7 @@ def projector_frame_from_arg(value: str, fmt) -> np.ndarray:
 
 def _simulate(args) -> int:
     out = check_output_folder(args.out)
-    bench = make_bench(args.rig, args.scene, seed=args.seed)
+    bench = make_renderer(args.rig, args.scene, seed=args.seed)
     frame = projector_frame_from_arg(args.projector_frame, bench.rig.projector_format)
     line = ProgressLine(1, label="simulate", unit="frames", enabled=not args.quiet)
     line.update(0, note=f"rendering {args.scene} on {args.rig}")

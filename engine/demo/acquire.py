@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from engine.base.plan import Plan
-from engine.devices.simulated import SimulatedRig
+from engine.devices.simulated import SimulatedBench
 from engine.geometry.plane_induced import FocalPlane
 from engine.patterns import generate
 from engine.pipeline.frames import probe_projectors
@@ -15,7 +15,7 @@ from engine.pipeline.run import build_run, run_in_memory
 from engine.recon.sap import views_at_plane
 
 
-def confocal_run(rig: SimulatedRig, calibration, *, family: str, trials: int | None, tile_px: int,
+def confocal_run(bench: SimulatedBench, calibration, *, family: str, trials: int | None, tile_px: int,
                  margin_px: int, seed: int = 0, focal_plane: FocalPlane = FocalPlane(),
                  fill: float = 0.5, coaxial_probe: bool | str | tuple = False, progress=None,
                  **options) -> ConfocalListener:
@@ -32,24 +32,24 @@ def confocal_run(rig: SimulatedRig, calibration, *, family: str, trials: int | N
                              coaxial=listed if listed is not None else bool(coaxial_probe),
                              coaxial_blur=listed is not None)
     run = build_run(plan, calibration, patterns=patterns)
-    rig.camera.open()
+    bench.camera.open()
     done = [0]
 
     def on_step(step, captured) -> None:
         done[0] += 1
         progress(done[0], len(plan))
 
-    run_in_memory(rig.projector, rig.camera, plan, run.frames, run.listener,
+    run_in_memory(bench.projector, bench.camera, plan, run.frames, run.listener,
                   on_step=on_step if progress else None)
     return run.listener
 
 
-def views_under(rig: SimulatedRig, calibration, frame: np.ndarray, *, frame_id: int = 900_000,
+def views_under(bench: SimulatedBench, calibration, frame: np.ndarray, *, frame_id: int = 900_000,
                 focal_plane: FocalPlane = FocalPlane()) -> np.ndarray:
     """Views (V, rows, cols) of ``focal_plane`` in the scene lit by one projector frame."""
-    rig.camera.open()
-    rig.projector.show(frame, frame_id=frame_id)
-    image = rig.camera.capture().image
+    bench.camera.open()
+    bench.projector.show(frame, frame_id=frame_id)
+    image = bench.camera.capture().image
     return views_at_plane(image, calibration, focal_plane,
                           linearize=camera_linearizer(calibration))[0]
 

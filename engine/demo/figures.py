@@ -50,7 +50,7 @@ def off_plane_residuals(bench, calibration, confocal: Estimate, floodlit: Estima
     (beyond the hot spot's edge) over its mean on the focal plane, as ``off_plane_residual`` in
     ``report.json`` is for the reference camera. ``confocal`` and ``floodlit`` hold every camera's
     view (an accumulator's ``normalized()`` / ``differential()`` and ``floodlit()``); ``bench`` is
-    the ``SimulatedBench`` whose ground truth says which pixels are on the plane; ``q_max``:
+    the ``SceneRenderer`` whose ground truth says which pixels are on the plane; ``q_max``:
     the hot spot's edge (``hot_spot_edge_mm``). ``part``: optional (V, rows, cols), a term of
     ``confocal.image`` whose off-plane mean is taken instead (over the confocal on-plane mean,
     the same pixels), to split a residual into its sources."""

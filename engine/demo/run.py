@@ -13,7 +13,7 @@ from engine.demo.figures import (band_figures, contrast_figures, correlation_fig
                                  matte_iou, ncc, scanned_figures)
 from engine.demo.hotspot import hot_spot_edge_mm, tile_fraction
 from engine.demo.outputs import product_images, write_outputs
-from engine.devices.simulated import SimulatedRig
+from engine.devices.simulated import SimulatedBench
 from engine.errors import SacError
 from engine.geometry.plane_induced import FocalPlane
 from engine.patterns.sequence import TILED
@@ -75,9 +75,9 @@ def _coded_bench(scene, *, rig, seed, calibration, trials, family=None, coaxial_
     **recipe)``: what every acquisition of ``run_demo`` (and ``blocks_contrast``) runs on."""
     name = Path(scene).stem  # a shipped scene name, or a scene file (its stem picks a recipe)
     check_still_scene(scene)
-    bench_rig = SimulatedRig(rig, scene, seed=seed)
-    calib = calibration or bench_rig.calibration_truth()
-    if calib.rig_name != bench_rig.bench.rig.spec.name:
+    bench = SimulatedBench(rig, scene, seed=seed)
+    calib = calibration or bench.calibration_truth()
+    if calib.rig_name != bench.renderer.rig.spec.name:
         raise SacError(f"calibration is for rig {calib.rig_name!r}, not {rig!r}")
     recipe = dict(RECIPES.get(name, DEFAULT_RECIPE))
     if trials is not None:
@@ -91,9 +91,9 @@ def _coded_bench(scene, *, rig, seed, calibration, trials, family=None, coaxial_
 
     def acquire(label, **kwargs):
         told = (lambda done, total: progress(label, done, total)) if progress else None
-        return confocal_run(bench_rig, calib, seed=seed, progress=told, **kwargs)
+        return confocal_run(bench, calib, seed=seed, progress=told, **kwargs)
 
-    return name, bench_rig, calib, recipe, acquire
+    return name, bench, calib, recipe, acquire
 
 
 def _contrast(calib, recipe, products, truth_cam) -> dict:
@@ -106,10 +106,10 @@ def blocks_contrast(*, rig: str = "demo", seed: int = 0, calibration=None,
     """``run_demo("blocks", ...)["figures"]["contrast"]`` alone: the same coded acquisition
     and figures, without the scanned acquisition, the mattes and the outputs (at 8 trials a
     fifth of the frames) for a caller that reads only the off-plane contrast."""
-    _, bench_rig, calib, recipe, acquire = _coded_bench("blocks", rig=rig, seed=seed,
+    _, bench, calib, recipe, acquire = _coded_bench("blocks", rig=rig, seed=seed,
                                                         calibration=calibration, trials=trials)
     products = make_products(acquire(f"blocks {recipe['family']}", **recipe))
-    return _contrast(calib, recipe, products, ground_truth(bench_rig.bench, camera=products.camera))
+    return _contrast(calib, recipe, products, ground_truth(bench.renderer, camera=products.camera))
 
 
 def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = None, seed: int = 0,
@@ -125,18 +125,18 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
     (the long part), ``label`` naming the acquisition.
     """
     started = time.perf_counter()
-    name, bench_rig, calib, recipe, acquire = _coded_bench(
+    name, bench, calib, recipe, acquire = _coded_bench(
         scene, rig=rig, seed=seed, calibration=calibration, trials=trials, family=family,
         coaxial_probe=coaxial_probe, grid_offsets=grid_offsets, progress=progress)
     listener = acquire(f"{name} {recipe['family']}", **recipe)
     products = make_products(listener)
     cam = products.camera
-    truth_cam = ground_truth(bench_rig.bench, camera=cam)
-    truth_ref = ground_truth(bench_rig.bench)
+    truth_cam = ground_truth(bench.renderer, camera=cam)
+    truth_ref = ground_truth(bench.renderer)
     holdout = view_matte(products, lo=MATTE_LO, hi=MATTE_HI)
     inverse = view_matte(products, lo=MATTE_LO, hi=MATTE_HI, inverse=True)
     plane = products.focal_plane
-    lit_holdout, lit_inverse = (views_under(bench_rig, calib, matte_frame(m, calib, focal_plane=plane),
+    lit_holdout, lit_inverse = (views_under(bench, calib, matte_frame(m, calib, focal_plane=plane),
                                             focal_plane=plane)[cam] for m in (holdout, inverse))
 
     report = {"scene": scene, "rig": rig, "seed": seed, "calibration": calib.source,
@@ -167,7 +167,7 @@ def run_demo(scene: str = "soldier", *, rig: str = "demo", out: Path | None = No
             {"sap": products.sap, "confocal": single_view(products.confocal["normalized"], cam),
              "confocal_sap": products.confocal_sap}, truth_ref, valid)
     if name == "murky":
-        figures["legibility"], extra = _murky(bench_rig, calib, products, truth_ref, seed, acquire)
+        figures["legibility"], extra = _murky(bench, calib, products, truth_ref, seed, acquire)
         images += extra
     if name == "relief":
         bands = []
@@ -194,13 +194,13 @@ def _ratio_inside(image: np.ndarray, inside: np.ndarray, valid: np.ndarray) -> f
     return float(np.mean(here) / max(np.mean(elsewhere), 1e-12))
 
 
-def _murky(bench_rig, calib, products, truth, seed, acquire):
+def _murky(bench, calib, products, truth, seed, acquire):
     """Legibility of the card, paper figure 11: (a) side-lit, (b) SAI, (c) scanned, (d) coded,
     (e) coded + SAP."""
     cam = products.camera
     corner = first_extreme([np.hypot(*(np.asarray(p.aperture_ref_px) - calib.reference_aperture_px))
                             for p in calib.projectors], largest=True)
-    side = views_under(bench_rig, calib, single_projector_frame(calib, corner))[cam]
+    side = views_under(bench, calib, single_projector_frame(calib, corner))[cam]
     # one pass, as the paper's scan: figure 11 compares the designs at comparable trial
     # counts (49 scanned, 32 coded), not a scan given three times the trials
     scan = make_products(acquire("scanned", **{**scan_recipe(calib, cam, truth), "passes": 1}),

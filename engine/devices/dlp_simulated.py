@@ -15,19 +15,19 @@ from engine.projection.dlp import PLANES_PER_FRAME, bitplane_name, unpack_bitpla
 
 
 class SimulatedDLPProjector:
-    """Plays the bit-planes of packed frames on a :class:`~engine.devices.simulated.SimulatedRig`.
+    """Plays the bit-planes of packed frames on a :class:`~engine.devices.simulated.SimulatedBench`.
 
     ``frame_shape`` is (count, rows, cols, 3) uint8: one 24-bit frame per physical projector.
     """
 
-    def __init__(self, rig, *, order: str = "dlpc350"):
-        fmt = rig.bench.rig.projector_format
+    def __init__(self, bench, *, order: str = "dlpc350"):
+        fmt = bench.renderer.rig.projector_format
         self.frame_shape = (*fmt.array_shape, 3)
         self.frame_dtype = np.dtype(np.uint8)
         self.order = order
         self._on = np.iinfo(np.dtype(fmt.dtype)).max if np.dtype(fmt.dtype).kind in "ui" else 1.0
         self._dtype = np.dtype(fmt.dtype)
-        self._rig = rig
+        self._bench = bench
         self._planes: np.ndarray | None = None
         self._ids: list[int] = []
         self._next = 0
@@ -50,9 +50,9 @@ class SimulatedDLPProjector:
         if self._planes is None or self._next >= min(PLANES_PER_FRAME, len(self._ids)):
             raise DeviceError("DLP: triggered past the last bit-plane of the loaded frame")
         k = self._next
-        with self._rig.lock:
-            self._rig.current_frame = (self._planes[k] * self._on).astype(self._dtype)
-            self._rig.current_id = int(self._ids[k])
+        with self._bench.lock:
+            self._bench.current_frame = (self._planes[k] * self._on).astype(self._dtype)
+            self._bench.current_id = int(self._ids[k])
         self._next += 1
         return k
 

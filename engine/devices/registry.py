@@ -6,7 +6,7 @@ The command line's ``kind:argument`` specs (``engine.devices.spec``) and bench f
 (``engine.bench.schema``, ``engine.bench.devices``) both parse into ``(adapter, settings)``
 here and build their ports with :func:`build_projector` / :func:`build_camera`, so an adapter
 is described and built in one place. The simulated bench's ports come from
-``engine.devices.simulated`` (one ``SimulatedRig`` gives both) and are not built here.
+``engine.devices.simulated`` (one ``SimulatedBench`` gives both) and are not built here.
 """
 
 from __future__ import annotations
@@ -88,7 +88,7 @@ def build_projector(name: str, settings: dict, *, frame_format: FrameFormat,
                                    frame_dtype=frame_format.dtype,
                                    present_timeout_s=present_timeout_s,
                                    backend=settings.get("backend", "auto"))
-    raise SacError("the simulated projector comes with the simulated bench (SimulatedRig)")
+    raise SacError("the simulated projector comes with the simulated bench (SimulatedBench)")
 
 
 def build_camera(name: str, settings: dict, *, frame_format: FrameFormat | None = None,
@@ -127,4 +127,4 @@ def build_camera(name: str, settings: dict, *, frame_format: FrameFormat | None 
         return FolderCamera(settings["path"], mode=settings.get("raw_mode", "green"),
                             frame_shape=shape, exposure_s=exposure_s or 0.0,
                             gain=1.0 if gain is None else gain)
-    raise SacError("the simulated camera comes with the simulated bench (SimulatedRig)")
+    raise SacError("the simulated camera comes with the simulated bench (SimulatedBench)")

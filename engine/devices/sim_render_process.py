@@ -10,7 +10,7 @@ rendering holds no lock of ours; the camera thread only waits on a pipe.
 
 The child is ``python -m engine.devices.sim_render_process`` with pipes for stdin and stdout
 (not ``multiprocessing``: its spawn start re-imports the parent's main script, the whole GUI,
-and fails in scripts without a main guard). It gets the bench once (pickled, ~100 MB for the
+and fails in scripts without a main guard). It gets the renderer once (pickled, ~100 MB for the
 demo rig, a fraction of a second), then renders each (frame, exposure, noise key) it is sent.
 The noise of a frame depends only on (seed, frame id), so its frames equal the in-process ones
 bit for bit. It exits at end of input, so it never outlives the application.
@@ -34,9 +34,9 @@ PROTOCOL = pickle.HIGHEST_PROTOCOL
 
 
 def serve(inp, out) -> None:
-    """The child's loop: a bench, then render requests until ``None`` or end of input; each
+    """The child's loop: a renderer, then render requests until ``None`` or end of input; each
     answer is ``("ok", image)`` or ``("error", one line)``."""
-    bench = pickle.load(inp)
+    renderer = pickle.load(inp)
     pickle.dump(("ready", None), out, PROTOCOL)
     out.flush()
     while True:
@@ -48,7 +48,7 @@ def serve(inp, out) -> None:
             return
         frame, exposure_s, noise_key = request
         try:
-            answer = ("ok", bench.render(frame, exposure_s=exposure_s, noise_key=noise_key))
+            answer = ("ok", renderer.render(frame, exposure_s=exposure_s, noise_key=noise_key))
         except Exception as exc:  # the parent raises it as a device error
             answer = ("error", f"{type(exc).__name__}: {exc}")
         pickle.dump(answer, out, PROTOCOL)
@@ -56,17 +56,17 @@ def serve(inp, out) -> None:
 
 
 class RenderProcess:
-    """``bench.render`` served by a child process.
+    """``renderer.render`` served by a child process.
 
     Parameters
     ----------
-    bench : a ``SimulatedBench`` (pickled into the child once).
+    renderer : a ``SceneRenderer`` (pickled into the child once).
 
     ``render`` is safe to call from any thread (one request at a time); ``close`` ends the
     child. A child that died makes ``render`` raise ``DeviceError`` with one line.
     """
 
-    def __init__(self, bench):
+    def __init__(self, renderer):
         package_root = str(Path(__file__).resolve().parents[2])
         env = dict(os.environ)
         env["PYTHONPATH"] = os.pathsep.join(p for p in (package_root, env.get("PYTHONPATH"))
@@ -76,7 +76,7 @@ class RenderProcess:
             [sys.executable, "-m", "engine.devices.sim_render_process"], env=env,
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.DEVNULL)
         with self._lock:
-            self._call(bench, "ready")
+            self._call(renderer, "ready")
 
     @property
     def pid(self) -> int:
@@ -108,7 +108,7 @@ class RenderProcess:
 
     def render(self, frame: np.ndarray, *, exposure_s: float | None = None,
                noise_key: int | None = None) -> np.ndarray:
-        """As ``SimulatedBench.render``, in the child."""
+        """As ``SceneRenderer.render``, in the child."""
         with self._lock:
             return self._call((np.ascontiguousarray(frame), exposure_s, noise_key), "ok")
 

@@ -11,12 +11,12 @@ from __future__ import annotations
 import copy
 
 from engine.calib.procedure import SURFACES
-from engine.devices.simulated import SimulatedRig
+from engine.devices.simulated import SimulatedBench
 from engine.errors import SacError
 from engine.rigs.build import build_rig
 from engine.rigs.schema import RigSpec, load_rig, rig_from_dict
-from engine.sim.bench import SimOptions
-from engine.sim.load import make_bench
+from engine.sim.renderer import SimOptions
+from engine.sim.load import make_renderer
 from engine.sim.scene import load_scene_document
 
 
@@ -37,8 +37,8 @@ def simulated_stations(rig="demo", *, seed: int = 0, board_square_mm: float = 5.
             doc["objects"][0]["center_mm"][2] = float(depth_mm)
             if surface == "board":
                 doc["objects"][0]["texture"]["square_mm"] = float(board_square_mm)
-            bench = make_bench(geometry, doc, seed=seed, options=options or SimOptions())
-            sim = SimulatedRig(bench=bench)
+            renderer = make_renderer(geometry, doc, seed=seed, options=options or SimOptions())
+            sim = SimulatedBench(renderer=renderer)
             sim.camera.open()
             cache.clear()  # one station at a time, as on the bench
             cache[key] = sim

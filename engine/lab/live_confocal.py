@@ -33,7 +33,7 @@ class LiveConfocal:
     ----------
     devices : anything with ``projector`` and ``camera`` ports: in the lab, the model's
         device lease (``LabModel.start_live_confocal``), whose projector is mirrored to the
-        projector window; in tests, a ``SimulatedRig``.
+        projector window; in tests, a ``SimulatedBench``.
     calibration, patterns : as for an acquisition. window : W, a multiple of len(patterns).
     focal_plane : the first plane (``FocalPlane``). estimator : "differential" or "normalized".
     rate_hz : trials replayed per second (the live session's trial rate).

@@ -20,7 +20,7 @@ from engine.acquisition.verify import MODES as VERIFY_MODES
 from engine.bench.devices import acquisition_options
 from engine.calib.io import load_calibration
 from engine.calib.structure import Calibration
-from engine.devices.simulated import SimulatedRig
+from engine.devices.simulated import SimulatedBench
 from engine.errors import SacError
 from engine.geometry.plane_induced import FocalPlane
 from engine.lab.acquisition import LabAcquisition
@@ -39,10 +39,10 @@ from engine.recon.estimate import Estimate
 
 
 def open_bench(rig: str = "demo", scene: str = "soldier", *, seed: int = 0,
-               render_process: bool = False) -> SimulatedRig:
+               render_process: bool = False) -> SimulatedBench:
     """The simulated bench (slow: seconds; run it off the GUI thread); ``render_process``
-    renders its camera frames in a child process (the GUI: see ``SimulatedRig``)."""
-    return SimulatedRig(rig, scene, seed=seed, render_process=render_process)
+    renders its camera frames in a child process (the GUI: see ``SimulatedBench``)."""
+    return SimulatedBench(rig, scene, seed=seed, render_process=render_process)
 
 
 def check_calibration_fits(calibration: Calibration, projector, camera) -> None:
@@ -60,7 +60,7 @@ class LabModel(DeviceJobs, RelightJobs, LiveJobs):
     Attributes
     ----------
     rig_name, scene_name : the bench's names.
-    rig : the bench: the ``SimulatedRig`` or a bench file's ``DeviceBench`` (its ports are
+    bench : the ``SimulatedBench`` or a bench file's ``DeviceBench`` (its ports are
         the devices), or None before ``set_bench``.
     calibration : the calibration in use (the simulator's truth until a file is loaded).
     calibration_path : the loaded file, or None.
@@ -77,7 +77,7 @@ class LabModel(DeviceJobs, RelightJobs, LiveJobs):
 
     def __init__(self):
         self.rig_name, self.scene_name = "demo", "soldier"
-        self.rig: SimulatedRig | None = None
+        self.bench: SimulatedBench | None = None
         self.calibration: Calibration | None = None
         self.calibration_path: Path | None = None
         self.settings = PatternSettings()
@@ -96,17 +96,17 @@ class LabModel(DeviceJobs, RelightJobs, LiveJobs):
         self.floodlit_source: FloodlitFrame | None = None
 
     # Bench and calibration ---------------------------------------------------------------
-    def set_bench(self, rig, rig_name: str, scene_name: str, *,
+    def set_bench(self, bench, rig_name: str, scene_name: str, *,
                   calibration: Calibration | None = None, calibration_path=None) -> None:
-        """Use ``rig``: anything with ``projector`` and ``camera`` ports (the simulated bench,
+        """Use ``bench``: anything with ``projector`` and ``camera`` ports (the simulated bench,
         or a bench file's devices, ``engine.bench.devices.open_bench_file``). Its calibration
         is ``calibration`` when given, else the simulator's truth (None on real devices until
         one is loaded or measured)."""
         self._idle("change the bench")
-        self.rig, self.rig_name, self.scene_name = rig, rig_name, scene_name
+        self.bench, self.rig_name, self.scene_name = bench, rig_name, scene_name
         self.bench_spec, self.verify = None, "auto"  # a bench file's: set_bench_file
         if calibration is not None:
-            check_calibration_fits(calibration, rig.projector, rig.camera)
+            check_calibration_fits(calibration, bench.projector, bench.camera)
         self.calibration = calibration if calibration is not None else self.truth()
         self.calibration_path = None if calibration is None else calibration_path
         self.products, self.floodlit_source = None, None
@@ -127,7 +127,7 @@ class LabModel(DeviceJobs, RelightJobs, LiveJobs):
 
     @property
     def bench_open(self) -> bool:
-        return self.rig is not None
+        return self.bench is not None
 
     def truth(self) -> Calibration | None:
         """The bench's true calibration when it knows one (the simulator), else None: what
@@ -146,9 +146,9 @@ class LabModel(DeviceJobs, RelightJobs, LiveJobs):
     bench_spec = None  # the bench file's spec when the bench came from one
 
     def _need_bench(self):
-        if self.rig is None:
+        if self.bench is None:
             raise SacError("the bench is not open yet")
-        return self.rig
+        return self.bench
 
     def _idle(self, what: str) -> None:
         if self.running:
@@ -162,7 +162,7 @@ class LabModel(DeviceJobs, RelightJobs, LiveJobs):
     def load_calibration(self, path) -> Calibration:
         """Use the calibration file ``path``; refused (state unchanged) if it is another rig's."""
         self._idle("change the calibration")
-        rig = self._need_bench()
+        self._need_bench()
         return self.use_calibration(self.read_calibration(path), path=Path(path))
 
     def read_calibration(self, path) -> Calibration:
@@ -173,11 +173,11 @@ class LabModel(DeviceJobs, RelightJobs, LiveJobs):
         """Use a calibration (e.g. just measured by the wizard); refused (state unchanged) if
         it belongs to another rig or its frames are not the devices'."""
         self._idle("change the calibration")
-        rig = self._need_bench()
+        bench = self._need_bench()
         own = self.own_rig_name()
         if calibration.rig_name != own:
             raise SacError(f"this calibration is for rig {calibration.rig_name!r}, not {own!r}")
-        check_calibration_fits(calibration, rig.projector, rig.camera)
+        check_calibration_fits(calibration, bench.projector, bench.camera)
         calibration = with_bench_response(calibration, self.bench_spec)  # the bench's wins
         self.calibration, self.calibration_path = calibration, path
         return calibration

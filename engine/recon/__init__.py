@@ -5,5 +5,5 @@ accumulate in one pass), ``accumulator`` (the estimators of
 ``../shared/design/confocal-math.md``), ``sap`` (mean/median/trimmed combining), ``separation``
 (direct/global), ``matte``, ``depth_of_field`` (predicted depth response and band),
 ``estimate`` (result type, display clamping), ``handmade`` (stated calibrations for tests and
-benches). See ``docs/estimators.md``.
+benchmarks). See ``docs/estimators.md``.
 """

@@ -1,4 +1,4 @@
-"""Hand-made calibrations of a mirror-array rig, for tests, benches and demos of reconstruction.
+"""Hand-made calibrations of a mirror-array rig, for tests, benchmarks and demos of reconstruction.
 
 A grid of virtual cameras tiles one physical camera frame and a grid of virtual projectors one
 projector frame, each registered to the reference plane by a mild, known homography (some

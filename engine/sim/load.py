@@ -6,7 +6,7 @@ from pathlib import Path
 
 from engine.rigs.build import RigGeometry, build_rig
 from engine.rigs.schema import load_rig
-from engine.sim.bench import SimOptions, SimulatedBench
+from engine.sim.renderer import SceneRenderer, SimOptions
 from engine.sim.scene import build_scene, load_scene_document
 
 
@@ -16,10 +16,10 @@ def texel_mm_for(rig: RigGeometry) -> float:
     return 0.9 * min(rig.reference.px_mm, camera_px_mm * 1.5)
 
 
-def make_bench(rig: str | Path | RigGeometry, scene: str | Path | dict, *, seed: int = 0,
-               options: SimOptions = SimOptions()) -> SimulatedBench:
-    """A ``SimulatedBench`` for a rig (name, path or geometry) and a scene (name, path or document)."""
+def make_renderer(rig: str | Path | RigGeometry, scene: str | Path | dict, *, seed: int = 0,
+               options: SimOptions = SimOptions()) -> SceneRenderer:
+    """A ``SceneRenderer`` for a rig (name, path or geometry) and a scene (name, path or document)."""
     geometry = rig if isinstance(rig, RigGeometry) else build_rig(load_rig(rig))
     document = scene if isinstance(scene, dict) else load_scene_document(scene)
     built = build_scene(document, geometry.reference, texel_mm=texel_mm_for(geometry))
-    return SimulatedBench(geometry, built, seed=seed, options=options)
+    return SceneRenderer(geometry, built, seed=seed, options=options)

@@ -1,7 +1,7 @@
 """A homogeneous participating medium (milky water in a tank).
 
 - Attenuation: every light path inside the tank is attenuated by ``exp(-sigma_t * length)``,
-  on the projector leg and on the camera leg (applied by ``engine.sim.bench``).
+  on the projector leg and on the camera leg (applied by ``engine.sim.renderer``).
 - Single scattering: the projector beams scatter towards the camera along the camera rays.
   The in-scattered source ``sigma_s * p(theta) * E_k(x)`` is computed once per trial on a
   voxel grid of slices parallel to the focal plane (``E_k`` is projector k's irradiance at the
@@ -80,12 +80,12 @@ def henyey_greenstein(cos_theta: np.ndarray, g: float) -> np.ndarray:
 
 
 class VolumeTransport:
-    """Precomputed single-scattering transport of one bench."""
+    """Precomputed single-scattering transport of one renderer (its rig and scene)."""
 
-    def __init__(self, bench, medium):
-        self.bench = bench
+    def __init__(self, renderer, medium):
+        self.renderer = renderer
         self.medium = medium
-        ref = bench.rig.reference
+        ref = renderer.rig.reference
         back, front = medium.depth_range_mm
         hw = medium.half_width_mm
         self.depths = back + (np.arange(SLICES) + 0.5) * (front - back) / SLICES
@@ -97,26 +97,26 @@ class VolumeTransport:
                + lateral[None, :, None, None] * ref.row_axis
                - self.depths[:, None, None, None] * ref.normal)
         pts = pts.reshape(SLICES * LATERAL_VOXELS, LATERAL_VOXELS, 3)
-        to_cam = bench.rig.aperture_center_mm - pts
+        to_cam = renderer.rig.aperture_center_mm - pts
         to_cam /= np.linalg.norm(to_cam, axis=-1, keepdims=True)
         self.lights = []
-        for k, truth in enumerate(bench.rig.projectors):
-            crop_cr, gain = bench.projector_leg_gain(pts, None, k)
+        for k, truth in enumerate(renderer.rig.projectors):
+            crop_cr, gain = renderer.projector_leg_gain(pts, None, k)
             beam = pts - truth.device.center_mm
             beam /= np.linalg.norm(beam, axis=-1, keepdims=True)
             gain = gain * medium.sigma_s_per_mm * henyey_greenstein(np.sum(beam * to_cam, axis=-1), medium.g)
             map1, map2 = _fixed_maps(crop_cr)
             self.lights.append((k, map1, map2, gain.astype(np.float32)))
-        self.cameras = [self._camera(i) for i in range(len(bench.rig.cameras))]
+        self.cameras = [self._camera(i) for i in range(len(renderer.rig.cameras))]
         omega = medium.sigma_s_per_mm / max(medium.sigma_t_per_mm, 1e-12)
-        self.glow_gain = medium.multiple_scattering * omega if bench.options.multiple_scattering else 0.0
-        pixel_mm = bench.rig.focal_distance_mm / bench.rig.cameras[0].device.K[0, 0]
+        self.glow_gain = medium.multiple_scattering * omega if renderer.options.multiple_scattering else 0.0
+        pixel_mm = renderer.rig.focal_distance_mm / renderer.rig.cameras[0].device.K[0, 0]
         self.glow_sigma_px = float(np.clip(1.0 / max(medium.sigma_t_per_mm, 1e-6) / pixel_mm, 2.0, 60.0))
 
     def _camera(self, i: int):
-        bench = self.bench
-        ref = bench.rig.reference
-        truth = bench.rig.cameras[i]
+        renderer = self.renderer
+        ref = renderer.rig.reference
+        truth = renderer.rig.cameras[i]
         row0, col0, rows, cols = truth.region_rc
         rr = np.arange(row0 + CAMERA_STRIDE / 2 - 0.5, row0 + rows, CAMERA_STRIDE)
         cc = np.arange(col0 + CAMERA_STRIDE / 2 - 0.5, col0 + cols, CAMERA_STRIDE)
@@ -124,8 +124,8 @@ class VolumeTransport:
         dirs = truth.device.rays(grid)
         origin = truth.device.center_mm
         origins = np.broadcast_to(origin, dirs.shape)
-        hits = bench.surface_hits(origins, dirs)
-        leg = bench.camera_leg_factor(i, dirs)
+        hits = renderer.surface_hits(origins, dirs)
+        leg = renderer.camera_leg_factor(i, dirs)
         n = ref.normal
         centre = np.asarray(ref.center_mm, float)
         hw = self.medium.half_width_mm

@@ -1,12 +1,12 @@
 """Moving scenes: objects with a velocity, rendered at each trial's time, with truth per trial.
 
 A scene object may carry ``"velocity_mm_s": [col, row, depth]`` (focal-plane frame, as its
-``center_mm``). At time ``t`` it sits at ``center_mm + t * velocity_mm_s``. The simulated bench
-precomputes its geometry (visibility, occlusion, shadows) for fixed objects, so a moving scene
-is a sequence of benches: positions are quantised to ``quantum_mm`` (default one reference
-pixel) and a bench is built once per quantised position (a few seconds each on the demo rig),
-kept while the scene stays there. The truth of a trial is the truth of the bench that rendered
-it, so it is exact for what the camera saw.
+``center_mm``). At time ``t`` it sits at ``center_mm + t * velocity_mm_s``. The simulator's
+renderer precomputes its geometry (visibility, occlusion, shadows) for fixed objects, so a
+moving scene is a sequence of renderers: positions are quantised to ``quantum_mm`` (default one
+reference pixel) and a renderer is built once per quantised position (a few seconds each on the
+demo rig), kept while the scene stays there. The truth of a trial is the truth of the renderer
+that rendered it, so it is exact for what the camera saw.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ import numpy as np
 
 from engine.errors import SacError
 from engine.rigs.build import RigGeometry
-from engine.sim.bench import SimOptions, SimulatedBench
+from engine.sim.renderer import SceneRenderer, SimOptions
 from engine.sim.load import texel_mm_for
 from engine.sim.scene import build_scene
 from engine.sim.truth import GroundTruth, ground_truth
@@ -52,13 +52,13 @@ def scene_at(document: dict, offsets_mm: dict[str, np.ndarray]) -> dict:
     return moved
 
 
-class MovingBench:
+class MovingSceneRenderer:
     """Renders a (possibly moving) scene at given times.
 
     Parameters
     ----------
     rig : the rig's true geometry; document : the scene document (with velocities).
-    quantum_mm : position step (default the reference pixel); options, seed : of the benches.
+    quantum_mm : position step (default the reference pixel); options, seed : of the renderers.
     """
 
     def __init__(self, rig: RigGeometry, document: dict, *, quantum_mm: float | None = None,
@@ -69,8 +69,8 @@ class MovingBench:
         if not self.quantum_mm > 0:
             raise SacError(f"quantum_mm={quantum_mm} must be positive")
         self._key = None
-        self._bench: SimulatedBench | None = None
-        self.benches_built = 0
+        self._renderer: SceneRenderer | None = None
+        self.renderers_built = 0
 
     @property
     def moving(self) -> bool:
@@ -81,21 +81,21 @@ class MovingBench:
         q = self.quantum_mm
         return {name: np.round(v * float(time_s) / q) * q for name, v in self.velocities.items()}
 
-    def bench_at(self, time_s: float) -> SimulatedBench:
+    def renderer_at(self, time_s: float) -> SceneRenderer:
         offsets = self.offsets_at(time_s)
         key = tuple(tuple(np.round(o / self.quantum_mm).astype(int)) for o in offsets.values())
-        if self._bench is None or key != self._key:
+        if self._renderer is None or key != self._key:
             scene = build_scene(scene_at(self.document, offsets), self.rig.reference,
                                 texel_mm=texel_mm_for(self.rig))
-            self._bench = SimulatedBench(self.rig, scene, seed=self.seed, options=self.options)
+            self._renderer = SceneRenderer(self.rig, scene, seed=self.seed, options=self.options)
             self._key = key
-            self.benches_built += 1
-        return self._bench
+            self.renderers_built += 1
+        return self._renderer
 
     def render(self, frame: np.ndarray, *, time_s: float, noise_key: int | None = None) -> np.ndarray:
         """The camera frame for projector ``frame`` with the scene as it is at ``time_s``."""
-        return self.bench_at(time_s).render(frame, noise_key=noise_key)
+        return self.renderer_at(time_s).render(frame, noise_key=noise_key)
 
     def truth_at(self, time_s: float, **kwargs) -> GroundTruth:
         """Ground truth (``engine.sim.truth.ground_truth``) of the scene at ``time_s``."""
-        return ground_truth(self.bench_at(time_s), **kwargs)
+        return ground_truth(self.renderer_at(time_s), **kwargs)

@@ -116,12 +116,12 @@ def reference_rays(rig: RigGeometry, *, depth_mm: float = 0.0, viewpoint_mm=None
     return np.broadcast_to(origin, dirs.shape), dirs
 
 
-def ground_truth(bench, *, depth_mm: float = 0.0, camera: int | None = None,
+def ground_truth(renderer, *, depth_mm: float = 0.0, camera: int | None = None,
                  focal_depth_mm: float | None = None) -> GroundTruth:
     """Ground truth seen from the aperture centre, or from virtual camera ``camera`` (what its
     rectified view shows at each reference pixel); ``focal_depth_mm``: what its view rectified
     at that focal plane shows (``reference_rays``)."""
-    rig, scene = bench.rig, bench.scene
+    rig, scene = renderer.rig, renderer.scene
     viewpoint = None if camera is None else rig.cameras[camera].device.center_mm
     origins, dirs = reference_rays(rig, depth_mm=depth_mm, viewpoint_mm=viewpoint,
                                    focal_depth_mm=focal_depth_mm)

@@ -97,7 +97,7 @@ def write_bytes(path, data: bytes | bytearray | memoryview, *, fsync: bool = Tru
     ----------
     path : target file; its folder must exist.
     data : the whole content.
-    fsync : flush to disk before the rename (off only for tests and benches).
+    fsync : flush to disk before the rename (off only for tests and benchmarks).
     what : what the file is, for the error message ("calibration", "manifest", ...).
     """
     path = Path(path)

@@ -243,10 +243,10 @@ def _live_layers(path: Path) -> list[tuple]:
 def sample_relief() -> list[tuple]:
     """Sample data: the true depth map (mm, from the aperture centre) of the simulated bench's
     ``relief`` scene on the ``demo`` rig, on its reference grid."""
-    from engine.sim.load import make_bench
+    from engine.sim.load import make_renderer
     from engine.sim.truth import calibration_from_truth, ground_truth
 
-    bench = make_bench("demo", "relief", seed=0)
+    bench = make_renderer("demo", "relief", seed=0)
     px = calibration_from_truth(bench.rig).ref_px_mm
     depth = ground_truth(bench).depth_mm.astype(np.float32)
     return [depth_layer(depth, scale=(px, px), translate=_centred(depth.shape, px),
@@ -256,9 +256,9 @@ def sample_relief() -> list[tuple]:
 def sample_camera_frame() -> list[tuple]:
     """Sample data: one floodlit physical camera frame of the ``demo`` rig looking at the
     ``soldier`` scene (every mirror's sub-view; camera pixels, the sensor's codes)."""
-    from engine.sim.load import make_bench
+    from engine.sim.load import make_renderer
 
-    bench = make_bench("demo", "soldier", seed=0)
+    bench = make_renderer("demo", "soldier", seed=0)
     fmt = bench.rig.projector_format
     frame = bench.render(np.full(fmt.array_shape, fmt.max_value, fmt.dtype))[0]
     white = (1 << bench.rig.spec.camera.bit_depth) - 1

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from engine.cli.main import main
-from engine.devices.simulated import SimulatedRig
+from engine.devices.simulated import SimulatedBench
 from engine.pipeline.listener import ConfocalListener
 from engine.sessions.reader import open_session, iter_frames, read_session
 
@@ -64,7 +64,7 @@ def test_acquired_session_reconstructs_like_the_in_memory_path(session):
     from engine.pipeline.frames import PlanFrames
     from engine.pipeline.run import run_in_memory
 
-    rig = SimulatedRig(RIG, SCENE, seed=SEED)
+    rig = SimulatedBench(RIG, SCENE, seed=SEED)
     listener = confocal_run(rig, rig.calibration_truth(), family="sinuous", trials=TRIALS,
                             tile_px=16, margin_px=2, seed=SEED)
     try:
@@ -133,7 +133,7 @@ def test_plan_folder_filled_by_other_software_reads_as_the_same_frames(tmp_path,
     from engine.sessions.manifest import manifest_plan, read_manifest
 
     steps = list(manifest_plan(read_manifest(plan_dir)).steps())
-    rig = SimulatedRig(RIG, SCENE, seed=SEED)
+    rig = SimulatedBench(RIG, SCENE, seed=SEED)
     rig.camera.open()
     for step in steps:  # "other software": show each PNG, save each capture as a TIFF
         frame = cv2.imread(str(plan_dir / "projector" / f"{step.name}.png"), cv2.IMREAD_UNCHANGED)

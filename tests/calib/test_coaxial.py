@@ -20,10 +20,10 @@ def test_patch_frames_carry_the_code_only_in_the_patch():
 
 
 def test_demo_bench_projector_regions_from_the_card():
-    from engine.sim.load import make_bench
+    from engine.sim.load import make_renderer
     from engine.sim.truth import calibration_from_truth
 
-    bench = make_bench("demo", "screen", seed=0)
+    bench = make_renderer("demo", "screen", seed=0)
     truth = calibration_from_truth(bench.rig)
     fmt = truth.projector_format
     patch, card = truth.frame_id["projector_rc"], truth.frame_id["camera_rc"]

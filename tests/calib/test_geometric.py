@@ -91,10 +91,10 @@ def test_demo_bench_reference_homographies_from_gray_codes():
     pixels (arbitrary), so the result is compared with the simulator's truth after the one
     re-parametrisation of the reference they all share."""
     from engine.geometry.homography import translation
-    from engine.sim.load import make_bench
+    from engine.sim.load import make_renderer
     from engine.sim.truth import calibration_from_truth
 
-    bench = make_bench("demo", "screen", seed=0)
+    bench = make_renderer("demo", "screen", seed=0)
     truth = calibration_from_truth(bench.rig)
     fmt = truth.projector_format
     codes = {}

@@ -196,7 +196,7 @@ def test_simulated_bench_gamma_camera_and_projector_calibrated_to_linear():
     patterns pre-distorted through the projector response measured with it are linear."""
     from engine.rigs.build import build_rig
     from engine.rigs.schema import load_rig_document, rig_from_dict
-    from engine.sim.load import make_bench
+    from engine.sim.load import make_renderer
     from engine.sim.truth import calibration_from_truth
 
     doc = load_rig_document("demo")
@@ -206,7 +206,7 @@ def test_simulated_bench_gamma_camera_and_projector_calibrated_to_linear():
     truth = calibration_from_truth(rig)
     cam_true = Response.from_json(truth.radiometry["camera"])
     fmt = truth.projector_format
-    target = make_bench(rig, "target", seed=0)  # a checker board: a range of radiances
+    target = make_renderer(rig, "target", seed=0)  # a checker board: a range of radiances
     times = [0.05 * 2.0 ** k for k in range(-4, 3)]
     flood = np.full(fmt.array_shape, fmt.max_value, fmt.dtype)
     bracket = [target.render(flood, exposure_s=t)[0] for t in times]
@@ -220,7 +220,7 @@ def test_simulated_bench_gamma_camera_and_projector_calibrated_to_linear():
     err = np.abs(ours / ours[-1] - true / true[-1])
     assert err.max() < 0.04, err.max()  # measured 0.024
     # the projector, measured through the recovered camera response on a plain screen
-    screen = make_bench(rig, "screen", seed=1)
+    screen = make_renderer(rig, "screen", seed=1)
     r0, c0, h, w = truth.cameras[5].region_rc
     centre = np.s_[r0 + h // 4:r0 + 3 * h // 4, c0 + w // 4:c0 + 3 * w // 4]
 

@@ -135,10 +135,10 @@ def test_dim_margins_and_frame_id_card():
 def test_camera_regions_on_the_simulated_bench(rig):
     """Flood and black frames rendered by the simulated bench (engine.sim) of a shipped rig:
     every virtual camera's region is found with IoU >= 0.99 against the simulator's truth."""
-    from engine.sim.load import make_bench
+    from engine.sim.load import make_renderer
     from engine.sim.truth import calibration_from_truth
 
-    bench = make_bench(rig, "screen", seed=0)
+    bench = make_renderer(rig, "screen", seed=0)
     truth = calibration_from_truth(bench.rig)
     fmt = truth.projector_format
     flood = bench.render(np.full(fmt.array_shape, fmt.max_value, fmt.dtype))

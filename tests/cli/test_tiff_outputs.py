@@ -9,8 +9,8 @@ import pytest
 import tifffile
 
 from engine.cli.main import main
-from engine.devices.simulated import SimulatedRig
-from engine.sim.load import make_bench
+from engine.devices.simulated import SimulatedBench
+from engine.sim.load import make_renderer
 from engine.sessions.reader import iter_frames, open_session
 
 RIG = "demo"
@@ -18,7 +18,7 @@ RIG = "demo"
 
 @pytest.fixture(scope="module")
 def ref_px_mm():
-    return SimulatedRig(RIG, "screen", seed=0).calibration_truth().ref_px_mm
+    return SimulatedBench(RIG, "screen", seed=0).calibration_truth().ref_px_mm
 
 
 @pytest.fixture(scope="module")
@@ -88,7 +88,7 @@ def test_sweep_stack_has_z_spacing_origin_and_pixel_size(runs, ref_px_mm):
 
 
 def test_camera_frames_keep_raw_codes_and_record_bit_depth(runs):
-    bench = make_bench(RIG, "soldier", seed=0)
+    bench = make_renderer(RIG, "soldier", seed=0)
     fmt = bench.rig.projector_format
     truth = bench.render(np.full(fmt.array_shape, fmt.max_value, fmt.dtype))[0]
     tif, meta = ij(runs / "sim" / "camera.tif")

@@ -10,9 +10,9 @@ import pytest
 
 from engine.demo.acquire import confocal_run
 from engine.demo.figures import erode
-from engine.devices.simulated import SimulatedRig
-from engine.sim.bench import SimOptions
-from engine.sim.load import make_bench
+from engine.devices.simulated import SimulatedBench
+from engine.sim.renderer import SimOptions
+from engine.sim.load import make_renderer
 from engine.sim.truth import ground_truth
 
 # Depth of the near half per rig: beyond the hot spot of 16-px tiles (the array's aperture is
@@ -30,14 +30,14 @@ def step_scene(near_mm):
 
 def _measure(rig_name, *, margin_px, trials=64):
     near = NEAR_MM[rig_name]
-    rig = SimulatedRig(bench=make_bench(rig_name, step_scene(near), options=SimOptions.idealised()))
+    rig = SimulatedBench(renderer=make_renderer(rig_name, step_scene(near), options=SimOptions.idealised()))
     calib = rig.calibration_truth()
     # the fixed grid: the figures are read in tile interiors, the same pixels in every trial
     listener = confocal_run(rig, calib, family="permuted", trials=trials, tile_px=16, margin_px=margin_px,
                             grid_offsets="fixed")
     acc = listener.accumulator
     cam = calib.central_camera()
-    truth = ground_truth(rig.bench, camera=cam)
+    truth = ground_truth(rig.renderer, camera=cam)
     depth = np.nan_to_num(truth.depth_mm, nan=-99)
     # Tile interiors only: idealised optics still sample projector pixels bilinearly at edges.
     rows, cols = (np.arange(n) % 16 for n in calib.ref_shape_rc)

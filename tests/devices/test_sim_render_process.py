@@ -8,14 +8,14 @@ import numpy as np
 import pytest
 
 from engine.base.ports import DeviceError
-from engine.devices.simulated import SimulatedRig
-from lab.conftest import demo_sim_rig  # noqa: F401  (the shared bench)
+from engine.devices.simulated import SimulatedBench
+from lab.conftest import demo_sim_bench  # noqa: F401  (the shared bench)
 
 
 def test_frames_rendered_in_the_child_equal_the_in_process_ones_then_a_dead_child_is_one_line(
-        demo_sim_rig):  # noqa: F811
-    in_process = demo_sim_rig
-    child = SimulatedRig(bench=in_process.bench, render_process=True)
+        demo_sim_bench):  # noqa: F811
+    in_process = demo_sim_bench
+    child = SimulatedBench(renderer=in_process.renderer, render_process=True)
     try:
         shape = in_process.projector.frame_shape
         rng = np.random.default_rng(3)
@@ -31,7 +31,7 @@ def test_frames_rendered_in_the_child_equal_the_in_process_ones_then_a_dead_chil
             np.testing.assert_array_equal(got, expected)  # the noise is keyed by frame id
         assert frames and expected.std() > 0  # a lit random pattern, not an empty frame
 
-        os.kill(child._renderer.pid, signal.SIGKILL)
+        os.kill(child._render_process.pid, signal.SIGKILL)
         with pytest.raises(DeviceError) as caught:
             child.camera.capture()
         message = str(caught.value)

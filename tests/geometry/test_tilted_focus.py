@@ -37,17 +37,17 @@ def test_curved_rig_cross_section_off_the_reference_plane_is_sharper_with_exact_
     """relief moved 40 mm towards the curved rig and focused there: the exact homographies give
     the predicted band (within 25%), translation-only a wider, lower one."""
     bench = bench_module("bench_curved")
-    from engine.devices.simulated import SimulatedRig
-    from engine.sim.load import make_bench
+    from engine.devices.simulated import SimulatedBench
+    from engine.sim.load import make_renderer
     from engine.sim.scene import load_scene_document
     from engine.sim.truth import ground_truth
 
     scene = load_scene_document("relief")
     for obj in scene["objects"]:
         obj["center_mm"] = [*obj["center_mm"][:2], obj["center_mm"][2] + 40.0]
-    rig = SimulatedRig(bench=make_bench("curved", scene, seed=0))
+    rig = SimulatedBench(renderer=make_renderer("curved", scene, seed=0))
     exact = rig.calibration_truth()
-    truth = ground_truth(rig.bench, camera=exact.central_camera(), focal_depth_mm=40.0)
+    truth = ground_truth(rig.renderer, camera=exact.central_camera(), focal_depth_mm=40.0)
     good = bench.band(rig, exact, truth, 40.0, prediction_calibration=exact, trials=24)
     flat = bench.band(rig, bench.flattened(exact), truth, 40.0, prediction_calibration=exact, trials=24)
     assert abs(good["fwhm_ratio"] - 1.0) <= 0.25

@@ -1,17 +1,17 @@
 import pytest
 from PySide6.QtCore import QSettings
 
-from lab.conftest import demo_sim_rig  # noqa: F401  (the shared bench fixture)
+from lab.conftest import demo_sim_bench  # noqa: F401  (the shared bench fixture)
 
 
 @pytest.fixture
-def make_window(qtbot, demo_sim_rig, tmp_path):  # noqa: F811
+def make_window(qtbot, demo_sim_bench, tmp_path):  # noqa: F811
     """``make_window()`` -> a MainWindow on the shared bench, settings and sessions in tmp."""
     from sacapp.main_window import MainWindow
 
     def make(**kwargs):
         settings = QSettings(str(tmp_path / "sacapp.ini"), QSettings.Format.IniFormat)
-        window = MainWindow(settings=settings, rig=demo_sim_rig, session_root=tmp_path / "sessions",
+        window = MainWindow(settings=settings, bench=demo_sim_bench, session_root=tmp_path / "sessions",
                             fsync=False, **kwargs)
         qtbot.addWidget(window)
         window.show()

@@ -83,12 +83,12 @@ def main():
     from PySide6.QtWidgets import QApplication
 
     app = QApplication([])
-    from lab.bench import demo_sim_rig
+    from lab.bench import demo_sim_bench
     from sacapp.main_window import MainWindow
 
     work = Path(job["workdir"])
     settings = QSettings(str(work / "sacapp.ini"), QSettings.Format.IniFormat)
-    window = MainWindow(settings=settings, rig=demo_sim_rig(), session_root=work / "sessions",
+    window = MainWindow(settings=settings, bench=demo_sim_bench(), session_root=work / "sessions",
                         fsync=False)
     window.show()
     window.pattern_panel.trials.setValue(job["trials"])
@@ -112,7 +112,7 @@ def main():
     shortcut_from_a_spin_box(app, window)
     window.close()
     again = MainWindow(settings=QSettings(str(work / "sacapp.ini"), QSettings.Format.IniFormat),
-                       rig=demo_sim_rig(), session_root=work / "sessions", fsync=False)
+                       bench=demo_sim_bench(), session_root=work / "sessions", fsync=False)
     again.show()
     pump(app, 1.0)
     print(json.dumps({"when": "restored", "window": again.size().toTuple(),

@@ -54,7 +54,7 @@ def main():
 
     work = Path(job["workdir"])
     window = MainWindow(settings=QSettings(str(work / "sacapp.ini"), QSettings.Format.IniFormat),
-                        rig=open_bench("demo", "soldier"), session_root=work / "sessions",
+                        bench=open_bench("demo", "soldier"), session_root=work / "sessions",
                         fsync=False)
     window.show()
     window.projector_control.refresh_screens()

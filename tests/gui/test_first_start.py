@@ -9,7 +9,7 @@ from sacapp.imaging import ImagePane
 
 
 def test_empty_panes_say_what_comes_and_the_confocal_shows_on_the_live_tab(make_window, qtbot,
-                                                                           demo_sim_rig):
+                                                                           demo_sim_bench):
     window = make_window()
     empty = [p for p in window.findChildren(ImagePane) if not p.has_image]
     assert len(empty) >= 10  # a first start: the window is mostly empty panes
@@ -17,7 +17,7 @@ def test_empty_panes_say_what_comes_and_the_confocal_shows_on_the_live_tab(make_
     assert not silent, silent
     # the exposure the camera has, before streaming (it read the field's minimum, 0.0001 s)
     panel = window.live_mode_panel
-    assert panel.exposure.value() == demo_sim_rig.camera.exposure_s > 0.0001
+    assert panel.exposure.value() == demo_sim_bench.camera.exposure_s > 0.0001
     panel.start_button.setChecked(True)
     assert panel.start_button.text() == "Stop live"
     qtbot.waitUntil(lambda: panel.image.has_image, timeout=20000)

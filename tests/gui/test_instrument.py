@@ -19,12 +19,12 @@ from sacapp import imaging
 
 
 @pytest.fixture
-def acquired(make_window, qtbot, demo_sim_rig):
+def acquired(make_window, qtbot, demo_sim_bench):
     """A window that snapped under a dark projector, then acquired 6 trials."""
     window = make_window()
     window.pattern_panel.trials.setValue(6)
     settle(qtbot, window)
-    demo_sim_rig.projector.show(np.zeros(demo_sim_rig.projector.frame_shape, demo_sim_rig.projector.frame_dtype),
+    demo_sim_bench.projector.show(np.zeros(demo_sim_bench.projector.frame_shape, demo_sim_bench.projector.frame_dtype),
                             frame_id=0)
     window.acquire_control.snap()
     qtbot.waitUntil(lambda: window.tasks.busy == 0 and window.live_view.has_image, timeout=10000)

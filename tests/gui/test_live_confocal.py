@@ -13,7 +13,7 @@ from gui.conftest import settle
 from sacapp import imaging
 
 
-def test_live_confocal_video_follows_the_window_and_the_slider(make_window, qtbot, demo_sim_rig):
+def test_live_confocal_video_follows_the_window_and_the_slider(make_window, qtbot, demo_sim_bench):
     window = make_window()
     window.pattern_panel.family.setCurrentText("permuted")
     window.pattern_panel.trials.setValue(8)
@@ -26,7 +26,7 @@ def test_live_confocal_video_follows_the_window_and_the_slider(make_window, qtbo
     qtbot.waitUntil(lambda: live.images_made >= 3 and tab.video.has_image, timeout=90000)
     # what is drawn is the window's confocal + SAP (margins filled), and it shows the soldier
     image = imaging.shown_image(tab.video)
-    truth = ground_truth(demo_sim_rig.bench)
+    truth = ground_truth(demo_sim_bench.renderer)
     assert ncc(image, truth.target_image, image > 0) > 0.3
     assert "live" in tab.status.text() and "images/s" in tab.status.text()
     # the window's frames are saved on request

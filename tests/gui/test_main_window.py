@@ -32,7 +32,7 @@ def folder_state(folder):
                   for p in folder.rglob("*"))
 
 
-def test_acquire_refocus_matte_and_light(make_window, qtbot, demo_sim_rig, tmp_path):
+def test_acquire_refocus_matte_and_light(make_window, qtbot, demo_sim_bench, tmp_path):
     window = make_window()
     window.pattern_panel.trials.setValue(8)
     window.pattern_panel.seed.setValue(3)
@@ -93,7 +93,7 @@ def test_acquire_refocus_matte_and_light(make_window, qtbot, demo_sim_rig, tmp_p
     np.testing.assert_array_equal(shown(window.matte_panel.preview), alpha)
     qtbot.mouseClick(window.matte_panel.light_button, Qt.MouseButton.LeftButton)
     qtbot.waitUntil(lambda: window.matte_control.lit is not None, timeout=30000)
-    on = ground_truth(demo_sim_rig.bench).target_visible
+    on = ground_truth(demo_sim_bench.renderer).target_visible
     lit = window.matte_control.lit.sap.image
     assert np.nanmean(lit[on]) > 3 * np.nanmean(lit[~on])
     np.testing.assert_array_equal(shown(window.matte_panel.lit), drawn(lit))
@@ -123,7 +123,7 @@ def test_acquire_refocus_matte_and_light(make_window, qtbot, demo_sim_rig, tmp_p
     np.testing.assert_allclose(shown(window.result_view), drawn(expected[name]), atol=1e-6)
 
 
-def test_shortcuts_start_stop_and_snap(make_window, qtbot, demo_sim_rig):
+def test_shortcuts_start_stop_and_snap(make_window, qtbot, demo_sim_bench):
     window = make_window()
     window.pattern_panel.trials.setValue(32)
     window.activateWindow()
@@ -148,13 +148,13 @@ def test_shortcuts_start_stop_and_snap(make_window, qtbot, demo_sim_rig):
     qtbot.keyClick(depth, Qt.Key.Key_F6)
     qtbot.waitUntil(lambda: window.tasks.busy == 0 and shown(window.live_view) is not None,
                     timeout=10000)
-    demo_sim_rig.camera.open()
+    demo_sim_bench.camera.open()
     np.testing.assert_array_equal(shown(window.live_view),
-                                  demo_sim_rig.camera.capture().image[0][::2, ::2])
-    demo_sim_rig.camera.close()
+                                  demo_sim_bench.camera.capture().image[0][::2, ::2])
+    demo_sim_bench.camera.close()
 
 
-def test_bad_input_gives_messages_and_leaves_the_app_usable(make_window, qtbot, demo_sim_rig,
+def test_bad_input_gives_messages_and_leaves_the_app_usable(make_window, qtbot, demo_sim_bench,
                                                            tmp_path, monkeypatch):
     window = make_window()
     # A calibration from another rig: refused, the current one kept.
@@ -183,7 +183,7 @@ def test_bad_input_gives_messages_and_leaves_the_app_usable(make_window, qtbot, 
 
     # A camera that stops delivering: the run pauses with a message, frames stay on disk.
     window.pattern_panel.trials.setValue(4)
-    monkeypatch.setattr(demo_sim_rig, "camera", StoppingCamera(demo_sim_rig.camera, good=3))
+    monkeypatch.setattr(demo_sim_bench, "camera", StoppingCamera(demo_sim_bench.camera, good=3))
     assert window.acquire_control.start()
     qtbot.waitUntil(lambda: window.model.acquisition is not None, timeout=10000)
     acq = window.model.acquisition

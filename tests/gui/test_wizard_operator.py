@@ -226,7 +226,7 @@ def test_the_wizard_drives_the_devices_on_the_models_lease(qtbot, tmp_path, monk
     """Real devices: the procedure and the live stream of the station prompt use the model's
     device lease (``engine.lab.devices``), as every job does. While the operator places the
     board, live mode and a snap are refused, naming the wizard (the wizard used to stream
-    ``model.rig.camera`` past the lease, and both started); the lease ends with the procedure."""
+    the bench's camera past the lease, and both started); the lease ends with the procedure."""
     from engine.errors import SacError
 
     frames = [np.full((1152, 1152), 4000 * (k + 1), np.uint16) for k in range(12)]

@@ -40,7 +40,7 @@ class LoopCamera:
 
     Parameters
     ----------
-    bench : the ``SimulatedBench`` whose optics render what the screen shows, or a callable
+    bench : the ``SceneRenderer`` whose optics render what the screen shows, or a callable
         returning the current one (the operator moves the screen between stations).
     screen : ``() -> (frame (count, rows, cols), noise_key)``: what the projector shows now.
     camera : an unopened ``PylonCamera`` (Mono16, software trigger).

@@ -32,9 +32,9 @@ state = {"bench": None, "rig": "demo"}
 
 
 def _sim_bench(scene: str):
-    from engine.devices.simulated import SimulatedRig
+    from engine.devices.simulated import SimulatedBench
 
-    return SimulatedRig(state["rig"], scene, seed=0).bench
+    return SimulatedBench(state["rig"], scene, seed=0).renderer
 
 
 def screen():
@@ -72,7 +72,7 @@ def operator(prompt: str = "") -> str:
     surface, depth = ("screen" if m.group(1) == "diffuse screen" else "board"), float(m.group(2))
     stations = state.setdefault("stations", simulated_stations(state["rig"], seed=0))
     _, camera = stations(surface, depth)
-    state["bench"] = camera._rig.bench
+    state["bench"] = camera._bench.renderer
     print(f"[operator] {surface} at {depth:g} mm", file=sys.stderr)
     return ""
 

@@ -16,9 +16,9 @@ TRIALS = 5
 
 @pytest.fixture(scope="module")
 def sim():
-    from engine.devices.simulated import SimulatedRig
+    from engine.devices.simulated import SimulatedBench
 
-    return SimulatedRig("demo", "blocks", seed=0)
+    return SimulatedBench("demo", "blocks", seed=0)
 
 
 def _args():
@@ -41,7 +41,7 @@ def _run(folder, sim, tmp_path, *, fail_after=None, resume=False):
         calibration = sim.calibration_truth()
         plan, _, frame_for_step = plan_from_args(_args(), calibration)
         writer = SessionWriter.create(folder, plan, calibration)
-    camera = LoopCamera(sim.bench, lambda: (sim.current_frame, sim.current_id),
+    camera = LoopCamera(sim.renderer, lambda: (sim.current_frame, sim.current_id),
                         PylonCamera(pixel_format="Mono16", frame_shape=(1, 1152, 1152)),
                         tmp_path / f"lit-{folder.name}", fail_after=fail_after)
     return run_to_end(writer, projector=sim.projector, camera=camera,

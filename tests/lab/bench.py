@@ -7,7 +7,7 @@ from engine.lab.model import open_bench
 
 
 @lru_cache(maxsize=1)
-def demo_sim_rig():
+def demo_sim_bench():
     """The demo rig with the soldier scene, built once per test run (it takes seconds)."""
     return open_bench("demo", "soldier")
 

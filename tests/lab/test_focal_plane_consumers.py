@@ -33,10 +33,10 @@ def changed_fraction(a, b) -> float:
 
 
 @pytest.fixture(scope="module")
-def tilted_run(demo_sim_rig, tmp_path_factory):
+def tilted_run(demo_sim_bench, tmp_path_factory):
     """A two-trial lab acquisition on the tilted plane (the model's own focal plane)."""
     model = LabModel()
-    model.set_bench(demo_sim_rig, "demo", "soldier")
+    model.set_bench(demo_sim_bench, "demo", "soldier")
     model.set_settings(PatternSettings(family="permuted", trials=2, tile_px=16, margin_px=2))
     model.focal_plane = TILTED
     acq = model.start_acquisition(tmp_path_factory.mktemp("tilt") / "session", fsync=False)

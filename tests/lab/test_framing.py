@@ -38,9 +38,9 @@ def test_the_defocused_mirror_region_is_the_one_with_the_lowest_focus_and_clippi
     assert (overlay[:5, :7] == (255, 0, 0)).all() and (overlay[10:, 10:, 1:] == overlay[10:, 10:, :1]).all()
 
 
-def test_live_stream_follows_the_projector_frame(demo_sim_rig):
-    fmt = demo_sim_rig.bench.rig.projector_format
-    stream = LiveStream(demo_sim_rig.projector, demo_sim_rig.camera, live_mode_frame("flood", fmt))
+def test_live_stream_follows_the_projector_frame(demo_sim_bench):
+    fmt = demo_sim_bench.renderer.rig.projector_format
+    stream = LiveStream(demo_sim_bench.projector, demo_sim_bench.camera, live_mode_frame("flood", fmt))
     stream.start()
     try:
         first = _next(stream)
@@ -75,13 +75,13 @@ def test_live_frames_light_what_they_say():
     assert target[0, 8:24, 8:24].mean() == pytest.approx(127.5) and target[0, :8].max() == 0
 
 
-def test_the_lab_holds_the_devices_in_live_mode_and_changes_exposure_between_frames(demo_sim_rig):
+def test_the_lab_holds_the_devices_in_live_mode_and_changes_exposure_between_frames(demo_sim_bench):
     from engine.errors import SacError
     from engine.lab.model import LabModel
 
     model = LabModel()
-    model.set_bench(demo_sim_rig, "demo", "soldier")
-    base = demo_sim_rig.camera.exposure_s
+    model.set_bench(demo_sim_bench, "demo", "soldier")
+    base = demo_sim_bench.camera.exposure_s
     stream = model.start_live("black")
     try:
         with pytest.raises(SacError, match="busy"):
@@ -98,7 +98,7 @@ def test_the_lab_holds_the_devices_in_live_mode_and_changes_exposure_between_fra
             time.sleep(0.01)
     finally:
         model.stop_live()
-        demo_sim_rig.camera.exposure_s = base
+        demo_sim_bench.camera.exposure_s = base
     # a quarter of the exposure, a quarter of the signal above black (the sensor is linear)
     black = dark.image.mean()
     assert frame.image.mean() - black == pytest.approx((bright.image.mean() - black) / 4, rel=0.1)

@@ -1,14 +1,14 @@
 """The lab's live confocal worker (headless): records one cycle, replays it, images in a slot."""
 
 from engine.demo.figures import ncc
-from engine.devices.simulated import SimulatedRig
+from engine.devices.simulated import SimulatedBench
 from engine.lab.live_confocal import LiveConfocal
 from engine.patterns.sequence import generate
 from engine.sim.truth import ground_truth
 
 
 def test_live_confocal_worker_makes_images_and_reaims():
-    rig = SimulatedRig("demo", "soldier", seed=4)
+    rig = SimulatedBench("demo", "soldier", seed=4)
     cal = rig.calibration_truth()
     patterns = generate("permuted", shape_rc=cal.ref_shape_rc, trials=8, tile_px=16, margin_px=2)
     live = LiveConfocal(rig, cal, patterns, window=16, rate_hz=40.0)
@@ -21,7 +21,7 @@ def test_live_confocal_worker_makes_images_and_reaims():
         assert live.error is None and live.images_made >= 3
         images, _ = live.images.peek()
         assert images.trials == 16
-        truth = ground_truth(rig.bench)
+        truth = ground_truth(rig.renderer)
         assert ncc(images.confocal_sap.image, truth.target_image, images.confocal_sap.valid) > 0.3
         # never more images than taken: an untaken image is not replaced
         made, trial, start = live.images_made, live.session.trial, time.monotonic()

@@ -28,9 +28,9 @@ def folder_state(folder):
 
 
 @pytest.fixture(scope="module")
-def acquired(demo_sim_rig, tmp_path_factory):
+def acquired(demo_sim_bench, tmp_path_factory):
     model = LabModel()
-    model.set_bench(demo_sim_rig, "demo", "soldier")
+    model.set_bench(demo_sim_bench, "demo", "soldier")
     model.set_settings(PatternSettings(family="permuted", trials=8, tile_px=16, margin_px=2))
     folder = tmp_path_factory.mktemp("lab") / "session"
     acq = model.start_acquisition(folder, fsync=False)
@@ -66,10 +66,10 @@ def gradient_energy(image, where):
     return float(np.hypot(gx, gy)[where].mean())
 
 
-def test_refocused_sap_is_sharpest_at_each_objects_depth(acquired, demo_sim_rig):
+def test_refocused_sap_is_sharpest_at_each_objects_depth(acquired, demo_sim_bench):
     model, _ = acquired
-    seen = ground_truth(demo_sim_rig.bench).visible_object
-    names = [o.name for o in demo_sim_rig.bench.scene.objects]
+    seen = ground_truth(demo_sim_bench.renderer).visible_object
+    names = [o.name for o in demo_sim_bench.renderer.scene.objects]
     soldier, leaves = seen == names.index("soldier"), seen == names.index("leaves-back")
     at0, at12, at40 = (model.refocused_sap(FocalPlane(d)).image for d in (0.0, 12.0, 40.0))
     # Soldier's chest on the reference plane, back leaves 40 mm in front of it (at 40 mm the
@@ -78,9 +78,9 @@ def test_refocused_sap_is_sharpest_at_each_objects_depth(acquired, demo_sim_rig)
     assert gradient_energy(at40, leaves) > 1.5 * gradient_energy(at0, leaves)
 
 
-def test_matte_lights_the_focal_plane_object(acquired, demo_sim_rig):
+def test_matte_lights_the_focal_plane_object(acquired, demo_sim_bench):
     model, _ = acquired
-    on = ground_truth(demo_sim_rig.bench).target_visible
+    on = ground_truth(demo_sim_bench.renderer).target_visible
     alpha = model.matte(lo=0.3, hi=0.6)
     assert alpha[on].mean() > 5 * alpha[~on].mean()
     lit = model.light_with_matte(alpha)
@@ -120,13 +120,13 @@ def test_broken_session_is_refused_untouched(acquired, tmp_path):
     assert folder_state(broken) == before
 
 
-def test_camera_that_stops_pauses_with_a_message_and_keeps_frames(demo_sim_rig, tmp_path):
+def test_camera_that_stops_pauses_with_a_message_and_keeps_frames(demo_sim_bench, tmp_path):
     model = LabModel()
-    model.set_bench(demo_sim_rig, "demo", "soldier")
+    model.set_bench(demo_sim_bench, "demo", "soldier")
     model.set_settings(PatternSettings(trials=4))
     acq = model.start_acquisition(tmp_path / "s", fsync=False,
                                   options=AcquisitionOptions(max_retries=1, capture_timeout_s=0.1),
-                                  camera=StoppingCamera(demo_sim_rig.camera, good=3))
+                                  camera=StoppingCamera(demo_sim_bench.camera, good=3))
     deadline = time.monotonic() + 30
     while acq.state != "paused" and time.monotonic() < deadline:
         time.sleep(0.02)
@@ -160,12 +160,12 @@ class SlowCamera(StoppingCamera):
         return self.camera.capture(timeout_s=timeout_s)
 
 
-def test_one_action_drives_the_devices_at_a_time(acquired, demo_sim_rig, tmp_path):
+def test_one_action_drives_the_devices_at_a_time(acquired, demo_sim_bench, tmp_path):
     model, _ = acquired
     alpha = model.matte(lo=0.3, hi=0.6)
     box = {}
     worker = threading.Thread(target=lambda: box.setdefault(
-        "lit", model.light_with_matte(alpha, camera=SlowCamera(demo_sim_rig.camera, good=10))))
+        "lit", model.light_with_matte(alpha, camera=SlowCamera(demo_sim_bench.camera, good=10))))
     worker.start()
     time.sleep(0.1)
     with pytest.raises(SacError, match="busy with another action"):
@@ -194,12 +194,12 @@ def test_convergence_has_one_point_per_trial(acquired):
     assert points[0, 1] == 1.0 and np.all(points[1:, 1] < 0.1)
 
 
-def test_convergence_falls_as_the_extractions_per_pixel_grow(demo_sim_rig, tmp_path):
+def test_convergence_falls_as_the_extractions_per_pixel_grow(demo_sim_bench, tmp_path):
     # 16 trials in 8 grid offsets: by trial 8 a pixel has 2.25 extractions on average, by trial
     # 16 4.5 (one per offset that leaves it inside its tile). A running mean moves by ~1/n1 of
     # its spread per extraction (tests/lab/test_convergence.py): the change about halves.
     model = LabModel()
-    model.set_bench(demo_sim_rig, "demo", "soldier")
+    model.set_bench(demo_sim_bench, "demo", "soldier")
     model.set_settings(PatternSettings(family="permuted", trials=16, tile_px=16, margin_px=2))
     acq = model.start_acquisition(tmp_path / "s", fsync=False)
     assert acq.wait(60).state == "done"
@@ -208,12 +208,12 @@ def test_convergence_falls_as_the_extractions_per_pixel_grow(demo_sim_rig, tmp_p
     assert points[-1, 1] < 0.7 * points[7, 1], points[:, 1]   # measured 0.025 / 0.046
 
 
-def test_model_api_for_the_gui(acquired, demo_sim_rig):
+def test_model_api_for_the_gui(acquired, demo_sim_bench):
     model, acq = acquired
     assert model.bench_open and model.own_rig_name() == "demo"
     assert model.truth().rig_name == "demo"
     shape, dtype = model.projector_format()
-    assert shape == tuple(demo_sim_rig.projector.frame_shape) and dtype == demo_sim_rig.projector.frame_dtype
+    assert shape == tuple(demo_sim_bench.projector.frame_shape) and dtype == demo_sim_bench.projector.frame_dtype
     assert model.can_refocus
     assert model.adopt_settings(model.settings)
     try:
@@ -242,14 +242,14 @@ def test_progress_text_names_every_step_before_the_trials():
                              "trial 0 of 16 (3 of 20 steps)")
 
 
-def test_live_confocal_drives_the_devices_through_the_models_lease(demo_sim_rig, tmp_path):
+def test_live_confocal_drives_the_devices_through_the_models_lease(demo_sim_bench, tmp_path):
     """Live confocal takes the model's lease (it was built on the rig directly, past the
     device lock and the projector-window mirror): while it runs, a snap and an acquisition
     are refused naming it, and the frames it shows reach the mirrored port's preview slot."""
     from engine.lab.patterns import PatternSettings
 
     model = LabModel()
-    model.set_bench(demo_sim_rig, "demo", "soldier")
+    model.set_bench(demo_sim_bench, "demo", "soldier")
     model.settings = PatternSettings(trials=2)
     model.take_shown()
     live = model.start_live_confocal(window_cycles=1)

@@ -6,14 +6,14 @@ import sys
 
 import numpy as np
 
-from engine.devices.simulated import SimulatedRig
+from engine.devices.simulated import SimulatedBench
 from engine.live.session import LiveSession, port_capture
 from engine.live.simulated import SimulatedLiveSource
 from engine.patterns.sequence import generate
 
 
 def test_live_through_the_ports_equals_the_simulated_source():
-    rig = SimulatedRig("demo", "soldier", seed=2)
+    rig = SimulatedBench("demo", "soldier", seed=2)
     source = SimulatedLiveSource("demo", "soldier", seed=2)
     cal = rig.calibration_truth()
     patterns = generate("permuted", shape_rc=cal.ref_shape_rc, trials=4, tile_px=16, margin_px=2)

@@ -9,7 +9,7 @@ from engine.errors import SacError
 from engine.live.session import LiveSession
 from engine.live.simulated import SimulatedLiveSource
 from engine.patterns.sequence import generate
-from engine.sim.bench import SimOptions
+from engine.sim.renderer import SimOptions
 from engine.sim.motion import scene_at, velocities
 from engine.sim.scene import load_scene_document
 
@@ -18,7 +18,7 @@ FAST = SimOptions(shadows=False)   # both runs alike; the bench builds twice as 
 
 def test_truth_follows_the_velocity_and_quantum():
     source = SimulatedLiveSource("demo", "soldier-walking", options=FAST)
-    bench = source.bench
+    bench = source.renderer
     assert set(bench.velocities) == {"soldier", "arms"}
     assert bench.offsets_at(1.0)["soldier"].tolist() == pytest.approx([3.0, 0.0, 0.0], abs=0.16)
     px = bench.rig.reference.px_mm
@@ -27,7 +27,7 @@ def test_truth_follows_the_velocity_and_quantum():
     cols1 = np.flatnonzero(t1.target_image.sum(axis=0) > 0)
     # the soldier's silhouette moved 10 pixels along the reference grid's columns
     assert cols1.min() - cols0.min() == pytest.approx(10, abs=1)
-    assert bench.benches_built == 2
+    assert bench.renderers_built == 2
 
 
 def test_a_bad_velocity_is_one_clear_error():
@@ -48,7 +48,7 @@ def _live_ncc(scene: str) -> float:
     for _ in range(32):
         session.step()
     images = session.images()
-    truth = source.bench.truth_at((session.trial - 1) / session.rate_hz)   # where it is now
+    truth = source.renderer.truth_at((session.trial - 1) / session.rate_hz)   # where it is now
     return ncc(images.confocal_sap.image, truth.target_image, images.confocal_sap.valid)
 
 

@@ -13,8 +13,8 @@ import pytest
 from engine.patterns import generate
 from engine.projection import compose_projector_frame
 from engine.recon.rectify import plan_rectification, rectify
-from engine.sim.bench import SimOptions
-from engine.sim.load import make_bench
+from engine.sim.renderer import SimOptions
+from engine.sim.load import make_renderer
 from engine.sim.truth import calibration_from_truth
 
 DEPTH_MM = 30.0
@@ -31,8 +31,8 @@ class Viewer:
     """Renders a reference image through the bench; returns (fraction of flood, valid)."""
 
     def __init__(self, depth_mm):
-        self.bench = make_bench("paper", screen_at(depth_mm), options=SimOptions(frame_id=False))
-        self.cal = calibration_from_truth(self.bench.rig)
+        self.renderer = make_renderer("paper", screen_at(depth_mm), options=SimOptions(frame_id=False))
+        self.cal = calibration_from_truth(self.renderer.rig)
         # Cameras look at the screen where it is: their views are sampled on its plane.
         self.plan = plan_rectification(self.cal.at_depth(depth_mm))
         self.depth_mm = depth_mm
@@ -41,7 +41,7 @@ class Viewer:
 
     def views(self, ref_image, *, depth_mm=0.0, raw=False):
         frame = compose_projector_frame(ref_image, self.cal.at_depth(depth_mm))
-        views, valid = rectify(self.bench.render(frame), self.plan), self.plan.valid
+        views, valid = rectify(self.renderer.render(frame), self.plan), self.plan.valid
         if raw:
             return views, valid
         return (views - self.dark) / np.maximum(self.flood - self.dark, 1e-6), valid

@@ -7,11 +7,11 @@ import numpy as np
 from engine.demo.acquire import confocal_run, single_projector_frame, views_under
 from engine.demo.figures import off_plane_residuals
 from engine.demo.run import RECIPES
-from engine.devices.simulated import SimulatedRig
+from engine.devices.simulated import SimulatedBench
 
 
 def test_every_coaxial_camera_gets_the_share_and_blur_of_its_own_projector():
-    rig = SimulatedRig("demo", "blocks", seed=1)
+    rig = SimulatedBench("demo", "blocks", seed=1)
     calib = rig.calibration_truth()
     listener = confocal_run(rig, calib, family="pseudo-random", trials=1, tile_px=8, margin_px=1,
                             seed=1, coaxial_probe="all")
@@ -38,13 +38,13 @@ def test_measured_shares_and_blur_leave_blocks_off_plane_dark_in_every_camera():
     # The design note's bias figure: each coaxial camera's off-plane mean over its on-plane mean.
     # With s = 1/M it is -0.4..-4.4% on blocks, with the shares alone -1.3..-3.7%
     # (bench/bench_coaxial_share.py, 8 seeds).
-    rig = SimulatedRig("demo", "blocks", seed=0)
+    rig = SimulatedBench("demo", "blocks", seed=0)
     calib = rig.calibration_truth()
     recipe = RECIPES["blocks"]
     acc = confocal_run(rig, calib, seed=0, coaxial_probe="all", **recipe).accumulator
     sizes = {"tile_px": recipe["tile_px"], "margin_px": recipe["margin_px"]}
-    normalized = off_plane_residuals(rig.bench, calib, acc.normalized(), acc.floodlit(), **sizes)
-    differential = off_plane_residuals(rig.bench, calib, acc.differential(), acc.floodlit(), **sizes)
+    normalized = off_plane_residuals(rig.renderer, calib, acc.normalized(), acc.floodlit(), **sizes)
+    differential = off_plane_residuals(rig.renderer, calib, acc.differential(), acc.floodlit(), **sizes)
     assert normalized.shape == differential.shape == (16,)
     # The differential estimator subtracts the off-plane light trial by trial: +-0.2% per run
     # (8 seeds: -0.12..+0.08% per camera, standard error 0.05%).

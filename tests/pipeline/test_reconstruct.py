@@ -6,7 +6,7 @@ import pytest
 
 from engine.cli.main import main
 from engine.demo.acquire import confocal_run
-from engine.devices.simulated import SimulatedRig
+from engine.devices.simulated import SimulatedBench
 from engine.pipeline.products import make_products, single_view
 
 TRIALS = 8
@@ -27,7 +27,7 @@ def reconstructed(tmp_path_factory):
 
 def test_reconstruction_equals_the_in_memory_path(reconstructed):
     out, _, _ = reconstructed
-    rig = SimulatedRig("demo", "plant", seed=3)
+    rig = SimulatedBench("demo", "plant", seed=3)
     products = make_products(confocal_run(rig, rig.calibration_truth(), **PATTERN))
     cam = products.camera
     for name, estimate in [("confocal-normalized", single_view(products.confocal["normalized"], cam)),
@@ -59,7 +59,7 @@ def test_matte_frames_are_linear_in_light_through_a_gamma_projector():
     from engine.calib.radiometric import Response
     from engine.pipeline.products import matte_frame
 
-    rig = SimulatedRig("demo", "screen")
+    rig = SimulatedBench("demo", "screen")
     calib = rig.calibration_truth()
     codes = np.linspace(0, 255, 256)
     gamma = Response("gamma", codes, ((codes / 255) ** 2.2)[:, None], 255).to_json()

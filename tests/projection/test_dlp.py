@@ -5,7 +5,7 @@ import pytest
 
 from engine.base.plan import Plan
 from engine.devices.dlp_simulated import SimulatedDLPProjector, TriggeredCamera
-from engine.devices.simulated import SimulatedRig
+from engine.devices.simulated import SimulatedBench
 from engine.errors import SacError
 from engine.patterns.sequence import generate
 from engine.pipeline.dlp_run import run_dlp_in_memory
@@ -59,7 +59,7 @@ def test_simulated_dlp_gives_the_confocal_image_of_one_pattern_per_frame():
     frames shown one per frame: the same frames reach the camera, so the same image."""
     images = {}
     for mode in ("frames", "dlp"):
-        rig = SimulatedRig("demo", "soldier", seed=5)
+        rig = SimulatedBench("demo", "soldier", seed=5)
         cal = rig.calibration_truth()
         patterns = generate("pseudo-random", shape_rc=cal.ref_shape_rc, trials=23, tile_px=16,
                             margin_px=2)

@@ -16,7 +16,7 @@ compose = pytest.importorskip("engine.projection.compose")
 
 
 def test_projected_tiles_come_back_in_place_in_every_view():
-    bench = sim_load.make_bench("demo", "screen", seed=0).with_options(
+    bench = sim_load.make_renderer("demo", "screen", seed=0).with_options(
         projector_blur=False, camera_blur=False, crosstalk=False)
     cal = truth.calibration_from_truth(bench.rig)
     plan = plan_rectification(cal)

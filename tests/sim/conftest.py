@@ -3,8 +3,8 @@ import pytest
 
 from engine.rigs.build import build_rig
 from engine.rigs.schema import load_rig
-from engine.sim.bench import SimOptions
-from engine.sim.load import make_bench
+from engine.sim.renderer import SimOptions
+from engine.sim.load import make_renderer
 
 
 def scene_doc(*objects, medium=None, target=None):
@@ -29,7 +29,7 @@ def demo_rig_geometry():
 
 @pytest.fixture(scope="session")
 def ideal_screen_bench(demo_rig_geometry):
-    return make_bench(demo_rig_geometry, scene_doc(screen()), options=SimOptions.idealised())
+    return make_renderer(demo_rig_geometry, scene_doc(screen()), options=SimOptions.idealised())
 
 
 def region_only_frame(rig, k, value=255):

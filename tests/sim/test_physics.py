@@ -6,8 +6,8 @@ import cv2
 import numpy as np
 import pytest
 
-from engine.sim.bench import SimOptions
-from engine.sim.load import make_bench
+from engine.sim.renderer import SimOptions
+from engine.sim.load import make_renderer
 from engine.sim.medium import path_in_tank
 from engine.sim.sensor import SensorOptions, dn_to_electrons, electrons_to_dn
 from engine.sim.truth import frame_from_ref
@@ -43,7 +43,7 @@ def _centre_pixel_prediction(bench, k, albedo):
 
 @pytest.mark.parametrize("depth_mm", [0.0, -150.0, 80.0])
 def test_inverse_square_falloff_and_cosine(demo_rig_geometry, depth_mm):
-    bench = make_bench(demo_rig_geometry, scene_doc(screen(depth_mm, albedo=0.5, size=170)), options=SimOptions.idealised())
+    bench = make_renderer(demo_rig_geometry, scene_doc(screen(depth_mm, albedo=0.5, size=170)), options=SimOptions.idealised())
     for k in (0, 5, 15):
         r, c, expected = _centre_pixel_prediction(bench, k, 0.5)
         got = bench.expected_electrons(region_only_frame(demo_rig_geometry, k))[0, r, c]
@@ -75,7 +75,7 @@ def test_focal_point_lit_by_all_projectors_is_m_times_one(ideal_screen_bench):
 def test_shadow_of_an_occluder_gets_nothing_from_that_projector(demo_rig_geometry):
     occluder = {"type": "plane", "name": "card", "center_mm": [0, 0, 40], "size_mm": [12, 12],
                 "texture": {"kind": "constant", "albedo": 0.5}}
-    bench = make_bench(demo_rig_geometry, scene_doc(screen(), occluder), options=SimOptions.idealised())
+    bench = make_renderer(demo_rig_geometry, scene_doc(screen(), occluder), options=SimOptions.idealised())
     screen_obj, card = bench.scene.objects
     k = 3
     sources = bench.virtual_sources(bench.projector_light(region_only_frame(demo_rig_geometry, k)))
@@ -104,8 +104,8 @@ def _tank(sigma_s, sigma_a, ms=0.0):
 
 def test_medium_attenuates_direct_signal_over_both_legs(demo_rig_geometry):
     sigma = 0.004
-    clear = make_bench(demo_rig_geometry, scene_doc(screen()), options=SimOptions.idealised())
-    murky = make_bench(demo_rig_geometry, scene_doc(screen(), medium=_tank(0.0, sigma)), options=SimOptions.idealised())
+    clear = make_renderer(demo_rig_geometry, scene_doc(screen()), options=SimOptions.idealised())
+    murky = make_renderer(demo_rig_geometry, scene_doc(screen(), medium=_tank(0.0, sigma)), options=SimOptions.idealised())
     k = 6
     r, c, _ = _centre_pixel_prediction(clear, k, 0.85)
     frame = region_only_frame(demo_rig_geometry, k)
@@ -124,7 +124,7 @@ def test_backscatter_grows_with_the_scattering_coefficient(demo_rig_geometry):
     black = screen(albedo=0.0)
     levels = []
     for sigma_s in (0.002, 0.004, 0.008):
-        bench = make_bench(demo_rig_geometry, scene_doc(black, medium=_tank(sigma_s, 0.0)),
+        bench = make_renderer(demo_rig_geometry, scene_doc(black, medium=_tank(sigma_s, 0.0)),
                            options=SimOptions.idealised())
         levels.append(float(bench.expected_electrons(flood(demo_rig_geometry))[0, 200:900, 200:900].mean()))
     assert 0 < levels[0] < levels[1] < levels[2]
@@ -157,7 +157,7 @@ def test_bayer_mosaic_recombines_to_the_colour_render(demo_rig_geometry):
     soldier = {"type": "plane", "name": "soldier", "center_mm": [0, 0, 0], "size_mm": [75, 75],
                "texture": {"kind": "soldier", "part": "body"}}
     options = dataclasses.replace(SimOptions.idealised(), colour=True)
-    colour = make_bench(demo_rig_geometry, scene_doc(screen(-5, albedo=0.3), soldier), options=options)
+    colour = make_renderer(demo_rig_geometry, scene_doc(screen(-5, albedo=0.3), soldier), options=options)
     frame = flood(demo_rig_geometry)
     rgb = colour.expected_electrons(frame)[0]
     mosaic = dn_to_electrons(colour.render(frame)[0], demo_rig_geometry.spec.camera)

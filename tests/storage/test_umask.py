@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from engine.calib.io import save_calibration
-from engine.devices.simulated import SimulatedRig
+from engine.devices.simulated import SimulatedBench
 from engine.imageio import write_png
 from engine.sidecar import write_sidecar
 from engine.tiffio import write_tiff
@@ -24,7 +24,7 @@ def umask():
 @pytest.mark.parametrize("mask,mode", [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
 def test_files_follow_the_umask(tmp_path, umask, mask, mode):
     umask(mask)
-    calibration = SimulatedRig("demo", "screen", seed=0).calibration_truth()
+    calibration = SimulatedBench("demo", "screen", seed=0).calibration_truth()
     written = [save_calibration(tmp_path / "calib.json", calibration),
                write_tiff(tmp_path / "image.tif", np.zeros((4, 4), np.float32), pixel_mm=0.3),
                write_png(tmp_path / "preview.png", np.zeros((4, 4), np.uint8)),

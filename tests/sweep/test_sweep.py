@@ -17,7 +17,7 @@ import pytest
 from engine.cli.main import main
 from engine.demo.hotspot import full_width_half_max, tile_fraction
 from engine.sessions.reader import open_session
-from engine.sim.load import make_bench
+from engine.sim.load import make_renderer
 from engine.sim.truth import calibration_from_truth, ground_truth
 from engine.sweep.reconstruct import session_cross_sections
 from engine.sweep.stack import read_stack, write_stack
@@ -48,7 +48,7 @@ def sweep(tmp_path_factory, scene_path):
     out = tmp_path_factory.mktemp("sweep") / "out"
     assert main(["sweep", *ARGS, "--scene", str(scene_path), f"--depths={LO:g}:{HI:g}:{STEP:g}",
                  "--trials", str(TRIALS), "--out", str(out)]) == 0
-    bench = make_bench("demo", str(scene_path), seed=SEED)
+    bench = make_renderer("demo", str(scene_path), seed=SEED)
     truth = ground_truth(bench).depth_mm
     report = json.loads((out / "sweep.json").read_text())
     depth = cv2.imread(str(out / "depth-map.tif"), cv2.IMREAD_UNCHANGED)

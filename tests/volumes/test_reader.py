@@ -80,11 +80,11 @@ def test_a_session_opens_its_frames_and_a_live_folder_its_video(folder_kinds):
 
 
 def test_the_sample_is_the_simulators_true_depth():
-    from engine.sim.load import make_bench
+    from engine.sim.load import make_renderer
     from engine.sim.truth import ground_truth
     from engine.volumes.napari_reader import sample_relief
 
     (depth, meta, kind), = sample_relief()
-    truth = ground_truth(make_bench("demo", "relief", seed=0)).depth_mm
+    truth = ground_truth(make_renderer("demo", "relief", seed=0)).depth_mm
     assert kind == "image" and np.array_equal(depth, truth.astype(np.float32), equal_nan=True)
     assert -50.5 < np.nanmin(depth) and np.nanmax(depth) < 35.5  # backdrop and the head's tip

@@ -1,6 +1,6 @@
 """The simulated bench: physical projector frame in, physical camera frame out.
 
-Light transport is linear in the projector frame and the geometry is fixed, so the bench
+Light transport is linear in the projector frame and the geometry is fixed, so the renderer
 precomputes it once per (rig, scene) and each trial only resamples the frame:
 
 1. Projector: the frame becomes light through the projector's response (black level, gamma,
@@ -97,7 +97,7 @@ class _ViewLayer:
     weight: np.ndarray
 
 
-class SimulatedBench:
+class SceneRenderer:
     """Renders physical camera frames of ``scene`` on ``rig`` from physical projector frames.
 
     Parameters
@@ -395,7 +395,7 @@ class SimulatedBench:
                noise_key: int | None = None) -> np.ndarray:
         """The physical camera frame (count, rows, cols) uint16 for a projector frame.
 
-        ``noise_key`` makes the noise a function of (seed, key) instead of the bench's running
+        ``noise_key`` makes the noise a function of (seed, key) instead of the renderer's running
         stream, so a resumed acquisition sees the same noise for the same frame id.
         """
         electrons = self.expected_electrons(frame, exposure_s=exposure_s)
@@ -405,5 +405,5 @@ class SimulatedBench:
         rng = self.rng if noise_key is None else np.random.default_rng([self.seed, int(noise_key)])
         return electrons_to_dn(electrons, self.rig.spec.camera, rng, options=sensor)
 
-    def with_options(self, **changes) -> "SimulatedBench":
-        return SimulatedBench(self.rig, self.scene, seed=self.seed, options=replace(self.options, **changes))
+    def with_options(self, **changes) -> "SceneRenderer":
+        return SceneRenderer(self.rig, self.scene, seed=self.seed, options=replace(self.options, **changes))
