@@ -195,7 +195,12 @@ class LiveAccumulator:
             slot = self.trials_seen % self.window
             old, p_old = self._ring[slot], int(self._ring_pattern[slot])
             same = old is not None and p_old == p   # a cyclic schedule whose period divides W
-            if same and self._A is None:
+            if same and new is old and new.dtype.kind in "ui":
+                # the very frame leaves as it arrives again (recorded frames replayed, held by
+                # reference, as the GUI's live confocal does): the integer sums are exactly what
+                # they were, nothing to add or subtract
+                pass
+            elif same and self._A is None:
                 self._class_difference(new, old, p)
             elif same and self._per_pattern[p] == 1 and new.dtype.kind in "ui":
                 # the pattern's sum is its one frame in the window (one period of a cyclic

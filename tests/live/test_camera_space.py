@@ -103,6 +103,30 @@ def test_window_equals_the_batch_of_its_trials_exactly(rig, period, sums):
     assert window.trial_count == W and window.ring_bytes == W * frames[0].nbytes
 
 
+@pytest.mark.parametrize("sums", ["pattern", "class"])
+def test_replayed_frames_leaving_as_they_arrive_keep_the_sums_exact(rig, sums):
+    """The GUI replays one recorded cycle: the frame leaving the window is the very one that
+    arrives again (kept by reference), so the sums stay the batch's of the last W trials."""
+    cal, patterns = rig
+    P = len(patterns)
+    plan = plan_camera_space(cal, patterns)
+    frames = smooth_frames(cal, P, noise=40)
+    frames[3][0, 40:50, 40:50] = plan.saturation_level
+    window = LiveAccumulator(plan, window=2 * P, sums=sums)
+    total = 5 * P + 3
+    for t in range(total):
+        window.add_trial(frames[t % P], t % P, keep=True)
+    batch = LiveAccumulator(plan)
+    for t in range(total - 2 * P, total):
+        batch.add_trial(frames[t % P], t % P)
+    mine, theirs = window.camera_sums(), batch.camera_sums()
+    for name in ("Sa", "S1", "S0", "n1", "n0"):
+        np.testing.assert_array_equal(mine[name], theirs[name])   # integer sums: bit-exact
+    a, b = window.accumulator(), batch.accumulator()
+    np.testing.assert_array_equal(a.saturated_trials, b.saturated_trials)
+    np.testing.assert_array_equal(a.differential().image, b.differential().image)
+
+
 def test_saturation_inside_the_window_is_flagged(rig):
     cal, patterns = rig
     plan = plan_camera_space(cal, patterns)
