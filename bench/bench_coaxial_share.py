@@ -90,11 +90,11 @@ def one_seed(args, options, seed: int) -> dict[str, list[float]]:
           f"(central {central})")
     blur = acc.coaxial_blur_px
     sharp = copy.deepcopy(acc)
-    sharp._kappa_sum = sharp._beta_sum = None      # the shares alone: coaxial light taken sharp
+    sharp.probes.forget_blur()      # the shares alone: coaxial light taken sharp
     nominal = copy.deepcopy(sharp)
-    nominal._probe_count[:] = 0
+    nominal.probes.forget_flood(slice(None))
     one = copy.deepcopy(sharp)
-    one._probe_count[np.arange(len(calib.cameras)) != central] = 0
+    one.probes.forget_flood(np.arange(len(calib.cameras)) != central)
     found = {"s = 1/M": nominal.normalized(), "s measured, central camera only": one.normalized(),
              "s measured per camera": sharp.normalized(),
              "s and coaxial blur per camera": acc.normalized(),

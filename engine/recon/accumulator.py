@@ -9,8 +9,9 @@ rectified views ``I_t`` (V, rows, cols) with the trial's lit mask ``L_t`` and ex
 (n1 and n0 depend only on the masks, so they are stored once for all views; Sa is kept as
 S1 + S0 + Sm with Sm the sum over the margins, lit but not extracted, so that trials without
 margins cost two passes over the views instead of three), plus the measured
-floodlit view F and, optionally, a coaxial probe (only the coaxial projector lit). Memory does
-not depend on the number of trials. Every estimator can be asked for at any moment.
+floodlit view F and, optionally, the coaxial probes (``engine.recon.coaxial_probes``: the
+coaxial projector lit alone, flooded or patterned). Memory does not depend on the number of
+trials. Every estimator can be asked for at any moment.
 
 ``f`` is the *lit* fraction of the patterns (mean of L_t), measured from the masks unless given.
 The accumulator also keeps ``sum_t m_t f_t`` (one more (rows, cols) sum) for the lit fraction
@@ -33,7 +34,7 @@ import numpy as np
 from engine.calib.structure import Calibration
 from engine.errors import SacError
 from engine.recon import estimators
-from engine.recon.coaxial_blur import blurred, coaxial_parts, fit_view_blur_px
+from engine.recon.coaxial_probes import CoaxialProbes
 from engine.recon.estimate import Estimate, make_estimate
 from engine.patterns.fill_model import FillModel
 from engine.recon.estimators import ConfocalSums, trial_fills
@@ -123,15 +124,8 @@ class ConfocalAccumulator:
         self._lit_sum = 0.0
         self._F_sum = np.zeros(shape, np.float64)
         self._F_count = 0
-        self._probe_sum = np.zeros(shape, np.float64)
-        self._probe_count = np.zeros(shape[0], np.int32)
         self._sat_F = np.zeros(shape, bool)
-        self._sat_probe = np.zeros(shape, bool)
-        # the coaxial light's blur per view (``engine.recon.coaxial_blur``): None, or
-        # (sigma cols, sigma rows) px, and the running sums of m_t (K * L_t), (1 - L_t)(K * L_t)
-        self._blur: list[tuple[float, float] | None] = [None] * shape[0]
-        self._kappa_sum: np.ndarray | None = None
-        self._beta_sum: np.ndarray | None = None
+        self.probes = CoaxialProbes(shape, self.coaxial)
 
     @classmethod
     def for_calibration(cls, calibration: Calibration, *, camera_valid: np.ndarray | None = None,
@@ -220,14 +214,7 @@ class ConfocalAccumulator:
         f_t, g_t = trial_fills(self._fill_model, count, masks.lit.size)
         self._fx_sum += f_t * masks.extract
         self._gx_sum += g_t * ~masks.lit
-        if self._kappa_sum is not None:
-            done: dict = {}
-            for k, blur in enumerate(self._blur):
-                if blur is not None:
-                    if blur not in done:
-                        done[blur] = blurred(masks.lit, blur)
-                    self._kappa_sum[k] += done[blur] * masks.extract
-                    self._beta_sum[k] += done[blur] * ~masks.lit
+        self.probes.add_trial(masks.lit, masks.extract)
         self._lit_sum += count / masks.lit.size
         self._trials += 1
 
@@ -278,48 +265,26 @@ class ConfocalAccumulator:
         """
         what = "coaxial probe"
         data = self._check_views(rectified, what)
-        sat = self._check_saturated(saturated, what)
-        idx = np.flatnonzero(self.coaxial) if views is None else np.asarray(views, int)
-        if idx.size == 0 or idx.min() < 0 or idx.max() >= self.shape[0]:
-            raise SacError(f"{what}: views {list(idx)} must name coaxial views among 0.."
-                           f"{self.shape[0] - 1}")
-        if not self.coaxial[idx].all():
-            raise SacError(f"{what}: view(s) {list(idx[~self.coaxial[idx]])} are not coaxial")
-        self._probe_sum[idx] += data[idx]
-        self._probe_count[idx] += 1
-        if sat is not None:
-            self._sat_probe[idx] |= sat[idx]
+        self.probes.add_flood(data, views=views, saturated=self._check_saturated(saturated, what))
 
     def add_coaxial_pattern_probe(self, rectified: np.ndarray, pattern: np.ndarray, *,
                                   views: Sequence[int]) -> None:
         """Add the coaxial projector of ``views`` lit with ``pattern`` (rows, cols) alone, after
         its flood probe and before any trial: fits each view's coaxial blur
         (``engine.recon.coaxial_blur``), used by the estimators from the next trial on."""
-        what = "coaxial pattern probe"
-        data = self._check_views(rectified, what)
-        if self._trials:
-            raise SacError(f"{what}: it must come before the coded trials ({self._trials} added)")
-        idx = np.asarray(views, int)
-        if idx.size == 0 or np.any(self._probe_count[idx] == 0):
-            raise SacError(f"{what}: views {list(idx)} need their flood probe first")
-        pattern = np.asarray(pattern, np.float32)
-        for k in idx:
-            self._blur[k] = fit_view_blur_px(data[k], self._probe_sum[k] / self._probe_count[k],
-                                             pattern, self.camera_valid[k], self._sat_probe[k])
-        if self._kappa_sum is None:
-            self._kappa_sum = np.zeros(self.shape, np.float64)
-            self._beta_sum = np.zeros(self.shape, np.float64)
+        data = self._check_views(rectified, "coaxial pattern probe")
+        self.probes.add_pattern(data, pattern, views=views, seen=self.camera_valid,
+                                trials=self._trials)
 
     @property
     def coaxial_blur_px(self) -> list[tuple[float, float] | None]:
         """Per view, the fitted blur of its coaxial light (sigma cols, rows px), or None."""
-        return list(self._blur)
+        return self.probes.blur_px
 
     def coaxial_parts(self) -> tuple[np.ndarray, np.ndarray]:
         """(kappa, beta), (V, rows, cols) float64: the part of the coaxial share an extracted
         and a dark pixel receive on average (1 and 0 without a pattern probe)."""
-        return coaxial_parts(self.shape, self._blur, self._kappa_sum, self._beta_sum,
-                             self._n1, self._n0)
+        return self.probes.parts(self._n1, self._n0)
 
     # state ------------------------------------------------------------------------------
     @property
@@ -361,8 +326,9 @@ class ConfocalAccumulator:
         """The accumulator's state arrays (their sizes never depend on the trial count)."""
         return {"S1": self._S1, "S0": self._S0, "Sm": self._Sm, "n1": self._n1, "n0": self._n0,
                 "fx_sum": self._fx_sum, "gx_sum": self._gx_sum,
-                "sat_trials": self._sat_trials, "F_sum": self._F_sum, "probe_sum": self._probe_sum,
-                "sat_F": self._sat_F, "sat_probe": self._sat_probe}
+                "sat_trials": self._sat_trials, "F_sum": self._F_sum,
+                "probe_sum": self.probes.flood_sum, "sat_F": self._sat_F,
+                "sat_probe": self.probes.saturated}
 
     def realised_fill(self) -> np.ndarray:
         """(rows, cols) float64: the mean lit fraction of the trials in which each pixel was
@@ -438,19 +404,8 @@ class ConfocalAccumulator:
         Returns ((V, rows, cols) float64 share, (V, rows, cols) bool valid). Non-coaxial views
         get s = 0.
         """
-        s = np.zeros(self.shape, np.float64)
-        valid = np.ones(self.shape, bool)
-        s[self.coaxial] = 1.0 / self.projector_count
-        probed = self._probe_count > 0
-        if probed.any():
-            F = self.floodlit(floodlit)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                measured = (self._probe_sum[probed] / self._probe_count[probed, None, None]
-                            / F.image[probed])
-            ok = F.valid[probed] & np.isfinite(measured) & (measured >= 0) & (measured < 0.99)
-            s[probed] = np.where(ok, measured, 0.0)
-            valid[probed] = ok & ~self._sat_probe[probed]
-        return s, valid
+        return self.probes.share(lambda: self.floodlit(floodlit),
+                                 projector_count=self.projector_count)
 
     # estimators -------------------------------------------------------------------------
     def scanned_aperture(self) -> Estimate:
@@ -494,7 +449,7 @@ class ConfocalAccumulator:
         image = estimators.normalized(sums, F.image, share=s, kappa=kappa)
         valid = estimators.valid_pixels(sums, "normalized", seen=self.camera_valid,
                                         floodlit_ok=F.valid & s_valid)
-        return make_estimate(image, valid, self._sat_trials | F.saturated | self._sat_probe)
+        return make_estimate(image, valid, self._sat_trials | F.saturated | self.probes.saturated)
 
     def differential(self, *, floodlit: str = "auto") -> Estimate:
         """Differential estimator (estimator 2): ``D = E1 - r E0``; coaxial
@@ -513,7 +468,7 @@ class ConfocalAccumulator:
             s, s_valid = self.coaxial_share(floodlit=floodlit)
             kappa, beta = self.coaxial_parts()
             F, floodlit_ok = flood.image, flood.valid & s_valid
-            saturated |= self.coaxial[:, None, None] & (flood.saturated | self._sat_probe)
+            saturated |= self.coaxial[:, None, None] & (flood.saturated | self.probes.saturated)
         image = estimators.differential(sums, floodlit=F, share=s, kappa=kappa, beta=beta)
         valid = estimators.valid_pixels(sums, "differential", seen=self.camera_valid,
                                         floodlit_ok=floodlit_ok)
