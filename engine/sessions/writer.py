@@ -25,6 +25,7 @@ from engine.sessions.journal import Journal, entry_line, whole_prefix
 from engine.storage import atomic
 from engine.storage.limits import check_disk
 from engine.storage.lock import LOCK_NAME, FolderLock
+from engine.storage.outputs import staging
 
 # Names the writer itself produces in frames/: "<6-digit step>_<kind>[_<trial>][_c<k>].<ext>"
 _OWN_NAME = re.compile(r"^(\d{6})_[a-z]+(?:_\d{4})?(?:_c\d+)?\.[A-Za-z0-9]+(?:\.tmp)?$")
@@ -65,20 +66,6 @@ def _truncate(path: Path, size: int) -> None:
         fh.truncate(size)
         fh.flush()
         os.fsync(fh.fileno())
-
-
-def make_parents(folder: Path, *, what: str) -> Path | None:
-    """Create ``folder`` and its missing parents; return the topmost one created (to remove
-    on failure), or None when it existed."""
-    missing = None
-    probe = Path(folder).absolute()
-    while not probe.exists():
-        missing, probe = probe, probe.parent
-    try:
-        Path(folder).mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
-        raise atomic.write_error(folder, exc, what=f"{what} folder") from exc
-    return missing
 
 
 class SessionWriter:
@@ -133,35 +120,11 @@ class SessionWriter:
                            "(resume it, or choose another --out)")
         check_disk(folder, session_bytes(plan, calibration) + len(text),
                    what=f"a session of {len(plan)} steps")
-        stage = folder.with_name(f".{folder.name}.creating")
-        created = make_parents(folder.parent, what="session")
-        lock = None
-        try:
-            if stage.exists():  # a create that was killed; refused if it is still running
-                with FolderLock(stage, what="session being created"):
-                    pass
-                shutil.rmtree(stage)
-            stage.mkdir()
-            lock = FolderLock(stage, what="session").acquire()
-            (stage / mf.FRAMES_DIR).mkdir()
-            atomic.write_text(stage / mf.MANIFEST_NAME, text, fsync=fsync, what="manifest")
-            if folder.exists():  # empty, or left by a crash before its manifest: reuse it
-                with FolderLock(folder, what="session"):
-                    pass
-                shutil.rmtree(folder)
-            os.rename(stage, folder)
-            lock.moved_to(folder)
-            if fsync:
-                atomic.fsync_folder(folder.parent)
-        except BaseException as exc:
-            if lock is not None:
-                lock.release()
-            shutil.rmtree(stage, ignore_errors=True)
-            if created is not None:
-                shutil.rmtree(created, ignore_errors=True)
-            if isinstance(exc, OSError):
-                raise atomic.write_error(folder, exc, what="session folder") from exc
-            raise
+        # Built under a hidden name and renamed whole; an existing folder (empty, or left by
+        # a crash before its manifest) is replaced. The lock moves with it and stays held.
+        with staging(folder, what="session", keep_lock=True, fsync=fsync) as lock:
+            (lock.folder / mf.FRAMES_DIR).mkdir()
+            atomic.write_text(lock.folder / mf.MANIFEST_NAME, text, fsync=fsync, what="manifest")
         return cls(folder, manifest, 0, fsync=fsync, lock=lock)
 
     @classmethod

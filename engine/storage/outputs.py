@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Iterator
 
 from engine.errors import SacError
-from engine.storage.atomic import write_error
+from engine.storage.atomic import fsync_folder, write_error
 from engine.storage.lock import LOCK_NAME, FolderLock
 
 
@@ -90,6 +90,24 @@ def staged_folder(out, *, what: str = "folder") -> Iterator[Path]:
     if out.exists() and not only_lock_inside(out):
         raise SacError(f"{what} {str(out)!r} already exists and is not empty; choose another --out "
                        "or remove it")
+    with staging(out, what=what) as lock:
+        yield lock.folder
+
+
+@contextlib.contextmanager
+def staging(out: Path, *, what: str, keep_lock: bool = False,
+            fsync: bool = False) -> Iterator[FolderLock]:
+    """``staged_folder``'s build and rename, for a caller that has checked ``out`` itself (the
+    session writer: ``engine.sessions.writer``).
+
+    Yields the lock held on the hidden ``.NAME.creating`` beside ``out`` (``lock.folder`` is
+    where to write; a stage a killed build left is removed first, unless its builder still
+    runs). When the block ends, an ``out`` that exists (the caller allowed it: empty, or what a
+    crash left) is removed unless another process holds it, and the stage is renamed to
+    ``out``. ``keep_lock``: the lock moves with the folder and stays held (the caller releases
+    it); ``fsync``: the parent folder is flushed after the rename. When anything raises, the
+    stage and the parents this call made are removed, and an ``OSError`` becomes one line.
+    """
     stage = out.with_name(f".{out.name}.creating")
     created = None
     probe = out.absolute().parent
@@ -104,12 +122,19 @@ def staged_folder(out, *, what: str = "folder") -> Iterator[Path]:
             shutil.rmtree(stage)
         stage.mkdir()
         lock = FolderLock(stage, what=what).acquire()
-        yield stage
-        lock.release()
-        lock = None
-        if out.exists():
-            shutil.rmtree(out)  # empty or a stale lock, checked above
+        yield lock
+        if not keep_lock:
+            lock.release()
+            lock = None
+        if out.exists():  # allowed by the caller; refused while another process holds it
+            with FolderLock(out, what=what):
+                pass
+            shutil.rmtree(out)
         os.rename(stage, out)
+        if lock is not None:
+            lock.moved_to(out)
+        if fsync:
+            fsync_folder(out.parent)
     except BaseException as exc:
         if lock is not None:
             lock.release()
@@ -117,5 +142,6 @@ def staged_folder(out, *, what: str = "folder") -> Iterator[Path]:
         if created is not None:
             shutil.rmtree(created, ignore_errors=True)
         if isinstance(exc, OSError):
-            raise write_error(out, exc, what=what) from exc
+            noun = what if what.endswith("folder") else f"{what} folder"
+            raise write_error(out, exc, what=noun) from exc
         raise
