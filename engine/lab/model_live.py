@@ -17,8 +17,6 @@ class LiveJobs:
     live = None  # the running LiveStream (live mode)
     live_confocal = None  # the running LiveConfocal
 
-    live = None  # the running LiveStream
-
     def live_regions(self) -> list:
         """The camera's mirror regions: the calibration's, else the rig design's."""
         if self.calibration is not None:
@@ -41,20 +39,28 @@ class LiveJobs:
         return live_mode_frame(kind, fmt, frame_id=cal.frame_id if cal is not None else None,
                           regions_rc=[tuple(p.region_rc) for p in cal.projectors] if cal else ())
 
+    def _start_leased(self, job: str, build):
+        """``build(lease)`` on a new device lease for ``job``; the lease is given back if it
+        fails. Returns (what it built, the lease)."""
+        lease = self.lease(f"start {job}", job=job)
+        try:
+            return build(lease), lease
+        except BaseException:
+            lease.release()
+            raise
+
     def start_live(self, kind: str = "flood"):
         """Stream the camera while the projector shows ``kind``; holds the devices until
         ``stop_live`` (an acquisition or a snap is refused meanwhile)."""
         from engine.lab.framing import LiveStream
 
-        lease = self.lease("start live mode", job="live mode")
-        try:
+        def build(lease):
             stream = LiveStream(lease.projector, lease.camera, self.live_mode_frame(kind))
             stream.start()
-        except BaseException:
-            lease.release()
-            raise
-        self.live, self._live_lease = stream, lease
-        return stream
+            return stream
+
+        self.live, self._live_lease = self._start_leased("live mode", build)
+        return self.live
 
     def stop_live(self) -> None:
         stream, self.live = self.live, None
@@ -71,17 +77,12 @@ class LiveJobs:
 
         patterns = self.patterns()
         calibration = self._need_calibration()
-        lease = self.lease("start live confocal", job="live confocal")
-        try:
-            live = LiveConfocal(lease, calibration, patterns,
-                                window=int(window_cycles) * len(patterns),
-                                focal_plane=self.focal_plane if focal_plane is None
-                                else focal_plane, estimator=estimator)
-        except BaseException:
-            lease.release()
-            raise
-        self.live_confocal, self._live_confocal_lease = live, lease
-        return live
+        plane = self.focal_plane if focal_plane is None else focal_plane
+        self.live_confocal, self._live_confocal_lease = self._start_leased(
+            "live confocal", lambda lease: LiveConfocal(
+                lease, calibration, patterns, window=int(window_cycles) * len(patterns),
+                focal_plane=plane, estimator=estimator))
+        return self.live_confocal
 
     def stop_live_confocal(self) -> None:
         live, self.live_confocal = self.live_confocal, None
