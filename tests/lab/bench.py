@@ -1,9 +1,11 @@
-"""Shared by the lab and GUI tests: one simulated demo bench, and a camera that stops."""
+"""Shared by the lab and GUI tests: one simulated demo bench, a lab acquisition on it, and a
+camera that stops."""
 
 from functools import lru_cache
 
 from engine.base.ports import CaptureTimeout
-from engine.lab.model import open_bench
+from engine.lab.model import LabModel, open_bench
+from engine.lab.patterns import PatternSettings
 
 
 @lru_cache(maxsize=1)
@@ -12,8 +14,24 @@ def demo_sim_bench():
     return open_bench("demo", "soldier")
 
 
+def lab_acquisition(bench, folder, *, trials: int, focal_plane=None):
+    """A ``LabModel`` on ``bench`` (the demo rig and soldier scene) that acquired ``trials``
+    permuted trials (16 px tiles, 2 px margins) into ``folder``, at ``focal_plane`` (default
+    the model's), without fsync; returns (model, acquisition), finished and its products taken."""
+    model = LabModel()
+    model.set_bench(bench, "demo", "soldier")
+    model.set_settings(PatternSettings(family="permuted", trials=trials, tile_px=16, margin_px=2))
+    if focal_plane is not None:
+        model.focal_plane = focal_plane
+    acq = model.start_acquisition(folder, fsync=False)
+    outcome = acq.wait(60)
+    assert outcome is not None and outcome.state == "done", outcome
+    assert model.take_products() is not None
+    return model, acq
+
+
 class StoppingCamera:
-    """The rig's camera, until it stops delivering after ``good`` frames."""
+    """The bench's camera, until it stops delivering after ``good`` frames."""
 
     def __init__(self, camera, good):
         self.camera, self.good, self.count = camera, good, 0

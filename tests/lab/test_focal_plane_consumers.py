@@ -16,13 +16,12 @@ from engine.base.plan import Plan
 from engine.calib.radiometric import camera_linearizer
 from engine.cli.main import main as sac
 from engine.geometry.plane_induced import FocalPlane
-from engine.lab.model import LabModel
-from engine.lab.patterns import PatternSettings
 from engine.lab.sessions import reprocess_session
 from engine.pipeline.products import linear_light_codes, matte_frame
 from engine.pipeline.run import build_run
 from engine.projection.compose import compose_projector_frame
 from engine.recon.rectify import rectify
+from lab.bench import lab_acquisition
 
 TILTED = FocalPlane(6.0, 8.0, 0.0)
 FLAT = FocalPlane(6.0)
@@ -35,15 +34,8 @@ def changed_fraction(a, b) -> float:
 @pytest.fixture(scope="module")
 def tilted_run(demo_sim_bench, tmp_path_factory):
     """A two-trial lab acquisition on the tilted plane (the model's own focal plane)."""
-    model = LabModel()
-    model.set_bench(demo_sim_bench, "demo", "soldier")
-    model.set_settings(PatternSettings(family="permuted", trials=2, tile_px=16, margin_px=2))
-    model.focal_plane = TILTED
-    acq = model.start_acquisition(tmp_path_factory.mktemp("tilt") / "session", fsync=False)
-    outcome = acq.wait(60)
-    assert outcome is not None and outcome.state == "done", outcome
-    assert model.take_products() is not None
-    return model, acq
+    return lab_acquisition(demo_sim_bench, tmp_path_factory.mktemp("tilt") / "session",
+                           trials=2, focal_plane=TILTED)
 
 
 def test_the_tilt_reaches_the_run_and_its_products(tilted_run):

@@ -18,7 +18,7 @@ from engine.lab.sessions import reprocess_session
 from engine.lab.patterns import PatternSettings
 from engine.pipeline.products import make_products
 from engine.sim.truth import ground_truth
-from lab.bench import StoppingCamera
+from lab.bench import StoppingCamera, lab_acquisition
 
 
 def folder_state(folder):
@@ -29,15 +29,7 @@ def folder_state(folder):
 
 @pytest.fixture(scope="module")
 def acquired(demo_sim_bench, tmp_path_factory):
-    model = LabModel()
-    model.set_bench(demo_sim_bench, "demo", "soldier")
-    model.set_settings(PatternSettings(family="permuted", trials=8, tile_px=16, margin_px=2))
-    folder = tmp_path_factory.mktemp("lab") / "session"
-    acq = model.start_acquisition(folder, fsync=False)
-    outcome = acq.wait(60)
-    assert outcome is not None and outcome.state == "done", outcome
-    assert model.take_products() is not None
-    return model, acq
+    return lab_acquisition(demo_sim_bench, tmp_path_factory.mktemp("lab") / "session", trials=8)
 
 
 def test_live_products_are_the_listeners_products(acquired):
