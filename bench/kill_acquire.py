@@ -18,21 +18,14 @@ import json
 import os
 import platform
 import shutil
-import signal
-import subprocess
 import sys
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+from kill_moment import leftovers as left_in, sac, signal_when
+
 ACQUIRE = ["acquire", "--rig", "demo", "--scene", "soldier", "--pattern", "sinuous", "--trials",
            "32", "--tile-px", "16", "--margin-px", "2", "--depth-mm", "0", "--quiet"]
-
-
-def sac(*args, **kw):
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.Popen([sys.executable, "-m", "engine.cli.main", *args], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, **kw)
 
 
 def journal(folder: Path) -> list[dict]:
@@ -47,8 +40,7 @@ def crcs(folder: Path) -> dict[int, list[int]]:
 
 
 def leftovers(folder: Path) -> list[str]:
-    return sorted(p.name for p in folder.rglob("*")
-                  if p.name.endswith(".tmp") or p.name == ".sac-lock")
+    return left_in(folder, (".tmp",))
 
 
 def main() -> int:
@@ -76,16 +68,8 @@ def main() -> int:
     for k, (label, lines) in enumerate(triggers):
         folder = out / f"kill-{k}"
         proc = sac(*ACQUIRE, "--out", str(folder))
-        start = time.monotonic()
-        if lines is None:
-            time.sleep(1.0)
-        else:
-            while proc.poll() is None and not (
-                    (folder / "manifest.json").exists() and len(journal(folder)) >= lines):
-                time.sleep(0.01)
-        proc.send_signal(signal.SIGKILL)
-        proc.wait()
-        moment = time.monotonic() - start
+        moment, _ = signal_when(proc, None if lines is None else lambda: (
+            (folder / "manifest.json").exists() and len(journal(folder)) >= lines), wait_s=1.0)
         before = len(journal(folder))
         existed = folder.exists()
         # what a user does after a crash: --resume; a folder that never appeared: rerun

@@ -20,26 +20,18 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import shutil
 import signal
-import subprocess
 import sys
-import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parent.parent
+from kill_moment import ROOT, leftovers as left_in, sac, signal_when
+
 sys.path.insert(0, str(ROOT))
 
 LIVE = ["live", "--scene", "soldier-walking", "--trials", "8", "--window", "8", "--frames", "40",
         "--every", "2", "--quiet"]
 FRAMES = (40 - 8) // 2 + 1
-
-
-def sac(*args):
-    env = {**os.environ, "PYTHONPATH": str(ROOT)}
-    return subprocess.Popen([sys.executable, "-m", "engine.cli.main", *args], env=env,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
 def listed(folder: Path) -> list[dict] | None:
@@ -54,8 +46,7 @@ def png_count(folder: Path) -> int:
 
 
 def leftovers(folder: Path) -> list[str]:
-    return sorted(p.name for p in folder.rglob("*") if p.name.endswith((".tmp", ".rebuild"))
-                  or p.name == ".sac-lock")
+    return left_in(folder, (".tmp", ".rebuild"))
 
 
 def check_complete(folder: Path) -> str:
@@ -101,15 +92,9 @@ def run() -> int:
     for k, (sig, frames) in enumerate(cases):
         folder = out / f"case-{k}"
         proc = sac(*LIVE, "--out", str(folder))
-        start = time.monotonic()
-        if frames is None:
-            time.sleep(3.0)  # the bench is being built: before the first frame
-        else:
-            while proc.poll() is None and len(listed(folder) or []) < frames:
-                time.sleep(0.02)
-        proc.send_signal(sig)
-        _, err = proc.communicate()
-        moment = time.monotonic() - start
+        # with no frame yet: 3 s, while the bench is being built
+        moment, err = signal_when(proc, None if frames is None else lambda: (
+            len(listed(folder) or []) >= frames), sig=sig, wait_s=3.0, poll_s=0.02)
         existed = folder.is_dir()
         entries = listed(folder) if existed else None
         decoded = count_readable_frames(folder / "video.avi") if existed else 0
