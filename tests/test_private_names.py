@@ -20,9 +20,6 @@ KNOWN = {
     ("engine/cli/explain.py", "argparse._HelpAction"),
     ("engine/cli/explain.py", "argparse._VersionAction"),
     ("engine/cli/sweep_cmd.py", "p._actions"),
-    ("engine/calib/pose_formats.py", "from engine.calib.poses import _check_rotation"),
-    ("engine/calib/pose_formats.py", "from engine.calib.poses import _finite"),
-    ("engine/calib/pose_formats.py", "from engine.calib.poses import _rotation_from_quaternion"),
 }
 
 
@@ -65,6 +62,8 @@ def test_no_module_reads_another_modules_private_names():
             reads |= {(rel, expr) for expr in foreign_private_reads(path)}
     new = sorted(reads - KNOWN)
     assert not new, "private names read from another module: " + "; ".join(f"{f}: {e}" for f, e in new)
+    gone = sorted(KNOWN - reads)  # the list only shrinks: a read removed leaves it too
+    assert not gone, "KNOWN lists reads that are gone: " + "; ".join(f"{f}: {e}" for f, e in gone)
 
 
 def test_the_check_sees_a_private_read(tmp_path):
