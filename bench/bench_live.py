@@ -54,6 +54,12 @@ def scene_frames(cal, count: int, rng) -> list[np.ndarray]:
     return out
 
 
+#: Distinct frame arrays the schedules cycle through: 5 divides no window here, so the frame
+#: leaving a window is never the very array arriving (as with a camera's new frames; a replay
+#: of the same arrays changes no sum and costs nothing, ``LiveAccumulator.add_trial``).
+SCENE_FRAMES = 5
+
+
 class Trials:
     """A cyclic schedule over ``frames``: trial t shows pattern t mod P."""
 
@@ -79,7 +85,7 @@ def paper_rig(rounds: int) -> None:
     cal = calibration_from_truth(build_rig(load_rig("paper")))
     rng = np.random.default_rng(0)
     patterns = generate("permuted", shape_rc=cal.ref_shape_rc, trials=32, tile_px=16, margin_px=2)
-    frames = scene_frames(cal, 4, rng)
+    frames = scene_frames(cal, SCENE_FRAMES, rng)
     masks = [patterns.trial(p) for p in range(len(patterns))]
     today = today_stream(cal)
     plans = {b: plan_camera_space(cal, patterns, bin_factor=b) for b in (1, 2)}
@@ -154,7 +160,7 @@ def high_speed(rounds: int) -> None:
                                                                     white_level=4095))
     rng = np.random.default_rng(1)
     patterns = generate("permuted", shape_rc=cal.ref_shape_rc, trials=32, tile_px=16, margin_px=2)
-    frames = scene_frames(cal, 4, rng)
+    frames = scene_frames(cal, SCENE_FRAMES, rng)
     plan = plan_camera_space(cal, patterns)
     live = LiveAccumulator(plan, window=32)
     feed = Trials(frames, patterns)
@@ -213,12 +219,12 @@ def high_speed(rounds: int) -> None:
 def sustained(live, feed, frames, n: int = 3000) -> None:
     """Trials back to back, as a camera delivers them: the wall rate (the load's) and the CPU
     rate (the code's: trials per CPU-second of the process, on the one thread that runs the
-    update), once on the 4 scene frames (they stay in the 32 MB L3 cache) and once on fresh
-    buffers, 24 frames = 48 MB (each frame comes from memory, as a camera's DMA buffer does)."""
+    update), once on the 5 scene frames (10 MB: they stay in the 32 MB L3 cache) and once on fresh
+    buffers, 25 frames = 50 MB (each frame comes from memory, as a camera's DMA buffer does)."""
     import gc
     from timing import cpu_timed, load_average
 
-    fresh = [frames[k % len(frames)].copy() for k in range(24)]
+    fresh = [frames[k % len(frames)].copy() for k in range(25)]
     gc.collect()
     for name, pool in (("cached frames", frames), ("fresh frames", fresh)):
         feed.frames = pool   # the same schedule goes on: the window stays one period (aliased)
