@@ -27,7 +27,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 from engine.base.plan import Plan  # noqa: E402
 from engine.demo.figures import contrast_masks, hot_spot_edge_mm  # noqa: E402
-from engine.devices.simulated import SimulatedRig  # noqa: E402
+from engine.devices.simulated import SimulatedBench  # noqa: E402
 from engine.patterns.sequence import generate  # noqa: E402
 from engine.pipeline.frames import PlanFrames  # noqa: E402
 from engine.pipeline.listener import ConfocalListener  # noqa: E402
@@ -40,9 +40,9 @@ from timing import cpu_model  # noqa: E402
 
 def predicted_duty_term(seed: int, family: str, trials: int) -> list[float]:
     """(cameras,) the predicted ``U`` of ``family`` on seed ``seed``'s blocks scene."""
-    rig = SimulatedRig("demo", "blocks", seed=seed)
-    calib = rig.calibration_truth()
-    rig.camera.open()
+    bench = SimulatedBench("demo", "blocks", seed=seed)
+    calib = bench.calibration_truth()
+    bench.camera.open()
     patterns = generate(shape_rc=calib.ref_shape_rc, seed=seed, family=family,
                         **{**BLOCKS, "trials": trials})
     duty = np.zeros(calib.ref_shape_rc, np.float64)
@@ -57,8 +57,8 @@ def predicted_duty_term(seed: int, family: str, trials: int) -> list[float]:
     for name, frame in (("floodlit", PlanFrames(calib, patterns)(step)),
                         ("duty", compose_projector_frame(linear_light_codes(duty.astype(np.float32), calib), calib))):
         listener = ConfocalListener(calib, patterns)
-        rig.projector.show(frame, frame_id=step.frame_id)
-        listener.on_frame(step, rig.camera.capture().image)
+        bench.projector.show(frame, frame_id=step.frame_id)
+        listener.on_frame(step, bench.camera.capture().image)
         views[name] = listener.accumulator.floodlit()
         listener.close()
     F, R = views["floodlit"], views["duty"]
@@ -70,7 +70,7 @@ def predicted_duty_term(seed: int, family: str, trials: int) -> list[float]:
     out = []
     for k in range(len(calib.cameras)):
         edge_mm = hot_spot_edge_mm(calib, k, q_max=0.0, **reach)
-        on, off = contrast_masks(F.image[k], F.valid[k] & R.valid[k] & extracted, ground_truth(rig.bench, camera=k),
+        on, off = contrast_masks(F.image[k], F.valid[k] & R.valid[k] & extracted, ground_truth(bench.renderer, camera=k),
                                  off_min_mm=edge_mm)
         U = (R.image[k] - fill * F.image[k]) / (1 - share)
         out.append(float(U[off].mean() / ((1 - fill) * F.image[k][on].mean())))
