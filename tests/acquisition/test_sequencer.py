@@ -160,6 +160,7 @@ def test_cancel_then_resume_gives_the_uninterrupted_frames(tmp_path, calibration
     wait_for(lambda: seq.writer.next_index >= 5)
     seq.cancel()
     outcome = seq.wait(10)
+    # not a threshold: where the cancel landed, integer counts of written steps (by construction of the check)
     assert outcome.state == "cancelled" and 5 <= outcome.written < len(plan)
     assert len(journal(tmp_path / "s")) == outcome.written
     outcome, _, _ = run_sync(tmp_path / "s", plan, calibration, resume=True)

@@ -30,16 +30,18 @@ def test_demo_bench_projector_regions_from_the_card():
     caps = np.stack([bench.render(f[None])[0] for f in patch_frames(patch, frame_shape_rc=fmt.shape_rc,
                                                                     dtype=fmt.dtype)])
     H, figures = coaxial_map(caps, patch_rc=patch, camera_rc=card, name="demo card")
+    # measured (the simulated bench, scripts/threshold-figures): every point an inlier, mean
+    # 0.062 px (3.2x); the map's corners within 0.057 px of the truth (8.7x); IoU 1.0
     assert figures["inliers"] > 0.95 * figures["points"] and figures["mean_px"] < 0.2
     # the true coaxial map, from any mirror: camera frame_from_ref o inverse projector's
     p, c = truth.projectors[5], truth.cameras[5]
     true_H = c.frame_from_ref @ np.linalg.inv(p.frame_from_ref)
     corners = np.array([[0, 0], [fmt.shape_rc[1] - 1, 0], [0, fmt.shape_rc[0] - 1],
                         [fmt.shape_rc[1] - 1, fmt.shape_rc[0] - 1]], float)
-    assert np.abs(apply_homography(H, corners) - apply_homography(true_H, corners)).max() < 0.5
+    assert np.abs(apply_homography(H, corners) - apply_homography(true_H, corners)).max() < 0.5  # measured 0.057
     flood = bench.render(np.full(fmt.array_shape, fmt.max_value, fmt.dtype))
     black = bench.render(np.zeros(fmt.array_shape, fmt.dtype))
     cams = find_regions(flood[0], black[0], expected=16, exclude_rc=[card])
     projs = projector_regions(cams, H, proj_shape_rc=fmt.shape_rc)
     ious = [max(region_iou(r, dev.region_rc) for r in projs) for dev in truth.projectors]
-    assert min(ious) >= 0.99, ious
+    assert min(ious) >= 0.99, ious  # measured 1.0

@@ -28,12 +28,17 @@ def test_recovers_homography_through_noise_and_outliers(kind):
     dst[bad] += rng.uniform(-80, 80, (bad.sum(), 2))
     fit = fit_homography(src, dst, ransac_px=1.5, name=kind)
     grid = np.stack(np.meshgrid(np.linspace(0, 640, 9), np.linspace(0, 480, 7)), -1).reshape(-1, 2)
-    assert np.abs(apply_homography(fit.H, grid) - apply_homography(H, grid)).max() < 0.3  # < sigma, even at the corners
+    # about the noise sigma (0.3 px) even at the corners: measured 0.137 / 0.208 px (plain /
+    # mirrored, the suite's draw; scripts/threshold-figures): 0.32 is 1.54x (was 0.3, 1.44x)
+    assert np.abs(apply_homography(fit.H, grid) - apply_homography(H, grid)).max() < 0.32
     assert fit.orientation == (-1 if kind == "mirrored" else 1)
     # outliers moved by up to 80 px are rejected; the few that landed within 1.5 px are not
+    # (measured 0.0 and 1.0)
     assert np.mean(fit.inliers[bad]) < 0.05 and np.mean(fit.inliers[~bad]) > 0.98
     # isotropic Gaussian noise sigma 0.3: mean |e| = sigma sqrt(pi/2) = 0.376
     assert fit.mean_error_px == pytest.approx(0.376, rel=0.12)
+    # the inliers are the points within ransac_px = 1.5 of RANSAC's model, by construction (the
+    # refit moves them little): measured 1.10 / 1.14 px
     assert fit.max_error_px <= 1.5
     assert fit.summary()["orientation"] == fit.orientation
 
@@ -56,7 +61,8 @@ def test_ill_conditioned_refused():
     src = _points(50, rng)
     squash = np.array([[1.0, 0.0, 0.0], [0.0, 0.01, 0.0], [0.0, 0.0, 1.0]])  # rows squashed 100x
     dst = apply_homography(squash, src)
-    # the normalised condition number is the squash ratio itself (about 100)
+    # the normalised condition number is the squash ratio itself (about 100): measured 100.0,
+    # exact by construction; the default limit 1e3 is 10x over it
     assert normalized_condition(squash, src, dst) == pytest.approx(100, rel=0.5)
     with pytest.raises(SacError, match="ill-conditioned"):
         fit_homography(src, dst, max_condition=20)

@@ -51,6 +51,8 @@ def test_two_depths_recover_apertures_and_focal_distance():
     reference = [0, 2, 3, 5]  # the "projectors"
     fit = fit_plane_parallax(H0, Hd, depths, points_cr=POINTS, reference=reference)
     feet, offsets = _truth(devices, reference)
+    # noise-free views: exact by construction, measured 520.0 mm and offsets / feet within 8e-13
+    # px, the third depth's parallax within 2e-13 px (the 0.1-2 % limits are the noisy test's)
     assert fit.focal_distance_mm == pytest.approx(Z_MM, rel=1e-3)
     scale = np.linalg.norm(offsets, axis=1).max()
     assert np.abs(fit.offsets_px - offsets).max() < 0.01 * scale
@@ -67,7 +69,7 @@ def test_two_depths_recover_apertures_and_focal_distance():
     seen = views_of_target(np.linalg.inv(H0), _homographies(devices, REF.shifted(d3))[None], POINTS)[0]
     observed = (seen - seen[reference].mean(axis=0)).mean(axis=1)
     predicted = np.array([calib.parallax_shift_px(dev, d3) for dev in devs])
-    assert np.abs(predicted - observed).max() < 0.02 * np.abs(observed).max()
+    assert np.abs(predicted - observed).max() < 0.02 * np.abs(observed).max()  # exact, as above
 
 
 def test_noisy_displacements_still_within_one_percent():
@@ -82,8 +84,11 @@ def test_noisy_displacements_still_within_one_percent():
     noisy = disp + rng.normal(0, 0.03, disp.shape)  # 0.03 px of measurement noise
     fit = parallax_from_displacements(noisy, depths)
     assert np.abs(fit.offsets_px - offsets).max() < 0.01 * np.linalg.norm(offsets, axis=1).max()
+    # measured (the suite's draw): offsets within 0.63 px of 2.64 (4.2x), Z 519.3 mm (0.13 %:
+    # 7.5x); the residual is the noise (0.03 px) over 23 of 36 degrees of freedom, expected rms
+    # 0.024, measured 0.0193: 0.01-0.045 is 1.9x / 2.3x (was 0.03 +- 50 %: 1.29x below)
     assert fit.focal_distance_mm == pytest.approx(Z_MM, rel=0.01)
-    assert fit.residual_px == pytest.approx(0.03, rel=0.5)
+    assert 0.01 < fit.residual_px < 0.045
 
 
 def test_single_depth_needs_the_focal_distance():

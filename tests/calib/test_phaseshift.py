@@ -11,6 +11,7 @@ def test_patterns_decode_to_their_own_columns():
     pats = phase_shift_patterns((8, 64), period_px=16, steps=4)
     phase, modulation = decode_phase_shift(pats)
     x = unwrap_with_coarse(phase, np.broadcast_to(np.arange(64), (8, 64)), period_px=16)
+    # noise-free fringes: measured within 0.010 px (0.02 is 2x), modulation >= 0.997
     np.testing.assert_allclose(x, np.broadcast_to(np.arange(64.0), (8, 64)), atol=0.02)
     assert modulation.min() > 0.95
     rows = phase_shift_patterns((40, 8), period_px=10, steps=3, axis="rows")
@@ -54,8 +55,10 @@ def test_phase_shift_calibration_beats_gray_codes_at_depth(bench_module):
     res = bench.homography_errors(bench.rig_variant("demo", camera_scale=0.75), 80.0, [4],
                                   cameras=(3, 12, 15))
     gray, phase = res["gray"], res[4]
-    assert phase[0] < 0.4 * gray[0], res
-    assert phase[1] < 0.5 * gray[1], res
+    # measured ratios 0.297 (rms) and 0.344 (largest): 0.5 and 0.55 are 1.68x / 1.6x (were 0.4
+    # and 0.5: 1.34x / 1.45x)
+    assert phase[0] < 0.5 * gray[0], res
+    assert phase[1] < 0.55 * gray[1], res
 
 
 def test_calibration_with_too_few_phase_steps_is_one_line(tmp_path):

@@ -114,6 +114,8 @@ def test_geometry_from_images_agrees_with_truth(measured):
     print(f"vs truth (late captures retaken): mean {cmp['mean_ref_px']:.3f} ref px, max "
           f"{cmp['max_ref_px']:.3f}, parallax {100 * cmp['parallax_rel_err']:.2f} %")
     assert all(d["orientation_agrees"] for d in cmp["devices"].values())
+    # measured at the suite's draw (scripts/threshold-figures): max 0.368 ref px (1.63x), IoU 1.0,
+    # parallax 0.11 % (18x)
     assert cmp["min_iou"] >= 0.99
     assert cmp["parallax_rel_err"] <= 0.02
     assert calibration.source == "measured"

@@ -48,10 +48,13 @@ def test_regions_recovered_through_blur_noise_vignetting(blur_px, noise, vignett
     truth = _truth(rng)
     flood, black, darkest = _capture(truth, rng, blur_px=blur_px, noise=noise, vignette=vignette)
     if vignette > 1:
-        assert darkest < 0.3  # the corner regions are at a third of the centre's level
+        assert darkest < 0.3  # the corner regions at a third of the centre's: measured 0.16
     found = find_regions(flood, black, expected=len(truth), name="cam0")
     ious = [region_iou(f, t) for f, t in zip(found, truth)]
-    assert min(ious) >= 0.99, (found, truth)
+    # one edge one pixel off costs ~0.0075 of IoU on these ~135 px regions (measured 0.9924 at
+    # the worst parametrisation): 0.985 allows two such edges, 1.97x over it (was 0.99, 1.3x);
+    # the edges' own limit (1 px) follows
+    assert min(ious) >= 0.985, (found, truth)
     edge_err = np.abs(np.array(found) - np.array(truth))
     assert edge_err.max() <= 1  # each edge within one pixel
 
@@ -64,8 +67,8 @@ def test_global_threshold_would_fail_where_refinement_does_not():
     diff = flood.astype(float) - black
     mask = diff > 0.5 * np.percentile(diff, 99.9)
     r0, c0, h, w = truth[0]  # a corner region
-    assert mask[r0:r0 + h, c0:c0 + w].mean() < 0.9
-    assert region_iou(find_regions(flood, black)[0], truth[0]) >= 0.99
+    assert mask[r0:r0 + h, c0:c0 + w].mean() < 0.9  # measured 0.0012: the global threshold fails
+    assert region_iou(find_regions(flood, black)[0], truth[0]) >= 0.99  # measured 1.0: edge-exact
 
 
 def test_wrong_count_and_dark_flood_are_refused():
@@ -128,7 +131,7 @@ def test_dim_margins_and_frame_id_card():
     with pytest.raises(SacError, match="found 5 lit regions, expected 4"):
         find_regions(flood, black, expected=4)
     found = find_regions(flood, black, expected=4, exclude_rc=[card])
-    assert min(region_iou(f, t) for f, t in zip(found, truth)) >= 0.99, found
+    assert min(region_iou(f, t) for f, t in zip(found, truth)) >= 0.99, found  # measured 1.0
 
 
 @pytest.mark.parametrize("rig", ["demo", "paper"])
@@ -147,7 +150,7 @@ def test_camera_regions_on_the_simulated_bench(rig):
     found = find_regions(flood[0], black[0], expected=len(truth.cameras), exclude_rc=exclude,
                          name=f"{rig} camera")
     ious = [max(region_iou(f, cam.region_rc) for f in found) for cam in truth.cameras]
-    assert min(ious) >= 0.99, ious
+    assert min(ious) >= 0.99, ious  # measured 1.0 (the rigs' regions are whole pixels)
 
 
 def test_region_cover_mode():

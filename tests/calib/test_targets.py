@@ -53,11 +53,12 @@ def test_charuco_photo_pose_matches_tutorial(shared_data):
     obj = np.column_stack([board_mm, np.zeros(len(board_mm))])
     ok, rvec, tvec = cv2.solvePnP(obj, img, K, D)
     proj, _ = cv2.projectPoints(obj, rvec, tvec, K, D)
-    assert np.sqrt(((proj.reshape(-1, 2) - img) ** 2).sum(1).mean()) < 0.4  # tutorial: 0.22 px
+    # the tutorial's figure 0.22 px, measured 0.216 (1.85x); its pose to 6 mm, measured 0.25 mm
+    assert np.sqrt(((proj.reshape(-1, 2) - img) ** 2).sum(1).mean()) < 0.4
     np.testing.assert_allclose(tvec.ravel(), [-91.0, -189.0, 399.0], atol=6.0)  # mm
     # the plane-to-image homography (with the lens's distortion in it) still fits to ~1 px
     fit = fit_homography(board_mm, img, ransac_px=3.0, name="choriginal")
-    assert fit.inlier_count == 24 and fit.rms_error_px < 1.5
+    assert fit.inlier_count == 24 and fit.rms_error_px < 1.5  # measured 0.218 px (6.9x)
 
 
 def test_occluded_charuco_refused_with_count(shared_data):
@@ -73,7 +74,7 @@ def test_rendered_target_corners_are_exact_and_survive_a_mirror(mirrored):
     det = detect_charuco(target.image, spec, name="render")
     assert len(det.ids) == spec.corner_count
     ref, found = match_ids(det, target.corners_cr)
-    assert np.abs(ref - found).max() < 0.05
+    assert np.abs(ref - found).max() < 0.05  # a rendered board: measured 0.0 (exact corners)
     # display it on a (possibly mirrored) virtual projector and image it
     cam_from_proj = np.array([[0.9, 0.1, 60.0], [-0.05, 0.95, 40.0], [1e-4, 5e-5, 1.0]])
     if mirrored:
@@ -90,4 +91,5 @@ def test_rendered_target_corners_are_exact_and_survive_a_mirror(mirrored):
     fit = fit_homography(proj_pts, cam_pts, ransac_px=1.0)
     assert fit.orientation == (-1 if mirrored else 1)
     grid = target.corners_cr
+    # measured 0.0199 px either way (10x)
     assert np.abs(apply_homography(fit.H, grid) - apply_homography(cam_from_proj, grid)).max() < 0.2

@@ -101,6 +101,7 @@ def test_camera_frames_keep_raw_codes_and_record_bit_depth(runs):
     tif, meta = ij(files[0])
     with tif:
         assert meta["bit_depth"] == 12 and np.array_equal(tif.asarray(), frame[0])
+        # 12-bit codes by construction
         assert tif.asarray().max() <= 4095
 
 

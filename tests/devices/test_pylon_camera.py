@@ -45,7 +45,7 @@ def test_exposure_and_gain_are_set_and_read_back_and_out_of_range_names_the_rang
             cam.set_exposure_s(20.0)
         with pytest.raises(SacError, match=r"gain=99 is outside the camera's range 0\.\.48"):
             apply_controls(cam, {"gain": 99})
-        # whole microseconds, as above
+        # whole microseconds by construction, as above
         assert cam.exposure_s == pytest.approx(0.0025, abs=1e-6)  # nothing changed
 
 
@@ -59,6 +59,7 @@ def test_mono12_frames_arrive_as_16_bit_with_12_bits_recorded(tmp_path):
     assert got.meta["bit_depth"] == 12 and got.meta["pixel_format"] == "Mono12"
     # the emulator widens an 8-bit file to 12 bits by 16: every code is the file's times 16
     np.testing.assert_array_equal(got.image[0], scene.astype(np.uint16) * 16)
+    # 12-bit codes by construction (the emulator's widening by 16)
     assert int(got.image.max()) <= 4095
 
 

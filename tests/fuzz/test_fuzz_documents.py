@@ -61,6 +61,7 @@ def test_rig_files(tmp_path_factory, raw):
 def _valid_scene(scene):
     for obj in scene.objects:
         assert np.all(np.isfinite(obj.center_mm)) and np.all(np.isfinite(obj.albedo))
+        # the reader's limit (engine/storage), by construction: not a measured figure
         assert obj.albedo.size <= 3 * 16_000_000
 
 

@@ -39,6 +39,7 @@ def _images(folder):
 
 def _valid(result):
     calibration, frames = result
+    # the reader's limits (engine/storage), by construction: not a measured figure
     assert frames.ndim == 3 and 1 <= frames.shape[0] <= 4096 and frames.shape[1:] == SIZE
     assert np.isfinite(calibration.ref_px_mm) and calibration.ref_px_mm > 0
     assert np.isfinite(calibration.focal_distance_mm)

@@ -96,6 +96,7 @@ def test_image_files(tmp_path_factory, case):
     def valid(image):
         header = image_header(data, label="x")
         assert image.shape[:2] == header.shape_rc
+        # the reader's limits (engine/storage), by construction: not a measured figure
         assert max(image.shape[:2]) <= MAX_SIDE_PX and image.shape[0] * image.shape[1] <= MAX_IMAGE_PX
 
     run_case("image file", lambda: read_image(path, what="camera"), valid)
@@ -152,6 +153,7 @@ def test_bench_timing(timing, camera, seed):
         assert 0 <= t.settle_s <= MAX_SETTLE_S and 0 < t.capture_timeout_s <= MAX_TIMEOUT_S
         assert 0 < t.present_timeout_s <= MAX_TIMEOUT_S and 0 <= t.max_retries <= MAX_RETRIES
         assert isinstance(acquisition_options(spec), AcquisitionOptions)
+        # the option's range (a 32-bit seed) by construction: not a measured figure
         assert 0 <= spec.simulation["seed"] < 2**32
 
     run_case("bench timing", lambda: bench_from_dict(doc, where="fuzz"), valid)
@@ -201,6 +203,7 @@ def test_live_options(tmp_path_factory, words):
     def valid(result):
         args, aims = result
         assert args.window % args.trials == 0 and args.frames >= args.window
+        # the options' ranges by construction: not a measured figure
         assert all(0 <= t < args.frames and abs(d) <= 1e5 for t, d in aims.items())
         assert not args.save_ring or args.ring > 0
         assert live_memory_bytes(CALIBRATION, patterns=args.trials, window=args.window,

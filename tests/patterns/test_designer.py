@@ -50,6 +50,7 @@ def test_designed_tiles_overlap_exactly_by_colour():
     one = dict(shape_rc=(64, 64), trials=12, tile_px=8, margin_px=1, colours=11, colour_step=[1, 3])
     n1 = sum(generate("designed", **one).trial(t)[1].astype(int) for t in range(12))
     inner = (np.arange(64) % 8 >= 1) & (np.arange(64) % 8 < 7)
+    # integer counts, exact by construction (6 of 12 trials extract each inner pixel)
     assert (n1[np.ix_(inner, inner)] == 6).all() and (n1[~inner] == 0).all()
     n1 = sum(generate("designed", **one, extract_margins=True).trial(t)[1].astype(int) for t in range(12))
     assert (n1[3, 8:64:8][:-1] == 3).all() and (n1[np.ix_(inner, inner)] == 6).all()

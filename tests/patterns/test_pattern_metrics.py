@@ -49,6 +49,7 @@ def test_metrics_equal_a_brute_force_count(family, tile, tiles_r, half_c, extra,
     if seq.grid is not None:
         corner = lit[:, ::tile, ::tile].reshape(len(seq), gr * gc)  # each tile's first pixel
         assert np.array_equal(m.tile_counts, corner.sum(axis=0))
+        # integer counts: the definition of tiles_below, exact
         assert tiles_below(m.tile_counts, 4) == int((corner.sum(axis=0) < 4).sum())
         signals = corner.astype(float)
     else:
@@ -59,6 +60,7 @@ def test_metrics_equal_a_brute_force_count(family, tile, tiles_r, half_c, extra,
         assert np.isclose(m.tile_corr_mean, mean) and np.isclose(m.tile_corr_max, peak)
     summary = m.summary(below_k=3)
     px = extract.sum(axis=0)[m.extractable]
+    # integer counts: the definition of pixels_below_k, exact
     assert summary["pixels_below_3"] == int((px < 3).sum())
 
 
@@ -144,6 +146,7 @@ def test_the_labs_default_permuted_design_leaves_no_pixel_unextracted():
     kw = dict(shape_rc=(256, 256), tile_px=16, margin_px=2, seed=0)
     counts = metrics(generate("permuted", trials=16, **kw)).pixel_counts
     assert counts.min() == 4 and counts.max() == 6
+    # integer counts: 6 trials cannot reach every pixel, exact by construction
     assert metrics(generate("permuted", trials=6, **kw)).pixel_counts.min() == 0
 
 
@@ -162,6 +165,7 @@ def test_shifted_grid_extracts_every_pixel_and_keeps_tile_counts():
     for dr, dc in seq.offsets_rc:
         inner = lambda d: ((np.arange(8) + d) % 8 >= 1) & ((np.arange(8) + d) % 8 < 7)
         pos += np.outer(inner(dr), inner(dc))
+    # integer counts: every position equally often, exact by construction
     assert np.ptp(pos) == 0
     # plans from before shifted grids rebuild with the fixed grid
     old = dict(seq.params)

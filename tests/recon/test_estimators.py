@@ -13,6 +13,9 @@ from engine.recon.accumulator import ConfocalAccumulator
 from .idealised import accumulate, coded_patterns, make_bench, scan_patterns
 
 M, T, N, F_LIT = 16, 300, 32, 0.5
+# the design note's tables to 2 % of the on-plane value: the means' sampling error over ~10 000
+# points (module docstring); measured over seed offsets 0-1 (scripts/threshold-figures): the
+# nearest, eq. (2) on the plane 3.956 for M/4 = 4 +- 0.08, is 1.83x inside, the others 2-30x
 TOL = 0.02
 
 
@@ -36,7 +39,7 @@ def _means(image, bench):
 def test_accumulated_means_reproduce_the_note_tables(coded):
     bench, acc = coded
     W, f, s = float(M), acc.fill_fraction, 1.0 / M
-    assert abs(f - F_LIT) < 0.01
+    assert abs(f - F_LIT) < 0.01   # the patterns' realised fill: measured 0.5021 (4.7x)
     E1_on, E1_off = _means(acc.extracted_mean(), bench)
     E0_on, E0_off = _means(acc.dark_mean(), bench)
     F_on, F_off = _means(acc.measured_floodlit().image, bench)
@@ -60,7 +63,7 @@ def test_normalized_estimator_gives_1_minus_f_W_on_and_0_off(coded, view):
     expected_on = (1 - acc.fill_fraction) * M
     assert on[view] == pytest.approx(expected_on, rel=TOL)
     assert abs(off[view]) < TOL * expected_on
-    assert C.valid[view].mean() > 0.99  # n1 = 0 only where a tile was never extracted
+    assert C.valid[view].mean() > 0.99  # n1 = 0 only where never extracted: measured 1.0
 
 
 def test_paper_equations_literal_show_the_factor_two(coded):
@@ -69,13 +72,18 @@ def test_paper_equations_literal_show_the_factor_two(coded):
     eq1_on, eq1_off = _means(acc.paper_eq1().image, bench)
     eq2_on, eq2_off = _means(acc.paper_eq2().image, bench)
     norm_on, _ = _means(acc.normalized().image, bench)
+    # off the plane the pattern draw shows: over seed offsets 0-1 the off-plane means reach 0.057
+    # (eq. 1), 0.072 (eq. 2) and 0.067 from the coaxial share below (1.4-1.8 % of M/4): 5 % of
+    # M/4 is 2.8x (were 2 %, 1.12x at worst; the coaxial share's rel=0.1 was 0.025: 1.12x at
+    # offset 0 already); the factor two within 1.4 % (rel 0.03: 2.1x; was TOL, 1.39x)
     assert eq1_on[0] == pytest.approx(M / 4, rel=TOL)
-    assert abs(eq1_off[0]) < TOL * M / 4                  # eq. (1) is right for non-coaxial
+    assert abs(eq1_off[0]) < 0.05 * M / 4                 # eq. (1) is right for non-coaxial
     assert eq2_on[1] == pytest.approx(M / 4, rel=TOL)
-    assert abs(eq2_off[1]) < TOL * M / 4                  # eq. (2) is right for coaxial
+    assert abs(eq2_off[1]) < 0.05 * M / 4                 # eq. (2) is right for coaxial
     # eq. (1) applied to the coaxial view leaves the coaxial share: (1/2)(s + f(1-s))W - W/4
-    assert eq1_off[1] == pytest.approx(0.5 * (1 / M + 0.5 * (1 - 1 / M)) * M - M / 4, rel=0.1)
-    assert norm_on[0] / eq1_on[0] == pytest.approx(2.0, rel=TOL)
+    assert eq1_off[1] == pytest.approx(0.5 * (1 / M + 0.5 * (1 - 1 / M)) * M - M / 4,
+                                       abs=0.05 * M / 4)  # measured: see above
+    assert norm_on[0] / eq1_on[0] == pytest.approx(2.0, rel=0.03)  # measured: see above
     assert norm_on[0] == pytest.approx(M / 2, rel=TOL)
     # paper_coded picks eq. (2) for the coaxial camera
     coded_img = acc.paper_coded().image
@@ -94,7 +102,9 @@ def test_differential_estimator_gives_W_on_and_0_off(coded, view):
 def test_differential_beats_normalized_by_sqrt2_note_figures():
     """Note: M = 16, N = 32, T = 300: on/std(off) 15.7 (normalised) and 22.0 (differential).
 
-    Averaged over four pattern draws (the spread between draws is about 2%).
+    Averaged over four pattern draws (the spread between draws is about 2%). Measured (the design
+    note's figures, scripts/threshold-figures): 15.44 (1.7 % off, 0.05 is 3x), 22.12 (0.5 %, 9x),
+    their ratio 1.433 for sqrt(2) (1.3 %, 0.04 is 3x).
     """
     ratios = []
     for seed in range(4):
@@ -116,9 +126,11 @@ def test_synthesized_floodlit_matches_measured(coded):
     F = acc.measured_floodlit().image
     assert synth.mean() / F.mean() == pytest.approx(1.0, abs=TOL)
     # off-plane points receive f W on average whatever their tile: per-point error is small
+    # (measured median 0.032: 4.7x)
     off = ~bench.on_plane
     assert np.median(np.abs(synth[:, off] / F[:, off] - 1)) < 0.15
-    # estimators can run without the floodlit trial
+    # estimators can run without the floodlit trial: 5 % of the on-plane value (measured 7.996
+    # for 8.034, 0.5 %: 10x; off 0.026 of 0.8: 30x)
     C = acc.normalized(floodlit="synthesized")
     on, offm = _means(C.image, bench)
     assert on[0] == pytest.approx((1 - acc.fill_fraction) * M, rel=0.05)
@@ -142,7 +154,7 @@ def test_measured_coaxial_share_handles_unequal_projector_brightness():
     # assuming s = 1/M leaves an off-plane residual (s - s0)(1 - f) W / (1 - s0) per unit albedo
     ratio_assumed = assumed.normalized().image[1] / bench.W[1] * W
     predicted = (s - s0) * (1 - f) * W / (1 - s0)
-    assert ratio_assumed[off].mean() == pytest.approx(predicted, rel=0.05)
+    assert ratio_assumed[off].mean() == pytest.approx(predicted, rel=0.05)  # measured 1.4 %: 3.5x
     for est in (measured.normalized(), measured.differential()):
         per_w = est.image[1] / bench.W[1] * W
         on_value = per_w[bench.on_plane].mean()
@@ -173,7 +185,7 @@ def test_fill_coefficient_is_the_lit_fraction_not_the_duty_factor():
     acc = accumulate(bench, _acc(bench))
     f = acc.fill_fraction
     duty = bench.extract.mean()
-    assert duty == pytest.approx(0.8 * f, rel=0.03)
+    assert duty == pytest.approx(0.8 * f, rel=0.03)   # measured 0.5 % off: 6x
     C = acc.normalized()
     # margin points are never extracted: invalid, not zero-valued
     assert not C.valid[:, bench.in_margin].any()
@@ -182,7 +194,7 @@ def test_fill_coefficient_is_the_lit_fraction_not_the_duty_factor():
     assert abs(C.image[0][off].mean()) < TOL * M
     wrong = _acc(bench, fill_fraction=duty)
     accumulate(bench, wrong)
-    # using the duty factor leaves (f - p) W off the plane
+    # using the duty factor leaves (f - p) W off the plane (measured 1.588 for 1.572: 1 %, 10x)
     assert wrong.normalized().image[0][off].mean() == pytest.approx((f - duty) * M, rel=0.1)
     assert C.image[0][on].mean() == pytest.approx((1 - f) * M, rel=TOL)
 
@@ -202,7 +214,9 @@ def test_normalized_uses_the_lit_fraction_realised_at_each_pixel():
     off = ~bench.on_plane & realised.normalized().valid[0]
     bias_nominal = nominal.normalized().image[0][off].mean() / M
     bias_realised = realised.normalized().image[0][off].mean() / M
-    assert bias_nominal == pytest.approx(patterns.mean() - 0.5, rel=0.15)
+    # measured 0.0508 for 0.0459 at the suite's draw: 10.6 % off, so rel 0.2 (1.9x; was 0.15,
+    # 1.41x); the realised fill leaves 0.0010, 0.02 of it (5x)
+    assert bias_nominal == pytest.approx(patterns.mean() - 0.5, rel=0.2)
     assert abs(bias_realised) < 0.1 * abs(bias_nominal)
     f_x = realised.realised_fill()
     assert f_x.min() < patterns.mean() < f_x.max()  # per pixel, not one number
@@ -334,7 +348,7 @@ def test_multispot_at_its_own_spacing_leaves_nothing_off_the_plane():
 def test_measured_fill_model_of_a_tiled_pattern_is_its_tile():
     """The correlation measure of engine.patterns.fill_model applied to a tiled pattern gives
     the tile's area back (both own areas: 63.7 of 64 here, the windows' random content and
-    their clipping at the grid's edge; asserted within 2 %)."""
+    their clipping at the grid's edge; asserted within 2 %, measured 0.5 % off: 4x)."""
     from engine.patterns.fill_model import measured_fill_model
     from engine.patterns.sequence import generate
 
@@ -368,5 +382,6 @@ def test_sinuous_far_field_is_unbiased_with_its_measured_correlation_area(fill, 
             est = getattr(acc, name)()
             found.append(_off_over_on(est.image[0], est.valid[0], bench))
         none, measured = found
-        assert none < -0.008
+        # -1.43 % and -1.06 % measured (docstring): -0.6 % is 1.77x under the smaller (was -0.8 %, 1.33x)
+        assert none < -0.006
         assert abs(measured) < 0.35 * abs(none)

@@ -18,6 +18,7 @@ def test_reference_plane_lands_inside_every_region(name):
     for truth in rig.projectors + rig.cameras:
         pts = apply_homography(frame_from_ref(rig, truth), corners)
         row0, col0, h, w = truth.region_rc
+        # pixel centres at integers, so a region's edges at -0.5 (the pixel convention, by definition)
         assert np.all(pts[:, 0] >= col0 - 0.5) and np.all(pts[:, 0] <= col0 + w - 0.5), truth.device.name
         assert np.all(pts[:, 1] >= row0 - 0.5) and np.all(pts[:, 1] <= row0 + h - 0.5), truth.device.name
 

@@ -55,7 +55,8 @@ def test_focal_point_lit_by_all_projectors_is_m_times_one(ideal_screen_bench):
     rig = bench.rig
     singles = [bench.expected_electrons(region_only_frame(rig, k)) for k in range(len(rig.projectors))]
     everything = bench.expected_electrons(flood(rig))
-    # Linearity: the flood is the sum of the single-projector frames (the frame-id card aside).
+    # Linearity: the flood is the sum of the single-projector frames (the frame-id card aside):
+    # exact by construction of the linear renderer, up to float32 rounding of the sums
     card = np.zeros(everything.shape, bool)
     r0, c0, h, w = rig.frame_id["camera_rc"]
     card[0, r0:r0 + h, c0:c0 + w] = True
@@ -65,7 +66,7 @@ def test_focal_point_lit_by_all_projectors_is_m_times_one(ideal_screen_bench):
     centre = frame_from_ref(rig, cam) @ np.array([127.5, 127.5, 1.0])
     col, row = int(round(centre[0] / centre[2])), int(round(centre[1] / centre[2]))
     one = np.array([s[0, row, col] for s in singles])
-    assert everything[0, row, col] == pytest.approx(one.sum(), rel=1e-4)
+    assert everything[0, row, col] == pytest.approx(one.sum(), rel=1e-4)  # float32 rounding, as above
     # an identity (sum = count x mean): float rounding only
     assert everything[0, row, col] == pytest.approx(len(one) * one.mean(), rel=1e-6)
     assert one.std() / one.mean() < 0.1  # equal shares within the falloff across the aperture
@@ -89,7 +90,7 @@ def test_shadow_of_an_occluder_gets_nothing_from_that_projector(demo_rig_geometr
     assert shadowed.sum() > 500
     interior = cv2.erode(shadowed.astype(np.uint8), np.ones((5, 5), np.uint8)) > 0
     exterior = cv2.dilate(shadowed.astype(np.uint8), np.ones((9, 9), np.uint8)) == 0
-    assert np.all(irr[interior] == 0)
+    assert np.all(irr[interior] == 0)  # exact by construction: a blocked ray carries no light
     lit = exterior & (irr > 0)
     assert lit.sum() > 1000
     # Another projector lights the same patch from another angle.
@@ -139,6 +140,8 @@ def test_shot_noise_variance_equals_mean_in_electrons(demo_rig_geometry):
         e = np.full((200, 200), mean_e, np.float32)
         opts = SensorOptions(read_noise=False, quantize=False)
         measured = dn_to_electrons(electrons_to_dn(e, spec, rng, options=opts), spec)
+        # Poisson statistics over 40 000 samples: at 5 e- the mean's standard error is 0.22 % and
+        # the variance's 0.7 %, so 2 % and 5 % are 9 and 7 of them (less at higher means)
         assert measured.mean() == pytest.approx(mean_e, rel=0.02)
         assert measured.var() == pytest.approx(mean_e, rel=0.05)
 

@@ -87,4 +87,5 @@ def test_the_sample_is_the_simulators_true_depth():
     (depth, meta, kind), = sample_relief()
     truth = ground_truth(make_renderer("demo", "relief", seed=0)).depth_mm
     assert kind == "image" and np.array_equal(depth, truth.astype(np.float32), equal_nan=True)
+    # the relief scene's ground truth (its backdrop at -50 mm, the head's tip at 35 mm), exact by construction
     assert -50.5 < np.nanmin(depth) and np.nanmax(depth) < 35.5  # backdrop and the head's tip
