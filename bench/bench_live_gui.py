@@ -108,11 +108,15 @@ def main(seconds: float, rate_hz: float = 100.0) -> None:
     # what is left and yields while an image wants the lock)
     predicted = 1e3 / max(image_cpu_ms + other_ms, gui_ms)
     trial_ms = 1e3 * per["trials"] / max(1, ran)
-    cores = (30 * (image_cpu_ms + other_ms + gui_ms) + min(rate_hz, 1e4) * trial_ms) / 1e3
+    cores = 30 * (image_cpu_ms + other_ms + gui_ms) / 1e3
+    trials_cores = rate_hz * trial_ms / 1e3 if np.isfinite(rate_hz) else None
     print(f"  predicted on 2 quiet cores: {min(predicted, 30.3):.0f} images/s drawn (the images "
           f"thread + pool {image_cpu_ms + other_ms:.1f} ms an image; the GUI thread "
-          f"{gui_ms:.1f} ms; the 30 Hz tick draws at most 30.3 a second; goal >= 30); 30 images/s "
-          f"and {rate_hz:g} trials/s need {cores:.2f} of the 2 cores' CPU")
+          f"{gui_ms:.1f} ms; the 30 Hz tick draws at most 30.3 a second; goal >= 30): 30 images/s "
+          f"need {cores:.2f} of the 2 cores' CPU, the trials "
+          + (f"at {rate_hz:g}/s {trials_cores:.2f}" if trials_cores is not None else
+             "unpaced whatever is left")
+          + " (if the GIL lets the threads run side by side: the quiet run checks it)")
     print("  limits: each image rectifies the window's sums (2 warps x 16 views for the differential "
           "estimator, +1 per coaxial view; under the lock the trials share) and combines the views "
           "on its own thread; trials, images and the GUI "
