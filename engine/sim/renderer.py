@@ -27,6 +27,7 @@ read which frame was on the projector when a camera frame was taken.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, replace
 
 import cv2
@@ -404,6 +405,17 @@ class SceneRenderer:
         sensor = SensorOptions(self.options.shot_noise, self.options.read_noise, self.options.quantize)
         rng = self.rng if noise_key is None else np.random.default_rng([self.seed, int(noise_key)])
         return electrons_to_dn(electrons, self.rig.spec.camera, rng, options=sensor)
+
+    def sharing_transport(self, *, seed: int, rig: RigGeometry | None = None,
+                          scene: Scene | None = None) -> "SceneRenderer":
+        """A renderer with this one's precomputed transport (shared, never written after
+        ``__init__``) and its own noise generator seeded with ``seed``: the same frames as a
+        renderer built afresh with that seed. ``rig`` and ``scene``: the caller's own objects,
+        equal in content to this one's (``engine.sim.load.make_renderer`` keys on them)."""
+        twin = copy.copy(self)
+        twin.seed, twin.rng = seed, np.random.default_rng(seed)
+        twin.rig, twin.scene = rig or self.rig, scene or self.scene
+        return twin
 
     def with_options(self, **changes) -> "SceneRenderer":
         return SceneRenderer(self.rig, self.scene, seed=self.seed, options=replace(self.options, **changes))
