@@ -20,7 +20,6 @@ from engine.calib.coaxial import patch_frames
 from engine.calib.graycode import gray_code_patterns
 from engine.calib.procedure import layout_of_rig
 from engine.calib.shots import in_frame
-from engine.devices.sim_stations import simulated_stations
 from engine.sim.load import make_renderer
 
 
@@ -35,13 +34,13 @@ def main():
     card = patch_frames(layout.frame_id["projector_rc"], frame_shape_rc=pf.shape_rc, dtype=pf.dtype)
     rng = np.random.default_rng(1)
     coded = [(rng.random(pf.array_shape) < 0.5).astype(pf.dtype) * pf.max_value for _ in range(n)]
-    screen = simulated_stations("demo")("screen", 0.0)[1]
+    screen = make_renderer("demo", "screen", seed=0)
     blocks = make_renderer("demo", "blocks", seed=0)
     digest = hashlib.sha1()
     print(f"{cpu_model()}; {load_average()}")
     for name, render, frames in (
-            ("Gray code on P0, screen", screen._rig.render, [gray[i % len(gray)] for i in range(n)]),
-            ("frame-id card, screen", screen._rig.render, [card[i % len(card)][None] for i in range(n)]),
+            ("Gray code on P0, screen", screen.render, [gray[i % len(gray)] for i in range(n)]),
+            ("frame-id card, screen", screen.render, [card[i % len(card)][None] for i in range(n)]),
             ("random binary, blocks", blocks.render, coded)):
         render(frames[0], noise_key=0)  # warm-up: allocations, OpenCV's thread pool
         start = time.process_time()
