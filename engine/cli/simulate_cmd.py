@@ -35,19 +35,19 @@ def projector_frame_from_arg(value: str, fmt) -> np.ndarray:
 
 def _simulate(args) -> int:
     out = check_output_folder(args.out)
-    bench = make_renderer(args.rig, args.scene, seed=args.seed)
-    frame = projector_frame_from_arg(args.projector_frame, bench.rig.projector_format)
+    renderer = make_renderer(args.rig, args.scene, seed=args.seed)
+    frame = projector_frame_from_arg(args.projector_frame, renderer.rig.projector_format)
     line = ProgressLine(1, label="simulate", unit="frames", enabled=not args.quiet)
     line.update(0, note=f"rendering {args.scene} on {args.rig}")
-    camera = bench.render(frame)
+    camera = renderer.render(frame)
     line.update(1)
     with output_folder(out):
         for index, image in enumerate(camera):
             stem = "camera" if len(camera) == 1 else f"camera-{index:02d}"
             write_tiff(out / f"{stem}.tif", image, axes="YX",
-                       bit_depth=bench.rig.spec.camera.bit_depth, what="camera frame")
+                       bit_depth=renderer.rig.spec.camera.bit_depth, what="camera frame")
             write_preview_png(out / f"{stem}.png", image,
-                              white=float((1 << bench.rig.spec.camera.bit_depth) - 1))
+                              white=float((1 << renderer.rig.spec.camera.bit_depth) - 1))
         record_outputs(args, out)
     print(f"wrote {len(camera)} camera frame(s) of {camera.shape[2]}x{camera.shape[1]} to {out}")
     return 0

@@ -246,9 +246,9 @@ def sample_relief() -> list[tuple]:
     from engine.sim.load import make_renderer
     from engine.sim.truth import calibration_from_truth, ground_truth
 
-    bench = make_renderer("demo", "relief", seed=0)
-    px = calibration_from_truth(bench.rig).ref_px_mm
-    depth = ground_truth(bench).depth_mm.astype(np.float32)
+    renderer = make_renderer("demo", "relief", seed=0)
+    px = calibration_from_truth(renderer.rig).ref_px_mm
+    depth = ground_truth(renderer).depth_mm.astype(np.float32)
     return [depth_layer(depth, scale=(px, px), translate=_centred(depth.shape, px),
                         name="true depth (relief)")]
 
@@ -258,9 +258,9 @@ def sample_camera_frame() -> list[tuple]:
     ``soldier`` scene (every mirror's sub-view; camera pixels, the sensor's codes)."""
     from engine.sim.load import make_renderer
 
-    bench = make_renderer("demo", "soldier", seed=0)
-    fmt = bench.rig.projector_format
-    frame = bench.render(np.full(fmt.array_shape, fmt.max_value, fmt.dtype))[0]
-    white = (1 << bench.rig.spec.camera.bit_depth) - 1
+    renderer = make_renderer("demo", "soldier", seed=0)
+    fmt = renderer.rig.projector_format
+    frame = renderer.render(np.full(fmt.array_shape, fmt.max_value, fmt.dtype))[0]
+    white = (1 << renderer.rig.spec.camera.bit_depth) - 1
     return [(frame, {"name": "floodlit camera frame (soldier)", "contrast_limits": (0, white),
                      "metadata": {"units": "camera pixels"}}, "image")]
