@@ -82,7 +82,8 @@ def design_options(calibration, depth_range, trials, tile_px, cameras):
 def run_once(rig, calibration, *, family, trials, tile_px, margin_px, seed, options, probe=False):
     """(C, F, patterns, blur): the reference camera's normalised confocal view and floodlit
     view; ``probe``: after the floodlit, the reference camera's coaxial probe and pattern probe
-    (measured share and blur; ``blur`` its fitted (sigma cols, rows) px, else None)."""
+    (measured share and blur; ``blur`` its fitted (sigma cols, rows) px, else None);
+    ``probe="flatten"``: C divided by the on-plane gain that blur predicts (``on_plane_gain``)."""
     from engine.demo.acquire import confocal_run
     from engine.pipeline.products import make_products, single_view
 
@@ -92,8 +93,16 @@ def run_once(rig, calibration, *, family, trials, tile_px, margin_px, seed, opti
                             margin_px=margin_px, seed=seed, coaxial_probe=coaxial, **options)
     products = make_products(listener)
     blur = listener.accumulator.coaxial_blur_px[cam] if probe else None
-    return (single_view(products.confocal["normalized"], cam), single_view(products.floodlit, cam),
-            listener.patterns, blur)
+    C = single_view(products.confocal["normalized"], cam)
+    if probe == "flatten":   # divided by the on-plane gain the measured blur predicts
+        from engine.recon.estimate import Estimate
+        from engine.recon.estimators import on_plane_gain
+
+        acc = listener.accumulator
+        gain = on_plane_gain(acc.coaxial_parts()[0][cam], acc.realised_fill())
+        ok = C.valid & (gain > 0.05)
+        C = Estimate(np.where(ok, C.image / np.where(ok, gain, 1.0), 0.0), ok, C.saturated)
+    return C, single_view(products.floodlit, cam), listener.patterns, blur
 
 
 def figures(C, F, truth, *, edge_mm, pixels, tile_px):
@@ -141,7 +150,8 @@ def mean_se(values):
     return float(v.mean()), float(v.std(ddof=1) / np.sqrt(len(v))) if len(v) > 1 else 0.0
 
 
-def quality(case: str, trials_list, seeds, folder: Path, *, design_cameras: str, sheet: list):
+def quality(case: str, trials_list, seeds, folder: Path, *, design_cameras: str, sheet: list,
+            probe=False):
     from engine.demo.hotspot import hot_spot_edge_mm
     from engine.devices.simulated import SimulatedBench
     from engine.sim.truth import ground_truth
@@ -157,7 +167,9 @@ def quality(case: str, trials_list, seeds, folder: Path, *, design_cameras: str,
     cameras = None if design_cameras == "all" else [cam]
     print(f"\n## {case}: rig {rig_name}, scene {scene}, tiles {tile_px} px, margin {margin_px} px, "
           f"camera {cam}, depths {depth_range[0]:.0f}:{depth_range[1]:.0f} mm, hot-spot edge "
-          f"{edge:.1f} mm, seeds {','.join(map(str, seeds))}")
+          f"{edge:.1f} mm, seeds {','.join(map(str, seeds))}" + (
+              "; every family with the reference camera's coaxial and pattern probes, C divided "
+              "by the on-plane gain the measured blur predicts" if probe else ""))
     runs = {}
     for family in FAMILIES:
         for T in trials_list:
@@ -170,7 +182,8 @@ def quality(case: str, trials_list, seeds, folder: Path, *, design_cameras: str,
                       f"{design.exact_trials}", flush=True)
             for s in seeds:
                 C, F, _, _ = run_once(rigs[s], calibration, family=family, trials=T,
-                                      tile_px=tile_px, margin_px=margin_px, seed=s, options=options)
+                                      tile_px=tile_px, margin_px=margin_px, seed=s, options=options,
+                                      probe=probe)
                 runs[family, T, s] = (C, F)
                 if T == 12 and s == seeds[0] and family in ("pseudo-random", "designed"):
                     sheet.append((f"{case} {family} 12", C))
@@ -242,8 +255,9 @@ def write_sheet(path: Path, sheet) -> None:
     from engine.demo.outputs import contact_sheet, display
     from engine.imageio import write_png
 
-    tiles = [(label, display(img)) for label, img in sheet]
-    write_png(path, contact_sheet(tiles, columns=3, size_px=320))
+    panels = [(label, u8, 0.0, white) for label, (u8, white) in
+              ((label, display(img)) for label, img in sheet)]
+    write_png(path, contact_sheet(panels, columns=3, tile_px=320))
     print(f"\ncontact sheet: {path}")
 
 
@@ -256,6 +270,8 @@ def main() -> int:
     p.add_argument("--check", action="store_true", help="predicted vs measured residual")
     p.add_argument("--check-trials", type=int, default=12)
     p.add_argument("--no-quality", action="store_true")
+    p.add_argument("--flatten", action="store_true",
+                   help="every family probed (coaxial + pattern probe), C over its on-plane gain")
     p.add_argument("--sheet", default=None, help="contact sheet PNG of the 12-trial images")
     args = p.parse_args()
     os.environ.setdefault("OPENCV_NUM_THREADS", "1")
@@ -267,7 +283,7 @@ def main() -> int:
         if not args.no_quality:
             for case in args.cases.split(","):
                 quality(case, trials_list, seeds, Path(tmp), design_cameras=args.design_cameras,
-                        sheet=sheet)
+                        sheet=sheet, probe="flatten" if args.flatten else False)
         if args.check:
             check_prediction(args.check_trials, seeds, Path(tmp))
     if args.sheet and sheet:

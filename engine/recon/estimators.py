@@ -145,6 +145,15 @@ def normalized(sums: ConfocalSums, floodlit: np.ndarray, *, share: np.ndarray,
     return (sums.E1 - (own + f * (1 - share)) * floodlit) / (1 - share)
 
 
+def on_plane_gain(kappa: np.ndarray, fill) -> np.ndarray:
+    """``(kappa - f) / (1 - f)``: the share of the normalised estimator's on-plane ``(1 - f) W``
+    a pixel gets when every projector's pattern reaches the plane through the blur a coaxial
+    pattern probe measured (``kappa``, the blurred lit fraction over the pixel's extracted
+    trials, ``coaxial_parts``; 1 without a probe, the gain then 1). Under a fixed grid (a one-set
+    designed code) it is periodic with the tiles; shifted grids average it (docs/patterns.md)."""
+    return (np.asarray(kappa) - fill) / (1.0 - fill)
+
+
 def differential(sums: ConfocalSums, *, floodlit: np.ndarray | None = None,
                  share: np.ndarray | None = None, kappa: np.ndarray | None = None,
                  beta: np.ndarray | None = None, dtype=np.float64) -> np.ndarray:

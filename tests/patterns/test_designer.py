@@ -131,3 +131,36 @@ def test_off_plane_ray_on_another_colour_leaves_no_residual():
     assert inner.sum() == 7 * 8 * 36
     assert np.abs(C.image[0][inner]).max() < 1e-6   # exact integers over 6 trials each
     assert np.abs(acc.differential().image[0][inner]).max() < 1e-6
+
+
+def test_fixed_grid_on_plane_gain_follows_the_measured_blur():
+    # a one-set design keeps each pixel at one place in its tile: through a blur the on-plane
+    # C / F is periodic with the tiles (an edge pixel loses light to a neighbour dark in half
+    # its trials). Dividing by on_plane_gain((kappa, from the fitted blur), f) gives (1 - f)
+    # everywhere. Synthetic plane, every projector blurred by sigma 1.5 px, share 1/4, no noise.
+    from engine.recon.accumulator import ConfocalAccumulator
+    from engine.recon.coaxial_blur import blurred
+    from engine.recon.estimators import on_plane_gain
+
+    seq = generate("designed", shape_rc=(64, 64), trials=12, tile_px=8, margin_px=1, seed=2,
+                   colours=11, colour_step=[1, 3], code_order=12, fill=0.5)
+    acc = ConfocalAccumulator((1, 64, 64), projector_count=4, coaxial=[True],
+                              fill_model=seq.fill_model, dtype=np.float64)
+    acc.add_floodlit(np.ones((1, 64, 64), np.float32))
+    acc.add_coaxial_probe(np.full((1, 64, 64), 0.25, np.float32))
+    probe = seq.trial(0)[0].astype(np.float32)
+    acc.add_coaxial_pattern_probe(0.25 * blurred(probe, (1.5, 1.5))[None], probe, views=[0])
+    for t in range(len(seq)):
+        lit, extract = seq.trial(t)
+        acc.add_trial(blurred(lit.astype(np.float32), (1.5, 1.5))[None], lit=lit, extract=extract)
+    # measured: the fit (golden-section steps to 0.02 px) gives 1.4977, 0.0023 off; 0.05 allowed
+    assert np.allclose(acc.coaxial_blur_px[0], (1.5, 1.5), atol=0.05)
+    C = acc.normalized()
+    inner = C.valid[0].copy()
+    inner[:8], inner[-8:], inner[:, :8], inner[:, -8:] = False, False, False, False  # grid edge
+    raw = C.image[0][inner]
+    # the ripple, tile centre vs corner pixels: 0.358..0.490 (0.13) for seeds 0-3; 1.6x margin
+    assert raw.max() - raw.min() > 0.08
+    flat = raw / on_plane_gain(acc.coaxial_parts()[0][0], acc.realised_fill())[inner]
+    # the fitted sigma is 1.4977 (its 0.02 px steps): worst |flat - 1/2| 0.0006 over seeds 0-3
+    assert np.abs(flat - 0.5).max() < 0.005
