@@ -109,22 +109,35 @@ def test_cli_design_prints_the_prediction_and_refuses_in_one_line(capsys):
         assert code == 2 and len(err.strip().splitlines()) == 1, err
 
 
+def _one_set_plane(seed, view, *, probe_blur_px=None):
+    """A one-set designed code (64 x 64, 8 px tiles, 11 colours) and an accumulator fed one
+    view per trial, ``view(lit)`` (floodlit 1); ``probe_blur_px``: the view is coaxial (share
+    1/4) and gets its flood probe and a pattern probe blurred by that sigma first."""
+    from engine.recon.accumulator import ConfocalAccumulator
+    from engine.recon.coaxial_blur import blurred
+
+    seq = generate("designed", shape_rc=(64, 64), trials=12, tile_px=8, margin_px=1, seed=seed,
+                   colours=11, colour_step=[1, 3], code_order=12, fill=0.5)
+    acc = ConfocalAccumulator((1, 64, 64), projector_count=4, coaxial=[probe_blur_px is not None],
+                              fill_model=seq.fill_model, dtype=np.float64)
+    acc.add_floodlit(np.ones((1, 64, 64), np.float32))
+    if probe_blur_px is not None:
+        acc.add_coaxial_probe(np.full((1, 64, 64), 0.25, np.float32))
+        probe = seq.trial(0)[0].astype(np.float32)
+        acc.add_coaxial_pattern_probe(0.25 * blurred(probe, probe_blur_px)[None], probe, views=[0])
+    for t in range(len(seq)):
+        lit, extract = seq.trial(t)
+        acc.add_trial(np.asarray(view(lit), np.float32)[None], lit=lit, extract=extract)
+    return acc
+
+
 def test_off_plane_ray_on_another_colour_leaves_no_residual():
     # a view whose rays land one tile to the right (another colour: step b = 3 mod 11): over a
     # pixel's extracted trials that tile is lit in exactly half (the columns' orthogonality),
     # so the estimators must subtract exactly 1/2. Each trial's lit count also holds the
     # pixel's own colour class, lit with it: counting it made f about (K+1)/(2K) and the residual
     # -0.032..-0.040 F on this grid (docs/patterns.md, "Designed for the rig").
-    from engine.recon.accumulator import ConfocalAccumulator
-
-    seq = generate("designed", shape_rc=(64, 64), trials=12, tile_px=8, margin_px=1, seed=1,
-                   colours=11, colour_step=[1, 3], code_order=12, fill=0.5)
-    acc = ConfocalAccumulator((1, 64, 64), projector_count=4, coaxial=[False],
-                              fill_model=seq.fill_model, dtype=np.float64)
-    acc.add_floodlit(np.ones((1, 64, 64), np.float32))
-    for t in range(len(seq)):
-        lit, extract = seq.trial(t)
-        acc.add_trial(np.roll(lit, -8, axis=1)[None].astype(np.float32), lit=lit, extract=extract)
+    acc = _one_set_plane(1, lambda lit: np.roll(lit, -8, axis=1))
     C = acc.normalized()
     inner = C.valid[0].copy()
     inner[:, 56:] = False                      # the last tile column's rays leave the grid
@@ -138,21 +151,11 @@ def test_fixed_grid_on_plane_gain_follows_the_measured_blur():
     # C / F is periodic with the tiles (an edge pixel loses light to a neighbour dark in half
     # its trials). Dividing by on_plane_gain((kappa, from the fitted blur), f) gives (1 - f)
     # everywhere. Synthetic plane, every projector blurred by sigma 1.5 px, share 1/4, no noise.
-    from engine.recon.accumulator import ConfocalAccumulator
     from engine.recon.coaxial_blur import blurred
     from engine.recon.estimators import on_plane_gain
 
-    seq = generate("designed", shape_rc=(64, 64), trials=12, tile_px=8, margin_px=1, seed=2,
-                   colours=11, colour_step=[1, 3], code_order=12, fill=0.5)
-    acc = ConfocalAccumulator((1, 64, 64), projector_count=4, coaxial=[True],
-                              fill_model=seq.fill_model, dtype=np.float64)
-    acc.add_floodlit(np.ones((1, 64, 64), np.float32))
-    acc.add_coaxial_probe(np.full((1, 64, 64), 0.25, np.float32))
-    probe = seq.trial(0)[0].astype(np.float32)
-    acc.add_coaxial_pattern_probe(0.25 * blurred(probe, (1.5, 1.5))[None], probe, views=[0])
-    for t in range(len(seq)):
-        lit, extract = seq.trial(t)
-        acc.add_trial(blurred(lit.astype(np.float32), (1.5, 1.5))[None], lit=lit, extract=extract)
+    acc = _one_set_plane(2, lambda lit: blurred(lit.astype(np.float32), (1.5, 1.5)),
+                         probe_blur_px=(1.5, 1.5))
     # measured: the fit (golden-section steps to 0.02 px) gives 1.4977, 0.0023 off; 0.05 allowed
     assert np.allclose(acc.coaxial_blur_px[0], (1.5, 1.5), atol=0.05)
     C = acc.normalized()
