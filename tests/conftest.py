@@ -105,6 +105,16 @@ def demo_reports(once_per_run):
     return get
 
 
+@pytest.fixture(scope="session")
+def readme_run(once_per_run):
+    """(the folder README.md's ``sac`` commands ran in, as tests/test_readme.py shortens them;
+    their ``CompletedProcess`` results in README order), run once per test run. Its ``out/``
+    holds what a user's first session makes: tests that read such folders read these."""
+    from test_readme import run_all
+
+    return once_per_run.folder("readme"), once_per_run("readme", run_all)
+
+
 # pytest-xdist (the README's test command runs ``-n 2``; ``pytest_configure`` below makes that
 # ``--dist loadgroup``): every test runs in the group of its file, so a module-scoped
 # fixture (a sweep, a measured calibration) is built by one worker, not by each; a session
@@ -117,8 +127,7 @@ HEAVY_FIRST = ("tests/calib/test_procedure.py", "tests/test_readme.py",
                "tests/gui/test_layout.py", "tests/sweep/test_sweep.py",
                "tests/live/test_moving.py", "tests/recon/test_depth_of_field.py",
                "tests/pipeline/test_coaxial_probes.py", "tests/sweep/test_sweep_cli.py",
-               "tests/projection/test_dlp.py", "tests/cli/test_tiff_outputs.py",
-               "tests/live/test_live_output.py")
+               "tests/projection/test_dlp.py", "tests/live/test_live_output.py")
 
 
 def _file_of(item) -> str:

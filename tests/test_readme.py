@@ -70,14 +70,24 @@ for before, after in SHORTER.items():
 COMMANDS = readme_commands(SHORT)
 
 
-@pytest.fixture(scope="module")
-def bench_folder(tmp_path_factory) -> Path:
-    folder = tmp_path_factory.mktemp("readme")
+def run_all(folder: Path) -> list[subprocess.CompletedProcess]:
+    """Run ``COMMANDS`` in ``folder`` (a ``.venv/bin/sac`` shim first), two at a time, each
+    after the commands it waits for; their results in README order. Made once per test run
+    (conftest's ``readme_run``): tests/cli/test_tiff_outputs.py reads the TIFFs these commands
+    write instead of running the same commands again."""
     shim = folder / ".venv" / "bin" / "sac"
     shim.parent.mkdir(parents=True)
     shim.write_text(f"#!/bin/sh\nexec {shlex.quote(sys.executable)} -m engine.cli.main \"$@\"\n")
     shim.chmod(0o755)
-    return folder
+    deps = dependencies(COMMANDS)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        # submitted in README order, so every command a task waits for has already started
+        futures = []
+        for i, command in enumerate(COMMANDS):
+            wait = [futures[j] for j in sorted(deps[i])]
+            futures.append(pool.submit(lambda c=command, w=wait: [f.result() for f in w] and None
+                                       or run(c, folder)))
+        return [f.result() for f in futures]
 
 
 def run(command: str, cwd: Path) -> subprocess.CompletedProcess:
@@ -138,16 +148,8 @@ def test_readme_commands_wait_for_what_they_read():
     assert deps[0] == set() and at(PREFIX + "simulate") in deps[at(PREFIX + "live")]
 
 
-def test_every_readme_command_runs_as_written_and_makes_what_it_says(bench_folder):
-    deps = dependencies(COMMANDS)
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        # submitted in README order, so every command a task waits for has already started
-        futures = []
-        for i, command in enumerate(COMMANDS):
-            wait = [futures[j] for j in sorted(deps[i])]
-            futures.append(pool.submit(lambda c=command, w=wait: [f.result() for f in w] and None
-                                       or run(c, bench_folder)))
-        results = [f.result() for f in futures]
+def test_every_readme_command_runs_as_written_and_makes_what_it_says(readme_run):
+    bench_folder, results = readme_run
     for command, result in zip(COMMANDS, results):
         assert result.returncode == 0, f"{command}\n{result.stderr[-2000:]}"
         words = command[len(PREFIX):]
@@ -162,7 +164,9 @@ def test_every_readme_command_runs_as_written_and_makes_what_it_says(bench_folde
 
 
 @pytest.mark.parametrize("name", sorted({c[len(PREFIX):].split()[0] for c in readme_commands(TEXT)}))
-def test_every_readme_command_has_help_with_an_example(name):
-    result = subprocess.run([sys.executable, "-m", "engine.cli.main", name, "--help"],
-                            capture_output=True, text=True, env={**os.environ, "PYTHONPATH": str(ROOT)})
-    assert result.returncode == 0 and f"  sac {name}" in result.stdout.split("example:")[-1]
+def test_every_readme_command_has_help_with_an_example(name, capsys):
+    # in this process (the README run above starts the installed command for each of them)
+    from engine.cli.main import main
+
+    assert main([name, "--help"]) == 0
+    assert f"  sac {name}" in capsys.readouterr().out.split("example:")[-1]

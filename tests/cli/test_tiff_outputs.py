@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 import tifffile
 
-from engine.cli.main import main
 from engine.devices.simulated import SimulatedBench
 from engine.sim.load import make_renderer
 from engine.sessions.reader import iter_frames, open_session
@@ -22,20 +21,14 @@ def ref_px_mm():
 
 
 @pytest.fixture(scope="module")
-def runs(tmp_path_factory):
-    root = tmp_path_factory.mktemp("outputs")
-    commands = {
-        "sim": ["simulate", "--rig", RIG, "--scene", "soldier", "--out", str(root / "sim")],
-        "demo": ["demo", "--scene", "screen", "--trials", "8", "--out", str(root / "demo")],
-        "session": ["acquire", "--rig", RIG, "--scene", "screen", "--trials", "4", "--quiet",
-                    "--out", str(root / "session")],
-        "recon": ["reconstruct", str(root / "session"), "--out", str(root / "recon")],
-        "sweep": ["sweep", "--rig", RIG, "--scene", "relief", "--depths=-6:6:6", "--trials", "4",
-                  "--quiet", "--out", str(root / "sweep")],
-    }
-    for name, argv in commands.items():
-        assert main(argv) == 0, name
-    return root
+def runs(readme_run):
+    """The folders README.md's commands wrote (run once per test run for tests/test_readme.py,
+    which checks each exit code): among them simulate (sim), demo (demo), acquire (session),
+    reconstruct (recon) and sweep (sweep, --depths=-6:6:6), all on the demo rig."""
+    folder, results = readme_run
+    failed = [r.args[-1] for r in results if r.returncode != 0]
+    assert not failed, failed
+    return folder / "out"
 
 
 def ij(path) -> tuple[tifffile.TiffFile, dict]:
