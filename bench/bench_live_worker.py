@@ -2,7 +2,7 @@
 confocal tab makes them (demo rig, 16 permuted patterns, class sums, window 32, differential,
 no SAP, margins filled), from one recorded cycle replayed by reference.
 
-    python bench/bench_live_worker.py [--images 30] [--trials 60]
+    python bench/bench_live_worker.py [images=30] [trials=60]
 
 Printed: CPU ms per trial (``LiveSession.step``) and per image (``rectified`` +
 ``images_from_rectified`` + ``filled``), process CPU (OpenCV's pool included), with the CPU
@@ -14,7 +14,6 @@ mostly).
 
 from __future__ import annotations
 
-import argparse
 import os
 import sys
 import time
@@ -23,7 +22,7 @@ sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from timing import cpu_model, load_average  # noqa: E402  (bench/timing.py)
 
 
-def main(images: int, trials: int) -> None:
+def main(images: int = 30, trials: int = 60) -> None:
     import numpy as np
 
     import engine
@@ -80,8 +79,4 @@ def main(images: int, trials: int) -> None:
 
 
 if __name__ == "__main__":
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--images", type=int, default=30)
-    parser.add_argument("--trials", type=int, default=60)
-    args = parser.parse_args()
-    main(args.images, args.trials)
+    main(*(int(v) for v in sys.argv[1:3]))
