@@ -23,15 +23,15 @@ def main():
     for rig in args.rigs.split(","):
         for scene in args.scenes.split(","):
             t0 = time.perf_counter()
-            bench = make_renderer(rig, scene)
+            renderer = make_renderer(rig, scene)
             precompute = time.perf_counter() - t0
-            fmt = bench.rig.projector_format
+            fmt = renderer.rig.projector_format
             rng = np.random.default_rng(0)
             frames = [(rng.random(fmt.array_shape) < 0.5).astype(fmt.dtype) * fmt.max_value for _ in range(3)]
-            bench.render(frames[0])
+            renderer.render(frames[0])
             t0 = time.perf_counter()
             for t in range(args.trials):
-                image = bench.render(frames[t % 3], noise_key=t)
+                image = renderer.render(frames[t % 3], noise_key=t)
             per_trial = (time.perf_counter() - t0) / args.trials
             t0 = time.perf_counter()
             for _ in range(args.trials):

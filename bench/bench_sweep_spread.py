@@ -35,8 +35,8 @@ from engine.sweep.stack import read_stack  # noqa: E402
 
 
 def figures(out: Path, scene: Path, seed: int) -> dict:
-    bench = make_renderer("demo", str(scene), seed=seed)
-    truth = ground_truth(bench).depth_mm
+    renderer = make_renderer("demo", str(scene), seed=seed)
+    truth = ground_truth(renderer).depth_mm
     report = json.loads((out / "sweep.json").read_text())
     depth = cv2.imread(str(out / "depth-map.tif"), cv2.IMREAD_UNCHANGED)
     conf = cv2.imread(str(out / "confidence.tif"), cv2.IMREAD_UNCHANGED)
@@ -50,7 +50,7 @@ def figures(out: Path, scene: Path, seed: int) -> dict:
     beyond = np.isfinite(truth) & (truth > hi + fwhm / 2)
     seen = np.zeros(truth.shape, bool)
     for focal in T.DEPTHS:
-        seen |= np.isfinite(ground_truth(bench, camera=report["camera"], focal_depth_mm=float(focal)).depth_mm)
+        seen |= np.isfinite(ground_truth(renderer, camera=report["camera"], focal_depth_mm=float(focal)).depth_mm)
     nothing = cv2.erode((~seen).astype(np.uint8), np.ones((7, 7), np.uint8)) > 0
     return {"camera": report["camera"], "median": np.median(err), "p90": np.percentile(err, 90),
             "p99": np.percentile(err, 99), "bias": np.median(depth[confident] - truth[confident]),

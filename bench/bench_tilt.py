@@ -37,15 +37,15 @@ def tilted_screen(pitch_deg: float) -> dict:
 def response(pitch_deg: float, focus_tilt_rows_deg: float, *, trials: int, seed: int = 0):
     """(C / F over the screen, the screen mask) for a screen pitched ``pitch_deg``, focused at
     depth 0 with ``focus_tilt_rows_deg``."""
-    bench = make_renderer("demo", tilted_screen(pitch_deg), seed=seed, options=SimOptions())
-    rig = SimulatedBench(renderer=bench)
+    renderer = make_renderer("demo", tilted_screen(pitch_deg), seed=seed, options=SimOptions())
+    rig = SimulatedBench(renderer=renderer)
     calibration = rig.calibration_truth()
     listener = confocal_run(rig, calibration, family="pseudo-random", trials=trials, tile_px=8,
                             margin_px=2, seed=seed, focal_plane=FocalPlane(0.0, focus_tilt_rows_deg))
     products = make_products(listener, estimators=("normalized",))
     listener.close()
     single, _ = cross_sections(products)
-    truth = ground_truth(bench)
+    truth = ground_truth(renderer)
     screen = truth.visible_object == 0
     return single, screen & np.isfinite(single)
 

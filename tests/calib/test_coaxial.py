@@ -23,11 +23,11 @@ def test_demo_bench_projector_regions_from_the_card():
     from engine.sim.load import make_renderer
     from engine.sim.truth import calibration_from_truth
 
-    bench = make_renderer("demo", "screen", seed=0)
-    truth = calibration_from_truth(bench.rig)
+    renderer = make_renderer("demo", "screen", seed=0)
+    truth = calibration_from_truth(renderer.rig)
     fmt = truth.projector_format
     patch, card = truth.frame_id["projector_rc"], truth.frame_id["camera_rc"]
-    caps = np.stack([bench.render(f[None])[0] for f in patch_frames(patch, frame_shape_rc=fmt.shape_rc,
+    caps = np.stack([renderer.render(f[None])[0] for f in patch_frames(patch, frame_shape_rc=fmt.shape_rc,
                                                                     dtype=fmt.dtype)])
     H, figures = coaxial_map(caps, patch_rc=patch, camera_rc=card, name="demo card")
     # measured (the simulated bench, scripts/threshold-figures): every point an inlier, mean
@@ -39,8 +39,8 @@ def test_demo_bench_projector_regions_from_the_card():
     corners = np.array([[0, 0], [fmt.shape_rc[1] - 1, 0], [0, fmt.shape_rc[0] - 1],
                         [fmt.shape_rc[1] - 1, fmt.shape_rc[0] - 1]], float)
     assert np.abs(apply_homography(H, corners) - apply_homography(true_H, corners)).max() < 0.5  # measured 0.057
-    flood = bench.render(np.full(fmt.array_shape, fmt.max_value, fmt.dtype))
-    black = bench.render(np.zeros(fmt.array_shape, fmt.dtype))
+    flood = renderer.render(np.full(fmt.array_shape, fmt.max_value, fmt.dtype))
+    black = renderer.render(np.zeros(fmt.array_shape, fmt.dtype))
     cams = find_regions(flood[0], black[0], expected=16, exclude_rc=[card])
     projs = projector_regions(cams, H, proj_shape_rc=fmt.shape_rc)
     ious = [max(region_iou(r, dev.region_rc) for r in projs) for dev in truth.projectors]

@@ -94,8 +94,8 @@ def test_demo_bench_reference_homographies_from_gray_codes():
     from engine.sim.load import make_renderer
     from engine.sim.truth import calibration_from_truth
 
-    bench = make_renderer("demo", "screen", seed=0)
-    truth = calibration_from_truth(bench.rig)
+    renderer = make_renderer("demo", "screen", seed=0)
+    truth = calibration_from_truth(renderer.rig)
     fmt = truth.projector_format
     codes = {}
     for j in (0, 5):
@@ -104,7 +104,7 @@ def test_demo_bench_reference_homographies_from_gray_codes():
         for pattern in gray_code_patterns((h, w), dtype=fmt.dtype):
             frame = np.zeros(fmt.array_shape, fmt.dtype)
             frame[0, r0:r0 + h, c0:c0 + w] = pattern
-            caps.append(bench.render(frame)[0])
+            caps.append(renderer.render(frame)[0])
         codes[j] = decode_gray_code(np.stack(caps), proj_shape_rc=(h, w), min_contrast=8)
     cam0 = truth.cameras[0].region_rc
     measured, true = [], []

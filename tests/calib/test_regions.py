@@ -141,11 +141,11 @@ def test_camera_regions_on_the_simulated_bench(rig):
     from engine.sim.load import make_renderer
     from engine.sim.truth import calibration_from_truth
 
-    bench = make_renderer(rig, "screen", seed=0)
-    truth = calibration_from_truth(bench.rig)
+    renderer = make_renderer(rig, "screen", seed=0)
+    truth = calibration_from_truth(renderer.rig)
     fmt = truth.projector_format
-    flood = bench.render(np.full(fmt.array_shape, fmt.max_value, fmt.dtype))
-    black = bench.render(np.zeros(fmt.array_shape, fmt.dtype))
+    flood = renderer.render(np.full(fmt.array_shape, fmt.max_value, fmt.dtype))
+    black = renderer.render(np.zeros(fmt.array_shape, fmt.dtype))
     exclude = [truth.frame_id["camera_rc"]] if truth.frame_id else []
     found = find_regions(flood[0], black[0], expected=len(truth.cameras), exclude_rc=exclude,
                          name=f"{rig} camera")

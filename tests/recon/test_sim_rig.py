@@ -16,15 +16,15 @@ compose = pytest.importorskip("engine.projection.compose")
 
 
 def test_projected_tiles_come_back_in_place_in_every_view():
-    bench = sim_load.make_renderer("demo", "screen", seed=0).with_options(
+    renderer = sim_load.make_renderer("demo", "screen", seed=0).with_options(
         projector_blur=False, camera_blur=False, crosstalk=False)
-    cal = truth.calibration_from_truth(bench.rig)
+    cal = truth.calibration_from_truth(renderer.rig)
     plan = plan_rectification(cal)
     rows, cols = cal.ref_shape_rc
     rr, cc = np.mgrid[0:rows, 0:cols]
     lit = (rr // 8 + cc // 8) % 2 == 0
-    views = rectify(bench.render(compose.compose_projector_frame(lit, cal)), plan)
-    flood = rectify(bench.render(compose.compose_projector_frame(np.ones_like(lit), cal)), plan)
+    views = rectify(renderer.render(compose.compose_projector_frame(lit, cal)), plan)
+    flood = rectify(renderer.render(compose.compose_projector_frame(np.ones_like(lit), cal)), plan)
 
     def eroded(mask, r=2):
         out = mask.copy()

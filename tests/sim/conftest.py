@@ -28,7 +28,7 @@ def demo_rig_geometry():
 
 
 @pytest.fixture(scope="session")
-def ideal_screen_bench(demo_rig_geometry):
+def ideal_screen_renderer(demo_rig_geometry):
     return make_renderer(demo_rig_geometry, scene_doc(screen()), options=SimOptions.idealised())
 
 

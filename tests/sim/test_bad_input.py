@@ -51,11 +51,11 @@ def test_malformed_scene_names_the_field(demo_rig_geometry):
         build_scene(doc, demo_rig_geometry.reference, texel_mm=0.3)
 
 
-def test_wrong_projector_frame_names_shape_and_dtype(ideal_screen_bench):
+def test_wrong_projector_frame_names_shape_and_dtype(ideal_screen_renderer):
     with pytest.raises(SacError, match=r"shape \(1, 100, 100\), expected \(1, 576, 576\)"):
-        ideal_screen_bench.render(np.zeros((1, 100, 100), np.uint8))
+        ideal_screen_renderer.render(np.zeros((1, 100, 100), np.uint8))
     with pytest.raises(SacError, match="dtype float64, expected uint8"):
-        ideal_screen_bench.render(np.zeros((1, 576, 576)))
+        ideal_screen_renderer.render(np.zeros((1, 576, 576)))
 
 
 def _sac(*args, cwd=None):

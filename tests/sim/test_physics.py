@@ -20,15 +20,15 @@ def _electron_scale(rig):
     return c.electrons_per_s * c.exposure_s
 
 
-def _centre_pixel_prediction(bench, k, albedo):
+def _centre_pixel_prediction(renderer, k, albedo):
     """Closed form for the centre pixel of camera k lit by projector k alone."""
-    rig = bench.rig
+    rig = renderer.rig
     cam = rig.cameras[k]
     row0, col0, rows, cols = cam.region_rc
     pixel = np.array([col0 + cols // 2, row0 + rows // 2], float)
     ray = cam.device.rays(pixel)
     origin = cam.device.center_mm
-    obj = bench.scene.objects[0]
+    obj = renderer.scene.objects[0]
     t, _ = obj.intersect(origin[None], ray[None])
     point = origin + t[0] * ray
     proj = rig.projectors[k].device
@@ -43,18 +43,18 @@ def _centre_pixel_prediction(bench, k, albedo):
 
 @pytest.mark.parametrize("depth_mm", [0.0, -150.0, 80.0])
 def test_inverse_square_falloff_and_cosine(demo_rig_geometry, depth_mm):
-    bench = make_renderer(demo_rig_geometry, scene_doc(screen(depth_mm, albedo=0.5, size=170)), options=SimOptions.idealised())
+    renderer = make_renderer(demo_rig_geometry, scene_doc(screen(depth_mm, albedo=0.5, size=170)), options=SimOptions.idealised())
     for k in (0, 5, 15):
-        r, c, expected = _centre_pixel_prediction(bench, k, 0.5)
-        got = bench.expected_electrons(region_only_frame(demo_rig_geometry, k))[0, r, c]
+        r, c, expected = _centre_pixel_prediction(renderer, k, 0.5)
+        got = renderer.expected_electrons(region_only_frame(demo_rig_geometry, k))[0, r, c]
         assert got == pytest.approx(expected, rel=0.01)
 
 
-def test_focal_point_lit_by_all_projectors_is_m_times_one(ideal_screen_bench):
-    bench = ideal_screen_bench
-    rig = bench.rig
-    singles = [bench.expected_electrons(region_only_frame(rig, k)) for k in range(len(rig.projectors))]
-    everything = bench.expected_electrons(flood(rig))
+def test_focal_point_lit_by_all_projectors_is_m_times_one(ideal_screen_renderer):
+    renderer = ideal_screen_renderer
+    rig = renderer.rig
+    singles = [renderer.expected_electrons(region_only_frame(rig, k)) for k in range(len(rig.projectors))]
+    everything = renderer.expected_electrons(flood(rig))
     # Linearity: the flood is the sum of the single-projector frames (the frame-id card aside):
     # exact by construction of the linear renderer, up to float32 rounding of the sums
     card = np.zeros(everything.shape, bool)
@@ -76,12 +76,12 @@ def test_focal_point_lit_by_all_projectors_is_m_times_one(ideal_screen_bench):
 def test_shadow_of_an_occluder_gets_nothing_from_that_projector(demo_rig_geometry):
     occluder = {"type": "plane", "name": "card", "center_mm": [0, 0, 40], "size_mm": [12, 12],
                 "texture": {"kind": "constant", "albedo": 0.5}}
-    bench = make_renderer(demo_rig_geometry, scene_doc(screen(), occluder), options=SimOptions.idealised())
-    screen_obj, card = bench.scene.objects
+    renderer = make_renderer(demo_rig_geometry, scene_doc(screen(), occluder), options=SimOptions.idealised())
+    screen_obj, card = renderer.scene.objects
     k = 3
-    sources = bench.virtual_sources(bench.projector_light(region_only_frame(demo_rig_geometry, k)))
-    irr = bench.irradiance(sources)[0]
-    points = screen_obj.texels()[0][bench.texel_windows[0]]
+    sources = renderer.virtual_sources(renderer.projector_light(region_only_frame(demo_rig_geometry, k)))
+    irr = renderer.irradiance(sources)[0]
+    points = screen_obj.texels()[0][renderer.texel_windows[0]]
     proj = demo_rig_geometry.projectors[k].device.center_mm
     dirs = proj - points
     dist = np.linalg.norm(dirs, axis=-1)
@@ -94,7 +94,7 @@ def test_shadow_of_an_occluder_gets_nothing_from_that_projector(demo_rig_geometr
     lit = exterior & (irr > 0)
     assert lit.sum() > 1000
     # Another projector lights the same patch from another angle.
-    other = bench.irradiance(bench.virtual_sources(bench.projector_light(region_only_frame(demo_rig_geometry, 12))))[0]
+    other = renderer.irradiance(renderer.virtual_sources(renderer.projector_light(region_only_frame(demo_rig_geometry, 12))))[0]
     assert np.mean(other[interior] > 0) > 0.5
 
 
@@ -125,9 +125,9 @@ def test_backscatter_grows_with_the_scattering_coefficient(demo_rig_geometry):
     black = screen(albedo=0.0)
     levels = []
     for sigma_s in (0.002, 0.004, 0.008):
-        bench = make_renderer(demo_rig_geometry, scene_doc(black, medium=_tank(sigma_s, 0.0)),
+        renderer = make_renderer(demo_rig_geometry, scene_doc(black, medium=_tank(sigma_s, 0.0)),
                            options=SimOptions.idealised())
-        levels.append(float(bench.expected_electrons(flood(demo_rig_geometry))[0, 200:900, 200:900].mean()))
+        levels.append(float(renderer.expected_electrons(flood(demo_rig_geometry))[0, 200:900, 200:900].mean()))
     assert 0 < levels[0] < levels[1] < levels[2]
     # Single scattering at low optical depth is nearly proportional to sigma_s.
     assert levels[1] / levels[0] == pytest.approx(2.0, rel=0.15)
@@ -146,11 +146,11 @@ def test_shot_noise_variance_equals_mean_in_electrons(demo_rig_geometry):
         assert measured.var() == pytest.approx(mean_e, rel=0.05)
 
 
-def test_saturation_clips_at_full_well_and_bit_depth(ideal_screen_bench):
-    bench = ideal_screen_bench.with_options(shot_noise=True, read_noise=True, quantize=True)
-    rig = bench.rig
+def test_saturation_clips_at_full_well_and_bit_depth(ideal_screen_renderer):
+    renderer = ideal_screen_renderer.with_options(shot_noise=True, read_noise=True, quantize=True)
+    rig = renderer.rig
     top = (1 << rig.spec.camera.bit_depth) - 1
-    bright = bench.render(flood(rig), exposure_s=50.0)
+    bright = renderer.render(flood(rig), exposure_s=50.0)
     centre = bright[0, 330:560, 330:560]  # inside camera 5's view
     assert np.all(centre == top)
     assert bright.max() == top

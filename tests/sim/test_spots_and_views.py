@@ -9,17 +9,17 @@ from engine.sim.truth import frame_from_ref
 from .conftest import flood
 
 
-def test_one_lit_projector_pixel_lights_one_spot_where_the_geometry_says(ideal_screen_bench):
-    bench = ideal_screen_bench
-    rig = bench.rig
-    screen = bench.scene.objects[0]
+def test_one_lit_projector_pixel_lights_one_spot_where_the_geometry_says(ideal_screen_renderer):
+    renderer = ideal_screen_renderer
+    rig = renderer.rig
+    screen = renderer.scene.objects[0]
     for k in (2, 9):
         truth = rig.projectors[k]
         row0, col0, rows, cols = truth.region_rc
         pixel_rc = (row0 + rows // 3, col0 + 2 * cols // 3)
         frame = np.zeros(rig.projector_format.array_shape, np.uint8)
         frame[0, pixel_rc[0], pixel_rc[1]] = 255
-        irr = bench.irradiance(bench.virtual_sources(bench.projector_light(frame)))[0]
+        irr = renderer.irradiance(renderer.virtual_sources(renderer.projector_light(frame)))[0]
         lit = (irr > 0.05 * irr.max()).astype(np.uint8)
         count, _, stats, centroids = cv2.connectedComponentsWithStats(lit)
         assert count == 2, f"projector {k}: {count - 1} spots"
@@ -28,17 +28,17 @@ def test_one_lit_projector_pixel_lights_one_spot_where_the_geometry_says(ideal_s
         world = rig.reference.world_points(ref_cr)
         expected_tex = ((world - screen.center_mm) @ screen.col_axis + screen.size_mm[1] / 2) / screen.texel_mm - 0.5, \
                        ((world - screen.center_mm) @ screen.row_axis + screen.size_mm[0] / 2) / screen.texel_mm - 0.5
-        rows, cols = bench.texel_windows[0]
+        rows, cols = renderer.texel_windows[0]
         assert np.hypot(centroids[1][0] + cols.start - expected_tex[0],
                         centroids[1][1] + rows.start - expected_tex[1]) < 1.0
         # About one projector pixel wide: a ~0.6 mm footprint on a 0.27 mm texel grid.
         assert stats[1, cv2.CC_STAT_AREA] < 60
 
 
-def test_flood_lit_screen_gives_one_sub_view_per_region(ideal_screen_bench):
-    bench = ideal_screen_bench
-    rig = bench.rig
-    image = bench.render(flood(rig))[0]
+def test_flood_lit_screen_gives_one_sub_view_per_region(ideal_screen_renderer):
+    renderer = ideal_screen_renderer
+    rig = renderer.rig
+    image = renderer.render(flood(rig))[0]
     black = rig.spec.camera.black_level_dn
     lit = (image > black + 0.2 * (image.max() - black)).astype(np.uint8)
     count, labels, stats, _ = cv2.connectedComponentsWithStats(lit)

@@ -48,8 +48,8 @@ def sweep(tmp_path_factory, scene_path):
     out = tmp_path_factory.mktemp("sweep") / "out"
     assert main(["sweep", *ARGS, "--scene", str(scene_path), f"--depths={LO:g}:{HI:g}:{STEP:g}",
                  "--trials", str(TRIALS), "--out", str(out)]) == 0
-    bench = make_renderer("demo", str(scene_path), seed=SEED)
-    truth = ground_truth(bench).depth_mm
+    renderer = make_renderer("demo", str(scene_path), seed=SEED)
+    truth = ground_truth(renderer).depth_mm
     report = json.loads((out / "sweep.json").read_text())
     depth = cv2.imread(str(out / "depth-map.tif"), cv2.IMREAD_UNCHANGED)
     confidence = cv2.imread(str(out / "confidence.tif"), cv2.IMREAD_UNCHANGED)
@@ -58,10 +58,10 @@ def sweep(tmp_path_factory, scene_path):
     # between surface and focal plane), so "no surface" is judged from its rays, not the centre's
     seen = np.zeros(truth.shape, bool)
     for focal_depth in DEPTHS:
-        seen |= np.isfinite(ground_truth(bench, camera=report["camera"],
+        seen |= np.isfinite(ground_truth(renderer, camera=report["camera"],
                                          focal_depth_mm=float(focal_depth)).depth_mm)
     return dict(out=out, truth=truth, report=report, depth=depth, confidence=confidence,
-                calibration=calibration_from_truth(bench.rig), seen_by_camera=seen)
+                calibration=calibration_from_truth(renderer.rig), seen_by_camera=seen)
 
 
 def test_the_scene_spans_the_sweep_and_beyond(sweep):
