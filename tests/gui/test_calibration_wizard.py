@@ -44,6 +44,7 @@ def test_wizard_measures_shows_errors_uses_and_saves(make_window, qtbot, tmp_pat
     assert table.rowCount() == len(rows) == 32
     for i, (name, mean, worst, vs_truth) in enumerate(rows):
         assert table.item(i, 0).text() == name
+        # the table prints three decimals: half of the last digit, by construction
         assert float(table.item(i, 1).text()) == pytest.approx(mean, abs=5e-4)
         assert float(table.item(i, 2).text()) == pytest.approx(worst, abs=5e-4)
         assert float(table.item(i, 3).text()) == pytest.approx(0.0, abs=1e-3)  # it is the truth

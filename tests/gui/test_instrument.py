@@ -45,6 +45,7 @@ def test_levels_follow_each_new_frame_unless_locked(acquired):
     assert clipped_fraction(frame, *dark_levels)[1] > 0.2
     # ... the frame got its own percentile levels: at most ~0.5% drawn clipped at each end.
     below, above = clipped_fraction(frame, lo, hi)
+    # by construction: the percentile levels (0.5 / 99.5) clip 0.5 % at each end; 1-2 % leave room for ties at the ends, not a measured figure
     assert above <= 0.01 and below <= 0.02 and hi <= frame.max()
     # Locked levels stay for new images; Auto unlocks and re-levels.
     window.live_view.set_levels(0.0, 10.0)
@@ -153,6 +154,7 @@ def test_sweep_tab_browses_cross_sections_and_the_depth_map(make_window, qtbot, 
     np.testing.assert_array_equal(imaging.shown_image(tab.section), stack[2])
     assert tab.depth_label.text().startswith("10 mm (3 of 3)")
     lo, hi = tab.depth_map.levels()
+    # by construction: the test's depths span 0..10 mm, so the levels lie inside (NaN left out)
     assert 0 <= lo < 0.2 and 9.8 < hi <= 10  # mm, NaN left out
     assert tab.depth_map.color_bar.levels() == (lo, hi)
     # "No depth" is not drawn as a depth: NaN stays transparent over the view's black (0 mm
@@ -167,6 +169,7 @@ def test_sweep_tab_browses_cross_sections_and_the_depth_map(make_window, qtbot, 
     for pane in (tab.section, tab.depth_map):
         pane.view_box.autoRange(padding=0)
         (x0, x1), (y0, y1) = pane.view_box.viewRange()
+        # by construction: autoRange with no padding spans the 48 x 32 image to float rounding
         assert x0 <= 0.01 and x1 >= 48 - 0.01 and y0 <= 0.01 and y1 >= 32 - 0.01, \
             (pane.objectName(), pane.view_box.viewRange())
     window.sweep_control.open(tmp_path / "missing")
@@ -213,6 +216,7 @@ def test_the_empty_convergence_plot_shows_1_to_100_percent_and_then_the_data(qtb
     panel.show()
     view = panel.convergence.getViewBox()
     lo, hi = view.viewRange()[1]
+    # by construction: log10 of 1 % and 100 % (0 and 2) inside the range
     assert lo < 0 < 2 < hi < 2.1   # log10 of 1 % and 100 %
     levels = panel.convergence.getAxis("left")._tickLevels
     labels = [label for _, label in sorted(levels[0] + levels[1])]

@@ -211,9 +211,11 @@ def test_the_station_prompt_streams_the_camera_until_the_operator_says_it_is_pla
     assert k == seen - 1, (k, seen)  # the newest live frame when the operator said OK
     clipped = station_live_picture(frames[1], white_level=white)
     assert np.all(clipped[:3, :3] == (255, 0, 0))  # frame 1's clipped corner, red
+    # 8-bit colours: grey is strictly between 0 and 255 (by definition, not a figure)
     assert 0 < clipped[200, 200, 0] == clipped[200, 200, 1] < 255  # grey, not clipped
     # OK stopped the stream: the station's capture comes after the streamed frames, and no
     # live frame follows it
+    # not a threshold: the frame index is encoded as 4000 DN steps, by construction of the test camera
     assert int(taken[0][0, 0]) // 4000 - 1 >= streamed
     # the procedure has gone on to the station's review (it waits there for Accept): whatever
     # its thread posted before is delivered, and none of it is a live frame

@@ -34,6 +34,8 @@ def test_change_of_a_running_mean_falls_as_one_over_n():
     assert points[0] == (1, 1.0)
     for n, change in points[1:]:
         predicted = sigma * np.sqrt(1 + 1 / (n - 1)) / n / mu
+        # sampling statistics: the rms change over 160 000 pixels has a relative standard error
+        # of 1 / sqrt(2 x 160 000) = 0.18 %: 3 % is 17 of them
         assert abs(change / predicted - 1) < 0.03, (n, change, predicted)
 
 

@@ -68,10 +68,12 @@ def test_live_frames_light_what_they_say():
     from engine.base.frames import FrameFormat
 
     fmt = FrameFormat(1, (32, 48), "uint8")
+    # exact by construction: 8-bit full and empty frames
     assert live_mode_frame("flood", fmt).min() == 255 and live_mode_frame("black", fmt).max() == 0
     card = live_mode_frame("card", fmt, frame_id={"projector_rc": [0, 8, 4, 16], "bits": 4})
     assert card.sum() == 255 * 4 * 16
     target = live_mode_frame("focus-target", fmt, regions_rc=[(8, 8, 16, 16)], square_px=4)
+    # exact by construction: a checker of 0 and 255 squares averages 127.5, black outside
     assert target[0, 8:24, 8:24].mean() == pytest.approx(127.5) and target[0, :8].max() == 0
 
 

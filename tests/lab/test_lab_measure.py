@@ -29,7 +29,9 @@ def test_dark_frame_levels_then_a_lit_frame_are_not_clipped():
     dark = np.full((64, 64), 12, np.uint16)
     lit = np.linspace(0, 4000, 64 * 64).reshape(64, 64).astype(np.uint16)
     lo, hi = auto_levels(lit)
+    # by construction: the levels are the 0.5 / 99.5 percentiles (AUTO_PERCENTILES); a dark frame's levels clip most of a lit ramp
     assert clipped_fraction(lit, *auto_levels(dark))[1] > 0.9  # the stale levels would lie
+    # clips 0.5 % at each end: the 1 % limit holds exactly, not a measured figure
     assert clipped_fraction(lit, lo, hi)[1] <= 0.01
 
 
@@ -96,5 +98,6 @@ def test_the_contact_sheets_scale_bar_reads_on_a_white_panel():
     sheet = contact_sheet({"white": np.ones((100, 100), np.float32)}, tile_px=100,
                           levels={"white": (0, 1)}, ref_px_mm=0.5)
     corner = sheet[LABEL_PX + 100 - 24:LABEL_PX + 100, 0:50]
-    assert (corner < 64).mean() > 0.4  # the box (0.65; without it 0.07)
-    assert (corner > 200).mean() > 0.1  # the bar and its label on it (0.29)
+    # measured (no draw): the box 0.65 (without it 0.07): > 0.4 is 1.6x; the bar and its label 0.29 (2.9x)
+    assert (corner < 64).mean() > 0.4
+    assert (corner > 200).mean() > 0.1

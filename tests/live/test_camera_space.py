@@ -68,6 +68,7 @@ def test_equals_todays_path_inside_tiles_and_stays_close_at_borders(rig):
         assert both.sum() > 0.08 * valid.sum()   # the centres of the tiles
         # today's path warps uint16 frames to uint16: each sample is rounded to a whole grey
         # level there, never here
+        # by construction: today's path rounds each sample to a whole grey level, half a level at most (+ float rounding)
         np.testing.assert_allclose(mine[both], theirs[both], rtol=0, atol=0.5 + 1e-3)
         # at class borders the two differ by how much of the neighbour each blends in
         border = valid & ~inside & plan.valid
@@ -138,6 +139,7 @@ def test_saturation_inside_the_window_is_flagged(rig):
         live.add_trial(frame, t)
     saturated = live.accumulator().saturated_trials
     assert saturated[0].any() and not saturated[1:].any()
+    # by construction: a 5 x 5 patch at 1.25 camera px per reference px covers 16-64 reference pixels
     assert 16 <= saturated[0].sum() <= 64   # the 5x5 patch, 1.25 camera px per reference px
 
 

@@ -20,12 +20,14 @@ def test_truth_follows_the_velocity_and_quantum():
     source = SimulatedLiveSource("demo", "soldier-walking", options=FAST)
     bench = source.renderer
     assert set(bench.velocities) == {"soldier", "arms"}
+    # by construction: positions are quantised to the reference pixel (0.3 mm on the demo rig), so within half of it (0.15) plus rounding
     assert bench.offsets_at(1.0)["soldier"].tolist() == pytest.approx([3.0, 0.0, 0.0], abs=0.16)
     px = bench.rig.reference.px_mm
     t0, t1 = bench.truth_at(0.0), bench.truth_at(10 * px / 3.0)    # 10 reference pixels later
     cols0 = np.flatnonzero(t0.target_image.sum(axis=0) > 0)
     cols1 = np.flatnonzero(t1.target_image.sum(axis=0) > 0)
     # the soldier's silhouette moved 10 pixels along the reference grid's columns
+    # by construction: a silhouette's edge moves in whole pixels, one pixel of rounding either way
     assert cols1.min() - cols0.min() == pytest.approx(10, abs=1)
     assert bench.renderers_built == 2
 
