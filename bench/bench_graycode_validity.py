@@ -38,12 +38,16 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from engine.calib.gray_noise import confidence_scale
 from engine.calib.graycode import (GRAY_ERROR_RATE, bit_counts, decode_gray_positive,
                                    decode_gray_threshold, gray_to_binary)
 
 ROOT = Path(__file__).resolve().parents[1]
 SHARED_DATA = Path(os.environ.get("SAC_SHARED_DATA", ROOT.parent / "shared" / "data"))
 TRADE_OFF = (1.5, 1.75, 2.0, 2.5)   # the previous rule's "every bit z sigma clear"
+# a per-pixel bound instead, P_code <= 1 % for each accepted pixel: its weakest bit at least
+# z_0.99 = 2.326 of sigma_d, in confidence units 2.326 x confidence_scale(20 planes) = 3.56
+PER_PIXEL_1PC = 2.326 * confidence_scale(20)
 RATES = (0.005, 0.01, 0.02)
 SCREEN_BOTTOM_ROW = 310   # mannequins: below it the floor (and the lower mannequin's legs)
 
@@ -163,7 +167,8 @@ def main() -> None:
               f"{c['right']:.2f} sigma")
     print("  other rules: right of the checkable / dim quartile kept, cols and rows")
     for label, kw in ([(f"expected wrong <= {r:.1%}", dict(error_rate=r)) for r in RATES]
-                      + [(f"every bit >= {z:.2f} sigma", dict(min_confidence=z)) for z in TRADE_OFF]):
+                      + [(f"every bit >= {z:.2f} sigma", dict(min_confidence=z)) for z in TRADE_OFF]
+                      + [(f"per pixel P <= 1% ({PER_PIXEL_1PC:.2f} s)", dict(min_confidence=PER_PIXEL_1PC))]):
         t = procam(**kw)
         print(f"    {label:26s}: " + "   ".join(f"{t[(a, 'new')]['right_of_checkable']:.2%} / "
                                                  f"{t[(a, 'new')]['dim_kept']:.1%}" for a in ("cols", "rows")))
