@@ -64,14 +64,14 @@ def test_acquired_session_reconstructs_like_the_in_memory_path(session):
     from engine.pipeline.frames import PlanFrames
     from engine.pipeline.run import run_in_memory
 
-    rig = SimulatedBench(RIG, SCENE, seed=SEED)
-    listener = confocal_run(rig, rig.calibration_truth(), family="sinuous", trials=TRIALS,
+    bench = SimulatedBench(RIG, SCENE, seed=SEED)
+    listener = confocal_run(bench, bench.calibration_truth(), family="sinuous", trials=TRIALS,
                             tile_px=16, margin_px=2, seed=SEED)
     try:
         memory = {k: np.array(v) for k, v in listener.accumulator.arrays.items()}
         # the camera frames of the in-memory loop, for a bit-exact comparison
         captured = []
-        run_in_memory(rig.projector, rig.camera, open_session(session).plan,
+        run_in_memory(bench.projector, bench.camera, open_session(session).plan,
                       PlanFrames(listener.calibration, listener.patterns), _Null(),
                       on_step=lambda step, c: captured.append(c.image.copy()))
     finally:
@@ -133,13 +133,13 @@ def test_plan_folder_filled_by_other_software_reads_as_the_same_frames(tmp_path,
     from engine.sessions.manifest import manifest_plan, read_manifest
 
     steps = list(manifest_plan(read_manifest(plan_dir)).steps())
-    rig = SimulatedBench(RIG, SCENE, seed=SEED)
-    rig.camera.open()
+    bench = SimulatedBench(RIG, SCENE, seed=SEED)
+    bench.camera.open()
     for step in steps:  # "other software": show each PNG, save each capture as a TIFF
         frame = cv2.imread(str(plan_dir / "projector" / f"{step.name}.png"), cv2.IMREAD_UNCHANGED)
-        rig.projector.show(frame[None], frame_id=step.frame_id)
+        bench.projector.show(frame[None], frame_id=step.frame_id)
         assert cv2.imwrite(str(plan_dir / "frames" / f"{step.name}.tiff"),
-                           rig.camera.capture().image[0])
+                           bench.camera.capture().image[0])
     for (sa, a), (sb, b) in zip(read_session(plan_dir), read_session(session), strict=True):
         assert sa == sb and np.array_equal(a, b), f"step {sa.index} differs"
 

@@ -30,14 +30,14 @@ def step_scene(near_mm):
 
 def _measure(rig_name, *, margin_px, trials=64):
     near = NEAR_MM[rig_name]
-    rig = SimulatedBench(renderer=make_renderer(rig_name, step_scene(near), options=SimOptions.idealised()))
-    calib = rig.calibration_truth()
+    bench = SimulatedBench(renderer=make_renderer(rig_name, step_scene(near), options=SimOptions.idealised()))
+    calib = bench.calibration_truth()
     # the fixed grid: the figures are read in tile interiors, the same pixels in every trial
-    listener = confocal_run(rig, calib, family="permuted", trials=trials, tile_px=16, margin_px=margin_px,
+    listener = confocal_run(bench, calib, family="permuted", trials=trials, tile_px=16, margin_px=margin_px,
                             grid_offsets="fixed")
     acc = listener.accumulator
     cam = calib.central_camera()
-    truth = ground_truth(rig.renderer, camera=cam)
+    truth = ground_truth(bench.renderer, camera=cam)
     depth = np.nan_to_num(truth.depth_mm, nan=-99)
     # Tile interiors only: idealised optics still sample projector pixels bilinearly at edges.
     rows, cols = (np.arange(n) % 16 for n in calib.ref_shape_rc)

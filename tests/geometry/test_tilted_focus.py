@@ -45,11 +45,11 @@ def test_curved_rig_cross_section_off_the_reference_plane_is_sharper_with_exact_
     scene = load_scene_document("relief")
     for obj in scene["objects"]:
         obj["center_mm"] = [*obj["center_mm"][:2], obj["center_mm"][2] + 40.0]
-    rig = SimulatedBench(renderer=make_renderer("curved", scene, seed=0))
-    exact = rig.calibration_truth()
-    truth = ground_truth(rig.renderer, camera=exact.central_camera(), focal_depth_mm=40.0)
-    good = bench.band(rig, exact, truth, 40.0, prediction_calibration=exact, trials=24)
-    flat = bench.band(rig, bench.flattened(exact), truth, 40.0, prediction_calibration=exact, trials=24)
+    simulated = SimulatedBench(renderer=make_renderer("curved", scene, seed=0))
+    exact = simulated.calibration_truth()
+    truth = ground_truth(simulated.renderer, camera=exact.central_camera(), focal_depth_mm=40.0)
+    good = bench.band(simulated, exact, truth, 40.0, prediction_calibration=exact, trials=24)
+    flat = bench.band(simulated, bench.flattened(exact), truth, 40.0, prediction_calibration=exact, trials=24)
     assert abs(good["fwhm_ratio"] - 1.0) <= 0.25
     assert good["measured_fwhm_mm"] < flat["measured_fwhm_mm"]
     assert good["peak"] > flat["peak"]

@@ -8,10 +8,10 @@ from engine.sim.truth import ground_truth
 
 
 def test_live_confocal_worker_makes_images_and_reaims():
-    rig = SimulatedBench("demo", "soldier", seed=4)
-    cal = rig.calibration_truth()
+    bench = SimulatedBench("demo", "soldier", seed=4)
+    cal = bench.calibration_truth()
     patterns = generate("permuted", shape_rc=cal.ref_shape_rc, trials=8, tile_px=16, margin_px=2)
-    live = LiveConfocal(rig, cal, patterns, window=16, rate_hz=40.0)
+    live = LiveConfocal(bench, cal, patterns, window=16, rate_hz=40.0)
     try:
         import time
         deadline = time.monotonic() + 90
@@ -21,7 +21,7 @@ def test_live_confocal_worker_makes_images_and_reaims():
         assert live.error is None and live.images_made >= 3
         images, _ = live.images.peek()
         assert images.trials == 16
-        truth = ground_truth(rig.renderer)
+        truth = ground_truth(bench.renderer)
         assert ncc(images.confocal_sap.image, truth.target_image, images.confocal_sap.valid) > 0.3
         # never more images than taken: an untaken image is not replaced
         made, trial, start = live.images_made, live.session.trial, time.monotonic()

@@ -13,14 +13,14 @@ from engine.patterns.sequence import generate
 
 
 def test_live_through_the_ports_equals_the_simulated_source():
-    rig = SimulatedBench("demo", "soldier", seed=2)
+    bench = SimulatedBench("demo", "soldier", seed=2)
     source = SimulatedLiveSource("demo", "soldier", seed=2)
-    cal = rig.calibration_truth()
+    cal = bench.calibration_truth()
     patterns = generate("permuted", shape_rc=cal.ref_shape_rc, trials=4, tile_px=16, margin_px=2)
-    rig.projector.open()
-    rig.camera.open()
+    bench.projector.open()
+    bench.camera.open()
     images = []
-    for capture in (port_capture(rig.projector, rig.camera, cal.camera_format), source):
+    for capture in (port_capture(bench.projector, bench.camera, cal.camera_format), source):
         session = LiveSession(cal, patterns, capture, window=4)
         for _ in range(5):
             session.step()

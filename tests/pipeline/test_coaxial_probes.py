@@ -11,9 +11,9 @@ from engine.devices.simulated import SimulatedBench
 
 
 def test_every_coaxial_camera_gets_the_share_and_blur_of_its_own_projector():
-    rig = SimulatedBench("demo", "blocks", seed=1)
-    calib = rig.calibration_truth()
-    listener = confocal_run(rig, calib, family="pseudo-random", trials=1, tile_px=8, margin_px=1,
+    bench = SimulatedBench("demo", "blocks", seed=1)
+    calib = bench.calibration_truth()
+    listener = confocal_run(bench, calib, family="pseudo-random", trials=1, tile_px=8, margin_px=1,
                             seed=1, coaxial_probe="all")
     acc = listener.accumulator
     share, valid = acc.coaxial_share()
@@ -21,7 +21,7 @@ def test_every_coaxial_camera_gets_the_share_and_blur_of_its_own_projector():
     for k in (0, 10):   # a corner and the central camera (each check costs two renders)
         cam = calib.cameras[k]
         # the scene lit by camera k's own projector alone, over the floodlit scene
-        own = views_under(rig, calib, single_projector_frame(calib, cam.coaxial_with))[k]
+        own = views_under(bench, calib, single_projector_frame(calib, cam.coaxial_with))[k]
         bright = valid[k] & (F[k] > 0.3 * np.percentile(F[k][valid[k]], 99))
         ratio = own[bright] / F[k][bright]
         # shot noise of two frames; another projector's share differs by its shadows
@@ -38,13 +38,13 @@ def test_measured_shares_and_blur_leave_blocks_off_plane_dark_in_every_camera():
     # The design note's bias figure: each coaxial camera's off-plane mean over its on-plane mean.
     # With s = 1/M it is -0.4..-4.4% on blocks, with the shares alone -1.3..-3.7%
     # (bench/bench_coaxial_share.py, 8 seeds).
-    rig = SimulatedBench("demo", "blocks", seed=0)
-    calib = rig.calibration_truth()
+    bench = SimulatedBench("demo", "blocks", seed=0)
+    calib = bench.calibration_truth()
     recipe = RECIPES["blocks"]
-    acc = confocal_run(rig, calib, seed=0, coaxial_probe="all", **recipe).accumulator
+    acc = confocal_run(bench, calib, seed=0, coaxial_probe="all", **recipe).accumulator
     sizes = {"tile_px": recipe["tile_px"], "margin_px": recipe["margin_px"]}
-    normalized = off_plane_residuals(rig.renderer, calib, acc.normalized(), acc.floodlit(), **sizes)
-    differential = off_plane_residuals(rig.renderer, calib, acc.differential(), acc.floodlit(), **sizes)
+    normalized = off_plane_residuals(bench.renderer, calib, acc.normalized(), acc.floodlit(), **sizes)
+    differential = off_plane_residuals(bench.renderer, calib, acc.differential(), acc.floodlit(), **sizes)
     assert normalized.shape == differential.shape == (16,)
     # The differential estimator subtracts the off-plane light trial by trial: +-0.2% per run
     # (8 seeds: -0.12..+0.08% per camera, standard error 0.05%).

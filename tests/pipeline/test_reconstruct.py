@@ -27,8 +27,8 @@ def reconstructed(tmp_path_factory):
 
 def test_reconstruction_equals_the_in_memory_path(reconstructed):
     out, _, _ = reconstructed
-    rig = SimulatedBench("demo", "plant", seed=3)
-    products = make_products(confocal_run(rig, rig.calibration_truth(), **PATTERN))
+    bench = SimulatedBench("demo", "plant", seed=3)
+    products = make_products(confocal_run(bench, bench.calibration_truth(), **PATTERN))
     cam = products.camera
     for name, estimate in [("confocal-normalized", single_view(products.confocal["normalized"], cam)),
                            ("confocal-plus-SAP", products.confocal_sap), ("SAP", products.sap),
@@ -59,8 +59,8 @@ def test_matte_frames_are_linear_in_light_through_a_gamma_projector():
     from engine.calib.radiometric import Response
     from engine.pipeline.products import matte_frame
 
-    rig = SimulatedBench("demo", "screen")
-    calib = rig.calibration_truth()
+    bench = SimulatedBench("demo", "screen")
+    calib = bench.calibration_truth()
     codes = np.linspace(0, 255, 256)
     gamma = Response("gamma", codes, ((codes / 255) ** 2.2)[:, None], 255).to_json()
     calib = dataclasses.replace(calib, radiometry={**calib.radiometry, "projector": gamma})

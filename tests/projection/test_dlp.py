@@ -59,22 +59,22 @@ def test_simulated_dlp_gives_the_confocal_image_of_one_pattern_per_frame():
     frames shown one per frame: the same frames reach the camera, so the same image."""
     images = {}
     for mode in ("frames", "dlp"):
-        rig = SimulatedBench("demo", "soldier", seed=5)
-        cal = rig.calibration_truth()
+        bench = SimulatedBench("demo", "soldier", seed=5)
+        cal = bench.calibration_truth()
         patterns = generate("pseudo-random", shape_rc=cal.ref_shape_rc, trials=23, tile_px=16,
                             margin_px=2)
         plan = Plan(23, patterns.params, dlp={"order": "dlpc350"} if mode == "dlp" else None)
         frames = PlanFrames(cal, patterns)
         listener = ConfocalListener(cal, patterns)
         if mode == "dlp":
-            dlp = SimulatedDLPProjector(rig)
-            camera = TriggeredCamera(rig.camera, dlp)
+            dlp = SimulatedDLPProjector(bench)
+            camera = TriggeredCamera(bench.camera, dlp)
             camera.open()
             names = run_dlp_in_memory(dlp, camera, plan, frames, listener)
             assert names == [step_bitplane(plan, s)["name"] for s in plan.steps()]
         else:
-            rig.camera.open()
-            run_in_memory(rig.projector, rig.camera, plan, frames, listener)
+            bench.camera.open()
+            run_in_memory(bench.projector, bench.camera, plan, frames, listener)
         images[mode] = listener.accumulator.differential()
         listener.close()
     np.testing.assert_array_equal(images["dlp"].image, images["frames"].image)
