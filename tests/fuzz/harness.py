@@ -9,6 +9,7 @@ Outcomes are counted per loader and printed at the end of the run (``conftest.py
 from __future__ import annotations
 
 import contextlib
+import functools
 import math
 import signal
 import warnings
@@ -28,6 +29,15 @@ import os  # noqa: E402
 FUZZ = settings(max_examples=int(os.environ.get("SAC_FUZZ_EXAMPLES", "200")), deadline=None,
                 database=None, derandomize="SAC_FUZZ_SEED" not in os.environ,
                 suppress_health_check=list(HealthCheck), print_blob=True)
+
+
+@functools.cache
+def cli_parser():
+    """``sac``'s argument parser, built once per process: a build takes ~13 ms (every command's
+    options), 200 cases a loader; parsing a command line leaves the parser as it was."""
+    from engine.cli.main import build_parser
+
+    return build_parser()
 
 
 class CaseTimeout(Exception):

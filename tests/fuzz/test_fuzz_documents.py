@@ -22,7 +22,7 @@ from engine.sim.load import texel_mm_for
 from engine.sim.scene import build_scene, load_scene_document
 from engine.sim.truth import calibration_from_truth
 
-from fuzz.harness import FUZZ, all_finite, run_case
+from fuzz.harness import FUZZ, all_finite, cli_parser, run_case
 from fuzz.mutate import file_bytes, hostile, mutated
 
 DEMO = build_rig(rig_from_dict(load_rig_document("demo")))
@@ -196,9 +196,7 @@ def test_every_numeric_option_is_checked():
     st.floats(allow_nan=True, allow_infinity=True).map(repr),
     st.integers(-10**15, 10**15).map(str), st.text(max_size=5)))
 def test_command_line_numbers(data, text):
-    from engine.cli.main import build_parser
-
-    parser = build_parser()
+    parser = cli_parser()
     command, option, action = data.draw(st.sampled_from(sorted(
         _numeric_options(parser), key=lambda t: (t[0], t[1]))), label="option")
 

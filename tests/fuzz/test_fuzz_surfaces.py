@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from engine.storage.limits import MAX_IMAGE_PX, MAX_SIDE_PX, MAX_RETRIES, MAX_SETTLE_S, MAX_TIMEOUT_S
 
 from bench.test_plan_manifest import small_manifest
-from fuzz.harness import FUZZ, all_finite, run_case
+from fuzz.harness import FUZZ, all_finite, cli_parser, run_case
 from fuzz.test_fuzz_documents import plausible_or_hostile
 from fuzz.mutate import file_bytes, hostile, mutated
 from storage.bombs import encoded
@@ -181,7 +181,6 @@ def test_live_options(tmp_path_factory, words):
     """sac live's options through the parser and every check made before the bench is built,
     then the memory plan against the demo rig: accepted options fit the limits."""
     from engine.cli.live_cmd import preflight
-    from engine.cli.main import build_parser
     from engine.errors import SacError
     from engine.live.memory import live_memory_bytes
 
@@ -194,7 +193,7 @@ def test_live_options(tmp_path_factory, words):
         err = io.StringIO()
         with contextlib.redirect_stderr(err):
             try:
-                args = build_parser().parse_args(argv)
+                args = cli_parser().parse_args(argv)
             except SystemExit:
                 raise SacError(err.getvalue().strip().splitlines()[-1]) from None
         aims = preflight(args)
