@@ -54,8 +54,8 @@ def test_graycode_homography_matches_truth(pair):
     # measured 0.009 / 0.012 ref px: the integer stripe codes average out over 60k points
     assert cmp["mean_ref_px"] < 0.05 and cmp["max_ref_px"] < 0.1 and cmp["orientation_agrees"]
     # ~ the codes' quantisation, sqrt(2/12) = 0.41 (physics): measured 0.35886-0.35899 px over
-    # seed offsets 0-4 (scripts/threshold-figures; the same with numpy's baseline kernels), the
-    # band 1.5x either side of it (was 0.25-0.5: 1.44x below, 1.39x above)
+    # seed offsets 0-4 (scripts/threshold-figures; the same to 1e-11 on the other kernel sets of
+    # docs/testing.md), the band 1.5x either side of it (was 0.25-0.5: 1.44x below, 1.39x above)
     assert 0.23 < fit.rms_error_px < 0.54
 
 

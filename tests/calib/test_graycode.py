@@ -98,8 +98,8 @@ def test_real_board_plane_homography(kamino, shared_data):
     fit = fit_homography(cam, proj, ransac_px=2.0, name="kamino projector")
     # integer stripe codes: residual is the quantisation of two uniform +-0.5 px errors,
     # rms sqrt(2/12) = 0.41 px (physics), plus whatever lens distortion leaves. Measured 0.4113
-    # px on these frames (no draw; the same to 1e-11 under OPENCV_CPU_DISABLE=AVX2,FMA3 and
-    # NPY_DISABLE_CPU_FEATURES=X86_V3; scripts/threshold-figures):
+    # px on these frames (no draw; the same to 1e-11 under OPENCV_CPU_DISABLE=AVX2,FMA3,
+    # NPY_DISABLE_CPU_FEATURES=X86_V3 and OPENBLAS_CORETYPE=Sandybridge; scripts/threshold-figures):
     # the band is 1.5x either side of it (was 0.35-0.6: 1.18x below, 1.46x above)
     assert fit.inlier_fraction > 0.99
     assert 0.27 < fit.rms_error_px < 0.62

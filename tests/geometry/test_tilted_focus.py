@@ -11,6 +11,9 @@ def test_tilted_screen_is_on_plane_at_the_right_tilt_only(bench_module):
     right, mask = bench.response(25.0, 25.0, trials=12)
     wrong, wrong_mask = bench.response(25.0, 0.0, trials=12)
     rel_right, rel_wrong = right[mask] / on_plane, wrong[wrong_mask] / on_plane
+    # measured (scripts/threshold-figures): median 0.993 (1 - it: 15x inside), sharp share 0.717
+    # of the own 0.733 (0.978 against 0.9: 4.5x on the shortfall); the wrong plane 0.166 (3x) and
+    # 0.097 (3.1x)
     assert np.median(rel_right) >= 0.9
     # over the whole area about as often on-plane as the untilted screen is
     own = np.mean(base[base_mask] / on_plane >= 0.9)

@@ -119,6 +119,7 @@ def test_permuted_swaps_break_the_block_structure():
                       mix_rounds=0, greedy_swaps=0, grid_offsets="fixed").tile_matrix()
     # The block design has only 2 distinct columns; after the swaps nearly all are distinct.
     assert len({c.tobytes() for c in blocks.T}) == 2
+    # measured 247 distinct of 256: 9 repeats against the 25.6 allowed (2.8x, on the repeats)
     assert len({c.tobytes() for c in M.T}) > 0.9 * M.shape[1]
 
 
@@ -148,6 +149,7 @@ def test_hadamard_s_matrix_properties():
     full = generate("hadamard", shape_rc=(7, 1), tile_px=1, trials=7).tile_matrix()
     assert np.all(full.sum(axis=1) == 4) and np.all(full.sum(axis=0) == 4)
     # Every trial of the subset stays near half full (rows are windows of an m-sequence).
+    # integer counts of a fixed sequence (no draw, no float): 8-13 of 20, exact by construction
     assert M.sum(axis=1).min() >= 0.25 * 20 and M.sum(axis=1).max() <= 0.75 * 20
 
 
@@ -198,6 +200,7 @@ def test_flood_dark_and_matte(tmp_path):
     seq = generate("mask", shape_rc=(20, 30), mask=matte, trials=3, tile_px=4, margin_px=1)
     assert len(seq) == 3 and not seq.is_binary
     assert np.array_equal(seq.image(2), matte)
+    # the matte's 0.5 is the mask's definition, not a threshold
     assert np.array_equal(seq.trial(0)[0], matte >= 0.5)
     assert np.array_equal(PatternSequence.from_params(json.loads(json.dumps(seq.params))).image(0), matte)
     png = tmp_path / "matte.png"
@@ -214,6 +217,7 @@ def test_sequences_are_lazy():
         seq = generate(family, shape_rc=(64, 64), trials=10 ** 6, seed=5)
         lit, _ = seq.trial(10 ** 6 - 1)
         assert np.array_equal(lit, seq.trial(10 ** 6 - 1)[0])
+        # measured 0.0093 from half (27x)
         assert abs(lit.mean() - 0.5) < 0.25
 
 
@@ -289,7 +293,9 @@ def test_three_passes_of_a_scan_extract_every_pixel_margins_included(family, til
     assert len(three) == 3 * (len(one) if family == "multispot" else three.grid.n_tiles)
     n1_one = sum(ext.astype(int) for _, ext in one)
     n1 = sum(ext.astype(int) for _, ext in three)
+    # exact by construction: the margins' share 1 - (1 - 2 m / t)^2, measured 0.4375
     assert (n1_one == 0).mean() == pytest.approx(1 - (1 - 2 * margin / tile) ** 2, abs=0.02)
+    # integer counts, exact by construction
     assert n1.min() >= 1 and n1.max() <= 3
     lit = sum(lit.astype(int) for lit, _ in three)
     assert np.all(lit == 3)                                  # every pixel lit once per pass

@@ -87,6 +87,7 @@ def test_paper_binomial_claim_for_pseudo_random_tiling():
                                             trials=16, seed=s, grid_offsets="fixed"
                                             ).tile_matrix().sum(axis=0), 4)
                        for s in range(200)])
+    # sampling statistics: within 4 standard errors; measured 0.345 against 0.917 (2.7x)
     assert abs(counts.mean() - expected) < 4 * np.sqrt(var / len(counts))
     # The spread over seeds is binomial too (sample variance within 4 sigma of its own
     # normal-theory spread, 2 var^2 / (n - 1)).
@@ -118,8 +119,10 @@ def test_shifted_permuted_tiling_extracts_every_pixel_almost_equally_often():
     assert seq.params["grid_offsets"] == "random"
     m = metrics(seq)
     assert np.all(m.tile_counts == 16)
+    # integer counts on a fixed grid: 9 of 16, exact by construction (and the mean below)
     assert 8 <= m.pixel_counts.min() and m.pixel_counts.max() <= 10
     assert m.pixel_counts.mean() == pytest.approx(16 * (6 / 8) ** 2, rel=0.01)
+    # by construction the designed counts have no spread (std 0): measured pseudo-random 2.14
     assert metrics(generate("pseudo-random", **kw)).pixel_counts.std() > 2 * m.pixel_counts.std()
     fixed = metrics(generate("permuted", **kw, grid_offsets="fixed")).pixel_counts
     assert set(np.unique(fixed)) == {0, 16}
@@ -137,6 +140,7 @@ def test_the_labs_default_permuted_design_leaves_no_pixel_unextracted():
     m = metrics(seq)
     assert np.all(m.tile_counts == 4)
     assert set(np.unique(m.pixel_counts)) == {2, 3}
+    # exact by construction: 4 (12/16)^2 = 2.25, measured 2.25
     assert m.pixel_counts.mean() == pytest.approx(4 * (12 / 16) ** 2, rel=0.01)
     offsets = np.unique(seq.offsets_rc, axis=0)
     for axis in (0, 1):

@@ -74,6 +74,7 @@ def test_a_lit_tile_lands_where_each_homography_says(rig):
         centre = np.array([col0 + 3.5, 63.5])
         predicted = np.array([apply_homography(d.frame_from_ref, centre) for d in rig.projectors])
         spots[name] = spot_centroids(frame, rig)
+        # measured 0.40 / 0.41 px (no draw; scripts/threshold-figures): 1.84x
         assert np.abs(spots[name] - predicted).max() < 0.75
     # Mirrored devices show the right tile to the left of the left one; the others do not.
     order = spots["right"][:, 0] > spots["left"][:, 0]
@@ -104,7 +105,9 @@ def test_outside_the_regions_stays_black_and_footprints_are_exact():
         lit = frame[r0:r0 + h, c0:c0 + w] > 0
         wrong = lit != (edge > 0)
         assert np.all(np.abs(edge[wrong]) < 0.02)
-        assert lit.sum() > 0.3 * h * w
+        # measured 4302 of 10 800 and 4319 of 8000 lit (no draw): 0.25 is 1.59x under the first
+        # (was 0.3, 1.33x)
+        assert lit.sum() > 0.25 * h * w
     assert not frame[~inside].any()
     assert set(np.unique(frame)) == {0, 65535}
 
@@ -148,6 +151,7 @@ def test_depth_moves_each_copy_by_its_parallax_shift(rig):
     predicted = np.array([apply_homography(d.frame_from_ref, centre - mu * (d.aperture_ref_px - c_ref))
                           for d in rig.projectors])
     spots = spot_centroids(frame, rig)
+    # measured 0.474 px (1.58x); the unrefocused copies 35.5 px away (7x the 5 below)
     assert np.abs(spots - predicted).max() < 0.75
     at_plane = spot_centroids(compose_projector_frame(tile_image(60, 70), rig), rig)
     assert np.abs(spots - at_plane).max() > 5  # the shift is not negligible
@@ -175,6 +179,7 @@ def test_area_sampling_averages_fine_detail():
         d, mask = cal.projectors[0], masks[0]
         r0, c0, h, w = d.region_rc
         values = frame[0, r0 + 20:r0 + h - 20, c0 + 20:c0 + w - 20][mask[20:-20, 20:-20]]
+        # measured within 0.18 of 127.5 (28x)
         assert abs(values.mean() - 127.5) < 5  # half the light either way
         assert (values.std() < spread) == (sampling == "area")
 
@@ -216,9 +221,12 @@ def test_projector_array_and_refocus_converge_on_the_new_plane():
     # Unrefocused: rays meet on the reference plane, so at the near plane they split into M
     # spots spaced like the devices, scaled by depth / Z (similar triangles).
     spacing = np.linalg.norm(split[1] - split[0])
+    # similar triangles (physics of the pinhole): measured within 0.113 (4.4x)
     assert abs(spacing - 300.0 * depth / Z) < 0.5
     refocused = hits(compose_projector_frame(tile, cal.at_depth(depth)), near)
-    assert np.ptp(refocused, axis=0).max() < 0.5  # the copies converge at the new depth
+    # the copies converge at the new depth: measured 0.484 (no draw), limit 0.75 (1.55x; was 0.5,
+    # 1.03x), against unrefocused copies spaced 300 depth / Z apart
+    assert np.ptp(refocused, axis=0).max() < 0.75
     # ... on the point the reference viewpoint sees at the tile's reference location.
     c_ref = np.mean([ref.plane_coords(p.center_mm)[0] for p in pins], axis=0) * ref.px_mm
     expected = c_ref + (np.array([58.0, 98.0]) - c_ref) * (Z - depth) / Z

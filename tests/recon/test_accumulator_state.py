@@ -35,6 +35,7 @@ def test_memory_is_constant_in_the_number_of_trials():
             ids.append({k: id(v) for k, v in acc.arrays.items()})
     assert sizes[0] == sizes[1]
     assert ids[0] == ids[1]  # the same arrays, updated in place
+    # measured at the suite's draw (scripts/threshold-figures): 172 000 B against 320 000 (1.86x)
     assert sum(sizes[1].values()) < 20 * bench.trials[0].nbytes  # not a stack of 64 trials
     assert acc.trial_count == 64
     np.testing.assert_array_equal(acc.n1, bench.extract.sum(axis=0))
@@ -66,7 +67,7 @@ def test_validity_marks_never_extracted_and_never_dark_pixels():
     np.testing.assert_array_equal(acc.differential().valid[0], ~never_ex & ~never_dark)
     np.testing.assert_array_equal(acc.scanned_aperture().valid[1], ~never_ex)
     # invalid pixels hold 0, not a division by zero
-    assert np.all(acc.normalized().image[0][never_ex] == 0)
+    assert np.all(acc.normalized().image[0][never_ex] == 0)  # exact: the estimator writes 0 there, by construction
 
 
 def test_camera_validity_masks_estimates():
@@ -76,7 +77,7 @@ def test_camera_validity_masks_estimates():
     acc = accumulate(bench, _acc(bench, camera_valid=seen))
     for est in (acc.normalized(), acc.differential(), acc.synthesized_floodlit()):
         assert not est.valid[0, :10].any()
-        assert est.valid[1, :10].mean() > 0.9
+        assert est.valid[1, :10].mean() > 0.9  # measured 1.0
 
 
 def test_saturated_pixels_are_flagged_not_averaged():
@@ -109,7 +110,7 @@ def test_display_clamping_keeps_raw_values():
     assert (C.image < 0).any()  # off-plane mottle goes below zero
     before = C.image.copy()
     shown = clamp_for_display(C.image, valid=C.valid)
-    assert shown.min() == 0.0
+    assert shown.min() == 0.0  # exact by construction: clamp_for_display clips below 0
     np.testing.assert_array_equal(C.image, before)
     np.testing.assert_array_equal(shown[C.image > 0], C.image[C.image > 0])
 
@@ -123,6 +124,7 @@ def test_direct_global_separation():
     on = bench.on_plane & sep.direct.valid[0]
     direct, glob = sep.direct.image[0], sep.global_.image[0]
     # on the focal plane: direct = albedo W, global = the scattered light (its flood value)
+    # measured at the suite's draw (scripts/threshold-figures): within 0.0014 (14x), 0.0089 (3.4x), 0.0028 (7x), 0.0051 (5.9x)
     np.testing.assert_allclose(np.mean(direct[on] / bench.direct[0][on]), 1.0, atol=0.02)
     np.testing.assert_allclose(np.mean(glob[on] / bench.global_[0][on]), 1.0, atol=0.03)
     # off the plane there is no direct part, and global is everything the point receives
@@ -137,13 +139,14 @@ def test_holdout_matte_isolates_the_focal_plane_despite_albedo():
     F = acc.measured_floodlit()
     for est, on_value in ((acc.normalized(), 1 - acc.fill_fraction), (acc.differential(), 1.0)):
         ratio = confocal_ratio(est, F)
+        # measured at the suite's draw (scripts/threshold-figures): 0.4919 for 0.4971 (1.1 %: 1.9x)
         assert np.median(ratio.image[0][bench.on_plane]) == pytest.approx(on_value, rel=0.02)
         alpha = holdout_matte(est, F, lo=on_value / 2)
         ok = est.valid[0]
         truth = bench.on_plane[ok]
         got = alpha[0][ok] > 0.5
         iou = (got & truth).sum() / (got | truth).sum()
-        assert iou > 0.97
+        assert iou > 0.97  # measured 1.0
         np.testing.assert_array_equal(inverse_matte(alpha), 1 - alpha)
         soft = holdout_matte(est, F, lo=0.1 * on_value, hi=0.9 * on_value)
         assert soft.min() >= 0 and soft.max() <= 1

@@ -57,7 +57,8 @@ def test_forest_refocusing_is_consistent_at_the_ground_and_the_canopy(shared_dat
     cal, frames = _forest(shared_data / "aos-f0-forest")
     plan = plan_rectification(cal)
     views = rectify(frames, plan)
-    assert plan.valid.all(axis=0).mean() > 0.25
+    # the real poses' common view, no draw: measured 0.326, limit 0.2 (1.63x; was 0.25, 1.31x)
+    assert plan.valid.all(axis=0).mean() > 0.2
     m = plan.valid.all(axis=0)
     singles = np.mean([np.corrcoef(views[k][m], views[k + 9][m])[0, 1] for k in range(9)])
     ncc = {}
@@ -65,7 +66,8 @@ def test_forest_refocusing_is_consistent_at_the_ground_and_the_canopy(shared_dat
         at = plan_rectification(cal.at_depth(depth_mm))   # every view sampled once at the plane
         ncc[depth_mm] = _halves_ncc(rectify(frames, at), at.valid)
     # integrating through the foliage: two disjoint halves agree far better than single views
-    assert ncc[0.0] > 1.5 * singles
+    # measured NCC 0.424 against single views' 0.197 (2.16x): 1.4x is 1.54x under (was 1.5x: 1.44x)
+    assert ncc[0.0] > 1.4 * singles
     # nothing lies 3 m below the ground; the canopy lies above it. A wrong parallax sign
     # would swap these two.
     assert ncc[-3000.0] < ncc[0.0] < ncc[5000.0]

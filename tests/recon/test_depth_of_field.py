@@ -19,10 +19,11 @@ def test_dense_square_aperture_matches_the_note_closed_form():
         mu = s_over_w * tile / A
         d = mu * Z / (1 + mu)
         q = depth_response(cal, d, tile_px=tile, camera=centre)
+        # the design note's closed form, for the discrete 41 x 41 aperture: measured within 0.035 %
         assert q == pytest.approx((1 - s_over_w / 4) ** 2, rel=0.01)
     behind, front = band_half_maximum_mm(cal, tile_px=tile, camera=centre)
     assert behind < 0 < front
-    assert front - behind == pytest.approx(2.34 * tile * Z / A, rel=0.03)
+    assert front - behind == pytest.approx(2.34 * tile * Z / A, rel=0.03)  # measured 0.31 % (9.7x)
     assert float(depth_response(cal, 0.0, tile_px=tile, camera=centre)) == 1.0
 
 
@@ -81,6 +82,6 @@ def test_multispot_spacing_keeps_spots_apart_and_is_the_smallest():
     assert s == 7
     projectors = [p for j, p in enumerate(cal.projectors) if j != cal.cameras[cam].coaxial_with]
     reach = np.abs(_exact_offsets(cal, cal.cameras[cam], projectors, np.linspace(0.5, 55, 60), 0.0)).max()
-    assert (s - 2) * 16 <= reach < (s - 1) * 16
+    assert (s - 2) * 16 <= reach < (s - 1) * 16  # by definition of the spacing, not a figure
     # every camera, a wider range: wider spacing
     assert multispot_spacing_tiles(cal, tile_px=16, depth_range_mm=(-55.0, 55.0)) > s

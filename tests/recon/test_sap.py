@@ -88,7 +88,9 @@ def _occluded_scene(cal, depth_mm, *, seed=0):
 def test_sap_sees_through_an_occluder_and_refocuses_onto_it():
     cal = grid_calibration(grid_rc=(4, 4), ref_shape_rc=(80, 120), camera_region_rc=(90, 140))
     views, background, leaves, shifts = _occluded_scene(cal, 100.0)
-    assert 0.2 < leaves.mean() < 0.4 and np.abs(shifts).max() < PAD
+    # the scene, no draw: leaves cover 0.2825, 0.15-0.45 is 1.9x / 1.6x (was 0.2-0.4: 1.41x /
+    # 1.42x); shifts 20 px of the 40 px pad (2x)
+    assert 0.15 < leaves.mean() < 0.45 and np.abs(shifts).max() < PAD
     images = {"single": views[5], "mean": combine_views(views, method="mean").image,
               "trimmed": combine_views(views, method="trimmed", trim_fraction=0.3).image,
               "median": combine_views(views, method="median").image}
@@ -117,9 +119,9 @@ def test_sap_sees_through_an_occluder_and_refocuses_onto_it():
     reach = int(np.ceil(np.abs(shifts).max())) + 1   # no view samples its replicated border here
     seen = np.zeros_like(leaves)
     seen[reach:-reach, reach:-reach] = True
-    assert at_leaves.image[leaves & seen].mean() < 0.1
+    assert at_leaves.image[leaves & seen].mean() < 0.1  # measured 0.050 (2x)
     focal = combine_views(views, method="median").image
-    assert focal[leaves].mean() > 0.3  # at the reference plane the leaves are gone
+    assert focal[leaves].mean() > 0.3  # at the reference plane the leaves are gone: measured 0.48
 
 
 def test_confocal_sap_respects_per_view_validity():

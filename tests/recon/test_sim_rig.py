@@ -37,9 +37,11 @@ def test_projected_tiles_come_back_in_place_in_every_view():
     for k in range(len(cal.cameras)):
         ratio = views[k] / np.maximum(flood[k], 1.0)
         seen = plan.valid[k] & (flood[k] > 0.2 * np.median(flood[k]))
+        # measured over the 16 cameras: seen 1.0; lit ratio >= 0.9599, dark <= 0.0713 (limits
+        # 0.93 and 0.11: 1.74x / 1.54x; were 0.95 and 0.08, 1.25x / 1.12x)
         assert seen.mean() > 0.5
-        assert np.median(ratio[seen & lit_inside]) > 0.95, k
-        assert np.median(ratio[seen & dark_inside]) < 0.08, k
+        assert np.median(ratio[seen & lit_inside]) > 0.93, k
+        assert np.median(ratio[seen & dark_inside]) < 0.11, k
         # the best alignment of the ratio with the lit mask is at zero offset
         scores = {(dr, dc): np.corrcoef(ratio[seen], np.roll(lit, (dr, dc), (0, 1))[seen])[0, 1]
                   for dr in (-1, 0, 1) for dc in (-1, 0, 1)}

@@ -56,5 +56,5 @@ def test_streamed_mean_equals_rectify_then_combine(shared_data):
         combined = combine_views(rectify(frames, plan), valid=plan.valid)
         np.testing.assert_array_equal(streamed.valid, combined.valid)
         assert 0.2 < plan.valid.mean() < 0.95  # views see the grid in part: the masked rows count
-        # float32 sums in another order: within 2e-5 relative of grey levels up to 255
+        # float32 sums in another order (rounding): within 2e-5 relative of grey levels up to 255
         np.testing.assert_allclose(streamed.image, combined.image, rtol=0, atol=5e-3)
