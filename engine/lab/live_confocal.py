@@ -26,6 +26,11 @@ from engine.pipeline.products import filled
 from engine.patterns.sequence import PatternSequence
 
 
+# Behind its pace by up to this long, the replay catches up (a camera's trials keep their time
+# stamps); further behind, the pace restarts from now, so a load stall never becomes a burst.
+CATCH_UP_S = 0.1
+
+
 class LiveConfocal:
     """Runs live confocal imaging on ``devices`` until :meth:`stop`.
 
@@ -108,7 +113,7 @@ class LiveConfocal:
                     time.sleep(0.0005)            # let the image thread take the lock
                     continue
                 now, trial = time.monotonic(), self.session.trial
-                if clock is None or now - (clock[0] + (trial - clock[1]) / self.session.rate_hz) > 0.1:
+                if clock is None or now - (clock[0] + (trial - clock[1]) / self.session.rate_hz) > CATCH_UP_S:
                     clock = (now, trial)          # started, or fell behind: no burst to catch up
                 due = clock[0] + (trial - clock[1]) / self.session.rate_hz
                 if due > now:

@@ -2,7 +2,7 @@
 
 from engine.demo.figures import ncc
 from engine.devices.simulated import SimulatedBench
-from engine.lab.live_confocal import LiveConfocal
+from engine.lab.live_confocal import CATCH_UP_S, LiveConfocal
 from engine.patterns.sequence import generate
 from engine.sim.truth import ground_truth
 
@@ -27,9 +27,11 @@ def test_live_confocal_worker_makes_images_and_reaims():
         made, trial, start = live.images_made, live.session.trial, time.monotonic()
         time.sleep(0.3)
         assert live.images_made == made
-        # the replay keeps the session's pace by construction (load only slows it): at most 40 a second
-        # and the one due at the start (unpaced, 4 ms of CPU a trial allow ~250 a second)
-        assert live.session.trial - trial <= 40 * (time.monotonic() - start) + 2
+        # the replay keeps the session's pace by construction: at most 40 a second, plus the trials
+        # it may owe from being behind by up to CATCH_UP_S when the interval began, plus the one due
+        # (unpaced, 4 ms of CPU a trial allow ~250 a second). Under load CI saw 15 in 0.30 s, two
+        # over the old "+ 2" bound, which had left the catch-up out.
+        assert live.session.trial - trial <= 40 * (time.monotonic() - start + CATCH_UP_S) + 1
     finally:
         live.stop()
     assert not live.running and live.state == "stopped"
