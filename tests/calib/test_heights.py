@@ -47,17 +47,17 @@ def test_curved_heights_come_back_through_a_registration_error():
     true_mm = centres[:, 2] * cal.ref_px_mm
     # the heights spread 1116..1193 mm; relative heights come back to ~1-3 mm (0.05 px noise), the common one
     # (the curvature of the shifts with depth alone) to a few mm. Measured (scripts/threshold-figures,
-    # seed offsets 0-1): relative 3.15 / 2.32 mm, limit 5 (1.59x; was 4, 1.27x); common 0.32 / 0.52
-    # mm (29x); perspective within 5.5e-7 (1.8x). The shrinkage is 1 - (10 mm)^2 / var(heights), physics of
-    # the rig's spread, not of the draw: 0.807-0.810 here, 0 for a flat rig; > 0.5 is 1.6x (was
-    # > 0.8: 1.01x). The rms residual is the noise put in, 0.05 px per axis: 0.0707 px, measured 0.0701;
+    # seed offsets 0-5): relative 1.04-3.15 mm, limit 5 (1.59x; was 4, 1.27x); common 0.32-0.77 mm
+    # (19x); perspective within 5.5e-7 (1.8x). The shrinkage is 1 - (10 mm)^2 / var(heights), physics of
+    # the rig's spread, not of the draw: 0.807-0.815 here, 0 for a flat rig; > 0.5 is 1.6x (was
+    # > 0.8: 1.01x). The rms residual is the noise put in, 0.05 px per axis: 0.0707 px, measured 0.0694-0.0708;
     # limit 0.11 (1.55x; was 0.08, 1.13x)
     rel = (heights_mm - heights_mm.mean()) - (true_mm - true_mm.mean())
     assert np.abs(rel).max() < 5.0, rel
     assert abs(heights_mm.mean() - true_mm.mean()) < 15.0
     assert fit.shrink > 0.5 and not fit.flat
     np.testing.assert_allclose(fit.perspective, perspective, atol=1e-6)
-    assert fit.rms_px < 0.11  # the noise put in (see above): measured 0.0701-0.0708
+    assert fit.rms_px < 0.11  # the noise put in (see above): measured 0.0694-0.0708
 
 
 def test_flat_rig_keeps_one_aperture_plane():

@@ -15,8 +15,8 @@ def reports(demo_reports):
 def test_blocks_residual_differential_and_scanned_contrast(reports):
     figures = reports("blocks")["figures"]
     contrast, scanned = figures["contrast"], figures["scanned"]
-    # measured over seed offsets 0-1 (scripts/threshold-figures; camera 9): 21 804 / 36 032 pixels
-    # (7x); residual 0.0063 / 0.014 (7x); differential gain 1.400 / 1.479 (the design note's
+    # measured over seed offsets 0-2 (scripts/threshold-figures; camera 9): 21 804 / 36 032 pixels
+    # (7x); residual 0.005-0.014 (7x); differential gain 1.400-1.511 (the design note's
     # sqrt 2 = 1.41; on the gain over 1, 0.40 against 0.25: 1.6x); scanned on/off 13.4 against
     # M/2 = 8 (1.68x)
     assert contrast["off_pixels"] > 3000 and contrast["on_pixels"] > 3000
@@ -30,12 +30,12 @@ def test_blocks_residual_differential_and_scanned_contrast(reports):
 
 def test_plant_holdout_matte_matches_the_visible_screen(reports):
     figures = reports("plant")["figures"]
-    # measured over seed offsets 0-1 (scripts/threshold-figures; camera 9): IoU 0.957 / 0.975, so
+    # measured over seed offsets 0-2 (scripts/threshold-figures; camera 9): IoU 0.957-0.975, so
     # >= 0.93 (on 1 - IoU: 0.043 against 0.07, 1.63x; was 0.95, 1.16x)
     assert figures["plant_matte_iou"] >= 0.93
     # Loading the matte back lights the screen and leaves the leaves dark (paper figure 10):
-    # measured 2.50 / 2.82 (on the contrast over 1: 1.50 against 0.8, 1.88x; was 2.0, 1.50x) and
-    # 0.116 / 0.093 (4.3x)
+    # measured 2.50-2.82 (on the contrast over 1: 1.50 against 0.8, 1.88x; was 2.0, 1.50x) and
+    # 0.093-0.116 (4.3x)
     assert figures["matte"]["lit_holdout_on_target_over_elsewhere"] > 1.8
     assert figures["matte"]["lit_inverse_on_target_over_elsewhere"] < 0.5
 
