@@ -274,9 +274,12 @@ def test_our_response_is_at_least_as_good_as_opencvs_raw_curve_on_both_sets(shar
                  crf.product(memorial["images"], memorial["times"]))
     assert np.all(np.diff(ours, axis=0) > 0)            # strictly increasing
     assert np.all(np.diff(raw, axis=0).min(axis=0) < 0)  # OpenCV's is not, in every channel
-    # smooth: no larger kink in log light than OpenCV's curve has
+    # smooth: no larger kink in log light than OpenCV's curve has. The largest kinks are the same
+    # one (0.3145803391130 in both: the fit keeps it), a tie that the last bits decide: under
+    # OPENBLAS_CORETYPE=Sandybridge ours came out 9e-16 larger (scripts/run-kernels), so the
+    # comparison allows float64 rounding
     kink = [np.abs(np.diff(np.log(c[8:248]), 2, axis=0)).max() for c in (ours, raw)]
-    assert kink[0] <= kink[1]
+    assert kink[0] <= kink[1] * (1 + 1e-9)
     # measured: merged-HDR log r 0.9891 vs 0.9813; single-frame spread 0.413 vs 0.691 pooled,
     # worst frame 1.489 vs 1.573
     assert crf.merged_log_r(memorial, ours) >= crf.merged_log_r(memorial, raw)
