@@ -38,7 +38,7 @@ def main(seconds: float, rate_hz: float = 100.0) -> None:
     from PySide6.QtWidgets import QApplication
 
     from engine.devices.simulated import SimulatedBench
-    from sacapp.main_window import MainWindow
+    from sacapp.main_window import REFRESH_HZ, MainWindow
 
     app = QApplication.instance() or QApplication([])
     rig = SimulatedBench("demo", "soldier")
@@ -92,7 +92,7 @@ def main(seconds: float, rate_hz: float = 100.0) -> None:
     gaps = np.diff(drawn) * 1e3 if len(drawn) > 1 else np.array([np.nan])
     print(f"  replayed {ran / elapsed:.0f} trials/s (paced at {rate_hz:g} Hz); between drawn "
           f"images median {np.median(gaps):.1f} ms, 90th percentile {np.percentile(gaps, 90):.1f} ms "
-          "(the tick: 33 ms)")
+          f"(the tick: {round(1000 / REFRESH_HZ)} ms)")
     print(f"  drawn {len(drawn) / elapsed:.1f} images/s (goal >= 30, issue 25), made {made / elapsed:.1f} "
           f"images/s; one image {image_ms:.0f} ms, one trial update {update_ms:.2f} ms")
     gui_ms = 1e3 * per["gui"] / max(1, len(drawn))
@@ -110,9 +110,10 @@ def main(seconds: float, rate_hz: float = 100.0) -> None:
     trial_ms = 1e3 * per["trials"] / max(1, ran)
     cores = 30 * (image_cpu_ms + other_ms + gui_ms) / 1e3
     trials_cores = rate_hz * trial_ms / 1e3 if np.isfinite(rate_hz) else None
-    print(f"  predicted on 2 quiet cores: {min(predicted, 30.3):.0f} images/s drawn (the images "
+    print(f"  predicted on 2 quiet cores: {min(predicted, 1000 / round(1000 / REFRESH_HZ)):.0f} images/s drawn (the images "
           f"thread + pool {image_cpu_ms + other_ms:.1f} ms an image; the GUI thread "
-          f"{gui_ms:.1f} ms; the 30 Hz tick draws at most 30.3 a second; goal >= 30): 30 images/s "
+          f"{gui_ms:.1f} ms; the {REFRESH_HZ:g} Hz tick draws at most {1000 / round(1000 / REFRESH_HZ):.1f} "
+          "a second; goal >= 30): 30 images/s "
           f"need {cores:.2f} of the 2 cores' CPU, the trials "
           + (f"at {rate_hz:g}/s {trials_cores:.2f}" if trials_cores is not None else
              "unpaced whatever is left")

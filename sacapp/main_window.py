@@ -44,7 +44,9 @@ from sacapp.panes.sessions import SessionPanel
 from sacapp.panes.sweep import SweepTab
 from sacapp.tasks import Tasks, error_text
 
-REFRESH_HZ = 30.0
+# A display's 60 Hz: a 30 Hz tick caps the live confocal video at 30.3 images/s, so one late
+# tick put it under issue 25's >= 30; each tick still draws at most one large image.
+REFRESH_HZ = 60.0
 SHORTCUTS = {"start": ("F5", "start an acquisition"), "stop": ("Esc", "stop the acquisition"),
              "snap": ("F6", "snap a camera frame"),
              "auto": ("A", "auto levels of the image under the pointer")}
@@ -92,7 +94,7 @@ class MainWindow(QMainWindow):
         self._wire()
         self._default_state = self.saveState()
         self._restore(session_root)
-        # precise: a coarse timer fires up to 5 % late (~29 Hz), and the live confocal video
+        # precise: a coarse timer fires up to 5 % late, and the live confocal video
         # draws one image a tick (issue 25: >= 30 images/s)
         self.refresh_timer = QTimer(self, interval=round(1000 / REFRESH_HZ),
                                     timerType=Qt.TimerType.PreciseTimer)
